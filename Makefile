@@ -17,6 +17,7 @@ report: $(STAMP)
 	$(BIN)/fvsafc report
 
 test: $(STAMP)
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
 prove: $(STAMP)

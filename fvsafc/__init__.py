@@ -6,8 +6,8 @@ adaptive law (14), control law (15), closed loop (22), Lemma 1 (16)-(20), bounda
 (33)-(37).
 """
 
-from .params import (AdaptiveLawParams, FVSAFCParams, ParameterError, ReachingLawParams,
-                     SurfaceParams)
+from fvsafc.control.params import AdaptiveLawParams, FVSAFCParams, ReachingLawParams, SurfaceParams
+from fvsafc.common.errors import ParameterError
 
 __version__ = "0.1.0"
 

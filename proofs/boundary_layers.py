@@ -1,6 +1,6 @@
 """Boundary layers (33)-(34) and tracking-error bounds (36)-(37) from closed loop (22).
 
-The closed loop is read from the derivation (:func:`fvsafc.symbolic.derive_control_law`), not
+The closed loop is read from the derivation (:func:`fvsafc.derive.symbolic.derive_control_law`), not
 retyped. With Delta = f + g + d - fhat - ghat, |Delta| <= D, N = ds'/de'' = mu2 sigma2
 |e'|^(mu2-1) and R(s) = k1 sig(s)^omega1 + k2 sig(s)^omega2, certified here:
 
@@ -16,7 +16,7 @@ retyped. With Delta = f + g + d - fhat - ghat, |Delta| <= D, N = ds'/de'' = mu2 
    ``|e| <= e*`` (root of r + sigma1 r^mu1 = delta) and so (36) ``|e| <= (delta/sigma1)^(1/mu1)``
    (e* < that bound, so in finite time); then ``sigma2 |e'|^mu2 <= |s| + |e| + sigma1 |e|^mu1``
    gives (37), and 2 delta on |e| <= e*, i.e. ``|e'| <= (2 delta/sigma2)^(1/mu2)``;
-5. numerical checks of the sign of s s' at random states, and of :mod:`fvsafc.bounds` at 30 digits.
+5. numerical checks of the sign of s s' at random states, and of :mod:`fvsafc.theory.bounds` at 30 digits.
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import mpmath as mp
 import numpy as np
 import sympy as sp
 
-from fvsafc import bounds, symbolic
-from fvsafc.certificate import Certificate, main
-from fvsafc.symbolic import (E, S, d, e, edot, f, fhat, g, ghat, k1, k2, mu1, mu2, omega1,
-                             omega2, s, se, sigma1, sigma2, ss, xdd)
+from fvsafc.theory import bounds
+from fvsafc.derive import symbolic
+from fvsafc.theory.certificate import Certificate, main
+from fvsafc.derive.symbolic import E, S, d, e, edot, f, fhat, g, ghat, k1, k2, mu1, mu2, omega1, omega2, s, se, sigma1, sigma2, ss, xdd
 
 DIGITS = 30
 
@@ -91,7 +91,7 @@ def prove() -> Certificate:
                                    (mp.mpf(0), mp.mpf(lay.delta)), solver="anderson")
                 worst_root = max(worst_root, abs(lay.delta_sharp / root - 1))
                 ratios.append(lay.delta_sharp / lay.delta)
-    cert.check("fvsafc.bounds.boundary_layer: r* matches a 30-digit root (gains of Examples 1, 2; "
+    cert.check("fvsafc.theory.bounds.boundary_layer: r* matches a 30-digit root (gains of Examples 1, 2; "
                "D = 1e-3..100) and r* <= delta", bool(worst_root < 1e-12) and max(ratios) <= 1,
                f"max rel. error {mp.nstr(worst_root, 3)}; r*/delta in "
                f"[{min(ratios):.3f}, {max(ratios):.3f}]")
@@ -201,7 +201,7 @@ def prove() -> Certificate:
                             f"{bounds.error_bounds(0.01, s1, s2, m1, m2).e_sharp:.4g}; (37) "
                             f"{bounds.error_bounds(0.01, s1, s2, m1, m2).edot:.4g}, sharper "
                             f"{bounds.error_bounds(0.01, s1, s2, m1, m2).edot_tight:.4g}")
-    cert.check("fvsafc.bounds.error_bounds at the surface gains of Examples 1 and 2 matches "
+    cert.check("fvsafc.theory.bounds.error_bounds at the surface gains of Examples 1 and 2 matches "
                "30-digit "
                "values, e* <= min(delta, (36)), sharper (37) <= (37)", bool(worst < 1e-12),
                "\n".join(examples))

@@ -17,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from fvsafc import control_law, symbolic
-from fvsafc.certificate import Certificate, main
-from fvsafc.symbolic import (d, e, eddot, edot, f, fhat, g, ghat, mu2, u, xdd)
+from fvsafc.control import laws as control_law
+from fvsafc.derive import symbolic
+from fvsafc.theory.certificate import Certificate, main
+from fvsafc.derive.symbolic import d, eddot, edot, f, g, mu2, u, xdd
 
 
 def _case_zero(expr: sp.Expr) -> bool:

@@ -34,8 +34,8 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from fvsafc import bounds
-from fvsafc.certificate import Certificate, main
+from fvsafc.theory import bounds
+from fvsafc.theory.certificate import Certificate, main
 
 V0 = sp.Symbol("V0", positive=True)
 beta1, beta2, a, b = sp.symbols("beta1 beta2 a b", positive=True)
@@ -278,7 +278,7 @@ def prove(*, paper: Formula = paper_formula, corrected: Formula = corrected_form
                        f"T(V0*) = P(V0*) = T_inf/2",
                        bool(_relerr(fT(Vs, *pt), Tinf_v / 2) < NUM_TOL
                             and _relerr(fP(Vs, *pt), Tinf_v / 2) < NUM_TOL and float_ok),
-                       f"T_inf = {mp.nstr(Tinf_v, 12)} s; fvsafc.bounds agrees to 1e-10")
+                       f"T_inf = {mp.nstr(Tinf_v, 12)} s; fvsafc.theory.bounds agrees to 1e-10")
             # an independent ODE integration in double precision, up to t = P
             bf = tuple(map(float, pt))
             with np.errstate(under="ignore"):

@@ -22,7 +22,7 @@ import mpmath as mp
 import numpy as np
 import sympy as sp
 
-from fvsafc.certificate import Certificate, main
+from fvsafc.theory.certificate import Certificate, main
 
 DIGITS = 30
 

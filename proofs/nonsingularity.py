@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from fvsafc import symbolic
-from fvsafc.certificate import Certificate, main
-from fvsafc.symbolic import e, edot, gamma_tsm, mu1, mu2, omega1, omega2, s
+from fvsafc.derive import symbolic
+from fvsafc.theory.certificate import Certificate, main
+from fvsafc.derive.symbolic import e, edot, gamma_tsm, mu1, mu2, omega1, omega2, s
 
 STATE = (e, edot, s)
 c1, c2, c3, c4, c5 = sp.symbols("c1:6", positive=True)

@@ -20,9 +20,10 @@ import math
 import numpy as np
 import sympy as sp
 
-from fvsafc import control_law, symbolic
-from fvsafc.certificate import Certificate, main
-from fvsafc.symbolic import alpha1, alpha2, eps, phi_i
+from fvsafc.control import laws as control_law
+from fvsafc.derive import symbolic
+from fvsafc.theory.certificate import Certificate, main
+from fvsafc.derive.symbolic import alpha1, alpha2, eps, phi_i
 
 
 def prove() -> Certificate:

@@ -9,13 +9,16 @@ import math
 import numpy as np
 import pytest
 
-from fvsafc import tuning
-from fvsafc.baselines import (CONTROLLER_NAMES, CONTROLLERS, closed_loop_nlsys, controllers_for,
-                              delay_margin_check, design_surface, example_setup,
-                              linearise_closed_loop, lqr_weights_for, surface_design)
-from fvsafc.examples import example2
-from fvsafc.params import ParameterError
-from fvsafc.simulator import simulate
+from fvsafc.studies import tuning
+from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS
+from fvsafc.studies.controllers import controllers_for
+from fvsafc.design.linear_checks import closed_loop_nlsys, linearise_closed_loop
+from fvsafc.design.margins import delay_margin_check
+from fvsafc.control.surface_design import design_surface, lqr_weights_for, surface_design
+from fvsafc.examples.setup import example_setup
+from fvsafc.examples.paper import example2
+from fvsafc.common.errors import ParameterError
+from fvsafc.simulation.simulator import simulate
 
 from conftest import QUICK_GAINS  # noqa: E402
 

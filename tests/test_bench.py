@@ -10,7 +10,9 @@ import sys
 
 import pytest
 
-from fvsafc import bench, cli, fuzzy_basis
+from fvsafc.benchmarks import suite as bench
+from fvsafc import cli
+from fvsafc.benchmarks import fuzzy_basis
 
 TINY_BASIS = dict(n_calls=2_000, n_python_calls=50, n_numpy_calls=5, batch=50)
 KEYS = ("ms_per_run", "ms_per_call", "compile_s_fresh", "batch_1000_s", "batch_s",
@@ -50,7 +52,7 @@ def test_checks_and_table(tiny_result):
 
 
 def test_missing_bounds_benchmark_is_a_note(monkeypatch):
-    monkeypatch.setitem(sys.modules, "fvsafc.bench_bounds", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "fvsafc.benchmarks.bounds", None)  # import raises ImportError
     assert "bounds_note" in bench.bench_bounds_optional()
 
 

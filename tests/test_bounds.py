@@ -1,4 +1,4 @@
-"""Lemma 1 settling times, reaching time and boundary layers (fvsafc.bounds).
+"""Lemma 1 settling times, reaching time and boundary layers (fvsafc.theory.bounds).
 
 Oracles: mpmath quadrature at 30 digits (``settling_time_reference``, itself checked against
 mpmath's hypergeometric function), the exact solution of the scalar ODE by scipy's solve_ivp at
@@ -16,8 +16,8 @@ from hypothesis import assume, find, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from fvsafc import bounds
-from fvsafc.params import ParameterError
+from fvsafc.theory import bounds
+from fvsafc.common.errors import ParameterError
 
 RTOL = 1e-10  # the accuracy the module promises against 30-digit mpmath
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from fvsafc import bounds
+from fvsafc.theory import bounds
 from fvsafc.cli import main
 
 EX1_C1 = ["--k1", "170", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3"]

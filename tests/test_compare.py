@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from fvsafc.baselines import CONTROLLER_NAMES
+from fvsafc.control.registry import CONTROLLER_NAMES
 from fvsafc.cli import main
-from fvsafc.compare import METRIC_KEYS, compare, format_table, plot_comparison
+from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
 
 from conftest import QUICK_GAINS  # noqa: E402
 

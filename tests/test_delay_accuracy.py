@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fvsafc.controller import open_loop
-from fvsafc.plant import Plant, delayed, state, t
-from fvsafc.simulator import DelayTooShort, simulate
+from fvsafc.control.controller import open_loop
+from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation.simulator import DelayTooShort, simulate
 
 X0, V0 = 0.7, -0.3
 x1, x1dot = state(1)
@@ -111,7 +111,7 @@ def test_agrees_with_jitcdde_on_a_smooth_delayed_closed_loop():
     """
     jitcdde_mod = pytest.importorskip("jitcdde")
     import symengine as se
-    from fvsafc.controller import LoopController
+    from fvsafc.control.controller import LoopController
 
     jt, y = jitcdde_mod.t, jitcdde_mod.y
     c, k = 1.0, 1.5

@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvsafc import examples
-from fvsafc.experiment import (ExperimentError, build, config_document, dumps_toml,
-                               load_experiment,
-                               parse_experiment, run_experiment_file, simulate_config)
-from fvsafc.simulator import module_source, plant_module, simulate
+from fvsafc.examples import paper as examples
+from fvsafc.cli.simulate import run_experiment_file
+from fvsafc.experiments.experiment import ExperimentError, build, config_document, dumps_toml, load_experiment, parse_experiment, simulate_config
+from fvsafc.simulation.simulator import module_source, plant_module, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 ANALYSIS = sorted((ROOT / "analysis").glob("*/*.toml"))
@@ -129,7 +128,7 @@ def test_case_seed_draws_the_weights_simulate_draws():
     plant, ctrls = examples.get_example("example1")
     ref = simulate(plant, ctrls, 0.5, seed=0, weights=None)
     assert res.metrics.rms != ref.metrics.rms      # another seed, other weights
-    from fvsafc.experiment import initial_weights
+    from fvsafc.experiments.experiment import initial_weights
 
     ref6 = simulate(plant, ctrls, 0.5, seed=0, weights=initial_weights(6, 2, 81))
     assert res.metrics.rms == ref6.metrics.rms

@@ -11,8 +11,8 @@ import sympy as sp
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fvsafc.expressions import ExpressionError, parse_expression
-from fvsafc.plant import delayed, state, t
+from fvsafc.experiments.expressions import ExpressionError, parse_expression
+from fvsafc.model.plant import delayed, state, t
 
 X1, X1D, X2, X2D = state(2)
 A1 = sp.Symbol("a1", real=True)

@@ -10,9 +10,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from fvsafc.fuzzy_basis import (FuzzyBasis, basis_into, basis_into_layout, basis_layout,
-                                bench_basis, dot, reference_basis)
-from fvsafc.params import ParameterError
+from fvsafc.control.fuzzy_basis import FuzzyBasis, basis_into, basis_into_layout, basis_layout, dot, reference_basis
+from fvsafc.benchmarks.fuzzy_basis import bench_basis
+from fvsafc.common.errors import ParameterError
 
 EPS = float(np.finfo(float).eps)
 

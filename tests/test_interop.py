@@ -18,11 +18,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fvsafc import controller, examples, interop, simulator
-from fvsafc.fuzzy_basis import FuzzyBasis
-from fvsafc.params import ParameterError
-from fvsafc.plant import Plant, delayed, state, t
-from fvsafc.reference_sim import reference_simulate
+from fvsafc.control import controller
+from fvsafc.examples import paper as examples
+from fvsafc.design import interop
+from fvsafc.simulation import simulator
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.common.errors import ParameterError
+from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation.reference_sim import reference_simulate
 
 X1, X1DOT = state(1)
 REF = sp.sin(t) / 2

@@ -9,9 +9,10 @@ import pytest
 
 from hypothesis import strategies as st
 
-from fvsafc import cli, ledger
-from fvsafc import verification as vf
-from fvsafc.ledger import CLAIM_KEYS, SCHEMA, VERDICTS, ClaimSpec, _Outcome
+from fvsafc import cli
+from fvsafc.audit import ledger
+from fvsafc.audit import verification as vf
+from fvsafc.audit.ledger import CLAIM_KEYS, SCHEMA, VERDICTS, ClaimSpec, _Outcome
 
 #: The claims the issue lists, by id (Theorem 1's three parts, Lemmas 1-2, Remarks 1-3, the
 #: boundary layers (33)-(37), and the simulation claims of Section 3).

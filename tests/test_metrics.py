@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from fvsafc.metrics import (Metrics, band_settle_time, chattering_index, compute_metrics,
-                            control_energy, first_entry_time, max_abs, reaching_time, rms)
+from fvsafc.simulation.metrics import Metrics, band_settle_time, chattering_index, compute_metrics, control_energy, first_entry_time, max_abs, reaching_time, rms
 
 DT = 1e-3
 T = np.arange(0.0, 10.0, DT)  # the paper's 1 ms sampling over 10 s

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from fvsafc.params import (AdaptiveLawParams, FVSAFCParams, ParameterError, ReachingLawParams,
-                           SurfaceParams)
+from fvsafc.control.params import AdaptiveLawParams, FVSAFCParams, ReachingLawParams, SurfaceParams
+from fvsafc.common.errors import ParameterError
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -8,8 +8,8 @@ import importlib
 import pytest
 import sympy as sp
 
-from fvsafc.certificate import main
-from fvsafc.commands.prove import proof_names, proofs_package, run_proofs
+from fvsafc.theory.certificate import main
+from fvsafc.audit.proof_runner import proof_names, proofs_package, run_proofs
 
 EXPECTED = {"lemma1": "refuted", "lemma2": "corrected", "boundary_layers": "holds under"}
 
@@ -73,7 +73,7 @@ def test_lemma2_detects_exponents_beyond_two():
 
 
 def test_boundary_layers_detects_a_wrong_sharp_layer(monkeypatch):
-    from fvsafc import bounds
+    from fvsafc.theory import bounds
 
     real = bounds.boundary_layer
 

@@ -1,6 +1,6 @@
 """Property tests of the paper's stability claims (Section 2), one group per claim.
 
-Parameters are drawn by the hypothesis strategies of :mod:`fvsafc.verification` over the
+Parameters are drawn by the hypothesis strategies of :mod:`fvsafc.audit.verification` over the
 admissible ranges (``verification.RANGES``); each test asserts the claimed inequality itself.
 The profile (``ci``: derandomized, 60 examples; ``thorough``: 3000) comes from conftest.py.
 Where the paper is wrong the test asserts the refutation: Lemma 1's printed bound fails on a
@@ -16,8 +16,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fvsafc import bounds
-from fvsafc import verification as vf
+from fvsafc.theory import bounds
+from fvsafc.audit import verification as vf
 
 #: Example 1 controller 1 (the paper's gains): sigma1, sigma2, mu1, mu2, k1, k2, omega1, omega2.
 EX1_LOOP1 = (0.5, 0.01, 1.2, 1.1, 170.0, 60.0, 1.1, 0.3)

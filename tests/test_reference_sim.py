@@ -1,4 +1,4 @@
-"""Oracle: the slow pure-Python loop of fvsafc.reference_sim against the compiled simulator.
+"""Oracle: the slow pure-Python loop of fvsafc.simulation.reference_sim against the compiled simulator.
 
 Both run the same sampled-data algorithm from the same sympy expressions (lambdified here,
 printed to numba there) with the same seeds, so they must agree to rounding. Achieved over 0.3 s:
@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fvsafc import controller, examples, simulator
-from fvsafc.fuzzy_basis import FuzzyBasis
-from fvsafc.plant import DisturbanceNoise
-from fvsafc.reference_sim import NodeHistory, reference_simulate, rk4_step
+from fvsafc.control import controller
+from fvsafc.examples import paper as examples
+from fvsafc.simulation import simulator
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.model.plant import DisturbanceNoise
+from fvsafc.simulation.reference_sim import NodeHistory, reference_simulate, rk4_step
 
 RTOL = 1e-10
 T_SHORT = 0.3

@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from fvsafc.report import ReportConfig, build_report
+from fvsafc.report.builder import ReportConfig, build_report
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +36,8 @@ def test_report_has_every_section_and_its_figures(quick_report):
 
 
 def test_report_tables_are_the_library_results(quick_report):
-    from fvsafc.examples import get_example
-    from fvsafc.simulator import simulate
+    from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate
 
     out, index, _ = quick_report
     data = json.loads((out / "data.json").read_text())
@@ -53,7 +53,7 @@ def test_report_tables_are_the_library_results(quick_report):
     res2 = simulate(plant2, ctrls2, 10.0, seed=0)
     assert data["example2"]["ours_seed0"]["e1"] == pytest.approx(res2.metrics.settle_time["e"][0])
 
-    from fvsafc import bounds
+    from fvsafc.theory import bounds
 
     b = data["bounds"][0]
     assert b["exact"] == pytest.approx(

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fvsafc.controller import linear_smc, open_loop
-from fvsafc.examples import example1, example1_controllers, get_example
-from fvsafc.params import ParameterError
-from fvsafc.plant import Plant, delayed, state, t
-from fvsafc.simulator import SimulationDiverged, simulate, simulate_batch
+from fvsafc.control.controller import linear_smc, open_loop
+from fvsafc.examples.paper import example1, example1_controllers, get_example
+from fvsafc.common.errors import ParameterError
+from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation.simulator import SimulationDiverged, simulate, simulate_batch
 
 x1, x1dot = state(1)
 x1_tau, _ = delayed(1)
@@ -41,7 +41,7 @@ def test_varying_scenario_is_seeded_and_differs_from_nominal():
 
 
 def test_step_variant_adds_the_documented_step():
-    from fvsafc.examples import STEP_DISTURBANCE
+    from fvsafc.examples.paper import STEP_DISTURBANCE
 
     t_step, _ = STEP_DISTURBANCE
     ctrls = example1_controllers()
@@ -119,9 +119,9 @@ def test_plant_rejects_unknown_symbols():
 
 def test_user_plant_runs_with_the_paper_controller():
     """A plant of one's own, written in sympy, under the FVSAFC (as in the README)."""
-    from fvsafc.controller import fvsafc
-    from fvsafc.examples import EXAMPLE2_GAINS
-    from fvsafc.fuzzy_basis import FuzzyBasis
+    from fvsafc.control.controller import fvsafc
+    from fvsafc.examples.paper import EXAMPLE2_GAINS
+    from fvsafc.control.fuzzy_basis import FuzzyBasis
 
     plant = Plant(name="pendulum", f=(-9.8 * sp.sin(x1) - 0.2 * x1dot,),
                   g=(0.5 * sp.tanh(x1_tau),), tau=(sp.Rational(1, 5) + sp.sin(t) ** 2 / 10,),
@@ -135,7 +135,7 @@ def test_user_plant_runs_with_the_paper_controller():
 
 def test_linear_smc_tracks_example1_without_model(ex1):
     plant, _ = ex1
-    from fvsafc.examples import example1_references
+    from fvsafc.examples.paper import example1_references
 
     ctrls = [linear_smc(5.0, 60.0, ref, Phi=0.05) for ref in example1_references()]
     res = simulate(plant, ctrls, 3.0)

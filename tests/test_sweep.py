@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvsafc.experiment import load_experiment, parse_experiment, simulate_config
-from fvsafc.store import LOOP_METRICS, ResultStore, StoreMismatch
-from fvsafc.sweep import run_sweep, summarize
+from fvsafc.experiments.experiment import load_experiment, parse_experiment, simulate_config
+from fvsafc.experiments.store import LOOP_METRICS, ResultStore, StoreMismatch
+from fvsafc.experiments.sweep import run_sweep, summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,7 +104,7 @@ def test_store_commit_is_exactly_once(tmp_path):
 
 
 def test_a_case_the_simulator_refuses_is_named(tmp_path):
-    from fvsafc.params import ParameterError
+    from fvsafc.common.errors import ParameterError
 
     text = FALSIFY.split("[falsify]")[0] + '''
 [simulation]
@@ -239,7 +239,7 @@ out = "worst.toml"
 
 
 def test_falsify_saves_a_replayable_worst_case(tmp_path):
-    from fvsafc.falsify import evaluate, falsify
+    from fvsafc.experiments.falsify import evaluate, falsify
 
     path = tmp_path / "fals.toml"
     path.write_text(FALSIFY)

@@ -9,8 +9,10 @@ import sympy as sp
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fvsafc import codegen, control_law, symbolic
-from fvsafc.symbolic import e, edot, s
+from fvsafc.codegen import casadi_export, printer
+from fvsafc.control import laws as control_law
+from fvsafc.derive import symbolic
+from fvsafc.derive.symbolic import e, edot, s
 
 
 def test_derived_law_is_the_papers_15_and_closed_loop_22():
@@ -123,10 +125,10 @@ def test_generated_source_is_inspectable():
 def test_function_source_rejects_unbound_symbols():
     x, y = sp.symbols("x y")
     with pytest.raises(ValueError, match="no inputs"):
-        codegen.function_source("f", [("x", x)], x + y)
+        printer.function_source("f", [("x", x)], x + y)
 
 
 def test_to_casadi_refuses_unknown_nodes():
     x = sp.Symbol("x")
     with pytest.raises(NotImplementedError, match="no casadi translation"):
-        codegen.to_casadi(sp.gamma(x), {x: 1.0})
+        casadi_export.to_casadi(sp.gamma(x), {x: 1.0})

@@ -1,0 +1,287 @@
+"""Benchmarks of the compiled simulator against its speed targets.
+
+The workload is Example 1 nominal in full: two loops, four 81-rule fuzzy estimators (324
+weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period. Figures:
+
+- ``ms_per_run`` -- best-of-R time of the compiled loop of :func:`fvsafc.simulation.simulator.simulate`
+  after compilation (:attr:`SimResult.wall_time_s`); ``ms_per_call`` the whole call (tables,
+  references, metrics);
+- ``compile_s_fresh`` -- a fresh Python process (a subprocess) that imports the package, loads
+  the cached compiled module and runs once, from launch to exit (warm disk cache);
+- ``batch_1000_s`` -- :func:`fvsafc.simulation.simulator.simulate_batch` of 1000 seeded cases (initial
+  weights U[0, 1], initial states ``x0 + U[-0.5, 0.5]``) on all cores;
+- ``python_control_ms_per_run`` -- the same loop as the discrete-time ``control.nlsys`` of
+  :func:`fvsafc.design.interop.to_nlsys` under ``control.input_output_response``, measured over a
+  shorter horizon and scaled linearly per step (its state stores the delay history, and
+  python-control keeps the state of every step); ``ratio`` = that / ``ms_per_run``;
+- the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and, when the module exists,
+  the bounds benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch", "bench_python_control", "bench_bounds_optional", "run_bench", "check_targets", "format_table"]
+
+#: Speed targets: figure -> (comparison, value).
+TARGETS: dict[str, tuple[str, float]] = {
+    "ms_per_run": ("<=", 10.0),
+    "batch_1000_s": ("<=", 5.0),
+    "compile_s_fresh": ("<", 2.0),
+    "ratio": (">=", 50.0),
+}
+
+_UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x"}
+
+#: Run in the fresh process: argv[1] = t_final; prints the phases as JSON.
+FRESH_SCRIPT = """\
+import json, sys, time
+t0 = time.perf_counter()
+from fvsafc.examples import paper as examples
+from fvsafc.simulation import simulator
+t1 = time.perf_counter()
+plant, controllers = examples.get_example("example1")
+simulator.plant_module(plant)
+t2 = time.perf_counter()
+res = simulator.simulate(plant, controllers, float(sys.argv[1]))
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "source_s": t2 - t1, "first_call_s": t3 - t2,
+                  "loop_s": res.wall_time_s}))
+"""
+
+
+def _example1():
+    from fvsafc.examples import paper as examples
+
+    return examples.get_example("example1")
+
+
+def bench_simulate(*, repeat: int = 20, t_final: float = 10.0, dt: float = 1e-3) -> dict:
+    """Best-of-``repeat`` time of one Example 1 run after compilation.
+
+    Returns
+    -------
+    dict
+        ``ms_per_run`` (compiled loop), ``ms_per_call`` (whole :func:`simulate` call),
+        ``n_steps``, ``n_weights``.
+    """
+    from fvsafc.simulation.simulator import simulate
+
+    plant, controllers = _example1()
+    res = simulate(plant, controllers, t_final, dt=dt)  # compile or load outside the timing
+    loop, call = [], []
+    for r in range(max(1, int(repeat))):
+        start = time.perf_counter()
+        res = simulate(plant, controllers, t_final, dt=dt, seed=r)
+        call.append(time.perf_counter() - start)
+        loop.append(res.wall_time_s)
+    n_weights = sum(2 * c.basis_f.n_rules for c in controllers if c.uses_fuzzy)
+    return {"ms_per_run": 1e3 * min(loop), "ms_per_call": 1e3 * min(call),
+            "n_steps": int(res.t.size), "n_weights": n_weights}
+
+
+def bench_compile_fresh(*, t_final: float = 10.0, repeat: int = 1,
+                        python: str | None = None) -> dict:
+    """Launch-to-exit time of a fresh process that imports, loads the cached module and runs.
+
+    The disk cache is warmed in this process first, so the figure is the warm-cache start-up
+    cost a user pays per new process. Best of ``repeat`` launches.
+
+    Returns
+    -------
+    dict
+        ``compile_s_fresh``, and the phases inside the best process: ``fresh_import_s``,
+        ``fresh_source_s`` (finding and importing the generated module through its index file),
+        ``fresh_first_call_s`` (loading the compiled code and running), ``fresh_loop_s``.
+    """
+    from fvsafc.simulation.simulator import plant_module
+
+    plant, _ = _example1()
+    plant_module(plant)  # the generated module exists on disk before the fresh process starts
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    best, phases = math.inf, {}
+    for _ in range(max(1, int(repeat))):
+        start = time.perf_counter()
+        proc = subprocess.run([python or sys.executable, "-c", FRESH_SCRIPT, repr(t_final)],
+                              capture_output=True, text=True, env=env, check=False)
+        elapsed = time.perf_counter() - start
+        if proc.returncode != 0:
+            raise RuntimeError(f"fresh-process benchmark failed (exit {proc.returncode}):\n"
+                               f"{proc.stderr.strip()}")
+        if elapsed < best:
+            best, phases = elapsed, json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"compile_s_fresh": best, **{f"fresh_{k}": v for k, v in phases.items()}}
+
+
+def bench_batch(n: int = 1000, *, t_final: float = 10.0, dt: float = 1e-3, seed: int = 0,
+                spread: float = 0.5) -> dict:
+    """:func:`simulate_batch` of ``n`` seeded Example 1 cases on all cores.
+
+    Case b starts from ``x0 + U[-spread, spread]`` with weights U[0, 1], drawn from
+    ``numpy.random.default_rng(seed)``.
+
+    Returns
+    -------
+    dict
+        ``batch_s`` (whole call), ``batch_loop_s`` (compiled region), ``batch_n``,
+        ``batch_1000_s`` (``batch_s`` scaled to 1000 cases when ``n != 1000``),
+        ``batch_diverged``, ``threads``.
+    """
+    import numba
+
+    from fvsafc.simulation.simulator import simulate_batch
+
+    plant, controllers = _example1()
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    rng = np.random.default_rng(seed)
+    n_rules = controllers[0].basis_f.n_rules
+    x0 = np.asarray(plant.x0) + rng.uniform(-spread, spread, (n, plant.n_states))
+    weights = rng.uniform(0.0, 1.0, (n, plant.n_loops, 2, n_rules))
+    simulate_batch(plant, controllers, x0[:2], weights[:2], 10 * dt, dt=dt)  # compile or load
+    start = time.perf_counter()
+    res = simulate_batch(plant, controllers, x0, weights, t_final, dt=dt, seed=seed)
+    elapsed = time.perf_counter() - start
+    return {"batch_s": elapsed, "batch_loop_s": res.wall_time_s, "batch_n": n,
+            "batch_1000_s": elapsed * 1000 / n, "batch_diverged": int(res.diverged.sum()),
+            "threads": int(numba.get_num_threads())}
+
+
+def bench_python_control(*, horizon: float = 0.5, t_final: float = 10.0,
+                         dt: float = 1e-3) -> dict:
+    """The loop as a discrete-time ``control.nlsys`` under ``control.input_output_response``.
+
+    Measured over ``horizon`` seconds and scaled linearly per step to ``t_final``.
+
+    Returns
+    -------
+    dict
+        ``python_control_ms_per_run`` (scaled), ``python_control_measured_s``,
+        ``python_control_horizon_s``, ``python_control_steps``, ``python_control_build_s``,
+        ``python_control_states``.
+    """
+    from fvsafc.design.interop import to_nlsys
+
+    plant, controllers = _example1()
+    start = time.perf_counter()
+    loop = to_nlsys(plant, controllers, horizon, dt=dt)
+    build = time.perf_counter() - start
+    start = time.perf_counter()
+    loop.response()
+    measured = time.perf_counter() - start
+    n_short = loop.loop.n_steps
+    n_full = int(round(t_final / dt))
+    return {"python_control_ms_per_run": 1e3 * measured / n_short * n_full,
+            "python_control_measured_s": measured, "python_control_horizon_s": float(horizon),
+            "python_control_steps": n_short, "python_control_build_s": build,
+            "python_control_states": int(loop.sys.nstates)}
+
+
+def bench_bounds_optional() -> dict:
+    """``fvsafc.benchmarks.bounds.bench_bounds()`` if that module exists, else a note."""
+    try:
+        from fvsafc.benchmarks.bounds import bench_bounds
+    except ImportError as exc:
+        return {"bounds_note": f"bounds benchmark skipped: fvsafc.benchmarks.bounds unavailable "
+                               f"({exc})"}
+    return {"bounds": bench_bounds()}
+
+
+def check_targets(result: dict) -> list[dict]:
+    """One row per target: figure, comparison, target, measured, passed."""
+    ops = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b, ">=": lambda a, b: a >= b}
+    rows = []
+    for name, (op, target) in TARGETS.items():
+        value = result.get(name)
+        rows.append({"figure": name, "target": f"{op} {target:g}", "measured": value,
+                     "passed": None if value is None else bool(ops[op](value, target))})
+    return rows
+
+
+def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
+              dt: float = 1e-3, python_control_horizon: float = 0.5, fresh: bool = True,
+              bounds: bool = True, basis_kwargs: dict | None = None) -> dict:
+    """Every benchmark, sequentially; a flat dict of figures plus ``checks`` and ``notes``.
+
+    Parameters
+    ----------
+    batch : int
+        Cases of the batch benchmark (the target is for 1000).
+    repeat : int
+        Runs of the single-run benchmark (best taken).
+    t_final, dt : float
+        Horizon and control period of the runs (10 s at 1 ms for the targets).
+    python_control_horizon : float
+        Horizon actually simulated by python-control (scaled to ``t_final``).
+    fresh, bounds : bool
+        Run the fresh-process and the bounds benchmarks.
+    basis_kwargs : dict, optional
+        Sizes for :func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`.
+    """
+    from fvsafc.benchmarks.fuzzy_basis import bench_basis
+
+    out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms"}
+    notes = []
+    out.update(bench_simulate(repeat=repeat, t_final=t_final, dt=dt))
+    if fresh:
+        out.update(bench_compile_fresh(t_final=t_final))
+    out.update(bench_batch(batch, t_final=t_final, dt=dt))
+    if batch != 1000:
+        notes.append(f"batch_1000_s scaled linearly from {batch} cases")
+    out.update(bench_python_control(horizon=python_control_horizon, t_final=t_final, dt=dt))
+    out["ratio"] = out["python_control_ms_per_run"] / out["ms_per_run"]
+    notes.append(f"python-control measured over {python_control_horizon:g} s "
+                 f"({out['python_control_steps']} steps) and scaled linearly per step to "
+                 f"{t_final:g} s")
+    basis = bench_basis(**(basis_kwargs or {}))
+    out.update({f"basis_{k}": v for k, v in basis.items()})
+    if bounds:
+        extra = bench_bounds_optional()
+        if "bounds_note" in extra:
+            notes.append(extra.pop("bounds_note"))
+        out.update(extra)
+    out["checks"] = check_targets(out)
+    out["notes"] = notes
+    return out
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def format_table(result: dict) -> str:
+    """Readable table: targets first (figure, target, measured, pass/fail), then the rest."""
+    lines = [f"fvsafc bench -- {result.get('workload', '')}", "",
+             f"{'figure':<28}{'target':>10}{'measured':>14}  result"]
+    for row in result["checks"]:
+        unit = _UNITS.get(row["figure"], "")
+        measured = "--" if row["measured"] is None else f"{row['measured']:.4g} {unit}"
+        verdict = {True: "pass", False: "FAIL", None: "not run"}[row["passed"]]
+        lines.append(f"{row['figure']:<28}{row['target']:>10}{measured:>14}  {verdict}")
+    lines += ["", "other figures:"]
+    skip = {row["figure"] for row in result["checks"]} | {"checks", "notes", "workload"}
+    for key, value in result.items():
+        if key in skip:
+            continue
+        if isinstance(value, dict):
+            for sub, v in value.items():
+                lines.append(f"  {key}.{sub:<24} {_fmt(v)}")
+        else:
+            lines.append(f"  {key:<28} {_fmt(value)}")
+    if result.get("notes"):
+        lines += ["", "notes:"] + [f"  - {n}" for n in result["notes"]]
+    return "\n".join(lines)

@@ -1,0 +1,78 @@
+"""Sweep throughput: cases per second of a 10,000-case Example 1 sweep, local pool or dask."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+
+from fvsafc.experiments.experiment import load_experiment
+from fvsafc.experiments.sweep import _warm_worker, run_sweep
+
+__all__ = ["bench_sweep"]
+
+
+# ----------------------------------------------------------------------------- benchmark
+def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
+                workers: int | None = None, cluster_workers: int = 2,
+                store_dir: str | Path | None = None, cluster: bool = True) -> dict:
+    """Throughput of a sweep: the embedded local pool, then a ``cluster_workers``-worker
+    dask LocalCluster (one thread each), on fresh stores. Prints and returns cases/s.
+
+    Parameters
+    ----------
+    n_cases : int
+        The first ``n_cases`` cases of ``file`` (default
+        ``analysis/sweeps/example1_seeds.toml``: Example 1, 10 s runs).
+    """
+    import tempfile
+
+    file = Path(file) if file else Path(__file__).resolve().parents[1] / "analysis" / \
+        "sweeps" / "example1_seeds.toml"
+    exp = load_experiment(file)
+    store_dir = Path(store_dir or tempfile.mkdtemp(prefix="fvsafc-bench-"))
+    out = {"file": str(file), "n_cases": n_cases}
+    # Warm the compiled module outside the timing (a sweep pays it once per process).
+    run_sweep(exp, store=store_dir / "warm.sqlite", limit=2, workers=workers)
+    # A tenth first, then the rest into the same store: the peak memory after each part shows
+    # whether memory grows with the case count.
+    first = run_sweep(exp, store=store_dir / "local.sqlite", limit=max(1, n_cases // 10),
+                      workers=workers)
+    rest = run_sweep(exp, store=store_dir / "local.sqlite", limit=n_cases, workers=workers)
+    seconds = first.seconds + rest.seconds
+    cpu = first.cpu_seconds + rest.cpu_seconds
+    n_run = first.cases_run_now + rest.cases_run_now
+    out["local"] = {"cases": n_run, "seconds": seconds, "cases_per_s": n_run / seconds,
+                    "cpu_seconds": cpu, "cpu_ms_per_case": 1e3 * cpu / n_run,
+                    "peak_rss_mb_after": {first.cases_run_now: first.peak_rss_mb,
+                                          n_run: rest.peak_rss_mb}}
+    print(f"local pool: {n_run} cases in {seconds:.1f} s = {n_run / seconds:.0f} cases/s "
+          f"({cpu:.1f} CPU s, {1e3 * cpu / n_run:.1f} ms per case); peak RSS "
+          f"{first.peak_rss_mb:.0f} MB after {first.cases_run_now} cases, "
+          f"{rest.peak_rss_mb:.0f} MB after {n_run}")
+    if cluster:
+        from distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=cluster_workers, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as lc, Client(lc) as client:
+            # Warm every worker: import and load the compiled module (once per process).
+            client.run(_warm_worker, exp.source, exp.file)
+            cpu0 = client.run(time.process_time)
+            dist = run_sweep(exp, store=store_dir / "cluster.sqlite", limit=n_cases,
+                             scheduler=client)
+            cpu1 = client.run(time.process_time)
+        worker_cpu = sum(cpu1[w] - cpu0[w] for w in cpu0)
+        out["cluster"] = {**dist.as_dict(), "worker_cpu_seconds": worker_cpu,
+                          "cpu_ms_per_case": 1e3 * worker_cpu / max(1, dist.cases_run_now)}
+        print(f"LocalCluster ({cluster_workers} workers x 1 thread): {dist.cases_run_now} cases "
+              f"in {dist.seconds:.1f} s = {dist.cases_per_s:.0f} cases/s ({worker_cpu:.1f} "
+              f"worker CPU s)")
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+    import sys
+
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10_000
+    print(json.dumps(bench_sweep(n), indent=2))

@@ -1,0 +1,170 @@
+"""``fvsafc bound``: analytic reaching-phase report for the two-power reaching law.
+
+For ``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` from s0, with V = s^2/2 and the gains of
+(31): the exact reaching time, the paper's bound (20)/(32), the fixed-time bound, the crossover
+V0* beyond which (20) is not an upper bound, and optionally a plot of all three against V0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+from fvsafc.theory import bounds
+from fvsafc.common.errors import ParameterError
+
+NAME = "bound"
+HELP = ("reaching-time report for s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2: exact time, the "
+        "paper's (20), fixed-time bound and crossover V0*")
+
+
+def _error(message: str) -> None:
+    """One-line argparse errors (no usage block), exit status 2."""
+    sys.stderr.write(f"fvsafc {NAME}: error: {message}\n")
+    raise SystemExit(2)
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.error = _error  # type: ignore[method-assign]
+    p.add_argument("--k1", type=float, required=True, help="gain of sig(s)^omega1 (> 0)")
+    p.add_argument("--k2", type=float, required=True, help="gain of sig(s)^omega2 (> 0)")
+    p.add_argument("--omega1", type=float, required=True,
+                   help="exponent omega1 > omega2 (> 1 for the paper's bound (20))")
+    p.add_argument("--omega2", type=float, required=True, help="exponent omega2 in (0, 1)")
+    p.add_argument("--s0", type=float, required=True, help="initial sliding variable s(0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="write a PNG of T, P and T_inf against V0")
+
+
+def reaching_report(k1: float, k2: float, omega1: float, omega2: float, s0: float) -> dict:
+    """All figures of the report; the Lemma 1 entries are None when omega1 <= 1.
+
+    Raises
+    ------
+    ParameterError
+        For gains or exponents outside the admissible set.
+    """
+    exact = bounds.reaching_time(s0, k1, k2, omega1, omega2)
+    beta1, beta2, a, b = bounds.reaching_betas(k1, k2, omega1, omega2)
+    V0 = s0 * s0 / 2
+    out = {"k1": k1, "k2": k2, "omega1": omega1, "omega2": omega2, "s0": s0, "V0": V0,
+           "beta1": beta1, "beta2": beta2, "a": a, "b": b,
+           "q": (1 - b) / (a - b), "p": (a - 1) / (a - b) if a > 1 else None, "exact": exact,
+           "paper": None, "fixed_time": None, "crossover_V0": None, "crossover_s0": None,
+           "paper_valid": None, "paper_over_exact": None}
+    if a > 1:
+        paper = bounds.settling_time_paper(V0, beta1, beta2, a, b)
+        Vs = bounds.crossover_V0(beta1, beta2, a, b)
+        out.update(paper=paper, fixed_time=bounds.fixed_time_bound(beta1, beta2, a, b),
+                   crossover_V0=Vs, crossover_s0=math.sqrt(2 * Vs),
+                   paper_valid=bool(paper >= exact),
+                   paper_over_exact=paper / exact if exact > 0 else None)
+    return out
+
+
+def _fmt(x) -> str:
+    return "undefined (omega1 <= 1: a <= 1, the paper's (20) divides by a - 1)" if x is None \
+        else f"{x:.10g}"
+
+
+def render(rep: dict) -> str:
+    lines = [
+        "Reaching phase  s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2  (Lemma 1 with (31)-(32))",
+        f"  k1 = {rep['k1']:g}, k2 = {rep['k2']:g}, omega1 = {rep['omega1']:g}, "
+        f"omega2 = {rep['omega2']:g}, s0 = {rep['s0']:g}",
+        f"  beta1 = 2^((1+omega1)/2) k1 = {rep['beta1']:.10g}    a = (1+omega1)/2 = {rep['a']:g}",
+        f"  beta2 = 2^((1+omega2)/2) k2 = {rep['beta2']:.10g}    b = (1+omega2)/2 = {rep['b']:g}",
+        f"  q = (1-b)/(a-b) = {rep['q']:.10g}    p = (a-1)/(a-b) = "
+        + ("-" if rep["p"] is None else f"{rep['p']:.10g}"),
+        f"  V0 = s0^2/2 = {rep['V0']:.10g}",
+        "",
+        f"  exact reaching time        T(V0)  = {rep['exact']:.10g} s",
+        f"  paper's bound (20)/(32)    P(V0)  = {_fmt(rep['paper'])}" +
+        (" s" if rep["paper"] is not None else ""),
+        f"  fixed-time bound           T_inf  = {_fmt(rep['fixed_time'])}" +
+        (" s" if rep["fixed_time"] is not None else ""),
+    ]
+    if rep["crossover_V0"] is not None:
+        lines.append(f"  crossover (T = P = T_inf/2) V0*   = {rep['crossover_V0']:.10g}"
+                     f"   (|s0*| = {rep['crossover_s0']:.6g})")
+        verdict = ("yes: P >= T (V0 <= V0*)" if rep["paper_valid"]
+                   else "NO: P < T (V0 > V0*), the paper's bound is violated")
+        lines.append(f"  paper's formula is an upper bound at this V0: {verdict}")
+    return "\n".join(lines)
+
+
+def _json_safe(rep: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in rep.items()}
+
+
+def write_plot(rep: dict, path: str) -> None:
+    """PNG of T, P and T_inf against V0 (log axes), V0* marked; written atomically."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    beta = (rep["beta1"], rep["beta2"], rep["a"], rep["b"])
+    anchors = [v for v in (rep["V0"], rep["crossover_V0"]) if v and math.isfinite(v)] or [1.0]
+    lo = max(min(anchors) * 1e-4, 1e-300)
+    hi = min(max(anchors) * 1e4, 1e300)
+    V = np.logspace(math.log10(lo), math.log10(hi), 400)
+    s = np.sqrt(2 * V)
+    fig = Figure(figsize=(7.0, 4.5), dpi=120)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.loglog(V, bounds.reaching_time(s, rep["k1"], rep["k2"], rep["omega1"], rep["omega2"]),
+              label="exact T(V0) = int_0^V0 (corrected Lemma 1)")
+    if rep["paper"] is not None:
+        ax.loglog(V, bounds.settling_time_paper(V, *beta), "--",
+                  label="paper's (20): P(V0) = int_V0^inf")
+        ax.axhline(rep["fixed_time"], color="0.4", lw=1, label="fixed-time bound T_inf")
+        Vs = rep["crossover_V0"]
+        if Vs and lo <= Vs <= hi:
+            ax.axvline(Vs, color="C3", lw=1, ls=":", label=f"crossover V0* = {Vs:.4g}")
+    if rep["V0"] > 0:
+        ax.plot([rep["V0"]], [rep["exact"]], "o", color="k", label=f"this s0 = {rep['s0']:g}")
+    ax.set_xlabel("initial Lyapunov value V0 = s0^2/2")
+    ax.set_ylabel("reaching time (s)")
+    ax.set_title(f"k1 = {rep['k1']:g}, k2 = {rep['k2']:g}, omega1 = {rep['omega1']:g}, "
+                 f"omega2 = {rep['omega2']:g}")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".bound-", suffix=".png")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        rep = reaching_report(args.k1, args.k2, args.omega1, args.omega2, args.s0)
+    except (ParameterError, OverflowError) as exc:
+        print(f"fvsafc {NAME}: error: {exc}", file=sys.stderr)
+        return 2
+    if args.plot:
+        try:
+            write_plot(rep, args.plot)
+        except OSError as exc:
+            print(f"fvsafc {NAME}: error: cannot write plot {args.plot!r}: {exc}", file=sys.stderr)
+            return 2
+        rep["plot"] = os.path.abspath(args.plot)
+    if args.json:
+        print(json.dumps(_json_safe(rep)))
+    else:
+        print(render(rep))
+        if args.plot:
+            print(f"  plot written to {rep['plot']}")
+    return 0

@@ -1,0 +1,55 @@
+"""``fvsafc falsify FILE.toml``: search an experiment's [falsify] box for its worst case."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+NAME = "falsify"
+HELP = ("search initial states, delays and disturbances for the worst reaching-time ratio or "
+        "a boundary-layer exit; save the worst case as a replayable experiment file")
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="experiment file (TOML) with a [falsify] table")
+    p.add_argument("--maxiter", type=int, default=None, help="generations (default: the file's)")
+    p.add_argument("--popsize", type=int, default=None,
+                   help="population per dimension (default: the file's)")
+    p.add_argument("--seed", type=int, default=None, help="optimiser seed (default: the file's)")
+    p.add_argument("--out", default=None, metavar="PATH",
+                   help="replay file (default: falsify.out, else FILE_worst.toml)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    from fvsafc.experiments.falsify import falsify
+    from fvsafc.common.errors import ParameterError
+
+    for name in ("maxiter", "popsize"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            print(f"fvsafc falsify: --{name} must be >= 1, got {value}", file=sys.stderr)
+            return 2
+    progress = None
+    if not args.json:
+        def progress(gen: int, best: float) -> None:
+            print(f"\rgeneration {gen}: worst {best:.4g}", end="", file=sys.stderr, flush=True)
+    try:
+        res = falsify(args.file, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
+                      out=args.out, progress=progress)
+    except ParameterError as exc:
+        print(f"fvsafc falsify: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(res.as_dict(), default=lambda o: None))
+        return 0
+    print(file=sys.stderr)
+    ev = res.evaluation
+    print(f"{res.experiment}: {res.evaluations} runs in {res.seconds:.1f} s ({res.objective})")
+    print(f"worst reaching ratio t_entry / T_bound = {ev.reaching_ratio:.4g}, "
+          f"layer exit max|s|/delta = {ev.layer_exit:.4g}" + (" (diverged)" if ev.diverged else ""))
+    for path, value in res.best.items():
+        print(f"  {path} = {value:.6g}")
+    print(f"replay: fvsafc simulate {res.replay_file}")
+    return 0

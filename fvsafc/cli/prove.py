@@ -1,0 +1,33 @@
+"""``fvsafc prove``: run every proof script and print a one-line verdict per claim."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from fvsafc.audit.proof_runner import proof_names, run_proofs
+
+NAME = "prove"
+HELP = "run the symbolic proofs in proofs/ and print one verdict per claim"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("names", nargs="*", help="proofs to run (default: all)")
+    p.add_argument("--verbose", "-v", action="store_true", help="print every certificate in full")
+    p.add_argument("--json", action="store_true", help="print the certificates as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    unknown = set(args.names) - set(proof_names())
+    if unknown:
+        raise SystemExit(f"fvsafc prove: unknown proof(s) {sorted(unknown)}; "
+                         f"available: {proof_names()}")
+    results = run_proofs(args.names or None)
+    if args.json:
+        print(json.dumps({name: cert.as_dict() for name, cert in results}, indent=2))
+    else:
+        for name, cert in results:
+            if args.verbose:
+                print(cert.render(), end="\n\n")
+            status = "ok  " if cert.passed else "FAIL"
+            print(f"[{status}] {name:<22} {cert.verdict:<11} {cert.summary}  ({cert.seconds:.1f} s)")
+    return 0 if all(cert.passed for _, cert in results) else 1

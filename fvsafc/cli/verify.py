@@ -1,0 +1,64 @@
+"""``fvsafc verify``: judge every claim of the paper and write the claims ledger.
+
+Writes ``ledger.json`` and ``ledger.md`` into ``--out`` (default ``reports/``) and prints one
+line per claim. The exit status is non-zero only if a check errors; a refuted or
+not-reproduced claim is a finding, not a failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "verify"
+HELP = "check every claim of the paper and write the claims ledger (JSON + Markdown)"
+
+
+#: Profiles of :data:`fvsafc.audit.verification.PROFILES` (named here so that building the CLI
+#: parser does not import hypothesis).
+PROFILE_NAMES = ("ci", "thorough")
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--profile", choices=PROFILE_NAMES, default="ci",
+                   help="amount of evidence: 'ci' (derandomized, quick) or 'thorough'")
+    p.add_argument("--json", action="store_true", help="print the ledger as JSON on stdout")
+    p.add_argument("--out", default="reports",
+                   help="folder of ledger.json and ledger.md (default: reports)")
+    p.add_argument("--only", default="",
+                   help="comma-separated claim ids to judge (default: all; see --list)")
+    p.add_argument("--list", action="store_true", help="list the claim ids and exit")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        from fvsafc.audit.ledger import CLAIMS, build_ledger, write_ledger
+    except ImportError as exc:
+        raise SystemExit(f"fvsafc verify needs the test extras (hypothesis): {exc}") from None
+
+    if args.list:
+        for spec in CLAIMS:
+            print(f"{spec.id:<22} {spec.reference:<36} {spec.claim}")
+        return 0
+    only = [x.strip() for x in args.only.split(",") if x.strip()] or None
+    progress = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    try:
+        ledger = build_ledger(args.profile, only=only, progress=progress)
+    except ValueError as exc:
+        raise SystemExit(f"fvsafc verify: {exc}") from None
+    jpath, mpath = write_ledger(ledger, args.out)
+    if args.json:
+        print(ledger.to_json())
+    else:
+        width = max(len(c.id) for c in ledger.claims)
+        for c in ledger.claims:
+            verdict = c.verdict + ("*" if c.condition else "")
+            print(f"{c.id:<{width}}  {verdict:<16}  {c.evidence[:100]}")
+        counts = ", ".join(f"{n} {v}" for v, n in sorted(ledger.counts().items()))
+        print(f"\n{len(ledger.claims)} claims: {counts} ({ledger.seconds:.0f} s, profile "
+              f"{ledger.profile}); * = with a condition (see the ledger); wrote {jpath} and "
+              f"{mpath}")
+    for c in ledger.errors:
+        print(f"fvsafc verify: check of {c.id} errored:\n{c.error}", file=sys.stderr)
+    return 1 if ledger.errors else 0

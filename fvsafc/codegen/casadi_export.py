@@ -1,0 +1,82 @@
+"""Code generation from sympy: numba-compiled Python source and casadi SX functions.
+
+The simulator never runs a retyped formula: it runs functions whose source this module prints
+from the symbolic derivation. Generated source is written to a file in the cache directory
+(``$FVSAFC_CACHE_DIR``, default ``~/.cache/fvsafc``) and imported from there, so tracebacks,
+``inspect.getsource`` and numba's on-disk compilation cache all work on generated code. The
+file name carries a hash of the source, so a changed derivation never meets a stale cache.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import sympy as sp
+
+__all__ = ["to_casadi", "casadi_function"]
+
+
+# ----------------------------------------------------------------------------- casadi
+def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]):
+    """Translate a sympy expression into a casadi SX/MX expression.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+    symbols : mapping from sympy symbols to casadi expressions
+
+    Raises
+    ------
+    NotImplementedError
+        For a sympy node with no casadi counterpart (the translation never guesses).
+    """
+    import casadi as ca
+
+    unary = {sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan, sp.exp: ca.exp, sp.log: ca.log,
+             sp.Abs: ca.fabs, sp.sign: ca.sign, sp.tanh: ca.tanh, sp.atan: ca.atan,
+             sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.asin: ca.asin, sp.acos: ca.acos}
+
+    def walk(x: sp.Expr):
+        if x.is_Symbol:
+            try:
+                return symbols[x]
+            except KeyError:
+                raise KeyError(f"no casadi symbol given for {x}") from None
+        if x.is_Number or x in (sp.pi, sp.E):
+            return float(x)
+        if x.is_Add:
+            acc = walk(x.args[0])
+            for a in x.args[1:]:
+                acc = acc + walk(a)
+            return acc
+        if x.is_Mul:
+            acc = walk(x.args[0])
+            for a in x.args[1:]:
+                acc = acc * walk(a)
+            return acc
+        if x.is_Pow:
+            base, exp = x.args
+            if exp.is_Integer:
+                return ca.power(walk(base), int(exp))
+            return ca.power(walk(base), walk(exp))
+        if isinstance(x, (sp.Min, sp.Max)):
+            op = ca.fmin if isinstance(x, sp.Min) else ca.fmax
+            acc = walk(x.args[0])
+            for a in x.args[1:]:
+                acc = op(acc, walk(a))
+            return acc
+        if x.func in unary:
+            return unary[x.func](walk(x.args[0]))
+        raise NotImplementedError(f"no casadi translation for {x.func.__name__}: {x}")
+
+    return walk(sp.sympify(expr))
+
+
+def casadi_function(name: str, inputs: Sequence[sp.Symbol], outputs: Mapping[str, sp.Expr]):
+    """A ``casadi.Function`` of scalar SX inputs named like the sympy symbols."""
+    import casadi as ca
+
+    sx = {sym: ca.SX.sym(sym.name) for sym in inputs}
+    outs = [to_casadi(expr, sx) for expr in outputs.values()]
+    return ca.Function(name, [sx[sym] for sym in inputs], outs,
+                       [sym.name for sym in inputs], list(outputs))

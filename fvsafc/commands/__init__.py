@@ -1,1 +1,0 @@
-"""Subcommands of the ``fvsafc`` CLI, one module each (see :mod:`fvsafc.cli`)."""

@@ -1,0 +1,114 @@
+"""Atomic file writing: a reader never sees a half-written file, a crash leaves the old one.
+
+Every output file of the suite (reports, ledgers, caches, figures, stores' side files) is written
+through a temporary file in the destination folder and :func:`os.replace`, which is atomic on
+POSIX and Windows when source and destination share a file system.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from fvsafc.common.jsonsafe import json_safe
+
+__all__ = ["write_atomic", "write_text_atomic", "write_json_atomic", "save_figure_atomic"]
+
+
+def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary: bool = False
+                 ) -> Path:
+    """Call ``write(fh)`` on a temporary file beside ``path``, then rename it onto ``path``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Destination; its folder is created if missing.
+    write : callable
+        Receives the open temporary file and writes the content.
+    binary : bool
+        Open the temporary file in binary mode.
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Destination.
+    text : str
+        Content (UTF-8).
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    return write_atomic(path, lambda fh: fh.write(text))
+
+
+def write_json_atomic(path: str | os.PathLike, data: Any, *, indent: int | None = 2,
+                      sort_keys: bool = True) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically, non-finite floats as ``null``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Destination.
+    data : object
+        Anything :func:`fvsafc.common.jsonsafe.json_safe` maps to JSON types.
+    indent : int or None
+        Passed to :func:`json.dumps`.
+    sort_keys : bool
+        Passed to :func:`json.dumps`.
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    text = json.dumps(json_safe(data), indent=indent, sort_keys=sort_keys)
+    return write_text_atomic(path, text + "\n")
+
+
+def save_figure_atomic(fig, path: str | os.PathLike, **savefig_kw) -> Path:
+    """Save a matplotlib figure to ``path`` atomically; the format follows the suffix.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (left open: the caller decides when to close it).
+    path : str or path-like
+        Destination; ``.png``, ``.svg``, ``.pdf`` ...
+    **savefig_kw
+        Passed to :meth:`matplotlib.figure.Figure.savefig` (``dpi``, ``bbox_inches`` ...).
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **savefig_kw), binary=True)

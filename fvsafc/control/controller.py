@@ -1,0 +1,198 @@
+"""Controllers for one loop: the FVSAFC of (15) and the baselines, as the simulator runs them.
+
+A :class:`LoopController` names a surface and a reaching law (a pair compiled by
+:mod:`fvsafc.control.laws` from the symbolic derivation), an adaptation (the terminal law (14),
+the gradient law ``v' = gamma s Phi`` of the baselines, or none) with its fuzzy bases (5)-(7),
+the source of the approximation error eps (9) and the reference ``xd(t)``. Factories build the
+paper's controller and each baseline:
+
+- :func:`fvsafc` -- surface (2), two-power reaching law, adaptive law (14): control law (15);
+- :func:`fvsafc_gradient` -- the same with the gradient law in place of (14) (ablation);
+- :func:`fvsafc_linear_reach` -- the same with a linear reaching law ``k s`` (ablation);
+- :func:`linear_smc` -- ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)`` (or ``K sgn s``);
+- :func:`gd_fuzzy` -- linear surface, fuzzy estimates, gradient law, ``K sat(s/Phi)`` (ref. [19]).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from fvsafc.control.laws import PAIRS
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.control.params import FVSAFCParams
+from fvsafc.common.errors import ParameterError
+from fvsafc.model.plant import t as t_sym
+
+__all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy", "open_loop"]
+
+#: Adaptation kinds and their codes in the compiled loop.
+ADAPTATIONS = {"none": 0, "terminal": 1, "gradient": 2}
+#: (surface, reaching) of a loop left open: u = 0 (for delay-equation tests and plant studies).
+OPEN_LOOP_PAIR = ("none", "none")
+#: Sources of eps (9): the true f + g + d, or a filtered-derivative acceleration minus u.
+EPS_SOURCES = {"oracle": 0, "measured": 1}
+
+
+@dataclass(frozen=True)
+class LoopController:
+    """One loop's controller.
+
+    Parameters
+    ----------
+    name : str
+        Controller name (``fvsafc``, ``linear-smc``...).
+    surface, reaching : str
+        A pair of :data:`fvsafc.control.laws.PAIRS`.
+    surface_params, reaching_params : tuple of float
+        In the order of ``ControlLawDerivation.params``.
+    reference : sympy.Expr
+        ``xd(t)``; its derivatives are taken symbolically.
+    adaptation : {"none", "terminal", "gradient"}
+    adaptation_params : tuple of float
+        ``(lambda1, lambda2, alpha1, alpha2)`` for ``terminal``; ``(gamma,)`` for ``gradient``.
+    basis_f, basis_g : FuzzyBasis, optional
+        Bases of the f- and g-estimators (both needed unless ``adaptation == "none"``).
+    f_inputs, g_inputs : tuple of int
+        Indices into the current (f) and delayed (g) state fed to the bases.
+    eps_source : {"oracle", "measured"}
+    filter_time : float
+        Time constant (s) of the dirty derivative used by ``measured``.
+    """
+
+    name: str
+    surface: str
+    reaching: str
+    surface_params: tuple[float, ...]
+    reaching_params: tuple[float, ...]
+    reference: sp.Expr
+    adaptation: str = "none"
+    adaptation_params: tuple[float, ...] = ()
+    basis_f: FuzzyBasis | None = None
+    basis_g: FuzzyBasis | None = None
+    f_inputs: tuple[int, ...] = ()
+    g_inputs: tuple[int, ...] = ()
+    eps_source: str = "oracle"
+    filter_time: float = 0.01
+    info: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        if (self.surface, self.reaching) not in (*PAIRS, OPEN_LOOP_PAIR):
+            raise ParameterError(f"(surface, reaching) must be one of {PAIRS}, "
+                                 f"got {(self.surface, self.reaching)}")
+        if self.adaptation not in ADAPTATIONS:
+            raise ParameterError(f"adaptation must be one of {sorted(ADAPTATIONS)}, "
+                                 f"got {self.adaptation!r}")
+        if self.eps_source not in EPS_SOURCES:
+            raise ParameterError(f"eps_source must be one of {sorted(EPS_SOURCES)}, "
+                                 f"got {self.eps_source!r}")
+        if not self.filter_time > 0:
+            raise ParameterError(f"filter_time must be > 0, got {self.filter_time}")
+        ref = sp.sympify(self.reference)
+        ref = ref.xreplace({s: t_sym for s in ref.free_symbols if s.name == "t"})
+        if ref.free_symbols - {t_sym}:
+            raise ParameterError(f"reference must depend on t only, got {ref}")
+        object.__setattr__(self, "reference", ref)
+        for name in ("surface_params", "reaching_params", "adaptation_params"):
+            values = tuple(float(v) for v in getattr(self, name))
+            if not all(np.isfinite(values)):
+                raise ParameterError(f"{name} must be finite, got {values}")
+            object.__setattr__(self, name, values)
+        if self.adaptation != "none":
+            if self.basis_f is None or self.basis_g is None:
+                raise ParameterError(f"adaptation {self.adaptation!r} needs basis_f and basis_g")
+            if len(self.f_inputs) != self.basis_f.n_inputs:
+                raise ParameterError(f"f_inputs must have {self.basis_f.n_inputs} indices, "
+                                     f"got {self.f_inputs}")
+            if len(self.g_inputs) != self.basis_g.n_inputs:
+                raise ParameterError(f"g_inputs must have {self.basis_g.n_inputs} indices, "
+                                     f"got {self.g_inputs}")
+            need = {"terminal": 4, "gradient": 1}[self.adaptation]
+            if len(self.adaptation_params) != need:
+                raise ParameterError(f"adaptation {self.adaptation!r} takes {need} parameters, "
+                                     f"got {self.adaptation_params}")
+            if any(v <= 0 for v in self.adaptation_params):
+                raise ParameterError(f"adaptation parameters must be > 0, got "
+                                     f"{self.adaptation_params}")
+
+    @property
+    def uses_fuzzy(self) -> bool:
+        return self.adaptation != "none"
+
+    def reference_derivatives(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+        """``(xd, xd', xd'')`` by symbolic differentiation (Assumption 1)."""
+        xd = self.reference
+        return xd, sp.diff(xd, t_sym), sp.diff(xd, t_sym, 2)
+
+
+def open_loop(reference: sp.Expr = sp.Integer(0), *, name: str = "open-loop") -> LoopController:
+    """No control: u = 0 (the error is still measured against ``reference``)."""
+    return LoopController(name, *OPEN_LOOP_PAIR, (), (), reference)
+
+
+def _bases(basis: FuzzyBasis | None, n_states: int, f_inputs, g_inputs):
+    basis = basis or FuzzyBasis.uniform(n_states)
+    f_in = tuple(range(n_states)) if f_inputs is None else tuple(f_inputs)
+    g_in = tuple(range(n_states)) if g_inputs is None else tuple(g_inputs)
+    return basis, f_in, g_in
+
+
+def fvsafc(params: FVSAFCParams, reference: sp.Expr, *, basis: FuzzyBasis | None = None,
+           n_states: int = 4, f_inputs: Sequence[int] | None = None,
+           g_inputs: Sequence[int] | None = None, eps_source: str = "oracle",
+           filter_time: float = 0.01, name: str = "fvsafc") -> LoopController:
+    """The paper's controller: surface (2), adaptive law (14), control law (15).
+
+    By default both estimators see the whole (current resp. delayed) state through a basis of
+    three Gaussian sets centred at -1, 0, 1 with width 1 per input, as in Examples 1-2.
+    """
+    basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
+    a = params.adaptive
+    return LoopController(
+        name, "fast_terminal", "two_power",
+        tuple(params.surface.as_dict().values()), tuple(params.reaching.as_dict().values()),
+        reference, "terminal", (a.lambda1, a.lambda2, a.alpha1, a.alpha2), basis, basis,
+        f_in, g_in, eps_source, filter_time, info={"params": params.as_dict()})
+
+
+def fvsafc_gradient(params: FVSAFCParams, reference: sp.Expr, *, gamma: float,
+                    name: str = "fvsafc-gd", **kw) -> LoopController:
+    """Ablation: (15) with the gradient law ``v' = gamma s Phi`` in place of (14)."""
+    base = fvsafc(params, reference, name=name, **kw)
+    from dataclasses import replace
+
+    return replace(base, adaptation="gradient", adaptation_params=(gamma,),
+                   info={**base.info, "gamma": gamma})
+
+
+def fvsafc_linear_reach(params: FVSAFCParams, reference: sp.Expr, *, k: float,
+                        name: str = "fvsafc-linear-reach", **kw) -> LoopController:
+    """Ablation: (15) with the linear reaching law ``k s`` in place of the two-power law."""
+    base = fvsafc(params, reference, name=name, **kw)
+    from dataclasses import replace
+
+    return replace(base, reaching="linear", reaching_params=(k,), info={**base.info, "k": k})
+
+
+def linear_smc(c: float, K: float, reference: sp.Expr, *, Phi: float = 0.05, sign: bool = False,
+               name: str | None = None) -> LoopController:
+    """Linear SMC: ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)`` (``K sgn s`` if ``sign``).
+
+    No model knowledge: fhat = ghat = 0.
+    """
+    if sign:
+        return LoopController(name or "linear-smc-sgn", "linear", "sign", (c,), (K,), reference)
+    return LoopController(name or "linear-smc", "linear", "saturation", (c,), (K, Phi), reference)
+
+
+def gd_fuzzy(c: float, K: float, gamma: float, reference: sp.Expr, *, Phi: float = 0.05,
+             basis: FuzzyBasis | None = None, n_states: int = 4,
+             f_inputs: Sequence[int] | None = None, g_inputs: Sequence[int] | None = None,
+             eps_source: str = "oracle", name: str = "gd-fuzzy") -> LoopController:
+    """GD-adaptive variable-structure fuzzy SMC in the style of ref. [19]."""
+    basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
+    return LoopController(name, "linear", "saturation", (c,), (K, Phi), reference, "gradient",
+                          (gamma,), basis, basis, f_in, g_in, eps_source)

@@ -1,0 +1,128 @@
+"""Compiled surfaces and control laws, generated from :mod:`fvsafc.derive.symbolic`.
+
+For every (surface, reaching law) pair this module prints two numba functions from the
+derivation, never from a retyped formula:
+
+- ``surface_<surface>(e, edot, *surface_params)`` -- the surface, e.g. (2);
+- ``u_<surface>_<reaching>(e, edot, s, fhat, ghat, xdd, *surface_params, *reaching_params)``
+  -- the control law, e.g. (15) for ``fast_terminal`` + ``two_power``.
+
+The same expressions are available as casadi functions (:func:`casadi_law`) for
+optimisation-based analysis. Argument order is the order of ``ControlLawDerivation.params``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from types import ModuleType
+
+import sympy as sp
+
+from fvsafc.codegen import casadi_export, loader, printer
+from fvsafc.derive import symbolic
+from fvsafc.derive.symbolic import e, edot, fhat, ghat, s, xdd
+
+__all__ = ["PAIRS", "LAW_IDS", "OPEN_LOOP", "law_module", "law_source", "law_functions_source", "law_function", "surface_function", "casadi_law", "law_arguments"]
+
+#: The (surface, reaching law) pairs compiled into the simulator.
+PAIRS: tuple[tuple[str, str], ...] = (
+    ("fast_terminal", "two_power"),   # the paper's FVSAFC, (2) + (15)
+    ("fast_terminal", "linear"),      # ablation: linear reaching law
+    ("fast_terminal", "saturation"),
+    ("linear", "saturation"),         # linear SMC and GD-fuzzy baselines
+    ("linear", "sign"),               # linear SMC with sgn (chattering reference)
+    ("linear", "two_power"),
+    ("linear", "linear"),
+)
+
+#: Code of each pair in the compiled loop's dispatch; ``OPEN_LOOP`` means u = 0, s = 0.
+LAW_IDS: dict[tuple[str, str], int] = {pair: i for i, pair in enumerate(PAIRS)}
+OPEN_LOOP = -1
+
+
+def law_arguments(surface: str, reaching: str) -> tuple[sp.Symbol, ...]:
+    """Argument symbols of ``u_<surface>_<reaching>`` in order."""
+    deriv = symbolic.derive_control_law(surface, reaching)
+    return (e, edot, s, fhat, ghat, xdd) + deriv.params
+
+
+@lru_cache(maxsize=None)
+def law_functions_source() -> str:
+    """Source of every compiled surface, law, the dispatch and the adaptive rate (no header).
+
+    ``law_dispatch(law_id, e, edot, fhat, ghat, xdd, sp, rp) -> (s, u)`` selects a pair by its
+    code in :data:`LAW_IDS`, with the surface and reaching parameters in arrays ``sp``, ``rp``.
+    ``adaptive_rate(epsilon, lambda1, lambda2, alpha1, alpha2)`` is r(eps) of (14),
+    ``v' = -r(eps) Phi``.
+    """
+    parts = []
+    for surface in dict.fromkeys(sf for sf, _ in PAIRS):
+        s_expr, s_params = symbolic.SURFACES[surface]
+        parts.append(printer.function_source(
+            f"surface_{surface}", [(x.name, x) for x in (e, edot) + s_params], s_expr,
+            doc=f"Surface {surface}: s = {s_expr}"))
+    for surface, reaching in PAIRS:
+        deriv = symbolic.derive_control_law(surface, reaching)
+        parts.append(printer.function_source(
+            f"u_{surface}_{reaching}",
+            [(x.name, x) for x in law_arguments(surface, reaching)], deriv.u,
+            doc=f"Control law ({surface}, {reaching}): u = {deriv.u}"))
+    lines = ["@njit(cache=True)",
+             "def law_dispatch(law_id, e, edot, fhat, ghat, xdd, sp, rp):",
+             '    """(s, u) of the pair with code law_id (see fvsafc.control.laws.LAW_IDS)."""']
+    for (surface, reaching), code in LAW_IDS.items():
+        n_s = len(symbolic.SURFACES[surface][1])
+        n_r = len(symbolic.REACHING_LAWS[reaching][1])
+        sargs = ", ".join(f"sp[{i}]" for i in range(n_s))
+        rargs = ", ".join(f"rp[{i}]" for i in range(n_r))
+        lines += [f"    if law_id == {code}:",
+                  f"        s = surface_{surface}(e, edot, {sargs})",
+                  f"        return s, u_{surface}_{reaching}(e, edot, s, fhat, ghat, xdd, "
+                  f"{sargs}, {rargs})"]
+    lines.append("    return 0.0, 0.0")
+    parts.append("\n".join(lines) + "\n")
+    rate = symbolic.adaptive_law_rate()
+    parts.append(printer.function_source(
+        "adaptive_rate", [(x.name, x) for x in (symbolic.eps, symbolic.lambda1, symbolic.lambda2,
+                                                  symbolic.alpha1, symbolic.alpha2)], rate,
+        doc=f"Adaptive law (14): v' = -r(eps) Phi with r = {rate}"))
+    return "\n\n".join(parts)
+
+
+@lru_cache(maxsize=None)
+def law_source() -> str:
+    """Source of the stand-alone generated module of every compiled surface and law."""
+    return printer.MODULE_HEADER + "\n\n" + law_functions_source()
+
+
+def law_module() -> ModuleType:
+    """The compiled module (written to the cache directory and imported once)."""
+    return loader.load_module("control_law", law_source())
+
+
+def law_function(surface: str = "fast_terminal", reaching: str = "two_power"):
+    """The compiled control law of a pair, e.g. (15) by default."""
+    if (surface, reaching) not in PAIRS:
+        raise ValueError(f"(surface, reaching) must be one of {PAIRS}, got {(surface, reaching)}")
+    return getattr(law_module(), f"u_{surface}_{reaching}")
+
+
+def surface_function(surface: str = "fast_terminal"):
+    """The compiled surface, e.g. (2) by default."""
+    return getattr(law_module(), f"surface_{surface}")
+
+
+def casadi_law(surface: str = "fast_terminal", reaching: str = "two_power"):
+    """casadi Function ``(e, edot, s, fhat, ghat, xdd, *params) -> (surface, u, sdot)``.
+
+    ``surface`` is the surface evaluated at (e, edot); ``sdot`` the closed loop with
+    ``Delta = f + g + d - fhat - ghat`` appended as the last input.
+    """
+    deriv = symbolic.derive_control_law(surface, reaching)
+    inputs = law_arguments(surface, reaching)
+    delta = sp.Symbol("Delta", real=True)
+    closed = deriv.closed_loop.subs(symbolic.f, delta + fhat + ghat).subs(
+        {symbolic.g: 0, symbolic.d: 0})
+    return casadi_export.casadi_function(
+        f"law_{surface}_{reaching}", inputs + (delta,),
+        {"surface": deriv.s, "u": deriv.u, "sdot": sp.expand(closed)})

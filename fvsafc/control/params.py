@@ -1,0 +1,171 @@
+"""Validated parameter objects for the surface, the reaching law and the adaptive law.
+
+Each object checks the paper's admissible set on construction and raises
+:class:`ParameterError` naming the violated constraint and the offending value, e.g.
+``mu2 must lie in (1, 2), got 2.3``. The constraints are those of surface (2)-(4),
+control law (15) and adaptive law (14); see SPEC.md sections 2, 4 and 5.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from fvsafc.common.errors import ParameterError
+
+__all__ = ["SurfaceParams", "ReachingLawParams", "AdaptiveLawParams", "FVSAFCParams"]
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {v}")
+    return v
+
+
+def _positive(name: str, value: float) -> float:
+    v = _finite(name, value)
+    if not v > 0:
+        raise ParameterError(f"{name} must be > 0, got {v:g}")
+    return v
+
+
+def _open_interval(name: str, value: float, lo: float, hi: float) -> float:
+    v = _finite(name, value)
+    if not lo < v < hi:
+        raise ParameterError(f"{name} must lie in ({lo:g}, {hi:g}), got {v:g}")
+    return v
+
+
+class _Params:
+    """Shared conveniences: dict round trip and a compact repr."""
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)  # type: ignore[call-overload]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, float]):
+        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown = set(data) - names
+        if unknown:
+            raise ParameterError(
+                f"unknown {cls.__name__} key(s) {sorted(unknown)}; expected {sorted(names)}"
+            )
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class SurfaceParams(_Params):
+    """Nonsingular fast terminal sliding surface (2).
+
+    ``s = e + sigma1 sig(e)^mu1 + sigma2 sig(e')^mu2`` with sigma1, sigma2 > 0,
+    1 < mu2 < 2 and mu1 > mu2. The paper calls mu1, mu2 "positive integers"; no
+    integer lies strictly between 1 and 2, so they are real numbers here (erratum).
+    """
+
+    sigma1: float
+    sigma2: float
+    mu1: float
+    mu2: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sigma1", _positive("sigma1", self.sigma1))
+        object.__setattr__(self, "sigma2", _positive("sigma2", self.sigma2))
+        object.__setattr__(self, "mu2", _open_interval("mu2", self.mu2, 1.0, 2.0))
+        mu1 = _finite("mu1", self.mu1)
+        if not mu1 > self.mu2:
+            raise ParameterError(f"mu1 must be > mu2 = {self.mu2:g}, got {mu1:g}")
+        object.__setattr__(self, "mu1", mu1)
+
+
+@dataclass(frozen=True)
+class ReachingLawParams(_Params):
+    """Two-power reaching law of control law (15): ``k1 sig(s)^omega1 + k2 sig(s)^omega2``.
+
+    k1, k2 > 0, 1 < omega1 < 3 and 0 < omega2 < 1.
+    """
+
+    k1: float
+    k2: float
+    omega1: float
+    omega2: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k1", _positive("k1", self.k1))
+        object.__setattr__(self, "k2", _positive("k2", self.k2))
+        object.__setattr__(self, "omega1", _open_interval("omega1", self.omega1, 1.0, 3.0))
+        object.__setattr__(self, "omega2", _open_interval("omega2", self.omega2, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class AdaptiveLawParams(_Params):
+    """Terminal adaptive law (14).
+
+    ``v' = -lambda1 eps Phi - lambda2 sig(eps)^(alpha1/alpha2) Phi`` with lambda1,
+    lambda2 > 0 and alpha2 > alpha1 > 0 odd integers. The paper gives no alpha for its
+    examples; the default 3/5 is ours.
+    """
+
+    lambda1: float
+    lambda2: float
+    alpha1: int = 3
+    alpha2: int = 5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lambda1", _positive("lambda1", self.lambda1))
+        object.__setattr__(self, "lambda2", _positive("lambda2", self.lambda2))
+        for name in ("alpha1", "alpha2"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not float(value).is_integer():
+                raise ParameterError(f"{name} must be an odd positive integer, got {value!r}")
+            iv = int(value)
+            if iv <= 0 or iv % 2 == 0:
+                raise ParameterError(f"{name} must be an odd positive integer, got {iv}")
+            object.__setattr__(self, name, iv)
+        if not self.alpha2 > self.alpha1:
+            raise ParameterError(
+                f"alpha2 must be > alpha1 = {self.alpha1}, got {self.alpha2}"
+            )
+
+    @property
+    def ratio(self) -> float:
+        """The exponent alpha1/alpha2 in (0, 1)."""
+        return self.alpha1 / self.alpha2
+
+
+@dataclass(frozen=True)
+class FVSAFCParams:
+    """All gains of one FVSAFC loop: surface (2), reaching law (15), adaptive law (14)."""
+
+    surface: SurfaceParams
+    reaching: ReachingLawParams
+    adaptive: AdaptiveLawParams
+
+    @classmethod
+    def from_flat(
+        cls,
+        *,
+        sigma1: float,
+        sigma2: float,
+        mu1: float,
+        mu2: float,
+        k1: float,
+        k2: float,
+        omega1: float,
+        omega2: float,
+        lambda1: float,
+        lambda2: float,
+        alpha1: int = 3,
+        alpha2: int = 5,
+    ) -> "FVSAFCParams":
+        """Build from the flat list of gains in which the paper states them."""
+        return cls(
+            SurfaceParams(sigma1, sigma2, mu1, mu2),
+            ReachingLawParams(k1, k2, omega1, omega2),
+            AdaptiveLawParams(lambda1, lambda2, alpha1, alpha2),
+        )
+
+    def as_dict(self) -> dict[str, float]:
+        return {**self.surface.as_dict(), **self.reaching.as_dict(), **self.adaptive.as_dict()}

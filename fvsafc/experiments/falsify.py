@@ -1,0 +1,213 @@
+"""Falsification: search initial states, delays and disturbances for the worst case.
+
+The reaching-phase claim behind (30)-(32) is that |s| falls into the boundary layer
+``|s| <= delta`` (33)-(34) no later than the reaching time of the two-power law
+``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` from s(0) (:func:`fvsafc.theory.bounds.reaching_time`,
+the exact value that (32) bounds), and stays there. The closed loop (22) multiplies that law by
+``mu2 sigma2 |e'|^(mu2-1)``, which the argument drops (SPEC section 5), so the claim can fail.
+:func:`falsify` lets scipy's differential evolution search the box ``[falsify.bounds]`` of an
+experiment file (any sweepable path: initial-state components, plant parameters in the delay
+or the disturbance, gains) for
+
+- ``reaching_ratio``: the largest ``t_entry / T_bound`` over the loops, ``t_entry`` the first
+  time |s| <= delta on the traced run (``t_final`` if never: the ratio is then a lower bound);
+- ``layer_exit``: the largest ``max |s| / delta`` after the first entry (> 1: the run left the
+  layer it had reached).
+
+Every evaluation is a full traced run (:func:`fvsafc.experiments.experiment.simulate_config`); the case
+seed (initial weights) is the experiment's first seed. The worst case found is written as an
+experiment file without a sweep, which ``fvsafc simulate`` replays exactly.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.experiments.experiment import Experiment, _assign, config_document, dumps_toml, load_experiment, simulate_config
+from fvsafc.common.errors import ParameterError
+
+__all__ = ["falsify", "FalsifyResult", "evaluate", "Evaluation"]
+
+#: Objective value of a diverged run: worse than any finite ratio the search can meet.
+DIVERGED_SCORE = 1e6
+
+
+@dataclass
+class Evaluation:
+    """One traced run scored for falsification, per loop where a bound applies."""
+
+    score: float
+    reaching_ratio: float            # max over loops of t_entry / T_bound
+    layer_exit: float                # max over loops of max |s| / delta after the entry
+    t_entry: list[float | None]      # first time |s| <= delta (None: never)
+    t_bound: list[float | None]      # exact two-power reaching time from s(0)
+    delta: list[float]
+    s0: list[float]
+    diverged: bool = False
+    error: str = ""
+
+
+def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Evaluation:
+    """Run the resolved configuration ``cfg`` with traces and score it."""
+    from fvsafc.theory.bounds import reaching_time
+    from fvsafc.simulation.simulator import SimulationDiverged
+
+    try:
+        res = simulate_config(cfg, t_final=t_final)
+    except SimulationDiverged as exc:
+        return Evaluation(DIVERGED_SCORE, math.inf, math.inf, [], [], [], [], True, str(exc))
+    from fvsafc.experiments.experiment import build
+
+    ctrls = build(cfg).controllers
+    t = res.t
+    ratios, exits, entries, bounds = [], [], [], []
+    for i, c in enumerate(ctrls):
+        s = res.s[:, i]
+        delta = float(res.delta[i])
+        inside = np.abs(s) <= delta
+        k = int(np.argmax(inside)) if inside.any() else -1
+        entry = float(t[k]) if k >= 0 else None
+        entries.append(entry)
+        if c.reaching == "two_power":
+            k1, k2, w1, w2 = c.reaching_params
+            bound = float(reaching_time(abs(s[0]), k1, k2, w1, w2))
+            bounds.append(bound)
+            reached = entry if entry is not None else float(t[-1])
+            if bound > 0:
+                ratios.append(reached / bound)
+            elif reached > 0:
+                ratios.append(math.inf)
+        else:
+            bounds.append(None)
+        if k >= 0:
+            exits.append(float(np.max(np.abs(s[k:]))) / delta)
+    ratio = max(ratios, default=0.0)
+    exit_ = max(exits, default=0.0)
+    score = ratio if objective == "reaching_ratio" else exit_
+    return Evaluation(min(score, DIVERGED_SCORE), ratio, exit_, entries, bounds,
+                      [float(d) for d in res.delta], [float(v) for v in res.s[0]])
+
+
+@dataclass
+class FalsifyResult:
+    """Outcome of a search."""
+
+    experiment: str
+    objective: str
+    paths: list[str]
+    best: dict                       # path -> value of the worst case
+    evaluation: Evaluation
+    evaluations: int
+    seconds: float
+    replay_file: str
+    history: list[float] = field(default_factory=list)   # best score after each generation
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["evaluation"] = asdict(self.evaluation)
+        return out
+
+
+def _base_config(exp: Experiment) -> tuple[dict, dict, int]:
+    case = next(exp.cases(limit=1))
+    return exp.resolve(case.params, case.seed), case.params, case.seed
+
+
+def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
+            popsize: int | None = None, seed: int | None = None, out: str | Path | None = None,
+            progress: Callable[[int, float], None] | None = None) -> FalsifyResult:
+    """Search ``[falsify.bounds]`` of an experiment for its worst case; save it as a file.
+
+    Parameters
+    ----------
+    experiment : Experiment or path
+        Needs a ``[falsify]`` table.
+    maxiter, popsize, seed : int, optional
+        Override ``falsify.maxiter``, ``falsify.popsize`` (per dimension, scipy's meaning) and
+        ``falsify.seed``.
+    out : path, optional
+        Replay file (default ``falsify.out``, else ``<file stem>_worst.toml`` beside the file;
+        relative paths are taken from the experiment file's directory).
+    progress : callable(generation, best score), optional
+
+    Returns
+    -------
+    FalsifyResult
+    """
+    from scipy.optimize import differential_evolution
+
+    exp = experiment if isinstance(experiment, Experiment) else load_experiment(experiment)
+    if exp.falsify is None:
+        raise ParameterError(f"{exp.file}: falsify: missing: the file has no [falsify] table")
+    spec = exp.falsify
+    paths = list(spec["bounds"])
+    box = [tuple(spec["bounds"][p]) for p in paths]
+    base, _, case_seed = _base_config(exp)
+    t_final = spec["t_final"]
+    objective = spec["objective"]
+    cache: dict[tuple, Evaluation] = {}
+
+    def config(vec) -> dict:
+        cfg = copy.deepcopy(base)
+        for path, value in zip(paths, vec):
+            _assign(cfg, path, float(value))
+        return cfg
+
+    def score(vec) -> float:
+        key = tuple(float(v) for v in vec)
+        if key not in cache:
+            try:
+                cache[key] = evaluate(config(vec), objective, t_final=t_final)
+            except ParameterError as exc:
+                # A point the simulator refuses (a delay below the step...) is no counterexample.
+                cache[key] = Evaluation(-1.0, 0.0, 0.0, [], [], [], [], False, str(exc))
+        return -cache[key].score
+
+    history: list[float] = []
+
+    def callback(xk, convergence=0.0):
+        history.append(-score(xk))
+        if progress is not None:
+            progress(len(history), history[-1])
+
+    start = time.perf_counter()
+    result = differential_evolution(
+        score, box, maxiter=maxiter or spec["maxiter"], popsize=popsize or spec["popsize"],
+        seed=spec["seed"] if seed is None else seed, polish=False, init="latinhypercube",
+        tol=0.0, callback=callback)
+    seconds = time.perf_counter() - start
+    # The best point of every evaluation (DE reports its population's best only).
+    best_key = max(cache, key=lambda k: cache[k].score) if cache else tuple(result.x)
+    best = dict(zip(paths, best_key))
+    ev = cache[best_key] if best_key in cache else evaluate(config(best_key), objective,
+                                                            t_final=t_final)
+    replay = _replay_path(exp, out or spec["out"])
+    cfg = config(best_key)
+    cfg["simulation"]["t_final"] = float(t_final)
+    cfg["simulation"]["weights_seed"] = int(case_seed)
+    note = (f"worst case of {exp.name} found by fvsafc falsify ({objective}): reaching ratio "
+            f"{ev.reaching_ratio:.4g}, layer exit {ev.layer_exit:.4g}")
+    doc = config_document(cfg, name=f"{exp.name}-worst", description=note)
+    header = "".join(f"# {line}\n" for line in (
+        note, f"search: {len(cache)} runs of differential evolution over "
+              f"{', '.join(f'{p} in [{lo:g}, {hi:g}]' for p, (lo, hi) in zip(paths, box))}",
+        f"replay: fvsafc simulate {replay}"))
+    replay.parent.mkdir(parents=True, exist_ok=True)
+    replay.write_text(header + "\n" + dumps_toml(doc))
+    return FalsifyResult(exp.name, objective, paths, best, ev, len(cache), seconds, str(replay),
+                         history)
+
+
+def _replay_path(exp: Experiment, out: str | Path) -> Path:
+    here = Path(exp.file).parent
+    if not out:
+        return here / f"{Path(exp.file).stem}_worst.toml"
+    out = Path(out)
+    return out if out.is_absolute() else here / out

@@ -1,0 +1,490 @@
+"""Sweeps: run every case of an experiment file, locally or on a dask.distributed cluster.
+
+A sweep walks the cases of an :class:`~fvsafc.experiments.experiment.Experiment` lazily (grid points outer,
+seeds inner) in chunks of ``sweep.batch_size``, skips the cases already in the result store
+(:mod:`fvsafc.experiments.store`), and runs each chunk with :func:`run_cases`: cases of a chunk that differ
+only in initial state and initial weights share one configuration and go into one
+:func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compiled loop over the cases
+(``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
+instant resumes with only the missing cases and ends with every case exactly once.
+
+Executors:
+
+- the embedded local pool (default): chunks run in this process, each spread over ``workers``
+  numba threads (default: every core). Measured faster here than a process pool, which pays
+  an import and a compiled-module load per process and ships results between processes;
+- ``scheduler=ADDRESS``: chunks are dask tasks on a dask.distributed cluster (the optional
+  ``distributed`` extra), at most a few per worker thread in flight so memory stays flat; each
+  task parses the experiment text again (cached per worker) and runs single-threaded numba,
+  the cluster's worker threads being the parallelism. Results come back to this process, which
+  alone writes the store.
+
+:func:`summarize` turns a store into heatmaps (RMS, settle time, max |u| over two swept
+parameters), the distribution of the empirical reaching time against the analytic bound, and
+a table of the worst cases. :func:`fvsafc.benchmarks.sweep.bench_sweep` measures throughput.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import resource
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.experiments.experiment import Case, Experiment, build, initial_weights, load_experiment, n_rules
+from fvsafc.common.errors import ParameterError
+from fvsafc.common.jsonsafe import json_safe
+from fvsafc.experiments.store import LOOP_METRICS, ResultStore
+
+__all__ = ["run_sweep", "run_cases", "SweepReport", "summarize", "default_store_path"]
+
+#: Chunks in flight per cluster worker thread: enough to hide the round trip, few enough that
+#: memory does not grow with the sweep.
+IN_FLIGHT_PER_THREAD = 2
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did (the ``--json`` object of ``fvsafc sweep``)."""
+
+    experiment: str
+    store: str
+    executor: str
+    cases_total: int      # cases in the sweep (or the --limit)
+    cases_done: int       # of those, stored at the end
+    cases_run_now: int    # simulated by this invocation
+    seconds: float
+    cases_per_s: float    # cases_run_now / seconds
+    cpu_seconds: float    # CPU time of this process (all its threads) during the sweep
+    diverged: int         # diverged cases among those run now
+    peak_rss_mb: float    # peak resident memory of this process
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def default_store_path(exp: Experiment) -> Path:
+    """``<file stem>.sqlite`` beside the experiment file."""
+    return Path(exp.file).with_suffix(".sqlite")
+
+
+# ----------------------------------------------------------------------------- one chunk
+@lru_cache(maxsize=8)
+def _experiment(source: str, file: str) -> Experiment:
+    from fvsafc.experiments.experiment import parse_experiment
+
+    return parse_experiment(source, file)
+
+
+def _group_config(exp: Experiment, case: Case) -> tuple[str, dict, list[float]]:
+    """(signature, configuration with x0 and weights seed neutralised, the case's x0)."""
+    cfg = exp.resolve(case.params, case.seed)
+    x0 = list(cfg["plant"]["x0"])
+    cfg["plant"]["x0"] = [0.0] * len(x0)
+    cfg["simulation"]["weights_seed"] = 0
+    cfg["experiment"] = {"name": exp.name, "description": ""}
+    return json.dumps(cfg, sort_keys=True), cfg, x0
+
+
+def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | None = None
+              ) -> list[dict]:
+    """Simulate cases of the experiment ``source`` and return one store row per case.
+
+    Parameters
+    ----------
+    source, file : str
+        The experiment's TOML text and file name (parsed again here: the function runs on
+        cluster workers as it runs locally).
+    cases : sequence of (index, seed, params, key)
+    threads : int, optional
+        numba threads for the batch (default: numba's current setting).
+
+    Returns
+    -------
+    list of dict
+        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`.
+    """
+    import numba
+
+    from fvsafc.simulation.simulator import simulate_batch
+
+    exp = _experiment(source, file)
+    if threads is not None:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    groups: dict[str, tuple[dict, list, list]] = {}
+    for index, seed, params, key in cases:
+        case = Case(index, seed, params, key)
+        sig, cfg, x0 = _group_config(exp, case)
+        groups.setdefault(sig, (cfg, [], []))[1].append(case)
+        groups[sig][2].append(x0)
+    rows = []
+    for cfg, group, x0s in groups.values():
+        b = build(cfg)
+        s = b.simulation
+        n_loops = b.plant.n_loops
+        x0 = np.array(x0s, dtype=float)
+        weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
+        try:
+            res = simulate_batch(b.plant, list(b.controllers), x0, weights, s["t_final"],
+                                 dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
+                                 band=s["band"], divergence_bound=s["divergence_bound"])
+        except ParameterError as exc:
+            first = group[0]
+            raise ParameterError(f"{file}: case {first.index} (params {first.params}, seed "
+                                 f"{first.seed}) and {len(group) - 1} more like it: {exc}"
+                                 ) from None
+        extra = _reaching(b, x0, res.max_abs_eps_tail)
+        for j, case in enumerate(group):
+            div = bool(res.diverged[j])
+            row = {"key": case.key, "case_index": case.index, "seed": case.seed,
+                   "params": case.params, "drawn": exp.draw(case.seed), "diverged": div,
+                   "fail_step": int(res.fail_step[j])}
+            for m in LOOP_METRICS:
+                values = extra[m][j] if m in extra else getattr(res, m)[j]
+                # A diverged run's metrics stop mid-way: stored as NULL, never as numbers.
+                row[m] = [None if div else float(v) for v in values]
+            rows.append(row)
+    return rows
+
+
+def _reaching(b, x0: np.ndarray, eps_tail: np.ndarray) -> dict[str, np.ndarray]:
+    """s(0), the reaching-time bound from s(0) and the layer delta, per case and loop."""
+    import sympy as sp
+
+    from fvsafc.theory.bounds import boundary_layer, reaching_time
+    from fvsafc.control.laws import surface_function
+    from fvsafc.model.plant import t as t_sym
+
+    B, n = x0.shape[0], b.plant.n_loops
+    out = {k: np.full((B, n), np.nan) for k in ("s0", "reach_bound", "delta")}
+    for i, c in enumerate(b.controllers):
+        if c.surface == "none":
+            continue
+        xd, xd1, _ = (float(sp.lambdify(t_sym, e)(0.0)) for e in c.reference_derivatives())
+        surf = surface_function(c.surface)
+        s0 = np.array([surf(x[2 * i] - xd, x[2 * i + 1] - xd1, *c.surface_params) for x in x0])
+        out["s0"][:, i] = s0
+        if c.reaching == "two_power":
+            k1, k2, w1, w2 = c.reaching_params
+            out["reach_bound"][:, i] = reaching_time(np.abs(s0), k1, k2, w1, w2)
+            out["delta"][:, i] = boundary_layer(eps_tail[:, i], k1, k2, w1, w2).delta
+    return out
+
+
+# ----------------------------------------------------------------------------- the sweep
+def _pending(exp: Experiment, store: ResultStore, limit: int | None,
+             counts: dict) -> Iterator[list[tuple]]:
+    """Chunks of cases not yet stored, generated lazily; counts the ones skipped."""
+    cases = exp.cases(limit)
+    while True:
+        chunk = list(itertools.islice(cases, exp.batch_size))
+        if not chunk:
+            return
+        done = store.done(c.key for c in chunk)
+        counts["skipped"] += len(done)
+        todo = [(c.index, c.seed, c.params, c.key) for c in chunk if c.key not in done]
+        if todo:
+            yield todo
+
+
+def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None = None,
+              workers: int | None = None, scheduler: str | None = None,
+              limit: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepReport:
+    """Run the cases of an experiment that are not yet in its store.
+
+    Parameters
+    ----------
+    experiment : Experiment or path
+    store : path, optional
+        SQLite result store (default :func:`default_store_path`).
+    workers : int, optional
+        numba threads of the embedded local pool (default: all cores). Ignored with
+        ``scheduler``.
+    scheduler : str, optional
+        Address of a dask.distributed scheduler (``tcp://host:8786``); runs there instead.
+    limit : int, optional
+        Only the first ``limit`` cases.
+    progress : callable(done, total), optional
+        Called after each committed chunk.
+
+    Returns
+    -------
+    SweepReport
+    """
+    exp = experiment if isinstance(experiment, Experiment) else load_experiment(experiment)
+    if limit is not None and limit < 0:
+        raise ValueError(f"limit must be >= 0, got {limit}")
+    total = exp.n_cases if limit is None else min(limit, exp.n_cases)
+    store_path = Path(store) if store is not None else default_store_path(exp)
+    counts = {"skipped": 0, "run": 0, "diverged": 0}
+    start, cpu_start = time.perf_counter(), time.process_time()
+    sim = exp.config["simulation"]
+    with ResultStore(store_path, exp.fingerprint, exp.config["plant"]["loops"], exp.name,
+                     {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file}) as db:
+        chunks = _pending(exp, db, limit, counts)
+
+        def commit(rows):
+            db.commit(rows)
+            counts["run"] += len(rows)
+            counts["diverged"] += sum(r["diverged"] for r in rows)
+            if progress is not None:
+                progress(counts["run"] + counts["skipped"], total)
+
+        if scheduler is None:
+            executor = f"local ({workers or 'all'} threads)"
+            for chunk in chunks:
+                commit(run_cases(exp.source, exp.file, chunk, workers))
+        else:
+            address = scheduler if isinstance(scheduler, str) else scheduler.scheduler.address
+            executor = f"dask {address}"
+            _run_on_cluster(exp, scheduler, chunks, commit)
+        seconds = time.perf_counter() - start
+        done = _count_done(exp, db, limit)
+    return SweepReport(
+        experiment=exp.name, store=str(store_path), executor=executor, cases_total=total,
+        cases_done=done, cases_run_now=counts["run"], seconds=seconds,
+        cases_per_s=counts["run"] / seconds if seconds > 0 else 0.0,
+        cpu_seconds=time.process_time() - cpu_start,
+        diverged=counts["diverged"], peak_rss_mb=_peak_rss_mb())
+
+
+def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:
+    cases = exp.cases(limit)
+    n = 0
+    while chunk := list(itertools.islice(cases, 10_000)):
+        n += len(db.done(c.key for c in chunk))
+    return n
+
+
+def _warm_worker(source: str, file: str) -> bool:
+    """Load the compiled module on a cluster worker (one short case)."""
+    exp = _experiment(source, file)
+    case = next(exp.cases(limit=1))
+    run_cases(source, file, [(case.index, case.seed, case.params, case.key)], 1)
+    return True
+
+
+def _run_on_cluster(exp: Experiment, scheduler, chunks: Iterator, commit) -> None:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - depends on the optional extra
+        raise SystemExit("fvsafc sweep --scheduler needs dask.distributed: "
+                         "pip install 'fvsafc[distributed]'") from None
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        threads = sum(client.nthreads().values()) or 1
+        pending = as_completed()
+        submit = lambda chunk: pending.add(client.submit(  # noqa: E731
+            run_cases, exp.source, exp.file, chunk, 1, pure=False))
+        for chunk in itertools.islice(chunks, IN_FLIGHT_PER_THREAD * threads):
+            submit(chunk)
+        for future in pending:
+            rows = future.result()
+            future.release()
+            commit(rows)
+            nxt = next(chunks, None)
+            if nxt is not None:
+                submit(nxt)
+    finally:
+        if client is not scheduler:
+            client.close()
+
+
+def _peak_rss_mb() -> float:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1024.0 if sys.platform != "darwin" else peak / 2 ** 20
+
+
+# ----------------------------------------------------------------------------- summaries
+def _load(store_path: Path) -> tuple[dict, list[dict]]:
+    """Meta and rows of a store, read-only (a running sweep may be writing it)."""
+    import sqlite3
+
+    if not store_path.exists():
+        raise FileNotFoundError(f"no result store at {store_path}")
+    db = sqlite3.connect(f"file:{store_path}?mode=ro", uri=True, timeout=60.0)
+    try:
+        meta = dict(db.execute("SELECT key, value FROM meta"))
+        cur = db.execute("SELECT * FROM cases ORDER BY case_index")
+        cols = [c[0] for c in cur.description]
+        rows = []
+        for values in cur:
+            row = dict(zip(cols, values))
+            row["params"], row["drawn"] = json.loads(row["params"]), json.loads(row["drawn"])
+            rows.append(row)
+    finally:
+        db.close()
+    return meta, rows
+
+
+def _column(rows: list[dict], metric: str, loop: int) -> np.ndarray:
+    return np.array([np.nan if r[f"{metric}_{loop + 1}"] is None else r[f"{metric}_{loop + 1}"]
+                     for r in rows], float)
+
+
+def summarize(store: str | Path, out_dir: str | Path | None = None, *,
+              x: str | None = None, y: str | None = None, top: int = 10) -> dict:
+    """Summaries of a result store; figures and ``summary.json`` into ``out_dir`` if given.
+
+    - heatmaps of the mean RMS, settle time of e, max |u| and layer delta (worst loop; Remark
+      3 sets delta against max |u|) over two swept parameters ``x``, ``y`` (default: the
+      first two grid paths), averaged over seeds and any other swept parameter;
+    - the ratio of the time to stay within |s| <= band to the exact reaching time of the
+      two-power law from s(0) (:func:`fvsafc.theory.bounds.reaching_time`, the value behind (32)),
+      per loop: its distribution and counts. The stay time is at least the first entry into
+      the band, so a ratio <= 1 certifies the bound for that case; a ratio > 1 is a candidate
+      (the first entry may still be earlier), for :mod:`fvsafc.experiments.falsify` to check on traces.
+      ``inf``: never stayed in the band, which the theory allows when the layer delta
+      (33)-(34) is wider than the band (counted too);
+    - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
+    """
+    meta, rows = _load(Path(store))
+    n_loops = int(meta["n_loops"])
+    ok = [r for r in rows if not r["diverged"]]
+    out: dict = {"experiment": meta.get("name"), "cases": len(rows),
+                 "diverged": len(rows) - len(ok), "loops": n_loops, "per_loop": []}
+    if not ok:
+        return out
+    worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
+    ratios = []
+    for i in range(n_loops):
+        rms = _column(ok, "rms", i)
+        settle_s, bound = _column(ok, "settle_s", i), _column(ok, "reach_bound", i)
+        delta = _column(ok, "delta", i)
+        band = float(json.loads(meta.get("band", "0.005")))
+        entry = {"loop": i + 1, "rms_mean": float(np.mean(rms)), "rms_min": float(np.min(rms)),
+                 "rms_max": float(np.max(rms)),
+                 "max_abs_u_max": float(np.max(_column(ok, "max_abs_u", i))),
+                 "settle_e_never": int(np.sum(np.isinf(_column(ok, "settle_e", i))))}
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(bound > 0, settle_s / bound, np.nan)
+        has = np.isfinite(bound) & (bound > 0)
+        r = ratio[has]
+        entry["reaching"] = {
+            "cases_with_bound": int(has.sum()),
+            "bound_certified": int(np.sum(r <= 1)),
+            "candidates_above_bound": int(np.sum(np.isfinite(r) & (r > 1))),
+            "never_stayed_in_band": int(np.sum(np.isinf(r))),
+            "layer_wider_than_band": int(np.sum(has & (delta > band))),
+            "ratio_median": float(np.median(r)) if r.size else None,
+            "ratio_max_finite": float(np.max(r[np.isfinite(r)])) if np.isfinite(r).any()
+            else None,
+        } if has.any() else None
+        ratios.append(np.where(has, ratio, np.nan))
+        out["per_loop"].append(entry)
+    # Ranked by the largest finite ratio: "never stayed in the band" is counted per loop above.
+    stacked = np.stack(ratios)
+    finite = np.where(np.isfinite(stacked), stacked, -np.inf)
+    worst_ratio = np.where(np.isfinite(finite).any(axis=0), finite.max(axis=0), np.nan)
+    out["worst_rms"] = _worst(ok, worst_rms, top, "rms_worst_loop")
+    out["worst_reaching_ratio"] = _worst(ok, worst_ratio, top, "reaching_ratio")
+    grid_paths = sorted({p for r in ok for p in r["params"]})
+    x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
+    y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
+    if x and y:
+        out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        out["figures"] = _figures(out, ratios, out_dir)
+        (out_dir / "worst_cases.md").write_text(_worst_table(out))
+        (out_dir / "summary.json").write_text(json.dumps(json_safe(out), indent=2))
+    return out
+
+
+def _worst(rows: list[dict], score: np.ndarray, top: int, name: str) -> list[dict]:
+    finite = np.where(np.isnan(score), -np.inf, score)
+    order = np.argsort(-finite, kind="stable")[:top]
+    out = []
+    for j in order:
+        if not np.isfinite(score[j]) and np.isnan(score[j]):
+            continue
+        r = rows[j]
+        out.append({name: float(score[j]), "case_index": r["case_index"], "seed": r["seed"],
+                    "params": r["params"], "drawn": r["drawn"], "key": r["key"]})
+    return out
+
+
+def _worst_table(summary: dict) -> str:
+    """The worst cases as Markdown tables (one per criterion)."""
+    lines = [f"# Worst cases of {summary['experiment']} ({summary['cases']} cases, "
+             f"{summary['diverged']} diverged)"]
+    for name, score in (("worst_rms", "rms_worst_loop"),
+                        ("worst_reaching_ratio", "reaching_ratio")):
+        rows = summary.get(name) or []
+        lines += ["", f"## by {score}", "", f"| {score} | case | seed | params | drawn |",
+                  "| --- | --- | --- | --- | --- |"]
+        for r in rows:
+            fmt = lambda d: ", ".join(  # noqa: E731
+                f"{k} = " + (f"{v:.4g}" if isinstance(v, float)
+                             else "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
+                for k, v in d.items()) or "-"
+            lines.append(f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
+                         f"{fmt(r['params'])} | {fmt(r['drawn'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
+    xs = sorted({r["params"][x] for r in rows if x in r["params"]})
+    ys = sorted({r["params"][y] for r in rows if y in r["params"]})
+    maps = {}
+    for metric in ("rms", "settle_e", "max_abs_u", "delta"):
+        worst = np.nanmax(np.stack([_column(rows, metric, i) for i in range(n_loops)]), axis=0)
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for iy, vy in enumerate(ys):
+            for ix, vx in enumerate(xs):
+                sel = [j for j, r in enumerate(rows)
+                       if r["params"].get(x) == vx and r["params"].get(y) == vy]
+                if sel:
+                    grid[iy, ix] = float(np.mean(worst[sel]))
+        maps[metric] = grid.tolist()
+    return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": maps}
+
+
+def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    hm = summary.get("heatmaps")
+    if hm:
+        for metric, grid in hm["mean_of_worst_loop"].items():
+            fig, ax = plt.subplots(figsize=(5, 4))
+            data = np.array(grid, float)
+            im = ax.imshow(np.where(np.isinf(data), np.nan, data), origin="lower",
+                           aspect="auto")
+            ax.set_xticks(range(len(hm["x_values"])), [f"{v:g}" for v in hm["x_values"]])
+            ax.set_yticks(range(len(hm["y_values"])), [f"{v:g}" for v in hm["y_values"]])
+            ax.set_xlabel(hm["x"])
+            ax.set_ylabel(hm["y"])
+            ax.set_title(f"{metric} (mean over seeds, worst loop)")
+            fig.colorbar(im, ax=ax)
+            path = out_dir / f"heatmap_{metric}.png"
+            fig.savefig(path, dpi=100, bbox_inches="tight")
+            plt.close(fig)
+            paths.append(str(path))
+    finite = [r[np.isfinite(r)] for r in ratios]
+    if any(f.size for f in finite):
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for i, f in enumerate(finite):
+            if f.size:
+                ax.hist(f, bins=50, alpha=0.6, label=f"loop {i + 1}")
+        ax.axvline(1.0, color="k", lw=1, ls="--", label="bound")
+        ax.set_xlabel("time to stay in |s| <= band / exact reaching time from s(0)")
+        ax.set_ylabel("cases")
+        ax.legend()
+        path = out_dir / "reaching_ratio.png"
+        fig.savefig(path, dpi=100, bbox_inches="tight")
+        plt.close(fig)
+        paths.append(str(path))
+    return paths

@@ -1,0 +1,205 @@
+"""Plants of class (1): several second-order loops with time-varying state delay.
+
+Loop ``i`` obeys ``q_i'' = f_i(x, t) + g_i(x(t - tau_i(t)), t) + d_i(t) + u_i`` with the state
+``x = [q_1, q_1', q_2, q_2', ...]``. The functions are sympy expressions in
+
+- the current state :func:`state` (``x1, x1dot, x2, x2dot, ...``) and ``t`` for ``f``;
+- the delayed state :func:`delayed` (``x1_tau, x1dot_tau, ...``: the whole state at
+  ``t - tau_i(t)``, with the delay of the loop) and ``t`` for ``g``;
+- ``t`` alone for the disturbance ``d`` and the delay ``tau``;
+- named coefficient symbols (``coefficients``), which the ``varying`` scenarios perturb in time.
+
+The controller never sees ``f``, ``g`` or ``d``; the simulator compiles them from these
+expressions (:mod:`fvsafc.simulation.simulator`), exactly like the built-in examples, so a user plant written
+in Python runs at the same speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from fvsafc.common.errors import ParameterError
+
+__all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "DisturbanceNoise"]
+
+#: Time symbol shared by every plant expression.
+t = sp.Symbol("t", real=True)
+
+
+def state(n_loops: int) -> tuple[sp.Symbol, ...]:
+    """Current-state symbols ``(x1, x1dot, x2, x2dot, ...)`` of ``n_loops`` loops."""
+    out = []
+    for i in range(1, n_loops + 1):
+        out += [sp.Symbol(f"x{i}", real=True), sp.Symbol(f"x{i}dot", real=True)]
+    return tuple(out)
+
+
+def delayed(n_loops: int) -> tuple[sp.Symbol, ...]:
+    """Delayed-state symbols ``(x1_tau, x1dot_tau, ...)``: the state at ``t - tau_i(t)``."""
+    return tuple(sp.Symbol(f"{sym.name}_tau", real=True) for sym in state(n_loops))
+
+
+@dataclass(frozen=True)
+class CoefficientVariation:
+    """Time variation of every plant coefficient (the ``varying`` scenario of Fig. 3).
+
+    ``theta_j(t) = theta_j (1 + amplitude r_j(t))`` where ``r_j`` is uniform white noise on
+    [-1, 1] at the control period, passed through a low-pass Butterworth filter (``order``,
+    ``cutoff_hz``) and rescaled to peak magnitude 1, so the variation spans exactly
+    +-``amplitude`` (the paper's +-50 %). Seeded per run.
+    """
+
+    amplitude: float = 0.5
+    cutoff_hz: float = 1.0
+    order: int = 2
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.amplitude < 1:
+            raise ParameterError(f"amplitude must lie in [0, 1), got {self.amplitude}")
+        if not self.cutoff_hz > 0:
+            raise ParameterError(f"cutoff_hz must be > 0, got {self.cutoff_hz}")
+        if not (isinstance(self.order, int) and self.order >= 1):
+            raise ParameterError(f"order must be a positive integer, got {self.order}")
+
+    def table(self, nominal: np.ndarray, n_steps: int, dt: float,
+              rng: np.random.Generator) -> np.ndarray:
+        """Coefficient values at each control step, shape (n_steps, len(nominal))."""
+        from scipy import signal
+
+        nominal = np.asarray(nominal, dtype=float)
+        if nominal.size == 0 or self.amplitude == 0:
+            return np.tile(nominal, (n_steps, 1))
+        nyquist = 0.5 / dt
+        if self.cutoff_hz >= nyquist:
+            raise ParameterError(f"cutoff_hz must be below the Nyquist rate {nyquist:g} Hz, "
+                                 f"got {self.cutoff_hz}")
+        sos = signal.butter(self.order, self.cutoff_hz / nyquist, output="sos")
+        white = rng.uniform(-1.0, 1.0, size=(n_steps, nominal.size))
+        low = signal.sosfilt(sos, white, axis=0)
+        low /= np.max(np.abs(low), axis=0, keepdims=True)
+        return nominal * (1.0 + self.amplitude * low)
+
+
+@dataclass(frozen=True)
+class DisturbanceNoise:
+    """Uniform noise added to d after ``start`` (Example 2: U[0, 0.5] on (3, 10])."""
+
+    low: float = 0.0
+    high: float = 0.5
+    start: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not self.high >= self.low:
+            raise ParameterError(f"high must be >= low = {self.low}, got {self.high}")
+
+    def table(self, n_loops: int, n_steps: int, dt: float,
+              rng: np.random.Generator) -> np.ndarray:
+        """Noise at each control step (held over the step), shape (n_steps, n_loops)."""
+        times = np.arange(n_steps) * dt
+        noise = rng.uniform(self.low, self.high, size=(n_steps, n_loops))
+        noise[times <= self.start] = 0.0
+        return noise
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A plant of class (1) with one second-order loop per controller.
+
+    Parameters
+    ----------
+    name : str
+    f, g, d, tau : sequence of sympy expressions, one per loop
+        See the module docstring for the symbols each may use.
+    x0 : sequence of float, length 2 * n_loops
+        Initial state; the default history for t <= 0 is this constant.
+    coefficients : mapping of str to float
+        Nominal values of the named coefficient symbols used in ``f`` and ``g``.
+    variation : CoefficientVariation, optional
+        Time variation of the coefficients.
+    noise : DisturbanceNoise, optional
+        Random part of ``d``.
+    description : str
+        One line for reports.
+    """
+
+    name: str
+    f: tuple[sp.Expr, ...]
+    g: tuple[sp.Expr, ...]
+    tau: tuple[sp.Expr, ...]
+    x0: tuple[float, ...]
+    d: tuple[sp.Expr, ...] = ()
+    coefficients: Mapping[str, float] = field(default_factory=dict)
+    variation: CoefficientVariation | None = None
+    noise: DisturbanceNoise | None = None
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        n = len(self.f)
+        if n == 0:
+            raise ParameterError("a plant needs at least one loop (f is empty)")
+        as_tuple = lambda seq: tuple(sp.sympify(x) for x in seq)  # noqa: E731
+        object.__setattr__(self, "f", as_tuple(self.f))
+        object.__setattr__(self, "g", as_tuple(self.g))
+        object.__setattr__(self, "tau", as_tuple(self.tau))
+        object.__setattr__(self, "d", as_tuple(self.d) if self.d else (sp.Integer(0),) * n)
+        for name in ("g", "tau", "d"):
+            if len(getattr(self, name)) != n:
+                raise ParameterError(
+                    f"{name} must have one expression per loop ({n}), got {len(getattr(self, name))}")
+        x0 = tuple(float(v) for v in self.x0)
+        if len(x0) != 2 * n or not all(np.isfinite(x0)):
+            raise ParameterError(f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
+        object.__setattr__(self, "x0", x0)
+        object.__setattr__(self, "coefficients", {str(k): float(v)
+                                                  for k, v in self.coefficients.items()})
+        coef = set(self.coefficient_symbols)
+        allowed_f = set(state(n)) | {t} | coef
+        allowed_g = set(delayed(n)) | {t} | coef
+        self._check_symbols("f", self.f, allowed_f)
+        self._check_symbols("g", self.g, allowed_g)
+        self._check_symbols("tau", self.tau, {t})
+        self._check_symbols("d", self.d, {t})
+
+    @staticmethod
+    def _check_symbols(name: str, exprs: Sequence[sp.Expr], allowed: set) -> None:
+        names = {s.name for s in allowed}
+        for i, expr in enumerate(exprs):
+            bad = {s.name for s in expr.free_symbols} - names
+            if bad:
+                raise ParameterError(
+                    f"{name}[{i}] uses symbols {sorted(bad)}; allowed: {sorted(names)}")
+
+    @property
+    def n_loops(self) -> int:
+        return len(self.f)
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.n_loops
+
+    @property
+    def coefficient_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(sp.Symbol(k, real=True) for k in self.coefficients)
+
+    def _rename(self, expr: sp.Expr) -> sp.Expr:
+        # Symbols may have been created with other assumptions; match them by name.
+        table = {s.name: s for s in (*state(self.n_loops), *delayed(self.n_loops), t,
+                                     *self.coefficient_symbols)}
+        return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
+
+    def lumped(self, i: int) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+        """``(f_i, g_i, d_i)`` with canonical symbols."""
+        return self._rename(self.f[i]), self._rename(self.g[i]), self._rename(self.d[i])
+
+    def delay(self, i: int) -> sp.Expr:
+        return self._rename(self.tau[i])
+
+    def with_changes(self, **changes) -> "Plant":
+        """A copy with some fields replaced (e.g. another ``x0`` or coefficient value)."""
+        from dataclasses import replace
+
+        return replace(self, **changes)

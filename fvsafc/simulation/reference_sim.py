@@ -1,0 +1,541 @@
+"""Reference simulator: the sampled-data loop of :mod:`fvsafc.simulation.simulator` in plain Python.
+
+The compiled loop (:data:`fvsafc.simulation.simulator.LOOP_TEMPLATE`) is fast and hard to read; this module
+states the same algorithm slowly and plainly, as the oracle it is tested against:
+
+- every control period ``dt`` each loop's controller reads the state at ``t_k = k dt`` (and the
+  delayed state for its g-estimator), evaluates its surface and control law, holds ``u`` for the
+  period (zero-order hold) and takes one explicit-Euler step of its adaptive law;
+- the plant (1) is integrated by classical RK4 with ``substeps`` steps of ``h = dt / substeps``;
+- the state at each node ``t_j = (j - n_hist) h`` is stored with its right and left derivatives
+  (they differ at control instants, where ``u`` switches); a delayed state ``x(t - tau(t))`` is
+  the cubic Hermite interpolant of the interval holding ``t - tau(t)``
+  (:mod:`fvsafc.simulation.delay_history`).
+
+Nothing is retyped: the plant's f, g, d and tau come from :meth:`fvsafc.model.plant.Plant.lumped` and
+:meth:`~fvsafc.model.plant.Plant.delay`, the surfaces and laws from
+:func:`fvsafc.derive.symbolic.derive_control_law`, the rate of (14) from
+:func:`fvsafc.derive.symbolic.adaptive_law_rate`, all through :func:`sympy.lambdify`; the basis is
+:meth:`fvsafc.control.fuzzy_basis.FuzzyBasis.evaluate` (numpy), not the numba kernel. Seeds, scenario
+tables and the history grid are those of :func:`fvsafc.simulation.simulator.simulate`, so the same seed gives
+the same run.
+
+The pieces are reusable: :class:`ReferenceController` is one loop's controller,
+:class:`ReferenceLoop` the closed loop with :meth:`~ReferenceLoop.control` (outputs at ``t_k``,
+no side effects) and :meth:`~ReferenceLoop.advance` (one control period), and :func:`rk4_step`
+the integrator. :mod:`fvsafc.design.interop` builds its python-control systems from them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import sympy as sp
+
+from fvsafc.derive import symbolic
+from fvsafc.control.laws import law_arguments
+from fvsafc.control.controller import OPEN_LOOP_PAIR, LoopController
+from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.common.errors import ParameterError
+from fvsafc.model.plant import Plant, delayed, state, t as t_sym
+from fvsafc.simulation.simulator import DelayTooShort, SimulationDiverged, _grid, _loop_arrays, _scenario_tables, _streams, _time_tables
+
+__all__ = ["reference_simulate", "ReferenceLoop", "ReferenceController", "ControlOutput", "LawValues", "LoopState", "LoopControl", "NodeHistory", "rk4_step"]
+
+#: A query this close (in units of h) past the newest node reads that node: the last stage of an
+#: RK4 step asks for ``t0 + h - tau`` with ``tau = h`` exactly, up to rounding.
+NODE_SNAP = 1e-12
+
+
+# ----------------------------------------------------------------------------- integrator
+def rk4_step(x: np.ndarray, h: float, k1: np.ndarray, rhs_mid: Callable[[np.ndarray], np.ndarray],
+             rhs_end: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """One classical RK4 step of ``x' = F(t, x)`` from ``t0`` to ``t0 + h``.
+
+    Parameters
+    ----------
+    x : ndarray (n_x,)
+        State at ``t0``.
+    h : float
+        Step.
+    k1 : ndarray (n_x,)
+        ``F(t0, x)``; the simulator stores it as the node's right derivative.
+    rhs_mid, rhs_end : callable, ndarray (n_x,) -> ndarray (n_x,)
+        ``F(t0 + h/2, .)`` and ``F(t0 + h, .)`` (the input is held over the step).
+
+    Returns
+    -------
+    ndarray (n_x,)
+        State at ``t0 + h``.
+    """
+    k2 = rhs_mid(x + 0.5 * h * k1)
+    k3 = rhs_mid(x + 0.5 * h * k2)
+    k4 = rhs_end(x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+# ----------------------------------------------------------------------------- history
+@dataclass
+class NodeHistory:
+    """Stored states and one-sided derivatives on the node grid ``t_j = (j - n_hist) h``.
+
+    Row ``r`` of the arrays holds global node ``first + r``, so the same object serves the full
+    run (``first = 0``) and a sliding window of the recent past (:mod:`fvsafc.design.interop`).
+
+    Attributes
+    ----------
+    xs, dr, dl : ndarray (n_rows, n_x)
+        State, right derivative and left derivative at the nodes.
+    first : int
+        Global index of row 0.
+    n_valid : int
+        Global nodes ``0 .. n_valid - 1`` are filled (``dl`` of the newest is not read).
+    n_hist : int
+        Node ``n_hist`` is ``t = 0``.
+    h : float
+        Node spacing.
+    """
+
+    xs: np.ndarray
+    dr: np.ndarray
+    dl: np.ndarray
+    first: int
+    n_valid: int
+    n_hist: int
+    h: float
+
+    def row(self, node: int) -> int:
+        """Row of global node ``node``."""
+        r = node - self.first
+        if not 0 <= r < self.xs.shape[0]:
+            raise DelayTooShort(f"node {node} is outside the stored rows "
+                                f"{self.first}..{self.first + self.xs.shape[0] - 1}")
+        return r
+
+    def lookup(self, tq: float) -> np.ndarray:
+        """State at ``tq`` by cubic Hermite interpolation of its interval, shape (n_x,)."""
+        pos = (tq + self.n_hist * self.h) / self.h
+        k = math.floor(pos)
+        theta = pos - k
+        if k >= self.n_valid - 1:
+            if k == self.n_valid - 1 and theta <= NODE_SNAP:
+                return self.xs[self.row(k)].copy()
+            raise DelayTooShort(f"delayed query t = {tq:.6g} s is past the newest stored node")
+        if k < self.first:
+            raise DelayTooShort(f"delayed query t = {tq:.6g} s is before the stored history")
+        r = self.row(k)
+        t2 = theta * theta
+        o2 = (1.0 - theta) * (1.0 - theta)
+        h00 = (1.0 + 2.0 * theta) * o2
+        h10 = theta * o2 * self.h
+        h01 = t2 * (3.0 - 2.0 * theta)
+        h11 = t2 * (theta - 1.0) * self.h
+        return h00 * self.xs[r] + h10 * self.dr[r] + h01 * self.xs[r + 1] + h11 * self.dl[r + 1]
+
+    def append(self, x: np.ndarray, derivative: np.ndarray) -> None:
+        """Store the next node with equal left and right derivative (u unchanged)."""
+        r = self.row(self.n_valid)
+        self.xs[r] = x
+        self.dl[r] = derivative
+        self.dr[r] = derivative
+        self.n_valid += 1
+
+
+# ----------------------------------------------------------------------------- controller
+@dataclass(frozen=True)
+class ControlOutput:
+    """One loop's controller at one control instant.
+
+    Attributes
+    ----------
+    s, u, e, edot, fhat, ghat, eps : float
+        Surface, control, tracking error and rate, estimates and approximation error (9).
+    v : ndarray (2, N) or None
+        Weights after the Euler step of the adaptive law (None without adaptation).
+    z : float
+        Dirty-derivative filter state after the step (``measured`` eps; else unchanged).
+    v_norm : float
+        ``||v||`` after the step (0 without adaptation).
+    """
+
+    s: float
+    u: float
+    e: float
+    edot: float
+    fhat: float
+    ghat: float
+    eps: float
+    v: np.ndarray | None
+    z: float
+    v_norm: float
+
+
+class LawValues(NamedTuple):
+    """Surface, control and estimates of one loop at one instant; the bases are None without
+    adaptation."""
+
+    s: float
+    u: float
+    e: float
+    edot: float
+    fhat: float
+    ghat: float
+    phi_f: np.ndarray | None
+    phi_g: np.ndarray | None
+
+
+class ReferenceController:
+    """One loop's controller in plain Python, lambdified from :mod:`fvsafc.derive.symbolic`.
+
+    Parameters
+    ----------
+    controller : LoopController
+    loop : int
+        Index i of the loop: the controller tracks ``x[2 i]`` with rate ``x[2 i + 1]``.
+    """
+
+    def __init__(self, controller: LoopController, loop: int):
+        self.controller = controller
+        self.loop = int(loop)
+        self.open_loop = (controller.surface, controller.reaching) == OPEN_LOOP_PAIR
+        rate_args = (symbolic.eps, symbolic.lambda1, symbolic.lambda2, symbolic.alpha1,
+                     symbolic.alpha2)
+        self._terminal_rate = sp.lambdify(rate_args, symbolic.adaptive_law_rate(), "math")
+        self._reference = [sp.lambdify(t_sym, r, "math")
+                           for r in controller.reference_derivatives()]
+        if self.open_loop:
+            return
+        deriv = symbolic.derive_control_law(controller.surface, controller.reaching)
+        n_s = len(symbolic.SURFACES[controller.surface][1])
+        surface_args = (symbolic.e, symbolic.edot) + deriv.params[:n_s]
+        self._surface = sp.lambdify(surface_args, deriv.s, "math")
+        self._law = sp.lambdify(law_arguments(controller.surface, controller.reaching),
+                                deriv.u, "math")
+        self._surface_params = controller.surface_params
+        self._law_params = controller.surface_params + controller.reaching_params
+
+    def reference(self, t: float) -> tuple[float, float, float]:
+        """``(xd, xd', xd'')`` at ``t``."""
+        return tuple(float(r(t)) for r in self._reference)
+
+    def bases(self, x: np.ndarray, x_tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``phi(x)`` and ``phi(x_tau)`` of (10) on the controller's inputs, each (N,)."""
+        c = self.controller
+        return (c.basis_f.evaluate(np.asarray(x)[list(c.f_inputs)]),
+                c.basis_g.evaluate(np.asarray(x_tau)[list(c.g_inputs)]))
+
+    def law(self, e: float, edot: float, fhat: float, ghat: float,
+            xdd: float) -> tuple[float, float]:
+        """Surface and control law: ``(s, u)``, e.g. (2) and (15); ``(0, 0)`` for an open loop."""
+        if self.open_loop:
+            return 0.0, 0.0
+        s = float(self._surface(e, edot, *self._surface_params))
+        return s, float(self._law(e, edot, s, fhat, ghat, xdd, *self._law_params))
+
+    def weight_rate(self, eps: float, s: float) -> float:
+        """Scalar ``r`` with ``v' = r Phi``: ``-r(eps)`` of (14), ``gamma s``, or 0."""
+        c = self.controller
+        if c.adaptation == "terminal":
+            return -float(self._terminal_rate(eps, *c.adaptation_params))
+        if c.adaptation == "gradient":
+            return c.adaptation_params[0] * s
+        return 0.0
+
+    def weight_step(self, eps: float, s: float, dt: float) -> float:
+        """Euler increment factor ``dt r``, rounded as the compiled loop rounds it."""
+        c = self.controller
+        if c.adaptation == "terminal":
+            return -dt * float(self._terminal_rate(eps, *c.adaptation_params))
+        if c.adaptation == "gradient":
+            return dt * c.adaptation_params[0] * s
+        return 0.0
+
+    def evaluate(self, t: float, x: np.ndarray, x_tau: np.ndarray,
+                 v: np.ndarray | None) -> LawValues:
+        """Surface, estimates and control at ``t`` from the state and the weights.
+
+        Parameters
+        ----------
+        t : float
+        x, x_tau : ndarray (n_x,)
+            Current state and the state at ``t - tau_i(t)`` (the g-estimator's input).
+        v : ndarray (2, N) or None
+            Weights ``[v1; v2]`` (ignored without adaptation).
+        """
+        c, i = self.controller, self.loop
+        xd, xd1, xdd = self.reference(t)
+        e = float(x[2 * i]) - xd
+        edot = float(x[2 * i + 1]) - xd1
+        fhat = ghat = 0.0
+        phi_f = phi_g = None
+        if c.uses_fuzzy:
+            phi_f, phi_g = self.bases(x, x_tau)
+            fhat, ghat = float(v[0] @ phi_f), float(v[1] @ phi_g)
+        s, u = self.law(e, edot, fhat, ghat, xdd)
+        return LawValues(s, u, e, edot, fhat, ghat, phi_f, phi_g)
+
+    def step(self, t: float, x: np.ndarray, x_tau: np.ndarray, v: np.ndarray | None, z: float,
+             u_prev: float, lumped: float, dt: float) -> ControlOutput:
+        """The controller at the control instant ``t``, with the Euler step of its weights.
+
+        Parameters
+        ----------
+        t : float
+            Control instant.
+        x, x_tau : ndarray (n_x,)
+            Current state and the state at ``t - tau_i(t)``.
+        v : ndarray (2, N) or None
+            Weights ``[v1; v2]`` (not modified).
+        z : float
+            Dirty-derivative filter state (``measured`` eps).
+        u_prev : float
+            Control held over the previous period (``measured`` eps: ``f + g + d = x2' - u``).
+        lumped : float
+            True ``f + g + d`` at ``t`` (``oracle`` eps).
+        dt : float
+            Control period.
+        """
+        c = self.controller
+        lv = self.evaluate(t, x, x_tau, v)
+        if c.eps_source == "measured":
+            a_meas = (float(x[2 * self.loop + 1]) - z) / c.filter_time
+            lumped = a_meas - u_prev
+            z = z + dt * a_meas
+        eps = lv.fhat + lv.ghat - lumped
+        v_new, v_norm = None, 0.0
+        if c.uses_fuzzy:
+            factor = self.weight_step(eps, lv.s, dt)
+            v_new = np.stack([v[0] + factor * lv.phi_f, v[1] + factor * lv.phi_g])
+            v_norm = math.sqrt(float(v_new[0] @ v_new[0]) + float(v_new[1] @ v_new[1]))
+        return ControlOutput(lv.s, lv.u, lv.e, lv.edot, lv.fhat, lv.ghat, eps, v_new, z, v_norm)
+
+
+# ----------------------------------------------------------------------------- closed loop
+@dataclass
+class LoopState:
+    """Everything of the closed loop that evolves, at the control instant ``t_k``.
+
+    Attributes
+    ----------
+    k : int
+        Control step.
+    x : ndarray (n_x,)
+        Plant state.
+    v : ndarray (n_loops, 2, N)
+        Fuzzy weights ``[v1; v2]`` per loop.
+    z : ndarray (n_loops,)
+        Dirty-derivative filter states.
+    u_prev : ndarray (n_loops,)
+        Control held over the previous period.
+    history : NodeHistory
+        Stored past for the delayed states.
+    """
+
+    k: int
+    x: np.ndarray
+    v: np.ndarray
+    z: np.ndarray
+    u_prev: np.ndarray
+    history: NodeHistory
+
+
+@dataclass(frozen=True)
+class LoopControl:
+    """All loops' controllers at ``t_k`` (:meth:`ReferenceLoop.control`).
+
+    ``loops`` holds one :class:`ControlOutput` per loop; ``u`` the held controls (n_loops,);
+    ``gd`` the delayed part ``g_i + d_i`` and ``lumped`` the true ``f_i + g_i + d_i`` at ``t_k``.
+    """
+
+    loops: tuple[ControlOutput, ...]
+    u: np.ndarray
+    gd: np.ndarray
+    lumped: np.ndarray
+
+
+class ReferenceLoop:
+    """The closed loop of :func:`fvsafc.simulation.simulator.simulate`, one plain-Python step at a time.
+
+    Parameters
+    ----------
+    plant : Plant
+    controllers : sequence of LoopController, one per loop
+    t_final : float
+        Horizon: sizes the scenario tables and checks the delays, as in ``simulate``.
+    dt, substeps, seed, weights, history
+        As in :func:`fvsafc.simulation.simulator.simulate`.
+    """
+
+    def __init__(self, plant: Plant, controllers: Sequence[LoopController], t_final: float, *,
+                 dt: float = 1e-3, substeps: int = 1, seed: int = 0,
+                 weights: np.ndarray | None = None,
+                 history: str | Callable[[np.ndarray], np.ndarray] = "constant"):
+        self.plant = plant
+        self.controllers = tuple(controllers)
+        self.n_steps, self.h = _grid(t_final, dt, substeps)
+        self.t_final, self.dt, self.substeps = float(t_final), float(dt), int(substeps)
+        self.n_rules = _loop_arrays(plant, self.controllers)["n_rules"]
+        _, _, self.n_hist = _time_tables(plant, t_final, self.h,
+                                         2 * self.n_steps * self.substeps + 1)
+        n, xs, xts = plant.n_loops, state(plant.n_loops), delayed(plant.n_loops)
+        coef = plant.coefficient_symbols
+        self._f, self._g, self._d, self._tau = [], [], [], []
+        for i in range(n):
+            f_i, g_i, d_i = plant.lumped(i)
+            self._f.append(sp.lambdify((t_sym, xs, coef), f_i, "math"))
+            self._g.append(sp.lambdify((t_sym, xts, coef), g_i, "math"))
+            self._d.append(sp.lambdify(t_sym, d_i, "math"))
+            self._tau.append(sp.lambdify(t_sym, plant.delay(i), "math"))
+        self.loops = tuple(ReferenceController(c, i) for i, c in enumerate(self.controllers))
+        rng_w, rng_var, rng_noise = _streams(seed)
+        shape = (n, 2, self.n_rules)
+        if weights is None:
+            self.v0 = rng_w.uniform(0.0, 1.0, size=shape)
+        else:
+            self.v0 = np.array(weights, dtype=float)
+            if self.v0.shape != shape or not np.all(np.isfinite(self.v0)):
+                raise ParameterError(f"weights must be finite with shape {shape}, "
+                                     f"got {self.v0.shape}")
+        self._ptab, self._p_stride, self._dntab, self._dn_stride = _scenario_tables(
+            plant, self.n_steps, dt, rng_var, rng_noise)
+        self.history_kind = history
+
+    # ------------------------------------------------------------------ state
+    def initial_state(self, *, rows: int | None = None) -> LoopState:
+        """State at ``t = 0``; ``rows`` limits the history to the first ``rows`` nodes
+        (default: room for the whole run)."""
+        n_nodes = self.n_hist + self.n_steps * self.substeps + 1
+        xs, dr, dl, x = history_buffers(self.history_kind, np.array(self.plant.x0), self.h,
+                                        self.n_hist, n_nodes if rows is None else rows)
+        hist = NodeHistory(xs, dr, dl, 0, self.n_hist + 1, self.n_hist, self.h)
+        z = np.array([x[2 * i + 1] for i in range(self.plant.n_loops)])
+        return LoopState(0, x.copy(), self.v0.copy(), z, np.zeros(self.plant.n_loops), hist)
+
+    def scenario(self, k: int) -> tuple[list[float], np.ndarray]:
+        """Plant coefficients and disturbance noise held over control period ``k``."""
+        return (self._ptab[k * self._p_stride].tolist(),
+                self._dntab[k * self._dn_stride])
+
+    # ------------------------------------------------------------------ plant
+    def delayed_part(self, tq: float, history: NodeHistory, p: list[float],
+                     dn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Delayed states ``x(tq - tau_i(tq))`` (n_loops, n_x) and ``g_i + d_i`` (n_loops,)."""
+        n = self.plant.n_loops
+        xt = np.array([history.lookup(tq - float(self._tau[i](tq))) for i in range(n)])
+        gd = np.array([float(self._g[i](tq, xt[i].tolist(), p)) + float(self._d[i](tq))
+                       + dn[i] for i in range(n)])
+        return xt, gd
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray, p: list[float],
+            gd: np.ndarray) -> np.ndarray:
+        """Plant (1): ``x_2i' = x_2i+1``, ``x_2i+1' = f_i(x, t) + [g_i + d_i] + u_i``."""
+        xl = x.tolist()
+        dx = np.empty_like(x)
+        for i in range(self.plant.n_loops):
+            dx[2 * i] = x[2 * i + 1]
+            dx[2 * i + 1] = float(self._f[i](t, xl, p)) + gd[i] + u[i]
+        return dx
+
+    # ------------------------------------------------------------------ one period
+    def control(self, st: LoopState) -> LoopControl:
+        """Every loop's controller at ``t_k`` (reads ``st``, changes nothing)."""
+        tk = st.k * self.dt
+        p, dn = self.scenario(st.k)
+        xt, gd = self.delayed_part(tk, st.history, p, dn)
+        xl = st.x.tolist()
+        lumped = np.array([float(self._f[i](tk, xl, p)) + gd[i]
+                           for i in range(self.plant.n_loops)])
+        outs = tuple(c.step(tk, st.x, xt[i], st.v[i] if c.controller.uses_fuzzy else None,
+                            float(st.z[i]), float(st.u_prev[i]), float(lumped[i]), self.dt)
+                     for i, c in enumerate(self.loops))
+        return LoopControl(outs, np.array([o.u for o in outs]), gd, lumped)
+
+    def advance(self, st: LoopState, ctl: LoopControl, *,
+                divergence_bound: float = 1e6) -> None:
+        """Apply ``ctl`` over one control period: weights, filters, RK4 substeps, history."""
+        k, h, u = st.k, self.h, ctl.u
+        for i, out in enumerate(ctl.loops):
+            if not math.isfinite(out.u):
+                raise SimulationDiverged(k * self.dt, i, -1, out.u, divergence_bound)
+            if out.v is not None:
+                st.v[i] = out.v
+            st.z[i] = out.z
+        p, dn = self.scenario(k)
+        hist = st.history
+        idx = self.n_hist + k * self.substeps
+        # The hold switches at t_k: a new right derivative at the node.
+        hist.dr[hist.row(idx)] = self.rhs(k * self.dt, st.x, u, p, ctl.gd)
+        x = st.x
+        for j in range(self.substeps):
+            t0 = k * self.dt + j * h
+            _, gd_mid = self.delayed_part(t0 + 0.5 * h, hist, p, dn)
+            _, gd_end = self.delayed_part(t0 + h, hist, p, dn)
+            x = rk4_step(x, h, hist.dr[hist.row(idx + j)],
+                         lambda z: self.rhs(t0 + 0.5 * h, z, u, p, gd_mid),
+                         lambda z: self.rhs(t0 + h, z, u, p, gd_end))
+            hist.append(x, self.rhs(t0 + h, x, u, p, gd_end))
+        bad = np.flatnonzero(~(np.abs(x) <= divergence_bound))
+        if bad.size:
+            m = int(bad[0])
+            raise SimulationDiverged((k + 1) * self.dt, m // 2, m, float(x[m]), divergence_bound)
+        st.x = x
+        st.u_prev = u.copy()
+        st.k = k + 1
+
+    def step(self, st: LoopState, *, divergence_bound: float = 1e6) -> LoopControl:
+        """:meth:`control` then :meth:`advance`; returns the controls applied."""
+        ctl = self.control(st)
+        self.advance(st, ctl, divergence_bound=divergence_bound)
+        return ctl
+
+
+TRACES = ("u", "s", "e", "edot", "eps", "fhat", "ghat", "v_norm")
+
+
+def reference_simulate(
+    plant: Plant,
+    controllers: Sequence[LoopController],
+    t_final: float = 10.0,
+    *,
+    dt: float = 1e-3,
+    substeps: int = 1,
+    seed: int = 0,
+    weights: np.ndarray | None = None,
+    history: str | Callable[[np.ndarray], np.ndarray] = "constant",
+    divergence_bound: float = 1e6,
+) -> dict[str, np.ndarray]:
+    """Run the loop of :func:`fvsafc.simulation.simulator.simulate` in plain Python (slow; for tests).
+
+    Parameters
+    ----------
+    plant, controllers, t_final, dt, substeps, seed, weights, history, divergence_bound
+        As in :func:`fvsafc.simulation.simulator.simulate`; the same seed draws the same initial weights
+        and scenario tables.
+
+    Returns
+    -------
+    dict of ndarray
+        ``t`` (n_steps,); ``x`` (n_steps, n_x), the state at each control instant; ``u``, ``s``,
+        ``e``, ``edot``, ``eps``, ``fhat``, ``ghat``, ``v_norm`` (n_steps, n_loops);
+        ``x_final`` (n_x,) and ``v_final`` (n_loops, 2, N).
+    """
+    loop = ReferenceLoop(plant, controllers, t_final, dt=dt, substeps=substeps, seed=seed,
+                         weights=weights, history=history)
+    st = loop.initial_state()
+    n_steps, n_loops = loop.n_steps, plant.n_loops
+    out = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
+    out["x"] = np.zeros((n_steps, plant.n_states))
+    for k in range(n_steps):
+        out["x"][k] = st.x
+        ctl = loop.step(st, divergence_bound=divergence_bound)
+        for i, o in enumerate(ctl.loops):
+            for name in TRACES:
+                out[name][k, i] = getattr(o, name)
+    out["t"] = np.arange(n_steps) * dt
+    out["x_final"] = st.x.copy()
+    out["v_final"] = st.v.copy()
+    return out

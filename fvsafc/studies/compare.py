@@ -1,0 +1,473 @@
+"""Fair comparison harness: every controller, the same plant, seeds, sampling and budget.
+
+:func:`compare` runs each controller of :data:`fvsafc.control.registry.CONTROLLERS` on an example
+(Example 1: the variants ``nominal``, ``varying``, ``step``; Example 2: ``nominal``) for several
+seeds. Seed ``k`` is passed to :func:`fvsafc.simulation.simulator.simulate`, which draws from it the initial
+fuzzy weights U[0, 1], the coefficient variation and the disturbance noise, so every controller
+sees the same scenario for the same seed. Gains come from :mod:`fvsafc.studies.tuning` (the paper's for
+``fvsafc``), tuned once on the nominal run of seed 0 and then kept for every variant and seed:
+the variants test robustness of a fixed design.
+
+For each (controller, variant) the result holds the mean and spread (sample standard deviation,
+``ddof = 1``) over seeds of every metric of ``fvsafc simulate --json`` -- ``rms``,
+``settle_time`` (``e``, ``edot``, ``s`` per loop), ``reach_time``, ``max_abs_u``,
+``chattering``, ``energy``, ``wall_time_s`` -- plus ``diverged``. Conventions:
+
+- a diverged run is recorded (``diverged``, time and message), not raised, and is left out of
+  the means (``n_diverged`` counts it);
+- a time that is ``inf`` ("never settled / reached") in any seed makes the mean ``inf``
+  (averaging only the seeds that settled would flatter the controller); ``n_finite`` counts
+  the seeds with a finite value. In JSON ``inf`` is ``null``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.control.registry import CONTROLLER_NAMES, per_loop_gains
+from fvsafc.studies.controllers import controllers_for
+from fvsafc.examples.setup import example_setup
+from fvsafc.design.margins import linear_robustness
+from fvsafc.examples.paper import PAPER_RMS, PAPER_TABLE1, PAPER_TABLE1_REF19, VARIANTS
+from fvsafc.simulation.plots import symlog_axis
+from fvsafc.common.errors import ParameterError
+from fvsafc.simulation.simulator import SimulationDiverged, simulate
+from fvsafc.studies.tuning import TuningResult, tune
+
+__all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table", "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison", "METRIC_KEYS"]
+
+#: Per-loop metrics aggregated over seeds (``settle_time`` is a dict of e, edot, s).
+METRIC_KEYS = ("rms", "settle_time", "reach_time", "max_abs_u", "chattering", "energy")
+_SETTLE = ("e", "edot", "s")
+
+
+def _json(v):
+    if isinstance(v, float) and math.isinf(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _json(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json(x) for x in v]
+    return v
+
+
+def _stats(values: Sequence[float]) -> tuple[float | None, float | None, int]:
+    """(mean, sample std, number finite) of one metric over seeds; inf if any is inf."""
+    if not values:
+        return None, None, 0
+    arr = np.asarray(values, dtype=float)
+    finite = int(np.isfinite(arr).sum())
+    if finite < arr.size:
+        return math.inf, math.inf, finite
+    std = float(arr.std(ddof=1)) if arr.size > 1 else 0.0
+    return float(arr.mean()), std, finite
+
+
+@dataclass
+class ControllerSummary:
+    """One controller on one variant, over seeds.
+
+    Attributes
+    ----------
+    mean, std, n_finite : dict
+        Metric -> list per loop (``settle_time`` -> {"e", "edot", "s"} -> list per loop);
+        ``None`` where every seed diverged. Also ``wall_time_s`` (a float).
+    per_seed : list of dict
+        ``Metrics.as_dict()`` with ``seed``, ``diverged``, ``wall_time_s`` per seed (or the
+        divergence time and message).
+    gains : list of dict
+        Per-loop gains used.
+    """
+
+    controller: str
+    variant: str
+    seeds: tuple[int, ...]
+    n_loops: int
+    mean: dict
+    std: dict
+    n_finite: dict
+    per_seed: list
+    n_diverged: int
+    gains: list
+
+    @property
+    def diverged(self) -> bool:
+        return self.n_diverged > 0
+
+    def as_dict(self) -> dict:
+        """One JSON object: the mean metrics under the keys of ``fvsafc simulate --json``."""
+        return _json({"controller": self.controller, "variant": self.variant,
+                      "seeds": list(self.seeds), "n_seeds": len(self.seeds),
+                      **{k: self.mean[k] for k in METRIC_KEYS},
+                      "diverged": self.diverged, "n_diverged": self.n_diverged,
+                      "wall_time_s": self.mean["wall_time_s"],
+                      "std": self.std, "n_finite": self.n_finite, "gains": self.gains,
+                      "per_seed": self.per_seed})
+
+
+def _summarise(controller, variant, seeds, n_loops, runs, gains) -> ControllerSummary:
+    ok = [r for r in runs if not r["diverged"]]
+    mean, std, n_fin = {}, {}, {}
+
+    def per_loop(getter):
+        cols = [_stats([getter(r)[i] for r in ok]) for i in range(n_loops)]
+        return [c[0] for c in cols], [c[1] for c in cols], [c[2] for c in cols]
+
+    for key in METRIC_KEYS:
+        if key == "settle_time":
+            mean[key], std[key], n_fin[key] = {}, {}, {}
+            for sig in _SETTLE:
+                m, s, n = per_loop(lambda r, sig=sig: _inf(r["settle_time"][sig]))
+                mean[key][sig], std[key][sig], n_fin[key][sig] = m, s, n
+        else:
+            mean[key], std[key], n_fin[key] = per_loop(lambda r, key=key: _inf(r[key]))
+    w = _stats([r["wall_time_s"] for r in ok])
+    mean["wall_time_s"], std["wall_time_s"] = w[0], w[1]
+    return ControllerSummary(controller, variant, tuple(seeds), n_loops, mean, std, n_fin,
+                             runs, len(runs) - len(ok), gains)
+
+
+def _inf(values):
+    return [math.inf if v is None else float(v) for v in values]
+
+
+@dataclass
+class ComparisonResult:
+    """All summaries of one :func:`compare` call.
+
+    Attributes
+    ----------
+    summaries : list of ControllerSummary
+        In (variant, controller) order.
+    tuning : dict name -> TuningResult
+    traces : dict (controller, variant) -> SimResult
+        The run of the first seed, for plots (not serialised); absent where it diverged.
+    linear_checks : dict, optional
+        :func:`fvsafc.design.margins.linear_robustness` of the linear SMC's gains (when it ran).
+    """
+
+    example: str
+    variants: tuple[str, ...]
+    controllers: tuple[str, ...]
+    seeds: tuple[int, ...]
+    t_final: float
+    eps_source: str
+    summaries: list
+    tuning: dict
+    traces: dict = field(default_factory=dict, repr=False)
+    linear_checks: dict | None = None
+
+    def summary(self, controller: str, variant: str = "nominal") -> ControllerSummary:
+        for s in self.summaries:
+            if s.controller == controller and s.variant == variant:
+                return s
+        raise KeyError(f"no summary for controller {controller!r}, variant {variant!r}")
+
+    def as_dict(self) -> dict:
+        return {"example": self.example, "variants": list(self.variants),
+                "controllers": list(self.controllers), "seeds": list(self.seeds),
+                "t_final": self.t_final, "eps_source": self.eps_source,
+                "results": [s.as_dict() for s in self.summaries],
+                "tuning": {k: v.as_dict() for k, v in self.tuning.items()},
+                "linear_checks": self.linear_checks}
+
+
+def _seed_list(seeds) -> tuple[int, ...]:
+    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ParameterError(f"seeds must be >= 1, got {seeds}")
+        return tuple(range(int(seeds)))
+    out = tuple(int(s) for s in seeds)
+    if not out or any(s < 0 for s in out):
+        raise ParameterError(f"seeds must be a positive count or non-negative seeds, got {seeds}")
+    return out
+
+
+def compare(example: str, *, seeds: int | Sequence[int] = 5,
+            variants: Sequence[str] | None = None,
+            controllers: Sequence[str] | None = None, t_final: float = 10.0,
+            eps_source: str = "oracle", tuning_t_final: float = 10.0,
+            cache_dir: str | os.PathLike | None = None, retune: bool = False,
+            gains: Mapping | None = None, divergence_bound: float = 1e6,
+            keep_traces: bool = True) -> ComparisonResult:
+    """Run every controller on ``example`` over seeds and variants.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+    seeds : int or sequence of int
+        A count ``N`` (seeds ``0..N-1``) or explicit seeds.
+    variants : sequence of str, optional
+        Default: every variant of Example 1, ``("nominal",)`` for Example 2.
+    controllers : sequence of str, optional
+        Default: every name of :data:`fvsafc.control.registry.CONTROLLER_NAMES`.
+    t_final : float
+        Horizon of the comparison runs (s).
+    eps_source : {"oracle", "measured"}
+    tuning_t_final : float
+        Horizon of the tuning runs (s); gains are cached per horizon.
+    cache_dir : path, optional
+        Tuning cache directory (default ``<fvsafc cache>/tuning``).
+    retune : bool
+        Ignore cached tuning results.
+    gains : mapping name -> gains, optional
+        Gains to use instead of the tuned ones for some controllers (a mapping for every loop
+        or one per loop, as :func:`fvsafc.control.registry.controllers_for` takes them); those
+        controllers are not tuned and have no entry in ``tuning``.
+    divergence_bound : float
+        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is recorded as diverged.
+    keep_traces : bool
+        Keep the first seed's :class:`SimResult` per controller and variant (for plots).
+
+    Returns
+    -------
+    ComparisonResult
+    """
+    setup = example_setup(example)
+    seed_list = _seed_list(seeds)
+    if variants is None:
+        variants = VARIANTS if example == "example1" else ("nominal",)
+    variants = tuple(variants)
+    for v in variants:
+        if v not in VARIANTS or (example == "example2" and v != "nominal"):
+            raise ParameterError(f"variant {v!r} is not one of {example}'s variants")
+    controllers = tuple(controllers or CONTROLLER_NAMES)
+    unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
+    if unknown:
+        raise ParameterError(f"unknown controller(s) {unknown}; known: {list(CONTROLLER_NAMES)}")
+    given = dict(gains or {})
+    unknown = [c for c in given if c not in controllers]
+    if unknown:
+        raise ParameterError(f"gains given for controller(s) {unknown} not in {controllers}")
+    tuning: dict[str, TuningResult] = {
+        name: tune(example, name, eps_source=eps_source, t_final=tuning_t_final,
+                   cache_dir=cache_dir, use_cache=not retune)
+        for name in controllers if name not in given}
+    per_loop = {name: (per_loop_gains(given[name], setup.n_loops, name) if name in given
+                       else tuning[name].gains) for name in controllers}
+    summaries, traces = [], {}
+    for variant in variants:
+        plant = setup.plant(variant)
+        for name in controllers:
+            loops = controllers_for(example, name, per_loop[name], eps_source)
+            runs = []
+            for k, seed in enumerate(seed_list):
+                try:
+                    res = simulate(plant, loops, t_final, seed=seed,
+                                   divergence_bound=divergence_bound)
+                except SimulationDiverged as exc:
+                    runs.append({"seed": seed, "diverged": True, "diverged_at": exc.time,
+                                 "message": str(exc)})
+                    continue
+                runs.append({"seed": seed, "diverged": False, "wall_time_s": res.wall_time_s,
+                             **res.metrics.as_dict()})
+                if keep_traces and k == 0:
+                    traces[(name, variant)] = res
+            summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs,
+                                        per_loop[name]))
+    checks = (linear_robustness(example, per_loop["linear-smc"], t_final=t_final)
+              if "linear-smc" in controllers else None)
+    return ComparisonResult(example, variants, controllers, seed_list, float(t_final),
+                            eps_source, summaries, tuning, traces, checks)
+
+
+# ----------------------------------------------------------------------------- tables
+def _cell(mean, std, n_fin, n_ok, fmt: str) -> str:
+    if mean is None:
+        return "diverged"
+    if math.isinf(mean):
+        return "never" if n_fin == 0 else f"never in {n_ok - n_fin}/{n_ok}"
+    return f"{mean:{fmt}} ± {std:{fmt}}"
+
+
+def format_table(result: ComparisonResult, variant: str | None = None) -> str:
+    """Markdown table(s), one row per controller: mean ± std over seeds.
+
+    Columns: RMS of e per loop, Table-1 settle times (|.| <= band for good) of e and e' per
+    loop, reaching time of s, max |u|, chattering index (total variation of u per second),
+    control energy, diverged seeds. One table per variant unless ``variant`` is given.
+    The reaching time is into each controller's own layer (``Phi`` for saturation laws, the
+    delta of (33)-(34) for two-power laws, the band otherwise), so it compares a controller
+    with its own design, not across surfaces; the settle times share one band.
+    """
+    variants = (variant,) if variant else result.variants
+    n = result.summaries[0].n_loops if result.summaries else 0
+    loops = range(1, n + 1)
+    head = (["controller"] + [f"RMS e{i} (rad)" for i in loops]
+            + [f"settle {sig}{i} (s)" for i in loops for sig in ("e", "e'")]
+            + [f"reach s{i} (s)" for i in loops] + [f"max abs u{i}" for i in loops]
+            + [f"chatter u{i} (1/s)" for i in loops] + [f"energy u{i}" for i in loops]
+            + ["diverged"])
+    out = []
+    for v in variants:
+        rows = [s for s in result.summaries if s.variant == v]
+        lines = [f"**{result.example} / {v}** ({len(result.seeds)} seeds, "
+                 f"{result.t_final:g} s, eps: {result.eps_source})", "",
+                 "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for s in rows:
+            n_ok = len(s.seeds) - s.n_diverged
+            m, d, f = s.mean, s.std, s.n_finite
+
+            def cells(key, fmt, sig=None):
+                mm, dd, ff = ((m[key][sig], d[key][sig], f[key][sig]) if sig
+                              else (m[key], d[key], f[key]))
+                return [_cell(mm[i], dd[i], ff[i], n_ok, fmt) for i in range(s.n_loops)]
+
+            settle = []
+            for i in range(s.n_loops):
+                for sig in ("e", "edot"):
+                    settle.append(_cell(m["settle_time"][sig][i], d["settle_time"][sig][i],
+                                        f["settle_time"][sig][i], n_ok, ".3f"))
+            row = ([s.controller] + cells("rms", ".4f") + settle + cells("reach_time", ".3f")
+                   + cells("max_abs_u", ".1f") + cells("chattering", ".1f")
+                   + cells("energy", ".4g") + [f"{s.n_diverged}/{len(s.seeds)}"])
+            lines.append("| " + " | ".join(row) + " |")
+        lines += ["", "reach: time into the controller's own layer (Phi for sat laws, delta of "
+                      "(33)-(34) for two-power laws); settle: last exit from |.| <= "
+                      f"{rows[0].per_seed[0].get('band', 5e-3) if rows else 5e-3:g}; chatter: "
+                      "total variation of u per second."]
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
+def format_tuning_table(result: ComparisonResult) -> str:
+    """Markdown table of the gains used, their tuning objective and the max |u| budget."""
+    head = ["controller", "gains loop 1", "gains loop 2", "J = sum RMS (tuning run)",
+            "max abs u / budget", "grid edge", "simulations"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, r in result.tuning.items():
+        gains = [", ".join(f"{k} {v:.4g}" for k, v in g.items()) or "paper" for g in r.gains]
+        ratio = " / ".join(f"{u:.1f} ≤ {b:.1f}" if u <= b else f"{u:.1f} > {b:.1f}"
+                           for u, b in zip(r.max_abs_u, r.budget))
+        edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
+        fallback = " (shared point)" if r.shared_fallback else ""
+        lines.append("| " + " | ".join([name, *gains[:2], f"{r.objective:.4f}{fallback}", ratio,
+                                        edge, str(r.n_simulations)]) + " |")
+    return "\n".join(lines)
+
+
+def format_linear_checks(result: ComparisonResult) -> str:
+    """Markdown table of the linear SMC's margins (python-control) with and without delay."""
+    checks = result.linear_checks
+    if not checks:
+        return ""
+
+    def num(v, fmt):
+        return "inf" if v is None else f"{v:{fmt}}"
+
+    head = ["loop", "c (1/s)", "K/Phi (1/s)", "PM no delay (deg)", "delay margin (ms)",
+            "PM, ZOH dt/2 (deg)", "GM, ZOH dt/2", "tau_max (s)", "feedback delayed tau_max",
+            "plant path (a, b)", "plant path GM, tau_max"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for i, lp in enumerate(checks["loops"], start=1):
+        zoh, fb, pl = lp["zoh"], lp["feedback"], lp["plant"]
+        a, b = lp["coupling"]
+        lines.append("| " + " | ".join([
+            str(i), f"{lp['c']:.4g}", f"{lp['lam']:.4g}",
+            num(zoh["without_delay"]["phase_margin_deg"], ".1f"),
+            num(None if zoh["delay_margin"] is None else 1e3 * zoh["delay_margin"], ".3f"),
+            num(zoh["with_delay"]["phase_margin_deg"], ".1f"),
+            num(zoh["with_delay"]["gain_margin"], ".2f"), f"{lp['tau_max']:.3g}",
+            "stable" if fb["stable_with_delay"] else "unstable",
+            f"({a:.3g}, {b:.3g})",
+            num(pl["with_delay"]["gain_margin"], ".3g")
+            + ("" if pl["stable_with_delay"] else " (unstable)")]) + " |")
+    lin = checks["linearisation"]
+    lines += ["", f"Delay-free loop linearised around the reference (control.linearize, frozen "
+                  f"t = 0..{result.t_final:g} s): largest pole real part "
+                  f"{lin['max_real_part']:.4g} 1/s (design poles "
+                  + ", ".join(f"({p[0]:.4g}, {p[1]:.4g})" for p in lin["design_poles"]) + ")."]
+    return "\n".join(lines)
+
+
+def paper_reference(example: str, variant: str = "nominal") -> str:
+    """The paper's numbers for the same table (RMS (38); Table 1 for Example 2)."""
+    if example == "example1":
+        r = PAPER_RMS[variant]
+        return f"Paper, Example 1 {variant}: RMS e1 {r[0]}, e2 {r[1]} rad (Figs. 2-4)."
+    p, q = PAPER_TABLE1, PAPER_TABLE1_REF19
+    return ("Paper, Example 2, Table 1 (time to stay within 5e-3): proposed e1 "
+            f"{p['e1']}, e1' {p['e1dot']}, e2 {p['e2']}, e2' {p['e2dot']} s; ref. [19] "
+            f"e1 {q['e1']}, e1' {q['e1dot']}, e2 {q['e2']}, e2' {q['e2dot']} s.")
+
+
+# ----------------------------------------------------------------------------- plots
+def _save_atomic(fig, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=".png.tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png", dpi=120)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
+                    zoom: float = 1.0) -> list[Path]:
+    """Tracking error and control of every controller, overlaid, per variant (first seed).
+
+    Writes ``<example>-<variant>.png`` (whole run) and ``<example>-<variant>-zoom.png``
+    (``[0, zoom]`` s) into ``directory``: top row ``e_i`` (symmetric-log axis, linear within
+    the Table-1 band, which is shaded), bottom row ``u_i``. Files are written atomically.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    colours = {name: plt.get_cmap("tab10")(k % 10) for k, name in enumerate(result.controllers)}
+    for variant in result.variants:
+        runs = {name: result.traces[(name, variant)] for name in result.controllers
+                if (name, variant) in result.traces}
+        if not runs:
+            continue
+        n = next(iter(runs.values())).e.shape[1]
+        band = next(iter(runs.values())).metrics.band
+        for suffix, t_max in (("", result.t_final), ("-zoom", min(zoom, result.t_final))):
+            fig, axes = plt.subplots(2, n, figsize=(6.5 * n, 7.5), sharex=True, squeeze=False)
+            for name, res in runs.items():
+                keep = res.t <= t_max
+                # The sgn variant's chattering would hide the others: drawn faint, underneath.
+                sgn = name.endswith("sgn")
+                style = {"color": colours[name], "lw": 0.9, "alpha": 0.45 if sgn else 0.95,
+                         "zorder": 1 if sgn else 2}
+                for i in range(n):
+                    axes[0, i].plot(res.t[keep], res.e[keep, i], label=name, **style)
+                    axes[1, i].plot(res.t[keep], res.u[keep, i], label=name, **style)
+            for i in range(n):
+                ax = axes[0, i]
+                ax.axhspan(-band, band, color="0.8", alpha=0.6, zorder=0,
+                           label=f"|e| <= {band:g}")
+                ax.axhline(band, color="0.4", lw=0.6, ls="--")
+                ax.axhline(-band, color="0.4", lw=0.6, ls="--")
+                symlog_axis(ax, band, linscale=2.0)
+                ax.set_ylabel(f"tracking error e{i + 1} (rad)")
+                ax.set_title(f"loop {i + 1}: e{i + 1} = x{i + 1} - xd{i + 1}")
+                ax.grid(True, which="major", alpha=0.3)
+                ax2 = axes[1, i]
+                symlog_axis(ax2, 10.0)
+                ax2.set_ylabel(f"control u{i + 1} (rad/s^2)")
+                ax2.set_xlabel("time t (s)")
+                ax2.grid(True, which="major", alpha=0.3)
+                ax2.set_xlim(0.0, t_max)
+            axes[0, 0].legend(loc="upper right", fontsize=8, ncol=2)
+            fig.suptitle(f"{result.example} / {variant}, seed {result.seeds[0]}, "
+                         f"eps: {result.eps_source}")
+            fig.tight_layout()
+            path = directory / f"{result.example}-{variant}{suffix}.png"
+            _save_atomic(fig, path)
+            plt.close(fig)
+            written.append(path)
+    return written

@@ -1,0 +1,726 @@
+"""Settling-time analysis of Lemma 1 (16)-(20), the reaching law (31)-(32) and the boundary
+layers (33)-(37), vectorized over numpy arrays with broadcasting.
+
+For ``V' = -beta1 V^a - beta2 V^b`` with beta1, beta2 > 0 and a > 1 > b > 0 the time to reach
+V = 0 from V0 is
+
+    T(V0) = integral_0^V0 dV / (beta1 V^a + beta2 V^b)
+          = V0^(1-b) / (beta2 (1-b)) 2F1(1, q; 1+q; -(beta1/beta2) V0^(a-b)),  q = (1-b)/(a-b),
+
+whereas the paper's (20) is the integral from V0 to infinity (see SPEC.md section 6):
+
+    P(V0) = V0^(1-a) / (beta1 (a-1)) 2F1(1, p; 1+p; -(beta2/beta1) V0^(b-a)),  p = (a-1)/(a-b).
+
+Both add up to the fixed-time bound ``T_inf = pi / ((a-b) beta2 sin(pi q)) (beta2/beta1)^q``.
+
+Numerics
+--------
+With ``X = (beta1/beta2) V0^(a-b)``, ``K = (beta2/beta1)^q / (beta2 (a-b))`` and
+``J(X; q) = int_0^X x^(q-1)/(1+x) dx`` one has T = K J(X; q), P = K J(1/X; 1-q) and
+T_inf = K pi/sin(pi q); with ``x -> x/(1+x)``, ``T/T_inf = I(X/(1+X); q, 1-q)``, the regularized
+incomplete Beta function, and ``P/T_inf = 1 - I = I(1/(1+X); 1-q, q)``. ``scipy.special.betainc``
+is only called at an argument <= 1/2 (``X/(1+X)`` for X <= 1, giving I; ``1/(1+X)`` for X > 1,
+giving 1 - I), where it is accurate to a few ulp for all parameters in (0, 1), including those
+within 1e-9 of 0 or 1; ``1 - q = (a-1)/(a-b)`` is formed from a and b, never as 1 - q. The other
+of I, 1 - I follows by subtraction while that loses at most three digits (relative error
+<= ~2e-13); beyond that (q within ~1e-3 of an integer) the cancellation-free sum of three
+positive terms ``J = (pi/sin(pi r) - 1/r) + (1 - X^-r)/r + J(1/X; 1 + r)``, r = 1 - q, is used.
+For X < 1e-2 (or 1/X < 1e-2) the hypergeometric series is summed directly. Not used:
+``scipy.special.hyp2f1`` (loses up to ~1e-6 at z ~ -1e12) and ``scipy.special.betaincc`` (ten
+times slower, and off by up to 6e-11 at q = 1/2).
+
+The reaching time for ``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` with ``omega1 <= 1`` has
+q >= 1 (no finite fixed-time bound); it is computed by a positive hypergeometric series for
+X <= 1 and by Gauss-Legendre quadrature plus an exponentially convergent series for X > 1.
+
+Every function validates its arguments and raises :class:`fvsafc.common.errors.ParameterError`
+naming the constraint and the offending value; results are never NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy import special
+
+from fvsafc.common.errors import ParameterError
+
+__all__ = ["settling_time", "settling_time_paper", "fixed_time_bound", "crossover_V0", "reaching_time", "reaching_betas", "BoundaryLayer", "boundary_layer", "ErrorBounds", "error_bounds", "settling_time_reference"]
+
+_LOG_SERIES = math.log(1e-2)  # log|z| below which the 2F1 series is summed directly;
+_SERIES_TERMS = 9              # (1e-2)^9 = 1e-18, below double rounding.
+_LOG_RANGE = 690.0     # |log X| beyond which X/(1+X) or 1/(1+X) leaves the normal range.
+_PFAFF_TERMS = 64      # positive series with ratio <= 1/2: 2^-60 ~ 1e-18.
+# 1 - I is formed by subtraction while I <= 1 - 1e-3: the cancellation costs at most a factor
+# 1e3 (relative error <= ~2e-13); beyond that the cancellation-free three-term sum is used.
+_COMPLEMENT_MAX = 1 - 1e-3
+# pi/sin(pi x) - 1/x = sum_k 2 (1 - 2^(1-2k)) zeta(2k) x^(2k-1); ten terms for x < 0.1.
+_G_COEFFS = np.array([2 * (1 - 2.0 ** (1 - 2 * k)) * special.zeta(2 * k) for k in range(1, 11)])
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(10)
+_GL_PANELS = 30        # panels of width <= min(1/6, 2/kappa): GL-10 error far below 1e-16.
+_TAIL_START = 5.0      # u beyond which 1/(1+e^-u) is expanded in e^-u (ratio e^-5 per term).
+_TAIL_TERMS = 9        # e^(-5*9) = 3e-20.
+_NEWTON_ITERS = 60     # cap for the monotone log-Newton root finder (quadratic convergence).
+
+
+# ----------------------------------------------------------------------------- validation
+def _as_array(name: str, value) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number or array, got {value!r}") from None
+    if not np.isfinite(arr).all():
+        bad = arr[~np.isfinite(arr)].flat[0]
+        raise ParameterError(f"{name} must be finite, got {bad}")
+    return arr
+
+
+def _first_bad(arr: np.ndarray, ok: np.ndarray) -> str:
+    bad = np.flatnonzero(~np.broadcast_to(ok, arr.shape))[0]
+    value = arr.flat[bad]
+    index = tuple(int(i) for i in np.unravel_index(bad, arr.shape))
+    where = f" (at index {index})" if arr.ndim else ""
+    return f"{value:g}{where}"
+
+
+def _require(name: str, arr: np.ndarray, ok: np.ndarray, constraint: str) -> None:
+    if not np.all(ok):
+        raise ParameterError(f"{name} must {constraint}, got {_first_bad(arr, ok)}")
+
+
+def _positive(name: str, value) -> np.ndarray:
+    arr = _as_array(name, value)
+    _require(name, arr, arr > 0, "be > 0")
+    return arr
+
+
+def _nonnegative(name: str, value) -> np.ndarray:
+    arr = _as_array(name, value)
+    _require(name, arr, arr >= 0, "be >= 0")
+    return arr
+
+
+def _lemma1_args(V0, beta1, beta2, a, b):
+    """Validate Lemma 1's admissible set: beta1, beta2 > 0, a > 1 > b > 0, V0 >= 0."""
+    V0 = _nonnegative("V0", V0)
+    beta1 = _positive("beta1", beta1)
+    beta2 = _positive("beta2", beta2)
+    a = _as_array("a", a)
+    _require("a", a, a > 1, "be > 1")
+    b = _as_array("b", b)
+    _require("b", b, (b > 0) & (b < 1), "lie in (0, 1)")
+    return V0, beta1, beta2, a, b
+
+
+def _result(out: np.ndarray, what: str, *, allow_inf: bool = False):
+    """Return a float for 0-d results; refuse to hand back NaN (and inf unless allowed)."""
+    if np.isnan(out).any() or (not allow_inf and np.isinf(out).any()):
+        raise OverflowError(f"{what} is not representable in float64 for these arguments "
+                            f"(got {out[~np.isfinite(out)].flat[0]})")
+    return float(out) if out.ndim == 0 else out
+
+
+# ----------------------------------------------------------------------------- core
+def _log_sinc(x: np.ndarray, xc: np.ndarray) -> np.ndarray:
+    """``log(sin(pi x) / (pi x))`` for x in (0, 1), with ``xc = 1 - x`` supplied exactly."""
+    small = x < 1e-3
+    y = (np.pi * x) ** 2
+    series = -y / 6 - y * y / 180 - y ** 3 / 2835  # log(sin z / z), next term z^8/37800.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = np.log(np.sin(np.pi * np.minimum(x, xc)) / (np.pi * x))
+    return np.where(small, series, direct)
+
+
+def _series_2f1(x: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``2F1(1, q; 1+q; -x) = sum_n (-x)^n q/(q+n)`` for 0 <= x <= 1e-2 (alternating, 1e-18)."""
+    out = np.zeros_like(x)
+    for n in range(_SERIES_TERMS - 1, -1, -1):
+        out = out * (-x) + q / (q + n)
+    return out
+
+
+def _fixed_time(beta1, beta2, a, b, q, qc):
+    # sin(pi q) from the smaller of q and 1 - q: no rounding of pi*q near pi.
+    return np.pi / ((a - b) * beta2 * np.sin(np.pi * np.minimum(q, qc))) * np.exp(
+        q * (np.log(beta2) - np.log(beta1)))
+
+
+def _g(x: np.ndarray, xc: np.ndarray) -> np.ndarray:
+    """``pi/sin(pi x) - 1/x > 0`` for x in (0, 1), with ``xc = 1 - x`` supplied exactly."""
+    small = x < 0.1
+    x2 = x * x
+    series = np.zeros_like(x)
+    for c in _G_COEFFS[::-1]:
+        series = series * x2 + c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        direct = np.pi / np.sin(np.pi * np.minimum(x, xc)) - 1 / x
+    return np.where(small, series * x, direct)
+
+
+def _int_small(Y: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``J(Y; 1+r) = int_0^Y y^r/(1+y) dy`` for 0 <= Y <= 1, r in (0, 1).
+
+    Pfaff: ``2F1(1, 1+r; 2+r; -Y) = 2F1(1, 1; 2+r; tau)/(1+Y)``, tau = Y/(1+Y) <= 1/2, a
+    series of positive terms with ratio < tau.
+    """
+    tau = Y / (1 + Y)
+    term = np.ones_like(Y)
+    total = np.ones_like(Y)
+    for n in range(_PFAFF_TERMS):
+        term = term * ((n + 1) * tau / (n + 2 + r))
+        total += term
+        if np.all(term <= 1e-17 * total):
+            break
+    return Y ** (1 + r) / ((1 + r) * (1 + Y)) * total
+
+
+def _int_above_one(L: np.ndarray, r: np.ndarray, rc: np.ndarray) -> np.ndarray:
+    """``J(X; 1-r) = int_0^X x^(-r)/(1+x) dx`` for ``X = e^L >= 1``, r in (0, 1), rc = 1 - r.
+
+    From ``x^(r-1)/(1+x) = x^(r-1) - x^r/(1+x)`` and the complete integral pi/sin(pi r):
+    ``J = (pi/sin(pi r) - 1/r) + (1 - X^-r)/r + J(1/X; 1+r)``, three positive terms, so no
+    cancellation however close J is to 0 or to pi/sin(pi r).
+    """
+    # (1 - X^-r)/r = -expm1(-r L)/r: accurate for small r L, and 1/r at L = inf (V0 = 0).
+    return _g(r, rc) - np.expm1(-r * L) / r + _int_small(np.exp(-L), r)
+
+
+def _lemma1_core(V0, beta1, beta2, a, b, want_T=True, want_P=True):
+    """T and P of Lemma 1 for validated, broadcast 1-d arrays with a > 1 > b > 0.
+
+    With K = (beta2/beta1)^q / (beta2 (a-b)), X = (beta1/beta2) V0^(a-b) and
+    ``J(X; q) = int_0^X x^(q-1)/(1+x) dx``: T = K J(X; q), P = K J(1/X; 1-q) and
+    T_inf = K pi/sin(pi q). The incomplete Beta function is only called at arguments <= 1/2;
+    its complement is formed by subtraction while that loses at most three digits, and by
+    :func:`_int_above_one` (no cancellation) otherwise.
+    """
+    amb = a - b
+    q = (1 - b) / amb
+    qc = (a - 1) / amb          # = 1 - q without cancellation
+    T = P = None
+    with np.errstate(divide="ignore", over="ignore", under="ignore", invalid="ignore"):
+        tinf = _fixed_time(beta1, beta2, a, b, q, qc)
+        K = tinf * np.sin(np.pi * np.minimum(q, qc)) / np.pi
+        L = np.log(beta1) - np.log(beta2) + amb * np.log(V0)   # log X; -inf at V0 = 0
+        X = np.exp(np.clip(L, -_LOG_RANGE, _LOG_RANGE))
+        if want_T:
+            T = np.empty_like(V0)
+            m = L < _LOG_SERIES
+            if m.any():
+                T[m] = (V0[m] ** (1 - b[m]) / (beta2[m] * (1 - b[m]))
+                        * _series_2f1(X[m], q[m]))
+            m = (L >= _LOG_SERIES) & (L <= 0)
+            if m.any():
+                T[m] = tinf[m] * special.betainc(q[m], qc[m], X[m] / (1 + X[m]))
+            idx = np.flatnonzero((L > 0) & (L <= _LOG_RANGE))
+            if idx.size:
+                Ic = special.betainc(qc[idx], q[idx], 1 / (1 + X[idx]))
+                ok = Ic <= _COMPLEMENT_MAX
+                T[idx[ok]] = tinf[idx[ok]] * (1 - Ic[ok])
+                idx = idx[~ok]
+            idx = np.concatenate([idx, np.flatnonzero(L > _LOG_RANGE)])
+            if idx.size:
+                T[idx] = K[idx] * _int_above_one(L[idx], qc[idx], q[idx])
+        if want_P:
+            P = np.empty_like(V0)
+            m = L > -_LOG_SERIES
+            if m.any():
+                P[m] = (V0[m] ** (1 - a[m]) / (beta1[m] * (a[m] - 1))
+                        * _series_2f1(np.exp(-L[m]), qc[m]))
+            m = (L > 0) & (L <= -_LOG_SERIES)
+            if m.any():
+                P[m] = tinf[m] * special.betainc(qc[m], q[m], 1 / (1 + X[m]))
+            idx = np.flatnonzero((L <= 0) & (L >= -_LOG_RANGE))
+            if idx.size:
+                I = special.betainc(q[idx], qc[idx], X[idx] / (1 + X[idx]))
+                ok = I <= _COMPLEMENT_MAX
+                P[idx[ok]] = tinf[idx[ok]] * (1 - I[ok])
+                idx = idx[~ok]
+            idx = np.concatenate([idx, np.flatnonzero(L < -_LOG_RANGE)])
+            if idx.size:
+                P[idx] = K[idx] * _int_above_one(-L[idx], q[idx], qc[idx])
+    return T, P, tinf
+
+
+def _broadcast(*arrays):
+    shape = np.broadcast_shapes(*(arr.shape for arr in arrays))
+    flat = [np.broadcast_to(arr, shape).ravel() for arr in arrays]
+    return shape, flat
+
+
+# ----------------------------------------------------------------------------- Lemma 1
+def settling_time(V0, beta1, beta2, a, b):
+    """Exact settling time of ``V' = -beta1 V^a - beta2 V^b``: the corrected Lemma 1 bound.
+
+    ``T(V0) = integral_0^V0 dV/(beta1 V^a + beta2 V^b)
+    = V0^(1-b)/(beta2 (1-b)) 2F1(1, q; 1+q; -(beta1/beta2) V0^(a-b))``, ``q = (1-b)/(a-b)``.
+    This is what the proof of Lemma 1 (integrating (18) from 0 to t_s) yields; the paper's
+    (17)/(20) print the integral from V0 to infinity instead (:func:`settling_time_paper`).
+
+    Parameters
+    ----------
+    V0 : array_like
+        Initial value V(x0) >= 0.
+    beta1, beta2 : array_like
+        Gains of (16), > 0.
+    a, b : array_like
+        Exponents of (16) (the paper's omega1, omega2), a > 1 and 0 < b < 1.
+
+    Returns
+    -------
+    float or ndarray
+        T(V0) >= 0 in the broadcast shape of the arguments; T(0) = 0. Relative error
+        <= 1e-10 (typically a few 1e-15) over the admissible set.
+
+    Raises
+    ------
+    ParameterError
+        If an argument lies outside the admissible set or is not finite.
+    """
+    args = _lemma1_args(V0, beta1, beta2, a, b)
+    shape, flat = _broadcast(*args)
+    T, _, _ = _lemma1_core(*flat, want_P=False)
+    return _result(T.reshape(shape), "settling time")
+
+
+def settling_time_paper(V0, beta1, beta2, a, b):
+    """The paper's settling-time bound (20), verbatim.
+
+    ``P(V0) = V0^(1-a)/(beta1 (a-1)) 2F1(1, p; 1+p; -(beta2/beta1) V0^(b-a))``,
+    ``p = (a-1)/(a-b)``. This equals ``integral_V0^inf dV/(beta1 V^a + beta2 V^b)``, the time
+    to come down from infinity to V0; it decreases in V0 and is an upper bound of the true
+    settling time only for ``V0 <= crossover_V0(...)``.
+
+    Parameters
+    ----------
+    V0, beta1, beta2, a, b : array_like
+        As in :func:`settling_time`.
+
+    Returns
+    -------
+    float or ndarray
+        P(V0) > 0; P(0) = T_inf.
+    """
+    args = _lemma1_args(V0, beta1, beta2, a, b)
+    shape, flat = _broadcast(*args)
+    _, P, _ = _lemma1_core(*flat, want_T=False)
+    return _result(P.reshape(shape), "paper's bound (20)")
+
+
+def fixed_time_bound(beta1, beta2, a, b):
+    """Fixed-time bound ``T_inf = sup_V0 T(V0) = T(V0) + P(V0)`` of Lemma 1.
+
+    ``T_inf = integral_0^inf dV/(beta1 V^a + beta2 V^b)
+    = pi / ((a-b) beta2 sin(pi q)) (beta2/beta1)^q``, ``q = (1-b)/(a-b)``.
+
+    Parameters
+    ----------
+    beta1, beta2, a, b : array_like
+        As in :func:`settling_time`.
+
+    Returns
+    -------
+    float or ndarray
+    """
+    _, beta1, beta2, a, b = _lemma1_args(0.0, beta1, beta2, a, b)
+    shape, (beta1, beta2, a, b) = _broadcast(beta1, beta2, a, b)
+    amb = a - b
+    with np.errstate(over="ignore", under="ignore"):
+        out = _fixed_time(beta1, beta2, a, b, (1 - b) / amb, (a - 1) / amb)
+    return _result(out.reshape(shape), "fixed-time bound")
+
+
+def crossover_V0(beta1, beta2, a, b):
+    """The V0* at which the paper's (20) equals the true settling time: P = T = T_inf / 2.
+
+    For V0 > V0* the paper's bound is smaller than the settling time of the scalar system
+    ``V' = -beta1 V^a - beta2 V^b`` (which attains T exactly), so (20) is not an upper bound.
+    ``V0* = (X*/(beta1/beta2))^(1/(a-b))`` with ``I(X*/(1+X*); q, 1-q) = 1/2``; the inverse
+    incomplete Beta function is polished by Newton steps on T - P.
+
+    Parameters
+    ----------
+    beta1, beta2, a, b : array_like
+        As in :func:`settling_time`.
+
+    Returns
+    -------
+    float or ndarray
+        V0* > 0 (``inf`` or 0 only when it lies beyond the float64 range).
+    """
+    _, beta1, beta2, a, b = _lemma1_args(0.0, beta1, beta2, a, b)
+    shape, (beta1, beta2, a, b) = _broadcast(beta1, beta2, a, b)
+    amb = a - b
+    q, qc = (1 - b) / amb, (a - 1) / amb
+    with np.errstate(divide="ignore", over="ignore", under="ignore", invalid="ignore"):
+        t = special.betaincinv(q, qc, 0.5)     # X/(1+X)
+        tc = special.betaincinv(qc, q, 0.5)    # 1/(1+X), the same point from the other side
+        logX = np.where(t <= 0.5, np.log(t) - np.log1p(-t), np.log1p(-tc) - np.log(tc))
+        # Where the median lies below the normal range, use I ~ X^q sinc(q) (resp. its mirror).
+        tiny = t < 1e-290
+        logX = np.where(tiny, -(math.log(2) + _log_sinc(q, qc)) / q, logX)
+        tiny_c = tc < 1e-290
+        logX = np.where(tiny_c, (math.log(2) + _log_sinc(qc, q)) / qc, logX)
+        logV = (logX - (np.log(beta1) - np.log(beta2))) / amb
+        V = np.exp(logV)
+        normal = (V > 1e-300) & (V < 1e300)
+        for _ in range(3):  # Newton on g = T - P, g' = 2 / (beta1 V^a + beta2 V^b)
+            if not normal.any():
+                break
+            idx = np.flatnonzero(normal)
+            Vn = V[idx]
+            T, P, _ = _lemma1_core(Vn, beta1[idx], beta2[idx], a[idx], b[idx])
+            rate = beta1[idx] * Vn ** a[idx] + beta2[idx] * Vn ** b[idx]
+            step = (T - P) * rate / 2
+            V[idx] = np.clip(Vn - step, Vn / 2, Vn * 2)
+    return _result(V.reshape(shape), "crossover V0*", allow_inf=True)
+
+
+# ----------------------------------------------------------------------------- reaching law
+def _reaching_args(s0, k1, k2, omega1, omega2):
+    s0 = _as_array("s0", s0)
+    k1 = _positive("k1", k1)
+    k2 = _positive("k2", k2)
+    omega2 = _as_array("omega2", omega2)
+    _require("omega2", omega2, (omega2 > 0) & (omega2 < 1), "lie in (0, 1)")
+    omega1 = _as_array("omega1", omega1)
+    ok = omega1 > omega2
+    if not np.all(ok):
+        w1, w2 = np.broadcast_arrays(omega1, omega2)
+        bad = np.flatnonzero(~np.broadcast_to(ok, w1.shape))[0]
+        raise ParameterError(f"omega1 must be > omega2 = {w2.flat[bad]:g}, "
+                             f"got {w1.flat[bad]:g}")
+    return s0, k1, k2, omega1, omega2
+
+
+def reaching_betas(k1, k2, omega1, omega2):
+    """Lyapunov gains and exponents (31)-(32) of the reaching law, with V = s^2/2.
+
+    ``s s' = -k1 |s|^(1+omega1) - k2 |s|^(1+omega2) = -beta1 V^a - beta2 V^b`` with
+    ``beta1 = 2^((1+omega1)/2) k1``, ``a = (1+omega1)/2``, ``beta2 = 2^((1+omega2)/2) k2``,
+    ``b = (1+omega2)/2``.
+
+    Parameters
+    ----------
+    k1, k2 : array_like
+        Reaching gains of (15), > 0.
+    omega1, omega2 : array_like
+        Exponents of (15), omega1 > omega2, 0 < omega2 < 1.
+
+    Returns
+    -------
+    tuple
+        ``(beta1, beta2, a, b)``, in the argument order of :func:`settling_time`.
+    """
+    _, k1, k2, omega1, omega2 = _reaching_args(0.0, k1, k2, omega1, omega2)
+    a = (1 + omega1) / 2
+    b = (1 + omega2) / 2
+    out = (2.0 ** a * k1, 2.0 ** b * k2, a, b)
+    return tuple(float(x) if np.ndim(x) == 0 else x for x in out)
+
+
+def _reaching_q_ge_1(S, k1, k2, w1, w2):
+    """Integral_0^S ds/(k1 s^w1 + k2 s^w2) for w2 < w1 <= 1 (q >= 1), 1-d arrays, S >= 0."""
+    amb = w1 - w2
+    q = (1 - w2) / amb
+    kappa = (1 - w1) / amb      # q - 1 >= 0
+    lc = np.log(k1) - np.log(k2)
+    T = np.empty_like(S)
+    with np.errstate(divide="ignore", over="ignore", under="ignore", invalid="ignore"):
+        L = lc + amb * np.log(S)
+        # X <= 1: Pfaff, 2F1(1, q; 1+q; -X) = 2F1(1, 1; 1+q; t)/(1+X), t = X/(1+X) <= 1/2,
+        # a series of positive terms with ratio <= t.
+        X = np.exp(np.minimum(L, 0.0))
+        t = X / (1 + X)
+        term = np.ones_like(S)
+        total = np.ones_like(S)
+        for n in range(60):  # 2^-60 ~ 1e-18
+            term = term * (n + 1) * t / (n + 1 + q)
+            total = total + term
+        low = L <= 0
+        T[low] = (S[low] ** (1 - w2[low]) / (k2[low] * (1 - w2[low]))
+                  * total[low] / (1 + X[low]))
+        hi = ~low
+        if hi.any():
+            S, k1, k2, w1, w2, q, kappa, lc, L, total, amb = (
+                v[hi] for v in (S, k1, k2, w1, w2, q, kappa, lc, L, total, amb))
+            # Part up to the balance point X = 1, where s^(1-w2) = (k1/k2)^(-q).
+            t1 = np.exp(-q * lc) / (k2 * (1 - w2)) * total / 2
+            # The rest, in w = log(X/x) measured down from the top so that kappa w stays exact
+            # for large kappa:  int_0^L exp(G - kappa w) / (1 + e^-(L-w)) dw,
+            # G = log(S^(1-w1) / (k1 (w1-w2))) (well conditioned, unlike q log(k1/k2)).
+            G = (1 - w1) * np.log(S) - np.log(k1 * amb)
+            split = np.maximum(L - _TAIL_START, 0.0)
+            # Gauss-Legendre on [split, L] (x in [1, e^5]), cut where e^(-kappa w) < e^-60.
+            with np.errstate(divide="ignore"):
+                reach = np.where(kappa > 0, 60.0 / kappa, np.inf)
+            top = np.minimum(L, split + reach)
+            h = (top - split) / _GL_PANELS
+            left = split[:, None] + h[:, None] * np.arange(_GL_PANELS)[None, :]
+            w = (left[:, :, None] + h[:, None, None] * (_GL_NODES + 1) / 2).reshape(len(S), -1)
+            f = np.exp(G[:, None] - kappa[:, None] * w - np.log1p(np.exp(w - L[:, None])))
+            gl = (f.reshape(len(S), _GL_PANELS, -1) @ _GL_WEIGHTS).sum(axis=1) * h / 2
+            # w in [0, split] (L - w > 5): 1/(1+e^-(L-w)) = sum_k (-1)^k e^(-k(L-w)), each
+            # term integrated in closed form; terms fall by e^-5, their sum has condition ~1.
+            tail = np.zeros_like(S)
+            for k in range(_TAIL_TERMS):
+                rho = k - kappa
+                term_k = np.where(
+                    rho <= 0,
+                    np.exp(G - k * L) * split * special.exprel(rho * split),
+                    np.exp(G - k * L + rho * split) * split * special.exprel(-rho * split))
+                tail = tail + (-1) ** k * term_k
+            T[hi] = t1 + gl + tail
+    return T
+
+
+def reaching_time(s0, k1, k2, omega1, omega2):
+    """Exact reaching time of ``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` from s0 to 0.
+
+    ``t_r = integral_0^|s0| ds/(k1 s^omega1 + k2 s^omega2)
+    = |s0|^(1-w2)/(k2 (1-w2)) 2F1(1, q; 1+q; -(k1/k2) |s0|^(w1-w2))``, ``q = (1-w2)/(w1-w2)``,
+    the exact value behind the paper's bound (32). It equals
+    ``settling_time(s0**2/2, *reaching_betas(k1, k2, omega1, omega2))`` when omega1 > 1.
+    For omega1 <= 1 (q >= 1) there is no fixed-time bound, but t_r is still finite.
+
+    Parameters
+    ----------
+    s0 : array_like
+        Initial sliding variable (sign irrelevant).
+    k1, k2 : array_like
+        Gains, > 0.
+    omega1, omega2 : array_like
+        Exponents, omega1 > omega2 and 0 < omega2 < 1.
+
+    Returns
+    -------
+    float or ndarray
+    """
+    args = _reaching_args(s0, k1, k2, omega1, omega2)
+    shape, (s0, k1, k2, w1, w2) = _broadcast(*args)
+    S = np.abs(s0)
+    out = np.empty_like(S)
+    fast = w1 > 1
+    if fast.any():
+        out[fast], _, _ = _lemma1_core(S[fast], k1[fast], k2[fast], w1[fast], w2[fast],
+                                       want_P=False)
+    if (~fast).any():
+        m = ~fast
+        out[m] = _reaching_q_ge_1(S[m], k1[m], k2[m], w1[m], w2[m])
+    return _result(out.reshape(shape), "reaching time")
+
+
+# ----------------------------------------------------------------------------- layers
+def _log_newton_root(c1, p1, c2, p2, rhs, hi):
+    """Root r > 0 of ``c1 r^p1 + c2 r^p2 = rhs`` (all > 0) starting from ``hi >= r``.
+
+    In y = log r, ``g(y) = logaddexp(log c1 + p1 y, log c2 + p2 y) - log rhs`` is convex and
+    increasing with slope between p2 and p1, so Newton from the right converges monotonically
+    (never overshoots) and quadratically.
+    """
+    l1, l2, lr = np.log(c1), np.log(c2), np.log(rhs)
+    y = np.log(hi)
+    for _ in range(_NEWTON_ITERS):
+        A, B = l1 + p1 * y, l2 + p2 * y
+        g = np.logaddexp(A, B) - lr
+        w = special.expit(A - B)
+        step = g / (w * p1 + (1 - w) * p2)
+        y = y - np.maximum(step, 0.0)  # g >= 0 on the right of the root, up to rounding
+        if np.all(np.abs(step) <= 4e-16 * np.maximum(1.0, np.abs(y))):
+            break
+    return np.minimum(np.exp(y), hi)
+
+
+class BoundaryLayer(NamedTuple):
+    """Boundary layers (33)-(34) of the reaching phase.
+
+    Attributes
+    ----------
+    delta1 : float or ndarray
+        ``(D/k1)^(1/omega1)``, (33).
+    delta2 : float or ndarray
+        ``(D/k2)^(1/omega2)``, (34).
+    delta : float or ndarray
+        ``min(delta1, delta2)``: s s' < 0 outside |s| <= delta (where e' != 0).
+    delta_sharp : float or ndarray
+        Root r* of ``k1 r^omega1 + k2 r^omega2 = D``; s s' < 0 already for |s| > r*, and
+        r* <= delta.
+    """
+
+    delta1: float | np.ndarray
+    delta2: float | np.ndarray
+    delta: float | np.ndarray
+    delta_sharp: float | np.ndarray
+
+
+def boundary_layer(D, k1, k2, omega1, omega2):
+    """Boundary layers (33)-(34) for a bound |Delta| <= D of the estimation error.
+
+    With closed loop (22), ``s s' = -N |s| (k1 |s|^omega1 + k2 |s|^omega2 - sgn(s) Delta)``,
+    N = mu2 sigma2 |e'|^(mu2-1) >= 0, so s s' < 0 wherever N > 0 and
+    ``k1 |s|^omega1 + k2 |s|^omega2 > D``.
+
+    Parameters
+    ----------
+    D : array_like
+        Bound of |Delta| = |f + g + d - fhat - ghat|, >= 0.
+    k1, k2 : array_like
+        Reaching gains, > 0.
+    omega1, omega2 : array_like
+        Reaching exponents, > 0.
+
+    Returns
+    -------
+    BoundaryLayer
+    """
+    D = _nonnegative("D", D)
+    k1 = _positive("k1", k1)
+    k2 = _positive("k2", k2)
+    omega1 = _positive("omega1", omega1)
+    omega2 = _positive("omega2", omega2)
+    shape, (D, k1, k2, w1, w2) = _broadcast(D, k1, k2, omega1, omega2)
+    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+        d1 = (D / k1) ** (1 / w1)
+        d2 = (D / k2) ** (1 / w2)
+        delta = np.minimum(d1, d2)
+        sharp = np.zeros_like(D)
+        m = (D > 0) & (delta > 0) & np.isfinite(delta)
+        if m.any():
+            sharp[m] = _log_newton_root(k1[m], w1[m], k2[m], w2[m], D[m], delta[m])
+        sharp = np.where(np.isfinite(delta) & ~m, delta, sharp)
+    out = [_result(x.reshape(shape), name) for x, name in
+           ((d1, "delta1"), (d2, "delta2"), (delta, "delta"), (sharp, "delta_sharp"))]
+    return BoundaryLayer(*out)
+
+
+class ErrorBounds(NamedTuple):
+    """Ultimate bounds (36)-(37) on the tracking error inside the layer |s| <= delta.
+
+    Attributes
+    ----------
+    e : float or ndarray
+        ``(delta/sigma1)^(1/mu1)``, (36).
+    edot : float or ndarray
+        ``((2 delta + e)/sigma2)^(1/mu2)``, (37).
+    e_sharp : float or ndarray
+        Root of ``r + sigma1 r^mu1 = delta``: <= min(delta, e).
+    edot_sharp : float or ndarray
+        (37) with ``e_sharp`` in place of ``(delta/sigma1)^(1/mu1)``.
+    edot_tight : float or ndarray
+        ``(2 delta/sigma2)^(1/mu2)``: on |e| <= e_sharp, ``|e| + sigma1 |e|^mu1 <= delta``, so
+        ``sigma2 |e'|^mu2 <= |s| + |e| + sigma1 |e|^mu1 <= 2 delta``.
+    """
+
+    e: float | np.ndarray
+    edot: float | np.ndarray
+    e_sharp: float | np.ndarray
+    edot_sharp: float | np.ndarray
+    edot_tight: float | np.ndarray
+
+
+def error_bounds(delta, sigma1, sigma2, mu1, mu2):
+    """Tracking-error bounds (36)-(37) inside the boundary layer |s| <= delta.
+
+    On |s| <= delta, surface (2) gives ``sigma2 sig(e')^mu2 = s - e - sigma1 sig(e)^mu1``, so
+    e e' < 0 while ``|e| + sigma1 |e|^mu1 > delta``: e enters ``|e| <= e_sharp`` (36 sharpened),
+    and then ``|e'|`` obeys (37).
+
+    Parameters
+    ----------
+    delta : array_like
+        Layer half-width, >= 0 (from :func:`boundary_layer`).
+    sigma1, sigma2 : array_like
+        Surface gains of (2), > 0.
+    mu1, mu2 : array_like
+        Surface exponents of (2), > 0.
+
+    Returns
+    -------
+    ErrorBounds
+    """
+    delta = _nonnegative("delta", delta)
+    sigma1 = _positive("sigma1", sigma1)
+    sigma2 = _positive("sigma2", sigma2)
+    mu1 = _positive("mu1", mu1)
+    mu2 = _positive("mu2", mu2)
+    shape, (delta, s1, s2, m1, m2) = _broadcast(delta, sigma1, sigma2, mu1, mu2)
+    with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+        e36 = (delta / s1) ** (1 / m1)
+        e37 = ((2 * delta + e36) / s2) ** (1 / m2)
+        hi = np.minimum(delta, e36)
+        sharp = np.zeros_like(delta)
+        m = (delta > 0) & (hi > 0) & np.isfinite(hi)
+        if m.any():
+            sharp[m] = _log_newton_root(np.ones(m.sum()), np.ones(m.sum()), s1[m], m1[m],
+                                        delta[m], hi[m])
+        sharp = np.where(np.isfinite(hi) & ~m, hi, sharp)
+        edot_sharp = ((2 * delta + sharp) / s2) ** (1 / m2)
+        tight = (2 * delta / s2) ** (1 / m2)
+    out = [_result(x.reshape(shape), name) for x, name in
+           ((e36, "e bound (36)"), (e37, "e' bound (37)"), (sharp, "e_sharp"),
+            (edot_sharp, "edot_sharp"), (tight, "edot_tight"))]
+    return ErrorBounds(*out)
+
+
+# ----------------------------------------------------------------------------- reference
+def settling_time_reference(V0, beta1, beta2, a, b, *, which="T", dps=30):
+    """Slow reference for T, P or T_inf by mpmath quadrature at ``dps`` digits (scalars only).
+
+    The integrals are taken in variables that remove the endpoint singularity:
+    ``T = 1/((1-b) beta2) int_0^(V0^(1-b)) dy/(1 + c y^(1/q))`` (V = y^(1/(1-b)), c =
+    beta1/beta2) and ``P = 1/((a-1) beta1) int_0^(V0^(1-a)) dw/(1 + w^(1/p)/c)``
+    (V = w^(-1/(a-1))), with breakpoints at the balance point and every second decade of
+    ``c y^(1/q)``. T_inf is taken as T + P at the balance point (not from the closed form).
+
+    Parameters
+    ----------
+    V0, beta1, beta2, a, b : float
+        As in :func:`settling_time` (V0 is ignored for ``which="Tinf"``).
+    which : {"T", "P", "Tinf"}
+    dps : int
+        Working precision in decimal digits.
+
+    Returns
+    -------
+    mpmath.mpf
+    """
+    import mpmath as mp
+
+    with mp.workdps(dps):
+        V0, beta1, beta2, a, b = (mp.mpf(float(x)) for x in (V0, beta1, beta2, a, b))
+        c = beta1 / beta2
+        q = (1 - b) / (a - b)
+        p = (a - 1) / (a - b)
+
+        def half(Y, coef, expo):
+            # int_0^Y dy / (1 + coef y^expo), breakpoints where coef y^expo = 10^-2, 1, 10^2..
+            if Y == 0:
+                return mp.mpf(0)
+            yc = coef ** (-1 / expo)
+            pts = [mp.mpf(0)]
+            for k in range(-2, 400, 2):
+                y = yc * mp.mpf(10) ** (mp.mpf(k) / expo)
+                if y >= Y:
+                    break
+                if y > pts[-1]:
+                    pts.append(y)
+            pts.append(Y)
+            return mp.quad(lambda y: 1 / (1 + coef * y ** expo), pts)
+
+        def T_of(V):
+            return half(V ** (1 - b), c, 1 / q) / ((1 - b) * beta2)
+
+        def P_of(V):
+            return half(V ** (1 - a) if V > 0 else mp.inf, 1 / c, 1 / p) / ((a - 1) * beta1)
+
+        if which == "T":
+            return T_of(V0)
+        if which == "P":
+            return P_of(V0)
+        if which == "Tinf":
+            # T + P at the balance point beta1 V^a = beta2 V^b (independent of the closed form).
+            Vc = c ** (-1 / (a - b))
+            return T_of(Vc) + P_of(Vc)
+        raise ValueError(f"which must be 'T', 'P' or 'Tinf', got {which!r}")
