@@ -21,7 +21,7 @@ from fvsafc.common.errors import ParameterError
 
 RTOL = 1e-10  # the accuracy the module promises against 30-digit mpmath
 
-# Example 1 of the paper, reaching laws of controllers 1 and 2 (SPEC.md section 9).
+# Example 1 of the paper, reaching laws of controllers 1 and 2 (the paper's (41)-(44)).
 CONTROLLERS = {"ex1-c1": (170.0, 60.0, 1.1, 0.3), "ex1-c2": (250.0, 40.0, 1.1, 0.4)}
 
 

@@ -10,7 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from fvsafc.control.fuzzy_basis import FuzzyBasis, basis_into, basis_into_layout, basis_layout, dot, reference_basis
+from fvsafc.control.adaptive_law import estimate
+from fvsafc.control.fuzzy_basis import FuzzyBasis, basis_into, basis_into_layout, basis_layout, reference_basis
 from fvsafc.benchmarks.fuzzy_basis import bench_basis
 from fvsafc.common.errors import ParameterError
 
@@ -186,7 +187,7 @@ def test_kernel_work_holds_memberships_and_dot():
     basis_into(x, np.array(basis.centres), np.array(basis.widths), out, work)
     _assert_close(work, basis.memberships(x), rtol=1e-14)
     v = np.linspace(0, 1, 81)
-    assert dot(v, out) == pytest.approx(basis.output(v, x), rel=1e-14)
+    assert estimate(v, out) == pytest.approx(basis.output(v, x), rel=1e-14)
 
 
 def test_bench_basis_smoke():

@@ -1,47 +1,9 @@
-"""Fuzzy basis functions (5)-(7), (10): Gaussian memberships on a full grid of rules.
+"""Speed of the fuzzy basis (6): the compiled kernel in a loop, from Python, and numpy.
 
-The fuzzy logic system of (5) uses a singleton fuzzifier, product inference and a centre-average
-defuzzifier. Input ``j`` has ``m`` Gaussian sets ``mu_jl(z) = exp(-1/2 ((z - c_jl)/w_jl)^2)``;
-the rule base is the full grid, one rule per choice of a set on every input, ``N = m**n`` rules.
-Rule ``i`` is the multi-index ``(i_1, ..., i_n)`` in ``itertools.product(range(m), repeat=n)``
-order (first input slowest: the C order of an ``(m,) * n`` array). The output (5) and the basis
-(6) are
-
-    y = v^T phi(x),                                                                    (5)
-    phi_i(x) = prod_j mu_{j,i_j}(x_j) / sum_k prod_j mu_{j,k_j}(x_j),                  (6)
-
-with ``f_hat = v1^T phi(x)`` and ``g_hat = v2^T phi(x_tau)`` (7), stacked as
-``Phi = [phi(x); phi(x_tau)]`` in (10).
-
-Normalisation
--------------
-On a full grid the denominator of (6) factorises, because summing a product over every
-multi-index is the product of the per-input sums:
-
-    sum_k prod_j mu_{j,k_j}(x_j) = prod_j sum_l mu_jl(x_j),
-
-hence ``phi_i(x) = prod_j p_{j,i_j}(x_j)`` with the per-input normalised memberships
-``p_jl = mu_jl / sum_l' mu_jl'``. Each ``p_j`` is a softmax of the log-memberships, computed
-with a max-shift so the winning set has weight exactly 1 before normalisation: ``phi`` is never
-0/0 and never all zeros, however far ``x`` lies outside the centres. The log-memberships are not
-subtracted as two huge squares (at ``x = 1e150`` both round to the same number and the ordering
-of the sets is lost) but in factored form,
-
-    log mu_jl - log mu_jm = -1/2 (d_l - d_m)(d_l + d_m),    d_l = (x_j - c_jl)/w_jl,
-    d_l - d_m = x_j (1/w_jl - 1/w_jm) - (c_jl/w_jl - c_jm/w_jm),
-
-where the first factor carries a single rounding for equal widths. The winner ``m`` of each
-input is found by comparing these ratios pairwise, not by ``|d|`` (which ties or overflows far
-away). Far outside the grid the basis tends to the extreme rule: on every input the widest set,
-or among equal widths the outermost centre on the side of ``x``.
-
-Two implementations share this algorithm: :meth:`FuzzyBasis.evaluate` (batched numpy) and
-:func:`basis_into` (a numba kernel for the simulator's hot loop, allocation-free). The kernel
-has a faster route for an input whose centres are equally spaced with one common width (the
-paper's grids): there every membership follows from a single ``exp`` (see :func:`basis_into`).
-:func:`basis_into_layout` is the same kernel with that per-input choice precomputed by
-:func:`basis_layout`. :func:`reference_basis` evaluates (6) literally, rule by rule, in
-extended precision, for tests.
+:func:`bench_basis` times :func:`fvsafc.control.fuzzy_kernels.basis_into` and
+:func:`~fvsafc.control.fuzzy_kernels.basis_into_layout` inside a compiled loop (the simulator's
+situation) and called from the interpreter, and the same basis through
+:meth:`fvsafc.control.fuzzy_basis.FuzzyBasis.evaluate` (numpy, one point and batched).
 """
 
 from __future__ import annotations

@@ -1,10 +1,8 @@
-"""Code generation from sympy: numba-compiled Python source and casadi SX functions.
+"""casadi SX functions translated from the same sympy expressions the simulator compiles.
 
-The simulator never runs a retyped formula: it runs functions whose source this module prints
-from the symbolic derivation. Generated source is written to a file in the cache directory
-(``$FVSAFC_CACHE_DIR``, default ``~/.cache/fvsafc``) and imported from there, so tracebacks,
-``inspect.getsource`` and numba's on-disk compilation cache all work on generated code. The
-file name carries a hash of the source, so a changed derivation never meets a stale cache.
+:func:`to_casadi` maps a sympy expression node by node onto casadi's symbolic operations (an
+unsupported function is refused by name, never approximated); :func:`casadi_function` wraps a
+set of outputs as a ``casadi.Function`` for optimisation or code export.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""Code generation from sympy: numba-compiled Python source and casadi SX functions.
+"""Generated modules on disk: write once per content hash, import, digest their sources.
 
-The simulator never runs a retyped formula: it runs functions whose source this module prints
-from the symbolic derivation. Generated source is written to a file in the cache directory
-(``$FVSAFC_CACHE_DIR``, default ``~/.cache/fvsafc``) and imported from there, so tracebacks,
-``inspect.getsource`` and numba's on-disk compilation cache all work on generated code. The
-file name carries a hash of the source, so a changed derivation never meets a stale cache.
+Generated source is written to a file in the cache directory (``$FVSAFC_CACHE_DIR``, default
+``~/.cache/fvsafc``) and imported from there, so tracebacks, ``inspect.getsource`` and numba's
+on-disk compilation cache all work on generated code. The file name carries a hash of the
+source, so a changed derivation never meets a stale cache; :func:`source_digest` hashes the
+package sources a generator depends on, found by following its imports.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""Code generation from sympy: numba-compiled Python source and casadi SX functions.
+"""Python source for numba, printed from sympy expressions.
 
 The simulator never runs a retyped formula: it runs functions whose source this module prints
-from the symbolic derivation. Generated source is written to a file in the cache directory
-(``$FVSAFC_CACHE_DIR``, default ``~/.cache/fvsafc``) and imported from there, so tracebacks,
-``inspect.getsource`` and numba's on-disk compilation cache all work on generated code. The
-file name carries a hash of the source, so a changed derivation never meets a stale cache.
+from the symbolic derivation (:mod:`fvsafc.derive.symbolic`). :func:`function_source` prints one
+``@njit`` function per expression (with the paper's sig() as a compiled helper);
+:mod:`fvsafc.codegen.loader` writes the source to the cache and imports it, so tracebacks,
+``inspect.getsource`` and numba's on-disk cache all work on generated code.
 """
 
 from __future__ import annotations

@@ -1,16 +1,14 @@
-"""Validated parameter objects for the surface, the reaching law and the adaptive law.
+"""The one error type for inadmissible input.
 
-Each object checks the paper's admissible set on construction and raises
-:class:`ParameterError` naming the violated constraint and the offending value, e.g.
-``mu2 must lie in (1, 2), got 2.3``. The constraints are those of surface (2)-(4),
-control law (15) and adaptive law (14); see SPEC.md sections 2, 4 and 5.
+Every check in the suite (gains outside the paper's admissible set, malformed experiment files,
+run sizes over a ceiling) raises :class:`ParameterError` with a one-line message that names the
+violated constraint and the offending value, e.g. ``mu2 must lie in (1, 2), got 2.3``.
 """
 
 from __future__ import annotations
-
 
 __all__ = ["ParameterError"]
 
 
 class ParameterError(ValueError):
-    """A parameter lies outside the admissible set of the paper."""
+    """A parameter lies outside its admissible set; the message names constraint and value."""

@@ -3,13 +3,15 @@
 Each object checks the paper's admissible set on construction and raises
 :class:`ParameterError` naming the violated constraint and the offending value, e.g.
 ``mu2 must lie in (1, 2), got 2.3``. The constraints are those of surface (2)-(4),
-control law (15) and adaptive law (14); see SPEC.md sections 2, 4 and 5.
+control law (15) and adaptive law (14); ``docs/equations.md`` lists them with the paper's
+numbers and ``docs/errata.md`` why mu1, mu2 are real numbers here.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["SurfaceParams", "ReachingLawParams", "AdaptiveLawParams", "FVSAFCParams"]

@@ -258,7 +258,7 @@ def derive_control_law(surface: str = "fast_terminal",
 
 # ----------------------------------------------------------------------------- paper forms
 def paper_sdot() -> sp.Expr:
-    """s' as printed below (4) in SPEC.md section 2 (for comparison only)."""
+    """s' as the paper prints it below (4) (for comparison only)."""
     return (1 + sigma1 * mu1 * sp.Abs(e) ** (mu1 - 1)) * edot \
         + sigma2 * mu2 * sp.Abs(edot) ** (mu2 - 1) * eddot
 
