@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fvsafc.common.formatting import fmt
+
 __all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch", "bench_python_control", "bench_bounds_optional", "run_bench", "check_targets", "format_table"]
 
 #: Speed targets: figure -> (comparison, value).
@@ -258,9 +260,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
 
 
 def _fmt(value) -> str:
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
+    return fmt(value) if isinstance(value, float) else str(value)
 
 
 def format_table(result: dict) -> str:

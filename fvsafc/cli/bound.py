@@ -12,12 +12,13 @@ import json
 import math
 import os
 import sys
-import tempfile
 
 import numpy as np
 
 from fvsafc.theory import bounds
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.jsonsafe import json_safe
 
 NAME = "bound"
 HELP = ("reaching-time report for s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2: exact time, the "
@@ -99,11 +100,6 @@ def render(rep: dict) -> str:
     return "\n".join(lines)
 
 
-def _json_safe(rep: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in rep.items()}
-
-
 def write_plot(rep: dict, path: str) -> None:
     """PNG of T, P and T_inf against V0 (log axes), V0* marked; written atomically."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -136,16 +132,7 @@ def write_plot(rep: dict, path: str) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".bound-", suffix=".png")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    save_figure_atomic(fig, path)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -162,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
         rep["plot"] = os.path.abspath(args.plot)
     if args.json:
-        print(json.dumps(_json_safe(rep)))
+        print(json.dumps(json_safe(rep)))
     else:
         print(render(rep))
         if args.plot:

@@ -19,18 +19,21 @@ from fvsafc.common.jsonsafe import json_safe
 __all__ = ["write_atomic", "write_text_atomic", "write_json_atomic", "save_figure_atomic"]
 
 
-def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary: bool = False
-                 ) -> Path:
+def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary: bool = False,
+                 parents: bool = False) -> Path:
     """Call ``write(fh)`` on a temporary file beside ``path``, then rename it onto ``path``.
 
     Parameters
     ----------
     path : str or path-like
-        Destination; its folder is created if missing.
+        Destination.
     write : callable
         Receives the open temporary file and writes the content.
     binary : bool
         Open the temporary file in binary mode.
+    parents : bool
+        Create the destination's folder if missing; by default a missing folder is an
+        error (``FileNotFoundError``), so that a mistyped path is not silently created.
 
     Returns
     -------
@@ -38,7 +41,8 @@ def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary:
         The destination path.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if parents:
+        path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8") as fh:
@@ -51,7 +55,7 @@ def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary:
     return path
 
 
-def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+def write_text_atomic(path: str | os.PathLike, text: str, *, parents: bool = False) -> Path:
     """Write ``text`` to ``path`` atomically.
 
     Parameters
@@ -60,17 +64,19 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
         Destination.
     text : str
         Content (UTF-8).
+    parents : bool
+        Create the destination's folder if missing.
 
     Returns
     -------
     Path
         The destination path.
     """
-    return write_atomic(path, lambda fh: fh.write(text))
+    return write_atomic(path, lambda fh: fh.write(text), parents=parents)
 
 
 def write_json_atomic(path: str | os.PathLike, data: Any, *, indent: int | None = 2,
-                      sort_keys: bool = True) -> Path:
+                      sort_keys: bool = True, parents: bool = False) -> Path:
     """Write ``data`` as JSON to ``path`` atomically, non-finite floats as ``null``.
 
     Parameters
@@ -83,6 +89,8 @@ def write_json_atomic(path: str | os.PathLike, data: Any, *, indent: int | None 
         Passed to :func:`json.dumps`.
     sort_keys : bool
         Passed to :func:`json.dumps`.
+    parents : bool
+        Create the destination's folder if missing.
 
     Returns
     -------
@@ -90,10 +98,11 @@ def write_json_atomic(path: str | os.PathLike, data: Any, *, indent: int | None 
         The destination path.
     """
     text = json.dumps(json_safe(data), indent=indent, sort_keys=sort_keys)
-    return write_text_atomic(path, text + "\n")
+    return write_text_atomic(path, text + "\n", parents=parents)
 
 
-def save_figure_atomic(fig, path: str | os.PathLike, **savefig_kw) -> Path:
+def save_figure_atomic(fig, path: str | os.PathLike, *, parents: bool = False, **savefig_kw
+                       ) -> Path:
     """Save a matplotlib figure to ``path`` atomically; the format follows the suffix.
 
     Parameters
@@ -102,6 +111,8 @@ def save_figure_atomic(fig, path: str | os.PathLike, **savefig_kw) -> Path:
         The figure (left open: the caller decides when to close it).
     path : str or path-like
         Destination; ``.png``, ``.svg``, ``.pdf`` ...
+    parents : bool
+        Create the destination's folder if missing.
     **savefig_kw
         Passed to :meth:`matplotlib.figure.Figure.savefig` (``dpi``, ``bbox_inches`` ...).
 
@@ -111,4 +122,5 @@ def save_figure_atomic(fig, path: str | os.PathLike, **savefig_kw) -> Path:
         The destination path.
     """
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
-    return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **savefig_kw), binary=True)
+    return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **savefig_kw),
+                        binary=True, parents=parents)

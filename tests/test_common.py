@@ -1,0 +1,67 @@
+"""Shared helpers: atomic writes leave the old file on failure, JSON-safe values, formatting."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from fvsafc.common.files import save_figure_atomic, write_atomic, write_json_atomic, \
+    write_text_atomic
+from fvsafc.common.formatting import fmt
+from fvsafc.common.jsonsafe import json_safe
+
+
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "out.txt"
+    write_text_atomic(path, "old")
+
+    def boom(fh):
+        fh.write("half")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError, match="disk full"):
+        write_atomic(path, boom)
+    assert path.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_a_missing_folder_is_an_error_unless_asked_for(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        write_text_atomic(tmp_path / "no" / "x.txt", "x")
+    assert write_text_atomic(tmp_path / "a" / "b.txt", "x", parents=True).read_text() == "x"
+
+
+def test_json_is_strict_and_keeps_finite_numbers_exact(tmp_path):
+    data = {"t": math.inf, "nan": float("nan"), "arr": np.array([1.5, -np.inf]),
+            "n": np.int64(3), "x": np.float64(0.1), "ok": np.bool_(True), 2: (1, 2)}
+    path = write_json_atomic(tmp_path / "d.json", data)
+    back = json.loads(path.read_text())       # json.loads accepts NaN; strict parse below
+    json.loads(path.read_text(), parse_constant=lambda c: pytest.fail(f"non-JSON {c}"))
+    assert back == {"t": None, "nan": None, "arr": [1.5, None], "n": 3, "x": 0.1, "ok": True,
+                    "2": [1, 2]}
+    assert json_safe([np.float32(0.5)]) == [0.5]
+
+
+def test_fmt_names_what_is_not_a_number():
+    assert fmt(0.123456) == "0.1235"
+    assert fmt(1234567.0, 3) == "1.23e+06"
+    assert fmt(math.inf) == "never"
+    assert fmt(-math.inf) == "-inf"
+    assert fmt(None, none="n/a") == "n/a"
+    assert fmt(float("nan"), none="n/a") == "n/a"
+    assert fmt(np.float64(2.0)) == "2"
+    assert fmt("text") == "text"
+
+
+def test_figure_format_follows_the_suffix(tmp_path):
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    fig.add_subplot().plot([0, 1], [1, 0])
+    svg = save_figure_atomic(fig, tmp_path / "f.svg")
+    png = save_figure_atomic(fig, tmp_path / "f.png")
+    assert svg.read_text().lstrip().startswith("<?xml")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
