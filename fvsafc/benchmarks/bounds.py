@@ -19,7 +19,27 @@ __all__ = ["bench_bounds", "sample_arguments"]
 
 
 def sample_arguments(n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
-    """``(V0, beta1, beta2, a, b)`` arrays of n admissible points with |z| in 1e-12..1e12."""
+    """``(V0, beta1, beta2, a, b)`` arrays of n admissible points with |z| in 1e-12..1e12.
+
+    ``z = -(beta1/beta2) V0^(a-b)`` is the argument of the hypergeometric function of
+    Lemma 1, log-uniform in magnitude (``V0`` is clipped to ``exp(+-600)`` where ``a - b`` is
+    tiny). About one point in twenty has ``a`` within 1e-10..1e-8 of 1 (q near 1), another
+    one in twenty ``b`` as near 1 (q near 0); otherwise ``a - 1`` is log-uniform on (1e-3, 2) and
+    ``b`` uniform on (0.01, 0.99). The gains are log-uniform on (1e-3, 1e3).
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``; 0 by default.
+
+    Returns
+    -------
+    V0, beta1, beta2, a, b : ndarray, shape (n,)
+        Arguments of :func:`fvsafc.theory.bounds.settling_time` (16)-(20): a > 1 > b > 0,
+        gains > 0.
+    """
     rng = np.random.default_rng(seed)
     a = 1 + 10.0 ** rng.uniform(-3, np.log10(2), n)
     b = rng.uniform(0.01, 0.99, n)
@@ -46,6 +66,8 @@ def bench_bounds(n: int = 100_000, repeat: int = 5, *, accuracy_sample: int = 40
         Timed calls; the best is reported.
     accuracy_sample : int
         Points compared with :func:`fvsafc.theory.bounds.settling_time_reference` (30 digits).
+    seed : int, optional
+        Seed of :func:`sample_arguments`; ``seed + 1`` picks the accuracy sample. 0 by default.
 
     Returns
     -------

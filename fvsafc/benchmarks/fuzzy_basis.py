@@ -55,6 +55,11 @@ def bench_basis(n_calls: int = 1_000_000, *, n_inputs: int = 4, n_sets: int = 3,
     n_calls : int
         Kernel calls inside one compiled loop (the simulator's situation), for each of
         :func:`basis_into` and :func:`basis_into_layout`.
+    n_inputs : int, optional
+        Inputs n of the basis; 4 by default, as in Example 1.
+    n_sets : int, optional
+        Sets m per input, centres equally spaced on [-1.5, 1.5] with width 1 (Example 1's
+        grid for the default 3).
     n_python_calls : int
         Kernel calls from the interpreter (adds numba's dispatch cost).
     n_numpy_calls : int

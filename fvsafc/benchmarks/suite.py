@@ -68,6 +68,15 @@ def _example1():
 def bench_simulate(*, repeat: int = 20, t_final: float = 10.0, dt: float = 1e-3) -> dict:
     """Best-of-``repeat`` time of one Example 1 run after compilation.
 
+    Parameters
+    ----------
+    repeat : int, optional
+        Timed runs (seeds 0 to ``repeat - 1``), at least one; 20 by default.
+    t_final : float, optional
+        Horizon (s) of each run; the paper's 10 s by default.
+    dt : float, optional
+        Control period (s); the paper's 1 ms by default.
+
     Returns
     -------
     dict
@@ -96,12 +105,26 @@ def bench_compile_fresh(*, t_final: float = 10.0, repeat: int = 1,
     The disk cache is warmed in this process first, so the figure is the warm-cache start-up
     cost a user pays per new process. Best of ``repeat`` launches.
 
+    Parameters
+    ----------
+    t_final : float, optional
+        Horizon (s) of the run in the fresh process; 10 s by default.
+    repeat : int, optional
+        Launches, at least one; one by default.
+    python : str, optional
+        Interpreter to launch; by default the one running this process (``sys.executable``).
+
     Returns
     -------
     dict
         ``compile_s_fresh``, and the phases inside the best process: ``fresh_import_s``,
         ``fresh_source_s`` (finding and importing the generated module through its index file),
         ``fresh_first_call_s`` (loading the compiled code and running), ``fresh_loop_s``.
+
+    Raises
+    ------
+    RuntimeError
+        If a fresh process exits with an error.
     """
     from fvsafc.simulation.simulator import plant_module
 
@@ -131,12 +154,31 @@ def bench_batch(n: int = 1000, *, t_final: float = 10.0, dt: float = 1e-3, seed:
     Case b starts from ``x0 + U[-spread, spread]`` with weights U[0, 1], drawn from
     ``numpy.random.default_rng(seed)``.
 
+    Parameters
+    ----------
+    n : int, optional
+        Number of cases, >= 1; 1000 by default, the size of the target.
+    t_final : float, optional
+        Horizon (s) of every case; 10 s by default.
+    dt : float, optional
+        Control period (s); 1 ms by default.
+    seed : int, optional
+        Seed of the initial states and weights, also passed to ``simulate_batch``; 0 by
+        default.
+    spread : float, optional
+        Half-width of the uniform perturbation of every component of ``x0``; 0.5 by default.
+
     Returns
     -------
     dict
         ``batch_s`` (whole call), ``batch_loop_s`` (compiled region), ``batch_n``,
         ``batch_1000_s`` (``batch_s`` scaled to 1000 cases when ``n != 1000``),
         ``batch_diverged``, ``threads``.
+
+    Raises
+    ------
+    ValueError
+        If ``n < 1``.
     """
     import numba
 
@@ -165,6 +207,15 @@ def bench_python_control(*, horizon: float = 0.5, t_final: float = 10.0,
 
     Measured over ``horizon`` seconds and scaled linearly per step to ``t_final``.
 
+    Parameters
+    ----------
+    horizon : float, optional
+        Horizon (s) actually simulated; 0.5 s by default.
+    t_final : float, optional
+        Horizon (s) the time is scaled to; 10 s by default.
+    dt : float, optional
+        Control period (s), the sampling time of the discrete-time system; 1 ms by default.
+
     Returns
     -------
     dict
@@ -190,7 +241,14 @@ def bench_python_control(*, horizon: float = 0.5, t_final: float = 10.0,
 
 
 def bench_bounds_optional() -> dict:
-    """``fvsafc.benchmarks.bounds.bench_bounds()`` if that module exists, else a note."""
+    """``fvsafc.benchmarks.bounds.bench_bounds()`` if that module exists, else a note.
+
+    Returns
+    -------
+    dict
+        ``{"bounds": bench_bounds()}``, or ``{"bounds_note": ...}`` saying why the module
+        could not be imported.
+    """
     try:
         from fvsafc.benchmarks.bounds import bench_bounds
     except ImportError as exc:
@@ -200,7 +258,20 @@ def bench_bounds_optional() -> dict:
 
 
 def check_targets(result: dict) -> list[dict]:
-    """One row per target: figure, comparison, target, measured, passed."""
+    """One row per target: figure, comparison, target, measured, passed.
+
+    Parameters
+    ----------
+    result : dict
+        Figures by name, as :func:`run_bench` collects them; a missing figure is "not run".
+
+    Returns
+    -------
+    list of dict
+        One row per entry of :data:`TARGETS`, with keys ``figure``, ``target`` (comparison and
+        value as text, e.g. ``"<= 10"``), ``measured`` (the figure or None) and ``passed``
+        (bool, or None if not measured).
+    """
     ops = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b, ">=": lambda a, b: a >= b}
     rows = []
     for name, (op, target) in TARGETS.items():
@@ -229,6 +300,14 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
         Run the fresh-process and the bounds benchmarks.
     basis_kwargs : dict, optional
         Sizes for :func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`.
+
+    Returns
+    -------
+    dict
+        ``workload``, the figures of :func:`bench_simulate`, :func:`bench_compile_fresh`,
+        :func:`bench_batch` and :func:`bench_python_control`, ``ratio``, the basis figures
+        prefixed ``basis_``, ``bounds`` (if run and available), ``checks`` (the rows of
+        :func:`check_targets`) and ``notes`` (list of str).
     """
     from fvsafc.benchmarks.fuzzy_basis import bench_basis
 
@@ -264,7 +343,20 @@ def _fmt(value) -> str:
 
 
 def format_table(result: dict) -> str:
-    """Readable table: targets first (figure, target, measured, pass/fail), then the rest."""
+    """Readable table: targets first (figure, target, measured, pass/fail), then the rest.
+
+    Parameters
+    ----------
+    result : dict
+        Output of :func:`run_bench`; needs ``checks``, and may hold ``workload`` and
+        ``notes``.
+
+    Returns
+    -------
+    str
+        The table, the other figures (nested dicts one line per entry) and the notes, as lines
+        joined by newlines.
+    """
     lines = [f"fvsafc bench -- {result.get('workload', '')}", "",
              f"{'figure':<28}{'target':>10}{'measured':>14}  result"]
     for row in result["checks"]:

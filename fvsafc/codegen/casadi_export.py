@@ -21,10 +21,22 @@ def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]):
     Parameters
     ----------
     expr : sympy.Expr
+        Expression built from numbers, ``pi``, ``E``, sums, products, powers, ``Min``,
+        ``Max`` and the elementary functions ``sin, cos, tan, exp, log, Abs, sign, tanh,
+        atan, sinh, cosh, asin, acos``.
     symbols : mapping from sympy symbols to casadi expressions
+        The casadi counterpart of every free symbol of ``expr``.
+
+    Returns
+    -------
+    casadi.SX or casadi.MX or float
+        The translated expression, of the type of the values of ``symbols``; a float if
+        ``expr`` is a number.
 
     Raises
     ------
+    KeyError
+        For a free symbol of ``expr`` missing from ``symbols``.
     NotImplementedError
         For a sympy node with no casadi counterpart (the translation never guesses).
     """
@@ -71,7 +83,23 @@ def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]):
 
 
 def casadi_function(name: str, inputs: Sequence[sp.Symbol], outputs: Mapping[str, sp.Expr]):
-    """A ``casadi.Function`` of scalar SX inputs named like the sympy symbols."""
+    """A ``casadi.Function`` of scalar SX inputs named like the sympy symbols.
+
+    Parameters
+    ----------
+    name : str
+        Name of the casadi function.
+    inputs : sequence of sympy.Symbol
+        Scalar inputs in order; each becomes ``casadi.SX.sym(symbol.name)``.
+    outputs : mapping of str to sympy.Expr
+        Output name to expression in ``inputs``, translated by :func:`to_casadi`.
+
+    Returns
+    -------
+    casadi.Function
+        One scalar input per symbol and one output per entry of ``outputs``, in order, with
+        those names.
+    """
     import casadi as ca
 
     sx = {sym: ca.SX.sym(sym.name) for sym in inputs}

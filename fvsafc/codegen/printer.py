@@ -103,11 +103,19 @@ def function_source(
         Name of the output array argument (required for several outputs).
     doc : str
         Docstring of the generated function.
+    decorator : str, optional
+        Line printed above the ``def``; by default ``@njit(cache=True, error_model="numpy")``
+        (cached, no division checks).
 
     Returns
     -------
     str
         Python source, common subexpressions eliminated.
+
+    Raises
+    ------
+    ValueError
+        If several outputs have no ``out``, or an expression uses a symbol that is no input.
     """
     printer = NumbaPrinter()
     exprs = [outputs] if isinstance(outputs, sp.Basic) else list(outputs)

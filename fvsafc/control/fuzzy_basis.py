@@ -138,10 +138,22 @@ class FuzzyBasis:
         ----------
         n_inputs : int
             Number of inputs n >= 1.
-        centres : sequence of float, shape (n_sets,)
+        centres : sequence of float, shape (n_sets,), optional
             Centres shared by all inputs (Example 1: -1.5, 0, 1.5; Example 2: -1, 0, 1).
-        width : float
-            Common width of all sets.
+            By default -1, 0, 1.
+        width : float, optional
+            Common width of all sets; 1 by default, as in both examples.
+
+        Returns
+        -------
+        FuzzyBasis
+            Basis of ``n_sets**n_inputs`` rules with ``centres`` repeated on every input.
+
+        Raises
+        ------
+        ParameterError
+            If ``n_inputs`` is not an integer >= 1 or ``centres`` is not one-dimensional, or
+            as :class:`FuzzyBasis` does for the grid.
         """
         if isinstance(n_inputs, bool) or int(n_inputs) != n_inputs or n_inputs < 1:
             raise ParameterError(f"n_inputs must be an integer >= 1, got {n_inputs!r}")
@@ -169,7 +181,23 @@ class FuzzyBasis:
 
     # ------------------------------------------------------------------ grid
     def rule_index(self, sets) -> int:
-        """Index of the rule that picks set ``sets[j]`` on input ``j`` (first input slowest)."""
+        """Index of the rule that picks set ``sets[j]`` on input ``j`` (first input slowest).
+
+        Parameters
+        ----------
+        sets : sequence of int, length n_inputs
+            Set index ``i_j`` in ``[0, n_sets)`` on each input ``j``.
+
+        Returns
+        -------
+        int
+            Index ``i`` in ``[0, n_rules)`` of the rule ``(i_1, ..., i_n)`` in ``phi`` of (6).
+
+        Raises
+        ------
+        ValueError
+            If ``sets`` has the wrong length or an index out of range.
+        """
         sets = tuple(int(s) for s in sets)
         if len(sets) != self.n_inputs or not all(0 <= s < self.n_sets for s in sets):
             raise ValueError(
@@ -177,12 +205,26 @@ class FuzzyBasis:
         return int(np.ravel_multi_index(sets, (self.n_sets,) * self.n_inputs))
 
     def rule_sets(self) -> np.ndarray:
-        """Set index of every rule on every input, shape (n_rules, n_inputs)."""
+        """Set index of every rule on every input, shape (n_rules, n_inputs).
+
+        Returns
+        -------
+        ndarray of intp, shape (n_rules, n_inputs)
+            Row ``i`` is the multi-index ``(i_1, ..., i_n)`` of rule ``i``, in
+            ``itertools.product`` order; the inverse of :meth:`rule_index`.
+        """
         return np.array(list(itertools.product(range(self.n_sets), repeat=self.n_inputs)),
                         dtype=np.intp).reshape(self.n_rules, self.n_inputs)
 
     def rule_centres(self) -> np.ndarray:
-        """Centre of every rule's premise, shape (n_rules, n_inputs)."""
+        """Centre of every rule's premise, shape (n_rules, n_inputs).
+
+        Returns
+        -------
+        ndarray, shape (n_rules, n_inputs)
+            Entry ``(i, j)`` is ``c_{j,i_j}``, the centre of the set rule ``i`` picks on input
+            ``j``: the point where that rule's firing strength in (6) peaks.
+        """
         sets = self.rule_sets()
         return self.centres[np.arange(self.n_inputs), sets]
 
@@ -281,11 +323,26 @@ class FuzzyBasis:
         return float(y) if np.ndim(y) == 0 else y
 
     def scratch(self) -> tuple[np.ndarray, np.ndarray]:
-        """Preallocated ``(out, work)`` arrays for :func:`basis_into`."""
+        """Preallocated ``(out, work)`` arrays for :func:`basis_into`.
+
+        Returns
+        -------
+        out : ndarray, shape (n_rules,)
+            Uninitialised; receives phi(x) of (6).
+        work : ndarray, shape (n_inputs, n_sets)
+            Uninitialised scratch for the per-input normalised memberships.
+        """
         return np.empty(self.n_rules), np.empty((self.n_inputs, self.n_sets))
 
     def layout(self) -> np.ndarray:
-        """Precomputed route of every input for :func:`basis_into_layout`, shape (n_inputs, 2)."""
+        """Precomputed route of every input for :func:`basis_into_layout`, shape (n_inputs, 2).
+
+        Returns
+        -------
+        ndarray, shape (n_inputs, 2)
+            :func:`basis_layout` of this basis' centres and widths: ``(kappa, q)`` for an
+            equally spaced input, ``(0, 0)`` for one taking the general route.
+        """
         return basis_layout(self.centres, self.widths)
 
     def __eq__(self, other) -> bool:
@@ -309,11 +366,16 @@ def reference_basis(x, centres, widths, *, dps: int = 40) -> np.ndarray:
     Parameters
     ----------
     x : array_like, shape (n,)
+        Inputs.
     centres, widths : array_like, shape (n, m)
+        As in :class:`FuzzyBasis` (widths already of the centres' shape).
+    dps : int, optional
+        Decimal digits of the mpmath working precision; 40 by default.
 
     Returns
     -------
     ndarray, shape (m**n,)
+        phi(x) of (6) rounded to float64, in the rule order of :class:`FuzzyBasis`.
     """
     import mpmath
 

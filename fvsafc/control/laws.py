@@ -41,7 +41,22 @@ OPEN_LOOP = -1
 
 
 def law_arguments(surface: str, reaching: str) -> tuple[sp.Symbol, ...]:
-    """Argument symbols of ``u_<surface>_<reaching>`` in order."""
+    """Argument symbols of ``u_<surface>_<reaching>`` in order.
+
+    Parameters
+    ----------
+    surface : {"fast_terminal", "linear", "terminal"}
+        Key of :data:`fvsafc.derive.symbolic.SURFACES`.
+    reaching : {"two_power", "linear", "saturation", "sign"}
+        Key of :data:`fvsafc.derive.symbolic.REACHING_LAWS`.
+
+    Returns
+    -------
+    tuple of sympy.Symbol
+        ``(e, edot, s, fhat, ghat, xdd)`` followed by the surface parameters and then the
+        reaching-law parameters (``ControlLawDerivation.params``), e.g. ``sigma1, sigma2, mu1,
+        mu2, k1, k2, omega1, omega2`` for control law (15).
+    """
     deriv = symbolic.derive_control_law(surface, reaching)
     return (e, edot, s, fhat, ghat, xdd) + deriv.params
 
@@ -54,6 +69,13 @@ def law_functions_source() -> str:
     code in :data:`LAW_IDS`, with the surface and reaching parameters in arrays ``sp``, ``rp``.
     ``adaptive_rate(epsilon, lambda1, lambda2, alpha1, alpha2)`` is r(eps) of (14),
     ``v' = -r(eps) Phi``.
+
+    Returns
+    -------
+    str
+        Python source of the ``@njit`` functions ``surface_<surface>`` of every surface in
+        :data:`PAIRS`, ``u_<surface>_<reaching>`` of every pair, ``law_dispatch`` and
+        ``adaptive_rate``, without :data:`fvsafc.codegen.printer.MODULE_HEADER`. Cached.
     """
     parts = []
     for surface in dict.fromkeys(sf for sf, _ in PAIRS):
@@ -91,24 +113,70 @@ def law_functions_source() -> str:
 
 @lru_cache(maxsize=None)
 def law_source() -> str:
-    """Source of the stand-alone generated module of every compiled surface and law."""
+    """Source of the stand-alone generated module of every compiled surface and law.
+
+    Returns
+    -------
+    str
+        :data:`fvsafc.codegen.printer.MODULE_HEADER` followed by
+        :func:`law_functions_source`. Cached.
+    """
     return printer.MODULE_HEADER + "\n\n" + law_functions_source()
 
 
 def law_module() -> ModuleType:
-    """The compiled module (written to the cache directory and imported once)."""
+    """The compiled module (written to the cache directory and imported once).
+
+    Returns
+    -------
+    module
+        The module of :func:`law_source`, loaded by
+        :func:`fvsafc.codegen.loader.load_module`; its functions compile on first call.
+    """
     return loader.load_module("control_law", law_source())
 
 
 def law_function(surface: str = "fast_terminal", reaching: str = "two_power"):
-    """The compiled control law of a pair, e.g. (15) by default."""
+    """The compiled control law of a pair, e.g. (15) by default.
+
+    Parameters
+    ----------
+    surface : {"fast_terminal", "linear", "terminal"}, optional
+        Key of :data:`fvsafc.derive.symbolic.SURFACES`; by default the paper's surface (2).
+    reaching : {"two_power", "linear", "saturation", "sign"}, optional
+        Key of :data:`fvsafc.derive.symbolic.REACHING_LAWS`; by default the two-power
+        reaching law of (15).
+
+    Returns
+    -------
+    numba.core.registry.CPUDispatcher
+        ``u_<surface>_<reaching>(e, edot, s, fhat, ghat, xdd, *params)``, the control input
+        ``u``, with the arguments of :func:`law_arguments`.
+
+    Raises
+    ------
+    ValueError
+        If the pair is not one of :data:`PAIRS`.
+    """
     if (surface, reaching) not in PAIRS:
         raise ValueError(f"(surface, reaching) must be one of {PAIRS}, got {(surface, reaching)}")
     return getattr(law_module(), f"u_{surface}_{reaching}")
 
 
 def surface_function(surface: str = "fast_terminal"):
-    """The compiled surface, e.g. (2) by default."""
+    """The compiled surface, e.g. (2) by default.
+
+    Parameters
+    ----------
+    surface : {"fast_terminal", "linear", "terminal"}, optional
+        Key of :data:`fvsafc.derive.symbolic.SURFACES`; by default the paper's surface (2).
+
+    Returns
+    -------
+    numba.core.registry.CPUDispatcher
+        ``surface_<surface>(e, edot, *surface_params)``, the value of ``s``; for (2) the
+        parameters are ``sigma1, sigma2, mu1, mu2``.
+    """
     return getattr(law_module(), f"surface_{surface}")
 
 
@@ -117,6 +185,21 @@ def casadi_law(surface: str = "fast_terminal", reaching: str = "two_power"):
 
     ``surface`` is the surface evaluated at (e, edot); ``sdot`` the closed loop with
     ``Delta = f + g + d - fhat - ghat`` appended as the last input.
+
+    Parameters
+    ----------
+    surface : {"fast_terminal", "linear", "terminal"}, optional
+        Key of :data:`fvsafc.derive.symbolic.SURFACES`; by default the paper's surface (2).
+    reaching : {"two_power", "linear", "saturation", "sign"}, optional
+        Key of :data:`fvsafc.derive.symbolic.REACHING_LAWS`; by default the two-power
+        reaching law of (15).
+
+    Returns
+    -------
+    casadi.Function
+        Named ``law_<surface>_<reaching>``, with the scalar inputs of :func:`law_arguments`
+        then ``Delta``, and the outputs ``surface`` (e.g. (2)), ``u`` (e.g. (15)) and ``sdot``
+        (e.g. the closed loop (22)).
     """
     deriv = symbolic.derive_control_law(surface, reaching)
     inputs = law_arguments(surface, reaching)

@@ -45,10 +45,34 @@ class _Params:
     """Shared conveniences: dict round trip and a compact repr."""
 
     def as_dict(self) -> dict[str, float]:
+        """The fields by name.
+
+        Returns
+        -------
+        dict of str to float
+            Field name to value, in declaration order; :meth:`from_dict` inverts it.
+        """
         return asdict(self)  # type: ignore[call-overload]
 
     @classmethod
     def from_dict(cls, data: dict[str, float]):
+        """Build from a mapping of field names to values, validated as on construction.
+
+        Parameters
+        ----------
+        data : dict of str to float
+            Field name to value; fields with defaults may be left out.
+
+        Returns
+        -------
+        SurfaceParams, ReachingLawParams or AdaptiveLawParams
+            An instance of the class it is called on.
+
+        Raises
+        ------
+        ParameterError
+            On an unknown key, or a value outside the admissible set.
+        """
         names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
         unknown = set(data) - names
         if unknown:
@@ -162,7 +186,34 @@ class FVSAFCParams:
         alpha1: int = 3,
         alpha2: int = 5,
     ) -> "FVSAFCParams":
-        """Build from the flat list of gains in which the paper states them."""
+        """Build from the flat list of gains in which the paper states them.
+
+        Parameters
+        ----------
+        sigma1, sigma2 : float
+            Surface gains of (2), > 0.
+        mu1, mu2 : float
+            Surface exponents of (2): 1 < mu2 < 2 and mu1 > mu2.
+        k1, k2 : float
+            Reaching gains of control law (15), > 0.
+        omega1, omega2 : float
+            Reaching exponents of (15): 1 < omega1 < 3 and 0 < omega2 < 1.
+        lambda1, lambda2 : float
+            Adaptation gains of (14), > 0.
+        alpha1, alpha2 : int, optional
+            Odd positive integers with alpha2 > alpha1, the exponent alpha1/alpha2 of (14);
+            3 and 5 by default (the paper gives none).
+
+        Returns
+        -------
+        FVSAFCParams
+            The three validated parameter objects.
+
+        Raises
+        ------
+        ParameterError
+            If a gain lies outside its admissible set.
+        """
         return cls(
             SurfaceParams(sigma1, sigma2, mu1, mu2),
             ReachingLawParams(k1, k2, omega1, omega2),
@@ -170,4 +221,12 @@ class FVSAFCParams:
         )
 
     def as_dict(self) -> dict[str, float]:
+        """The flat gains by name, as :meth:`from_flat` takes them.
+
+        Returns
+        -------
+        dict of str to float
+            ``sigma1, sigma2, mu1, mu2``, then ``k1, k2, omega1, omega2``, then ``lambda1,
+            lambda2, alpha1, alpha2`` (the alphas as ints).
+        """
         return {**self.surface.as_dict(), **self.reaching.as_dict(), **self.adaptive.as_dict()}

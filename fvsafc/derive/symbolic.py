@@ -54,12 +54,36 @@ SYMBOLS: dict[str, sp.Symbol] = {
 
 
 def sig(z: sp.Expr, p: sp.Expr) -> sp.Expr:
-    """``sig(z)^p = |z|^p sgn(z)``, (3)-(4)."""
+    """``sig(z)^p = |z|^p sgn(z)``, (3)-(4).
+
+    Parameters
+    ----------
+    z : sympy.Expr
+        Argument, e.g. the tracking error ``e``, its rate ``edot`` or the surface ``s``.
+    p : sympy.Expr
+        Exponent, e.g. ``mu1``, ``mu2``, ``omega1`` or ``alpha1/alpha2``.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Abs(z)**p * sign(z)``.
+    """
     return sp.Abs(z) ** p * sp.sign(z)
 
 
 def sat(z: sp.Expr) -> sp.Expr:
-    """Unit saturation ``sat(z) = min(1, max(-1, z))`` of the boundary-layer baselines."""
+    """Unit saturation ``sat(z) = min(1, max(-1, z))`` of the boundary-layer baselines.
+
+    Parameters
+    ----------
+    z : sympy.Expr
+        Argument, e.g. ``s/Phi`` of the saturation reaching law.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Min(1, Max(-1, z))``.
+    """
     return sp.Min(1, sp.Max(-1, z))
 
 
@@ -91,6 +115,18 @@ def to_case_form(expr: sp.Expr) -> sp.Expr:
 
     Valid wherever e, e' and s are nonzero; the signs are kept symbolic, so one expression
     covers all eight sign cases at once.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        Expression in ``e``, ``edot`` and ``s``, which may hold ``Abs`` and ``sign`` of them
+        (as :func:`sig` writes them).
+
+    Returns
+    -------
+    sympy.Expr
+        The same expression in the magnitudes ``E``, ``E_d``, ``S`` (positive) and the sign
+        symbols ``s_e``, ``s_ed``, ``s_s``, expanded, with ``sz**2 = 1`` applied.
     """
     out = expr.subs({sp.Abs(e): E, sp.sign(e): se, sp.Abs(edot): Ed, sp.sign(edot): sed,
                      sp.Abs(s): S, sp.sign(s): ss})
@@ -105,6 +141,22 @@ def from_case_form(expr: sp.Expr) -> sp.Expr:
     its sign symbol with odd total power become ``sig(z, p)`` (``z`` itself when p = 1), with
     even power ``|z|**p``. Exponents are summed symbolically, so ``E**mu1 / E`` becomes
     ``|e|**(mu1 - 1)``.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        Expression in the case-form variables ``E``, ``E_d``, ``S`` and the sign symbols
+        ``s_e``, ``s_ed``, ``s_s``; every sign symbol must appear with integer powers.
+
+    Returns
+    -------
+    sympy.Expr
+        A sum of monomials in ``e``, ``edot`` and ``s``, with ``sig(z, p)`` and ``|z|**p``.
+
+    Raises
+    ------
+    ValueError
+        If a sign symbol carries a non-integer power.
     """
     return _fold(expr, ((E, se, e), (Ed, sed, edot), (S, ss, s)))
 
@@ -144,7 +196,19 @@ def _reduce_signs(expr: sp.Expr) -> sp.Expr:
 
 
 def equal_in_all_cases(a: sp.Expr, b: sp.Expr) -> bool:
-    """True if ``a == b`` identically in case form (every sign of e, e', s; magnitudes > 0)."""
+    """True if ``a == b`` identically in case form (every sign of e, e', s; magnitudes > 0).
+
+    Parameters
+    ----------
+    a, b : sympy.Expr
+        Expressions in ``e``, ``edot`` and ``s`` (e.g. the derived law and the printed (15)).
+
+    Returns
+    -------
+    bool
+        True if ``to_case_form(a) - to_case_form(b)`` simplifies to zero in each of the eight
+        sign cases of ``(e, e', s)``.
+    """
     diff = to_case_form(a) - to_case_form(b)
     for case in itertools.product((1, -1), repeat=3):
         sub = sp.expand(diff.subs(dict(zip((se, sed, ss), case))))
@@ -258,13 +322,27 @@ def derive_control_law(surface: str = "fast_terminal",
 
 # ----------------------------------------------------------------------------- paper forms
 def paper_sdot() -> sp.Expr:
-    """s' as the paper prints it below (4) (for comparison only)."""
+    """s' as the paper prints it below (4) (for comparison only).
+
+    Returns
+    -------
+    sympy.Expr
+        ``(1 + sigma1 mu1 |e|^(mu1-1)) e' + sigma2 mu2 |e'|^(mu2-1) e''`` in ``e``, ``edot``
+        and ``eddot``.
+    """
     return (1 + sigma1 * mu1 * sp.Abs(e) ** (mu1 - 1)) * edot \
         + sigma2 * mu2 * sp.Abs(edot) ** (mu2 - 1) * eddot
 
 
 def paper_control_law() -> sp.Expr:
-    """Control law (15) exactly as printed (for comparison only; the derived law runs)."""
+    """Control law (15) exactly as printed (for comparison only; the derived law runs).
+
+    Returns
+    -------
+    sympy.Expr
+        ``u = -fhat - ghat + xdd - (1/(mu2 sigma2)) (1 + mu1 sigma1 |e|^(mu1-1)) sig(e')^(2-mu2)
+        - k1 sig(s)^omega1 - k2 sig(s)^omega2``.
+    """
     return (-fhat - ghat + xdd
             - (1 / (mu2 * sigma2)) * (1 + mu1 * sigma1 * sp.Abs(e) ** (mu1 - 1))
             * sig(edot, 2 - mu2)
@@ -272,7 +350,13 @@ def paper_control_law() -> sp.Expr:
 
 
 def paper_closed_loop() -> sp.Expr:
-    """Closed loop (22) as printed, with Delta = f + g + d - fhat - ghat."""
+    """Closed loop (22) as printed, with Delta = f + g + d - fhat - ghat.
+
+    Returns
+    -------
+    sympy.Expr
+        ``s' = -mu2 sigma2 |e'|^(mu2-1) (k1 sig(s)^omega1 + k2 sig(s)^omega2 - Delta)``.
+    """
     delta = f + g + d - fhat - ghat
     return -mu2 * sigma2 * sp.Abs(edot) ** (mu2 - 1) * (
         k1 * sig(s, omega1) + k2 * sig(s, omega2) - delta)
@@ -283,6 +367,12 @@ def adaptive_law_rate() -> sp.Expr:
     """Scalar factor r(eps) of adaptive law (14): ``v' = -r(eps) Phi``.
 
     ``r = lambda1 eps + lambda2 sig(eps)^(alpha1/alpha2)``.
+
+    Returns
+    -------
+    sympy.Expr
+        ``r`` in the symbols ``epsilon`` (eps of (9)), ``lambda1``, ``lambda2``, ``alpha1``,
+        ``alpha2``.
     """
     return lambda1 * eps + lambda2 * sig(eps, alpha1 / alpha2)
 
@@ -291,6 +381,11 @@ def adaptive_law_jacobian() -> sp.Expr:
     """Derived Jacobian ``d v_i'/d v_i`` of (14), with ``d eps/d v_i = phi_i`` (Remark 1).
 
     Computed for eps != 0 in case form (``eps = s_eps * |eps|``), then folded back.
+
+    Returns
+    -------
+    sympy.Expr
+        ``d v_i'/d v_i`` in ``epsilon`` and ``phi_i``; compare :func:`paper_adaptive_jacobian`.
     """
     rate = adaptive_law_rate().subs({sp.Abs(eps): _A_eps, sp.sign(eps): _s_eps})
     rate = rate.subs(eps, _s_eps * _A_eps)
@@ -300,6 +395,12 @@ def adaptive_law_jacobian() -> sp.Expr:
 
 
 def paper_adaptive_jacobian() -> sp.Expr:
-    """Jacobian (27) as printed."""
+    """Jacobian (27) as printed.
+
+    Returns
+    -------
+    sympy.Expr
+        ``-lambda1 phi_i^2 - lambda2 alpha1 phi_i^2 / (alpha2 |eps|^((alpha2-alpha1)/alpha2))``.
+    """
     return (-lambda1 * phi_i ** 2
             - lambda2 * alpha1 * phi_i ** 2 / (alpha2 * sp.Abs(eps) ** ((alpha2 - alpha1) / alpha2)))

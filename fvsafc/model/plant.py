@@ -31,7 +31,18 @@ t = sp.Symbol("t", real=True)
 
 
 def state(n_loops: int) -> tuple[sp.Symbol, ...]:
-    """Current-state symbols ``(x1, x1dot, x2, x2dot, ...)`` of ``n_loops`` loops."""
+    """Current-state symbols ``(x1, x1dot, x2, x2dot, ...)`` of ``n_loops`` loops.
+
+    Parameters
+    ----------
+    n_loops : int
+        Number of second-order loops of the plant (1).
+
+    Returns
+    -------
+    tuple of sympy.Symbol, length 2 * n_loops
+        Real symbols ``x{i}`` (position ``q_i``) and ``x{i}dot`` (rate ``q_i'``), loop by loop.
+    """
     out = []
     for i in range(1, n_loops + 1):
         out += [sp.Symbol(f"x{i}", real=True), sp.Symbol(f"x{i}dot", real=True)]
@@ -39,7 +50,18 @@ def state(n_loops: int) -> tuple[sp.Symbol, ...]:
 
 
 def delayed(n_loops: int) -> tuple[sp.Symbol, ...]:
-    """Delayed-state symbols ``(x1_tau, x1dot_tau, ...)``: the state at ``t - tau_i(t)``."""
+    """Delayed-state symbols ``(x1_tau, x1dot_tau, ...)``: the state at ``t - tau_i(t)``.
+
+    Parameters
+    ----------
+    n_loops : int
+        Number of second-order loops of the plant (1).
+
+    Returns
+    -------
+    tuple of sympy.Symbol, length 2 * n_loops
+        The names of :func:`state` with the suffix ``_tau``, in the same order.
+    """
     return tuple(sp.Symbol(f"{sym.name}_tau", real=True) for sym in state(n_loops))
 
 
@@ -67,7 +89,32 @@ class CoefficientVariation:
 
     def table(self, nominal: np.ndarray, n_steps: int, dt: float,
               rng: np.random.Generator) -> np.ndarray:
-        """Coefficient values at each control step, shape (n_steps, len(nominal))."""
+        """Coefficient values at each control step, shape (n_steps, len(nominal)).
+
+        Parameters
+        ----------
+        nominal : array_like, shape (n_coefficients,)
+            Nominal values ``theta_j`` of the plant's coefficients.
+        n_steps : int
+            Number of control steps.
+        dt : float
+            Control period (s); the filter's cutoff must lie below the Nyquist rate
+            ``0.5/dt``.
+        rng : numpy.random.Generator
+            Source of the uniform white noise ``r_j`` (not drawn from if ``nominal`` is empty
+            or ``amplitude`` is 0).
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_coefficients)
+            Row ``k`` holds ``theta_j (1 + amplitude r_j(k dt))``; every row equals
+            ``nominal`` if ``amplitude`` is 0.
+
+        Raises
+        ------
+        ParameterError
+            If ``cutoff_hz`` is not below the Nyquist rate.
+        """
         from scipy import signal
 
         nominal = np.asarray(nominal, dtype=float)
@@ -98,7 +145,24 @@ class DisturbanceNoise:
 
     def table(self, n_loops: int, n_steps: int, dt: float,
               rng: np.random.Generator) -> np.ndarray:
-        """Noise at each control step (held over the step), shape (n_steps, n_loops)."""
+        """Noise at each control step (held over the step), shape (n_steps, n_loops).
+
+        Parameters
+        ----------
+        n_loops : int
+            Number of loops, one noise column each.
+        n_steps : int
+            Number of control steps.
+        dt : float
+            Control period (s); step ``k`` starts at ``k dt``.
+        rng : numpy.random.Generator
+            Source of the uniform draws on [``low``, ``high``].
+
+        Returns
+        -------
+        ndarray, shape (n_steps, n_loops)
+            Uniform noise, zero on the steps that start at or before ``start``.
+        """
         times = np.arange(n_steps) * dt
         noise = rng.uniform(self.low, self.high, size=(n_steps, n_loops))
         noise[times <= self.start] = 0.0
@@ -192,14 +256,50 @@ class Plant:
         return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
 
     def lumped(self, i: int) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
-        """``(f_i, g_i, d_i)`` with canonical symbols."""
+        """``(f_i, g_i, d_i)`` with canonical symbols.
+
+        Parameters
+        ----------
+        i : int
+            Loop index, from 0.
+
+        Returns
+        -------
+        f_i, g_i, d_i : sympy.Expr
+            The loop's terms of (1), with every symbol replaced by the one of :func:`state`,
+            :func:`delayed`, ``t`` or the coefficient symbols of the same name.
+        """
         return self._rename(self.f[i]), self._rename(self.g[i]), self._rename(self.d[i])
 
     def delay(self, i: int) -> sp.Expr:
+        """Delay ``tau_i(t)`` (s) of loop ``i`` with the canonical time symbol.
+
+        Parameters
+        ----------
+        i : int
+            Loop index, from 0.
+
+        Returns
+        -------
+        sympy.Expr
+            ``tau_i`` as an expression in :data:`t` alone.
+        """
         return self._rename(self.tau[i])
 
     def with_changes(self, **changes) -> "Plant":
-        """A copy with some fields replaced (e.g. another ``x0`` or coefficient value)."""
+        """A copy with some fields replaced (e.g. another ``x0`` or coefficient value).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields of :class:`Plant`, by name (``x0=...``,
+            ``coefficients=...``, ...).
+
+        Returns
+        -------
+        Plant
+            The copy, validated again like a new plant.
+        """
         from dataclasses import replace
 
         return replace(self, **changes)
