@@ -1,7 +1,7 @@
 """Claims ledger: every claim of the paper with an executable verdict.
 
 Each entry of :data:`CLAIMS` names a claim of Montazeri et al. (2022) in one line, where it
-stands in the paper, and a builder that runs the checks of :mod:`fvsafc.audit.verification` (and the
+stands in the paper, and a builder that runs the checks of :mod:`fvsafc.audit` (and the
 proof scripts in ``proofs/``) and returns the verdict with its evidence:
 
 - ``proved`` -- symbolically (a proof certificate passed);
@@ -19,7 +19,6 @@ study report.
 from __future__ import annotations
 
 import functools
-
 import json
 import platform
 import time
@@ -28,9 +27,10 @@ from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from fvsafc.audit import verification as vf
+from fvsafc.audit import boundary_layers, interval, properties, settling_time, strategies, traces
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.formatting import fmt
+from fvsafc.common.jsonsafe import json_safe
 
 __all__ = ["VERDICTS", "SCHEMA", "Claim", "ClaimSpec", "Ledger", "CLAIMS", "claim_ids", "build_ledger", "write_ledger", "ledger_markdown", "ledger_markdown_section"]
 
@@ -77,7 +77,7 @@ class Claim:
     certificates : list of dict
         Interval certificates and proof certificates (summaries).
     checks : list of dict
-        :class:`fvsafc.audit.verification.CheckResult` records.
+        :class:`fvsafc.audit.strategies.CheckResult` records.
     seconds : float
     error : str
         Traceback tail when the verdict is ``error``.
@@ -101,7 +101,7 @@ class Claim:
     error: str = ""
 
     def as_dict(self) -> dict:
-        return vf._jsonable(asdict(self))
+        return json_safe(asdict(self))
 
 
 @dataclass
@@ -161,7 +161,7 @@ class Ledger:
 class _Context:
     """Shared state of one ledger build: the profile and cached proofs."""
 
-    def __init__(self, profile: vf.Profile):
+    def __init__(self, profile: strategies.Profile):
         self.profile = profile
         self._proofs: dict | None = None
 
@@ -173,8 +173,8 @@ class _Context:
             self._proofs = dict(run_proofs(proof_names()))
         return self._proofs.get(name)
 
-    def prop(self, name, strategy, check, **kw) -> vf.CheckResult:
-        return vf.run_property(name, strategy, check, n=self.profile.max_examples, **kw)
+    def prop(self, name, strategy, check, **kw) -> strategies.CheckResult:
+        return strategies.run_property(name, strategy, check, n=self.profile.max_examples, **kw)
 
 
 def _cert_record(cert) -> dict:
@@ -183,9 +183,9 @@ def _cert_record(cert) -> dict:
             "steps": f"{sum(s.ok for s in cert.steps)}/{len(cert.steps)}"}
 
 
-def _ivc_record(ic: vf.IntervalCertificate) -> dict:
+def _ivc_record(ic: interval.IntervalCertificate) -> dict:
     return {"kind": "interval", "statement": ic.statement, "certified": ic.certified,
-            "summary": ic.summary(), **vf._jsonable(
+            "summary": ic.summary(), **json_safe(
                 {k: v for k, v in ic.as_dict().items() if k != "statement"})}
 
 
@@ -205,9 +205,9 @@ def _runs(ctx: _Context):
     out = []
     for seed in ctx.profile.seeds:
         for variant in ("nominal", "varying", "step"):
-            run, ctrls = vf.example_run("example1", variant, seed)
+            run, ctrls = traces.example_run("example1", variant, seed)
             out.append((f"example1-{variant} seed {seed}", run, ctrls))
-        run, ctrls = vf.example_run("example2", "nominal", seed)
+        run, ctrls = traces.example_run("example2", "nominal", seed)
         out.append((f"example2 seed {seed}", run, ctrls))
     return out
 
@@ -254,9 +254,9 @@ def _theorem1_bounded(ctx: _Context) -> _Outcome:
 def _theorem1_reaching(ctx: _Context) -> _Outcome:
     rows = []
     for name in ("example1", "example2"):
-        run, ctrls = vf.example_run(name, "nominal", ctx.profile.seeds[0])
+        run, ctrls = traces.example_run(name, "nominal", ctx.profile.seeds[0])
         for i in range(len(ctrls)):
-            ra = vf.reaching_analysis(run, ctrls, i)
+            ra = traces.reaching_analysis(run, ctrls, i)
             rows.append({"example": name, **ra})
     reached = all(r["reached"] for r in rows)
     times = ", ".join(f"{r['example'][-1]}.{r['loop']}: {_fmt(r['t_reach'])} s "
@@ -272,16 +272,16 @@ def _reaching_bound32(ctx: _Context) -> _Outcome:
 
     rows, pure = [], []
     for name in ("example1", "example2"):
-        run, ctrls = vf.example_run(name, "nominal", ctx.profile.seeds[0])
+        run, ctrls = traces.example_run(name, "nominal", ctx.profile.seeds[0])
         for i, c in enumerate(ctrls):
-            ra = vf.reaching_analysis(run, ctrls, i)
+            ra = traces.reaching_analysis(run, ctrls, i)
             rows.append({"example": name, **ra})
             # The pure reaching law from the same s0 (k1bar = k1, k2bar = k2: N = 1, Delta = 0).
             k1, k2, w1, w2 = c.reaching_params
             s0 = ra["s0"]
             b = bounds.reaching_betas(k1, k2, w1, w2)
             V0 = 0.5 * s0 ** 2
-            t_sim = vf.simulate_reaching(s0, k1, k2, w1, w2)
+            t_sim = settling_time.simulate_reaching(s0, k1, k2, w1, w2)
             P = float(bounds.settling_time_paper(V0, *b))
             pure.append({"example": name, "loop": i + 1, "s0": s0, "V0": V0, "simulated": t_sim,
                          "paper_32": P, "crossover_V0": float(bounds.crossover_V0(*b)),
@@ -322,11 +322,11 @@ def _theorem1_weights(ctx: _Context) -> _Outcome:
     import numpy as np
 
     seed = ctx.profile.seeds[0]
-    run_a, _ = vf.example_run("example1", "nominal", seed)
-    run_b, _ = vf.example_run("example1", "nominal", seed + 1)
+    run_a, _ = traces.example_run("example1", "nominal", seed)
+    run_b, _ = traces.example_run("example1", "nominal", seed + 1)
     rows = []
     for i in range(2):
-        sp_ = vf.estimate_spread(run_a, run_b, i)
+        sp_ = traces.estimate_spread(run_a, run_b, i)
         eps = np.abs(run_a.eps[:, i])
         sp_["mean_abs_eps_first_s"] = float(eps[run_a.t < 1.0].mean())
         sp_["mean_abs_eps_last_s"] = float(eps[run_a.t >= run_a.t[-1] - 1.0].mean())
@@ -350,10 +350,10 @@ def _theorem1_weights(ctx: _Context) -> _Outcome:
 
 def _lemma1(ctx: _Context) -> _Outcome:
     checks = [ctx.prop("simulated settling time of V' = -b1 V^a - b2 V^b equals T(V0) to 1e-6",
-                       vf.lemma1_cases(), vf.check_lemma1_exact),
+                       strategies.lemma1_cases(), settling_time.check_lemma1_exact),
               ctx.prop("V' <= -b1 V^a - b2 V^b (extra -gamma V) settles no later than T(V0)",
-                       vf.dominated_cases(), vf.check_lemma1_dominated)]
-    ref = vf.refute_lemma1_paper(ctx.profile.search_examples)
+                       strategies.dominated_cases(), settling_time.check_lemma1_dominated)]
+    ref = settling_time.refute_lemma1_paper(ctx.profile.search_examples)
     checks.append(ref)
     certs: list = []
     note = _proof_note(ctx, "lemma1", certs)
@@ -372,14 +372,14 @@ def _lemma1(ctx: _Context) -> _Outcome:
 
 def _lemma2(ctx: _Context) -> _Outcome:
     check = ctx.prop("(sum a^2)^p <= (sum a^p)^2, equality iff <= 1 nonzero a_i or p = 2",
-                     vf.lemma2_cases(), vf.check_lemma2)
+                     strategies.lemma2_cases(), properties.check_lemma2)
     mb = ctx.profile.max_boxes
-    ics = [vf.certify_lemma2(n, max_boxes=mb) for n in ctx.profile.lemma2_sizes]
+    ics = [interval.certify_lemma2(n, max_boxes=mb) for n in ctx.profile.lemma2_sizes]
     strict_sizes = (2,) if ctx.profile.name == "ci" else (2, 3)
-    ics += [vf.certify_lemma2(n, x_range=(0.05, 1.0), p_range=(0.05, 1.95), strict=True,
+    ics += [interval.certify_lemma2(n, x_range=(0.05, 1.0), p_range=(0.05, 1.95), strict=True,
                               max_boxes=max(mb, 30000)) for n in strict_sizes]
-    contrast = vf.certify_lemma2(2, p_range=(2.0, 2.5), max_boxes=mb)
-    identities = vf.lemma2_reduction_holds(3)
+    contrast = interval.certify_lemma2(2, p_range=(2.0, 2.5), max_boxes=mb)
+    identities = interval.lemma2_reduction_holds(3)
     certs = [_ivc_record(ic) for ic in ics + [contrast]]
     note = _proof_note(ctx, "lemma2", certs)
     ok = check.holds and all(ic.certified for ic in ics) and identities
@@ -407,7 +407,7 @@ def _lemma2(ctx: _Context) -> _Outcome:
 
 def _remark1(ctx: _Context) -> _Outcome:
     check = ctx.prop("(27) equals d v_i'/d v_i of (14) by finite differences; |J| grows as "
-                     "|eps| halves", vf.adaptive_cases(), vf.check_jacobian)
+                     "|eps| halves", strategies.adaptive_cases(), properties.check_jacobian)
     certs: list = []
     note = _proof_note(ctx, "remark1_jacobian", certs)
     cert = ctx.proof("remark1_jacobian")
@@ -423,12 +423,12 @@ def _remark1(ctx: _Context) -> _Outcome:
 
 
 def _remark2(ctx: _Context) -> _Outcome:
-    nons = ctx.prop("u of (15) finite on finite states (zeros included)", vf.law_cases(),
-                    vf.check_nonsingular)
+    nons = ctx.prop("u of (15) finite on finite states (zeros included)", strategies.law_cases(),
+                    properties.check_nonsingular)
     hold = ctx.prop("|u(z+h) - u(z)| <= C |h|^r, r = min(1, mu1-1, 2-mu2, omega2)",
-                    vf.holder_cases(), vf.check_holder)
-    tsm = vf.find_terminal_singularity(ctx.profile.search_examples)
-    mu2 = vf.find_mu2_singularity(ctx.profile.search_examples)
+                    strategies.holder_cases(), properties.check_holder)
+    tsm = properties.find_terminal_singularity(ctx.profile.search_examples)
+    mu2 = properties.find_mu2_singularity(ctx.profile.search_examples)
     certs: list = []
     note = _proof_note(ctx, "nonsingularity", certs)
     cert = ctx.proof("nonsingularity")
@@ -445,11 +445,11 @@ def _remark2(ctx: _Context) -> _Outcome:
 
 def _remark3(ctx: _Context) -> _Outcome:
     check = ctx.prop("delta of (33)-(34) does not grow with k1 or k2, falls when both grow; "
-                     "delta_sharp <= delta", vf.layer_cases(), vf.check_layer_monotone)
+                     "delta_sharp <= delta", strategies.layer_cases(), boundary_layers.check_layer_monotone)
     rows = []
     for scale in (0.5, 1.0, 2.0):
-        run, ctrls = vf.example_run("example2", "nominal", ctx.profile.seeds[0], scale)
-        deltas = [vf.reaching_analysis(run, ctrls, i)["delta"] for i in range(2)]
+        run, ctrls = traces.example_run("example2", "nominal", ctx.profile.seeds[0], scale)
+        deltas = [traces.reaching_analysis(run, ctrls, i)["delta"] for i in range(2)]
         rows.append({"gain_scale": scale, "max_abs_u": list(run.metrics.max_abs_u),
                      "delta": deltas})
     mono_u = all(rows[j]["max_abs_u"][i] < rows[j + 1]["max_abs_u"][i]
@@ -468,16 +468,16 @@ def _remark3(ctx: _Context) -> _Outcome:
 
 def _layers_outside(ctx: _Context) -> _Outcome:
     check = ctx.prop("s s' < 0 by (22) for |s| > delta_sharp, every |Delta| <= D, e' != 0",
-                     vf.layer_cases(), vf.check_layer_outside)
-    reduction = vf.boundary_layer_reduction_holds()
-    ic = vf.certify_boundary_layer(max_boxes=ctx.profile.max_boxes)
+                     strategies.layer_cases(), boundary_layers.check_layer_outside)
+    reduction = interval.boundary_layer_reduction_holds()
+    ic = interval.certify_boundary_layer(max_boxes=ctx.profile.max_boxes)
     certs = [_ivc_record(ic)]
     faces = []
     for name in ("example1", "example2"):
-        run, ctrls = vf.example_run(name, "nominal", ctx.profile.seeds[0])
+        run, ctrls = traces.example_run(name, "nominal", ctx.profile.seeds[0])
         for i, c in enumerate(ctrls):
-            D = vf.reaching_analysis(run, ctrls, i)["D"]
-            res = vf.certify_layer_state_space(vf.loop_gains(c), D, max_boxes=ctx.profile.max_boxes)
+            D = traces.reaching_analysis(run, ctrls, i)["D"]
+            res = interval.certify_layer_state_space(traces.loop_gains(c), D, max_boxes=ctx.profile.max_boxes)
             for q in res["quadrants"]:
                 certs.append(_ivc_record(q))
             certs.append(_ivc_record(res["edot_zero"]))
@@ -509,8 +509,8 @@ def _layers_outside(ctx: _Context) -> _Outcome:
 
 def _layers_inside(ctx: _Context) -> _Outcome:
     check = ctx.prop("inside |s| <= delta: e e' < 0 beyond e_sharp, |e| reaches e_sharp <= (36) "
-                     "by T_b, |e| <= (36) gives |e'| <= (37)", vf.reduced_cases(),
-                     vf.check_reduced_dynamics)
+                     "by T_b, |e| <= (36) gives |e'| <= (37)", strategies.reduced_cases(),
+                     boundary_layers.check_reduced_dynamics)
     return _Outcome("holds" if check.holds else "refuted",
                     f"reduced dynamics e' from (2) with s(t) = theta delta cos(nu t + phase), "
                     f"|theta| <= 1, simulated: {check.summary}", check.n_cases,
@@ -519,8 +519,8 @@ def _layers_inside(ctx: _Context) -> _Outcome:
 
 def _surface_attractor(ctx: _Context) -> _Outcome:
     check = ctx.prop("on s = 0, e reaches 0 in finite time, by the bound T_b",
-                     vf.reduced_cases().map(lambda c: (c[0], 0.0, 0.0, 0.0, 0.0, c[5])),
-                     vf.check_surface_attractor)
+                     strategies.reduced_cases().map(lambda c: (c[0], 0.0, 0.0, 0.0, 0.0, c[5])),
+                     boundary_layers.check_surface_attractor)
     worst = check.numbers.get("worst", {}).get("T_b", float("nan"))
     return _Outcome("holds" if check.holds else "refuted",
                     f"on s = 0, e' = -sig((e + sigma1 sig(e)^mu1)/sigma2)^(1/mu2), 1/mu2 < 1: "
@@ -535,9 +535,9 @@ def _layers_closed_loop(ctx: _Context) -> _Outcome:
     seed = ctx.profile.seeds[0]
     for name, variant in (("example1", "nominal"), ("example1", "varying"),
                           ("example1", "step"), ("example2", "nominal")):
-        run, ctrls = vf.example_run(name, variant, seed)
+        run, ctrls = traces.example_run(name, variant, seed)
         for i in range(2):
-            rows.append({"run": f"{name}-{variant}", **vf.layer_invariance(run, ctrls, i)})
+            rows.append({"run": f"{name}-{variant}", **traces.layer_invariance(run, ctrls, i)})
     const_ok = all(r["holds_constant_D"] for r in rows)
     w_ratio = max(r.get("window_s_ratio", 0.0) for r in rows)
     w_e = max(max(r.get("window_e_ratio", 0.0), r.get("window_edot_ratio", 0.0)) for r in rows)
@@ -573,12 +573,12 @@ def _sim_chattering(ctx: _Context) -> _Outcome:
     seed = ctx.profile.seeds[0]
     rows = []
     for name in ("example1", "example2"):
-        run, ctrls = vf.example_run(name, "nominal", seed)
-        base, _ = vf.example_run(name, "nominal", seed, 1.0, "sgn")
+        run, ctrls = traces.example_run(name, "nominal", seed)
+        base, _ = traces.example_run(name, "nominal", seed, 1.0, "sgn")
         for i in range(2):
-            ours = vf.chattering(run.u[:, i], run.t)
-            ref = vf.chattering(base.u[:, i], base.t)
-            ueq = vf.chattering(vf.equivalent_control(run, ctrls, i), run.t)
+            ours = traces.chattering(run.u[:, i], run.t)
+            ref = traces.chattering(base.u[:, i], base.t)
+            ueq = traces.chattering(traces.equivalent_control(run, ctrls, i), run.t)
             rows.append({"example": name, "loop": i + 1, "fvsafc": ours, "sgn_smc": ref,
                          "equivalent_control": ueq,
                          "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"]})
@@ -596,8 +596,8 @@ def _sim_chattering(ctx: _Context) -> _Outcome:
 
 
 def _sim_overlap(ctx: _Context) -> _Outcome:
-    run, _ = vf.example_run("example1", "nominal", ctx.profile.seeds[0])
-    ours = [vf.overlap_time(run, i) for i in range(2)]
+    run, _ = traces.example_run("example1", "nominal", ctx.profile.seeds[0])
+    ours = [traces.overlap_time(run, i) for i in range(2)]
     ok = all(t <= 0.6 for t, _ in ours)
     evidence = ("time after which |e| stays within 2 % of the reference's range (loop 1, 2): "
                 + ", ".join(f"{_fmt(t)} s (tol {tol:.3g} rad)" for t, tol in ours)
@@ -614,7 +614,7 @@ def _sim_rms(variant: str):
         from fvsafc.examples.paper import PAPER_RMS
 
         paper = PAPER_RMS[variant]
-        rms = np.array([vf.example_run("example1", variant, seed)[0].metrics.rms
+        rms = np.array([traces.example_run("example1", variant, seed)[0].metrics.rms
                         for seed in ctx.profile.seeds])
         mean = rms.mean(axis=0)
         close = bool(np.all(np.abs(mean - np.array(paper)) <= 0.05 * np.array(paper)))
@@ -635,7 +635,7 @@ def _sim_rms(variant: str):
 def _sim_table1(ctx: _Context) -> _Outcome:
     from fvsafc.examples.paper import DEFAULT_SPRING_K, PAPER_TABLE1
 
-    run, _ = vf.example_run("example2", "nominal", ctx.profile.seeds[0])
+    run, _ = traces.example_run("example2", "nominal", ctx.profile.seeds[0])
     st = run.metrics.settle_time
     ours = {"e1": st["e"][0], "e1dot": st["edot"][0], "e2": st["e"][1], "e2dot": st["edot"][1]}
     ok = all(abs(ours[k] - PAPER_TABLE1[k]) <= max(0.05, 0.2 * PAPER_TABLE1[k])
@@ -650,7 +650,7 @@ def _sim_table1(ctx: _Context) -> _Outcome:
 
 
 def _sim_ex2_surface(ctx: _Context) -> _Outcome:
-    run, _ = vf.example_run("example2", "nominal", ctx.profile.seeds[0])
+    run, _ = traces.example_run("example2", "nominal", ctx.profile.seeds[0])
     ours = list(run.metrics.settle_time["s"])
     ok = all(t <= 0.36 for t in ours)
     evidence = (f"|s| stays within 5e-3 after {', '.join(_fmt(t) for t in ours)} s (carts 1, 2) "
@@ -733,7 +733,7 @@ def claim_ids() -> list[str]:
 
 
 # ============================================================================= build, write
-def _environment(profile: vf.Profile) -> dict:
+def _environment(profile: strategies.Profile) -> dict:
     import importlib.metadata as md
 
     versions = {}
@@ -743,17 +743,17 @@ def _environment(profile: vf.Profile) -> dict:
         except md.PackageNotFoundError:
             versions[pkg] = "not installed"
     return {"python": platform.python_version(), **versions,
-            "profile": asdict(profile), "ranges": vf.RANGES}
+            "profile": asdict(profile), "ranges": strategies.RANGES}
 
 
-def build_ledger(profile: str | vf.Profile = "ci", *, only: Iterable[str] | None = None,
+def build_ledger(profile: str | strategies.Profile = "ci", *, only: Iterable[str] | None = None,
                  progress: Callable[[str], None] | None = None) -> Ledger:
     """Judge every claim (or those in ``only``) and return the :class:`Ledger`.
 
     A claim whose checks raise gets the verdict ``error`` with the traceback tail; the other
     claims still run.
     """
-    prof = vf.get_profile(profile)
+    prof = strategies.get_profile(profile)
     wanted = list(only) if only else claim_ids()
     unknown = sorted(set(wanted) - set(claim_ids()))
     if unknown:
