@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from fvsafc import cli
 from fvsafc.audit import ledger
-from fvsafc.audit.ledger import CLAIM_KEYS, SCHEMA, VERDICTS, ClaimSpec, _Outcome
+from fvsafc.audit.evidence import ClaimSpec, Outcome
+from fvsafc.audit.ledger import CLAIM_KEYS, SCHEMA, VERDICTS
 from fvsafc.audit.strategies import Violation, run_property
 from fvsafc.audit.traces import run_or_raise
 
@@ -123,7 +124,7 @@ def test_a_check_that_errors_makes_verify_fail(tmp_path, monkeypatch, capsys):
         raise RuntimeError("simulated breakage")
 
     def refuted(ctx):
-        return _Outcome("refuted", "a finding", 1, counterexample={"x": 1})
+        return Outcome("refuted", "a finding", 1, counterexample={"x": 1})
 
     specs = (ClaimSpec("ok.refuted", "-", "a refuted claim", refuted),
              ClaimSpec("broken", "-", "a check that raises", broken))
