@@ -30,16 +30,35 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fvsafc.common.files import write_text_atomic
+
+from fvsafc.common.files import save_figure_atomic, write_text_atomic
 from fvsafc.common.formatting import fmt as _fmt
+from fvsafc.common.jsonsafe import json_safe
 
 __all__ = ["ReportConfig", "build_report", "EXTRA_SECTIONS"]
 
+#: Keys left out of data.json: wall times differ between runs, the numbers must not.
+_TIME_KEYS = ("wall_time_s", "seconds")
 
 
 @dataclass
 class ReportConfig:
-    """What to run. ``quick`` uses fewer seeds and a shorter sensitivity study (for CI)."""
+    """What the report runs.
+
+    Attributes
+    ----------
+    out : Path
+        Folder of ``index.md``, ``data.json``, the ledger and ``figures/``.
+    quick : bool
+        Fewer seeds (at most 2), a shorter spring-constant study and the ``ci`` ledger profile
+        (for CI); otherwise the ``thorough`` profile.
+    seeds : int
+        Seeds 0 .. seeds-1 of the Example 1 and 2 runs and the comparison.
+    spring_k : tuple of float
+        Spring constants of Example 2's sensitivity study ((43)-(44) give no k), N/m.
+    progress : callable
+        Receives one line per stage.
+    """
 
     out: Path = Path("reports")
     quick: bool = False
@@ -69,14 +88,14 @@ class _Context:
         return os.path.relpath(path, self.config.out)
 
 
-
 def _mean_std(values) -> str:
     arr = np.asarray(values, float)
     if not np.all(np.isfinite(arr)):
         finite = arr[np.isfinite(arr)]
         tail = f" ({arr.size - finite.size}/{arr.size} never)"
-        return (f"{finite.mean():.4g} ± {finite.std():.2g}" if finite.size else "never") + tail
-    return f"{arr.mean():.4g} ± {arr.std():.2g}"
+        return (f"{_fmt(finite.mean())} ± {_fmt(finite.std(), 2)}" if finite.size
+                else "never") + tail
+    return f"{_fmt(arr.mean())} ± {_fmt(arr.std(), 2)}"
 
 
 # ----------------------------------------------------------------------------- stages
@@ -89,7 +108,7 @@ def _section_proofs(ctx: _Context) -> str:
     lines = ["## Proofs of the paper's analytic claims", "",
              "Each row is a script in `proofs/` (run `fvsafc prove -v` for the certificates).", "",
              "| claim | where | verdict | finding | steps |", "| --- | --- | --- | --- | --- |"]
-    for name, cert in results:
+    for _, cert in results:
         status = "" if cert.passed else " (**a step FAILED**)"
         lines.append(f"| {cert.claim} | {cert.reference} | **{cert.verdict}**{status} | "
                      f"{cert.summary} | {sum(s.ok for s in cert.steps)}/{len(cert.steps)} |")
@@ -112,9 +131,8 @@ def _initial_surface(plant, ctrl, i: int) -> float:
 def _section_bounds(ctx: _Context) -> str:
     import matplotlib.pyplot as plt
 
-    from fvsafc.theory import bounds
     from fvsafc.examples.paper import get_example
-    from fvsafc.simulation.plots import save_figure
+    from fvsafc.theory import bounds
 
     rows, data = [], []
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), squeeze=False, constrained_layout=True)
@@ -134,26 +152,30 @@ def _section_bounds(ctx: _Context) -> str:
                      "V0": V0, "exact": T, "paper": P, "fixed_time": Tinf, "crossover_V0": Vstar,
                      "paper_is_bound": bool(P >= T)}
             data.append(entry)
-            rows.append(f"| {name} loop {i + 1} | {k1:g}, {k2:g}, {w1:g}, {w2:g} | "
-                        f"{beta1:.4g}, {beta2:.4g}, {a:.3g}, {b:.3g} | {s0:.4g} | {T:.4g} | "
-                        f"{P:.4g} | {Tinf:.4g} | {Vstar:.4g} | "
+            rows.append(f"| {name} loop {i + 1} | {_fmt(k1, 6)}, {_fmt(k2, 6)}, "
+                        f"{_fmt(w1, 6)}, {_fmt(w2, 6)} | {_fmt(beta1)}, {_fmt(beta2)}, "
+                        f"{_fmt(a, 3)}, {_fmt(b, 3)} | {_fmt(s0)} | {_fmt(T)} | "
+                        f"{_fmt(P)} | {_fmt(Tinf)} | {_fmt(Vstar)} | "
                         f"{'yes' if P >= T else '**no**'} |")
             ax = axes[ex_i, i]
             V = np.logspace(-8, 8, 400)
-            ax.loglog(V, bounds.settling_time(V, beta1, beta2, a, b), label="exact T(V0) (corrected)")
+            ax.loglog(V, bounds.settling_time(V, beta1, beta2, a, b),
+                      label="exact T(V0) (corrected)")
             ax.loglog(V, bounds.settling_time_paper(V, beta1, beta2, a, b), "--",
                       label="paper's (20) P(V0)")
             ax.axhline(Tinf, color="k", lw=0.8, ls=":", label=r"fixed-time bound $T_\infty$")
-            ax.axvline(Vstar, color="tab:red", lw=0.8, label=f"crossover V0* = {Vstar:.3g}")
-            ax.axvline(V0, color="tab:green", lw=0.8, ls="-.", label=f"this run V0 = {V0:.3g}")
+            ax.axvline(Vstar, color="tab:red", lw=0.8, label=f"crossover V0* = {_fmt(Vstar, 3)}")
+            ax.axvline(V0, color="tab:green", lw=0.8, ls="-.", label=f"this run V0 = {_fmt(V0, 3)}")
             ax.set_xlabel(r"$V_0 = s_0^2/2$")
             ax.set_ylabel("settling time [s]")
-            ax.set_title(f"{name} loop {i + 1}: k1={k1:g}, k2={k2:g}, "
-                         rf"$\omega$=({w1:g}, {w2:g})", fontsize=9)
+            ax.set_title(f"{name} loop {i + 1}: k1={_fmt(k1, 6)}, k2={_fmt(k2, 6)}, "
+                         rf"$\omega$=({_fmt(w1, 6)}, {_fmt(w2, 6)})", fontsize=9)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7)
     fig.suptitle("Lemma 1 for the pure reaching law s' = -k1 sig(s)^w1 - k2 sig(s)^w2")
-    path = save_figure(fig, ctx.fig_dir / "lemma1_bounds.png")
+    path = save_figure_atomic(fig, ctx.fig_dir / "lemma1_bounds.png", dpi=110,
+                              bbox_inches="tight")
+    plt.close(fig)
     ctx.data["bounds"] = data
     cert = ctx.certificates.get("lemma1")
     lines = [
@@ -182,9 +204,9 @@ def _section_bounds(ctx: _Context) -> str:
 
 
 def _runs_over_seeds(plant, ctrls, seeds: int, **kw):
-    from fvsafc.simulation.simulator import simulate
+    from fvsafc.audit.traces import run_or_raise
 
-    return [simulate(plant, ctrls, 10.0, seed=k, **kw) for k in range(seeds)]
+    return [run_or_raise(plant, ctrls, 10.0, seed=k, **kw) for k in range(seeds)]
 
 
 def _section_example1(ctx: _Context) -> str:
@@ -196,8 +218,8 @@ def _section_example1(ctx: _Context) -> str:
              "Plant (39)-(40), tau(t) = 0.7 cos t + 2, references (41), the paper's gains, three "
              "Gaussian sets per input at -1.5, 0, 1.5 (42), initial weights U[0, 1] drawn from the "
              f"seed. eps source: **oracle** (true f + g + d). Seeds 0..{seeds - 1}. "
-             f"Step variant: +{STEP_DISTURBANCE[1][0]:g} on both loops at t = "
-             f"{STEP_DISTURBANCE[0]:g} s (the paper gives neither size nor time).", "",
+             f"Step variant: +{_fmt(STEP_DISTURBANCE[1][0], 6)} on both loops at t = "
+             f"{_fmt(STEP_DISTURBANCE[0], 6)} s (the paper gives neither size nor time).", "",
              "| variant | paper RMS e1, e2 [rad] | ours seed 0 | ours mean ± std over seeds "
              "(e1) | (e2) | reproduced? |", "| --- | --- | --- | --- | --- | --- |"]
     data = {}
@@ -245,8 +267,15 @@ def _section_example1(ctx: _Context) -> str:
 
 
 def _section_example2(ctx: _Context) -> str:
-    from fvsafc.examples.paper import DEFAULT_SPRING_K, PAPER_TABLE1, PAPER_TABLE1_REF19, get_example
+    from fvsafc.audit.traces import run_or_raise
+    from fvsafc.examples.paper import (
+        DEFAULT_SPRING_K,
+        PAPER_TABLE1,
+        PAPER_TABLE1_REF19,
+        get_example,
+    )
     from fvsafc.simulation.plots import plot_run
+    from fvsafc.simulation.simulator import SimulationDiverged
 
     seeds = ctx.config.seeds
     plant, ctrls = get_example("example2")
@@ -264,13 +293,15 @@ def _section_example2(ctx: _Context) -> str:
             "s_settle_seed0": list(runs[0].metrics.settle_time["s"])}
     lines = ["## Example 2: two inverted pendulums on carts (Fig. 5, Table 1)", "",
              f"Plant (43)-(44), delays 0.3 s and 0.2 s, U[0, 0.5] disturbance after t = 3 s, "
-             f"spring constant k = {DEFAULT_SPRING_K:g} N/m (**not given in the paper**). "
+             f"spring constant k = {_fmt(DEFAULT_SPRING_K, 6)} N/m (**not given in the "
+             "paper**). "
              f"eps oracle, seeds 0..{seeds - 1}. Table 1 reports the time after which |.| stays "
              "within 5e-3.", "",
              "| method | t e1 [s] | t e1' [s] | t e2 [s] | t e2' [s] |",
              "| --- | --- | --- | --- | --- |",
-             "| paper: proposed | " + " | ".join(f"{PAPER_TABLE1[k]:g}" for k in keys) + " |",
-             "| paper: ref. [19] | " + " | ".join(f"{PAPER_TABLE1_REF19[k]:g}" for k in keys) + " |",
+             "| paper: proposed | " + " | ".join(_fmt(PAPER_TABLE1[k], 6) for k in keys) + " |",
+             "| paper: ref. [19] | " + " | ".join(_fmt(PAPER_TABLE1_REF19[k], 6) for k in keys)
+             + " |",
              "| ours: FVSAFC, seed 0 | " + " | ".join(_fmt(ours[0][k]) for k in keys) + " |",
              "| ours: FVSAFC, mean ± std | " + " | ".join(_mean_std([o[k] for o in ours])
                                                           for k in keys) + " |", ""]
@@ -280,24 +311,23 @@ def _section_example2(ctx: _Context) -> str:
     # Sensitivity to the unknown spring constant.
     sens = []
     lines += ["### Sensitivity to the spring constant k (seed 0)", "",
-              "| k [N/m] | t e1 | t e1' | t e2 | t e2' | RMS e1 | RMS e2 | max abs u1 | max abs u2 |",
+              "| k [N/m] | t e1 | t e1' | t e2 | t e2' | RMS e1 | RMS e2 | max abs u1 | "
+              "max abs u2 |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    from fvsafc.simulation.simulator import SimulationDiverged, simulate
-
     for k in ctx.config.spring_k:
         p_k, c_k = get_example("example2", spring_k=k)
         try:
-            r = simulate(p_k, c_k, 10.0, seed=0)
+            r = run_or_raise(p_k, c_k, 10.0, seed=0)
         except SimulationDiverged as exc:
             sens.append({"k": k, "diverged": str(exc)})
-            lines.append(f"| {k:g} | diverged: {exc} | | | | | | | |")
+            lines.append(f"| {_fmt(k, 6)} | diverged: {exc} | | | | | | | |")
             continue
         t1 = table1(r)
         sens.append({"k": k, **t1, "rms": list(r.metrics.rms),
                      "max_abs_u": list(r.metrics.max_abs_u)})
-        lines.append(f"| {k:g} | " + " | ".join(_fmt(t1[key]) for key in keys) + " | "
+        lines.append(f"| {_fmt(k, 6)} | " + " | ".join(_fmt(t1[key]) for key in keys) + " | "
                      + " | ".join(f"{x:.4f}" for x in r.metrics.rms) + " | "
-                     + " | ".join(f"{x:.4g}" for x in r.metrics.max_abs_u) + " |")
+                     + " | ".join(_fmt(x) for x in r.metrics.max_abs_u) + " |")
     data["spring_sensitivity"] = sens
     paths = plot_run(runs[0], ctx.fig_dir, prefix="example2_",
                      loop_names=("cart 1", "cart 2"))
@@ -332,11 +362,11 @@ def _claims_from_comparison(ex1, ex2) -> list[str]:
     c_sgn = m(ex1, "linear-smc-sgn")["chattering"]
     c_sat = m(ex1, "linear-smc")["chattering"]
     ratio = min(b / a for a, b in zip(c_f, c_sgn))
-    vs_sat = ", ".join(f"{a / b:.2g}" for a, b in zip(c_f, c_sat))
+    vs_sat = ", ".join(_fmt(a / b, 2) for a, b in zip(c_f, c_sat))
     out.append(f"**Chattering-free** (Example 1 nominal, total variation of u per second): "
-               f"FVSAFC {', '.join(f'{x:.3g}' for x in c_f)} against "
-               f"{', '.join(f'{x:.3g}' for x in c_sgn)} for the sgn law (at least {ratio:.0f} "
-               f"times lower) and {', '.join(f'{x:.3g}' for x in c_sat)} for the saturated "
+               f"FVSAFC {', '.join(_fmt(x, 3) for x in c_f)} against "
+               f"{', '.join(_fmt(x, 3) for x in c_sgn)} for the sgn law (at least {ratio:.0f} "
+               f"times lower) and {', '.join(_fmt(x, 3) for x in c_sat)} for the saturated "
                f"linear SMC (FVSAFC / saturated: {vs_sat}). u of (15) is continuous (proved): "
                "supported against the sgn law; against a boundary-layer law, compare the ratios.")
     # Precision: RMS rank of FVSAFC.
@@ -353,16 +383,23 @@ def _claims_from_comparison(ex1, ex2) -> list[str]:
 
 
 def _section_baselines(ctx: _Context) -> str:
-    from fvsafc.studies.compare import (compare, format_linear_checks, format_table, format_tuning_table,
-                                paper_reference, plot_comparison)
+    from fvsafc.studies.compare import (
+        compare,
+        format_linear_checks,
+        format_table,
+        format_tuning_table,
+        paper_reference,
+        plot_comparison,
+    )
 
     seeds = ctx.config.seeds
     results = {}
     lines = ["## Baselines and ablations (fair comparison)", "",
              "Every controller runs on the same plant, seeds, sampling and fuzzy basis. The "
-             "baselines' gains come from the documented tuning procedure (`fvsafc.studies.tuning`: a "
-             "fixed grid of at most 60 points per controller, minimising RMS e1 + RMS e2 on "
-             "the nominal run with seed 0 under the max |u| budget of FVSAFC with the paper's "
+             "baselines' gains come from the documented tuning procedure "
+             "(`fvsafc.studies.tuning`: a fixed grid of at most 60 points per controller, "
+             "minimising RMS e1 + RMS e2 on the nominal run with seed 0 under the max |u| "
+             "budget of FVSAFC with the paper's "
              "gains). `fvsafc-tuned` is FVSAFC passed through the same procedure. Linear "
              "surfaces are designed with `control.place`. Means ± std over "
              f"{seeds} seeds; reproduce with `fvsafc compare example1 --seeds {seeds}`.", ""]
@@ -431,7 +468,8 @@ def _section_reproducibility(ctx: _Context) -> str:
              "| example, loop | gains |", "| --- | --- |"]
     for ex, gains in ctx.data["gains"].items():
         for i, g in enumerate(gains):
-            lines.append(f"| {ex}, {i + 1} | " + ", ".join(f"{k}={v:g}" for k, v in g.items()) + " |")
+            lines.append(f"| {ex}, {i + 1} | "
+                         + ", ".join(f"{k}={_fmt(v, 6)}" for k, v in g.items()) + " |")
     lines += ["", "Wall time per stage:", "", "| stage | seconds |", "| --- | --- |"]
     lines += [f"| {k} | {v:.1f} |" for k, v in ctx.timings.items()]
     return "\n".join(lines)
@@ -472,16 +510,25 @@ def _summary(ctx: _Context) -> str:
     if "example2" in d:
         e2 = d["example2"]
         keys = ("e1", "e1dot", "e2", "e2dot")
-        lines.append("| Example 2 Table 1 (proposed) " + " / ".join(f"{e2['paper'][k]:g}" for k in keys)
+        lines.append("| Example 2 Table 1 (proposed) "
+                     + " / ".join(_fmt(e2['paper'][k], 6) for k in keys)
                      + " s | ours " + " / ".join(_fmt(e2['ours_seed0'][k]) for k in keys)
-                     + f" s (seed 0, k = {e2['spring_k']:g} N/m) |")
+                     + f" s (seed 0, k = {_fmt(e2['spring_k'], 6)} N/m) |")
     return "\n".join(lines)
 
 
 def build_report(config: ReportConfig | None = None) -> Path:
     """Run every stage and write ``index.md``, figures and ``data.json`` into ``config.out``.
 
-    Returns the path of ``index.md``.
+    Parameters
+    ----------
+    config : ReportConfig, optional
+        Default: the full report into ``reports/``.
+
+    Returns
+    -------
+    Path
+        The path of ``index.md``.
     """
     config = config or ReportConfig()
     ctx = _Context(config)
@@ -497,21 +544,19 @@ def build_report(config: ReportConfig | None = None) -> Path:
     config.progress(f"[{total}/{total}] reproducibility")
     bodies.append(_section_reproducibility(ctx))
     text = "\n\n".join([_summary(ctx), *bodies]) + "\n"
-    # data.json holds no wall times, so two runs compare equal.
-    stable = {k: v for k, v in ctx.data.items()}
+    # No trailing newline (unlike write_json_atomic): data.json stays byte-identical to the
+    # reports already committed.
     write_text_atomic(config.out / "data.json",
-                      json.dumps(_strip_times(stable), indent=1, sort_keys=True, default=float))
+                      json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
     return index
 
 
-def _strip_times(obj):
+def _drop_times(obj):
+    """``obj`` without the :data:`_TIME_KEYS` of its dicts (in nested dicts and lists)."""
     if isinstance(obj, dict):
-        return {k: _strip_times(v) for k, v in obj.items()
-                if k not in ("wall_time_s", "seconds")}
+        return {k: _drop_times(v) for k, v in obj.items() if k not in _TIME_KEYS}
     if isinstance(obj, list):
-        return [_strip_times(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
+        return [_drop_times(v) for v in obj]
     return obj
