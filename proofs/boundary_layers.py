@@ -16,7 +16,8 @@ retyped. With Delta = f + g + d - fhat - ghat, |Delta| <= D, N = ds'/de'' = mu2 
    ``|e| <= e*`` (root of r + sigma1 r^mu1 = delta) and so (36) ``|e| <= (delta/sigma1)^(1/mu1)``
    (e* < that bound, so in finite time); then ``sigma2 |e'|^mu2 <= |s| + |e| + sigma1 |e|^mu1``
    gives (37), and 2 delta on |e| <= e*, i.e. ``|e'| <= (2 delta/sigma2)^(1/mu2)``;
-5. numerical checks of the sign of s s' at random states, and of :mod:`fvsafc.theory.bounds` at 30 digits.
+5. numerical checks of the sign of s s' at random states, and of :mod:`fvsafc.theory.bounds`
+   at 30 digits.
 """
 
 from __future__ import annotations
@@ -25,15 +26,54 @@ import mpmath as mp
 import numpy as np
 import sympy as sp
 
-from fvsafc.theory import bounds
 from fvsafc.derive import symbolic
+from fvsafc.derive.symbolic import (
+    E,
+    S,
+    d,
+    e,
+    edot,
+    f,
+    fhat,
+    g,
+    ghat,
+    k1,
+    k2,
+    mu1,
+    mu2,
+    omega1,
+    omega2,
+    s,
+    se,
+    sigma1,
+    sigma2,
+    ss,
+    xdd,
+)
+from fvsafc.theory import bounds
 from fvsafc.theory.certificate import Certificate, main
-from fvsafc.derive.symbolic import E, S, d, e, edot, f, fhat, g, ghat, k1, k2, mu1, mu2, omega1, omega2, s, se, sigma1, sigma2, ss, xdd
 
 DIGITS = 30
 
 
+def _two_power_margin(c1, p1, c2, p2, level):
+    """``r -> c1 r^p1 + c2 r^p2 - level``, one argument (mpmath.findroot probes the arity)."""
+    return lambda r: c1 * r ** p1 + c2 * r ** p2 - level
+
+
+def _surface_margin(sigma, power, level):
+    """``r -> r + sigma r^power - level``, one argument (as :func:`_two_power_margin`)."""
+    return lambda r: r + sigma * r ** power - level
+
+
 def prove() -> Certificate:
+    """Certify the boundary layers (33)-(35) and the error bounds (36)-(37) from (22).
+
+    Returns
+    -------
+    Certificate
+        Verdict ``holds under`` (e' != 0) when every step holds.
+    """
     cert = Certificate(
         "Boundary layers: |s| <= delta = min((D/k1)^(1/omega1), (D/k2)^(1/omega2)) is reached; "
         "then |e| <= (delta/sigma1)^(1/mu1) and |e'| <= ((2 delta + (delta/sigma1)^(1/mu1))"
@@ -87,12 +127,13 @@ def prove() -> Certificate:
             for Dv in (1e-3, 0.1, 1.0, 10.0, 100.0):
                 lay = bounds.boundary_layer(Dv, *gains)
                 K1, K2, W1, W2 = (mp.mpf(v) for v in gains)
-                root = mp.findroot(lambda x: K1 * x ** W1 + K2 * x ** W2 - Dv,
+                root = mp.findroot(_two_power_margin(K1, W1, K2, W2, Dv),
                                    (mp.mpf(0), mp.mpf(lay.delta)), solver="anderson")
                 worst_root = max(worst_root, abs(lay.delta_sharp / root - 1))
                 ratios.append(lay.delta_sharp / lay.delta)
-    cert.check("fvsafc.theory.bounds.boundary_layer: r* matches a 30-digit root (gains of Examples 1, 2; "
-               "D = 1e-3..100) and r* <= delta", bool(worst_root < 1e-12) and max(ratios) <= 1,
+    cert.check("fvsafc.theory.bounds.boundary_layer: r* matches a 30-digit root (gains of "
+               "Examples 1, 2; D = 1e-3..100) and r* <= delta",
+               bool(worst_root < 1e-12) and max(ratios) <= 1,
                f"max rel. error {mp.nstr(worst_root, 3)}; r*/delta in "
                f"[{min(ratios):.3f}, {max(ratios):.3f}]")
     dk1 = sp.diff(d1, k1)
@@ -189,8 +230,8 @@ def prove() -> Certificate:
                                (0.06, 0.01, 1.4, 1.3), (0.09, 0.04, 1.4, 1.3)):
             for dv in (1e-4, 1e-2, 0.3):
                 eb = bounds.error_bounds(dv, s1, s2, m1, m2)
-                root = mp.findroot(lambda x: x + s1 * x ** m1 - dv, (mp.mpf(0), mp.mpf(dv)),
-                                   solver="anderson")
+                root = mp.findroot(_surface_margin(s1, m1, dv),
+                                   (mp.mpf(0), mp.mpf(dv)), solver="anderson")
                 worst = max(worst, abs(eb.e_sharp / root - 1),
                             abs(eb.e / ((mp.mpf(dv) / s1) ** (1 / mp.mpf(m1))) - 1),
                             abs(eb.edot_tight / ((2 * mp.mpf(dv) / s2) ** (1 / mp.mpf(m2))) - 1))

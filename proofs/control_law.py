@@ -19,8 +19,8 @@ import sympy as sp
 
 from fvsafc.control import laws as control_law
 from fvsafc.derive import symbolic
-from fvsafc.theory.certificate import Certificate, main
 from fvsafc.derive.symbolic import d, eddot, edot, f, g, mu2, u, xdd
+from fvsafc.theory.certificate import Certificate, main
 
 
 def _case_zero(expr: sp.Expr) -> bool:
@@ -28,8 +28,15 @@ def _case_zero(expr: sp.Expr) -> bool:
 
 
 def prove() -> Certificate:
-    cert = Certificate("Control law (15) turns surface (2) into closed loop (22), and only (15) does",
-                       "Section 2: (2)-(4), (15), (22)")
+    """Certify (15) <=> (22): the derived law equals (15) and gives (22), and only it does.
+
+    Returns
+    -------
+    Certificate
+        Verdict ``proved`` when every step holds.
+    """
+    cert = Certificate("Control law (15) turns surface (2) into closed loop (22), and only "
+                       "(15) does", "Section 2: (2)-(4), (15), (22)")
     der = symbolic.derive_control_law("fast_terminal", "two_power")
     for step in der.steps:
         label, _, expr = step.partition(": ")
@@ -54,7 +61,8 @@ def prove() -> Certificate:
                f"s' = {sp.factor(der.closed_loop)}")
 
     sdot_u = der.sdot.subs(eddot, f + g + d + u - xdd)
-    cert.check("converse: s'(u) - (22) = N (u - u_(15)) for every u (so (22) <=> (15) where e' != 0)",
+    cert.check("converse: s'(u) - (22) = N (u - u_(15)) for every u (so (22) <=> (15) where "
+               "e' != 0)",
                _case_zero(sdot_u - paper_cl - der.input_gain * (u - paper_u)))
 
     # On e' = 0, |e'|^(mu2-1) = 0 (mu2 > 1): write mu2 = 1 + m, m > 0, so sympy can decide it.

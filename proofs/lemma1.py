@@ -48,25 +48,84 @@ Formula = Callable[[sp.Expr, sp.Expr, sp.Expr, sp.Expr, sp.Expr], sp.Expr]
 
 
 def paper_formula(V, g1, g2, m, n) -> sp.Expr:
-    """(20) verbatim: V^(1-m)/(g1 (m-1)) 2F1(1, p; p+1; -(g2/g1) V^(n-m)), p = (m-1)/(m-n)."""
+    """(20) verbatim: V^(1-m)/(g1 (m-1)) 2F1(1, p; p+1; -(g2/g1) V^(n-m)), p = (m-1)/(m-n).
+
+    Parameters
+    ----------
+    V : sympy.Expr
+        The initial value V0.
+    g1, g2 : sympy.Expr
+        beta1, beta2 > 0.
+    m, n : sympy.Expr
+        The exponents a > 1 > b > 0.
+
+    Returns
+    -------
+    sympy.Expr
+        P(V0), which is the integral from V0 to infinity (docs/errata.md).
+    """
     p = (m - 1) / (m - n)
     return V ** (1 - m) / (g1 * (m - 1)) * sp.hyper([1, p], [p + 1], -(g2 / g1) * V ** (n - m))
 
 
 def corrected_formula(V, g1, g2, m, n) -> sp.Expr:
-    """T = V^(1-n)/(g2 (1-n)) 2F1(1, q; 1+q; -(g1/g2) V^(m-n)), q = (1-n)/(m-n)."""
+    """Corrected Lemma 1: T = V^(1-n)/(g2 (1-n)) 2F1(1, q; 1+q; -(g1/g2) V^(m-n)), q = (1-n)/(m-n).
+
+    Parameters
+    ----------
+    V : sympy.Expr
+        The initial value V0.
+    g1, g2 : sympy.Expr
+        beta1, beta2 > 0.
+    m, n : sympy.Expr
+        The exponents a > 1 > b > 0.
+
+    Returns
+    -------
+    sympy.Expr
+        T(V0) = int_0^V0 dV/(g1 V^m + g2 V^n).
+    """
     q = (1 - n) / (m - n)
     return V ** (1 - n) / (g2 * (1 - n)) * sp.hyper([1, q], [q + 1], -(g1 / g2) * V ** (m - n))
 
 
 def fixed_time_formula(g1, g2, m, n) -> sp.Expr:
-    """T_inf = pi/((m-n) g2 sin(pi q)) (g2/g1)^q, q = (1-n)/(m-n)."""
+    """Fixed-time bound T_inf = pi/((m-n) g2 sin(pi q)) (g2/g1)^q, q = (1-n)/(m-n).
+
+    Parameters
+    ----------
+    g1, g2 : sympy.Expr
+        beta1, beta2 > 0.
+    m, n : sympy.Expr
+        The exponents a > 1 > b > 0.
+
+    Returns
+    -------
+    sympy.Expr
+        T_inf = T(V0) + P(V0) for every V0.
+    """
     q = (1 - n) / (m - n)
     return sp.pi / ((m - n) * g2 * sp.sin(sp.pi * q)) * (g2 / g1) ** q
 
 
 def paper_17(V, g1, g2, m, n, lam) -> sp.Expr:
-    """(17) as printed: second parameter (omega1-1)/(omega1-lambda2)."""
+    """(17) as printed: second parameter (omega1-1)/(omega1-lambda2).
+
+    Parameters
+    ----------
+    V : sympy.Expr
+        The initial value V0.
+    g1, g2 : sympy.Expr
+        beta1, beta2 > 0.
+    m, n : sympy.Expr
+        The exponents a > 1 > b > 0.
+    lam : sympy.Expr
+        The lambda2 printed where omega2 is meant.
+
+    Returns
+    -------
+    sympy.Expr
+    """
     return V ** (1 - m) / (g1 * (m - 1)) * sp.hyper(
         [1, (m - 1) / (m - lam)], [(m - 1) / (m - n) + 1], -(g2 / g1) * V ** (n - m))
 
@@ -90,7 +149,21 @@ def _reduce_contiguous(expr: sp.Expr) -> sp.Expr:
 
 
 def is_antiderivative(expr: sp.Expr, var: sp.Symbol, rate: sp.Expr) -> bool:
-    """True if sympy proves d expr / d var == rate (hypergeometric terms via the ODE)."""
+    """Whether sympy proves d expr / d var == rate (hypergeometric terms via the ODE).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The candidate antiderivative.
+    var : sympy.Symbol
+    rate : sympy.Expr
+        The claimed derivative.
+
+    Returns
+    -------
+    bool
+        True only when every coefficient of the difference simplifies to 0.
+    """
     d = _reduce_contiguous(sp.diff(expr, var))
     diff = sp.expand(d - rate)
     hypers = sorted(diff.atoms(sp.hyper), key=sp.default_sort_key)
@@ -146,9 +219,45 @@ def _relerr(x, ref):
     return abs(x - ref) / abs(ref)
 
 
+# One-argument closures: mpmath.findroot and mp.diff probe the arity of what they are given.
+def _at(fn, pt):
+    """``V -> fn(V, *pt)``."""
+    return lambda V: fn(V, *pt)
+
+
+def _log_difference(first, second):
+    """``L -> first(e^L) - second(e^L)``."""
+    return lambda L: first(mp.e ** L) - second(mp.e ** L)
+
+
+def _log_level(fn, level):
+    """``L -> fn(e^L) - level``."""
+    return lambda L: fn(mp.e ** L) - level
+
+
+def _lemma1_rhs(bf):
+    """Right side of V' = -beta1 V^a - beta2 V^b in float64 for solve_ivp, bf = (b1, b2, a, b)."""
+    return lambda tt, v: -bf[0] * np.maximum(v, 0) ** bf[2] - bf[1] * np.maximum(v, 0) ** bf[3]
+
+
 # ----------------------------------------------------------------------------- proof
 def prove(*, paper: Formula = paper_formula, corrected: Formula = corrected_formula
           ) -> Certificate:
+    """Certify Lemma 1's finding: (20) is the integral from V0 to infinity; T(V0) corrects it.
+
+    Parameters
+    ----------
+    paper : callable
+        ``paper(V, beta1, beta2, a, b)``: the formula taken as the paper's (20).
+    corrected : callable
+        ``corrected(V, beta1, beta2, a, b)``: the formula taken as the corrected T.
+
+    Returns
+    -------
+    Certificate
+        Verdict ``refuted`` (of the paper's bound) when every step holds; a wrong formula fed
+        in makes a step fail.
+    """
     cert = Certificate(
         "Lemma 1: V' <= -beta1 V^a - beta2 V^b settles within (20) "
         "V0^(1-a)/(beta1(a-1)) 2F1(1,p;1+p;-(beta2/beta1)V0^(b-a))",
@@ -244,8 +353,8 @@ def prove(*, paper: Formula = paper_formula, corrected: Formula = corrected_form
                             _relerr(fP(v, *pt), _quad_to_inf(v, *pt)),
                             _relerr(fT(v, *pt), _quad_from_zero(v, *pt)),
                             _relerr(fT(v, *pt) + fP(v, *pt), fTinf(*pt)),
-                            _relerr(mp.diff(lambda u: fP(u, *pt), v), -rateV),
-                            _relerr(mp.diff(lambda u: fT(u, *pt), v), rateV))
+                            _relerr(mp.diff(_at(fP, pt), v), -rateV),
+                            _relerr(mp.diff(_at(fT, pt), v), rateV))
             where = ", ".join(mp.nstr(v, 6) for v in pt)
             cert.check(f"30 digits at (beta1, beta2, a, b) = ({where}): "
                        "P = quad_V0^inf, T = quad_0^V0, T + P = T_inf, P' = -rate, T' = rate",
@@ -261,14 +370,14 @@ def prove(*, paper: Formula = paper_formula, corrected: Formula = corrected_form
                              ("Example 1 controller 2", (250, 40, 1.1, 0.4))):
             pt = tuple(mp.mpf(v) for v in bounds.reaching_betas(*gains))
             Tinf_v = fTinf(*pt)
-            Vs = mp.e ** mp.findroot(lambda L: fT(mp.e ** L, *pt) - fP(mp.e ** L, *pt),
+            Vs = mp.e ** mp.findroot(_log_difference(_at(fT, pt), _at(fP, pt)),
                                      mp.log(bounds.crossover_V0(*map(float, pt))))
             V_big = 10 * Vs
             t_settle = _quad_from_zero(V_big, *pt)   # exact settling time of the scalar ODE
             P_big = fP(V_big, *pt)
             # V(t) at t = P: solve T(V0) - T(V) = P for V
             remaining = t_settle - P_big
-            V_at_P = mp.e ** mp.findroot(lambda L: fT(mp.e ** L, *pt) - remaining,
+            V_at_P = mp.e ** mp.findroot(_log_level(_at(fT, pt), remaining),
                                          (mp.log(V_big) - 80, mp.log(V_big)), solver="anderson")
             float_ok = (abs(bounds.crossover_V0(*map(float, pt)) / Vs - 1) < 1e-10
                         and abs(bounds.settling_time(float(V_big), *map(float, pt)) / t_settle - 1)
@@ -282,8 +391,7 @@ def prove(*, paper: Formula = paper_formula, corrected: Formula = corrected_form
             # an independent ODE integration in double precision, up to t = P
             bf = tuple(map(float, pt))
             with np.errstate(under="ignore"):
-                sol = solve_ivp(lambda tt, v: -bf[0] * np.maximum(v, 0) ** bf[2]
-                                - bf[1] * np.maximum(v, 0) ** bf[3], (0, float(P_big)),
+                sol = solve_ivp(_lemma1_rhs(bf), (0, float(P_big)),
                                 [float(V_big)], method="DOP853", rtol=1e-12, atol=1e-12)
             cert.check(f"{label}: counterexample at V0 = 10 V0* = {mp.nstr(V_big, 8)}: the ODE "
                        f"V' = -beta1 V^a - beta2 V^b settles at t = {mp.nstr(t_settle, 10)} s > "

@@ -28,7 +28,19 @@ DIGITS = 30
 
 
 def prove(*, p_upper: float = 2.0) -> Certificate:
-    """Certify (21) with <= on 0 < p <= ``p_upper`` (a test passes p_upper = 3 to see it fail)."""
+    """Certify Lemma 2 (21) with <= on 0 < p <= ``p_upper``, and its equality cases.
+
+    Parameters
+    ----------
+    p_upper : float
+        Upper end of p (a test passes 3 to see the certificate fail).
+
+    Returns
+    -------
+    Certificate
+        Verdict ``corrected`` (the strict '<' is false at the equality cases) when every step
+        holds.
+    """
     cert = Certificate("Lemma 2: (a1^2+...+an^2)^p < (a1^p+...+an^p)^2 for positive a_i, 0 < p < 2",
                        "Lemma 2, (21) (quoted from ref. [35])")
     p = sp.Symbol("p", positive=True)

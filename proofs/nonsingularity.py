@@ -18,8 +18,8 @@ from __future__ import annotations
 import sympy as sp
 
 from fvsafc.derive import symbolic
-from fvsafc.theory.certificate import Certificate, main
 from fvsafc.derive.symbolic import e, edot, gamma_tsm, mu1, mu2, omega1, omega2, s
+from fvsafc.theory.certificate import Certificate, main
 
 STATE = (e, edot, s)
 c1, c2, c3, c4, c5 = sp.symbols("c1:6", positive=True)
@@ -31,13 +31,35 @@ def _admissible(expr: sp.Expr) -> sp.Expr:
 
 
 def state_powers(expr: sp.Expr) -> list[sp.Pow]:
-    """Powers whose base depends on e, e' or s."""
+    """Powers whose base depends on e, e' or s.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A control law, e.g. (15).
+
+    Returns
+    -------
+    list of sympy.Pow
+        Sorted by sympy's default key.
+    """
     return sorted({p for p in expr.atoms(sp.Pow) if p.base.free_symbols & set(STATE)},
                   key=sp.default_sort_key)
 
 
 def bare_switches(expr: sp.Expr) -> list[sp.Expr]:
-    """sgn(z) factors not multiplied by |z|^p with p > 0 (discontinuities), up to sig form."""
+    """Terms with a sgn(z) not multiplied by |z|^p (a discontinuity), up to sig form.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A control law.
+
+    Returns
+    -------
+    list of sympy.Expr
+        The terms of the expanded law that hold a bare switch.
+    """
     bare = []
     for term in sp.Add.make_args(sp.expand(expr)):
         factors = sp.Mul.make_args(term)
@@ -51,6 +73,13 @@ def bare_switches(expr: sp.Expr) -> list[sp.Expr]:
 
 
 def prove() -> Certificate:
+    """Certify Remark 2: (15) is non-singular and continuous; the contrasts are not.
+
+    Returns
+    -------
+    Certificate
+        Verdict ``proved`` when every step holds.
+    """
     cert = Certificate("Control law (15) has no singularity and is continuous (Remark 2)",
                        "Remark 2; (15); contrast with terminal sliding mode")
     law = symbolic.derive_control_law("fast_terminal", "two_power").u

@@ -22,11 +22,24 @@ import sympy as sp
 
 from fvsafc.control import laws as control_law
 from fvsafc.derive import symbolic
-from fvsafc.theory.certificate import Certificate, main
 from fvsafc.derive.symbolic import alpha1, alpha2, eps, phi_i
+from fvsafc.theory.certificate import Certificate, main
+
+
+def _vdot(dv, e, ph, l1, l2, a1, a2):
+    """v_i' of (14) when v_i moves by dv from where eps = e, with d eps/d v_i = phi_i = ph."""
+    return -(l1 * (e + ph * dv) + l2 * math.copysign(
+        abs(e + ph * dv) ** (a1 / a2), e + ph * dv)) * ph
 
 
 def prove() -> Certificate:
+    """Certify Remark 1: the Jacobian of (14) is (27) and |J| grows without bound as eps -> 0.
+
+    Returns
+    -------
+    Certificate
+        Verdict ``proved`` (for eps != 0) when every step holds.
+    """
     cert = Certificate("Remark 1: the Jacobian of (14) is (27), growing without bound as eps -> 0",
                        "Remark 1, (26)-(27)")
     derived = symbolic.adaptive_law_jacobian()
@@ -61,9 +74,7 @@ def prove() -> Certificate:
         ref = l1 * e + l2 * math.copysign(abs(e) ** (a1 / a2), e)
         worst_rate = max(worst_rate, abs(rate(e, l1, l2, a1, a2) - ref) / abs(ref))
         h = 1e-5 * abs(e) / ph
-        vdot = lambda dv: -(l1 * (e + ph * dv) + l2 * math.copysign(  # noqa: E731
-            abs(e + ph * dv) ** (a1 / a2), e + ph * dv)) * ph
-        fd = (vdot(h) - vdot(-h)) / (2 * h)
+        fd = (_vdot(h, e, ph, l1, l2, a1, a2) - _vdot(-h, e, ph, l1, l2, a1, a2)) / (2 * h)
         j27 = -l1 * ph ** 2 - l2 * a1 * ph ** 2 / (a2 * abs(e) ** ((a2 - a1) / a2))
         worst_fd = max(worst_fd, abs(fd - j27) / abs(j27))
     cert.check("compiled adaptive rate equals (14) at 200 random points (rel. err <= 1e-12)",

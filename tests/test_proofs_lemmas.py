@@ -8,8 +8,8 @@ import importlib
 import pytest
 import sympy as sp
 
-from fvsafc.theory.certificate import main
 from fvsafc.audit.proof_runner import proof_names, proofs_package, run_proofs
+from fvsafc.theory.certificate import main
 
 EXPECTED = {"lemma1": "refuted", "lemma2": "corrected", "boundary_layers": "holds under"}
 

@@ -1,4 +1,5 @@
-"""``fvsafc prove``: run every proof script and print a one-line verdict per claim."""
+"""The proof scripts of ``proofs/`` (installed as ``fvsafc.proofs``): found and run, one
+certificate per claim, for ``fvsafc prove``, the claims ledger and the report."""
 
 from __future__ import annotations
 
@@ -12,7 +13,17 @@ from types import ModuleType
 
 
 def proofs_package() -> ModuleType:
-    """The ``fvsafc.proofs`` package: installed (package-dir mapping) or the checkout's proofs/."""
+    """The ``fvsafc.proofs`` package: installed (package-dir mapping) or the checkout's proofs/.
+
+    Returns
+    -------
+    module
+
+    Raises
+    ------
+    ImportError
+        If neither is found.
+    """
     try:
         from fvsafc import proofs
         return proofs
@@ -29,13 +40,29 @@ def proofs_package() -> ModuleType:
 
 
 def proof_names() -> list[str]:
-    """Names of the proof modules (``proofs/*.py``), in file order."""
+    """Names of the proof modules (``proofs/*.py``), sorted.
+
+    Returns
+    -------
+    list of str
+    """
     proofs = proofs_package()
-    return sorted(m.name for m in pkgutil.iter_modules(proofs.__path__) if not m.name.startswith("_"))
+    return sorted(m.name for m in pkgutil.iter_modules(proofs.__path__)
+                  if not m.name.startswith("_"))
 
 
 def run_proofs(names: list[str] | None = None):
-    """Run proofs by name; return ``[(name, Certificate)]``."""
+    """Run proofs by name, timing each.
+
+    Parameters
+    ----------
+    names : list of str, optional
+        Default: every proof, in :func:`proof_names` order.
+
+    Returns
+    -------
+    list of (str, Certificate)
+    """
     out = []
     proofs_package()
     for name in names or proof_names():

@@ -24,7 +24,17 @@ VERDICTS = ("proved", "refuted", "corrected", "holds under")
 
 @dataclass
 class Step:
-    """One checked step: what was checked, whether it held, and the evidence."""
+    """One checked step of a proof.
+
+    Attributes
+    ----------
+    description : str
+        What was checked, with the paper's equation numbers.
+    ok : bool
+        Whether it held.
+    detail : str
+        The evidence (expressions, numbers).
+    """
 
     description: str
     ok: bool
@@ -41,6 +51,17 @@ class Certificate:
         The paper's claim in one line.
     reference : str
         Where it stands in the paper, e.g. ``"Lemma 1, (16)-(20)"``.
+
+    Attributes
+    ----------
+    steps : list of Step
+        The checked steps, in order.
+    verdict : str
+        The finding about the paper's claim, one of :data:`VERDICTS` (empty until concluded).
+    summary : str
+        The finding in one line.
+    seconds : float
+        Wall time of the proof (set by the runner).
     """
 
     claim: str
@@ -51,24 +72,64 @@ class Certificate:
     seconds: float = 0.0
 
     def check(self, description: str, ok: bool, detail: str = "") -> bool:
-        """Record a step; ``ok`` must be a plain bool (sympy relations are rejected)."""
+        """Record a step.
+
+        Parameters
+        ----------
+        description : str
+            What is checked.
+        ok : bool
+            Whether it held; a plain bool (a sympy relation is rejected, so an undecided
+            comparison cannot pass as true).
+        detail : str
+            The evidence.
+
+        Returns
+        -------
+        bool
+            ``ok``, so a later step can depend on it.
+
+        Raises
+        ------
+        TypeError
+            If ``ok`` is not a bool.
+        """
         if not isinstance(ok, bool):
             raise TypeError(f"check({description!r}) needs a bool, got {type(ok).__name__}")
         self.steps.append(Step(description, ok, detail))
         return ok
 
     def conclude(self, verdict: str, summary: str) -> None:
-        """State the finding about the paper's claim."""
+        """State the finding about the paper's claim.
+
+        Parameters
+        ----------
+        verdict : str
+            One of :data:`VERDICTS`.
+        summary : str
+            The finding in one line, with the corrected statement where there is one.
+
+        Raises
+        ------
+        ValueError
+            For a verdict outside :data:`VERDICTS`.
+        """
         if verdict not in VERDICTS:
             raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
         self.verdict, self.summary = verdict, summary
 
     @property
     def passed(self) -> bool:
-        """All steps held and a verdict was stated."""
+        """Whether every step held and a verdict was stated (a refuted claim can pass)."""
         return bool(self.steps) and all(st.ok for st in self.steps) and bool(self.verdict)
 
     def render(self) -> str:
+        """The certificate as readable text: claim, numbered steps with evidence, verdict.
+
+        Returns
+        -------
+        str
+        """
         lines = [f"CLAIM  {self.claim}", f"WHERE  {self.reference}", ""]
         for i, st in enumerate(self.steps, 1):
             mark = "ok  " if st.ok else "FAIL"
@@ -82,13 +143,32 @@ class Certificate:
         return "\n".join(lines)
 
     def as_dict(self) -> dict:
+        """The certificate as a JSON-ready dict (the report's ``data.json`` holds it).
+
+        Returns
+        -------
+        dict
+        """
         return {"claim": self.claim, "reference": self.reference, "verdict": self.verdict,
                 "summary": self.summary, "passed": self.passed, "seconds": self.seconds,
                 "steps": [st.__dict__ for st in self.steps]}
 
 
 def main(prove: Callable[[], Certificate], argv: list[str] | None = None) -> int:
-    """Run a proof, print its certificate (``--json`` for JSON) and return the exit code."""
+    """Run a proof, print its certificate and return the exit code.
+
+    Parameters
+    ----------
+    prove : callable
+        ``prove() -> Certificate``.
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``); ``--json`` prints JSON.
+
+    Returns
+    -------
+    int
+        0 if the certificate passed, 1 otherwise (a crashing proof raises).
+    """
     argv = sys.argv[1:] if argv is None else argv
     start = time.perf_counter()
     try:
