@@ -243,7 +243,7 @@ def _section_example1(ctx: _Context) -> str:
                      f"{'yes (within 5 %)' if close else 'no'} |")
         paths = plot_run(runs[0], ctx.fig_dir, prefix=f"example1_{variant}_")
         figures.append((variant, paths))
-    # The honest eps option: measured acceleration.
+    # eps of (9) needs the unknown f + g (docs/errata.md, E8): show what the oracle buys.
     plant, ctrls = get_example("example1", eps_source="measured")
     meas = _runs_over_seeds(plant, ctrls, 1)[0]
     data["nominal_measured_eps"] = {"rms_seed0": list(meas.metrics.rms)}
@@ -308,7 +308,7 @@ def _section_example2(ctx: _Context) -> str:
     lines += [f"The paper says |s| <= 5e-3 by t = 0.30 s. Ours, seed 0: "
               f"{', '.join(_fmt(x) for x in data['s_settle_seed0'])} s (loops 1, 2). "
               f"RMS e, seed 0: {', '.join(f'{x:.4f}' for x in data['rms_seed0'])} rad.", ""]
-    # Sensitivity to the unknown spring constant.
+    # The paper gives no spring constant (docs/errata.md, E9): show how Table 1 moves with it.
     sens = []
     lines += ["### Sensitivity to the spring constant k (seed 0)", "",
               "| k [N/m] | t e1 | t e1' | t e2 | t e2' | RMS e1 | RMS e2 | max abs u1 | "
@@ -431,7 +431,7 @@ def _section_verification(ctx: _Context) -> str:
     profile = "ci" if ctx.config.quick else "thorough"
     ledger = build_ledger(profile)
     jpath, mpath = write_ledger(ledger, ctx.config.out)
-    # Verdicts only: evidence strings carry run times, which differ between runs.
+    # Verdicts only: the evidence is in ledger.json, written beside data.json.
     ctx.data["ledger"] = {c.id: {"verdict": c.verdict, "condition": c.condition}
                           for c in ledger.claims}
     return "\n".join([
