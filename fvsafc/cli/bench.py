@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds)
     if args.sweep > 0:
-        from fvsafc.experiments.sweep import bench_sweep
+        from fvsafc.benchmarks.sweep import bench_sweep
 
         result["sweep"] = bench_sweep(args.sweep)
     if args.json:

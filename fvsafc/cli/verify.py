@@ -14,7 +14,7 @@ NAME = "verify"
 HELP = "check every claim of the paper and write the claims ledger (JSON + Markdown)"
 
 
-#: Profiles of :data:`fvsafc.audit.verification.PROFILES` (named here so that building the CLI
+#: Profiles of :data:`fvsafc.audit.strategies.PROFILES` (named here so that building the CLI
 #: parser does not import hypothesis).
 PROFILE_NAMES = ("ci", "thorough")
 
