@@ -6,28 +6,33 @@ the gradient law ``v' = gamma s Phi`` of the baselines, or none) with its fuzzy 
 the source of the approximation error eps (9) and the reference ``xd(t)``. Factories build the
 paper's controller and each baseline:
 
-- :func:`fvsafc` -- surface (2), two-power reaching law, adaptive law (14): control law (15);
+- :func:`fvsafc_controller` -- surface (2), two-power reaching law, adaptive law (14): control
+  law (15);
 - :func:`fvsafc_gradient` -- the same with the gradient law in place of (14) (ablation);
 - :func:`fvsafc_linear_reach` -- the same with a linear reaching law ``k s`` (ablation);
 - :func:`linear_smc` -- ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)`` (or ``K sgn s``);
 - :func:`gd_fuzzy` -- linear surface, fuzzy estimates, gradient law, ``K sat(s/Phi)`` (ref. [19]).
+
+The controllers are selected by name through :mod:`fvsafc.control.registry`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import sympy as sp
 
-from fvsafc.control.laws import PAIRS
-from fvsafc.control.fuzzy_basis import FuzzyBasis
-from fvsafc.control.params import FVSAFCParams
 from fvsafc.common.errors import ParameterError
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.control.laws import PAIRS
+from fvsafc.control.params import FVSAFCParams
 from fvsafc.model.plant import t as t_sym
 
-__all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy", "open_loop"]
+__all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
+           "fvsafc", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
+           "open_loop"]
 
 #: Adaptation kinds and their codes in the compiled loop.
 ADAPTATIONS = {"none": 0, "terminal": 1, "gradient": 2}
@@ -52,15 +57,19 @@ class LoopController:
     reference : sympy.Expr
         ``xd(t)``; its derivatives are taken symbolically.
     adaptation : {"none", "terminal", "gradient"}
+        Weight update: adaptive law (14), the gradient law ``v' = gamma s Phi`` or none.
     adaptation_params : tuple of float
         ``(lambda1, lambda2, alpha1, alpha2)`` for ``terminal``; ``(gamma,)`` for ``gradient``.
     basis_f, basis_g : FuzzyBasis, optional
-        Bases of the f- and g-estimators (both needed unless ``adaptation == "none"``).
+        Bases (5)-(7) of the f- and g-estimators (both needed unless ``adaptation == "none"``).
     f_inputs, g_inputs : tuple of int
         Indices into the current (f) and delayed (g) state fed to the bases.
     eps_source : {"oracle", "measured"}
+        Source of the approximation error eps (9).
     filter_time : float
         Time constant (s) of the dirty derivative used by ``measured``.
+    info : dict
+        Free-form notes (the flat gains...), not part of equality.
     """
 
     name: str
@@ -92,6 +101,8 @@ class LoopController:
         if not self.filter_time > 0:
             raise ParameterError(f"filter_time must be > 0, got {self.filter_time}")
         ref = sp.sympify(self.reference)
+        # A reference parsed elsewhere may carry its own Symbol("t") (other assumptions):
+        # unify it with the plant's t so the derivatives and the compiled loop agree.
         ref = ref.xreplace({s: t_sym for s in ref.free_symbols if s.name == "t"})
         if ref.free_symbols - {t_sym}:
             raise ParameterError(f"reference must depend on t only, got {ref}")
@@ -120,16 +131,42 @@ class LoopController:
 
     @property
     def uses_fuzzy(self) -> bool:
+        """Whether the loop adapts fuzzy estimates (5)-(7) of f and g.
+
+        Returns
+        -------
+        bool
+            ``adaptation != "none"``.
+        """
         return self.adaptation != "none"
 
     def reference_derivatives(self) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
-        """``(xd, xd', xd'')`` by symbolic differentiation (Assumption 1)."""
+        """The reference and its first two derivatives (Assumption 1).
+
+        Returns
+        -------
+        tuple of sympy.Expr
+            ``(xd, xd', xd'')`` by symbolic differentiation.
+        """
         xd = self.reference
         return xd, sp.diff(xd, t_sym), sp.diff(xd, t_sym, 2)
 
 
 def open_loop(reference: sp.Expr = sp.Integer(0), *, name: str = "open-loop") -> LoopController:
-    """No control: u = 0 (the error is still measured against ``reference``)."""
+    """No control, ``u = 0``; the error is still measured against ``reference``.
+
+    Parameters
+    ----------
+    reference : sympy.Expr
+        ``xd(t)``.
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    LoopController
+        The open pair :data:`OPEN_LOOP_PAIR` without adaptation.
+    """
     return LoopController(name, *OPEN_LOOP_PAIR, (), (), reference)
 
 
@@ -140,14 +177,38 @@ def _bases(basis: FuzzyBasis | None, n_states: int, f_inputs, g_inputs):
     return basis, f_in, g_in
 
 
-def fvsafc(params: FVSAFCParams, reference: sp.Expr, *, basis: FuzzyBasis | None = None,
-           n_states: int = 4, f_inputs: Sequence[int] | None = None,
-           g_inputs: Sequence[int] | None = None, eps_source: str = "oracle",
-           filter_time: float = 0.01, name: str = "fvsafc") -> LoopController:
+def fvsafc_controller(params: FVSAFCParams, reference: sp.Expr, *,
+                      basis: FuzzyBasis | None = None, n_states: int = 4,
+                      f_inputs: Sequence[int] | None = None,
+                      g_inputs: Sequence[int] | None = None, eps_source: str = "oracle",
+                      filter_time: float = 0.01, name: str = "fvsafc") -> LoopController:
     """The paper's controller: surface (2), adaptive law (14), control law (15).
 
-    By default both estimators see the whole (current resp. delayed) state through a basis of
-    three Gaussian sets centred at -1, 0, 1 with width 1 per input, as in Examples 1-2.
+    Parameters
+    ----------
+    params : FVSAFCParams
+        Gains of (2), (14) and (15).
+    reference : sympy.Expr
+        ``xd(t)``.
+    basis : FuzzyBasis, optional
+        Basis (5)-(7) of both estimators. Default: three Gaussian sets centred at -1, 0, 1
+        with width 1 on each of the ``n_states`` inputs, as in Example 2 (45).
+    n_states : int
+        Number of plant states the estimators read when ``basis``, ``f_inputs`` or
+        ``g_inputs`` are not given.
+    f_inputs, g_inputs : sequence of int, optional
+        Indices of the current (f) and delayed (g) states fed to the bases; default all.
+    eps_source : {"oracle", "measured"}
+        Source of eps (9).
+    filter_time : float
+        Time constant (s) of the dirty derivative of ``measured``.
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    LoopController
+        ``fast_terminal`` surface, ``two_power`` reaching law, ``terminal`` adaptation.
     """
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     a = params.adaptive
@@ -158,22 +219,60 @@ def fvsafc(params: FVSAFCParams, reference: sp.Expr, *, basis: FuzzyBasis | None
         f_in, g_in, eps_source, filter_time, info={"params": params.as_dict()})
 
 
+#: Former name of :func:`fvsafc_controller`, kept importable for existing callers.
+fvsafc = fvsafc_controller
+
+
 def fvsafc_gradient(params: FVSAFCParams, reference: sp.Expr, *, gamma: float,
                     name: str = "fvsafc-gd", **kw) -> LoopController:
-    """Ablation: (15) with the gradient law ``v' = gamma s Phi`` in place of (14)."""
-    base = fvsafc(params, reference, name=name, **kw)
-    from dataclasses import replace
+    """Ablation: control law (15) with the gradient law ``v' = gamma s Phi`` for (14).
 
+    Parameters
+    ----------
+    params : FVSAFCParams
+        Gains of (2) and (15); the adaptive gains of (14) are unused.
+    reference : sympy.Expr
+        ``xd(t)``.
+    gamma : float
+        Gradient-law gain, > 0.
+    name : str
+        Controller name.
+    **kw
+        Passed to :func:`fvsafc_controller` (basis, eps source ...).
+
+    Returns
+    -------
+    LoopController
+        As :func:`fvsafc_controller` with ``gradient`` adaptation.
+    """
+    base = fvsafc_controller(params, reference, name=name, **kw)
     return replace(base, adaptation="gradient", adaptation_params=(gamma,),
                    info={**base.info, "gamma": gamma})
 
 
 def fvsafc_linear_reach(params: FVSAFCParams, reference: sp.Expr, *, k: float,
                         name: str = "fvsafc-linear-reach", **kw) -> LoopController:
-    """Ablation: (15) with the linear reaching law ``k s`` in place of the two-power law."""
-    base = fvsafc(params, reference, name=name, **kw)
-    from dataclasses import replace
+    """Ablation: surface (2) and adaptive law (14) with the linear reaching law ``k s``.
 
+    Parameters
+    ----------
+    params : FVSAFCParams
+        Gains of (2) and (14); the two-power gains of (15) are unused.
+    reference : sympy.Expr
+        ``xd(t)``.
+    k : float
+        Linear reaching-law gain, > 0.
+    name : str
+        Controller name.
+    **kw
+        Passed to :func:`fvsafc_controller`.
+
+    Returns
+    -------
+    LoopController
+        As :func:`fvsafc_controller` with the ``linear`` reaching law.
+    """
+    base = fvsafc_controller(params, reference, name=name, **kw)
     return replace(base, reaching="linear", reaching_params=(k,), info={**base.info, "k": k})
 
 
@@ -181,7 +280,27 @@ def linear_smc(c: float, K: float, reference: sp.Expr, *, Phi: float = 0.05, sig
                name: str | None = None) -> LoopController:
     """Linear SMC: ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)`` (``K sgn s`` if ``sign``).
 
-    No model knowledge: fhat = ghat = 0.
+    No model knowledge: ``fhat = ghat = 0``.
+
+    Parameters
+    ----------
+    c : float
+        Slope of the surface.
+    K : float
+        Robust gain.
+    reference : sympy.Expr
+        ``xd(t)``.
+    Phi : float
+        Boundary-layer width of the saturation (unused with ``sign``).
+    sign : bool
+        Use ``K sgn(s)`` (the chattering reference) instead of the saturation.
+    name : str, optional
+        Default ``linear-smc`` or ``linear-smc-sgn``.
+
+    Returns
+    -------
+    LoopController
+        The ``linear`` surface with the ``saturation`` or ``sign`` reaching law.
     """
     if sign:
         return LoopController(name or "linear-smc-sgn", "linear", "sign", (c,), (K,), reference)
@@ -191,8 +310,33 @@ def linear_smc(c: float, K: float, reference: sp.Expr, *, Phi: float = 0.05, sig
 def gd_fuzzy(c: float, K: float, gamma: float, reference: sp.Expr, *, Phi: float = 0.05,
              basis: FuzzyBasis | None = None, n_states: int = 4,
              f_inputs: Sequence[int] | None = None, g_inputs: Sequence[int] | None = None,
-             eps_source: str = "oracle", name: str = "gd-fuzzy") -> LoopController:
-    """GD-adaptive variable-structure fuzzy SMC in the style of ref. [19]."""
+             eps_source: str = "oracle", filter_time: float = 0.01,
+             name: str = "gd-fuzzy") -> LoopController:
+    """Gradient-adaptive variable-structure fuzzy SMC in the style of ref. [19].
+
+    Linear surface ``s = e' + c e``, fuzzy estimates (5)-(7) adapted by ``v' = gamma s Phi``,
+    robust term ``K sat(s/Phi)``.
+
+    Parameters
+    ----------
+    c, K : float
+        Slope and robust gain.
+    gamma : float
+        Gradient-law gain, > 0.
+    reference : sympy.Expr
+        ``xd(t)``.
+    Phi : float
+        Boundary-layer width.
+    basis, n_states, f_inputs, g_inputs, eps_source, filter_time
+        As in :func:`fvsafc_controller`.
+    name : str
+        Controller name.
+
+    Returns
+    -------
+    LoopController
+        The ``linear`` surface, ``saturation`` reaching law, ``gradient`` adaptation.
+    """
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     return LoopController(name, "linear", "saturation", (c,), (K, Phi), reference, "gradient",
-                          (gamma,), basis, basis, f_in, g_in, eps_source)
+                          (gamma,), basis, basis, f_in, g_in, eps_source, filter_time)

@@ -1,8 +1,8 @@
-"""The controllers of the comparison by name: one :class:`ControllerSpec` per controller.
+"""The one table of controllers: every controller of the suite by name, a :class:`ControllerSpec`.
 
 ==========================  ===================================================================
 ``fvsafc``                  the paper's controller (15) with the paper's gains
-``fvsafc-tuned``            (15) with k1, k2, sigma1, sigma2 chosen by :mod:`fvsafc.studies.tuning`
+``fvsafc-tuned``            (15) with k1, k2, sigma1, sigma2 chosen by the tuning procedure
 ``linear-smc``              ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)``, no model
 ``linear-smc-sgn``          the same with ``K sgn(s)`` (the chattering reference)
 ``gd-fuzzy``                ref. [19] style: linear surface, fuzzy ``f_hat``, ``g_hat`` on the
@@ -11,123 +11,569 @@
 ``fvsafc-linear-reach``     ablation: (15) with the linear reaching law ``k s``
 ==========================  ===================================================================
 
-A spec builds one :class:`~fvsafc.control.controller.LoopController` per loop from a *setup*:
-any object with ``references`` (one sympy expression of ``t`` per loop), ``basis`` (a
-:class:`~fvsafc.control.fuzzy_basis.FuzzyBasis`) and ``paper_gains`` (one
-:class:`~fvsafc.control.params.FVSAFCParams` per loop, the point the fvsafc family's overrides
-start from), such as :class:`fvsafc.examples.setup.ExampleSetup`.
+A spec carries everything the rest of the suite needs to know about a controller:
+
+- its gains (:class:`GainSchema`): the required and optional names, which must be > 0, which
+  are integers, and the defaults of the optional ones (for the fvsafc family, the example's
+  paper gains of (2), (14), (15), so that a spec with no gains given is the paper's design);
+- ``build_loop``: one :class:`~fvsafc.control.controller.LoopController` from a
+  :class:`LoopContext` (reference, basis, eps source) and the checked gains of the loop;
+- its tuning grid (:class:`TuningGrid`): the axes of a full-factorial grid and the function
+  turning a grid point plus the loop's max |u| budget into gains, run by
+  :mod:`fvsafc.studies.tuning`.
+
+The command line (``--controller`` choices), experiment files (``controller.kind``, its gain keys
+and checks), tuning (the grids) and the comparison (its table order, :data:`CONTROLLER_NAMES`)
+all read :data:`CONTROLLERS`: a new baseline is one entry here.
+
+:func:`build_controllers` builds every loop from a *setup*: any object with ``references`` (one
+sympy expression of ``t`` per loop), ``basis`` (a :class:`~fvsafc.control.fuzzy_basis.FuzzyBasis`)
+and ``paper_gains`` (one :class:`~fvsafc.control.params.FVSAFCParams` per loop), such as an entry
+of :data:`fvsafc.examples.registry.EXAMPLES`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+import itertools
+import numbers
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.control.controller import (LoopController, fvsafc, fvsafc_gradient,
-                                       fvsafc_linear_reach, gd_fuzzy, linear_smc)
+from fvsafc.control.controller import (
+    LoopController,
+    fvsafc_controller,
+    fvsafc_gradient,
+    fvsafc_linear_reach,
+    gd_fuzzy,
+    linear_smc,
+)
+from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.params import FVSAFCParams
 
-__all__ = ["ControllerSpec", "CONTROLLERS", "CONTROLLER_NAMES", "BASELINES", "FVSAFC_GAINS",
-           "per_loop_gains", "build_controllers"]
+__all__ = ["GainSchema", "LoopContext", "TuningGrid", "ControllerSpec", "CONTROLLERS",
+           "CONTROLLER_NAMES", "FVSAFC_GAINS", "controller_spec",
+           "loop_gains", "per_loop_gains", "build_controllers", "LAYER_POLE", "SLOW_POLES",
+           "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES", "SIGMA1_SCALES",
+           "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
 
 #: The flat gains of (2), (14), (15), in the paper's order.
 FVSAFC_GAINS: tuple[str, ...] = ("sigma1", "sigma2", "mu1", "mu2", "k1", "k2", "omega1", "omega2",
                                  "lambda1", "lambda2", "alpha1", "alpha2")
-_FVSAFC_KEYS = FVSAFC_GAINS
+#: The odd integers alpha1 < alpha2 of adaptive law (14).
+_FVSAFC_INTEGERS = frozenset({"alpha1", "alpha2"})
 
 
-def _take(gains: Mapping, required: Sequence[str], optional: Sequence[str], name: str) -> dict:
-    unknown = set(gains) - set(required) - set(optional)
-    if unknown:
-        raise ParameterError(f"controller {name!r}: unknown gain(s) {sorted(unknown)}; "
-                             f"takes {list(required) + list(optional)}")
-    missing = [k for k in required if k not in gains]
-    if missing:
-        raise ParameterError(f"controller {name!r}: missing gain(s) {missing}")
-    return {k: float(v) for k, v in gains.items()}
+# ----------------------------------------------------------------------------- gains
+def _no_defaults(paper: FVSAFCParams | None) -> dict:
+    return {}
 
 
-def _fvsafc_params(paper: FVSAFCParams, overrides: Mapping) -> FVSAFCParams:
-    flat = paper.as_dict()
-    flat.update({k: overrides[k] for k in _FVSAFC_KEYS if k in overrides})
-    return FVSAFCParams.from_flat(**flat)
-
-
-def _loop_fvsafc(name):
-    def build(setup, i, gains, eps_source):
-        g = _take(gains, (), _FVSAFC_KEYS, name)
-        return fvsafc(_fvsafc_params(setup.paper_gains[i], g), setup.references[i],
-                      basis=setup.basis, eps_source=eps_source, name=name)
-    return build
-
-
-def _loop_fvsafc_gd(setup, i, gains, eps_source):
-    g = _take(gains, ("gamma",), _FVSAFC_KEYS, "fvsafc-gd")
-    return fvsafc_gradient(_fvsafc_params(setup.paper_gains[i], g), setup.references[i],
-                           gamma=g["gamma"], basis=setup.basis, eps_source=eps_source)
-
-
-def _loop_fvsafc_linear_reach(setup, i, gains, eps_source):
-    g = _take(gains, ("k",), _FVSAFC_KEYS, "fvsafc-linear-reach")
-    return fvsafc_linear_reach(_fvsafc_params(setup.paper_gains[i], g), setup.references[i],
-                               k=g["k"], basis=setup.basis, eps_source=eps_source)
-
-
-def _loop_linear_smc(setup, i, gains, eps_source):
-    g = _take(gains, ("c", "K", "Phi"), (), "linear-smc")
-    return linear_smc(g["c"], g["K"], setup.references[i], Phi=g["Phi"])
-
-
-def _loop_linear_smc_sgn(setup, i, gains, eps_source):
-    g = _take(gains, ("c", "K"), (), "linear-smc-sgn")
-    return linear_smc(g["c"], g["K"], setup.references[i], sign=True)
-
-
-def _loop_gd_fuzzy(setup, i, gains, eps_source):
-    g = _take(gains, ("c", "K", "Phi", "gamma"), (), "gd-fuzzy")
-    return gd_fuzzy(g["c"], g["K"], g["gamma"], setup.references[i], Phi=g["Phi"],
-                    basis=setup.basis, eps_source=eps_source)
+def _paper_defaults(paper: FVSAFCParams | None) -> dict:
+    return {} if paper is None else paper.as_dict()
 
 
 @dataclass(frozen=True)
-class ControllerSpec:
-    """One controller of the comparison.
+class GainSchema:
+    """The gains of one loop of a controller and their constraints.
 
     Attributes
     ----------
-    build_loop : callable
-        ``(setup, loop, gains, eps_source) -> LoopController`` for one loop.
-    description : str
-        One line for tables and help texts.
+    required : tuple of str
+        Gains that must be given.
+    optional : tuple of str
+        Gains that may be given; when absent they take the value of ``defaults``.
+    positive : frozenset of str
+        Gains that must be > 0 (the paper's admissible sets of (2), (14), (15) are checked by
+        :class:`~fvsafc.control.params.FVSAFCParams` itself).
+    integer : frozenset of str
+        Gains that must be whole numbers (stored as ``int``); the others are ``float``.
+    defaults : callable
+        ``(paper gains of the loop or None) -> {name: value}``: the values of the optional
+        gains not given (none for a plant without the paper's gains).
     """
 
-    build_loop: Callable[..., LoopController]
+    required: tuple[str, ...] = ()
+    optional: tuple[str, ...] = ()
+    positive: frozenset[str] = frozenset()
+    integer: frozenset[str] = frozenset()
+    defaults: Callable[[FVSAFCParams | None], Mapping[str, float]] = _no_defaults
+
+    def __post_init__(self) -> None:
+        names = set(self.names)
+        if len(names) != len(self.names):
+            raise ValueError(f"gain names must be distinct, got {self.names}")
+        stray = (self.positive | self.integer) - names
+        if stray:
+            raise ValueError(f"constraints name unknown gain(s) {sorted(stray)}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every gain, in the order files and tables list them.
+
+        Returns
+        -------
+        tuple of str
+            The optional gains (the family's paper gains) first, then the required ones.
+        """
+        return (*self.optional, *self.required)
+
+    def with_defaults(self, gains: Mapping, paper: FVSAFCParams | None = None) -> dict:
+        """``gains`` completed by the defaults of the optional gains that are missing.
+
+        Parameters
+        ----------
+        gains : mapping
+            Given gains of one loop.
+        paper : FVSAFCParams, optional
+            The loop's paper gains, the defaults of the fvsafc family.
+
+        Returns
+        -------
+        dict
+            The defaults of the optional gains, overridden by ``gains``.
+        """
+        base = {k: v for k, v in self.defaults(paper).items() if k in self.optional}
+        return {**base, **gains}
+
+    def check(self, gains: Mapping) -> dict:
+        """Validate the complete gains of one loop.
+
+        Parameters
+        ----------
+        gains : mapping
+            Name -> value.
+
+        Returns
+        -------
+        dict
+            The gains in :attr:`names` order, ``int`` for :attr:`integer` gains and ``float``
+            otherwise.
+
+        Raises
+        ------
+        ParameterError
+            On an unknown or missing gain (an optional gain without a default is missing
+            too), a non-number, a non-integer value of an integer
+            gain, or a gain of :attr:`positive` that is not > 0.
+        """
+        unknown = sorted(set(gains) - set(self.names))
+        if unknown:
+            raise ParameterError(f"unknown gain(s) {unknown}; takes {list(self.names)}")
+        missing = [k for k in self.names if k not in gains]
+        if missing:
+            raise ParameterError(f"missing gain(s) {missing}")
+        out = {}
+        for name in self.names:
+            value = gains[name]
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ParameterError(f"{name} must be a number, got {value!r}")
+            number = float(value)
+            if name in self.integer:
+                if not number.is_integer():
+                    raise ParameterError(f"{name} must be an integer, got {value!r}")
+                number = int(number)
+            if name in self.positive and not number > 0:
+                raise ParameterError(f"{name} must be > 0, got {number:g}")
+            out[name] = number
+        return out
+
+
+# ----------------------------------------------------------------------------- one loop
+@dataclass(frozen=True)
+class LoopContext:
+    """What a loop's controller takes besides its gains.
+
+    Attributes
+    ----------
+    reference : sympy.Expr
+        ``xd(t)`` of the loop.
+    basis : FuzzyBasis
+        Basis (5)-(7) of the fuzzy estimators (unused by the model-free baselines).
+    n_states : int
+        Plant states (the estimators read all of them).
+    eps_source : {"oracle", "measured"}
+        Source of eps (9).
+    filter_time : float
+        Time constant (s) of the dirty derivative of ``measured``.
+    """
+
+    reference: sp.Expr
+    basis: FuzzyBasis
+    n_states: int
+    eps_source: str = "oracle"
+    filter_time: float = 0.01
+
+    def fuzzy_options(self) -> dict:
+        """Keyword arguments of the fuzzy controllers' factories.
+
+        Returns
+        -------
+        dict
+            ``basis``, ``n_states``, ``eps_source``, ``filter_time``.
+        """
+        return {"basis": self.basis, "n_states": self.n_states, "eps_source": self.eps_source,
+                "filter_time": self.filter_time}
+
+
+def _fvsafc_params(gains: Mapping) -> FVSAFCParams:
+    return FVSAFCParams.from_flat(**{k: gains[k] for k in FVSAFC_GAINS})
+
+
+def _loop_fvsafc(name: str) -> Callable[[LoopContext, dict], LoopController]:
+    def build(ctx: LoopContext, gains: dict) -> LoopController:
+        return fvsafc_controller(_fvsafc_params(gains), ctx.reference, name=name,
+                                 **ctx.fuzzy_options())
+    return build
+
+
+def _loop_fvsafc_gd(ctx: LoopContext, gains: dict) -> LoopController:
+    return fvsafc_gradient(_fvsafc_params(gains), ctx.reference, gamma=gains["gamma"],
+                           **ctx.fuzzy_options())
+
+
+def _loop_fvsafc_linear_reach(ctx: LoopContext, gains: dict) -> LoopController:
+    return fvsafc_linear_reach(_fvsafc_params(gains), ctx.reference, k=gains["k"],
+                               **ctx.fuzzy_options())
+
+
+def _loop_linear_smc(ctx: LoopContext, gains: dict) -> LoopController:
+    return linear_smc(gains["c"], gains["K"], ctx.reference, Phi=gains["Phi"])
+
+
+def _loop_linear_smc_sgn(ctx: LoopContext, gains: dict) -> LoopController:
+    return linear_smc(gains["c"], gains["K"], ctx.reference, sign=True)
+
+
+def _loop_gd_fuzzy(ctx: LoopContext, gains: dict) -> LoopController:
+    return gd_fuzzy(gains["c"], gains["K"], gains["gamma"], ctx.reference, Phi=gains["Phi"],
+                    **ctx.fuzzy_options())
+
+
+# ----------------------------------------------------------------------------- tuning grids
+#: Fast pole (1/s) of every boundary-layer design, K/Phi. At the 1 ms sampling the
+#: zero-order hold acts like a dt/2 delay, which costs w_gc dt / 2 ~ 0.25 rad of the ~89 deg
+#: phase margin of the layer loop (delay margin ~3 ms, see delay_margin_check).
+LAYER_POLE = 500.0
+#: Slow poles c (1/s) of the linear surface: sliding time constants from 0.4 s down to 25 ms.
+SLOW_POLES = (2.5, 5.0, 10.0, 20.0, 40.0)
+#: Robust gain K as a fraction of the loop's budget B_i (u also carries -c e' and xd'').
+K_FRACTIONS = (0.1, 0.3, 0.6, 0.9)
+#: The sgn variant has no layer parameter, so its K grid is finer.
+SGN_K_FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
+#: Gradient-law gains of gd-fuzzy (the weights need gamma >~ 100 to move within seconds).
+GD_GAMMAS = (10.0, 300.0, 1e4)
+#: Scales of the paper's (k1, k2) and of sigma1, sigma2 for fvsafc-tuned.
+K_SCALES = (0.5, 1.0, 2.0)
+SIGMA1_SCALES = (0.5, 1.0, 2.0, 4.0)
+SIGMA2_SCALES = (0.25, 1.0, 4.0, 16.0)
+#: Gradient-law gains of the fvsafc-gd ablation (log grid).
+ABLATION_GAMMAS = tuple(10.0 ** p for p in range(-1, 7))
+#: Linear reaching-law gains of the fvsafc-linear-reach ablation (log grid, 1-2-5).
+LINEAR_REACH_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+
+
+def _paper_point(coords, budget, paper) -> dict:
+    return {}
+
+
+@dataclass(frozen=True)
+class TuningGrid:
+    """A full-factorial grid of one controller's gains for :mod:`fvsafc.studies.tuning`.
+
+    Attributes
+    ----------
+    axes : mapping of str to tuple of float
+        Coordinates of the grid; the product is taken with the first axis outermost.
+    point : callable
+        ``(coordinates, budget, paper) -> gains`` of one loop: ``budget`` is the loop's
+        max |u| budget, ``paper`` its paper gains (the start of the fvsafc family).
+    fixed : mapping of str to tuple of float
+        Design constants shown with the grid but not searched (the layer pole).
+    """
+
+    axes: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    point: Callable[[Mapping[str, float], float, FVSAFCParams], dict] = _paper_point
+    fixed: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        """Number of grid points.
+
+        Returns
+        -------
+        int
+            The product of the axes' lengths (1 for a grid without axes).
+        """
+        n = 1
+        for values in self.axes.values():
+            n *= len(values)
+        return n
+
+    def description(self) -> dict[str, list[float]]:
+        """The grid as recorded with a tuning result.
+
+        Returns
+        -------
+        dict of str to list of float
+            The axes, then the fixed constants.
+        """
+        return {k: list(v) for k, v in {**self.axes, **self.fixed}.items()}
+
+    def points(self, paper_gains: Sequence[FVSAFCParams], budget: Sequence[float]
+               ) -> Iterator[tuple[dict, list[dict]]]:
+        """Every grid point, applied to every loop.
+
+        Parameters
+        ----------
+        paper_gains : sequence of FVSAFCParams
+            The paper gains of each loop.
+        budget : sequence of float
+            The max |u| budget of each loop.
+
+        Yields
+        ------
+        coordinates : dict
+            ``{axis: value}``.
+        gains : list of dict
+            One gain mapping per loop.
+        """
+        names = list(self.axes)
+        for values in itertools.product(*(self.axes[k] for k in names)):
+            coords = dict(zip(names, values))
+            yield coords, [self.point(coords, b, p) for b, p in zip(budget, paper_gains)]
+
+    def at_edge(self, coords: Mapping[str, float]) -> list[str]:
+        """The coordinates of a point on the smallest or largest value of their axis.
+
+        Parameters
+        ----------
+        coords : mapping
+            A grid point's coordinates.
+
+        Returns
+        -------
+        list of str
+            Axes (with more than one value) where the optimum may lie outside the grid.
+        """
+        axes = self.description()
+        return [k for k, v in coords.items()
+                if len(axes.get(k, ())) > 1 and v in (min(axes[k]), max(axes[k]))]
+
+
+def _slope(slow_pole: float):
+    # python-control costs a second to import: only tuning, not every command line, pays it.
+    from fvsafc.control.surface_design import surface_design
+
+    return surface_design("place", poles=(-slow_pole, -LAYER_POLE))
+
+
+def _linear_point(coords, budget, paper) -> dict:
+    design = _slope(coords["slow_pole"])
+    K = coords["K_fraction"] * budget
+    return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
+
+
+def _sgn_point(coords, budget, paper) -> dict:
+    c = _slope(coords["slow_pole"]).c
+    return {"c": c, "K": coords["K_fraction"] * budget}
+
+
+def _gd_point(coords, budget, paper) -> dict:
+    return {**_linear_point(coords, budget, paper), "gamma": coords["gamma"]}
+
+
+def _fvsafc_point(coords, budget, paper) -> dict:
+    flat = paper.as_dict()
+    return {"k1": coords["k_scale"] * flat["k1"], "k2": coords["k_scale"] * flat["k2"],
+            "sigma1": coords["sigma1_scale"] * flat["sigma1"],
+            "sigma2": coords["sigma2_scale"] * flat["sigma2"]}
+
+
+def _gamma_point(coords, budget, paper) -> dict:
+    return {"gamma": coords["gamma"]}
+
+
+def _k_point(coords, budget, paper) -> dict:
+    return {"k": coords["k"]}
+
+
+# ----------------------------------------------------------------------------- the table
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of the suite.
+
+    Attributes
+    ----------
+    name : str
+        Key of :data:`CONTROLLERS`, the ``--controller`` choice, ``controller.kind`` of files.
+    description : str
+        One line for tables and help texts, citing the paper's equations.
+    gains : GainSchema
+        The gains of one loop and their constraints.
+    build_loop : callable
+        ``(LoopContext, checked gains) -> LoopController`` for one loop.
+    grid : TuningGrid
+        Its tuning grid (no axes: the paper's gains, not searched).
+    """
+
+    name: str
     description: str
+    gains: GainSchema
+    build_loop: Callable[[LoopContext, dict], LoopController]
+    grid: TuningGrid = field(default_factory=TuningGrid)
+
+    def loop_gains(self, gains: Mapping, paper: FVSAFCParams | None = None) -> dict:
+        """The checked gains of one loop: ``gains`` completed by the defaults.
+
+        Parameters
+        ----------
+        gains : mapping
+            Given gains of the loop.
+        paper : FVSAFCParams, optional
+            The loop's paper gains (defaults of the fvsafc family).
+
+        Returns
+        -------
+        dict
+            As :meth:`GainSchema.check`.
+
+        Raises
+        ------
+        ParameterError
+            Naming the controller and the violated constraint.
+        """
+        try:
+            return self.gains.check(self.gains.with_defaults(gains, paper))
+        except ParameterError as exc:
+            raise ParameterError(f"controller {self.name!r}: {exc}") from None
+
+    def build(self, ctx: LoopContext, gains: Mapping) -> LoopController:
+        """One loop's controller from complete gains.
+
+        Parameters
+        ----------
+        ctx : LoopContext
+            Reference, basis and eps source of the loop.
+        gains : mapping
+            Every gain of :attr:`gains` (defaults already applied).
+
+        Returns
+        -------
+        LoopController
+            Named :attr:`name`.
+        """
+        return self.build_loop(ctx, self.gains.check(gains))
 
 
-CONTROLLERS: dict[str, ControllerSpec] = {
-    "fvsafc": ControllerSpec(_loop_fvsafc("fvsafc"), "FVSAFC (15), adaptive law (14), paper's gains"),
-    "fvsafc-tuned": ControllerSpec(_loop_fvsafc("fvsafc-tuned"),
-                           "FVSAFC (15), (14); k1, k2, sigma1, sigma2 by the tuning procedure"),
-    "linear-smc": ControllerSpec(_loop_linear_smc, "linear SMC, K sat(s/Phi), no model"),
-    "linear-smc-sgn": ControllerSpec(_loop_linear_smc_sgn, "linear SMC, K sgn(s), no model"),
-    "gd-fuzzy": ControllerSpec(_loop_gd_fuzzy,
-                       "ref. [19] style: linear surface, fuzzy f_hat, g_hat, v' = gamma s Phi"),
-    "fvsafc-gd": ControllerSpec(_loop_fvsafc_gd, "ablation: (15) with v' = gamma s Phi for (14)"),
-    "fvsafc-linear-reach": ControllerSpec(_loop_fvsafc_linear_reach,
-                                  "ablation: (15) with reaching law k s for the two-power law"),
-}
+_FAMILY_GAINS = dict(optional=FVSAFC_GAINS, integer=_FVSAFC_INTEGERS, defaults=_paper_defaults)
+_LINEAR_AXES = {"slow_pole": SLOW_POLES, "K_fraction": K_FRACTIONS}
 
-#: name -> spec, in table order.
-#: Names of every controller of the comparison, in table order.
+#: name -> spec, in table order (the comparison's rows).
+CONTROLLERS: dict[str, ControllerSpec] = {spec.name: spec for spec in (
+    ControllerSpec(
+        "fvsafc", "FVSAFC (15), adaptive law (14), paper's gains",
+        GainSchema(**_FAMILY_GAINS), _loop_fvsafc("fvsafc")),
+    ControllerSpec(
+        "fvsafc-tuned", "FVSAFC (15), (14); k1, k2, sigma1, sigma2 by the tuning procedure",
+        GainSchema(**_FAMILY_GAINS), _loop_fvsafc("fvsafc-tuned"),
+        TuningGrid({"k_scale": K_SCALES, "sigma1_scale": SIGMA1_SCALES,
+                    "sigma2_scale": SIGMA2_SCALES}, _fvsafc_point)),
+    ControllerSpec(
+        "linear-smc", "linear SMC, K sat(s/Phi), no model",
+        GainSchema(required=("c", "K", "Phi"), positive=frozenset({"c", "K", "Phi"})),
+        _loop_linear_smc,
+        TuningGrid(_LINEAR_AXES, _linear_point, {"layer_pole": (LAYER_POLE,)})),
+    ControllerSpec(
+        "linear-smc-sgn", "linear SMC, K sgn(s), no model",
+        GainSchema(required=("c", "K"), positive=frozenset({"c", "K"})),
+        _loop_linear_smc_sgn,
+        TuningGrid({"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}, _sgn_point)),
+    ControllerSpec(
+        "gd-fuzzy", "ref. [19] style: linear surface, fuzzy f_hat, g_hat, v' = gamma s Phi",
+        GainSchema(required=("c", "K", "Phi", "gamma"),
+                   positive=frozenset({"c", "K", "Phi", "gamma"})),
+        _loop_gd_fuzzy,
+        TuningGrid({**_LINEAR_AXES, "gamma": GD_GAMMAS}, _gd_point,
+                   {"layer_pole": (LAYER_POLE,)})),
+    ControllerSpec(
+        "fvsafc-gd", "ablation: (15) with v' = gamma s Phi for (14)",
+        GainSchema(required=("gamma",), positive=frozenset({"gamma"}), **_FAMILY_GAINS),
+        _loop_fvsafc_gd, TuningGrid({"gamma": ABLATION_GAMMAS}, _gamma_point)),
+    ControllerSpec(
+        "fvsafc-linear-reach", "ablation: (15) with reaching law k s for the two-power law",
+        GainSchema(required=("k",), positive=frozenset({"k"}), **_FAMILY_GAINS),
+        _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, _k_point)),
+)}
+
+#: Names of every controller, in table order.
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
-#: The non-paper controllers (baselines and ablations), whose gains come from tuning.
-BASELINES: tuple[str, ...] = tuple(n for n in CONTROLLER_NAMES if n != "fvsafc")
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """The registry entry ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS`.
+
+    Returns
+    -------
+    ControllerSpec
+        The entry.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name, listing the known ones.
+    """
+    try:
+        return CONTROLLERS[name]
+    except KeyError:
+        raise ParameterError(f"controller must be one of {list(CONTROLLER_NAMES)}, "
+                             f"got {name!r}") from None
+
+
+def loop_gains(name: str, gains: Mapping, paper: FVSAFCParams | None = None) -> dict:
+    """The checked gains of one loop of controller ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS`.
+    gains : mapping
+        Given gains of the loop.
+    paper : FVSAFCParams, optional
+        The loop's paper gains (defaults of the fvsafc family).
+
+    Returns
+    -------
+    dict
+        As :meth:`ControllerSpec.loop_gains`.
+    """
+    return controller_spec(name).loop_gains(gains, paper)
 
 
 def per_loop_gains(gains, n_loops: int, name: str) -> list[dict]:
-    """``gains`` as one dict per loop: a single mapping is shared by every loop."""
+    """``gains`` as one dict per loop: a single mapping is shared by every loop.
+
+    Parameters
+    ----------
+    gains : mapping or sequence of mappings
+        Shared gains, or one mapping per loop.
+    n_loops : int
+        Number of loops.
+    name : str
+        Controller name, for messages.
+
+    Returns
+    -------
+    list of dict
+        ``n_loops`` independent copies.
+    """
     if isinstance(gains, Mapping):
         return [dict(gains) for _ in range(n_loops)]
     gains = list(gains)
@@ -148,10 +594,9 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle"
     name : str
         A key of :data:`CONTROLLERS`.
     gains : mapping or sequence of mappings
-        Gains for every loop (one mapping) or per loop. Keys: ``c, K, Phi`` (linear-smc),
-        ``c, K`` (linear-smc-sgn), ``c, K, Phi, gamma`` (gd-fuzzy), ``gamma`` (fvsafc-gd),
-        ``k`` (fvsafc-linear-reach), plus any FVSAFC parameter (``k1``, ``sigma2`` ...) as an
-        override of ``setup.paper_gains`` for the fvsafc family.
+        Gains for every loop (one mapping) or per loop, as the spec's :class:`GainSchema`
+        names them; the fvsafc family's gains of (2), (14), (15) default to
+        ``setup.paper_gains``.
     eps_source : {"oracle", "measured"}
         Source of eps (9) for the fuzzy controllers.
 
@@ -160,8 +605,11 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle"
     list of LoopController
         One per loop.
     """
-    if name not in CONTROLLERS:
-        raise ParameterError(f"controller must be one of {list(CONTROLLER_NAMES)}, got {name!r}")
-    per_loop = per_loop_gains(gains, len(setup.references), name)
-    spec = CONTROLLERS[name]
-    return [spec.build_loop(setup, i, g, eps_source) for i, g in enumerate(per_loop)]
+    spec = controller_spec(name)
+    refs = setup.references
+    per_loop = per_loop_gains(gains, len(refs), name)
+    out = []
+    for i, g in enumerate(per_loop):
+        ctx = LoopContext(refs[i], setup.basis, 2 * len(refs), eps_source)
+        out.append(spec.build_loop(ctx, spec.loop_gains(g, setup.paper_gains[i])))
+    return out

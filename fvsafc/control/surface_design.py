@@ -1,21 +1,5 @@
-"""Baselines and ablations of the comparison, their surface design and linear analysis.
+"""Design of the linear sliding surface ``s = e' + c e`` of the baselines (python-control).
 
-Every controller of the comparison is selectable by name (:data:`CONTROLLERS`) and built for an
-example, one :class:`~fvsafc.control.controller.LoopController` per loop, by :func:`controllers_for`:
-
-==========================  ===================================================================
-``fvsafc``                  the paper's controller (15) with the paper's gains
-``fvsafc-tuned``            (15) with k1, k2, sigma1, sigma2 chosen by :mod:`fvsafc.studies.tuning`
-``linear-smc``              ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)``, no model
-``linear-smc-sgn``          the same with ``K sgn(s)`` (the chattering reference)
-``gd-fuzzy``                ref. [19] style: linear surface, fuzzy ``f_hat``, ``g_hat`` on the
-                            example's basis, gradient law ``v' = gamma s Phi``, ``K sat(s/Phi)``
-``fvsafc-gd``               ablation: (15) with the gradient law in place of (14)
-``fvsafc-linear-reach``     ablation: (15) with the linear reaching law ``k s``
-==========================  ===================================================================
-
-Surface design (python-control)
--------------------------------
 The slope ``c`` is designed on the error double integrator ``x = [e, e']``, ``x' = A x + B v``,
 ``A = [[0, 1], [0, 0]]``, ``B = [[0], [1]]`` (``v = e''``, what the controller commands once the
 feed-forward ``xd''`` and the estimates are in). :func:`surface_design` computes a state-feedback
@@ -30,13 +14,8 @@ linear SMC inside its layer, ``u = xd'' - c e' - (K/Phi) s``, is the state feedb
 no real invariant line and are refused. Every real pole pair is LQR-optimal for the diagonal
 weight ``Q = diag((c lam)^2, c^2 + lam^2)``, ``R = 1`` (:func:`lqr_weights_for`).
 
-Linear checks (python-control)
-------------------------------
-:func:`linearise_closed_loop` linearises the delay-free linear-SMC loop (the plant with
-``x(t - tau) := x(t)``) around the reference with :func:`control.linearize` of a
-:func:`control.nlsys` at frozen times. :func:`delay_margin_check` gives gain and phase margins of
-the boundary-layer loop with and without a Pade-approximated delay (see its docstring for what
-loop is checked).
+The tuning grids of :mod:`fvsafc.control.registry` place ``c`` this way for the boundary-layer
+baselines; :mod:`fvsafc.design.margins` checks the resulting loops.
 """
 
 from __future__ import annotations
@@ -57,7 +36,6 @@ A_DOUBLE_INTEGRATOR = np.array([[0.0, 1.0], [0.0, 0.0]])
 B_DOUBLE_INTEGRATOR = np.array([[0.0], [1.0]])
 
 
-# ----------------------------------------------------------------------------- surface design
 @dataclass(frozen=True)
 class SurfaceDesign:
     """A linear sliding surface ``s = e' + c e`` from a state-feedback design.
@@ -84,7 +62,18 @@ class SurfaceDesign:
     method: str
 
     def boundary_layer(self, K: float) -> float:
-        """Layer width ``Phi = K / lam`` that makes the linear SMC equal the design in its layer."""
+        """Layer width that makes the linear SMC equal the design inside its layer.
+
+        Parameters
+        ----------
+        K : float
+            Robust gain of the linear SMC, > 0.
+
+        Returns
+        -------
+        float
+            ``Phi = K / lam``.
+        """
         if not K > 0:
             raise ParameterError(f"K must be > 0, got {K}")
         return float(K) / self.lam
@@ -151,7 +140,20 @@ def surface_design(method: str = "place", *, poles: Sequence[float] = (-10.0, -5
 
 
 def design_surface(method: str = "place", **kw) -> float:
-    """Slope ``c`` of ``s = e' + c e`` designed by :func:`surface_design` (same arguments)."""
+    """Slope of ``s = e' + c e`` designed by :func:`surface_design`.
+
+    Parameters
+    ----------
+    method : {"place", "lqr"}
+        As :func:`surface_design`.
+    **kw
+        ``poles``, ``Q``, ``R`` as :func:`surface_design` takes them.
+
+    Returns
+    -------
+    float
+        ``c``.
+    """
     return surface_design(method, **kw).c
 
 
@@ -161,6 +163,18 @@ def lqr_weights_for(c: float, lam: float) -> tuple[np.ndarray, float]:
     For ``Q = diag(q1, q2)``, ``R = 1`` the Riccati equation gives ``k1 = sqrt(q1)``,
     ``k2 = sqrt(q2 + 2 sqrt(q1))``; matching ``k = [c lam, c + lam]`` gives
     ``q1 = (c lam)^2``, ``q2 = c^2 + lam^2``.
+
+    Parameters
+    ----------
+    c, lam : float
+        Slow and fast pole magnitudes, both > 0.
+
+    Returns
+    -------
+    Q : ndarray (2, 2)
+        Diagonal state weight.
+    R : float
+        Input weight, 1.
     """
     if not (c > 0 and lam > 0):
         raise ParameterError(f"c and lam must be > 0, got c = {c}, lam = {lam}")

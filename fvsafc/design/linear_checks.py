@@ -1,42 +1,11 @@
-"""Baselines and ablations of the comparison, their surface design and linear analysis.
+"""Linear views of the linear-SMC baseline on an example: delay-free loop, linearisation.
 
-Every controller of the comparison is selectable by name (:data:`CONTROLLERS`) and built for an
-example, one :class:`~fvsafc.control.controller.LoopController` per loop, by :func:`controllers_for`:
-
-==========================  ===================================================================
-``fvsafc``                  the paper's controller (15) with the paper's gains
-``fvsafc-tuned``            (15) with k1, k2, sigma1, sigma2 chosen by :mod:`fvsafc.studies.tuning`
-``linear-smc``              ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)``, no model
-``linear-smc-sgn``          the same with ``K sgn(s)`` (the chattering reference)
-``gd-fuzzy``                ref. [19] style: linear surface, fuzzy ``f_hat``, ``g_hat`` on the
-                            example's basis, gradient law ``v' = gamma s Phi``, ``K sat(s/Phi)``
-``fvsafc-gd``               ablation: (15) with the gradient law in place of (14)
-``fvsafc-linear-reach``     ablation: (15) with the linear reaching law ``k s``
-==========================  ===================================================================
-
-Surface design (python-control)
--------------------------------
-The slope ``c`` is designed on the error double integrator ``x = [e, e']``, ``x' = A x + B v``,
-``A = [[0, 1], [0, 0]]``, ``B = [[0], [1]]`` (``v = e''``, what the controller commands once the
-feed-forward ``xd''`` and the estimates are in). :func:`surface_design` computes a state-feedback
-row ``k = [k1, k2]`` with :func:`control.place` or :func:`control.lqr`; the closed loop
-``A - B k`` has the characteristic polynomial ``p^2 + k2 p + k1 = (p + c)(p + lam)`` and, for real
-poles ``0 < c <= lam``, the row ``w = [c, 1]`` is the left eigenvector of the fast pole:
-``w (A - B k) = -lam w``. So along the closed loop ``s = w x = e' + c e`` obeys ``s' = -lam s``
-(the reaching motion, fast) and on ``s = 0`` the motion is ``e' = -c e`` (the sliding motion,
-slow): ``c`` is the slow pole, ``c = (k2 - sqrt(k2^2 - 4 k1)) / 2 = k1 / lam``. Conversely the
-linear SMC inside its layer, ``u = xd'' - c e' - (K/Phi) s``, is the state feedback
-``k = [c K/Phi, c + K/Phi]``: the layer gain is the fast pole, ``K/Phi = lam``. Complex poles give
-no real invariant line and are refused. Every real pole pair is LQR-optimal for the diagonal
-weight ``Q = diag((c lam)^2, c^2 + lam^2)``, ``R = 1`` (:func:`lqr_weights_for`).
-
-Linear checks (python-control)
-------------------------------
-:func:`linearise_closed_loop` linearises the delay-free linear-SMC loop (the plant with
-``x(t - tau) := x(t)``) around the reference with :func:`control.linearize` of a
-:func:`control.nlsys` at frozen times. :func:`delay_margin_check` gives gain and phase margins of
-the boundary-layer loop with and without a Pade-approximated delay (see its docstring for what
-loop is checked).
+:func:`closed_loop_nlsys` writes the delay-free closed loop of the linear SMC (the plant with
+``x(t - tau) := x(t)``, the disturbance as input) as a python-control :func:`control.nlsys`;
+:func:`linearise_closed_loop` linearises it around the reference with :func:`control.linearize`
+at frozen times, showing how far the plant moves the design poles ``-c`` and ``-K/Phi``.
+:func:`delayed_coupling` measures the delayed-state gains of the plant along the reference, the
+``(a, b)`` of the plant path of :func:`fvsafc.design.margins.delay_margin_check`.
 """
 
 from __future__ import annotations
@@ -48,9 +17,10 @@ import control
 import numpy as np
 import sympy as sp
 
-from fvsafc.model.plant import Plant, delayed, state, t as t_sym
-from fvsafc.control.registry import _take, per_loop_gains
+from fvsafc.control.registry import loop_gains, per_loop_gains
 from fvsafc.examples.setup import example_setup
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.model.plant import t as t_sym
 
 __all__ = ["closed_loop_nlsys", "Linearisation", "linearise_closed_loop", "delayed_coupling"]
 
@@ -66,9 +36,9 @@ def _delay_free(plant: Plant, i: int) -> sp.Expr:
 
 
 def _linear_smc_gains(gains, n_loops: int) -> list[tuple[float, float, float]]:
+    """``(c, K, Phi)`` per loop, checked by the registry entry of ``linear-smc``."""
     per_loop = per_loop_gains(gains, n_loops, "linear-smc")
-    return [tuple(_take(g, ("c", "K", "Phi"), (), "linear-smc")[k] for k in ("c", "K", "Phi"))
-            for g in per_loop]
+    return [tuple(loop_gains("linear-smc", g)[k] for k in ("c", "K", "Phi")) for g in per_loop]
 
 
 def _reference_functions(refs):
@@ -79,7 +49,8 @@ def _reference_functions(refs):
     return out
 
 
-def closed_loop_nlsys(example: str, gains, *, plant: Plant | None = None) -> control.NonlinearIOSystem:
+def closed_loop_nlsys(example: str, gains, *, plant: Plant | None = None
+                      ) -> control.NonlinearIOSystem:
     """Delay-free closed loop of the linear SMC on ``example`` as a :func:`control.nlsys`.
 
     State: the plant state ``[q1, q1', q2, q2']``; inputs: the disturbances ``d_i`` (added to
@@ -90,9 +61,16 @@ def closed_loop_nlsys(example: str, gains, *, plant: Plant | None = None) -> con
     Parameters
     ----------
     example : {"example1", "example2"}
-    gains : mapping or sequence of mappings with ``c, K, Phi``
+        The built-in example (its references).
+    gains : mapping or sequence of mappings
+        ``c, K, Phi`` for every loop or per loop.
     plant : Plant, optional
         The example's nominal plant by default (e.g. pass ``example2(spring_k=...)``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Continuous time; states ``x1, x1dot, ...``, inputs ``d1, ...``, outputs ``e1, ...``.
     """
     setup = example_setup(example)
     plant = plant or setup.plant()
@@ -129,9 +107,11 @@ class Linearisation:
     Attributes
     ----------
     times : ndarray (n_times,)
+        The frozen times (s).
     systems : tuple of control.StateSpace
         ``e`` from ``d`` at each frozen time (A: n_x x n_x).
     poles : ndarray (n_times, n_x), complex
+        Eigenvalues of each system's A.
     design_poles : ndarray (n_loops, 2)
         ``(-c, -K/Phi)`` per loop: the poles on the bare double integrator.
     max_real_part : float
@@ -145,6 +125,13 @@ class Linearisation:
     max_real_part: float
 
     def as_dict(self) -> dict:
+        """The linearisation as plain values (the systems left out).
+
+        Returns
+        -------
+        dict
+            Times, poles as ``[re, im]`` pairs, design poles and the largest real part.
+        """
         return {"times": self.times.tolist(),
                 "poles": [[[p.real, p.imag] for p in row] for row in self.poles],
                 "design_poles": self.design_poles.tolist(), "max_real_part": self.max_real_part}
@@ -160,6 +147,22 @@ def linearise_closed_loop(example: str, gains, *, times: Sequence[float] = tuple
     the frozen-time error dynamics ``[[0, 1], [-k1 + df/dq, -k2 + df/dq']]`` per loop plus the
     couplings, so its poles show how far the plant moves the design poles ``-c``, ``-K/Phi``.
     Frozen-time stability is a heuristic for a time-varying loop, not a proof.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example.
+    gains : mapping or sequence of mappings
+        ``c, K, Phi`` for every loop or per loop.
+    times : sequence of float
+        Frozen times (s).
+    plant : Plant, optional
+        Default the example's nominal plant.
+
+    Returns
+    -------
+    Linearisation
+        One system per frozen time.
     """
     setup = example_setup(example)
     plant = plant or setup.plant()
@@ -182,8 +185,22 @@ def delayed_coupling(example: str, *, times: Sequence[float] | None = None,
     """Largest own-loop delayed-state gains ``(|dg_i/dq_i(t-tau)|, |dg_i/dq_i'(t-tau)|)``.
 
     Evaluated along the reference (``q = xd``, ``q' = xd'`` for the current and the delayed
-    state) on ``times`` (default 0..10 s in steps of 10 ms); shape (n_loops, 2). These are the
-    ``a``, ``b`` of the plant path of :func:`delay_margin_check`.
+    state) on ``times`` (default 0..10 s in steps of 10 ms). These are the ``a``, ``b`` of the
+    plant path of :func:`fvsafc.design.margins.delay_margin_check`.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example (its references).
+    times : sequence of float, optional
+        Evaluation times (s).
+    plant : Plant, optional
+        Default the example's nominal plant.
+
+    Returns
+    -------
+    ndarray (n_loops, 2)
+        Per loop, the largest ``|dg_i/dq_i(t - tau)|`` and ``|dg_i/dq_i'(t - tau)|``.
     """
     setup = example_setup(example)
     plant = plant or setup.plant()
