@@ -64,9 +64,21 @@ class ExpressionError(ParameterError):
 
 @dataclass(frozen=True)
 class Token:
-    kind: str   # "num", "name", "op", "end"
+    """One token of an expression.
+
+    Attributes
+    ----------
+    kind : {"num", "name", "op", "end"}
+        Number, name, operator or the end of the text.
+    text : str
+        The token as written.
+    col : int
+        1-based column in the source text.
+    """
+
+    kind: str
     text: str
-    col: int    # 1-based column in the source text
+    col: int
 
 
 _TOKEN = re.compile(r"""
@@ -78,8 +90,25 @@ _TOKEN = re.compile(r"""
 
 
 def tokenize(text: str, where: str = "expression") -> list[Token]:
-    """Split ``text`` into tokens; raises :class:`ExpressionError` on a character outside the
-    grammar."""
+    """Split ``text`` into the tokens of the grammar.
+
+    Parameters
+    ----------
+    text : str
+        The expression.
+    where : str
+        Where the text comes from, for error messages.
+
+    Returns
+    -------
+    list of Token
+        Numbers, names and operators, then one ``end`` token.
+
+    Raises
+    ------
+    ExpressionError
+        On a character outside the grammar, naming its column.
+    """
     tokens: list[Token] = []
     pos = 0
     while pos < len(text):

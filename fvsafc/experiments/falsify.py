@@ -2,9 +2,10 @@
 
 The reaching-phase claim behind (30)-(32) is that |s| falls into the boundary layer
 ``|s| <= delta`` (33)-(34) no later than the reaching time of the two-power law
-``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` from s(0) (:func:`fvsafc.theory.bounds.reaching_time`,
-the exact value that (32) bounds), and stays there. The closed loop (22) multiplies that law by
-``mu2 sigma2 |e'|^(mu2-1)``, which the argument drops (SPEC section 5), so the claim can fail.
+``s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2`` from s(0)
+(:func:`fvsafc.theory.bounds.reaching_time`, the exact value that (32) bounds), and stays there.
+The closed loop (22) multiplies that law by ``mu2 sigma2 |e'|^(mu2-1)``, which the paper's
+argument drops, so the claim can fail.
 :func:`falsify` lets scipy's differential evolution search the box ``[falsify.bounds]`` of an
 experiment file (any sweepable path: initial-state components, plant parameters in the delay
 or the disturbance, gains) for
@@ -14,9 +15,9 @@ or the disturbance, gains) for
 - ``layer_exit``: the largest ``max |s| / delta`` after the first entry (> 1: the run left the
   layer it had reached).
 
-Every evaluation is a full traced run (:func:`fvsafc.experiments.experiment.simulate_config`); the case
-seed (initial weights) is the experiment's first seed. The worst case found is written as an
-experiment file without a sweep, which ``fvsafc simulate`` replays exactly.
+Every evaluation is a full traced run (:func:`fvsafc.experiments.build.simulate_config`); the
+case seed (initial weights) is the experiment's first seed. The worst case found is written
+(atomically) as an experiment file without a sweep, which ``fvsafc simulate`` replays exactly.
 """
 
 from __future__ import annotations
@@ -30,8 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
-from fvsafc.experiments.experiment import Experiment, _assign, config_document, dumps_toml, load_experiment, simulate_config
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.files import write_text_atomic
+from fvsafc.experiments.build import build, simulate_config
+from fvsafc.experiments.config import Experiment, assign
+from fvsafc.experiments.schema import load_experiment
+from fvsafc.experiments.toml_writer import config_document, dumps_toml
+from fvsafc.simulation.simulator import SimulationDiverged
+from fvsafc.theory.bounds import reaching_time
 
 __all__ = ["falsify", "FalsifyResult", "evaluate", "Evaluation"]
 
@@ -41,7 +48,25 @@ DIVERGED_SCORE = 1e6
 
 @dataclass
 class Evaluation:
-    """One traced run scored for falsification, per loop where a bound applies."""
+    """One traced run scored for falsification, per loop where a bound applies.
+
+    Attributes
+    ----------
+    score : float
+        The objective's value (:data:`DIVERGED_SCORE` for a diverged run, -1 for a point the
+        simulator refuses).
+    reaching_ratio : float
+        Largest ``t_entry / T_bound`` over the loops with a two-power law.
+    layer_exit : float
+        Largest ``max |s| / delta`` after the first entry.
+    t_entry, t_bound, delta, s0 : list
+        Per loop: first time ``|s| <= delta`` (None: never), the exact reaching time of the
+        two-power law (None without one), the layer (33)-(34) and ``s(0)``.
+    diverged : bool
+        The run diverged.
+    error : str
+        The simulator's message when it diverged or refused the point.
+    """
 
     score: float
     reaching_ratio: float            # max over loops of t_entry / T_bound
@@ -55,16 +80,26 @@ class Evaluation:
 
 
 def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Evaluation:
-    """Run the resolved configuration ``cfg`` with traces and score it."""
-    from fvsafc.theory.bounds import reaching_time
-    from fvsafc.simulation.simulator import SimulationDiverged
+    """Run a resolved configuration with traces and score it.
 
+    Parameters
+    ----------
+    cfg : dict
+        A resolved configuration.
+    objective : {"reaching_ratio", "layer_exit"}
+        Which ratio is the score.
+    t_final : float, optional
+        Horizon (s); default the configuration's.
+
+    Returns
+    -------
+    Evaluation
+        Both ratios and the per-loop times.
+    """
     try:
         res = simulate_config(cfg, t_final=t_final)
     except SimulationDiverged as exc:
         return Evaluation(DIVERGED_SCORE, math.inf, math.inf, [], [], [], [], True, str(exc))
-    from fvsafc.experiments.experiment import build
-
     ctrls = build(cfg).controllers
     t = res.t
     ratios, exits, entries, bounds = [], [], [], []
@@ -97,7 +132,27 @@ def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Eval
 
 @dataclass
 class FalsifyResult:
-    """Outcome of a search."""
+    """Outcome of a search.
+
+    Attributes
+    ----------
+    experiment, objective : str
+        The experiment's name and the objective searched.
+    paths : list of str
+        The searched paths of ``[falsify.bounds]``.
+    best : dict
+        Path -> value of the worst case.
+    evaluation : Evaluation
+        The worst case's scores.
+    evaluations : int
+        Distinct runs made.
+    seconds : float
+        Wall time of the search.
+    replay_file : str
+        The experiment file written for the worst case.
+    history : list of float
+        Best score after each generation.
+    """
 
     experiment: str
     objective: str
@@ -107,9 +162,16 @@ class FalsifyResult:
     evaluations: int
     seconds: float
     replay_file: str
-    history: list[float] = field(default_factory=list)   # best score after each generation
+    history: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        """The result as plain values.
+
+        Returns
+        -------
+        dict
+            The fields, the evaluation as a dict.
+        """
         out = asdict(self)
         out["evaluation"] = asdict(self.evaluation)
         return out
@@ -136,6 +198,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
         Replay file (default ``falsify.out``, else ``<file stem>_worst.toml`` beside the file;
         relative paths are taken from the experiment file's directory).
     progress : callable(generation, best score), optional
+        Called after each generation.
 
     Returns
     -------
@@ -157,7 +220,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     def config(vec) -> dict:
         cfg = copy.deepcopy(base)
         for path, value in zip(paths, vec):
-            _assign(cfg, path, float(value))
+            assign(cfg, path, float(value))
         return cfg
 
     def score(vec) -> float:
@@ -199,8 +262,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
         note, f"search: {len(cache)} runs of differential evolution over "
               f"{', '.join(f'{p} in [{lo:g}, {hi:g}]' for p, (lo, hi) in zip(paths, box))}",
         f"replay: fvsafc simulate {replay}"))
-    replay.parent.mkdir(parents=True, exist_ok=True)
-    replay.write_text(header + "\n" + dumps_toml(doc))
+    write_text_atomic(replay, header + "\n" + dumps_toml(doc))
     return FalsifyResult(exp.name, objective, paths, best, ev, len(cache), seconds, str(replay),
                          history)
 

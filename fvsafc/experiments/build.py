@@ -1,0 +1,245 @@
+"""Plant and controllers from a resolved experiment configuration, and one run of it.
+
+:func:`build` turns a resolved configuration (:meth:`fvsafc.experiments.config.Experiment.resolve`)
+into what the simulator takes: the plant (a built-in example of
+:mod:`fvsafc.examples.registry`, possibly with expressions of the file replacing its own, or a
+plant written in the file) and one controller per loop, built by the
+:data:`fvsafc.control.registry.CONTROLLERS` entry of ``controller.kind``.
+:func:`simulate_config` runs it once with traces.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.control.registry import CONTROLLERS, LoopContext
+from fvsafc.examples.registry import example_spec
+from fvsafc.experiments.config import canonical
+from fvsafc.experiments.expressions import parse_expression
+from fvsafc.model.plant import CoefficientVariation, DisturbanceNoise, Plant, delayed, state, t
+
+__all__ = ["Built", "build", "build_plant", "build_controllers", "initial_weights", "n_rules",
+           "simulate_config"]
+
+
+@dataclass(frozen=True)
+class Built:
+    """What the simulator needs for one configuration.
+
+    Attributes
+    ----------
+    plant : Plant
+        The plant, delays and disturbances tabulated from their expressions.
+    controllers : tuple of LoopController
+        One per loop.
+    simulation : dict
+        ``t_final, dt, substeps, band, seed, weights_seed, divergence_bound``.
+    """
+
+    plant: Plant
+    controllers: tuple
+    simulation: dict
+
+
+def build(cfg: dict) -> Built:
+    """Plant, controllers and run options of a resolved configuration (cached per config).
+
+    Parameters
+    ----------
+    cfg : dict
+        A resolved configuration.
+
+    Returns
+    -------
+    Built
+        Shared between equal configurations: treat it as read-only.
+    """
+    return _build_cached(json.dumps(canonical(cfg), sort_keys=True))
+
+
+@lru_cache(maxsize=64)
+def _build_cached(text: str) -> Built:
+    cfg = json.loads(text)
+    plant = build_plant(cfg)
+    return Built(plant, tuple(build_controllers(cfg)), dict(cfg["simulation"]))
+
+
+def build_plant(cfg: dict) -> Plant:
+    """The plant of a configuration.
+
+    Parameters
+    ----------
+    cfg : dict
+        A configuration with ``plant`` and ``experiment`` tables.
+
+    Returns
+    -------
+    Plant
+        Parameters that appear in ``f`` or ``g`` become runtime coefficients; the others are
+        substituted into ``tau`` and ``d``.
+
+    Raises
+    ------
+    ParameterError
+        Prefixed ``plant:`` when the plant is inadmissible; an
+        :class:`~fvsafc.experiments.expressions.ExpressionError` for unparsable text.
+    """
+    p = cfg["plant"]
+    n = p["loops"]
+    params = p["parameters"]
+    psym = {k: sp.Symbol(k, real=True) for k in params}
+    base = None
+    if "example" in p:
+        spec = example_spec(p["example"])
+        base = spec.plant(p.get("variant", "nominal"),
+                          **{k: p[k] for k in spec.options if k in p})
+
+    def parse(key: str, allowed) -> tuple | None:
+        if key not in p:
+            return None
+        table = {s.name: s for s in allowed} | psym
+        return tuple(parse_expression(text, table, where=f"plant.{key}[{i}]")
+                     for i, text in enumerate(p[key]))
+
+    f = parse("f", (*state(n), t)) or base.f
+    g = parse("g", (*delayed(n), t)) or base.g
+    tau = parse("tau", (t,)) or base.tau
+    d = parse("d", (t,)) or (base.d if base is not None else (sp.Integer(0),) * n)
+    # Parameters in f or g are runtime coefficients (sweeping them never recompiles); the
+    # rest are numbers in tau and d, which the simulator tabulates.
+    used = set().union(*(e.free_symbols for e in (*f, *g)))
+    used_names = {s.name for s in used}
+    coefficients = {k: v for k, v in params.items() if k in used_names}
+    # Whole numbers stay exact so that text gives the very source of the built-in plant.
+    values = {psym[k]: sp.Float(v) if not float(v).is_integer() else sp.Integer(int(v))
+              for k, v in params.items()}
+    by_name = lambda e: e.xreplace({s: values[psym[s.name]] for s in e.free_symbols  # noqa: E731
+                                    if s.name in params})
+    tau, d = tuple(by_name(e) for e in tau), tuple(by_name(e) for e in d)
+    variation = noise = None
+    if "variation" in p:
+        variation = CoefficientVariation(**p["variation"])
+    elif base is not None:
+        variation = base.variation
+    if "noise" in p:
+        noise = DisturbanceNoise(**p["noise"])
+    elif base is not None:
+        noise = base.noise
+    name = base.name if base is not None else cfg["experiment"]["name"]
+    description = base.description if base is not None else cfg["experiment"]["description"]
+    try:
+        return Plant(name=name, f=tuple(f), g=tuple(g), tau=tau, d=d, x0=tuple(p["x0"]),
+                     coefficients=coefficients, variation=variation, noise=noise,
+                     description=description)
+    except ParameterError as exc:
+        raise ParameterError(f"plant: {exc}") from None
+
+
+def build_controllers(cfg: dict) -> list:
+    """The controllers of a configuration, one per loop.
+
+    Parameters
+    ----------
+    cfg : dict
+        A configuration with ``plant`` and ``controller`` tables.
+
+    Returns
+    -------
+    list of LoopController
+        Built by the registry entry of ``controller.kind`` with each loop's gains.
+
+    Raises
+    ------
+    ParameterError
+        Prefixed ``controller.loop[I]:`` for a gain outside its admissible set.
+    """
+    c, p = cfg["controller"], cfg["plant"]
+    n = p["loops"]
+    if "reference" in c:
+        psym = {k: sp.Symbol(k, real=True) for k in p["parameters"]}
+        refs = [parse_expression(text, {"t": t} | psym, where=f"controller.reference[{i}]")
+                for i, text in enumerate(c["reference"])]
+        values = {psym[k]: v for k, v in p["parameters"].items()}
+        refs = [r.xreplace({s: sp.Float(values[s]) for s in r.free_symbols if s in values})
+                for r in refs]
+    else:
+        refs = list(example_spec(p["example"]).references)
+    basis = FuzzyBasis.uniform(2 * n, centres=c["centres"], width=c["width"])
+    spec = CONTROLLERS[c["kind"]]
+    out = []
+    for i, (gains, ref) in enumerate(zip(c["loop"], refs)):
+        ctx = LoopContext(ref, basis, 2 * n, c["eps_source"], c["filter_time"])
+        try:
+            out.append(spec.build(ctx, gains))
+        except ParameterError as exc:
+            raise ParameterError(f"controller.loop[{i + 1}]: {exc}") from None
+    return out
+
+
+def initial_weights(seed: int, n_loops: int, n_rules: int) -> np.ndarray:
+    """U[0, 1] initial fuzzy weights of ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        The case seed.
+    n_loops, n_rules : int
+        Shape of the draw.
+
+    Returns
+    -------
+    ndarray (n_loops, 2, n_rules)
+        The draw :func:`fvsafc.simulation.simulator.simulate` makes from ``seed`` (stream 0).
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[0])
+    return rng.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
+
+
+def n_rules(built: Built) -> int:
+    """Number of fuzzy rules per estimator of a built configuration.
+
+    Parameters
+    ----------
+    built : Built
+        From :func:`build`.
+
+    Returns
+    -------
+    int
+        The rules of the first fuzzy loop's basis, 1 without fuzzy loops.
+    """
+    fuzzy = [c for c in built.controllers if c.uses_fuzzy]
+    return fuzzy[0].basis_f.n_rules if fuzzy else 1
+
+
+def simulate_config(cfg: dict, *, t_final: float | None = None):
+    """One traced run of a resolved configuration.
+
+    Parameters
+    ----------
+    cfg : dict
+        A resolved configuration.
+    t_final : float, optional
+        Horizon (s); default ``simulation.t_final``.
+
+    Returns
+    -------
+    SimResult
+        From :func:`fvsafc.simulation.simulator.simulate`, the weights drawn from
+        ``simulation.weights_seed``.
+    """
+    from fvsafc.simulation.simulator import simulate
+
+    b = build(cfg)
+    s = b.simulation
+    weights = initial_weights(s["weights_seed"], b.plant.n_loops, n_rules(b))
+    return simulate(b.plant, list(b.controllers), t_final or s["t_final"], dt=s["dt"],
+                    substeps=s["substeps"], seed=s["seed"], weights=weights, band=s["band"],
+                    divergence_bound=s["divergence_bound"])

@@ -1,0 +1,562 @@
+"""Checking an experiment file against its schema, into a validated :class:`Experiment`.
+
+:func:`parse_experiment` reads the TOML text of the format documented in
+:mod:`fvsafc.experiments.experiment`, checks every key (unknown keys, wrong types, out-of-range
+values, unparsable expressions, gains outside a controller's admissible set) and fills in the
+defaults. Every failure is an :class:`~fvsafc.experiments.config.ExperimentError` naming the
+file, the key and the reason. The allowed built-in examples, plant options, controller kinds
+and their gains come from :mod:`fvsafc.examples.registry` and :mod:`fvsafc.control.registry`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.registry import CONTROLLERS, ControllerSpec
+from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
+from fvsafc.experiments.build import build, build_controllers, build_plant
+from fvsafc.experiments.config import (
+    Experiment,
+    ExperimentError,
+    assign,
+    fingerprint,
+    integer_gains,
+    state_names,
+)
+from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
+
+__all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
+           "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
+
+#: Objectives of ``[falsify]`` (see :mod:`fvsafc.experiments.falsify`).
+OBJECTIVES = ("reaching_ratio", "layer_exit")
+#: Plant options of the built-in examples besides the variant (``spring_k``).
+PLANT_OPTIONS: tuple[str, ...] = tuple(sorted({k for ex in EXAMPLES.values() for k in ex.options}))
+
+SECTIONS = {"experiment", "plant", "controller", "simulation", "sweep", "falsify"}
+#: Allowed keys per table; the controller tables also take every gain of the registry.
+KEYS = {
+    "experiment": {"name", "description"},
+    "plant": {"example", "variant", *PLANT_OPTIONS, "loops", "f", "g", "tau", "d", "x0",
+              "parameters", "variation", "noise"},
+    "plant.variation": {"amplitude", "cutoff_hz", "order"},
+    "plant.noise": {"low", "high", "start"},
+    "controller": {"kind", "eps_source", "filter_time", "centres", "width", "reference", "loop"},
+    "controller.loop": set(),
+    "simulation": {"t_final", "dt", "substeps", "band", "seed", "weights_seed",
+                   "divergence_bound"},
+    "sweep": {"seeds", "batch_size", "grid", "random"},
+    "sweep.seeds": {"start", "count"},
+    "falsify": {"objective", "maxiter", "popsize", "seed", "t_final", "out", "bounds"},
+}
+SIMULATION_DEFAULTS = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "band": 5e-3, "seed": 0,
+                       "divergence_bound": 1e6}
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+
+
+def _all_gains() -> list[str]:
+    """Every gain name of the controller registry, read when a file is checked."""
+    return sorted({g for spec in CONTROLLERS.values() for g in spec.gains.names})
+
+
+# ----------------------------------------------------------------------------- type checks
+class _Checker:
+    """Type and range checks that raise :class:`ExperimentError` naming ``file: key``."""
+
+    def __init__(self, file: str):
+        self.file = file
+
+    def fail(self, key: str, reason: str) -> ExperimentError:
+        return ExperimentError(f"{self.file}: {key}: {reason}")
+
+    def keys(self, table: Mapping, section: str, key: str | None = None) -> None:
+        allowed = set(KEYS[section])
+        if section.startswith("controller"):
+            allowed |= set(_all_gains())
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise self.fail(key or section, f"unknown key(s) {unknown}; allowed: "
+                                            f"{sorted(allowed)}")
+
+    def table(self, value, key: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table, got {type(value).__name__} {value!r}")
+        return value
+
+    def string(self, value, key: str, choices: Sequence[str] | None = None) -> str:
+        if not isinstance(value, str):
+            raise self.fail(key, f"must be a string, got {type(value).__name__} {value!r}")
+        if choices is not None and value not in choices:
+            raise self.fail(key, f"must be one of {list(choices)}, got {value!r}")
+        return value
+
+    def number(self, value, key: str, *, low: float | None = None, high: float | None = None,
+               strict_low: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.fail(key, f"must be finite, got {v}")
+        if low is not None and (v <= low if strict_low else v < low):
+            raise self.fail(key, f"must be {'>' if strict_low else '>='} {low:g}, got {v:g}")
+        if high is not None and v > high:
+            raise self.fail(key, f"must be <= {high:g}, got {v:g}")
+        return v
+
+    def integer(self, value, key: str, *, low: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
+        if low is not None and value < low:
+            raise self.fail(key, f"must be >= {low}, got {value}")
+        return value
+
+    def numbers(self, value, key: str, length: int | None = None) -> list[float]:
+        if not isinstance(value, list):
+            raise self.fail(key, f"must be an array of numbers, got {type(value).__name__} "
+                                 f"{value!r}")
+        if length is not None and len(value) != length:
+            raise self.fail(key, f"must have {length} entries, got {len(value)}")
+        return [self.number(v, f"{key}[{i}]") for i, v in enumerate(value)]
+
+    def strings(self, value, key: str, length: int | None = None) -> list[str]:
+        if not isinstance(value, list):
+            raise self.fail(key, f"must be an array of strings, got {type(value).__name__} "
+                                 f"{value!r}")
+        if length is not None and len(value) != length:
+            raise self.fail(key, f"must have one entry per loop ({length}), got {len(value)}")
+        return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
+
+
+# ----------------------------------------------------------------------------- the file
+def load_experiment(path: str | Path) -> Experiment:
+    """Read and validate an experiment file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (format in :mod:`fvsafc.experiments.experiment`).
+
+    Returns
+    -------
+    Experiment
+        With :attr:`~Experiment.file` set to ``path``.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the file, the key and the reason.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ExperimentError(f"{path}: cannot read: {exc.strerror}") from None
+    return parse_experiment(text, str(path))
+
+
+def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
+    """Validate the TOML text of an experiment file.
+
+    Parameters
+    ----------
+    text : str
+        The file's content.
+    file : str
+        Names the file in error messages and anchors relative output paths.
+
+    Returns
+    -------
+    Experiment
+        Defaults filled in; every grid point and the ends of every uniform draw checked.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the file, the key and the reason.
+    """
+    ck = _Checker(file)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ExperimentError(f"{file}: not valid TOML: {exc}") from None
+    unknown = sorted(set(raw) - SECTIONS)
+    if unknown:
+        raise ck.fail("(top level)", f"unknown key(s) {unknown}; allowed: {sorted(SECTIONS)}")
+    if "plant" not in raw:
+        raise ck.fail("plant", "missing: every experiment needs a [plant] table")
+    meta = ck.table(raw.get("experiment", {}), "experiment")
+    ck.keys(meta, "experiment")
+    config = {"experiment": {
+        "name": ck.string(meta.get("name", Path(file).stem), "experiment.name"),
+        "description": ck.string(meta.get("description", ""), "experiment.description")}}
+    config["plant"] = _parse_plant(ck, ck.table(raw["plant"], "plant"))
+    try:
+        build_plant(config)      # expressions fail here, in file order, before the controller
+    except ParameterError as exc:
+        raise ExperimentError(f"{file}: {exc}") from None
+    config["controller"] = _parse_controller(ck, ck.table(raw.get("controller", {}),
+                                                          "controller"), config["plant"])
+    config["simulation"] = _parse_simulation(ck, ck.table(raw.get("simulation", {}),
+                                                          "simulation"))
+    # Build once: out-of-range gains and bad expressions fail here, before any sweep runs.
+    _build_checked(ck, config, "")
+    sweep = ck.table(raw.get("sweep", {}), "sweep")
+    ck.keys(sweep, "sweep")
+    grid, random = _parse_grid(ck, sweep, config), _parse_random(ck, sweep, config)
+    seeds = _parse_seeds(ck, sweep.get("seeds"), config["simulation"]["weights_seed"])
+    batch_size = ck.integer(sweep.get("batch_size", 500), "sweep.batch_size", low=1)
+    falsify = None
+    if "falsify" in raw:
+        falsify = _parse_falsify(ck, ck.table(raw["falsify"], "falsify"), config)
+    exp = Experiment(file, config, grid, random, seeds, batch_size, falsify)
+    object.__setattr__(exp, "fingerprint", fingerprint(config, random))
+    object.__setattr__(exp, "source", text)
+    _check_sweep_values(ck, exp)
+    return exp
+
+
+# ----------------------------------------------------------------------------- tables
+def _parse_plant(ck: _Checker, t: dict) -> dict:
+    ck.keys(t, "plant")
+    out: dict = {}
+    example = t.get("example")
+    if example is not None:
+        example = ck.string(example, "plant.example", EXAMPLE_NAMES)
+        spec = EXAMPLES[example]
+        variant = spec.variants[0]
+        if len(spec.variants) > 1:
+            variant = ck.string(t.get("variant", variant), "plant.variant", spec.variants)
+            out["variant"] = variant
+        elif "variant" in t:
+            raise ck.fail("plant.variant", f"{example} has no variants")
+        options = {}
+        for key in PLANT_OPTIONS:
+            if key in spec.options:
+                # The examples' options are physical constants (a spring), never negative.
+                options[key] = ck.number(t.get(key, spec.options[key]), f"plant.{key}",
+                                         low=0.0)
+            elif key in t:
+                owners = [n for n, ex in EXAMPLES.items() if key in ex.options]
+                raise ck.fail(f"plant.{key}", f"applies to {' and '.join(owners)} only")
+        plant = spec.plant(variant, **options)
+        out.update(options)
+        out["example"] = example
+        loops = plant.n_loops
+        if "loops" in t and ck.integer(t["loops"], "plant.loops") != loops:
+            raise ck.fail("plant.loops", f"{example} has {loops} loops, got {t['loops']}")
+        defaults = {"parameters": dict(plant.coefficients), "x0": list(plant.x0)}
+    else:
+        for key in ("variant", *PLANT_OPTIONS):
+            if key in t:
+                raise ck.fail(f"plant.{key}", "applies to the built-in examples only "
+                                              "(give plant.example)")
+        if "loops" not in t:
+            raise ck.fail("plant.loops", "missing: a user plant needs loops (and f, g, tau, x0)")
+        loops = ck.integer(t["loops"], "plant.loops", low=1)
+        for key in ("f", "g", "tau", "x0"):
+            if key not in t:
+                raise ck.fail(f"plant.{key}", "missing: required for a user plant")
+        defaults = {"parameters": {}, "x0": None}
+    out["loops"] = loops
+    params = ck.table(t.get("parameters", {}), "plant.parameters")
+    names = set(state_names(loops)) | {f"{n}_tau" for n in state_names(loops)} | {"t"}
+    merged = dict(defaults["parameters"])
+    for name, value in params.items():
+        key = f"plant.parameters.{name}"
+        if not _IDENT.match(name):
+            raise ck.fail(key, "a parameter name must be an identifier")
+        if name in names or name in FUNCTIONS or name in CONSTANTS:
+            raise ck.fail(key, f"the name {name!r} is taken by a state, t, a function or a "
+                               f"constant")
+        merged[name] = ck.number(value, key)
+    out["parameters"] = merged
+    for key in ("f", "g", "tau", "d"):
+        if key in t:
+            out[key] = ck.strings(t[key], f"plant.{key}", loops)
+    out["x0"] = (ck.numbers(t["x0"], "plant.x0", 2 * loops) if "x0" in t
+                 else list(defaults["x0"]))
+    if "variation" in t:
+        v = ck.table(t["variation"], "plant.variation")
+        ck.keys(v, "plant.variation")
+        out["variation"] = {
+            "amplitude": ck.number(v.get("amplitude", 0.5), "plant.variation.amplitude",
+                                   low=0.0),
+            "cutoff_hz": ck.number(v.get("cutoff_hz", 1.0), "plant.variation.cutoff_hz",
+                                   low=0.0, strict_low=True),
+            "order": ck.integer(v.get("order", 2), "plant.variation.order", low=1)}
+    if "noise" in t:
+        v = ck.table(t["noise"], "plant.noise")
+        ck.keys(v, "plant.noise")
+        out["noise"] = {k: ck.number(v.get(k, d), f"plant.noise.{k}")
+                        for k, d in (("low", 0.0), ("high", 0.5), ("start", 3.0))}
+    return out
+
+
+def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
+    ck.keys(t, "controller")
+    loops = plant["loops"]
+    example = EXAMPLES.get(plant.get("example"))
+    kind = ck.string(t.get("kind", "fvsafc"), "controller.kind", list(CONTROLLERS))
+    spec = CONTROLLERS[kind]
+    gains = spec.gains.names
+    out = {"kind": kind,
+           "eps_source": ck.string(t.get("eps_source", "oracle"), "controller.eps_source",
+                                   ("oracle", "measured")),
+           "filter_time": ck.number(t.get("filter_time", 0.01), "controller.filter_time",
+                                    low=0.0, strict_low=True)}
+    centres = example.centres if example is not None else DEFAULT_CENTRES
+    out["centres"] = ck.numbers(t.get("centres", list(centres)), "controller.centres")
+    if not out["centres"]:
+        raise ck.fail("controller.centres", "needs at least one centre")
+    width = example.width if example is not None else DEFAULT_WIDTH
+    out["width"] = ck.number(t.get("width", width), "controller.width", low=0.0,
+                             strict_low=True)
+    if "reference" in t:
+        out["reference"] = ck.strings(t["reference"], "controller.reference", loops)
+    elif example is None:
+        raise ck.fail("controller.reference", "missing: a user plant needs one reference "
+                                              "expression xd(t) per loop")
+    shared = {}
+    for name in _all_gains():
+        if name in t:
+            shared[name] = _gain(ck, name, t[name], f"controller.{name}", spec)
+    per_loop = t.get("loop", [])
+    if not isinstance(per_loop, list) or not all(isinstance(x, dict) for x in per_loop):
+        raise ck.fail("controller.loop", "must be an array of tables ([[controller.loop]])")
+    if per_loop and len(per_loop) != loops:
+        raise ck.fail("controller.loop", f"must have one table per loop ({loops}), "
+                                         f"got {len(per_loop)}")
+    out["loop"] = []
+    for i in range(loops):
+        # The fvsafc family starts from the example's paper gains of (2), (14), (15).
+        paper = example.paper_gains[i] if example is not None else None
+        merged = spec.gains.with_defaults({}, paper)
+        merged.update(shared)
+        if per_loop:
+            ck.keys(per_loop[i], "controller.loop", f"controller.loop[{i + 1}]")
+            for name, value in per_loop[i].items():
+                merged[name] = _gain(ck, name, value, f"controller.loop[{i + 1}].{name}", spec)
+        missing = [g for g in gains if g not in merged]
+        if missing:
+            raise ck.fail(f"controller.loop[{i + 1}]",
+                          f"missing gain(s) {missing} of controller kind {kind!r}")
+        out["loop"].append({g: merged[g] for g in gains})
+    return out
+
+
+def _gain(ck: _Checker, name: str, value, key: str, spec: ControllerSpec):
+    if name not in spec.gains.names:
+        raise ck.fail(key, f"not a gain of controller kind {spec.name!r} "
+                           f"(gains: {list(spec.gains.names)})")
+    if name in spec.gains.integer:
+        return ck.integer(value, key)
+    return ck.number(value, key)
+
+
+def _parse_simulation(ck: _Checker, t: dict) -> dict:
+    ck.keys(t, "simulation")
+    d = SIMULATION_DEFAULTS
+    out = {
+        "t_final": ck.number(t.get("t_final", d["t_final"]), "simulation.t_final", low=0.0,
+                             strict_low=True),
+        "dt": ck.number(t.get("dt", d["dt"]), "simulation.dt", low=0.0, strict_low=True),
+        "substeps": ck.integer(t.get("substeps", d["substeps"]), "simulation.substeps", low=1),
+        "band": ck.number(t.get("band", d["band"]), "simulation.band", low=0.0,
+                          strict_low=True),
+        "seed": ck.integer(t.get("seed", d["seed"]), "simulation.seed", low=0),
+        "divergence_bound": ck.number(t.get("divergence_bound", d["divergence_bound"]),
+                                      "simulation.divergence_bound", low=0.0, strict_low=True),
+    }
+    out["weights_seed"] = ck.integer(t.get("weights_seed", out["seed"]),
+                                     "simulation.weights_seed", low=0)
+    n = round(out["t_final"] / out["dt"])
+    if n < 1 or abs(n * out["dt"] - out["t_final"]) > 1e-9 * max(1.0, out["t_final"]):
+        raise ck.fail("simulation.t_final", f"must be a whole number of control periods dt = "
+                                            f"{out['dt']:g}, got {out['t_final']:g}")
+    return out
+
+
+# ----------------------------------------------------------------------------- sweeps
+def _check_path(ck: _Checker, cfg: dict, path: str, key: str, *, vector_ok: bool) -> None:
+    """Raise unless ``path`` names a sweepable value of ``cfg``."""
+    if not isinstance(path, str):
+        raise ck.fail(key, f"path must be a string, got {path!r}")
+    section, _, rest = path.partition(".")
+    plant, ctrl = cfg["plant"], cfg["controller"]
+    names = state_names(plant["loops"])
+    if path == "plant.x0":
+        if not vector_ok:
+            raise ck.fail(key, "plant.x0 is a vector: name one component (plant.x1, ...)")
+        return
+    if section == "plant" and (rest in names or rest in plant["parameters"]):
+        return
+    if section == "controller":
+        gains = CONTROLLERS[ctrl["kind"]].gains.names
+        head, _, gain = rest.partition(".")
+        if not gain and rest in gains:
+            return
+        m = re.fullmatch(r"loop(\d+)", head)
+        if m and gain in gains and 1 <= int(m.group(1)) <= plant["loops"]:
+            return
+        raise ck.fail(key, f"{path!r} is not a gain of controller kind {ctrl['kind']!r}: use "
+                           f"controller.GAIN or controller.loopI.GAIN (I in 1..{plant['loops']})"
+                           f" with GAIN in {list(gains)}")
+    if path == "simulation.seed":
+        return
+    raise ck.fail(key, f"{path!r} is not sweepable; use plant.PARAMETER "
+                       f"({sorted(plant['parameters'])}), plant.STATE ({names}), "
+                       f"controller.GAIN, controller.loopI.GAIN or simulation.seed")
+
+
+def _integer_path(cfg: dict, path: str) -> bool:
+    """Whether ``path`` names an integer: the scenario seed or an integer gain."""
+    if path == "simulation.seed":
+        return True
+    return path.startswith("controller.") and path.rpartition(".")[2] in integer_gains(cfg)
+
+
+def _parse_seeds(ck: _Checker, value, default: int) -> range:
+    if value is None:
+        return range(default, default + 1)
+    if isinstance(value, dict):
+        ck.keys(value, "sweep.seeds")
+        start = ck.integer(value.get("start", 0), "sweep.seeds.start", low=0)
+        if "count" not in value:
+            raise ck.fail("sweep.seeds.count", "missing")
+        count = ck.integer(value["count"], "sweep.seeds.count", low=1)
+        return range(start, start + count)
+    count = ck.integer(value, "sweep.seeds", low=1)
+    return range(count)
+
+
+def _parse_grid(ck: _Checker, sweep: dict, cfg: dict) -> dict:
+    grid = ck.table(sweep.get("grid", {}), "sweep.grid")
+    out = {}
+    for path, values in grid.items():
+        key = f"sweep.grid.{path!r}"
+        _check_path(ck, cfg, path, key, vector_ok=False)
+        if not isinstance(values, list) or not values:
+            raise ck.fail(key, f"must be a non-empty array of values, got {values!r}")
+        if _integer_path(cfg, path):
+            out[path] = [ck.integer(v, f"{key}[{i}]", low=0) for i, v in enumerate(values)]
+        else:
+            out[path] = ck.numbers(values, key)
+        if len(set(out[path])) != len(out[path]):
+            raise ck.fail(key, "values must be distinct (each case is stored once)")
+    return out
+
+
+def _parse_random(ck: _Checker, sweep: dict, cfg: dict) -> dict:
+    table = ck.table(sweep.get("random", {}), "sweep.random")
+    n_x = 2 * cfg["plant"]["loops"]
+    out = {}
+    for path, spec in table.items():
+        key = f"sweep.random.{path!r}"
+        _check_path(ck, cfg, path, key, vector_ok=True)
+        if _integer_path(cfg, path):
+            raise ck.fail(key, "an integer value cannot be drawn at random; use sweep.grid")
+        spec = ck.table(spec, key)
+        if len(spec) != 1 or next(iter(spec)) not in ("uniform", "normal", "spread"):
+            raise ck.fail(key, f"must be one of {{uniform = [lo, hi]}}, {{normal = [mean, sd]}}, "
+                               f"{{spread = r}}; got {spec!r}")
+        (kind, arg), = spec.items()
+        vector = path == "plant.x0"
+
+        def value(v, k, vector=vector):
+            if vector and isinstance(v, list):
+                return ck.numbers(v, k, n_x)
+            return ck.number(v, k)
+
+        if kind == "spread":
+            if path.startswith("controller.") and path.count(".") == 1:
+                raise ck.fail(key, "spread needs one loop's gain (controller.loopI.GAIN): the "
+                                   "loops' nominal values differ")
+            r = value(arg, f"{key}.spread")
+            if np.any(np.asarray(r) < 0):
+                raise ck.fail(f"{key}.spread", f"must be >= 0, got {r}")
+            out[path] = {"spread": r}
+            continue
+        if not isinstance(arg, list) or len(arg) != 2:
+            raise ck.fail(f"{key}.{kind}", f"must be a pair [a, b], got {arg!r}")
+        a, b = value(arg[0], f"{key}.{kind}[0]"), value(arg[1], f"{key}.{kind}[1]")
+        if kind == "uniform" and np.any(np.asarray(a) > np.asarray(b)):
+            raise ck.fail(f"{key}.uniform", f"needs lo <= hi, got {arg!r}")
+        if kind == "normal" and np.any(np.asarray(b) < 0):
+            raise ck.fail(f"{key}.normal", f"needs sd >= 0, got {arg!r}")
+        out[path] = {kind: [a, b]}
+    overlap = sorted(set(out) & set(sweep.get("grid", {})))
+    if overlap:
+        raise ck.fail("sweep.random", f"{overlap} also in sweep.grid")
+    return out
+
+
+def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
+    ck.keys(t, "falsify")
+    out = {
+        "objective": ck.string(t.get("objective", "reaching_ratio"), "falsify.objective",
+                               OBJECTIVES),
+        "maxiter": ck.integer(t.get("maxiter", 20), "falsify.maxiter", low=1),
+        "popsize": ck.integer(t.get("popsize", 8), "falsify.popsize", low=1),
+        "seed": ck.integer(t.get("seed", 0), "falsify.seed", low=0),
+        "t_final": ck.number(t.get("t_final", cfg["simulation"]["t_final"]), "falsify.t_final",
+                             low=0.0, strict_low=True),
+        "out": ck.string(t.get("out", ""), "falsify.out"),
+    }
+    bounds = ck.table(t.get("bounds", {}), "falsify.bounds")
+    if not bounds:
+        raise ck.fail("falsify.bounds", "missing: give the search box, \"path\" = [lo, hi]")
+    out["bounds"] = {}
+    for path, pair in bounds.items():
+        key = f"falsify.bounds.{path!r}"
+        _check_path(ck, cfg, path, key, vector_ok=False)
+        if _integer_path(cfg, path):
+            raise ck.fail(key, "the optimiser searches real values only")
+        lo, hi = ck.numbers(pair, key, 2)
+        if not lo < hi:
+            raise ck.fail(key, f"needs lo < hi, got {pair!r}")
+        _build_checked(ck, _with(cfg, {path: lo}), f"{key} = {lo:g}", plant=False)
+        _build_checked(ck, _with(cfg, {path: hi}), f"{key} = {hi:g}", plant=False)
+        out["bounds"][path] = [lo, hi]
+    return out
+
+
+def _with(cfg: dict, params: Mapping) -> dict:
+    out = copy.deepcopy(cfg)
+    for path, value in params.items():
+        assign(out, path, value)
+    return out
+
+
+def _check_sweep_values(ck: _Checker, exp: Experiment) -> None:
+    """Every grid point (and the ends of every uniform draw) must give admissible gains."""
+    if math.prod(len(v) for v in exp.grid.values()) <= 100_000:
+        for point in exp.grid_points():
+            if any(p.startswith("controller.") for p in point):
+                _build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False)
+    for path, spec in exp.random.items():
+        if path.startswith("controller.") and "uniform" in spec:
+            for end in spec["uniform"]:
+                _build_checked(ck, _with(exp.config, {path: end}),
+                               f"sweep.random.{path!r} = {end:g}", plant=False)
+
+
+def _build_checked(ck: _Checker, cfg: dict, what: str, *, plant: bool = True) -> None:
+    try:
+        if plant:
+            build(cfg)
+        else:
+            build_controllers(cfg)
+    except ExperimentError:
+        raise
+    except ParameterError as exc:
+        if not what:
+            raise ExperimentError(f"{ck.file}: {exc}") from None
+        raise ck.fail(what, str(exc)) from None
