@@ -11,18 +11,29 @@ HELP = ("compare FVSAFC with the baselines and ablations (tuned by one procedure
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    from fvsafc.control.registry import CONTROLLER_NAMES
-    from fvsafc.examples.paper import VARIANTS
+    """Add the arguments of ``fvsafc compare``.
 
-    p.add_argument("example", choices=("example1", "example2"))
+    The example, variant, controller and eps choices come from the registries.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    from fvsafc.control.controller import EPS_SOURCES
+    from fvsafc.control.registry import CONTROLLERS
+    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+
+    variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
+    p.add_argument("example", choices=EXAMPLE_NAMES)
     p.add_argument("--seeds", type=int, default=5, metavar="N",
                    help="number of seeds 0..N-1 (initial weights, scenario noise); default 5")
-    p.add_argument("--variant", action="append", choices=VARIANTS, dest="variants",
+    p.add_argument("--variant", action="append", choices=variants, dest="variants",
                    help="example1 variant(s) to run (repeatable; default: all)")
-    p.add_argument("--controller", action="append", choices=CONTROLLER_NAMES, dest="controllers",
+    p.add_argument("--controller", action="append", choices=list(CONTROLLERS), dest="controllers",
                    help="controller(s) to run (repeatable; default: all)")
     p.add_argument("--t-final", type=float, default=10.0, help="horizon (s); default 10")
-    p.add_argument("--eps-source", choices=("oracle", "measured"), default="oracle",
+    p.add_argument("--eps-source", choices=list(EPS_SOURCES), default="oracle",
                    help="source of eps (9) for the fuzzy controllers; default oracle")
     p.add_argument("--tuning-t-final", type=float, default=10.0,
                    help="horizon (s) of the tuning runs; default 10")
@@ -33,8 +44,26 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fvsafc.studies.compare import (compare, format_linear_checks, format_table,
-                                format_tuning_table, paper_reference, plot_comparison)
+    """Run ``fvsafc compare`` and print the tables (or one JSON object).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    from fvsafc.studies.compare import (
+        compare,
+        format_linear_checks,
+        format_table,
+        format_tuning_table,
+        paper_reference,
+        plot_comparison,
+    )
 
     result = compare(args.example, seeds=args.seeds, variants=args.variants,
                      controllers=args.controllers, t_final=args.t_final,
@@ -49,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(paper_reference(result.example, variant))
         print()
-    print("**Gains** (procedure: fvsafc.studies.tuning, grid-per-loop; budget = max|u| of fvsafc with "
-          "the paper's gains, nominal, seed 0)")
+    print("**Gains** (procedure: fvsafc.studies.tuning, grid-per-loop; budget = max|u| of "
+          "fvsafc with the paper's gains, nominal, seed 0)")
     print()
     print(format_tuning_table(result))
     if result.linear_checks:

@@ -12,6 +12,13 @@ HELP = ("search initial states, delays and disturbances for the worst reaching-t
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc falsify``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p.add_argument("file", help="experiment file (TOML) with a [falsify] table")
     p.add_argument("--maxiter", type=int, default=None, help="generations (default: the file's)")
     p.add_argument("--popsize", type=int, default=None,
@@ -23,8 +30,20 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fvsafc.experiments.falsify import falsify
+    """Run ``fvsafc falsify`` and print the worst case found (or one JSON object).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status 0 (ok) or 2 (invalid file or option).
+    """
     from fvsafc.common.errors import ParameterError
+    from fvsafc.experiments.falsify import falsify
 
     for name in ("maxiter", "popsize"):
         value = getattr(args, name)

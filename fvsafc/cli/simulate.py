@@ -1,4 +1,4 @@
-"""``fvsafc simulate``: run one of the paper's examples (or an experiment file) and print metrics."""
+"""``fvsafc simulate``: run a paper's example (or an experiment file) and print its metrics."""
 
 from __future__ import annotations
 
@@ -9,16 +9,30 @@ import sys
 NAME = "simulate"
 HELP = "simulate example1|example2 under a controller and print the metrics"
 
-CONTROLLER_NAMES = ("fvsafc", "linear-smc", "linear-smc-sgn", "gd-fuzzy", "fvsafc-gd",
-                    "fvsafc-linear-reach")
-
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("example", help="example1 or example2")
-    p.add_argument("--variant", default="nominal", choices=("nominal", "varying", "step"),
+    """Add the arguments of ``fvsafc simulate``.
+
+    The example, variant and controller choices come from :mod:`fvsafc.examples.registry` and
+    :mod:`fvsafc.control.registry`.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    from fvsafc.control.controller import EPS_SOURCES
+    from fvsafc.control.registry import CONTROLLERS
+    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+
+    variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
+    p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
+                                   f"FILE.toml")
+    p.add_argument("--variant", default="nominal", choices=variants,
                    help="Example 1 scenario (Figs. 2-4)")
-    p.add_argument("--controller", default="fvsafc", choices=CONTROLLER_NAMES)
-    p.add_argument("--eps", default="oracle", choices=("oracle", "measured"),
+    p.add_argument("--controller", default="fvsafc", choices=list(CONTROLLERS),
+                   help="controller of fvsafc.control.registry; the baselines with tuned gains")
+    p.add_argument("--eps", default="oracle", choices=list(EPS_SOURCES),
                    help="source of the approximation error eps (9)")
     p.add_argument("--spring-k", type=float, default=None,
                    help="Example 2 spring constant k in N/m (not given in the paper)")
@@ -31,31 +45,60 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def build(args: argparse.Namespace):
-    """Plant and controllers for the arguments."""
-    from fvsafc.examples import paper as examples
+    """Plant and controllers for the arguments.
 
-    kw = {}
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of ``fvsafc simulate EXAMPLE``.
+
+    Returns
+    -------
+    plant : Plant
+        The example's plant for the variant (and spring constant).
+    controllers : list of LoopController
+        The named controller: the paper's FVSAFC loops (15) for ``fvsafc``, the tuned gains
+        for the others (:func:`fvsafc.studies.controllers.controllers_for`).
+    """
+    from fvsafc.examples.registry import EXAMPLES, example_spec
+    from fvsafc.studies.controllers import controllers_for
+
+    spec = example_spec(args.example)
+    options = {}
     if args.spring_k is not None:
-        if args.example != "example2":
-            raise SystemExit("fvsafc simulate: --spring-k applies to example2 only")
-        kw["spring_k"] = args.spring_k
-    plant, ctrls = examples.get_example(args.example, variant=args.variant,
-                                        eps_source=args.eps, **kw)
-    if args.controller != "fvsafc":
-        from fvsafc.studies.controllers import controllers_for
-
-        ctrls = controllers_for(args.example, args.controller, eps_source=args.eps)
-    return plant, ctrls
+        if "spring_k" not in spec.options:
+            owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
+            raise SystemExit(f"fvsafc simulate: --spring-k applies to {owners} only")
+        options["spring_k"] = args.spring_k
+    plant = spec.plant(args.variant, **options)
+    return plant, controllers_for(args.example, args.controller, eps_source=args.eps)
 
 
 def run_and_report(make_run, *, json_out: bool, header: list[str],
                    extra: dict | None = None) -> int:
     """Run ``make_run() -> SimResult`` and print its metrics (or one JSON object).
 
-    Shared by the examples and by experiment files. Exit status 0 (ok), 1 (diverged: the
-    message names time, loop and state), 2 (invalid parameters).
+    Shared by the examples and by experiment files.
+
+    Parameters
+    ----------
+    make_run : callable
+        ``() -> SimResult``; may raise SimulationDiverged or ParameterError.
+    json_out : bool
+        Print one JSON object instead of the table.
+    header : list of str
+        Lines printed above the table.
+    extra : dict, optional
+        Keys added to the JSON object; ``_plot_dir`` and ``_prefix`` ask for figures.
+
+    Returns
+    -------
+    int
+        Exit status 0 (ok), 1 (diverged: the message names time, loop and state), 2 (invalid
+        parameters).
     """
     from fvsafc.common.errors import ParameterError
+    from fvsafc.common.formatting import fmt
     from fvsafc.simulation.simulator import SimulationDiverged
 
     try:
@@ -84,8 +127,6 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     for line in header:
         print(line)
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
-    fmt = lambda xs: "  ".join("never" if x is None or x == float("inf") else f"{x:.4g}"  # noqa: E731
-                               for x in xs)
     rows = [("RMS e (38) [rad]", m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),
@@ -94,13 +135,25 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
             ("energy int u^2 dt", m.energy)]
     print(f"{'metric':<26} " + "  ".join(f"loop {i + 1:<6}" for i in range(len(m.rms))))
     for name, vals in rows:
-        print(f"{name:<26} {fmt(vals)}")
+        print(f"{name:<26} {'  '.join(fmt(x) for x in vals)}")
     if out.get("plots"):
         print("figures: " + ", ".join(out["plots"]))
     return 0
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``fvsafc simulate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status, as :func:`run_and_report`.
+    """
     if args.example.endswith(".toml"):
         return run_experiment_file(args.example, args.json)
     from fvsafc.common.errors import ParameterError
@@ -125,7 +178,19 @@ def run_experiment_file(path: str, json_out: bool = False) -> int:
     """``fvsafc simulate FILE.toml``: run the experiment's first case and print its metrics.
 
     A file with a sweep runs its first grid point with its first seed here; ``fvsafc sweep``
-    runs them all. Exit status 0 (ok), 1 (diverged), 2 (invalid file).
+    runs them all.
+
+    Parameters
+    ----------
+    path : str
+        The experiment file.
+    json_out : bool
+        Print one JSON object.
+
+    Returns
+    -------
+    int
+        Exit status 0 (ok), 1 (diverged), 2 (invalid file).
     """
     from fvsafc.common.errors import ParameterError
     from fvsafc.experiments.experiment import load_experiment, simulate_config

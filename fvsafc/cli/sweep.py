@@ -11,6 +11,13 @@ HELP = "run the cases of an experiment file (grids, random draws, seeds) into a 
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc sweep``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p.add_argument("file", help="experiment file (TOML)")
     p.add_argument("--workers", type=int, default=None,
                    help="threads of the embedded local pool (default: all cores)")
@@ -29,8 +36,20 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fvsafc.experiments.experiment import load_experiment
+    """Run ``fvsafc sweep`` and print the report (or one JSON object).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status 0 (ok) or 2 (invalid file or option).
+    """
     from fvsafc.common.errors import ParameterError
+    from fvsafc.experiments.experiment import load_experiment
     from fvsafc.experiments.sweep import run_sweep, summarize
 
     if args.workers is not None and args.workers < 1:

@@ -2,8 +2,9 @@
 
 Three constructors, all with python-control's signature ``updfcn(t, x, u, params)``:
 
-- :func:`to_nlsys` -- the whole sampled-data closed loop of :func:`fvsafc.simulation.simulator.simulate`
-  (any plant, delays included) as one discrete-time system with ``dt`` set, so that
+- :func:`to_nlsys` -- the whole sampled-data closed loop of
+  :func:`fvsafc.simulation.simulator.simulate` (any plant, delays included) as one discrete-time
+  system with ``dt`` set, so that
   ``control.input_output_response`` reproduces the simulator run step by step. Its update is
   :meth:`fvsafc.simulation.reference_sim.ReferenceLoop.advance`, its output
   :meth:`~fvsafc.simulation.reference_sim.ReferenceLoop.control`: the code is shared, not copied.
@@ -31,12 +32,21 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from fvsafc.control.controller import LoopController
 from fvsafc.common.errors import ParameterError
-from fvsafc.model.plant import Plant, delayed, state, t as t_sym
-from fvsafc.simulation.reference_sim import LoopControl, LoopState, NodeHistory, ReferenceController, ReferenceLoop, rk4_step
+from fvsafc.control.controller import LoopController
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.reference_sim import (
+    LoopControl,
+    LoopState,
+    NodeHistory,
+    ReferenceController,
+    ReferenceLoop,
+    rk4_step,
+)
 
-__all__ = ["to_nlsys", "ClosedLoopNlsys", "StateLayout", "plant_nlsys", "controller_nlsys", "controller_initial_state", "output_names"]
+__all__ = ["to_nlsys", "ClosedLoopNlsys", "StateLayout", "plant_nlsys", "controller_nlsys",
+           "controller_initial_state", "output_names"]
 
 
 # ----------------------------------------------------------------------------- closed loop
@@ -57,8 +67,8 @@ class StateLayout:
 
     The history is a window of the ``W = n_hist + 1`` most recent nodes of the grid
     ``t_j = (j - n_hist) h``, the newest at ``t_k``; it covers the largest delay (``n_hist``
-    as in :func:`fvsafc.simulation.simulator.simulate`). Each step appends ``substeps`` nodes and drops
-    as many of the oldest.
+    as in :func:`fvsafc.simulation.simulator.simulate`). Each step appends ``substeps`` nodes and
+    drops as many of the oldest.
     """
 
     n_x: int
@@ -71,7 +81,13 @@ class StateLayout:
 
     @property
     def blocks(self) -> dict[str, tuple[int, int]]:
-        """Block name -> (start, stop) in the state vector."""
+        """Where each block lies in the state vector.
+
+        Returns
+        -------
+        dict of str to (int, int)
+            Block name -> (start, stop), in the order of the table above.
+        """
         sizes = [("x", self.n_x), ("v", self.n_loops * 2 * self.n_rules), ("z", self.n_loops),
                  ("u_prev", self.n_loops), ("xs", self.n_window * self.n_x),
                  ("dr", self.n_window * self.n_x), ("dl", self.n_window * self.n_x)]
@@ -83,10 +99,28 @@ class StateLayout:
 
     @property
     def size(self) -> int:
+        """Length of the state vector.
+
+        Returns
+        -------
+        int
+            The end of the last block.
+        """
         return self.blocks["dl"][1]
 
     def state_names(self, plant: Plant) -> list[str]:
-        """Names of every state, e.g. ``x1``, ``v1f[0]``, ``z1``, ``xs[3,x1dot]``."""
+        """Names of every state, e.g. ``x1``, ``v1f[0]``, ``z1``, ``xs[3,x1dot]``.
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant of the loop.
+
+        Returns
+        -------
+        list of str
+            One name per state, in vector order.
+        """
         xnames = [sym.name for sym in state(self.n_loops)]
         names = list(xnames)
         for i in range(self.n_loops):
@@ -99,7 +133,18 @@ class StateLayout:
         return names
 
     def pack(self, st: LoopState) -> np.ndarray:
-        """State vector of a :class:`~fvsafc.simulation.reference_sim.LoopState`."""
+        """State vector of a :class:`~fvsafc.simulation.reference_sim.LoopState`.
+
+        Parameters
+        ----------
+        st : LoopState
+            The loop's state at step ``st.k``.
+
+        Returns
+        -------
+        ndarray (size,)
+            The blocks concatenated, the history window ending at ``t_k``.
+        """
         r0 = st.history.row(st.k * self.substeps)
         window = slice(r0, r0 + self.n_window)
         return np.concatenate([st.x, st.v.ravel(), st.z, st.u_prev,
@@ -107,8 +152,20 @@ class StateLayout:
                                st.history.dl[window].ravel()])
 
     def unpack(self, vec: np.ndarray, k: int) -> LoopState:
-        """A fresh :class:`~fvsafc.simulation.reference_sim.LoopState` at step ``k`` (with room for the
-        nodes of one step)."""
+        """A fresh :class:`~fvsafc.simulation.reference_sim.LoopState` at step ``k``.
+
+        Parameters
+        ----------
+        vec : ndarray (size,)
+            A state vector of :meth:`pack`.
+        k : int
+            The control step.
+
+        Returns
+        -------
+        LoopState
+            With room in the history for the nodes of one step.
+        """
         b = self.blocks
         get = lambda name: np.array(vec[b[name][0]:b[name][1]], dtype=float)  # noqa: E731
         rows = self.n_window + self.substeps
@@ -124,7 +181,18 @@ class StateLayout:
 
 
 def output_names(n_loops: int) -> list[str]:
-    """Outputs of :func:`to_nlsys`: the state, then ``u, s, e, edot, eps, vnorm`` per loop."""
+    """Outputs of :func:`to_nlsys`.
+
+    Parameters
+    ----------
+    n_loops : int
+        Number of loops.
+
+    Returns
+    -------
+    list of str
+        The state, then ``u, s, e, edot, eps, vnorm`` per loop.
+    """
     names = [sym.name for sym in state(n_loops)]
     for sig in ("u", "s", "e", "edot", "eps", "vnorm"):
         names += [f"e{i + 1}dot" if sig == "edot" else f"{sig}{i + 1}" for i in range(n_loops)]
@@ -154,14 +222,35 @@ class ClosedLoopNlsys:
     loop: ReferenceLoop
 
     def response(self, **kwargs):
-        """``control.input_output_response`` over the whole horizon."""
+        """``control.input_output_response`` over the whole horizon.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to :func:`control.input_output_response`.
+
+        Returns
+        -------
+        control.TimeResponseData
+            From :attr:`x0` at the control instants :attr:`timepts`.
+        """
         import control
 
         return control.input_output_response(self.sys, self.timepts, 0.0, self.x0, **kwargs)
 
     def traces(self, response) -> dict[str, np.ndarray]:
-        """Traces of a response in the form of :func:`fvsafc.simulation.reference_sim.reference_simulate`:
-        ``t``, ``x`` (n_steps, n_x) and ``u, s, e, edot, eps, v_norm`` (n_steps, n_loops)."""
+        """Traces of a response, as :func:`fvsafc.simulation.reference_sim.reference_simulate`.
+
+        Parameters
+        ----------
+        response : control.TimeResponseData
+            From :meth:`response`.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``t``, ``x`` (n_steps, n_x) and ``u, s, e, edot, eps, v_norm`` (n_steps, n_loops).
+        """
         y = np.asarray(response.outputs).reshape(-1, np.size(response.time))
         n_x, n = self.layout.n_x, self.layout.n_loops
         out = {"t": np.asarray(response.time), "x": y[:n_x].T.copy()}
@@ -175,12 +264,13 @@ def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float
              weights: np.ndarray | None = None,
              history: str | Callable[[np.ndarray], np.ndarray] = "constant",
              name: str = "fvsafc-loop") -> ClosedLoopNlsys:
-    """The sampled-data closed loop of :func:`fvsafc.simulation.simulator.simulate` as a ``control.nlsys``.
+    """The sampled-data closed loop of :func:`fvsafc.simulation.simulator.simulate` as an nlsys.
 
     Parameters
     ----------
     plant, controllers, t_final, dt, substeps, seed, weights, history
-        As in :func:`fvsafc.simulation.simulator.simulate`; ``t_final`` sizes the seeded scenario tables.
+        As in :func:`fvsafc.simulation.simulator.simulate`; ``t_final`` sizes the seeded
+        scenario tables.
     name : str
         System name.
 
@@ -325,8 +415,8 @@ def plant_nlsys(plant: Plant, *, dt: float | None = None, substeps: int = 1,
             u = np.array(u, dtype=float)
             for j in range(substeps):
                 t0 = t + j * h
-                x = rk4_step(x, h, rhs(t0, x, u), lambda z: rhs(t0 + 0.5 * h, z, u),
-                             lambda z: rhs(t0 + h, z, u))
+                x = rk4_step(x, h, rhs(t0, x, u), lambda z, t0=t0: rhs(t0 + 0.5 * h, z, u),
+                             lambda z, t0=t0: rhs(t0 + h, z, u))
             return x
 
     def outfcn(t, x, u, params):
@@ -354,9 +444,29 @@ def _controller_states(controller: LoopController, loop: int, n_rules: int,
 def controller_initial_state(controller: LoopController, x0: Sequence[float], *, loop: int = 0,
                              weights: np.ndarray | None = None, dt: float | None = None,
                              seed: int = 0) -> np.ndarray:
-    """Initial state of :func:`controller_nlsys`: weights ``[v1; v2]`` (given, or U[0, 1] from
-    ``seed``), the filter at the initial velocity ``x0[2 loop + 1]`` and, in discrete time,
-    ``u_prev = 0``."""
+    """Initial state of :func:`controller_nlsys`.
+
+    Parameters
+    ----------
+    controller : LoopController
+        The loop's controller.
+    x0 : sequence of float
+        Initial plant state.
+    loop : int
+        Index of the loop.
+    weights : ndarray (2, n_rules), optional
+        Initial weights ``[v1; v2]``; default U[0, 1] from ``seed``.
+    dt : float, optional
+        A period for the discrete controller (adds ``u_prev = 0``).
+    seed : int
+        Seed of the default weights.
+
+    Returns
+    -------
+    ndarray
+        The weights, the filter at the initial velocity ``x0[2 loop + 1]`` and, in discrete
+        time, ``u_prev``.
+    """
     parts = []
     if controller.uses_fuzzy:
         n_rules = controller.basis_f.n_rules

@@ -1,42 +1,12 @@
-"""Baselines and ablations of the comparison, their surface design and linear analysis.
+"""Gain, phase and delay margins of the linear-SMC baseline in its boundary layer.
 
-Every controller of the comparison is selectable by name (:data:`CONTROLLERS`) and built for an
-example, one :class:`~fvsafc.control.controller.LoopController` per loop, by :func:`controllers_for`:
-
-==========================  ===================================================================
-``fvsafc``                  the paper's controller (15) with the paper's gains
-``fvsafc-tuned``            (15) with k1, k2, sigma1, sigma2 chosen by :mod:`fvsafc.studies.tuning`
-``linear-smc``              ``s = e' + c e``, ``u = xd'' - c e' - K sat(s/Phi)``, no model
-``linear-smc-sgn``          the same with ``K sgn(s)`` (the chattering reference)
-``gd-fuzzy``                ref. [19] style: linear surface, fuzzy ``f_hat``, ``g_hat`` on the
-                            example's basis, gradient law ``v' = gamma s Phi``, ``K sat(s/Phi)``
-``fvsafc-gd``               ablation: (15) with the gradient law in place of (14)
-``fvsafc-linear-reach``     ablation: (15) with the linear reaching law ``k s``
-==========================  ===================================================================
-
-Surface design (python-control)
--------------------------------
-The slope ``c`` is designed on the error double integrator ``x = [e, e']``, ``x' = A x + B v``,
-``A = [[0, 1], [0, 0]]``, ``B = [[0], [1]]`` (``v = e''``, what the controller commands once the
-feed-forward ``xd''`` and the estimates are in). :func:`surface_design` computes a state-feedback
-row ``k = [k1, k2]`` with :func:`control.place` or :func:`control.lqr`; the closed loop
-``A - B k`` has the characteristic polynomial ``p^2 + k2 p + k1 = (p + c)(p + lam)`` and, for real
-poles ``0 < c <= lam``, the row ``w = [c, 1]`` is the left eigenvector of the fast pole:
-``w (A - B k) = -lam w``. So along the closed loop ``s = w x = e' + c e`` obeys ``s' = -lam s``
-(the reaching motion, fast) and on ``s = 0`` the motion is ``e' = -c e`` (the sliding motion,
-slow): ``c`` is the slow pole, ``c = (k2 - sqrt(k2^2 - 4 k1)) / 2 = k1 / lam``. Conversely the
-linear SMC inside its layer, ``u = xd'' - c e' - (K/Phi) s``, is the state feedback
-``k = [c K/Phi, c + K/Phi]``: the layer gain is the fast pole, ``K/Phi = lam``. Complex poles give
-no real invariant line and are refused. Every real pole pair is LQR-optimal for the diagonal
-weight ``Q = diag((c lam)^2, c^2 + lam^2)``, ``R = 1`` (:func:`lqr_weights_for`).
-
-Linear checks (python-control)
-------------------------------
-:func:`linearise_closed_loop` linearises the delay-free linear-SMC loop (the plant with
-``x(t - tau) := x(t)``) around the reference with :func:`control.linearize` of a
-:func:`control.nlsys` at frozen times. :func:`delay_margin_check` gives gain and phase margins of
-the boundary-layer loop with and without a Pade-approximated delay (see its docstring for what
-loop is checked).
+Inside ``|s| <= Phi`` the linear SMC is a linear state feedback on the error double integrator
+(:mod:`fvsafc.control.surface_design`), so python-control's margins apply.
+:func:`delay_margin_check` computes them with and without a delay, both with a Pade
+approximant (:func:`control.pade`) and exactly from the frequency response with
+``exp(-j w tau)``, for a delay in the feedback path or in the plant as in (1) (see its docstring
+for the loops). :func:`linear_robustness` runs every check on an example's loops with the
+linear SMC's gains, for the comparison's report.
 """
 
 from __future__ import annotations
@@ -50,9 +20,10 @@ import numpy as np
 import sympy as sp
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.model.plant import Plant, t as t_sym
 from fvsafc.design.linear_checks import _linear_smc_gains, delayed_coupling, linearise_closed_loop
 from fvsafc.examples.setup import example_setup
+from fvsafc.model.plant import Plant
+from fvsafc.model.plant import t as t_sym
 
 __all__ = ["Margins", "DelayMarginCheck", "delay_margin_check", "linear_robustness"]
 
@@ -63,6 +34,15 @@ class Margins:
     """Gain margin (absolute ratio), phase margin (deg) and their crossover frequencies (rad/s).
 
     ``inf`` for a margin whose crossing does not exist (its frequency is then ``None``).
+
+    Attributes
+    ----------
+    gain_margin : float
+        Absolute ratio.
+    phase_margin : float
+        Degrees.
+    phase_crossover, gain_crossover : float or None
+        Frequencies (rad/s) of the crossings.
     """
 
     gain_margin: float
@@ -71,8 +51,19 @@ class Margins:
     gain_crossover: float | None
 
     @classmethod
-    def of(cls, loop) -> "Margins":
-        """Margins of an LTI loop by :func:`control.stability_margins`."""
+    def of(cls, loop) -> Margins:
+        """Margins of an LTI loop by :func:`control.stability_margins`.
+
+        Parameters
+        ----------
+        loop : control.LTI
+            The open loop ``L``.
+
+        Returns
+        -------
+        Margins
+            ``inf`` where a crossing does not exist.
+        """
         gm, pm, _, wpc, wgc, _ = control.stability_margins(loop)
         has_pc = bool(np.isfinite(wpc) and np.isfinite(gm))
         has_gc = bool(np.isfinite(wgc) and np.isfinite(pm))
@@ -80,6 +71,13 @@ class Margins:
                    float(wpc) if has_pc else None, float(wgc) if has_gc else None)
 
     def as_dict(self) -> dict:
+        """The margins as plain values.
+
+        Returns
+        -------
+        dict
+            ``inf`` written as ``None``.
+        """
         none = lambda v: None if v is None or math.isinf(v) else v  # noqa: E731
         return {"gain_margin": none(self.gain_margin), "phase_margin_deg": none(self.phase_margin),
                 "phase_crossover": self.phase_crossover, "gain_crossover": self.gain_crossover}
@@ -137,6 +135,7 @@ class DelayMarginCheck:
     Attributes
     ----------
     path : {"feedback", "plant"}
+        Where the delay is.
     tau : float
         Delay (s).
     gain : tuple of float
@@ -163,6 +162,7 @@ class DelayMarginCheck:
     stable_with_delay_pade : bool
         Every closed-loop pole of the Pade-approximated loop in the open left half plane.
     pade_order : int
+        Order of the Pade approximant.
     """
 
     path: str
@@ -179,6 +179,13 @@ class DelayMarginCheck:
     pade_order: int
 
     def as_dict(self) -> dict:
+        """The check as plain values.
+
+        Returns
+        -------
+        dict
+            The margins as dicts, an infinite delay margin as ``None``.
+        """
         return {"path": self.path, "tau": self.tau, "gain": list(self.gain),
                 "coupling": list(self.coupling), "without_delay": self.without_delay.as_dict(),
                 "with_delay_pade": self.with_delay_pade.as_dict(),
@@ -224,6 +231,7 @@ def delay_margin_check(c: float, K: float, Phi: float, tau: float, *, path: str 
     tau : float
         Delay (s), >= 0.
     path : {"feedback", "plant"}
+        The loop checked (see above).
     coupling : (a, b)
         Delayed-state gains of the plant path (see :func:`delayed_coupling`).
     pade_order : int
@@ -232,6 +240,7 @@ def delay_margin_check(c: float, K: float, Phi: float, tau: float, *, path: str 
     Returns
     -------
     DelayMarginCheck
+        The margins of the worse sign.
     """
     for name, value in (("c", c), ("K", K), ("Phi", Phi)):
         if not (np.isfinite(value) and value > 0):
@@ -300,6 +309,24 @@ def linear_robustness(example: str, gains, *, dt: float = 1e-3, t_final: float =
     - ``plant``: the plant path with ``tau_max`` and the delayed coupling of
       :func:`delayed_coupling` (where the delay really is in (1));
     - ``linearisation``: :func:`linearise_closed_loop` at 0, 1, ..., t_final s.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example.
+    gains : mapping or sequence of mappings
+        ``c, K, Phi`` for every loop or per loop.
+    dt : float
+        Control period (s).
+    t_final : float
+        Horizon (s) over which the largest delay is taken.
+    plant : Plant, optional
+        Default the example's nominal plant.
+
+    Returns
+    -------
+    dict
+        ``dt``, ``loops`` (one dict per loop) and ``linearisation``.
     """
     setup = example_setup(example)
     plant = plant or setup.plant()

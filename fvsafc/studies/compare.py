@@ -1,12 +1,13 @@
 """Fair comparison harness: every controller, the same plant, seeds, sampling and budget.
 
-:func:`compare` runs each controller of :data:`fvsafc.control.registry.CONTROLLERS` on an example
-(Example 1: the variants ``nominal``, ``varying``, ``step``; Example 2: ``nominal``) for several
-seeds. Seed ``k`` is passed to :func:`fvsafc.simulation.simulator.simulate`, which draws from it the initial
+:func:`compare` runs each controller of :data:`fvsafc.control.registry.CONTROLLERS`, in the
+registry's order, on an example of :data:`fvsafc.examples.registry.EXAMPLES` (Example 1: the
+variants ``nominal``, ``varying``, ``step``; Example 2: ``nominal``) for several seeds. Seed
+``k`` is passed to :func:`fvsafc.simulation.simulator.simulate`, which draws from it the initial
 fuzzy weights U[0, 1], the coefficient variation and the disturbance noise, so every controller
-sees the same scenario for the same seed. Gains come from :mod:`fvsafc.studies.tuning` (the paper's for
-``fvsafc``), tuned once on the nominal run of seed 0 and then kept for every variant and seed:
-the variants test robustness of a fixed design.
+sees the same scenario for the same seed. Gains come from :mod:`fvsafc.studies.tuning` (the
+paper's for ``fvsafc``), tuned once on the nominal run of seed 0 and then kept for every variant
+and seed: the variants test robustness of a fixed design.
 
 For each (controller, variant) the result holds the mean and spread (sample standard deviation,
 ``ddof = 1``) over seeds of every metric of ``fvsafc simulate --json`` -- ``rms``,
@@ -24,38 +25,31 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from fvsafc.control.registry import CONTROLLER_NAMES, per_loop_gains
-from fvsafc.studies.controllers import controllers_for
-from fvsafc.examples.setup import example_setup
-from fvsafc.design.margins import linear_robustness
-from fvsafc.examples.paper import PAPER_RMS, PAPER_TABLE1, PAPER_TABLE1_REF19, VARIANTS
-from fvsafc.simulation.plots import symlog_axis
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.formatting import fmt
+from fvsafc.common.jsonsafe import json_safe
+from fvsafc.control.registry import CONTROLLERS, per_loop_gains
+from fvsafc.design.margins import linear_robustness
+from fvsafc.examples.registry import example_spec
+from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
+from fvsafc.studies.controllers import controllers_for
 from fvsafc.studies.tuning import TuningResult, tune
 
-__all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table", "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison", "METRIC_KEYS"]
+__all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
+           "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
+           "METRIC_KEYS"]
 
 #: Per-loop metrics aggregated over seeds (``settle_time`` is a dict of e, edot, s).
 METRIC_KEYS = ("rms", "settle_time", "reach_time", "max_abs_u", "chattering", "energy")
 _SETTLE = ("e", "edot", "s")
-
-
-def _json(v):
-    if isinstance(v, float) and math.isinf(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _json(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json(x) for x in v]
-    return v
 
 
 def _stats(values: Sequence[float]) -> tuple[float | None, float | None, int]:
@@ -99,11 +93,24 @@ class ControllerSummary:
 
     @property
     def diverged(self) -> bool:
+        """Whether any seed diverged.
+
+        Returns
+        -------
+        bool
+            ``n_diverged > 0``.
+        """
         return self.n_diverged > 0
 
     def as_dict(self) -> dict:
-        """One JSON object: the mean metrics under the keys of ``fvsafc simulate --json``."""
-        return _json({"controller": self.controller, "variant": self.variant,
+        """One JSON object: the mean metrics under the keys of ``fvsafc simulate --json``.
+
+        Returns
+        -------
+        dict
+            JSON types only; ``inf`` ("never") as ``None``.
+        """
+        return json_safe({"controller": self.controller, "variant": self.variant,
                       "seeds": list(self.seeds), "n_seeds": len(self.seeds),
                       **{k: self.mean[k] for k in METRIC_KEYS},
                       "diverged": self.diverged, "n_diverged": self.n_diverged,
@@ -165,12 +172,34 @@ class ComparisonResult:
     linear_checks: dict | None = None
 
     def summary(self, controller: str, variant: str = "nominal") -> ControllerSummary:
+        """The summary of one controller on one variant.
+
+        Parameters
+        ----------
+        controller : str
+            A compared controller.
+        variant : str
+            A compared variant.
+
+        Returns
+        -------
+        ControllerSummary
+            Its aggregate over the seeds.
+        """
         for s in self.summaries:
             if s.controller == controller and s.variant == variant:
                 return s
         raise KeyError(f"no summary for controller {controller!r}, variant {variant!r}")
 
     def as_dict(self) -> dict:
+        """The comparison as one JSON object (traces left out).
+
+        Returns
+        -------
+        dict
+            Example, variants, controllers, seeds, the summaries under ``results``, the tuning
+            results and the linear checks.
+        """
         return {"example": self.example, "variants": list(self.variants),
                 "controllers": list(self.controllers), "seeds": list(self.seeds),
                 "t_final": self.t_final, "eps_source": self.eps_source,
@@ -202,15 +231,18 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
     Parameters
     ----------
     example : {"example1", "example2"}
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
     seeds : int or sequence of int
         A count ``N`` (seeds ``0..N-1``) or explicit seeds.
     variants : sequence of str, optional
-        Default: every variant of Example 1, ``("nominal",)`` for Example 2.
+        Default: every variant of the example (Example 1: ``nominal``, ``varying``, ``step``).
     controllers : sequence of str, optional
-        Default: every name of :data:`fvsafc.control.registry.CONTROLLER_NAMES`.
+        Default: every entry of :data:`fvsafc.control.registry.CONTROLLERS`, in the
+        registry's order.
     t_final : float
         Horizon of the comparison runs (s).
     eps_source : {"oracle", "measured"}
+        Source of eps (9) for the fuzzy controllers.
     tuning_t_final : float
         Horizon of the tuning runs (s); gains are cached per horizon.
     cache_dir : path, optional
@@ -219,29 +251,29 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         Ignore cached tuning results.
     gains : mapping name -> gains, optional
         Gains to use instead of the tuned ones for some controllers (a mapping for every loop
-        or one per loop, as :func:`fvsafc.control.registry.controllers_for` takes them); those
+        or one per loop, as :func:`fvsafc.studies.controllers.controllers_for` takes them); those
         controllers are not tuned and have no entry in ``tuning``.
     divergence_bound : float
-        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is recorded as diverged.
+        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is recorded as
+        diverged.
     keep_traces : bool
         Keep the first seed's :class:`SimResult` per controller and variant (for plots).
 
     Returns
     -------
     ComparisonResult
+        Summaries in (variant, controller) order.
     """
-    setup = example_setup(example)
+    setup = example_spec(example)
     seed_list = _seed_list(seeds)
-    if variants is None:
-        variants = VARIANTS if example == "example1" else ("nominal",)
-    variants = tuple(variants)
+    variants = tuple(setup.variants if variants is None else variants)
     for v in variants:
-        if v not in VARIANTS or (example == "example2" and v != "nominal"):
+        if v not in setup.variants:
             raise ParameterError(f"variant {v!r} is not one of {example}'s variants")
-    controllers = tuple(controllers or CONTROLLER_NAMES)
-    unknown = [c for c in controllers if c not in CONTROLLER_NAMES]
+    controllers = tuple(controllers or CONTROLLERS)
+    unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
-        raise ParameterError(f"unknown controller(s) {unknown}; known: {list(CONTROLLER_NAMES)}")
+        raise ParameterError(f"unknown controller(s) {unknown}; known: {list(CONTROLLERS)}")
     given = dict(gains or {})
     unknown = [c for c in given if c not in controllers]
     if unknown:
@@ -279,12 +311,18 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
 
 
 # ----------------------------------------------------------------------------- tables
-def _cell(mean, std, n_fin, n_ok, fmt: str) -> str:
+def _cell(mean, std, n_fin, n_ok, spec: str) -> str:
     if mean is None:
         return "diverged"
     if math.isinf(mean):
         return "never" if n_fin == 0 else f"never in {n_ok - n_fin}/{n_ok}"
-    return f"{mean:{fmt}} ± {std:{fmt}}"
+    return f"{mean:{spec}} ± {std:{spec}}"
+
+
+def _cells(s: ControllerSummary, key: str, spec: str, n_ok: int) -> list[str]:
+    """Per-loop cells of one metric of a summary."""
+    return [_cell(s.mean[key][i], s.std[key][i], s.n_finite[key][i], n_ok, spec)
+            for i in range(s.n_loops)]
 
 
 def format_table(result: ComparisonResult, variant: str | None = None) -> str:
@@ -296,6 +334,18 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
     The reaching time is into each controller's own layer (``Phi`` for saturation laws, the
     delta of (33)-(34) for two-power laws, the band otherwise), so it compares a controller
     with its own design, not across surfaces; the settle times share one band.
+
+    Parameters
+    ----------
+    result : ComparisonResult
+        From :func:`compare`.
+    variant : str, optional
+        Only this variant.
+
+    Returns
+    -------
+    str
+        Markdown, the rows in the registry's order.
     """
     variants = (variant,) if variant else result.variants
     n = result.summaries[0].n_loops if result.summaries else 0
@@ -313,21 +363,16 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for s in rows:
             n_ok = len(s.seeds) - s.n_diverged
-            m, d, f = s.mean, s.std, s.n_finite
-
-            def cells(key, fmt, sig=None):
-                mm, dd, ff = ((m[key][sig], d[key][sig], f[key][sig]) if sig
-                              else (m[key], d[key], f[key]))
-                return [_cell(mm[i], dd[i], ff[i], n_ok, fmt) for i in range(s.n_loops)]
-
             settle = []
             for i in range(s.n_loops):
                 for sig in ("e", "edot"):
-                    settle.append(_cell(m["settle_time"][sig][i], d["settle_time"][sig][i],
-                                        f["settle_time"][sig][i], n_ok, ".3f"))
-            row = ([s.controller] + cells("rms", ".4f") + settle + cells("reach_time", ".3f")
-                   + cells("max_abs_u", ".1f") + cells("chattering", ".1f")
-                   + cells("energy", ".4g") + [f"{s.n_diverged}/{len(s.seeds)}"])
+                    settle.append(_cell(s.mean["settle_time"][sig][i],
+                                        s.std["settle_time"][sig][i],
+                                        s.n_finite["settle_time"][sig][i], n_ok, ".3f"))
+            row = ([s.controller] + _cells(s, "rms", ".4f", n_ok) + settle
+                   + _cells(s, "reach_time", ".3f", n_ok) + _cells(s, "max_abs_u", ".1f", n_ok)
+                   + _cells(s, "chattering", ".1f", n_ok) + _cells(s, "energy", ".4g", n_ok)
+                   + [f"{s.n_diverged}/{len(s.seeds)}"])
             lines.append("| " + " | ".join(row) + " |")
         lines += ["", "reach: time into the controller's own layer (Phi for sat laws, delta of "
                       "(33)-(34) for two-power laws); settle: last exit from |.| <= "
@@ -338,12 +383,23 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
 
 
 def format_tuning_table(result: ComparisonResult) -> str:
-    """Markdown table of the gains used, their tuning objective and the max |u| budget."""
+    """Markdown table of the gains used, their tuning objective and the max |u| budget.
+
+    Parameters
+    ----------
+    result : ComparisonResult
+        From :func:`compare`.
+
+    Returns
+    -------
+    str
+        One row per tuned controller.
+    """
     head = ["controller", "gains loop 1", "gains loop 2", "J = sum RMS (tuning run)",
             "max abs u / budget", "grid edge", "simulations"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, r in result.tuning.items():
-        gains = [", ".join(f"{k} {v:.4g}" for k, v in g.items()) or "paper" for g in r.gains]
+        gains = [", ".join(f"{k} {fmt(v)}" for k, v in g.items()) or "paper" for g in r.gains]
         ratio = " / ".join(f"{u:.1f} ≤ {b:.1f}" if u <= b else f"{u:.1f} > {b:.1f}"
                            for u, b in zip(r.max_abs_u, r.budget))
         edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
@@ -354,7 +410,18 @@ def format_tuning_table(result: ComparisonResult) -> str:
 
 
 def format_linear_checks(result: ComparisonResult) -> str:
-    """Markdown table of the linear SMC's margins (python-control) with and without delay."""
+    """Markdown table of the linear SMC's margins (python-control) with and without delay.
+
+    Parameters
+    ----------
+    result : ComparisonResult
+        From :func:`compare`, with ``linear-smc`` among its controllers.
+
+    Returns
+    -------
+    str
+        One row per loop and the frozen-time linearisation; empty without linear checks.
+    """
     checks = result.linear_checks
     if not checks:
         return ""
@@ -388,29 +455,31 @@ def format_linear_checks(result: ComparisonResult) -> str:
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:
-    """The paper's numbers for the same table (RMS (38); Table 1 for Example 2)."""
-    if example == "example1":
-        r = PAPER_RMS[variant]
+    """The paper's numbers for the same table.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
+    variant : str
+        The variant (Example 1's RMS errors differ per figure).
+
+    Returns
+    -------
+    str
+        RMS (38) of Figs. 2-4 for Example 1, Table 1 (proposed and ref. [19]) for Example 2.
+    """
+    spec = example_spec(example)
+    if spec.paper_rms:
+        r = spec.paper_rms[variant]
         return f"Paper, Example 1 {variant}: RMS e1 {r[0]}, e2 {r[1]} rad (Figs. 2-4)."
-    p, q = PAPER_TABLE1, PAPER_TABLE1_REF19
+    p, q = spec.paper_table1, spec.paper_table1_ref19
     return ("Paper, Example 2, Table 1 (time to stay within 5e-3): proposed e1 "
             f"{p['e1']}, e1' {p['e1dot']}, e2 {p['e2']}, e2' {p['e2dot']} s; ref. [19] "
             f"e1 {q['e1']}, e1' {q['e1dot']}, e2 {q['e2']}, e2' {q['e2dot']} s.")
 
 
 # ----------------------------------------------------------------------------- plots
-def _save_atomic(fig, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=path.stem + ".", suffix=".png.tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
                     zoom: float = 1.0) -> list[Path]:
     """Tracking error and control of every controller, overlaid, per variant (first seed).
@@ -418,6 +487,20 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
     Writes ``<example>-<variant>.png`` (whole run) and ``<example>-<variant>-zoom.png``
     (``[0, zoom]`` s) into ``directory``: top row ``e_i`` (symmetric-log axis, linear within
     the Table-1 band, which is shaded), bottom row ``u_i``. Files are written atomically.
+
+    Parameters
+    ----------
+    result : ComparisonResult
+        From :func:`compare` with ``keep_traces``.
+    directory : path
+        Created if missing.
+    zoom : float
+        End (s) of the zoomed figure.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     import matplotlib
 
@@ -467,7 +550,7 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
                          f"eps: {result.eps_source}")
             fig.tight_layout()
             path = directory / f"{result.example}-{variant}{suffix}.png"
-            _save_atomic(fig, path)
+            save_figure_atomic(fig, path, dpi=120)
             plt.close(fig)
             written.append(path)
     return written

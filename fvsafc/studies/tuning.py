@@ -5,10 +5,11 @@ Procedure ``grid-per-loop`` (version :data:`PROCEDURE_VERSION`):
 1. **Budget.** Run FVSAFC with the paper's gains on the example's nominal plant, seed
    :data:`TUNING_SEED`, ``t_final`` (10 s) and take ``B_i = max |u_i|`` per loop: no tuned
    controller may use more control amplitude than the paper's controller did on the same run.
-2. **Grid.** Each controller has a small full-factorial grid (:data:`GRIDS`, at most 60 points,
-   listed below). A grid point is applied to both loops at once (gains that scale with the
-   budget, such as ``K``, use each loop's own ``B_i``), and simulated once on the same nominal
-   run and seed as the budget.
+2. **Grid.** Each controller has a small full-factorial grid (its
+   :class:`~fvsafc.control.registry.TuningGrid` in :data:`fvsafc.control.registry.CONTROLLERS`,
+   at most 60 points, listed below). A grid point is applied to both loops at once (gains that
+   scale with the budget, such as ``K``, use each loop's own ``B_i``), and simulated once on the
+   same nominal run and seed as the budget.
 3. **Per-loop choice.** For each loop ``i`` the feasible points are those that did not diverge
    and kept ``max |u_i| <= B_i``; the loop takes the feasible point of least ``RMS_i`` (ties:
    the first in grid order). If no point is feasible, the one with the least ratio
@@ -25,11 +26,13 @@ seed, with a fingerprint of the grid and the budget: a change of either re-tunes
 
 Grids
 -----
+The grid constants are those of :mod:`fvsafc.control.registry` (re-exported here):
+
 - Boundary-layer designs (``linear-smc``, ``gd-fuzzy``): slope ``c`` from
-  :func:`fvsafc.control.surface_design.surface_design` (``place``, poles ``-c_p``, ``-LAYER_POLE``) over the
-  slow poles :data:`SLOW_POLES`; robust gain ``K = f B_i`` for ``f`` in :data:`K_FRACTIONS`;
-  ``Phi = K / LAYER_POLE`` (the layer gain ``K/Phi`` is the fast pole of the design).
-  ``gd-fuzzy`` adds ``gamma`` in :data:`GD_GAMMAS`.
+  :func:`fvsafc.control.surface_design.surface_design` (``place``, poles ``-c_p``,
+  ``-LAYER_POLE``) over the slow poles :data:`SLOW_POLES`; robust gain ``K = f B_i`` for ``f``
+  in :data:`K_FRACTIONS`; ``Phi = K / LAYER_POLE`` (the layer gain ``K/Phi`` is the fast pole
+  of the design). ``gd-fuzzy`` adds ``gamma`` in :data:`GD_GAMMAS`.
 - ``linear-smc-sgn``: the same slopes, ``K = f B_i`` for ``f`` in :data:`SGN_K_FRACTIONS`.
 - ``fvsafc-tuned``: the paper's gains with ``k1, k2`` scaled by :data:`K_SCALES` and ``sigma1``,
   ``sigma2`` by :data:`SIGMA1_SCALES`, :data:`SIGMA2_SCALES` (the paper's point is in the grid).
@@ -40,12 +43,10 @@ Grids
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import os
-import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -53,13 +54,28 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.codegen import loader
-from fvsafc.control.registry import CONTROLLER_NAMES, build_controllers
+from fvsafc.common.files import write_json_atomic
+from fvsafc.control.registry import (
+    ABLATION_GAMMAS,
+    GD_GAMMAS,
+    K_FRACTIONS,
+    K_SCALES,
+    LAYER_POLE,
+    LINEAR_REACH_GAINS,
+    SGN_K_FRACTIONS,
+    SIGMA1_SCALES,
+    SIGMA2_SCALES,
+    SLOW_POLES,
+    build_controllers,
+    controller_spec,
+)
 from fvsafc.examples.setup import example_setup
-from fvsafc.control.surface_design import surface_design
-from fvsafc.common.errors import ParameterError
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 
-__all__ = ["PROCEDURE", "PROCEDURE_VERSION", "TUNING_SEED", "GRIDS", "TuningResult", "budget", "tune", "tune_all", "tuned_gains", "grid_points", "tuning_cache_dir"]
+__all__ = ["PROCEDURE", "PROCEDURE_VERSION", "TUNING_SEED", "TuningResult", "budget", "tune",
+           "tuned_gains", "grid_points", "tuning_cache_dir", "LAYER_POLE", "SLOW_POLES",
+           "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES", "SIGMA1_SCALES",
+           "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
 
 PROCEDURE = "grid-per-loop"
 #: Bump whenever the procedure or a grid changes meaning (old cache files are then ignored).
@@ -67,97 +83,27 @@ PROCEDURE_VERSION = 1
 #: Seed of the budget run and of every tuning run (weights U[0, 1], scenario noise).
 TUNING_SEED = 0
 
-#: Fast pole (1/s) of every boundary-layer design, K/Phi. At the 1 ms sampling the
-#: zero-order hold acts like a dt/2 delay, which costs w_gc dt / 2 ~ 0.25 rad of the ~89 deg
-#: phase margin of the layer loop (delay margin ~3 ms, see delay_margin_check).
-LAYER_POLE = 500.0
-#: Slow poles c (1/s) of the linear surface: sliding time constants from 0.4 s down to 25 ms.
-SLOW_POLES = (2.5, 5.0, 10.0, 20.0, 40.0)
-#: Robust gain K as a fraction of the loop's budget B_i (u also carries -c e' and xd'').
-K_FRACTIONS = (0.1, 0.3, 0.6, 0.9)
-#: The sgn variant has no layer parameter, so its K grid is finer.
-SGN_K_FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
-#: Gradient-law gains of gd-fuzzy (the weights need gamma >~ 100 to move within seconds).
-GD_GAMMAS = (10.0, 300.0, 1e4)
-#: Scales of the paper's (k1, k2) and of sigma1, sigma2 for fvsafc-tuned.
-K_SCALES = (0.5, 1.0, 2.0)
-SIGMA1_SCALES = (0.5, 1.0, 2.0, 4.0)
-SIGMA2_SCALES = (0.25, 1.0, 4.0, 16.0)
-#: Gradient-law gains of the fvsafc-gd ablation (log grid).
-ABLATION_GAMMAS = tuple(10.0 ** p for p in range(-1, 7))
-#: Linear reaching-law gains of the fvsafc-linear-reach ablation (log grid, 1-2-5).
-LINEAR_REACH_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 
+def grid_points(example: str, controller: str, budget_values: Sequence[float]
+                ) -> list[tuple[dict, list[dict]]]:
+    """The tuning grid of ``controller`` on ``example``.
 
-# ----------------------------------------------------------------------------- grids
-def _linear_point(c_p: float, frac: float, budget_i: float) -> dict:
-    design = surface_design("place", poles=(-c_p, -LAYER_POLE))
-    K = frac * budget_i
-    return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example (its paper gains start the fvsafc family's grids).
+    controller : str
+        A name of :data:`fvsafc.control.registry.CONTROLLERS`.
+    budget_values : sequence of float
+        The max |u| budget per loop.
 
-
-def _grid_linear(setup, budget):
-    for c_p, frac in itertools.product(SLOW_POLES, K_FRACTIONS):
-        yield ({"slow_pole": c_p, "K_fraction": frac},
-               [_linear_point(c_p, frac, b) for b in budget])
-
-
-def _grid_sgn(setup, budget):
-    for c_p, frac in itertools.product(SLOW_POLES, SGN_K_FRACTIONS):
-        c = surface_design("place", poles=(-c_p, -LAYER_POLE)).c
-        yield {"slow_pole": c_p, "K_fraction": frac}, [{"c": c, "K": frac * b} for b in budget]
-
-
-def _grid_gd(setup, budget):
-    for c_p, frac, gamma in itertools.product(SLOW_POLES, K_FRACTIONS, GD_GAMMAS):
-        yield ({"slow_pole": c_p, "K_fraction": frac, "gamma": gamma},
-               [{**_linear_point(c_p, frac, b), "gamma": gamma} for b in budget])
-
-
-def _grid_fvsafc(setup, budget):
-    for ks, s1, s2 in itertools.product(K_SCALES, SIGMA1_SCALES, SIGMA2_SCALES):
-        loops = []
-        for p in setup.paper_gains:
-            flat = p.as_dict()
-            loops.append({"k1": ks * flat["k1"], "k2": ks * flat["k2"],
-                          "sigma1": s1 * flat["sigma1"], "sigma2": s2 * flat["sigma2"]})
-        yield {"k_scale": ks, "sigma1_scale": s1, "sigma2_scale": s2}, loops
-
-
-def _grid_fvsafc_gd(setup, budget):
-    for gamma in ABLATION_GAMMAS:
-        yield {"gamma": gamma}, [{"gamma": gamma} for _ in budget]
-
-
-def _grid_linear_reach(setup, budget):
-    for k in LINEAR_REACH_GAINS:
-        yield {"k": k}, [{"k": k} for _ in budget]
-
-
-def _grid_paper(setup, budget):
-    yield {}, [{} for _ in budget]
-
-
-#: controller -> (grid generator (setup, budget) -> (coordinates, per-loop gains), description).
-GRIDS: dict[str, tuple[Callable, dict]] = {
-    "fvsafc": (_grid_paper, {}),
-    "fvsafc-tuned": (_grid_fvsafc, {"k_scale": K_SCALES, "sigma1_scale": SIGMA1_SCALES,
-                                    "sigma2_scale": SIGMA2_SCALES}),
-    "linear-smc": (_grid_linear, {"slow_pole": SLOW_POLES, "K_fraction": K_FRACTIONS,
-                                  "layer_pole": (LAYER_POLE,)}),
-    "linear-smc-sgn": (_grid_sgn, {"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}),
-    "gd-fuzzy": (_grid_gd, {"slow_pole": SLOW_POLES, "K_fraction": K_FRACTIONS,
-                            "gamma": GD_GAMMAS, "layer_pole": (LAYER_POLE,)}),
-    "fvsafc-gd": (_grid_fvsafc_gd, {"gamma": ABLATION_GAMMAS}),
-    "fvsafc-linear-reach": (_grid_linear_reach, {"k": LINEAR_REACH_GAINS}),
-}
-
-
-def grid_points(example: str, controller: str, budget_values: Sequence[float]):
-    """The grid of ``controller`` on ``example``: list of (coordinates, per-loop gains)."""
-    if controller not in GRIDS:
-        raise ParameterError(f"controller must be one of {list(GRIDS)}, got {controller!r}")
-    return list(GRIDS[controller][0](example_setup(example), tuple(budget_values)))
+    Returns
+    -------
+    list of (dict, list of dict)
+        Per grid point, its coordinates and the gains of every loop.
+    """
+    grid = controller_spec(controller).grid
+    return list(grid.points(example_setup(example).paper_gains, tuple(budget_values)))
 
 
 # ----------------------------------------------------------------------------- results
@@ -167,8 +113,23 @@ class TuningResult:
 
     Attributes
     ----------
+    example, controller, eps_source : str
+        What was tuned.
+    procedure : str
+        :data:`PROCEDURE`.
+    version : int
+        :data:`PROCEDURE_VERSION`.
+    fingerprint : str
+        Hash of the grid, the budget and the simulator: a cached result is reused only if it
+        matches.
+    t_final : float
+        Horizon of the tuning runs (s).
+    seed : int
+        Seed of the tuning runs.
+    grid : dict
+        The grid: axes and fixed design constants.
     gains : list of dict
-        Per-loop gains, as :func:`fvsafc.control.registry.controllers_for` takes them.
+        Per-loop gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
     coordinates : list of dict
         Per-loop grid coordinates chosen (e.g. ``{"slow_pole": 10, "K_fraction": 0.35}``).
     objective : float
@@ -176,6 +137,7 @@ class TuningResult:
     rms, max_abs_u, budget : list of float
         Per loop, on the tuning run; ``max_abs_u <= budget`` where ``feasible``.
     feasible : list of bool
+        Per loop, ``max_abs_u <= budget``.
     shared_fallback : bool
         The per-loop combination was replaced by the best shared grid point (step 4).
     at_grid_edge : list of list of str
@@ -183,6 +145,8 @@ class TuningResult:
         the optimum may lie outside the grid in that direction.
     n_simulations : int
         Grid points plus the verification run (the shared budget run not counted).
+    wall_time_s : float
+        Time the procedure took (not part of equality).
     """
 
     example: str
@@ -207,15 +171,45 @@ class TuningResult:
     wall_time_s: float = field(default=0.0, compare=False)
 
     def as_dict(self) -> dict:
+        """The result as plain values.
+
+        Returns
+        -------
+        dict
+            Every field (the layout of the cache files).
+        """
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "TuningResult":
+    def from_dict(cls, data: dict) -> TuningResult:
+        """Inverse of :meth:`as_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            As :meth:`as_dict` gives it.
+
+        Returns
+        -------
+        TuningResult
+            Equal to the one written.
+        """
         return cls(**data)
 
 
 def tuning_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
-    """``cache_dir`` or ``<fvsafc cache>/tuning`` (created)."""
+    """The directory of cached tuning results (created if missing).
+
+    Parameters
+    ----------
+    cache_dir : path, optional
+        Explicit directory.
+
+    Returns
+    -------
+    Path
+        ``cache_dir``, or ``tuning`` under the fvsafc cache.
+    """
     root = Path(cache_dir) if cache_dir is not None else loader.cache_dir() / "tuning"
     root.mkdir(parents=True, exist_ok=True)
     return root
@@ -225,18 +219,6 @@ def _cache_path(root: Path, example: str, controller: str, eps_source: str, t_fi
                 seed: int) -> Path:
     return root / (f"{example}-{controller}-{eps_source}-{PROCEDURE}-v{PROCEDURE_VERSION}"
                    f"-T{t_final:g}-seed{seed}.json")
-
-
-def _atomic_write_json(path: Path, data) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, sort_keys=True)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _cached_generator_digest() -> str:
@@ -279,7 +261,24 @@ def _budget_cached(example: str, eps_source: str, t_final: float, seed: int) -> 
 
 def budget(example: str, *, eps_source: str = "oracle", t_final: float = 10.0,
            seed: int = TUNING_SEED) -> tuple[float, ...]:
-    """Per-loop ``max |u|`` of FVSAFC with the paper's gains on the nominal tuning run."""
+    """The max |u| budget of step 1: FVSAFC (15) with the paper's gains on the tuning run.
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example (nominal plant).
+    eps_source : {"oracle", "measured"}
+        Source of eps (9).
+    t_final : float
+        Horizon (s).
+    seed : int
+        Seed of the run.
+
+    Returns
+    -------
+    tuple of float
+        ``max |u_i|`` per loop.
+    """
     return _budget_cached(example, eps_source, float(t_final), int(seed))
 
 
@@ -291,19 +290,28 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
     Parameters
     ----------
     example : {"example1", "example2"}
+        The built-in example.
     controller : str
-        A name of :data:`fvsafc.control.registry.CONTROLLERS`; ``fvsafc`` returns the paper's gains
-        with their objective (no search).
+        A name of :data:`fvsafc.control.registry.CONTROLLERS`; ``fvsafc`` returns the paper's
+        gains with their objective (its grid has no axes: no search).
     eps_source : {"oracle", "measured"}
+        Source of eps (9).
     t_final : float
         Horizon of the budget and tuning runs (s).
     seed : int
+        Seed of the budget and tuning runs.
     cache_dir : path, optional
         Directory of the JSON results (default ``<fvsafc cache>/tuning``).
     use_cache : bool
         Read a matching cached result; the new result is written either way.
+
+    Returns
+    -------
+    TuningResult
+        The kept gains with their run on the tuning scenario.
     """
     start = time.perf_counter()
+    grid = controller_spec(controller).grid
     b = budget(example, eps_source=eps_source, t_final=t_final, seed=seed)
     points = grid_points(example, controller, b)
     fp = _fingerprint(example, controller, eps_source, float(t_final), int(seed), b, points)
@@ -336,7 +344,8 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
 
     shared_ok = [k for k, r in enumerate(runs)
                  if r is not None and np.all(r[1] <= budget_arr)]
-    best_shared = min(shared_ok, key=lambda k: (float(np.sum(runs[k][0])), k)) if shared_ok else None
+    best_shared = (min(shared_ok, key=lambda k: (float(np.sum(runs[k][0])), k)) if shared_ok
+                   else None)
     gains = [points[chosen[i]][1][i] for i in range(n_loops)]
     coords = [points[chosen[i]][0] for i in range(n_loops)]
     fallback = False
@@ -359,31 +368,36 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
     result = TuningResult(
         example=example, controller=controller, eps_source=eps_source, procedure=PROCEDURE,
         version=PROCEDURE_VERSION, fingerprint=fp, t_final=float(t_final), seed=int(seed),
-        grid={k: list(v) for k, v in GRIDS[controller][1].items()},
+        grid=grid.description(),
         gains=[{k: float(v) for k, v in g.items()} for g in gains], coordinates=coords,
         objective=float(np.sum(rms)), rms=[float(v) for v in rms],
         max_abs_u=[float(v) for v in umax], budget=[float(v) for v in b],
         feasible=[bool(v) and bool(umax[i] <= budget_arr[i]) for i, v in enumerate(feasible)],
-        shared_fallback=fallback, at_grid_edge=[_edges(controller, c) for c in coords],
+        shared_fallback=fallback, at_grid_edge=[grid.at_edge(c) for c in coords],
         n_simulations=n_sims,
         wall_time_s=time.perf_counter() - start)
-    _atomic_write_json(path, result.as_dict())
+    write_json_atomic(path, result.as_dict())
     return result
-
-
-def _edges(controller: str, coords: dict) -> list[str]:
-    axes = GRIDS[controller][1]
-    return [k for k, v in coords.items()
-            if len(axes.get(k, ())) > 1 and v in (min(axes[k]), max(axes[k]))]
 
 
 def tuned_gains(example: str, controller: str, *, eps_source: str = "oracle",
                 cache_dir: str | os.PathLike | None = None) -> list[dict]:
-    """Per-loop gains of ``controller`` from :func:`tune` (cached; tuned on first use)."""
+    """Per-loop gains of ``controller`` from :func:`tune` (cached; tuned on first use).
+
+    Parameters
+    ----------
+    example : {"example1", "example2"}
+        The built-in example.
+    controller : str
+        A name of :data:`fvsafc.control.registry.CONTROLLERS`.
+    eps_source : {"oracle", "measured"}
+        Source of eps (9).
+    cache_dir : path, optional
+        Directory of the cached results.
+
+    Returns
+    -------
+    list of dict
+        One gain mapping per loop.
+    """
     return tune(example, controller, eps_source=eps_source, cache_dir=cache_dir).gains
-
-
-def tune_all(example: str, controllers: Sequence[str] = CONTROLLER_NAMES, **kw
-             ) -> dict[str, TuningResult]:
-    """:func:`tune` for every controller (the paper's ``fvsafc`` included, untuned)."""
-    return {name: tune(example, name, **kw) for name in controllers}
