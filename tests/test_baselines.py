@@ -1,26 +1,37 @@
 """Baselines: surface design against the analytic double-integrator results, every named
-controller on both examples, the delay-margin check, the linearisation, and the tuning
-procedure (deterministic, within the max|u| budget)."""
+controller on both examples, the registries (controllers and examples) and the constraints
+they declare, the delay-margin check, the linearisation, and the tuning procedure
+(deterministic, within the max|u| budget)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
+from conftest import QUICK_GAINS  # noqa: E402
 
-from fvsafc.studies import tuning
-from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS
-from fvsafc.studies.controllers import controllers_for
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.registry import (
+    CONTROLLER_NAMES,
+    CONTROLLERS,
+    ControllerSpec,
+    GainSchema,
+    LoopContext,
+    TuningGrid,
+    build_controllers,
+)
+from fvsafc.control.surface_design import design_surface, lqr_weights_for, surface_design
 from fvsafc.design.linear_checks import closed_loop_nlsys, linearise_closed_loop
 from fvsafc.design.margins import delay_margin_check
-from fvsafc.control.surface_design import design_surface, lqr_weights_for, surface_design
-from fvsafc.examples.setup import example_setup
+from fvsafc.examples import paper
 from fvsafc.examples.paper import example2
-from fvsafc.common.errors import ParameterError
+from fvsafc.examples.registry import EXAMPLES
+from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.simulator import simulate
-
-from conftest import QUICK_GAINS  # noqa: E402
+from fvsafc.studies import tuning
+from fvsafc.studies.controllers import controllers_for
 
 
 # ----------------------------------------------------------------------------- surface design
@@ -95,6 +106,153 @@ def test_registry_and_gain_validation():
         controllers_for("example2", "fvsafc-gd", {})
     with pytest.raises(ParameterError, match="controller must be one of"):
         controllers_for("example2", "pid", {})
+
+
+@pytest.mark.parametrize("name, gain", [(name, gain) for name, spec in CONTROLLERS.items()
+                                        for gain in sorted(spec.gains.positive)])
+def test_every_declared_positive_gain_is_enforced(name, gain):
+    gains = {**QUICK_GAINS[name], gain: -1.0}
+    with pytest.raises(ParameterError, match=f"controller {name!r}: {gain} must be > 0"):
+        build_controllers(example_setup("example2"), name, gains)
+    with pytest.raises(ParameterError, match=f"{gain} must be > 0"):
+        build_controllers(example_setup("example2"), name, {**gains, gain: 0.0})
+
+
+def test_the_baselines_own_gains_are_positive_and_the_alphas_integers():
+    # The gains a baseline adds (c, K, Phi, gamma, k) are slopes, gains and widths: > 0. The
+    # fvsafc family's gains of (2), (14), (15) are checked by FVSAFCParams instead.
+    for name, spec in CONTROLLERS.items():
+        assert spec.gains.positive == set(spec.gains.required), name
+        family = "alpha1" in spec.gains.names
+        assert spec.gains.integer == ({"alpha1", "alpha2"} if family else set()), name
+    for name in ("fvsafc", "fvsafc-gd", "fvsafc-linear-reach"):
+        with pytest.raises(ParameterError, match="alpha1 must be an integer, got 2.5"):
+            build_controllers(example_setup("example2"), name, {**QUICK_GAINS[name],
+                                                                "alpha1": 2.5})
+        with pytest.raises(ParameterError, match="k1 must be a number"):
+            build_controllers(example_setup("example2"), name, {**QUICK_GAINS[name],
+                                                                "k1": "170"})
+
+
+def test_registry_defaults_are_the_examples_paper_gains():
+    for example in ("example1", "example2"):
+        ex = EXAMPLES[example]
+        loops = controllers_for(example, "fvsafc-tuned", {"k1": 123.0})
+        for loop, paper_gains in zip(loops, ex.paper_gains):
+            flat = paper_gains.as_dict()
+            assert loop.info["params"] == {**flat, "k1": 123.0}
+        assert [c.reference for c in loops] == list(ex.references)
+        assert np.array_equal(loops[0].basis_f.centres[0], ex.centres)
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_every_tuning_grid_point_gives_gains_the_controller_accepts(name):
+    spec = CONTROLLERS[name]
+    points = tuning.grid_points("example1", name, (100.0, 200.0))
+    assert len(points) == spec.grid.size <= 60
+    assert set(spec.grid.description()) >= set(spec.grid.axes)
+    for coords, gains in points:
+        assert set(coords) == set(spec.grid.axes)
+        loops = build_controllers(example_setup("example1"), name, gains)
+        assert [c.name for c in loops] == [name, name]
+
+
+def test_grid_constants_come_from_the_registry():
+    grid = CONTROLLERS["linear-smc"].grid
+    assert tuning.SLOW_POLES == grid.axes["slow_pole"]
+    assert grid.description()["layer_pole"] == [tuning.LAYER_POLE]
+    (coords, loops), *_ = tuning.grid_points("example2", "linear-smc", (100.0, 40.0))
+    assert coords == {"slow_pole": tuning.SLOW_POLES[0], "K_fraction": tuning.K_FRACTIONS[0]}
+    assert [g["K"] for g in loops] == [tuning.K_FRACTIONS[0] * 100.0,
+                                       tuning.K_FRACTIONS[0] * 40.0]
+    assert loops[0]["K"] / loops[0]["Phi"] == pytest.approx(tuning.LAYER_POLE, rel=1e-12)
+    assert grid.at_edge(coords) == ["slow_pole", "K_fraction"]
+
+
+def _loop_zeta_smc(ctx: LoopContext, gains: dict):
+    from fvsafc.control.controller import linear_smc
+
+    return linear_smc(gains["zeta"], gains["K"], ctx.reference, Phi=0.2, name="zeta-smc")
+
+
+#: A new baseline, as one registry entry: a linear SMC with its slope named zeta.
+ZETA_SMC = ControllerSpec(
+    "zeta-smc", "test: linear SMC with the slope named zeta",
+    GainSchema(required=("zeta", "K"), positive=frozenset({"zeta", "K"})), _loop_zeta_smc,
+    TuningGrid({"zeta": (5.0, 10.0)}, lambda coords, budget, paper: {
+        "zeta": coords["zeta"], "K": 0.5 * budget}))
+
+
+def test_a_new_controller_is_one_registry_entry(monkeypatch, tmp_path):
+    from fvsafc.cli import build_parser
+    from fvsafc.experiments.experiment import build, parse_experiment
+    from fvsafc.studies.compare import compare
+
+    monkeypatch.setitem(CONTROLLERS, "zeta-smc", ZETA_SMC)
+    # The command line offers it ...
+    parser, _ = build_parser()
+    assert parser.parse_args(["simulate", "example2", "--controller", "zeta-smc"]).controller \
+        == "zeta-smc"
+    assert parser.parse_args(["compare", "example2", "--controller", "zeta-smc"]).controllers \
+        == ["zeta-smc"]
+    # ... experiment files take it as a kind, with its gain keys and their checks ...
+    text = "[plant]\nexample = 'example2'\n[controller]\nkind = 'zeta-smc'\nK = 50.0\n"
+    cfg = parse_experiment(text + "zeta = 8.0\n", "z.toml").resolve({})
+    assert [c.surface_params for c in build(cfg).controllers] == [(8.0,), (8.0,)]
+    with pytest.raises(ParameterError, match="zeta must be > 0, got -1"):
+        parse_experiment(text + "zeta = -1.0\n", "z.toml")
+    # ... tuning searches its grid and the comparison gives it a row.
+    points = tuning.grid_points("example2", "zeta-smc", (100.0, 40.0))
+    assert [g for _, g in points][1] == [{"zeta": 10.0, "K": 50.0}, {"zeta": 10.0, "K": 20.0}]
+    result = compare("example2", seeds=1, t_final=0.2, controllers=["linear-smc", "zeta-smc"],
+                     gains={"linear-smc": QUICK_GAINS["linear-smc"],
+                            "zeta-smc": {"zeta": 10.0, "K": 100.0}})
+    assert [s.controller for s in result.summaries] == ["linear-smc", "zeta-smc"]
+    # Same law, same gains: the same run.
+    assert result.summary("zeta-smc").mean["rms"] == pytest.approx(
+        result.summary("linear-smc").mean["rms"], rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- examples
+def test_example_registry_feeds_the_example_functions():
+    for name, ex in EXAMPLES.items():
+        plant, ctrls = paper.get_example(name)
+        assert plant.name == ex.plant().name
+        assert [c.reference for c in ctrls] == list(ex.references)
+        assert [c.info["params"] for c in ctrls] == [g.as_dict() for g in ex.paper_gains]
+        assert all(np.array_equal(c.basis_f.centres, ex.basis.centres) for c in ctrls)
+        assert np.all(ex.basis.widths == ex.width)
+        assert example_setup(name) is ex
+    assert paper.EXAMPLE1_GAINS is EXAMPLES["example1"].paper_gains
+    assert paper.PAPER_RMS is EXAMPLES["example1"].paper_rms
+    assert paper.PAPER_TABLE1 is EXAMPLES["example2"].paper_table1
+    assert tuple(EXAMPLES["example1"].centres) == (-1.5, 0.0, 1.5)
+    assert tuple(EXAMPLES["example2"].centres) == (-1.0, 0.0, 1.0)
+
+
+def test_example_plant_options_are_checked_not_ignored():
+    assert EXAMPLES["example2"].plant(spring_k=2.5).coefficients["k"] == 2.5
+    with pytest.raises(ParameterError, match="example1 takes no plant option"):
+        EXAMPLES["example1"].plant(spring_k=2.5)
+    with pytest.raises(ParameterError, match="example2 has no variants"):
+        EXAMPLES["example2"].plant("step")
+    with pytest.raises(ParameterError, match="variant must be one of"):
+        EXAMPLES["example1"].plant("windy")
+    with pytest.raises(ParameterError, match="example must be one of"):
+        paper.get_example("example3")
+
+
+def test_a_changed_example_entry_reaches_every_reader(monkeypatch):
+    from fvsafc.experiments.experiment import parse_experiment
+
+    wide = dataclasses.replace(EXAMPLES["example2"], centres=(-2.0, 0.0, 2.0), width=0.5)
+    monkeypatch.setitem(EXAMPLES, "example2", wide)
+    exp = parse_experiment("[plant]\nexample = 'example2'\n", "e.toml")
+    assert exp.config["controller"]["centres"] == [-2.0, 0.0, 2.0]
+    assert exp.config["controller"]["width"] == 0.5
+    loops = controllers_for("example2", "gd-fuzzy", QUICK_GAINS["gd-fuzzy"])
+    assert loops[0].basis_f.centres[0].tolist() == [-2.0, 0.0, 2.0]
+    assert paper.get_example("example2")[1][0].basis_g.centres[3].tolist() == [-2.0, 0.0, 2.0]
 
 
 # ----------------------------------------------------------------------------- margins

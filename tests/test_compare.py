@@ -6,12 +6,11 @@ import json
 import math
 
 import pytest
-
-from fvsafc.control.registry import CONTROLLER_NAMES
-from fvsafc.cli import main
-from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
-
 from conftest import QUICK_GAINS  # noqa: E402
+
+from fvsafc.cli import main
+from fvsafc.control.registry import CONTROLLER_NAMES
+from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
 
 SIMULATE_KEYS = {"rms", "settle_time", "reach_time", "max_abs_u", "chattering", "diverged",
                  "wall_time_s"}
@@ -82,3 +81,21 @@ def test_cli_json_has_one_object_per_controller(capsys):
     lin = out["tuning"]["linear-smc"]
     assert all(u <= b for u, b in zip(lin["max_abs_u"], lin["budget"]))
     assert not math.isnan(out["results"][0]["wall_time_s"])
+
+
+def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):
+    import dataclasses
+
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.examples.registry import EXAMPLES, PAPER_TABLE1
+    from fvsafc.studies.compare import paper_reference
+
+    assert paper_reference("example1", "step") == (
+        "Paper, Example 1 step: RMS e1 0.117, e2 0.1627 rad (Figs. 2-4).")
+    assert f"proposed e1 {PAPER_TABLE1['e1']}, e1' {PAPER_TABLE1['e1dot']}" in \
+        paper_reference("example2")
+    changed = dataclasses.replace(EXAMPLES["example1"], paper_rms={"nominal": (0.5, 0.25)})
+    monkeypatch.setitem(EXAMPLES, "example1", changed)
+    assert "RMS e1 0.5, e2 0.25 rad" in paper_reference("example1")
+    with pytest.raises(ParameterError, match="not one of example2's variants"):
+        compare("example2", seeds=1, t_final=0.1, variants=["step"], gains=QUICK_GAINS)

@@ -4,15 +4,25 @@ written as text runs exactly like the built-in one; cases are reproducible singl
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fvsafc.examples import paper as examples
 from fvsafc.cli.simulate import run_experiment_file
-from fvsafc.experiments.experiment import ExperimentError, build, config_document, dumps_toml, load_experiment, parse_experiment, simulate_config
+from fvsafc.examples import paper as examples
+from fvsafc.experiments import experiment
+from fvsafc.experiments.experiment import (
+    ExperimentError,
+    build,
+    config_document,
+    dumps_toml,
+    load_experiment,
+    parse_experiment,
+    simulate_config,
+)
 from fvsafc.simulation.simulator import module_source, plant_module, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -281,3 +291,70 @@ def test_bad_file_exits_2_from_the_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert str(path) in err and "mu2 must lie in (1, 2)" in err
     assert main(["sweep", str(path)]) == 2
+
+
+# --------------------------------------------------------------------------- the split modules
+def test_public_names_stay_importable_from_experiment():
+    from fvsafc.experiments import build as build_mod
+    from fvsafc.experiments import config, schema, toml_writer
+
+    # Other modules import these from fvsafc.experiments.experiment.
+    for name in ("Case", "Experiment", "ExperimentError", "Built", "build", "initial_weights",
+                 "load_experiment", "parse_experiment", "n_rules", "simulate_config",
+                 "dumps_toml", "config_document", "case_key", "CONTROLLER_KINDS",
+                 "FORMAT_VERSION", "_assign"):
+        assert hasattr(experiment, name), name
+    assert set(experiment.__all__) <= set(dir(experiment))
+    assert experiment.Experiment is config.Experiment
+    assert experiment.build is build_mod.build
+    assert experiment.parse_experiment is schema.parse_experiment
+    assert experiment.dumps_toml is toml_writer.dumps_toml
+    assert experiment._assign is config.assign
+
+
+def test_controller_kinds_are_the_controller_registry():
+    from fvsafc.control.registry import CONTROLLERS
+
+    assert experiment.CONTROLLER_KINDS == {n: s.gains.names for n, s in CONTROLLERS.items()}
+    for kind, gains in experiment.CONTROLLER_KINDS.items():
+        text = SHORT_EXAMPLE1 + f"[controller]\nkind = '{kind}'\n"
+        required = CONTROLLERS[kind].gains.required
+        if required:
+            missing = re.escape(f"missing gain(s) {list(required)}")
+            with pytest.raises(ExperimentError, match=missing):
+                parse_experiment(text, "k.toml")
+        own = "".join(f"{g} = 2.0\n" for g in required)
+        cfg = parse_experiment(text + own, "k.toml").resolve({})
+        assert tuple(cfg["controller"]["loop"][0]) == gains
+        assert [c.name for c in build(cfg).controllers] == [kind, kind]
+
+
+def test_gd_fuzzy_takes_the_files_filter_time():
+    text = SHORT_EXAMPLE1 + """[controller]
+kind = "gd-fuzzy"
+eps_source = "measured"
+filter_time = 0.02
+c = 10.0
+K = 100.0
+Phi = 0.2
+gamma = 300.0
+"""
+    ctrls = build(parse_experiment(text, "gd.toml").resolve({})).controllers
+    assert [c.filter_time for c in ctrls] == [0.02, 0.02]
+    assert [c.eps_source for c in ctrls] == ["measured", "measured"]
+
+
+def test_only_integer_gains_are_integer_paths():
+    # A plant parameter may share a gain's name: it is a real number, drawn like any other.
+    text = SHORT_EXAMPLE1 + """[plant.parameters]
+alpha1 = 0.5
+[sweep]
+seeds = 2
+[sweep.random]
+"plant.alpha1" = {uniform = [0.0, 1.0]}
+"""
+    exp = parse_experiment(text, "p.toml")
+    assert 0.0 <= exp.draw(1)["plant.alpha1"] <= 1.0
+    with pytest.raises(ExperimentError, match="cannot be drawn at random"):
+        parse_experiment(SHORT_EXAMPLE1 + "[sweep.random]\n"
+                         "'controller.alpha1' = {uniform = [1, 3]}\n", "a.toml")
