@@ -34,9 +34,8 @@ of :data:`fvsafc.examples.registry.EXAMPLES`.
 
 from __future__ import annotations
 
-import itertools
 import numbers
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -52,12 +51,14 @@ from fvsafc.control.controller import (
 )
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.params import FVSAFCParams
+from fvsafc.control.tuning_grid import (
+    ABLATION_GAMMAS, GD_GAMMAS, K_FRACTIONS, K_SCALES, LAYER_POLE, LINEAR_REACH_GAINS,
+    SGN_K_FRACTIONS, SIGMA1_SCALES, SIGMA2_SCALES, SLOW_POLES, TuningGrid, fvsafc_point,
+    gamma_point, gd_point, k_point, linear_point, sgn_point)
 
-__all__ = ["GainSchema", "LoopContext", "TuningGrid", "ControllerSpec", "CONTROLLERS",
+__all__ = ["GainSchema", "LoopContext", "ControllerSpec", "CONTROLLERS",
            "CONTROLLER_NAMES", "FVSAFC_GAINS", "controller_spec",
-           "loop_gains", "per_loop_gains", "build_controllers", "LAYER_POLE", "SLOW_POLES",
-           "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES", "SIGMA1_SCALES",
-           "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
+           "loop_gains", "per_loop_gains", "build_controllers"]
 
 #: The flat gains of (2), (14), (15), in the paper's order.
 FVSAFC_GAINS: tuple[str, ...] = ("sigma1", "sigma2", "mu1", "mu2", "k1", "k2", "omega1", "omega2",
@@ -252,154 +253,6 @@ def _loop_gd_fuzzy(ctx: LoopContext, gains: dict) -> LoopController:
                     **ctx.fuzzy_options())
 
 
-# ----------------------------------------------------------------------------- tuning grids
-#: Fast pole (1/s) of every boundary-layer design, K/Phi. At the 1 ms sampling the
-#: zero-order hold acts like a dt/2 delay, which costs w_gc dt / 2 ~ 0.25 rad of the ~89 deg
-#: phase margin of the layer loop (delay margin ~3 ms, see delay_margin_check).
-LAYER_POLE = 500.0
-#: Slow poles c (1/s) of the linear surface: sliding time constants from 0.4 s down to 25 ms.
-SLOW_POLES = (2.5, 5.0, 10.0, 20.0, 40.0)
-#: Robust gain K as a fraction of the loop's budget B_i (u also carries -c e' and xd'').
-K_FRACTIONS = (0.1, 0.3, 0.6, 0.9)
-#: The sgn variant has no layer parameter, so its K grid is finer.
-SGN_K_FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 0.9)
-#: Gradient-law gains of gd-fuzzy (the weights need gamma >~ 100 to move within seconds).
-GD_GAMMAS = (10.0, 300.0, 1e4)
-#: Scales of the paper's (k1, k2) and of sigma1, sigma2 for fvsafc-tuned.
-K_SCALES = (0.5, 1.0, 2.0)
-SIGMA1_SCALES = (0.5, 1.0, 2.0, 4.0)
-SIGMA2_SCALES = (0.25, 1.0, 4.0, 16.0)
-#: Gradient-law gains of the fvsafc-gd ablation (log grid).
-ABLATION_GAMMAS = tuple(10.0 ** p for p in range(-1, 7))
-#: Linear reaching-law gains of the fvsafc-linear-reach ablation (log grid, 1-2-5).
-LINEAR_REACH_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
-
-
-def _paper_point(coords, budget, paper) -> dict:
-    return {}
-
-
-@dataclass(frozen=True)
-class TuningGrid:
-    """A full-factorial grid of one controller's gains for :mod:`fvsafc.studies.tuning`.
-
-    Attributes
-    ----------
-    axes : mapping of str to tuple of float
-        Coordinates of the grid; the product is taken with the first axis outermost.
-    point : callable
-        ``(coordinates, budget, paper) -> gains`` of one loop: ``budget`` is the loop's
-        max |u| budget, ``paper`` its paper gains (the start of the fvsafc family).
-    fixed : mapping of str to tuple of float
-        Design constants shown with the grid but not searched (the layer pole).
-    """
-
-    axes: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
-    point: Callable[[Mapping[str, float], float, FVSAFCParams], dict] = _paper_point
-    fixed: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
-
-    @property
-    def size(self) -> int:
-        """Number of grid points.
-
-        Returns
-        -------
-        int
-            The product of the axes' lengths (1 for a grid without axes).
-        """
-        n = 1
-        for values in self.axes.values():
-            n *= len(values)
-        return n
-
-    def description(self) -> dict[str, list[float]]:
-        """The grid as recorded with a tuning result.
-
-        Returns
-        -------
-        dict of str to list of float
-            The axes, then the fixed constants.
-        """
-        return {k: list(v) for k, v in {**self.axes, **self.fixed}.items()}
-
-    def points(self, paper_gains: Sequence[FVSAFCParams], budget: Sequence[float]
-               ) -> Iterator[tuple[dict, list[dict]]]:
-        """Every grid point, applied to every loop.
-
-        Parameters
-        ----------
-        paper_gains : sequence of FVSAFCParams
-            The paper gains of each loop.
-        budget : sequence of float
-            The max |u| budget of each loop.
-
-        Yields
-        ------
-        coordinates : dict
-            ``{axis: value}``.
-        gains : list of dict
-            One gain mapping per loop.
-        """
-        names = list(self.axes)
-        for values in itertools.product(*(self.axes[k] for k in names)):
-            coords = dict(zip(names, values))
-            yield coords, [self.point(coords, b, p) for b, p in zip(budget, paper_gains)]
-
-    def at_edge(self, coords: Mapping[str, float]) -> list[str]:
-        """The coordinates of a point on the smallest or largest value of their axis.
-
-        Parameters
-        ----------
-        coords : mapping
-            A grid point's coordinates.
-
-        Returns
-        -------
-        list of str
-            Axes (with more than one value) where the optimum may lie outside the grid.
-        """
-        axes = self.description()
-        return [k for k, v in coords.items()
-                if len(axes.get(k, ())) > 1 and v in (min(axes[k]), max(axes[k]))]
-
-
-def _slope(slow_pole: float):
-    # python-control costs a second to import: only tuning, not every command line, pays it.
-    from fvsafc.control.surface_design import surface_design
-
-    return surface_design("place", poles=(-slow_pole, -LAYER_POLE))
-
-
-def _linear_point(coords, budget, paper) -> dict:
-    design = _slope(coords["slow_pole"])
-    K = coords["K_fraction"] * budget
-    return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
-
-
-def _sgn_point(coords, budget, paper) -> dict:
-    c = _slope(coords["slow_pole"]).c
-    return {"c": c, "K": coords["K_fraction"] * budget}
-
-
-def _gd_point(coords, budget, paper) -> dict:
-    return {**_linear_point(coords, budget, paper), "gamma": coords["gamma"]}
-
-
-def _fvsafc_point(coords, budget, paper) -> dict:
-    flat = paper.as_dict()
-    return {"k1": coords["k_scale"] * flat["k1"], "k2": coords["k_scale"] * flat["k2"],
-            "sigma1": coords["sigma1_scale"] * flat["sigma1"],
-            "sigma2": coords["sigma2_scale"] * flat["sigma2"]}
-
-
-def _gamma_point(coords, budget, paper) -> dict:
-    return {"gamma": coords["gamma"]}
-
-
-def _k_point(coords, budget, paper) -> dict:
-    return {"k": coords["k"]}
-
-
 # ----------------------------------------------------------------------------- the table
 @dataclass(frozen=True)
 class ControllerSpec:
@@ -480,32 +333,32 @@ CONTROLLERS: dict[str, ControllerSpec] = {spec.name: spec for spec in (
         "fvsafc-tuned", "FVSAFC (15), (14); k1, k2, sigma1, sigma2 by the tuning procedure",
         GainSchema(**_FAMILY_GAINS), _loop_fvsafc("fvsafc-tuned"),
         TuningGrid({"k_scale": K_SCALES, "sigma1_scale": SIGMA1_SCALES,
-                    "sigma2_scale": SIGMA2_SCALES}, _fvsafc_point)),
+                    "sigma2_scale": SIGMA2_SCALES}, fvsafc_point)),
     ControllerSpec(
         "linear-smc", "linear SMC, K sat(s/Phi), no model",
         GainSchema(required=("c", "K", "Phi"), positive=frozenset({"c", "K", "Phi"})),
         _loop_linear_smc,
-        TuningGrid(_LINEAR_AXES, _linear_point, {"layer_pole": (LAYER_POLE,)})),
+        TuningGrid(_LINEAR_AXES, linear_point, {"layer_pole": (LAYER_POLE,)})),
     ControllerSpec(
         "linear-smc-sgn", "linear SMC, K sgn(s), no model",
         GainSchema(required=("c", "K"), positive=frozenset({"c", "K"})),
         _loop_linear_smc_sgn,
-        TuningGrid({"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}, _sgn_point)),
+        TuningGrid({"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}, sgn_point)),
     ControllerSpec(
         "gd-fuzzy", "ref. [19] style: linear surface, fuzzy f_hat, g_hat, v' = gamma s Phi",
         GainSchema(required=("c", "K", "Phi", "gamma"),
                    positive=frozenset({"c", "K", "Phi", "gamma"})),
         _loop_gd_fuzzy,
-        TuningGrid({**_LINEAR_AXES, "gamma": GD_GAMMAS}, _gd_point,
+        TuningGrid({**_LINEAR_AXES, "gamma": GD_GAMMAS}, gd_point,
                    {"layer_pole": (LAYER_POLE,)})),
     ControllerSpec(
         "fvsafc-gd", "ablation: (15) with v' = gamma s Phi for (14)",
         GainSchema(required=("gamma",), positive=frozenset({"gamma"}), **_FAMILY_GAINS),
-        _loop_fvsafc_gd, TuningGrid({"gamma": ABLATION_GAMMAS}, _gamma_point)),
+        _loop_fvsafc_gd, TuningGrid({"gamma": ABLATION_GAMMAS}, gamma_point)),
     ControllerSpec(
         "fvsafc-linear-reach", "ablation: (15) with reaching law k s for the two-power law",
         GainSchema(required=("k",), positive=frozenset({"k"}), **_FAMILY_GAINS),
-        _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, _k_point)),
+        _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, k_point)),
 )}
 
 #: Names of every controller, in table order.

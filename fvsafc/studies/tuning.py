@@ -55,7 +55,8 @@ import numpy as np
 
 from fvsafc.codegen import loader
 from fvsafc.common.files import write_json_atomic
-from fvsafc.control.registry import (
+from fvsafc.control.registry import build_controllers, controller_spec
+from fvsafc.control.tuning_grid import (
     ABLATION_GAMMAS,
     GD_GAMMAS,
     K_FRACTIONS,
@@ -66,8 +67,6 @@ from fvsafc.control.registry import (
     SIGMA1_SCALES,
     SIGMA2_SCALES,
     SLOW_POLES,
-    build_controllers,
-    controller_spec,
 )
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
@@ -376,7 +375,7 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
         shared_fallback=fallback, at_grid_edge=[grid.at_edge(c) for c in coords],
         n_simulations=n_sims,
         wall_time_s=time.perf_counter() - start)
-    write_json_atomic(path, result.as_dict())
+    write_json_atomic(path, result.as_dict(), sort_keys=False)  # gains keep their order
     return result
 
 
