@@ -5,6 +5,9 @@ from the symbolic derivation. Generated source is written to a file in the cache
 (``$FVSAFC_CACHE_DIR``, default ``~/.cache/fvsafc``) and imported from there, so tracebacks,
 ``inspect.getsource`` and numba's on-disk compilation cache all work on generated code. The
 file name carries a hash of the source, so a changed derivation never meets a stale cache.
+
+:func:`cache_info` and :func:`clear_cache` (``fvsafc cache info|clear``) inspect and empty that
+directory.
 """
 
 from __future__ import annotations
@@ -12,22 +15,39 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import shutil
 import sys
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import ModuleType
+
 from fvsafc.common.files import write_text_atomic
 
+__all__ = ["load_module", "cache_dir", "cache_root", "load_module_file", "source_digest",
+           "package_sources", "cache_info", "clear_cache", "CACHE_KINDS", "COMPILE_KINDS"]
 
-__all__ = ["load_module", "cache_dir", "load_module_file", "source_digest", "package_sources"]
+
+def cache_root() -> Path:
+    """The cache directory, ``$FVSAFC_CACHE_DIR`` or ``~/.cache/fvsafc`` (not created).
+
+    Returns
+    -------
+    Path
+    """
+    return Path(os.environ.get("FVSAFC_CACHE_DIR", Path.home() / ".cache" / "fvsafc"))
 
 
 def cache_dir() -> Path:
-    """Directory for generated modules and numba's compilation cache."""
-    root = Path(os.environ.get("FVSAFC_CACHE_DIR", Path.home() / ".cache" / "fvsafc"))
-    path = root / "generated"
+    """Directory for generated modules and numba's compilation cache (created).
+
+    Returns
+    -------
+    Path
+        ``<cache root>/generated``.
+    """
+    path = cache_root() / "generated"
     path.mkdir(parents=True, exist_ok=True)
     return path
-
 
 
 def _import_file(modname: str, path: Path) -> ModuleType:
@@ -48,13 +68,36 @@ def _import_file(modname: str, path: Path) -> ModuleType:
 
 
 def load_module_file(path: str | os.PathLike) -> ModuleType | None:
-    """Import a generated module file written earlier by :func:`load_module`; None if absent."""
+    """Import a generated module file written earlier by :func:`load_module`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The generated ``.py`` file.
+
+    Returns
+    -------
+    module or None
+        None if the file does not exist (a cleared cache).
+    """
     path = Path(path)
     return _import_file(path.stem, path) if path.exists() else None
 
 
 def load_module(name: str, source: str) -> ModuleType:
-    """Write ``source`` to the cache (atomically, once per content hash) and import it."""
+    """Write ``source`` to the cache (atomically, once per content hash) and import it.
+
+    Parameters
+    ----------
+    name : str
+        Short name, part of the module name ``fvsafc_gen_<name>_<hash>``.
+    source : str
+        The module's full source.
+
+    Returns
+    -------
+    module
+    """
     import numba
 
     digest = hashlib.sha256(
@@ -68,8 +111,7 @@ def load_module(name: str, source: str) -> ModuleType:
     return _import_file(modname, path)
 
 
-
-def package_sources(module: str) -> list[Path]:
+def package_sources(module: str, *, also: Iterable[str | os.PathLike] = ()) -> list[Path]:
     """Source files of ``module`` and of every package module it imports, transitively.
 
     Imports are read from the source (anywhere in a module, also inside functions), so the
@@ -79,6 +121,9 @@ def package_sources(module: str) -> list[Path]:
     ----------
     module : str
         A dotted module name inside the package, e.g. ``"fvsafc.simulation.simulator"``.
+    also : iterable of path
+        Further source files (read as text, not imported, such as a code template) to include
+        with the modules they import.
 
     Returns
     -------
@@ -98,10 +143,13 @@ def package_sources(module: str) -> list[Path]:
         return None
 
     seen: dict[str, Path] = {}
-    todo = [module]
+    todo: list[str | Path] = [module, *(Path(f).resolve() for f in also)]
     while todo:
-        name = todo.pop()
-        path = path_of(name)
+        item = todo.pop()
+        if isinstance(item, Path):
+            name, path = str(item), item
+        else:
+            name, path = item, path_of(item)
         if name in seen or path is None:
             continue
         seen[name] = path
@@ -112,10 +160,11 @@ def package_sources(module: str) -> list[Path]:
                     todo.extend(f"{node.module}.{a.name}" for a in node.names)
             elif isinstance(node, ast.Import):
                 todo.extend(a.name for a in node.names if a.name.split(".")[0] == package)
-    return sorted(seen.values())
+    return sorted(set(seen.values()))
 
 
-def source_digest(module: str, *, extra: str = "") -> str:
+def source_digest(module: str, *, extra: str = "", also: Iterable[str | os.PathLike] = ()
+                  ) -> str:
     """SHA-256 of the sources :func:`package_sources` finds for ``module``, plus ``extra``.
 
     Parameters
@@ -124,6 +173,8 @@ def source_digest(module: str, *, extra: str = "") -> str:
         Dotted module name inside the package.
     extra : str
         More text to hash (a compiler version).
+    also : iterable of path
+        Further source files, as in :func:`package_sources`.
 
     Returns
     -------
@@ -132,7 +183,133 @@ def source_digest(module: str, *, extra: str = "") -> str:
     """
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256(extra.encode())
-    for path in package_sources(module):
-        h.update(str(path.relative_to(root)).encode())
+    for path in package_sources(module, also=also):
+        # Package-relative names, so the digest does not depend on where it is installed.
+        h.update(str(path.relative_to(root) if path.is_relative_to(root) else path.name).encode())
         h.update(path.read_bytes())
     return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------- the cache
+#: Kinds of file in the cache directory. The first four are what compilation leaves behind
+#: (:data:`COMPILE_KINDS`); results other tools keep under the cache (the tuning results of
+#: :mod:`fvsafc.studies.tuning`) are named by their folder.
+CACHE_KINDS = {
+    "generated": "generated modules (fvsafc_gen_*.py)",
+    "index": "plant-module index files (index_*.txt)",
+    "numba": "numba machine code (__pycache__/*.nbi, *.nbc)",
+    "bytecode": "Python bytecode of the generated modules (__pycache__/*.pyc)",
+    "other": "anything else at the top of the generated folder",
+}
+#: What :func:`clear_cache` removes by default: everything compilation regenerates.
+COMPILE_KINDS = ("generated", "index", "numba", "bytecode")
+
+
+def _kind(rel: Path) -> str:
+    """Kind of a file, from its path relative to the cache root."""
+    parts = rel.parts
+    if len(parts) >= 2 and parts[0] == "generated":
+        if len(parts) == 2:
+            name = parts[1]
+            if name.startswith("fvsafc_gen_") and name.endswith(".py"):
+                return "generated"
+            if name.startswith("index_") and name.endswith(".txt"):
+                return "index"
+            return "other"
+        if parts[1] == "__pycache__" and len(parts) == 3:
+            if rel.suffix in (".nbi", ".nbc"):
+                return "numba"
+            if rel.suffix == ".pyc":
+                return "bytecode"
+            return "other"
+        return parts[1]
+    return parts[0] if len(parts) >= 2 else "other"
+
+
+def _files(root: Path) -> Iterable[tuple[Path, str, int]]:
+    for folder, dirs, names in os.walk(root):
+        dirs.sort()
+        for name in sorted(names):
+            path = Path(folder) / name
+            try:
+                if path.is_symlink() or not path.is_file():
+                    continue
+                size = path.stat().st_size
+            except OSError:  # removed meanwhile by another process
+                continue
+            yield path, _kind(path.relative_to(root)), size
+
+
+def cache_info(root: str | os.PathLike | None = None) -> dict:
+    """What the cache directory holds, per kind of file.
+
+    Parameters
+    ----------
+    root : path, optional
+        The cache root (default :func:`cache_root`).
+
+    Returns
+    -------
+    dict
+        ``location`` (str), ``exists`` (bool), ``files`` and ``bytes`` (totals) and ``kinds``:
+        kind -> ``{"files", "bytes", "description"}`` for every kind present and every kind of
+        :data:`COMPILE_KINDS`.
+    """
+    root = Path(root) if root is not None else cache_root()
+    kinds = {k: {"files": 0, "bytes": 0, "description": CACHE_KINDS[k]} for k in COMPILE_KINDS}
+    if root.is_dir():
+        for _, kind, size in _files(root):
+            entry = kinds.setdefault(kind, {"files": 0, "bytes": 0, "description": CACHE_KINDS.get(
+                kind, f"results kept under {kind}/")})
+            entry["files"] += 1
+            entry["bytes"] += size
+    return {"location": str(root), "exists": root.is_dir(),
+            "files": sum(k["files"] for k in kinds.values()),
+            "bytes": sum(k["bytes"] for k in kinds.values()), "kinds": kinds}
+
+
+def clear_cache(kinds: Sequence[str] | None = None, root: str | os.PathLike | None = None
+                ) -> dict:
+    """Remove files from the cache directory; report what was removed.
+
+    A module already imported by a running process keeps working (its code is in memory); the
+    next process regenerates and recompiles what it needs.
+
+    Parameters
+    ----------
+    kinds : sequence of str, optional
+        Kinds to remove (see :func:`cache_info`); default :data:`COMPILE_KINDS`. ``["all"]``
+        removes everything under the cache root, the root included.
+    root : path, optional
+        The cache root (default :func:`cache_root`).
+
+    Returns
+    -------
+    dict
+        ``location``, ``removed``: kind -> ``{"files", "bytes"}``, and the totals ``files``
+        and ``bytes``.
+    """
+    root = Path(root) if root is not None else cache_root()
+    everything = kinds is not None and "all" in kinds
+    wanted = set(COMPILE_KINDS if kinds is None else kinds)
+    removed: dict[str, dict[str, int]] = {}
+    if root.is_dir():
+        for path, kind, size in list(_files(root)):
+            if not (everything or kind in wanted):
+                continue
+            try:
+                path.unlink()
+            except FileNotFoundError:
+                continue
+            entry = removed.setdefault(kind, {"files": 0, "bytes": 0})
+            entry["files"] += 1
+            entry["bytes"] += size
+        if everything:
+            shutil.rmtree(root, ignore_errors=True)
+        else:
+            pycache = root / "generated" / "__pycache__"
+            if pycache.is_dir() and not any(pycache.iterdir()):
+                pycache.rmdir()
+    return {"location": str(root), "removed": removed,
+            "files": sum(k["files"] for k in removed.values()),
+            "bytes": sum(k["bytes"] for k in removed.values())}
