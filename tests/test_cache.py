@@ -93,3 +93,21 @@ def test_cache_command_info_and_clear(cache, capsys):
     assert main(["cache", "clear", "--all", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["files"] == 2 and not cache.exists()
 
+
+def test_the_generator_digest_follows_the_loop_template_and_its_imports(tmp_path):
+    from fvsafc.simulation.compiled import DIGEST_ROOT, TEMPLATE_PATH
+
+    root = TEMPLATE_PATH.parents[1]
+    names = {str(p.relative_to(root)) for p in
+             loader.package_sources(DIGEST_ROOT, also=[TEMPLATE_PATH])}
+    assert {"simulation/loop_template.py", "simulation/simulator.py", "simulation/compiled.py",
+            "simulation/metrics.py", "simulation/delay_history.py", "control/adaptive_law.py",
+            "control/fuzzy_basis.py"} <= names
+    # A template's imports are followed, and an edit of its text changes the digest.
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("from fvsafc.control.fuzzy_basis import basis_into\n")
+    b.write_text("from fvsafc.control.fuzzy_basis import basis_into\nX = 1\n")
+    found = {p.name for p in loader.package_sources("fvsafc.common.errors", also=[a])}
+    assert {"errors.py", "fuzzy_basis.py", "a.py"} <= found
+    assert (loader.source_digest("fvsafc.common.errors", also=[a])
+            != loader.source_digest("fvsafc.common.errors", also=[b]))

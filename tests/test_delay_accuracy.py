@@ -16,7 +16,7 @@ import sympy as sp
 
 from fvsafc.control.controller import open_loop
 from fvsafc.model.plant import Plant, delayed, state, t
-from fvsafc.simulation.simulator import DelayTooShort, simulate
+from fvsafc.simulation.simulator import DelayLookupFailed, DelayTooShort, simulate, simulate_batch
 
 X0, V0 = 0.7, -0.3
 x1, x1dot = state(1)
@@ -91,6 +91,30 @@ def test_delay_shorter_than_step_is_rejected():
         simulate(_plant(sp.Rational(1, 2000)), [open_loop()], 1.0, dt=1e-3)
 
 
+def test_a_failed_delay_lookup_is_its_own_status_not_a_divergence():
+    """A delay of exactly one step: the last RK4 stage asks for the newest node, and the query
+    time carries rounding that grows with t, until it falls past the node's snap tolerance
+    (at t = 8.008 s here). The run stops there with "delay_lookup_failed"."""
+    plant = _plant(sp.Rational(1, 1000))
+    res = simulate(plant, [open_loop()], 10.0, dt=1e-3)
+    assert (res.success, res.status) == (False, "delay_lookup_failed")
+    assert res.message == ("delay lookup failed at t = 8.0080 s: loop 1, delayed state "
+                           "x(t - tau_1(t)) queried at 8.007 s is outside the stored history "
+                           "(control step 8007)")
+    # The failing lookup is in the step from t_k = 8.007 s, after that sample was taken.
+    assert res.t.shape == (8008,) and res.t[-1] == pytest.approx(8.007)
+    assert np.all(np.isfinite(res.x)) and res.metrics is None
+    with pytest.raises(DelayLookupFailed, match="delay lookup failed at t = 8.0080 s") as info:
+        simulate(plant, [open_loop()], 10.0, dt=1e-3, throw=True)
+    # Also a DelayTooShort, as this failure was reported before it had a status.
+    assert isinstance(info.value, DelayTooShort) and info.value.loop == 0
+    batch = simulate_batch(plant, [open_loop()], np.array([[X0, V0], [0.0, 0.0]]),
+                           np.zeros((2, 1, 2, 1)), 10.0, dt=1e-3)
+    assert batch.status.tolist() == ["delay_lookup_failed"] * 2
+    assert not batch.diverged.any() and batch.message[0] == res.message
+    assert batch.fail_step.tolist() == [8007, 8007]
+
+
 def test_user_history_is_used_for_t_le_0():
     # With history x(t) = X0 + V0 t (consistent with x'(0) = V0), x'' = -x(t-1) on [0, 1]
     # gives x = X0 + V0 t - (X0 - V0) t^2/2 - V0 t^3/6.
@@ -111,6 +135,7 @@ def test_agrees_with_jitcdde_on_a_smooth_delayed_closed_loop():
     """
     jitcdde_mod = pytest.importorskip("jitcdde")
     import symengine as se
+
     from fvsafc.control.controller import LoopController
 
     jt, y = jitcdde_mod.t, jitcdde_mod.y

@@ -1,14 +1,33 @@
-"""Metrics on signals with known answers."""
+"""Metrics on signals with known answers; the metric table and its stream evaluation."""
 
 from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from fvsafc.simulation.metrics import Metrics, band_settle_time, chattering_index, compute_metrics, control_energy, first_entry_time, max_abs, reaching_time, rms
+from fvsafc.simulation.metrics import (
+    METRIC_NAMES,
+    METRICS,
+    STREAMS,
+    Metrics,
+    band_settle_time,
+    chattering_index,
+    compute_metrics,
+    control_energy,
+    empirical_reaching_time,
+    first_entry_time,
+    max_abs,
+    max_abs_tail,
+    metrics_from_streams,
+    new_streams,
+    reaching_layer,
+    rms,
+    stream_column,
+)
 
 DT = 1e-3
 T = np.arange(0.0, 10.0, DT)  # the paper's 1 ms sampling over 10 s
@@ -78,7 +97,7 @@ def test_first_entry_of_cosine():
 
 def test_reaching_time_with_per_loop_layer():
     s = np.stack([np.exp(-T), 2 * np.exp(-2 * T)], axis=1)
-    res = reaching_time(T, s, np.array([1e-2, 1e-1]))
+    res = empirical_reaching_time(T, s, np.array([1e-2, 1e-1]))
     np.testing.assert_allclose(res, [math.log(100), math.log(20) / 2], atol=DT)
 
 
@@ -98,14 +117,44 @@ def test_chattering_of_smooth_control_is_mean_abs_derivative():
     assert chattering_index(T, np.full(T.size, 7.0)) == 0.0
 
 
-def test_energy_and_peak():
-    t = np.linspace(0.0, 2.0, 2001)
-    assert control_energy(t, np.full(t.size, 3.0)) == pytest.approx(18.0, rel=1e-14)
-    # Trapezoid rule is exact for sin^2 on a uniform grid over whole periods.
+def test_energy_is_exact_for_the_held_control():
+    # u[k] held on [t_k, t_k+1): a constant 3 over [0, 2) has energy 9 * 2, where the trapezoid
+    # rule over the samples would give 9 * (2 - dt).
+    t = np.arange(2000) * 1e-3
+    assert control_energy(t, np.full(t.size, 3.0)) == pytest.approx(18.0, rel=1e-12)
+    # Whole periods of sin^2 sampled uniformly: the held samples integrate to the mean 1/2.
     assert control_energy(t, 2 * np.sin(2 * np.pi * t)) == pytest.approx(4.0, rel=1e-12)
+    # Non-uniform samples: each value counts for its own hold, the last one until t_end.
+    assert control_energy([0.0, 1.0], [1.0, 2.0], t_end=3.0) == pytest.approx(1.0 + 4.0 * 2.0)
+    with pytest.raises(ValueError, match="t_end must be finite and > t"):
+        control_energy([0.0, 1.0], [1.0, 2.0], t_end=1.0)
+
+
+def test_peak_and_late_peak():
+    t = np.linspace(0.0, 2.0, 2001)
     u = np.stack([np.sin(t), -5 * np.cos(t)], axis=1)
     np.testing.assert_allclose(max_abs(u), [1.0, 5.0])
     assert max_abs(-np.linspace(0, 4, 9)) == 4.0
+    # The tail starts at the first sample at or after t_start.
+    tt, sig = np.array([0.0, 1.0, 2.0, 3.0]), np.array([5.0, 1.0, -3.0, 2.0])
+    assert max_abs_tail(tt, sig, 2.0) == 3.0
+    assert max_abs_tail(tt, sig, 2.5) == 2.0
+    assert max_abs_tail(tt, sig, 10.0) == 0.0
+
+
+def test_reaching_layer_per_reaching_law():
+    from fvsafc.theory.bounds import boundary_layer
+
+    band = 5e-3
+    two = SimpleNamespace(reaching="two_power", reaching_params=(150.0, 20.0, 0.5, 1.5))
+    sat = SimpleNamespace(reaching="saturation", reaching_params=(60.0, 0.05))
+    lin = SimpleNamespace(reaching="linear", reaching_params=(10.0,))
+    d = np.array([[13.0, 13.0, 13.0], [0.0, 0.0, 0.0], [1e-9, 1.0, 1.0]])
+    out = reaching_layer([two, sat, lin], d, band)
+    assert out[0, 0] == float(boundary_layer(13.0, 150.0, 20.0, 0.5, 1.5).delta) > band
+    assert out[1, 0] == band and out[2, 0] == band      # D = 0, and a layer inside the band
+    np.testing.assert_array_equal(out[:, 1], 0.05)
+    np.testing.assert_array_equal(out[:, 2], band)
 
 
 # ---------------------------------------------------------------------------- summary
@@ -121,24 +170,95 @@ def test_compute_metrics_and_json_round_trip():
     e, edot, s, u = _run()
     s = s.copy()
     s[:, 1] = 1.0  # never reaches nor settles
-    m = compute_metrics(T, e, edot, s, u, delta=[1e-2, 1e-2])
+    m = compute_metrics(T, e, edot, s, u, eps=u, delta=[1e-2, 1e-2])
     assert isinstance(m, Metrics) and m.n_loops == 2
+    assert tuple(m.values) == METRIC_NAMES
     assert m.rms == pytest.approx(tuple(rms(T, e)))
+    assert m.rms_edot == pytest.approx(tuple(rms(T, edot)))
     assert abs(m.settle_time["e"][0] - math.log(100) / 3) <= DT
     assert m.settle_time["s"][1] == math.inf and m.reach_time[1] == math.inf
     assert m.first_entry["edot"][1] == pytest.approx(math.log(40), abs=DT)
-    assert m.energy[1] == pytest.approx(T[-1])
+    assert m.energy[1] == pytest.approx(T[-1] + DT)
+    assert m.max_abs_eps_tail == (pytest.approx(1.0, abs=1e-6), 1.0)
     assert m.band == 5e-3 and m.delta == (1e-2, 1e-2)
     data = json.loads(json.dumps(m.as_dict(), allow_nan=False))
     assert data["settle_time"]["s"][1] is None and data["reach_time"][1] is None
+    assert set(data["settle_time"]) == {"e", "edot", "s"} and "settle_e" not in data
     assert Metrics.from_dict(data) == m
 
 
 def test_compute_metrics_single_loop_and_default_delta():
     e, edot, s, u = _run(1)
-    m = compute_metrics(T, e[:, 0], edot[:, 0], s[:, 0], u[:, 0], band=1e-2)
+    m = compute_metrics(T, e[:, 0], edot[:, 0], s[:, 0], u[:, 0], eps=u[:, 0], band=1e-2)
     assert m.n_loops == 1 and m.delta == (1e-2,)
     assert m.reach_time[0] == first_entry_time(T, s[:, 0], 1e-2)
+
+
+def test_the_table_is_complete():
+    assert len(set(METRIC_NAMES)) == len(METRICS)
+    for spec in METRICS:
+        assert spec.unit and spec.description and spec.computation, spec.name
+    # Attributes of Metrics follow the table.
+    e, edot, s, u = _run()
+    m = compute_metrics(T, e, edot, s, u, eps=u)
+    for name in METRIC_NAMES:
+        assert getattr(m, name) == m.values[name]
+    with pytest.raises(ValueError, match="missing"):
+        Metrics(values={k: v for k, v in m.values.items() if k != "energy"}, band=m.band)
+
+
+def _streams_of(e, edot, s, u, eps, *, band, layer, tail_step):
+    """The compiled loop's accumulation (fvsafc/simulation/loop_template.py), in Python."""
+    met = new_streams((e.shape[1],))
+    c = stream_column
+    for k in range(e.shape[0]):
+        for i in range(e.shape[1]):
+            row = met[i]
+            row[c("sum_e2")] += e[k, i] ** 2
+            row[c("sum_edot2")] += edot[k, i] ** 2
+            for sig, name in ((e, "e"), (edot, "edot"), (s, "s")):
+                if abs(sig[k, i]) > band:
+                    row[c(f"last_out_{name}")] = k
+                if row[c(f"first_in_{name}")] < 0 and abs(sig[k, i]) <= band:
+                    row[c(f"first_in_{name}")] = k
+            if row[c("first_in_layer")] < 0 and abs(s[k, i]) <= layer[i]:
+                row[c("first_in_layer")] = k
+            row[c("max_abs_u")] = max(row[c("max_abs_u")], abs(u[k, i]))
+            if k > 0:
+                row[c("tv_u")] += abs(u[k, i] - u[k - 1, i])
+            row[c("sum_u2")] += u[k, i] ** 2
+            if k >= tail_step:
+                row[c("max_abs_eps_tail")] = max(row[c("max_abs_eps_tail")], abs(eps[k, i]))
+    return met
+
+
+def test_streams_give_the_trace_metrics():
+    """metrics_from_streams converts the accumulators to the same values as the traces give:
+    the index -> time conversions, the never/always cases and the energy's hold."""
+    dt = 1e-2
+    t = np.arange(300) * dt
+    rng = np.random.default_rng(3)
+    e = np.stack([np.exp(-2 * t) * np.cos(9 * t), np.full(t.size, 1e-3), np.ones(t.size)], 1)
+    edot = np.gradient(e, dt, axis=0)
+    s = e + 0.1 * edot
+    s[-1, 2] = 0.0     # enters the band at the last sample only
+    u = rng.normal(size=e.shape)
+    eps = rng.normal(size=e.shape)
+    band, layer = 5e-3, np.array([2e-2, 5e-3, 1.0])
+    tail_step = int(np.searchsorted(t, 0.5 * t.size * dt))
+    met = _streams_of(e, edot, s, u, eps, band=band, layer=layer, tail_step=tail_step)
+    got = metrics_from_streams(met[None], t, dt, layer[None])
+    want = compute_metrics(t, e, edot, s, u, eps=eps, band=band, delta=layer)
+    for spec in METRICS:
+        np.testing.assert_allclose(got[spec.name][0], want.values[spec.name], rtol=1e-12,
+                                   err_msg=spec.name)
+    assert want.settle_time["e"][1] == 0.0 and want.first_entry["s"][2] == t[-1]
+    # A failed case has NaN metrics, the others keep theirs.
+    both = metrics_from_streams(np.stack([met, met]), t, dt, np.stack([layer, layer]),
+                                np.array([True, False]))
+    assert np.isnan(both["rms"][0]).all()
+    np.testing.assert_array_equal(both["rms"][1], got["rms"][0])
+    assert [name for name, _, _ in STREAMS][stream_column("first_in_s")] == "first_in_s"
 
 
 # ---------------------------------------------------------------------------- validation
@@ -165,9 +285,9 @@ def test_shape_and_value_errors():
     with pytest.raises(ValueError, match="band must be finite and > 0"):
         band_settle_time(T, sig, 0.0)
     with pytest.raises(ValueError, match="one value per loop"):
-        reaching_time(T, np.stack([sig, sig], axis=1), [1e-2, 1e-2, 1e-2])
+        empirical_reaching_time(T, np.stack([sig, sig], axis=1), [1e-2, 1e-2, 1e-2])
     e, edot, s, u = _run()
     with pytest.raises(ValueError, match="same shape"):
-        compute_metrics(T, e, edot[:, 0], s, u)
+        compute_metrics(T, e, edot[:, 0], s, u, eps=u)
     with pytest.raises(ValueError, match="band must be a scalar"):
-        compute_metrics(T, e, edot, s, u, band=[1e-2, 1e-2])
+        compute_metrics(T, e, edot, s, u, eps=u, band=[1e-2, 1e-2])

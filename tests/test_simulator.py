@@ -1,4 +1,5 @@
-"""Behaviour of the closed-loop simulator: determinism, batch = single, errors, examples."""
+"""Behaviour of the closed-loop simulator: determinism, batch = single on every metric, statuses
+of failed runs, errors, examples."""
 
 from __future__ import annotations
 
@@ -6,10 +7,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import linear_smc, open_loop
 from fvsafc.examples.paper import example1, example1_controllers, get_example
-from fvsafc.common.errors import ParameterError
 from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation.metrics import METRIC_NAMES, METRICS
+from fvsafc.simulation.result import SimulationFailed
 from fvsafc.simulation.simulator import SimulationDiverged, simulate, simulate_batch
 
 x1, x1dot = state(1)
@@ -52,18 +55,63 @@ def test_step_variant_adds_the_documented_step():
     assert not np.allclose(a.x[~before], b.x[~before])
 
 
-def test_batch_equals_single_runs(ex1):
+def _linear_smc_example1():
+    from fvsafc.examples.paper import example1_references
+
+    return [linear_smc(5.0, 60.0, ref, Phi=0.05) for ref in example1_references()]
+
+
+@pytest.mark.parametrize("controllers", ["fvsafc", "linear-smc"])
+def test_batch_and_simulate_agree_on_every_metric(ex1, controllers):
+    """Every entry of the metric table, through traces (simulate) and through the compiled
+    loop's streams (simulate_batch): one definition, two evaluations. Two-power laws exercise
+    the replay for the layer delta, the saturation law the layer Phi known beforehand."""
     plant, ctrls = ex1
+    if controllers == "linear-smc":
+        ctrls = _linear_smc_example1()
     rng = np.random.default_rng(1)
     x0 = np.array(plant.x0) + rng.uniform(-0.2, 0.2, (3, 4))
     w = rng.uniform(0, 1, (3, 2, 2, 81))
-    batch = simulate_batch(plant, ctrls, x0, w, 1.0)
+    if controllers == "linear-smc":
+        w = np.zeros((3, 2, 2, 1))
+    batch = simulate_batch(plant, ctrls, x0, w, 2.0)
+    assert batch.success.all() and set(batch.values) == set(METRIC_NAMES)
+    finite = set()
     for b in range(3):
-        single = simulate(plant.with_changes(x0=tuple(x0[b])), ctrls, 1.0, weights=w[b])
-        np.testing.assert_allclose(batch.rms[b], single.metrics.rms, rtol=1e-12)
-        np.testing.assert_allclose(batch.max_abs_u[b], single.metrics.max_abs_u, rtol=1e-12)
-        np.testing.assert_allclose(batch.settle_e[b], single.metrics.settle_time["e"], rtol=1e-12)
-    assert not batch.diverged.any()
+        single = simulate(plant.with_changes(x0=tuple(x0[b])), ctrls, 2.0, weights=w[b])
+        for spec in METRICS:
+            got, want = batch.values[spec.name][b], np.array(single.metrics.values[spec.name])
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, err_msg=spec.name)
+            # Attribute access follows the same table.
+            assert np.array_equal(getattr(batch, spec.name)[b], got)
+            if np.isfinite(want).any():
+                finite.add(spec.name)
+    # Each metric was compared on a finite value at least once (an inf = inf match proves
+    # little about an index conversion).
+    never = {"settle_e", "settle_edot"} if controllers == "fvsafc" else set()
+    assert finite >= set(METRIC_NAMES) - never
+    if controllers == "fvsafc":
+        assert np.all(batch.delta > batch.band)   # the layer came from the run: replayed
+
+
+def test_the_compiled_loop_is_the_template_file(ex1):
+    import inspect
+
+    from fvsafc.simulation.compiled import TEMPLATE_PATH, module_source, plant_module
+
+    plant, _ = ex1
+    text = TEMPLATE_PATH.read_text()
+    assert module_source(plant).endswith(text)
+    mod = plant_module(plant)
+    for fn in (mod.run, mod.run_batch, mod.delayed_part):
+        assert inspect.getsource(fn.py_func) in text
+
+
+def test_energy_is_the_integral_of_the_held_control(ex1):
+    plant, ctrls = ex1
+    res = simulate(plant, ctrls, 0.5)
+    np.testing.assert_allclose(res.metrics.energy, np.sum(res.u ** 2, axis=0) * res.dt,
+                               rtol=1e-12)
 
 
 def test_divergence_names_time_loop_and_state():
@@ -71,18 +119,66 @@ def test_divergence_names_time_loop_and_state():
                   x0=(1.0, 0.0))
     with pytest.raises(SimulationDiverged,
                        match=r"diverged at t = .* loop 1, state x1dot \(x\[1\]\)") as info:
-        simulate(plant, [open_loop()], 10.0, dt=1e-3, divergence_bound=1e3)
+        simulate(plant, [open_loop()], 10.0, dt=1e-3, divergence_bound=1e3, throw=True)
     # x = cosh(5 t): the rate 5 sinh(5 t) crosses 1e3 first, at t = asinh(200)/5 = 1.198 s.
     assert abs(info.value.time - np.arcsinh(200) / 5) < 2e-3
+    assert str(info.value) == ("simulation diverged at t = 1.1990 s: loop 1, state x1dot (x[1]) "
+                               "= 1004 (bound 1000)")
+    assert isinstance(info.value, SimulationFailed) and info.value.status == "diverged"
 
 
-def test_batch_flags_divergence_instead_of_raising():
+def test_a_diverged_run_returns_its_status_and_the_traces_before_the_failure():
+    plant = Plant(name="unstable", f=(25 * x1,), g=(sp.Integer(0) * x1_tau,), tau=(sp.Integer(1),),
+                  x0=(1.0, 0.0))
+    res = simulate(plant, [open_loop()], 10.0, dt=1e-3, divergence_bound=1e3)
+    assert (res.success, res.status) == (False, "diverged")
+    assert res.message == str(res.error) and res.message.startswith(
+        "simulation diverged at t = 1.1990 s: loop 1, state x1dot")
+    # The state beyond the bound is at t = 1.199 s; the samples up to t = 1.198 s are kept.
+    n = 1199
+    for name in ("t", "x", "xd", "e", "edot", "s", "u", "eps", "fhat", "ghat", "v_norm"):
+        arr = getattr(res, name)
+        assert arr.shape[0] == n, name
+        assert np.all(np.isfinite(arr)), name
+    assert res.t[-1] == pytest.approx(1.198)
+    assert np.all(np.abs(res.x) <= 1e3) and abs(res.x_final[1]) > 1e3
+    assert res.metrics is None and res.delta is None
+    d = res.as_dict()
+    assert d["diverged"] is True and d["status"] == "diverged" and "rms" not in d
+    assert d["failure"] == {"time": res.error.time, "loop": 1, "state": 1}
+    with pytest.raises(SimulationDiverged, match="1.1990 s"):
+        res.raise_for_status()
+
+
+def test_a_non_finite_control_keeps_only_the_samples_before_it(ex1):
+    plant, ctrls = ex1
+    w = np.random.default_rng(0).uniform(0, 1, (2, 2, 81))
+    w[1] = 1e308   # the estimates of loop 2 overflow at the first step
+    res = simulate(plant, ctrls, 0.1, weights=w)
+    assert res.status == "diverged" and res.error.state == -1 and res.error.loop == 1
+    assert res.message == ("simulation diverged at t = 0.0000 s: loop 2, control u = -inf "
+                           "(bound 1e+06)")
+    assert res.t.shape == (0,) and res.u.shape == (0, 2) and res.x.shape == (0, 4)
+    np.testing.assert_array_equal(res.x_final, plant.x0)
+    batch = simulate_batch(plant, ctrls, np.array([plant.x0]), w[None], 0.1)
+    assert batch.status.tolist() == ["diverged"] and batch.message[0] == res.message
+
+
+def test_batch_reports_divergence_per_case_instead_of_raising():
     plant = Plant(name="unstable2", f=(25 * x1,), g=(sp.Integer(0) * x1_tau,),
                   tau=(sp.Integer(1),), x0=(1.0, 0.0))
     res = simulate_batch(plant, [open_loop()], np.array([[1.0, 0.0], [0.0, 0.0]]),
                          np.zeros((2, 1, 2, 1)), 3.0, divergence_bound=1e3)
-    assert res.diverged.tolist() == [True, False]
+    assert res.status.tolist() == ["diverged", "ok"]
+    assert res.diverged.tolist() == [True, False] and res.success.tolist() == [False, True]
     assert res.fail_step[0] > 0 and res.fail_step[1] == -1
+    single = simulate(plant, [open_loop()], 3.0, divergence_bound=1e3)
+    assert res.message[0] == single.message
+    assert res.message[1] == "the run reached t_final = 3 s"
+    # A failed case has no metrics (NaN), the other its own.
+    for name in METRIC_NAMES:
+        assert np.isnan(res.values[name][0]).all(), name
+        assert np.isfinite(res.values[name][1]).all() or name.startswith("settle"), name
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -120,8 +216,8 @@ def test_plant_rejects_unknown_symbols():
 def test_user_plant_runs_with_the_paper_controller():
     """A plant of one's own, written in sympy, under the FVSAFC (as in the README)."""
     from fvsafc.control.controller import fvsafc
-    from fvsafc.examples.paper import EXAMPLE2_GAINS
     from fvsafc.control.fuzzy_basis import FuzzyBasis
+    from fvsafc.examples.paper import EXAMPLE2_GAINS
 
     plant = Plant(name="pendulum", f=(-9.8 * sp.sin(x1) - 0.2 * x1dot,),
                   g=(0.5 * sp.tanh(x1_tau),), tau=(sp.Rational(1, 5) + sp.sin(t) ** 2 / 10,),
@@ -147,6 +243,8 @@ def test_example2_runs_and_reports_metrics():
     plant, ctrls = get_example("example2")
     res = simulate(plant, ctrls, 2.0)
     d = res.as_dict()
-    for key in ("rms", "settle_time", "reach_time", "max_abs_u", "chattering", "wall_time_s"):
+    for key in ("rms", "settle_time", "reach_time", "max_abs_u", "chattering", "wall_time_s",
+                "rms_edot", "max_abs_eps_tail", "energy", "delta"):
         assert key in d
     assert set(d["settle_time"]) >= {"e", "edot", "s"}
+    assert (d["success"], d["status"], d["diverged"]) == (True, "ok", False)

@@ -17,8 +17,15 @@ import numpy as np
 import pytest
 
 from fvsafc.experiments.experiment import load_experiment, parse_experiment, simulate_config
-from fvsafc.experiments.store import LOOP_METRICS, ResultStore, StoreMismatch
+from fvsafc.experiments.store import (
+    LOOP_METRICS,
+    SCHEMA_VERSION,
+    ResultStore,
+    StoreMismatch,
+    StoreSchemaMismatch,
+)
 from fvsafc.experiments.sweep import run_sweep, summarize
+from fvsafc.simulation.metrics import METRIC_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -66,9 +73,11 @@ def test_every_case_once_and_batch_equals_single_run(small, tmp_path):
     row = rows[case.key]
     assert json.loads(row["params"]) == case.params
     res = simulate_config(small.resolve(case.params, case.seed))
+    assert (row["status"], row["message"], row["fail_step"]) == ("ok", "", -1)
     for i in range(2):
-        assert row[f"rms_{i + 1}"] == pytest.approx(res.metrics.rms[i], rel=1e-9)
-        assert row[f"max_abs_u_{i + 1}"] == pytest.approx(res.metrics.max_abs_u[i], rel=1e-12)
+        # Every metric of the table is a column, with the value the traced run reports.
+        for m in METRIC_NAMES:
+            assert row[f"{m}_{i + 1}"] == pytest.approx(res.metrics.values[m][i], rel=1e-12), m
         assert row[f"s0_{i + 1}"] == pytest.approx(res.s[0, i], rel=1e-12)
     again = run_sweep(small, store=store)
     assert (again.cases_done, again.cases_run_now) == (12, 0)
@@ -93,7 +102,7 @@ def test_store_refuses_another_experiment(small, tmp_path):
 def test_store_commit_is_exactly_once(tmp_path):
     with ResultStore(tmp_path / "x.sqlite", "fp", 1) as db:
         row = {"key": "k", "case_index": 0, "seed": 0, "params": {}, "drawn": {},
-               "diverged": False, "fail_step": -1, **{m: [1.0] for m in LOOP_METRICS}}
+               "status": "ok", "message": "", "fail_step": -1, **{m: [1.0] for m in LOOP_METRICS}}
         assert db.commit([row]) == 1
         assert db.commit([row, {**row, "key": "k2"}]) == 1
         assert db.count() == 2 and db.duplicates() == 0
@@ -101,6 +110,69 @@ def test_store_commit_is_exactly_once(tmp_path):
         db.commit([row_nan])
         got = [r for r in db.rows() if r["key"] == "k3"][0]
         assert got["rms_1"] is None and got["settle_e_1"] == float("inf")
+
+
+def test_store_refuses_a_store_of_the_former_schema(tmp_path):
+    path = tmp_path / "old.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
+    db.executemany("INSERT INTO meta VALUES (?, ?)",
+                   [("fingerprint", "fp"), ("n_loops", "1"), ("name", "old")])
+    db.execute("CREATE TABLE cases (key TEXT PRIMARY KEY, case_index INTEGER, seed INTEGER, "
+               "params TEXT, drawn TEXT, diverged INTEGER, fail_step INTEGER, rms_1 REAL, "
+               "finished REAL)")
+    db.commit()
+    db.close()
+    message = rf"written with result-store schema 1, this fvsafc writes schema {SCHEMA_VERSION}"
+    with pytest.raises(StoreSchemaMismatch, match=message):
+        ResultStore(path, "fp", 1)
+    with pytest.raises(StoreSchemaMismatch, match=message):
+        summarize(path)
+    # Refused without a change: the old table is as it was.
+    db = sqlite3.connect(path)
+    assert "diverged" in [c[1] for c in db.execute("PRAGMA table_info(cases)")]
+    db.close()
+    # A new store records its schema, and opens again.
+    with ResultStore(tmp_path / "new.sqlite", "fp", 1) as new:
+        assert new.meta["schema_version"] == str(SCHEMA_VERSION)
+    ResultStore(tmp_path / "new.sqlite", "fp", 1).close()
+
+
+FAILING = """
+[experiment]
+name = "failing"
+[plant]
+example = "example1"
+[simulation]
+t_final = 0.2
+divergence_bound = 40.0
+[sweep]
+seeds = 2
+[sweep.grid]
+"plant.x1" = [0.2, 50.0]
+"""
+
+
+def test_a_sweep_stores_the_status_of_each_case(tmp_path):
+    path = tmp_path / "failing.toml"
+    path.write_text(FAILING)
+    exp = load_experiment(path)
+    store = tmp_path / "f.sqlite"
+    rep = run_sweep(exp, store=store)
+    assert (rep.cases_run_now, rep.diverged, rep.failed) == (4, 2, 2)
+    assert rep.statuses == {"ok": 2, "diverged": 2}
+    rows = sorted(_rows(store).values(), key=lambda r: r["case_index"])
+    for r in rows:
+        bad = json.loads(r["params"])["plant.x1"] == 50.0
+        assert r["status"] == ("diverged" if bad else "ok")
+        if bad:
+            assert r["message"].startswith("simulation diverged at t = 0.0010 s: loop 1")
+            assert r["fail_step"] == 1 and r["rms_1"] is None and r["energy_2"] is None
+        else:
+            assert r["message"] == "" and r["rms_1"] > 0
+    out = summarize(store)
+    assert (out["cases"], out["failed"], out["diverged"]) == (4, 2, 2)
+    assert out["statuses"] == {"ok": 2, "diverged": 2}
 
 
 def test_a_case_the_simulator_refuses_is_named(tmp_path):
@@ -207,6 +279,8 @@ def test_summaries_heatmaps_reaching_and_worst_cases(small, tmp_path):
     assert {"heatmap_rms.png", "heatmap_settle_e.png", "heatmap_max_abs_u.png"} <= figs
     assert json.loads((tmp_path / "summary" / "summary.json").read_text())["cases"] == 12
     assert "| rms_worst_loop |" in (tmp_path / "summary" / "worst_cases.md").read_text()
+    # Written atomically: no temporary file is left beside them.
+    assert not [p.name for p in (tmp_path / "summary").iterdir() if p.name.startswith(".")]
 
 
 def test_sweep_command_json(small, tmp_path, capsys):

@@ -13,10 +13,16 @@ test covers); only an operating-system crash may drop the last few transactions,
 one.
 
 Table ``cases``: ``key`` (hash of the experiment fingerprint, the case's grid assignment and
-seed), ``case_index``, ``seed``, ``params`` and ``drawn`` (JSON), ``diverged``, ``fail_step``,
-then per loop ``i`` (1-based) the columns ``<metric>_<i>`` of :data:`LOOP_METRICS` (NULL where
-the metric does not apply, e.g. metrics of a diverged run or the reaching bound of a linear
-surface). Table ``meta``: the experiment fingerprint, name and loop count.
+seed), ``case_index``, ``seed``, ``params`` and ``drawn`` (JSON), ``status`` (``"ok"`` or the
+failure of :data:`fvsafc.simulation.result.STATUSES`), ``message``, ``fail_step``, then per loop
+``i`` (1-based) the columns ``<metric>_<i>`` of :data:`LOOP_METRICS`: every metric of
+:data:`fvsafc.simulation.metrics.METRICS` followed by the sweep's analytic columns
+:data:`SWEEP_COLUMNS` (NULL where a value does not apply: every metric of a failed run, the
+reaching bound of a linear surface). Table ``meta``: the experiment fingerprint, name and loop
+count, the store schema version and the column list.
+
+A store written by an older schema (other columns) is refused with a message naming both
+versions: the metric definitions changed, so its rows are not comparable with new ones.
 """
 
 from __future__ import annotations
@@ -29,30 +35,72 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.simulation.metrics import METRIC_NAMES
 
-__all__ = ["ResultStore", "LOOP_METRICS", "StoreMismatch"]
+__all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
+           "StoreMismatch", "StoreSchemaMismatch", "check_schema"]
 
-#: Per-loop metrics of a stored case.
-LOOP_METRICS = (
-    "rms",                # RMS tracking error (38)
-    "rms_edot",
-    "settle_e",           # time to stay within |e| <= band (inf: never)
-    "settle_edot",
-    "settle_s",           # time to stay within |s| <= band: the empirical reaching time
-    "max_abs_u",
-    "chattering",         # total variation of u per second
-    "energy",
-    "max_abs_eps_tail",   # sup |eps| over the second half: D of the boundary layer (33)-(35)
-    "s0",                 # surface at t = 0
+#: Version of the table layout; bumped whenever the columns change meaning or number.
+#: 1: ``diverged`` flag, metrics of the former batch schema; 2: ``status`` and ``message``, the
+#: metrics of :data:`fvsafc.simulation.metrics.METRICS` (energy of the held control).
+SCHEMA_VERSION = 2
+
+#: Per-loop analytic columns a sweep adds to the metrics of a run.
+SWEEP_COLUMNS = (
+    "s0",                 # surface (2) at t = 0
     "reach_bound",        # exact reaching time of the two-power law from s0 (bounds, (32))
-    "delta",              # boundary layer (33)-(34) with D = max_abs_eps_tail
 )
+#: Per-loop columns of a stored case: the run's metrics, then the sweep's columns.
+LOOP_METRICS = (*METRIC_NAMES, *SWEEP_COLUMNS)
+#: Columns of a case before the per-loop ones.
+CASE_COLUMNS = ("key", "case_index", "seed", "params", "drawn", "status", "message",
+                "fail_step")
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
 
 
 class StoreMismatch(ParameterError):
     """The store holds another experiment (other fingerprint or loop count)."""
+
+
+class StoreSchemaMismatch(StoreMismatch):
+    """The store was written with another table layout (:data:`SCHEMA_VERSION`)."""
+
+
+def _columns(n_loops: int) -> list[str]:
+    return [f"{m}_{i + 1}" for i in range(n_loops) for m in LOOP_METRICS]
+
+
+def check_schema(meta: dict, path: str | Path) -> None:
+    """Refuse a store whose recorded schema is not this version's.
+
+    Parameters
+    ----------
+    meta : dict
+        The store's ``meta`` table (key -> text).
+    path : str or Path
+        The store, for the message.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    StoreSchemaMismatch
+        If the version or the column list differs.
+    """
+    version = meta.get("schema_version", "1")
+    n_loops = int(meta.get("n_loops", 0))
+    columns = meta.get("columns")
+    if version == str(SCHEMA_VERSION) and (columns is None
+                                           or json.loads(columns) == _columns(n_loops)):
+        return
+    raise StoreSchemaMismatch(
+        f"store {path} was written with result-store schema {version}, this fvsafc writes "
+        f"schema {SCHEMA_VERSION} (per-case status and the metrics of "
+        f"fvsafc.simulation.metrics.METRICS): its rows are not comparable with new ones; "
+        f"move it away or give another --store, and rerun the sweep")
 
 
 class ResultStore:
@@ -77,24 +125,29 @@ class ResultStore:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.n_loops = int(n_loops)
-        self.columns = [f"{m}_{i + 1}" for i in range(self.n_loops) for m in LOOP_METRICS]
+        self.columns = _columns(self.n_loops)
         # isolation_level=None: transactions are opened explicitly, one per committed batch.
         self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
-        self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
-        cols = ", ".join(f"{c} REAL" for c in self.columns)
-        self.db.execute(
-            "CREATE TABLE IF NOT EXISTS cases (key TEXT PRIMARY KEY, case_index INTEGER, "
-            f"seed INTEGER, params TEXT, drawn TEXT, diverged INTEGER, fail_step INTEGER, {cols}, "
-            "finished REAL)")
         self.db.execute("BEGIN IMMEDIATE")
         try:
+            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
             meta = dict(self.db.execute("SELECT key, value FROM meta"))
+            if meta:
+                # Before anything else: an old store keeps its table untouched.
+                check_schema(meta, self.path)
+            cols = ", ".join(f"{c} REAL" for c in self.columns)
+            self.db.execute(
+                "CREATE TABLE IF NOT EXISTS cases (key TEXT PRIMARY KEY, case_index INTEGER, "
+                "seed INTEGER, params TEXT, drawn TEXT, status TEXT, message TEXT, "
+                f"fail_step INTEGER, {cols}, finished REAL)")
             if not meta:
                 self.db.executemany("INSERT INTO meta VALUES (?, ?)", [
                     ("fingerprint", fingerprint), ("n_loops", str(self.n_loops)),
-                    ("name", name), *((k, json.dumps(v)) for k, v in (info or {}).items())])
+                    ("name", name), ("schema_version", str(SCHEMA_VERSION)),
+                    ("columns", json.dumps(self.columns)),
+                    *((k, json.dumps(v)) for k, v in (info or {}).items())])
                 meta = dict(self.db.execute("SELECT key, value FROM meta"))
             elif meta.get("fingerprint") != fingerprint or int(meta["n_loops"]) != self.n_loops:
                 raise StoreMismatch(
@@ -110,9 +163,15 @@ class ResultStore:
         self.meta = meta
 
     def close(self) -> None:
+        """Close the database connection.
+
+        Returns
+        -------
+        None
+        """
         self.db.close()
 
-    def __enter__(self) -> "ResultStore":
+    def __enter__(self) -> ResultStore:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -120,15 +179,22 @@ class ResultStore:
 
     # ------------------------------------------------------------------ writing
     def commit(self, rows: Sequence[dict]) -> int:
-        """Store finished cases in one transaction; returns how many were new.
+        """Store finished cases in one transaction.
 
-        Each row has ``key, case_index, seed, params, drawn, diverged, fail_step`` and one
-        per-loop sequence per name of :data:`LOOP_METRICS` (``None``/NaN: not applicable).
+        Parameters
+        ----------
+        rows : sequence of dict
+            Each with the keys of :data:`CASE_COLUMNS` and one per-loop sequence per name of
+            :data:`LOOP_METRICS` (``None``/NaN: not applicable).
+
+        Returns
+        -------
+        int
+            How many of the rows were new.
         """
         if not rows:
             return 0
-        names = ["key", "case_index", "seed", "params", "drawn", "diverged", "fail_step",
-                 *self.columns, "finished"]
+        names = [*CASE_COLUMNS, *self.columns, "finished"]
         sql = (f"INSERT OR IGNORE INTO cases ({', '.join(names)}) VALUES "
                f"({', '.join('?' * len(names))})")
         now = time.time()
@@ -147,7 +213,7 @@ class ResultStore:
     def _values(self, row: dict, now: float) -> tuple:
         out = [row["key"], int(row["case_index"]), int(row["seed"]),
                json.dumps(row["params"], sort_keys=True), json.dumps(row["drawn"], sort_keys=True),
-               int(bool(row["diverged"])), int(row["fail_step"])]
+               str(row["status"]), str(row.get("message", "")), int(row["fail_step"])]
         for i in range(self.n_loops):
             for m in LOOP_METRICS:
                 v = row[m][i]
@@ -158,11 +224,34 @@ class ResultStore:
 
     # ------------------------------------------------------------------ reading
     def info(self, key: str, default=None):
-        """A fact recorded with ``info`` at creation (JSON-decoded)."""
+        """A fact recorded with ``info`` at creation.
+
+        Parameters
+        ----------
+        key : str
+            The fact's name.
+        default : object
+            Returned if the store has no such fact.
+
+        Returns
+        -------
+        object
+            The JSON-decoded value.
+        """
         return json.loads(self.meta[key]) if key in self.meta else default
 
     def done(self, keys: Iterable[str]) -> set[str]:
-        """The subset of ``keys`` already stored."""
+        """The subset of ``keys`` already stored.
+
+        Parameters
+        ----------
+        keys : iterable of str
+            Case keys.
+
+        Returns
+        -------
+        set of str
+        """
         keys = list(keys)
         out: set[str] = set()
         for i in range(0, len(keys), _IN_CHUNK):
@@ -172,18 +261,38 @@ class ResultStore:
         return out
 
     def count(self) -> int:
+        """Number of stored cases.
+
+        Returns
+        -------
+        int
+        """
         return self.db.execute("SELECT COUNT(*) FROM cases").fetchone()[0]
 
     def duplicates(self) -> int:
-        """Keys stored more than once (always 0: the key is the primary key); for tests."""
+        """Keys stored more than once (always 0: the key is the primary key); for tests.
+
+        Returns
+        -------
+        int
+        """
         return self.db.execute(
             "SELECT COUNT(*) FROM (SELECT key FROM cases GROUP BY key HAVING COUNT(*) > 1)"
         ).fetchone()[0]
 
     def rows(self, columns: Sequence[str] | None = None) -> Iterator[dict]:
-        """Stored cases as dicts (``params``/``drawn`` decoded), in case order."""
-        cols = list(columns) if columns else ["key", "case_index", "seed", "params", "drawn",
-                                              "diverged", "fail_step", *self.columns]
+        """Stored cases as dicts (``params``/``drawn`` decoded), in case order.
+
+        Parameters
+        ----------
+        columns : sequence of str, optional
+            Columns to read (default: all but ``finished``).
+
+        Yields
+        ------
+        dict
+        """
+        cols = list(columns) if columns else [*CASE_COLUMNS, *self.columns]
         cur = self.db.execute(f"SELECT {', '.join(cols)} FROM cases ORDER BY case_index")
         for values in cur:
             row = dict(zip(cols, values))

@@ -1,11 +1,11 @@
 """Sweeps: run every case of an experiment file, locally or on a dask.distributed cluster.
 
-A sweep walks the cases of an :class:`~fvsafc.experiments.experiment.Experiment` lazily (grid points outer,
-seeds inner) in chunks of ``sweep.batch_size``, skips the cases already in the result store
-(:mod:`fvsafc.experiments.store`), and runs each chunk with :func:`run_cases`: cases of a chunk that differ
-only in initial state and initial weights share one configuration and go into one
-:func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compiled loop over the cases
-(``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
+A sweep walks the cases of an :class:`~fvsafc.experiments.experiment.Experiment` lazily (grid
+points outer, seeds inner) in chunks of ``sweep.batch_size``, skips the cases already in the
+result store (:mod:`fvsafc.experiments.store`), and runs each chunk with :func:`run_cases`: cases
+of a chunk that differ only in initial state and initial weights share one configuration and go
+into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compiled loop over the
+cases (``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
 instant resumes with only the missing cases and ends with every case exactly once.
 
 Executors:
@@ -32,16 +32,25 @@ import resource
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from fvsafc.experiments.experiment import Case, Experiment, build, initial_weights, load_experiment, n_rules
 from fvsafc.common.errors import ParameterError
-from fvsafc.common.jsonsafe import json_safe
-from fvsafc.experiments.store import LOOP_METRICS, ResultStore
+from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
+from fvsafc.experiments.experiment import (
+    Case,
+    Experiment,
+    build,
+    initial_weights,
+    load_experiment,
+    n_rules,
+)
+from fvsafc.experiments.store import SWEEP_COLUMNS, ResultStore, check_schema
+from fvsafc.simulation.metrics import METRIC_NAMES
+from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
 __all__ = ["run_sweep", "run_cases", "SweepReport", "summarize", "default_store_path"]
 
@@ -65,13 +74,31 @@ class SweepReport:
     cpu_seconds: float    # CPU time of this process (all its threads) during the sweep
     diverged: int         # diverged cases among those run now
     peak_rss_mb: float    # peak resident memory of this process
+    failed: int = 0       # cases among those run now that did not reach t_final (any status)
+    statuses: dict = field(default_factory=dict)  # status -> count among those run now
 
     def as_dict(self) -> dict:
+        """The report as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+        """
         return asdict(self)
 
 
 def default_store_path(exp: Experiment) -> Path:
-    """``<file stem>.sqlite`` beside the experiment file."""
+    """``<file stem>.sqlite`` beside the experiment file.
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment.
+
+    Returns
+    -------
+    Path
+    """
     return Path(exp.file).with_suffix(".sqlite")
 
 
@@ -140,30 +167,32 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
             raise ParameterError(f"{file}: case {first.index} (params {first.params}, seed "
                                  f"{first.seed}) and {len(group) - 1} more like it: {exc}"
                                  ) from None
-        extra = _reaching(b, x0, res.max_abs_eps_tail)
+        extra = _reaching(b, x0)
         for j, case in enumerate(group):
-            div = bool(res.diverged[j])
+            status = str(res.status[j])
+            failed = status != STATUS_OK
             row = {"key": case.key, "case_index": case.index, "seed": case.seed,
-                   "params": case.params, "drawn": exp.draw(case.seed), "diverged": div,
+                   "params": case.params, "drawn": exp.draw(case.seed), "status": status,
+                   "message": str(res.message[j]) if failed else "",
                    "fail_step": int(res.fail_step[j])}
-            for m in LOOP_METRICS:
-                values = extra[m][j] if m in extra else getattr(res, m)[j]
-                # A diverged run's metrics stop mid-way: stored as NULL, never as numbers.
-                row[m] = [None if div else float(v) for v in values]
+            for m in (*METRIC_NAMES, *SWEEP_COLUMNS):
+                values = extra[m][j] if m in extra else res.values[m][j]
+                # A failed run's metrics stop mid-way: stored as NULL, never as numbers.
+                row[m] = [None if failed else float(v) for v in values]
             rows.append(row)
     return rows
 
 
-def _reaching(b, x0: np.ndarray, eps_tail: np.ndarray) -> dict[str, np.ndarray]:
-    """s(0), the reaching-time bound from s(0) and the layer delta, per case and loop."""
+def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
+    """s(0) and the reaching-time bound (32) from s(0), per case and loop."""
     import sympy as sp
 
-    from fvsafc.theory.bounds import boundary_layer, reaching_time
     from fvsafc.control.laws import surface_function
     from fvsafc.model.plant import t as t_sym
+    from fvsafc.theory.bounds import reaching_time
 
     B, n = x0.shape[0], b.plant.n_loops
-    out = {k: np.full((B, n), np.nan) for k in ("s0", "reach_bound", "delta")}
+    out = {k: np.full((B, n), np.nan) for k in SWEEP_COLUMNS}
     for i, c in enumerate(b.controllers):
         if c.surface == "none":
             continue
@@ -174,7 +203,6 @@ def _reaching(b, x0: np.ndarray, eps_tail: np.ndarray) -> dict[str, np.ndarray]:
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
             out["reach_bound"][:, i] = reaching_time(np.abs(s0), k1, k2, w1, w2)
-            out["delta"][:, i] = boundary_layer(eps_tail[:, i], k1, k2, w1, w2).delta
     return out
 
 
@@ -224,7 +252,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         raise ValueError(f"limit must be >= 0, got {limit}")
     total = exp.n_cases if limit is None else min(limit, exp.n_cases)
     store_path = Path(store) if store is not None else default_store_path(exp)
-    counts = {"skipped": 0, "run": 0, "diverged": 0}
+    counts = {"skipped": 0, "run": 0}
+    statuses: dict[str, int] = {}
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
     with ResultStore(store_path, exp.fingerprint, exp.config["plant"]["loops"], exp.name,
@@ -234,7 +263,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         def commit(rows):
             db.commit(rows)
             counts["run"] += len(rows)
-            counts["diverged"] += sum(r["diverged"] for r in rows)
+            for r in rows:
+                statuses[r["status"]] = statuses.get(r["status"], 0) + 1
             if progress is not None:
                 progress(counts["run"] + counts["skipped"], total)
 
@@ -253,7 +283,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         cases_done=done, cases_run_now=counts["run"], seconds=seconds,
         cases_per_s=counts["run"] / seconds if seconds > 0 else 0.0,
         cpu_seconds=time.process_time() - cpu_start,
-        diverged=counts["diverged"], peak_rss_mb=_peak_rss_mb())
+        diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
+        failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses)
 
 
 def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:
@@ -313,6 +344,7 @@ def _load(store_path: Path) -> tuple[dict, list[dict]]:
     db = sqlite3.connect(f"file:{store_path}?mode=ro", uri=True, timeout=60.0)
     try:
         meta = dict(db.execute("SELECT key, value FROM meta"))
+        check_schema(meta, store_path)
         cur = db.execute("SELECT * FROM cases ORDER BY case_index")
         cols = [c[0] for c in cur.description]
         rows = []
@@ -341,16 +373,40 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
       two-power law from s(0) (:func:`fvsafc.theory.bounds.reaching_time`, the value behind (32)),
       per loop: its distribution and counts. The stay time is at least the first entry into
       the band, so a ratio <= 1 certifies the bound for that case; a ratio > 1 is a candidate
-      (the first entry may still be earlier), for :mod:`fvsafc.experiments.falsify` to check on traces.
+      (the first entry may still be earlier), for :mod:`fvsafc.experiments.falsify` to check on
+      traces.
       ``inf``: never stayed in the band, which the theory allows when the layer delta
       (33)-(34) is wider than the band (counted too);
     - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
+
+    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status.
+
+    Parameters
+    ----------
+    store : str or Path
+        The result store (read-only; a running sweep may be writing it).
+    out_dir : str or Path, optional
+        Folder for ``summary.json``, ``worst_cases.md`` and the figures (written atomically).
+    x, y : str, optional
+        Swept parameters of the heatmaps.
+    top : int
+        Number of worst cases listed.
+
+    Returns
+    -------
+    dict
+        ``experiment``, ``cases``, ``failed``, ``diverged``, ``statuses``, ``loops``,
+        ``per_loop``, ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
     """
     meta, rows = _load(Path(store))
     n_loops = int(meta["n_loops"])
-    ok = [r for r in rows if not r["diverged"]]
+    ok = [r for r in rows if r["status"] == STATUS_OK]
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
     out: dict = {"experiment": meta.get("name"), "cases": len(rows),
-                 "diverged": len(rows) - len(ok), "loops": n_loops, "per_loop": []}
+                 "diverged": statuses.get(STATUS_DIVERGED, 0), "failed": len(rows) - len(ok),
+                 "statuses": statuses, "loops": n_loops, "per_loop": []}
     if not ok:
         return out
     worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
@@ -395,8 +451,8 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         out["figures"] = _figures(out, ratios, out_dir)
-        (out_dir / "worst_cases.md").write_text(_worst_table(out))
-        (out_dir / "summary.json").write_text(json.dumps(json_safe(out), indent=2))
+        write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
+        write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
     return out
 
 
@@ -416,7 +472,7 @@ def _worst(rows: list[dict], score: np.ndarray, top: int, name: str) -> list[dic
 def _worst_table(summary: dict) -> str:
     """The worst cases as Markdown tables (one per criterion)."""
     lines = [f"# Worst cases of {summary['experiment']} ({summary['cases']} cases, "
-             f"{summary['diverged']} diverged)"]
+             f"{summary['failed']} failed, {summary['diverged']} of them diverged)"]
     for name, score in (("worst_rms", "rms_worst_loop"),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
@@ -470,7 +526,7 @@ def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str
             ax.set_title(f"{metric} (mean over seeds, worst loop)")
             fig.colorbar(im, ax=ax)
             path = out_dir / f"heatmap_{metric}.png"
-            fig.savefig(path, dpi=100, bbox_inches="tight")
+            save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
             plt.close(fig)
             paths.append(str(path))
     finite = [r[np.isfinite(r)] for r in ratios]
@@ -484,7 +540,7 @@ def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str
         ax.set_ylabel("cases")
         ax.legend()
         path = out_dir / "reaching_ratio.png"
-        fig.savefig(path, dpi=100, bbox_inches="tight")
+        save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
         plt.close(fig)
         paths.append(str(path))
     return paths

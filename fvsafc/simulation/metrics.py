@@ -1,370 +1,484 @@
-"""Performance metrics of a closed-loop run: RMS error (38), band settling times (Table 1),
-reaching time of the surface, control effort and chattering.
+"""Performance metrics of a closed-loop run: one table of definitions, two ways to evaluate it.
 
-Every function takes sampled arrays: times ``t`` of shape (n_steps,), strictly increasing, and a
-signal of shape (n_steps,) (one loop) or (n_steps, n_loops) (side-by-side loops, as in Examples 1
-and 2). A 1-D signal gives a float, a 2-D signal an array of shape (n_loops,). Times are those of
-the samples (no interpolation between them), so a time is exact to one sampling period.
-Inputs are validated: mismatched lengths, non-increasing or non-finite ``t``, and NaN or inf in a
-signal raise :class:`ValueError`.
+:data:`METRICS` is the only list of per-loop metrics in the suite. Each entry names the metric,
+its unit and meaning, and gives the two evaluations of the same definition:
+
+- from sampled traces (:func:`compute_metrics`, with the functions of
+  :mod:`fvsafc.simulation.signals`), used by :func:`fvsafc.simulation.simulator.simulate`;
+- from the accumulators the compiled loop streams while it runs (:data:`STREAMS`,
+  :func:`metrics_from_streams`), used by :func:`fvsafc.simulation.simulator.simulate_batch`,
+  which keeps no traces.
+
+:class:`Metrics` (one run), :class:`fvsafc.simulation.result.BatchResult` (many runs) and the
+columns of the sweep store (:mod:`fvsafc.experiments.store`) are all derived from the table, so
+a metric added here reaches every one of them, and a test runs one case both ways and compares
+every entry.
 
 Conventions
 -----------
 ``inf`` means "never": a signal still outside its band at the last sample never settled, one that
 never entered it has no entry time. In :meth:`Metrics.as_dict` (JSON) ``inf`` is written as
 ``None``, and :meth:`Metrics.from_dict` reads ``None`` back as ``inf``.
+
+The control is held over each control period (zero-order hold), so the control energy is the
+exact integral of the held signal, ``sum_k u_k^2 (t_{k+1} - t_k)`` (the rectangle rule on the
+sample grid), in both evaluations.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["rms", "band_settle_time", "first_entry_time", "reaching_time", "max_abs", "chattering_index", "control_energy", "Metrics", "compute_metrics"]
+from fvsafc.simulation.signals import (
+    DEFAULT_BAND,
+    as_band,
+    as_signal,
+    as_times,
+    band_settle_time,
+    chattering_index,
+    control_energy,
+    empirical_reaching_time,
+    first_entry_time,
+    hold_end,
+    max_abs,
+    max_abs_tail,
+    rms,
+)
 
-#: Band of Table 1: the time to stay within |.| <= 5e-3.
-DEFAULT_BAND = 5e-3
-
-
-# ---------------------------------------------------------------------------- validation
-def _check_t(t, *, min_len: int = 1) -> np.ndarray:
-    t = np.asarray(t, dtype=np.float64)
-    if t.ndim != 1:
-        raise ValueError(f"t must be one-dimensional, got shape {t.shape}")
-    if t.shape[0] < min_len:
-        raise ValueError(f"t must have at least {min_len} sample(s), got {t.shape[0]}")
-    if not np.all(np.isfinite(t)):
-        raise ValueError("t must be finite, got NaN or inf")
-    steps = np.diff(t)
-    if steps.size and not np.all(steps > 0):
-        k = int(np.argmin(steps > 0))
-        raise ValueError(
-            f"t must be strictly increasing, got t[{k}] = {t[k]:g} >= t[{k + 1}] = {t[k + 1]:g}")
-    return t
-
-
-def _check_signal(name: str, sig, n_steps: int | None) -> np.ndarray:
-    """Signal as a 2-D (n_steps, n_loops) float array."""
-    sig = np.asarray(sig, dtype=np.float64)
-    if sig.ndim not in (1, 2):
-        raise ValueError(
-            f"{name} must have shape (n_steps,) or (n_steps, n_loops), got shape {sig.shape}")
-    if n_steps is not None and sig.shape[0] != n_steps:
-        raise ValueError(
-            f"{name} has {sig.shape[0]} samples but t has {n_steps}")
-    if sig.size == 0:
-        raise ValueError(f"{name} is empty, got shape {sig.shape}")
-    if np.isnan(sig).any():
-        raise ValueError(f"{name} contains NaN")
-    if not np.all(np.isfinite(sig)):
-        raise ValueError(f"{name} contains inf")
-    return sig.reshape(sig.shape[0], -1)
+__all__ = ["rms", "band_settle_time", "first_entry_time", "empirical_reaching_time", "max_abs",
+           "max_abs_tail", "chattering_index", "control_energy", "reaching_layer", "MetricSpec",
+           "METRICS", "METRIC_NAMES", "STREAMS", "N_STREAMS", "stream_column", "new_streams",
+           "add_metric_attributes", "Metrics", "compute_metrics", "metrics_from_streams",
+           "DEFAULT_BAND"]
 
 
-def _check_band(name: str, band, n_loops: int) -> np.ndarray:
-    arr = np.asarray(band, dtype=np.float64)
-    try:
-        arr = np.broadcast_to(arr, (n_loops,))
-    except ValueError:
-        raise ValueError(
-            f"{name} must be a scalar or have one value per loop ({n_loops}), "
-            f"got shape {arr.shape}") from None
-    if not np.all(np.isfinite(arr) & (arr > 0)):
-        raise ValueError(f"{name} must be finite and > 0, got {band!r}")
-    return arr
+def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
+    """Boundary layer of each loop's reaching time (``delta`` of :func:`empirical_reaching_time`).
 
-
-def _shape_like(sig, values: np.ndarray):
-    """A float for a 1-D input signal, else the per-loop array."""
-    return float(values[0]) if np.ndim(sig) == 1 else values
-
-
-# ---------------------------------------------------------------------------- metrics
-def rms(t, err):
-    """Root-mean-square tracking error (38).
-
-    The paper writes ``RMS = sqrt(1/T sum_{i=1}^{T} (x(i) - xd(i))^2)`` and calls T "the total
-    running time". Read literally (T = 10 s over 10 000 samples at 1 ms) that would inflate the
-    RMS by sqrt(1000); the values reported (about 0.1 rad) are those of the sample RMS, so T is
-    the number of samples here: ``sqrt(mean(err**2))``. On a uniform grid this is the time RMS
-    by the rectangle rule.
+    For a two-power reaching law the layer (33)-(34) with ``D = d_tail`` (the late sup of
+    ``|eps|``, :func:`max_abs_tail`), never narrower than ``band``; for a saturation law its
+    width Phi; for any other law (and for ``D = 0``) the band.
 
     Parameters
     ----------
-    t : array_like, shape (n_steps,)
-        Sample times (only validated: the sample RMS does not weight by time).
-    err : array_like, shape (n_steps,) or (n_steps, n_loops)
-        Tracking error x1 - xd.
+    controllers : sequence of LoopController
+        One per loop (their ``reaching`` and ``reaching_params``).
+    d_tail : array_like, shape (..., n_loops)
+        Late sup of ``|eps|`` per loop (any leading case axes).
+    band : float
+        The settle band.
 
     Returns
     -------
-    float or ndarray, shape (n_loops,)
+    ndarray, shape of ``d_tail``
     """
-    t = _check_t(t)
-    e = _check_signal("err", err, t.shape[0])
-    with np.errstate(over="ignore"):  # a diverged run has an honest infinite RMS
-        values = np.sqrt(np.mean(e * e, axis=0))
-    return _shape_like(err, values)
+    from fvsafc.theory.bounds import boundary_layer
+
+    d = np.asarray(d_tail, dtype=float)
+    out = np.full(d.shape, float(band))
+    for i, c in enumerate(controllers):
+        if c.reaching == "two_power":
+            k1, k2, w1, w2 = c.reaching_params
+            for idx in np.ndindex(d.shape[:-1]):
+                if d[idx + (i,)] > 0:
+                    layer = float(boundary_layer(d[idx + (i,)], k1, k2, w1, w2).delta)
+                    out[idx + (i,)] = max(band, layer)
+        elif c.reaching == "saturation":
+            out[..., i] = c.reaching_params[1]
+    return out
 
 
-def band_settle_time(t, sig, band=DEFAULT_BAND):
-    """Time after which ``|sig| <= band`` holds for good (Table 1, "time to stay within").
+# ---------------------------------------------------------------------------- streams
+#: Accumulators of the compiled loop, per loop, in column order (``met[loop, column]``).
+#: Sample indices are stored as floats; -1 means "no such sample". The generated module defines
+#: ``MET_<NAME>`` for each column and ``N_STREAMS``
+#: (:mod:`fvsafc.simulation.loop_template`).
+STREAMS = (
+    ("sum_e2", 0.0, "sum_k e_k^2"),
+    ("sum_edot2", 0.0, "sum_k e'_k^2"),
+    ("last_out_e", -1.0, "last k with |e_k| > band"),
+    ("last_out_edot", -1.0, "last k with |e'_k| > band"),
+    ("last_out_s", -1.0, "last k with |s_k| > band"),
+    ("first_in_e", -1.0, "first k with |e_k| <= band"),
+    ("first_in_edot", -1.0, "first k with |e'_k| <= band"),
+    ("first_in_s", -1.0, "first k with |s_k| <= band"),
+    ("first_in_layer", -1.0, "first k with |s_k| <= layer (the run's layer input)"),
+    ("max_abs_u", 0.0, "max_k |u_k|"),
+    ("tv_u", 0.0, "sum_{k >= 1} |u_k - u_{k-1}|"),
+    ("sum_u2", 0.0, "sum_k u_k^2"),
+    ("max_abs_eps_tail", 0.0, "max |eps_k| over k >= tail_step"),
+)
+N_STREAMS = len(STREAMS)
+_COL = {name: j for j, (name, _, _) in enumerate(STREAMS)}
 
-    Returns the last sample time at which ``|sig| > band``; from the next sample on the signal
-    stays inside. ``t[0]`` (0.0 for a run starting at 0) if it was inside at every sample, and
-    ``inf`` if it is outside at the last sample (never settled within the run).
+
+def stream_column(name: str) -> int:
+    """Column of the accumulator ``name`` of :data:`STREAMS` in ``met``.
 
     Parameters
     ----------
-    t : array_like, shape (n_steps,)
-    sig : array_like, shape (n_steps,) or (n_steps, n_loops)
-    band : float or array_like, shape (n_loops,)
-        Half-width of the band, > 0; one per loop or shared.
+    name : str
+        A stream name, e.g. ``"first_in_s"``.
 
     Returns
     -------
-    float or ndarray, shape (n_loops,)
+    int
     """
-    t = _check_t(t)
-    x = _check_signal("sig", sig, t.shape[0])
-    b = _check_band("band", band, x.shape[1])
-    outside = np.abs(x) > b
-    values = np.empty(x.shape[1])
-    for k in range(x.shape[1]):
-        idx = np.flatnonzero(outside[:, k])
-        if idx.size == 0:
-            values[k] = t[0]
-        elif idx[-1] == t.shape[0] - 1:
-            values[k] = math.inf
-        else:
-            values[k] = t[idx[-1]]
-    return _shape_like(sig, values)
+    return _COL[name]
 
 
-def first_entry_time(t, sig, band):
-    """First sample time at which ``|sig| <= band``; ``inf`` if it never enters the band.
+def new_streams(shape: tuple[int, ...]) -> np.ndarray:
+    """Accumulators at their initial values, shape ``shape + (N_STREAMS,)``.
 
     Parameters
     ----------
-    t : array_like, shape (n_steps,)
-    sig : array_like, shape (n_steps,) or (n_steps, n_loops)
-    band : float or array_like, shape (n_loops,)
-        Half-width of the band, > 0.
+    shape : tuple of int
+        Leading axes, ``(n_loops,)`` for one run or ``(B, n_loops)`` for a batch.
 
     Returns
     -------
-    float or ndarray, shape (n_loops,)
+    ndarray
     """
-    t = _check_t(t)
-    x = _check_signal("sig", sig, t.shape[0])
-    b = _check_band("band", band, x.shape[1])
-    inside = np.abs(x) <= b
-    hit = inside.any(axis=0)
-    values = np.where(hit, t[np.argmax(inside, axis=0)], math.inf)
-    return _shape_like(sig, values)
+    return np.broadcast_to(np.array([init for _, init, _ in STREAMS]),
+                           (*shape, N_STREAMS)).copy()
 
 
-def reaching_time(t, s, delta):
-    """Reaching time of the surface: first sample time at which ``|s| <= delta``.
+# ---------------------------------------------------------------------------- the table
+@dataclass(frozen=True)
+class _Traces:
+    """Inputs of the trace evaluations (2-D signals, validated)."""
 
-    ``delta`` is typically the boundary layer of (33)-(35), one per loop. ``inf`` if the layer
-    is never reached.
+    t: np.ndarray
+    e: np.ndarray
+    edot: np.ndarray
+    s: np.ndarray
+    u: np.ndarray
+    eps: np.ndarray
+    band: float
+    delta: np.ndarray
+    tail_start: float
+    t_end: float
 
-    Parameters
+
+@dataclass(frozen=True)
+class _Streams:
+    """Inputs of the stream evaluations: accumulators (B, n_loops, N_STREAMS) of n samples."""
+
+    met: np.ndarray
+    times: np.ndarray
+    hold: float
+    delta: np.ndarray
+
+    def col(self, name: str) -> np.ndarray:
+        return self.met[..., _COL[name]]
+
+    def time_at(self, name: str, missing: float) -> np.ndarray:
+        idx = self.col(name)
+        k = np.clip(idx, 0, self.times.size - 1).astype(np.int64)
+        return np.where(idx < 0, missing, self.times[k])
+
+    def settle(self, name: str) -> np.ndarray:
+        last = self.col(name)
+        t = self.time_at(name, self.times[0])
+        return np.where(last >= self.times.size - 1, math.inf, t)
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """Definition of one per-loop metric.
+
+    Attributes
     ----------
-    t : array_like, shape (n_steps,)
-    s : array_like, shape (n_steps,) or (n_steps, n_loops)
-        Sliding variable (2).
-    delta : float or array_like, shape (n_loops,)
-        Layer half-width, > 0.
-
-    Returns
-    -------
-    float or ndarray, shape (n_loops,)
+    name : str
+        Attribute of :class:`Metrics` and of ``BatchResult``, prefix of the store columns.
+    unit : str
+        ``[x]`` is the unit of the loop's output (rad in Example 1, m in Example 2), ``[u]``
+        that of its control.
+    description : str
+        What the metric measures.
+    computation : str
+        How it is computed from traces and from the compiled loop's accumulators.
+    key : tuple of str
+        Where :meth:`Metrics.as_dict` puts it (``("settle_time", "e")`` is nested).
+    from_traces, from_streams : callable
+        The two evaluations (private inputs; use :func:`compute_metrics` and
+        :func:`metrics_from_streams`).
     """
-    t = _check_t(t)
-    _check_signal("s", s, t.shape[0])
-    return first_entry_time(t, s, delta)
+
+    name: str
+    unit: str
+    description: str
+    computation: str
+    key: tuple[str, ...]
+    from_traces: Callable[[_Traces], np.ndarray]
+    from_streams: Callable[[_Streams], np.ndarray]
 
 
-def max_abs(u):
-    """Peak control magnitude ``max |u|`` over the run.
-
-    Parameters
-    ----------
-    u : array_like, shape (n_steps,) or (n_steps, n_loops)
-
-    Returns
-    -------
-    float or ndarray, shape (n_loops,)
-    """
-    x = _check_signal("u", u, None)
-    return _shape_like(u, np.max(np.abs(x), axis=0))
+def _settle_spec(sig: str, what: str) -> MetricSpec:
+    return MetricSpec(
+        f"settle_{sig}", "s", f"time to stay within |{what}| <= band (Table 1): the last sample "
+        "time outside the band; 0 if never outside, inf if outside at the last sample",
+        f"band_settle_time of {what}; stream last_out_{sig}", ("settle_time", sig),
+        lambda c: band_settle_time(c.t, getattr(c, sig), c.band),
+        lambda c: c.settle(f"last_out_{sig}"))
 
 
-def chattering_index(t, u):
-    """Total variation of ``u`` per unit time, ``sum |u[i+1] - u[i]| / (t[-1] - t[0])``.
-
-    A smooth control scores about the mean of ``|u'|``; switching between +-K at rate f scores
-    about 2 K f, independently of the sampling period.
-
-    Parameters
-    ----------
-    t : array_like, shape (n_steps,), n_steps >= 2
-    u : array_like, shape (n_steps,) or (n_steps, n_loops)
-
-    Returns
-    -------
-    float or ndarray, shape (n_loops,)
-    """
-    t = _check_t(t, min_len=2)
-    x = _check_signal("u", u, t.shape[0])
-    with np.errstate(over="ignore"):
-        values = np.sum(np.abs(np.diff(x, axis=0)), axis=0) / (t[-1] - t[0])
-    return _shape_like(u, values)
+def _entry_spec(sig: str, what: str) -> MetricSpec:
+    return MetricSpec(
+        f"first_entry_{sig}", "s", f"first sample time with |{what}| <= band; inf if never",
+        f"first_entry_time of {what}; stream first_in_{sig}", ("first_entry", sig),
+        lambda c: first_entry_time(c.t, getattr(c, sig), c.band),
+        lambda c: c.time_at(f"first_in_{sig}", math.inf))
 
 
-def control_energy(t, u):
-    """Control energy ``integral u^2 dt`` by the trapezoid rule.
+def _div(a: np.ndarray, b: float) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return a / b
 
-    Parameters
-    ----------
-    t : array_like, shape (n_steps,), n_steps >= 2
-    u : array_like, shape (n_steps,) or (n_steps, n_loops)
 
-    Returns
-    -------
-    float or ndarray, shape (n_loops,)
-    """
-    t = _check_t(t, min_len=2)
-    x = _check_signal("u", u, t.shape[0])
-    with np.errstate(over="ignore"):
-        sq = x * x
-        values = np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t)[:, None], axis=0)
-    return _shape_like(u, values)
+#: The per-loop metrics, in the order of the JSON objects and of the store columns.
+METRICS: tuple[MetricSpec, ...] = (
+    MetricSpec("rms", "[x]", "RMS tracking error (38) of e = x - xd over the control instants",
+               "sqrt(1/n sum_k e_k^2) (rms); stream sqrt(sum_e2 / n)", ("rms",),
+               lambda c: rms(c.t, c.e), lambda c: np.sqrt(c.col("sum_e2") / c.times.size)),
+    MetricSpec("rms_edot", "[x]/s", "RMS of the error rate e'",
+               "sqrt(1/n sum_k e'_k^2) (rms); stream sqrt(sum_edot2 / n)", ("rms_edot",),
+               lambda c: rms(c.t, c.edot), lambda c: np.sqrt(c.col("sum_edot2") / c.times.size)),
+    _settle_spec("e", "e"), _settle_spec("edot", "e'"), _settle_spec("s", "s"),
+    _entry_spec("e", "e"), _entry_spec("edot", "e'"), _entry_spec("s", "s"),
+    MetricSpec("reach_time", "s", "empirical reaching time: first sample time with "
+               "|s| <= delta (the layer below); inf if never",
+               "empirical_reaching_time; stream first_in_layer of a run whose layer input is "
+               "delta (simulate_batch replays the cases whose delta was not known beforehand "
+               "up to their first entry into the band)", ("reach_time",),
+               lambda c: empirical_reaching_time(c.t, c.s, c.delta),
+               lambda c: c.time_at("first_in_layer", math.inf)),
+    MetricSpec("max_abs_u", "[u]", "peak control magnitude max_k |u_k|",
+               "max_abs of u; stream max_abs_u", ("max_abs_u",),
+               lambda c: max_abs(c.u), lambda c: c.col("max_abs_u")),
+    MetricSpec("chattering", "[u]/s", "total variation of u per second (chattering index)",
+               "sum_k |u_{k+1} - u_k| / (t_last - t_0) (chattering_index); stream tv_u",
+               ("chattering",),
+               lambda c: chattering_index(c.t, c.u),
+               lambda c: _div(c.col("tv_u"), c.times[-1] - c.times[0])),
+    MetricSpec("energy", "[u]^2 s", "control energy, the integral of u^2 over the run of the "
+               "zero-order-hold control",
+               "sum_k u_k^2 (t_{k+1} - t_k), t_n = t_final (control_energy, exact for the "
+               "held control); stream dt * sum_u2", ("energy",),
+               lambda c: control_energy(c.t, c.u, c.t_end),
+               lambda c: c.col("sum_u2") * c.hold),
+    MetricSpec("max_abs_eps_tail", "[x]/s^2", "sup |eps| of the approximation error (9) over "
+               "the second half of the run: the D of the boundary layer (33)-(35)",
+               "max |eps_k| over t_k >= t_final/2 (max_abs_tail); stream max_abs_eps_tail",
+               ("max_abs_eps_tail",),
+               lambda c: max_abs_tail(c.t, c.eps, c.tail_start),
+               lambda c: c.col("max_abs_eps_tail")),
+    MetricSpec("delta", "[x]/s", "boundary layer of the reaching time: (33)-(34) with "
+               "D = max_abs_eps_tail for a two-power law (at least the band), Phi for a "
+               "saturation law, the band otherwise",
+               "reaching_layer of max_abs_eps_tail (the same call for traces and streams)",
+               ("delta",), lambda c: c.delta, lambda c: c.delta),
+)
+
+#: Names of :data:`METRICS`, in order.
+METRIC_NAMES: tuple[str, ...] = tuple(m.name for m in METRICS)
 
 
 # ---------------------------------------------------------------------------- summary
-_SIGNALS = ("e", "edot", "s")
-
-
 def _floats(values) -> tuple[float, ...]:
     return tuple(float(v) for v in np.atleast_1d(values))
 
 
 def _to_json(values) -> list[float | None]:
-    return [None if math.isinf(v) else v for v in values]
+    return [v if math.isfinite(v) else None for v in values]
 
 
 def _from_json(values) -> tuple[float, ...]:
     return tuple(math.inf if v is None else float(v) for v in values)
 
 
+def add_metric_attributes(source: str):
+    """Class decorator: one read-only attribute per entry of :data:`METRICS`.
+
+    Attribute ``name`` returns ``getattr(self, source)[name]``; nested keys of the table also
+    get a grouping attribute (``settle_time`` -> ``{"e": ..., "edot": ..., "s": ...}``).
+
+    Parameters
+    ----------
+    source : str
+        Name of the instance's mapping from metric name to values.
+
+    Returns
+    -------
+    callable
+        The decorator.
+    """
+    def decorate(cls):
+        groups: dict[str, list[MetricSpec]] = {}
+        for spec in METRICS:
+            setattr(cls, spec.name, property(
+                lambda self, n=spec.name: getattr(self, source)[n],
+                doc=f"{spec.description} [{spec.unit}]."))
+            if len(spec.key) == 2:
+                groups.setdefault(spec.key[0], []).append(spec)
+        for group, specs in groups.items():
+            setattr(cls, group, property(
+                lambda self, specs=tuple(specs): {
+                    s.key[1]: getattr(self, source)[s.name] for s in specs},
+                doc=f"{group} per signal: " + ", ".join(s.key[1] for s in specs) + "."))
+        return cls
+    return decorate
+
+
+@add_metric_attributes("values")
 @dataclass(frozen=True)
 class Metrics:
-    """Metrics of one run, one entry per loop in every tuple.
+    """Metrics of one run: every entry of :data:`METRICS`, one value per loop.
+
+    Each metric is also an attribute (``m.rms``, ``m.reach_time``, ...), and the nested ones
+    are grouped as in the JSON object (``m.settle_time["e"]``, ``m.first_entry["s"]``).
 
     Attributes
     ----------
-    rms : tuple of float
-        RMS tracking error (38) of e.
-    settle_time : dict {'e', 'edot', 's'} -> tuple of float
-        :func:`band_settle_time` of e, e' and s with half-width ``band``; inf = never settled.
-    first_entry : dict {'e', 'edot', 's'} -> tuple of float
-        :func:`first_entry_time` of the same signals and band; inf = never entered.
-    reach_time : tuple of float
-        :func:`reaching_time` of s into ``|s| <= delta``; inf = never reached.
-    max_abs_u, chattering, energy : tuple of float
-        :func:`max_abs`, :func:`chattering_index` and :func:`control_energy` of u.
+    values : mapping
+        Metric name -> tuple of float, one per loop; inf = never (settled, entered, reached).
     band : float
         Band half-width used for the settle and entry times.
-    delta : tuple of float
-        Layer half-width used for the reaching time, per loop.
     """
 
-    rms: tuple[float, ...]
-    settle_time: dict[str, tuple[float, ...]]
-    first_entry: dict[str, tuple[float, ...]]
-    reach_time: tuple[float, ...]
-    max_abs_u: tuple[float, ...]
-    chattering: tuple[float, ...]
-    energy: tuple[float, ...]
+    values: Mapping[str, tuple[float, ...]]
     band: float
-    delta: tuple[float, ...]
+
+    def __post_init__(self):
+        if tuple(self.values) != METRIC_NAMES:
+            missing = sorted(set(METRIC_NAMES) - set(self.values))
+            extra = sorted(set(self.values) - set(METRIC_NAMES))
+            raise ValueError(f"Metrics needs the metrics of METRICS in order; missing {missing}, "
+                             f"unknown {extra}")
 
     @property
     def n_loops(self) -> int:
         """Number of loops."""
-        return len(self.rms)
+        return len(self.values["rms"])
 
     def as_dict(self) -> dict:
-        """JSON-serialisable dict of lists of floats; ``inf`` ("never") becomes ``None``."""
-        return {
-            "rms": _to_json(self.rms),
-            "settle_time": {k: _to_json(v) for k, v in self.settle_time.items()},
-            "first_entry": {k: _to_json(v) for k, v in self.first_entry.items()},
-            "reach_time": _to_json(self.reach_time),
-            "max_abs_u": _to_json(self.max_abs_u),
-            "chattering": _to_json(self.chattering),
-            "energy": _to_json(self.energy),
-            "band": self.band,
-            "delta": _to_json(self.delta),
-        }
+        """JSON-serialisable dict of lists of floats laid out by the table's keys.
+
+        Returns
+        -------
+        dict
+            ``inf`` ("never") becomes ``None``; ``band`` is a float.
+        """
+        out: dict = {}
+        for spec in METRICS:
+            *path, last = spec.key
+            node = out
+            for k in path:
+                node = node.setdefault(k, {})
+            node[last] = _to_json(self.values[spec.name])
+        out["band"] = self.band
+        return out
 
     @classmethod
-    def from_dict(cls, data: dict) -> "Metrics":
-        """Inverse of :meth:`as_dict` (``None`` read back as ``inf``)."""
-        return cls(
-            rms=_from_json(data["rms"]),
-            settle_time={k: _from_json(v) for k, v in data["settle_time"].items()},
-            first_entry={k: _from_json(v) for k, v in data["first_entry"].items()},
-            reach_time=_from_json(data["reach_time"]),
-            max_abs_u=_from_json(data["max_abs_u"]),
-            chattering=_from_json(data["chattering"]),
-            energy=_from_json(data["energy"]),
-            band=float(data["band"]),
-            delta=_from_json(data["delta"]),
-        )
+    def from_dict(cls, data: dict) -> Metrics:
+        """Inverse of :meth:`as_dict` (``None`` read back as ``inf``).
+
+        Parameters
+        ----------
+        data : dict
+            An object written by :meth:`as_dict`.
+
+        Returns
+        -------
+        Metrics
+        """
+        values = {}
+        for spec in METRICS:
+            node = data
+            for k in spec.key:
+                node = node[k]
+            values[spec.name] = _from_json(node)
+        return cls(values=values, band=float(data["band"]))
 
 
-def compute_metrics(t, e, edot, s, u, *, band=DEFAULT_BAND, delta=None) -> Metrics:
-    """All metrics of a run.
+def compute_metrics(t, e, edot, s, u, *, eps, band=DEFAULT_BAND, delta=None, tail_start=None,
+                    t_end=None) -> Metrics:
+    """Every metric of :data:`METRICS` from the traces of a run.
 
     Parameters
     ----------
     t : array_like, shape (n_steps,), n_steps >= 2
+        The control instants.
     e, edot, s, u : array_like, shape (n_steps,) or (n_steps, n_loops)
-        Tracking error, its derivative, sliding variable (2) and control; all the same shape.
+        Tracking error, its derivative, sliding variable (2) and control (15); all the same
+        shape.
+    eps : array_like, same shape
+        Approximation error (9) seen by the adaptive law (14).
     band : float
         Half-width of the settling band (Table 1 uses 5e-3).
     delta : float or array_like, shape (n_loops,), optional
-        Layer for the reaching time of s; defaults to ``band`` (the paper's "|s| <= 5e-3").
+        Layer for the reaching time of s (:func:`reaching_layer`); defaults to ``band`` (the
+        paper's "|s| <= 5e-3").
+    tail_start : float, optional
+        Start of the tail of :func:`max_abs_tail`; default half the run, ``t_end / 2``.
+    t_end : float, optional
+        Final time of the run (end of the last hold period); default one sample period after
+        ``t[-1]``.
 
     Returns
     -------
     Metrics
     """
-    t = _check_t(t, min_len=2)
-    signals = {name: _check_signal(name, sig, t.shape[0])
-               for name, sig in (("e", e), ("edot", edot), ("s", s), ("u", u))}
+    t = as_times(t, min_len=2)
+    signals = {name: as_signal(name, sig, t.shape[0])
+               for name, sig in (("e", e), ("edot", edot), ("s", s), ("u", u), ("eps", eps))}
     shapes = {name: sig.shape for name, sig in signals.items()}
     if len(set(shapes.values())) != 1:
-        raise ValueError(f"e, edot, s and u must have the same shape, got {shapes}")
+        raise ValueError(f"e, edot, s, u and eps must have the same shape, got {shapes}")
     n_loops = signals["e"].shape[1]
     if np.ndim(band) != 0:
         raise ValueError(f"band must be a scalar, got shape {np.shape(band)}")
-    b = float(_check_band("band", band, 1)[0])
-    layer = _check_band("delta", band if delta is None else delta, n_loops)
-    return Metrics(
-        rms=_floats(rms(t, signals["e"])),
-        settle_time={k: _floats(band_settle_time(t, signals[k], b)) for k in _SIGNALS},
-        first_entry={k: _floats(first_entry_time(t, signals[k], b)) for k in _SIGNALS},
-        reach_time=_floats(reaching_time(t, signals["s"], layer)),
-        max_abs_u=_floats(max_abs(signals["u"])),
-        chattering=_floats(chattering_index(t, signals["u"])),
-        energy=_floats(control_energy(t, signals["u"])),
-        band=b,
-        delta=_floats(layer),
-    )
+    b = float(as_band("band", band, 1)[0])
+    layer = as_band("delta", band if delta is None else delta, n_loops)
+    end = hold_end(t, t_end)
+    ctx = _Traces(t=t, band=b, delta=layer, t_end=end,
+                  tail_start=0.5 * end if tail_start is None else float(tail_start), **signals)
+    return Metrics(values={m.name: _floats(m.from_traces(ctx)) for m in METRICS}, band=b)
+
+
+def metrics_from_streams(met: np.ndarray, times: np.ndarray, dt: float, delta: np.ndarray,
+                         failed: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Every metric of :data:`METRICS` from the compiled loop's accumulators.
+
+    Parameters
+    ----------
+    met : ndarray, shape (B, n_loops, N_STREAMS)
+        Accumulators of :data:`STREAMS` after the runs.
+    times : ndarray, shape (n_steps,)
+        The control instants of a full run.
+    dt : float
+        Control period (the hold of each sample, for the energy).
+    delta : ndarray, shape (B, n_loops)
+        Layer of each case's reaching time (:func:`reaching_layer`); the ``first_in_layer``
+        stream must have been accumulated with it.
+    failed : ndarray of bool, shape (B,), optional
+        Cases that stopped early: their metrics are NaN (a run stopped mid-way has none).
+
+    Returns
+    -------
+    dict
+        Metric name -> ndarray (B, n_loops).
+    """
+    ctx = _Streams(met=met, times=np.asarray(times, float), hold=float(dt),
+                   delta=np.asarray(delta, float))
+    # A failed case may hold non-finite sums; its values are replaced by NaN below.
+    with np.errstate(all="ignore"):
+        out = {m.name: np.array(m.from_streams(ctx), dtype=float) for m in METRICS}
+    if failed is not None and np.any(failed):
+        for v in out.values():
+            v[np.asarray(failed, bool)] = np.nan
+    return out

@@ -1,6 +1,6 @@
 """Reference simulator: the sampled-data loop of :mod:`fvsafc.simulation.simulator` in plain Python.
 
-The compiled loop (:data:`fvsafc.simulation.simulator.LOOP_TEMPLATE`) is fast and hard to read; this module
+The compiled loop (:mod:`fvsafc.simulation.loop_template`) is fast and hard to read; this module
 states the same algorithm slowly and plainly, as the oracle it is tested against:
 
 - every control period ``dt`` each loop's controller reads the state at ``t_k = k dt`` (and the
@@ -12,13 +12,13 @@ states the same algorithm slowly and plainly, as the oracle it is tested against
   the cubic Hermite interpolant of the interval holding ``t - tau(t)``
   (:mod:`fvsafc.simulation.delay_history`).
 
-Nothing is retyped: the plant's f, g, d and tau come from :meth:`fvsafc.model.plant.Plant.lumped` and
-:meth:`~fvsafc.model.plant.Plant.delay`, the surfaces and laws from
-:func:`fvsafc.derive.symbolic.derive_control_law`, the rate of (14) from
-:func:`fvsafc.derive.symbolic.adaptive_law_rate`, all through :func:`sympy.lambdify`; the basis is
-:meth:`fvsafc.control.fuzzy_basis.FuzzyBasis.evaluate` (numpy), not the numba kernel. Seeds, scenario
-tables and the history grid are those of :func:`fvsafc.simulation.simulator.simulate`, so the same seed gives
-the same run.
+Nothing is retyped: the plant's f, g, d and tau come from
+:meth:`fvsafc.model.plant.Plant.lumped` and :meth:`~fvsafc.model.plant.Plant.delay`, the surfaces
+and laws from :func:`fvsafc.derive.symbolic.derive_control_law`, the rate of (14) from
+:func:`fvsafc.derive.symbolic.adaptive_law_rate`, all through :func:`sympy.lambdify`; the basis
+is :meth:`fvsafc.control.fuzzy_basis.FuzzyBasis.evaluate` (numpy), not the numba kernel. Seeds,
+scenario tables and the history grid are those of :func:`fvsafc.simulation.simulator.simulate`
+(:mod:`fvsafc.simulation.setup`), so the same seed gives the same run.
 
 The pieces are reusable: :class:`ReferenceController` is one loop's controller,
 :class:`ReferenceLoop` the closed loop with :meth:`~ReferenceLoop.control` (outputs at ``t_k``,
@@ -31,20 +31,27 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import sympy as sp
 
-from fvsafc.derive import symbolic
-from fvsafc.control.laws import law_arguments
-from fvsafc.control.controller import OPEN_LOOP_PAIR, LoopController
-from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.common.errors import ParameterError
-from fvsafc.model.plant import Plant, delayed, state, t as t_sym
-from fvsafc.simulation.simulator import DelayTooShort, SimulationDiverged, _grid, _loop_arrays, _scenario_tables, _streams, _time_tables
+from fvsafc.control.controller import LoopController
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.reference_controller import ControlOutput, LawValues, ReferenceController
+from fvsafc.simulation.result import DelayTooShort, SimulationDiverged
+from fvsafc.simulation.setup import (
+    control_grid,
+    loop_arrays,
+    random_streams,
+    scenario_tables,
+    time_tables,
+)
 
-__all__ = ["reference_simulate", "ReferenceLoop", "ReferenceController", "ControlOutput", "LawValues", "LoopState", "LoopControl", "NodeHistory", "rk4_step"]
+__all__ = ["reference_simulate", "ReferenceLoop", "ReferenceController", "ControlOutput",
+           "LawValues", "LoopState", "LoopControl", "NodeHistory", "rk4_step"]
 
 #: A query this close (in units of h) past the newest node reads that node: the last stage of an
 #: RK4 step asks for ``t0 + h - tau`` with ``tau = h`` exactly, up to rounding.
@@ -109,7 +116,22 @@ class NodeHistory:
     h: float
 
     def row(self, node: int) -> int:
-        """Row of global node ``node``."""
+        """Row of global node ``node``.
+
+        Parameters
+        ----------
+        node : int
+            Global node index.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        DelayTooShort
+            If the node is not stored.
+        """
         r = node - self.first
         if not 0 <= r < self.xs.shape[0]:
             raise DelayTooShort(f"node {node} is outside the stored rows "
@@ -117,7 +139,17 @@ class NodeHistory:
         return r
 
     def lookup(self, tq: float) -> np.ndarray:
-        """State at ``tq`` by cubic Hermite interpolation of its interval, shape (n_x,)."""
+        """State at ``tq`` by cubic Hermite interpolation of its interval.
+
+        Parameters
+        ----------
+        tq : float
+            Query time, within the stored nodes.
+
+        Returns
+        -------
+        ndarray (n_x,)
+        """
         pos = (tq + self.n_hist * self.h) / self.h
         k = math.floor(pos)
         theta = pos - k
@@ -137,181 +169,24 @@ class NodeHistory:
         return h00 * self.xs[r] + h10 * self.dr[r] + h01 * self.xs[r + 1] + h11 * self.dl[r + 1]
 
     def append(self, x: np.ndarray, derivative: np.ndarray) -> None:
-        """Store the next node with equal left and right derivative (u unchanged)."""
+        """Store the next node with equal left and right derivative (u unchanged).
+
+        Parameters
+        ----------
+        x : ndarray (n_x,)
+            State at the node.
+        derivative : ndarray (n_x,)
+            Its derivative.
+
+        Returns
+        -------
+        None
+        """
         r = self.row(self.n_valid)
         self.xs[r] = x
         self.dl[r] = derivative
         self.dr[r] = derivative
         self.n_valid += 1
-
-
-# ----------------------------------------------------------------------------- controller
-@dataclass(frozen=True)
-class ControlOutput:
-    """One loop's controller at one control instant.
-
-    Attributes
-    ----------
-    s, u, e, edot, fhat, ghat, eps : float
-        Surface, control, tracking error and rate, estimates and approximation error (9).
-    v : ndarray (2, N) or None
-        Weights after the Euler step of the adaptive law (None without adaptation).
-    z : float
-        Dirty-derivative filter state after the step (``measured`` eps; else unchanged).
-    v_norm : float
-        ``||v||`` after the step (0 without adaptation).
-    """
-
-    s: float
-    u: float
-    e: float
-    edot: float
-    fhat: float
-    ghat: float
-    eps: float
-    v: np.ndarray | None
-    z: float
-    v_norm: float
-
-
-class LawValues(NamedTuple):
-    """Surface, control and estimates of one loop at one instant; the bases are None without
-    adaptation."""
-
-    s: float
-    u: float
-    e: float
-    edot: float
-    fhat: float
-    ghat: float
-    phi_f: np.ndarray | None
-    phi_g: np.ndarray | None
-
-
-class ReferenceController:
-    """One loop's controller in plain Python, lambdified from :mod:`fvsafc.derive.symbolic`.
-
-    Parameters
-    ----------
-    controller : LoopController
-    loop : int
-        Index i of the loop: the controller tracks ``x[2 i]`` with rate ``x[2 i + 1]``.
-    """
-
-    def __init__(self, controller: LoopController, loop: int):
-        self.controller = controller
-        self.loop = int(loop)
-        self.open_loop = (controller.surface, controller.reaching) == OPEN_LOOP_PAIR
-        rate_args = (symbolic.eps, symbolic.lambda1, symbolic.lambda2, symbolic.alpha1,
-                     symbolic.alpha2)
-        self._terminal_rate = sp.lambdify(rate_args, symbolic.adaptive_law_rate(), "math")
-        self._reference = [sp.lambdify(t_sym, r, "math")
-                           for r in controller.reference_derivatives()]
-        if self.open_loop:
-            return
-        deriv = symbolic.derive_control_law(controller.surface, controller.reaching)
-        n_s = len(symbolic.SURFACES[controller.surface][1])
-        surface_args = (symbolic.e, symbolic.edot) + deriv.params[:n_s]
-        self._surface = sp.lambdify(surface_args, deriv.s, "math")
-        self._law = sp.lambdify(law_arguments(controller.surface, controller.reaching),
-                                deriv.u, "math")
-        self._surface_params = controller.surface_params
-        self._law_params = controller.surface_params + controller.reaching_params
-
-    def reference(self, t: float) -> tuple[float, float, float]:
-        """``(xd, xd', xd'')`` at ``t``."""
-        return tuple(float(r(t)) for r in self._reference)
-
-    def bases(self, x: np.ndarray, x_tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``phi(x)`` and ``phi(x_tau)`` of (10) on the controller's inputs, each (N,)."""
-        c = self.controller
-        return (c.basis_f.evaluate(np.asarray(x)[list(c.f_inputs)]),
-                c.basis_g.evaluate(np.asarray(x_tau)[list(c.g_inputs)]))
-
-    def law(self, e: float, edot: float, fhat: float, ghat: float,
-            xdd: float) -> tuple[float, float]:
-        """Surface and control law: ``(s, u)``, e.g. (2) and (15); ``(0, 0)`` for an open loop."""
-        if self.open_loop:
-            return 0.0, 0.0
-        s = float(self._surface(e, edot, *self._surface_params))
-        return s, float(self._law(e, edot, s, fhat, ghat, xdd, *self._law_params))
-
-    def weight_rate(self, eps: float, s: float) -> float:
-        """Scalar ``r`` with ``v' = r Phi``: ``-r(eps)`` of (14), ``gamma s``, or 0."""
-        c = self.controller
-        if c.adaptation == "terminal":
-            return -float(self._terminal_rate(eps, *c.adaptation_params))
-        if c.adaptation == "gradient":
-            return c.adaptation_params[0] * s
-        return 0.0
-
-    def weight_step(self, eps: float, s: float, dt: float) -> float:
-        """Euler increment factor ``dt r``, rounded as the compiled loop rounds it."""
-        c = self.controller
-        if c.adaptation == "terminal":
-            return -dt * float(self._terminal_rate(eps, *c.adaptation_params))
-        if c.adaptation == "gradient":
-            return dt * c.adaptation_params[0] * s
-        return 0.0
-
-    def evaluate(self, t: float, x: np.ndarray, x_tau: np.ndarray,
-                 v: np.ndarray | None) -> LawValues:
-        """Surface, estimates and control at ``t`` from the state and the weights.
-
-        Parameters
-        ----------
-        t : float
-        x, x_tau : ndarray (n_x,)
-            Current state and the state at ``t - tau_i(t)`` (the g-estimator's input).
-        v : ndarray (2, N) or None
-            Weights ``[v1; v2]`` (ignored without adaptation).
-        """
-        c, i = self.controller, self.loop
-        xd, xd1, xdd = self.reference(t)
-        e = float(x[2 * i]) - xd
-        edot = float(x[2 * i + 1]) - xd1
-        fhat = ghat = 0.0
-        phi_f = phi_g = None
-        if c.uses_fuzzy:
-            phi_f, phi_g = self.bases(x, x_tau)
-            fhat, ghat = float(v[0] @ phi_f), float(v[1] @ phi_g)
-        s, u = self.law(e, edot, fhat, ghat, xdd)
-        return LawValues(s, u, e, edot, fhat, ghat, phi_f, phi_g)
-
-    def step(self, t: float, x: np.ndarray, x_tau: np.ndarray, v: np.ndarray | None, z: float,
-             u_prev: float, lumped: float, dt: float) -> ControlOutput:
-        """The controller at the control instant ``t``, with the Euler step of its weights.
-
-        Parameters
-        ----------
-        t : float
-            Control instant.
-        x, x_tau : ndarray (n_x,)
-            Current state and the state at ``t - tau_i(t)``.
-        v : ndarray (2, N) or None
-            Weights ``[v1; v2]`` (not modified).
-        z : float
-            Dirty-derivative filter state (``measured`` eps).
-        u_prev : float
-            Control held over the previous period (``measured`` eps: ``f + g + d = x2' - u``).
-        lumped : float
-            True ``f + g + d`` at ``t`` (``oracle`` eps).
-        dt : float
-            Control period.
-        """
-        c = self.controller
-        lv = self.evaluate(t, x, x_tau, v)
-        if c.eps_source == "measured":
-            a_meas = (float(x[2 * self.loop + 1]) - z) / c.filter_time
-            lumped = a_meas - u_prev
-            z = z + dt * a_meas
-        eps = lv.fhat + lv.ghat - lumped
-        v_new, v_norm = None, 0.0
-        if c.uses_fuzzy:
-            factor = self.weight_step(eps, lv.s, dt)
-            v_new = np.stack([v[0] + factor * lv.phi_f, v[1] + factor * lv.phi_g])
-            v_norm = math.sqrt(float(v_new[0] @ v_new[0]) + float(v_new[1] @ v_new[1]))
-        return ControlOutput(lv.s, lv.u, lv.e, lv.edot, lv.fhat, lv.ghat, eps, v_new, z, v_norm)
 
 
 # ----------------------------------------------------------------------------- closed loop
@@ -358,7 +233,8 @@ class LoopControl:
 
 
 class ReferenceLoop:
-    """The closed loop of :func:`fvsafc.simulation.simulator.simulate`, one plain-Python step at a time.
+    """The closed loop of :func:`fvsafc.simulation.simulator.simulate`, one plain-Python step at
+    a time.
 
     Parameters
     ----------
@@ -376,10 +252,10 @@ class ReferenceLoop:
                  history: str | Callable[[np.ndarray], np.ndarray] = "constant"):
         self.plant = plant
         self.controllers = tuple(controllers)
-        self.n_steps, self.h = _grid(t_final, dt, substeps)
+        self.n_steps, self.h = control_grid(t_final, dt, substeps)
         self.t_final, self.dt, self.substeps = float(t_final), float(dt), int(substeps)
-        self.n_rules = _loop_arrays(plant, self.controllers)["n_rules"]
-        _, _, self.n_hist = _time_tables(plant, t_final, self.h,
+        self.n_rules = loop_arrays(plant, self.controllers)["n_rules"]
+        _, _, self.n_hist = time_tables(plant, t_final, self.h,
                                          2 * self.n_steps * self.substeps + 1)
         n, xs, xts = plant.n_loops, state(plant.n_loops), delayed(plant.n_loops)
         coef = plant.coefficient_symbols
@@ -391,7 +267,7 @@ class ReferenceLoop:
             self._d.append(sp.lambdify(t_sym, d_i, "math"))
             self._tau.append(sp.lambdify(t_sym, plant.delay(i), "math"))
         self.loops = tuple(ReferenceController(c, i) for i, c in enumerate(self.controllers))
-        rng_w, rng_var, rng_noise = _streams(seed)
+        rng_w, rng_var, rng_noise = random_streams(seed)
         shape = (n, 2, self.n_rules)
         if weights is None:
             self.v0 = rng_w.uniform(0.0, 1.0, size=shape)
@@ -400,14 +276,23 @@ class ReferenceLoop:
             if self.v0.shape != shape or not np.all(np.isfinite(self.v0)):
                 raise ParameterError(f"weights must be finite with shape {shape}, "
                                      f"got {self.v0.shape}")
-        self._ptab, self._p_stride, self._dntab, self._dn_stride = _scenario_tables(
+        self._ptab, self._p_stride, self._dntab, self._dn_stride = scenario_tables(
             plant, self.n_steps, dt, rng_var, rng_noise)
         self.history_kind = history
 
     # ------------------------------------------------------------------ state
     def initial_state(self, *, rows: int | None = None) -> LoopState:
-        """State at ``t = 0``; ``rows`` limits the history to the first ``rows`` nodes
-        (default: room for the whole run)."""
+        """State at ``t = 0``.
+
+        Parameters
+        ----------
+        rows : int, optional
+            Limits the history to the first ``rows`` nodes (default: room for the whole run).
+
+        Returns
+        -------
+        LoopState
+        """
         n_nodes = self.n_hist + self.n_steps * self.substeps + 1
         xs, dr, dl, x = history_buffers(self.history_kind, np.array(self.plant.x0), self.h,
                                         self.n_hist, n_nodes if rows is None else rows)
@@ -416,14 +301,44 @@ class ReferenceLoop:
         return LoopState(0, x.copy(), self.v0.copy(), z, np.zeros(self.plant.n_loops), hist)
 
     def scenario(self, k: int) -> tuple[list[float], np.ndarray]:
-        """Plant coefficients and disturbance noise held over control period ``k``."""
+        """Plant coefficients and disturbance noise held over control period ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Control step.
+
+        Returns
+        -------
+        tuple
+            Coefficient values (list of float) and the noise per loop (ndarray).
+        """
         return (self._ptab[k * self._p_stride].tolist(),
                 self._dntab[k * self._dn_stride])
 
     # ------------------------------------------------------------------ plant
     def delayed_part(self, tq: float, history: NodeHistory, p: list[float],
                      dn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Delayed states ``x(tq - tau_i(tq))`` (n_loops, n_x) and ``g_i + d_i`` (n_loops,)."""
+        """Delayed states and the delayed part of (1) at ``tq``.
+
+        Parameters
+        ----------
+        tq : float
+            Stage time.
+        history : NodeHistory
+            Stored past.
+        p : list of float
+            Plant coefficients.
+        dn : ndarray (n_loops,)
+            Disturbance noise.
+
+        Returns
+        -------
+        xt : ndarray (n_loops, n_x)
+            ``x(tq - tau_i(tq))`` per loop.
+        gd : ndarray (n_loops,)
+            ``g_i + d_i``.
+        """
         n = self.plant.n_loops
         xt = np.array([history.lookup(tq - float(self._tau[i](tq))) for i in range(n)])
         gd = np.array([float(self._g[i](tq, xt[i].tolist(), p)) + float(self._d[i](tq))
@@ -432,7 +347,25 @@ class ReferenceLoop:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, p: list[float],
             gd: np.ndarray) -> np.ndarray:
-        """Plant (1): ``x_2i' = x_2i+1``, ``x_2i+1' = f_i(x, t) + [g_i + d_i] + u_i``."""
+        """Plant (1): ``x_2i' = x_2i+1``, ``x_2i+1' = f_i(x, t) + [g_i + d_i] + u_i``.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        x : ndarray (n_x,)
+            State.
+        u : ndarray (n_loops,)
+            Held controls.
+        p : list of float
+            Plant coefficients.
+        gd : ndarray (n_loops,)
+            Delayed part ``g_i + d_i``.
+
+        Returns
+        -------
+        ndarray (n_x,)
+        """
         xl = x.tolist()
         dx = np.empty_like(x)
         for i in range(self.plant.n_loops):
@@ -442,7 +375,17 @@ class ReferenceLoop:
 
     # ------------------------------------------------------------------ one period
     def control(self, st: LoopState) -> LoopControl:
-        """Every loop's controller at ``t_k`` (reads ``st``, changes nothing)."""
+        """Every loop's controller at ``t_k`` (reads ``st``, changes nothing).
+
+        Parameters
+        ----------
+        st : LoopState
+            The closed loop at ``t_k``.
+
+        Returns
+        -------
+        LoopControl
+        """
         tk = st.k * self.dt
         p, dn = self.scenario(st.k)
         xt, gd = self.delayed_part(tk, st.history, p, dn)
@@ -456,7 +399,26 @@ class ReferenceLoop:
 
     def advance(self, st: LoopState, ctl: LoopControl, *,
                 divergence_bound: float = 1e6) -> None:
-        """Apply ``ctl`` over one control period: weights, filters, RK4 substeps, history."""
+        """Apply ``ctl`` over one control period: weights, filters, RK4 substeps, history.
+
+        Parameters
+        ----------
+        st : LoopState
+            The closed loop at ``t_k``, advanced in place to ``t_{k+1}``.
+        ctl : LoopControl
+            The controls of :meth:`control`.
+        divergence_bound : float
+            As in :func:`fvsafc.simulation.simulator.simulate`.
+
+        Returns
+        -------
+        None
+
+        Raises
+        ------
+        SimulationDiverged
+            If a control is non-finite or a state leaves the bound.
+        """
         k, h, u = st.k, self.h, ctl.u
         for i, out in enumerate(ctl.loops):
             if not math.isfinite(out.u):
@@ -475,8 +437,8 @@ class ReferenceLoop:
             _, gd_mid = self.delayed_part(t0 + 0.5 * h, hist, p, dn)
             _, gd_end = self.delayed_part(t0 + h, hist, p, dn)
             x = rk4_step(x, h, hist.dr[hist.row(idx + j)],
-                         lambda z: self.rhs(t0 + 0.5 * h, z, u, p, gd_mid),
-                         lambda z: self.rhs(t0 + h, z, u, p, gd_end))
+                         lambda z, t0=t0, gd=gd_mid: self.rhs(t0 + 0.5 * h, z, u, p, gd),
+                         lambda z, t0=t0, gd=gd_end: self.rhs(t0 + h, z, u, p, gd))
             hist.append(x, self.rhs(t0 + h, x, u, p, gd_end))
         bad = np.flatnonzero(~(np.abs(x) <= divergence_bound))
         if bad.size:
@@ -487,7 +449,20 @@ class ReferenceLoop:
         st.k = k + 1
 
     def step(self, st: LoopState, *, divergence_bound: float = 1e6) -> LoopControl:
-        """:meth:`control` then :meth:`advance`; returns the controls applied."""
+        """:meth:`control` then :meth:`advance`.
+
+        Parameters
+        ----------
+        st : LoopState
+            Advanced in place.
+        divergence_bound : float
+            As in :func:`fvsafc.simulation.simulator.simulate`.
+
+        Returns
+        -------
+        LoopControl
+            The controls applied.
+        """
         ctl = self.control(st)
         self.advance(st, ctl, divergence_bound=divergence_bound)
         return ctl
@@ -508,13 +483,14 @@ def reference_simulate(
     history: str | Callable[[np.ndarray], np.ndarray] = "constant",
     divergence_bound: float = 1e6,
 ) -> dict[str, np.ndarray]:
-    """Run the loop of :func:`fvsafc.simulation.simulator.simulate` in plain Python (slow; for tests).
+    """Run the loop of :func:`fvsafc.simulation.simulator.simulate` in plain Python (slow; for
+    tests).
 
     Parameters
     ----------
     plant, controllers, t_final, dt, substeps, seed, weights, history, divergence_bound
-        As in :func:`fvsafc.simulation.simulator.simulate`; the same seed draws the same initial weights
-        and scenario tables.
+        As in :func:`fvsafc.simulation.simulator.simulate`; the same seed draws the same initial
+        weights and scenario tables.
 
     Returns
     -------

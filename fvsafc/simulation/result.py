@@ -1,0 +1,299 @@
+"""What a simulation returns: statuses, failure exceptions, :class:`SimResult`, BatchResult.
+
+A run ends with a status, as :class:`scipy.integrate.OdeResult` does: ``"ok"`` (it reached
+``t_final``) or the failure the compiled loop reported (:data:`STATUSES`). The simulator
+returns the status by default and raises the matching :class:`SimulationFailed` subclass on
+request (``throw=True``):
+
+============================  ======================  ======================================
+status                        exception               the loop stopped because
+============================  ======================  ======================================
+``"ok"``                      --                      (it reached t_final)
+``"diverged"``                :class:`SimulationDiverged`  a state left the divergence bound
+                                                      or a control became non-finite
+``"delay_lookup_failed"``     :class:`DelayLookupFailed`   a delayed state x(t - tau(t)) fell
+                                                      outside the stored history
+============================  ======================  ======================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.simulation.metrics import Metrics, add_metric_attributes
+
+__all__ = ["STATUS_OK", "STATUS_DIVERGED", "STATUS_DELAY_LOOKUP_FAILED", "STATUSES",
+           "SimulationFailed", "SimulationDiverged", "DelayLookupFailed", "DelayTooShort",
+           "loop_failure", "ok_message", "SimResult", "BatchResult"]
+
+STATUS_OK = "ok"
+STATUS_DIVERGED = "diverged"
+STATUS_DELAY_LOOKUP_FAILED = "delay_lookup_failed"
+#: Return code of the compiled loop (``run`` in :mod:`fvsafc.simulation.loop_template`) ->
+#: status string.
+STATUSES = {0: STATUS_OK, 1: STATUS_DIVERGED, 2: STATUS_DELAY_LOOKUP_FAILED}
+
+
+class DelayTooShort(ParameterError):
+    """A delay shorter than the integration step: the lookup would need the future."""
+
+
+class SimulationFailed(RuntimeError):
+    """A run stopped before ``t_final``; ``status`` names why (see :data:`STATUSES`).
+
+    Attributes
+    ----------
+    time : float
+        When the loop stopped (s).
+    loop : int
+        The loop (0-based) whose state, control or delayed state failed.
+    state : int
+        Index of the failing state component in ``x``, or -1 (the control, a delayed state).
+    """
+
+    status = "failed"
+
+    def __init__(self, message: str, *, time: float, loop: int, state: int = -1):
+        self.time, self.loop, self.state = time, loop, state
+        super().__init__(message)
+
+
+class SimulationDiverged(SimulationFailed):
+    """The state left the divergence bound or became non-finite."""
+
+    status = STATUS_DIVERGED
+
+    def __init__(self, time: float, loop: int, state: int, value: float, bound: float,
+                 name: str = ""):
+        self.value, self.bound = value, bound
+        what = f"state {name} (x[{state}])" if state >= 0 else "control u"
+        super().__init__(
+            f"simulation diverged at t = {time:.4f} s: loop {loop + 1}, {what} = "
+            f"{value:.4g} (bound {bound:g})", time=time, loop=loop, state=state)
+
+
+class DelayLookupFailed(SimulationFailed, DelayTooShort):
+    """A delayed state fell outside the stored history during the run.
+
+    Also a :class:`DelayTooShort` (the run-time form of a delay too short for the grid), so
+    code that caught that error around :func:`~fvsafc.simulation.simulator.simulate` still does.
+    """
+
+    status = STATUS_DELAY_LOOKUP_FAILED
+
+    def __init__(self, time: float, loop: int, query: float, step: int):
+        self.query, self.step = query, step
+        super().__init__(
+            f"delay lookup failed at t = {time:.4f} s: loop {loop + 1}, delayed state "
+            f"x(t - tau_{loop + 1}(t)) queried at {query:.6g} s is outside the stored history "
+            f"(control step {step})", time=time, loop=loop)
+
+
+def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: float,
+                 bound: float, state_names: tuple[str, ...]) -> SimulationFailed | None:
+    """The exception matching the compiled loop's return code and failure record.
+
+    Parameters
+    ----------
+    code : int
+        Return code of ``run`` (0 ok, 1 diverged, 2 delay lookup failed).
+    fail : ndarray of int, shape (4,)
+        ``[code, step, loop, state or half-step index]`` written by the loop.
+    fail_value : ndarray of float, shape (2,)
+        Divergence: the offending value. Delay lookup: the query time and the stage time.
+    dt : float
+        Control period.
+    bound : float
+        The divergence bound.
+    state_names : tuple of str
+        Names of the state components.
+
+    Returns
+    -------
+    SimulationFailed or None
+        None for code 0.
+    """
+    code = int(code)
+    if code == 0:
+        return None
+    step, loop, m = int(fail[1]), int(fail[2]), int(fail[3])
+    if code == 1:
+        if m < 0:
+            return SimulationDiverged(step * dt, loop, -1, float(fail_value[0]), bound)
+        return SimulationDiverged(step * dt, loop, m, float(fail_value[0]), bound,
+                                  state_names[m])
+    if code == 2:
+        return DelayLookupFailed(float(fail_value[1]), loop, float(fail_value[0]), step)
+    raise RuntimeError(f"the compiled loop returned the unknown code {code}")
+
+
+def ok_message(t_final: float) -> str:
+    """Message of a run that reached its end.
+
+    Parameters
+    ----------
+    t_final : float
+        Length of the run (s).
+
+    Returns
+    -------
+    str
+    """
+    return f"the run reached t_final = {t_final:g} s"
+
+
+@dataclass
+class SimResult:
+    """One closed-loop run. Arrays are sampled at the control instants ``t`` (n,).
+
+    A run that reached ``t_final`` has ``n = n_steps`` samples and its :class:`Metrics`. A
+    failed run (``success`` False) holds the samples computed before the failure, never filler
+    values: ``n`` is the number of control instants whose state and control were computed
+    (after a divergence of the state at ``t_k``, the samples up to ``t_{k-1}``; after a
+    non-finite control at ``t_k``, those before ``t_k``; after a failed delay lookup during the
+    step from ``t_k``, those up to ``t_k``). Its ``x_final`` is the last state the loop
+    computed (for a divergence, the state beyond the bound), ``metrics`` and ``delta`` are
+    None, and ``error`` is the exception that ``throw=True`` raises.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+    x : ndarray (n, n_x)
+        State ``[q1, q1', q2, q2', ...]``.
+    xd : ndarray (n, n_loops)
+        References.
+    e, edot, s, u, eps, fhat, ghat, v_norm : ndarray (n, n_loops)
+        Tracking error and rate, surface (2), control (15), approximation error (9), estimates
+        and the norm of each loop's weights (adaptive law (14)).
+    x_final : ndarray (n_x,)
+    metrics : Metrics or None
+    delta : ndarray (n_loops,) or None
+        Boundary layer used for the reaching time
+        (:func:`fvsafc.simulation.metrics.reaching_layer`).
+    status : str
+        ``"ok"`` or a failure of :data:`STATUSES`.
+    message : str
+        What happened; for a failure it names time, loop and state.
+    error : SimulationFailed or None
+        The failure as an exception.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    e: np.ndarray
+    edot: np.ndarray
+    s: np.ndarray
+    u: np.ndarray
+    eps: np.ndarray
+    fhat: np.ndarray
+    ghat: np.ndarray
+    v_norm: np.ndarray
+    x_final: np.ndarray
+    metrics: Metrics | None
+    delta: np.ndarray | None
+    plant: str
+    controllers: tuple[str, ...]
+    eps_source: tuple[str, ...]
+    seed: int
+    dt: float
+    substeps: int
+    wall_time_s: float
+    status: str = STATUS_OK
+    message: str = ""
+    error: SimulationFailed | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """True if the run reached ``t_final``."""
+        return self.status == STATUS_OK
+
+    def raise_for_status(self) -> None:
+        """Raise :attr:`error` if the run failed (what ``simulate(..., throw=True)`` does).
+
+        Returns
+        -------
+        None
+
+        Raises
+        ------
+        SimulationFailed
+            The failure (:class:`SimulationDiverged`, :class:`DelayLookupFailed`).
+        """
+        if self.error is not None:
+            raise self.error
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary (status, metrics, configuration), without the traces.
+
+        Returns
+        -------
+        dict
+            The metrics under the keys of :meth:`Metrics.as_dict`, absent for a failed run,
+            which has ``failure`` (time, 1-based loop, state index) instead.
+        """
+        out = {"plant": self.plant, "controllers": list(self.controllers),
+               "eps_source": list(self.eps_source), "seed": self.seed, "dt": self.dt,
+               "substeps": self.substeps, "diverged": self.status == STATUS_DIVERGED,
+               "success": self.success, "status": self.status, "message": self.message,
+               "wall_time_s": self.wall_time_s}
+        if self.metrics is not None:
+            out["delta"] = self.delta.tolist()
+            out.update(self.metrics.as_dict())
+        if self.error is not None:
+            out["failure"] = {"time": self.error.time, "loop": self.error.loop + 1,
+                              "state": self.error.state}
+        out.update(self.info)
+        return out
+
+
+@add_metric_attributes("values")
+@dataclass
+class BatchResult:
+    """Metrics of many runs (no traces). Arrays have a leading case axis of length B.
+
+    Each metric of :data:`fvsafc.simulation.metrics.METRICS` is an attribute of shape
+    (B, n_loops) (``res.rms``, ``res.settle_e``, ``res.reach_time``, ...), NaN for a case that
+    failed (a run stopped mid-way has no metrics).
+
+    Attributes
+    ----------
+    values : dict
+        Metric name -> ndarray (B, n_loops).
+    status : ndarray of str, shape (B,)
+        ``"ok"`` or the failure of each case (:data:`STATUSES`).
+    message : ndarray of str, shape (B,)
+        As :attr:`SimResult.message`, per case.
+    fail_step : ndarray of int, shape (B,)
+        Control step at which the loop stopped, -1 if it did not.
+    band : float
+        Band of the settle and entry times.
+    wall_time_s : float
+        Time in the compiled loops.
+    """
+
+    values: dict[str, np.ndarray]
+    status: np.ndarray
+    message: np.ndarray
+    fail_step: np.ndarray
+    band: float
+    wall_time_s: float
+
+    @property
+    def success(self) -> np.ndarray:
+        """(B,) bool: the case reached ``t_final``."""
+        return self.status == STATUS_OK
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(B,) bool: the case diverged (other failures are not divergence)."""
+        return self.status == STATUS_DIVERGED
+
+    @property
+    def n_cases(self) -> int:
+        """Number of cases B."""
+        return int(self.status.shape[0])

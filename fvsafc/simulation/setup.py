@@ -1,0 +1,287 @@
+"""Inputs of the compiled loop: the time grid, tabulated delays, disturbances and references,
+seeded scenario tables, and the per-loop controller arrays.
+
+Everything here runs once per call of :func:`fvsafc.simulation.simulator.simulate` (or a batch)
+before the loop; the plain-Python reference loop (:mod:`fvsafc.simulation.reference_sim`) uses
+the same functions, so both see identical inputs for the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.controller import ADAPTATIONS, EPS_SOURCES, OPEN_LOOP_PAIR, LoopController
+from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
+from fvsafc.model.plant import Plant
+from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.result import DelayTooShort
+
+__all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
+           "random_streams"]
+
+
+def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
+    """Controller data of every loop as the arrays the compiled loop reads.
+
+    Laws (15) by code, surface, reaching and adaptation (14) parameters, fuzzy-basis centres
+    and widths, estimator inputs, and which earlier loop's basis a loop may reuse.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (loop count, state size, delays).
+    controllers : sequence of LoopController
+        One per loop.
+
+    Returns
+    -------
+    dict
+        Array name -> ndarray, and ``n_rules`` (rules per basis).
+    """
+    n = plant.n_loops
+    if len(controllers) != n:
+        raise ParameterError(f"need one controller per loop ({n}), got {len(controllers)}")
+    fuzzy = [c for c in controllers if c.uses_fuzzy]
+    if fuzzy:
+        n_in, m = fuzzy[0].basis_f.centres.shape
+        for c in fuzzy:
+            for b in (c.basis_f, c.basis_g):
+                if b.centres.shape != (n_in, m):
+                    raise ParameterError(
+                        f"all fuzzy bases must have the same shape {(n_in, m)} (inputs, sets); "
+                        f"controller {c.name!r} has {b.centres.shape}")
+    else:
+        n_in, m = 1, 1
+    arr = {
+        "law_id": np.array([OPEN_LOOP if (c.surface, c.reaching) == OPEN_LOOP_PAIR
+                            else LAW_IDS[(c.surface, c.reaching)] for c in controllers], np.int64),
+        "surf_p": np.zeros((n, 4)), "reach_p": np.zeros((n, 4)),
+        "adapt_kind": np.array([ADAPTATIONS[c.adaptation] for c in controllers], np.int64),
+        "adapt_p": np.zeros((n, 4)),
+        "eps_kind": np.array([EPS_SOURCES[c.eps_source] for c in controllers], np.int64),
+        "tf": np.array([c.filter_time for c in controllers], float),
+        "f_idx": np.zeros((n, n_in), np.int64), "g_idx": np.zeros((n, n_in), np.int64),
+        "cf": np.zeros((n, n_in, m)), "wf": np.ones((n, n_in, m)),
+        "cg": np.zeros((n, n_in, m)), "wg": np.ones((n, n_in, m)),
+    }
+    for i, c in enumerate(controllers):
+        arr["surf_p"][i, :len(c.surface_params)] = c.surface_params
+        arr["reach_p"][i, :len(c.reaching_params)] = c.reaching_params
+        arr["adapt_p"][i, :len(c.adaptation_params)] = c.adaptation_params
+        if c.uses_fuzzy:
+            for idx in (*c.f_inputs, *c.g_inputs):
+                if not 0 <= idx < plant.n_states:
+                    raise ParameterError(f"controller {c.name!r}: estimator input index {idx} "
+                                         f"outside the state (0..{plant.n_states - 1})")
+            arr["f_idx"][i], arr["g_idx"][i] = c.f_inputs, c.g_inputs
+            arr["cf"][i], arr["wf"][i] = c.basis_f.centres, c.basis_f.widths
+            arr["cg"][i], arr["wg"][i] = c.basis_g.centres, c.basis_g.widths
+    arr["f_src"] = np.arange(n, dtype=np.int64)
+    arr["g_src"] = np.arange(n, dtype=np.int64)
+    same = lambda a, b: a is not None and b is not None and a == b  # noqa: E731
+    for i, c in enumerate(controllers):
+        for j in range(i):
+            o = controllers[j]
+            if not (c.uses_fuzzy and o.uses_fuzzy):
+                continue
+            if arr["f_src"][i] == i and same(c.basis_f, o.basis_f) and c.f_inputs == o.f_inputs:
+                arr["f_src"][i] = arr["f_src"][j]
+            if (arr["g_src"][i] == i and same(c.basis_g, o.basis_g) and c.g_inputs == o.g_inputs
+                    and sp.simplify(plant.delay(i) - plant.delay(j)) == 0):
+                arr["g_src"][i] = arr["g_src"][j]
+    arr["n_rules"] = m ** n_in
+    return arr
+
+
+def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
+    """Number of control periods and integration step of a run.
+
+    Parameters
+    ----------
+    t_final : float
+        Length of the run (s), a whole number of control periods.
+    dt : float
+        Control period (s).
+    substeps : int
+        RK4 steps per control period.
+
+    Returns
+    -------
+    n_steps : int
+    h : float
+        ``dt / substeps``.
+    """
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ParameterError(f"t_final must be > 0, got {t_final}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"dt must be > 0, got {dt}")
+    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise ParameterError(f"substeps must be a positive integer, got {substeps}")
+    n_steps = int(round(t_final / dt))
+    if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise ParameterError(f"t_final must be a whole number of control periods dt = {dt}, "
+                             f"got {t_final}")
+    return n_steps, dt / substeps
+
+
+def time_tables(plant: Plant, t_final: float, h: float, n_half: int):
+    """Delays and deterministic disturbances at the half-step times ``j h / 2``.
+
+    Cached per (delays, disturbances, grid): the kernel only reads the tables.
+
+    Parameters
+    ----------
+    plant : Plant
+        Its delays tau_i(t) and disturbances d_i(t) of (1).
+    t_final : float
+        Length of the run (for messages).
+    h : float
+        Integration step.
+    n_half : int
+        Number of half-step times.
+
+    Returns
+    -------
+    tautab, dtab : ndarray (n_half, n_loops)
+    n_hist : int
+        History intervals covering the largest delay.
+
+    Raises
+    ------
+    DelayTooShort
+        If a delay is below the step ``h`` somewhere.
+    """
+    n = plant.n_loops
+    return _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
+                               tuple(plant.lumped(i)[2] for i in range(n)), t_final, h, n_half)
+
+
+@lru_cache(maxsize=16)
+def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: int):
+    n_loops = len(delays)
+    grid = np.arange(n_half) * (0.5 * h)
+    tautab = np.zeros((n_half, n_loops))
+    dtab = np.zeros((n_half, n_loops))
+    for i in range(n_loops):
+        tau = _on_grid(_time_function(delays[i]), grid)
+        if not np.all(np.isfinite(tau)):
+            raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
+        low = float(tau.min())
+        if low < h:
+            raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
+                                f"on [0, {t_final}], got min {low:g} (use more substeps)")
+        tautab[:, i] = tau
+        dtab[:, i] = _on_grid(_time_function(disturbances[i]), grid)
+        if not np.all(np.isfinite(dtab[:, i])):
+            raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]")
+    n_hist = int(math.ceil(float(tautab.max()) / h)) + 2
+    return tautab, dtab, n_hist
+
+
+def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: float
+                    ) -> np.ndarray:
+    """(xd, xd', xd'') of each loop at the control instants.
+
+    Parameters
+    ----------
+    controllers : sequence of LoopController
+        Their references xd(t).
+    n_steps : int
+        Number of control instants.
+    dt : float
+        Control period.
+
+    Returns
+    -------
+    ndarray, shape (n_steps, n_loops, 3)
+    """
+    return _reference_table_cached(tuple(c.reference for c in controllers), n_steps, dt)
+
+
+@lru_cache(maxsize=16)
+def _reference_table_cached(references, n_steps: int, dt: float) -> np.ndarray:
+    times = np.arange(n_steps) * dt
+    ref = np.zeros((n_steps, len(references), 3))
+    for i, reference in enumerate(references):
+        for j, fn in enumerate(_reference_functions(reference)):
+            ref[:, i, j] = _on_grid(fn, times)
+    if not np.all(np.isfinite(ref)):
+        raise ParameterError("a reference or its derivatives is not finite on the time grid")
+    return ref
+
+
+def scenario_tables(plant: Plant, n_steps: int, dt: float, rng_var, rng_noise):
+    """Coefficient values and disturbance noise per control step, seeded.
+
+    Parameters
+    ----------
+    plant : Plant
+        Its coefficients, variation and noise models.
+    n_steps : int
+        Number of control steps.
+    dt : float
+        Control period.
+    rng_var, rng_noise : numpy.random.Generator
+        Streams of the coefficient variation and of the noise.
+
+    Returns
+    -------
+    ptab : ndarray
+        Coefficients, one row per step (or one row shared, stride 0).
+    p_stride : int
+    dntab : ndarray
+        Noise per loop, one row per step (or one zero row, stride 0).
+    dn_stride : int
+    """
+    nominal = np.array(list(plant.coefficients.values()), float)
+    if plant.variation is not None and nominal.size:
+        ptab, p_stride = plant.variation.table(nominal, n_steps, dt, rng_var), 1
+    else:
+        ptab, p_stride = nominal.reshape(1, -1) if nominal.size else np.zeros((1, 1)), 0
+    if plant.noise is not None:
+        dntab, dn_stride = plant.noise.table(plant.n_loops, n_steps, dt, rng_noise), 1
+    else:
+        dntab, dn_stride = np.zeros((1, plant.n_loops)), 0
+    return np.ascontiguousarray(ptab), p_stride, dntab, dn_stride
+
+
+def random_streams(seed: int):
+    """Independent generators for the initial weights, the coefficient variation and the noise.
+
+    Parameters
+    ----------
+    seed : int
+        Non-negative.
+
+    Returns
+    -------
+    tuple of numpy.random.Generator
+        ``(weights, variation, noise)``.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
+    weights, variation, noise = np.random.SeedSequence(int(seed)).spawn(3)
+    return (np.random.default_rng(weights), np.random.default_rng(variation),
+            np.random.default_rng(noise))
+
+
+@lru_cache(maxsize=256)
+def _time_function(expr: sp.Expr):
+    """numpy function of t for a sympy expression (cached: lambdify costs milliseconds)."""
+    return sp.lambdify(t_sym, expr, "numpy")
+
+
+@lru_cache(maxsize=256)
+def _reference_functions(reference: sp.Expr):
+    """(xd, xd', xd'') as numpy functions of t, by symbolic differentiation (Assumption 1)."""
+    return tuple(_time_function(sp.diff(reference, t_sym, j)) for j in range(3))
+
+
+def _on_grid(fn, grid: np.ndarray) -> np.ndarray:
+    return np.broadcast_to(np.asarray(fn(grid), dtype=float), grid.shape)
