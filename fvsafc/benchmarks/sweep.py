@@ -1,10 +1,13 @@
-"""Sweep throughput: cases per second of a 10,000-case Example 1 sweep, local pool or dask."""
+"""Sweep throughput: cases per second of a 10,000-case Example 1 sweep, local pool or dask.
+
+The stores it writes are fresh SQLite result stores (:mod:`fvsafc.experiments.store`), in a
+temporary folder unless one is given.
+"""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
-
 
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.sweep import _warm_worker, run_sweep
@@ -22,13 +25,31 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
     Parameters
     ----------
     n_cases : int
-        The first ``n_cases`` cases of ``file`` (default
-        ``analysis/sweeps/example1_seeds.toml``: Example 1, 10 s runs).
+        The first ``n_cases`` cases of ``file``.
+    file : path, optional
+        Experiment file (default ``analysis/sweeps/example1_seeds.toml`` of the repository:
+        Example 1, 10 s runs).
+    workers : int, optional
+        numba threads of the local pool (default: all cores).
+    cluster_workers : int
+        Processes of the LocalCluster.
+    store_dir : path, optional
+        Folder of the fresh stores (default: a new temporary folder).
+    cluster : bool
+        Also measure the LocalCluster (needs the ``distributed`` extra).
+
+    Returns
+    -------
+    dict
+        ``file``, ``n_cases``, ``local`` (cases, seconds, cases/s, CPU time per case, peak
+        memory after a tenth and after all cases) and, with ``cluster``, ``cluster`` (the
+        :class:`~fvsafc.experiments.sweep.SweepReport` with the workers' CPU time).
     """
     import tempfile
 
-    file = Path(file) if file else Path(__file__).resolve().parents[1] / "analysis" / \
-        "sweeps" / "example1_seeds.toml"
+    # parents[2]: the repository root above the fvsafc package.
+    file = Path(file) if file else (Path(__file__).resolve().parents[2] / "analysis"
+                                    / "sweeps" / "example1_seeds.toml")
     exp = load_experiment(file)
     store_dir = Path(store_dir or tempfile.mkdtemp(prefix="fvsafc-bench-"))
     out = {"file": str(file), "n_cases": n_cases}

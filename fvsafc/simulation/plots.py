@@ -1,13 +1,12 @@
 """Figures of closed-loop runs: the paper's panels (tracking, error, surface, control).
 
-Every file is written atomically (rendered to a temporary file in the target folder, then
-renamed), so an interrupted run never leaves a half-written PNG.
+Every file is written atomically (:func:`fvsafc.common.files.write_atomic`), so an
+interrupted run never leaves a half-written PNG.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,30 +16,53 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from fvsafc.common.files import write_atomic  # noqa: E402
+
 __all__ = ["save_figure", "plot_run", "symlog_axis", "PANELS"]
 
 PANELS = ("tracking", "error", "surface", "control")
 
 
 def save_figure(fig, path: str | os.PathLike) -> Path:
-    """Save ``fig`` as PNG to ``path`` atomically and close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png.tmp")
-    os.close(fd)
+    """Save ``fig`` as PNG to ``path`` atomically and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (closed afterwards, also on error).
+    path : str or path-like
+        Destination (``.png``).
+
+    Returns
+    -------
+    Path
+        The destination.
+    """
     try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-        os.replace(tmp, path)
+        # PNG whatever the suffix, as the report's figures have always been written.
+        return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110,
+                                                         bbox_inches="tight"), binary=True)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
 
 
 def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
     """Symmetric log y-axis with ticks at 0 and at whole decades beyond ``linthresh`` only,
-    so no labels crowd inside the linear band."""
+    so no labels crowd inside the linear band.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (changed in place).
+    linthresh : float
+        Half-width of the linear band around 0.
+    linscale : float
+        Width of the linear band in decades.
+
+    Returns
+    -------
+    None
+    """
     from matplotlib.ticker import FixedLocator
 
     ax.set_yscale("symlog", linthresh=linthresh, linscale=linscale)
@@ -55,9 +77,27 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
 
 def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float = 5e-3,
              loop_names: Sequence[str] | None = None, unit: str = "rad") -> list[Path]:
-    """Write the four panels of a :class:`~fvsafc.simulation.simulator.SimResult` as PNG files.
+    """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as PNG files.
 
-    Returns the paths written: ``<prefix>tracking.png``, ``error``, ``surface``, ``control``.
+    Parameters
+    ----------
+    result : SimResult
+        The run (a failed run plots the samples it holds).
+    out_dir : str or path-like
+        Folder of the figures (created).
+    prefix : str
+        Prefix of the file names.
+    band : float
+        Band drawn on the error and surface panels.
+    loop_names : sequence of str, optional
+        Panel labels (default ``loop 1``, ...).
+    unit : str
+        Unit of the outputs (``rad`` in Example 1).
+
+    Returns
+    -------
+    list of Path
+        ``<prefix>tracking.png``, ``error``, ``surface``, ``control``.
     """
     out_dir = Path(out_dir)
     n = result.e.shape[1]
@@ -79,7 +119,8 @@ def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: floa
 
     fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
     for i in range(n):
-        for j, (sig, lab, u) in enumerate(((result.e, "e", unit), (result.edot, "e'", unit + "/s"))):
+        panels = ((result.e, "e", unit), (result.edot, "e'", unit + "/s"))
+        for j, (sig, lab, u) in enumerate(panels):
             ax = axes[i, j]
             ax.plot(t, sig[:, i], lw=1.0, label=f"${lab}_{i + 1}$")
             ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
