@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from fvsafc.control.adaptive_law import estimate
-from fvsafc.control.fuzzy_basis import FuzzyBasis, basis_into, basis_into_layout, basis_layout, reference_basis
+from fvsafc.control.fuzzy_basis import FuzzyBasis, reference_basis
+from fvsafc.control.fuzzy_kernels import basis_into, basis_into_layout, basis_layout
 from fvsafc.benchmarks.fuzzy_basis import bench_basis
 from fvsafc.common.errors import ParameterError
 

@@ -1,6 +1,6 @@
 """The claims ledger and ``fvsafc verify``: a verdict for every claim, the JSON schema, the
 Markdown table, exit codes (refutations are findings, errors are failures), atomic writes; and
-the two drivers under it, ``run_property`` and ``run_or_raise``."""
+the driver under it, ``run_property``."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from fvsafc.audit import ledger
 from fvsafc.audit.evidence import ClaimSpec, Outcome
 from fvsafc.audit.ledger import CLAIM_KEYS, SCHEMA, VERDICTS
 from fvsafc.audit.strategies import Violation, run_property
-from fvsafc.audit.traces import run_or_raise
 
 #: The claims the issue lists, by id (Theorem 1's three parts, Lemmas 1-2, Remarks 1-3, the
 #: boundary layers (33)-(37), and the simulation claims of Section 3).
@@ -148,46 +147,3 @@ def test_run_property_reports_a_shrunk_counterexample():
     assert res.counterexample["x"] <= 2.0          # shrunk towards the boundary
     ok = run_property("no condition", st.floats(0, 10), lambda x: {}, n=20)
     assert ok.holds and ok.n_cases == 20 and "holds on 20 examples" in ok.summary
-
-
-class _Result:
-    """A stand-in for a simulation result under the status contract."""
-
-    def __init__(self, success, message="", error=None):
-        self.success, self.message, self._error = success, message, error
-        if error is not None:
-            self.exception = lambda: self._error
-
-
-@pytest.mark.parametrize("result", [object(), _Result(True)], ids=["no status", "success"])
-def test_run_or_raise_returns_a_successful_run(monkeypatch, result):
-    from fvsafc.simulation import simulator
-
-    seen = {}
-
-    def fake(*args, **kwargs):
-        seen.update(args=args, kwargs=kwargs)
-        return result
-
-    monkeypatch.setattr(simulator, "simulate", fake)
-    assert run_or_raise("plant", ["c"], 10.0, seed=3) is result
-    assert seen == {"args": ("plant", ["c"], 10.0), "kwargs": {"seed": 3}}
-
-
-def test_run_or_raise_raises_the_runs_own_exception(monkeypatch):
-    from fvsafc.simulation import simulator
-
-    err = simulator.SimulationDiverged(1.5, 0, 1, 2e6, 1e6, "x1'")
-    monkeypatch.setattr(simulator, "simulate", lambda *a, **k: _Result(False, "diverged", err))
-    with pytest.raises(simulator.SimulationDiverged) as info:
-        run_or_raise("plant", [])
-    assert info.value is err
-
-
-def test_run_or_raise_without_an_exception_raises_the_message(monkeypatch):
-    from fvsafc.simulation import simulator
-
-    monkeypatch.setattr(simulator, "simulate",
-                        lambda *a, **k: _Result(False, "delay lookup left the history"))
-    with pytest.raises(RuntimeError, match="delay lookup left the history"):
-        run_or_raise("plant", [])

@@ -37,13 +37,13 @@ def test_report_has_every_section_and_its_figures(quick_report):
 
 
 def test_report_tables_are_the_library_results(quick_report):
-    from fvsafc.audit.traces import run_or_raise
+    from fvsafc.simulation.simulator import simulate
     from fvsafc.examples.paper import get_example
 
     out, index, _ = quick_report
     data = json.loads((out / "data.json").read_text())
     plant, ctrls = get_example("example1", variant="varying")
-    res = run_or_raise(plant, ctrls, 10.0, seed=0)
+    res = simulate(plant, ctrls, 10.0, seed=0, throw=True)
     np.testing.assert_allclose(data["example1"]["varying"]["rms_seed0"], res.metrics.rms,
                                rtol=1e-12)
     text = index.read_text()
@@ -51,7 +51,7 @@ def test_report_tables_are_the_library_results(quick_report):
     assert f"{res.metrics.rms[0]:.4f}, {res.metrics.rms[1]:.4f}" in row
 
     plant2, ctrls2 = get_example("example2")
-    res2 = run_or_raise(plant2, ctrls2, 10.0, seed=0)
+    res2 = simulate(plant2, ctrls2, 10.0, seed=0, throw=True)
     assert data["example2"]["ours_seed0"]["e1"] == pytest.approx(res2.metrics.settle_time["e"][0])
 
     from fvsafc.theory import bounds

@@ -76,7 +76,7 @@ def judge_theorem1_bounded(ctx: ClaimContext) -> Outcome:
             w = rng.uniform(0, 1, (B, plant.n_loops, 2, ctrls[0].basis_f.n_rules))
             # Diverged cases are counted from the result's flags: no exception is relied on.
             res = simulate_batch(plant, ctrls, x0, w, 10.0)
-            diverged += int(res.diverged.sum())
+            diverged += int((~res.success).sum())  # any failed run is not bounded
             total += B
         n += total
         batch_note = f"; perturbed x0 (+-0.2) and weights: {total - diverged}/{total} bounded"

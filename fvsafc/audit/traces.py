@@ -1,7 +1,6 @@
 """Analyses of simulated closed-loop runs of Examples 1 and 2 (Section 3) against the claims of
 Theorem 1, (30)-(37) and Figs. 2-5.
 
-- :func:`run_or_raise` -- one run through the simulator, a failed run raised as an exception;
 - :func:`example_run` -- the paper's 10 s runs, cached per process;
 - :func:`reaching_analysis` -- reaching time of |s| <= delta against bound (32);
 - :func:`layer_invariance` -- after reaching, |s| <= delta and |e|, |e'| within (36)-(37);
@@ -26,47 +25,14 @@ from fvsafc.simulation.metrics import (
     band_settle_time,
     chattering_index,
     first_entry_time,
-    reaching_time,
+    empirical_reaching_time,
     rms,
 )
 from fvsafc.theory import bounds
 
-__all__ = ["run_or_raise", "example_run", "loop_gains", "reaching_analysis",
+__all__ = ["example_run", "loop_gains", "reaching_analysis",
            "layer_invariance", "equivalent_control", "chattering", "overlap_time",
            "estimate_spread"]
-
-
-def run_or_raise(*args, **kwargs):
-    """:func:`fvsafc.simulation.simulator.simulate`, with a failed run raised, never returned.
-
-    For callers that rely on the exception: a result whose ``success`` is False is raised as
-    ``result.exception()`` if the result offers one, else as a :class:`RuntimeError` carrying
-    ``result.message``. A result without ``success`` (a simulator that raises by itself) is
-    returned as it is.
-
-    Parameters
-    ----------
-    *args, **kwargs
-        Passed to ``simulate`` unchanged.
-
-    Returns
-    -------
-    SimResult
-        The successful run.
-
-    Raises
-    ------
-    Exception
-        The run's own exception (e.g. ``SimulationDiverged``), or RuntimeError.
-    """
-    from fvsafc.simulation import simulator  # imports numba: only when a run is wanted
-
-    result = simulator.simulate(*args, **kwargs)
-    if hasattr(result, "success") and not result.success:
-        exception = getattr(result, "exception", None)
-        exc = exception() if callable(exception) else None
-        raise exc if exc is not None else RuntimeError(getattr(result, "message", "failed run"))
-    return result
 
 
 @lru_cache(maxsize=64)
@@ -97,6 +63,7 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
 
     from fvsafc.control.controller import linear_smc
     from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate  # imports numba: only when a run is wanted
 
     plant, ctrls = get_example(name, variant=variant)
     if gain_scale != 1.0:
@@ -107,7 +74,7 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
         ctrls = [linear_smc(10.0, 20.0, c.reference, sign=True) for c in ctrls]
     elif baseline:
         raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
-    return run_or_raise(plant, ctrls, 10.0, seed=seed), tuple(ctrls)
+    return simulate(plant, ctrls, 10.0, seed=seed, throw=True), tuple(ctrls)
 
 
 def loop_gains(ctrl) -> tuple[float, ...]:
@@ -156,7 +123,7 @@ def reaching_analysis(run, ctrls, loop: int, *, tail_start: float = 5.0) -> dict
     s, ed, Delta = run.s[:, loop], run.edot[:, loop], -run.eps[:, loop]
     D = float(np.abs(Delta[t >= tail_start]).max())
     delta = float(bounds.boundary_layer(D, k1, k2, w1, w2).delta)
-    t_reach = float(reaching_time(t, s, delta))
+    t_reach = float(empirical_reaching_time(t, s, delta))
     if not math.isfinite(t_reach):
         return {"loop": loop + 1, "D": D, "delta": delta, "reached": False, "t_reach": math.inf}
     kr = int(np.searchsorted(t, t_reach))

@@ -13,7 +13,8 @@ import time
 import numba
 import numpy as np
 
-from fvsafc.control.fuzzy_basis import FuzzyBasis, basis_into, basis_into_layout
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.control.fuzzy_kernels import basis_into, basis_into_layout
 
 __all__ = ["bench_basis"]
 

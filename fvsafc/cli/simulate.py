@@ -170,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     extra = {"_plot_dir": args.plot, "_prefix": f"{args.example}_{args.variant}_"}
     return run_and_report(
         lambda: simulate(plant, ctrls, args.t_final, dt=args.dt, substeps=args.substeps,
-                         seed=args.seed),
+                         seed=args.seed, throw=True),
         json_out=args.json, header=header, extra=extra)
 
 

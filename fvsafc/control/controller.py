@@ -31,7 +31,7 @@ from fvsafc.control.params import FVSAFCParams
 from fvsafc.model.plant import t as t_sym
 
 __all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
-           "fvsafc", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
+           "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
            "open_loop"]
 
 #: Adaptation kinds and their codes in the compiled loop.
@@ -218,9 +218,6 @@ def fvsafc_controller(params: FVSAFCParams, reference: sp.Expr, *,
         reference, "terminal", (a.lambda1, a.lambda2, a.alpha1, a.alpha2), basis, basis,
         f_in, g_in, eps_source, filter_time, info={"params": params.as_dict()})
 
-
-#: Former name of :func:`fvsafc_controller`, kept importable for existing callers.
-fvsafc = fvsafc_controller
 
 
 def fvsafc_gradient(params: FVSAFCParams, reference: sp.Expr, *, gamma: float,

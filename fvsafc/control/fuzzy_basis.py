@@ -53,10 +53,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fvsafc.common.errors import ParameterError
-# The kernels are re-exported: the simulator and the tests name them with the basis.
-from fvsafc.control.fuzzy_kernels import basis_into, basis_into_layout, basis_layout
+from fvsafc.control.fuzzy_kernels import basis_layout
 
-__all__ = ["FuzzyBasis", "basis_into", "basis_into_layout", "basis_layout", "reference_basis"]
+__all__ = ["FuzzyBasis", "reference_basis"]
 
 
 def _as_grid(name: str, value, shape: tuple[int, ...] | None = None) -> np.ndarray:

@@ -219,7 +219,7 @@ def n_rules(built: Built) -> int:
     return fuzzy[0].basis_f.n_rules if fuzzy else 1
 
 
-def simulate_config(cfg: dict, *, t_final: float | None = None):
+def simulate_config(cfg: dict, *, t_final: float | None = None, throw: bool = True):
     """One traced run of a resolved configuration.
 
     Parameters
@@ -228,6 +228,9 @@ def simulate_config(cfg: dict, *, t_final: float | None = None):
         A resolved configuration.
     t_final : float, optional
         Horizon (s); default ``simulation.t_final``.
+    throw : bool
+        Raise a failed run (``SimulationDiverged``, ``DelayLookupFailed``) instead of
+        returning it with its status (the callers here report the exception).
 
     Returns
     -------
@@ -242,4 +245,4 @@ def simulate_config(cfg: dict, *, t_final: float | None = None):
     weights = initial_weights(s["weights_seed"], b.plant.n_loops, n_rules(b))
     return simulate(b.plant, list(b.controllers), t_final or s["t_final"], dt=s["dt"],
                     substeps=s["substeps"], seed=s["seed"], weights=weights, band=s["band"],
-                    divergence_bound=s["divergence_bound"])
+                    divergence_bound=s["divergence_bound"], throw=throw)

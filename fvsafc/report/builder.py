@@ -204,9 +204,9 @@ def _section_bounds(ctx: _Context) -> str:
 
 
 def _runs_over_seeds(plant, ctrls, seeds: int, **kw):
-    from fvsafc.audit.traces import run_or_raise
+    from fvsafc.simulation.simulator import simulate
 
-    return [run_or_raise(plant, ctrls, 10.0, seed=k, **kw) for k in range(seeds)]
+    return [simulate(plant, ctrls, 10.0, seed=k, throw=True, **kw) for k in range(seeds)]
 
 
 def _section_example1(ctx: _Context) -> str:
@@ -267,7 +267,6 @@ def _section_example1(ctx: _Context) -> str:
 
 
 def _section_example2(ctx: _Context) -> str:
-    from fvsafc.audit.traces import run_or_raise
     from fvsafc.examples.paper import (
         DEFAULT_SPRING_K,
         PAPER_TABLE1,
@@ -275,7 +274,7 @@ def _section_example2(ctx: _Context) -> str:
         get_example,
     )
     from fvsafc.simulation.plots import plot_run
-    from fvsafc.simulation.simulator import SimulationDiverged
+    from fvsafc.simulation.simulator import SimulationDiverged, simulate
 
     seeds = ctx.config.seeds
     plant, ctrls = get_example("example2")
@@ -317,7 +316,7 @@ def _section_example2(ctx: _Context) -> str:
     for k in ctx.config.spring_k:
         p_k, c_k = get_example("example2", spring_k=k)
         try:
-            r = run_or_raise(p_k, c_k, 10.0, seed=0)
+            r = simulate(p_k, c_k, 10.0, seed=0, throw=True)
         except SimulationDiverged as exc:
             sens.append({"k": k, "diverged": str(exc)})
             lines.append(f"| {_fmt(k, 6)} | diverged: {exc} | | | | | | | |")

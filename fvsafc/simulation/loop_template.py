@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from fvsafc.control.adaptive_law import estimate, update_weights
-from fvsafc.control.fuzzy_basis import basis_into
+from fvsafc.control.fuzzy_kernels import basis_into
 from fvsafc.simulation.delay_history import hermite_into
 
 

@@ -293,7 +293,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
             for k, seed in enumerate(seed_list):
                 try:
                     res = simulate(plant, loops, t_final, seed=seed,
-                                   divergence_bound=divergence_bound)
+                                   divergence_bound=divergence_bound, throw=True)
                 except SimulationDiverged as exc:
                     runs.append({"seed": seed, "diverged": True, "diverged_at": exc.time,
                                  "message": str(exc)})

@@ -244,7 +244,7 @@ def _run(example: str, controller: str, gains, eps_source: str, t_final: float, 
     setup = example_setup(example)
     try:
         ctrls = build_controllers(setup, controller, gains, eps_source)
-        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed)
+        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True)
     except SimulationDiverged:
         return None
     return np.array(res.metrics.rms), np.array(res.metrics.max_abs_u)
