@@ -18,6 +18,7 @@ report: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/lint-imports
+	$(BIN)/ruff check fvsafc proofs tests analysis
 	$(BIN)/python -m pytest -q
 
 prove: $(STAMP)

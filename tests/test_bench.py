@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from fvsafc.benchmarks import suite as bench
 from fvsafc import cli
 from fvsafc.benchmarks import fuzzy_basis
+from fvsafc.benchmarks import suite as bench
 
 TINY_BASIS = dict(n_calls=2_000, n_python_calls=50, n_numpy_calls=5, batch=50)
 KEYS = ("ms_per_run", "ms_per_call", "compile_s_fresh", "batch_1000_s", "batch_s",

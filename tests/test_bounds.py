@@ -16,8 +16,8 @@ from hypothesis import assume, find, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from fvsafc.theory import bounds
 from fvsafc.common.errors import ParameterError
+from fvsafc.theory import bounds
 
 RTOL = 1e-10  # the accuracy the module promises against 30-digit mpmath
 

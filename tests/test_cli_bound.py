@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from fvsafc.theory import bounds
 from fvsafc.cli import main
+from fvsafc.theory import bounds
 
 EX1_C1 = ["--k1", "170", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3"]
 

@@ -8,8 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from fvsafc.common.files import save_figure_atomic, write_atomic, write_json_atomic, \
-    write_text_atomic
+from fvsafc.common.files import (
+    save_figure_atomic,
+    write_atomic,
+    write_json_atomic,
+    write_text_atomic,
+)
 from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
 

@@ -89,8 +89,9 @@ def _public_callables():
         for name in getattr(module, "__all__", ()):
             obj = getattr(module, name, None)
             if inspect.isclass(obj) and obj.__module__ == module.__name__:
+                fields = getattr(obj, "__dataclass_fields__", {})
                 for attr, member in vars(obj).items():
-                    if attr.startswith("_"):
+                    if attr.startswith("_") or attr in fields:   # a field's default is data
                         continue
                     if isinstance(member, (staticmethod, classmethod)):
                         member = member.__func__

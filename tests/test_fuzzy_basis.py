@@ -10,11 +10,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from fvsafc.benchmarks.fuzzy_basis import bench_basis
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.adaptive_law import estimate
 from fvsafc.control.fuzzy_basis import FuzzyBasis, reference_basis
 from fvsafc.control.fuzzy_kernels import basis_into, basis_into_layout, basis_layout
-from fvsafc.benchmarks.fuzzy_basis import bench_basis
-from fvsafc.common.errors import ParameterError
 
 EPS = float(np.finfo(float).eps)
 

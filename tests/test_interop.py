@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from fvsafc.control import controller
-from fvsafc.examples import paper as examples
-from fvsafc.design import interop
-from fvsafc.simulation import simulator
-from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.common.errors import ParameterError
+from fvsafc.control import controller
+from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.design import interop
+from fvsafc.examples import paper as examples
 from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation import simulator
 from fvsafc.simulation.reference_sim import reference_simulate
 
 X1, X1DOT = state(1)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from fvsafc.control.params import AdaptiveLawParams, FVSAFCParams, ReachingLawParams, SurfaceParams
 from fvsafc.common.errors import ParameterError
+from fvsafc.control.params import AdaptiveLawParams, FVSAFCParams, ReachingLawParams, SurfaceParams
 
 
 @pytest.mark.parametrize("kwargs, message", [

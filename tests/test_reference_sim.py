@@ -1,4 +1,4 @@
-"""Oracle: the slow pure-Python loop of fvsafc.simulation.reference_sim against the compiled simulator.
+"""Oracle: the slow pure-Python loop (fvsafc.simulation.reference_sim) against the compiled one.
 
 Both run the same sampled-data algorithm from the same sympy expressions (lambdified here,
 printed to numba there) with the same seeds, so they must agree to rounding. Achieved over 0.3 s:
@@ -13,10 +13,10 @@ import pytest
 import sympy as sp
 
 from fvsafc.control import controller
-from fvsafc.examples import paper as examples
-from fvsafc.simulation import simulator
 from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.examples import paper as examples
 from fvsafc.model.plant import DisturbanceNoise
+from fvsafc.simulation import simulator
 from fvsafc.simulation.reference_sim import NodeHistory, reference_simulate, rk4_step
 
 RTOL = 1e-10

@@ -37,8 +37,8 @@ def test_report_has_every_section_and_its_figures(quick_report):
 
 
 def test_report_tables_are_the_library_results(quick_report):
-    from fvsafc.simulation.simulator import simulate
     from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate
 
     out, index, _ = quick_report
     data = json.loads((out / "data.json").read_text())

@@ -222,7 +222,8 @@ def test_user_plant_runs_with_the_paper_controller():
     plant = Plant(name="pendulum", f=(-9.8 * sp.sin(x1) - 0.2 * x1dot,),
                   g=(0.5 * sp.tanh(x1_tau),), tau=(sp.Rational(1, 5) + sp.sin(t) ** 2 / 10,),
                   x0=(0.5, 0.0))
-    ctrl = fvsafc_controller(EXAMPLE2_GAINS[0], sp.sin(t) / 4, basis=FuzzyBasis.uniform(2), n_states=2)
+    ctrl = fvsafc_controller(EXAMPLE2_GAINS[0], sp.sin(t) / 4, basis=FuzzyBasis.uniform(2),
+                             n_states=2)
     res = simulate(plant, [ctrl], 5.0, seed=0)
     assert res.metrics.rms[0] < 0.1
     late = res.t > 2.0

@@ -24,8 +24,8 @@ from fvsafc.audit.properties import input_gain
 from fvsafc.simulation.metrics import (
     band_settle_time,
     chattering_index,
-    first_entry_time,
     empirical_reaching_time,
+    first_entry_time,
     rms,
 )
 from fvsafc.theory import bounds

@@ -2,8 +2,8 @@
 
 ``bench_bounds()`` returns evaluations per second (best of ``repeat`` runs over ``n`` random
 admissible points: a in (1, 3], b in (0, 1), gains 1e-3..1e3, |z| = 1e-12..1e12, some exponents
-within 1e-9 of the hypergeometric integers) and the largest relative error against 30-digit mpmath
-quadrature on a small random sample. Run ``python -m fvsafc.benchmarks.bounds`` to print the figures.
+within 1e-9 of the hypergeometric integers) and the largest relative error against 30-digit
+mpmath quadrature on a small random sample. ``python -m fvsafc.benchmarks.bounds`` prints them.
 """
 
 from __future__ import annotations

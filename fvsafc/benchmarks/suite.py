@@ -3,19 +3,19 @@
 The workload is Example 1 nominal in full: two loops, four 81-rule fuzzy estimators (324
 weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period. Figures:
 
-- ``ms_per_run`` -- best-of-R time of the compiled loop of :func:`fvsafc.simulation.simulator.simulate`
-  after compilation (:attr:`SimResult.wall_time_s`); ``ms_per_call`` the whole call (tables,
-  references, metrics);
+- ``ms_per_run`` -- best-of-R time of the compiled loop of
+  :func:`fvsafc.simulation.simulator.simulate` after compilation
+  (:attr:`SimResult.wall_time_s`); ``ms_per_call`` the whole call (tables, references, metrics);
 - ``compile_s_fresh`` -- a fresh Python process (a subprocess) that imports the package, loads
   the cached compiled module and runs once, from launch to exit (warm disk cache);
-- ``batch_1000_s`` -- :func:`fvsafc.simulation.simulator.simulate_batch` of 1000 seeded cases (initial
-  weights U[0, 1], initial states ``x0 + U[-0.5, 0.5]``) on all cores;
+- ``batch_1000_s`` -- :func:`fvsafc.simulation.simulator.simulate_batch` of 1000 seeded cases
+  (initial weights U[0, 1], initial states ``x0 + U[-0.5, 0.5]``) on all cores;
 - ``python_control_ms_per_run`` -- the same loop as the discrete-time ``control.nlsys`` of
   :func:`fvsafc.design.interop.to_nlsys` under ``control.input_output_response``, measured over a
   shorter horizon and scaled linearly per step (its state stores the delay history, and
   python-control keeps the state of every step); ``ratio`` = that / ``ms_per_run``;
-- the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and, when the module exists,
-  the bounds benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
+- the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and, when the
+  module exists, the bounds benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
 """
 
 from __future__ import annotations
@@ -32,7 +32,9 @@ import numpy as np
 
 from fvsafc.common.formatting import fmt
 
-__all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch", "bench_python_control", "bench_bounds_optional", "run_bench", "check_targets", "format_table"]
+__all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch",
+           "bench_python_control", "bench_bounds_optional", "run_bench", "check_targets",
+           "format_table"]
 
 #: Speed targets: figure -> (comparison, value).
 TARGETS: dict[str, tuple[str, float]] = {

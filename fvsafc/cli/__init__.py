@@ -12,7 +12,6 @@ import importlib
 import pkgutil
 import sys
 
-
 __all__ = ["main", "build_parser"]
 
 
@@ -25,7 +24,8 @@ def _command_modules():
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     parser = argparse.ArgumentParser(
         prog="fvsafc",
-        description="Fast variable-structure adaptive fuzzy control: derive, prove, simulate, audit.")
+        description="Fast variable-structure adaptive fuzzy control: derive, prove, simulate, "
+                    "audit.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     runners = {}
     for mod in _command_modules():

@@ -15,10 +15,10 @@ import sys
 
 import numpy as np
 
-from fvsafc.theory import bounds
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.jsonsafe import json_safe
+from fvsafc.theory import bounds
 
 NAME = "bound"
 HELP = ("reaching-time report for s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2: exact time, the "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+
 from fvsafc.audit.proof_runner import proof_names, run_proofs
 
 NAME = "prove"
@@ -29,5 +30,6 @@ def run(args: argparse.Namespace) -> int:
             if args.verbose:
                 print(cert.render(), end="\n\n")
             status = "ok  " if cert.passed else "FAIL"
-            print(f"[{status}] {name:<22} {cert.verdict:<11} {cert.summary}  ({cert.seconds:.1f} s)")
+            print(f"[{status}] {name:<22} {cert.verdict:<11} {cert.summary}  "
+                  f"({cert.seconds:.1f} s)")
     return 0 if all(cert.passed for _, cert in results) else 1

@@ -99,7 +99,8 @@ def terminal_rate(eps: np.ndarray | float, params: AdaptiveLawParams) -> np.ndar
 def euler_step(v: np.ndarray, Phi: np.ndarray, dt: float, *, eps: float | None = None,
                params: AdaptiveLawParams | None = None, gamma: float | None = None,
                s: float | None = None) -> np.ndarray:
-    """One explicit-Euler step of (14) (``eps``, ``params``) or of the gradient law (``gamma``, ``s``).
+    """One explicit-Euler step of (14) (``eps``, ``params``) or of the gradient law
+    (``gamma``, ``s``).
 
     Parameters
     ----------
@@ -131,4 +132,5 @@ def euler_step(v: np.ndarray, Phi: np.ndarray, dt: float, *, eps: float | None =
         return v - dt * terminal_rate(eps, params) * Phi
     if gamma is not None and s is not None:
         return v + dt * gamma * s * Phi
-    raise ValueError("give (eps, params) for the terminal law (14) or (gamma, s) for the gradient law")
+    raise ValueError("give (eps, params) for the terminal law (14) or (gamma, s) for the "
+                     "gradient law")

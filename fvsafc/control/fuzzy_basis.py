@@ -130,7 +130,7 @@ class FuzzyBasis:
         object.__setattr__(self, "widths", widths)
 
     @classmethod
-    def uniform(cls, n_inputs: int, centres=(-1.0, 0.0, 1.0), width: float = 1.0) -> "FuzzyBasis":
+    def uniform(cls, n_inputs: int, centres=(-1.0, 0.0, 1.0), width: float = 1.0) -> FuzzyBasis:
         """The same sets on every input, as in Examples 1 and 2.
 
         Parameters

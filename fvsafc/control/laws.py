@@ -13,7 +13,7 @@ optimisation-based analysis. Argument order is the order of ``ControlLawDerivati
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from types import ModuleType
 
 import sympy as sp
@@ -22,7 +22,8 @@ from fvsafc.codegen import casadi_export, loader, printer
 from fvsafc.derive import symbolic
 from fvsafc.derive.symbolic import e, edot, fhat, ghat, s, xdd
 
-__all__ = ["PAIRS", "LAW_IDS", "OPEN_LOOP", "law_module", "law_source", "law_functions_source", "law_function", "surface_function", "casadi_law", "law_arguments"]
+__all__ = ["PAIRS", "LAW_IDS", "OPEN_LOOP", "law_module", "law_source", "law_functions_source",
+           "law_function", "surface_function", "casadi_law", "law_arguments"]
 
 #: The (surface, reaching law) pairs compiled into the simulator.
 PAIRS: tuple[tuple[str, str], ...] = (
@@ -61,7 +62,7 @@ def law_arguments(surface: str, reaching: str) -> tuple[sp.Symbol, ...]:
     return (e, edot, s, fhat, ghat, xdd) + deriv.params
 
 
-@lru_cache(maxsize=None)
+@cache
 def law_functions_source() -> str:
     """Source of every compiled surface, law, the dispatch and the adaptive rate (no header).
 
@@ -111,7 +112,7 @@ def law_functions_source() -> str:
     return "\n\n".join(parts)
 
 
-@lru_cache(maxsize=None)
+@cache
 def law_source() -> str:
     """Source of the stand-alone generated module of every compiled surface and law.
 

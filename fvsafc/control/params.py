@@ -185,7 +185,7 @@ class FVSAFCParams:
         lambda2: float,
         alpha1: int = 3,
         alpha2: int = 5,
-    ) -> "FVSAFCParams":
+    ) -> FVSAFCParams:
         """Build from the flat list of gains in which the paper states them.
 
         Parameters

@@ -52,9 +52,24 @@ from fvsafc.control.controller import (
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.params import FVSAFCParams
 from fvsafc.control.tuning_grid import (
-    ABLATION_GAMMAS, GD_GAMMAS, K_FRACTIONS, K_SCALES, LAYER_POLE, LINEAR_REACH_GAINS,
-    SGN_K_FRACTIONS, SIGMA1_SCALES, SIGMA2_SCALES, SLOW_POLES, TuningGrid, fvsafc_point,
-    gamma_point, gd_point, k_point, linear_point, sgn_point)
+    ABLATION_GAMMAS,
+    GD_GAMMAS,
+    K_FRACTIONS,
+    K_SCALES,
+    LAYER_POLE,
+    LINEAR_REACH_GAINS,
+    SGN_K_FRACTIONS,
+    SIGMA1_SCALES,
+    SIGMA2_SCALES,
+    SLOW_POLES,
+    TuningGrid,
+    fvsafc_point,
+    gamma_point,
+    gd_point,
+    k_point,
+    linear_point,
+    sgn_point,
+)
 
 __all__ = ["GainSchema", "LoopContext", "ControllerSpec", "CONTROLLERS",
            "CONTROLLER_NAMES", "FVSAFC_GAINS", "controller_spec",

@@ -44,6 +44,22 @@ LINEAR_REACH_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 500
 
 
 def paper_point(coords, budget, paper) -> dict:
+    """No gains: the paper's design itself (the one point of ``fvsafc``).
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     return {}
 
 
@@ -139,21 +155,85 @@ def _slope(slow_pole: float):
 
 
 def linear_point(coords, budget, paper) -> dict:
+    """Boundary-layer linear SMC: slope c by pole placement, K = f B_i, Phi = K / LAYER_POLE.
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     design = _slope(coords["slow_pole"])
     K = coords["K_fraction"] * budget
     return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
 
 
 def sgn_point(coords, budget, paper) -> dict:
+    """sgn linear SMC: slope c by pole placement and ``K = f B_i`` (no layer).
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     c = _slope(coords["slow_pole"]).c
     return {"c": c, "K": coords["K_fraction"] * budget}
 
 
 def gd_point(coords, budget, paper) -> dict:
+    """gd-fuzzy: the boundary-layer point of :func:`linear_point` plus the gradient gain gamma.
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     return {**linear_point(coords, budget, paper), "gamma": coords["gamma"]}
 
 
 def fvsafc_point(coords, budget, paper) -> dict:
+    """fvsafc-tuned: the paper's k1, k2 scaled by ``k_scale``, sigma1, sigma2 by their scales.
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     flat = paper.as_dict()
     return {"k1": coords["k_scale"] * flat["k1"], "k2": coords["k_scale"] * flat["k2"],
             "sigma1": coords["sigma1_scale"] * flat["sigma1"],
@@ -161,8 +241,40 @@ def fvsafc_point(coords, budget, paper) -> dict:
 
 
 def gamma_point(coords, budget, paper) -> dict:
+    """fvsafc-gd: the gradient gain gamma that replaces adaptive law (14).
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     return {"gamma": coords["gamma"]}
 
 
 def k_point(coords, budget, paper) -> dict:
+    """fvsafc-linear-reach: the gain k of the linear reaching law ``k s``.
+
+    Parameters
+    ----------
+    coords : mapping of str to float
+        One point of the grid's axes.
+    budget : float
+        The loop's max |u| budget B_i.
+    paper : FVSAFCParams
+        The loop's paper gains of (2), (14), (15).
+
+    Returns
+    -------
+    dict
+        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    """
     return {"k": coords["k"]}

@@ -9,22 +9,26 @@ The derivation follows the paper's Section 2 step by step, in sympy:
 3. the control law, by **solving** the design target ``s' = -N(edot) R(s)`` for ``u`` with the
    nominal model ``e'' = fhat + ghat + u - xdd``, where ``N = ds'/de''`` is the input gain of the
    surface (``mu2 sigma2 |e'|^(mu2-1)`` for (2)) and ``R`` the reaching law;
-4. the closed loop (22), by substituting the law into s' with the true ``e'' = f + g + d + u - xdd``.
+4. the closed loop (22), by substituting the law into s' with the true
+   ``e'' = f + g + d + u - xdd``.
 
 Back in generic form, ``sgn(z)*|z|**p`` is written ``sig(z, p)``; the resulting expressions are
-those the simulator compiles (:mod:`fvsafc.codegen.printer`) and the proofs in ``proofs/`` check against
-the paper's printed formulas (15) and (22).
+those the simulator compiles (:mod:`fvsafc.codegen.printer`) and the proofs in ``proofs/``
+check against the paper's printed formulas (15) and (22).
 """
 
 from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 import sympy as sp
 
-__all__ = ["sig", "sat", "SYMBOLS", "SURFACES", "REACHING_LAWS", "ControlLawDerivation", "derive_control_law", "paper_control_law", "paper_closed_loop", "paper_sdot", "to_case_form", "from_case_form", "equal_in_all_cases", "adaptive_law_rate", "adaptive_law_jacobian", "paper_adaptive_jacobian"]
+__all__ = ["sig", "sat", "SYMBOLS", "SURFACES", "REACHING_LAWS", "ControlLawDerivation",
+           "derive_control_law", "paper_control_law", "paper_closed_loop", "paper_sdot",
+           "to_case_form", "from_case_form", "equal_in_all_cases", "adaptive_law_rate",
+           "adaptive_law_jacobian", "paper_adaptive_jacobian"]
 
 # ----------------------------------------------------------------------------- symbols
 t = sp.Symbol("t", real=True)
@@ -270,7 +274,7 @@ def _derive_sdot(s_expr: sp.Expr) -> sp.Expr:
     return from_case_form(dcase)
 
 
-@lru_cache(maxsize=None)
+@cache
 def derive_control_law(surface: str = "fast_terminal",
                        reaching: str = "two_power") -> ControlLawDerivation:
     """Derive s', the control law and the closed loop for a surface and a reaching law.
@@ -403,4 +407,5 @@ def paper_adaptive_jacobian() -> sp.Expr:
         ``-lambda1 phi_i^2 - lambda2 alpha1 phi_i^2 / (alpha2 |eps|^((alpha2-alpha1)/alpha2))``.
     """
     return (-lambda1 * phi_i ** 2
-            - lambda2 * alpha1 * phi_i ** 2 / (alpha2 * sp.Abs(eps) ** ((alpha2 - alpha1) / alpha2)))
+            - lambda2 * alpha1 * phi_i ** 2
+            / (alpha2 * sp.Abs(eps) ** ((alpha2 - alpha1) / alpha2)))

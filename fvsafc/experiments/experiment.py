@@ -30,9 +30,10 @@ the basis to the example's, and the references to the example's.
 Expressions are parsed by the whitelist grammar of :mod:`fvsafc.experiments.expressions`
 (never ``eval``). ``f`` may use the state ``x1, x1dot, x2, x2dot, ...``, ``g`` the delayed state
 ``x1_tau, x1dot_tau, ...``, both ``t`` and the parameters; ``tau``, ``d`` and the references use
-``t`` and the parameters. Parameters that appear in ``f`` or ``g`` become plant coefficients, runtime
-values of the compiled loop (sweeping them never recompiles, and ``[plant.variation]`` perturbs
-them); the others are substituted into ``tau`` and ``d``, which the simulator tabulates.
+``t`` and the parameters. Parameters that appear in ``f`` or ``g`` become plant coefficients,
+runtime values of the compiled loop (sweeping them never recompiles, and
+``[plant.variation]`` perturbs them); the others are substituted into ``tau`` and ``d``,
+which the simulator tabulates.
 
 Paths of ``[sweep.grid]``, ``[sweep.random]`` and ``[falsify.bounds]``:
 

@@ -10,8 +10,8 @@ Loop ``i`` obeys ``q_i'' = f_i(x, t) + g_i(x(t - tau_i(t)), t) + d_i(t) + u_i`` 
 - named coefficient symbols (``coefficients``), which the ``varying`` scenarios perturb in time.
 
 The controller never sees ``f``, ``g`` or ``d``; the simulator compiles them from these
-expressions (:mod:`fvsafc.simulation.simulator`), exactly like the built-in examples, so a user plant written
-in Python runs at the same speed.
+expressions (:mod:`fvsafc.simulation.simulator`), exactly like the built-in examples, so a
+user plant written in Python runs at the same speed.
 """
 
 from __future__ import annotations
@@ -212,11 +212,12 @@ class Plant:
         object.__setattr__(self, "d", as_tuple(self.d) if self.d else (sp.Integer(0),) * n)
         for name in ("g", "tau", "d"):
             if len(getattr(self, name)) != n:
-                raise ParameterError(
-                    f"{name} must have one expression per loop ({n}), got {len(getattr(self, name))}")
+                got = len(getattr(self, name))
+                raise ParameterError(f"{name} must have one expression per loop ({n}), got {got}")
         x0 = tuple(float(v) for v in self.x0)
         if len(x0) != 2 * n or not all(np.isfinite(x0)):
-            raise ParameterError(f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
+            raise ParameterError(
+                f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
         object.__setattr__(self, "x0", x0)
         object.__setattr__(self, "coefficients", {str(k): float(v)
                                                   for k, v in self.coefficients.items()})
@@ -286,7 +287,7 @@ class Plant:
         """
         return self._rename(self.tau[i])
 
-    def with_changes(self, **changes) -> "Plant":
+    def with_changes(self, **changes) -> Plant:
         """A copy with some fields replaced (e.g. another ``x0`` or coefficient value).
 
         Parameters

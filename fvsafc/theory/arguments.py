@@ -6,7 +6,6 @@ offending value (with its index for arrays).
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from fvsafc.common.errors import ParameterError

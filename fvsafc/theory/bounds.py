@@ -46,10 +46,25 @@ import numpy as np
 from scipy import special
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.theory.arguments import _as_array, _broadcast, _nonnegative, _positive, _require, _result
-from fvsafc.theory.settling_integral import _fixed_time, _lemma1_core, _log_newton_root, _log_sinc, _reaching_q_ge_1
+from fvsafc.theory.arguments import (
+    _as_array,
+    _broadcast,
+    _nonnegative,
+    _positive,
+    _require,
+    _result,
+)
+from fvsafc.theory.settling_integral import (
+    _fixed_time,
+    _lemma1_core,
+    _log_newton_root,
+    _log_sinc,
+    _reaching_q_ge_1,
+)
 
-__all__ = ["settling_time", "settling_time_paper", "fixed_time_bound", "crossover_V0", "reaching_time", "reaching_betas", "BoundaryLayer", "boundary_layer", "ErrorBounds", "error_bounds", "settling_time_reference"]
+__all__ = ["settling_time", "settling_time_paper", "fixed_time_bound", "crossover_V0",
+           "reaching_time", "reaching_betas", "BoundaryLayer", "boundary_layer", "ErrorBounds",
+           "error_bounds", "settling_time_reference"]
 
 
 def _lemma1_args(V0, beta1, beta2, a, b):

@@ -14,7 +14,6 @@ import math
 import numpy as np
 from scipy import special
 
-
 _LOG_SERIES = math.log(1e-2)  # log|z| below which the 2F1 series is summed directly;
 _SERIES_TERMS = 9              # (1e-2)^9 = 1e-18, below double rounding.
 _LOG_RANGE = 690.0     # |log X| beyond which X/(1+X) or 1/(1+X) leaves the normal range.
