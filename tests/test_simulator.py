@@ -249,3 +249,13 @@ def test_example2_runs_and_reports_metrics():
         assert key in d
     assert set(d["settle_time"]) >= {"e", "edot", "s"}
     assert (d["success"], d["status"], d["diverged"]) == (True, "ok", False)
+
+
+def test_run_figures_go_into_a_folder_that_does_not_exist_yet(tmp_path):
+    from fvsafc.simulation.plots import PANELS, plot_run
+
+    plant, ctrls = get_example("example2")
+    res = simulate(plant, ctrls, 0.05, seed=0, throw=True)
+    paths = plot_run(res, tmp_path / "new" / "figs", prefix="ex2_")
+    assert sorted(p.name for p in paths) == sorted(f"ex2_{p}.png" for p in PANELS)
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in paths)

@@ -173,7 +173,7 @@ def _section_bounds(ctx: _Context) -> str:
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=7)
     fig.suptitle("Lemma 1 for the pure reaching law s' = -k1 sig(s)^w1 - k2 sig(s)^w2")
-    path = save_figure_atomic(fig, ctx.fig_dir / "lemma1_bounds.png", dpi=110,
+    path = save_figure_atomic(fig, ctx.fig_dir / "lemma1_bounds.png", parents=True, dpi=110,
                               bbox_inches="tight")
     plt.close(fig)
     ctx.data["bounds"] = data

@@ -41,7 +41,8 @@ def save_figure(fig, path: str | os.PathLike) -> Path:
     try:
         # PNG whatever the suffix, as the report's figures have always been written.
         return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110,
-                                                         bbox_inches="tight"), binary=True)
+                                                         bbox_inches="tight"),
+                            binary=True, parents=True)
     finally:
         plt.close(fig)
 
