@@ -105,7 +105,8 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         dn_stride,
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
-        tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail, fail_value):
+        stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
+        fail_value):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
 
     Parameters
@@ -143,6 +144,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         First step of the ``max_abs_eps_tail`` stream.
     store : bool
         Write the traces ``tr_*`` (n_steps rows).
+    stop_in_layer : bool
+        Return (0) at the first step where every loop has entered its ``layer``: the rest of
+        the run cannot change ``first_in_layer``, which is all a replay wants.
     tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn : ndarray
         Traces.
     met : ndarray (N_LOOPS, N_STREAMS)
@@ -296,6 +300,13 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
                 fail[3] = -1
                 fail_value[0] = ui
                 return 1
+        if stop_in_layer:
+            entered = True
+            for i in range(N_LOOPS):
+                if met[i, MET_FIRST_IN_LAYER] < 0:
+                    entered = False
+            if entered:
+                return 0
         if store:
             for m in range(N_X):
                 tr_x[k, m] = x[m]
@@ -357,8 +368,8 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(X0, V0, n_run, layer_all, n_sub, dt, n_hist, ref, tautab, dtab, ptab, p_stride,
-              dntab, dn_stride,
+def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, tautab, dtab,
+              ptab, p_stride, dntab, dn_stride,
               law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
               f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, band, bound, tail_step, met_all,
               fail_all, fail_value_all):
@@ -377,6 +388,8 @@ def run_batch(X0, V0, n_run, layer_all, n_sub, dt, n_hist, ref, tautab, dtab, pt
         Control steps of each case.
     layer_all : ndarray (B, N_LOOPS)
         |s| threshold of the ``first_in_layer`` stream per case.
+    stop_in_layer : bool
+        Stop each case once all its loops are inside their layer (see :func:`run`).
     n_sub, dt, n_hist, ref, tautab, dtab, ptab, p_stride, dntab, dn_stride
         As in :func:`run`.
     law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf : ndarray
@@ -412,5 +425,5 @@ def run_batch(X0, V0, n_run, layer_all, n_sub, dt, n_hist, ref, tautab, dtab, pt
             dn_stride,
             law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
-            False, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
+            False, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
             fail_value_all[b])

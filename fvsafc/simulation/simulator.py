@@ -174,7 +174,7 @@ def simulate(
         arr["law_id"], arr["surf_p"], arr["reach_p"], arr["adapt_kind"], arr["adapt_p"],
         arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
         arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, np.full(n_loops, float(band)),
-        divergence_bound, tail_step, True,
+        divergence_bound, tail_step, True, False,
         tr_x, tr["u"], tr["s"], tr["e"], tr["ed"], tr["eps"], tr["fh"], tr["gh"], tr["vn"],
         met, fail, fail_value)
     if not mod.run.signatures:
@@ -232,8 +232,8 @@ def simulate_batch(
     The reaching time needs the layer delta, which for a two-power law depends on the late
     sup of ``|eps|`` (:func:`fvsafc.simulation.metrics.reaching_layer`), known only at the end
     of the run; the cases whose delta differs from the band are replayed (the run is
-    deterministic, so the replay is the same run) up to their first entry into the band, which
-    delta >= band bounds the reaching time by.
+    deterministic, so the replay is the same run, an exact prefix) until every replayed loop
+    has entered its delta, at most up to its first entry into the band (delta >= band).
 
     Parameters
     ----------
@@ -275,14 +275,15 @@ def simulate_batch(
     mod = plant_module(plant)
     B = x0.shape[0]
 
-    def run(X0, V0, n_run, layer):
+    def run(X0, V0, n_run, layer, stop_in_layer):
         b = X0.shape[0]
         met = new_streams((b, n_loops))
         fail = np.full((b, 4), -1, np.int64)
         fail_value = np.full((b, 2), np.nan)
         start = time.perf_counter()
-        mod.run_batch(X0, V0, n_run, layer, substeps, dt, n_hist, ref, tautab, dtab, ptab,
-                      p_stride, dntab, dn_stride, arr["law_id"], arr["surf_p"], arr["reach_p"],
+        mod.run_batch(X0, V0, n_run, layer, stop_in_layer, substeps, dt, n_hist, ref, tautab,
+                      dtab, ptab, p_stride, dntab, dn_stride, arr["law_id"], arr["surf_p"],
+                      arr["reach_p"],
                       arr["adapt_kind"], arr["adapt_p"], arr["eps_kind"], arr["tf"],
                       arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"], arr["cf"],
                       arr["wf"], arr["cg"], arr["wg"], band, divergence_bound, tail_step, met,
@@ -292,7 +293,7 @@ def simulate_batch(
     # The layer each loop's reaching time uses when it does not depend on the run.
     layer0 = reaching_layer(controllers, np.zeros(n_loops), band)
     met, fail, fail_value, wall = run(x0, weights, np.full(B, n_steps, np.int64),
-                                      np.ascontiguousarray(np.tile(layer0, (B, 1))))
+                                      np.ascontiguousarray(np.tile(layer0, (B, 1))), False)
     codes = np.maximum(fail[:, 0], 0)
     failed = codes != 0
     d_tail = np.where(failed[:, None], 0.0, met[:, :, stream_column("max_abs_eps_tail")])
@@ -303,9 +304,12 @@ def simulate_batch(
         entered = met[cases][:, :, stream_column("first_in_s")]
         steps = np.where(entered >= 0, entered + 1, n_steps)
         n_run = np.max(np.where(replay[cases], steps, 1), axis=1).astype(np.int64)
+        # Loops that need no replay get an infinite layer (inside at once), so the replay
+        # stops as soon as the replayed loops have entered theirs.
+        layer = np.where(replay[cases], delta[cases], np.inf)
         met2, fail2, _, wall2 = run(np.ascontiguousarray(x0[cases]),
                                     np.ascontiguousarray(weights[cases]), n_run,
-                                    np.ascontiguousarray(delta[cases]))
+                                    np.ascontiguousarray(layer), True)
         if np.any(fail2[:, 0] >= 0):
             raise RuntimeError("a replayed case failed where its first run did not")
         col = stream_column("first_in_layer")
