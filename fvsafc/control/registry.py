@@ -63,12 +63,12 @@ from fvsafc.control.tuning_grid import (
     SIGMA2_SCALES,
     SLOW_POLES,
     TuningGrid,
-    fvsafc_point,
-    gamma_point,
-    gd_point,
-    k_point,
-    linear_point,
-    sgn_point,
+    _fvsafc_point,
+    _gamma_point,
+    _gd_point,
+    _k_point,
+    _linear_point,
+    _sgn_point,
 )
 
 __all__ = ["GainSchema", "LoopContext", "ControllerSpec", "CONTROLLERS",
@@ -348,32 +348,32 @@ CONTROLLERS: dict[str, ControllerSpec] = {spec.name: spec for spec in (
         "fvsafc-tuned", "FVSAFC (15), (14); k1, k2, sigma1, sigma2 by the tuning procedure",
         GainSchema(**_FAMILY_GAINS), _loop_fvsafc("fvsafc-tuned"),
         TuningGrid({"k_scale": K_SCALES, "sigma1_scale": SIGMA1_SCALES,
-                    "sigma2_scale": SIGMA2_SCALES}, fvsafc_point)),
+                    "sigma2_scale": SIGMA2_SCALES}, _fvsafc_point)),
     ControllerSpec(
         "linear-smc", "linear SMC, K sat(s/Phi), no model",
         GainSchema(required=("c", "K", "Phi"), positive=frozenset({"c", "K", "Phi"})),
         _loop_linear_smc,
-        TuningGrid(_LINEAR_AXES, linear_point, {"layer_pole": (LAYER_POLE,)})),
+        TuningGrid(_LINEAR_AXES, _linear_point, {"layer_pole": (LAYER_POLE,)})),
     ControllerSpec(
         "linear-smc-sgn", "linear SMC, K sgn(s), no model",
         GainSchema(required=("c", "K"), positive=frozenset({"c", "K"})),
         _loop_linear_smc_sgn,
-        TuningGrid({"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}, sgn_point)),
+        TuningGrid({"slow_pole": SLOW_POLES, "K_fraction": SGN_K_FRACTIONS}, _sgn_point)),
     ControllerSpec(
         "gd-fuzzy", "ref. [19] style: linear surface, fuzzy f_hat, g_hat, v' = gamma s Phi",
         GainSchema(required=("c", "K", "Phi", "gamma"),
                    positive=frozenset({"c", "K", "Phi", "gamma"})),
         _loop_gd_fuzzy,
-        TuningGrid({**_LINEAR_AXES, "gamma": GD_GAMMAS}, gd_point,
+        TuningGrid({**_LINEAR_AXES, "gamma": GD_GAMMAS}, _gd_point,
                    {"layer_pole": (LAYER_POLE,)})),
     ControllerSpec(
         "fvsafc-gd", "ablation: (15) with v' = gamma s Phi for (14)",
         GainSchema(required=("gamma",), positive=frozenset({"gamma"}), **_FAMILY_GAINS),
-        _loop_fvsafc_gd, TuningGrid({"gamma": ABLATION_GAMMAS}, gamma_point)),
+        _loop_fvsafc_gd, TuningGrid({"gamma": ABLATION_GAMMAS}, _gamma_point)),
     ControllerSpec(
         "fvsafc-linear-reach", "ablation: (15) with reaching law k s for the two-power law",
         GainSchema(required=("k",), positive=frozenset({"k"}), **_FAMILY_GAINS),
-        _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, k_point)),
+        _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, _k_point)),
 )}
 
 #: Names of every controller, in table order.

@@ -17,8 +17,7 @@ from fvsafc.control.params import FVSAFCParams
 
 __all__ = ["TuningGrid", "LAYER_POLE", "SLOW_POLES", "K_FRACTIONS", "SGN_K_FRACTIONS",
            "GD_GAMMAS", "K_SCALES", "SIGMA1_SCALES", "SIGMA2_SCALES", "ABLATION_GAMMAS",
-           "LINEAR_REACH_GAINS", "paper_point", "linear_point", "sgn_point", "gd_point",
-           "fvsafc_point", "gamma_point", "k_point"]
+           "LINEAR_REACH_GAINS"]
 
 # ----------------------------------------------------------------------------- tuning grids
 #: Fast pole (1/s) of every boundary-layer design, K/Phi. At the 1 ms sampling the
@@ -43,23 +42,8 @@ ABLATION_GAMMAS = tuple(10.0 ** p for p in range(-1, 7))
 LINEAR_REACH_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 
 
-def paper_point(coords, budget, paper) -> dict:
-    """No gains: the paper's design itself (the one point of ``fvsafc``).
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _paper_point(coords, budget, paper) -> dict:
+    """No gains: the paper's design itself (the one point of ``fvsafc``)."""
     return {}
 
 
@@ -79,7 +63,7 @@ class TuningGrid:
     """
 
     axes: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
-    point: Callable[[Mapping[str, float], float, FVSAFCParams], dict] = paper_point
+    point: Callable[[Mapping[str, float], float, FVSAFCParams], dict] = _paper_point
     fixed: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
     @property
@@ -154,127 +138,37 @@ def _slope(slow_pole: float):
     return surface_design("place", poles=(-slow_pole, -LAYER_POLE))
 
 
-def linear_point(coords, budget, paper) -> dict:
-    """Boundary-layer linear SMC: slope c by pole placement, K = f B_i, Phi = K / LAYER_POLE.
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _linear_point(coords, budget, paper) -> dict:
+    """Boundary-layer linear SMC: slope c by pole placement, K = f B_i, Phi = K / LAYER_POLE."""
     design = _slope(coords["slow_pole"])
     K = coords["K_fraction"] * budget
     return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
 
 
-def sgn_point(coords, budget, paper) -> dict:
-    """sgn linear SMC: slope c by pole placement and ``K = f B_i`` (no layer).
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _sgn_point(coords, budget, paper) -> dict:
+    """sgn linear SMC: slope c by pole placement and ``K = f B_i`` (no layer)."""
     c = _slope(coords["slow_pole"]).c
     return {"c": c, "K": coords["K_fraction"] * budget}
 
 
-def gd_point(coords, budget, paper) -> dict:
-    """gd-fuzzy: the boundary-layer point of :func:`linear_point` plus the gradient gain gamma.
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
-    return {**linear_point(coords, budget, paper), "gamma": coords["gamma"]}
+def _gd_point(coords, budget, paper) -> dict:
+    """gd-fuzzy: the boundary-layer point of :func:`_linear_point` plus the gradient gain gamma."""
+    return {**_linear_point(coords, budget, paper), "gamma": coords["gamma"]}
 
 
-def fvsafc_point(coords, budget, paper) -> dict:
-    """fvsafc-tuned: the paper's k1, k2 scaled by ``k_scale``, sigma1, sigma2 by their scales.
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _fvsafc_point(coords, budget, paper) -> dict:
+    """fvsafc-tuned: the paper's k1, k2 scaled by ``k_scale``, sigma1, sigma2 by their scales."""
     flat = paper.as_dict()
     return {"k1": coords["k_scale"] * flat["k1"], "k2": coords["k_scale"] * flat["k2"],
             "sigma1": coords["sigma1_scale"] * flat["sigma1"],
             "sigma2": coords["sigma2_scale"] * flat["sigma2"]}
 
 
-def gamma_point(coords, budget, paper) -> dict:
-    """fvsafc-gd: the gradient gain gamma that replaces adaptive law (14).
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _gamma_point(coords, budget, paper) -> dict:
+    """fvsafc-gd: the gradient gain gamma that replaces adaptive law (14)."""
     return {"gamma": coords["gamma"]}
 
 
-def k_point(coords, budget, paper) -> dict:
-    """fvsafc-linear-reach: the gain k of the linear reaching law ``k s``.
-
-    Parameters
-    ----------
-    coords : mapping of str to float
-        One point of the grid's axes.
-    budget : float
-        The loop's max |u| budget B_i.
-    paper : FVSAFCParams
-        The loop's paper gains of (2), (14), (15).
-
-    Returns
-    -------
-    dict
-        The loop's gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    """
+def _k_point(coords, budget, paper) -> dict:
+    """fvsafc-linear-reach: the gain k of the linear reaching law ``k s``."""
     return {"k": coords["k"]}
