@@ -6,7 +6,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import sys
 
 import pytest
 
@@ -49,11 +48,6 @@ def test_checks_and_table(tiny_result):
     for name in bench.TARGETS:
         assert name in table
     assert "pass" in table or "FAIL" in table
-
-
-def test_missing_bounds_benchmark_is_a_note(monkeypatch):
-    monkeypatch.setitem(sys.modules, "fvsafc.benchmarks.bounds", None)  # import raises ImportError
-    assert "bounds_note" in bench.bench_bounds_optional()
 
 
 def test_cli_json(monkeypatch, capsys):

@@ -14,8 +14,8 @@ weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period.
   :func:`fvsafc.design.interop.to_nlsys` under ``control.input_output_response``, measured over a
   shorter horizon and scaled linearly per step (its state stores the delay history, and
   python-control keeps the state of every step); ``ratio`` = that / ``ms_per_run``;
-- the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and, when the
-  module exists, the bounds benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
+- the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and the bounds
+  benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
 """
 
 from __future__ import annotations
@@ -30,10 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
+from fvsafc.benchmarks.bounds import bench_bounds
 from fvsafc.common.formatting import fmt
 
 __all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch",
-           "bench_python_control", "bench_bounds_optional", "run_bench", "check_targets",
+           "bench_python_control", "run_bench", "check_targets",
            "format_table"]
 
 #: Speed targets: figure -> (comparison, value).
@@ -244,23 +245,6 @@ def bench_python_control(*, horizon: float = 0.5, t_final: float = 10.0,
             "python_control_states": int(loop.sys.nstates)}
 
 
-def bench_bounds_optional() -> dict:
-    """``fvsafc.benchmarks.bounds.bench_bounds()`` if that module exists, else a note.
-
-    Returns
-    -------
-    dict
-        ``{"bounds": bench_bounds()}``, or ``{"bounds_note": ...}`` saying why the module
-        could not be imported.
-    """
-    try:
-        from fvsafc.benchmarks.bounds import bench_bounds
-    except ImportError as exc:
-        return {"bounds_note": f"bounds benchmark skipped: fvsafc.benchmarks.bounds unavailable "
-                               f"({exc})"}
-    return {"bounds": bench_bounds()}
-
-
 def check_targets(result: dict) -> list[dict]:
     """One row per target: figure, comparison, target, measured, passed.
 
@@ -310,7 +294,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     dict
         ``workload``, the figures of :func:`bench_simulate`, :func:`bench_compile_fresh`,
         :func:`bench_batch` and :func:`bench_python_control`, ``ratio``, the basis figures
-        prefixed ``basis_``, ``bounds`` (if run and available), ``checks`` (the rows of
+        prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the rows of
         :func:`check_targets`) and ``notes`` (list of str).
     """
     from fvsafc.benchmarks.fuzzy_basis import bench_basis
@@ -331,10 +315,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     basis = bench_basis(**(basis_kwargs or {}))
     out.update({f"basis_{k}": v for k, v in basis.items()})
     if bounds:
-        extra = bench_bounds_optional()
-        if "bounds_note" in extra:
-            notes.append(extra.pop("bounds_note"))
-        out.update(extra)
+        out["bounds"] = bench_bounds()
     out["checks"] = check_targets(out)
     out["notes"] = notes
     return out

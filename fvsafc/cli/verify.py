@@ -32,10 +32,7 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        from fvsafc.audit.ledger import CLAIMS, build_ledger, write_ledger
-    except ImportError as exc:
-        raise SystemExit(f"fvsafc verify needs the test extras (hypothesis): {exc}") from None
+    from fvsafc.audit.ledger import CLAIMS, build_ledger, write_ledger
 
     if args.list:
         for spec in CLAIMS:
