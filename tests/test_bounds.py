@@ -181,13 +181,16 @@ def test_crossover_is_where_paper_formula_stops_bounding(name):
 
 
 def test_crossover_matches_high_precision_root():
-    for betas in [(351.99, 94.15, 1.05, 0.65), (2.0, 0.3, 1.7, 0.1), (1.0, 1.0, 1.2, 0.8)]:
+    # The root is found to a few ulp (measured <= 5e-15), far inside the module's 1e-10
+    # promise: hold it to 1e-13 so that a root finder stopping early is caught.
+    for betas in [(351.99, 94.15, 1.05, 0.65), (2.0, 0.3, 1.7, 0.1), (1.0, 1.0, 1.2, 0.8),
+                  bounds.reaching_betas(*CONTROLLERS["ex1-c1"])]:
         Vs = bounds.crossover_V0(*betas)
         with mp.workdps(30):
             g = lambda V: (bounds.settling_time_reference(V, *betas)  # noqa: E731
                            - bounds.settling_time_reference(V, *betas, which="P"))
             root = mp.findroot(g, mp.mpf(Vs) * (1 + mp.mpf("1e-4")), tol=mp.mpf("1e-25"))
-        assert rel(Vs, root) <= RTOL
+        assert rel(Vs, root) <= 1e-13
 
 
 def test_crossover_beyond_float_range_is_inf_or_zero():

@@ -110,6 +110,16 @@ def test_chattering_of_square_wave():
     assert chattering_index(T, u) == pytest.approx(4 * k * f, rel=1e-3)
 
 
+def test_chattering_divides_by_the_duration_not_by_the_last_time():
+    # The same square wave on [t0, t0 + 10]: the index must not change with t0 (a division by
+    # t[-1] instead of t[-1] - t[0] would halve it at t0 = 10).
+    k, f = 3.0, 5.0
+    u = k * (-1.0) ** np.floor(2 * f * T + 0.5)
+    ref = chattering_index(T, u)
+    for t0 in (10.0, -4.0, 1e3):
+        assert chattering_index(T + t0, u) == pytest.approx(ref, rel=1e-9)
+
+
 def test_chattering_of_smooth_control_is_mean_abs_derivative():
     a, w = 2.0, 2 * np.pi
     u = a * np.sin(w * T)

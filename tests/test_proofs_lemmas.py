@@ -88,3 +88,34 @@ def test_main_exit_code_reflects_the_certificate(capsys):
     assert main(load("lemma2").prove, []) == 0
     assert main(lambda: load("lemma2").prove(p_upper=3.0), []) == 1
     assert "FAILED" in capsys.readouterr().out
+
+
+def test_every_lemma1_step_fails_under_some_wrong_input(monkeypatch):
+    """A step that printed ok whatever it was given would pass the certificate test above:
+    each step must fail for at least one wrong formula or one wrong symbolic tool."""
+    lemma1 = load("lemma1")
+    n_steps = len(lemma1.prove().steps)
+    off = sp.Rational(1, 7)
+    real_simplify, real_limit, real_17 = sp.simplify, sp.limit, lemma1.paper_17
+    failing = set()
+
+    def record(cert):
+        assert len(cert.steps) == n_steps
+        failing.update(i for i, st in enumerate(cert.steps) if not st.ok)
+
+    record(lemma1.prove(corrected=lambda *a: sp.Rational(1001, 1000)
+                        * lemma1.corrected_formula(*a)))
+    record(lemma1.prove(paper=lambda *a: sp.Rational(1001, 1000) * lemma1.paper_formula(*a)))
+    record(lemma1.prove(corrected=lemma1.paper_formula))
+    with monkeypatch.context() as m:      # every symbolic identity off by 1/7
+        m.setattr(sp, "simplify", lambda e, *a, **k: real_simplify(e, *a, **k) + off)
+        record(lemma1.prove())
+    with monkeypatch.context() as m:      # every limit off by 1/7
+        m.setattr(sp, "limit", lambda *a, **k: real_limit(*a, **k) + off)
+        record(lemma1.prove())
+    with monkeypatch.context() as m:      # (17) printed without its misprint
+        m.setattr(lemma1, "paper_17", lambda V, g1, g2, mm, nn, lam: lemma1.paper_formula(
+            V, g1, g2, mm, nn) + 0 * lam)
+        record(lemma1.prove())
+    assert real_17 is lemma1.paper_17
+    assert sorted(set(range(n_steps)) - failing) == []
