@@ -23,12 +23,24 @@ count, the store schema version and the column list.
 
 A store written by an older schema (other columns) is refused with a message naming both
 versions: the metric definitions changed, so its rows are not comparable with new ones.
+
+A file is checked before anything is written to it (:func:`open_read_only`, which
+:class:`ResultStore` runs first), each refusal a one-line :class:`StoreError` naming the file:
+a directory, a file that is not SQLite or is cut short, a SQLite database of another
+application (no ``meta`` table with this project's keys: left byte for byte as it was), a
+store of another schema or experiment, and a store that fails SQLite's
+``PRAGMA integrity_check`` (about 15 ms for a store of 10,000 two-loop cases, 5.6 MB) are
+refused; so is writing a store that is read-only or whose folder is, while reading it works. An
+empty file, or a SQLite database without tables (what a sweep killed while creating its store
+leaves), is a new store. The integrity check finds damaged pages and indexes, not a changed
+number inside a row (SQLite keeps no checksum of the data).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sqlite3
 import time
 from collections.abc import Iterable, Iterator, Sequence
@@ -38,7 +50,9 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.simulation.metrics import METRIC_NAMES
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
-           "StoreMismatch", "StoreSchemaMismatch", "check_schema"]
+           "StoreError", "StoreMismatch", "StoreSchemaMismatch",
+           "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
+           "open_read_only", "read_rows"]
 
 #: Version of the table layout; bumped whenever the columns change meaning or number.
 #: 1: ``diverged`` flag, metrics of the former batch schema; 2: ``status`` and ``message``, the
@@ -57,14 +71,38 @@ CASE_COLUMNS = ("key", "case_index", "seed", "params", "drawn", "status", "messa
                 "fail_step")
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
+#: The first 16 bytes of every SQLite 3 database file.
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+#: The ``meta`` keys every store of this project has had (schema 1 on).
+_META_KEYS = ("fingerprint", "n_loops")
 
 
-class StoreMismatch(ParameterError):
+class StoreError(ParameterError):
+    """A file that cannot serve as the result store asked for; the message names it."""
+
+
+class StoreMismatch(StoreError):
     """The store holds another experiment (other fingerprint or loop count)."""
 
 
 class StoreSchemaMismatch(StoreMismatch):
     """The store was written with another table layout (:data:`SCHEMA_VERSION`)."""
+
+
+class StoreNotAStore(StoreError):
+    """Not a result store: a directory, a file that is not SQLite, another application's."""
+
+
+class StoreDamaged(StoreError):
+    """A store cut short or failing SQLite's integrity check."""
+
+
+class StoreReadOnly(StoreError):
+    """A store to be written whose file or folder cannot be written."""
+
+
+class StoreEmpty(StoreError):
+    """A store without cases, where cases are needed (summaries)."""
 
 
 def _columns(n_loops: int) -> list[str]:
@@ -103,6 +141,162 @@ def check_schema(meta: dict, path: str | Path) -> None:
         f"move it away or give another --store, and rerun the sweep")
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _wal_has_frames(path: Path) -> bool:
+    wal = path.with_name(path.name + "-wal")
+    try:
+        return wal.stat().st_size > 0
+    except OSError:
+        return False
+
+
+def _check_file(path: Path) -> bool:
+    """Refuse what cannot be a store file, from its bytes alone; False if there is no file yet.
+
+    Nothing is opened as a database here: a directory, an unreadable file, a file that does not
+    start with the SQLite header or is shorter than its header says are refused by name.
+    """
+    if path.is_dir():
+        raise StoreNotAStore(f"store {path} is a directory, not a result store file: give the "
+                             f"path of a file (--store DIR/NAME.sqlite)")
+    if not path.exists():
+        return False
+    try:
+        with open(path, "rb") as f:
+            header = f.read(100)
+        size = path.stat().st_size
+    except OSError as exc:
+        raise StoreError(f"store {path} cannot be read: {exc.strerror or exc}") from None
+    if size == 0:
+        return True
+    if header[:16] != _SQLITE_MAGIC and not (len(header) < 16
+                                             and _SQLITE_MAGIC.startswith(header)):
+        raise StoreNotAStore(f"store {path} is not a SQLite database (it does not start with "
+                             f"the SQLite header), so not a result store: left untouched; "
+                             f"give another --store")
+    if len(header) < 100:
+        raise StoreDamaged(f"store {path} is truncated: {size} bytes, shorter than the "
+                           f"100-byte SQLite header; restore it from a copy or move it away "
+                           f"and rerun the sweep")
+    page_size = int.from_bytes(header[16:18], "big")
+    page_size = 65536 if page_size == 1 else page_size
+    pages = int.from_bytes(header[28:32], "big")
+    # The page count is valid when its "version-valid-for" number equals the change counter;
+    # with frames in the write-ahead log the file may lag behind the log (a checkpoint cut
+    # short), which SQLite recovers from, so the size is only checked without them.
+    valid = header[24:28] == header[92:96] and pages > 0
+    if valid and not _wal_has_frames(path) and size < pages * page_size:
+        raise StoreDamaged(f"store {path} is truncated: {size} bytes, its header records "
+                           f"{pages} pages of {page_size} bytes; restore it from a copy or move "
+                           f"it away and rerun the sweep")
+    return True
+
+
+def _database_error(path: Path, exc: sqlite3.DatabaseError) -> StoreError:
+    if getattr(exc, "sqlite_errorname", "") == "SQLITE_NOTADB":
+        return StoreNotAStore(f"store {path} is not a SQLite database ({_one_line(exc)}), so "
+                              f"not a result store: left untouched; give another --store")
+    return StoreDamaged(f"store {path} is damaged: SQLite reports {_one_line(exc)!r}; "
+                        f"restore it from a copy or move it away and rerun the sweep")
+
+
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A connection that cannot write, checkpoint or change the file in any way."""
+    uri = f"{path.resolve().as_uri()}?mode=ro"
+    db = sqlite3.connect(uri, uri=True, timeout=60.0, isolation_level=None)
+    try:
+        db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return db
+    except sqlite3.OperationalError:
+        db.close()
+        # A store in WAL mode in a folder this process cannot write: SQLite cannot create the
+        # shared-memory file beside it. Without log frames to recover, the file alone is the
+        # whole database, and nobody can be writing it (a writer needs that folder too).
+        if _wal_has_frames(path) or os.access(path.parent, os.W_OK):
+            raise
+        return sqlite3.connect(f"{uri}&immutable=1", uri=True, isolation_level=None)
+
+
+def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
+    """The store's ``meta`` after the identity, schema and integrity checks (None: no tables)."""
+    try:
+        tables = dict(db.execute("SELECT name, type FROM sqlite_master"))
+        if not tables:
+            return None
+        meta = None
+        if tables.get("meta") == "table":
+            cols = [c[1] for c in db.execute("PRAGMA table_info(meta)")]
+            if cols == ["key", "value"]:
+                meta = dict(db.execute("SELECT key, value FROM meta"))
+        if meta is None or not all(k in meta for k in _META_KEYS):
+            names = ", ".join(sorted(n for n in tables if not n.startswith("sqlite_"))) or "-"
+            raise StoreNotAStore(
+                f"store {path} is a SQLite database of another application (tables: {names}), "
+                f"not an fvsafc result store: left untouched; give another --store")
+        check_schema(meta, path)
+        problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
+    except sqlite3.DatabaseError as exc:
+        raise _database_error(path, exc) from None
+    if problems != ["ok"]:
+        lines = [line.strip() for text in problems for line in str(text).splitlines()
+                 if line.strip() and not line.startswith("***")]
+        more = f" and {len(lines) - 1} more problems" if len(lines) > 1 else ""
+        raise StoreDamaged(
+            f"store {path} is damaged: SQLite's integrity check reports {lines[0]!r}{more}; "
+            f"restore it from a copy or move it away and rerun the sweep")
+    return meta
+
+
+def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
+    """Open a result store for reading only, after checking that it is one and is sound.
+
+    The checks write nothing: a file that is not SQLite, another application's database, a
+    store of another schema or one failing SQLite's ``PRAGMA integrity_check`` is refused
+    unchanged. A running sweep may be writing the store meanwhile (WAL readers see the last
+    committed batch); a store in a read-only folder is read as it lies.
+
+    Parameters
+    ----------
+    path : str or Path
+        The store.
+
+    Returns
+    -------
+    sqlite3.Connection
+        A read-only connection (the caller closes it).
+    dict
+        The store's ``meta`` table (key -> text).
+
+    Raises
+    ------
+    StoreError
+        Its subclasses name the file and the reason: :class:`StoreNotAStore`,
+        :class:`StoreDamaged`, :class:`StoreSchemaMismatch`, :class:`StoreEmpty` (an empty
+        file or a database without tables); no file at ``path`` is a :class:`StoreError`.
+    """
+    path = Path(path)
+    if not _check_file(path):
+        raise StoreError(f"no result store at {path}: run the sweep first")
+    if path.stat().st_size == 0:
+        raise StoreEmpty(f"store {path} is empty (0 bytes): no sweep has stored a case in it")
+    try:
+        db = _connect_read_only(path)
+    except sqlite3.DatabaseError as exc:
+        raise _database_error(path, exc) from None
+    try:
+        meta = _inspect(db, path)
+    except BaseException:
+        db.close()
+        raise
+    if meta is None:
+        db.close()
+        raise StoreEmpty(f"store {path} has no tables: no sweep has stored a case in it")
+    return db, meta
+
+
 class ResultStore:
     """The SQLite result store of one experiment.
 
@@ -118,16 +312,98 @@ class ResultStore:
     info : dict, optional
         Further facts for readers (the band of the settle times...), recorded in ``meta`` when
         the store is created.
+    read_only : bool
+        Open an existing store for reading only (:meth:`commit` refuses); nothing is written.
+
+    Raises
+    ------
+    StoreError
+        Before anything is written, naming the file: :class:`StoreNotAStore` (a directory, not
+        SQLite, another application's database), :class:`StoreDamaged` (cut short, failing the
+        integrity check), :class:`StoreSchemaMismatch`, :class:`StoreMismatch` (another
+        experiment), :class:`StoreReadOnly` (the file or its folder cannot be written).
     """
 
     def __init__(self, path: str | Path, fingerprint: str, n_loops: int, name: str = "",
-                 info: dict | None = None):
+                 info: dict | None = None, *, read_only: bool = False):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.n_loops = int(n_loops)
         self.columns = _columns(self.n_loops)
-        # isolation_level=None: transactions are opened explicitly, one per committed batch.
-        self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
+        self.fingerprint = fingerprint
+        self.read_only = bool(read_only)
+        if read_only:
+            self.db, self.meta = open_read_only(self.path)
+            try:
+                self._check_experiment(self.meta)
+            except BaseException:
+                self.db.close()
+                raise
+            return
+        meta = self._check_existing()
+        self._check_writable()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # isolation_level=None: transactions are opened explicitly, one per committed batch.
+            self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
+        except (OSError, sqlite3.Error) as exc:
+            raise StoreReadOnly(f"store {self.path} cannot be created: {_one_line(exc)}"
+                                ) from None
+        try:
+            self.meta = self._create(fingerprint, name, info, meta)
+        except sqlite3.DatabaseError as exc:
+            self.db.close()
+            if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
+                raise StoreReadOnly(f"store {self.path} cannot be written: "
+                                    f"{_one_line(exc)}") from None
+            raise _database_error(self.path, exc) from None
+        except BaseException:
+            self.db.close()
+            raise
+
+    def _check_existing(self) -> dict | None:
+        """Check an existing file before anything writes to it; its ``meta`` (None: new)."""
+        if not _check_file(self.path) or self.path.stat().st_size == 0:
+            return None
+        try:
+            db = _connect_read_only(self.path)
+        except sqlite3.DatabaseError as exc:
+            raise _database_error(self.path, exc) from None
+        try:
+            meta = _inspect(db, self.path)
+        finally:
+            db.close()
+        if meta is not None:
+            self._check_experiment(meta)
+        return meta
+
+    def _check_experiment(self, meta: dict) -> None:
+        if meta.get("fingerprint") != self.fingerprint or int(meta["n_loops"]) != self.n_loops:
+            raise StoreMismatch(
+                f"store {self.path} holds experiment {meta.get('name')!r} (fingerprint "
+                f"{meta.get('fingerprint')}, {meta.get('n_loops')} loops), not this one "
+                f"(fingerprint {self.fingerprint}): give another --store")
+
+    def _check_writable(self) -> None:
+        """Refuse, by name, a store that this process could read but not write."""
+        if self.path.exists():
+            if not os.access(self.path, os.W_OK):
+                raise StoreReadOnly(f"store {self.path} is read-only: a sweep must write it "
+                                    f"(summaries can read it as it is)")
+            if not os.access(self.path.parent, os.W_OK | os.X_OK):
+                raise StoreReadOnly(f"store {self.path} cannot be written: its folder is "
+                                    f"read-only (SQLite keeps its log {self.path.name}-wal "
+                                    f"beside the store)")
+            return
+        folder = self.path.parent
+        while not folder.exists() and folder != folder.parent:
+            folder = folder.parent
+        if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+            raise StoreReadOnly(f"store {self.path} cannot be created: folder {folder} is "
+                                f"read-only")
+
+    def _create(self, fingerprint: str, name: str, info: dict | None,
+                checked: dict | None) -> dict:
+        """WAL mode, the tables and ``meta`` of a new store; the checks again, under the lock."""
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.execute("BEGIN IMMEDIATE")
@@ -135,7 +411,7 @@ class ResultStore:
             self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
             meta = dict(self.db.execute("SELECT key, value FROM meta"))
             if meta:
-                # Before anything else: an old store keeps its table untouched.
+                # Another sweep may have created the store since it was checked.
                 check_schema(meta, self.path)
             cols = ", ".join(f"{c} REAL" for c in self.columns)
             self.db.execute(
@@ -149,18 +425,14 @@ class ResultStore:
                     ("columns", json.dumps(self.columns)),
                     *((k, json.dumps(v)) for k, v in (info or {}).items())])
                 meta = dict(self.db.execute("SELECT key, value FROM meta"))
-            elif meta.get("fingerprint") != fingerprint or int(meta["n_loops"]) != self.n_loops:
-                raise StoreMismatch(
-                    f"store {self.path} holds experiment {meta.get('name')!r} (fingerprint "
-                    f"{meta.get('fingerprint')}, {meta.get('n_loops')} loops), not this one "
-                    f"(fingerprint {fingerprint}): give another --store")
+            else:
+                self._check_experiment(meta)
             self.db.execute("COMMIT")
         except BaseException:
-            self.db.execute("ROLLBACK")
-            self.db.close()
+            if self.db.in_transaction:
+                self.db.execute("ROLLBACK")
             raise
-        self.fingerprint = fingerprint
-        self.meta = meta
+        return meta
 
     def close(self) -> None:
         """Close the database connection.
@@ -194,20 +466,30 @@ class ResultStore:
         """
         if not rows:
             return 0
+        if self.read_only:
+            raise StoreReadOnly(f"store {self.path} was opened read-only: cannot store cases")
         names = [*CASE_COLUMNS, *self.columns, "finished"]
         sql = (f"INSERT OR IGNORE INTO cases ({', '.join(names)}) VALUES "
                f"({', '.join('?' * len(names))})")
         now = time.time()
         values = [self._values(r, now) for r in rows]
-        self.db.execute("BEGIN IMMEDIATE")
         try:
-            before = self.db.total_changes
-            self.db.executemany(sql, values)
-            added = self.db.total_changes - before
-            self.db.execute("COMMIT")
-        except BaseException:
-            self.db.execute("ROLLBACK")
-            raise
+            self.db.execute("BEGIN IMMEDIATE")
+            try:
+                before = self.db.total_changes
+                self.db.executemany(sql, values)
+                added = self.db.total_changes - before
+                self.db.execute("COMMIT")
+            except BaseException:
+                if self.db.in_transaction:
+                    self.db.execute("ROLLBACK")
+                raise
+        except sqlite3.DatabaseError as exc:
+            if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
+                raise StoreReadOnly(f"store {self.path} cannot be written: "
+                                    f"{_one_line(exc)}") from None
+            raise StoreError(f"store {self.path}: storing {len(rows)} cases failed: "
+                             f"{_one_line(exc)}") from None
         return added
 
     def _values(self, row: dict, now: float) -> tuple:
@@ -293,10 +575,46 @@ class ResultStore:
         dict
         """
         cols = list(columns) if columns else [*CASE_COLUMNS, *self.columns]
-        cur = self.db.execute(f"SELECT {', '.join(cols)} FROM cases ORDER BY case_index")
+        yield from read_rows(self.db, self.path, cols)
+
+
+def read_rows(db: sqlite3.Connection, path: str | Path,
+              columns: Sequence[str] | None = None) -> Iterator[dict]:
+    """The cases of a store as dicts (``params``/``drawn`` decoded), in case order.
+
+    Parameters
+    ----------
+    db : sqlite3.Connection
+        A connection to the store (from :func:`open_read_only` or a :class:`ResultStore`).
+    path : str or Path
+        The store, for messages.
+    columns : sequence of str, optional
+        Columns to read (default: all of them).
+
+    Yields
+    ------
+    dict
+
+    Raises
+    ------
+    StoreDamaged
+        If a row cannot be read or decoded (damage the integrity check cannot see).
+    """
+    what = ", ".join(columns) if columns else "*"
+    try:
+        cur = db.execute(f"SELECT {what} FROM cases ORDER BY case_index")
+        cols = [c[0] for c in cur.description]
         for values in cur:
             row = dict(zip(cols, values))
             for k in ("params", "drawn"):
                 if k in row:
-                    row[k] = json.loads(row[k])
+                    try:
+                        row[k] = json.loads(row[k])
+                    except (TypeError, ValueError):
+                        raise StoreDamaged(
+                            f"store {path} is damaged: case {row.get('case_index')} has an "
+                            f"unreadable {k} column; restore it from a copy or move it away "
+                            f"and rerun the sweep") from None
             yield row
+    except sqlite3.DatabaseError as exc:
+        raise _database_error(Path(path), exc) from None

@@ -48,7 +48,14 @@ from fvsafc.experiments.experiment import (
     load_experiment,
     n_rules,
 )
-from fvsafc.experiments.store import SWEEP_COLUMNS, ResultStore, check_schema
+from fvsafc.experiments.store import (
+    SWEEP_COLUMNS,
+    ResultStore,
+    StoreEmpty,
+    StoreReadOnly,
+    open_read_only,
+    read_rows,
+)
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
@@ -256,8 +263,17 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     statuses: dict[str, int] = {}
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
-    with ResultStore(store_path, exp.fingerprint, exp.config["plant"]["loops"], exp.name,
-                     {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file}) as db:
+    n_loops = exp.config["plant"]["loops"]
+    try:
+        db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
+                         {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file})
+    except StoreReadOnly as refused:
+        # A finished store needs no writing: report it (and let it be summarized) as it is.
+        db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
+        if _count_done(exp, db, limit) < total:
+            db.close()
+            raise refused from None
+    with db:
         chunks = _pending(exp, db, limit, counts)
 
         def commit(rows):
@@ -336,24 +352,19 @@ def _peak_rss_mb() -> float:
 
 # ----------------------------------------------------------------------------- summaries
 def _load(store_path: Path) -> tuple[dict, list[dict]]:
-    """Meta and rows of a store, read-only (a running sweep may be writing it)."""
-    import sqlite3
+    """Meta and rows of a store, read-only (a running sweep may be writing it).
 
-    if not store_path.exists():
-        raise FileNotFoundError(f"no result store at {store_path}")
-    db = sqlite3.connect(f"file:{store_path}?mode=ro", uri=True, timeout=60.0)
+    Refuses (:class:`~fvsafc.experiments.store.StoreError`, naming the file) what is not a
+    sound store of this schema, and a store without cases (:class:`StoreEmpty`).
+    """
+    db, meta = open_read_only(store_path)
     try:
-        meta = dict(db.execute("SELECT key, value FROM meta"))
-        check_schema(meta, store_path)
-        cur = db.execute("SELECT * FROM cases ORDER BY case_index")
-        cols = [c[0] for c in cur.description]
-        rows = []
-        for values in cur:
-            row = dict(zip(cols, values))
-            row["params"], row["drawn"] = json.loads(row["params"]), json.loads(row["drawn"])
-            rows.append(row)
+        rows = list(read_rows(db, store_path))
     finally:
         db.close()
+    if not rows:
+        raise StoreEmpty(f"store {store_path} holds no cases of experiment "
+                         f"{meta.get('name')!r} yet: nothing to summarize (run the sweep first)")
     return meta, rows
 
 
@@ -397,6 +408,12 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     dict
         ``experiment``, ``cases``, ``failed``, ``diverged``, ``statuses``, ``loops``,
         ``per_loop``, ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
+
+    Raises
+    ------
+    StoreError
+        Naming the file, if it is not a sound result store of this schema;
+        :class:`~fvsafc.experiments.store.StoreEmpty` if it holds no case.
     """
     meta, rows = _load(Path(store))
     n_loops = int(meta["n_loops"])

@@ -1,0 +1,299 @@
+"""The result store refuses, by name and before writing anything, every file it cannot trust: a
+damaged or truncated store, a file that is not SQLite, another application's database, a
+directory; a read-only store can be read and summarized but not written; an empty store has
+nothing to summarize."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import re
+import shutil
+import sqlite3
+import stat
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.experiment import load_experiment
+from fvsafc.experiments.store import (
+    LOOP_METRICS,
+    ResultStore,
+    StoreDamaged,
+    StoreEmpty,
+    StoreError,
+    StoreMismatch,
+    StoreNotAStore,
+    StoreReadOnly,
+    open_read_only,
+)
+from fvsafc.experiments.sweep import run_sweep, summarize
+
+TINY = '''
+[experiment]
+name = "tiny"
+[plant]
+example = "example1"
+[simulation]
+t_final = 0.2
+[sweep]
+seeds = 3
+[sweep.grid]
+"controller.k1" = [150.0, 190.0]
+'''
+
+
+@pytest.fixture
+def tiny(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return load_experiment(path)
+
+
+def _row(key: str, index: int, n_loops: int = 1) -> dict:
+    return {"key": key, "case_index": index, "seed": index, "params": {"a": float(index)},
+            "drawn": {}, "status": "ok", "message": "", "fail_step": -1,
+            **{m: [float(index) + 0.5] * n_loops for m in LOOP_METRICS}}
+
+
+def _filled(path: Path, fingerprint: str = "fp", n_loops: int = 1, n: int = 2000,
+            offset: int = 0) -> Path:
+    with ResultStore(path, fingerprint, n_loops, "filled") as db:
+        for i in range(0, n, 250):
+            db.commit([_row(f"key-{j}", offset + j, n_loops) for j in range(i, min(i + 250, n))])
+    return path
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _damage_middle(path: Path) -> None:
+    """Overwrite the header of a b-tree page in the middle of the file (not its first page)."""
+    data = path.read_bytes()
+    page_size = int.from_bytes(data[16:18], "big")
+    pages = len(data) // page_size
+    assert pages > 8, "the store is too small to damage its middle"
+    with open(path, "r+b") as f:
+        f.seek(page_size * (pages // 2))
+        f.write(b"\xff" * 64)
+
+
+# ----------------------------------------------------------------------------- damage
+def test_a_damaged_store_is_refused_not_resumed(tiny, tmp_path):
+    store = _filled(tmp_path / "tiny.sqlite", tiny.fingerprint, 2, offset=100)
+    db = sqlite3.connect(store)
+    assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    db.close()
+    _damage_middle(store)
+    before = _digest(store)
+    with pytest.raises(StoreDamaged, match=rf"store {re.escape(str(store))} is damaged: "):
+        run_sweep(tiny, store=store)
+    with pytest.raises(StoreDamaged, match=r"is damaged: .*restore it from a copy"):
+        summarize(store)
+    assert _digest(store) == before
+
+
+def test_a_truncated_store_is_refused(tmp_path):
+    store = _filled(tmp_path / "t.sqlite")
+    os.truncate(store, store.stat().st_size // 2 + 123)
+    with pytest.raises(StoreDamaged, match=r"t.sqlite is truncated: \d+ bytes, its header"):
+        ResultStore(store, "fp", 1)
+    os.truncate(store, 60)
+    with pytest.raises(StoreDamaged, match="shorter than the 100-byte SQLite header"):
+        ResultStore(store, "fp", 1)
+    with pytest.raises(StoreDamaged, match="truncated"):
+        summarize(store)
+
+
+def test_integrity_check_cost_on_a_10000_case_store(tmp_path):
+    """The check that every open runs stays cheap on a store of 10,000 two-loop cases."""
+    import time
+
+    store = _filled(tmp_path / "big.sqlite", n_loops=2, n=10_000)
+    start = time.perf_counter()
+    db, meta = open_read_only(store)
+    db.close()
+    assert meta["n_loops"] == "2"
+    assert time.perf_counter() - start < 2.0
+
+
+# ----------------------------------------------------------------------------- not a store
+def test_a_database_of_another_application_is_left_untouched(tiny, tmp_path):
+    foreign = tmp_path / "app.db"
+    db = sqlite3.connect(foreign)
+    db.execute("CREATE TABLE users (id INTEGER PRIMARY KEY, name TEXT)")
+    db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")  # not ours either
+    db.execute("INSERT INTO users VALUES (1, 'ada')")
+    db.commit()
+    db.close()
+    before, listing = _digest(foreign), sorted(os.listdir(tmp_path))
+    message = (rf"store {re.escape(str(foreign))} is a SQLite database of another application "
+               r"\(tables: meta, users\), not an fvsafc result store: left untouched")
+    with pytest.raises(StoreNotAStore, match=message):
+        ResultStore(foreign, "fp", 1)
+    with pytest.raises(StoreNotAStore, match=message):
+        run_sweep(tiny, store=foreign)
+    with pytest.raises(StoreNotAStore, match=message):
+        summarize(foreign)
+    assert _digest(foreign) == before
+    assert sorted(os.listdir(tmp_path)) == listing           # no -wal, no -journal
+    db = sqlite3.connect(foreign)
+    assert db.execute("PRAGMA journal_mode").fetchone()[0] == "delete"
+    db.close()
+
+
+def test_a_file_that_is_not_sqlite_and_a_directory_are_refused(tiny, tmp_path):
+    text = tmp_path / "notes.sqlite"
+    text.write_bytes(b"not a database at all\n" * 300)
+    before = _digest(text)
+    with pytest.raises(StoreNotAStore, match=r"notes.sqlite is not a SQLite database"):
+        run_sweep(tiny, store=text)
+    with pytest.raises(StoreNotAStore, match=r"notes.sqlite is not a SQLite database"):
+        summarize(text)
+    assert _digest(text) == before
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    with pytest.raises(StoreNotAStore, match=r"folder is a directory, not a result store"):
+        run_sweep(tiny, store=folder)
+    with pytest.raises(StoreNotAStore, match=r"folder is a directory"):
+        summarize(folder)
+    assert list(folder.iterdir()) == []
+
+
+def test_the_command_prints_one_line_naming_the_store(tiny, tmp_path, capsys):
+    from fvsafc.cli import main
+
+    bad = tmp_path / "bad.sqlite"
+    bad.write_bytes(b"\x00" * 5000)
+    assert main(["sweep", tiny.file, "--store", str(bad), "--json"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"fvsafc sweep: store {bad} is not a SQLite database")
+    assert "\n" not in err and "Traceback" not in err
+
+
+def test_an_empty_file_or_an_empty_database_is_a_new_store(tmp_path):
+    # What a sweep killed while creating its store leaves behind.
+    for path in (tmp_path / "zero.sqlite", tmp_path / "bare.sqlite"):
+        path.touch()
+        if path.name == "bare.sqlite":
+            db = sqlite3.connect(path, isolation_level=None)
+            db.execute("PRAGMA journal_mode=WAL")
+            db.close()
+        with pytest.raises(StoreEmpty, match=rf"store {re.escape(str(path))} (is empty|has no)"):
+            summarize(path)
+        with ResultStore(path, "fp", 1) as db:
+            assert db.commit([_row("k", 0)]) == 1
+        assert summarize(path)["cases"] == 1
+
+
+def test_a_store_without_cases_has_nothing_to_summarize(tiny, tmp_path):
+    store = tmp_path / "none.sqlite"
+    rep = run_sweep(tiny, store=store, limit=0)
+    assert (rep.cases_total, rep.cases_done) == (0, 0)
+    with pytest.raises(StoreEmpty, match=rf"store {re.escape(str(store))} holds no cases of "
+                                         r"experiment 'tiny' yet: nothing to summarize"):
+        summarize(store, tmp_path / "summary")
+    assert not (tmp_path / "summary").exists()
+
+
+def test_store_errors_are_parameter_errors():
+    for cls in (StoreError, StoreMismatch, StoreNotAStore, StoreDamaged, StoreReadOnly,
+                StoreEmpty):
+        assert issubclass(cls, ParameterError)
+
+
+# ----------------------------------------------------------------------------- read-only
+@pytest.fixture
+def shared_dir():
+    """A folder any user may enter (pytest's own are private to the user running it)."""
+    path = Path(tempfile.mkdtemp(prefix="fvsafc-store-"))
+    path.chmod(0o755)
+    yield path
+    for p in (path, *path.rglob("*")):
+        if p.is_dir():
+            p.chmod(0o755)
+    shutil.rmtree(path)
+
+
+def _as_unprivileged(fn):
+    """``fn()`` where permission bits bind: as user nobody in a child process if run as root.
+
+    Returns ``("ok", value)`` or ``("raised", exception class name, message)``.
+    """
+    def call():
+        try:
+            return ("ok", fn())
+        except Exception as exc:  # noqa: BLE001 - reported to the test
+            return ("raised", type(exc).__name__, str(exc))
+
+    if os.geteuid() != 0:
+        return call()
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        os.close(read)
+        try:
+            os.setgid(65534)
+            os.setuid(65534)
+            out = call()
+        except BaseException as exc:  # noqa: BLE001
+            out = ("raised", type(exc).__name__, str(exc))
+        os.write(write, pickle.dumps(out))
+        os._exit(0)
+    os.close(write)
+    data = b""
+    while chunk := os.read(read, 1 << 16):
+        data += chunk
+    os.close(read)
+    os.waitpid(pid, 0)
+    return pickle.loads(data)
+
+
+def test_a_read_only_store_is_read_but_not_written(tiny, shared_dir):
+    store = shared_dir / "tiny.sqlite"
+    run_sweep(tiny, store=store, limit=4)
+    partial = shared_dir / "partial.sqlite"
+    shutil.copy(store, partial)
+    run_sweep(tiny, store=store)            # finished: all 6 cases
+    for path in (store, partial):
+        path.chmod(stat.S_IRUSR | stat.S_IRGRP | stat.S_IROTH)
+    shared_dir.chmod(0o555)
+    before = _digest(store)
+
+    got = _as_unprivileged(lambda: summarize(store)["cases"])
+    assert got == ("ok", 6)
+    got = _as_unprivileged(lambda: ResultStore(store, tiny.fingerprint, 2, read_only=True).count())
+    assert got == ("ok", 6)
+    # Nothing to write: the finished sweep reports itself (and may then be summarized).
+    got = _as_unprivileged(lambda: (run_sweep(tiny, store=store).cases_done,))
+    assert got == ("ok", (6,))
+    # Something to write: a named error, not a traceback from SQLite.
+    kind, name, message = _as_unprivileged(lambda: run_sweep(tiny, store=partial))
+    assert (kind, name) == ("raised", "StoreReadOnly")
+    assert message == (f"store {partial} is read-only: a sweep must write it (summaries can "
+                       f"read it as it is)")
+    kind, name, message = _as_unprivileged(lambda: ResultStore(store, tiny.fingerprint, 2))
+    assert (kind, name) == ("raised", "StoreReadOnly") and str(store) in message
+    kind, name, message = _as_unprivileged(
+        lambda: ResultStore(shared_dir / "new.sqlite", "fp", 1))
+    assert (kind, name) == ("raised", "StoreReadOnly")
+    assert message == (f"store {shared_dir / 'new.sqlite'} cannot be created: folder "
+                       f"{shared_dir} is read-only")
+    assert _digest(store) == before
+
+
+def test_a_store_in_a_read_only_folder_is_refused_for_writing(shared_dir):
+    folder = shared_dir / "runs"
+    folder.mkdir()
+    store = _filled(folder / "s.sqlite", n=10)
+    store.chmod(0o666)                      # the file could be written; its folder cannot
+    folder.chmod(0o555)
+    kind, name, message = _as_unprivileged(lambda: ResultStore(store, "fp", 1))
+    assert (kind, name) == ("raised", "StoreReadOnly")
+    assert message == (f"store {store} cannot be written: its folder is read-only (SQLite "
+                       f"keeps its log s.sqlite-wal beside the store)")
+    assert _as_unprivileged(lambda: summarize(store)["cases"]) == ("ok", 10)
