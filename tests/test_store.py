@@ -1,7 +1,7 @@
 """The result store refuses, by name and before writing anything, every file it cannot trust: a
 damaged or truncated store, a file that is not SQLite, another application's database, a
 directory; a read-only store can be read and summarized but not written; an empty store has
-nothing to summarize."""
+nothing to summarize; ``done`` answers for every key across its query chunks."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.experiments import store as store_module
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.store import (
     LOOP_METRICS,
@@ -80,6 +81,26 @@ def _damage_middle(path: Path) -> None:
     with open(path, "r+b") as f:
         f.seek(page_size * (pages // 2))
         f.write(b"\xff" * 64)
+
+
+# ----------------------------------------------------------------------------- done()
+def test_done_queries_every_key_exactly_once_across_chunks(tmp_path):
+    chunk = store_module._IN_CHUNK
+    n = 3 * chunk + 7                       # more than two chunks, the last one partial
+    with ResultStore(tmp_path / "d.sqlite", "fp", 1) as db:
+        present = {f"key-{j}" for j in range(0, n, 3)}
+        db.commit([_row(k, int(k[4:])) for k in sorted(present)])
+        keys = [f"key-{j}" for j in range(n)] + [f"absent-{j}" for j in range(5)]
+        statements: list[str] = []
+        db.db.set_trace_callback(statements.append)
+        got = db.done(iter(keys))           # any iterable, consumed once
+        db.db.set_trace_callback(None)
+    assert got == present
+    queried = [k for q in statements if q.startswith("SELECT key FROM cases")
+               for k in re.findall(r"'([^']*)'", q)]
+    # Each key asked for exactly once: a chunking that drops or repeats keys fails here.
+    assert sorted(queried) == sorted(keys)
+    assert len([q for q in statements if q.startswith("SELECT key FROM cases")]) == 4
 
 
 # ----------------------------------------------------------------------------- damage
