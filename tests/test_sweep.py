@@ -175,19 +175,111 @@ def test_a_sweep_stores_the_status_of_each_case(tmp_path):
     assert out["statuses"] == {"ok": 2, "diverged": 2}
 
 
-def test_a_case_the_simulator_refuses_is_named(tmp_path):
-    from fvsafc.common.errors import ParameterError
-
-    text = FALSIFY.split("[falsify]")[0] + '''
+DELAY = """
+[experiment]
+name = "delay"
+[plant]
+example = "example1"
+tau = ["0.7*cos(t) + tau_b", "0.7*cos(t) + tau_b"]
+[plant.parameters]
+tau_b = 2.0
 [simulation]
-t_final = 3.5
+t_final = 0.3
+[sweep]
+seeds = 2
+batch_size = 3
 [sweep.grid]
-"plant.tau_b" = [2.0, 0.5]
-'''
-    exp = parse_experiment(text, "short-delay.toml")
-    with pytest.raises(ParameterError, match=r"short-delay.toml: case 1 \(params "
-                                             r"\{'plant.tau_b': 0.5\}.*delay tau_1"):
-        run_sweep(exp, store=tmp_path / "d.sqlite")
+"plant.tau_b" = [2.0, -1.0, 1.5]
+"""
+
+
+def _by_case(store_path):
+    return {(json.dumps(json.loads(r["params"]), sort_keys=True), r["seed"]): r
+            for r in _rows(store_path).values()}
+
+
+def test_a_case_the_simulator_refuses_is_stored_invalid_and_the_sweep_goes_on(tmp_path):
+    path = tmp_path / "delay.toml"
+    path.write_text(DELAY)
+    exp = load_experiment(path)
+    store = tmp_path / "d.sqlite"
+    rep = run_sweep(exp, store=store)
+    assert (rep.cases_total, rep.cases_done, rep.cases_run_now) == (6, 6, 6)
+    assert (rep.invalid, rep.failed, rep.statuses) == (2, 2, {"ok": 4, "invalid": 2})
+    assert rep.as_dict()["invalid"] == 2
+    rows = _by_case(store)
+    for (params, _), r in rows.items():
+        if json.loads(params)["plant.tau_b"] == -1.0:
+            assert r["status"] == "invalid" and r["fail_step"] == -1
+            assert r["message"] == ("delay tau_1(t) must be >= the integration step h = 0.001 "
+                                    "on [0, 0.3], got min -0.331264 (use more substeps)")
+            assert all(r[f"{m}_{i}"] is None for m in LOOP_METRICS for i in (1, 2))
+        else:
+            assert r["status"] == "ok" and r["rms_1"] > 0
+    # The valid cases are those of the sweep without the bad point, to the bit.
+    good = tmp_path / "good.toml"
+    good.write_text(DELAY.replace("[2.0, -1.0, 1.5]", "[2.0, 1.5]"))
+    run_sweep(load_experiment(good), store=tmp_path / "g.sqlite")
+    metric_cols = [f"{m}_{i}" for m in LOOP_METRICS for i in (1, 2)]
+    for case, r in _by_case(tmp_path / "g.sqlite").items():
+        assert [rows[case][c] for c in metric_cols] == [r[c] for c in metric_cols]
+    # Stored once: a rerun has nothing left to do.
+    again = run_sweep(exp, store=store)
+    assert (again.cases_done, again.cases_run_now, again.invalid) == (6, 0, 0)
+    out = summarize(store, tmp_path / "summary")
+    assert (out["cases"], out["failed"], out["invalid"]) == (6, 2, 2)
+    assert [c["case_index"] for c in out["invalid_cases"]] == [2, 3]
+    assert out["invalid_cases"][0]["message"].startswith("delay tau_1(t) must be >=")
+    table = (tmp_path / "summary" / "worst_cases.md").read_text()
+    assert "(6 cases, 2 failed, 0 of them diverged, 2 invalid)" in table
+    assert "| 2 | 0 | plant.tau_b = -1 | delay tau_1(t) must be >=" in table
+
+
+def test_a_sweep_of_invalid_cases_only_is_summarized_by_its_counts(tmp_path):
+    exp = parse_experiment(DELAY.replace("[2.0, -1.0, 1.5]", "[-1.0, -2.0]"), "bad.toml")
+    rep = run_sweep(exp, store=tmp_path / "b.sqlite")
+    assert (rep.cases_done, rep.invalid, rep.statuses) == (4, 4, {"invalid": 4})
+    out = summarize(tmp_path / "b.sqlite", tmp_path / "summary")
+    assert (out["cases"], out["failed"], out["invalid"], out["figures"]) == (4, 4, 4, [])
+    written = json.loads((tmp_path / "summary" / "summary.json").read_text())
+    assert (written["invalid"], len(written["invalid_cases"])) == (4, 4)
+    table = (tmp_path / "summary" / "worst_cases.md").read_text()
+    assert "No case ran to t_final: no statistics." in table
+
+
+def test_a_refused_gain_is_stored_invalid(tmp_path):
+    from fvsafc.experiments.sweep import run_cases
+
+    # A random draw of a gain is not checked at load (only the ends of uniform draws are):
+    # the seeds that draw k2 <= 0 are refused when their controllers are built.
+    text = SMALL.split("[sweep]")[0] + """
+[sweep]
+seeds = 6
+[sweep.random]
+"controller.loop2.k2" = {normal = [10.0, 20.0]}
+"""
+    exp = parse_experiment(text, "random-k2.toml")
+    negative = [s for s in exp.seeds if exp.draw(s)["controller.loop2.k2"] <= 0]
+    assert 0 < len(negative) < 6
+    rep = run_sweep(exp, store=tmp_path / "k.sqlite")
+    assert (rep.cases_done, rep.invalid, rep.statuses.get("ok")) == (6, len(negative),
+                                                                     6 - len(negative))
+    rows = _rows(tmp_path / "k.sqlite").values()
+    bad = sorted(r["seed"] for r in rows if r["status"] == "invalid")
+    assert bad == negative
+    assert all(r["message"].startswith("controller.loop[2]: k2 must be > 0, got -")
+               for r in rows if r["status"] == "invalid")
+    # A grid point the loader did not see (above its limit of points): refused alone.
+    small = parse_experiment(SMALL.split("[sweep.random]")[0], "small.toml")
+    cases = [(0, 0, {"controller.loop2.k2": -1.0}, "bad"),
+             (1, 0, {"controller.loop2.k2": 30.0}, "good"),
+             (2, 1, {"plant.x1": float("nan")}, "nan")]
+    out = {r["key"]: r for r in run_cases(small.source, small.file, cases, 1)}
+    assert out["bad"]["status"] == "invalid"
+    assert out["bad"]["message"] == "controller.loop[2]: k2 must be > 0, got -1"
+    assert out["nan"]["status"] == "invalid"
+    assert out["nan"]["message"] == "plant.x0 must be finite, got [nan, 0.5, 0.6, 0.4]"
+    assert out["good"]["status"] == "ok" and out["good"]["rms"][0] > 0
 
 
 KILL = '''

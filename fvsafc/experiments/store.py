@@ -13,8 +13,10 @@ test covers); only an operating-system crash may drop the last few transactions,
 one.
 
 Table ``cases``: ``key`` (hash of the experiment fingerprint, the case's grid assignment and
-seed), ``case_index``, ``seed``, ``params`` and ``drawn`` (JSON), ``status`` (``"ok"`` or the
-failure of :data:`fvsafc.simulation.result.STATUSES`), ``message``, ``fail_step``, then per loop
+seed), ``case_index``, ``seed``, ``params`` and ``drawn`` (JSON), ``status`` (``"ok"``, the
+failure of :data:`fvsafc.simulation.result.STATUSES`, or :data:`STATUS_INVALID` for a case whose
+configuration was refused before it ran), ``message`` (the reason of a failure, one line),
+``fail_step`` (-1: ran to ``t_final`` or never started), then per loop
 ``i`` (1-based) the columns ``<metric>_<i>`` of :data:`LOOP_METRICS`: every metric of
 :data:`fvsafc.simulation.metrics.METRICS` followed by the sweep's analytic columns
 :data:`SWEEP_COLUMNS` (NULL where a value does not apply: every metric of a failed run, the
@@ -50,7 +52,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.simulation.metrics import METRIC_NAMES
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
-           "StoreError", "StoreMismatch", "StoreSchemaMismatch",
+           "STATUS_INVALID", "StoreError", "StoreMismatch", "StoreSchemaMismatch",
            "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
            "open_read_only", "read_rows"]
 
@@ -69,6 +71,9 @@ LOOP_METRICS = (*METRIC_NAMES, *SWEEP_COLUMNS)
 #: Columns of a case before the per-loop ones.
 CASE_COLUMNS = ("key", "case_index", "seed", "params", "drawn", "status", "message",
                 "fail_step")
+#: Status of a case whose configuration was refused before it ran (a gain outside its
+#: admissible set, a delay shorter than the step...); its ``message`` gives the reason.
+STATUS_INVALID = "invalid"
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
 #: The first 16 bytes of every SQLite 3 database file.

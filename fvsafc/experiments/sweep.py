@@ -8,6 +8,12 @@ into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compi
 cases (``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
 instant resumes with only the missing cases and ends with every case exactly once.
 
+A case whose configuration is refused (a :class:`~fvsafc.common.errors.ParameterError` while
+resolving it, building its plant and controllers, or setting up its run: a gain outside its
+admissible set, a delay shorter than the step at one grid point) is stored with status
+``"invalid"`` (:data:`~fvsafc.experiments.store.STATUS_INVALID`) and the one-line reason, and
+the sweep goes on; the report and the summary count such cases.
+
 Executors:
 
 - the embedded local pool (default): chunks run in this process, each spread over ``workers``
@@ -49,6 +55,7 @@ from fvsafc.experiments.experiment import (
     n_rules,
 )
 from fvsafc.experiments.store import (
+    STATUS_INVALID,
     SWEEP_COLUMNS,
     ResultStore,
     StoreEmpty,
@@ -75,7 +82,7 @@ class SweepReport:
     executor: str
     cases_total: int      # cases in the sweep (or the --limit)
     cases_done: int       # of those, stored at the end
-    cases_run_now: int    # simulated by this invocation
+    cases_run_now: int    # stored by this invocation (simulated, or refused as invalid)
     seconds: float
     cases_per_s: float    # cases_run_now / seconds
     cpu_seconds: float    # CPU time of this process (all its threads) during the sweep
@@ -83,6 +90,7 @@ class SweepReport:
     peak_rss_mb: float    # peak resident memory of this process
     failed: int = 0       # cases among those run now that did not reach t_final (any status)
     statuses: dict = field(default_factory=dict)  # status -> count among those run now
+    invalid: int = 0      # cases among those run now whose configuration was refused
 
     def as_dict(self) -> dict:
         """The report as a JSON-ready dict.
@@ -143,7 +151,9 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     Returns
     -------
     list of dict
-        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`.
+        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`: one per case, a case
+        whose configuration is refused (``ParameterError`` while resolving, building or setting
+        up its run) with status :data:`~fvsafc.experiments.store.STATUS_INVALID` and the reason.
     """
     import numba
 
@@ -153,27 +163,32 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     groups: dict[str, tuple[dict, list, list]] = {}
+    rows = []
     for index, seed, params, key in cases:
         case = Case(index, seed, params, key)
-        sig, cfg, x0 = _group_config(exp, case)
+        try:
+            sig, cfg, x0 = _group_config(exp, case)
+            if not all(np.isfinite(x0)):
+                raise ParameterError(f"plant.x0 must be finite, got {x0}")
+        except ParameterError as exc:
+            rows.append(_invalid_row(exp, case, exc))
+            continue
         groups.setdefault(sig, (cfg, [], []))[1].append(case)
         groups[sig][2].append(x0)
-    rows = []
     for cfg, group, x0s in groups.values():
-        b = build(cfg)
-        s = b.simulation
-        n_loops = b.plant.n_loops
-        x0 = np.array(x0s, dtype=float)
-        weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
         try:
+            b = build(cfg)
+            s = b.simulation
+            n_loops = b.plant.n_loops
+            x0 = np.array(x0s, dtype=float)
+            weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
             res = simulate_batch(b.plant, list(b.controllers), x0, weights, s["t_final"],
                                  dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
                                  band=s["band"], divergence_bound=s["divergence_bound"])
         except ParameterError as exc:
-            first = group[0]
-            raise ParameterError(f"{file}: case {first.index} (params {first.params}, seed "
-                                 f"{first.seed}) and {len(group) - 1} more like it: {exc}"
-                                 ) from None
+            # The cases of a group share their configuration: refused together.
+            rows.extend(_invalid_row(exp, case, exc) for case in group)
+            continue
         extra = _reaching(b, x0)
         for j, case in enumerate(group):
             status = str(res.status[j])
@@ -188,6 +203,17 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
                 row[m] = [None if failed else float(v) for v in values]
             rows.append(row)
     return rows
+
+
+def _invalid_row(exp: Experiment, case: Case, exc: Exception) -> dict:
+    """The store row of a case whose configuration was refused: status, reason, no metrics."""
+    row = {"key": case.key, "case_index": case.index, "seed": case.seed,
+           "params": case.params, "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
+           "message": " ".join(str(exc).split()), "fail_step": -1}
+    n_loops = exp.config["plant"]["loops"]
+    for m in (*METRIC_NAMES, *SWEEP_COLUMNS):
+        row[m] = [None] * n_loops
+    return row
 
 
 def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
@@ -300,7 +326,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         cases_per_s=counts["run"] / seconds if seconds > 0 else 0.0,
         cpu_seconds=time.process_time() - cpu_start,
         diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
-        failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses)
+        failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
+        invalid=statuses.get(STATUS_INVALID, 0))
 
 
 def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:
@@ -390,7 +417,10 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
       (33)-(34) is wider than the band (counted too);
     - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
 
-    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status.
+    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status
+    (``invalid``: the cases whose configuration was refused, listed with their reasons in
+    ``worst_cases.md``). Without any ``"ok"`` case, ``summary.json`` and ``worst_cases.md``
+    have the counts and no figure is drawn.
 
     Parameters
     ----------
@@ -406,8 +436,9 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     Returns
     -------
     dict
-        ``experiment``, ``cases``, ``failed``, ``diverged``, ``statuses``, ``loops``,
-        ``per_loop``, ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
+        ``experiment``, ``cases``, ``failed``, ``diverged``, ``invalid``, ``statuses``,
+        ``loops``, ``per_loop``, ``invalid_cases`` (the first ``top``), ``worst_rms``,
+        ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
 
     Raises
     ------
@@ -423,8 +454,18 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
     out: dict = {"experiment": meta.get("name"), "cases": len(rows),
                  "diverged": statuses.get(STATUS_DIVERGED, 0), "failed": len(rows) - len(ok),
-                 "statuses": statuses, "loops": n_loops, "per_loop": []}
+                 "invalid": statuses.get(STATUS_INVALID, 0), "statuses": statuses,
+                 "loops": n_loops, "per_loop": []}
+    out["invalid_cases"] = [
+        {"case_index": r["case_index"], "seed": r["seed"], "params": r["params"],
+         "message": r["message"]} for r in rows if r["status"] == STATUS_INVALID][:top]
     if not ok:
+        if out_dir is not None:
+            out_dir = Path(out_dir)
+            out_dir.mkdir(parents=True, exist_ok=True)
+            out["figures"] = []
+            write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
+            write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
         return out
     worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
     ratios = []
@@ -489,7 +530,17 @@ def _worst(rows: list[dict], score: np.ndarray, top: int, name: str) -> list[dic
 def _worst_table(summary: dict) -> str:
     """The worst cases as Markdown tables (one per criterion)."""
     lines = [f"# Worst cases of {summary['experiment']} ({summary['cases']} cases, "
-             f"{summary['failed']} failed, {summary['diverged']} of them diverged)"]
+             f"{summary['failed']} failed, {summary['diverged']} of them diverged, "
+             f"{summary['invalid']} invalid)"]
+    if summary["cases"] == summary["failed"]:
+        lines += ["", "No case ran to t_final: no statistics."]
+    invalid = summary.get("invalid_cases") or []
+    if invalid:
+        lines += ["", f"## invalid (configuration refused; the first {len(invalid)})", "",
+                  "| case | seed | params | reason |", "| --- | --- | --- | --- |"]
+        lines += [f"| {r['case_index']} | {r['seed']} | "
+                  f"{', '.join(f'{k} = {_number(v)}' for k, v in r['params'].items()) or '-'} | "
+                  f"{r['message'].replace('|', '/')} |" for r in invalid]
     for name, score in (("worst_rms", "rms_worst_loop"),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
@@ -503,6 +554,10 @@ def _worst_table(summary: dict) -> str:
             lines.append(f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
                          f"{fmt(r['params'])} | {fmt(r['drawn'])} |")
     return "\n".join(lines) + "\n"
+
+
+def _number(v) -> str:
+    return f"{v:.4g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
