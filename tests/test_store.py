@@ -316,5 +316,5 @@ def test_a_store_in_a_read_only_folder_is_refused_for_writing(shared_dir):
     kind, name, message = _as_unprivileged(lambda: ResultStore(store, "fp", 1))
     assert (kind, name) == ("raised", "StoreReadOnly")
     assert message == (f"store {store} cannot be written: its folder is read-only (SQLite "
-                       f"keeps its log s.sqlite-wal beside the store)")
+                       f"keeps its log s.sqlite-wal beside it)")
     assert _as_unprivileged(lambda: summarize(store)["cases"]) == ("ok", 10)

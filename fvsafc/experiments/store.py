@@ -26,16 +26,12 @@ count, the store schema version and the column list.
 A store written by an older schema (other columns) is refused with a message naming both
 versions: the metric definitions changed, so its rows are not comparable with new ones.
 
-A file is checked before anything is written to it (:func:`open_read_only`, which
-:class:`ResultStore` runs first), each refusal a one-line :class:`StoreError` naming the file:
-a directory, a file that is not SQLite or is cut short, a SQLite database of another
-application (no ``meta`` table with this project's keys: left byte for byte as it was), a
-store of another schema or experiment, and a store that fails SQLite's
-``PRAGMA integrity_check`` (about 15 ms for a store of 10,000 two-loop cases, 5.6 MB) are
-refused; so is writing a store that is read-only or whose folder is, while reading it works. An
-empty file, or a SQLite database without tables (what a sweep killed while creating its store
-leaves), is a new store. The integrity check finds damaged pages and indexes, not a changed
-number inside a row (SQLite keeps no checksum of the data).
+Before anything writes to a file (:func:`open_read_only`), a one-line :class:`StoreError`
+naming it refuses a directory, a file not SQLite or cut short, another application's database
+(left byte for byte as it was), another schema or experiment, a store failing
+``PRAGMA integrity_check`` (10-15 ms on 10,000 two-loop cases, 5.6 MB; it finds damaged pages
+and indexes, not a changed number in a row), and writing a read-only store (reading works). An
+empty file or a database without tables (a sweep killed while creating it) is a new store.
 """
 
 from __future__ import annotations
@@ -80,6 +76,8 @@ _IN_CHUNK = 500
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 #: The ``meta`` keys every store of this project has had (schema 1 on).
 _META_KEYS = ("fingerprint", "n_loops")
+_RESTORE = "restore it from a copy or move it away and rerun the sweep"
+_UNTOUCHED = "so not a result store: left untouched; give another --store"
 
 
 class StoreError(ParameterError):
@@ -159,11 +157,7 @@ def _wal_has_frames(path: Path) -> bool:
 
 
 def _check_file(path: Path) -> bool:
-    """Refuse what cannot be a store file, from its bytes alone; False if there is no file yet.
-
-    Nothing is opened as a database here: a directory, an unreadable file, a file that does not
-    start with the SQLite header or is shorter than its header says are refused by name.
-    """
+    """Refuse what cannot be a store file, from its bytes alone; False if there is none."""
     if path.is_dir():
         raise StoreNotAStore(f"store {path} is a directory, not a result store file: give the "
                              f"path of a file (--store DIR/NAME.sqlite)")
@@ -180,32 +174,35 @@ def _check_file(path: Path) -> bool:
     if header[:16] != _SQLITE_MAGIC and not (len(header) < 16
                                              and _SQLITE_MAGIC.startswith(header)):
         raise StoreNotAStore(f"store {path} is not a SQLite database (it does not start with "
-                             f"the SQLite header), so not a result store: left untouched; "
-                             f"give another --store")
+                             f"the SQLite header), {_UNTOUCHED}")
     if len(header) < 100:
         raise StoreDamaged(f"store {path} is truncated: {size} bytes, shorter than the "
-                           f"100-byte SQLite header; restore it from a copy or move it away "
-                           f"and rerun the sweep")
+                           f"100-byte SQLite header; {_RESTORE}")
     page_size = int.from_bytes(header[16:18], "big")
     page_size = 65536 if page_size == 1 else page_size
     pages = int.from_bytes(header[28:32], "big")
-    # The page count is valid when its "version-valid-for" number equals the change counter;
-    # with frames in the write-ahead log the file may lag behind the log (a checkpoint cut
-    # short), which SQLite recovers from, so the size is only checked without them.
+    # The page count is valid if "version-valid-for" equals the change counter; with frames in
+    # the log the file may lag behind it (a checkpoint cut short, which SQLite recovers).
     valid = header[24:28] == header[92:96] and pages > 0
     if valid and not _wal_has_frames(path) and size < pages * page_size:
         raise StoreDamaged(f"store {path} is truncated: {size} bytes, its header records "
-                           f"{pages} pages of {page_size} bytes; restore it from a copy or move "
-                           f"it away and rerun the sweep")
+                           f"{pages} pages of {page_size} bytes; {_RESTORE}")
     return True
 
 
 def _database_error(path: Path, exc: sqlite3.DatabaseError) -> StoreError:
     if getattr(exc, "sqlite_errorname", "") == "SQLITE_NOTADB":
-        return StoreNotAStore(f"store {path} is not a SQLite database ({_one_line(exc)}), so "
-                              f"not a result store: left untouched; give another --store")
-    return StoreDamaged(f"store {path} is damaged: SQLite reports {_one_line(exc)!r}; "
-                        f"restore it from a copy or move it away and rerun the sweep")
+        return StoreNotAStore(f"store {path} is not a SQLite database ({_one_line(exc)}), "
+                              f"{_UNTOUCHED}")
+    return StoreDamaged(f"store {path} is damaged: SQLite reports {_one_line(exc)!r}; {_RESTORE}")
+
+
+def _write_error(path: Path, exc: sqlite3.DatabaseError, what: str) -> StoreError:
+    if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
+        return StoreReadOnly(f"store {path} cannot be written: {_one_line(exc)}")
+    if what:
+        return StoreError(f"store {path}: {what}{_one_line(exc)}")
+    return _database_error(path, exc)
 
 
 def _connect_read_only(path: Path) -> sqlite3.Connection:
@@ -217,9 +214,8 @@ def _connect_read_only(path: Path) -> sqlite3.Connection:
         return db
     except sqlite3.OperationalError:
         db.close()
-        # A store in WAL mode in a folder this process cannot write: SQLite cannot create the
-        # shared-memory file beside it. Without log frames to recover, the file alone is the
-        # whole database, and nobody can be writing it (a writer needs that folder too).
+        # WAL mode in a folder this process cannot write (no shared-memory file): without log
+        # frames the file is the whole database, and no writer can be at work there.
         if _wal_has_frames(path) or os.access(path.parent, os.W_OK):
             raise
         return sqlite3.connect(f"{uri}&immutable=1", uri=True, isolation_level=None)
@@ -238,9 +234,9 @@ def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
                 meta = dict(db.execute("SELECT key, value FROM meta"))
         if meta is None or not all(k in meta for k in _META_KEYS):
             names = ", ".join(sorted(n for n in tables if not n.startswith("sqlite_"))) or "-"
-            raise StoreNotAStore(
-                f"store {path} is a SQLite database of another application (tables: {names}), "
-                f"not an fvsafc result store: left untouched; give another --store")
+            raise StoreNotAStore(f"store {path} is a SQLite database of another application "
+                                 f"(tables: {names}), not an fvsafc result store: left "
+                                 f"untouched; give another --store")
         check_schema(meta, path)
         problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
     except sqlite3.DatabaseError as exc:
@@ -249,19 +245,16 @@ def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
         lines = [line.strip() for text in problems for line in str(text).splitlines()
                  if line.strip() and not line.startswith("***")]
         more = f" and {len(lines) - 1} more problems" if len(lines) > 1 else ""
-        raise StoreDamaged(
-            f"store {path} is damaged: SQLite's integrity check reports {lines[0]!r}{more}; "
-            f"restore it from a copy or move it away and rerun the sweep")
+        raise StoreDamaged(f"store {path} is damaged: SQLite's integrity check reports "
+                           f"{lines[0]!r}{more}; {_RESTORE}")
     return meta
 
 
 def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
     """Open a result store for reading only, after checking that it is one and is sound.
 
-    The checks write nothing: a file that is not SQLite, another application's database, a
-    store of another schema or one failing SQLite's ``PRAGMA integrity_check`` is refused
-    unchanged. A running sweep may be writing the store meanwhile (WAL readers see the last
-    committed batch); a store in a read-only folder is read as it lies.
+    The checks write nothing. A running sweep may be writing the store meanwhile (WAL readers
+    see the last committed batch); a store in a read-only folder is read as it lies.
 
     Parameters
     ----------
@@ -278,9 +271,8 @@ def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
     Raises
     ------
     StoreError
-        Its subclasses name the file and the reason: :class:`StoreNotAStore`,
-        :class:`StoreDamaged`, :class:`StoreSchemaMismatch`, :class:`StoreEmpty` (an empty
-        file or a database without tables); no file at ``path`` is a :class:`StoreError`.
+        Naming the file: :class:`StoreNotAStore` (a directory, not SQLite, another application's),
+        :class:`StoreDamaged`, :class:`StoreSchemaMismatch`, :class:`StoreEmpty` (no tables).
     """
     path = Path(path)
     if not _check_file(path):
@@ -323,10 +315,8 @@ class ResultStore:
     Raises
     ------
     StoreError
-        Before anything is written, naming the file: :class:`StoreNotAStore` (a directory, not
-        SQLite, another application's database), :class:`StoreDamaged` (cut short, failing the
-        integrity check), :class:`StoreSchemaMismatch`, :class:`StoreMismatch` (another
-        experiment), :class:`StoreReadOnly` (the file or its folder cannot be written).
+        Naming the file, before anything is written: those of :func:`open_read_only`,
+        :class:`StoreMismatch` (another experiment), :class:`StoreReadOnly` (not writable).
     """
 
     def __init__(self, path: str | Path, fingerprint: str, n_loops: int, name: str = "",
@@ -344,7 +334,7 @@ class ResultStore:
                 self.db.close()
                 raise
             return
-        meta = self._check_existing()
+        self._check_existing()
         self._check_writable()
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -354,32 +344,24 @@ class ResultStore:
             raise StoreReadOnly(f"store {self.path} cannot be created: {_one_line(exc)}"
                                 ) from None
         try:
-            self.meta = self._create(fingerprint, name, info, meta)
+            self.meta = self._create(fingerprint, name, info)
         except sqlite3.DatabaseError as exc:
             self.db.close()
-            if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
-                raise StoreReadOnly(f"store {self.path} cannot be written: "
-                                    f"{_one_line(exc)}") from None
-            raise _database_error(self.path, exc) from None
+            raise _write_error(self.path, exc, "") from None
         except BaseException:
             self.db.close()
             raise
 
-    def _check_existing(self) -> dict | None:
-        """Check an existing file before anything writes to it; its ``meta`` (None: new)."""
-        if not _check_file(self.path) or self.path.stat().st_size == 0:
-            return None
+    def _check_existing(self) -> None:
+        """Check an existing file before anything writes to it (an empty one is new)."""
+        if not _check_file(self.path):
+            return
         try:
-            db = _connect_read_only(self.path)
-        except sqlite3.DatabaseError as exc:
-            raise _database_error(self.path, exc) from None
-        try:
-            meta = _inspect(db, self.path)
-        finally:
-            db.close()
-        if meta is not None:
-            self._check_experiment(meta)
-        return meta
+            db, meta = open_read_only(self.path)
+        except StoreEmpty:
+            return
+        db.close()
+        self._check_experiment(meta)
 
     def _check_experiment(self, meta: dict) -> None:
         if meta.get("fingerprint") != self.fingerprint or int(meta["n_loops"]) != self.n_loops:
@@ -395,9 +377,8 @@ class ResultStore:
                 raise StoreReadOnly(f"store {self.path} is read-only: a sweep must write it "
                                     f"(summaries can read it as it is)")
             if not os.access(self.path.parent, os.W_OK | os.X_OK):
-                raise StoreReadOnly(f"store {self.path} cannot be written: its folder is "
-                                    f"read-only (SQLite keeps its log {self.path.name}-wal "
-                                    f"beside the store)")
+                raise StoreReadOnly(f"store {self.path} cannot be written: its folder is read-"
+                                    f"only (SQLite keeps its log {self.path.name}-wal beside it)")
             return
         folder = self.path.parent
         while not folder.exists() and folder != folder.parent:
@@ -406,8 +387,7 @@ class ResultStore:
             raise StoreReadOnly(f"store {self.path} cannot be created: folder {folder} is "
                                 f"read-only")
 
-    def _create(self, fingerprint: str, name: str, info: dict | None,
-                checked: dict | None) -> dict:
+    def _create(self, fingerprint: str, name: str, info: dict | None) -> dict:
         """WAL mode, the tables and ``meta`` of a new store; the checks again, under the lock."""
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
@@ -490,11 +470,7 @@ class ResultStore:
                     self.db.execute("ROLLBACK")
                 raise
         except sqlite3.DatabaseError as exc:
-            if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
-                raise StoreReadOnly(f"store {self.path} cannot be written: "
-                                    f"{_one_line(exc)}") from None
-            raise StoreError(f"store {self.path}: storing {len(rows)} cases failed: "
-                             f"{_one_line(exc)}") from None
+            raise _write_error(self.path, exc, f"storing {len(rows)} cases failed: ") from None
         return added
 
     def _values(self, row: dict, now: float) -> tuple:
@@ -616,10 +592,8 @@ def read_rows(db: sqlite3.Connection, path: str | Path,
                     try:
                         row[k] = json.loads(row[k])
                     except (TypeError, ValueError):
-                        raise StoreDamaged(
-                            f"store {path} is damaged: case {row.get('case_index')} has an "
-                            f"unreadable {k} column; restore it from a copy or move it away "
-                            f"and rerun the sweep") from None
+                        raise StoreDamaged(f"store {path} is damaged: case {row.get('case_index')}"
+                                           f" has an unreadable {k} column; {_RESTORE}") from None
             yield row
     except sqlite3.DatabaseError as exc:
         raise _database_error(Path(path), exc) from None

@@ -8,11 +8,9 @@ into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compi
 cases (``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
 instant resumes with only the missing cases and ends with every case exactly once.
 
-A case whose configuration is refused (a :class:`~fvsafc.common.errors.ParameterError` while
-resolving it, building its plant and controllers, or setting up its run: a gain outside its
-admissible set, a delay shorter than the step at one grid point) is stored with status
-``"invalid"`` (:data:`~fvsafc.experiments.store.STATUS_INVALID`) and the one-line reason, and
-the sweep goes on; the report and the summary count such cases.
+A case whose configuration is refused (``ParameterError`` while resolving it, building its
+plant and controllers or setting up its run: a gain <= 0, a delay below the step) is stored as
+``"invalid"`` with the one-line reason, and the sweep goes on; report and summary count them.
 
 Executors:
 
@@ -37,6 +35,7 @@ import json
 import resource
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -207,13 +206,11 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
 
 def _invalid_row(exp: Experiment, case: Case, exc: Exception) -> dict:
     """The store row of a case whose configuration was refused: status, reason, no metrics."""
-    row = {"key": case.key, "case_index": case.index, "seed": case.seed,
-           "params": case.params, "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
-           "message": " ".join(str(exc).split()), "fail_step": -1}
-    n_loops = exp.config["plant"]["loops"]
-    for m in (*METRIC_NAMES, *SWEEP_COLUMNS):
-        row[m] = [None] * n_loops
-    return row
+    empty = [None] * exp.config["plant"]["loops"]
+    return {"key": case.key, "case_index": case.index, "seed": case.seed, "params": case.params,
+            "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
+            "message": " ".join(str(exc).split()), "fail_step": -1,
+            **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
 
 
 def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
@@ -293,8 +290,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file})
-    except StoreReadOnly as refused:
-        # A finished store needs no writing: report it (and let it be summarized) as it is.
+    except StoreReadOnly as refused:  # a finished store needs no writing: reported as it is
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
             db.close()
@@ -379,11 +375,7 @@ def _peak_rss_mb() -> float:
 
 # ----------------------------------------------------------------------------- summaries
 def _load(store_path: Path) -> tuple[dict, list[dict]]:
-    """Meta and rows of a store, read-only (a running sweep may be writing it).
-
-    Refuses (:class:`~fvsafc.experiments.store.StoreError`, naming the file) what is not a
-    sound store of this schema, and a store without cases (:class:`StoreEmpty`).
-    """
+    """Meta and rows of a sound store, read-only (a running sweep may be writing it)."""
     db, meta = open_read_only(store_path)
     try:
         rows = list(read_rows(db, store_path))
@@ -418,9 +410,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
 
     Only the cases with status ``"ok"`` enter the statistics; the others are counted per status
-    (``invalid``: the cases whose configuration was refused, listed with their reasons in
-    ``worst_cases.md``). Without any ``"ok"`` case, ``summary.json`` and ``worst_cases.md``
-    have the counts and no figure is drawn.
+    (``invalid`` ones listed with their reasons); without any, only the counts are written.
 
     Parameters
     ----------
@@ -443,30 +433,21 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     Raises
     ------
     StoreError
-        Naming the file, if it is not a sound result store of this schema;
-        :class:`~fvsafc.experiments.store.StoreEmpty` if it holds no case.
+        Naming the file: not a sound store (:func:`~fvsafc.experiments.store.open_read_only`),
+        or ``StoreEmpty`` without any case.
     """
     meta, rows = _load(Path(store))
     n_loops = int(meta["n_loops"])
     ok = [r for r in rows if r["status"] == STATUS_OK]
-    statuses: dict[str, int] = {}
-    for r in rows:
-        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    statuses = dict(Counter(r["status"] for r in rows))
     out: dict = {"experiment": meta.get("name"), "cases": len(rows),
                  "diverged": statuses.get(STATUS_DIVERGED, 0), "failed": len(rows) - len(ok),
                  "invalid": statuses.get(STATUS_INVALID, 0), "statuses": statuses,
-                 "loops": n_loops, "per_loop": []}
-    out["invalid_cases"] = [
-        {"case_index": r["case_index"], "seed": r["seed"], "params": r["params"],
-         "message": r["message"]} for r in rows if r["status"] == STATUS_INVALID][:top]
+                 "loops": n_loops, "per_loop": [], "invalid_cases": [
+                     {k: r[k] for k in ("case_index", "seed", "params", "message")}
+                     for r in rows if r["status"] == STATUS_INVALID][:top]}
     if not ok:
-        if out_dir is not None:
-            out_dir = Path(out_dir)
-            out_dir.mkdir(parents=True, exist_ok=True)
-            out["figures"] = []
-            write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
-            write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
-        return out
+        return _write_summary(out, out_dir, [])
     worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
     ratios = []
     for i in range(n_loops):
@@ -505,10 +486,15 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
         out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
+    return _write_summary(out, out_dir, ratios)
+
+
+def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarray]) -> dict:
+    """Figures (none without ratios), ``worst_cases.md`` and ``summary.json`` into out_dir."""
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        out["figures"] = _figures(out, ratios, out_dir)
+        out["figures"] = _figures(out, ratios, out_dir) if ratios else []
         write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
         write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
     return out
@@ -534,12 +520,11 @@ def _worst_table(summary: dict) -> str:
              f"{summary['invalid']} invalid)"]
     if summary["cases"] == summary["failed"]:
         lines += ["", "No case ran to t_final: no statistics."]
-    invalid = summary.get("invalid_cases") or []
-    if invalid:
+    if invalid := summary.get("invalid_cases"):
         lines += ["", f"## invalid (configuration refused; the first {len(invalid)})", "",
                   "| case | seed | params | reason |", "| --- | --- | --- | --- |"]
         lines += [f"| {r['case_index']} | {r['seed']} | "
-                  f"{', '.join(f'{k} = {_number(v)}' for k, v in r['params'].items()) or '-'} | "
+                  f"{', '.join(f'{k} = {v:.4g}' for k, v in r['params'].items()) or '-'} | "
                   f"{r['message'].replace('|', '/')} |" for r in invalid]
     for name, score in (("worst_rms", "rms_worst_loop"),
                         ("worst_reaching_ratio", "reaching_ratio")):
@@ -554,10 +539,6 @@ def _worst_table(summary: dict) -> str:
             lines.append(f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
                          f"{fmt(r['params'])} | {fmt(r['drawn'])} |")
     return "\n".join(lines) + "\n"
-
-
-def _number(v) -> str:
-    return f"{v:.4g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
