@@ -164,7 +164,12 @@ def test_a_database_of_another_application_is_left_untouched(tiny, tmp_path):
     assert sorted(os.listdir(tmp_path)) == listing           # no -wal, no -journal
     db = sqlite3.connect(foreign)
     assert db.execute("PRAGMA journal_mode").fetchone()[0] == "delete"
+    db.execute("PRAGMA journal_mode=WAL")   # and in WAL mode: no -wal or -shm left beside it
     db.close()
+    before, listing = _digest(foreign), sorted(os.listdir(tmp_path))
+    with pytest.raises(StoreNotAStore, match=message):
+        run_sweep(tiny, store=foreign)
+    assert (_digest(foreign), sorted(os.listdir(tmp_path))) == (before, listing)
 
 
 def test_a_file_that_is_not_sqlite_and_a_directory_are_refused(tiny, tmp_path):

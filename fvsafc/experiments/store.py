@@ -191,6 +191,8 @@ def _check_file(path: Path) -> bool:
 
 
 def _database_error(path: Path, exc: sqlite3.DatabaseError) -> StoreError:
+    if getattr(exc, "sqlite_errorname", "").startswith(("SQLITE_READONLY", "SQLITE_CANTOPEN")):
+        return StoreError(f"store {path} cannot be read here: {_one_line(exc)}")
     if getattr(exc, "sqlite_errorname", "") == "SQLITE_NOTADB":
         return StoreNotAStore(f"store {path} is not a SQLite database ({_one_line(exc)}), "
                               f"{_UNTOUCHED}")
@@ -206,19 +208,16 @@ def _write_error(path: Path, exc: sqlite3.DatabaseError, what: str) -> StoreErro
 
 
 def _connect_read_only(path: Path) -> sqlite3.Connection:
-    """A connection that cannot write, checkpoint or change the file in any way."""
-    uri = f"{path.resolve().as_uri()}?mode=ro"
-    db = sqlite3.connect(uri, uri=True, timeout=60.0, isolation_level=None)
-    try:
-        db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-        return db
-    except sqlite3.OperationalError:
-        db.close()
-        # WAL mode in a folder this process cannot write (no shared-memory file): without log
-        # frames the file is the whole database, and no writer can be at work there.
-        if _wal_has_frames(path) or os.access(path.parent, os.W_OK):
-            raise
-        return sqlite3.connect(f"{uri}&immutable=1", uri=True, isolation_level=None)
+    """A connection that cannot write, checkpoint or leave a file beside the store."""
+    with open(path, "rb") as f:
+        wal_mode = f.read(20)[18:20] == b"\x02\x02"
+    # A database in WAL mode without its log is open nowhere: read the file as it lies (a
+    # read-only connection would leave empty -wal and -shm files beside it, and fail in a
+    # read-only folder).
+    lone = wal_mode and not path.with_name(path.name + "-wal").exists()
+    mode = "ro&immutable=1" if lone else "ro"
+    return sqlite3.connect(f"{path.resolve().as_uri()}?mode={mode}", uri=True, timeout=60.0,
+                           isolation_level=None)
 
 
 def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
