@@ -4,6 +4,7 @@ falsification writes a replayable worst case."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -269,8 +270,14 @@ seeds = 6
     assert bad == negative
     assert all(r["message"].startswith("controller.loop[2]: k2 must be > 0, got -")
                for r in rows if r["status"] == "invalid")
-    # A grid point the loader did not see (above its limit of points): refused alone.
+    # A grid point the loader did not see (above its limit of points, say): refused alone,
+    # the other points of the sweep run.
     small = parse_experiment(SMALL.split("[sweep.random]")[0], "small.toml")
+    unchecked = dataclasses.replace(small, grid={"controller.loop2.k2": [30.0, -1.0, 50.0]})
+    rep = run_sweep(unchecked, store=tmp_path / "u.sqlite")
+    assert (rep.cases_done, rep.statuses) == (9, {"ok": 6, "invalid": 3})
+    assert {r["case_index"] for r in _rows(tmp_path / "u.sqlite").values()
+            if r["status"] == "invalid"} == {3, 4, 5}
     cases = [(0, 0, {"controller.loop2.k2": -1.0}, "bad"),
              (1, 0, {"controller.loop2.k2": 30.0}, "good"),
              (2, 1, {"plant.x1": float("nan")}, "nan")]
