@@ -188,6 +188,9 @@ def test_a_file_that_is_not_sqlite_and_a_directory_are_refused(tiny, tmp_path):
     with pytest.raises(StoreNotAStore, match=r"folder is a directory"):
         summarize(folder)
     assert list(folder.iterdir()) == []
+    with pytest.raises(StoreError, match=rf"store {re.escape(str(text))}/s.sqlite cannot be "
+                                         rf"created: {re.escape(str(text))} is not a folder"):
+        run_sweep(tiny, store=text / "s.sqlite")
 
 
 def test_the_command_prints_one_line_naming_the_store(tiny, tmp_path, capsys):

@@ -148,14 +148,6 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def _wal_has_frames(path: Path) -> bool:
-    wal = path.with_name(path.name + "-wal")
-    try:
-        return wal.stat().st_size > 0
-    except OSError:
-        return False
-
-
 def _check_file(path: Path) -> bool:
     """Refuse what cannot be a store file, from its bytes alone; False if there is none."""
     if path.is_dir():
@@ -184,7 +176,8 @@ def _check_file(path: Path) -> bool:
     # The page count is valid if "version-valid-for" equals the change counter; with frames in
     # the log the file may lag behind it (a checkpoint cut short, which SQLite recovers).
     valid = header[24:28] == header[92:96] and pages > 0
-    if valid and not _wal_has_frames(path) and size < pages * page_size:
+    wal = path.with_name(path.name + "-wal")
+    if valid and not (wal.exists() and wal.stat().st_size) and size < pages * page_size:
         raise StoreDamaged(f"store {path} is truncated: {size} bytes, its header records "
                            f"{pages} pages of {page_size} bytes; {_RESTORE}")
     return True
@@ -340,8 +333,7 @@ class ResultStore:
             # isolation_level=None: transactions are opened explicitly, one per committed batch.
             self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         except (OSError, sqlite3.Error) as exc:
-            raise StoreReadOnly(f"store {self.path} cannot be created: {_one_line(exc)}"
-                                ) from None
+            raise StoreError(f"store {self.path} cannot be created: {_one_line(exc)}") from None
         try:
             self.meta = self._create(fingerprint, name, info)
         except sqlite3.DatabaseError as exc:
@@ -382,7 +374,9 @@ class ResultStore:
         folder = self.path.parent
         while not folder.exists() and folder != folder.parent:
             folder = folder.parent
-        if folder.is_dir() and not os.access(folder, os.W_OK | os.X_OK):
+        if not folder.is_dir():
+            raise StoreError(f"store {self.path} cannot be created: {folder} is not a folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
             raise StoreReadOnly(f"store {self.path} cannot be created: folder {folder} is "
                                 f"read-only")
 
