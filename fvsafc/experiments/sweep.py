@@ -8,6 +8,10 @@ into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compi
 cases (``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
 instant resumes with only the missing cases and ends with every case exactly once.
 
+A case whose configuration is refused (``ParameterError`` while resolving it, building its
+plant and controllers or setting up its run: a gain <= 0, a delay below the step) is stored as
+``"invalid"`` with the one-line reason, and the sweep goes on; report and summary count them.
+
 Executors:
 
 - the embedded local pool (default): chunks run in this process, each spread over ``workers``
@@ -31,6 +35,7 @@ import json
 import resource
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -48,7 +53,15 @@ from fvsafc.experiments.experiment import (
     load_experiment,
     n_rules,
 )
-from fvsafc.experiments.store import SWEEP_COLUMNS, ResultStore, check_schema
+from fvsafc.experiments.store import (
+    STATUS_INVALID,
+    SWEEP_COLUMNS,
+    ResultStore,
+    StoreEmpty,
+    StoreReadOnly,
+    open_read_only,
+    read_rows,
+)
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
@@ -68,7 +81,7 @@ class SweepReport:
     executor: str
     cases_total: int      # cases in the sweep (or the --limit)
     cases_done: int       # of those, stored at the end
-    cases_run_now: int    # simulated by this invocation
+    cases_run_now: int    # stored by this invocation (simulated, or refused as invalid)
     seconds: float
     cases_per_s: float    # cases_run_now / seconds
     cpu_seconds: float    # CPU time of this process (all its threads) during the sweep
@@ -76,6 +89,7 @@ class SweepReport:
     peak_rss_mb: float    # peak resident memory of this process
     failed: int = 0       # cases among those run now that did not reach t_final (any status)
     statuses: dict = field(default_factory=dict)  # status -> count among those run now
+    invalid: int = 0      # cases among those run now whose configuration was refused
 
     def as_dict(self) -> dict:
         """The report as a JSON-ready dict.
@@ -136,7 +150,9 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     Returns
     -------
     list of dict
-        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`.
+        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`: one per case, a case
+        whose configuration is refused (``ParameterError`` while resolving, building or setting
+        up its run) with status :data:`~fvsafc.experiments.store.STATUS_INVALID` and the reason.
     """
     import numba
 
@@ -146,27 +162,32 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     groups: dict[str, tuple[dict, list, list]] = {}
+    rows = []
     for index, seed, params, key in cases:
         case = Case(index, seed, params, key)
-        sig, cfg, x0 = _group_config(exp, case)
+        try:
+            sig, cfg, x0 = _group_config(exp, case)
+            if not all(np.isfinite(x0)):
+                raise ParameterError(f"plant.x0 must be finite, got {x0}")
+        except ParameterError as exc:
+            rows.append(_invalid_row(exp, case, exc))
+            continue
         groups.setdefault(sig, (cfg, [], []))[1].append(case)
         groups[sig][2].append(x0)
-    rows = []
     for cfg, group, x0s in groups.values():
-        b = build(cfg)
-        s = b.simulation
-        n_loops = b.plant.n_loops
-        x0 = np.array(x0s, dtype=float)
-        weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
         try:
+            b = build(cfg)
+            s = b.simulation
+            n_loops = b.plant.n_loops
+            x0 = np.array(x0s, dtype=float)
+            weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
             res = simulate_batch(b.plant, list(b.controllers), x0, weights, s["t_final"],
                                  dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
                                  band=s["band"], divergence_bound=s["divergence_bound"])
         except ParameterError as exc:
-            first = group[0]
-            raise ParameterError(f"{file}: case {first.index} (params {first.params}, seed "
-                                 f"{first.seed}) and {len(group) - 1} more like it: {exc}"
-                                 ) from None
+            # The cases of a group share their configuration: refused together.
+            rows.extend(_invalid_row(exp, case, exc) for case in group)
+            continue
         extra = _reaching(b, x0)
         for j, case in enumerate(group):
             status = str(res.status[j])
@@ -181,6 +202,15 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
                 row[m] = [None if failed else float(v) for v in values]
             rows.append(row)
     return rows
+
+
+def _invalid_row(exp: Experiment, case: Case, exc: Exception) -> dict:
+    """The store row of a case whose configuration was refused: status, reason, no metrics."""
+    empty = [None] * exp.config["plant"]["loops"]
+    return {"key": case.key, "case_index": case.index, "seed": case.seed, "params": case.params,
+            "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
+            "message": " ".join(str(exc).split()), "fail_step": -1,
+            **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
 
 
 def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
@@ -256,8 +286,16 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     statuses: dict[str, int] = {}
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
-    with ResultStore(store_path, exp.fingerprint, exp.config["plant"]["loops"], exp.name,
-                     {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file}) as db:
+    n_loops = exp.config["plant"]["loops"]
+    try:
+        db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
+                         {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file})
+    except StoreReadOnly as refused:  # a finished store needs no writing: reported as it is
+        db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
+        if _count_done(exp, db, limit) < total:
+            db.close()
+            raise refused from None
+    with db:
         chunks = _pending(exp, db, limit, counts)
 
         def commit(rows):
@@ -284,7 +322,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         cases_per_s=counts["run"] / seconds if seconds > 0 else 0.0,
         cpu_seconds=time.process_time() - cpu_start,
         diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
-        failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses)
+        failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
+        invalid=statuses.get(STATUS_INVALID, 0))
 
 
 def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:
@@ -336,24 +375,15 @@ def _peak_rss_mb() -> float:
 
 # ----------------------------------------------------------------------------- summaries
 def _load(store_path: Path) -> tuple[dict, list[dict]]:
-    """Meta and rows of a store, read-only (a running sweep may be writing it)."""
-    import sqlite3
-
-    if not store_path.exists():
-        raise FileNotFoundError(f"no result store at {store_path}")
-    db = sqlite3.connect(f"file:{store_path}?mode=ro", uri=True, timeout=60.0)
+    """Meta and rows of a sound store, read-only (a running sweep may be writing it)."""
+    db, meta = open_read_only(store_path)
     try:
-        meta = dict(db.execute("SELECT key, value FROM meta"))
-        check_schema(meta, store_path)
-        cur = db.execute("SELECT * FROM cases ORDER BY case_index")
-        cols = [c[0] for c in cur.description]
-        rows = []
-        for values in cur:
-            row = dict(zip(cols, values))
-            row["params"], row["drawn"] = json.loads(row["params"]), json.loads(row["drawn"])
-            rows.append(row)
+        rows = list(read_rows(db, store_path))
     finally:
         db.close()
+    if not rows:
+        raise StoreEmpty(f"store {store_path} holds no cases of experiment "
+                         f"{meta.get('name')!r} yet: nothing to summarize (run the sweep first)")
     return meta, rows
 
 
@@ -379,7 +409,8 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
       (33)-(34) is wider than the band (counted too);
     - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
 
-    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status.
+    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status
+    (``invalid`` ones listed with their reasons); without any, only the counts are written.
 
     Parameters
     ----------
@@ -395,20 +426,28 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     Returns
     -------
     dict
-        ``experiment``, ``cases``, ``failed``, ``diverged``, ``statuses``, ``loops``,
-        ``per_loop``, ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
+        ``experiment``, ``cases``, ``failed``, ``diverged``, ``invalid``, ``statuses``,
+        ``loops``, ``per_loop``, ``invalid_cases`` (the first ``top``), ``worst_rms``,
+        ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
+
+    Raises
+    ------
+    StoreError
+        Naming the file: not a sound store (:func:`~fvsafc.experiments.store.open_read_only`),
+        or ``StoreEmpty`` without any case.
     """
     meta, rows = _load(Path(store))
     n_loops = int(meta["n_loops"])
     ok = [r for r in rows if r["status"] == STATUS_OK]
-    statuses: dict[str, int] = {}
-    for r in rows:
-        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    statuses = dict(Counter(r["status"] for r in rows))
     out: dict = {"experiment": meta.get("name"), "cases": len(rows),
                  "diverged": statuses.get(STATUS_DIVERGED, 0), "failed": len(rows) - len(ok),
-                 "statuses": statuses, "loops": n_loops, "per_loop": []}
+                 "invalid": statuses.get(STATUS_INVALID, 0), "statuses": statuses,
+                 "loops": n_loops, "per_loop": [], "invalid_cases": [
+                     {k: r[k] for k in ("case_index", "seed", "params", "message")}
+                     for r in rows if r["status"] == STATUS_INVALID][:top]}
     if not ok:
-        return out
+        return _write_summary(out, out_dir, [])
     worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
     ratios = []
     for i in range(n_loops):
@@ -447,10 +486,15 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
         out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
+    return _write_summary(out, out_dir, ratios)
+
+
+def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarray]) -> dict:
+    """Figures (none without ratios), ``worst_cases.md`` and ``summary.json`` into out_dir."""
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        out["figures"] = _figures(out, ratios, out_dir)
+        out["figures"] = _figures(out, ratios, out_dir) if ratios else []
         write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
         write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
     return out
@@ -472,7 +516,16 @@ def _worst(rows: list[dict], score: np.ndarray, top: int, name: str) -> list[dic
 def _worst_table(summary: dict) -> str:
     """The worst cases as Markdown tables (one per criterion)."""
     lines = [f"# Worst cases of {summary['experiment']} ({summary['cases']} cases, "
-             f"{summary['failed']} failed, {summary['diverged']} of them diverged)"]
+             f"{summary['failed']} failed, {summary['diverged']} of them diverged, "
+             f"{summary['invalid']} invalid)"]
+    if summary["cases"] == summary["failed"]:
+        lines += ["", "No case ran to t_final: no statistics."]
+    if invalid := summary.get("invalid_cases"):
+        lines += ["", f"## invalid (configuration refused; the first {len(invalid)})", "",
+                  "| case | seed | params | reason |", "| --- | --- | --- | --- |"]
+        lines += [f"| {r['case_index']} | {r['seed']} | "
+                  f"{', '.join(f'{k} = {v:.4g}' for k, v in r['params'].items()) or '-'} | "
+                  f"{r['message'].replace('|', '/')} |" for r in invalid]
     for name, score in (("worst_rms", "rms_worst_loop"),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
