@@ -24,6 +24,7 @@ from fvsafc.examples.registry import example_spec
 from fvsafc.experiments.config import canonical
 from fvsafc.experiments.expressions import parse_expression
 from fvsafc.model.plant import CoefficientVariation, DisturbanceNoise, Plant, delayed, state, t
+from fvsafc.simulation.setup import check_smooth_reference
 
 __all__ = ["Built", "build", "build_plant", "build_controllers", "initial_weights", "n_rules",
            "simulate_config"]
@@ -166,6 +167,8 @@ def build_controllers(cfg: dict) -> list:
         psym = {k: sp.Symbol(k, real=True) for k in p["parameters"]}
         refs = [parse_expression(text, {"t": t} | psym, where=f"controller.reference[{i}]")
                 for i, text in enumerate(c["reference"])]
+        for i, (text, ref) in enumerate(zip(c["reference"], refs)):
+            check_smooth_reference(ref, f"controller.reference[{i}]: {text!r}")
         values = {psym[k]: v for k, v in p["parameters"].items()}
         refs = [r.xreplace({s: sp.Float(values[s]) for s in r.free_symbols if s in values})
                 for r in refs]

@@ -23,7 +23,43 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.result import DelayTooShort
 
 __all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
-           "random_streams"]
+           "random_streams", "NON_SMOOTH", "check_smooth_reference"]
+
+#: Functions a reference may not use: the control law (15) needs xd' and xd'', and these
+#: have kinks or jumps (their derivatives hold DiracDelta impulses the sampled loop cannot see).
+NON_SMOOTH: dict[type, str] = {
+    sp.Abs: "abs", sp.sign: "sign", sp.Piecewise: "step", sp.Heaviside: "Heaviside",
+    sp.Max: "max", sp.Min: "min", sp.floor: "floor", sp.ceiling: "ceiling",
+    sp.DiracDelta: "DiracDelta",
+}
+
+
+def check_smooth_reference(reference: sp.Expr, where: str = "reference") -> None:
+    """Refuse a reference xd(t) that is not smooth.
+
+    The control law (15) uses xd' and xd'' (Assumption 1: xd twice differentiable), taken
+    symbolically; a kink (``abs``, ``max``, ``min``) or a jump (``sign``, ``step``,
+    ``floor``) has derivatives with impulses that the sampled loop would drop, so such a
+    reference is refused rather than silently mistreated.
+
+    Parameters
+    ----------
+    reference : sympy.Expr
+        xd(t).
+    where : str
+        Names the reference in the message (``controller.reference[0]: 'abs(t - 0.5)'``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the non-smooth functions found.
+    """
+    found = sorted({name for kind, name in NON_SMOOTH.items() if reference.atoms(kind)})
+    if found:
+        raise ParameterError(
+            f"{where}: the reference must be smooth, it uses {', '.join(found)}: the control "
+            f"law (15) needs xd' and xd'' (Assumption 1), whose impulses at a kink or jump "
+            f"would be lost; use a smooth function (e.g. tanh(k*(t - t0)) for a step)")
 
 
 def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
@@ -206,6 +242,8 @@ def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: flo
 
 @lru_cache(maxsize=16)
 def _reference_table_cached(references, n_steps: int, dt: float) -> np.ndarray:
+    for i, reference in enumerate(references):
+        check_smooth_reference(reference, f"reference of loop {i + 1} ({reference})")
     times = np.arange(n_steps) * dt
     ref = np.zeros((n_steps, len(references), 3))
     for i, reference in enumerate(references):
