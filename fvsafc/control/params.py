@@ -12,12 +12,17 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+import numpy as np
+
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["SurfaceParams", "ReachingLawParams", "AdaptiveLawParams", "FVSAFCParams"]
 
 
 def _finite(name: str, value: float) -> float:
+    # float() would take True as 1 and '3' as 3: only numbers are numbers here.
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"{name} must be a real number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -144,7 +149,8 @@ class AdaptiveLawParams(_Params):
         object.__setattr__(self, "lambda2", _positive("lambda2", self.lambda2))
         for name in ("alpha1", "alpha2"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not float(value).is_integer():
+            if (isinstance(value, (bool, np.bool_, str, bytes))
+                    or not _finite(name, value).is_integer()):
                 raise ParameterError(f"{name} must be an odd positive integer, got {value!r}")
             iv = int(value)
             if iv <= 0 or iv % 2 == 0:

@@ -32,6 +32,7 @@ from fvsafc.experiments.config import (
     state_names,
 )
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
+from fvsafc.simulation.setup import MAX_SEED
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
@@ -111,12 +112,19 @@ class _Checker:
             raise self.fail(key, f"must be <= {high:g}, got {v:g}")
         return v
 
-    def integer(self, value, key: str, *, low: int | None = None) -> int:
+    def integer(self, value, key: str, *, low: int | None = None,
+                high: int | None = None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
         if low is not None and value < low:
             raise self.fail(key, f"must be >= {low}, got {value}")
+        if high is not None and value > high:
+            raise self.fail(key, f"must be <= {high}, got {value}")
         return value
+
+    def seed(self, value, key: str) -> int:
+        """A seed: an integer in [0, 2^63)."""
+        return self.integer(value, key, low=0, high=MAX_SEED - 1)
 
     def numbers(self, value, key: str, length: int | None = None) -> list[float]:
         if not isinstance(value, list):
@@ -371,12 +379,12 @@ def _parse_simulation(ck: _Checker, t: dict) -> dict:
         "substeps": ck.integer(t.get("substeps", d["substeps"]), "simulation.substeps", low=1),
         "band": ck.number(t.get("band", d["band"]), "simulation.band", low=0.0,
                           strict_low=True),
-        "seed": ck.integer(t.get("seed", d["seed"]), "simulation.seed", low=0),
+        "seed": ck.seed(t.get("seed", d["seed"]), "simulation.seed"),
         "divergence_bound": ck.number(t.get("divergence_bound", d["divergence_bound"]),
                                       "simulation.divergence_bound", low=0.0, strict_low=True),
     }
-    out["weights_seed"] = ck.integer(t.get("weights_seed", out["seed"]),
-                                     "simulation.weights_seed", low=0)
+    out["weights_seed"] = ck.seed(t.get("weights_seed", out["seed"]),
+                                  "simulation.weights_seed")
     n = round(out["t_final"] / out["dt"])
     if n < 1 or abs(n * out["dt"] - out["t_final"]) > 1e-9 * max(1.0, out["t_final"]):
         raise ck.fail("simulation.t_final", f"must be a whole number of control periods dt = "
@@ -428,12 +436,12 @@ def _parse_seeds(ck: _Checker, value, default: int) -> range:
         return range(default, default + 1)
     if isinstance(value, dict):
         ck.keys(value, "sweep.seeds")
-        start = ck.integer(value.get("start", 0), "sweep.seeds.start", low=0)
+        start = ck.seed(value.get("start", 0), "sweep.seeds.start")
         if "count" not in value:
             raise ck.fail("sweep.seeds.count", "missing")
-        count = ck.integer(value["count"], "sweep.seeds.count", low=1)
+        count = ck.integer(value["count"], "sweep.seeds.count", low=1, high=MAX_SEED - start)
         return range(start, start + count)
-    count = ck.integer(value, "sweep.seeds", low=1)
+    count = ck.integer(value, "sweep.seeds", low=1, high=MAX_SEED)
     return range(count)
 
 
@@ -445,7 +453,9 @@ def _parse_grid(ck: _Checker, sweep: dict, cfg: dict) -> dict:
         _check_path(ck, cfg, path, key, vector_ok=False)
         if not isinstance(values, list) or not values:
             raise ck.fail(key, f"must be a non-empty array of values, got {values!r}")
-        if _integer_path(cfg, path):
+        if path == "simulation.seed":
+            out[path] = [ck.seed(v, f"{key}[{i}]") for i, v in enumerate(values)]
+        elif _integer_path(cfg, path):
             out[path] = [ck.integer(v, f"{key}[{i}]", low=0) for i, v in enumerate(values)]
         else:
             out[path] = ck.numbers(values, key)
@@ -505,7 +515,7 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
                                OBJECTIVES),
         "maxiter": ck.integer(t.get("maxiter", 20), "falsify.maxiter", low=1),
         "popsize": ck.integer(t.get("popsize", 8), "falsify.popsize", low=1),
-        "seed": ck.integer(t.get("seed", 0), "falsify.seed", low=0),
+        "seed": ck.seed(t.get("seed", 0), "falsify.seed"),
         "t_final": ck.number(t.get("t_final", cfg["simulation"]["t_final"]), "falsify.t_final",
                              low=0.0, strict_low=True),
         "out": ck.string(t.get("out", ""), "falsify.out"),

@@ -23,7 +23,77 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.result import DelayTooShort
 
 __all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
-           "random_streams", "NON_SMOOTH", "check_smooth_reference"]
+           "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
+           "check_seed", "MAX_SEED"]
+
+#: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
+MAX_SEED = 2 ** 63
+
+
+def _real(name: str, value) -> float:
+    """``value`` as a float; booleans, strings and non-numbers refused (one line)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}") from None
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """Check a seed: an integer in [0, 2^63).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the weights, variation and noise streams (``numpy.random.SeedSequence``).
+    name : str
+        Names the seed in the message.
+
+    Returns
+    -------
+    int
+        ``seed`` as a Python int.
+
+    Raises
+    ------
+    ParameterError
+        For a boolean, a non-integer, a negative seed or one of 2^63 or more.
+    """
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise ParameterError(f"{name} must be a non-negative integer below 2^63, got "
+                             f"{type(seed).__name__} {seed!r}")
+    if not 0 <= int(seed) < MAX_SEED:
+        raise ParameterError(f"{name} must be a non-negative integer below 2^63, got {int(seed)}")
+    return int(seed)
+
+
+def check_run_options(band, divergence_bound, seed) -> None:
+    """Check the scalar options of a run before any work (settle band, bound, seed).
+
+    Parameters
+    ----------
+    band : float
+        Settle band of the metrics (Table 1 uses 5e-3), finite and > 0.
+    divergence_bound : float
+        |x| above it stops the run; > 0 (may be inf).
+    seed : int
+        In [0, 2^63) (:func:`check_seed`).
+
+    Raises
+    ------
+    ParameterError
+        Naming the option and the value (``band must be a finite number > 0, got 'x'``).
+    """
+    b = _real("band", band)
+    if not (math.isfinite(b) and b > 0):
+        raise ParameterError(f"band must be a finite number > 0, got {band!r}")
+    bound = _real("divergence_bound", divergence_bound)
+    if not bound > 0:
+        raise ParameterError(f"divergence_bound must be > 0, got {divergence_bound!r}")
+    check_seed(seed)
 
 #: Functions a reference may not use: the control law (15) needs xd' and xd'', and these
 #: have kinks or jumps (their derivatives hold DiracDelta impulses the sampled loop cannot see).
@@ -153,12 +223,13 @@ def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
     h : float
         ``dt / substeps``.
     """
-    if not (math.isfinite(t_final) and t_final > 0):
+    if not (math.isfinite(_real("t_final", t_final)) and t_final > 0):
         raise ParameterError(f"t_final must be > 0, got {t_final}")
-    if not (math.isfinite(dt) and dt > 0):
+    if not (math.isfinite(_real("dt", dt)) and dt > 0):
         raise ParameterError(f"dt must be > 0, got {dt}")
-    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
-        raise ParameterError(f"substeps must be a positive integer, got {substeps}")
+    if (isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer))
+            or substeps < 1):
+        raise ParameterError(f"substeps must be a positive integer, got {substeps!r}")
     n_steps = int(round(t_final / dt))
     if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise ParameterError(f"t_final must be a whole number of control periods dt = {dt}, "
@@ -295,16 +366,14 @@ def random_streams(seed: int):
     Parameters
     ----------
     seed : int
-        Non-negative.
+        In [0, 2^63).
 
     Returns
     -------
     tuple of numpy.random.Generator
         ``(weights, variation, noise)``.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
-    weights, variation, noise = np.random.SeedSequence(int(seed)).spawn(3)
+    weights, variation, noise = np.random.SeedSequence(check_seed(seed)).spawn(3)
     return (np.random.default_rng(weights), np.random.default_rng(variation),
             np.random.default_rng(noise))
 

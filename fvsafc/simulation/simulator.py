@@ -52,6 +52,7 @@ from fvsafc.simulation.result import (
     ok_message,
 )
 from fvsafc.simulation.setup import (
+    check_run_options,
     control_grid,
     loop_arrays,
     random_streams,
@@ -143,6 +144,7 @@ def simulate(
     ParameterError
         For invalid arguments (also :class:`DelayTooShort`, found before the run).
     """
+    check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
@@ -254,6 +256,7 @@ def simulate_batch(
         Every metric of :data:`~fvsafc.simulation.metrics.METRICS` per case (NaN for a failed
         case), the status and message of each case.
     """
+    check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
