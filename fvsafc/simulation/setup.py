@@ -261,8 +261,11 @@ def time_tables(plant: Plant, t_final: float, h: float, n_half: int):
 
     Raises
     ------
+    ParameterError
+        If a delay is negative somewhere, or grows at a rate d tau/dt >= 1 (the delayed time
+        ``t - tau(t)`` would stand still or run backwards), naming the first such time.
     DelayTooShort
-        If a delay is below the step ``h`` somewhere.
+        If a delay is >= 0 but below the step ``h`` somewhere.
     """
     n = plant.n_loops
     return _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
@@ -279,6 +282,7 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
         tau = _on_grid(_time_function(delays[i]), grid)
         if not np.all(np.isfinite(tau)):
             raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
+        _check_delay_shape(i, tau, grid)
         low = float(tau.min())
         if low < h:
             raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
@@ -289,6 +293,24 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
             raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]")
     n_hist = int(math.ceil(float(tautab.max()) / h)) + 2
     return tautab, dtab, n_hist
+
+
+def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray) -> None:
+    """Refuse tau_i < 0, or d tau_i/dt >= 1, on the tabulated delay (naming the first time)."""
+    negative = np.flatnonzero(tau < 0)
+    if negative.size:
+        j = int(negative[0])
+        raise ParameterError(f"delay tau_{i + 1}(t) must be >= 0, got tau_{i + 1} = {tau[j]:g} "
+                             f"at t = {grid[j]:g} s")
+    # t - tau(t) must increase: a delay growing as fast as time (d tau/dt >= 1) makes the
+    # delayed time stand still or run backwards.
+    back = np.flatnonzero(np.diff(grid - tau) <= 0)
+    if back.size:
+        j = int(back[0])
+        rate = (tau[j + 1] - tau[j]) / (grid[j + 1] - grid[j])
+        raise ParameterError(f"delay tau_{i + 1}(t) must grow slower than time (d tau/dt < 1, "
+                             f"so that t - tau(t) advances), got d tau/dt = {rate:.4g} at "
+                             f"t = {grid[j]:g} s")
 
 
 def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: float

@@ -1,0 +1,65 @@
+"""Hardening of the delays (issue #13): tau(t) < 0 and d tau/dt >= 1 are refused before the
+run, naming the time; a delay below the step stays DelayTooShort."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.controller import open_loop
+from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.simulation.result import DelayTooShort
+from fvsafc.simulation.simulator import simulate, simulate_batch
+
+
+def _plant(tau) -> Plant:
+    x1, x1dot = state(1)
+    return Plant("p", f=(-x1 - x1dot,), g=(0.1 * delayed(1)[0],), tau=(tau,), x0=(0.1, 0.0))
+
+
+def _both(plant, t_final=1.0, **kw):
+    """Run ``simulate`` and ``simulate_batch``; return the two errors."""
+    out = []
+    with pytest.raises(ParameterError) as a:
+        simulate(plant, [open_loop()], t_final, **kw)
+    out.append(a.value)
+    with pytest.raises(ParameterError) as b:
+        simulate_batch(plant, [open_loop()], np.zeros((1, 2)), np.zeros((1, 1, 2, 1)), t_final,
+                       **kw)
+    out.append(b.value)
+    return out
+
+
+def test_negative_delay_refused_with_its_time():
+    for err in _both(_plant(sp.Rational(1, 10) - t)):
+        assert not isinstance(err, DelayTooShort)
+        msg = str(err)
+        assert "delay tau_1(t) must be >= 0" in msg and "at t = 0.1" in msg, msg
+        assert "substeps" not in msg
+
+
+def test_delay_growing_as_fast_as_time_refused():
+    # tau = 0.1 + 2 (t - 0.5) for t > 0.5: t - tau(t) runs backwards from t = 0.5.
+    tau = sp.Rational(1, 10) + sp.Piecewise((2 * (t - sp.Rational(1, 2)), t > sp.Rational(1, 2)),
+                                            (0, True))
+    for err in _both(_plant(tau)):
+        msg = str(err)
+        assert "d tau/dt < 1" in msg and "got d tau/dt = 2" in msg and "at t = 0.5" in msg, msg
+
+
+def test_delay_with_unit_rate_refused():
+    (err, _) = _both(_plant(t + sp.Rational(1, 10)))
+    assert "got d tau/dt = 1 at t = 0 s" in str(err)
+
+
+def test_admissible_delays_still_run():
+    assert simulate(_plant(sp.Rational(7, 10) * sp.cos(t) + 2), [open_loop()], 0.5).success
+    # Rate just below one: the delayed time still advances.
+    assert simulate(_plant(sp.Rational(1, 10) + sp.Rational(9, 10) * t), [open_loop()], 0.5).success
+
+
+def test_delay_below_the_step_stays_delay_too_short():
+    with pytest.raises(DelayTooShort, match="must be >= the integration step"):
+        simulate(_plant(sp.Integer(0)), [open_loop()], 0.1)
