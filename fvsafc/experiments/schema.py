@@ -18,11 +18,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.registry import CONTROLLERS, ControllerSpec
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
-from fvsafc.experiments.build import build, build_controllers, build_plant
+from fvsafc.experiments.build import build, build_controllers, build_plant, n_rules
 from fvsafc.experiments.config import (
     Experiment,
     ExperimentError,
@@ -32,7 +33,7 @@ from fvsafc.experiments.config import (
     state_names,
 )
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
-from fvsafc.simulation.setup import MAX_SEED
+from fvsafc.simulation.setup import MAX_SEED, check_run_size
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
@@ -228,6 +229,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     object.__setattr__(exp, "fingerprint", fingerprint(config, random))
     object.__setattr__(exp, "source", text)
     _check_sweep_values(ck, exp)
+    _check_run_size(ck, exp)
     return exp
 
 
@@ -556,6 +558,24 @@ def _check_sweep_values(ck: _Checker, exp: Experiment) -> None:
             for end in spec["uniform"]:
                 _build_checked(ck, _with(exp.config, {path: end}),
                                f"sweep.random.{path!r} = {end:g}", plant=False)
+
+
+def _check_run_size(ck: _Checker, exp: Experiment) -> None:
+    """A single traced run and one sweep batch must fit the memory ceiling
+    (:func:`~fvsafc.simulation.setup.check_run_size`), refused here before any run."""
+    sim = exp.config["simulation"]
+    t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
+    built = build(exp.config)
+    n_steps = max(1, round(t_final / sim["dt"]))
+    rules = n_rules(built)
+    try:
+        check_run_size(built.plant, n_steps, sim["dt"], sim["substeps"], rules, traced=True)
+        cases = min(exp.batch_size, exp.n_cases)
+        check_run_size(built.plant, round(sim["t_final"] / sim["dt"]), sim["dt"],
+                       sim["substeps"], rules, traced=False, batch=cases,
+                       threads=get_num_threads(), what=f"a sweep batch of {cases} cases")
+    except ParameterError as exc:
+        raise ck.fail("simulation", str(exc)) from None
 
 
 def _build_checked(ck: _Checker, cfg: dict, what: str, *, plant: bool = True) -> None:

@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
@@ -53,6 +54,7 @@ from fvsafc.simulation.result import (
 )
 from fvsafc.simulation.setup import (
     check_run_options,
+    check_run_size,
     control_grid,
     loop_arrays,
     random_streams,
@@ -147,6 +149,7 @@ def simulate(
     check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)
+    check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     rng_w, rng_var, rng_noise = random_streams(seed)
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
@@ -259,6 +262,9 @@ def simulate_batch(
     check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)
+    n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
+    check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,
+                   threads=get_num_threads(), what=f"batch of {n_cases} cases")
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     x0 = np.ascontiguousarray(x0, dtype=float)
     weights = np.ascontiguousarray(weights, dtype=float)

@@ -1,0 +1,114 @@
+"""Hardening of the run size (issue #13): runs whose memory would exceed the ceiling
+(FVSAFC_MAX_MEMORY_GB) are refused before anything is allocated, at load and in simulate."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.control.controller import open_loop
+from fvsafc.experiments.experiment import ExperimentError, parse_experiment
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.simulation.setup import MEMORY_ENV, memory_limit_gb, run_memory
+from fvsafc.simulation.simulator import simulate, simulate_batch
+
+
+@pytest.fixture(autouse=True)
+def _default_ceiling(monkeypatch):
+    monkeypatch.delenv(MEMORY_ENV, raising=False)
+
+
+def _plant(tau=sp.Rational(1, 100)) -> Plant:
+    x1, x1dot = state(1)
+    return Plant("p", f=(-x1 - x1dot,), g=(0.1 * delayed(1)[0],), tau=(tau,), x0=(0.1, 0.0))
+
+
+@pytest.mark.parametrize("kwargs, plant_tau, fragment", [
+    ({"t_final": 1e9}, None, "n_steps = 1e+12"),
+    ({"t_final": 1.0, "dt": 1e-300}, None, "more than 1e300 GB"),
+    ({"t_final": 1.0, "substeps": 10 ** 9}, None, "substeps = 1000000000"),
+    ({"t_final": 1.0}, sp.Integer(10 ** 6), "history nodes = 1e+09"),
+])
+def test_oversized_runs_refused_at_once(kwargs, plant_tau, fragment):
+    plant = _plant() if plant_tau is None else _plant(plant_tau)
+    for run in (lambda: simulate(plant, [open_loop()], **kwargs),
+                lambda: simulate_batch(plant, [open_loop()], np.zeros((2, 2)),
+                                       np.zeros((2, 1, 2, 1)), **kwargs)):
+        start = time.perf_counter()
+        with pytest.raises(ParameterError) as info:
+            run()
+        assert time.perf_counter() - start < 5.0
+        msg = str(info.value)
+        assert "\n" not in msg and fragment in msg, msg
+        assert f"over the limit of 4 GB ({MEMORY_ENV})" in msg, msg
+
+
+def test_huge_ratio_of_t_final_and_dt_refused():
+    with pytest.raises(ParameterError, match="t_final / dt must be finite"):
+        simulate(_plant(), [open_loop()], 1e300, dt=1e-300)
+
+
+def test_ceiling_is_configurable(monkeypatch):
+    # A 2e4 s delay at h = 1 ms needs ~0.96 GB of history.
+    monkeypatch.setenv(MEMORY_ENV, "0.5")
+    assert memory_limit_gb() == 0.5
+    with pytest.raises(ParameterError, match=r"needs ~0.96 GB .* over the limit of 0.5 GB"):
+        simulate(_plant(sp.Integer(20_000)), [open_loop()], 1.0)
+    monkeypatch.setenv(MEMORY_ENV, "lots")
+    with pytest.raises(ParameterError, match=f"{MEMORY_ENV} must be a number of GB > 0"):
+        memory_limit_gb()
+    monkeypatch.delenv(MEMORY_ENV)
+    assert memory_limit_gb() == 4.0
+    assert simulate(_plant(sp.Integer(1)), [open_loop()], 1.0).success
+
+
+def test_estimate_counts_the_parts():
+    parts = run_memory(n_loops=2, n_steps=10_000, substeps=1, n_rules=81, n_hist=2700)
+    assert parts["traces"] == 8 * 10_000 * (8 * 2 + 4) * 2
+    assert parts["history"] == 8 * 3 * (2700 + 10_000 + 1) * 4
+    batch = run_memory(n_loops=2, n_steps=10_000, substeps=1, n_rules=81, traced=False,
+                       batch=500, threads=2)
+    assert batch["traces"] == 0 and batch["weights"] == 8 * 2 * 2 * 81 * (2 * 500 + 2 * 2)
+
+
+FORTY = ", ".join(str(float(i)) for i in range(40))
+BASE = '[plant]\nexample = "example1"\n'
+
+
+@pytest.mark.parametrize("extra, fragment", [
+    ("[simulation]\nt_final = 1e9\n", "run needs ~"),
+    ("[simulation]\nt_final = 1.0\ndt = 1e-300\n", "more than 1e300 GB"),
+    (f"[controller]\ncentres = [{FORTY}]\n[simulation]\nt_final = 0.01\n[sweep]\nseeds = 500\n",
+     "a sweep batch of 500 cases needs"),
+])
+def test_oversized_experiments_refused_at_load(extra, fragment):
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(BASE + extra, "x.toml")
+    msg = str(info.value)
+    assert msg.startswith("x.toml: simulation: ") and fragment in msg, msg
+    assert "FVSAFC_MAX_MEMORY_GB" in msg
+
+
+def test_user_plant_with_a_huge_delay_refused_at_load():
+    text = '''
+[plant]
+loops = 1
+f = ["-x1"]
+g = ["0"]
+tau = ["1e6"]
+x0 = [0.1, 0.0]
+[controller]
+kind = "linear-smc"
+c = 2.0
+K = 1.0
+Phi = 0.05
+reference = ["sin(t)"]
+[simulation]
+t_final = 1.0
+'''
+    with pytest.raises(ExperimentError, match="history nodes = 1e\\+09"):
+        parse_experiment(text, "x.toml")
