@@ -112,3 +112,12 @@ t_final = 1.0
 '''
     with pytest.raises(ExperimentError, match="history nodes = 1e\\+09"):
         parse_experiment(text, "x.toml")
+
+
+def test_exact_history_checked_before_the_buffers(monkeypatch):
+    # Were the coarse delay probe to miss the largest delay, the tabulated one still counts.
+    from fvsafc.simulation import setup
+
+    monkeypatch.setattr(setup, "_largest_delay", lambda plant, t_final: 0.0)
+    with pytest.raises(ParameterError, match=r"for the delay history .* largest delay 1e\+06 s"):
+        simulate(_plant(sp.Integer(10 ** 6)), [open_loop()], 1.0)

@@ -426,14 +426,26 @@ def time_tables(plant: Plant, t_final: float, h: float, n_half: int):
     Raises
     ------
     ParameterError
-        If a delay is negative somewhere, or grows at a rate d tau/dt >= 1 (the delayed time
+        If the delay history would need more memory than :func:`memory_limit_gb`, or a delay
+        is negative somewhere, or grows at a rate d tau/dt >= 1 (the delayed time
         ``t - tau(t)`` would stand still or run backwards), naming the first such time.
     DelayTooShort
         If a delay is >= 0 but below the step ``h`` somewhere.
     """
     n = plant.n_loops
-    return _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
-                               tuple(plant.lumped(i)[2] for i in range(n)), t_final, h, n_half)
+    tautab, dtab, n_hist = _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
+                                               tuple(plant.lumped(i)[2] for i in range(n)),
+                                               t_final, h, n_half)
+    # The history estimate of check_run_size probes the delay on a coarse grid; this is the
+    # exact figure, checked before the history buffers are allocated.
+    history = 8.0 * 3 * (n_hist + (n_half - 1) / 2 + 1) * plant.n_states
+    limit = memory_limit_gb()
+    if history > limit * 1e9:
+        raise ParameterError(f"run needs {_gb(history)} for the delay history ({n_hist} history "
+                             f"intervals of h = {h:g} s for the largest delay "
+                             f"{float(tautab.max()):g} s), over the limit of {limit:g} GB "
+                             f"({MEMORY_ENV})")
+    return tautab, dtab, n_hist
 
 
 @lru_cache(maxsize=16)
