@@ -93,6 +93,17 @@ def test_oversized_experiments_refused_at_load(extra, fragment):
     assert "FVSAFC_MAX_MEMORY_GB" in msg
 
 
+@pytest.mark.parametrize("sim, key", [
+    ("[simulation]\nt_final = 1e300\ndt = 1e-300\n", "simulation.t_final"),
+    ("[simulation]\nt_final = 1.0\ndt = 5e-324\n", "simulation.t_final"),
+    ("[simulation]\nt_final = 1.0\n[falsify]\nt_final = 1e308\n"
+     "bounds = {\"plant.x1\" = [0.0, 1.0]}\n", "falsify.t_final"),
+])
+def test_overflowing_step_counts_refused_at_load(sim, key):
+    with pytest.raises(ExperimentError, match=f"x.toml: {key}: t_final / dt must be finite"):
+        parse_experiment(BASE + sim, "x.toml")
+
+
 def test_user_plant_with_a_huge_delay_refused_at_load():
     text = '''
 [plant]

@@ -387,6 +387,9 @@ def _parse_simulation(ck: _Checker, t: dict) -> dict:
     }
     out["weights_seed"] = ck.seed(t.get("weights_seed", out["seed"]),
                                   "simulation.weights_seed")
+    if not math.isfinite(out["t_final"] / out["dt"]):
+        raise ck.fail("simulation.t_final", f"t_final / dt must be finite, got "
+                                            f"{out['t_final']:g} / {out['dt']:g}")
     n = round(out["t_final"] / out["dt"])
     if n < 1 or abs(n * out["dt"] - out["t_final"]) > 1e-9 * max(1.0, out["t_final"]):
         raise ck.fail("simulation.t_final", f"must be a whole number of control periods dt = "
@@ -566,6 +569,9 @@ def _check_run_size(ck: _Checker, exp: Experiment) -> None:
     sim = exp.config["simulation"]
     t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
     built = build(exp.config)
+    if not math.isfinite(t_final / sim["dt"]):
+        raise ck.fail("falsify.t_final", f"t_final / dt must be finite, got {t_final:g} / "
+                                         f"{sim['dt']:g}")
     n_steps = max(1, round(t_final / sim["dt"]))
     rules = n_rules(built)
     try:
