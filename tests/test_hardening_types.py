@@ -11,7 +11,14 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import open_loop
 from fvsafc.control.params import AdaptiveLawParams, FVSAFCParams
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
-from fvsafc.model.plant import Plant, delayed, state, t
+from fvsafc.model.plant import (
+    CoefficientVariation,
+    DisturbanceNoise,
+    Plant,
+    delayed,
+    state,
+    t,
+)
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
 GAINS = dict(sigma1=0.5, sigma2=0.01, mu1=1.2, mu2=1.1, k1=170, k2=60, omega1=1.1, omega2=0.3,
@@ -88,3 +95,27 @@ def test_experiment_seed_at_the_limit_loads():
 
 def test_time_symbol_is_shared():
     assert t.name == "t"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"x0": (True, 0.0)}, r"x0\[0\] must be a real number, got bool True"),
+    ({"x0": ("0.1", 0.0)}, r"x0\[0\] must be a real number, got str '0.1'"),
+    ({"coefficients": {"a": True}}, "coefficient a must be a real number, got bool True"),
+    ({"f": (sp.sqrt(-1) * state(1)[0],)}, r"f\[0\] must be real-valued and finite"),
+    ({"tau": (sp.zoo,)}, r"tau\[0\] must be real-valued and finite"),
+])
+def test_plant_refuses_non_numbers(kwargs, message):
+    x1, x1dot = state(1)
+    base = dict(name="p", f=(-x1,), g=(sp.Integer(0),), tau=(sp.Integer(1),), x0=(0.1, 0.0))
+    with pytest.raises(ParameterError, match=message):
+        Plant(**{**base, **kwargs})
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: CoefficientVariation(amplitude="0.5"), "amplitude must be a real number"),
+    (lambda: CoefficientVariation(order=True), "order must be a positive integer"),
+    (lambda: DisturbanceNoise(high="x"), "high must be a real number"),
+])
+def test_scenario_models_refuse_non_numbers(build, message):
+    with pytest.raises(ParameterError, match=message):
+        build()

@@ -30,6 +30,18 @@ __all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "Disturbanc
 t = sp.Symbol("t", real=True)
 
 
+def _number(name: str, value) -> float:
+    """``value`` as a float; booleans, strings and non-numbers refused (one line)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}") from None
+
+
 def state(n_loops: int) -> tuple[sp.Symbol, ...]:
     """Current-state symbols ``(x1, x1dot, x2, x2dot, ...)`` of ``n_loops`` loops.
 
@@ -80,11 +92,14 @@ class CoefficientVariation:
     order: int = 2
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", _number("amplitude", self.amplitude))
+        object.__setattr__(self, "cutoff_hz", _number("cutoff_hz", self.cutoff_hz))
         if not 0 <= self.amplitude < 1:
             raise ParameterError(f"amplitude must lie in [0, 1), got {self.amplitude}")
         if not self.cutoff_hz > 0:
             raise ParameterError(f"cutoff_hz must be > 0, got {self.cutoff_hz}")
-        if not (isinstance(self.order, int) and self.order >= 1):
+        if not (isinstance(self.order, int) and not isinstance(self.order, bool)
+                and self.order >= 1):
             raise ParameterError(f"order must be a positive integer, got {self.order}")
 
     def table(self, nominal: np.ndarray, n_steps: int, dt: float,
@@ -140,6 +155,8 @@ class DisturbanceNoise:
     start: float = 3.0
 
     def __post_init__(self) -> None:
+        for name in ("low", "high", "start"):
+            object.__setattr__(self, name, _number(name, getattr(self, name)))
         if not self.high >= self.low:
             raise ParameterError(f"high must be >= low = {self.low}, got {self.high}")
 
@@ -214,13 +231,18 @@ class Plant:
             if len(getattr(self, name)) != n:
                 got = len(getattr(self, name))
                 raise ParameterError(f"{name} must have one expression per loop ({n}), got {got}")
-        x0 = tuple(float(v) for v in self.x0)
+        x0 = tuple(_number(f"x0[{j}]", v) for j, v in enumerate(self.x0))
         if len(x0) != 2 * n or not all(np.isfinite(x0)):
             raise ParameterError(
                 f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
         object.__setattr__(self, "x0", x0)
-        object.__setattr__(self, "coefficients", {str(k): float(v)
+        object.__setattr__(self, "coefficients", {str(k): _number(f"coefficient {k}", v)
                                                   for k, v in self.coefficients.items()})
+        for name in ("f", "g", "tau", "d"):
+            for i, expr in enumerate(getattr(self, name)):
+                if expr.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo):
+                    raise ParameterError(f"{name}[{i}] must be real-valued and finite, got "
+                                         f"{expr}")
         coef = set(self.coefficient_symbols)
         allowed_f = set(state(n)) | {t} | coef
         allowed_g = set(delayed(n)) | {t} | coef
