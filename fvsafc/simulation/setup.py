@@ -9,6 +9,7 @@ the same functions, so both see identical inputs for the same seed.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -23,7 +24,274 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.result import DelayTooShort
 
 __all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
-           "random_streams"]
+           "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
+           "check_seed", "MAX_SEED", "MEMORY_ENV", "DEFAULT_MAX_MEMORY_GB", "memory_limit_gb",
+           "run_memory", "check_run_size"]
+
+#: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
+MAX_SEED = 2 ** 63
+
+
+#: Environment variable holding the memory ceiling of one run or batch, in GB (10^9 bytes).
+MEMORY_ENV = "FVSAFC_MAX_MEMORY_GB"
+#: The ceiling without :data:`MEMORY_ENV`.
+DEFAULT_MAX_MEMORY_GB = 4.0
+#: Points of the coarse grid on which the largest delay is estimated before the run.
+_DELAY_PROBE_POINTS = 10_001
+
+
+def memory_limit_gb() -> float:
+    """The memory ceiling of one run (or one batch), in GB.
+
+    Read from the environment variable ``FVSAFC_MAX_MEMORY_GB`` (:data:`MEMORY_ENV`), e.g.
+    ``FVSAFC_MAX_MEMORY_GB=16``; :data:`DEFAULT_MAX_MEMORY_GB` (4 GB) without it. Runs whose
+    estimated memory (:func:`run_memory`) exceeds it are refused before anything is allocated.
+
+    Returns
+    -------
+    float
+        The ceiling in GB (10^9 bytes), > 0.
+
+    Raises
+    ------
+    ParameterError
+        If the variable is set to something that is not a number > 0.
+    """
+    text = os.environ.get(MEMORY_ENV, "").strip()
+    if not text:
+        return DEFAULT_MAX_MEMORY_GB
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(f"{MEMORY_ENV} must be a number of GB > 0, got {text!r}")
+    return value
+
+
+def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
+               n_coefficients: int = 0, variation: bool = False, noise: bool = False,
+               traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:
+    """Estimated memory of a run, by part, before anything is allocated.
+
+    Parameters
+    ----------
+    n_loops : int
+        Loops of the plant (1); the state has ``2 n_loops`` entries.
+    n_steps, substeps : int
+        Control periods and RK4 steps per period.
+    n_rules : int
+        Fuzzy rules per estimator (the weights of (14) and the basis of (6)).
+    n_hist : int
+        History intervals covering the largest delay.
+    n_coefficients : int
+        Plant coefficients (tabulated per step with ``variation``).
+    variation, noise : bool
+        Whether the coefficient variation and disturbance noise tables are drawn.
+    traced : bool
+        A run of :func:`~fvsafc.simulation.simulator.simulate` (traces per control step).
+    batch : int
+        Cases of :func:`~fvsafc.simulation.simulator.simulate_batch` (0: a single run).
+    threads : int
+        Cases run at once in a batch (each holds its own history and weights).
+
+    Returns
+    -------
+    dict of str to float
+        Bytes per part: ``time tables``, ``reference``, ``scenario``, ``traces``, ``history``,
+        ``weights``.
+    """
+    f8 = 8.0
+    n_x, steps = 2 * n_loops, float(n_steps)
+    n_half = 2.0 * steps * substeps + 1
+    nodes = n_hist + steps * substeps + 1.0
+    # Delay and disturbance tables, the grid and the evaluation temporaries.
+    out = {"time tables": f8 * n_half * (2 * n_loops + 3),
+           "reference": f8 * steps * (3 * n_loops + 2),
+           "scenario": f8 * steps * ((3 * n_coefficients if variation else 0)
+                                     + (2 * n_loops if noise else 0)),
+           "traces": f8 * steps * (8 * n_loops + n_x) * (2 if traced else 0)}
+    per_case_weights = f8 * n_loops * 2 * float(n_rules)
+    if batch:
+        parallel = max(1, min(int(batch), int(threads)))
+        out["history"] = f8 * 3 * nodes * n_x * parallel
+        # The batch's weights, a replay copy, and per running case a copy and the basis.
+        out["weights"] = per_case_weights * (2 * float(batch) + 2 * parallel)
+    else:
+        out["history"] = f8 * 3 * nodes * n_x
+        out["weights"] = per_case_weights * 2
+    return out
+
+
+def _gb(nbytes: float) -> str:
+    if not math.isfinite(nbytes) or nbytes > 1e300:
+        return "more than 1e300 GB"
+    return f"~{nbytes / 1e9:.3g} GB"
+
+
+def _largest_delay(plant: Plant, t_final: float) -> float:
+    """The largest delay on a coarse grid of [0, t_final] (0 if not finite: checked later)."""
+    probe = np.linspace(0.0, float(t_final), _DELAY_PROBE_POINTS)
+    top = 0.0
+    for i in range(plant.n_loops):
+        with np.errstate(all="ignore"):
+            tau = _on_grid(_time_function(plant.delay(i)), probe)
+        if np.all(np.isfinite(tau)):
+            top = max(top, float(tau.max()))
+    return top
+
+
+def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules: int, *,
+                   traced: bool = True, batch: int = 0, threads: int = 1,
+                   what: str = "run") -> None:
+    """Refuse a run whose estimated memory (:func:`run_memory`) is over the ceiling.
+
+    The largest delay, which sets the history, is estimated on a coarse grid; the ceiling is
+    :func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, 4 GB by default).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (1): loops, delays, coefficients, variation and noise.
+    n_steps : int
+        Control periods of the run.
+    dt : float
+        Control period (s).
+    substeps : int
+        RK4 steps per control period.
+    n_rules : int
+        Fuzzy rules per estimator.
+    traced : bool
+        A traced run (:func:`~fvsafc.simulation.simulator.simulate`).
+    batch, threads : int
+        Cases and cases at once of a batch (0: a single run).
+    what : str
+        Names the run in the message (``"run"``, ``"batch of 500 cases"``).
+
+    Raises
+    ------
+    ParameterError
+        One line: the estimate, the figures that make it and the limit, e.g. ``run needs ~48 GB
+        (n_steps = 1e+12, ...), over the limit of 4 GB (FVSAFC_MAX_MEMORY_GB)``.
+    """
+    h = dt / substeps
+    ratio = _largest_delay(plant, n_steps * dt) / h
+    n_hist = math.ceil(ratio) + 2 if ratio < 1e300 else math.inf
+    parts = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
+                       n_rules=n_rules, n_hist=n_hist, n_coefficients=len(plant.coefficients),
+                       variation=plant.variation is not None, noise=plant.noise is not None,
+                       traced=traced, batch=batch, threads=threads)
+    total = sum(parts.values())
+    limit = memory_limit_gb()
+    if not total <= limit * 1e9:
+        largest = max(parts, key=parts.get)
+        raise ParameterError(
+            f"{what} needs {_gb(total)} (n_steps = {float(n_steps):.3g}, substeps = "
+            f"{substeps}, history nodes = {float(n_hist):.3g}, rules = {float(n_rules):.3g}, "
+            f"loops = {plant.n_loops}; largest part: {largest} {_gb(parts[largest])}), over "
+            f"the limit of {limit:g} GB ({MEMORY_ENV})")
+
+
+def _real(name: str, value) -> float:
+    """``value`` as a float; booleans, strings and non-numbers refused (one line)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
+                             f"{value!r}") from None
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """Check a seed: an integer in [0, 2^63).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the weights, variation and noise streams (``numpy.random.SeedSequence``).
+    name : str
+        Names the seed in the message.
+
+    Returns
+    -------
+    int
+        ``seed`` as a Python int.
+
+    Raises
+    ------
+    ParameterError
+        For a boolean, a non-integer, a negative seed or one of 2^63 or more.
+    """
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise ParameterError(f"{name} must be a non-negative integer below 2^63, got "
+                             f"{type(seed).__name__} {seed!r}")
+    if not 0 <= int(seed) < MAX_SEED:
+        raise ParameterError(f"{name} must be a non-negative integer below 2^63, got {int(seed)}")
+    return int(seed)
+
+
+def check_run_options(band, divergence_bound, seed) -> None:
+    """Check the scalar options of a run before any work (settle band, bound, seed).
+
+    Parameters
+    ----------
+    band : float
+        Settle band of the metrics (Table 1 uses 5e-3), finite and > 0.
+    divergence_bound : float
+        |x| above it stops the run; > 0 (may be inf).
+    seed : int
+        In [0, 2^63) (:func:`check_seed`).
+
+    Raises
+    ------
+    ParameterError
+        Naming the option and the value (``band must be a finite number > 0, got 'x'``).
+    """
+    b = _real("band", band)
+    if not (math.isfinite(b) and b > 0):
+        raise ParameterError(f"band must be a finite number > 0, got {band!r}")
+    bound = _real("divergence_bound", divergence_bound)
+    if not bound > 0:
+        raise ParameterError(f"divergence_bound must be > 0, got {divergence_bound!r}")
+    check_seed(seed)
+
+#: Functions a reference may not use: the control law (15) needs xd' and xd'', and these
+#: have kinks or jumps (their derivatives hold DiracDelta impulses the sampled loop cannot see).
+NON_SMOOTH: dict[type, str] = {
+    sp.Abs: "abs", sp.sign: "sign", sp.Piecewise: "step", sp.Heaviside: "Heaviside",
+    sp.Max: "max", sp.Min: "min", sp.floor: "floor", sp.ceiling: "ceiling",
+    sp.DiracDelta: "DiracDelta",
+}
+
+
+def check_smooth_reference(reference: sp.Expr, where: str = "reference") -> None:
+    """Refuse a reference xd(t) that is not smooth.
+
+    The control law (15) uses xd' and xd'' (Assumption 1: xd twice differentiable), taken
+    symbolically; a kink (``abs``, ``max``, ``min``) or a jump (``sign``, ``step``,
+    ``floor``) has derivatives with impulses that the sampled loop would drop, so such a
+    reference is refused rather than silently mistreated.
+
+    Parameters
+    ----------
+    reference : sympy.Expr
+        xd(t).
+    where : str
+        Names the reference in the message (``controller.reference[0]: 'abs(t - 0.5)'``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the non-smooth functions found.
+    """
+    found = sorted({name for kind, name in NON_SMOOTH.items() if reference.atoms(kind)})
+    if found:
+        raise ParameterError(
+            f"{where}: the reference must be smooth, it uses {', '.join(found)}: the control "
+            f"law (15) needs xd' and xd'' (Assumption 1), whose impulses at a kink or jump "
+            f"would be lost; use a smooth function (e.g. tanh(k*(t - t0)) for a step)")
 
 
 def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
@@ -117,12 +385,15 @@ def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
     h : float
         ``dt / substeps``.
     """
-    if not (math.isfinite(t_final) and t_final > 0):
+    if not (math.isfinite(_real("t_final", t_final)) and t_final > 0):
         raise ParameterError(f"t_final must be > 0, got {t_final}")
-    if not (math.isfinite(dt) and dt > 0):
+    if not (math.isfinite(_real("dt", dt)) and dt > 0):
         raise ParameterError(f"dt must be > 0, got {dt}")
-    if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
-        raise ParameterError(f"substeps must be a positive integer, got {substeps}")
+    if (isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer))
+            or substeps < 1):
+        raise ParameterError(f"substeps must be a positive integer, got {substeps!r}")
+    if not math.isfinite(t_final / dt):
+        raise ParameterError(f"t_final / dt must be finite, got {t_final} / {dt}")
     n_steps = int(round(t_final / dt))
     if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise ParameterError(f"t_final must be a whole number of control periods dt = {dt}, "
@@ -154,12 +425,27 @@ def time_tables(plant: Plant, t_final: float, h: float, n_half: int):
 
     Raises
     ------
+    ParameterError
+        If the delay history would need more memory than :func:`memory_limit_gb`, or a delay
+        is negative somewhere, or grows at a rate d tau/dt >= 1 (the delayed time
+        ``t - tau(t)`` would stand still or run backwards), naming the first such time.
     DelayTooShort
-        If a delay is below the step ``h`` somewhere.
+        If a delay is >= 0 but below the step ``h`` somewhere.
     """
     n = plant.n_loops
-    return _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
-                               tuple(plant.lumped(i)[2] for i in range(n)), t_final, h, n_half)
+    tautab, dtab, n_hist = _time_tables_cached(tuple(plant.delay(i) for i in range(n)),
+                                               tuple(plant.lumped(i)[2] for i in range(n)),
+                                               t_final, h, n_half)
+    # The history estimate of check_run_size probes the delay on a coarse grid; this is the
+    # exact figure, checked before the history buffers are allocated.
+    history = 8.0 * 3 * (n_hist + (n_half - 1) / 2 + 1) * plant.n_states
+    limit = memory_limit_gb()
+    if history > limit * 1e9:
+        raise ParameterError(f"run needs {_gb(history)} for the delay history ({n_hist} history "
+                             f"intervals of h = {h:g} s for the largest delay "
+                             f"{float(tautab.max()):g} s), over the limit of {limit:g} GB "
+                             f"({MEMORY_ENV})")
+    return tautab, dtab, n_hist
 
 
 @lru_cache(maxsize=16)
@@ -172,6 +458,7 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
         tau = _on_grid(_time_function(delays[i]), grid)
         if not np.all(np.isfinite(tau)):
             raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
+        _check_delay_shape(i, tau, grid)
         low = float(tau.min())
         if low < h:
             raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
@@ -182,6 +469,24 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
             raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]")
     n_hist = int(math.ceil(float(tautab.max()) / h)) + 2
     return tautab, dtab, n_hist
+
+
+def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray) -> None:
+    """Refuse tau_i < 0, or d tau_i/dt >= 1, on the tabulated delay (naming the first time)."""
+    negative = np.flatnonzero(tau < 0)
+    if negative.size:
+        j = int(negative[0])
+        raise ParameterError(f"delay tau_{i + 1}(t) must be >= 0, got tau_{i + 1} = {tau[j]:g} "
+                             f"at t = {grid[j]:g} s")
+    # t - tau(t) must increase: a delay growing as fast as time (d tau/dt >= 1) makes the
+    # delayed time stand still or run backwards.
+    back = np.flatnonzero(np.diff(grid - tau) <= 0)
+    if back.size:
+        j = int(back[0])
+        rate = (tau[j + 1] - tau[j]) / (grid[j + 1] - grid[j])
+        raise ParameterError(f"delay tau_{i + 1}(t) must grow slower than time (d tau/dt < 1, "
+                             f"so that t - tau(t) advances), got d tau/dt = {rate:.4g} at "
+                             f"t = {grid[j]:g} s")
 
 
 def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: float
@@ -206,6 +511,8 @@ def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: flo
 
 @lru_cache(maxsize=16)
 def _reference_table_cached(references, n_steps: int, dt: float) -> np.ndarray:
+    for i, reference in enumerate(references):
+        check_smooth_reference(reference, f"reference of loop {i + 1} ({reference})")
     times = np.arange(n_steps) * dt
     ref = np.zeros((n_steps, len(references), 3))
     for i, reference in enumerate(references):
@@ -257,16 +564,14 @@ def random_streams(seed: int):
     Parameters
     ----------
     seed : int
-        Non-negative.
+        In [0, 2^63).
 
     Returns
     -------
     tuple of numpy.random.Generator
         ``(weights, variation, noise)``.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
-    weights, variation, noise = np.random.SeedSequence(int(seed)).spawn(3)
+    weights, variation, noise = np.random.SeedSequence(check_seed(seed)).spawn(3)
     return (np.random.default_rng(weights), np.random.default_rng(variation),
             np.random.default_rng(noise))
 
