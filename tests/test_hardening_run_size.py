@@ -13,7 +13,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import open_loop
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
 from fvsafc.model.plant import Plant, delayed, state
-from fvsafc.simulation.setup import MEMORY_ENV, memory_limit_gb, run_memory
+from fvsafc.simulation.budget import MEMORY_ENV, memory_limit_gb, run_memory
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
 
@@ -127,8 +127,8 @@ t_final = 1.0
 
 def test_exact_history_checked_before_the_buffers(monkeypatch):
     # Were the coarse delay probe to miss the largest delay, the tabulated one still counts.
-    from fvsafc.simulation import setup
+    from fvsafc.simulation import budget
 
-    monkeypatch.setattr(setup, "_largest_delay", lambda plant, t_final: 0.0)
+    monkeypatch.setattr(budget, "_largest_delay", lambda plant, t_final: 0.0)
     with pytest.raises(ParameterError, match=r"for the delay history .* largest delay 1e\+06 s"):
         simulate(_plant(sp.Integer(10 ** 6)), [open_loop()], 1.0)

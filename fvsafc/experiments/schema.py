@@ -33,7 +33,8 @@ from fvsafc.experiments.config import (
     state_names,
 )
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
-from fvsafc.simulation.setup import MAX_SEED, check_run_size
+from fvsafc.simulation.budget import check_run_size
+from fvsafc.simulation.setup import MAX_SEED
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
@@ -194,8 +195,9 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     ck = _Checker(file)
     try:
         raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ExperimentError(f"{file}: not valid TOML: {exc}") from None
+    except ValueError as exc:  # TOMLDecodeError, and an integer beyond Python's digit limit
+        reason = str(exc).split("; use sys.")[0]
+        raise ExperimentError(f"{file}: not valid TOML: {reason}") from None
     unknown = sorted(set(raw) - SECTIONS)
     if unknown:
         raise ck.fail("(top level)", f"unknown key(s) {unknown}; allowed: {sorted(SECTIONS)}")
@@ -565,7 +567,7 @@ def _check_sweep_values(ck: _Checker, exp: Experiment) -> None:
 
 def _check_run_size(ck: _Checker, exp: Experiment) -> None:
     """A single traced run and one sweep batch must fit the memory ceiling
-    (:func:`~fvsafc.simulation.setup.check_run_size`), refused here before any run."""
+    (:func:`~fvsafc.simulation.budget.check_run_size`), refused here before any run."""
     sim = exp.config["simulation"]
     t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
     built = build(exp.config)

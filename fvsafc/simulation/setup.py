@@ -9,7 +9,6 @@ the same functions, so both see identical inputs for the same seed.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -21,175 +20,16 @@ from fvsafc.control.controller import ADAPTATIONS, EPS_SOURCES, OPEN_LOOP_PAIR, 
 from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
 from fvsafc.model.plant import Plant
 from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.budget import MEMORY_ENV, _gb, memory_limit_gb
 from fvsafc.simulation.result import DelayTooShort
+from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
            "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
-           "check_seed", "MAX_SEED", "MEMORY_ENV", "DEFAULT_MAX_MEMORY_GB", "memory_limit_gb",
-           "run_memory", "check_run_size"]
+           "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
 MAX_SEED = 2 ** 63
-
-
-#: Environment variable holding the memory ceiling of one run or batch, in GB (10^9 bytes).
-MEMORY_ENV = "FVSAFC_MAX_MEMORY_GB"
-#: The ceiling without :data:`MEMORY_ENV`.
-DEFAULT_MAX_MEMORY_GB = 4.0
-#: Points of the coarse grid on which the largest delay is estimated before the run.
-_DELAY_PROBE_POINTS = 10_001
-
-
-def memory_limit_gb() -> float:
-    """The memory ceiling of one run (or one batch), in GB.
-
-    Read from the environment variable ``FVSAFC_MAX_MEMORY_GB`` (:data:`MEMORY_ENV`), e.g.
-    ``FVSAFC_MAX_MEMORY_GB=16``; :data:`DEFAULT_MAX_MEMORY_GB` (4 GB) without it. Runs whose
-    estimated memory (:func:`run_memory`) exceeds it are refused before anything is allocated.
-
-    Returns
-    -------
-    float
-        The ceiling in GB (10^9 bytes), > 0.
-
-    Raises
-    ------
-    ParameterError
-        If the variable is set to something that is not a number > 0.
-    """
-    text = os.environ.get(MEMORY_ENV, "").strip()
-    if not text:
-        return DEFAULT_MAX_MEMORY_GB
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(f"{MEMORY_ENV} must be a number of GB > 0, got {text!r}")
-    return value
-
-
-def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
-               n_coefficients: int = 0, variation: bool = False, noise: bool = False,
-               traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:
-    """Estimated memory of a run, by part, before anything is allocated.
-
-    Parameters
-    ----------
-    n_loops : int
-        Loops of the plant (1); the state has ``2 n_loops`` entries.
-    n_steps, substeps : int
-        Control periods and RK4 steps per period.
-    n_rules : int
-        Fuzzy rules per estimator (the weights of (14) and the basis of (6)).
-    n_hist : int
-        History intervals covering the largest delay.
-    n_coefficients : int
-        Plant coefficients (tabulated per step with ``variation``).
-    variation, noise : bool
-        Whether the coefficient variation and disturbance noise tables are drawn.
-    traced : bool
-        A run of :func:`~fvsafc.simulation.simulator.simulate` (traces per control step).
-    batch : int
-        Cases of :func:`~fvsafc.simulation.simulator.simulate_batch` (0: a single run).
-    threads : int
-        Cases run at once in a batch (each holds its own history and weights).
-
-    Returns
-    -------
-    dict of str to float
-        Bytes per part: ``time tables``, ``reference``, ``scenario``, ``traces``, ``history``,
-        ``weights``.
-    """
-    f8 = 8.0
-    n_x, steps = 2 * n_loops, float(n_steps)
-    n_half = 2.0 * steps * substeps + 1
-    nodes = n_hist + steps * substeps + 1.0
-    # Delay and disturbance tables, the grid and the evaluation temporaries.
-    out = {"time tables": f8 * n_half * (2 * n_loops + 3),
-           "reference": f8 * steps * (3 * n_loops + 2),
-           "scenario": f8 * steps * ((3 * n_coefficients if variation else 0)
-                                     + (2 * n_loops if noise else 0)),
-           "traces": f8 * steps * (8 * n_loops + n_x) * (2 if traced else 0)}
-    per_case_weights = f8 * n_loops * 2 * float(n_rules)
-    if batch:
-        parallel = max(1, min(int(batch), int(threads)))
-        out["history"] = f8 * 3 * nodes * n_x * parallel
-        # The batch's weights, a replay copy, and per running case a copy and the basis.
-        out["weights"] = per_case_weights * (2 * float(batch) + 2 * parallel)
-    else:
-        out["history"] = f8 * 3 * nodes * n_x
-        out["weights"] = per_case_weights * 2
-    return out
-
-
-def _gb(nbytes: float) -> str:
-    if not math.isfinite(nbytes) or nbytes > 1e300:
-        return "more than 1e300 GB"
-    return f"~{nbytes / 1e9:.3g} GB"
-
-
-def _largest_delay(plant: Plant, t_final: float) -> float:
-    """The largest delay on a coarse grid of [0, t_final] (0 if not finite: checked later)."""
-    probe = np.linspace(0.0, float(t_final), _DELAY_PROBE_POINTS)
-    top = 0.0
-    for i in range(plant.n_loops):
-        with np.errstate(all="ignore"):
-            tau = _on_grid(_time_function(plant.delay(i)), probe)
-        if np.all(np.isfinite(tau)):
-            top = max(top, float(tau.max()))
-    return top
-
-
-def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules: int, *,
-                   traced: bool = True, batch: int = 0, threads: int = 1,
-                   what: str = "run") -> None:
-    """Refuse a run whose estimated memory (:func:`run_memory`) is over the ceiling.
-
-    The largest delay, which sets the history, is estimated on a coarse grid; the ceiling is
-    :func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, 4 GB by default).
-
-    Parameters
-    ----------
-    plant : Plant
-        The plant (1): loops, delays, coefficients, variation and noise.
-    n_steps : int
-        Control periods of the run.
-    dt : float
-        Control period (s).
-    substeps : int
-        RK4 steps per control period.
-    n_rules : int
-        Fuzzy rules per estimator.
-    traced : bool
-        A traced run (:func:`~fvsafc.simulation.simulator.simulate`).
-    batch, threads : int
-        Cases and cases at once of a batch (0: a single run).
-    what : str
-        Names the run in the message (``"run"``, ``"batch of 500 cases"``).
-
-    Raises
-    ------
-    ParameterError
-        One line: the estimate, the figures that make it and the limit, e.g. ``run needs ~48 GB
-        (n_steps = 1e+12, ...), over the limit of 4 GB (FVSAFC_MAX_MEMORY_GB)``.
-    """
-    h = dt / substeps
-    ratio = _largest_delay(plant, n_steps * dt) / h
-    n_hist = math.ceil(ratio) + 2 if ratio < 1e300 else math.inf
-    parts = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
-                       n_rules=n_rules, n_hist=n_hist, n_coefficients=len(plant.coefficients),
-                       variation=plant.variation is not None, noise=plant.noise is not None,
-                       traced=traced, batch=batch, threads=threads)
-    total = sum(parts.values())
-    limit = memory_limit_gb()
-    if not total <= limit * 1e9:
-        largest = max(parts, key=parts.get)
-        raise ParameterError(
-            f"{what} needs {_gb(total)} (n_steps = {float(n_steps):.3g}, substeps = "
-            f"{substeps}, history nodes = {float(n_hist):.3g}, rules = {float(n_rules):.3g}, "
-            f"loops = {plant.n_loops}; largest part: {largest} {_gb(parts[largest])}), over "
-            f"the limit of {limit:g} GB ({MEMORY_ENV})")
 
 
 def _real(name: str, value) -> float:
@@ -455,7 +295,7 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
     tautab = np.zeros((n_half, n_loops))
     dtab = np.zeros((n_half, n_loops))
     for i in range(n_loops):
-        tau = _on_grid(_time_function(delays[i]), grid)
+        tau = on_grid(time_function(delays[i]), grid)
         if not np.all(np.isfinite(tau)):
             raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
         _check_delay_shape(i, tau, grid)
@@ -464,7 +304,7 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
             raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
                                 f"on [0, {t_final}], got min {low:g} (use more substeps)")
         tautab[:, i] = tau
-        dtab[:, i] = _on_grid(_time_function(disturbances[i]), grid)
+        dtab[:, i] = on_grid(time_function(disturbances[i]), grid)
         if not np.all(np.isfinite(dtab[:, i])):
             raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]")
     n_hist = int(math.ceil(float(tautab.max()) / h)) + 2
@@ -517,7 +357,7 @@ def _reference_table_cached(references, n_steps: int, dt: float) -> np.ndarray:
     ref = np.zeros((n_steps, len(references), 3))
     for i, reference in enumerate(references):
         for j, fn in enumerate(_reference_functions(reference)):
-            ref[:, i, j] = _on_grid(fn, times)
+            ref[:, i, j] = on_grid(fn, times)
     if not np.all(np.isfinite(ref)):
         raise ParameterError("a reference or its derivatives is not finite on the time grid")
     return ref
@@ -577,16 +417,6 @@ def random_streams(seed: int):
 
 
 @lru_cache(maxsize=256)
-def _time_function(expr: sp.Expr):
-    """numpy function of t for a sympy expression (cached: lambdify costs milliseconds)."""
-    return sp.lambdify(t_sym, expr, "numpy")
-
-
-@lru_cache(maxsize=256)
 def _reference_functions(reference: sp.Expr):
     """(xd, xd', xd'') as numpy functions of t, by symbolic differentiation (Assumption 1)."""
-    return tuple(_time_function(sp.diff(reference, t_sym, j)) for j in range(3))
-
-
-def _on_grid(fn, grid: np.ndarray) -> np.ndarray:
-    return np.broadcast_to(np.asarray(fn(grid), dtype=float), grid.shape)
+    return tuple(time_function(sp.diff(reference, t_sym, j)) for j in range(3))

@@ -31,6 +31,7 @@ from numba import get_num_threads
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, state
+from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.compiled import generator_digest, module_source, plant_module
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.metrics import (
@@ -54,7 +55,6 @@ from fvsafc.simulation.result import (
 )
 from fvsafc.simulation.setup import (
     check_run_options,
-    check_run_size,
     control_grid,
     loop_arrays,
     random_streams,

@@ -1,0 +1,177 @@
+"""Run-size budget: the memory a run needs, estimated before anything is allocated.
+
+:func:`check_run_size` refuses a run (or one sweep batch) whose estimate exceeds the ceiling
+:func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, default 4 GB of 10^9
+bytes), naming the estimate, its largest part and the limit, so that a huge ``t_final``, a
+tiny ``dt``, a long delay or a large rule base fails at once instead of in numpy's allocator.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.model.plant import Plant
+from fvsafc.simulation.time_functions import on_grid, time_function
+
+#: Environment variable holding the memory ceiling of one run or batch, in GB (10^9 bytes).
+MEMORY_ENV = "FVSAFC_MAX_MEMORY_GB"
+#: The ceiling without :data:`MEMORY_ENV`.
+DEFAULT_MAX_MEMORY_GB = 4.0
+#: Points of the coarse grid on which the largest delay is estimated before the run.
+_DELAY_PROBE_POINTS = 10_001
+
+
+def memory_limit_gb() -> float:
+    """The memory ceiling of one run (or one batch), in GB.
+
+    Read from the environment variable ``FVSAFC_MAX_MEMORY_GB`` (:data:`MEMORY_ENV`), e.g.
+    ``FVSAFC_MAX_MEMORY_GB=16``; :data:`DEFAULT_MAX_MEMORY_GB` (4 GB) without it. Runs whose
+    estimated memory (:func:`run_memory`) exceeds it are refused before anything is allocated.
+
+    Returns
+    -------
+    float
+        The ceiling in GB (10^9 bytes), > 0.
+
+    Raises
+    ------
+    ParameterError
+        If the variable is set to something that is not a number > 0.
+    """
+    text = os.environ.get(MEMORY_ENV, "").strip()
+    if not text:
+        return DEFAULT_MAX_MEMORY_GB
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(f"{MEMORY_ENV} must be a number of GB > 0, got {text!r}")
+    return value
+
+
+def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
+               n_coefficients: int = 0, variation: bool = False, noise: bool = False,
+               traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:
+    """Estimated memory of a run, by part, before anything is allocated.
+
+    Parameters
+    ----------
+    n_loops : int
+        Loops of the plant (1); the state has ``2 n_loops`` entries.
+    n_steps, substeps : int
+        Control periods and RK4 steps per period.
+    n_rules : int
+        Fuzzy rules per estimator (the weights of (14) and the basis of (6)).
+    n_hist : int
+        History intervals covering the largest delay.
+    n_coefficients : int
+        Plant coefficients (tabulated per step with ``variation``).
+    variation, noise : bool
+        Whether the coefficient variation and disturbance noise tables are drawn.
+    traced : bool
+        A run of :func:`~fvsafc.simulation.simulator.simulate` (traces per control step).
+    batch : int
+        Cases of :func:`~fvsafc.simulation.simulator.simulate_batch` (0: a single run).
+    threads : int
+        Cases run at once in a batch (each holds its own history and weights).
+
+    Returns
+    -------
+    dict of str to float
+        Bytes per part: ``time tables``, ``reference``, ``scenario``, ``traces``, ``history``,
+        ``weights``.
+    """
+    f8 = 8.0
+    n_x, steps = 2 * n_loops, float(n_steps)
+    n_half = 2.0 * steps * substeps + 1
+    nodes = n_hist + steps * substeps + 1.0
+    # Delay and disturbance tables, the grid and the evaluation temporaries.
+    out = {"time tables": f8 * n_half * (2 * n_loops + 3),
+           "reference": f8 * steps * (3 * n_loops + 2),
+           "scenario": f8 * steps * ((3 * n_coefficients if variation else 0)
+                                     + (2 * n_loops if noise else 0)),
+           "traces": f8 * steps * (8 * n_loops + n_x) * (2 if traced else 0)}
+    per_case_weights = f8 * n_loops * 2 * float(n_rules)
+    if batch:
+        parallel = max(1, min(int(batch), int(threads)))
+        out["history"] = f8 * 3 * nodes * n_x * parallel
+        # The batch's weights, a replay copy, and per running case a copy and the basis.
+        out["weights"] = per_case_weights * (2 * float(batch) + 2 * parallel)
+    else:
+        out["history"] = f8 * 3 * nodes * n_x
+        out["weights"] = per_case_weights * 2
+    return out
+
+
+def _gb(nbytes: float) -> str:
+    if not math.isfinite(nbytes) or nbytes > 1e300:
+        return "more than 1e300 GB"
+    return f"~{nbytes / 1e9:.3g} GB"
+
+
+def _largest_delay(plant: Plant, t_final: float) -> float:
+    """The largest delay on a coarse grid of [0, t_final] (0 if not finite: checked later)."""
+    probe = np.linspace(0.0, float(t_final), _DELAY_PROBE_POINTS)
+    top = 0.0
+    for i in range(plant.n_loops):
+        with np.errstate(all="ignore"):
+            tau = on_grid(time_function(plant.delay(i)), probe)
+        if np.all(np.isfinite(tau)):
+            top = max(top, float(tau.max()))
+    return top
+
+
+def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules: int, *,
+                   traced: bool = True, batch: int = 0, threads: int = 1,
+                   what: str = "run") -> None:
+    """Refuse a run whose estimated memory (:func:`run_memory`) is over the ceiling.
+
+    The largest delay, which sets the history, is estimated on a coarse grid; the ceiling is
+    :func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, 4 GB by default).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (1): loops, delays, coefficients, variation and noise.
+    n_steps : int
+        Control periods of the run.
+    dt : float
+        Control period (s).
+    substeps : int
+        RK4 steps per control period.
+    n_rules : int
+        Fuzzy rules per estimator.
+    traced : bool
+        A traced run (:func:`~fvsafc.simulation.simulator.simulate`).
+    batch, threads : int
+        Cases and cases at once of a batch (0: a single run).
+    what : str
+        Names the run in the message (``"run"``, ``"batch of 500 cases"``).
+
+    Raises
+    ------
+    ParameterError
+        One line: the estimate, the figures that make it and the limit, e.g. ``run needs ~48 GB
+        (n_steps = 1e+12, ...), over the limit of 4 GB (FVSAFC_MAX_MEMORY_GB)``.
+    """
+    h = dt / substeps
+    ratio = _largest_delay(plant, n_steps * dt) / h
+    n_hist = math.ceil(ratio) + 2 if ratio < 1e300 else math.inf
+    parts = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
+                       n_rules=n_rules, n_hist=n_hist, n_coefficients=len(plant.coefficients),
+                       variation=plant.variation is not None, noise=plant.noise is not None,
+                       traced=traced, batch=batch, threads=threads)
+    total = sum(parts.values())
+    limit = memory_limit_gb()
+    if not total <= limit * 1e9:
+        largest = max(parts, key=parts.get)
+        raise ParameterError(
+            f"{what} needs {_gb(total)} (n_steps = {float(n_steps):.3g}, substeps = "
+            f"{substeps}, history nodes = {float(n_hist):.3g}, rules = {float(n_rules):.3g}, "
+            f"loops = {plant.n_loops}; largest part: {largest} {_gb(parts[largest])}), over "
+            f"the limit of {limit:g} GB ({MEMORY_ENV})")
