@@ -2,7 +2,11 @@
 
 Each subcommand lives in its own module of this package exposing ``NAME``, ``HELP``,
 ``register(parser)`` and ``run(args) -> int``; modules are discovered, so adding a command never
-touches this file.
+touches this file (modules whose names start with ``_``, such as :mod:`fvsafc.cli._args`, are
+helpers, not commands).
+
+No command prints a Python traceback for a bad argument or a bad file: every error reaches the
+user as one line on stderr (:func:`main`).
 """
 
 from __future__ import annotations
@@ -12,7 +16,14 @@ import importlib
 import pkgutil
 import sys
 
+from fvsafc import __version__
+from fvsafc.cli._args import ArgumentParser, UsageError, one_line
+from fvsafc.common.errors import ParameterError
+
 __all__ = ["main", "build_parser"]
+
+#: Exit status of a command interrupted by Ctrl-C (128 + SIGINT).
+EXIT_INTERRUPTED = 130
 
 
 def _command_modules():
@@ -22,10 +33,20 @@ def _command_modules():
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
-    parser = argparse.ArgumentParser(
+    """The parser of ``fvsafc`` with one subparser per command module.
+
+    Returns
+    -------
+    parser : argparse.ArgumentParser
+        With one-line errors (exit status 2) for the command and every subcommand.
+    runners : dict
+        Command name -> its ``run(args) -> int``.
+    """
+    parser = ArgumentParser(
         prog="fvsafc",
         description="Fast variable-structure adaptive fuzzy control: derive, prove, simulate, "
                     "audit.")
+    parser.add_argument("--version", action="version", version=f"fvsafc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     runners = {}
     for mod in _command_modules():
@@ -35,13 +56,74 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     return parser, runners
 
 
+def _os_error_line(exc: OSError) -> str:
+    """``cannot access 'PATH': REASON`` for an OSError on a file (both paths if two)."""
+    reason = exc.strerror or str(exc)
+    paths = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)
+    return f"cannot access {paths}: {reason}"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run ``fvsafc COMMAND ...``.
+
+    Errors reach the user as one line on stderr, without a traceback:
+
+    - a malformed command line or a number outside its range (argparse):
+      ``fvsafc COMMAND: error: MESSAGE``, :class:`SystemExit` with code 2;
+    - an argument refused by a command's own checks before any work (a missing file, an
+      output folder that does not exist: :class:`~fvsafc.cli._args.UsageError`):
+      ``fvsafc COMMAND: error: MESSAGE``, exit status 2;
+    - a :class:`~fvsafc.common.errors.ParameterError` escaping a command (an inadmissible
+      gain, a malformed experiment file...): ``fvsafc COMMAND: MESSAGE``, exit status 2;
+    - an :class:`OSError` on a file (it names a path: an unreadable input, a full disk):
+      ``fvsafc COMMAND: error: cannot access 'PATH': REASON``, exit status 2;
+    - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130.
+
+    Any other exception is a bug and keeps its traceback.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``fvsafc``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The command's exit status: 0 (ok), 1 (a finding: a diverged run, a failed proof), 2
+        (an error above, or no command: the help is printed), 130 (interrupted).
+
+    Raises
+    ------
+    SystemExit
+        With code 2 for usage errors, 0 for ``--help`` and ``--version``.
+    """
     parser, runners = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
-    return int(runners[args.command](args) or 0)
+    prog = f"fvsafc {args.command}"
+    try:
+        return int(runners[args.command](args) or 0)
+    except UsageError as exc:
+        _say(f"{prog}: error: {one_line(str(exc))}")
+        return 2
+    except ParameterError as exc:
+        _say(f"{prog}: {one_line(str(exc))}")
+        return 2
+    except OSError as exc:
+        if exc.filename is None:
+            raise
+        _say(f"{prog}: error: {one_line(_os_error_line(exc))}")
+        return 2
+    except KeyboardInterrupt:
+        _say(f"{prog}: interrupted")
+        return EXIT_INTERRUPTED
+
+
+def _say(line: str) -> None:
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
 
 
 if __name__ == "__main__":

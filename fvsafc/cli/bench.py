@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
+
+from fvsafc.cli import _args
 
 NAME = "bench"
 HELP = ("time Example 1 (10 s at 1 ms): one run, a fresh process, a 1000-case batch and the "
@@ -12,17 +15,17 @@ HELP = ("time Example 1 (10 s at 1 ms): one run, a fresh process, a 1000-case ba
 
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--batch", type=int, default=1000, metavar="N",
+    p.add_argument("--batch", type=_args.count, default=1000, metavar="N",
                    help="cases in the batch benchmark (default 1000; other sizes are scaled)")
-    p.add_argument("--repeat", type=int, default=20, metavar="R",
+    p.add_argument("--repeat", type=_args.count, default=20, metavar="R",
                    help="runs of the single-run benchmark, best taken (default 20)")
-    p.add_argument("--t-final", type=float, default=10.0, help="horizon in s (default 10)")
-    p.add_argument("--pc-horizon", type=float, default=0.5, metavar="S",
+    p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon in s (default 10)")
+    p.add_argument("--pc-horizon", type=_args.positive, default=0.5, metavar="S",
                    help="horizon simulated by python-control, scaled to --t-final (default 0.5)")
     p.add_argument("--no-fresh", action="store_true", help="skip the fresh-process benchmark")
     p.add_argument("--no-bounds", action="store_true", help="skip the bounds benchmark")
     p.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
-    p.add_argument("--sweep", type=int, default=0, metavar="N",
+    p.add_argument("--sweep", type=_args.non_negative, default=0, metavar="N",
                    help="also time an N-case Example 1 sweep, embedded pool and a 2-worker dask "
                         "LocalCluster (issue target: 10000 cases in 60 s)")
 
@@ -30,9 +33,11 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from fvsafc.benchmarks.suite import format_table, run_bench
 
-    if args.batch < 1 or args.repeat < 1:
-        raise SystemExit(f"fvsafc bench: --batch and --repeat must be >= 1, got "
-                         f"{args.batch} and {args.repeat}")
+    # Counts and times are checked by their types; both horizons must also be whole numbers
+    # of the benchmark's control period.
+    dt = inspect.signature(run_bench).parameters["dt"].default
+    _args.horizon("--t-final", args.t_final, dt)
+    _args.horizon("--pc-horizon", args.pc_horizon, dt)
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds)

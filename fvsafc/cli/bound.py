@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+from fvsafc.cli import _args
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.jsonsafe import json_safe
@@ -25,14 +26,7 @@ HELP = ("reaching-time report for s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2: exa
         "paper's (20), fixed-time bound and crossover V0*")
 
 
-def _error(message: str) -> None:
-    """One-line argparse errors (no usage block), exit status 2."""
-    sys.stderr.write(f"fvsafc {NAME}: error: {message}\n")
-    raise SystemExit(2)
-
-
 def register(p: argparse.ArgumentParser) -> None:
-    p.error = _error  # type: ignore[method-assign]
     p.add_argument("--k1", type=float, required=True, help="gain of sig(s)^omega1 (> 0)")
     p.add_argument("--k2", type=float, required=True, help="gain of sig(s)^omega2 (> 0)")
     p.add_argument("--omega1", type=float, required=True,
@@ -136,6 +130,8 @@ def write_plot(rep: dict, path: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plot:
+        _args.output_file("--plot", args.plot, what="cannot write plot")
     try:
         rep = reaching_report(args.k1, args.k2, args.omega1, args.omega2, args.s0)
     except (ParameterError, OverflowError) as exc:

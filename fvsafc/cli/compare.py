@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
+
+from fvsafc.cli import _args
 
 NAME = "compare"
 HELP = ("compare FVSAFC with the baselines and ablations (tuned by one procedure, same "
@@ -26,21 +29,50 @@ def register(p: argparse.ArgumentParser) -> None:
 
     variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
     p.add_argument("example", choices=EXAMPLE_NAMES)
-    p.add_argument("--seeds", type=int, default=5, metavar="N",
+    p.add_argument("--seeds", type=_args.count, default=5, metavar="N",
                    help="number of seeds 0..N-1 (initial weights, scenario noise); default 5")
     p.add_argument("--variant", action="append", choices=variants, dest="variants",
                    help="example1 variant(s) to run (repeatable; default: all)")
     p.add_argument("--controller", action="append", choices=list(CONTROLLERS), dest="controllers",
                    help="controller(s) to run (repeatable; default: all)")
-    p.add_argument("--t-final", type=float, default=10.0, help="horizon (s); default 10")
+    p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon (s); default 10")
     p.add_argument("--eps-source", choices=list(EPS_SOURCES), default="oracle",
                    help="source of eps (9) for the fuzzy controllers; default oracle")
-    p.add_argument("--tuning-t-final", type=float, default=10.0,
+    p.add_argument("--tuning-t-final", type=_args.positive, default=10.0,
                    help="horizon (s) of the tuning runs; default 10")
     p.add_argument("--retune", action="store_true", help="ignore cached tuning results")
     p.add_argument("--json", action="store_true",
                    help="print JSON: one object per controller (and variant) under 'results'")
     p.add_argument("--plot", metavar="DIR", help="write error and control plots into DIR")
+
+
+def check(args: argparse.Namespace) -> None:
+    """Check the arguments before any tuning or simulation.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (counts and times already checked by their types).
+
+    Raises
+    ------
+    UsageError
+        For a horizon that is not a whole number of control periods, a variant the example
+        does not have, or a ``--plot`` folder that cannot be made.
+    """
+    from fvsafc.examples.registry import EXAMPLES
+    from fvsafc.simulation.simulator import simulate
+
+    dt = inspect.signature(simulate).parameters["dt"].default
+    _args.horizon("--t-final", args.t_final, dt)
+    _args.horizon("--tuning-t-final", args.tuning_t_final, dt)
+    have = EXAMPLES[args.example].variants
+    for v in args.variants or ():
+        if v not in have:
+            raise _args.UsageError(f"--variant {v!r}: not a variant of {args.example} "
+                                   f"(its variants: {', '.join(have)})")
+    if args.plot:
+        _args.output_dir("--plot", args.plot)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,6 +87,11 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         Exit status 0.
+
+    Raises
+    ------
+    UsageError
+        For invalid arguments (:func:`check`), before any work.
     """
     from fvsafc.studies.compare import (
         compare,
@@ -65,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         plot_comparison,
     )
 
+    check(args)
     result = compare(args.example, seeds=args.seeds, variants=args.variants,
                      controllers=args.controllers, t_final=args.t_final,
                      eps_source=args.eps_source, tuning_t_final=args.tuning_t_final,

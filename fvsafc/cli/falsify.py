@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+from fvsafc.cli import _args
 
 NAME = "falsify"
 HELP = ("search initial states, delays and disturbances for the worst reaching-time ratio or "
@@ -20,13 +23,49 @@ def register(p: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     p.add_argument("file", help="experiment file (TOML) with a [falsify] table")
-    p.add_argument("--maxiter", type=int, default=None, help="generations (default: the file's)")
-    p.add_argument("--popsize", type=int, default=None,
+    p.add_argument("--maxiter", type=_args.count, default=None,
+                   help="generations (default: the file's)")
+    p.add_argument("--popsize", type=_args.count, default=None,
                    help="population per dimension (default: the file's)")
-    p.add_argument("--seed", type=int, default=None, help="optimiser seed (default: the file's)")
+    p.add_argument("--seed", type=_args.integer(0, 2 ** 32 - 1), default=None,
+                   help="optimiser seed in [0, 2^32 - 1] (default: the file's)")
     p.add_argument("--out", default=None, metavar="PATH",
                    help="replay file (default: falsify.out, else FILE_worst.toml)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def check(args: argparse.Namespace):
+    """Check the arguments and the file before the search.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (counts and the seed already checked by their types).
+
+    Returns
+    -------
+    Experiment
+        The loaded experiment file.
+
+    Raises
+    ------
+    UsageError
+        For a missing or unreadable file, a file without a ``[falsify]`` table or a replay
+        file into a missing folder.
+    ParameterError
+        For an invalid experiment file.
+    """
+    exp = _args.experiment_file("FILE", args.file)
+    if exp.falsify is None:
+        raise _args.UsageError(f"FILE {args.file!r}: the file has no [falsify] table")
+    # The replay file as fvsafc.experiments.falsify resolves it: relative paths are taken from
+    # the experiment file's folder.
+    out = args.out or exp.falsify["out"]
+    if out:
+        path = Path(out)
+        path = path if path.is_absolute() else Path(exp.file).parent / path
+        _args.output_file("--out" if args.out else "falsify.out", path)
+    return exp
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,17 +84,13 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.common.errors import ParameterError
     from fvsafc.experiments.falsify import falsify
 
-    for name in ("maxiter", "popsize"):
-        value = getattr(args, name)
-        if value is not None and value < 1:
-            print(f"fvsafc falsify: --{name} must be >= 1, got {value}", file=sys.stderr)
-            return 2
+    exp = check(args)
     progress = None
     if not args.json:
         def progress(gen: int, best: float) -> None:
             print(f"\rgeneration {gen}: worst {best:.4g}", end="", file=sys.stderr, flush=True)
     try:
-        res = falsify(args.file, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
+        res = falsify(exp, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
                       out=args.out, progress=progress)
     except ParameterError as exc:
         print(f"fvsafc falsify: {exc}", file=sys.stderr)

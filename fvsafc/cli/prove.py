@@ -6,6 +6,7 @@ import argparse
 import json
 
 from fvsafc.audit.proof_runner import proof_names, run_proofs
+from fvsafc.cli._args import UsageError
 
 NAME = "prove"
 HELP = "run the symbolic proofs in proofs/ and print one verdict per claim"
@@ -20,7 +21,7 @@ def register(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     unknown = set(args.names) - set(proof_names())
     if unknown:
-        raise SystemExit(f"fvsafc prove: unknown proof(s) {sorted(unknown)}; "
+        raise UsageError(f"NAME: unknown proof(s) {sorted(unknown)}; "
                          f"available: {proof_names()}")
     results = run_proofs(args.names or None)
     if args.json:

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+
+from fvsafc.cli import _args
 
 NAME = "simulate"
 HELP = "simulate example1|example2 under a controller and print the metrics"
@@ -34,12 +37,12 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="controller of fvsafc.control.registry; the baselines with tuned gains")
     p.add_argument("--eps", default="oracle", choices=list(EPS_SOURCES),
                    help="source of the approximation error eps (9)")
-    p.add_argument("--spring-k", type=float, default=None,
+    p.add_argument("--spring-k", type=_args.finite, default=None,
                    help="Example 2 spring constant k in N/m (not given in the paper)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--t-final", type=float, default=10.0)
-    p.add_argument("--dt", type=float, default=1e-3, help="control period (s)")
-    p.add_argument("--substeps", type=int, default=1, help="RK4 steps per control period")
+    p.add_argument("--seed", type=_args.seed, default=0, help="scenario seed (>= 0)")
+    p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon (s)")
+    p.add_argument("--dt", type=_args.positive, default=1e-3, help="control period (s)")
+    p.add_argument("--substeps", type=_args.count, default=1, help="RK4 steps per control period")
     p.add_argument("--plot", metavar="DIR", help="write the figure panels as PNG into DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -68,7 +71,8 @@ def build(args: argparse.Namespace):
     if args.spring_k is not None:
         if "spring_k" not in spec.options:
             owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
-            raise SystemExit(f"fvsafc simulate: --spring-k applies to {owners} only")
+            raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
+                                   f"not {args.example}")
         options["spring_k"] = args.spring_k
     plant = spec.plant(args.variant, **options)
     return plant, controllers_for(args.example, args.controller, eps_source=args.eps)
@@ -141,6 +145,35 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     return 0
 
 
+def check(args: argparse.Namespace) -> None:
+    """Check the arguments of a run of an example before building (and tuning) its controllers.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (numbers already checked by their types).
+
+    Raises
+    ------
+    UsageError
+        For a horizon that is not a whole number of control periods, ``--spring-k`` for an
+        example without a spring, or a ``--plot`` folder that cannot be made.
+    """
+    from fvsafc.examples.registry import EXAMPLES, example_spec
+
+    _args.horizon("--t-final", args.t_final, args.dt)
+    if args.spring_k is not None and "spring_k" not in example_spec(args.example).options:
+        owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
+        raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
+                               f"not {args.example}")
+    if args.variant not in example_spec(args.example).variants:
+        spec = example_spec(args.example)
+        raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
+                               f"(its variants: {', '.join(spec.variants)})")
+    if args.plot:
+        _args.output_dir("--plot", args.plot)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``fvsafc simulate``.
 
@@ -154,11 +187,14 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status, as :func:`run_and_report`.
     """
-    if args.example.endswith(".toml"):
+    from fvsafc.examples.registry import EXAMPLE_NAMES
+
+    if args.example not in EXAMPLE_NAMES:
         return run_experiment_file(args.example, args.json)
     from fvsafc.common.errors import ParameterError
     from fvsafc.simulation.simulator import simulate
 
+    check(args)
     try:
         plant, ctrls = build(args)
     except ParameterError as exc:
@@ -193,10 +229,14 @@ def run_experiment_file(path: str, json_out: bool = False) -> int:
         Exit status 0 (ok), 1 (diverged), 2 (invalid file).
     """
     from fvsafc.common.errors import ParameterError
-    from fvsafc.experiments.experiment import load_experiment, simulate_config
+    from fvsafc.examples.registry import EXAMPLE_NAMES
+    from fvsafc.experiments.experiment import simulate_config
 
+    if not path.endswith(".toml") and not os.path.exists(path):
+        raise _args.UsageError(f"EXAMPLE {path!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
+                               f"nor an experiment file FILE.toml")
+    exp = _args.experiment_file("FILE", path)
     try:
-        exp = load_experiment(path)
         case = next(exp.cases(limit=1))
         cfg = exp.resolve(case.params, case.seed)
     except ParameterError as exc:

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import socket
 import sys
+
+from fvsafc.cli import _args
 
 NAME = "sweep"
 HELP = "run the cases of an experiment file (grids, random draws, seeds) into a result store"
+
+#: Seconds to wait for the scheduler of ``--scheduler`` before giving up (dask's default is 30).
+CONNECT_TIMEOUT_S = 5.0
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -19,13 +25,15 @@ def register(p: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     p.add_argument("file", help="experiment file (TOML)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=_args.count, default=None,
                    help="threads of the embedded local pool (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run on this dask.distributed scheduler instead (tcp://host:8786)")
+                   help="run on this dask.distributed scheduler instead (tcp://host:8786); an "
+                        f"unreachable one fails after {CONNECT_TIMEOUT_S:g} s")
     p.add_argument("--store", metavar="PATH", default=None,
-                   help="SQLite result store (default: FILE with the suffix .sqlite)")
-    p.add_argument("--limit", type=int, default=None, metavar="N",
+                   help="SQLite result store (default: FILE with the suffix .sqlite); its folder "
+                        "must exist")
+    p.add_argument("--limit", type=_args.non_negative, default=None, metavar="N",
                    help="only the first N cases")
     p.add_argument("--summary", metavar="DIR", default=None,
                    help="write heatmaps, the reaching-time distribution and the worst cases "
@@ -33,6 +41,97 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: cases_total, cases_done, cases_run_now, "
                         "cases_per_s, ...")
+
+
+def check(args: argparse.Namespace):
+    """Check the file and the output paths before any case runs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (``--workers`` and ``--limit`` already checked by their types).
+
+    Returns
+    -------
+    Experiment
+        The loaded experiment file.
+
+    Raises
+    ------
+    UsageError
+        For a missing or unreadable file, a ``--store`` into a missing folder (or onto a
+        directory) and a ``--summary`` folder that cannot be made.
+    ParameterError
+        For an invalid experiment file.
+    """
+    exp = _args.experiment_file("FILE", args.file)
+    if args.store is not None:
+        _args.output_file("--store", args.store)
+    if args.summary:
+        _args.output_dir("--summary", args.summary)
+    return exp
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """``(host, port)`` of a ``tcp://`` or ``tls://`` (or schemeless) address, None for others.
+
+    Raises
+    ------
+    UsageError
+        For a tcp/tls address without a numeric port.
+    """
+    scheme, sep, location = address.partition("://")
+    if not sep:
+        scheme, location = "tcp", address
+    if scheme not in ("tcp", "tls"):
+        return None
+    host, colon, port = location.rpartition(":")
+    if not colon or not port.isdigit() or not host:
+        raise _args.UsageError(f"--scheduler {address!r}: not an address of the form "
+                               f"tcp://HOST:PORT")
+    return host.strip("[]"), int(port)
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
+    """A dask.distributed client of the scheduler at ``address``, or a one-line error, fast.
+
+    A tcp/tls address is first probed with a plain socket (a refused connection fails at once),
+    then the client waits at most ``timeout`` seconds for the scheduler.
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://host:port`` (or any address dask.distributed accepts).
+    timeout : float
+        Seconds to wait for the connection.
+
+    Returns
+    -------
+    distributed.Client
+        Connected; the caller closes it.
+
+    Raises
+    ------
+    UsageError
+        If the address is malformed or nothing answers there within ``timeout``.
+    """
+    hp = _host_port(address)
+    if hp is not None:
+        try:
+            socket.create_connection(hp, timeout=timeout).close()
+        except OSError as exc:
+            reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+            raise _args.UsageError(f"--scheduler {address!r}: cannot connect: {reason}") from None
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - depends on the optional extra
+        raise _args.UsageError("--scheduler needs dask.distributed: "
+                               "pip install 'fvsafc[distributed]'") from None
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, ValueError) as exc:
+        raise _args.UsageError(f"--scheduler {address!r}: cannot connect: "
+                               f"{_args.one_line(str(exc))}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,23 +148,17 @@ def run(args: argparse.Namespace) -> int:
         Exit status 0 (ok) or 2 (invalid file or option).
     """
     from fvsafc.common.errors import ParameterError
-    from fvsafc.experiments.experiment import load_experiment
     from fvsafc.experiments.sweep import run_sweep, summarize
 
-    if args.workers is not None and args.workers < 1:
-        print(f"fvsafc sweep: --workers must be >= 1, got {args.workers}", file=sys.stderr)
-        return 2
-    if args.limit is not None and args.limit < 0:
-        print(f"fvsafc sweep: --limit must be >= 0, got {args.limit}", file=sys.stderr)
-        return 2
+    exp = check(args)
+    client = connect(args.scheduler) if args.scheduler else None
     try:
-        exp = load_experiment(args.file)
         progress = None
         if not args.json:
             def progress(done: int, total: int) -> None:
                 print(f"\r{done}/{total} cases", end="", file=sys.stderr, flush=True)
         report = run_sweep(exp, store=args.store, workers=args.workers,
-                           scheduler=args.scheduler, limit=args.limit, progress=progress)
+                           scheduler=client, limit=args.limit, progress=progress)
         if not args.json:
             print(file=sys.stderr)
         out = report.as_dict()
@@ -75,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
     except ParameterError as exc:
         print(f"fvsafc sweep: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if client is not None:
+            client.close()
     if args.json:
         print(json.dumps(out))
         return 0

@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fvsafc.cli import _args
+
 NAME = "verify"
 HELP = "check every claim of the paper and write the claims ledger (JSON + Markdown)"
 
@@ -19,13 +21,28 @@ HELP = "check every claim of the paper and write the claims ledger (JSON + Markd
 PROFILE_NAMES = ("ci", "thorough")
 
 
+def _claim_ids(text: str) -> str:
+    """argparse ``type=`` of ``--only``: comma-separated ids of the claims ledger, checked."""
+    ids = [x.strip() for x in text.split(",") if x.strip()]
+    if not ids:
+        return text
+    from fvsafc.audit.ledger import claim_ids
+
+    known = claim_ids()
+    unknown = [x for x in ids if x not in known]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown claim id(s) {unknown} in {text!r}; known: "
+                                         f"{', '.join(known)}")
+    return text
+
+
 def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=PROFILE_NAMES, default="ci",
                    help="amount of evidence: 'ci' (derandomized, quick) or 'thorough'")
     p.add_argument("--json", action="store_true", help="print the ledger as JSON on stdout")
     p.add_argument("--out", default="reports",
                    help="folder of ledger.json and ledger.md (default: reports)")
-    p.add_argument("--only", default="",
+    p.add_argument("--only", default="", type=_claim_ids,
                    help="comma-separated claim ids to judge (default: all; see --list)")
     p.add_argument("--list", action="store_true", help="list the claim ids and exit")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
@@ -39,11 +56,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"{spec.id:<22} {spec.reference:<36} {spec.claim}")
         return 0
     only = [x.strip() for x in args.only.split(",") if x.strip()] or None
+    out = _args.output_dir("--out", args.out)
     progress = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    try:
-        ledger = build_ledger(args.profile, only=only, progress=progress)
-    except ValueError as exc:
-        raise SystemExit(f"fvsafc verify: {exc}") from None
+    ledger = build_ledger(args.profile, only=only, progress=progress)
+    out.mkdir(parents=True, exist_ok=True)
     jpath, mpath = write_ledger(ledger, args.out)
     if args.json:
         print(ledger.to_json())

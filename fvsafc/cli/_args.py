@@ -1,0 +1,337 @@
+"""Checks of command-line arguments, shared by the commands of :mod:`fvsafc.cli`.
+
+Every command checks its arguments before any work (tuning, compiling, simulating): numbers
+through the ``type=`` functions of this module (finite, in range; argparse reports a bad value
+as ``argument --seeds: must be an integer >= 1, got '0'``), files and output paths through
+:func:`input_file`, :func:`output_file` and :func:`output_dir`, which raise :class:`UsageError`.
+:func:`fvsafc.cli.main` turns a :class:`UsageError` into the one line
+``fvsafc COMMAND: error: MESSAGE`` and exit status 2, as argparse's own errors
+(:class:`ArgumentParser`, which raises ``SystemExit(2)``).
+
+This module imports nothing of the other command modules (it is not a command: its name starts
+with ``_``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import NoReturn
+
+from fvsafc.common.errors import ParameterError
+
+__all__ = ["ArgumentParser", "UsageError", "usage_exit", "integer", "number", "count", "seed",
+           "non_negative", "positive", "finite", "input_file", "output_file", "output_dir",
+           "horizon", "experiment_file"]
+
+
+class UsageError(ParameterError):
+    """A command-line argument outside its admissible set; the message names option and value."""
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line: its lines joined by ``"; "``, blank lines dropped.
+
+    Parameters
+    ----------
+    text : str
+        A message, possibly over several lines.
+
+    Returns
+    -------
+    str
+    """
+    return "; ".join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def usage_exit(prog: str, message: str) -> NoReturn:
+    """Print ``PROG: error: MESSAGE`` as one line on stderr and exit with status 2.
+
+    The :class:`SystemExit` raised carries the line as its text and 2 as its ``code``, so an
+    uncaught one exits 2 without printing anything more.
+
+    Parameters
+    ----------
+    prog : str
+        ``fvsafc`` or ``fvsafc COMMAND``.
+    message : str
+        What is wrong, naming the option and the value.
+
+    Raises
+    ------
+    SystemExit
+        Always, with ``code`` 2.
+    """
+    line = f"{prog}: error: {one_line(message)}"
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
+    exc = SystemExit(line)
+    exc.code = 2
+    raise exc
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser with one-line errors (no usage block), exit status 2.
+
+    Subparsers made by :meth:`add_subparsers` are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Report a malformed command line as one line and exit 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's message (``argument --seeds: ...``).
+
+        Raises
+        ------
+        SystemExit
+            Always, with ``code`` 2.
+        """
+        usage_exit(self.prog, message)
+
+
+# ----------------------------------------------------------------------------- numbers
+def integer(low: int | None = None, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type=`` for integers in ``[low, high]``.
+
+    Parameters
+    ----------
+    low, high : int, optional
+        Bounds, inclusive; None: unbounded.
+
+    Returns
+    -------
+    callable
+        ``str -> int``, raising :class:`argparse.ArgumentTypeError` with a message that names
+        the constraint and the value.
+    """
+    if low is not None and high is not None:
+        want = f"an integer in [{low}, {high}]"
+    elif low is not None:
+        want = f"an integer >= {low}"
+    elif high is not None:
+        want = f"an integer <= {high}"
+    else:
+        want = "an integer"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {want}, got {text!r}") from None
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"must be {want}, got {text!r}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def number(low: float | None = None, *, strict: bool = True) -> Callable[[str], float]:
+    """An argparse ``type=`` for finite floats, optionally bounded below.
+
+    Parameters
+    ----------
+    low : float, optional
+        Lower bound; None: any finite number.
+    strict : bool
+        ``value > low`` (True) or ``value >= low`` (False).
+
+    Returns
+    -------
+    callable
+        ``str -> float``, raising :class:`argparse.ArgumentTypeError` for text that is not a
+        number, for nan and infinities, and for values below the bound.
+    """
+    if low is None:
+        want = "a finite number"
+    else:
+        want = f"a finite number {'>' if strict else '>='} {low:g}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {want}, got {text!r}") from None
+        if not math.isfinite(value) or (
+                low is not None and (value <= low if strict else value < low)):
+            raise argparse.ArgumentTypeError(f"must be {want}, got {text!r}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
+
+
+#: Counts (cases, seeds, repetitions, generations): integers >= 1.
+count = integer(1)
+#: Seeds and sizes that may be zero: integers >= 0.
+seed = non_negative = integer(0)
+#: Times, periods, horizons: finite numbers > 0.
+positive = number(0.0)
+#: Any finite number.
+finite = number()
+
+
+def horizon(option: str, t_final: float, dt: float) -> None:
+    """Check that ``t_final`` is a whole number of control periods ``dt`` (as the simulator will).
+
+    Parameters
+    ----------
+    option : str
+        The option(s) to name in the message, e.g. ``"--t-final"``.
+    t_final, dt : float
+        Horizon and control period (s).
+
+    Raises
+    ------
+    UsageError
+        Naming the option and the value.
+    """
+    from fvsafc.simulation.setup import control_grid
+
+    try:
+        control_grid(t_final, dt, 1)
+    except ParameterError as exc:
+        raise UsageError(f"{option} {t_final:g}: {exc}") from None
+
+
+# ----------------------------------------------------------------------------- paths
+def input_file(option: str, value: str | os.PathLike) -> Path:
+    """A file that must exist and be a regular file (or a readable stream such as a FIFO).
+
+    Parameters
+    ----------
+    option : str
+        The option or positional argument to name (``--store``, ``FILE``).
+    value : str or path-like
+        The path given.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    UsageError
+        If the path does not exist, is a directory or cannot be read.
+    """
+    path = Path(value)
+    if not path.exists():
+        raise UsageError(f"{option} {str(value)!r}: no such file")
+    if path.is_dir():
+        raise UsageError(f"{option} {str(value)!r}: is a directory, not a file")
+    if not os.access(path, os.R_OK):
+        raise UsageError(f"{option} {str(value)!r}: not readable")
+    return path
+
+
+def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Path:
+    """A file to be written: its folder must exist, and it must not be a directory.
+
+    A missing folder is an error (not created), so that a mistyped path is not silently made.
+
+    Parameters
+    ----------
+    option : str
+        The option to name.
+    value : str or path-like
+        The path given.
+    what : str, optional
+        Prefix of the message (``cannot write plot``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    UsageError
+        If the folder is missing or not a folder, or the path is a directory.
+    """
+    path = Path(value)
+    head = f"{option} {str(value)!r}: " + (f"{what}: " if what else "")
+    if path.is_dir():
+        raise UsageError(f"{head}is a directory, not a file")
+    parent = path.parent
+    if not parent.exists():
+        raise UsageError(f"{head}folder {str(parent)!r} does not exist")
+    if not parent.is_dir():
+        raise UsageError(f"{head}{str(parent)!r} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"{head}folder {str(parent)!r} is not writable")
+    return path
+
+
+def output_dir(option: str, value: str | os.PathLike) -> Path:
+    """A folder to write into: created later (with its parents) if missing.
+
+    Checked now: it is not an existing file, and its nearest existing ancestor is a writable
+    folder.
+
+    Parameters
+    ----------
+    option : str
+        The option to name.
+    value : str or path-like
+        The path given.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    UsageError
+        If the path or an ancestor is a file, or the folder cannot be created or written.
+    """
+    path = Path(value)
+    head = f"{option} {str(value)!r}: "
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        where = "is a file" if probe == path else f"{str(probe)!r} is a file"
+        raise UsageError(f"{head}{where}, not a folder")
+    if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"{head}folder {str(probe)!r} is not writable")
+    return path
+
+
+def experiment_file(option: str, value: str):
+    """Load the experiment file of a command: it must exist, be a text file and valid.
+
+    Parameters
+    ----------
+    option : str
+        The argument to name (``FILE``).
+    value : str
+        The path given.
+
+    Returns
+    -------
+    Experiment
+        As :func:`fvsafc.experiments.experiment.load_experiment` returns it.
+
+    Raises
+    ------
+    UsageError
+        If the file is missing, a directory or not UTF-8 text.
+    ParameterError
+        If its content is not a valid experiment (the message names file, key and reason).
+    """
+    from fvsafc.experiments.experiment import load_experiment
+
+    input_file(option, value)
+    try:
+        return load_experiment(value)
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{option} {str(value)!r}: not a text file ({exc.reason} at byte "
+                         f"{exc.start}); an experiment file is TOML") from None
