@@ -92,7 +92,7 @@ def _host_port(address: str) -> tuple[str, int] | None:
     return host.strip("[]"), int(port)
 
 
-def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
+def connect(address: str, timeout: float | None = None):
     """A dask.distributed client of the scheduler at ``address``, or a one-line error, fast.
 
     A tcp/tls address is first probed with a plain socket (a refused connection fails at once),
@@ -102,8 +102,8 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
     ----------
     address : str
         ``tcp://host:port`` (or any address dask.distributed accepts).
-    timeout : float
-        Seconds to wait for the connection.
+    timeout : float, optional
+        Seconds to wait for the connection; default :data:`CONNECT_TIMEOUT_S`.
 
     Returns
     -------
@@ -115,6 +115,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
     UsageError
         If the address is malformed or nothing answers there within ``timeout``.
     """
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
     hp = _host_port(address)
     if hp is not None:
         try:

@@ -1,0 +1,272 @@
+"""Bad arguments and bad files: every command answers with one line and exit status 2, fast.
+
+Each row of :data:`BAD` is one bad invocation and a fragment its message must contain (the
+option or the value). The placeholders ``{tmp}`` (an empty folder), ``{txt}`` (a text file that
+is not TOML), ``{bin}`` (a binary file), ``{dir}`` (a folder named ``dir.toml``), ``{exp}`` (a
+valid experiment without ``[falsify]``) and ``{fexp}`` (a valid experiment with one) are filled
+in per test. Valid parts of a row are kept small (``--limit 1``, tiny horizons) so that a row
+whose check regresses costs little before it fails the time limit.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fvsafc import __version__
+from fvsafc.cli import main
+
+#: Seconds one refused invocation may take in-process (no tuning, compiling or simulating).
+MAX_SECONDS = 2.0
+
+EXPERIMENT = """\
+[experiment]
+name = "tiny"
+
+[plant]
+example = "example1"
+
+[simulation]
+t_final = 0.01
+
+[sweep]
+seeds = 2
+"""
+
+FALSIFY = EXPERIMENT + """
+[falsify]
+maxiter = 1
+popsize = 1
+t_final = 0.01
+
+[falsify.bounds]
+"plant.x1" = [-0.1, 0.1]
+"""
+
+SMALL_SIM = ["--t-final", "0.01"]
+SMALL_BENCH = ["--batch", "1", "--repeat", "1", "--no-fresh", "--no-bounds", "--t-final", "0.01",
+               "--pc-horizon", "0.01"]
+SMALL_FALSIFY = ["--maxiter", "1", "--popsize", "1"]
+SMALL_COMPARE = ["--seeds", "1", "--controller", "fvsafc", "--t-final", "0.01",
+                 "--tuning-t-final", "0.01"]
+EX1_C1 = ["--k1", "170", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3"]
+
+#: (argv, fragment of the message): one bad input per row.
+BAD = [
+    # the command itself
+    (["bogus"], "'bogus'"),
+    (["--bogus"], "--bogus"),
+    # bench: counts, horizons
+    (["bench", *SMALL_BENCH, "--batch", "0"], "--batch"),
+    (["bench", *SMALL_BENCH, "--repeat", "-3"], "--repeat"),
+    (["bench", *SMALL_BENCH, "--batch", "ten"], "'ten'"),
+    (["bench", *SMALL_BENCH, "--t-final", "-1"], "--t-final"),
+    (["bench", *SMALL_BENCH, "--t-final", "nan"], "'nan'"),
+    (["bench", *SMALL_BENCH, "--t-final", "0.0005"], "--t-final 0.0005"),
+    (["bench", *SMALL_BENCH, "--pc-horizon", "inf"], "--pc-horizon"),
+    (["bench", *SMALL_BENCH, "--sweep", "-1"], "--sweep"),
+    # bound: numbers (the theory's checks), the plot file
+    (["bound", "--k1", "x", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"],
+     "--k1"),
+    (["bound", "--k1", "0", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"],
+     "k1 must be > 0, got 0"),
+    (["bound", *EX1_C1, "--s0", "nan"], "s0 must be finite, got nan"),
+    (["bound", "--k1", "inf", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"],
+     "k1 must be finite"),
+    (["bound", *EX1_C1], "--s0"),
+    (["bound", *EX1_C1, "--s0", "1", "--plot", "{tmp}/missing/x.png"], "does not exist"),
+    (["bound", *EX1_C1, "--s0", "1", "--plot", "{dir}"], "is a directory"),
+    # cache: actions
+    (["cache"], "ACTION"),
+    (["cache", "frob"], "'frob'"),
+    (["cache", "info", "--bogus"], "--bogus"),
+    # compare: counts, horizons, variants, the plot folder
+    (["compare", "example2", *SMALL_COMPARE, "--seeds", "0"], "--seeds"),
+    (["compare", "example2", *SMALL_COMPARE, "--seeds", "-2"], "'-2'"),
+    (["compare", "example2", *SMALL_COMPARE, "--seeds", "2.5"], "'2.5'"),
+    (["compare", "example2", *SMALL_COMPARE, "--t-final", "-1"], "--t-final"),
+    (["compare", "example2", *SMALL_COMPARE, "--t-final", "nan"], "'nan'"),
+    (["compare", "example2", *SMALL_COMPARE, "--tuning-t-final", "0"], "--tuning-t-final"),
+    (["compare", "example2", *SMALL_COMPARE, "--t-final", "0.0005"], "--t-final 0.0005"),
+    (["compare", "example2", *SMALL_COMPARE, "--variant", "varying"], "--variant 'varying'"),
+    (["compare", "example3"], "'example3'"),
+    (["compare", "example2", *SMALL_COMPARE, "--plot", "{txt}/figures"], "--plot"),
+    # falsify: the file, counts, the seed, the replay file
+    (["falsify", "{tmp}/missing.toml", *SMALL_FALSIFY], "no such file"),
+    (["falsify", "{dir}", *SMALL_FALSIFY], "is a directory"),
+    (["falsify", "{txt}", *SMALL_FALSIFY], "not valid TOML"),
+    (["falsify", "{bin}", *SMALL_FALSIFY], "not a text file"),
+    (["falsify", "{exp}", *SMALL_FALSIFY], "no [falsify] table"),
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--seed", "-1"], "--seed"),
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--seed", str(2 ** 32)], str(2 ** 32)),
+    (["falsify", "{fexp}", "--maxiter", "0"], "--maxiter"),
+    (["falsify", "{fexp}", "--popsize", "-1"], "--popsize"),
+    (["falsify", "{fexp}", "--maxiter", "nan"], "'nan'"),
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--out", "{tmp}/missing/worst.toml"],
+     "does not exist"),
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--out", "{dir}"], "is a directory"),
+    # prove: names
+    (["prove", "nosuch"], "nosuch"),
+    (["prove", "lemma1", "nosuch"], "nosuch"),
+    (["prove", "--bogus"], "--bogus"),
+    # report: counts, the output folder
+    (["report", "--quick", "--seeds", "0"], "--seeds"),
+    (["report", "--quick", "--seeds", "x"], "'x'"),
+    (["report", "--quick", "--out", "{txt}"], "--out"),
+    (["report", "--quick", "--out", "{txt}/sub"], "is a file"),
+    # simulate: example or file, numbers, the plot folder
+    (["simulate", "{tmp}/missing.toml"], "no such file"),
+    (["simulate", "{dir}"], "is a directory"),
+    (["simulate", "{txt}"], "not valid TOML"),
+    (["simulate", "{bin}"], "not a text file"),
+    (["simulate", "example3"], "'example3'"),
+    (["simulate", "example1", *SMALL_SIM, "--seed", "-1"], "--seed"),
+    (["simulate", "example1", *SMALL_SIM, "--seed", "1.5"], "'1.5'"),
+    (["simulate", "example1", "--t-final", "nan"], "--t-final"),
+    (["simulate", "example1", "--t-final", "-1"], "'-1'"),
+    (["simulate", "example1", *SMALL_SIM, "--dt", "0"], "--dt"),
+    (["simulate", "example1", *SMALL_SIM, "--substeps", "0"], "--substeps"),
+    (["simulate", "example1", "--t-final", "0.0005"], "--t-final 0.0005"),
+    (["simulate", "example1", *SMALL_SIM, "--spring-k", "3"], "--spring-k"),
+    (["simulate", "example2", *SMALL_SIM, "--spring-k", "nan"], "--spring-k"),
+    (["simulate", "example2", *SMALL_SIM, "--variant", "varying"], "--variant 'varying'"),
+    (["simulate", "example1", "--controller", "linear-smc", "--t-final", "0"], "--t-final"),
+    (["simulate", "example1", *SMALL_SIM, "--plot", "{txt}"], "--plot"),
+    # sweep: the file, counts, the store, the summary folder, the scheduler
+    (["sweep", "{tmp}/missing.toml"], "no such file"),
+    (["sweep", "{dir}"], "is a directory"),
+    (["sweep", "{txt}"], "not valid TOML"),
+    (["sweep", "{exp}", "--workers", "0"], "--workers"),
+    (["sweep", "{exp}", "--limit", "-1"], "--limit"),
+    (["sweep", "{exp}", "--limit", "nan"], "'nan'"),
+    (["sweep", "{exp}", "--limit", "1", "--store", "{tmp}/missing/x.sqlite"], "does not exist"),
+    (["sweep", "{exp}", "--limit", "1", "--store", "{dir}"], "is a directory"),
+    (["sweep", "{exp}", "--limit", "1", "--summary", "{txt}"], "--summary"),
+    (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:1"], "127.0.0.1:1"),
+    (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:port"], "--scheduler"),
+    # verify: claims, profile, the output folder
+    (["verify", "-q", "--only", "nosuch"], "nosuch"),
+    (["verify", "-q", "--profile", "bogus"], "'bogus'"),
+    (["verify", "-q", "--only", "lemma2", "--out", "{txt}"], "--out"),
+    (["verify", "-q", "--only", "lemma2", "--out", "{txt}/sub"], "is a file"),
+]
+
+COMMANDS = ("bench", "bound", "cache", "compare", "falsify", "prove", "report", "simulate",
+            "sweep", "verify")
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory) -> dict[str, str]:
+    root = tmp_path_factory.mktemp("cli-errors")
+    (root / "empty").mkdir()
+    (root / "notes.toml").write_text("this is not [TOML\n")
+    (root / "blob.toml").write_bytes(b"\xff\xfe\x00\x89PNG")
+    (root / "dir.toml").mkdir()
+    (root / "tiny.toml").write_text(EXPERIMENT)
+    (root / "tiny_falsify.toml").write_text(FALSIFY)
+    return {"tmp": str(root / "empty"), "txt": str(root / "notes.toml"),
+            "bin": str(root / "blob.toml"), "dir": str(root / "dir.toml"),
+            "exp": str(root / "tiny.toml"), "fexp": str(root / "tiny_falsify.toml")}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def warm_imports():
+    """Import what the commands import, once: the time limit is for the checks, not imports."""
+    import fvsafc.audit.ledger  # noqa: F401
+    import fvsafc.experiments.falsify  # noqa: F401
+    import fvsafc.experiments.sweep  # noqa: F401
+    import fvsafc.simulation.setup  # noqa: F401
+    import fvsafc.studies.compare  # noqa: F401
+    from fvsafc.cli import build_parser
+
+    build_parser()
+
+
+def call(argv: list[str]) -> int:
+    """``fvsafc.cli.main(argv)`` -> exit status, whether returned or raised."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else 1
+
+
+def test_every_command_has_bad_inputs_in_the_table():
+    counts = {name: sum(1 for argv, _ in BAD if argv[0] == name) for name in COMMANDS}
+    assert all(n >= 3 for n in counts.values()), counts
+
+
+@pytest.mark.parametrize("argv,fragment", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_is_one_line_exit_2_and_fast(argv, fragment, files, capsys):
+    argv = [a.format(**files) for a in argv]
+    start = time.perf_counter()
+    code = call(argv)
+    seconds = time.perf_counter() - start
+    out, err = capsys.readouterr()
+    assert code == 2, (code, err)
+    assert "Traceback" not in out + err
+    assert err.startswith("fvsafc") and err.endswith("\n") and err.count("\n") == 1, err
+    assert fragment.format(**files) in err, err
+    assert seconds < MAX_SECONDS, f"{seconds:.1f} s: {err}"
+
+
+def test_nothing_is_written_by_a_refused_invocation(files):
+    assert sorted(p.name for p in Path(files["tmp"]).iterdir()) == []
+    assert sorted(p.name for p in Path(files["dir"]).iterdir()) == []
+    assert not list(Path(files["exp"]).parent.glob("*.sqlite"))
+
+
+def test_version(capsys):
+    assert call(["--version"]) == 0
+    assert capsys.readouterr().out == f"fvsafc {__version__}\n"
+    assert __version__ == "0.1.0"
+
+
+# ----------------------------------------------------------------------------- the safety net
+def _patch_run(monkeypatch, exc: BaseException):
+    from fvsafc.cli import cache
+
+    def run(args):
+        raise exc
+
+    monkeypatch.setattr(cache, "run", run)
+
+
+def test_a_parameter_error_escaping_a_command_is_one_line(monkeypatch, capsys):
+    from fvsafc.common.errors import ParameterError
+
+    _patch_run(monkeypatch, ParameterError("mu2 must lie in (1, 2), got 2.3"))
+    assert call(["cache", "info"]) == 2
+    assert capsys.readouterr().err == "fvsafc cache: mu2 must lie in (1, 2), got 2.3\n"
+
+
+def test_an_os_error_on_a_path_is_one_line(monkeypatch, capsys):
+    _patch_run(monkeypatch, PermissionError(13, "Permission denied", "/some/file"))
+    assert call(["cache", "info"]) == 2
+    err = capsys.readouterr().err
+    assert err == "fvsafc cache: error: cannot access '/some/file': Permission denied\n"
+
+
+def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
+    _patch_run(monkeypatch, KeyboardInterrupt())
+    assert call(["cache", "info"]) == 130
+    assert capsys.readouterr().err == "fvsafc cache: interrupted\n"
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("a bug"), OSError("no path: a bug")])
+def test_other_exceptions_keep_their_traceback(monkeypatch, exc):
+    _patch_run(monkeypatch, exc)
+    with pytest.raises(type(exc)):
+        main(["cache", "info"])
+
+
+def test_no_traceback_from_a_fresh_process(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "fvsafc.cli", "simulate", "nonexistent.toml"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr == "fvsafc simulate: error: FILE 'nonexistent.toml': no such file\n"
+    assert proc.stdout == ""
