@@ -10,6 +10,7 @@ whose check regresses costs little before it fails the time limit.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -270,3 +271,43 @@ def test_no_traceback_from_a_fresh_process(tmp_path):
     assert "Traceback" not in proc.stderr
     assert proc.stderr == "fvsafc simulate: error: FILE 'nonexistent.toml': no such file\n"
     assert proc.stdout == ""
+
+
+# ----------------------------------------------------------------------------- sweep --scheduler
+def test_a_silent_listener_is_not_a_scheduler_and_fails_fast(files, monkeypatch, capsys):
+    import socket
+
+    from fvsafc.cli import sweep
+
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 0.5)
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen(1)
+        address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+        start = time.perf_counter()
+        assert call(["sweep", files["exp"], "--limit", "1", "--scheduler", address]) == 2
+        assert time.perf_counter() - start < MAX_SECONDS
+    err = capsys.readouterr().err
+    assert err == f"fvsafc sweep: error: --scheduler {address!r}: no dask scheduler answered " \
+                  "within 0.5 s\n"
+
+
+def test_a_loopback_scheduler_still_runs_the_sweep(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    path = tmp_path / "tiny.toml"
+    path.write_text(EXPERIMENT)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert call(["sweep", str(path), "--scheduler", cluster.scheduler_address,
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["cases_done"] == out["cases_total"] == 2
+    assert out["executor"] == f"dask {cluster.scheduler_address}"
+
+
+def test_a_cache_dir_that_is_a_file_is_one_line(files, monkeypatch, capsys):
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", files["txt"])
+    assert call(["cache", "info"]) == 2
+    assert capsys.readouterr().err == (f"fvsafc cache: error: FVSAFC_CACHE_DIR {files['txt']!r}: "
+                                       "is a file, not a folder\n")

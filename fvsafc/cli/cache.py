@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from fvsafc.cli._args import UsageError
+
 NAME = "cache"
 HELP = "show (info) or remove (clear) the generated modules and numba's compiled code"
 
@@ -51,9 +53,17 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         Exit status 0.
+
+    Raises
+    ------
+    UsageError
+        If the cache directory (``$FVSAFC_CACHE_DIR``) is a file.
     """
     from fvsafc.codegen import loader
 
+    root = loader.cache_root()
+    if root.exists() and not root.is_dir():
+        raise UsageError(f"FVSAFC_CACHE_DIR {str(root)!r}: is a file, not a folder")
     if args.action == "info":
         info = loader.cache_info()
         if args.json:

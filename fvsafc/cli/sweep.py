@@ -72,8 +72,8 @@ def check(args: argparse.Namespace):
     return exp
 
 
-def _host_port(address: str) -> tuple[str, int] | None:
-    """``(host, port)`` of a ``tcp://`` or ``tls://`` (or schemeless) address, None for others.
+def _host_port(address: str) -> tuple[str, tuple[str, int]] | None:
+    """``(scheme, (host, port))`` of a ``tcp://``, ``tls://`` or schemeless address, else None.
 
     Raises
     ------
@@ -89,14 +89,15 @@ def _host_port(address: str) -> tuple[str, int] | None:
     if not colon or not port.isdigit() or not host:
         raise _args.UsageError(f"--scheduler {address!r}: not an address of the form "
                                f"tcp://HOST:PORT")
-    return host.strip("[]"), int(port)
+    return scheme, (host.strip("[]"), int(port))
 
 
 def connect(address: str, timeout: float | None = None):
     """A dask.distributed client of the scheduler at ``address``, or a one-line error, fast.
 
-    A tcp/tls address is first probed with a plain socket (a refused connection fails at once),
-    then the client waits at most ``timeout`` seconds for the scheduler.
+    A tcp/tls address is first probed with a plain socket: a refused connection fails at once,
+    and on plain tcp a listener that does not send dask's handshake within ``timeout`` seconds
+    is refused too; then the client waits at most ``timeout`` seconds for the scheduler.
 
     Parameters
     ----------
@@ -116,13 +117,22 @@ def connect(address: str, timeout: float | None = None):
         If the address is malformed or nothing answers there within ``timeout``.
     """
     timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
-    hp = _host_port(address)
-    if hp is not None:
+    scheme_port = _host_port(address)
+    if scheme_port is not None:
+        scheme, hp = scheme_port
         try:
-            socket.create_connection(hp, timeout=timeout).close()
+            with socket.create_connection(hp, timeout=timeout) as sock:
+                # A dask server writes its handshake as soon as it accepts a plain-tcp
+                # connection; silence means something else listens there.
+                if scheme == "tcp" and not sock.recv(1, socket.MSG_PEEK):
+                    raise _args.UsageError(f"--scheduler {address!r}: the connection was "
+                                           f"closed: not a dask scheduler")
+        except TimeoutError:
+            raise _args.UsageError(f"--scheduler {address!r}: no dask scheduler answered "
+                                   f"within {timeout:g} s") from None
         except OSError as exc:
-            reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
-            raise _args.UsageError(f"--scheduler {address!r}: cannot connect: {reason}") from None
+            raise _args.UsageError(f"--scheduler {address!r}: cannot connect: "
+                                   f"{exc.strerror or exc}") from None
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover - depends on the optional extra
