@@ -161,13 +161,13 @@ def check(args: argparse.Namespace) -> None:
     """
     from fvsafc.examples.registry import EXAMPLES, example_spec
 
+    spec = example_spec(args.example)
     _args.horizon("--t-final", args.t_final, args.dt)
-    if args.spring_k is not None and "spring_k" not in example_spec(args.example).options:
+    if args.spring_k is not None and "spring_k" not in spec.options:
         owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
         raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
                                f"not {args.example}")
-    if args.variant not in example_spec(args.example).variants:
-        spec = example_spec(args.example)
+    if args.variant not in spec.variants:
         raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
                                f"(its variants: {', '.join(spec.variants)})")
     if args.plot:
