@@ -217,7 +217,7 @@ BAD = [
     ("[plant]\nexample = 'example1'\n[controller]\nk1 = 'big'\n",
      ["controller.k1", "must be a number, got str 'big'"]),
     ("[plant]\nexample = 'example1'\n[controller]\nmu2 = 2.3\n",
-     ["controller.loop[1]", "mu2 must lie in (1, 2), got 2.3"]),
+     ["controller.mu2", "mu2 must lie in (1, 2), got 2.3"]),
     ("[plant]\nexample = 'example1'\n[controller]\nk2 = -4\n", ["k2 must be > 0, got -4"]),
     ("[plant]\nexample = 'example1'\n[controller]\nalpha1 = 2\n",
      ["alpha1 must be an odd positive integer, got 2"]),
@@ -358,3 +358,25 @@ seeds = 2
     with pytest.raises(ExperimentError, match="cannot be drawn at random"):
         parse_experiment(SHORT_EXAMPLE1 + "[sweep.random]\n"
                          "'controller.alpha1' = {uniform = [1, 3]}\n", "a.toml")
+
+
+SHARED_OVERRIDDEN = """
+[plant]
+example = "example1"
+[controller]
+{shared}
+[[controller.loop]]
+{key} = {v1}
+[[controller.loop]]
+{key} = {v2}
+"""
+
+
+def test_a_shared_gain_every_loop_overrides_is_still_checked():
+    bad = SHARED_OVERRIDDEN.format(shared="mu2 = 2.0", key="mu2", v1=1.1, v2=1.3)
+    msg = r"controller\.mu2: .*mu2 must lie in \(1, 2\), got 2"
+    with pytest.raises(ExperimentError, match=msg):
+        parse_experiment(bad)
+    ok = parse_experiment(SHARED_OVERRIDDEN.format(shared="k1 = 100.0", key="k1", v1=170, v2=250))
+    cfg = ok.resolve(next(ok.cases(limit=1)).params, 0)
+    assert [loop["k1"] for loop in cfg["controller"]["loop"]] == [170.0, 250.0]

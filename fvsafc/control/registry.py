@@ -314,7 +314,10 @@ class ControllerSpec:
             Naming the controller and the violated constraint.
         """
         try:
-            return self.gains.check(self.gains.with_defaults(gains, paper))
+            checked = self.gains.check(self.gains.with_defaults(gains, paper))
+            if set(FVSAFC_GAINS) <= set(checked):   # the admissible sets of (2), (14), (15)
+                FVSAFCParams.from_flat(**{g: checked[g] for g in FVSAFC_GAINS})
+            return checked
         except ParameterError as exc:
             raise ParameterError(f"controller {self.name!r}: {exc}") from None
 

@@ -23,15 +23,9 @@ from numba import get_num_threads
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.registry import CONTROLLERS, ControllerSpec
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
+from fvsafc.experiments import config
 from fvsafc.experiments.build import build, build_controllers, build_plant, n_rules
-from fvsafc.experiments.config import (
-    Experiment,
-    ExperimentError,
-    assign,
-    fingerprint,
-    integer_gains,
-    state_names,
-)
+from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.setup import MAX_SEED
@@ -361,6 +355,11 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
             raise ck.fail(f"controller.loop[{i + 1}]",
                           f"missing gain(s) {missing} of controller kind {kind!r}")
         out["loop"].append({g: merged[g] for g in gains})
+    try:   # shared gains are checked even where every loop overrides them
+        spec.loop_gains({**out["loop"][0], **shared})
+    except ParameterError as exc:
+        raise ck.fail(f"controller.{', '.join(shared)}", "the shared gains must be admissible as "
+                      f"a loop without overrides runs them: {exc}") from None
     return out
 
 
@@ -435,7 +434,7 @@ def _integer_path(cfg: dict, path: str) -> bool:
     """Whether ``path`` names an integer: the scenario seed or an integer gain."""
     if path == "simulation.seed":
         return True
-    return path.startswith("controller.") and path.rpartition(".")[2] in integer_gains(cfg)
+    return path.startswith("controller.") and path.rpartition(".")[2] in config.integer_gains(cfg)
 
 
 def _parse_seeds(ck: _Checker, value, default: int) -> range:
@@ -548,7 +547,7 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
 def _with(cfg: dict, params: Mapping) -> dict:
     out = copy.deepcopy(cfg)
     for path, value in params.items():
-        assign(out, path, value)
+        config.assign(out, path, value)
     return out
 
 
