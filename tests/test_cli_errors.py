@@ -311,3 +311,14 @@ def test_a_cache_dir_that_is_a_file_is_one_line(files, monkeypatch, capsys):
     assert call(["cache", "info"]) == 2
     assert capsys.readouterr().err == (f"fvsafc cache: error: FVSAFC_CACHE_DIR {files['txt']!r}: "
                                        "is a file, not a folder\n")
+
+
+def test_a_summary_of_a_sweep_that_ran_no_case_says_so_and_succeeds(tmp_path, capsys):
+    root = Path(__file__).resolve().parents[1]
+    path = tmp_path / "tiny.toml"
+    path.write_text((root / "analysis" / "sweeps" / "example1_seeds.toml").read_text())
+    code = main(["sweep", str(path), "--limit", "0", "--store", str(tmp_path / "s.sqlite"),
+                     "--summary", str(tmp_path / "summary")])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "summary: none written" in out and "no cases" in out

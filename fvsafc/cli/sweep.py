@@ -159,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
         Exit status 0 (ok) or 2 (invalid file or option).
     """
     from fvsafc.common.errors import ParameterError
+    from fvsafc.experiments.store import StoreEmpty
     from fvsafc.experiments.sweep import run_sweep, summarize
 
     exp = check(args)
@@ -174,8 +175,11 @@ def run(args: argparse.Namespace) -> int:
             print(file=sys.stderr)
         out = report.as_dict()
         if args.summary:
-            summary = summarize(report.store, args.summary)
-            out["summary"] = {"dir": args.summary, "figures": summary.get("figures", [])}
+            try:
+                summary = summarize(report.store, args.summary)
+                out["summary"] = {"dir": args.summary, "figures": summary.get("figures", [])}
+            except StoreEmpty as exc:   # the sweep itself succeeded: say so, not an error
+                out["summary"] = {"dir": args.summary, "figures": [], "note": str(exc)}
     except ParameterError as exc:
         print(f"fvsafc sweep: {exc}", file=sys.stderr)
         return 2
@@ -187,8 +191,11 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases in "
           f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "
-          f"({report.cases_per_s:.3g} cases/s, {report.executor}); {report.diverged} diverged")
-    if args.summary:
+          f"({report.cases_per_s:.3g} cases/s, {report.executor}); {report.diverged} diverged, "
+          f"{report.invalid} invalid")
+    if args.summary and "note" in out["summary"]:
+        print(f"summary: none written: {out['summary']['note']}")
+    elif args.summary:
         print("summary: " + ", ".join([f"{args.summary}/summary.json",
                                        *out["summary"]["figures"]]))
     return 0
