@@ -35,6 +35,16 @@ runtime values of the compiled loop (sweeping them never recompiles, and
 ``[plant.variation]`` perturbs them); the others are substituted into ``tau`` and ``d``,
 which the simulator tabulates.
 
+What the loader refuses besides the schema: numeric literals of more than 300 digits or with an
+exponent beyond +-308, constant subexpressions outside the float range or not real-valued
+(``sqrt(-1)``, ``log(-1)``, ``(-8)^(1/3)``), a ``controller.reference`` that is not smooth
+(``abs``, ``sign``, ``step``, ``max``, ``min``, ``floor``: control law (15) uses xd' and xd''),
+seeds outside [0, 2^63), and a run or one sweep batch over the memory ceiling
+(``FVSAFC_MAX_MEMORY_GB``, 4 GB by default). Gains of the shared ``[controller]`` table must be
+admissible as a loop without overrides runs them. Before a run starts, the simulator refuses a
+delay that becomes negative or whose rate d tau/dt reaches 1 (the delayed time running
+backwards), naming the time.
+
 Paths of ``[sweep.grid]``, ``[sweep.random]`` and ``[falsify.bounds]``:
 
 - ``plant.NAME`` a parameter (an example's coefficients ``a1``... included);

@@ -144,7 +144,9 @@ def simulate(
     SimulationFailed
         With ``throw=True``, if the run stopped early.
     ParameterError
-        For invalid arguments (also :class:`DelayTooShort`, found before the run).
+        For invalid arguments, all found before the run: a delay shorter than the step
+        (:class:`DelayTooShort`), negative or with d tau/dt >= 1, a run whose estimated memory
+        exceeds the ceiling (:func:`fvsafc.simulation.budget.check_run_size`).
     """
     check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
