@@ -13,7 +13,14 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import open_loop
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
 from fvsafc.model.plant import Plant, delayed, state
-from fvsafc.simulation.budget import MEMORY_ENV, memory_limit_gb, run_memory
+from fvsafc.simulation.budget import (
+    MEMORY_ENV,
+    TIME_ENV,
+    memory_limit_gb,
+    run_memory,
+    run_seconds,
+    run_time_limit_s,
+)
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
 
@@ -132,3 +139,43 @@ def test_exact_history_checked_before_the_buffers(monkeypatch):
     monkeypatch.setattr(budget, "_largest_delay", lambda plant, t_final: 0.0)
     with pytest.raises(ParameterError, match=r"for the delay history .* largest delay 1e\+06 s"):
         simulate(_plant(sp.Integer(10 ** 6)), [open_loop()], 1.0)
+
+
+FORTY_CENTRES = """
+[plant]
+example = "example1"
+[controller]
+centres = [{centres}]
+"""
+
+
+def test_a_run_that_would_take_hours_is_refused_by_its_time_estimate(monkeypatch):
+    # 40 sets on 4 inputs: 2.56M rules per estimator, ~80 ns per rule and step measured, so
+    # a 10 s run at 1 ms would take over an hour; its memory (~0.1 GB) is within the ceiling.
+    monkeypatch.delenv(TIME_ENV, raising=False)
+    text = FORTY_CENTRES.format(centres=", ".join(f"{c:.2f}" for c in np.linspace(-2, 2, 40)))
+    start = time.perf_counter()
+    msg = (r"would take ~5\.1e\+03 s .*rules = 2\.56e\+06.*over the limit of 3600 s "
+           r"\(FVSAFC_MAX_RUN_SECONDS\)")
+    with pytest.raises(ExperimentError, match=msg):
+        parse_experiment(text)
+    assert time.perf_counter() - start < 2.0
+    monkeypatch.setenv(TIME_ENV, "1e5")      # the ceiling is the user's to raise
+    parse_experiment(text)
+
+
+def test_the_time_estimate_scales_with_steps_rules_and_batch():
+    base = dict(n_loops=2, n_steps=10_000, substeps=1, n_rules=81)
+    one = run_seconds(**base)
+    assert 0 < one < 1.0   # Example 1 (measured ~0.01 s): far below any ceiling
+    assert run_seconds(**{**base, "n_steps": 20_000}) == pytest.approx(2 * one)
+    assert run_seconds(**{**base, "n_rules": 810}) > 5 * one
+    assert run_seconds(**base, batch=100, threads=2) == pytest.approx(50 * one)
+    assert run_seconds(**base, batch=1, threads=2) == pytest.approx(one)
+
+
+@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf", "soon"])
+def test_a_bad_time_ceiling_is_named(monkeypatch, value):
+    monkeypatch.setenv(TIME_ENV, value)
+    with pytest.raises(ParameterError, match=f"{TIME_ENV} must be a number of seconds > 0"):
+        run_time_limit_s()

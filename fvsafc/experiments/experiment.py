@@ -40,8 +40,9 @@ exponent beyond +-308, constant subexpressions outside the float range or not re
 (``sqrt(-1)``, ``log(-1)``, ``(-8)^(1/3)``), a ``controller.reference`` that is not smooth
 (``abs``, ``sign``, ``step``, ``max``, ``min``, ``floor``: control law (15) uses xd' and xd''),
 seeds outside [0, 2^63), and a run or one sweep batch over the memory ceiling
-(``FVSAFC_MAX_MEMORY_GB``, 4 GB by default). Gains of the shared ``[controller]`` table must be
-admissible as a loop without overrides runs them. Before a run starts, the simulator refuses a
+(``FVSAFC_MAX_MEMORY_GB``, 4 GB by default) or time ceiling (``FVSAFC_MAX_RUN_SECONDS``, one
+hour). Gains of the shared ``[controller]`` table must be admissible as a loop without
+overrides runs them. Before a run starts, the simulator refuses a
 delay that becomes negative or whose rate d tau/dt reaches 1 (the delayed time running
 backwards), naming the time.
 

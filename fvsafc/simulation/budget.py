@@ -54,6 +54,65 @@ def memory_limit_gb() -> float:
     return value
 
 
+#: Seconds ceiling of one run (or one batch) without FVSAFC_MAX_RUN_SECONDS.
+TIME_ENV = "FVSAFC_MAX_RUN_SECONDS"
+DEFAULT_MAX_RUN_SECONDS = 3600.0
+#: Cost model of the compiled loop, deliberately on the high side so that only runs far beyond
+#: the ceiling are refused: per control step and loop, ~100 ns per fuzzy rule (basis, estimates
+#: and weight update of both estimators; measured 80-160 ns on 2.56M-rule bases, the paper's
+#: 81-rule bases take far less), and ~2 us per RK4 substep and loop (plant and delay lookups).
+_RULE_S = 100e-9
+_SUBSTEP_S = 2e-6
+
+
+def run_time_limit_s() -> float:
+    """The time ceiling of one run (or one batch), in seconds.
+
+    Read from ``FVSAFC_MAX_RUN_SECONDS`` (:data:`TIME_ENV`); :data:`DEFAULT_MAX_RUN_SECONDS`
+    (one hour) without it.
+
+    Returns
+    -------
+    float
+        The ceiling in seconds, > 0.
+
+    Raises
+    ------
+    ParameterError
+        If the variable is set to something that is not a number > 0.
+    """
+    text = os.environ.get(TIME_ENV, "").strip()
+    if not text:
+        return DEFAULT_MAX_RUN_SECONDS
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(f"{TIME_ENV} must be a number of seconds > 0, got {text!r}")
+    return value
+
+
+def run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, batch: int = 0,
+                threads: int = 1) -> float:
+    """Order-of-magnitude wall time of a run (or a batch) by the compiled loop's cost model.
+
+    Parameters
+    ----------
+    n_loops, n_steps, substeps, n_rules : int
+        Loops, control periods, RK4 steps per period, fuzzy rules per estimator.
+    batch, threads : int
+        Cases and cases at once of a batch (0: a single run).
+
+    Returns
+    -------
+    float
+        Estimated seconds (an upper-side estimate, see the module's cost constants).
+    """
+    per_case = float(n_steps) * n_loops * (n_rules * _RULE_S + substeps * _SUBSTEP_S)
+    return per_case * max(1.0, batch / max(threads, 1))
+
+
 def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
                n_coefficients: int = 0, variation: bool = False, noise: bool = False,
                traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:
@@ -129,7 +188,10 @@ def _largest_delay(plant: Plant, t_final: float) -> float:
 def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules: int, *,
                    traced: bool = True, batch: int = 0, threads: int = 1,
                    what: str = "run") -> None:
-    """Refuse a run whose estimated memory (:func:`run_memory`) is over the ceiling.
+    """Refuse a run whose estimated memory or time is over its ceiling.
+
+    Memory by :func:`run_memory` against :func:`memory_limit_gb`; time by :func:`run_seconds`
+    against :func:`run_time_limit_s` (``FVSAFC_MAX_RUN_SECONDS``, one hour by default).
 
     The largest delay, which sets the history, is estimated on a coarse grid; the ceiling is
     :func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, 4 GB by default).
@@ -175,3 +237,11 @@ def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules
             f"{substeps}, history nodes = {float(n_hist):.3g}, rules = {float(n_rules):.3g}, "
             f"loops = {plant.n_loops}; largest part: {largest} {_gb(parts[largest])}), over "
             f"the limit of {limit:g} GB ({MEMORY_ENV})")
+    seconds = run_seconds(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
+                          n_rules=n_rules, batch=batch, threads=threads)
+    limit_s = run_time_limit_s()
+    if not seconds <= limit_s:
+        raise ParameterError(
+            f"{what} would take ~{seconds:.2g} s (n_steps = {float(n_steps):.3g}, substeps = "
+            f"{substeps}, rules = {float(n_rules):.3g}, loops = {plant.n_loops}), over the limit "
+            f"of {limit_s:g} s ({TIME_ENV})")
