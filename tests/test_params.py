@@ -25,7 +25,7 @@ def test_surface_constraints(kwargs, message):
     ({"omega1": 3.0}, r"omega1 must lie in \(1, 3\), got 3"),
     ({"omega2": 1.2}, r"omega2 must lie in \(0, 1\), got 1.2"),
     ({"k1": -1}, r"k1 must be > 0, got -1"),
-    ({"k2": "a"}, r"k2 must be a real number, got 'a'"),
+    ({"k2": "a"}, r"k2 must be a real number, got str 'a'"),
 ])
 def test_reaching_constraints(kwargs, message):
     base = {"k1": 170, "k2": 60, "omega1": 1.1, "omega2": 0.3}

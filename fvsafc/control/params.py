@@ -14,19 +14,14 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["SurfaceParams", "ReachingLawParams", "AdaptiveLawParams", "FVSAFCParams"]
 
 
 def _finite(name: str, value: float) -> float:
-    # float() would take True as 1 and '3' as 3: only numbers are numbers here.
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ParameterError(f"{name} must be a real number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a real number, got {value!r}") from None
+    v = real_number(name, value)
     if not math.isfinite(v):
         raise ParameterError(f"{name} must be finite, got {v}")
     return v

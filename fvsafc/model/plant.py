@@ -22,24 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
+from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "DisturbanceNoise"]
 
 #: Time symbol shared by every plant expression.
 t = sp.Symbol("t", real=True)
-
-
-def _number(name: str, value) -> float:
-    """``value`` as a float; booleans, strings and non-numbers refused (one line)."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
-                             f"{value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
-                             f"{value!r}") from None
 
 
 def state(n_loops: int) -> tuple[sp.Symbol, ...]:
@@ -92,8 +81,8 @@ class CoefficientVariation:
     order: int = 2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _number("amplitude", self.amplitude))
-        object.__setattr__(self, "cutoff_hz", _number("cutoff_hz", self.cutoff_hz))
+        object.__setattr__(self, "amplitude", real_number("amplitude", self.amplitude))
+        object.__setattr__(self, "cutoff_hz", real_number("cutoff_hz", self.cutoff_hz))
         if not 0 <= self.amplitude < 1:
             raise ParameterError(f"amplitude must lie in [0, 1), got {self.amplitude}")
         if not self.cutoff_hz > 0:
@@ -156,7 +145,7 @@ class DisturbanceNoise:
 
     def __post_init__(self) -> None:
         for name in ("low", "high", "start"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            object.__setattr__(self, name, real_number(name, getattr(self, name)))
         if not self.high >= self.low:
             raise ParameterError(f"high must be >= low = {self.low}, got {self.high}")
 
@@ -231,12 +220,12 @@ class Plant:
             if len(getattr(self, name)) != n:
                 got = len(getattr(self, name))
                 raise ParameterError(f"{name} must have one expression per loop ({n}), got {got}")
-        x0 = tuple(_number(f"x0[{j}]", v) for j, v in enumerate(self.x0))
+        x0 = tuple(real_number(f"x0[{j}]", v) for j, v in enumerate(self.x0))
         if len(x0) != 2 * n or not all(np.isfinite(x0)):
             raise ParameterError(
                 f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
         object.__setattr__(self, "x0", x0)
-        object.__setattr__(self, "coefficients", {str(k): _number(f"coefficient {k}", v)
+        object.__setattr__(self, "coefficients", {str(k): real_number(f"coefficient {k}", v)
                                                   for k, v in self.coefficients.items()})
         for name in ("f", "g", "tau", "d"):
             for i, expr in enumerate(getattr(self, name)):

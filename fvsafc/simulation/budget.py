@@ -25,6 +25,20 @@ DEFAULT_MAX_MEMORY_GB = 4.0
 _DELAY_PROBE_POINTS = 10_001
 
 
+def _ceiling(variable: str, default: float, unit: str) -> float:
+    """A positive ceiling from the environment variable ``variable``, else ``default``."""
+    text = os.environ.get(variable, "").strip()
+    if not text:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ParameterError(f"{variable} must be a number of {unit} > 0, got {text!r}")
+    return value
+
+
 def memory_limit_gb() -> float:
     """The memory ceiling of one run (or one batch), in GB.
 
@@ -42,16 +56,7 @@ def memory_limit_gb() -> float:
     ParameterError
         If the variable is set to something that is not a number > 0.
     """
-    text = os.environ.get(MEMORY_ENV, "").strip()
-    if not text:
-        return DEFAULT_MAX_MEMORY_GB
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(f"{MEMORY_ENV} must be a number of GB > 0, got {text!r}")
-    return value
+    return _ceiling(MEMORY_ENV, DEFAULT_MAX_MEMORY_GB, "GB")
 
 
 #: Seconds ceiling of one run (or one batch) without FVSAFC_MAX_RUN_SECONDS.
@@ -81,16 +86,7 @@ def run_time_limit_s() -> float:
     ParameterError
         If the variable is set to something that is not a number > 0.
     """
-    text = os.environ.get(TIME_ENV, "").strip()
-    if not text:
-        return DEFAULT_MAX_RUN_SECONDS
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise ParameterError(f"{TIME_ENV} must be a number of seconds > 0, got {text!r}")
-    return value
+    return _ceiling(TIME_ENV, DEFAULT_MAX_RUN_SECONDS, "seconds")
 
 
 def run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, batch: int = 0,

@@ -15,6 +15,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import ADAPTATIONS, EPS_SOURCES, OPEN_LOOP_PAIR, LoopController
 from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
@@ -30,18 +31,6 @@ __all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "sce
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
 MAX_SEED = 2 ** 63
-
-
-def _real(name: str, value) -> float:
-    """``value`` as a float; booleans, strings and non-numbers refused (one line)."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
-                             f"{value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a real number, got {type(value).__name__} "
-                             f"{value!r}") from None
 
 
 def check_seed(seed, name: str = "seed") -> int:
@@ -89,10 +78,10 @@ def check_run_options(band, divergence_bound, seed) -> None:
     ParameterError
         Naming the option and the value (``band must be a finite number > 0, got 'x'``).
     """
-    b = _real("band", band)
+    b = real_number("band", band)
     if not (math.isfinite(b) and b > 0):
         raise ParameterError(f"band must be a finite number > 0, got {band!r}")
-    bound = _real("divergence_bound", divergence_bound)
+    bound = real_number("divergence_bound", divergence_bound)
     if not bound > 0:
         raise ParameterError(f"divergence_bound must be > 0, got {divergence_bound!r}")
     check_seed(seed)
@@ -225,9 +214,9 @@ def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
     h : float
         ``dt / substeps``.
     """
-    if not (math.isfinite(_real("t_final", t_final)) and t_final > 0):
+    if not (math.isfinite(real_number("t_final", t_final)) and t_final > 0):
         raise ParameterError(f"t_final must be > 0, got {t_final}")
-    if not (math.isfinite(_real("dt", dt)) and dt > 0):
+    if not (math.isfinite(real_number("dt", dt)) and dt > 0):
         raise ParameterError(f"dt must be > 0, got {dt}")
     if (isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer))
             or substeps < 1):
