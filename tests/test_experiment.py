@@ -380,3 +380,33 @@ def test_a_shared_gain_every_loop_overrides_is_still_checked():
     ok = parse_experiment(SHARED_OVERRIDDEN.format(shared="k1 = 100.0", key="k1", v1=170, v2=250))
     cfg = ok.resolve(next(ok.cases(limit=1)).params, 0)
     assert [loop["k1"] for loop in cfg["controller"]["loop"]] == [170.0, 250.0]
+
+
+USER_PLANT = """
+[plant]
+loops = 1
+f = ["-9.8*sin(x1) - 0.2*x1dot"]
+g = ["0.5*tanh(x1_tau)"]
+tau = ["0.2"]
+x0 = [0.5, 0.0]
+[controller]
+reference = ["sin(t)/4"]
+sigma1 = 0.06
+sigma2 = 0.01
+mu1 = 1.4
+mu2 = 1.3
+k1 = 230
+k2 = 185
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.01
+lambda2 = 0.01
+"""
+
+
+def test_a_user_plant_file_defaults_alpha1_alpha2_to_3_5_as_the_api_does():
+    exp = parse_experiment(USER_PLANT)
+    loop = exp.resolve(next(exp.cases(limit=1)).params, 0)["controller"]["loop"][0]
+    assert (loop["alpha1"], loop["alpha2"]) == (3, 5)
+    with pytest.raises(ExperimentError, match="alpha"):
+        parse_experiment(USER_PLANT + "alpha1 = 4\n")   # even: not an odd integer

@@ -88,7 +88,9 @@ def _no_defaults(paper: FVSAFCParams | None) -> dict:
 
 
 def _paper_defaults(paper: FVSAFCParams | None) -> dict:
-    return {} if paper is None else paper.as_dict()
+    # Without the paper's gains (a user plant) only alpha1/alpha2 of (14) have defaults, the
+    # 3/5 of FVSAFCParams.from_flat: the paper gives no value for them.
+    return {"alpha1": 3, "alpha2": 5} if paper is None else paper.as_dict()
 
 
 @dataclass(frozen=True)
