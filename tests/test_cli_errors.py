@@ -269,7 +269,7 @@ def test_no_traceback_from_a_fresh_process(tmp_path):
                           cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
-    assert proc.stderr == "fvsafc simulate: error: FILE 'nonexistent.toml': no such file\n"
+    assert proc.stderr == "fvsafc simulate: error: EXAMPLE|FILE 'nonexistent.toml': no such file\n"
     assert proc.stdout == ""
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fvsafc.cli.simulate import run_experiment_file
+from fvsafc.cli import main as cli_main
 from fvsafc.examples import paper as examples
 from fvsafc.experiments import experiment
 from fvsafc.experiments.experiment import (
@@ -205,7 +205,7 @@ seeds = {start = 7, count = 1}
     assert cfg2["controller"] == cfg["controller"]
     assert cfg2["simulation"] == cfg["simulation"]
     assert simulate_config(cfg2).metrics == simulate_config(cfg).metrics
-    assert run_experiment_file(str(path), True) == 0
+    assert cli_main(["simulate", str(path), "--json"]) == 0
 
 
 # --------------------------------------------------------------------------- bad files

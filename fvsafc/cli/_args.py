@@ -26,7 +26,8 @@ from fvsafc.common.errors import ParameterError
 
 __all__ = ["ArgumentParser", "UsageError", "usage_exit", "integer", "number", "count", "seed",
            "non_negative", "positive", "finite", "input_file", "output_file", "output_dir",
-           "horizon", "experiment_file"]
+           "horizon", "experiment_file", "add_subject", "study_subject", "subject_help",
+           "SUBJECT_METAVAR"]
 
 
 class UsageError(ParameterError):
@@ -335,3 +336,64 @@ def experiment_file(option: str, value: str):
     except UnicodeDecodeError as exc:
         raise UsageError(f"{option} {str(value)!r}: not a text file ({exc.reason} at byte "
                          f"{exc.start}); an experiment file is TOML") from None
+
+
+# ----------------------------------------------------------------------------- subjects
+#: Metavar and help of the positional argument of every command that studies a plant.
+SUBJECT_METAVAR = "EXAMPLE|FILE"
+
+
+def subject_help() -> str:
+    """Help of the positional ``EXAMPLE|FILE`` argument.
+
+    Returns
+    -------
+    str
+        Names the built-in examples and the experiment-file alternative.
+    """
+    from fvsafc.examples.registry import EXAMPLE_NAMES
+
+    return (f"a built-in example ({', '.join(EXAMPLE_NAMES)}) or an experiment file FILE.toml "
+            f"(docs/experiment-files.md; `fvsafc show example1` prints a template)")
+
+
+def add_subject(p: argparse.ArgumentParser) -> None:
+    """Add the positional ``EXAMPLE|FILE`` argument (dest ``subject``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        A command's parser.
+    """
+    p.add_argument("subject", metavar=SUBJECT_METAVAR, help=subject_help())
+
+
+def study_subject(value: str):
+    """The study subject named by a command's ``EXAMPLE|FILE`` argument.
+
+    Parameters
+    ----------
+    value : str
+        An example name or the path of an experiment file.
+
+    Returns
+    -------
+    Example
+        :func:`fvsafc.experiments.subject.study_subject` of the example or the file.
+
+    Raises
+    ------
+    UsageError
+        For a value that is neither an example nor an existing, readable text file.
+    ParameterError
+        For an invalid file (naming file, key and reason).
+    """
+    from fvsafc.experiments.subject import is_example_name, subject_from_experiment
+    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+
+    if is_example_name(value):
+        return EXAMPLES[value]
+    if not os.path.exists(value) and not value.endswith(".toml"):
+        raise UsageError(f"{SUBJECT_METAVAR} {value!r}: neither a built-in example "
+                         f"({', '.join(EXAMPLE_NAMES)}) nor an experiment file FILE.toml")
+    return subject_from_experiment(experiment_file(SUBJECT_METAVAR, value))

@@ -17,7 +17,9 @@ def register(p: argparse.ArgumentParser) -> None:
     """Add the arguments of ``fvsafc simulate``.
 
     The example, variant and controller choices come from :mod:`fvsafc.examples.registry` and
-    :mod:`fvsafc.control.registry`.
+    :mod:`fvsafc.control.registry`. Every option defaults to the file's value for an
+    experiment file (and to the value shown for a built-in example); given, it applies over
+    the file's.
 
     Parameters
     ----------
@@ -26,56 +28,40 @@ def register(p: argparse.ArgumentParser) -> None:
     """
     from fvsafc.control.controller import EPS_SOURCES
     from fvsafc.control.registry import CONTROLLERS
-    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+    from fvsafc.examples.registry import EXAMPLES
 
     variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
-    p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
-                                   f"FILE.toml")
-    p.add_argument("--variant", default="nominal", choices=variants,
-                   help="Example 1 scenario (Figs. 2-4)")
-    p.add_argument("--controller", default="fvsafc", choices=list(CONTROLLERS),
-                   help="controller of fvsafc.control.registry; the baselines with tuned gains")
-    p.add_argument("--eps", default="oracle", choices=list(EPS_SOURCES),
-                   help="source of the approximation error eps (9)")
+    _args.add_subject(p)
+    p.add_argument("--variant", default=None, choices=variants,
+                   help="Example 1 scenario (Figs. 2-4) (default: nominal, or the file's)")
+    p.add_argument("--controller", default=None, choices=list(CONTROLLERS),
+                   help="controller of fvsafc.control.registry; the baselines with tuned gains "
+                        "(default: fvsafc, or the file's controller.kind)")
+    p.add_argument("--eps-source", "--eps", dest="eps_source", default=None,
+                   choices=list(EPS_SOURCES),
+                   help="source of the approximation error eps (9) (default: oracle, or the "
+                        "file's)")
     p.add_argument("--spring-k", type=_args.finite, default=None,
-                   help="Example 2 spring constant k in N/m (not given in the paper)")
-    p.add_argument("--seed", type=_args.seed, default=0, help="scenario seed (>= 0)")
-    p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon (s)")
-    p.add_argument("--dt", type=_args.positive, default=1e-3, help="control period (s)")
-    p.add_argument("--substeps", type=_args.count, default=1, help="RK4 steps per control period")
+                   help="Example 2 spring constant k in N/m, not given in the paper "
+                        "(default: 1)")
+    p.add_argument("--seed", type=_args.seed, default=None,
+                   help="seed of the initial weights and the scenario (default: 0, or the "
+                        "file's)")
+    p.add_argument("--t-final", type=_args.positive, default=None,
+                   help="horizon in s (default: 10, or the file's)")
+    p.add_argument("--dt", type=_args.positive, default=None,
+                   help="control period in s (default: 0.001, or the file's)")
+    p.add_argument("--substeps", type=_args.count, default=None,
+                   help="RK4 steps per control period (default: 1, or the file's)")
     p.add_argument("--plot", metavar="DIR", help="write the figure panels as PNG into DIR")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: the metrics and what ran (plant, controller, "
+                        "gains, seed, t_final, dt)")
 
 
-def build(args: argparse.Namespace):
-    """Plant and controllers for the arguments.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of ``fvsafc simulate EXAMPLE``.
-
-    Returns
-    -------
-    plant : Plant
-        The example's plant for the variant (and spring constant).
-    controllers : list of LoopController
-        The named controller: the paper's FVSAFC loops (15) for ``fvsafc``, the tuned gains
-        for the others (:func:`fvsafc.studies.controllers.controllers_for`).
-    """
-    from fvsafc.examples.registry import EXAMPLES, example_spec
-    from fvsafc.studies.controllers import controllers_for
-
-    spec = example_spec(args.example)
-    options = {}
-    if args.spring_k is not None:
-        if "spring_k" not in spec.options:
-            owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
-            raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
-                                   f"not {args.example}")
-        options["spring_k"] = args.spring_k
-    plant = spec.plant(args.variant, **options)
-    return plant, controllers_for(args.example, args.controller, eps_source=args.eps)
+#: Defaults of the options of a built-in example (a file gives its own).
+EXAMPLE_DEFAULTS = {"variant": "nominal", "controller": "fvsafc", "eps_source": "oracle",
+                    "seed": 0, "t_final": 10.0, "dt": 1e-3, "substeps": 1}
 
 
 def run_and_report(make_run, *, json_out: bool, header: list[str],
@@ -145,33 +131,126 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     return 0
 
 
-def check(args: argparse.Namespace) -> None:
-    """Check the arguments of a run of an example before building (and tuning) its controllers.
+def loop_record(ctrl) -> dict:
+    """What a loop's controller is, for ``--json``: name, surface, reaching law and gains.
 
     Parameters
     ----------
-    args : argparse.Namespace
-        Parsed arguments (numbers already checked by their types).
+    ctrl : LoopController
+        One loop's controller.
 
-    Raises
-    ------
-    UsageError
-        For a horizon that is not a whole number of control periods, ``--spring-k`` for an
-        example without a spring, or a ``--plot`` folder that cannot be made.
+    Returns
+    -------
+    dict
+        ``controller``, ``surface``, ``reaching`` and ``gains`` (the loop's gains as the
+        registry names them, or its surface, reaching and adaptation parameters).
     """
-    from fvsafc.examples.registry import EXAMPLES, example_spec
+    gains = dict(ctrl.info.get("params", {}))
+    gains.update({k: v for k, v in ctrl.info.items() if k != "params"})
+    if not gains:
+        gains = {"surface_params": list(ctrl.surface_params),
+                 "reaching_params": list(ctrl.reaching_params),
+                 "adaptation_params": list(ctrl.adaptation_params)}
+    return {"controller": ctrl.name, "surface": ctrl.surface, "reaching": ctrl.reaching,
+            "gains": gains}
 
-    spec = example_spec(args.example)
-    _args.horizon("--t-final", args.t_final, args.dt)
-    if args.spring_k is not None and "spring_k" not in spec.options:
-        owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
-        raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
-                               f"not {args.example}")
-    if args.variant not in spec.variants:
-        raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
+
+def _example_run(args: argparse.Namespace) -> tuple:
+    """(plant, controllers, run options, header) of ``fvsafc simulate EXAMPLE``."""
+    from fvsafc.examples.registry import EXAMPLES, example_spec
+    from fvsafc.studies.controllers import controllers_for
+
+    opts = {k: (getattr(args, k) if getattr(args, k) is not None else v)
+            for k, v in EXAMPLE_DEFAULTS.items()}
+    spec = example_spec(args.subject)
+    _args.horizon("--t-final", opts["t_final"], opts["dt"])
+    options = {}
+    if args.spring_k is not None:
+        if "spring_k" not in spec.options:
+            owners = " and ".join(n for n, ex in EXAMPLES.items() if "spring_k" in ex.options)
+            raise _args.UsageError(f"--spring-k {args.spring_k:g}: applies to {owners} only, "
+                                   f"not {args.subject}")
+        options["spring_k"] = args.spring_k
+    if opts["variant"] not in spec.variants:
+        raise _args.UsageError(f"--variant {opts['variant']!r}: not a variant of {args.subject} "
                                f"(its variants: {', '.join(spec.variants)})")
     if args.plot:
         _args.output_dir("--plot", args.plot)
+    plant = spec.plant(opts["variant"], **options)
+    ctrls = controllers_for(args.subject, opts["controller"], eps_source=opts["eps_source"])
+    run = {"t_final": opts["t_final"], "dt": opts["dt"], "substeps": opts["substeps"],
+           "seed": opts["seed"]}
+    header = [plant.description,
+              f"controller {opts['controller']}, eps {opts['eps_source']}, seed {opts['seed']}, "
+              f"{opts['t_final']:g} s at dt = {opts['dt']:g} s"]
+    prefix = f"{args.subject}_{opts['variant']}_"
+    return plant, ctrls, run, header, prefix, {}
+
+
+def _file_run(args: argparse.Namespace) -> tuple:
+    """(plant, controllers, run options, header) of ``fvsafc simulate FILE``, flags applied."""
+    from fvsafc.examples.registry import EXAMPLES
+    from fvsafc.experiments.build import build, initial_weights, n_rules
+    from fvsafc.experiments.subject import subject_from_experiment
+    from fvsafc.studies.controllers import controllers_for
+
+    path = args.subject
+    exp = _args.experiment_file(_args.SUBJECT_METAVAR, path)
+    case = next(exp.cases(limit=1))
+    cfg = exp.resolve(case.params, case.seed)
+    sim, plant_cfg = cfg["simulation"], cfg["plant"]
+    for key in ("t_final", "dt", "substeps"):
+        if getattr(args, key) is not None:
+            sim[key] = getattr(args, key)
+    if args.seed is not None:
+        sim["seed"] = sim["weights_seed"] = args.seed
+    _args.horizon("--t-final" if args.t_final is not None else "simulation.t_final",
+                  sim["t_final"], sim["dt"])
+    example = plant_cfg.get("example")
+    if args.variant is not None or args.spring_k is not None:
+        flag = "--variant" if args.variant is not None else "--spring-k"
+        value = args.variant if args.variant is not None else args.spring_k
+        if example is None:
+            raise _args.UsageError(f"{flag} {value}: applies to a file whose plant is a built-in "
+                                   f"example (plant.example), not to the user plant of {path}")
+        spec = EXAMPLES[example]
+        if args.variant is not None:
+            if args.variant not in spec.variants:
+                raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {example} "
+                                       f"(its variants: {', '.join(spec.variants)})")
+            plant_cfg["variant"] = args.variant
+        if args.spring_k is not None:
+            if "spring_k" not in spec.options:
+                raise _args.UsageError(f"--spring-k {args.spring_k:g}: {example} has no spring")
+            plant_cfg["spring_k"] = args.spring_k
+    if args.eps_source is not None:
+        cfg["controller"]["eps_source"] = args.eps_source
+    if args.plot:
+        _args.output_dir("--plot", args.plot)
+    built = build(cfg)
+    kind = cfg["controller"]["kind"]
+    ctrls = list(built.controllers)
+    if args.controller is not None and args.controller != kind:
+        # Another controller on the file's plant: the gains of the tuning procedure, budgeted
+        # against FVSAFC with the file's gains.
+        subject = subject_from_experiment(exp)
+        ctrls = controllers_for(subject, args.controller,
+                                eps_source=cfg["controller"]["eps_source"])
+        kind = args.controller
+    weights = initial_weights(sim["weights_seed"], built.plant.n_loops, n_rules(built)) \
+        if args.controller in (None, cfg["controller"]["kind"]) else None
+    run = {k: sim[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound")}
+    if weights is not None:
+        run["weights"] = weights
+    header = [f"{exp.name}: {kind} (eps {cfg['controller']['eps_source']}), case seed "
+              f"{case.seed}, scenario seed {sim['seed']}, weights seed {sim['weights_seed']}, "
+              f"{sim['t_final']:g} s at dt = {sim['dt']:g} s"]
+    if exp.n_cases > 1:
+        header.append(f"first of {exp.n_cases} cases; `fvsafc sweep {path}` runs them all")
+    extra = {"experiment": exp.name, "file": str(path),
+             "case": {"seed": case.seed, "params": case.params, "drawn": exp.draw(case.seed)},
+             "cases_in_sweep": exp.n_cases}
+    return built.plant, ctrls, run, header, f"{exp.name}_", extra
 
 
 def run(args: argparse.Namespace) -> int:
@@ -186,69 +265,28 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         Exit status, as :func:`run_and_report`.
-    """
-    from fvsafc.examples.registry import EXAMPLE_NAMES
 
-    if args.example not in EXAMPLE_NAMES:
-        return run_experiment_file(args.example, args.json)
-    from fvsafc.common.errors import ParameterError
+    Raises
+    ------
+    UsageError
+        For a flag that cannot apply (``--variant`` on a user plant...) or an invalid value,
+        before any run.
+    """
+    from fvsafc.experiments.subject import is_example_name
     from fvsafc.simulation.simulator import simulate
 
-    check(args)
-    try:
-        plant, ctrls = build(args)
-    except ParameterError as exc:
-        print(f"fvsafc simulate: {exc}", file=sys.stderr)
-        return 2
-    header = [plant.description,
-              f"controller {args.controller}, eps {args.eps}, seed {args.seed}, "
-              f"{args.t_final:g} s at dt = {args.dt:g} s"]
-    extra = {"_plot_dir": args.plot, "_prefix": f"{args.example}_{args.variant}_"}
-    return run_and_report(
-        lambda: simulate(plant, ctrls, args.t_final, dt=args.dt, substeps=args.substeps,
-                         seed=args.seed, throw=True),
-        json_out=args.json, header=header, extra=extra)
+    if is_example_name(args.subject):
+        plant, ctrls, opts, header, prefix, extra = _example_run(args)
+    else:
+        if not os.path.exists(args.subject) and not args.subject.endswith(".toml"):
+            from fvsafc.examples.registry import EXAMPLE_NAMES
 
-
-def run_experiment_file(path: str, json_out: bool = False) -> int:
-    """``fvsafc simulate FILE.toml``: run the experiment's first case and print its metrics.
-
-    A file with a sweep runs its first grid point with its first seed here; ``fvsafc sweep``
-    runs them all.
-
-    Parameters
-    ----------
-    path : str
-        The experiment file.
-    json_out : bool
-        Print one JSON object.
-
-    Returns
-    -------
-    int
-        Exit status 0 (ok), 1 (diverged), 2 (invalid file).
-    """
-    from fvsafc.common.errors import ParameterError
-    from fvsafc.examples.registry import EXAMPLE_NAMES
-    from fvsafc.experiments.experiment import simulate_config
-
-    if not path.endswith(".toml") and not os.path.exists(path):
-        raise _args.UsageError(f"EXAMPLE {path!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
-                               f"nor an experiment file FILE.toml")
-    exp = _args.experiment_file("FILE", path)
-    try:
-        case = next(exp.cases(limit=1))
-        cfg = exp.resolve(case.params, case.seed)
-    except ParameterError as exc:
-        print(f"fvsafc simulate: {exc}", file=sys.stderr)
-        return 2
-    header = [f"{exp.name}: {cfg['controller']['kind']} (eps {cfg['controller']['eps_source']}), "
-              f"case seed {case.seed}, scenario seed {cfg['simulation']['seed']}, "
-              f"{cfg['simulation']['t_final']:g} s"]
-    if exp.n_cases > 1:
-        header.append(f"first of {exp.n_cases} cases; `fvsafc sweep {path}` runs them all")
-    extra = {"experiment": exp.name, "file": str(path),
-             "case": {"seed": case.seed, "params": case.params, "drawn": exp.draw(case.seed)},
-             "cases_in_sweep": exp.n_cases}
-    return run_and_report(lambda: simulate_config(cfg), json_out=json_out, header=header,
-                          extra=extra)
+            raise _args.UsageError(f"{_args.SUBJECT_METAVAR} {args.subject!r}: neither a "
+                                   f"built-in example ({', '.join(EXAMPLE_NAMES)}) nor an "
+                                   f"experiment file FILE.toml")
+        plant, ctrls, opts, header, prefix, extra = _file_run(args)
+    extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix,
+             "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls]}
+    t_final = opts.pop("t_final")
+    return run_and_report(lambda: simulate(plant, ctrls, t_final, throw=True, **opts),
+                          json_out=args.json, header=header, extra=extra)

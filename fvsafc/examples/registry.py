@@ -121,6 +121,14 @@ class Example:
         RMS errors (38) the paper reports per variant (empty if none).
     paper_table1, paper_table1_ref19 : mapping of str to float
         Table 1 times (empty if none): the proposed method and ref. [19].
+    run : mapping of str to float
+        Run options of the study's simulations (``t_final``, ``dt``, ``substeps``, ``band``,
+        ``divergence_bound``); empty: the simulator's defaults (10 s at 1 ms, the built-in
+        examples).
+    source : str
+        The experiment file a user plant was read from; empty for a built-in example.
+    eps_source : str
+        The source of eps (9) the study's fuzzy controllers use by default.
     """
 
     name: str
@@ -135,6 +143,20 @@ class Example:
     paper_rms: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
     paper_table1: Mapping[str, float] = field(default_factory=dict)
     paper_table1_ref19: Mapping[str, float] = field(default_factory=dict)
+    run: Mapping[str, float] = field(default_factory=dict)
+    source: str = ""
+    eps_source: str = "oracle"
+
+    @property
+    def builtin(self) -> bool:
+        """Whether this is one of the paper's examples (an entry of :data:`EXAMPLES`).
+
+        Returns
+        -------
+        bool
+            False for a user plant read from an experiment file.
+        """
+        return EXAMPLES.get(self.name) is self
 
     @property
     def n_loops(self) -> int:

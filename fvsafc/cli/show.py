@@ -1,0 +1,66 @@
+"""``fvsafc show EXAMPLE``: a built-in example written out as an experiment file (a template)."""
+
+from __future__ import annotations
+
+import argparse
+
+from fvsafc.cli import _args
+
+NAME = "show"
+HELP = "print a built-in example as a complete experiment file, a template for your own plant"
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc show``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+
+    variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
+    p.add_argument("example", metavar="EXAMPLE", choices=EXAMPLE_NAMES,
+                   help=f"a built-in example: {', '.join(EXAMPLE_NAMES)}")
+    p.add_argument("--variant", default="nominal", choices=variants,
+                   help="Example 1 scenario (Figs. 2-4) (default: %(default)s)")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="write the file there instead of printing it")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fvsafc show``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    from fvsafc.common.files import write_text_atomic
+    from fvsafc.examples.registry import EXAMPLES
+    from fvsafc.experiments.subject import example_document
+    from fvsafc.experiments.toml_writer import dumps_toml
+
+    spec = EXAMPLES[args.example]
+    if args.variant not in spec.variants:
+        raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
+                               f"(its variants: {', '.join(spec.variants)})")
+    out = _args.output_file("--out", args.out) if args.out else None
+    header = (f"# {spec.description}\n# `fvsafc show {args.example}"
+              + (f" --variant {args.variant}" if args.variant != "nominal" else "")
+              + "`: the built-in example as an experiment file (docs/experiment-files.md).\n"
+              "# Edit f, g, tau, d, x0, the references and the gains to study your own "
+              "plant.\n")
+    text = header + dumps_toml(example_document(args.example, args.variant))
+    if out is None:
+        print(text, end="")
+    else:
+        write_text_atomic(out, text)
+        print(f"wrote {out}")
+    return 0

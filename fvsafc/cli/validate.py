@@ -1,0 +1,172 @@
+"""``fvsafc validate FILE``: check an experiment file without running it; say what it would run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from fvsafc.cli import _args
+
+NAME = "validate"
+HELP = ("check an experiment file without running it and print what it would run (loops, "
+        "expressions after substitution, rules, cases of a sweep); exit 1 if invalid")
+
+#: Cases of a sweep listed in full (the rest are counted).
+SHOWN_CASES = 5
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc validate``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p.add_argument("file", metavar="FILE", help="experiment file (TOML)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def describe(exp) -> dict:
+    """What an experiment would run, without running it.
+
+    Parameters
+    ----------
+    exp : Experiment
+        A validated experiment file.
+
+    Returns
+    -------
+    dict
+        ``experiment``, ``plant`` (per loop f, g, tau, d after substituting the parameters
+        into tau and d, the coefficients and x0), ``controller`` (kind, eps source, per loop
+        reference and gains, rules per estimator), ``simulation``, ``run`` (control periods,
+        estimated seconds and memory of one run) and ``sweep`` (cases, grid and random paths,
+        the first cases).
+    """
+    from fvsafc.experiments.build import build, n_rules
+    from fvsafc.simulation.budget import run_memory, run_seconds
+
+    case = next(exp.cases(limit=1))
+    cfg = exp.resolve(case.params, case.seed)
+    built = build(cfg)
+    plant = built.plant
+    sim = cfg["simulation"]
+    loops = []
+    for i in range(plant.n_loops):
+        f, g, d = plant.lumped(i)
+        loops.append({"f": str(f), "g": str(g), "tau": str(plant.delay(i)), "d": str(d),
+                      "reference": str(built.controllers[i].reference),
+                      "gains": dict(cfg["controller"]["loop"][i])})
+    rules = n_rules(built)
+    n_steps = round(sim["t_final"] / sim["dt"])
+    memory = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=sim["substeps"],
+                        n_rules=rules)
+    out = {
+        "file": exp.file, "experiment": exp.name,
+        "plant": {"name": plant.name, "loops": plant.n_loops, "x0": list(plant.x0),
+                  "coefficients": dict(plant.coefficients),
+                  "variation": cfg["plant"].get("variation"), "noise": cfg["plant"].get("noise"),
+                  "per_loop": loops},
+        "controller": {"kind": cfg["controller"]["kind"],
+                       "eps_source": cfg["controller"]["eps_source"],
+                       "centres": cfg["controller"]["centres"],
+                       "width": cfg["controller"]["width"], "rules_per_estimator": rules},
+        "simulation": dict(sim),
+        "run": {"control_periods": n_steps,
+                "estimated_seconds": run_seconds(n_loops=plant.n_loops, n_steps=n_steps,
+                                                 substeps=sim["substeps"], n_rules=rules),
+                "estimated_memory_bytes": float(sum(memory.values()))},
+        "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
+                  "grid": {k: list(v) for k, v in exp.grid.items()},
+                  "random": dict(exp.random),
+                  "first_cases": [{"seed": c.seed, "params": c.params}
+                                  for c in exp.cases(limit=SHOWN_CASES)]},
+        "falsify": exp.falsify,
+    }
+    return out
+
+
+def render(d: dict) -> str:
+    """The text form of :func:`describe`.
+
+    Parameters
+    ----------
+    d : dict
+        From :func:`describe`.
+
+    Returns
+    -------
+    str
+        One block per part, the expressions one line each.
+    """
+    p, c, s, r, w = d["plant"], d["controller"], d["simulation"], d["run"], d["sweep"]
+    lines = [f"{d['file']}: valid experiment {d['experiment']!r}",
+             f"plant {p['name']}: {p['loops']} loop(s), x0 = {p['x0']}"]
+    if p["coefficients"]:
+        lines.append("  coefficients: " + ", ".join(f"{k} = {v:g}"
+                                                    for k, v in p["coefficients"].items()))
+    for i, loop in enumerate(p["per_loop"], 1):
+        lines += [f"  loop {i}: q{i}'' = f + g(x(t - tau)) + d + u",
+                  f"    f   = {loop['f']}", f"    g   = {loop['g']}",
+                  f"    tau = {loop['tau']}", f"    d   = {loop['d']}",
+                  f"    xd  = {loop['reference']}",
+                  "    gains: " + ", ".join(f"{k} = {v:g}" for k, v in loop["gains"].items())]
+    if p["variation"]:
+        lines.append(f"  coefficient variation: {p['variation']}")
+    if p["noise"]:
+        lines.append(f"  disturbance noise: {p['noise']}")
+    lines.append(f"controller {c['kind']} (eps {c['eps_source']}): basis centres {c['centres']}, "
+                 f"width {c['width']:g}, {c['rules_per_estimator']} rules per estimator")
+    lines.append(f"run: {s['t_final']:g} s at dt = {s['dt']:g} s ({r['control_periods']} control "
+                 f"periods, {s['substeps']} RK4 step(s) each), band {s['band']:g}, seed "
+                 f"{s['seed']}, weights seed {s['weights_seed']}; estimated "
+                 f"{r['estimated_seconds']:.2g} s and "
+                 f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
+    lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
+                 + (f", grid {w['grid']}" if w["grid"] else "")
+                 + (f", random {w['random']}" if w["random"] else ""))
+    if w["cases"] > 1:
+        for case in w["first_cases"]:
+            lines.append(f"  case seed {case['seed']}: {case['params'] or '(no grid)'}")
+        if w["cases"] > len(w["first_cases"]):
+            lines.append(f"  ... and {w['cases'] - len(w['first_cases'])} more")
+    if d["falsify"]:
+        f = d["falsify"]
+        lines.append(f"falsify: objective {f['objective']}, box {f['bounds']}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fvsafc validate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        0 for a valid file, 1 for an invalid one (one line naming file, key and reason).
+    """
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.common.jsonsafe import json_safe
+
+    try:
+        exp = _args.experiment_file("FILE", args.file)
+        d = describe(exp)
+    except _args.UsageError:
+        raise
+    except ParameterError as exc:
+        line = _args.one_line(str(exc))
+        if args.json:
+            print(json.dumps({"file": args.file, "valid": False, "error": line}))
+        print(f"fvsafc validate: {line}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(json_safe({"valid": True, **d})))
+    else:
+        print(render(d))
+    return 0
