@@ -197,7 +197,7 @@ def _environment(profile: Profile) -> dict:
 
 
 def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = None,
-                 progress: Callable[[str], None] | None = None) -> Ledger:
+                 progress: Callable[[str], None] | None = None, subject=None) -> Ledger:
     """Judge every claim (or those in ``only``) and return the :class:`Ledger`.
 
     A claim whose checks raise gets the verdict ``error`` with the traceback tail; the other
@@ -211,6 +211,10 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
         Claim ids to judge (default: all, in paper order).
     progress : callable, optional
         Receives one line before and after each claim.
+    subject : Example, optional
+        A user plant (:func:`fvsafc.experiments.subject.study_subject`): the claims are
+        judged on its gains and runs (:func:`fvsafc.audit.plant_claims.plant_claims`).
+        Default: the paper's ledger on its two examples.
 
     Returns
     -------
@@ -222,19 +226,26 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
         For an unknown profile or claim id.
     """
     prof = get_profile(profile)
-    wanted = list(only) if only else claim_ids()
-    unknown = sorted(set(wanted) - set(claim_ids()))
+    table = CLAIMS
+    if subject is not None and not subject.builtin:
+        from fvsafc.audit.plant_claims import plant_claims
+
+        table = plant_claims(subject)
+    ids = [s.id for s in table]
+    wanted = list(only) if only else ids
+    unknown = sorted(set(wanted) - set(ids))
     if unknown:
-        raise ValueError(f"unknown claim id(s) {unknown}; known: {claim_ids()}")
+        raise ValueError(f"unknown claim id(s) {unknown}; known here: {ids}")
     ctx = ClaimContext(prof)
     claims = []
     start = time.perf_counter()
-    specs = [s for s in CLAIMS if s.id in wanted]
+    specs = [s for s in table if s.id in wanted]
     for k, spec in enumerate(specs, 1):
         if progress:
             progress(f"[{k}/{len(specs)}] {spec.id} ...")
         t0 = time.perf_counter()
-        command = f"fvsafc verify --profile {prof.name} --only {spec.id}"
+        target = "" if subject is None or subject.builtin else f"{subject.source} "
+        command = f"fvsafc verify {target}--profile {prof.name} --only {spec.id}"
         try:
             out = spec.build(ctx)
             if out.verdict not in VERDICTS:
@@ -251,7 +262,11 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
         claims.append(claim)
         if progress:
             progress(f"[{k}/{len(specs)}] {spec.id}: {claim.verdict} ({claim.seconds:.1f} s)")
-    return Ledger(prof.name, claims, time.perf_counter() - start, _environment(prof))
+    env = _environment(prof)
+    if subject is not None and not subject.builtin:
+        env["subject"] = {"name": subject.name, "file": subject.source,
+                          "description": subject.description}
+    return Ledger(prof.name, claims, time.perf_counter() - start, env)
 
 
 def write_ledger(ledger: Ledger, out: Path | str = "reports") -> tuple[Path, Path]:

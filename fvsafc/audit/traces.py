@@ -30,7 +30,7 @@ from fvsafc.simulation.metrics import (
 )
 from fvsafc.theory import bounds
 
-__all__ = ["example_run", "loop_gains", "reaching_analysis",
+__all__ = ["example_run", "subject_run", "loop_gains", "reaching_analysis",
            "layer_invariance", "equivalent_control", "chattering", "overlap_time",
            "estimate_spread"]
 
@@ -75,6 +75,40 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
     elif baseline:
         raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
     return simulate(plant, ctrls, 10.0, seed=seed, throw=True), tuple(ctrls)
+
+
+@lru_cache(maxsize=32)
+def subject_run(subject, seed: int = 0, baseline: str = ""):
+    """One run of a study subject over its own horizon (cached per process).
+
+    Parameters
+    ----------
+    subject : Example
+        A built-in example or a user plant (:func:`fvsafc.experiments.subject.study_subject`);
+        its ``run`` options (horizon, period, substeps, band) apply.
+    seed : int
+        Initial weights and noise.
+    baseline : str
+        ``"sgn"``: the linear SMC ``u = xd'' - c e' - K sgn(s)`` with c = 10, K = 20 instead
+        of FVSAFC (15) with the subject's gains (the chattering contrast).
+
+    Returns
+    -------
+    run : SimResult
+    controllers : tuple of LoopController
+    """
+    from fvsafc.control.controller import linear_smc
+    from fvsafc.simulation.simulator import simulate
+
+    ctrls = subject.controllers(subject.eps_source)
+    if baseline == "sgn":
+        ctrls = [linear_smc(10.0, 20.0, c.reference, sign=True) for c in ctrls]
+    elif baseline:
+        raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
+    opts = dict(subject.run)
+    t_final = opts.pop("t_final", 10.0)
+    return simulate(subject.plant(subject.variants[0]), ctrls, t_final, seed=seed, throw=True,
+                    **opts), tuple(ctrls)
 
 
 def loop_gains(ctrl) -> tuple[float, ...]:

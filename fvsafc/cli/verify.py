@@ -37,11 +37,22 @@ def _claim_ids(text: str) -> str:
 
 
 def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc verify``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p.add_argument("subject", metavar=_args.SUBJECT_METAVAR, nargs="?", default=None,
+                   help="an experiment file FILE.toml: judge the claims on its plant and gains "
+                        "(default: the paper's ledger on example1 and example2)")
     p.add_argument("--profile", choices=PROFILE_NAMES, default="ci",
                    help="amount of evidence: 'ci' (derandomized, quick) or 'thorough'")
     p.add_argument("--json", action="store_true", help="print the ledger as JSON on stdout")
-    p.add_argument("--out", default="reports",
-                   help="folder of ledger.json and ledger.md (default: reports)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="folder of ledger.json and ledger.md (default: reports/, or "
+                        "reports/NAME/ for an experiment file named NAME)")
     p.add_argument("--only", default="", type=_claim_ids,
                    help="comma-separated claim ids to judge (default: all; see --list)")
     p.add_argument("--list", action="store_true", help="list the claim ids and exit")
@@ -56,9 +67,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"{spec.id:<22} {spec.reference:<36} {spec.claim}")
         return 0
     only = [x.strip() for x in args.only.split(",") if x.strip()] or None
+    subject = None if args.subject is None else _args.study_subject(args.subject)
+    if subject is not None and subject.builtin:
+        subject = None   # a built-in example: the paper's ledger judges both examples
+    if args.out is None:
+        args.out = "reports" if subject is None else f"reports/{subject.name}"
     out = _args.output_dir("--out", args.out)
     progress = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    ledger = build_ledger(args.profile, only=only, progress=progress)
+    try:
+        ledger = build_ledger(args.profile, only=only, progress=progress, subject=subject)
+    except ValueError as exc:   # a claim id the subject's ledger does not judge
+        raise _args.UsageError(f"--only {args.only}: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     jpath, mpath = write_ledger(ledger, args.out)
     if args.json:

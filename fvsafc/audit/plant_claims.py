@@ -1,0 +1,368 @@
+"""The claims of the paper that concern one plant, judged on a user's plant and gains.
+
+``fvsafc verify FILE`` evaluates the claims ledger on the plant of an experiment file. The
+claims that hold for any plant of class (1) (the derivation (15) <=> (22), Lemmas 1 and 2 as
+statements, Remark 1, the layers (33)-(37) as statements, Remark 3) keep their judges of
+:mod:`fvsafc.audit.analytic_claims`; the claims the paper makes about *its* gains and runs are
+judged here on the subject's gains and runs instead:
+
+- ``remark2`` -- u of (15) is non-singular and continuous for the subject's gains: the
+  exponent conditions of Remark 2 per loop, and the Hoelder bound
+  ``|u(z + h) - u(z)| <= C |h|^r`` property-tested at the loop's gains;
+- ``lemma1`` -- at each loop's initial ``V0 = s(0)^2/2`` the paper's (20) is an upper bound on
+  the exact reaching time of the pure law only if ``V0 <= V0*``;
+- ``theorem1.bounded``, ``theorem1.reaching``, ``reaching.32``, ``layers.closed-loop`` --
+  the closed-loop runs of the subject over the profile's seeds, with the analyses of
+  :mod:`fvsafc.audit.traces` (sup |Delta| over the second half of the run for (33)-(34));
+- ``sim.chattering`` -- FVSAFC against the sgn law on the same plant.
+
+The numbers the paper reports for its own examples (RMS (38), Table 1, Fig. 5c, the overlap
+time) have no counterpart on another plant and are not judged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fvsafc.audit import settling_time, traces
+from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
+from fvsafc.audit.properties import check_holder, holder_exponent
+from fvsafc.audit.strategies import finite_floats, fmt_num, st
+from fvsafc.common.formatting import fmt
+from fvsafc.theory import bounds
+
+__all__ = ["plant_claims", "PLANT_INDEPENDENT"]
+
+#: Claims whose judges do not depend on the plant (kept as they are for any subject).
+PLANT_INDEPENDENT = ("surface.2", "law.15-22", "lemma2", "remark1", "layers.33-35",
+                     "layers.36-37", "remark3")
+
+_T = "pytest tests/test_properties.py -k "
+
+
+def _label(subject) -> str:
+    return subject.name
+
+
+def _tail(subject) -> float:
+    """Start of the window of sup |Delta| for (33)-(34): the second half of the run."""
+    return 0.5 * float(subject.run.get("t_final", 10.0))
+
+
+def _runs(ctx: ClaimContext, subject):
+    return [(seed, *traces.subject_run(subject, seed)) for seed in ctx.profile.seeds]
+
+
+def judge_remark2(ctx: ClaimContext, subject) -> Outcome:
+    """Remark 2 on the subject's gains: (15) has no singularity and is Hoelder continuous.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` when every loop has r = min(1, mu1 - 1, 2 - mu2, omega2) > 0 and the
+        property check finds no violation of the bound; ``refuted`` otherwise.
+    """
+    rows, checks = [], []
+    near = st.one_of(st.just(0.0), finite_floats(-1e-3, 1e-3), finite_floats(-1.0, 1.0))
+    step = st.one_of(finite_floats(-1.0, 1.0), finite_floats(-1e-6, 1e-6), st.just(0.0))
+    for i, params in enumerate(subject.paper_gains):
+        g = (params.surface.sigma1, params.surface.sigma2, params.surface.mu1,
+             params.surface.mu2, params.reaching.k1, params.reaching.k2,
+             params.reaching.omega1, params.reaching.omega2)
+        r = holder_exponent(g)
+        strategy = st.tuples(st.just(g), st.tuples(near, near, near),
+                             st.tuples(step, step, step))
+        res = ctx.prop(f"{_label(subject)} loop {i + 1}: |u(z+h) - u(z)| <= C |h|^r",
+                       strategy, check_holder)
+        checks.append(res.as_dict())
+        rows.append({"loop": i + 1, "holder_exponent": r, "mu1": g[2], "mu2": g[3],
+                     "omega2": g[7], "conditions": bool(r > 0), "property_ok": res.holds})
+    ok = all(r["conditions"] and r["property_ok"] for r in rows)
+    evidence = (f"{_label(subject)}: Hoelder exponent r = min(1, mu1 - 1, 2 - mu2, omega2) = "
+                + ", ".join(f"{fmt_num(r['holder_exponent'], 3)} (loop {r['loop']})"
+                            for r in rows)
+                + f"; the bound C |h|^r checked on {sum(c['n_cases'] for c in checks)} sampled "
+                  f"points per the profile")
+    if ok:
+        return Outcome("holds", evidence, len(rows), ours={"loops": rows}, checks=checks)
+    bad = next(r for r in rows if not (r["conditions"] and r["property_ok"]))
+    return Outcome("refuted", evidence, len(rows), counterexample=bad, ours={"loops": rows},
+                   checks=checks)
+
+
+def judge_lemma1(ctx: ClaimContext, subject) -> Outcome:
+    """Lemma 1 at the subject's initial surface values: is (20) an upper bound there?
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` when every loop's V0 is at most V0* (where (20) is still an upper bound)
+        and the exact T(V0) agrees with a simulation of the pure law; ``refuted`` with the
+        loop where (20) lies below the exact time.
+    """
+    _, run, ctrls = _runs(ctx, subject)[0]
+    rows = []
+    for i, c in enumerate(ctrls):
+        k1, k2, w1, w2 = c.reaching_params
+        s0 = float(run.s[0, i])
+        V0 = 0.5 * s0 ** 2
+        b = bounds.reaching_betas(k1, k2, w1, w2)
+        T = float(bounds.settling_time(V0, *b))
+        P = float(bounds.settling_time_paper(V0, *b)) if b[2] > 1 else math.inf
+        Vs = float(bounds.crossover_V0(*b)) if b[2] > 1 else math.nan
+        simulated = float(settling_time.simulate_reaching(s0, k1, k2, w1, w2))
+        rows.append({"loop": i + 1, "s0": s0, "V0": V0, "exact": T, "paper_20": P,
+                     "crossover_V0": Vs, "simulated_pure_law": simulated,
+                     "paper_is_bound": bool(P >= T),
+                     "exact_matches_simulation": bool(abs(simulated - T) <= 1e-3 * max(T, 1e-3))})
+    evidence = f"{_label(subject)}: " + "; ".join(
+        f"loop {r['loop']}: s0 = {fmt_num(r['s0'], 4)}, exact T = {fmt_num(r['exact'], 4)} s, "
+        f"(20) = {fmt_num(r['paper_20'], 4)} s, V0 = {fmt_num(r['V0'], 3)} vs V0* = "
+        f"{fmt_num(r['crossover_V0'], 3)}, simulated pure law {fmt_num(r['simulated_pure_law'], 4)}"
+        f" s" for r in rows)
+    bad = [r for r in rows if not r["paper_is_bound"]]
+    mismatch = [r for r in rows if not r["exact_matches_simulation"]]
+    if mismatch:
+        return Outcome("refuted", evidence + "; the exact T disagrees with the simulated law",
+                       len(rows), counterexample=mismatch[0], ours={"loops": rows})
+    if bad:
+        return Outcome("refuted", evidence + "; (20) is below the exact reaching time on "
+                       f"{len(bad)}/{len(rows)} loops (V0 > V0*)", len(rows),
+                       counterexample=bad[0], ours={"loops": rows})
+    return Outcome("holds under", evidence, len(rows), ours={"loops": rows},
+                   condition="V0 <= V0* on every loop of this plant (Lemma 1's (20) is not an "
+                             "upper bound above V0*: claim lemma1 of the paper's ledger)")
+
+
+def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
+    """Theorem 1 on the subject: all closed-loop signals stay bounded over its runs.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` (simulation evidence) or ``refuted``.
+    """
+    from fvsafc.simulation.result import SimulationFailed
+
+    rows = []
+    for seed in ctx.profile.seeds:
+        try:
+            run, _ = traces.subject_run(subject, seed)
+        except SimulationFailed as exc:
+            rows.append({"seed": seed, "finite": False, "failure": str(exc)})
+            continue
+        rows.append({"seed": seed, "finite": bool(np.isfinite(run.x).all()
+                                                  and np.isfinite(run.u).all()),
+                     "max_abs_x": float(np.abs(run.x).max()),
+                     "max_abs_u": float(max(run.metrics.max_abs_u)),
+                     "max_v_norm": float(run.v_norm.max())})
+    ok = all(r["finite"] for r in rows)
+    fine = [r for r in rows if "max_abs_x" in r]
+    evidence = (f"{_label(subject)}: {len(rows)} runs of {fmt(subject.run.get('t_final', 10.0))} s "
+                f"(seeds {list(ctx.profile.seeds)}): "
+                + (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in fine), 3)}, max |u| = "
+                   f"{fmt_num(max(r['max_abs_u'] for r in fine), 3)}, max |v| = "
+                   f"{fmt_num(max(r['max_v_norm'] for r in fine), 3)}" if fine else "none finished")
+                + ("" if ok else "; " + next(r.get("failure", "non-finite signal")
+                                            for r in rows if not r["finite"])))
+    if ok:
+        return Outcome("holds", evidence, len(rows), ours={"runs": rows})
+    return Outcome("refuted", evidence, len(rows), counterexample=next(
+        r for r in rows if not r["finite"]), ours={"runs": rows})
+
+
+def judge_reaching(ctx: ClaimContext, subject) -> Outcome:
+    """Theorem 1; (30)-(34) on the subject: each loop reaches |s| <= delta in finite time.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` or ``refuted`` (a loop that never enters its layer).
+    """
+    _, run, ctrls = _runs(ctx, subject)[0]
+    rows = [traces.reaching_analysis(run, ctrls, i, tail_start=_tail(subject))
+            for i in range(len(ctrls))]
+    evidence = (f"{_label(subject)}: |s| <= delta of (33)-(34) (D = sup |Delta| over the second "
+                "half of the run) reached on " + ", ".join(
+                    f"loop {r['loop']} at {fmt_num(r['t_reach'], 4)} s (delta "
+                    f"{fmt_num(r['delta'], 3)})" for r in rows))
+    if all(r["reached"] for r in rows):
+        return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+    return Outcome("refuted", evidence, len(rows),
+                   counterexample=next(r for r in rows if not r["reached"]), ours={"loops": rows})
+
+
+def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
+    """(31)-(32) on the subject: the closed loop's reaching time against (32).
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``refuted`` if a loop takes longer than a finite (32); ``holds under`` the condition
+        k1bar_min, k2bar_min > 0 when (32) is infinite (e' = 0 while reaching); ``holds``.
+    """
+    _, run, ctrls = _runs(ctx, subject)[0]
+    rows = [traces.reaching_analysis(run, ctrls, i, tail_start=_tail(subject))
+            for i in range(len(ctrls))]
+    reached = [r for r in rows if r["reached"]]
+    broken = [r for r in reached if not r["vacuous"] and r["t_reach"] > r["bound32_exact"]]
+    evidence = f"{_label(subject)}: " + "; ".join(
+        (f"loop {r['loop']}: t_r = {fmt_num(r['t_reach'], 4)} s, (32) corrected "
+         f"{fmt_num(r['bound32_exact'], 4)} s" + (" (infinite: e' changes sign while reaching, "
+                                                 "N = 0)" if r["vacuous"] else ""))
+        if r["reached"] else f"loop {r['loop']}: never reaches" for r in rows)
+    if broken:
+        return Outcome("refuted", evidence, len(rows), counterexample=broken[0],
+                       ours={"loops": rows})
+    if len(reached) < len(rows):
+        return Outcome("refuted", evidence, len(rows),
+                       counterexample=next(r for r in rows if not r["reached"]),
+                       ours={"loops": rows})
+    if any(r["vacuous"] for r in rows):
+        return Outcome("holds under", evidence, len(rows), ours={"loops": rows},
+                       condition="k1bar_min > 0 and k2bar_min > 0 (e' keeps its sign while "
+                                 "reaching); as stated (32) is infinite on this plant")
+    return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+
+
+def judge_layers(ctx: ClaimContext, subject) -> Outcome:
+    """Theorem 1; (33)-(37) on the subject: after reaching, |s| <= delta and (36)-(37) hold.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` or ``refuted`` with the loop and the largest ratio to its bound.
+    """
+    _, run, ctrls = _runs(ctx, subject)[0]
+    rows = [traces.layer_invariance(run, ctrls, i, t_after=_tail(subject),
+                                    window=0.2 * float(subject.run.get("t_final", 10.0)))
+            for i in range(len(ctrls))]
+    evidence = f"{_label(subject)}, D = sup |Delta| over the second half: " + "; ".join(
+        f"loop {r['loop']}: max |s|/delta = {fmt_num(r['s_ratio'], 3)}, |e|/(36) = "
+        f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}" for r in rows)
+    if all(r["holds_constant_D"] for r in rows):
+        return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+    return Outcome("refuted", evidence, len(rows),
+                   counterexample=next(r for r in rows if not r["holds_constant_D"]),
+                   ours={"loops": rows})
+
+
+def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
+    """Fig. 2's claim on the subject: FVSAFC's control is chattering-free against the sgn law.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        ``holds`` when the high-frequency RMS of u over the second half is below 5 % of the
+        sgn law's on every loop, ``refuted`` otherwise.
+    """
+    seed = ctx.profile.seeds[0]
+    run, _ = traces.subject_run(subject, seed)
+    base, _ = traces.subject_run(subject, seed, "sgn")
+    rows = []
+    for i in range(run.u.shape[1]):
+        ours = traces.chattering(run.u[:, i], run.t, t_from=_tail(subject))
+        ref = traces.chattering(base.u[:, i], base.t, t_from=_tail(subject))
+        rows.append({"loop": i + 1, "fvsafc": ours, "sgn_smc": ref,
+                     "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"] if ref["hf_rms"] > 0
+                     else math.inf})
+    ok = all(r["hf_ratio_to_sgn"] <= 0.05 for r in rows)
+    evidence = (f"{_label(subject)}, second half of the run, high-frequency RMS of u (u minus its "
+                "20 ms moving average), FVSAFC vs sgn SMC (c = 10, K = 20): " + "; ".join(
+                    f"loop {r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
+                    f"{fmt_num(r['sgn_smc']['hf_rms'], 3)}" for r in rows)
+                + "; criterion: below 5 %")
+    return Outcome("holds" if ok else "refuted", evidence, len(rows), ours={"loops": rows})
+
+
+def _bind(judge, subject):
+    def build(ctx: ClaimContext) -> Outcome:
+        return judge(ctx, subject)
+
+    return build
+
+
+def plant_claims(subject) -> tuple[ClaimSpec, ...]:
+    """The claims ledger's table for one subject, in paper order.
+
+    Parameters
+    ----------
+    subject : Example
+        A user plant or a built-in example (:func:`fvsafc.experiments.subject.study_subject`).
+
+    Returns
+    -------
+    tuple of ClaimSpec
+        The plant-independent claims with their judges, and the claims above judged on the
+        subject's gains and runs.
+    """
+    from fvsafc.audit.claims import CLAIMS
+
+    test = "pytest tests/test_plant_study.py"
+    own = {
+        "theorem1.bounded": ClaimSpec("theorem1.bounded", "Theorem 1",
+                                      "All closed-loop signals stay bounded",
+                                      _bind(judge_bounded, subject), test),
+        "theorem1.reaching": ClaimSpec("theorem1.reaching", "Theorem 1; (30)-(34)",
+                                       "|s| <= delta is reached in finite time",
+                                       _bind(judge_reaching, subject), test),
+        "lemma1": ClaimSpec("lemma1", "Lemma 1, (16)-(20)",
+                            "At this plant's V0, (20) bounds the pure law's reaching time",
+                            _bind(judge_lemma1, subject), test),
+        "reaching.32": ClaimSpec("reaching.32", "(31)-(32)",
+                                 "The reaching time is bounded by (32)",
+                                 _bind(judge_bound32, subject), test),
+        "layers.closed-loop": ClaimSpec("layers.closed-loop", "Theorem 1; (33)-(37)",
+                                        "After reaching, the loop stays in |s| <= delta and "
+                                        "(36)-(37)", _bind(judge_layers, subject), test),
+        "remark2": ClaimSpec("remark2", "Remark 2",
+                             "u of (15) is continuous and non-singular for these gains",
+                             _bind(judge_remark2, subject), _T + "'singular or holder'"),
+        "sim.chattering": ClaimSpec("sim.chattering", "Section 3 (Fig. 2)",
+                                    "The control signals are chattering-free",
+                                    _bind(judge_chattering, subject), test),
+    }
+    out = []
+    for spec in CLAIMS:
+        if spec.id in own:
+            out.append(own[spec.id])
+        elif spec.id in PLANT_INDEPENDENT:
+            out.append(spec)
+    return tuple(out)
