@@ -49,11 +49,11 @@ def test_omega1_at_most_one_reports_exact_time_only(capsys):
 
 
 def test_plot_is_written_atomically_as_png(tmp_path, capsys):
-    path = tmp_path / "bound.png"
-    assert main(["bound", *EX1_C1, "--s0", "1", "--plot", str(path)]) == 0
+    path = tmp_path / "reaching_bound.png"
+    assert main(["bound", *EX1_C1, "--s0", "1", "--plot", str(tmp_path)]) == 0
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert [p.name for p in tmp_path.iterdir()] == ["bound.png"]  # no temporary file left
-    assert str(path) in capsys.readouterr().out
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no temporary file left
+    assert f"wrote {path}" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv,needle", [
@@ -73,15 +73,19 @@ def test_bad_parameters_exit_2_with_one_line(capsys, argv, needle):
 
 
 @pytest.mark.parametrize("argv", [["--k1", "x", "--k2", "1", "--omega1", "1.1", "--omega2", "0.3",
-                                   "--s0", "1"], ["--k1", "1"]])
+                                   "--s0", "1"], ["--k1", "1"], ["example1", "--k1", "1"]])
 def test_malformed_command_line_exits_2_with_one_line(capsys, argv):
-    with pytest.raises(SystemExit) as info:
-        main(["bound", *argv])
-    assert info.value.code == 2
+    try:
+        code = main(["bound", *argv])
+    except SystemExit as info:
+        code = info.code
+    assert code == 2
     err = capsys.readouterr().err
     assert err.startswith("fvsafc bound: error:") and err.count("\n") == 1
 
 
-def test_unwritable_plot_path_exits_2(tmp_path, capsys):
-    assert main(["bound", *EX1_C1, "--s0", "1", "--plot", str(tmp_path / "no" / "x.png")]) == 2
-    assert "cannot write plot" in capsys.readouterr().err
+def test_plot_into_a_file_exits_2(tmp_path, capsys):
+    target = tmp_path / "x.png"
+    target.write_text("")
+    assert main(["bound", *EX1_C1, "--s0", "1", "--plot", str(target)]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err

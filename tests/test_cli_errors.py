@@ -79,8 +79,9 @@ BAD = [
     (["bound", "--k1", "inf", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"],
      "k1 must be finite"),
     (["bound", *EX1_C1], "--s0"),
-    (["bound", *EX1_C1, "--s0", "1", "--plot", "{tmp}/missing/x.png"], "does not exist"),
-    (["bound", *EX1_C1, "--s0", "1", "--plot", "{dir}"], "is a directory"),
+    (["bound", *EX1_C1, "--s0", "1", "--plot", "{txt}"], "is a file, not a folder"),
+    (["bound", "example1", "--s0", "1"], "cannot be combined with EXAMPLE|FILE"),
+    (["bound", "nonexistent.toml"], "no such file"),
     # cache: actions
     (["cache"], "ACTION"),
     (["cache", "frob"], "'frob'"),

@@ -388,8 +388,8 @@ def study_subject(value: str):
     ParameterError
         For an invalid file (naming file, key and reason).
     """
-    from fvsafc.experiments.subject import is_example_name, subject_from_experiment
     from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+    from fvsafc.experiments.subject import is_example_name, subject_from_experiment
 
     if is_example_name(value):
         return EXAMPLES[value]

@@ -27,14 +27,33 @@ HELP = ("reaching-time report for s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2: exa
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--k1", type=float, required=True, help="gain of sig(s)^omega1 (> 0)")
-    p.add_argument("--k2", type=float, required=True, help="gain of sig(s)^omega2 (> 0)")
-    p.add_argument("--omega1", type=float, required=True,
+    """Add the arguments of ``fvsafc bound``.
+
+    Either a subject (every loop at its own gains and s(0)) or the five numbers of one
+    reaching law.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p.add_argument("subject", metavar=_args.SUBJECT_METAVAR, nargs="?", default=None,
+                   help=_args.subject_help() + "; every loop at its gains and s(0). Without "
+                        "it, give --k1 --k2 --omega1 --omega2 --s0")
+    p.add_argument("--k1", type=float, default=None, help="gain of sig(s)^omega1 (> 0)")
+    p.add_argument("--k2", type=float, default=None, help="gain of sig(s)^omega2 (> 0)")
+    p.add_argument("--omega1", type=float, default=None,
                    help="exponent omega1 > omega2 (> 1 for the paper's bound (20))")
-    p.add_argument("--omega2", type=float, required=True, help="exponent omega2 in (0, 1)")
-    p.add_argument("--s0", type=float, required=True, help="initial sliding variable s(0)")
+    p.add_argument("--omega2", type=float, default=None,
+                   help="exponent omega2 in (0, 1)")
+    p.add_argument("--s0", type=float, default=None, help="initial sliding variable s(0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="write a PNG of T, P and T_inf against V0")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write a PNG of T, P and T_inf against V0 into DIR")
+
+
+#: The numbers of one reaching law (the mode without a subject).
+LAW_OPTIONS = ("k1", "k2", "omega1", "omega2", "s0")
 
 
 def reaching_report(k1: float, k2: float, omega1: float, omega2: float, s0: float) -> dict:
@@ -129,25 +148,87 @@ def write_plot(rep: dict, path: str) -> None:
     save_figure_atomic(fig, path)
 
 
-def run(args: argparse.Namespace) -> int:
+def _check(args: argparse.Namespace) -> None:
+    given = [k for k in LAW_OPTIONS if getattr(args, k) is not None]
+    if args.subject is not None and given:
+        raise _args.UsageError(f"--{given[0].replace('_', '-')}: cannot be combined with "
+                               f"{_args.SUBJECT_METAVAR} {args.subject!r} (its loops give "
+                               f"their own gains and s(0))")
+    if args.subject is None:
+        missing = [f"--{k}" for k in LAW_OPTIONS if getattr(args, k) is None]
+        if missing:
+            raise _args.UsageError(f"give {_args.SUBJECT_METAVAR} or all of --k1 --k2 --omega1 "
+                                   f"--omega2 --s0 (missing: {' '.join(missing)})")
     if args.plot:
-        _args.output_file("--plot", args.plot, what="cannot write plot")
+        _args.output_dir("--plot", args.plot)
+
+
+def _run_subject(args: argparse.Namespace) -> int:
+    from fvsafc.studies.loop_bounds import loop_bounds, plot_loop_bounds
+
+    subject = _args.study_subject(args.subject)
+    rows = []
+    for r in loop_bounds(subject):
+        rep = reaching_report(r["k1"], r["k2"], r["omega1"], r["omega2"], r["s0"])
+        rows.append({"loop": r["loop"], "e0": r["e0"], "edot0": r["edot0"], **rep})
+    out = {"subject": subject.name, "file": subject.source or None, "loops": rows}
+    if args.plot:
+        from pathlib import Path
+
+        Path(args.plot).mkdir(parents=True, exist_ok=True)
+        path = plot_loop_bounds(loop_bounds(subject),
+                                Path(args.plot) / f"lemma1_{subject.name}.png",
+                                title=f"{subject.name}: Lemma 1 per loop at s(0)")
+        out["plot"] = os.path.abspath(path)
+    if args.json:
+        print(json.dumps(json_safe(out)))
+        return 0
+    print(f"{subject.name}: {subject.description}")
+    for r in rows:
+        print(f"\nloop {r['loop']}: e(0) = {r['e0']:.6g}, e'(0) = {r['edot0']:.6g}")
+        print(render(r))
+    if args.plot:
+        print(f"\nwrote {out['plot']}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fvsafc bound``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        0, or 2 for gains outside the admissible set (one line).
+    """
+    _check(args)
+    if args.subject is not None:
+        return _run_subject(args)
     try:
         rep = reaching_report(args.k1, args.k2, args.omega1, args.omega2, args.s0)
     except (ParameterError, OverflowError) as exc:
         print(f"fvsafc {NAME}: error: {exc}", file=sys.stderr)
         return 2
     if args.plot:
+        from pathlib import Path
+
+        Path(args.plot).mkdir(parents=True, exist_ok=True)
+        path = Path(args.plot) / "reaching_bound.png"
         try:
-            write_plot(rep, args.plot)
+            write_plot(rep, str(path))
         except OSError as exc:
-            print(f"fvsafc {NAME}: error: cannot write plot {args.plot!r}: {exc}", file=sys.stderr)
+            print(f"fvsafc {NAME}: error: cannot write plot {str(path)!r}: {exc}",
+                  file=sys.stderr)
             return 2
-        rep["plot"] = os.path.abspath(args.plot)
+        rep["plot"] = os.path.abspath(path)
     if args.json:
         print(json.dumps(json_safe(rep)))
     else:
         print(render(rep))
         if args.plot:
-            print(f"  plot written to {rep['plot']}")
+            print(f"wrote {rep['plot']}")
     return 0
