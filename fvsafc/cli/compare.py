@@ -10,7 +10,7 @@ from fvsafc.cli import _args
 
 NAME = "compare"
 HELP = ("compare FVSAFC with the baselines and ablations (tuned by one procedure, same "
-        "max|u| budget) on example1 or example2 over seeds")
+        "max|u| budget) on a built-in example or an experiment file's plant, over seeds")
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -25,28 +25,30 @@ def register(p: argparse.ArgumentParser) -> None:
     """
     from fvsafc.control.controller import EPS_SOURCES
     from fvsafc.control.registry import CONTROLLERS
-    from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES
+    from fvsafc.examples.registry import EXAMPLES
 
     variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
-    p.add_argument("example", choices=EXAMPLE_NAMES)
+    _args.add_subject(p)
     p.add_argument("--seeds", type=_args.count, default=5, metavar="N",
                    help="number of seeds 0..N-1 (initial weights, scenario noise); default 5")
     p.add_argument("--variant", action="append", choices=variants, dest="variants",
                    help="example1 variant(s) to run (repeatable; default: all)")
     p.add_argument("--controller", action="append", choices=list(CONTROLLERS), dest="controllers",
                    help="controller(s) to run (repeatable; default: all)")
-    p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon (s); default 10")
-    p.add_argument("--eps-source", choices=list(EPS_SOURCES), default="oracle",
-                   help="source of eps (9) for the fuzzy controllers; default oracle")
-    p.add_argument("--tuning-t-final", type=_args.positive, default=10.0,
-                   help="horizon (s) of the tuning runs; default 10")
+    p.add_argument("--t-final", type=_args.positive, default=None,
+                   help="horizon (s) (default: 10, or the file's)")
+    p.add_argument("--eps-source", choices=list(EPS_SOURCES), default=None,
+                   help="source of eps (9) for the fuzzy controllers (default: oracle, or the "
+                        "file's)")
+    p.add_argument("--tuning-t-final", type=_args.positive, default=None,
+                   help="horizon (s) of the tuning runs (default: 10, or the file's t_final)")
     p.add_argument("--retune", action="store_true", help="ignore cached tuning results")
     p.add_argument("--json", action="store_true",
                    help="print JSON: one object per controller (and variant) under 'results'")
     p.add_argument("--plot", metavar="DIR", help="write error and control plots into DIR")
 
 
-def check(args: argparse.Namespace) -> None:
+def check(args: argparse.Namespace):
     """Check the arguments before any tuning or simulation.
 
     Parameters
@@ -54,25 +56,36 @@ def check(args: argparse.Namespace) -> None:
     args : argparse.Namespace
         Parsed arguments (counts and times already checked by their types).
 
+    Returns
+    -------
+    Example
+        The study subject; ``args`` gets the file's horizon and eps source where no flag
+        gave them.
+
     Raises
     ------
     UsageError
         For a horizon that is not a whole number of control periods, a variant the example
         does not have, or a ``--plot`` folder that cannot be made.
     """
-    from fvsafc.examples.registry import EXAMPLES
     from fvsafc.simulation.simulator import simulate
 
-    dt = inspect.signature(simulate).parameters["dt"].default
+    subject = _args.study_subject(args.subject)
+    dt = subject.run.get("dt", inspect.signature(simulate).parameters["dt"].default)
+    default_t = subject.run.get("t_final", 10.0)
+    args.t_final = default_t if args.t_final is None else args.t_final
+    args.tuning_t_final = default_t if args.tuning_t_final is None else args.tuning_t_final
+    args.eps_source = args.eps_source or subject.eps_source
     _args.horizon("--t-final", args.t_final, dt)
     _args.horizon("--tuning-t-final", args.tuning_t_final, dt)
-    have = EXAMPLES[args.example].variants
+    have = subject.variants
     for v in args.variants or ():
         if v not in have:
-            raise _args.UsageError(f"--variant {v!r}: not a variant of {args.example} "
+            raise _args.UsageError(f"--variant {v!r}: not a variant of {subject.name} "
                                    f"(its variants: {', '.join(have)})")
     if args.plot:
         _args.output_dir("--plot", args.plot)
+    return subject
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,8 +115,8 @@ def run(args: argparse.Namespace) -> int:
         plot_comparison,
     )
 
-    check(args)
-    result = compare(args.example, seeds=args.seeds, variants=args.variants,
+    subject = check(args)
+    result = compare(subject, seeds=args.seeds, variants=args.variants,
                      controllers=args.controllers, t_final=args.t_final,
                      eps_source=args.eps_source, tuning_t_final=args.tuning_t_final,
                      retune=args.retune)

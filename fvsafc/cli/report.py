@@ -1,4 +1,4 @@
-"""``fvsafc report``: regenerate the whole study into reports/ (the README's first command)."""
+"""``fvsafc report``: regenerate the whole study (the README's first command), or one plant's."""
 
 from __future__ import annotations
 
@@ -8,20 +8,60 @@ from pathlib import Path
 from fvsafc.cli import _args
 
 NAME = "report"
-HELP = "regenerate the full reproducible report into reports/ (Markdown + PNG + data.json)"
+HELP = ("regenerate the full reproducible report into reports/ (Markdown + PNG + data.json), "
+        "or the whole study of one plant: fvsafc report FILE.toml --out DIR")
 
 
 def register(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="reports", help="output folder (default: reports/)")
-    p.add_argument("--quick", action="store_true", help="fewer seeds and cases (for CI)")
-    p.add_argument("--seeds", type=_args.count, default=10, help="seeds per configuration")
+    """Add the arguments of ``fvsafc report``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p.add_argument("subject", metavar=_args.SUBJECT_METAVAR, nargs="?", default=None,
+                   help="an experiment file FILE.toml (or example1/example2 taken as one): "
+                        "the whole study of its plant. Default: the paper's report")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (default: reports/, or reports/NAME/ for a plant NAME)")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer seeds, the ci ledger profile and shorter tuning (for CI)")
+    p.add_argument("--seeds", type=_args.count, default=None,
+                   help="seeds per configuration (default: 10 for the paper's report, 5 for "
+                        "a plant)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from fvsafc.report.builder import ReportConfig, build_report
+    """Run ``fvsafc report``.
 
-    out = _args.output_dir("--out", args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    index = build_report(ReportConfig(out=Path(args.out), quick=args.quick, seeds=args.seeds))
-    print(f"report written: {index}")
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    if args.subject is None:
+        from fvsafc.report.builder import ReportConfig, build_report
+
+        out = _args.output_dir("--out", args.out or "reports")
+        out.mkdir(parents=True, exist_ok=True)
+        index = build_report(ReportConfig(out=out, quick=args.quick,
+                                          seeds=args.seeds or 10))
+        print(f"wrote {index}")
+        return 0
+    from fvsafc.report.plant_report import PlantReportConfig, build_plant_report
+
+    subject = _args.study_subject(args.subject)
+    out = _args.output_dir("--out", args.out or f"reports/{subject.name}")
+    command = " ".join(["fvsafc report", args.subject, "--out", str(out)]
+                       + (["--quick"] if args.quick else [])
+                       + ([f"--seeds {args.seeds}"] if args.seeds else []))
+    index = build_plant_report(PlantReportConfig(subject, Path(out), quick=args.quick,
+                                                 seeds=args.seeds or 5, command=command))
+    print(f"wrote {index}")
     return 0

@@ -16,17 +16,20 @@ __all__ = ["ExampleSetup", "example_setup"]
 ExampleSetup = Example
 
 
-def example_setup(example: str) -> Example:
+def example_setup(example: str | Example) -> Example:
     """The setup of ``example``: references, basis (42) / (45), the paper's gains and plant.
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`, or a study subject already
+        made (a user plant of :func:`fvsafc.experiments.subject.study_subject`).
 
     Returns
     -------
     Example
-        The registry entry.
+        The registry entry, or ``example`` itself.
     """
+    if isinstance(example, Example):
+        return example
     return example_spec(example)

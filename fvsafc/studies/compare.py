@@ -37,7 +37,7 @@ from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.control.registry import CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
-from fvsafc.examples.registry import example_spec
+from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.controllers import controllers_for
@@ -264,12 +264,12 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
     ComparisonResult
         Summaries in (variant, controller) order.
     """
-    setup = example_spec(example)
+    setup = example_setup(example)
     seed_list = _seed_list(seeds)
     variants = tuple(setup.variants if variants is None else variants)
     for v in variants:
         if v not in setup.variants:
-            raise ParameterError(f"variant {v!r} is not one of {example}'s variants")
+            raise ParameterError(f"variant {v!r} is not one of {setup.name}'s variants")
     controllers = tuple(controllers or CONTROLLERS)
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
@@ -284,6 +284,8 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         for name in controllers if name not in given}
     per_loop = {name: (per_loop_gains(given[name], setup.n_loops, name) if name in given
                        else tuning[name].gains) for name in controllers}
+    # A user plant's own period, substeps and band (a built-in example runs the defaults).
+    run_opts = {k: v for k, v in setup.run.items() if k in ("dt", "substeps", "band")}
     summaries, traces = [], {}
     for variant in variants:
         plant = setup.plant(variant)
@@ -293,7 +295,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
             for k, seed in enumerate(seed_list):
                 try:
                     res = simulate(plant, loops, t_final, seed=seed,
-                                   divergence_bound=divergence_bound, throw=True)
+                                   divergence_bound=divergence_bound, throw=True, **run_opts)
                 except SimulationDiverged as exc:
                     runs.append({"seed": seed, "diverged": True, "diverged_at": exc.time,
                                  "message": str(exc)})
@@ -306,7 +308,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
                                         per_loop[name]))
     checks = (linear_robustness(example, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
-    return ComparisonResult(example, variants, controllers, seed_list, float(t_final),
+    return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks)
 
 
@@ -467,9 +469,16 @@ def paper_reference(example: str, variant: str = "nominal") -> str:
     Returns
     -------
     str
-        RMS (38) of Figs. 2-4 for Example 1, Table 1 (proposed and ref. [19]) for Example 2.
+        RMS (38) of Figs. 2-4 for Example 1, Table 1 (proposed and ref. [19]) for Example 2;
+        a note for a user plant, for which the paper reports nothing.
     """
-    spec = example_spec(example)
+    from fvsafc.examples.registry import EXAMPLES
+
+    if isinstance(example, str) and example not in EXAMPLES:
+        return "The paper reports no numbers for this plant (a user plant)."
+    spec = example_setup(example)
+    if not spec.paper_rms and not spec.paper_table1:
+        return "The paper reports no numbers for this plant (a user plant)."
     if spec.paper_rms:
         r = spec.paper_rms[variant]
         return f"Paper, Example 1 {variant}: RMS e1 {r[0]}, e2 {r[1]} rad (Figs. 2-4)."

@@ -1,0 +1,384 @@
+"""The whole study for one plant of one's own: ``fvsafc report FILE.toml --out DIR``.
+
+:func:`build_plant_report` writes, for the subject of an experiment file (or a built-in
+example taken as a subject), ``index.md``, ``data.json``, ``ledger.json`` / ``ledger.md`` and
+``figures/`` into one folder. Stages, in order (the summary and the bottom line come first in
+the page):
+
+1. derivation -- the surface and control law derived by the symbolic core for the subject's
+   surface and reaching law, and the non-singularity verdict (Remark 2) for its gains;
+2. bounds -- Lemma 1 per loop at its s(0): exact T, the paper's (20), T_inf and V0*, with a
+   figure;
+3. simulation -- the subject's run over the seeds (mean and range of the metrics), the
+   boundary layers (33)-(37) with D = sup |Delta| over the second half of the run and their
+   invariance after reaching, and the run's figures;
+4. ledger -- the claims ledger evaluated on the plant (:mod:`fvsafc.audit.plant_claims`);
+5. baselines -- every controller of the registry tuned on the plant under FVSAFC's max |u|
+   budget (:mod:`fvsafc.studies.tuning`) and compared over the seeds;
+6. reproducibility -- the file's digest, the commands, versions and seeds.
+
+``quick`` (CI, a first look) uses 2 seeds, the ``ci`` ledger profile and tuning runs of at
+most 2 s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata as md
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.common.files import write_text_atomic
+from fvsafc.common.formatting import fmt
+from fvsafc.common.jsonsafe import json_safe
+
+__all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
+
+#: Horizon (s) of the tuning runs of a quick report (the comparison keeps the file's horizon).
+QUICK_TUNING_T_FINAL = 2.0
+#: Packages whose versions the reproducibility section lists.
+_PACKAGES = ("fvsafc", "numpy", "scipy", "sympy", "mpmath", "numba", "casadi", "control",
+             "matplotlib", "hypothesis")
+
+
+@dataclass
+class PlantReportConfig:
+    """What the report of one subject runs.
+
+    Attributes
+    ----------
+    subject : Example
+        From :func:`fvsafc.experiments.subject.study_subject`.
+    out : Path
+        Folder of ``index.md``, ``data.json``, the ledger and ``figures/``.
+    quick : bool
+        2 seeds at most, the ``ci`` ledger profile and short tuning runs.
+    seeds : int
+        Seeds 0 .. seeds-1 of the runs and the comparison.
+    command : str
+        The command line that regenerates the report (quoted in captions).
+    progress : callable
+        Receives one line per stage.
+    """
+
+    subject: object
+    out: Path
+    quick: bool = False
+    seeds: int = 5
+    command: str = ""
+    progress: Callable[[str], None] = field(default=lambda msg: print(msg, file=sys.stderr))
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        if self.quick:
+            self.seeds = min(self.seeds, 2)
+
+
+@dataclass
+class _Ctx:
+    config: PlantReportConfig
+    data: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def subject(self):
+        return self.config.subject
+
+    @property
+    def fig_dir(self) -> Path:
+        return self.config.out / "figures"
+
+    def rel(self, path) -> str:
+        return os.path.relpath(path, self.config.out)
+
+    def caption(self, what: str) -> str:
+        return f"*{what}. Regenerate: `{self.config.command}`.*"
+
+
+def _range(values) -> str:
+    a = np.asarray(values, float)
+    if a.size == 0:
+        return "n/a"
+    fin = a[np.isfinite(a)]
+    if fin.size == 0:
+        return "never"
+    text = f"{fmt(fin.mean())} [{fmt(fin.min())}, {fmt(fin.max())}]"
+    return text if fin.size == a.size else f"{text} ({a.size - fin.size}/{a.size} never)"
+
+
+# ----------------------------------------------------------------------------- stages
+def _derivation(ctx: _Ctx) -> str:
+    from fvsafc.derive.symbolic import derive_control_law
+
+    subject = ctx.subject
+    ctrls = subject.controllers(subject.eps_source)
+    pairs = sorted({(c.surface, c.reaching) for c in ctrls})
+    lines = ["## Derivation and non-singularity", ""]
+    for surface, reaching in pairs:
+        d = derive_control_law(surface, reaching)
+        lines += [f"Surface `{surface}`, reaching law `{reaching}` (the paper's pair: (2), (15)); "
+                  "the symbolic core derives:", "", "```", *d.steps, "```", ""]
+    rows = []
+    for i, g in enumerate(subject.paper_gains):
+        s, r = g.surface, g.reaching
+        hoelder = min(1.0, s.mu1 - 1.0, 2.0 - s.mu2, r.omega2)
+        ok = hoelder > 0
+        rows.append({"loop": i + 1, "mu1": s.mu1, "mu2": s.mu2, "omega1": r.omega1,
+                     "omega2": r.omega2, "holder_exponent": hoelder, "nonsingular": ok,
+                     "lemma1_defined": r.omega1 > 1})
+    ctx.data["derivation"] = {"pairs": [list(p) for p in pairs], "loops": rows}
+    lines += ["| loop | mu1, mu2 | omega1, omega2 | Hoelder exponent r of (15) | non-singular "
+              "and continuous (Remark 2) | (20) defined (omega1 > 1) |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['loop']} | {fmt(r['mu1'], 6)}, {fmt(r['mu2'], 6)} | "
+                     f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | "
+                     f"{fmt(r['holder_exponent'], 4)} | {'yes' if r['nonsingular'] else '**no**'}"
+                     f" | {'yes' if r['lemma1_defined'] else 'no'} |")
+    lines += ["", "r = min(1, mu1 - 1, 2 - mu2, omega2) > 0 is the condition of Remark 2: (15) "
+              "then has no negative power of |e| or |e'| and is Hoelder continuous with "
+              "exponent r (claim remark2 of the ledger below tests the bound at these gains)."]
+    return "\n".join(lines)
+
+
+def _bounds(ctx: _Ctx) -> str:
+    from fvsafc.studies.loop_bounds import loop_bounds, plot_loop_bounds
+
+    rows = loop_bounds(ctx.subject)
+    ctx.data["bounds"] = rows
+    path = plot_loop_bounds(rows, ctx.fig_dir / "lemma1_bounds.png",
+                            title=f"{ctx.subject.name}: Lemma 1 per loop at s(0)")
+    lines = ["## Analytic settling-time analysis (Lemma 1, (31)-(32))", "",
+             "For the pure reaching law s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2 from the loop's "
+             "s(0): the exact reaching time T(V0) (corrected Lemma 1), the paper's (20) P(V0), the "
+             "fixed-time bound T_inf and the crossover V0* above which (20) is no upper bound.", "",
+             "| loop | k1, k2, omega1, omega2 | s(0) | exact T [s] | paper's (20) [s] | T_inf [s] "
+             "| V0* | (20) >= T? |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        ok = r["paper_is_bound"]
+        lines.append(f"| {r['loop']} | {fmt(r['k1'], 6)}, {fmt(r['k2'], 6)}, "
+                     f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | {fmt(r['s0'])} | "
+                     f"{fmt(r['exact'])} | {fmt(r['paper'], none='undefined')} | "
+                     f"{fmt(r['fixed_time'], none='-')} | {fmt(r['crossover_V0'], none='-')} | "
+                     f"{'-' if ok is None else ('yes' if ok else '**no**')} |")
+    lines += ["", f"![Lemma 1 per loop]({ctx.rel(path)})", "",
+              ctx.caption("Lemma 1 per loop: exact T, the paper's (20) and T_inf against V0")]
+    return "\n".join(lines)
+
+
+def _simulation(ctx: _Ctx) -> str:
+    from fvsafc.audit import traces
+    from fvsafc.simulation.plots import plot_run
+
+    subject = ctx.subject
+    runs = [traces.subject_run(subject, k) for k in range(ctx.config.seeds)]
+    res, ctrls = runs[0]
+    n = len(ctrls)
+    metrics = {name: [[getattr(r.metrics, name)[i] for r, _ in runs] for i in range(n)]
+               for name in ("rms", "max_abs_u", "chattering", "energy", "reach_time")}
+    settle = {k: [[r.metrics.settle_time[k][i] for r, _ in runs] for i in range(n)]
+              for k in ("e", "edot", "s")}
+    tail = 0.5 * float(subject.run.get("t_final", 10.0))
+    layers = [traces.layer_invariance(res, ctrls, i, t_after=tail,
+                                      window=0.2 * float(subject.run.get("t_final", 10.0)))
+              for i in range(n)]
+    reach = [traces.reaching_analysis(res, ctrls, i, tail_start=tail) for i in range(n)]
+    paths = plot_run(res, ctx.fig_dir, prefix="run_")
+    ctx.data["simulation"] = {"seeds": ctx.config.seeds, "metrics": metrics, "settle": settle,
+                              "layers": layers, "reaching": reach}
+    t_final = subject.run.get("t_final", 10.0)
+    lines = ["## Closed-loop runs", "",
+             f"FVSAFC with the file's gains, {fmt(t_final)} s at dt = "
+             f"{fmt(subject.run.get('dt', 1e-3))} s, eps {subject.eps_source}, seeds "
+             f"0..{ctx.config.seeds - 1}: mean [min, max] over the seeds.", "",
+             "| metric | " + " | ".join(f"loop {i + 1}" for i in range(n)) + " |",
+             "| --- | " + " | ".join("---" for _ in range(n)) + " |"]
+    labels = {"rms": "RMS e (38)", "max_abs_u": "max abs(u)", "chattering": "TV(u)/s",
+              "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
+    for key, label in labels.items():
+        lines.append(f"| {label} | " + " | ".join(_range(v) for v in metrics[key]) + " |")
+    for key, label in (("e", "settle abs(e) <= band [s]"), ("edot", "settle abs(e') <= band [s]"),
+                       ("s", "settle abs(s) <= band [s]")):
+        lines.append(f"| {label} | " + " | ".join(_range(v) for v in settle[key]) + " |")
+    lines += ["", "### Boundary layers (33)-(37)", "",
+              "D = sup abs(Delta) over the second half of the run (seed 0); delta = "
+              "min(delta1, delta2) of (33)-(34); (36)-(37) bound abs(e) and abs(e') inside the "
+              "layer. Ratios above 1 are violations after the first entry.", "",
+              "| loop | D | delta | (36) | (37) | entry [s] | max abs(s)/delta | max abs(e)/(36) | "
+              "max abs(e')/(37) | holds |", "| --- | --- | --- | --- | --- | --- | --- | --- | "
+              "--- | --- |"]
+    for r in layers:
+        lines.append(f"| {r['loop']} | {fmt(r['D'])} | {fmt(r['delta'])} | {fmt(r['e36'])} | "
+                     f"{fmt(r['e37'])} | {fmt(r['entry'])} | {fmt(r['s_ratio'])} | "
+                     f"{fmt(r['e_ratio'])} | {fmt(r['edot_ratio'])} | "
+                     f"{'yes' if r['holds_constant_D'] else '**no**'} |")
+    lines += [""]
+    for p in paths:
+        lines += [f"![{p.stem}]({ctx.rel(p)})", ""]
+    lines.append(ctx.caption("Seed 0: tracking, error, surface and control"))
+    return "\n".join(lines)
+
+
+def _ledger(ctx: _Ctx) -> str:
+    from fvsafc.audit.ledger import build_ledger, ledger_markdown_section, write_ledger
+
+    profile = "ci" if ctx.config.quick else "thorough"
+    ledger = build_ledger(profile, subject=ctx.subject,
+                          progress=lambda m: ctx.config.progress(f"  {m}"))
+    write_ledger(ledger, ctx.config.out)
+    ctx.data["ledger"] = {c.id: {"verdict": c.verdict, "evidence": c.evidence}
+                          for c in ledger.claims}
+    return "\n".join(["## Claims evaluated on this plant", "",
+                      "The paper's claims that concern a plant, judged on this plant's gains and "
+                      "runs; the plant-independent ones keep their proofs. Full records: "
+                      "[ledger.md](ledger.md), [ledger.json](ledger.json).", "",
+                      ledger_markdown_section(ledger)])
+
+
+def _baselines(ctx: _Ctx) -> str:
+    from fvsafc.studies.compare import compare, format_table, format_tuning_table, plot_comparison
+
+    subject = ctx.subject
+    t_final = float(subject.run.get("t_final", 10.0))
+    tuning_t = min(t_final, QUICK_TUNING_T_FINAL) if ctx.config.quick else t_final
+    result = compare(subject, seeds=ctx.config.seeds, t_final=t_final,
+                     eps_source=subject.eps_source, tuning_t_final=tuning_t)
+    paths = plot_comparison(result, ctx.fig_dir)
+    data = result.as_dict()
+    ctx.data["comparison"] = data
+    rank = _rms_rank(data)
+    ctx.data["rank"] = rank
+    lines = ["## Tuned baselines and ablations", "",
+             f"Every controller of the registry, its gains found by the tuning procedure on this "
+             f"plant (tuning runs of {fmt(tuning_t)} s) under FVSAFC's max abs(u) budget "
+             "(docs/tuning.md), then run over the seeds.", "",
+             format_table(result, subject.variants[0]), "", "**Gains**", "",
+             format_tuning_table(result), ""]
+    for p in paths:
+        lines += [f"![{Path(p).stem}]({ctx.rel(p)})", ""]
+    lines.append(ctx.caption("Every controller on the same run"))
+    return "\n".join(lines)
+
+
+def _rms_rank(data: dict) -> dict:
+    """FVSAFC's rank by mean RMS (38) summed over loops among the controllers that finished."""
+    scores = {}
+    for s in data["results"]:
+        rms = s.get("rms")
+        if rms is not None and all(v is not None and np.isfinite(v) for v in rms):
+            scores[s["controller"]] = float(sum(rms))
+    order = sorted(scores, key=scores.get)
+    return {"order": order, "scores": scores,
+            "fvsafc": order.index("fvsafc") + 1 if "fvsafc" in order else None,
+            "of": len(order)}
+
+
+def _reproducibility(ctx: _Ctx) -> str:
+    subject = ctx.subject
+    versions = {}
+    for p in _PACKAGES:
+        try:
+            versions[p] = md.version(p)
+        except md.PackageNotFoundError:
+            versions[p] = "not installed"
+    digest = None
+    if subject.source and os.path.exists(subject.source):
+        digest = hashlib.sha256(Path(subject.source).read_bytes()).hexdigest()
+    ctx.data["reproducibility"] = {"file": subject.source, "sha256": digest,
+                                   "versions": {"python": platform.python_version(), **versions},
+                                   "seeds": ctx.config.seeds, "quick": ctx.config.quick,
+                                   "gains": [g.as_dict() for g in subject.paper_gains],
+                                   "run": dict(subject.run)}
+    lines = ["## Reproducibility", "", f"Regenerate: `{ctx.config.command}`.", ""]
+    if subject.source:
+        lines += [f"Experiment file `{subject.source}`, sha256 `{digest}`.", ""]
+    lines += ["| package | version |", "| --- | --- |",
+              f"| python | {platform.python_version()} |",
+              *[f"| {k} | {v} |" for k, v in versions.items()], "",
+              "Wall time per stage:", "", "| stage | seconds |", "| --- | --- |",
+              *[f"| {k} | {v:.1f} |" for k, v in ctx.timings.items()]]
+    return "\n".join(lines)
+
+
+_STAGES = [("derivation", _derivation), ("bounds", _bounds), ("simulation", _simulation),
+           ("ledger", _ledger), ("baselines", _baselines)]
+
+
+def _summary(ctx: _Ctx) -> str:
+    subject, d = ctx.subject, ctx.data
+    lines = [f"# fvsafc study: {subject.name}", "", subject.description, "", "## Summary", ""]
+    rank = d.get("rank", {})
+    if rank.get("fvsafc"):
+        lines.append(f"**Bottom line:** FVSAFC ranks {rank['fvsafc']} of {rank['of']} "
+                     f"controllers by RMS tracking error (38) on this plant (best: "
+                     f"{rank['order'][0]}), all tuned under the same max abs(u) budget.")
+        lines.append("")
+    if "ledger" in d:
+        counts: dict[str, int] = {}
+        for entry in d["ledger"].values():
+            counts[entry["verdict"]] = counts.get(entry["verdict"], 0) + 1
+        lines.append(f"- Claims ledger on this plant: {len(d['ledger'])} claims, "
+                     + ", ".join(f"{n} {v}" for v, n in sorted(counts.items())) + ".")
+    if "derivation" in d:
+        bad = [r["loop"] for r in d["derivation"]["loops"] if not r["nonsingular"]]
+        lines.append("- Remark 2 (non-singular, continuous u): "
+                     + ("holds for every loop's gains." if not bad
+                        else f"fails on loop(s) {bad}."))
+    if "bounds" in d:
+        lines.append("- Lemma 1 at s(0): " + "; ".join(
+            f"loop {r['loop']} exact T = {fmt(r['exact'])} s, (20) = "
+            f"{fmt(r['paper'], none='undefined')} s" for r in d["bounds"]) + ".")
+    if "simulation" in d:
+        rms = d["simulation"]["metrics"]["rms"]
+        lines.append("- RMS e (38) over the seeds: " + "; ".join(
+            f"loop {i + 1} {_range(v)}" for i, v in enumerate(rms)) + ".")
+    return "\n".join(lines)
+
+
+def build_plant_report(config: PlantReportConfig) -> Path:
+    """Run every stage for the subject and write its report into ``config.out``.
+
+    Parameters
+    ----------
+    config : PlantReportConfig
+        The subject, the folder and the amount of evidence.
+
+    Returns
+    -------
+    Path
+        The path of ``index.md``.
+    """
+    ctx = _Ctx(config)
+    config.out.mkdir(parents=True, exist_ok=True)
+    bodies = []
+    total = len(_STAGES)
+    for n, (name, fn) in enumerate(_STAGES, 1):
+        config.progress(f"[{n}/{total}] {name} ...")
+        start = time.perf_counter()
+        bodies.append(fn(ctx))
+        ctx.timings[name] = time.perf_counter() - start
+        config.progress(f"[{n}/{total}] {name} done in {ctx.timings[name]:.1f} s")
+    bodies.append(_reproducibility(ctx))
+    text = "\n\n".join([_summary(ctx), *bodies]) + "\n"
+    write_text_atomic(config.out / "data.json",
+                      json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
+    index = config.out / "index.md"
+    write_text_atomic(index, text)
+    return index
+
+
+def _drop_times(obj):
+    """``obj`` without wall times (they differ between runs; the numbers must not)."""
+    if isinstance(obj, dict):
+        return {k: _drop_times(v) for k, v in obj.items() if k not in ("wall_time_s", "seconds")}
+    if isinstance(obj, list):
+        return [_drop_times(v) for v in obj]
+    return obj
