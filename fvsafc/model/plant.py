@@ -267,6 +267,51 @@ class Plant:
                                      *self.coefficient_symbols)}
         return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
 
+    @property
+    def delay_free(self) -> tuple[bool, ...]:
+        """Loops whose delay is identically zero.
+
+        Returns
+        -------
+        tuple of bool
+            ``tau_i(t) = 0`` for every t (the expression simplifies to 0).
+        """
+        return tuple(sp.simplify(self.delay(i)) == 0 for i in range(self.n_loops))
+
+    def sampled_data_form(self, h: float) -> Plant:
+        """The same plant with its delay-free loops written as ordinary ODE terms.
+
+        A loop with ``tau_i = 0`` has ``g_i(x(t - 0)) = g_i(x(t))``: the form moves it into
+        ``f_i`` (the delayed symbols replaced by the current state) and leaves ``g_i = 0``,
+        so the plant integrates as an ordinary sampled-data loop. The delay of such a loop
+        becomes the step ``h``: only the g-estimator of the fuzzy controllers (5)-(7) reads
+        the delayed state of the loop, and it then reads x(t - h), the last stored node.
+
+        Parameters
+        ----------
+        h : float
+            Integration step of the run (s).
+
+        Returns
+        -------
+        Plant
+            ``self`` when no loop is delay-free.
+        """
+        free = self.delay_free
+        if not any(free):
+            return self
+        n = self.n_loops
+        now = dict(zip(delayed(n), state(n)))
+        f, g, tau = list(self.f), list(self.g), list(self.tau)
+        for i in range(n):
+            if free[i]:
+                f[i] = self._rename(self.f[i]) + self._rename(self.g[i]).xreplace(now)
+                g[i] = sp.Integer(0)
+                tau[i] = sp.Float(h)
+        return Plant(name=self.name, f=tuple(f), g=tuple(g), tau=tuple(tau), x0=self.x0,
+                     d=self.d, coefficients=self.coefficients, variation=self.variation,
+                     noise=self.noise, description=self.description)
+
     def lumped(self, i: int) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
         """``(f_i, g_i, d_i)`` with canonical symbols.
 

@@ -85,6 +85,14 @@ def rk4_step(x: np.ndarray, h: float, k1: np.ndarray, rhs_mid: Callable[[np.ndar
     return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def _with_coefficients(fn: Callable, n_coef: int) -> Callable:
+    """``fn(t, x, p)`` called with the first ``n_coef`` entries of ``p``."""
+    def call(tq, x, p):
+        return fn(tq, x, list(p[:n_coef]))
+
+    return call
+
+
 # ----------------------------------------------------------------------------- history
 @dataclass
 class NodeHistory:
@@ -250,9 +258,10 @@ class ReferenceLoop:
                  dt: float = 1e-3, substeps: int = 1, seed: int = 0,
                  weights: np.ndarray | None = None,
                  history: str | Callable[[np.ndarray], np.ndarray] = "constant"):
-        self.plant = plant
         self.controllers = tuple(controllers)
         self.n_steps, self.h = control_grid(t_final, dt, substeps)
+        # As the compiled simulator: a delay-free loop is an ordinary ODE term.
+        self.plant = plant = plant.sampled_data_form(self.h)
         self.t_final, self.dt, self.substeps = float(t_final), float(dt), int(substeps)
         self.n_rules = loop_arrays(plant, self.controllers)["n_rules"]
         _, _, self.n_hist = time_tables(plant, t_final, self.h,
@@ -262,8 +271,12 @@ class ReferenceLoop:
         self._f, self._g, self._d, self._tau = [], [], [], []
         for i in range(n):
             f_i, g_i, d_i = plant.lumped(i)
-            self._f.append(sp.lambdify((t_sym, xs, coef), f_i, "math"))
-            self._g.append(sp.lambdify((t_sym, xts, coef), g_i, "math"))
+            # The coefficient row of the scenario table holds a placeholder for a plant
+            # without coefficients: the functions take the leading len(coef) entries.
+            self._f.append(_with_coefficients(sp.lambdify((t_sym, xs, coef), f_i, "math"),
+                                              len(coef)))
+            self._g.append(_with_coefficients(sp.lambdify((t_sym, xts, coef), g_i, "math"),
+                                              len(coef)))
             self._d.append(sp.lambdify(t_sym, d_i, "math"))
             self._tau.append(sp.lambdify(t_sym, plant.delay(i), "math"))
         self.loops = tuple(ReferenceController(c, i) for i, c in enumerate(self.controllers))

@@ -150,6 +150,7 @@ def simulate(
     """
     check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
+    plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
@@ -263,6 +264,7 @@ def simulate_batch(
     """
     check_run_options(band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
+    plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)
     n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,

@@ -1,0 +1,179 @@
+"""The whole study on plants that are not the paper's: templates, validation, flags, bounds,
+claims, delay-free loops (issue: every command on any experiment file)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from fvsafc.cli import main
+from fvsafc.examples.paper import get_example
+from fvsafc.experiments.build import simulate_config
+from fvsafc.experiments.schema import load_experiment, parse_experiment
+from fvsafc.experiments.subject import example_document, study_subject
+from fvsafc.experiments.toml_writer import dumps_toml
+from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.reference_sim import reference_simulate
+from fvsafc.simulation.simulator import simulate
+from fvsafc.theory import bounds
+
+ROOT = Path(__file__).resolve().parents[1]
+PENDULUM = str(ROOT / "analysis" / "plants" / "pendulum.toml")
+COUPLED = str(ROOT / "analysis" / "plants" / "coupled.toml")
+DELAY_FREE = str(ROOT / "analysis" / "plants" / "delay_free.toml")
+
+
+def _json(capsys, argv) -> dict:
+    assert main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+# --------------------------------------------------------------------------- templates
+@pytest.mark.parametrize("name,variant", [("example1", "step"), ("example2", "nominal")])
+def test_show_writes_an_example_that_runs_bit_for_bit_as_the_example(tmp_path, name, variant):
+    path = tmp_path / "copy.toml"
+    argv = ["show", name, "--out", str(path)] + (["--variant", variant]
+                                                  if variant != "nominal" else [])
+    assert main(argv) == 0
+    text = path.read_text()
+    assert "example =" not in text            # a user plant, every expression written out
+    cfg = load_experiment(path).resolve({}, 0)
+    cfg["simulation"]["t_final"] = 0.6        # past the step's start would need 5 s: see d
+    ours = simulate_config(cfg)
+    plant, ctrls = get_example(name, variant=variant)
+    ref = simulate(plant, ctrls, 0.6, seed=0)
+    assert np.array_equal(ours.u, ref.u) and np.array_equal(ours.x, ref.x)
+
+
+def test_show_writes_the_step_disturbance_in_the_file_grammar():
+    doc = example_document("example1", "step")
+    assert all("step(" in d for d in doc["plant"]["d"])
+    exp = parse_experiment(dumps_toml(doc), "s.toml")
+    plant = study_subject(exp).plant()
+    ref, _ = get_example("example1", variant="step")
+    for i in range(2):
+        for tq in (4.9, 5.0, 5.1):
+            a = float(plant.lumped(i)[2].subs(t_sym, tq))
+            b = float(ref.lumped(i)[2].subs(t_sym, tq))
+            assert a == pytest.approx(b, rel=1e-15, abs=1e-15)
+
+
+# --------------------------------------------------------------------------- validate
+def test_validate_prints_the_loops_after_substitution(capsys):
+    assert main(["validate", COUPLED]) == 0
+    out = capsys.readouterr().out
+    assert "valid experiment 'coupled-masses'" in out
+    assert "tau = cos(2*t)/10 + 3/10" in out          # a parameter-free expression, parsed
+    assert "81 rules per estimator" in out            # 3 sets on 4 states: 3^4
+    d = _json(capsys, ["validate", COUPLED, "--json"])
+    assert d["valid"] and d["plant"]["loops"] == 2 and d["sweep"]["cases"] == 1
+
+
+def test_validate_refuses_a_bad_file_with_exit_1_naming_file_and_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(Path(PENDULUM).read_text().replace("k1 = 230", "k1 = -230"))
+    assert main(["validate", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert str(bad) in err and "k1" in err and err.count("\n") == 1
+
+
+# --------------------------------------------------------------------------- simulate flags
+def test_simulate_flags_apply_over_the_file_and_json_records_what_ran(capsys):
+    d = _json(capsys, ["simulate", PENDULUM, "--t-final", "0.5", "--seed", "3", "--json"])
+    assert d["t_final"] == 0.5 and d["seed"] == 3 and d["dt"] == 0.001
+    assert d["plant"] == "pendulum" and d["loops"][0]["gains"]["k1"] == 230.0
+    cfg = load_experiment(PENDULUM).resolve({}, 0)
+    cfg["simulation"].update(t_final=0.5, seed=3, weights_seed=3)
+    assert d["rms"] == list(simulate_config(cfg).metrics.rms)
+    d2 = _json(capsys, ["simulate", PENDULUM, "--t-final", "0.5", "--json"])
+    assert d2["rms"] != d["rms"]                       # the seed flag was not ignored
+
+
+def test_a_flag_that_cannot_apply_to_a_user_plant_is_an_error(capsys):
+    assert main(["simulate", PENDULUM, "--variant", "step"]) == 2
+    err = capsys.readouterr().err
+    assert "--variant" in err and "user plant" in err
+
+
+# --------------------------------------------------------------------------- bound
+def test_bound_of_a_file_gives_lemma1_at_each_loops_s0(capsys):
+    d = _json(capsys, ["bound", COUPLED, "--json"])
+    assert [r["loop"] for r in d["loops"]] == [1, 2]
+    # s(0) of surface (2) from x0 and the reference, recomputed here from the file's numbers.
+    sigma1, sigma2, mu1, mu2 = 0.5, 0.05, 1.3, 1.2
+    sig = lambda z, p: math.copysign(abs(z) ** p, z)  # noqa: E731
+    for r, (e0, ed0) in zip(d["loops"], [(0.4 - 0.0, 0.0 - 0.5), (-0.3 - 0.3, 0.0 - 0.0)]):
+        s0 = e0 + sigma1 * sig(e0, mu1) + sigma2 * sig(ed0, mu2)
+        assert r["s0"] == pytest.approx(s0, rel=1e-12)
+        assert r["exact"] == pytest.approx(bounds.reaching_time(s0, 120, 60, 1.1, 0.4),
+                                           rel=1e-12)
+        assert r["paper_valid"] is True and r["crossover_V0"] > r["V0"]
+
+
+# --------------------------------------------------------------------------- verify
+def test_verify_on_a_user_plant_judges_its_claims(tmp_path, capsys):
+    d = _json(capsys, ["verify", PENDULUM, "--json", "--out", str(tmp_path), "-q",
+                       "--only", "remark2,lemma1,theorem1.reaching"])
+    verdicts = {c["id"]: c["verdict"] for c in d["claims"]}
+    assert verdicts == {"remark2": "holds", "lemma1": "holds under",
+                        "theorem1.reaching": "holds"}
+    assert d["environment"]["subject"]["name"] == "pendulum"
+    assert (tmp_path / "ledger.json").exists() and (tmp_path / "ledger.md").exists()
+
+
+def test_verify_refutes_lemma1_where_s0_lies_beyond_the_crossover(tmp_path, capsys):
+    # Small reaching gains and a far initial state: V0 > V0*, where (20) is below T(V0).
+    # k2/k1 = 0.01 puts V0* near 0.5 (|s0*| ~ 1); x0 = 3 starts beyond it.
+    text = (Path(PENDULUM).read_text().replace("k1 = 230", "k1 = 5")
+            .replace("k2 = 185", "k2 = 0.05").replace("x0 = [0.5, 0.0]", "x0 = [3.0, 0.0]")
+            .replace("t_final = 5.0", "t_final = 0.2"))
+    path = tmp_path / "far.toml"
+    path.write_text(text)
+    d = _json(capsys, ["verify", str(path), "--json", "--out", str(tmp_path), "-q",
+                       "--only", "lemma1"])
+    claim = d["claims"][0]
+    assert claim["verdict"] == "refuted"
+    ce = claim["counterexample"]
+    assert ce["V0"] > ce["crossover_V0"] and ce["paper_20"] < ce["exact"]
+
+
+def test_verify_refuses_a_claim_it_does_not_judge_on_a_user_plant(tmp_path, capsys):
+    assert main(["verify", PENDULUM, "--only", "sim.table1", "--out", str(tmp_path)]) == 2
+    assert "sim.table1" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- delay-free
+def test_a_delay_free_plant_runs_and_matches_an_ode_solution_under_the_held_control():
+    subject = study_subject(DELAY_FREE)
+    plant, ctrls = subject.plant(), subject.controllers()
+    res = simulate(plant, ctrls, 0.5, seed=0, throw=True)
+    # Integrate x'' = -x - x^3 - 0.1 x' + 0.3 cos(x) + u with u held over each period.
+    x = np.array([1.0, 0.0])
+    for k in range(res.t.size - 1):
+        u = res.u[k, 0]
+        with np.errstate(under="ignore"):
+            sol = solve_ivp(lambda _, z, u=u: [z[1], -z[0] - z[0] ** 3 - 0.1 * z[1]
+                                               + 0.3 * math.cos(z[0]) + u],
+                            (0.0, 1e-3), x, rtol=1e-12, atol=1e-13)
+        x = sol.y[:, -1]
+        assert np.allclose(x, res.x[k + 1], rtol=0, atol=1e-9), k
+
+
+def test_a_delay_free_plant_runs_the_same_in_the_reference_simulator():
+    subject = study_subject(DELAY_FREE)
+    plant, ctrls = subject.plant(), subject.controllers()
+    res = simulate(plant, ctrls, 0.3, seed=1, throw=True)
+    ref = reference_simulate(plant, ctrls, 0.3, seed=1)
+    assert np.allclose(res.u, ref["u"], rtol=1e-12, atol=1e-12)
+
+
+def test_a_negative_delay_is_still_refused():
+    text = Path(DELAY_FREE).read_text().replace('tau = ["0"]', 'tau = ["-0.1"]')
+    subject = study_subject(parse_experiment(text, "neg.toml"))
+    with pytest.raises(Exception, match="must be >= 0"):
+        simulate(subject.plant(), subject.controllers(), 0.1)
