@@ -32,6 +32,17 @@ def _command_modules():
             yield importlib.import_module(f"{__name__}.{info.name}")
 
 
+class _DefaultsFormatter(argparse.HelpFormatter):
+    """Help that shows each option's default, unless the help already says it or it has none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if ("default" in text or action.default in (None, False, argparse.SUPPRESS)
+                or not action.option_strings):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     """The parser of ``fvsafc`` with one subparser per command module.
 
@@ -50,7 +61,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     runners = {}
     for mod in _command_modules():
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
+                           formatter_class=_DefaultsFormatter)
         mod.register(p)
         runners[mod.NAME] = mod.run
     return parser, runners

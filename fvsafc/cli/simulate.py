@@ -10,7 +10,7 @@ import sys
 from fvsafc.cli import _args
 
 NAME = "simulate"
-HELP = "simulate example1|example2 under a controller and print the metrics"
+HELP = "simulate a built-in example or an experiment file under a controller and print the metrics"
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -126,8 +126,8 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     print(f"{'metric':<26} " + "  ".join(f"loop {i + 1:<6}" for i in range(len(m.rms))))
     for name, vals in rows:
         print(f"{name:<26} {'  '.join(fmt(x) for x in vals)}")
-    if out.get("plots"):
-        print("figures: " + ", ".join(out["plots"]))
+    for path in out.get("plots", []):
+        print(f"wrote {path}")
     return 0
 
 
