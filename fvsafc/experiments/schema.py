@@ -14,7 +14,7 @@ import copy
 import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,7 @@ from fvsafc.control.registry import CONTROLLERS, ControllerSpec
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
 from fvsafc.experiments import config
 from fvsafc.experiments.build import build, build_controllers, build_plant, n_rules
+from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.simulation.budget import check_run_size
@@ -65,14 +66,8 @@ def _all_gains() -> list[str]:
 
 
 # ----------------------------------------------------------------------------- type checks
-class _Checker:
-    """Type and range checks that raise :class:`ExperimentError` naming ``file: key``."""
-
-    def __init__(self, file: str):
-        self.file = file
-
-    def fail(self, key: str, reason: str) -> ExperimentError:
-        return ExperimentError(f"{self.file}: {key}: {reason}")
+class _Checker(Checker):
+    """The type and range checks, and the allowed keys of each table (:data:`KEYS`)."""
 
     def keys(self, table: Mapping, section: str, key: str | None = None) -> None:
         allowed = set(KEYS[section])
@@ -83,63 +78,7 @@ class _Checker:
             raise self.fail(key or section, f"unknown key(s) {unknown}; allowed: "
                                             f"{sorted(allowed)}")
 
-    def table(self, value, key: str) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(key, f"must be a table, got {type(value).__name__} {value!r}")
-        return value
 
-    def string(self, value, key: str, choices: Sequence[str] | None = None) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, got {type(value).__name__} {value!r}")
-        if choices is not None and value not in choices:
-            raise self.fail(key, f"must be one of {list(choices)}, got {value!r}")
-        return value
-
-    def number(self, value, key: str, *, low: float | None = None, high: float | None = None,
-               strict_low: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"must be a number, got {type(value).__name__} {value!r}")
-        v = float(value)
-        if not math.isfinite(v):
-            raise self.fail(key, f"must be finite, got {v}")
-        if low is not None and (v <= low if strict_low else v < low):
-            raise self.fail(key, f"must be {'>' if strict_low else '>='} {low:g}, got {v:g}")
-        if high is not None and v > high:
-            raise self.fail(key, f"must be <= {high:g}, got {v:g}")
-        return v
-
-    def integer(self, value, key: str, *, low: int | None = None,
-                high: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be an integer, got {type(value).__name__} {value!r}")
-        if low is not None and value < low:
-            raise self.fail(key, f"must be >= {low}, got {value}")
-        if high is not None and value > high:
-            raise self.fail(key, f"must be <= {high}, got {value}")
-        return value
-
-    def seed(self, value, key: str) -> int:
-        """A seed: an integer in [0, 2^63)."""
-        return self.integer(value, key, low=0, high=MAX_SEED - 1)
-
-    def numbers(self, value, key: str, length: int | None = None) -> list[float]:
-        if not isinstance(value, list):
-            raise self.fail(key, f"must be an array of numbers, got {type(value).__name__} "
-                                 f"{value!r}")
-        if length is not None and len(value) != length:
-            raise self.fail(key, f"must have {length} entries, got {len(value)}")
-        return [self.number(v, f"{key}[{i}]") for i, v in enumerate(value)]
-
-    def strings(self, value, key: str, length: int | None = None) -> list[str]:
-        if not isinstance(value, list):
-            raise self.fail(key, f"must be an array of strings, got {type(value).__name__} "
-                                 f"{value!r}")
-        if length is not None and len(value) != length:
-            raise self.fail(key, f"must have one entry per loop ({length}), got {len(value)}")
-        return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
-
-
-# ----------------------------------------------------------------------------- the file
 def load_experiment(path: str | Path) -> Experiment:
     """Read and validate an experiment file.
 
