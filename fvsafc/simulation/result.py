@@ -179,6 +179,11 @@ class SimResult:
         What happened; for a failure it names time, loop and state.
     error : SimulationFailed or None
         The failure as an exception.
+    info : dict
+        Extra entries of :meth:`as_dict`.
+    laws : tuple of LoopLaw
+        Each loop's surface and reaching law with their gains
+        (:func:`fvsafc.simulation.reaching.loop_law`), for :meth:`as_dict`'s ``reaching``.
     """
 
     t: np.ndarray
@@ -206,6 +211,7 @@ class SimResult:
     message: str = ""
     error: SimulationFailed | None = None
     info: dict = field(default_factory=dict)
+    laws: tuple = ()
 
     @property
     def success(self) -> bool:
@@ -234,7 +240,11 @@ class SimResult:
         -------
         dict
             The metrics under the keys of :meth:`Metrics.as_dict`, absent for a failed run,
-            which has ``failure`` (time, 1-based loop, state index) instead.
+            which has ``failure`` (time, 1-based loop, state index) instead. With the loops'
+            laws known, ``reaching``: one object per loop of
+            :func:`fvsafc.simulation.reaching.reaching_report` (entry time, N-time against the
+            corrected Lemma 1 bound, the self-consistent and the tail-based layers), with
+            ``None`` for a time never reached or a bound that does not exist.
         """
         out = {"plant": self.plant, "controllers": list(self.controllers),
                "eps_source": list(self.eps_source), "seed": self.seed, "dt": self.dt,
@@ -244,6 +254,12 @@ class SimResult:
         if self.metrics is not None:
             out["delta"] = self.delta.tolist()
             out.update(self.metrics.as_dict())
+            if self.laws:
+                from fvsafc.common.jsonsafe import json_safe
+                from fvsafc.simulation.reaching import reaching_report
+
+                out["reaching"] = json_safe(reaching_report(
+                    self.laws, self.t, self.s, self.e, self.edot, self.eps))
         if self.error is not None:
             out["failure"] = {"time": self.error.time, "loop": self.error.loop + 1,
                               "state": self.error.state}

@@ -42,6 +42,7 @@ from fvsafc.simulation.metrics import (
     reaching_layer,
     stream_column,
 )
+from fvsafc.simulation.reaching import loop_law
 from fvsafc.simulation.result import (
     STATUS_OK,
     BatchResult,
@@ -214,7 +215,8 @@ def simulate(
         ghat=cut["gh"], v_norm=cut["vn"], x_final=x, metrics=metrics, delta=delta,
         plant=plant.name, controllers=tuple(c.name for c in controllers),
         eps_source=tuple(c.eps_source for c in controllers), seed=int(seed), dt=dt,
-        substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error)
+        substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
+        laws=tuple(loop_law(c) for c in controllers))
 
 
 def simulate_batch(
