@@ -29,6 +29,11 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="population per dimension (default: the file's)")
     p.add_argument("--seed", type=_args.integer(0, 2 ** 32 - 1), default=None,
                    help="optimiser seed in [0, 2^32 - 1] (default: the file's)")
+    p.add_argument("--objective", default=None, metavar="NAME",
+                   help="what to maximise (default: the file's falsify.objective): "
+                        "theta_ratio (N-time to the self-consistent layer over the corrected "
+                        "Lemma 1 time), layer_invariance (max |s|/delta after entry), "
+                        "error_bounds (|e|/(36), |e'|/(37) inside), reaching_ratio, layer_exit")
     p.add_argument("--out", default=None, metavar="PATH",
                    help="replay file (default: falsify.out, else FILE_worst.toml)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -50,11 +55,16 @@ def check(args: argparse.Namespace):
     Raises
     ------
     UsageError
-        For a missing or unreadable file, a file without a ``[falsify]`` table or a replay
-        file into a missing folder.
+        For an unknown objective, a missing or unreadable file, a file without a
+        ``[falsify]`` table or a replay file into a missing folder.
     ParameterError
         For an invalid experiment file.
     """
+    from fvsafc.experiments.schema import OBJECTIVES
+
+    if args.objective is not None and args.objective not in OBJECTIVES:
+        raise _args.UsageError(f"--objective must be one of {', '.join(OBJECTIVES)}, "
+                               f"got {args.objective!r}")
     exp = _args.experiment_file("FILE", args.file)
     if exp.falsify is None:
         raise _args.UsageError(f"FILE {args.file!r}: the file has no [falsify] table")
@@ -91,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"\rgeneration {gen}: worst {best:.4g}", end="", file=sys.stderr, flush=True)
     try:
         res = falsify(exp, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
-                      out=args.out, progress=progress)
+                      out=args.out, progress=progress, objective=args.objective)
     except ParameterError as exc:
         print(f"fvsafc falsify: {exc}", file=sys.stderr)
         return 2
@@ -101,8 +111,8 @@ def run(args: argparse.Namespace) -> int:
     print(file=sys.stderr)
     ev = res.evaluation
     print(f"{res.experiment}: {res.evaluations} runs in {res.seconds:.1f} s ({res.objective})")
-    print(f"worst reaching ratio t_entry / T_bound = {ev.reaching_ratio:.4g}, "
-          f"layer exit max|s|/delta = {ev.layer_exit:.4g}" + (" (diverged)" if ev.diverged else ""))
+    print("worst case: " + ", ".join(f"{k} = {v:.4g}" for k, v in ev.scores.items())
+          + (" (diverged)" if ev.diverged else ""))
     for path, value in res.best.items():
         print(f"  {path} = {value:.6g}")
     print(f"replay: fvsafc simulate {res.replay_file}")

@@ -11,9 +11,19 @@ experiment file (any sweepable path: initial-state components, plant parameters 
 or the disturbance, gains) for
 
 - ``reaching_ratio``: the largest ``t_entry / T_bound`` over the loops, ``t_entry`` the first
-  time |s| <= delta on the traced run (``t_final`` if never: the ratio is then a lower bound);
+  time |s| <= delta on the traced run (``t_final`` if never: the ratio is then a lower bound).
+  (22) multiplies the law by N, so this ratio is near 1/N by construction: it cannot falsify
+  (32); the three objectives below can;
 - ``layer_exit``: the largest ``max |s| / delta`` after the first entry (> 1: the run left the
-  layer it had reached).
+  layer it had reached), delta the run's tail-based layer;
+- ``theta_ratio``: the largest ``theta(t_r) / T`` (:mod:`fvsafc.simulation.reaching`): the
+  N-time of the entry into the self-consistent layer against the corrected Lemma 1 time of
+  the pure law from |s0| to delta (> 1: reaching was slower than the bound; a loop that never
+  enters scores ``theta(T_end) / T``, a lower bound);
+- ``layer_invariance``: the largest ``max |s| / delta`` after t_r, for the self-consistent
+  layer (D = sup |Delta| over [t_r, T_end]); > 1 contradicts (33)-(35);
+- ``error_bounds``: the largest of ``|e| / (36)`` and ``|e'| / (37)`` once |e| is inside (36)
+  after t_r (> 1 contradicts (35)-(37)).
 
 Every evaluation is a full traced run (:func:`fvsafc.experiments.build.simulate_config`); the
 case seed (initial weights) is the experiment's first seed. The worst case found is written
@@ -35,8 +45,9 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_text_atomic
 from fvsafc.experiments.build import build, simulate_config
 from fvsafc.experiments.config import Experiment, assign
-from fvsafc.experiments.schema import load_experiment
+from fvsafc.experiments.schema import OBJECTIVES, load_experiment
 from fvsafc.experiments.toml_writer import config_document, dumps_toml
+from fvsafc.simulation.reaching import reaching_report
 from fvsafc.simulation.simulator import SimulationDiverged
 from fvsafc.theory.bounds import reaching_time
 
@@ -66,6 +77,15 @@ class Evaluation:
         The run diverged.
     error : str
         The simulator's message when it diverged or refused the point.
+    theta_ratio : float
+        Largest ``theta(t_r) / T`` over the two-power loops (N-time against the corrected
+        Lemma 1 time to the self-consistent layer).
+    layer_invariance : float
+        Largest ``max |s| / delta`` after t_r for the self-consistent layer.
+    error_bounds : float
+        Largest ``|e| / (36)`` or ``|e'| / (37)`` once |e| is inside (36) after t_r.
+    reaching : list of dict
+        Per loop, :func:`fvsafc.simulation.reaching.loop_reaching`.
     """
 
     score: float
@@ -77,6 +97,22 @@ class Evaluation:
     s0: list[float]
     diverged: bool = False
     error: str = ""
+    theta_ratio: float = 0.0
+    layer_invariance: float = 0.0
+    error_bounds: float = 0.0
+    reaching: list[dict] = field(default_factory=list)
+
+    @property
+    def scores(self) -> dict[str, float]:
+        """Every objective's value, by name (:data:`~fvsafc.experiments.schema.OBJECTIVES`).
+
+        Returns
+        -------
+        dict
+        """
+        return {"reaching_ratio": self.reaching_ratio, "layer_exit": self.layer_exit,
+                "theta_ratio": self.theta_ratio, "layer_invariance": self.layer_invariance,
+                "error_bounds": self.error_bounds}
 
 
 def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Evaluation:
@@ -86,20 +122,21 @@ def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Eval
     ----------
     cfg : dict
         A resolved configuration.
-    objective : {"reaching_ratio", "layer_exit"}
-        Which ratio is the score.
+    objective : str
+        Which ratio is the score, one of :data:`~fvsafc.experiments.schema.OBJECTIVES`.
     t_final : float, optional
         Horizon (s); default the configuration's.
 
     Returns
     -------
     Evaluation
-        Both ratios and the per-loop times.
+        Every objective's value and the per-loop times.
     """
     try:
         res = simulate_config(cfg, t_final=t_final)
     except SimulationDiverged as exc:
-        return Evaluation(DIVERGED_SCORE, math.inf, math.inf, [], [], [], [], True, str(exc))
+        return Evaluation(DIVERGED_SCORE, math.inf, math.inf, [], [], [], [], True, str(exc),
+                          math.inf, math.inf, math.inf)
     ctrls = build(cfg).controllers
     t = res.t
     ratios, exits, entries, bounds = [], [], [], []
@@ -123,11 +160,33 @@ def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Eval
             bounds.append(None)
         if k >= 0:
             exits.append(float(np.max(np.abs(s[k:]))) / delta)
-    ratio = max(ratios, default=0.0)
-    exit_ = max(exits, default=0.0)
-    score = ratio if objective == "reaching_ratio" else exit_
-    return Evaluation(min(score, DIVERGED_SCORE), ratio, exit_, entries, bounds,
-                      [float(d) for d in res.delta], [float(v) for v in res.s[0]])
+    reach = reaching_report(res.laws, t, res.s, res.e, res.edot, res.eps,
+                            floor=res.metrics.band)
+    theta, invariance, errors = _reaching_scores(reach)
+    ev = Evaluation(0.0, max(ratios, default=0.0), max(exits, default=0.0), entries, bounds,
+                    [float(d) for d in res.delta], [float(v) for v in res.s[0]],
+                    theta_ratio=theta, layer_invariance=invariance, error_bounds=errors,
+                    reaching=reach)
+    ev.score = min(ev.scores[objective], DIVERGED_SCORE)
+    return ev
+
+
+def _reaching_scores(reach: list[dict]) -> tuple[float, float, float]:
+    """The three N-time objectives over the two-power loops of a reaching report."""
+    theta, invariance, errors = [], [], []
+    for r in reach:
+        if not r["applicable"]:
+            continue
+        lay = r["layer"]
+        if r["reached"]:
+            if r["ratio"] is not None:
+                theta.append(r["ratio"])
+            invariance.append(lay["max_s_over_delta"])
+            if lay["max_e_over_e36"] is not None:
+                errors.append(max(lay["max_e_over_e36"], lay["max_edot_over_e37"]))
+        elif r.get("theta_end_ratio") is not None:
+            theta.append(r["theta_end_ratio"])
+    return (max(theta, default=0.0), max(invariance, default=0.0), max(errors, default=0.0))
 
 
 @dataclass
@@ -184,7 +243,8 @@ def _base_config(exp: Experiment) -> tuple[dict, dict, int]:
 
 def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
             popsize: int | None = None, seed: int | None = None, out: str | Path | None = None,
-            progress: Callable[[int, float], None] | None = None) -> FalsifyResult:
+            progress: Callable[[int, float], None] | None = None,
+            objective: str | None = None) -> FalsifyResult:
     """Search ``[falsify.bounds]`` of an experiment for its worst case; save it as a file.
 
     Parameters
@@ -199,6 +259,8 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
         relative paths are taken from the experiment file's directory).
     progress : callable(generation, best score), optional
         Called after each generation.
+    objective : str, optional
+        Override ``falsify.objective`` (one of :data:`~fvsafc.experiments.schema.OBJECTIVES`).
 
     Returns
     -------
@@ -214,7 +276,9 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     box = [tuple(spec["bounds"][p]) for p in paths]
     base, _, case_seed = _base_config(exp)
     t_final = spec["t_final"]
-    objective = spec["objective"]
+    objective = spec["objective"] if objective is None else objective
+    if objective not in OBJECTIVES:
+        raise ParameterError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
     cache: dict[tuple, Evaluation] = {}
 
     def config(vec) -> dict:
@@ -255,8 +319,8 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     cfg = config(best_key)
     cfg["simulation"]["t_final"] = float(t_final)
     cfg["simulation"]["weights_seed"] = int(case_seed)
-    note = (f"worst case of {exp.name} found by fvsafc falsify ({objective}): reaching ratio "
-            f"{ev.reaching_ratio:.4g}, layer exit {ev.layer_exit:.4g}")
+    note = (f"worst case of {exp.name} found by fvsafc falsify ({objective}): "
+            + ", ".join(f"{k} {v:.4g}" for k, v in ev.scores.items()))
     doc = config_document(cfg, name=f"{exp.name}-worst", description=note)
     header = "".join(f"# {line}\n" for line in (
         note, f"search: {len(cache)} runs of differential evolution over "

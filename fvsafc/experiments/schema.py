@@ -34,7 +34,7 @@ __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEY
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
 
 #: Objectives of ``[falsify]`` (see :mod:`fvsafc.experiments.falsify`).
-OBJECTIVES = ("reaching_ratio", "layer_exit")
+OBJECTIVES = ("reaching_ratio", "layer_exit", "theta_ratio", "layer_invariance", "error_bounds")
 #: Plant options of the built-in examples besides the variant (``spring_k``).
 PLANT_OPTIONS: tuple[str, ...] = tuple(sorted({k for ex in EXAMPLES.values() for k in ex.options}))
 

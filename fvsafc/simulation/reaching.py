@@ -137,7 +137,7 @@ def _entry_index(s: np.ndarray, delta: float) -> int:
 
 
 def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
-                          omega2: float) -> dict:
+                          omega2: float, *, floor: float = 0.0) -> dict:
     """Layer (33)-(34) with D = sup |Delta| over [t_r, T_end], t_r its own entry (a fixed point).
 
     Parameters
@@ -146,12 +146,16 @@ def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
         Surface (2) and the estimation error of (22) (``-eps`` of (9)) at the samples.
     k1, k2, omega1, omega2 : float
         Gains of reaching law (15).
+    floor : float
+        Least layer width: the sampled loop cannot hold |s| closer to 0 than its one-step
+        motion, so (as the run's own ``delta``) the layer is ``max(delta(D), floor)``.
 
     Returns
     -------
     dict
-        ``k`` (entry sample, -1 if never), ``D``, ``delta``, ``delta_sharp`` and
-        ``iterations``; with no entry, D and delta of the last iterate.
+        ``k`` (entry sample, -1 if never), ``D``, ``delta`` (floored), ``delta_D`` (the
+        width (33)-(34) gives for D), ``delta_sharp`` and ``iterations``; with no entry, those
+        of the last iterate.
     """
     from fvsafc.theory.bounds import boundary_layer
 
@@ -163,10 +167,11 @@ def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
     for it in range(1, MAX_LAYER_ITERATIONS + 1):
         D = float(sup_after[k])
         lay = boundary_layer(D, k1, k2, omega1, omega2)
-        entry = _entry_index(s, float(lay.delta))
+        delta = max(float(lay.delta), float(floor))
+        entry = _entry_index(s, delta)
         if entry < 0 or entry == k:
             # A layer entered at k is the fixed point; none entered: no layer of this run.
-            return {"k": entry, "D": D, "delta": float(lay.delta),
+            return {"k": entry, "D": D, "delta": delta, "delta_D": float(lay.delta),
                     "delta_sharp": float(lay.delta_sharp), "iterations": it}
         if entry < prev:   # cannot happen (monotone); guards the loop's termination
             raise RuntimeError("self-consistent layer: entry time moved back")
@@ -250,7 +255,7 @@ def _after_entry(t, s, e, edot, k: int, delta: float, law: LoopLaw) -> dict:
 
 
 def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | None = None,
-                  curve: bool = False) -> dict:
+                  floor: float = 0.0, curve: bool = False) -> dict:
     """Reaching figures of one loop: entry time, N-time, corrected bounds and the layers.
 
     Parameters
@@ -263,6 +268,10 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     tail_start : float, optional
         Start of the tail of ``tail_layer`` (default the run's midpoint ``T_end / 2``, as the
         simulator's layer).
+    floor : float
+        Least width of the self-consistent layer (:func:`self_consistent_layer`; the run's
+        settle band in :meth:`~fvsafc.simulation.result.SimResult.as_dict`). The tail layer
+        is not floored.
     curve : bool
         Also return ``theta`` and ``abs_s`` traces and the pure law's curve (for plots).
 
@@ -271,8 +280,9 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     dict
         ``applicable``; for a two-power loop ``t_r``, ``theta_r``, ``T_to_delta`` and
         ``T_to_zero`` (pure law's exact time from |s0|), ``ratio`` (theta_r / T_to_delta),
-        ``ratio_to_zero``, ``N_min`` (inf of N over [0, t_r]: 0 if e' = 0 there; ``N_min_sampled``
-        the least sample), ``t_bound`` (T_to_delta / N_min) or
+        ``ratio_to_zero``, for a loop that never enters ``theta_end_ratio`` (theta(T_end) /
+        T_to_delta, a lower bound of the ratio), ``N_min`` (inf of N over [0, t_r]: 0 if
+        e' = 0 there; ``N_min_sampled`` the least sample), ``t_bound`` (T_to_delta / N_min) or
         ``no_bound`` (why not), ``bound_holds``, ``layer`` (self-consistent, with the checks
         after t_r) and ``tail_layer``.
     """
@@ -287,15 +297,17 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     k1, k2, w1, w2 = law.reaching_params
     N = input_gain(law, e, edot)
     theta = theta_time(t, N)
-    lay = self_consistent_layer(s, Delta, k1, k2, w1, w2)
+    lay = self_consistent_layer(s, Delta, k1, k2, w1, w2, floor=floor)
     s0 = float(s[0])
     out: dict = {"applicable": True, "s0": s0,
                  "T_to_zero": float(reaching_time(s0, k1, k2, w1, w2))}
     k, delta = lay["k"], lay["delta"]
-    layer = {"D": lay["D"], "delta": delta, "delta_sharp": lay["delta_sharp"],
-             "iterations": lay["iterations"]}
+    layer = {"D": lay["D"], "delta": delta, "delta_D": lay["delta_D"], "floor": float(floor),
+             "delta_sharp": lay["delta_sharp"], "iterations": lay["iterations"]}
     if k < 0:
-        out.update(reached=False, t_r=None, theta_r=None, T_to_delta=None, ratio=None,
+        T_d = out["T_to_zero"] - float(reaching_time(min(abs(s0), delta), k1, k2, w1, w2))
+        out.update(reached=False, t_r=None, theta_r=None, T_to_delta=T_d, ratio=None,
+                   theta_end_ratio=float(theta[-1]) / T_d if T_d > 0 else None,
                    ratio_to_zero=None, N_min=float(np.min(N)), t_bound=None,
                    bound_holds=None, no_bound=f"|s| never enters its layer delta = "
                                              f"{delta:.4g} by t = {t[-1]:.4g} s")
@@ -315,7 +327,8 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
                    ratio_to_zero=theta_r / out["T_to_zero"] if out["T_to_zero"] > 0 else None,
                    N_min=N_min, N_min_sampled=N_sampled)
         if N_min > 0:
-            out.update(t_bound=T_d / N_min, bound_holds=bool(t_r <= T_d / N_min),
+            # The entry lies in (t[k-1], t[k]]: the bound holds unless t[k-1] is already past it.
+            out.update(t_bound=T_d / N_min, bound_holds=bool(t[max(k - 1, 0)] <= T_d / N_min),
                        no_bound=None)
         else:
             at = t0 if t0 is not None else float(t[int(np.argmin(N[seg]))])

@@ -259,7 +259,8 @@ class SimResult:
                 from fvsafc.simulation.reaching import reaching_report
 
                 out["reaching"] = json_safe(reaching_report(
-                    self.laws, self.t, self.s, self.e, self.edot, self.eps))
+                    self.laws, self.t, self.s, self.e, self.edot, self.eps,
+                    floor=self.metrics.band))
         if self.error is not None:
             out["failure"] = {"time": self.error.time, "loop": self.error.loop + 1,
                               "state": self.error.state}

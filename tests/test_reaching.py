@@ -1,0 +1,211 @@
+"""Reaching in N-time (fvsafc.simulation.reaching) and the falsification objectives on it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fvsafc.simulation.reaching import (
+    LoopLaw,
+    input_gain,
+    loop_reaching,
+    pure_law_theta,
+    self_consistent_layer,
+    theta_time,
+)
+from fvsafc.theory.bounds import boundary_layer, reaching_time
+
+# Example 1, loop 2 gains of (2) and (15).
+LAW = LoopLaw("fast_terminal", "two_power", (1.0, 0.15, 1.2, 1.1), (250.0, 40.0, 1.1, 0.4))
+
+
+def _pure_run(s0: float, edot: float, dt: float, n: int):
+    """Closed loop (22) with Delta = 0 and e' held constant: s' = -N R(s), N constant.
+
+    s(t) is the pure law's exact solution in theta = N t (inverted from reaching_time).
+    """
+    k1, k2, w1, w2 = LAW.reaching_params
+    theta_c, abs_s = pure_law_theta(s0, k1, k2, w1, w2, n=4000)
+    N = float(input_gain(LAW, 0.0, edot))
+    t = np.arange(n) * dt
+    s = np.sign(s0) * np.interp(N * t, theta_c, abs_s)
+    return t, s, N
+
+
+def test_input_gain_is_mu2_sigma2_edot_power():
+    sigma2, mu2 = LAW.surface_params[1], LAW.surface_params[3]
+    ed = np.array([-2.0, -0.3, 0.0, 0.5, 3.0])
+    want = mu2 * sigma2 * np.abs(ed) ** (mu2 - 1)
+    np.testing.assert_allclose(input_gain(LAW, np.zeros_like(ed), ed), want, rtol=1e-14)
+
+
+def test_theta_time_is_exact_for_linear_N():
+    t = np.linspace(0.0, 2.0, 201)
+    np.testing.assert_allclose(theta_time(t, 3.0 + 2.0 * t), 3.0 * t + t ** 2, rtol=1e-13)
+
+
+def test_pure_law_curve_matches_the_exact_time():
+    k1, k2, w1, w2 = LAW.reaching_params
+    theta, abs_s = pure_law_theta(-2.0, k1, k2, w1, w2)
+    assert abs_s[0] == 2.0 and abs_s[-1] == 0.0 and theta[0] == 0.0
+    assert theta[-1] == pytest.approx(float(reaching_time(2.0, k1, k2, w1, w2)), rel=1e-12)
+    # ds/dtheta = -R(s) along the curve (finite differences at mid points).
+    ds = np.diff(abs_s) / np.diff(theta)
+    mid = 0.5 * (abs_s[1:] + abs_s[:-1])
+    R = k1 * mid ** w1 + k2 * mid ** w2
+    sel = slice(5, 150)
+    np.testing.assert_allclose(-ds[sel], R[sel], rtol=2e-2)
+
+
+def test_pure_closed_loop_has_ratio_one_and_meets_the_physical_bound():
+    # N constant: theta(t_r) must equal the corrected time to delta up to one sample of N-time,
+    # and t_r = T / N. A wrong exponent in N or the time to 0 instead of to delta fails this.
+    dt, s0, edot = 1e-5, 3.0, 2.0
+    t, s, N = _pure_run(s0, edot, dt, 20000)
+    D = 5.0
+    Delta = np.full_like(t, D)   # |Delta| = D throughout: sizes the layer, not in s (tested
+    # here as the bound's input only)
+    out = loop_reaching(LAW, t, s, np.zeros_like(t), np.full_like(t, edot), Delta)
+    k1, k2, w1, w2 = LAW.reaching_params
+    delta = float(boundary_layer(D, k1, k2, w1, w2).delta)
+    assert out["layer"]["delta"] == pytest.approx(delta, rel=1e-14)
+    T_d = float(reaching_time(s0, k1, k2, w1, w2) - reaching_time(delta, k1, k2, w1, w2))
+    assert out["T_to_delta"] == pytest.approx(T_d, rel=1e-12)
+    assert out["ratio"] == pytest.approx(1.0, abs=2 * N * dt / T_d)
+    assert out["N_min"] == pytest.approx(N, rel=1e-12)
+    assert out["bound_holds"] and out["t_r"] <= out["t_bound"] + dt
+    assert out["t_r"] == pytest.approx(T_d / N, abs=2 * dt)
+    assert out["layer"]["invariant"]
+
+
+def test_edot_crossing_zero_has_no_finite_bound():
+    t = np.linspace(0.0, 1.0, 1001)
+    s = 2.0 * (1.0 - t)
+    edot = 0.5 - t          # e' = 0 at t = 0.5, before the entry
+    out = loop_reaching(LAW, t, s, np.zeros_like(t), edot, np.full_like(t, 1.0))
+    assert out["reached"] and out["t_r"] > 0.5
+    assert out["N_min"] == 0.0 and out["t_bound"] is None
+    assert out["no_bound"].startswith("no finite bound: e' = 0 at t = 0.5")
+
+
+def test_self_consistent_layer_is_a_fixed_point_later_than_the_first_guess():
+    k1, k2, w1, w2 = LAW.reaching_params
+    t = np.linspace(0.0, 1.0, 1001)
+    s = 1.5 * np.exp(-15 * t)
+    Delta = 60.0 * np.exp(-5 * t) + 0.5   # falls: the layer narrows as t_r moves on
+    lay = self_consistent_layer(s, Delta, k1, k2, w1, w2)
+    k = lay["k"]
+    assert k > 0 and lay["iterations"] > 2
+    D = float(np.abs(Delta[k:]).max())
+    assert lay["D"] == D
+    delta = float(boundary_layer(D, k1, k2, w1, w2).delta)
+    assert lay["delta"] == delta
+    # k is the first entry into its own layer (fixed point), not into the first guess's.
+    assert abs(s[k]) <= delta < abs(s[k - 1])
+    first = float(boundary_layer(Delta.max(), k1, k2, w1, w2).delta)
+    assert int(np.argmax(np.abs(s) <= first)) < k
+    # The floor widens the layer and moves the entry earlier.
+    floored = self_consistent_layer(s, Delta, k1, k2, w1, w2, floor=10 * delta)
+    assert floored["delta"] >= 10 * delta and floored["k"] < k
+
+
+def test_invariance_failure_is_reported_where_it_happens():
+    t = np.linspace(0.0, 2.0, 2001)
+    s = np.where(t < 1.5, np.exp(-10 * t), 0.2)    # back out of the layer at t = 1.5
+    out = loop_reaching(LAW, t, s, np.zeros_like(t), np.ones_like(t), np.full_like(t, 2.0))
+    lay = out["layer"]
+    assert not lay["invariant"] and lay["first_exit"] == pytest.approx(1.5, abs=1e-3)
+    assert lay["max_s_over_delta"] == pytest.approx(0.2 / lay["delta"], rel=1e-12)
+
+
+def test_other_reaching_laws_are_not_applicable():
+    law = LoopLaw("linear", "saturation", (5.0,), (10.0, 0.1))
+    t = np.linspace(0, 1, 11)
+    out = loop_reaching(law, t, t, t, t, t)
+    assert out == {"applicable": False, "reason": out["reason"]}
+    assert "not applicable" in out["reason"]
+
+
+# ---------------------------------------------------------------------------- on runs
+FALSIFY = '''
+[experiment]
+name = "fals-reach"
+[plant]
+example = "example1"
+tau = ["0.7*cos(t) + 2.0", "0.7*cos(t) + 2.0"]
+d = ["dist*sin(2*t)", "dist*cos(2*t)"]
+[plant.parameters]
+dist = 0.5
+[simulation]
+band = {band}
+[falsify]
+objective = "{objective}"
+maxiter = 1
+popsize = 2
+t_final = 1.0
+out = "worst.toml"
+[falsify.bounds]
+"plant.x2" = [-0.5, 0.5]
+'''
+
+
+def _falsify(tmp_path, objective, band=5e-3, extra=""):
+    from fvsafc.experiments.falsify import falsify
+
+    path = tmp_path / "fals.toml"
+    path.write_text(FALSIFY.format(objective=objective, band=band) + extra)
+    return falsify(path)
+
+
+@pytest.mark.slow
+def test_paper_gains_raise_no_false_alarm(tmp_path):
+    res = _falsify(tmp_path, "layer_invariance")
+    ev = res.evaluation
+    assert 0 < ev.layer_invariance <= 1.0
+    assert ev.error_bounds <= 1.0
+    assert ev.theta_ratio > 0
+
+
+@pytest.mark.slow
+def test_invariance_objective_finds_a_layer_below_the_sampling_resolution(tmp_path):
+    # Without the floor the layer of loop 2 is (D/k2)^(1/omega2) ~ 1e-4, narrower than the
+    # one-step motion of the sampled loop near s = 0: |s| leaves it, and the objective says so.
+    res = _falsify(tmp_path, "layer_invariance", band=1e-7)
+    assert res.evaluation.layer_invariance > 1.0
+    bad = [r for r in res.evaluation.reaching if r["applicable"] and r["reached"]
+           and not r["layer"]["invariant"]]
+    assert bad and bad[0]["layer"]["first_exit"] is not None
+
+
+@pytest.mark.slow
+def test_weakened_controller_falsifies_the_theta_bound(tmp_path):
+    # k1, k2 at a tenth with a large disturbance: Delta opposes the law, so the entry in N-time
+    # is later than the pure law's corrected time; the self-consistent layer stays invariant.
+    extra = ("[controller]\n" + "".join(
+        f"[[controller.loop]]\nk1 = {k1}\nk2 = {k2}\n" for k1, k2 in ((17.0, 6.0),
+                                                                     (25.0, 4.0))))
+    text = FALSIFY.replace("dist = 0.5", "dist = 30.0")
+    from fvsafc.experiments.falsify import falsify
+
+    path = tmp_path / "weak.toml"
+    path.write_text(text.format(objective="theta_ratio", band=5e-3) + extra)
+    ev = falsify(path).evaluation
+    assert ev.theta_ratio > 1.2
+    assert ev.layer_invariance <= 1.0
+    assert math.isfinite(ev.theta_ratio)
+
+
+@pytest.mark.slow
+def test_simulate_json_carries_the_reaching_object():
+    from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate
+
+    plant, ctrls = get_example("example1")
+    d = simulate(plant, ctrls, 1.5, seed=0).as_dict()
+    assert [r["loop"] for r in d["reaching"]] == [1, 2]
+    for r in d["reaching"]:
+        assert r["applicable"] and r["reached"]
+        assert 0.5 < r["ratio"] < 1.5
+        assert r["layer"]["delta"] >= d["band"] and r["tail_layer"]["delta"] > 0
