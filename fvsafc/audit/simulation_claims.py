@@ -129,8 +129,10 @@ def judge_reaching_bound32(ctx: ClaimContext) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds under`` k1bar_min, k2bar_min > 0 and V0 <= V0* when (32) is infinite on the
-        paper's loops; ``refuted`` if the pure law from a loop's s0 beats (32).
+        ``refuted`` if the pure law from a loop's s0 beats (32), or (N-time check,
+        :func:`_judge_theta_time`) if a loop's theta(t_r) exceeds the corrected Lemma 1 time
+        to its self-consistent layer or t_r > T / N_min; ``holds under`` N_min > 0 when e' = 0
+        while reaching; else ``holds``.
     """
     rows, pure = [], []
     for name in ("example1", "example2"):
@@ -171,14 +173,64 @@ def judge_reaching_bound32(ctx: ClaimContext) -> Outcome:
                        ours={"closed_loop": rows, "pure_law": pure})
     parts.append(f"pure law from the loops' s0: (32) >= simulated time on all {len(pure)} "
                  f"(V0 below V0*); it fails above V0* (claim lemma1)")
-    if vacuous:
-        return Outcome("holds under", "; ".join(parts), len(rows) + len(pure),
-                       condition="k1bar_min > 0 and k2bar_min > 0 (e' keeps its sign and "
-                                 "k1 > |Delta|/|s|^w1 while reaching) and V0 <= V0*; as stated "
-                                 "(32) is vacuous on the paper's examples",
-                       ours={"closed_loop": rows, "pure_law": pure})
-    return Outcome("holds", "; ".join(parts), len(rows) + len(pure),
-                   ours={"closed_loop": rows, "pure_law": pure})
+    return _judge_theta_time(ctx, parts, {"closed_loop": rows, "pure_law": pure},
+                             len(rows) + len(pure))
+
+
+def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -> Outcome:
+    """The verdict of (32) from the N-time check (:mod:`fvsafc.simulation.reaching`).
+
+    (22) is ``ds/dtheta = -R(s) + Delta`` in ``theta = integral N dt``, so the corrected
+    Lemma 1 time T of the pure law from |s0| to the self-consistent layer is the finite bound
+    the argument of (30)-(32) gives; in physical time ``t_r <= T / N_min`` where N_min > 0.
+    Refuted if theta at the last sample before the entry already exceeds T, or t_r > T / N_min.
+    """
+    from fvsafc.simulation.reaching import reaching_report
+
+    loops = []
+    for name in ("example1", "example2"):
+        run, _ = traces.example_run(name, "nominal", ctx.profile.seeds[0])
+        for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
+                                 floor=run.metrics.band):
+            loops.append({"example": name, **r})
+    ours = {**ours, "theta_time": loops}
+    two_power = [r for r in loops if r["applicable"]]
+    unreached = [r for r in two_power if not r["reached"]]
+    slow = [r for r in two_power if r["reached"] and r["ratio_low"] is not None
+            and r["ratio_low"] > 1.0]
+    phys = [r for r in two_power if r["reached"] and r["bound_holds"] is False]
+    no_bound = [r for r in two_power if r["reached"] and r["t_bound"] is None]
+    parts.append("in N-time theta = int N dt (22): theta(t_r) / T(|s0| -> delta) = " + ", ".join(
+        f"{r['example'][-1]}.{r['loop']}: {_fmt(r['theta_r'], 4)}/{_fmt(r['T_to_delta'], 4)} = "
+        f"{_fmt(r['ratio'], 4)} (t_r {_fmt(r['t_r'])} s, delta {_fmt(r['layer']['delta'], 3)})"
+        for r in two_power if r["reached"]))
+    parts.append("physical bound T / N_min: " + ", ".join(
+        f"{r['example'][-1]}.{r['loop']}: "
+        + (f"{_fmt(r['t_bound'])} s >= t_r" if r["bound_holds"] else
+           f"{_fmt(r['t_bound'])} s < t_r" if r["t_bound"] is not None else r["no_bound"])
+        for r in two_power if r["reached"]))
+    bad = unreached + slow + phys
+    if bad:
+        worst = max(slow, key=lambda r: r["ratio_low"]) if slow else bad[0]
+        what = (f"theta(t_r) exceeds the corrected Lemma 1 time on {len(slow)} loop(s) "
+                f"(worst {worst['example']} loop {worst['loop']}: ratio "
+                f"{_fmt(worst['ratio'], 4)}, already {_fmt(worst['ratio_low'], 4)} one sample "
+                "before the entry): the estimation error Delta slows reaching beyond the pure "
+                "law's time, and (32)'s own k1bar = k1 - Delta sgn(s)/|s|^w1 is <= 0 at the "
+                "layer's edge") if slow else (
+            f"{len(unreached)} loop(s) never enter their layer; t_r > T / N_min on "
+            f"{len(phys)}")
+        parts.append(what)
+        return Outcome("refuted", "; ".join(parts), n + len(two_power),
+                       counterexample={k: worst[k] for k in (
+                           "example", "loop", "s0", "t_r", "theta_r", "T_to_delta", "ratio",
+                           "ratio_low", "N_min", "t_bound")}, ours=ours)
+    if no_bound:
+        return Outcome("holds under", "; ".join(parts), n + len(two_power), ours=ours,
+                       condition=f"in N-time on every loop; in physical time only where "
+                                 f"N_min > 0: e' = 0 while reaching on {len(no_bound)}/"
+                                 f"{len(two_power)} loops, where (32) is vacuous as stated")
+    return Outcome("holds", "; ".join(parts), n + len(two_power), ours=ours)
 
 
 def judge_theorem1_weights(ctx: ClaimContext) -> Outcome:

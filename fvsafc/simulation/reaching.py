@@ -280,11 +280,12 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     dict
         ``applicable``; for a two-power loop ``t_r``, ``theta_r``, ``T_to_delta`` and
         ``T_to_zero`` (pure law's exact time from |s0|), ``ratio`` (theta_r / T_to_delta),
-        ``ratio_to_zero``, for a loop that never enters ``theta_end_ratio`` (theta(T_end) /
-        T_to_delta, a lower bound of the ratio), ``N_min`` (inf of N over [0, t_r]: 0 if
-        e' = 0 there; ``N_min_sampled`` the least sample), ``t_bound`` (T_to_delta / N_min) or
-        ``no_bound`` (why not), ``bound_holds``, ``layer`` (self-consistent, with the checks
-        after t_r) and ``tail_layer``.
+        ``ratio_low`` (the same at the last sample outside), ``ratio_to_zero``, for a loop
+        that never enters ``theta_end_ratio`` (theta(T_end) / T_to_delta, a lower bound of
+        the ratio), ``N_min`` (inf of N over [0, t_r]: 0 if e' = 0 there; ``N_min_sampled``
+        the least sample), ``t_bound`` (T_to_delta / N_min) or ``no_bound`` (why not),
+        ``bound_holds``, ``layer`` (self-consistent, with the checks after t_r) and
+        ``tail_layer``.
     """
     from fvsafc.theory.bounds import boundary_layer, reaching_time
 
@@ -324,6 +325,8 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
             N_min = 0.0
         out.update(reached=True, t_r=t_r, theta_r=theta_r, T_to_delta=T_d,
                    ratio=theta_r / T_d if T_d > 0 else None,
+                   # The entry lies in (t[k-1], t[k]]: theta there bounds the ratio below.
+                   ratio_low=float(theta[max(k - 1, 0)]) / T_d if T_d > 0 else None,
                    ratio_to_zero=theta_r / out["T_to_zero"] if out["T_to_zero"] > 0 else None,
                    N_min=N_min, N_min_sampled=N_sampled)
         if N_min > 0:
