@@ -200,6 +200,8 @@ def _section_bounds(ctx: _Context) -> str:
     if cert is not None:
         lines += ["", "<details><summary>Lemma 1 certificate</summary>", "", "```",
                   cert.render(), "```", "", "</details>"]
+    from fvsafc.report.reaching_section import reaching_block  # N-time check of (32)-(35)
+    lines += ["", reaching_block(ctx)]
     return "\n".join(lines)
 
 
