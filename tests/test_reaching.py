@@ -209,3 +209,24 @@ def test_simulate_json_carries_the_reaching_object():
         assert r["applicable"] and r["reached"]
         assert 0.5 < r["ratio"] < 1.5
         assert r["layer"]["delta"] >= d["band"] and r["tail_layer"]["delta"] > 0
+
+
+@pytest.mark.slow
+def test_report_block_prints_the_library_figures(tmp_path):
+    from fvsafc.audit.traces import example_run
+    from fvsafc.report.builder import ReportConfig, _Context
+    from fvsafc.report.reaching_section import reaching_block
+    from fvsafc.simulation.reaching import reaching_report
+
+    ctx = _Context(ReportConfig(out=tmp_path, seeds=1, progress=lambda m: None))
+    text = reaching_block(ctx)
+    run, _ = example_run("example2", "nominal", 0)
+    want = reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
+                           floor=run.metrics.band)
+    got = ctx.data["reaching"]["example2"]["seed0"]
+    for w, g in zip(want, got):
+        assert g["ratio"] == w["ratio"] and g["layer"]["delta"] == w["layer"]["delta"]
+    row = next(ln for ln in text.splitlines() if ln.startswith("| example2 | 2 | "))
+    assert f"**{want[1]['ratio']:.4g}**" in row
+    figures = sorted((tmp_path / "figures").glob("reaching_theta_*.png"))
+    assert len(figures) == 4 and all(p.read_bytes()[:4] == b"\x89PNG" for p in figures)

@@ -89,13 +89,14 @@ class _Context:
 
 
 def _mean_std(values) -> str:
+    """Mean ± std [min, max] over seeds: the spread, not one seed's value."""
     arr = np.asarray(values, float)
     if not np.all(np.isfinite(arr)):
         finite = arr[np.isfinite(arr)]
         tail = f" ({arr.size - finite.size}/{arr.size} never)"
-        return (f"{_fmt(finite.mean())} ± {_fmt(finite.std(), 2)}" if finite.size
-                else "never") + tail
-    return f"{_fmt(arr.mean())} ± {_fmt(arr.std(), 2)}"
+        return (f"{_fmt(finite.mean())} ± {_fmt(finite.std(), 2)} [{_fmt(finite.min())}, "
+                f"{_fmt(finite.max())}]" if finite.size else "never") + tail
+    return f"{_fmt(arr.mean())} ± {_fmt(arr.std(), 2)} [{_fmt(arr.min())}, {_fmt(arr.max())}]"
 
 
 # ----------------------------------------------------------------------------- stages
@@ -222,8 +223,8 @@ def _section_example1(ctx: _Context) -> str:
              f"seed. eps source: **oracle** (true f + g + d). Seeds 0..{seeds - 1}. "
              f"Step variant: +{_fmt(STEP_DISTURBANCE[1][0], 6)} on both loops at t = "
              f"{_fmt(STEP_DISTURBANCE[0], 6)} s (the paper gives neither size nor time).", "",
-             "| variant | paper RMS e1, e2 [rad] | ours seed 0 | ours mean ± std over seeds "
-             "(e1) | (e2) | reproduced? |", "| --- | --- | --- | --- | --- | --- |"]
+             "| variant | paper RMS e1, e2 [rad] | ours seed 0 | ours mean ± std [range] over "
+             "seeds (e1) | (e2) | reproduced? |", "| --- | --- | --- | --- | --- | --- |"]
     data = {}
     figures = []
     for variant in ("nominal", "varying", "step"):
@@ -304,7 +305,7 @@ def _section_example2(ctx: _Context) -> str:
              "| paper: ref. [19] | " + " | ".join(_fmt(PAPER_TABLE1_REF19[k], 6) for k in keys)
              + " |",
              "| ours: FVSAFC, seed 0 | " + " | ".join(_fmt(ours[0][k]) for k in keys) + " |",
-             "| ours: FVSAFC, mean ± std | " + " | ".join(_mean_std([o[k] for o in ours])
+             "| ours: FVSAFC, mean ± std [range] | " + " | ".join(_mean_std([o[k] for o in ours])
                                                           for k in keys) + " |", ""]
     lines += [f"The paper says |s| <= 5e-3 by t = 0.30 s. Ours, seed 0: "
               f"{', '.join(_fmt(x) for x in data['s_settle_seed0'])} s (loops 1, 2). "
