@@ -12,6 +12,7 @@ Stages (each a function returning Markdown and adding to ``data``):
 2. bounds -- analytic reaching-phase bounds, Lemma 1 erratum, T/P/T_inf plots;
 3. example1 -- Figs. 2-4 and the RMS table beside the paper's;
 4. example2 -- Fig. 5 panels, Table 1 beside the paper's, sensitivity to the spring constant;
+   sensitivity -- the paper's open choices against its RMS and Table 1;
 5. baselines -- the fair comparison harness and what it says of the comparative claims;
 6. verification -- the claims ledger (property tests, interval certificates);
 7. sections registered in :data:`EXTRA_SECTIONS`;
@@ -477,6 +478,12 @@ def _section_reproducibility(ctx: _Context) -> str:
     return "\n".join(lines)
 
 
+def _section_sensitivity(ctx: _Context) -> str:
+    from fvsafc.report.sensitivity_section import sensitivity_block
+
+    return sensitivity_block(ctx)
+
+
 #: Sections added by other modules: (name, function(ctx) -> markdown). Appended in order.
 EXTRA_SECTIONS: list[tuple[str, Callable[[_Context], str]]] = []
 
@@ -485,6 +492,7 @@ _STAGES: list[tuple[str, Callable[[_Context], str]]] = [
     ("bounds", _section_bounds),
     ("example1", _section_example1),
     ("example2", _section_example2),
+    ("sensitivity", _section_sensitivity),
     ("baselines", _section_baselines),
     ("verification", _section_verification),
 ]
