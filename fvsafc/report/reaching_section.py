@@ -15,6 +15,9 @@ from fvsafc.common.formatting import fmt
 __all__ = ["reaching_block"]
 
 _EXAMPLES = ("example1", "example2")
+#: Worst cases of ``fvsafc falsify`` (theta_ratio) kept in the repository, replayed here.
+WORST_CASES = ("analysis/experiments/example1_falsify_theta_worst.toml",
+               "analysis/experiments/pendulum_falsify_worst.toml")
 
 
 def _f(x, digits: int = 4) -> str:
@@ -28,6 +31,44 @@ def _loops(name: str, seed: int, *, curve: bool = False) -> list[dict]:
     run, _ = example_run(name, "nominal", seed)
     return reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
                            floor=run.metrics.band, curve=curve)
+
+
+def _worst_cases(ctx) -> list[str]:
+    """Replay the kept worst cases: their N-time figures, a table and one figure per loop."""
+    from pathlib import Path
+
+    from fvsafc.experiments.build import simulate_config
+    from fvsafc.experiments.schema import load_experiment
+    from fvsafc.simulation.reaching import reaching_report
+
+    root = Path(__file__).resolve().parents[2]
+    rows, figures, data = [], [], {}
+    for rel in WORST_CASES:
+        path = root / rel
+        if not path.exists():   # an installed package without the analysis folder
+            continue
+        exp = load_experiment(path)
+        case = next(exp.cases(limit=1))
+        res = simulate_config(exp.resolve(case.params, case.seed))
+        loops = reaching_report(res.laws, res.t, res.s, res.e, res.edot, res.eps,
+                                floor=res.metrics.band, curve=True)
+        data[rel] = [{k: v for k, v in r.items() if k != "curve"} for r in loops]
+        for r in loops:
+            if not r["applicable"]:
+                continue
+            lay = r["layer"]
+            rows.append(f"| `{rel}` | {r['loop']} | {_f(r['t_r'])} | {_f(r['theta_r'])} | "
+                        f"{_f(r['T_to_delta'])} | **{_f(r['ratio'])}** | {_f(r['N_min'])} | "
+                        f"{_f(lay['delta'])} | {_f(lay.get('max_s_over_delta'))} |")
+            figures.append(_figure(ctx, Path(rel).stem, r))
+    ctx.data["reaching_worst_cases"] = data
+    if not rows:
+        return []
+    return ["Worst cases found by `fvsafc falsify --objective theta_ratio` (kept as experiment "
+            "files; `fvsafc simulate FILE` replays them):", "",
+            "| file | loop | t_r [s] | theta(t_r) | T to delta | theta(t_r)/T | N_min | delta | "
+            "max abs(s)/delta after |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            *rows, "", *[f"![worst case in N-time]({ctx.rel(p)})" for p in figures], ""]
 
 
 def _figure(ctx, name: str, r: dict):
@@ -133,5 +174,6 @@ def reaching_block(ctx) -> str:
         "(the layer of the run's reach_time metric before its band floor):", "",
         "| example | loop | D | delta | entry [s] | max abs(s)/delta after | invariant |",
         "| --- | --- | --- | --- | --- | --- | --- |", *tail_rows, "",
-        *[f"![reaching in N-time]({ctx.rel(p)})" for p in figures], ""]
+        *[f"![reaching in N-time]({ctx.rel(p)})" for p in figures], "",
+        *_worst_cases(ctx)]
     return "\n".join(lines)
