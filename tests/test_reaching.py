@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -228,5 +229,11 @@ def test_report_block_prints_the_library_figures(tmp_path):
         assert g["ratio"] == w["ratio"] and g["layer"]["delta"] == w["layer"]["delta"]
     row = next(ln for ln in text.splitlines() if ln.startswith("| example2 | 2 | "))
     assert f"**{want[1]['ratio']:.4g}**" in row
-    figures = sorted((tmp_path / "figures").glob("reaching_theta_*.png"))
+    figures = sorted((tmp_path / "figures").glob("reaching_theta_example?_loop?.png"))
     assert len(figures) == 4 and all(p.read_bytes()[:4] == b"\x89PNG" for p in figures)
+    # The kept worst cases replay to the ratio their file's header records.
+    worst = ctx.data["reaching_worst_cases"]["analysis/experiments/pendulum_falsify_worst.toml"]
+    root = Path(__file__).resolve().parents[1]
+    first = (root / "analysis/experiments/pendulum_falsify_worst.toml").read_text().splitlines()[0]
+    recorded = float(first.split("theta_ratio ")[1].split(",")[0])
+    assert worst[0]["ratio"] == pytest.approx(recorded, rel=1e-3)
