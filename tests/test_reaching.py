@@ -237,3 +237,26 @@ def test_report_block_prints_the_library_figures(tmp_path):
     first = (root / "analysis/experiments/pendulum_falsify_worst.toml").read_text().splitlines()[0]
     recorded = float(first.split("theta_ratio ")[1].split(",")[0])
     assert worst[0]["ratio"] == pytest.approx(recorded, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_claim_32_verdict_follows_the_theta_time_check():
+    from fvsafc.audit.evidence import ClaimContext
+    from fvsafc.audit.simulation_claims import judge_reaching_bound32
+    from fvsafc.audit.strategies import PROFILES
+
+    out = judge_reaching_bound32(ClaimContext(PROFILES["ci"]))
+    loops = [r for r in out.ours["theta_time"] if r["applicable"]]
+    assert {(r["example"], r["loop"]) for r in loops} == {
+        ("example1", 1), ("example1", 2), ("example2", 1), ("example2", 2)}
+    assert all(p["bound_holds"] for p in out.ours["pure_law"])
+    slow = [r for r in loops if r["ratio_low"] > 1.0]
+    phys = [r for r in loops if r["bound_holds"] is False]
+    assert (out.verdict == "refuted") == bool(slow or phys)
+    if slow:
+        worst = max(slow, key=lambda r: r["ratio_low"])
+        assert out.counterexample["ratio_low"] == worst["ratio_low"]
+        assert (out.counterexample["example"], out.counterexample["loop"]) == (
+            worst["example"], worst["loop"])
+    else:
+        assert out.verdict in ("holds", "holds under")
