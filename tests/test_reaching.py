@@ -248,7 +248,8 @@ def test_claim_32_verdict_follows_the_theta_time_check():
     out = judge_reaching_bound32(ClaimContext(PROFILES["ci"]))
     loops = [r for r in out.ours["theta_time"] if r["applicable"]]
     assert {(r["example"], r["loop"]) for r in loops} == {
-        ("example1", 1), ("example1", 2), ("example2", 1), ("example2", 2)}
+        ("example1", 1), ("example1", 2), ("example2", 1), ("example2", 2),
+        ("pendulum_falsify", 1)}
     assert all(p["bound_holds"] for p in out.ours["pure_law"])
     slow = [r for r in loops if r["ratio_low"] > 1.0]
     phys = [r for r in loops if r["bound_holds"] is False]

@@ -177,6 +177,27 @@ def judge_reaching_bound32(ctx: ClaimContext) -> Outcome:
                              len(rows) + len(pure))
 
 
+#: User plants (experiment files of the repository) that claim (32) is also judged on.
+USER_PLANTS = ("analysis/experiments/pendulum_falsify.toml",)
+
+
+def _user_plant_runs() -> list[tuple[str, object]]:
+    """(name, run) of each file of :data:`USER_PLANTS` present (its first case, traced)."""
+    from pathlib import Path
+
+    from fvsafc.experiments.build import simulate_config
+    from fvsafc.experiments.schema import load_experiment
+
+    root = Path(__file__).resolve().parents[2]
+    out = []
+    for rel in USER_PLANTS:
+        if (root / rel).exists():    # an installed package has no analysis folder
+            exp = load_experiment(root / rel)
+            case = next(exp.cases(limit=1))
+            out.append((exp.name, simulate_config(exp.resolve(case.params, case.seed))))
+    return out
+
+
 def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -> Outcome:
     """The verdict of (32) from the N-time check (:mod:`fvsafc.simulation.reaching`).
 
@@ -184,12 +205,17 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
     Lemma 1 time T of the pure law from |s0| to the self-consistent layer is the finite bound
     the argument of (30)-(32) gives; in physical time ``t_r <= T / N_min`` where N_min > 0.
     Refuted if theta at the last sample before the entry already exceeds T, or t_r > T / N_min.
+    Judged on Examples 1 and 2 and on the user plants of :data:`USER_PLANTS`.
     """
     from fvsafc.simulation.reaching import reaching_report
 
+    def _label(r: dict) -> str:   # "1.2" for Example 1 loop 2, "name.1" for a user plant
+        name = r["example"]
+        return f"{name[-1] if name.startswith('example') else name}.{r['loop']}"
+
     loops = []
-    for name in ("example1", "example2"):
-        run, _ = traces.example_run(name, "nominal", ctx.profile.seeds[0])
+    for name, run in [(name, traces.example_run(name, "nominal", ctx.profile.seeds[0])[0])
+                      for name in ("example1", "example2")] + _user_plant_runs():
         for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
                                  floor=run.metrics.band):
             loops.append({"example": name, **r})
@@ -201,11 +227,11 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
     phys = [r for r in two_power if r["reached"] and r["bound_holds"] is False]
     no_bound = [r for r in two_power if r["reached"] and r["t_bound"] is None]
     parts.append("in N-time theta = int N dt (22): theta(t_r) / T(|s0| -> delta) = " + ", ".join(
-        f"{r['example'][-1]}.{r['loop']}: {_fmt(r['theta_r'], 4)}/{_fmt(r['T_to_delta'], 4)} = "
+        f"{_label(r)}: {_fmt(r['theta_r'], 4)}/{_fmt(r['T_to_delta'], 4)} = "
         f"{_fmt(r['ratio'], 4)} (t_r {_fmt(r['t_r'])} s, delta {_fmt(r['layer']['delta'], 3)})"
         for r in two_power if r["reached"]))
     parts.append("physical bound T / N_min: " + ", ".join(
-        f"{r['example'][-1]}.{r['loop']}: "
+        f"{_label(r)}: "
         + (f"{_fmt(r['t_bound'])} s >= t_r" if r["bound_holds"] else
            f"{_fmt(r['t_bound'])} s < t_r" if r["t_bound"] is not None else r["no_bound"])
         for r in two_power if r["reached"]))
@@ -216,8 +242,8 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
                 f"(worst {worst['example']} loop {worst['loop']}: ratio "
                 f"{_fmt(worst['ratio'], 4)}, already {_fmt(worst['ratio_low'], 4)} one sample "
                 "before the entry): the estimation error Delta slows reaching beyond the pure "
-                "law's time, and (32)'s own k1bar = k1 - Delta sgn(s)/|s|^w1 is <= 0 at the "
-                "layer's edge") if slow else (
+                "law's time, and (32)'s own k1bar = k1 - Delta sgn(s)/|s|^w1 is <= 0 at "
+                "|s| = delta(D) <= delta1 when |Delta| = D") if slow else (
             f"{len(unreached)} loop(s) never enter their layer; t_r > T / N_min on "
             f"{len(phys)}")
         parts.append(what)
