@@ -257,7 +257,9 @@ def _section_example1(ctx: _Context) -> str:
     lines += ["Seed 0, nominal, per loop: settle time |e| <= 5e-3 "
               f"{', '.join(_fmt(x) for x in nominal['settle_e_seed0'])} s; reaching time to "
               f"|s| <= delta {', '.join(_fmt(x) for x in nominal['reach_time_seed0'])} s "
-              f"(delta = {', '.join(_fmt(x) for x in nominal['delta_seed0'])}); max |u| "
+              f"(delta = {', '.join(_fmt(x) for x in nominal['delta_seed0'])}, sized from "
+              "the run's second half and applied from t = 0: not invariant, see Reaching in "
+              "N-time for the self-consistent layer); max |u| "
               f"{', '.join(_fmt(x) for x in nominal['max_abs_u_seed0'])}; chattering index "
               f"(total variation of u per second) "
               f"{', '.join(_fmt(x) for x in nominal['chattering_seed0'])}.", ""]
