@@ -12,6 +12,7 @@ Stages (each a function returning Markdown and adding to ``data``):
 2. bounds -- analytic reaching-phase bounds, Lemma 1 erratum, T/P/T_inf plots;
 3. example1 -- Figs. 2-4 and the RMS table beside the paper's;
 4. example2 -- Fig. 5 panels, Table 1 beside the paper's, sensitivity to the spring constant;
+   sensitivity -- the paper's open choices against its RMS and Table 1;
 5. baselines -- the fair comparison harness and what it says of the comparative claims;
 6. verification -- the claims ledger (property tests, interval certificates);
 7. sections registered in :data:`EXTRA_SECTIONS`;
@@ -89,13 +90,14 @@ class _Context:
 
 
 def _mean_std(values) -> str:
+    """Mean ± std [min, max] over seeds: the spread, not one seed's value."""
     arr = np.asarray(values, float)
     if not np.all(np.isfinite(arr)):
         finite = arr[np.isfinite(arr)]
         tail = f" ({arr.size - finite.size}/{arr.size} never)"
-        return (f"{_fmt(finite.mean())} ± {_fmt(finite.std(), 2)}" if finite.size
-                else "never") + tail
-    return f"{_fmt(arr.mean())} ± {_fmt(arr.std(), 2)}"
+        return (f"{_fmt(finite.mean())} ± {_fmt(finite.std(), 2)} [{_fmt(finite.min())}, "
+                f"{_fmt(finite.max())}]" if finite.size else "never") + tail
+    return f"{_fmt(arr.mean())} ± {_fmt(arr.std(), 2)} [{_fmt(arr.min())}, {_fmt(arr.max())}]"
 
 
 # ----------------------------------------------------------------------------- stages
@@ -200,6 +202,8 @@ def _section_bounds(ctx: _Context) -> str:
     if cert is not None:
         lines += ["", "<details><summary>Lemma 1 certificate</summary>", "", "```",
                   cert.render(), "```", "", "</details>"]
+    from fvsafc.report.reaching_section import reaching_block  # N-time check of (32)-(35)
+    lines += ["", reaching_block(ctx)]
     return "\n".join(lines)
 
 
@@ -220,8 +224,8 @@ def _section_example1(ctx: _Context) -> str:
              f"seed. eps source: **oracle** (true f + g + d). Seeds 0..{seeds - 1}. "
              f"Step variant: +{_fmt(STEP_DISTURBANCE[1][0], 6)} on both loops at t = "
              f"{_fmt(STEP_DISTURBANCE[0], 6)} s (the paper gives neither size nor time).", "",
-             "| variant | paper RMS e1, e2 [rad] | ours seed 0 | ours mean ± std over seeds "
-             "(e1) | (e2) | reproduced? |", "| --- | --- | --- | --- | --- | --- |"]
+             "| variant | paper RMS e1, e2 [rad] | ours seed 0 | ours mean ± std [range] over "
+             "seeds (e1) | (e2) | reproduced? |", "| --- | --- | --- | --- | --- | --- |"]
     data = {}
     figures = []
     for variant in ("nominal", "varying", "step"):
@@ -253,7 +257,9 @@ def _section_example1(ctx: _Context) -> str:
     lines += ["Seed 0, nominal, per loop: settle time |e| <= 5e-3 "
               f"{', '.join(_fmt(x) for x in nominal['settle_e_seed0'])} s; reaching time to "
               f"|s| <= delta {', '.join(_fmt(x) for x in nominal['reach_time_seed0'])} s "
-              f"(delta = {', '.join(_fmt(x) for x in nominal['delta_seed0'])}); max |u| "
+              f"(delta = {', '.join(_fmt(x) for x in nominal['delta_seed0'])}, sized from "
+              "the run's second half and applied from t = 0: not invariant, see Reaching in "
+              "N-time for the self-consistent layer); max |u| "
               f"{', '.join(_fmt(x) for x in nominal['max_abs_u_seed0'])}; chattering index "
               f"(total variation of u per second) "
               f"{', '.join(_fmt(x) for x in nominal['chattering_seed0'])}.", ""]
@@ -302,7 +308,7 @@ def _section_example2(ctx: _Context) -> str:
              "| paper: ref. [19] | " + " | ".join(_fmt(PAPER_TABLE1_REF19[k], 6) for k in keys)
              + " |",
              "| ours: FVSAFC, seed 0 | " + " | ".join(_fmt(ours[0][k]) for k in keys) + " |",
-             "| ours: FVSAFC, mean ± std | " + " | ".join(_mean_std([o[k] for o in ours])
+             "| ours: FVSAFC, mean ± std [range] | " + " | ".join(_mean_std([o[k] for o in ours])
                                                           for k in keys) + " |", ""]
     lines += [f"The paper says |s| <= 5e-3 by t = 0.30 s. Ours, seed 0: "
               f"{', '.join(_fmt(x) for x in data['s_settle_seed0'])} s (loops 1, 2). "
@@ -474,6 +480,12 @@ def _section_reproducibility(ctx: _Context) -> str:
     return "\n".join(lines)
 
 
+def _section_sensitivity(ctx: _Context) -> str:
+    from fvsafc.report.sensitivity_section import sensitivity_block
+
+    return sensitivity_block(ctx)
+
+
 #: Sections added by other modules: (name, function(ctx) -> markdown). Appended in order.
 EXTRA_SECTIONS: list[tuple[str, Callable[[_Context], str]]] = []
 
@@ -482,6 +494,7 @@ _STAGES: list[tuple[str, Callable[[_Context], str]]] = [
     ("bounds", _section_bounds),
     ("example1", _section_example1),
     ("example2", _section_example2),
+    ("sensitivity", _section_sensitivity),
     ("baselines", _section_baselines),
     ("verification", _section_verification),
 ]
