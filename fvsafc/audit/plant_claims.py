@@ -215,7 +215,12 @@ def judge_reaching(ctx: ClaimContext, subject) -> Outcome:
 
 
 def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
-    """(31)-(32) on the subject: the closed loop's reaching time against (32).
+    """(31)-(32) on the subject, in N-time: theta(t_r) against the corrected Lemma 1 time.
+
+    The check of :func:`fvsafc.simulation.reaching.reaching_report`: (22) is
+    ``ds/dtheta = -R(s) + Delta`` in ``theta = integral N dt``, so the corrected Lemma 1 time
+    T of the pure law from |s0| to the self-consistent layer is the bound; in physical time
+    ``t_r <= T / N_min`` where N_min > 0.
 
     Parameters
     ----------
@@ -225,31 +230,36 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
     Returns
     -------
     Outcome
-        ``refuted`` if a loop takes longer than a finite (32); ``holds under`` the condition
-        k1bar_min, k2bar_min > 0 when (32) is infinite (e' = 0 while reaching); ``holds``.
+        ``refuted`` if theta exceeds T one sample before the entry, a loop never enters, or
+        ``t_r > T / N_min``; ``holds under`` N_min > 0 when e' = 0 while reaching; ``holds``.
     """
-    _, run, ctrls = _runs(ctx, subject)[0]
-    rows = [traces.reaching_analysis(run, ctrls, i, tail_start=_tail(subject))
-            for i in range(len(ctrls))]
-    reached = [r for r in rows if r["reached"]]
-    broken = [r for r in reached if not r["vacuous"] and r["t_reach"] > r["bound32_exact"]]
-    evidence = f"{_label(subject)}: " + "; ".join(
-        (f"loop {r['loop']}: t_r = {fmt_num(r['t_reach'], 4)} s, (32) corrected "
-         f"{fmt_num(r['bound32_exact'], 4)} s" + (" (infinite: e' changes sign while reaching, "
-                                                 "N = 0)" if r["vacuous"] else ""))
-        if r["reached"] else f"loop {r['loop']}: never reaches" for r in rows)
-    if broken:
-        return Outcome("refuted", evidence, len(rows), counterexample=broken[0],
-                       ours={"loops": rows})
-    if len(reached) < len(rows):
-        return Outcome("refuted", evidence, len(rows),
-                       counterexample=next(r for r in rows if not r["reached"]),
-                       ours={"loops": rows})
-    if any(r["vacuous"] for r in rows):
-        return Outcome("holds under", evidence, len(rows), ours={"loops": rows},
-                       condition="k1bar_min > 0 and k2bar_min > 0 (e' keeps its sign while "
-                                 "reaching); as stated (32) is infinite on this plant")
-    return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+    from fvsafc.simulation.reaching import reaching_report
+
+    _, run, _ = _runs(ctx, subject)[0]
+    loops = [r for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
+                                        floor=run.metrics.band) if r["applicable"]]
+    if not loops:
+        return Outcome("holds under", f"{_label(subject)}: no loop uses the two-power law (15)",
+                       0, condition="(32) concerns the two-power reaching law only")
+    evidence = f"{_label(subject)}, theta(t_r) / T(abs(s0) -> delta): " + "; ".join(
+        (f"loop {r['loop']}: {fmt_num(r['theta_r'], 4)}/{fmt_num(r['T_to_delta'], 4)} = "
+         f"{fmt_num(r['ratio'], 4)} (t_r {fmt_num(r['t_r'], 4)} s; physical bound "
+         + (f"{fmt_num(r['t_bound'], 4)} s)" if r["t_bound"] is not None else
+            f"none: {r['no_bound']})"))
+        if r["reached"] else f"loop {r['loop']}: never reaches" for r in loops)
+    bad = [r for r in loops if not r["reached"]
+           or (r["ratio_low"] is not None and r["ratio_low"] > 1.0)
+           or r["bound_holds"] is False]
+    if bad:
+        return Outcome("refuted", evidence, len(loops), ours={"loops": loops},
+                       counterexample={k: bad[0].get(k) for k in (
+                           "loop", "s0", "t_r", "theta_r", "T_to_delta", "ratio",
+                           "ratio_low", "N_min", "t_bound")})
+    if any(r["t_bound"] is None for r in loops):
+        return Outcome("holds under", evidence, len(loops), ours={"loops": loops},
+                       condition="in N-time on every loop; in physical time only where "
+                                 "N_min > 0 (e' = 0 while reaching makes (32) vacuous)")
+    return Outcome("holds", evidence, len(loops), ours={"loops": loops})
 
 
 def judge_layers(ctx: ClaimContext, subject) -> Outcome:
