@@ -2,13 +2,16 @@
 
 A :class:`TuningGrid` belongs to each :class:`~fvsafc.control.registry.ControllerSpec`; the
 procedure that runs it (budget, per-loop choice, verification) is :mod:`fvsafc.studies.tuning`.
-The boundary-layer designs take their slope c from a pole placement on the error double
-integrator (:func:`fvsafc.control.surface_design.surface_design`); gains that scale with the
-budget, such as K, use each loop's own max |u| budget B_i.
+The boundary-layer designs take their slope c from a pole placement
+(:func:`fvsafc.control.surface_design.surface_design`) on the loop's error dynamics: the double
+integrator on the paper's grids, the plant's linearised loop ``(a, b)`` when the point is asked
+with ``linearisation=(a, b)`` (the search procedure for any plant, :mod:`fvsafc.studies.tuning`);
+gains that scale with the budget, such as K, use each loop's own max |u| budget B_i.
 """
 
 from __future__ import annotations
 
+import inspect
 import itertools
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -57,7 +60,9 @@ class TuningGrid:
         Coordinates of the grid; the product is taken with the first axis outermost.
     point : callable
         ``(coordinates, budget, paper) -> gains`` of one loop: ``budget`` is the loop's
-        max |u| budget, ``paper`` its paper gains (the start of the fvsafc family).
+        max |u| budget, ``paper`` its paper gains (the start of the fvsafc family). A point that
+        designs a linear surface also takes the keyword ``linearisation=(a, b)``, the loop's
+        linearised error dynamics (:meth:`gains`).
     fixed : mapping of str to tuple of float
         Design constants shown with the grid but not searched (the layer pole).
     """
@@ -113,6 +118,47 @@ class TuningGrid:
             coords = dict(zip(names, values))
             yield coords, [self.point(coords, b, p) for b, p in zip(budget, paper_gains)]
 
+    @property
+    def takes_linearisation(self) -> bool:
+        """Whether :attr:`point` accepts the keyword ``linearisation``.
+
+        Returns
+        -------
+        bool
+            True for the points that design a linear surface (or take ``**design``).
+        """
+        try:
+            params = inspect.signature(self.point).parameters.values()
+        except (TypeError, ValueError):
+            return False
+        return any(p.name == "linearisation" or p.kind is p.VAR_KEYWORD for p in params)
+
+    def gains(self, coords: Mapping[str, float], budget: float, paper: FVSAFCParams | None,
+              linearisation: Sequence[float] | None = None) -> dict:
+        """The gains of one loop at ``coords``.
+
+        Parameters
+        ----------
+        coords : mapping
+            ``{axis: value}``.
+        budget : float
+            The loop's max |u| budget.
+        paper : FVSAFCParams
+            The loop's paper gains.
+        linearisation : (float, float), optional
+            The loop's linearised error dynamics ``(a, b)``, passed to a point that takes it
+            (:attr:`takes_linearisation`); None: the double integrator of the paper's grids.
+
+        Returns
+        -------
+        dict
+            The loop's gains.
+        """
+        if linearisation is not None and self.takes_linearisation:
+            return self.point(coords, budget, paper,
+                              linearisation=tuple(float(v) for v in linearisation))
+        return self.point(coords, budget, paper)
+
     def at_edge(self, coords: Mapping[str, float]) -> list[str]:
         """The coordinates of a point on the smallest or largest value of their axis.
 
@@ -131,29 +177,31 @@ class TuningGrid:
                 if len(axes.get(k, ())) > 1 and v in (min(axes[k]), max(axes[k]))]
 
 
-def _slope(slow_pole: float):
+def _slope(slow_pole: float, linearisation: Sequence[float] | None = None):
     # python-control costs a second to import: only tuning, not every command line, pays it.
     from fvsafc.control.surface_design import surface_design
 
-    return surface_design("place", poles=(-slow_pole, -LAYER_POLE))
+    return surface_design("place", poles=(-slow_pole, -LAYER_POLE),
+                          error_dynamics=linearisation)
 
 
-def _linear_point(coords, budget, paper) -> dict:
-    """Boundary-layer linear SMC: slope c by pole placement, K = f B_i, Phi = K / LAYER_POLE."""
-    design = _slope(coords["slow_pole"])
+def _linear_point(coords, budget, paper, linearisation=None) -> dict:
+    """Boundary-layer linear SMC: slope c by pole placement of (-slow_pole, -LAYER_POLE) on the
+    loop's error dynamics, K = f B_i, Phi = K / lam (lam = LAYER_POLE on the double integrator)."""
+    design = _slope(coords["slow_pole"], linearisation)
     K = coords["K_fraction"] * budget
     return {"c": design.c, "K": K, "Phi": design.boundary_layer(K)}
 
 
-def _sgn_point(coords, budget, paper) -> dict:
+def _sgn_point(coords, budget, paper, linearisation=None) -> dict:
     """sgn linear SMC: slope c by pole placement and ``K = f B_i`` (no layer)."""
-    c = _slope(coords["slow_pole"]).c
+    c = _slope(coords["slow_pole"], linearisation).c
     return {"c": c, "K": coords["K_fraction"] * budget}
 
 
-def _gd_point(coords, budget, paper) -> dict:
+def _gd_point(coords, budget, paper, linearisation=None) -> dict:
     """gd-fuzzy: the boundary-layer point of :func:`_linear_point` plus the gradient gain gamma."""
-    return {**_linear_point(coords, budget, paper), "gamma": coords["gamma"]}
+    return {**_linear_point(coords, budget, paper, linearisation), "gamma": coords["gamma"]}
 
 
 def _fvsafc_point(coords, budget, paper) -> dict:

@@ -16,17 +16,18 @@ __all__ = ["ExampleSetup", "example_setup"]
 ExampleSetup = Example
 
 
-def example_setup(example: str) -> Example:
+def example_setup(example: str | Example) -> Example:
     """The setup of ``example``: references, basis (42) / (45), the paper's gains and plant.
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`, or an :class:`Example` (a plant of
+        one's own, such as one built from an experiment file), used as is.
 
     Returns
     -------
     Example
-        The registry entry.
+        The registry entry, or ``example`` itself.
     """
-    return example_spec(example)
+    return example if isinstance(example, Example) else example_spec(example)

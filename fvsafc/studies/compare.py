@@ -37,7 +37,8 @@ from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.control.registry import CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
-from fvsafc.examples.registry import example_spec
+from fvsafc.examples.registry import Example, example_spec
+from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.controllers import controllers_for
@@ -219,10 +220,10 @@ def _seed_list(seeds) -> tuple[int, ...]:
     return out
 
 
-def compare(example: str, *, seeds: int | Sequence[int] = 5,
+def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             variants: Sequence[str] | None = None,
             controllers: Sequence[str] | None = None, t_final: float = 10.0,
-            eps_source: str = "oracle", tuning_t_final: float = 10.0,
+            eps_source: str = "oracle", tuning_t_final: float | None = None,
             cache_dir: str | os.PathLike | None = None, retune: bool = False,
             gains: Mapping | None = None, divergence_bound: float = 1e6,
             keep_traces: bool = True) -> ComparisonResult:
@@ -230,8 +231,10 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`, or a plant of one's own as an
+        :class:`~fvsafc.examples.registry.Example` (tuned by the search procedure of
+        :mod:`fvsafc.studies.tuning`).
     seeds : int or sequence of int
         A count ``N`` (seeds ``0..N-1``) or explicit seeds.
     variants : sequence of str, optional
@@ -243,8 +246,9 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         Horizon of the comparison runs (s).
     eps_source : {"oracle", "measured"}
         Source of eps (9) for the fuzzy controllers.
-    tuning_t_final : float
-        Horizon of the tuning runs (s); gains are cached per horizon.
+    tuning_t_final : float, optional
+        Horizon of the tuning runs (s); gains are cached per horizon. Default
+        :func:`fvsafc.studies.tuning.tuning_horizon` (10 s on the paper's examples).
     cache_dir : path, optional
         Tuning cache directory (default ``<fvsafc cache>/tuning``).
     retune : bool
@@ -264,12 +268,12 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
     ComparisonResult
         Summaries in (variant, controller) order.
     """
-    setup = example_spec(example)
+    setup = example_setup(example)
     seed_list = _seed_list(seeds)
     variants = tuple(setup.variants if variants is None else variants)
     for v in variants:
         if v not in setup.variants:
-            raise ParameterError(f"variant {v!r} is not one of {example}'s variants")
+            raise ParameterError(f"variant {v!r} is not one of {setup.name}'s variants")
     controllers = tuple(controllers or CONTROLLERS)
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
@@ -288,7 +292,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
     for variant in variants:
         plant = setup.plant(variant)
         for name in controllers:
-            loops = controllers_for(example, name, per_loop[name], eps_source)
+            loops = controllers_for(setup, name, per_loop[name], eps_source)
             runs = []
             for k, seed in enumerate(seed_list):
                 try:
@@ -304,9 +308,9 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
                     traces[(name, variant)] = res
             summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs,
                                         per_loop[name]))
-    checks = (linear_robustness(example, per_loop["linear-smc"], t_final=t_final)
+    checks = (linear_robustness(setup, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
-    return ComparisonResult(example, variants, controllers, seed_list, float(t_final),
+    return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks)
 
 

@@ -1,4 +1,16 @@
-"""Reproducible gain tuning for the comparison: the same procedure for every controller.
+"""Reproducible gain tuning for the comparison: the same procedures for every controller.
+
+Two procedures, both under FVSAFC's max |u| budget, both seeded and cached:
+
+- ``grid-per-loop`` (:data:`PROCEDURE`) for the paper's examples (a key of
+  :data:`fvsafc.examples.registry.EXAMPLES`): the fixed grids below, as published with the
+  suite's results;
+- ``search-shared`` (:data:`SEARCH_PROCEDURE`) for any other plant (an
+  :class:`~fvsafc.examples.registry.Example` that is not in the table, such as one built from an
+  experiment file): pole placement on the plant's linearisation and a seeded search, below.
+
+:func:`tune` picks the procedure from the example (:func:`tuning_procedure`); ``procedure=``
+overrides it. Every function here takes the example as a name or as an ``Example``.
 
 Procedure ``grid-per-loop`` (version :data:`PROCEDURE_VERSION`):
 
@@ -24,6 +36,35 @@ the budget run shared by all controllers. Results are cached as JSON (atomic wri
 ``<cache dir>/tuning/``, keyed by example, controller, eps source, procedure version, horizon and
 seed, with a fingerprint of the grid and the budget: a change of either re-tunes.
 
+Procedure ``search-shared`` (version :data:`SEARCH_VERSION`), for any plant:
+
+1. **Budget.** As above, with the plant's own FVSAFC gains (``paper_gains`` of its
+   ``Example``: the gains of its experiment file) on its nominal plant, over the tuning horizon
+   (default :data:`USER_TUNING_T_FINAL`, shorter than the paper's 10 s so that it stays cheap).
+2. **Surface by pole placement.** Loop ``i``'s error dynamics are linearised,
+   ``e_i'' ~ a_i e_i + b_i e_i' + v_i`` (:func:`fvsafc.control.surface_design.
+   linearised_error_dynamics`: the delay-free Jacobian of ``f_i + g_i`` along the reference,
+   mean over :data:`LINEARISATION_SAMPLES` times of the horizon). A boundary-layer design with
+   slow pole ``p`` places the poles ``-p``, ``-LAYER_POLE`` of that loop with
+   :func:`control.place` (:func:`fvsafc.control.surface_design.surface_design`), which fixes
+   ``c`` and the layer gain ``lam = K/Phi``.
+3. **Seeded search.** The controller's grid axes span a box (slow pole, ``K`` as a fraction of
+   ``B_i``, ``gamma``, scales of the paper's gains, ...); one point of the box is applied to every
+   loop (``K = f B_i`` with each loop's budget, ``c`` from each loop's linearisation), simulated on
+   the nominal run, seed :data:`TUNING_SEED`, and scored by ``J = sum_i RMS_i`` (38) subject to
+   ``max |u_i| <= B_i`` on every loop (a penalty ranks every infeasible point last).
+   :func:`fvsafc.studies.tuning_search.search` minimises it: 16 scrambled Sobol points (seed
+   :attr:`~fvsafc.studies.tuning_search.SearchSettings.seed`), then Nelder-Mead from the best
+   (at most 24 more runs). The best point evaluated is kept; if none is feasible, the least
+   excess over budget is kept and flagged infeasible. At most 40 simulations per controller.
+
+Its results are cached like the grid's, under a file name that carries the fingerprint, which
+also hashes the plant's symbolic source (``f``, ``g``, ``tau``, ``d``, ``x0``, coefficients and
+their scenarios), references, basis and FVSAFC gains, the box, the linearisation, the search
+settings, the sources of this module and of everything it imports (controllers, surface design,
+simulator) and the scipy version: any change re-tunes. ``docs/tuning.md`` describes both
+procedures.
+
 Grids
 -----
 The grid constants are those of :mod:`fvsafc.control.registry` (re-exported here):
@@ -42,20 +83,20 @@ The grid constants are those of :mod:`fvsafc.control.registry` (re-exported here
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
+import sympy as sp
 
 from fvsafc.codegen import loader
+from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_json_atomic
 from fvsafc.control.registry import build_controllers, controller_spec
+from fvsafc.control.surface_design import linearised_error_dynamics
 from fvsafc.control.tuning_grid import (
     ABLATION_GAMMAS,
     GD_GAMMAS,
@@ -68,29 +109,123 @@ from fvsafc.control.tuning_grid import (
     SIGMA2_SCALES,
     SLOW_POLES,
 )
+from fvsafc.examples.registry import EXAMPLES, Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
+from fvsafc.studies.tuning_result import (
+    TuningResult,
+    cache_path,
+    fingerprint_of,
+    read_cached,
+    tuning_cache_dir,
+)
+from fvsafc.studies.tuning_search import SearchSettings, search, search_space
 
-__all__ = ["PROCEDURE", "PROCEDURE_VERSION", "TUNING_SEED", "TuningResult", "budget", "tune",
-           "tuned_gains", "grid_points", "tuning_cache_dir", "LAYER_POLE", "SLOW_POLES",
-           "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES", "SIGMA1_SCALES",
-           "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
+__all__ = ["PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE", "SEARCH_VERSION",
+           "TUNING_SEED", "PAPER_TUNING_T_FINAL", "USER_TUNING_T_FINAL", "LINEARISATION_SAMPLES",
+           "SEARCH_SETTINGS", "TuningResult", "budget", "tune", "tuned_gains", "grid_points",
+           "tuning_cache_dir", "tuning_procedure", "tuning_horizon", "is_built_in",
+           "LAYER_POLE", "SLOW_POLES", "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES",
+           "SIGMA1_SCALES", "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
 
 PROCEDURE = "grid-per-loop"
 #: Bump whenever the procedure or a grid changes meaning (old cache files are then ignored).
 PROCEDURE_VERSION = 1
+#: The procedure for any plant that is not one of the paper's examples.
+SEARCH_PROCEDURE = "search-shared"
+#: Bump whenever the search changes meaning.
+SEARCH_VERSION = 1
 #: Seed of the budget run and of every tuning run (weights U[0, 1], scenario noise).
 TUNING_SEED = 0
+#: Horizon (s) of the tuning runs on the paper's examples (their published results).
+PAPER_TUNING_T_FINAL = 10.0
+#: Horizon (s) of the tuning runs on any other plant: long enough for the transient and a few
+#: periods of a reference of ~1 rad/s, short enough that a report --quick tunes in seconds.
+USER_TUNING_T_FINAL = 5.0
+#: Times on the horizon at which the loop's Jacobian is averaged (step 2 of the search).
+LINEARISATION_SAMPLES = 101
+#: Evaluations and seed of the search (16 Sobol points, then at most 24 Nelder-Mead runs).
+SEARCH_SETTINGS = SearchSettings(sobol_log2=4, polish_evaluations=24, seed=0)
+
+#: An example by name, or as an Example (a plant of one's own).
+ExampleLike = str | Example
 
 
-def grid_points(example: str, controller: str, budget_values: Sequence[float]
-                ) -> list[tuple[dict, list[dict]]]:
-    """The tuning grid of ``controller`` on ``example``.
+def is_built_in(example: ExampleLike) -> bool:
+    """Whether ``example`` is one of the paper's examples (a name or the registry's object).
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        The built-in example (its paper gains start the fvsafc family's grids).
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES` or an example object.
+
+    Returns
+    -------
+    bool
+        True for a name, or for the very object of :data:`~fvsafc.examples.registry.EXAMPLES`
+        (an ``Example`` built elsewhere under the same name is not built in).
+    """
+    if isinstance(example, str):
+        return True
+    return EXAMPLES.get(example.name) is example
+
+
+def _key(example: ExampleLike) -> ExampleLike:
+    """The name of a built-in example (one cache for both spellings), the object otherwise."""
+    if isinstance(example, str):
+        example_setup(example)  # an unknown name fails here, with the known ones
+        return example
+    return example.name if is_built_in(example) else example
+
+
+def tuning_procedure(example: ExampleLike) -> str:
+    """The procedure :func:`tune` runs on ``example`` by default.
+
+    Parameters
+    ----------
+    example : str or Example
+        The example.
+
+    Returns
+    -------
+    str
+        :data:`PROCEDURE` for the paper's examples, :data:`SEARCH_PROCEDURE` for any other.
+    """
+    return PROCEDURE if is_built_in(example) else SEARCH_PROCEDURE
+
+
+def tuning_horizon(example: ExampleLike, t_final: float | None = None) -> float:
+    """The horizon (s) of the budget and tuning runs.
+
+    Parameters
+    ----------
+    example : str or Example
+        The example.
+    t_final : float, optional
+        Explicit horizon, > 0.
+
+    Returns
+    -------
+    float
+        ``t_final``, else :data:`PAPER_TUNING_T_FINAL` for the paper's examples and
+        :data:`USER_TUNING_T_FINAL` for any other plant.
+    """
+    if t_final is None:
+        return PAPER_TUNING_T_FINAL if is_built_in(example) else USER_TUNING_T_FINAL
+    t_final = float(t_final)
+    if not (np.isfinite(t_final) and t_final > 0):
+        raise ParameterError(f"tuning t_final must be > 0, got {t_final}")
+    return t_final
+
+
+def grid_points(example: ExampleLike, controller: str, budget_values: Sequence[float]
+                ) -> list[tuple[dict, list[dict]]]:
+    """The tuning grid of ``controller`` on ``example`` (surfaces on the double integrator).
+
+    Parameters
+    ----------
+    example : str or Example
+        The example (its paper gains start the fvsafc family's grids).
     controller : str
         A name of :data:`fvsafc.control.registry.CONTROLLERS`.
     budget_values : sequence of float
@@ -105,119 +240,25 @@ def grid_points(example: str, controller: str, budget_values: Sequence[float]
     return list(grid.points(example_setup(example).paper_gains, tuple(budget_values)))
 
 
-# ----------------------------------------------------------------------------- results
-@dataclass
-class TuningResult:
-    """Outcome of the procedure for one controller on one example.
-
-    Attributes
-    ----------
-    example, controller, eps_source : str
-        What was tuned.
-    procedure : str
-        :data:`PROCEDURE`.
-    version : int
-        :data:`PROCEDURE_VERSION`.
-    fingerprint : str
-        Hash of the grid, the budget and the simulator: a cached result is reused only if it
-        matches.
-    t_final : float
-        Horizon of the tuning runs (s).
-    seed : int
-        Seed of the tuning runs.
-    grid : dict
-        The grid: axes and fixed design constants.
-    gains : list of dict
-        Per-loop gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
-    coordinates : list of dict
-        Per-loop grid coordinates chosen (e.g. ``{"slow_pole": 10, "K_fraction": 0.35}``).
-    objective : float
-        ``J = sum_i RMS_i`` of the kept gains on the tuning run.
-    rms, max_abs_u, budget : list of float
-        Per loop, on the tuning run; ``max_abs_u <= budget`` where ``feasible``.
-    feasible : list of bool
-        Per loop, ``max_abs_u <= budget``.
-    shared_fallback : bool
-        The per-loop combination was replaced by the best shared grid point (step 4).
-    at_grid_edge : list of list of str
-        Per loop, the coordinates whose chosen value is the smallest or largest of its grid:
-        the optimum may lie outside the grid in that direction.
-    n_simulations : int
-        Grid points plus the verification run (the shared budget run not counted).
-    wall_time_s : float
-        Time the procedure took (not part of equality).
-    """
-
-    example: str
-    controller: str
-    eps_source: str
-    procedure: str
-    version: int
-    fingerprint: str
-    t_final: float
-    seed: int
-    grid: dict
-    gains: list
-    coordinates: list
-    objective: float
-    rms: list
-    max_abs_u: list
-    budget: list
-    feasible: list
-    shared_fallback: bool
-    at_grid_edge: list
-    n_simulations: int
-    wall_time_s: float = field(default=0.0, compare=False)
-
-    def as_dict(self) -> dict:
-        """The result as plain values.
-
-        Returns
-        -------
-        dict
-            Every field (the layout of the cache files).
-        """
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> TuningResult:
-        """Inverse of :meth:`as_dict`.
-
-        Parameters
-        ----------
-        data : dict
-            As :meth:`as_dict` gives it.
-
-        Returns
-        -------
-        TuningResult
-            Equal to the one written.
-        """
-        return cls(**data)
+def _setup_source(setup: Example) -> dict:
+    """What defines a plant of one's own for the cache: its symbolic source and its gains."""
+    plant = setup.plant("nominal")
+    exprs = lambda seq: [sp.srepr(x) for x in seq]  # noqa: E731
+    return {"name": setup.name, "f": exprs(plant.f), "g": exprs(plant.g),
+            "tau": exprs(plant.tau), "d": exprs(plant.d), "x0": list(plant.x0),
+            "coefficients": dict(plant.coefficients), "variation": repr(plant.variation),
+            "noise": repr(plant.noise), "references": exprs(setup.references),
+            "centres": [float(c) for c in setup.centres], "width": float(setup.width),
+            "paper_gains": [p.as_dict() for p in setup.paper_gains]}
 
 
-def tuning_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
-    """The directory of cached tuning results (created if missing).
+@lru_cache(maxsize=1)
+def _tuning_sources_digest() -> str:
+    """Digest of this module and of every package module it imports (controllers, grids,
+    surface design, search, examples, simulator), and of the scipy version the search uses."""
+    import scipy
 
-    Parameters
-    ----------
-    cache_dir : path, optional
-        Explicit directory.
-
-    Returns
-    -------
-    Path
-        ``cache_dir``, or ``tuning`` under the fvsafc cache.
-    """
-    root = Path(cache_dir) if cache_dir is not None else loader.cache_dir() / "tuning"
-    root.mkdir(parents=True, exist_ok=True)
-    return root
-
-
-def _cache_path(root: Path, example: str, controller: str, eps_source: str, t_final: float,
-                seed: int) -> Path:
-    return root / (f"{example}-{controller}-{eps_source}-{PROCEDURE}-v{PROCEDURE_VERSION}"
-                   f"-T{t_final:g}-seed{seed}.json")
+    return loader.source_digest(__name__, extra=scipy.__version__)
 
 
 def _cached_generator_digest() -> str:
@@ -227,19 +268,21 @@ def _cached_generator_digest() -> str:
 
 
 def _fingerprint(example: str, controller: str, eps_source: str, t_final: float, seed: int,
-                 budget_values, points) -> str:
-    payload = json.dumps({"example": example, "controller": controller, "eps": eps_source,
-                          "t_final": t_final, "seed": seed, "budget": list(budget_values),
-                          "procedure": PROCEDURE,
-                          "version": PROCEDURE_VERSION,
-                          # A change to the simulator or its kernels invalidates cached tunings.
-                          "simulator": _cached_generator_digest(),
-                          "points": [coords for coords, _ in points]}, sort_keys=True)
-    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+                 budget_values, points, extra: dict | None = None) -> str:
+    payload = {"example": example, "controller": controller, "eps": eps_source,
+               "t_final": t_final, "seed": seed, "budget": list(budget_values),
+               "procedure": PROCEDURE,
+               "version": PROCEDURE_VERSION,
+               # A change to the simulator or its kernels invalidates cached tunings.
+               "simulator": _cached_generator_digest(),
+               "points": [coords for coords, _ in points]}
+    # The paper's examples keep the payload above (and so their published fingerprints).
+    return fingerprint_of(payload if extra is None else {**payload, **extra})
 
 
 # ----------------------------------------------------------------------------- runs
-def _run(example: str, controller: str, gains, eps_source: str, t_final: float, seed: int):
+def _run(example: ExampleLike, controller: str, gains, eps_source: str, t_final: float,
+         seed: int):
     """(rms per loop, max|u| per loop) or None if the run diverged."""
     setup = example_setup(example)
     try:
@@ -251,25 +294,30 @@ def _run(example: str, controller: str, gains, eps_source: str, t_final: float, 
 
 
 @lru_cache(maxsize=16)
-def _budget_cached(example: str, eps_source: str, t_final: float, seed: int) -> tuple:
+def _budget_cached(example: ExampleLike, eps_source: str, t_final: float, seed: int) -> tuple:
     out = _run(example, "fvsafc", {}, eps_source, t_final, seed)
+    name = example if isinstance(example, str) else example.name
     if out is None:
-        raise RuntimeError(f"the budget run (fvsafc, paper's gains, {example}) diverged")
+        raise RuntimeError(f"the budget run (fvsafc, paper's gains, {name}) diverged")
+    if not all(np.isfinite(v) and v > 0 for v in out[1]):
+        raise RuntimeError(f"the budget run (fvsafc, paper's gains, {name}) gave max |u| = "
+                           f"{list(out[1])}: no budget to tune under")
     return tuple(float(v) for v in out[1])
 
 
-def budget(example: str, *, eps_source: str = "oracle", t_final: float = 10.0,
+def budget(example: ExampleLike, *, eps_source: str = "oracle", t_final: float | None = None,
            seed: int = TUNING_SEED) -> tuple[float, ...]:
     """The max |u| budget of step 1: FVSAFC (15) with the paper's gains on the tuning run.
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        The built-in example (nominal plant).
+    example : str or Example
+        The example (nominal plant); for a plant of one's own, its ``paper_gains`` are the
+        FVSAFC gains of its file.
     eps_source : {"oracle", "measured"}
         Source of eps (9).
-    t_final : float
-        Horizon (s).
+    t_final : float, optional
+        Horizon (s); default :func:`tuning_horizon`.
     seed : int
         Seed of the run.
 
@@ -278,54 +326,81 @@ def budget(example: str, *, eps_source: str = "oracle", t_final: float = 10.0,
     tuple of float
         ``max |u_i|`` per loop.
     """
-    return _budget_cached(example, eps_source, float(t_final), int(seed))
+    return _budget_cached(_key(example), eps_source, tuning_horizon(example, t_final),
+                          int(seed))
 
 
-def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: float = 10.0,
-         seed: int = TUNING_SEED, cache_dir: str | os.PathLike | None = None,
-         use_cache: bool = True) -> TuningResult:
-    """Tune ``controller`` on ``example`` by the procedure of this module (cached).
+def tune(example: ExampleLike, controller: str, *, eps_source: str = "oracle",
+         t_final: float | None = None, seed: int = TUNING_SEED,
+         cache_dir: str | os.PathLike | None = None, use_cache: bool = True,
+         procedure: str | None = None, settings: SearchSettings = SEARCH_SETTINGS
+         ) -> TuningResult:
+    """Tune ``controller`` on ``example`` by a procedure of this module (cached).
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        The built-in example.
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`, or a plant of one's own as an
+        :class:`~fvsafc.examples.registry.Example` (its ``paper_gains`` are its FVSAFC gains).
     controller : str
         A name of :data:`fvsafc.control.registry.CONTROLLERS`; ``fvsafc`` returns the paper's
         gains with their objective (its grid has no axes: no search).
     eps_source : {"oracle", "measured"}
         Source of eps (9).
-    t_final : float
-        Horizon of the budget and tuning runs (s).
+    t_final : float, optional
+        Horizon of the budget and tuning runs (s); default :func:`tuning_horizon` (10 s on the
+        paper's examples, :data:`USER_TUNING_T_FINAL` on any other plant).
     seed : int
         Seed of the budget and tuning runs.
     cache_dir : path, optional
         Directory of the JSON results (default ``<fvsafc cache>/tuning``).
     use_cache : bool
         Read a matching cached result; the new result is written either way.
+    procedure : {"grid-per-loop", "search-shared"}, optional
+        Default :func:`tuning_procedure`: the grid on the paper's examples, the search on any
+        other plant.
+    settings : SearchSettings
+        Evaluations and seed of ``search-shared`` (default :data:`SEARCH_SETTINGS`).
 
     Returns
     -------
     TuningResult
         The kept gains with their run on the tuning scenario.
     """
+    setup = example_setup(example)
+    key = _key(example)
+    t_final = tuning_horizon(example, t_final)
+    procedure = tuning_procedure(example) if procedure is None else procedure
+    if procedure == SEARCH_PROCEDURE:
+        return _tune_by_search(setup, key, controller, eps_source, t_final, int(seed),
+                               cache_dir, use_cache, settings)
+    if procedure != PROCEDURE:
+        raise ParameterError(f"procedure must be {PROCEDURE!r} or {SEARCH_PROCEDURE!r}, "
+                             f"got {procedure!r}")
+    return _tune_by_grid(setup, key, controller, eps_source, t_final, int(seed), cache_dir,
+                         use_cache)
+
+
+def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source: str,
+                  t_final: float, seed: int, cache_dir, use_cache: bool) -> TuningResult:
+    """Procedure ``grid-per-loop`` (module notes)."""
+    example = key
     start = time.perf_counter()
     grid = controller_spec(controller).grid
     b = budget(example, eps_source=eps_source, t_final=t_final, seed=seed)
     points = grid_points(example, controller, b)
-    fp = _fingerprint(example, controller, eps_source, float(t_final), int(seed), b, points)
-    path = _cache_path(tuning_cache_dir(cache_dir), example, controller, eps_source,
-                       float(t_final), int(seed))
-    if use_cache and path.exists():
-        try:
-            cached = TuningResult.from_dict(json.loads(path.read_text()))
-        except (ValueError, TypeError, KeyError):
-            cached = None  # unreadable or an older layout: re-tune
-        if cached is not None and cached.fingerprint == fp:
-            return cached
+    built_in = is_built_in(example)
+    # A plant of one's own on the grid (asked for explicitly) is told apart by its source.
+    extra = None if built_in else {"setup": _setup_source(setup)}
+    fp = _fingerprint(setup.name, controller, eps_source, t_final, int(seed), b, points, extra)
+    path = cache_path(tuning_cache_dir(cache_dir), setup.name, controller, eps_source,
+                      t_final, int(seed), fingerprint=None if built_in else fp)
+    cached = read_cached(path, fp) if use_cache else None
+    if cached is not None:
+        return cached
     n_loops = len(b)
     budget_arr = np.array(b)
-    runs = [_run(example, controller, gains, eps_source, t_final, seed) for _, gains in points]
+    runs = [_run(key, controller, gains, eps_source, t_final, seed) for _, gains in points]
     n_sims = len(points)
 
     chosen, feasible = [], []
@@ -337,7 +412,7 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
         else:
             alive = [k for k, r in enumerate(runs) if r is not None]
             if not alive:
-                raise RuntimeError(f"every grid point of {controller!r} diverged on {example}")
+                raise RuntimeError(f"every grid point of {controller!r} diverged on {setup.name}")
             chosen.append(min(alive, key=lambda k: (runs[k][1][i] / budget_arr[i], k)))
             feasible.append(False)
 
@@ -351,7 +426,7 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
     if len(set(chosen)) == 1:
         result_run = runs[chosen[0]]
     else:
-        result_run = _run(example, controller, gains, eps_source, t_final, seed)
+        result_run = _run(key, controller, gains, eps_source, t_final, seed)
         n_sims += 1
         combo_ok = result_run is not None and bool(np.all(result_run[1] <= budget_arr))
         if best_shared is not None and (
@@ -361,12 +436,12 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
             coords = [points[best_shared][0]] * n_loops
             result_run = runs[best_shared]
         elif result_run is None:
-            raise RuntimeError(f"the tuned combination of {controller!r} diverged on {example} "
+            raise RuntimeError(f"the tuned combination of {controller!r} diverged on {setup.name} "
                                f"and no grid point is feasible on every loop")
     rms, umax = result_run
     result = TuningResult(
-        example=example, controller=controller, eps_source=eps_source, procedure=PROCEDURE,
-        version=PROCEDURE_VERSION, fingerprint=fp, t_final=float(t_final), seed=int(seed),
+        example=setup.name, controller=controller, eps_source=eps_source, procedure=PROCEDURE,
+        version=PROCEDURE_VERSION, fingerprint=fp, t_final=t_final, seed=int(seed),
         grid=grid.description(),
         gains=[{k: float(v) for k, v in g.items()} for g in gains], coordinates=coords,
         objective=float(np.sum(rms)), rms=[float(v) for v in rms],
@@ -379,18 +454,86 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
     return result
 
 
-def tuned_gains(example: str, controller: str, *, eps_source: str = "oracle",
+
+
+def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_source: str,
+                    t_final: float, seed: int, cache_dir, use_cache: bool,
+                    settings: SearchSettings) -> TuningResult:
+    """Procedure ``search-shared`` (module notes)."""
+    start = time.perf_counter()
+    grid = controller_spec(controller).grid
+    b = budget(key, eps_source=eps_source, t_final=t_final, seed=seed)
+    space = search_space(grid)
+    lin = None
+    if space and grid.takes_linearisation:
+        lin = [list(ab) for ab in linearised_error_dynamics(
+            setup.plant("nominal"), setup.references,
+            np.linspace(0.0, t_final, LINEARISATION_SAMPLES))]
+    record = {"space": [asdict(ax) for ax in space], "settings": settings.as_dict(),
+              "linearisation": lin, "max_simulations": settings.max_evaluations if space else 1}
+    fp = _fingerprint(setup.name, controller, eps_source, t_final, seed, b, [], {
+        "procedure": SEARCH_PROCEDURE, "version": SEARCH_VERSION, "setup": _setup_source(setup),
+        "search": record, "sources": _tuning_sources_digest()})
+    path = cache_path(tuning_cache_dir(cache_dir), setup.name, controller, eps_source, t_final,
+                      seed, SEARCH_PROCEDURE, SEARCH_VERSION, fp)
+    cached = read_cached(path, fp) if use_cache else None
+    if cached is not None:
+        return cached
+
+    def gains_at(coords) -> list[dict]:
+        return [grid.gains(coords, b[i], setup.paper_gains[i], None if lin is None else lin[i])
+                for i in range(setup.n_loops)]
+
+    def evaluate(coords):
+        try:
+            gains = gains_at(coords)
+        except ParameterError:
+            return None  # no real surface for these poles on this plant: ranked last
+        return _run(key, controller, gains, eps_source, t_final, seed)
+
+    if space:
+        outcome = search(evaluate, space, b, settings)
+        coords, run, n_sims, n_ok = (outcome.coords, outcome.run, outcome.n_evaluations,
+                                     outcome.n_feasible)
+        edge = outcome.at_edge
+    else:
+        coords, edge, n_sims = {}, [], 1
+        run = evaluate(coords)
+        n_ok = int(run is not None and bool(np.all(run[1] <= np.array(b))))
+    if run is None:
+        raise RuntimeError(f"every point of {controller!r} diverged on {setup.name}")
+    rms, umax = run
+    n = setup.n_loops
+    result = TuningResult(
+        example=setup.name, controller=controller, eps_source=eps_source,
+        procedure=SEARCH_PROCEDURE, version=SEARCH_VERSION, fingerprint=fp, t_final=t_final,
+        seed=seed, grid=grid.description(),
+        gains=[{k: float(v) for k, v in g.items()} for g in gains_at(coords)],
+        coordinates=[dict(coords) for _ in range(n)], objective=float(np.sum(rms)),
+        rms=[float(v) for v in rms], max_abs_u=[float(v) for v in umax],
+        budget=[float(v) for v in b], feasible=[bool(umax[i] <= b[i]) for i in range(n)],
+        shared_fallback=False, at_grid_edge=[list(edge) for _ in range(n)],
+        n_simulations=n_sims, wall_time_s=time.perf_counter() - start,
+        search={**record, "n_feasible": n_ok})
+    write_json_atomic(path, result.as_dict(), sort_keys=False)
+    return result
+
+
+def tuned_gains(example: ExampleLike, controller: str, *, eps_source: str = "oracle",
+                t_final: float | None = None,
                 cache_dir: str | os.PathLike | None = None) -> list[dict]:
     """Per-loop gains of ``controller`` from :func:`tune` (cached; tuned on first use).
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        The built-in example.
+    example : str or Example
+        The example, as :func:`tune` takes it.
     controller : str
         A name of :data:`fvsafc.control.registry.CONTROLLERS`.
     eps_source : {"oracle", "measured"}
         Source of eps (9).
+    t_final : float, optional
+        Tuning horizon (s); default :func:`tuning_horizon`.
     cache_dir : path, optional
         Directory of the cached results.
 
@@ -399,4 +542,5 @@ def tuned_gains(example: str, controller: str, *, eps_source: str = "oracle",
     list of dict
         One gain mapping per loop.
     """
-    return tune(example, controller, eps_source=eps_source, cache_dir=cache_dir).gains
+    return tune(example, controller, eps_source=eps_source, t_final=t_final,
+                cache_dir=cache_dir).gains

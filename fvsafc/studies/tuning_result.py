@@ -1,0 +1,215 @@
+"""The result of a tuning procedure and its cache (:mod:`fvsafc.studies.tuning`).
+
+A :class:`TuningResult` is what both procedures return and what is written, as JSON (atomic
+write), under ``<cache dir>/tuning/``; :func:`tuning_cache_dir` is that folder and
+:func:`cache_path` the file of one result. A cached result is reused only if its fingerprint
+matches the one the procedure computes (:func:`read_cached`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from fvsafc.codegen import loader
+
+__all__ = ["TuningResult", "tuning_cache_dir", "cache_path", "read_cached", "fingerprint_of"]
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass
+class TuningResult:
+    """Outcome of the procedure for one controller on one example.
+
+    Attributes
+    ----------
+    example, controller, eps_source : str
+        What was tuned.
+    procedure : str
+        ``grid-per-loop`` or ``search-shared`` (:mod:`fvsafc.studies.tuning`).
+    version : int
+        The procedure's version.
+    fingerprint : str
+        Hash of the grid, the budget and the simulator (for ``search-shared`` also of the plant,
+        the box, the search settings and the sources): a cached result is reused only if it
+        matches.
+    t_final : float
+        Horizon of the tuning runs (s).
+    seed : int
+        Seed of the tuning runs.
+    grid : dict
+        The grid: axes and fixed design constants (``search-shared`` searches their hull).
+    gains : list of dict
+        Per-loop gains, as :func:`fvsafc.control.registry.build_controllers` takes them.
+    coordinates : list of dict
+        Per-loop grid coordinates chosen (e.g. ``{"slow_pole": 10, "K_fraction": 0.35}``);
+        ``search-shared`` applies one point to every loop.
+    objective : float
+        ``J = sum_i RMS_i`` of the kept gains on the tuning run.
+    rms, max_abs_u, budget : list of float
+        Per loop, on the tuning run; ``max_abs_u <= budget`` where ``feasible``.
+    feasible : list of bool
+        Per loop, ``max_abs_u <= budget``.
+    shared_fallback : bool
+        The per-loop combination was replaced by the best shared grid point (step 4 of
+        ``grid-per-loop``; always False for ``search-shared``).
+    at_grid_edge : list of list of str
+        Per loop, the coordinates whose chosen value is the smallest or largest of its grid:
+        the optimum may lie outside the grid in that direction.
+    n_simulations : int
+        Grid points plus the verification run, or points the search simulated (the shared
+        budget run not counted).
+    wall_time_s : float
+        Time the procedure took (not part of equality).
+    search : dict, optional
+        ``search-shared`` only: the box, the settings, the linearisation ``(a_i, b_i)`` per
+        loop, the number of feasible points and the largest number of simulations.
+    """
+
+    example: str
+    controller: str
+    eps_source: str
+    procedure: str
+    version: int
+    fingerprint: str
+    t_final: float
+    seed: int
+    grid: dict
+    gains: list
+    coordinates: list
+    objective: float
+    rms: list
+    max_abs_u: list
+    budget: list
+    feasible: list
+    shared_fallback: bool
+    at_grid_edge: list
+    n_simulations: int
+    wall_time_s: float = field(default=0.0, compare=False)
+    search: dict | None = None
+
+    def as_dict(self) -> dict:
+        """The result as plain values.
+
+        Returns
+        -------
+        dict
+            Every field (the layout of the cache files); ``search`` only where it is set.
+        """
+        out = asdict(self)
+        if out["search"] is None:
+            del out["search"]  # the grid's results keep their published layout
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TuningResult:
+        """Inverse of :meth:`as_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            As :meth:`as_dict` gives it.
+
+        Returns
+        -------
+        TuningResult
+            Equal to the one written.
+        """
+        return cls(**data)
+
+
+def tuning_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
+    """The directory of cached tuning results (created if missing).
+
+    Parameters
+    ----------
+    cache_dir : path, optional
+        Explicit directory.
+
+    Returns
+    -------
+    Path
+        ``cache_dir``, or ``tuning`` under the fvsafc cache.
+    """
+    root = Path(cache_dir) if cache_dir is not None else loader.cache_dir() / "tuning"
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def cache_path(root: Path, example: str, controller: str, eps_source: str, t_final: float,
+               seed: int, procedure: str = "grid-per-loop", version: int = 1,
+               fingerprint: str | None = None) -> Path:
+    """The cache file of one result.
+
+    Parameters
+    ----------
+    root : Path
+        :func:`tuning_cache_dir`.
+    example : str
+        The example's name (characters other than letters, digits, ``_.-`` become ``_``).
+    controller, eps_source : str
+        What was tuned.
+    t_final : float
+        Horizon (s).
+    seed : int
+        Seed of the runs.
+    procedure : str
+        The procedure's name.
+    version : int
+        The procedure's version.
+    fingerprint : str, optional
+        Appended to the name: plants of one's own may share a name, so their files carry it.
+
+    Returns
+    -------
+    Path
+        ``<example>-<controller>-<eps>-<procedure>-v<version>-T<t_final>-seed<seed>[-<fp>].json``.
+    """
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", example)
+    tail = "" if fingerprint is None else f"-{fingerprint}"
+    return root / (f"{name}-{controller}-{eps_source}-{procedure}-v{version}"
+                   f"-T{t_final:g}-seed{seed}{tail}.json")
+
+
+def fingerprint_of(payload: dict) -> str:
+    """The fingerprint of a tuning: a short hash of what defines it.
+
+    Parameters
+    ----------
+    payload : dict
+        JSON values (keys sorted before hashing).
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256.
+    """
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def read_cached(path: Path, fingerprint: str) -> TuningResult | None:
+    """The result cached at ``path`` if it has ``fingerprint``.
+
+    Parameters
+    ----------
+    path : Path
+        From :func:`cache_path`.
+    fingerprint : str
+        The fingerprint the procedure computes now.
+
+    Returns
+    -------
+    TuningResult or None
+        None if the file is missing, unreadable, of an older layout or of another fingerprint.
+    """
+    if not path.exists():
+        return None
+    try:
+        cached = TuningResult.from_dict(json.loads(path.read_text()))
+    except (ValueError, TypeError, KeyError):
+        return None  # unreadable or an older layout: re-tune
+    return cached if cached.fingerprint == fingerprint else None
