@@ -123,8 +123,8 @@ def _surface_from_gain(gain: np.ndarray, method: str, A: np.ndarray = A_DOUBLE_I
                              f"of a linear surface with c, lam > 0 (need k1 > 0, k2 > 0)")
     if disc < -1e-9 * k2 * k2:
         raise ParameterError(
-            f"closed-loop poles of [k1, k2] = [{k1:g}, {k2:g}] are complex (k2^2 - 4 k1 = "
-            f"{disc:g} < 0): no real invariant line, so no surface s = e' + c e")
+            f"c and lam of [k1, k2] = [{k1:g}, {k2:g}] = [c lam, c + lam] are complex (k2^2 - "
+            f"4 k1 = {disc:g} < 0): no real invariant line, so no surface s = e' + c e")
     root = math.sqrt(max(disc, 0.0))
     lam = 0.5 * (k2 + root)
     c = k1 / lam  # = (k2 - root) / 2 without the cancellation
