@@ -139,8 +139,8 @@ SEARCH_VERSION = 1
 TUNING_SEED = 0
 #: Horizon (s) of the tuning runs on the paper's examples (their published results).
 PAPER_TUNING_T_FINAL = 10.0
-#: Horizon (s) of the tuning runs on any other plant: long enough for the transient and a few
-#: periods of a reference of ~1 rad/s, short enough that a report --quick tunes in seconds.
+#: Horizon (s) of the tuning runs on any other plant: the transient and most of a period of a
+#: reference of ~1 rad/s, short enough that a report --quick tunes in seconds.
 USER_TUNING_T_FINAL = 5.0
 #: Times on the horizon at which the loop's Jacobian is averaged (step 2 of the search).
 LINEARISATION_SAMPLES = 101
