@@ -42,7 +42,8 @@ from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.controllers import controllers_for
-from fvsafc.studies.tuning import TuningResult, tune
+from fvsafc.studies.tuning import SEARCH_SETTINGS, TuningResult, tune
+from fvsafc.studies.tuning_search import SearchSettings
 
 __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
            "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
@@ -226,7 +227,8 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             eps_source: str = "oracle", tuning_t_final: float | None = None,
             cache_dir: str | os.PathLike | None = None, retune: bool = False,
             gains: Mapping | None = None, divergence_bound: float = 1e6,
-            keep_traces: bool = True) -> ComparisonResult:
+            keep_traces: bool = True,
+            tuning_settings: SearchSettings = SEARCH_SETTINGS) -> ComparisonResult:
     """Run every controller on ``example`` over seeds and variants.
 
     Parameters
@@ -262,6 +264,9 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         diverged.
     keep_traces : bool
         Keep the first seed's :class:`SimResult` per controller and variant (for plots).
+    tuning_settings : SearchSettings
+        Search settings when a plant of one's own is tuned
+        (:data:`fvsafc.studies.tuning.QUICK_SEARCH_SETTINGS` for a quick study).
 
     Returns
     -------
@@ -284,7 +289,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         raise ParameterError(f"gains given for controller(s) {unknown} not in {controllers}")
     tuning: dict[str, TuningResult] = {
         name: tune(example, name, eps_source=eps_source, t_final=tuning_t_final,
-                   cache_dir=cache_dir, use_cache=not retune)
+                   cache_dir=cache_dir, use_cache=not retune, settings=tuning_settings)
         for name in controllers if name not in given}
     per_loop = {name: (per_loop_gains(given[name], setup.n_loops, name) if name in given
                        else tuning[name].gains) for name in controllers}

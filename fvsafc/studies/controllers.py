@@ -8,14 +8,16 @@ from fvsafc.control.controller import LoopController
 from fvsafc.control.registry import build_controllers, controller_spec
 from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
-from fvsafc.studies.tuning import tuned_gains
+from fvsafc.studies.tuning import SEARCH_SETTINGS, tuned_gains
+from fvsafc.studies.tuning_search import SearchSettings
 
 __all__ = ["controllers_for"]
 
 
 def controllers_for(example: str | Example, name: str, gains=None, eps_source: str = "oracle",
                     *, tuning_t_final: float | None = None,
-                    cache_dir: str | os.PathLike | None = None) -> list[LoopController]:
+                    cache_dir: str | os.PathLike | None = None,
+                    tuning_settings: SearchSettings = SEARCH_SETTINGS) -> list[LoopController]:
     """The per-loop controllers ``name`` for ``example`` (one per loop).
 
     Parameters
@@ -36,6 +38,9 @@ def controllers_for(example: str | Example, name: str, gains=None, eps_source: s
         (default :func:`fvsafc.studies.tuning.tuning_horizon`).
     cache_dir : path, optional
         Directory of the cached tuning results.
+    tuning_settings : SearchSettings
+        Search settings when a plant of one's own is tuned
+        (:data:`fvsafc.studies.tuning.SEARCH_SETTINGS` by default).
 
     Returns
     -------
@@ -45,5 +50,6 @@ def controllers_for(example: str | Example, name: str, gains=None, eps_source: s
     if gains is None:
         searched = bool(controller_spec(name).grid.axes)
         gains = (tuned_gains(example, name, eps_source=eps_source, t_final=tuning_t_final,
-                             cache_dir=cache_dir) if searched else {})
+                             cache_dir=cache_dir, settings=tuning_settings)
+                 if searched else {})
     return build_controllers(example_setup(example), name, gains, eps_source)

@@ -123,8 +123,9 @@ from fvsafc.studies.tuning_search import SearchSettings, search, search_space
 
 __all__ = ["PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE", "SEARCH_VERSION",
            "TUNING_SEED", "PAPER_TUNING_T_FINAL", "USER_TUNING_T_FINAL", "LINEARISATION_SAMPLES",
-           "SEARCH_SETTINGS", "TuningResult", "budget", "tune", "tuned_gains", "grid_points",
-           "tuning_cache_dir", "tuning_procedure", "tuning_horizon", "is_built_in",
+           "SEARCH_SETTINGS", "QUICK_SEARCH_SETTINGS", "TuningResult", "budget", "tune",
+           "tuned_gains", "grid_points", "tuning_cache_dir", "tuning_procedure", "tuning_horizon",
+           "is_built_in",
            "LAYER_POLE", "SLOW_POLES", "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES",
            "SIGMA1_SCALES", "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
 
@@ -146,6 +147,9 @@ USER_TUNING_T_FINAL = 5.0
 LINEARISATION_SAMPLES = 101
 #: Evaluations and seed of the search (16 Sobol points, then at most 24 Nelder-Mead runs).
 SEARCH_SETTINGS = SearchSettings(sobol_log2=4, polish_evaluations=24, seed=0)
+#: A smaller search for quick studies (8 Sobol points, at most 8 Nelder-Mead runs): cached
+#: under its own fingerprint, so it never stands in for the full search.
+QUICK_SEARCH_SETTINGS = SearchSettings(sobol_log2=3, polish_evaluations=8, seed=0)
 
 #: An example by name, or as an Example (a plant of one's own).
 ExampleLike = str | Example
@@ -360,7 +364,8 @@ def tune(example: ExampleLike, controller: str, *, eps_source: str = "oracle",
         Default :func:`tuning_procedure`: the grid on the paper's examples, the search on any
         other plant.
     settings : SearchSettings
-        Evaluations and seed of ``search-shared`` (default :data:`SEARCH_SETTINGS`).
+        Evaluations and seed of ``search-shared`` (default :data:`SEARCH_SETTINGS`;
+        :data:`QUICK_SEARCH_SETTINGS` for a quick study); unused by ``grid-per-loop``.
 
     Returns
     -------
@@ -520,8 +525,8 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
 
 
 def tuned_gains(example: ExampleLike, controller: str, *, eps_source: str = "oracle",
-                t_final: float | None = None,
-                cache_dir: str | os.PathLike | None = None) -> list[dict]:
+                t_final: float | None = None, cache_dir: str | os.PathLike | None = None,
+                settings: SearchSettings = SEARCH_SETTINGS) -> list[dict]:
     """Per-loop gains of ``controller`` from :func:`tune` (cached; tuned on first use).
 
     Parameters
@@ -536,6 +541,9 @@ def tuned_gains(example: ExampleLike, controller: str, *, eps_source: str = "ora
         Tuning horizon (s); default :func:`tuning_horizon`.
     cache_dir : path, optional
         Directory of the cached results.
+    settings : SearchSettings
+        Evaluations and seed of ``search-shared`` (:data:`SEARCH_SETTINGS`, or
+        :data:`QUICK_SEARCH_SETTINGS` for a quick study).
 
     Returns
     -------
@@ -543,4 +551,4 @@ def tuned_gains(example: ExampleLike, controller: str, *, eps_source: str = "ora
         One gain mapping per loop.
     """
     return tune(example, controller, eps_source=eps_source, t_final=t_final,
-                cache_dir=cache_dir).gains
+                cache_dir=cache_dir, settings=settings).gains
