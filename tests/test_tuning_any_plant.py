@@ -96,7 +96,8 @@ def test_every_searched_baseline_is_tuned_within_the_budget(tuned, plant):
         for u, b in zip(r.max_abs_u, r.budget):
             assert u <= b, (name, u, b)
         assert all(r.feasible), name
-        assert 1 <= r.n_simulations <= tuning.SEARCH_SETTINGS.max_evaluations
+        assert 1 <= r.n_simulations <= r.search["max_simulations"] \
+            <= tuning.SEARCH_SETTINGS.max_evaluations + len(r.search["start_points"])
         assert 1 <= r.search["n_feasible"] <= r.n_simulations
         # The recorded run is the run of the returned gains.
         res = simulate(ex.plant(), build_controllers(ex, name, r.gains), T_TUNE,
@@ -104,6 +105,12 @@ def test_every_searched_baseline_is_tuned_within_the_budget(tuned, plant):
         np.testing.assert_allclose(res.metrics.rms, r.rms, rtol=1e-12)
         np.testing.assert_allclose(res.metrics.max_abs_u, r.max_abs_u, rtol=1e-12)
         assert r.objective == pytest.approx(sum(r.rms), rel=1e-12)
+    # fvsafc-tuned starts from the plant's own FVSAFC gains (its grid's identity point).
+    tuned_fvsafc = results["fvsafc-tuned"]
+    assert tuned_fvsafc.search["start_points"] == [
+        {"k_scale": 1.0, "sigma1_scale": 1.0, "sigma2_scale": 1.0}]
+    assert tuned_fvsafc.objective <= results["fvsafc"].objective
+    assert results["linear-smc"].search["start_points"] == []
 
 
 @pytest.mark.parametrize("plant", PLANTS)
@@ -180,10 +187,17 @@ def test_the_registry_object_shares_the_name_s_cache(tmp_path, monkeypatch):
                        cache_dir=tmp_path) == by_name
 
 
-def test_compare_and_controllers_for_take_a_plant_of_ones_own(tuned):
+def test_compare_and_controllers_for_take_a_plant_of_ones_own(tuned, tmp_path):
     ex, results, root = tuned["damped-pendulum"]
     loops = controllers_for(ex, "linear-smc", tuning_t_final=T_TUNE, cache_dir=root)
     assert [lp.surface_params for lp in loops] == [(results["linear-smc"].gains[0]["c"],)]
+    quick = compare(ex, seeds=1, t_final=0.3, controllers=["linear-smc"],
+                    tuning_t_final=T_TUNE, cache_dir=tmp_path,
+                    tuning_settings=tuning.QUICK_SEARCH_SETTINGS)
+    assert quick.tuning["linear-smc"].search["settings"] \
+        == tuning.QUICK_SEARCH_SETTINGS.as_dict()
+    assert quick.tuning["linear-smc"].n_simulations \
+        <= tuning.QUICK_SEARCH_SETTINGS.max_evaluations
     res = compare(ex, seeds=1, t_final=0.5, controllers=["fvsafc", "linear-smc"],
                   tuning_t_final=T_TUNE, cache_dir=root)
     assert res.example == "damped-pendulum"
@@ -252,6 +266,23 @@ def test_the_search_finds_the_constrained_optimum_within_its_evaluations():
     # Nothing feasible: the least excess is kept and flagged.
     none = search(evaluate, space, (0.5,), settings)
     assert not none.feasible and none.coords["K"] == min(calls[len(calls) - none.n_evaluations:])
+
+
+def test_start_points_are_evaluated_first_at_their_exact_values():
+    seen = []
+
+    def evaluate(coords):
+        seen.append(dict(coords))
+        return np.array([abs(coords["a"] - 1.0) + 1.0]), np.array([0.0])
+
+    space = (SearchAxis("a", 0.5, 2.0, True), SearchAxis("b", 0.25, 16.0, True))
+    out = search(evaluate, space, (1.0,), SearchSettings(sobol_log2=2, polish_evaluations=4),
+                 start_points=[{"a": 1.0, "b": 1.0}])
+    assert seen[0] == {"a": 1.0, "b": 1.0}             # exactly, not through log/exp
+    assert out.coords["a"] == 1.0 and out.objective == 1.0
+    assert space[1].value(space[1].unit(3.0)) == pytest.approx(3.0, rel=1e-12)
+    with pytest.raises(ParameterError, match="outside the box"):
+        search(evaluate, space, (1.0,), start_points=[{"a": 3.0, "b": 1.0}])
 
 
 def test_penalty_ranks_every_feasible_point_first():

@@ -53,10 +53,13 @@ Procedure ``search-shared`` (version :data:`SEARCH_VERSION`), for any plant:
    loop (``K = f B_i`` with each loop's budget, ``c`` from each loop's linearisation), simulated on
    the nominal run, seed :data:`TUNING_SEED`, and scored by ``J = sum_i RMS_i`` (38) subject to
    ``max |u_i| <= B_i`` on every loop (a penalty ranks every infeasible point last).
-   :func:`fvsafc.studies.tuning_search.search` minimises it: 16 scrambled Sobol points (seed
+   :func:`fvsafc.studies.tuning_search.search` minimises it: the identity point of a grid of
+   scales first (``fvsafc-tuned``: the plant's own FVSAFC gains, so the tuned design is no
+   worse on the tuning run), 16 scrambled Sobol points (seed
    :attr:`~fvsafc.studies.tuning_search.SearchSettings.seed`), then Nelder-Mead from the best
    (at most 24 more runs). The best point evaluated is kept; if none is feasible, the least
-   excess over budget is kept and flagged infeasible. At most 40 simulations per controller.
+   excess over budget is kept and flagged infeasible. At most 40 simulations per controller
+   (41 with the identity point).
 
 Its results are cached like the grid's, under a file name that carries the fingerprint, which
 also hashes the plant's symbolic source (``f``, ``g``, ``tau``, ``d``, ``x0``, coefficients and
@@ -119,7 +122,7 @@ from fvsafc.studies.tuning_result import (
     read_cached,
     tuning_cache_dir,
 )
-from fvsafc.studies.tuning_search import SearchSettings, search, search_space
+from fvsafc.studies.tuning_search import SearchSettings, identity_point, search, search_space
 
 __all__ = ["PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE", "SEARCH_VERSION",
            "TUNING_SEED", "PAPER_TUNING_T_FINAL", "USER_TUNING_T_FINAL", "LINEARISATION_SAMPLES",
@@ -474,8 +477,10 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         lin = [list(ab) for ab in linearised_error_dynamics(
             setup.plant("nominal"), setup.references,
             np.linspace(0.0, t_final, LINEARISATION_SAMPLES))]
+    firsts = [p for p in (identity_point(grid),) if p is not None]
     record = {"space": [asdict(ax) for ax in space], "settings": settings.as_dict(),
-              "linearisation": lin, "max_simulations": settings.max_evaluations if space else 1}
+              "start_points": firsts, "linearisation": lin,
+              "max_simulations": settings.max_evaluations + len(firsts) if space else 1}
     fp = _fingerprint(setup.name, controller, eps_source, t_final, seed, b, [], {
         "procedure": SEARCH_PROCEDURE, "version": SEARCH_VERSION, "setup": _setup_source(setup),
         "search": record, "sources": _tuning_sources_digest()})
@@ -497,7 +502,7 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         return _run(key, controller, gains, eps_source, t_final, seed)
 
     if space:
-        outcome = search(evaluate, space, b, settings)
+        outcome = search(evaluate, space, b, settings, firsts)
         coords, run, n_sims, n_ok = (outcome.coords, outcome.run, outcome.n_evaluations,
                                      outcome.n_feasible)
         edge = outcome.at_edge

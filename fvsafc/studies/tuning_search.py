@@ -12,13 +12,15 @@ module holds what is searched and how, and nothing about any particular plant:
   ``max |u_i| <= B_i`` on every loop; otherwise ``OVER_BUDGET (1 + max_i (max |u_i|/B_i - 1))``,
   and ``FAILED`` for a run that diverged or a point that has no design. Every feasible point
   ranks before every infeasible one, and among infeasible ones the smaller excess first.
-- **Search** (:func:`search`): the ``2^m`` points of a scrambled Sobol sequence
+- **Search** (:func:`search`): the given start points (the grid's identity point, see
+  :func:`identity_point`), the ``2^m`` points of a scrambled Sobol sequence
   (:class:`scipy.stats.qmc.Sobol`, seed :attr:`SearchSettings.seed`), then
   :func:`scipy.optimize.minimize` (Nelder-Mead, bounded to the cube, at most
   :attr:`SearchSettings.polish_evaluations` evaluations) from the best of them, with the initial
   simplex of steps :data:`SIMPLEX_STEP` along each axis. The result is the best point evaluated
   (ties: the first evaluated); repeated points are not simulated again. So at most
-  ``2^m + polish_evaluations`` simulations per controller, deterministic for a given scipy.
+  ``2^m + polish_evaluations`` simulations per controller (plus the start points),
+  deterministic for a given scipy.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import numpy as np
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.tuning_grid import TuningGrid
 
-__all__ = ["SearchAxis", "SearchSettings", "SearchOutcome", "search_space",
+__all__ = ["SearchAxis", "SearchSettings", "SearchOutcome", "search_space", "identity_point",
            "penalised_objective", "search", "OVER_BUDGET", "FAILED", "SIMPLEX_STEP",
            "EDGE_TOLERANCE"]
 
@@ -85,6 +87,27 @@ class SearchAxis:
         if self.log:
             return float(self.low * (self.high / self.low) ** u)
         return float(self.low + u * (self.high - self.low))
+
+    def unit(self, value: float) -> float:
+        """The unit coordinate of ``value``, the inverse of :meth:`value`.
+
+        Parameters
+        ----------
+        value : float
+            In ``[low, high]``.
+
+        Returns
+        -------
+        float
+            In [0, 1] (0 for an axis of one value).
+        """
+        if self.high == self.low:
+            return 0.0
+        if self.log:
+            u = np.log(float(value) / self.low) / np.log(self.high / self.low)
+        else:
+            u = (float(value) - self.low) / (self.high - self.low)
+        return float(min(max(u, 0.0), 1.0))
 
 
 @dataclass(frozen=True)
@@ -186,6 +209,28 @@ def search_space(grid: TuningGrid) -> tuple[SearchAxis, ...]:
     return tuple(out)
 
 
+def identity_point(grid: TuningGrid) -> dict | None:
+    """The point where every coordinate is 1, if every axis of ``grid`` holds the value 1.
+
+    Axes that all hold 1 are scales of given gains (``fvsafc-tuned`` scales the FVSAFC gains):
+    their identity point is the given design itself. Evaluating it first makes the tuned
+    design no worse than the given one on the tuning run.
+
+    Parameters
+    ----------
+    grid : TuningGrid
+        A controller's grid.
+
+    Returns
+    -------
+    dict or None
+        ``{axis: 1.0}``, or None if some axis lacks the value 1 (or there is no axis).
+    """
+    if not grid.axes or not all(1.0 in values for values in grid.axes.values()):
+        return None
+    return {name: 1.0 for name in grid.axes}
+
+
 def penalised_objective(run: Run, budget: Sequence[float]) -> tuple[float, bool]:
     """The objective of one run and whether it kept the budget (see the module notes).
 
@@ -216,8 +261,8 @@ def penalised_objective(run: Run, budget: Sequence[float]) -> tuple[float, bool]
 
 
 def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[SearchAxis],
-           budget: Sequence[float], settings: SearchSettings = SearchSettings()
-           ) -> SearchOutcome:
+           budget: Sequence[float], settings: SearchSettings = SearchSettings(),
+           start_points: Sequence[Mapping[str, float]] = ()) -> SearchOutcome:
     """Minimise :func:`penalised_objective` over ``space``: Sobol points, then Nelder-Mead.
 
     Parameters
@@ -231,6 +276,9 @@ def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[Searc
         ``B_i`` per loop.
     settings : SearchSettings
         Evaluations and seed.
+    start_points : sequence of mapping
+        Points ``{axis: value}`` inside the box evaluated first, at exactly these values
+        (such as :func:`identity_point`).
 
     Returns
     -------
@@ -243,21 +291,25 @@ def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[Searc
     d = len(space)
     if d == 0:
         raise ParameterError("the search needs at least one axis")
-    memo: dict[tuple, tuple[float, bool, Run]] = {}
+    memo: dict[tuple, tuple[float, bool, Run, dict]] = {}
     order: list[tuple] = []
 
-    def coords_of(u) -> dict:
-        return {ax.name: ax.value(v) for ax, v in zip(space, u)}
-
-    def objective(u) -> float:
+    def objective(u, exact: Mapping[str, float] | None = None) -> float:
         key = tuple(round(min(max(float(v), 0.0), 1.0), 12) for v in u)
         if key not in memo:
-            run = evaluate(coords_of(key))
+            coords = ({ax.name: float(exact[ax.name]) for ax in space} if exact is not None
+                      else {ax.name: ax.value(v) for ax, v in zip(space, key)})
+            run = evaluate(coords)
             value, ok = penalised_objective(run, budget)
-            memo[key] = (value, ok, run)
+            memo[key] = (value, ok, run, coords)
             order.append(key)
         return memo[key][0]
 
+    for point in start_points:
+        outside = [ax.name for ax in space if not ax.low <= point[ax.name] <= ax.high]
+        if outside:
+            raise ParameterError(f"start point {dict(point)} lies outside the box on {outside}")
+        objective([ax.unit(point[ax.name]) for ax in space], exact=point)
     sobol = qmc.Sobol(d, scramble=True, seed=settings.seed)
     for u in sobol.random_base2(settings.sobol_log2):
         objective(u)
@@ -278,10 +330,10 @@ def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[Searc
         except _BudgetSpent:
             pass
     best = min(order, key=lambda k: (memo[k][0], order.index(k)))
-    value, ok, run = memo[best]
+    value, ok, run, coords = memo[best]
     edge = [ax.name for ax, v in zip(space, best)
             if ax.high > ax.low and (v <= EDGE_TOLERANCE or v >= 1.0 - EDGE_TOLERANCE)]
-    return SearchOutcome(coords=coords_of(best), run=run, objective=float(value), feasible=ok,
+    return SearchOutcome(coords=coords, run=run, objective=float(value), feasible=ok,
                          at_edge=edge, n_evaluations=len(order),
                          n_feasible=sum(1 for k in order if memo[k][1]))
 
