@@ -37,11 +37,13 @@ from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.control.registry import CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
+from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.controllers import controllers_for
-from fvsafc.studies.tuning import TuningResult, tune
+from fvsafc.studies.tuning import SEARCH_SETTINGS, TuningResult, tune
+from fvsafc.studies.tuning_search import SearchSettings
 
 __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
            "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
@@ -219,19 +221,22 @@ def _seed_list(seeds) -> tuple[int, ...]:
     return out
 
 
-def compare(example: str, *, seeds: int | Sequence[int] = 5,
+def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             variants: Sequence[str] | None = None,
             controllers: Sequence[str] | None = None, t_final: float = 10.0,
-            eps_source: str = "oracle", tuning_t_final: float = 10.0,
+            eps_source: str = "oracle", tuning_t_final: float | None = None,
             cache_dir: str | os.PathLike | None = None, retune: bool = False,
             gains: Mapping | None = None, divergence_bound: float = 1e6,
-            keep_traces: bool = True) -> ComparisonResult:
+            keep_traces: bool = True,
+            tuning_settings: SearchSettings = SEARCH_SETTINGS) -> ComparisonResult:
     """Run every controller on ``example`` over seeds and variants.
 
     Parameters
     ----------
-    example : {"example1", "example2"}
-        A key of :data:`fvsafc.examples.registry.EXAMPLES`.
+    example : str or Example
+        A key of :data:`fvsafc.examples.registry.EXAMPLES`, or a plant of one's own as an
+        :class:`~fvsafc.examples.registry.Example` (tuned by the search procedure of
+        :mod:`fvsafc.studies.tuning`).
     seeds : int or sequence of int
         A count ``N`` (seeds ``0..N-1``) or explicit seeds.
     variants : sequence of str, optional
@@ -243,8 +248,9 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         Horizon of the comparison runs (s).
     eps_source : {"oracle", "measured"}
         Source of eps (9) for the fuzzy controllers.
-    tuning_t_final : float
-        Horizon of the tuning runs (s); gains are cached per horizon.
+    tuning_t_final : float, optional
+        Horizon of the tuning runs (s); gains are cached per horizon. Default
+        :func:`fvsafc.studies.tuning.tuning_horizon` (10 s on the paper's examples).
     cache_dir : path, optional
         Tuning cache directory (default ``<fvsafc cache>/tuning``).
     retune : bool
@@ -258,6 +264,9 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         diverged.
     keep_traces : bool
         Keep the first seed's :class:`SimResult` per controller and variant (for plots).
+    tuning_settings : SearchSettings
+        Search settings when a plant of one's own is tuned
+        (:data:`fvsafc.studies.tuning.QUICK_SEARCH_SETTINGS` for a quick study).
 
     Returns
     -------
@@ -280,7 +289,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
         raise ParameterError(f"gains given for controller(s) {unknown} not in {controllers}")
     tuning: dict[str, TuningResult] = {
         name: tune(example, name, eps_source=eps_source, t_final=tuning_t_final,
-                   cache_dir=cache_dir, use_cache=not retune)
+                   cache_dir=cache_dir, use_cache=not retune, settings=tuning_settings)
         for name in controllers if name not in given}
     per_loop = {name: (per_loop_gains(given[name], setup.n_loops, name) if name in given
                        else tuning[name].gains) for name in controllers}
@@ -290,7 +299,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
     for variant in variants:
         plant = setup.plant(variant)
         for name in controllers:
-            loops = controllers_for(example, name, per_loop[name], eps_source)
+            loops = controllers_for(setup, name, per_loop[name], eps_source)
             runs = []
             for k, seed in enumerate(seed_list):
                 try:
@@ -306,7 +315,7 @@ def compare(example: str, *, seeds: int | Sequence[int] = 5,
                     traces[(name, variant)] = res
             summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs,
                                         per_loop[name]))
-    checks = (linear_robustness(example, per_loop["linear-smc"], t_final=t_final)
+    checks = (linear_robustness(setup, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks)
