@@ -103,6 +103,10 @@ class _Ctx:
         return f"*{what}. Regenerate: `{self.config.command}`.*"
 
 
+def _yes(flag) -> str:
+    return "-" if flag is None else ("yes" if flag else "**no**")
+
+
 def _range(values) -> str:
     a = np.asarray(values, float)
     if a.size == 0:
@@ -176,7 +180,9 @@ def _bounds(ctx: _Ctx) -> str:
 
 def _simulation(ctx: _Ctx) -> str:
     from fvsafc.audit import traces
+    from fvsafc.report.reaching_section import theta_figure as _figure
     from fvsafc.simulation.plots import plot_run
+    from fvsafc.simulation.reaching import reaching_report
 
     subject = ctx.subject
     runs = [traces.subject_run(subject, k) for k in range(ctx.config.seeds)]
@@ -186,14 +192,12 @@ def _simulation(ctx: _Ctx) -> str:
                for name in ("rms", "max_abs_u", "chattering", "energy", "reach_time")}
     settle = {k: [[r.metrics.settle_time[k][i] for r, _ in runs] for i in range(n)]
               for k in ("e", "edot", "s")}
-    tail = 0.5 * float(subject.run.get("t_final", 10.0))
-    layers = [traces.layer_invariance(res, ctrls, i, t_after=tail,
-                                      window=0.2 * float(subject.run.get("t_final", 10.0)))
-              for i in range(n)]
-    reach = [traces.reaching_analysis(res, ctrls, i, tail_start=tail) for i in range(n)]
+    theta = reaching_report(res.laws, res.t, res.s, res.e, res.edot, res.eps,
+                            floor=res.metrics.band, curve=True)
     paths = plot_run(res, ctx.fig_dir, prefix="run_")
     ctx.data["simulation"] = {"seeds": ctx.config.seeds, "metrics": metrics, "settle": settle,
-                              "layers": layers, "reaching": reach}
+                              "reaching": [{k: v for k, v in r.items() if k != "curve"}
+                                           for r in theta]}
     t_final = subject.run.get("t_final", 10.0)
     lines = ["## Closed-loop runs", "",
              f"FVSAFC with the file's gains, {fmt(t_final)} s at dt = "
@@ -208,18 +212,34 @@ def _simulation(ctx: _Ctx) -> str:
     for key, label in (("e", "settle abs(e) <= band [s]"), ("edot", "settle abs(e') <= band [s]"),
                        ("s", "settle abs(s) <= band [s]")):
         lines.append(f"| {label} | " + " | ".join(_range(v) for v in settle[key]) + " |")
-    lines += ["", "### Boundary layers (33)-(37)", "",
-              "D = sup abs(Delta) over the second half of the run (seed 0); delta = "
-              "min(delta1, delta2) of (33)-(34); (36)-(37) bound abs(e) and abs(e') inside the "
-              "layer. Ratios above 1 are violations after the first entry.", "",
-              "| loop | D | delta | (36) | (37) | entry [s] | max abs(s)/delta | max abs(e)/(36) | "
-              "max abs(e')/(37) | holds |", "| --- | --- | --- | --- | --- | --- | --- | --- | "
-              "--- | --- |"]
-    for r in layers:
-        lines.append(f"| {r['loop']} | {fmt(r['D'])} | {fmt(r['delta'])} | {fmt(r['e36'])} | "
-                     f"{fmt(r['e37'])} | {fmt(r['entry'])} | {fmt(r['s_ratio'])} | "
-                     f"{fmt(r['e_ratio'])} | {fmt(r['edot_ratio'])} | "
-                     f"{'yes' if r['holds_constant_D'] else '**no**'} |")
+    lines += ["", "### Reaching in N-time and the boundary layers (33)-(37)", "",
+              "Closed loop (22) is ds/dtheta = -R(s) + Delta in the N-time theta = int N dt, "
+              "N = mu2 sigma2 abs(e')^(mu2-1): theta(t_r) is held against the corrected Lemma 1 "
+              "time T of the pure law from abs(s0) to the layer (ratio <= 1 expected), and "
+              "t_r <= T / N_min where N_min > 0. The layer delta of (33)-(34) takes "
+              "D = sup abs(Delta) over [t_r, T] (a fixed point in t_r, never below the settle "
+              "band); invariance and (36)-(37) are checked after t_r. The tail-based layer "
+              "(D from the second half, applied from t = 0) is the paper's reading.", "",
+              "| loop | t_r [s] | theta(t_r) | T to delta | ratio | N_min | T / N_min [s] | "
+              "delta (self-consistent) | invariant after t_r | (36) / (37) hold | tail delta | "
+              "tail invariant |", "|" + " --- |" * 12]
+    for r in theta:
+        if not r["applicable"]:
+            lines.append(f"| {r['loop']} | {r['reason']} |" + " |" * 10)
+            continue
+        lay, tl = r["layer"], r["tail_layer"]
+        bound = fmt(r["t_bound"]) if r.get("t_bound") is not None else (r.get("no_bound") or "-")
+        lines.append(f"| {r['loop']} | {fmt(r['t_r'])} | {fmt(r['theta_r'])} | "
+                     f"{fmt(r['T_to_delta'])} | {fmt(r['ratio'])} | {fmt(r['N_min'])} | {bound} | "
+                     f"{fmt(lay['delta'])} | {_yes(lay.get('invariant'))} | "
+                     f"{_yes(lay.get('e36_holds'))} / {_yes(lay.get('e37_holds'))} | "
+                     f"{fmt(tl['delta'])} | {_yes(tl.get('invariant'))} |")
+    for r in theta:
+        if r["applicable"] and r["reached"]:
+            fig = _figure(ctx, subject.name, r)
+            lines += ["", f"![reaching in N-time, loop {r['loop']}]({ctx.rel(fig)})", "",
+                      ctx.caption(f"Loop {r['loop']}: abs(s) against theta beside the pure "
+                                  "law from the same abs(s0)")]
     lines += [""]
     for p in paths:
         lines += [f"![{p.stem}]({ctx.rel(p)})", ""]
@@ -236,11 +256,10 @@ def _ledger(ctx: _Ctx) -> str:
     write_ledger(ledger, ctx.config.out)
     ctx.data["ledger"] = {c.id: {"verdict": c.verdict, "evidence": c.evidence}
                           for c in ledger.claims}
-    return "\n".join(["## Claims evaluated on this plant", "",
-                      "The paper's claims that concern a plant, judged on this plant's gains and "
+    return "\n".join([ledger_markdown_section(ledger), "",
+                      "The claims that concern a plant are judged on this plant's gains and "
                       "runs; the plant-independent ones keep their proofs. Full records: "
-                      "[ledger.md](ledger.md), [ledger.json](ledger.json).", "",
-                      ledger_markdown_section(ledger)])
+                      "[ledger.md](ledger.md), [ledger.json](ledger.json)."])
 
 
 def _baselines(ctx: _Ctx) -> str:
@@ -249,8 +268,12 @@ def _baselines(ctx: _Ctx) -> str:
     subject = ctx.subject
     t_final = float(subject.run.get("t_final", 10.0))
     tuning_t = min(t_final, QUICK_TUNING_T_FINAL) if ctx.config.quick else t_final
+    from fvsafc.studies.tuning import QUICK_SEARCH_SETTINGS, SEARCH_SETTINGS
+
     result = compare(subject, seeds=ctx.config.seeds, t_final=t_final,
-                     eps_source=subject.eps_source, tuning_t_final=tuning_t)
+                     eps_source=subject.eps_source, tuning_t_final=tuning_t,
+                     tuning_settings=QUICK_SEARCH_SETTINGS if ctx.config.quick
+                     else SEARCH_SETTINGS)
     paths = plot_comparison(result, ctx.fig_dir)
     data = result.as_dict()
     ctx.data["comparison"] = data
@@ -357,7 +380,7 @@ def build_plant_report(config: PlantReportConfig) -> Path:
         The path of ``index.md``.
     """
     ctx = _Ctx(config)
-    config.out.mkdir(parents=True, exist_ok=True)
+    ctx.fig_dir.mkdir(parents=True, exist_ok=True)
     bodies = []
     total = len(_STAGES)
     for n, (name, fn) in enumerate(_STAGES, 1):

@@ -60,7 +60,7 @@ def _worst_cases(ctx) -> list[str]:
             rows.append(f"| `{rel}` | {r['loop']} | {_f(r['t_r'])} | {_f(r['theta_r'])} | "
                         f"{_f(r['T_to_delta'])} | **{_f(r['ratio'])}** | {_f(r['N_min'])} | "
                         f"{_f(lay['delta'])} | {_f(lay.get('max_s_over_delta'))} |")
-            figures.append(_figure(ctx, Path(rel).stem, r))
+            figures.append(theta_figure(ctx, Path(rel).stem, r))
     ctx.data["reaching_worst_cases"] = data
     if not rows:
         return []
@@ -71,7 +71,23 @@ def _worst_cases(ctx) -> list[str]:
             *rows, "", *[f"![worst case in N-time]({ctx.rel(p)})" for p in figures], ""]
 
 
-def _figure(ctx, name: str, r: dict):
+def theta_figure(ctx, name: str, r: dict):
+    """|s| against the N-time theta beside the pure law from the same |s0|, one loop.
+
+    Parameters
+    ----------
+    ctx : object
+        A report context with ``fig_dir``.
+    name : str
+        The plant's name (title and file name).
+    r : dict
+        A loop of :func:`fvsafc.simulation.reaching.loop_reaching` with ``curve=True``.
+
+    Returns
+    -------
+    Path
+        The figure ``reaching_theta_<name>_loop<i>.png``.
+    """
     import matplotlib.pyplot as plt
 
     from fvsafc.common.files import save_figure_atomic
@@ -151,7 +167,7 @@ def reaching_block(ctx) -> str:
                 f"{_f(tl['t_entry'])} | {_f(tl.get('max_s_over_delta'))} | "
                 f"{'yes' if tl.get('invariant') else 'no: leaves at ' + _f(tl.get('first_exit'))}"
                 " |")
-            figures.append(_figure(ctx, name, r))
+            figures.append(theta_figure(ctx, name, r))
     ctx.data["reaching"] = data
     lines = [
         "### Reaching in N-time", "",

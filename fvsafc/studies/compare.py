@@ -406,8 +406,9 @@ def format_tuning_table(result: ComparisonResult) -> str:
     str
         One row per tuned controller.
     """
-    head = ["controller", "gains loop 1", "gains loop 2", "J = sum RMS (tuning run)",
-            "max abs u / budget", "grid edge", "simulations"]
+    n_loops = max((len(r.gains) for r in result.tuning.values()), default=2)
+    head = ["controller", *(f"gains loop {i + 1}" for i in range(n_loops)),
+            "J = sum RMS (tuning run)", "max abs u / budget", "grid edge", "simulations"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, r in result.tuning.items():
         gains = [", ".join(f"{k} {fmt(v)}" for k, v in g.items()) or "paper" for g in r.gains]
@@ -415,7 +416,8 @@ def format_tuning_table(result: ComparisonResult) -> str:
                            for u, b in zip(r.max_abs_u, r.budget))
         edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
         fallback = " (shared point)" if r.shared_fallback else ""
-        lines.append("| " + " | ".join([name, *gains[:2], f"{r.objective:.4f}{fallback}", ratio,
+        gains = (gains + ["-"] * n_loops)[:n_loops]
+        lines.append("| " + " | ".join([name, *gains, f"{r.objective:.4f}{fallback}", ratio,
                                         edge, str(r.n_simulations)]) + " |")
     return "\n".join(lines)
 

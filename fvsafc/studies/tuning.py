@@ -294,7 +294,9 @@ def _run(example: ExampleLike, controller: str, gains, eps_source: str, t_final:
     setup = example_setup(example)
     try:
         ctrls = build_controllers(setup, controller, gains, eps_source)
-        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True)
+        # A user plant's own period, substeps and band (the examples run the defaults).
+        opts = {k: v for k, v in setup.run.items() if k in ("dt", "substeps", "band")}
+        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True, **opts)
     except SimulationDiverged:
         return None
     return np.array(res.metrics.rms), np.array(res.metrics.max_abs_u)
