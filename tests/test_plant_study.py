@@ -177,3 +177,53 @@ def test_a_negative_delay_is_still_refused():
     subject = study_subject(parse_experiment(text, "neg.toml"))
     with pytest.raises(Exception, match="must be >= 0"):
         simulate(subject.plant(), subject.controllers(), 0.1)
+
+
+# --------------------------------------------------------------------------- the whole study
+@pytest.mark.parametrize("path", [PENDULUM, DELAY_FREE])
+def test_compare_on_a_user_plant_tunes_every_baseline_within_the_budget(capsys, path):
+    d = _json(capsys, ["compare", path, "--seeds", "2", "--t-final", "1", "--tuning-t-final",
+                       "1", "--json"])
+    from fvsafc.control.registry import CONTROLLERS
+
+    assert [r["controller"] for r in d["results"]] == list(CONTROLLERS)
+    assert all(r["n_seeds"] == 2 for r in d["results"])
+    for name, tuning in d["tuning"].items():
+        # Every loop's max |u| of the tuning run within FVSAFC's on the same run.
+        assert all(u <= b * (1 + 1e-12) for u, b in zip(tuning["max_abs_u"], tuning["budget"])), \
+            name
+    fvsafc = next(r for r in d["results"] if r["controller"] == "fvsafc")
+    assert fvsafc["rms"][0] > 0
+
+
+@pytest.mark.parametrize("path", [PENDULUM, DELAY_FREE])
+def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, path):
+    out = tmp_path / "study"
+    assert main(["report", path, "--quick", "--out", str(out)]) == 0
+    assert f"wrote {out / 'index.md'}" in capsys.readouterr().out
+    text = (out / "index.md").read_text()
+    for heading in ("## Summary", "## Derivation and non-singularity",
+                    "## Analytic settling-time analysis", "## Closed-loop runs",
+                    "### Reaching in N-time", "## Claims ledger",
+                    "## Tuned baselines and ablations", "## Reproducibility"):
+        assert heading in text, heading
+    assert text.index("**Bottom line:**") < text.index("## Derivation")
+    data = json.loads((out / "data.json").read_text())
+    assert data["rank"]["of"] == 7 and 1 <= data["rank"]["fvsafc"] <= 7
+    assert {c for c in data["ledger"]} >= {"remark2", "lemma1", "reaching.32"}
+    for name in ("lemma1_bounds.png", "run_tracking.png"):
+        assert (out / "figures" / name).read_bytes()[:4] == b"\x89PNG"
+    for line in text.splitlines():          # every figure the page names exists
+        if line.startswith("!["):
+            assert (out / line.split("](")[1].rstrip(")")).exists(), line
+
+
+@pytest.mark.parametrize("path", [PENDULUM, DELAY_FREE])
+def test_sweep_of_a_user_plant_runs_its_cases(tmp_path, capsys, path):
+    text = Path(path).read_text().replace("t_final = 5.0", "t_final = 0.5")
+    text += "\n[sweep]\nseeds = 4\n[sweep.grid]\n'controller.k1' = [100.0, 200.0, 300.0, 400.0, 500.0]\n"
+    f = tmp_path / "sweep.toml"
+    f.write_text(text)
+    d = _json(capsys, ["sweep", str(f), "--limit", "20", "--store", str(tmp_path / "s.sqlite"),
+                       "--json"])
+    assert d["cases_done"] == 20 and d["cases_total"] == 20
