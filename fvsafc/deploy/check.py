@@ -1,0 +1,212 @@
+"""``fvsafc export c``: the experiment's controllers as C, and the check against the simulator.
+
+:func:`deployment` resolves an example name or an experiment file into the plant, the loop
+controllers, the run options and the initial weights, exactly as ``fvsafc simulate`` runs
+them. :func:`check` compiles the library (double, and float with ``-DFVSAFC_FLOAT``), runs the
+closed loop with it (:func:`fvsafc.deploy.closed_loop.run_closed_loop`), and reports the
+largest deviation of u, s, the weight norm ||v||, the estimates and the state from the
+simulator's traces over the whole run, and the C step's cost per control period.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.deploy.c_build import BENCH_C, CController, compile_shared
+from fvsafc.deploy.closed_loop import run_closed_loop
+from fvsafc.deploy.tables import controller_library
+from fvsafc.examples.registry import EXAMPLE_NAMES, example_spec
+from fvsafc.experiments.build import build, initial_weights, n_rules
+from fvsafc.experiments.experiment import load_experiment
+
+__all__ = ["Deployment", "deployment", "check", "TOLERANCE", "COMPARED"]
+
+#: Largest deviation of u, s and ||v|| of the double build, relative to the largest |value| of
+#: the simulator's trace: round-off level.
+TOLERANCE = 1e-9
+
+#: Compared traces: result key -> SimResult attribute.
+COMPARED = {"u": "u", "s": "s", "v_norm": "v_norm", "fhat": "fhat", "ghat": "ghat",
+            "eps": "eps", "x": "x"}
+#: The traces the tolerance applies to.
+CHECKED = ("u", "s", "v_norm")
+
+
+@dataclass(frozen=True)
+class Deployment:
+    """What one ``fvsafc export c`` target runs.
+
+    Attributes
+    ----------
+    title : str
+        One line naming the experiment.
+    plant : Plant
+        The plant (1).
+    controllers : tuple of LoopController
+        One per loop.
+    simulation : dict
+        ``t_final, dt, substeps, seed, band, divergence_bound``.
+    weights : ndarray (n_loops, 2, N)
+        Initial weights.
+    """
+
+    title: str
+    plant: object
+    controllers: tuple
+    simulation: dict
+    weights: np.ndarray
+
+
+def deployment(target: str) -> Deployment:
+    """The plant, controllers, run options and weights of an example or an experiment file.
+
+    Parameters
+    ----------
+    target : str
+        ``example1`` or ``example2`` (nominal plant, the paper's FVSAFC loops (15), eps
+        oracle, seed 0, 10 s at 1 ms, as ``fvsafc simulate``), or an experiment file: its first
+        case, as ``fvsafc simulate FILE.toml``.
+
+    Returns
+    -------
+    Deployment
+
+    Raises
+    ------
+    ParameterError
+        For an invalid file (its message names the key).
+    """
+    if target in EXAMPLE_NAMES:
+        spec = example_spec(target)
+        plant = spec.plant("nominal")
+        ctrls = tuple(spec.controllers("oracle"))
+        rules = next((c.basis_f.n_rules for c in ctrls if c.uses_fuzzy), 1)
+        sim = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "seed": 0, "band": 5e-3,
+               "divergence_bound": 1e6}
+        # simulate() draws these very weights from seed 0 when none are given.
+        return Deployment(f"{target} (nominal), fvsafc, eps oracle", plant, ctrls, sim,
+                          initial_weights(0, plant.n_loops, rules))
+    exp = load_experiment(target)
+    case = next(exp.cases(limit=1))
+    cfg = exp.resolve(case.params, case.seed)
+    b = build(cfg)
+    s = dict(b.simulation)
+    sim = {k: s[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound")}
+    title = (f"{exp.name}: {cfg['controller']['kind']} (eps {cfg['controller']['eps_source']}),"
+             f" first case")
+    return Deployment(title, b.plant, tuple(b.controllers), sim,
+                      initial_weights(s["weights_seed"], b.plant.n_loops, n_rules(b)))
+
+
+def _deviation(sim: np.ndarray, c: np.ndarray) -> dict:
+    n = min(len(sim), len(c))
+    diff = np.abs(np.asarray(c[:n], float) - sim[:n])
+    worst = float(np.max(diff)) if diff.size else 0.0
+    scale = float(np.max(np.abs(sim[:n]))) if diff.size else 0.0
+    return {"max_abs": worst, "scale": scale,
+            "relative": worst / scale if scale > 0 else worst}
+
+
+def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float:
+    inputs = {k: np.ascontiguousarray(v[:run["steps"]]) for k, v in run["inputs"].items()}
+    n = run["steps"]
+    us = np.zeros((n, dep.plant.n_loops), ctrl.dtype)
+    best = np.inf
+    for _ in range(repeats):
+        ctrl.init(dep.weights, dep.plant.x0)
+        start = time.perf_counter()
+        ctrl.bench(n, inputs["x"], inputs["x_tau"], inputs["ref"], inputs["lumped"], us)
+        best = min(best, time.perf_counter() - start)
+    return best / max(n, 1) * 1e9
+
+
+def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: float | None = None,
+          build_dir: Path | None = None, repeats: int = 5, tolerance: float = TOLERANCE) -> dict:
+    """Compile the library, run the closed loop with it and compare with the simulator.
+
+    Parameters
+    ----------
+    dep : Deployment
+        From :func:`deployment`.
+    files : dict of str to str, optional
+        The library's files; by default generated from ``dep``.
+    t_final : float, optional
+        Horizon (s); by default the deployment's.
+    build_dir : Path, optional
+        Where to compile; by default a temporary directory.
+    repeats : int
+        Timing repeats (the fastest counts).
+    tolerance : float
+        Largest relative deviation of u, s and ||v|| of the double build.
+
+    Returns
+    -------
+    dict
+        ``passed``, ``tolerance``, ``t_final``, ``steps``, the simulator's ``status``, and per
+        build (``double``, ``float``): ``status`` of the C closed loop, ``steps``,
+        ``deviation`` (per trace of :data:`COMPARED`: ``max_abs``, ``scale``, ``relative``)
+        and ``ns_per_step``; ``reasons`` lists what failed.
+    """
+    from fvsafc.simulation.simulator import simulate
+
+    s = dict(dep.simulation)
+    horizon = float(t_final if t_final is not None else s["t_final"])
+    if files is None:
+        files = controller_library(dep.plant, dep.controllers, dt=s["dt"], title=dep.title)
+    res = simulate(dep.plant, list(dep.controllers), horizon, dt=s["dt"],
+                   substeps=s["substeps"], seed=s["seed"], weights=dep.weights, band=s["band"],
+                   divergence_bound=s["divergence_bound"])
+    rules = dep.weights.shape[2]
+    out = {"t_final": horizon, "steps": int(len(res.t)), "status": res.status,
+           "tolerance": tolerance, "reasons": []}
+    with tempfile.TemporaryDirectory(prefix="fvsafc-c-") as tmp:
+        root = Path(build_dir) if build_dir is not None else Path(tmp)
+        for label, single in (("double", False), ("float", True)):
+            so = compile_shared({**files, "fvsafc_bench.c": BENCH_C}, root / label,
+                                single=single)
+            ctrl = CController(so, dep.plant.n_loops, dep.plant.n_states, rules, single=single)
+            run = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights,
+                                  t_final=horizon, dt=s["dt"], substeps=s["substeps"],
+                                  seed=s["seed"], divergence_bound=s["divergence_bound"])
+            dev = {key: _deviation(getattr(res, attr), run[key])
+                   for key, attr in COMPARED.items()}
+            out[label] = {"status": "ok" if run["code"] == 0 else
+                          ("diverged" if run["code"] == 1 else "delay_lookup_failed"),
+                          "steps": run["steps"], "deviation": dev,
+                          "ns_per_step": _bench(ctrl, dep, run, repeats)}
+    d = out["double"]
+    if d["steps"] != out["steps"] or d["status"] != res.status:
+        out["reasons"].append(f"the C closed loop ran {d['steps']} steps ({d['status']}), the "
+                              f"simulator {out['steps']} ({res.status})")
+    for key in CHECKED:
+        rel = d["deviation"][key]["relative"]
+        if not rel <= tolerance:
+            out["reasons"].append(f"relative deviation of {key} {rel:.3g} exceeds {tolerance:g}")
+    out["passed"] = not out["reasons"]
+    return out
+
+
+def describe(target: str) -> str:
+    """A one-line description of a target, for errors.
+
+    Parameters
+    ----------
+    target : str
+        Example name or file path.
+
+    Returns
+    -------
+    str
+    """
+    if target in EXAMPLE_NAMES:
+        return target
+    if not Path(target).exists():
+        raise ParameterError(f"EXAMPLE {target!r}: neither an example "
+                             f"({', '.join(EXAMPLE_NAMES)}) nor an existing experiment file")
+    return target

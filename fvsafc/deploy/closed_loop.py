@@ -1,0 +1,141 @@
+"""The simulator's plant with the compiled C controller in the loop.
+
+:func:`plant_stepper` compiles, for one plant, the simulator's module
+(:func:`fvsafc.simulation.compiled.module_source`: plant (1), delay history, RK4) with the text
+of :mod:`fvsafc.deploy.plant_template` appended, which splits the simulator's control step at
+the controller. :func:`run_closed_loop` then steps the plant under the C library's
+``fvsafc_step``, called once per control period with what the simulator's controller reads
+(measured state, delayed states, references, lumped f + g + d), and records the traces the
+simulator records. The tables (delays, disturbances, coefficient variation and noise, history)
+come from the simulator's own setup functions with the same seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.codegen import loader
+from fvsafc.control.controller import LoopController
+from fvsafc.deploy.c_build import CController
+from fvsafc.model.plant import Plant
+from fvsafc.simulation.compiled import module_source
+from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.setup import (
+    control_grid,
+    random_streams,
+    reference_table,
+    scenario_tables,
+    time_tables,
+)
+
+__all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "TRACES"]
+
+#: The plant half of the control step, read as text (never imported).
+TEMPLATE_PATH = Path(__file__).with_name("plant_template.py")
+
+#: Traces recorded per control step and loop (``x`` is per state).
+TRACES = ("u", "s", "e", "edot", "fhat", "ghat", "eps", "v_norm")
+
+_MODULES: dict[str, object] = {}
+
+
+def plant_stepper(plant: Plant):
+    """The simulator module of ``plant`` with :func:`controller_inputs` and
+    :func:`plant_period` appended (generated once per content, cached on disk).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (1).
+
+    Returns
+    -------
+    module
+        With ``controller_inputs`` and ``plant_period`` of :mod:`fvsafc.deploy.plant_template`.
+    """
+    source = module_source(plant) + "\n\n" + TEMPLATE_PATH.read_text(encoding="utf-8")
+    if source not in _MODULES:
+        _MODULES[source] = loader.load_module("deploy", source)
+    return _MODULES[source]
+
+
+def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: CController,
+                    weights: np.ndarray, *, t_final: float, dt: float = 1e-3,
+                    substeps: int = 1, seed: int = 0, divergence_bound: float = 1e6) -> dict:
+    """Run the plant under the C controller, with the tables of :func:`simulate` for ``seed``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (1).
+    controllers : sequence of LoopController
+        The loops the library was generated from (their references are tabulated here).
+    ctrl : CController
+        The compiled library (double or float build).
+    weights : ndarray (n_loops, 2, N)
+        Initial weights, as passed to :func:`fvsafc.simulation.simulator.simulate`.
+    t_final, dt, substeps, seed, divergence_bound
+        As in :func:`fvsafc.simulation.simulator.simulate` (constant history).
+
+    Returns
+    -------
+    dict
+        ``code`` (0 ok, 1 diverged or non-finite u, 2 delay lookup failed), ``steps`` (control
+        steps recorded), the traces of :data:`TRACES` (n_steps, n_loops) and ``x``
+        (n_steps, n_states), and the recorded controller inputs ``inputs`` (x, x_tau, ref,
+        lumped per step, in the build's dtype) for the timing harness.
+    """
+    n_steps, h = control_grid(t_final, dt, substeps)
+    tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
+    _, rng_var, rng_noise = random_streams(seed)
+    ref = reference_table(controllers, n_steps, dt)
+    ptab, p_stride, dntab, dn_stride = scenario_tables(plant, n_steps, dt, rng_var, rng_noise)
+    n_nodes = n_hist + n_steps * substeps + 1
+    xs, dr, dl, x_init = history_buffers("constant", np.array(plant.x0), h, n_hist, n_nodes)
+    x = x_init.copy()
+    n_loops, n_x = plant.n_loops, plant.n_states
+    mod = plant_stepper(plant)
+    xt, xt_mid = np.zeros((n_loops, n_x)), np.zeros((n_loops, n_x))
+    gd, gd_mid, acc = np.zeros(n_loops), np.zeros(n_loops), np.zeros(n_loops)
+    fail = np.full(4, -1, np.int64)
+    fail_value = np.full(2, np.nan)
+    tables = (tautab, dtab, ptab, p_stride, dntab, dn_stride)
+    dtype = ctrl.dtype
+    rec = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
+    rec["x"] = np.zeros((n_steps, n_x))
+    inputs = {"x": np.zeros((n_steps, n_x), dtype), "x_tau": np.zeros((n_steps, n_loops, n_x), dtype),
+              "ref": np.ascontiguousarray(ref, dtype), "lumped": np.zeros((n_steps, n_loops), dtype)}
+    u_c = np.zeros(n_loops, dtype)
+    u = np.zeros(n_loops)
+    ctrl.init(weights, x)
+    views = ctrl.views
+    code, k = 0, 0
+    for k in range(n_steps):
+        code = mod.controller_inputs(k, x, substeps, n_hist, h, xs, dr, dl, *tables, xt, gd,
+                                     acc, fail, fail_value)
+        if code:
+            break
+        inputs["x"][k] = x
+        inputs["x_tau"][k] = xt
+        inputs["lumped"][k] = acc
+        rec["x"][k] = x
+        code = ctrl.step(inputs["x"][k].ctypes.data, inputs["x_tau"][k].ctypes.data,
+                         inputs["ref"][k].ctypes.data, inputs["lumped"][k].ctypes.data,
+                         u_c.ctypes.data)
+        for name in TRACES:
+            rec[name][k] = views[name]
+        if code:
+            k += 1
+            break
+        u[:] = u_c
+        code = mod.plant_period(k, x, u, substeps, n_hist, h, xs, dr, dl, *tables, xt, gd,
+                                xt_mid, gd_mid, acc, divergence_bound, fail, fail_value)
+        if code:
+            k += 1
+            break
+    else:
+        k = n_steps
+    return {"code": int(code), "steps": int(k), **rec, "inputs": inputs}
