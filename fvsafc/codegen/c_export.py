@@ -170,12 +170,25 @@ def _laws_source(loops: Sequence[LoopTables]) -> str:
     return "\n".join(parts)
 
 
+def _gains_comment(lp: LoopTables) -> list[str]:
+    """The loop's gains by name, in decimal (the code carries them as exact hex literals)."""
+    groups = []
+    if lp.surface != "none":
+        groups += [(symbolic.SURFACES[lp.surface][1], lp.surface_params),
+                   (symbolic.REACHING_LAWS[lp.reaching][1], lp.reaching_params)]
+    names = {"terminal": ("lambda1", "lambda2", "alpha1", "alpha2"), "gradient": ("gamma",)}
+    groups.append((names.get(lp.adaptation, ()), lp.adaptation_params))
+    text = ", ".join(f"{getattr(n, 'name', n)} = {float(v)!r}" for syms, vals in groups
+                     for n, v in zip(syms, vals))
+    return [f"    /* gains: {text} */"] if text else []
+
+
 def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
     """The statements of loop ``i`` in the step, in the order of the simulator's loop."""
     ind = "        "
     fs, gs = lp.f_src, lp.g_src
     out = [f"    /* loop {i + 1}: {lp.name}, surface {lp.surface}, reaching {lp.reaching}, "
-           f"adaptation {lp.adaptation}, eps {lp.eps_source} */", "    {",
+           f"adaptation {lp.adaptation}, eps {lp.eps_source} */", *_gains_comment(lp), "    {",
            f"{ind}const fvsafc_real e = x[{2 * i}] - ref[{3 * i}];",
            f"{ind}const fvsafc_real edot = x[{2 * i + 1}] - ref[{3 * i + 1}];",
            f"{ind}fvsafc_real fhat = 0;", f"{ind}fvsafc_real ghat = 0;",

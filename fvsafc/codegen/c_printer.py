@@ -9,10 +9,10 @@ compiled law in the last bits. :class:`CPrinter` is the C twin of
 :class:`fvsafc.codegen.printer.NumbaPrinter`: the same term order, the same common
 subexpressions (the same :func:`sympy.cse` call), the same parenthesisation, and for each
 operation the C one that rounds as numba's does: ``fabs`` for ``abs``, ``pow`` for a real
-power (through the library's ``fvsafc_fabs``/``fvsafc_pow`` macros, the float functions
-under ``-DFVSAFC_FLOAT``), multiplication by squaring for a small integer power (numba's unrolled power), Python's
-``min``/``max`` as selects. Double-precision C therefore computes the compiled law (15), the
-surface (2) and the rate of (14) to the bit.
+power (through the library's ``fvsafc_fabs``/``fvsafc_pow`` macros, the float functions under
+``-DFVSAFC_FLOAT``), multiplication by squaring for a literal integer power (numba unrolls
+it so), Python's ``min``/``max`` as selects. Double-precision C therefore computes the
+compiled law (15), the surface (2) and the rate of (14) to the bit.
 """
 
 from __future__ import annotations

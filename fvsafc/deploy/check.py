@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fvsafc.common.errors import ParameterError
 from fvsafc.deploy.c_build import BENCH_C, CController, compile_shared
 from fvsafc.deploy.closed_loop import run_closed_loop
 from fvsafc.deploy.tables import controller_library
@@ -191,22 +190,3 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
     out["passed"] = not out["reasons"]
     return out
 
-
-def describe(target: str) -> str:
-    """A one-line description of a target, for errors.
-
-    Parameters
-    ----------
-    target : str
-        Example name or file path.
-
-    Returns
-    -------
-    str
-    """
-    if target in EXAMPLE_NAMES:
-        return target
-    if not Path(target).exists():
-        raise ParameterError(f"EXAMPLE {target!r}: neither an example "
-                             f"({', '.join(EXAMPLE_NAMES)}) nor an existing experiment file")
-    return target

@@ -106,8 +106,10 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
     dtype = ctrl.dtype
     rec = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
     rec["x"] = np.zeros((n_steps, n_x))
-    inputs = {"x": np.zeros((n_steps, n_x), dtype), "x_tau": np.zeros((n_steps, n_loops, n_x), dtype),
-              "ref": np.ascontiguousarray(ref, dtype), "lumped": np.zeros((n_steps, n_loops), dtype)}
+    inputs = {"x": np.zeros((n_steps, n_x), dtype),
+              "x_tau": np.zeros((n_steps, n_loops, n_x), dtype),
+              "ref": np.ascontiguousarray(ref, dtype),
+              "lumped": np.zeros((n_steps, n_loops), dtype)}
     u_c = np.zeros(n_loops, dtype)
     u = np.zeros(n_loops)
     ctrl.init(weights, x)

@@ -1,0 +1,114 @@
+"""``fvsafc export c``: the experiment's controllers as a C99 library, checked in the loop."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from fvsafc.cli import _args
+
+NAME = "export"
+HELP = ("write the controllers of example1|example2|FILE.toml as a self-contained C99 library; "
+        "--check runs the closed loop with it against the simulator")
+
+#: Export targets: the C99 library of fvsafc.codegen.c_export.
+TARGETS = ("c",)
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``fvsafc export``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    from fvsafc.examples.registry import EXAMPLE_NAMES
+
+    p.add_argument("target", choices=TARGETS, help="what to write: c (a C99 library)")
+    p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
+                                   f"FILE.toml (its first case)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="folder for fvsafc_controller.h and fvsafc_controller.c (created)")
+    p.add_argument("--check", action="store_true",
+                   help="compile with cc (double and -DFVSAFC_FLOAT), run the closed loop with "
+                        "the C controller and compare u, s and the weights with the simulator")
+    p.add_argument("--t-final", type=_args.positive, default=None,
+                   help="horizon of the check (s); default the experiment's (10 s for the "
+                        "examples)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _row(label: str, build: dict) -> str:
+    dev = build["deviation"]
+    cells = [f"{dev[k]['relative']:.2e}" for k in ("u", "s", "v_norm", "fhat", "ghat", "x")]
+    return f"{label:<7} " + " ".join(f"{c:>10}" for c in cells) + f" {build['ns_per_step']:>9.0f}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fvsafc export c``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments.
+
+    Returns
+    -------
+    int
+        0 (written, and the check passed), 1 (the check failed its tolerance), 2 (invalid
+        input, no C compiler, or a compilation error).
+    """
+    from fvsafc.common.files import write_text_atomic
+    from fvsafc.examples.registry import EXAMPLE_NAMES
+
+    out_dir = _args.output_dir("--out", args.out)
+    if args.example not in EXAMPLE_NAMES:
+        if not args.example.endswith(".toml") and not Path(args.example).exists():
+            raise _args.UsageError(
+                f"EXAMPLE {args.example!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
+                f"nor an experiment file FILE.toml")
+        _args.experiment_file("EXAMPLE", args.example)
+    from fvsafc.deploy.check import check, deployment
+    from fvsafc.deploy.tables import controller_library
+
+    dep = deployment(args.example)
+    dt = dep.simulation["dt"]
+    if args.t_final is not None:
+        _args.horizon("--t-final", args.t_final, dt)
+    if args.check:
+        from fvsafc.deploy.c_build import compiler
+
+        if compiler() is None:
+            raise _args.UsageError("--check: no C compiler (cc) on the PATH; install one or "
+                                   "set CC")
+    files = controller_library(dep.plant, dep.controllers, dt=dt, title=dep.title)
+    written = [str(write_text_atomic(out_dir / name, text, parents=True))
+               for name, text in files.items()]
+    result = {"target": args.example, "title": dep.title, "files": written}
+    if args.check:
+        result["check"] = check(dep, files, t_final=args.t_final)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{dep.title}: wrote {', '.join(written)}")
+        if args.check:
+            c = result["check"]
+            print(f"closed loop with the C controller, {c['t_final']:g} s ({c['steps']} steps "
+                  f"at dt = {dt:g} s), largest deviation from the simulator relative to the "
+                  f"largest |value|:")
+            print(f"{'build':<7} " + " ".join(f"{h:>10}" for h in
+                                             ("u", "s", "||v||", "fhat", "ghat", "x"))
+                  + f" {'ns/step':>9}")
+            print(_row("double", c["double"]))
+            print(_row("float", c["float"]))
+            verdict = "passed" if c["passed"] else "FAILED: " + "; ".join(c["reasons"])
+            print(f"{verdict} (tolerance {c['tolerance']:g} on u, s and ||v|| of the double "
+                  f"build)")
+    if args.check and not result["check"]["passed"]:
+        if args.json:
+            print(f"fvsafc export: {'; '.join(result['check']['reasons'])}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,209 @@
+"""The controller as generated C99: it compiles without a warning, computes what the simulator
+computes in the closed loop (u, s, weights at round-off level), and a changed derivation or a
+dropped precision flag is caught by the check."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from fvsafc.cli import main
+from fvsafc.codegen.c_export import HEADER, SOURCE
+from fvsafc.control.laws import law_functions_source
+from fvsafc.deploy.c_build import CFLAGS, CController, compile_shared, compiler
+from fvsafc.deploy.check import TOLERANCE, check, deployment
+from fvsafc.deploy.tables import controller_library
+from fvsafc.derive import symbolic
+
+pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on the PATH")
+
+#: A user plant of one loop: a damped pendulum with a time-varying delayed coupling, eps
+#: measured (the filter of the C library), gains in the style of Example 1.
+PENDULUM = """
+[experiment]
+name = "damped-pendulum"
+description = "damped pendulum, delayed coupling with time-varying delay, measured eps"
+
+[plant]
+loops = 1
+f = ["-a*sin(x1) - c*x1dot"]
+g = ["0.5*tanh(x1_tau)"]
+tau = ["0.2 + 0.1*sin(t)^2"]
+d = ["0.1*sin(3*t)"]
+x0 = [0.5, 0.0]
+
+[plant.parameters]
+a = 9.8
+c = 0.2
+
+[controller]
+kind = "fvsafc"
+eps_source = "measured"
+centres = [-1.0, 0.0, 1.0]
+reference = ["0.25*sin(t)"]
+
+[[controller.loop]]
+sigma1 = 0.06
+sigma2 = 0.01
+mu1 = 1.2
+mu2 = 1.1
+k1 = 230.0
+k2 = 185.0
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.01
+lambda2 = 0.01
+
+[simulation]
+t_final = 1.0
+seed = 1
+"""
+
+
+@pytest.fixture(scope="module")
+def pendulum(tmp_path_factory):
+    path = tmp_path_factory.mktemp("plant") / "pendulum.toml"
+    path.write_text(PENDULUM, encoding="utf-8")
+    return str(path)
+
+
+def _passes(result: dict) -> None:
+    assert result["passed"], result["reasons"]
+    double = result["double"]
+    assert double["status"] == "ok" and double["steps"] == result["steps"] > 0
+    for key in ("u", "s", "v_norm"):
+        assert double["deviation"][key]["relative"] <= TOLERANCE
+        assert double["deviation"][key]["scale"] > 0
+    assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
+
+
+@pytest.mark.parametrize("target", ["example1", "example2"])
+def test_check_passes_on_the_examples(target):
+    _passes(check(deployment(target), t_final=1.0, repeats=1))
+
+
+def test_check_passes_on_a_user_plant_with_measured_eps(pendulum):
+    result = check(deployment(pendulum), repeats=1)
+    _passes(result)
+    assert result["t_final"] == 1.0
+
+
+@pytest.mark.slow
+def test_cli_check_example1_over_10_s_at_round_off(tmp_path, capsys):
+    out = tmp_path / "lib"
+    assert main(["export", "c", "example1", "--out", str(out), "--check", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert sorted(p.rsplit("/", 1)[-1] for p in res["files"]) == sorted([HEADER, SOURCE])
+    c = res["check"]
+    assert c["t_final"] == 10.0 and c["steps"] == 10_000
+    assert c["double"]["deviation"]["u"]["relative"] <= 1e-9
+    assert c["passed"]
+
+
+def test_float_build_is_single_precision_and_close():
+    """-DFVSAFC_FLOAT must change the arithmetic (a flag that did nothing would give the
+    double's 1e-16) while the closed loop stays near the double one."""
+    result = check(deployment("example2"), t_final=0.5, repeats=1)
+    dev = result["float"]["deviation"]
+    assert result["float"]["status"] == "ok"
+    assert 1e-9 < dev["u"]["relative"] < 5e-2
+    assert 1e-9 < dev["x"]["relative"] < 1e-2
+
+
+@pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
+def test_generated_files_compile_alone_without_warnings(tmp_path, pendulum, single):
+    for target in ("example1", pendulum):
+        dep = deployment(target)
+        d = tmp_path / ("ex1" if target == "example1" else "user")
+        d.mkdir()
+        for name, text in controller_library(dep.plant, dep.controllers, dt=1e-3).items():
+            (d / name).write_text(text)
+        flags = [*CFLAGS, *(["-DFVSAFC_FLOAT"] if single else [])]
+        proc = subprocess.run(f"{compiler()} {' '.join(flags)} -c {d}/*.c -o {d}/lib.o",
+                              shell=True, capture_output=True, text=True, check=False)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def test_the_state_is_the_callers_alone(tmp_path):
+    """No global state: two instances stepped alternately give each its own run."""
+    dep = deployment("example1")
+    so = compile_shared(controller_library(dep.plant, dep.controllers, dt=1e-3), tmp_path)
+    n_rules = dep.weights.shape[2]
+    a, b = (CController(so, 2, 4, n_rules) for _ in range(2))
+    rng = np.random.default_rng(0)
+    x = np.ascontiguousarray(rng.normal(size=(20, 4)))
+    x_tau = np.ascontiguousarray(rng.normal(size=(20, 2, 4)))
+    ref = np.ascontiguousarray(rng.normal(size=(20, 2, 3)))
+    lumped = np.ascontiguousarray(rng.normal(size=(20, 2)))
+
+    def steps(ctrl, k0, k1, u):
+        for k in range(k0, k1):
+            assert ctrl.step(x[k].ctypes.data, x_tau[k].ctypes.data, ref[k].ctypes.data,
+                             lumped[k].ctypes.data, u[k].ctypes.data) == 0
+
+    ua, ub, alone = (np.zeros((20, 2)) for _ in range(3))
+    a.init(dep.weights, x[0])
+    b.init(np.zeros_like(dep.weights), x[0])
+    for k in range(20):
+        steps(a, k, k + 1, ua)
+        steps(b, k, k + 1, ub)
+    c = CController(so, 2, 4, n_rules)
+    c.init(dep.weights, x[0])
+    steps(c, 0, 20, alone)
+    np.testing.assert_array_equal(ua, alone)
+    assert not np.array_equal(ua, ub)
+    # NULL weights are zeros.
+    c.lib.fvsafc_init(c.state.ctypes.data, None, x[0].ctypes.data)
+    assert not np.any(c.views["v"])
+
+
+def _mutated_law(original, monkeypatch):
+    """derive_control_law with the exponent 2 - mu2 of (15) changed to 2.02 - mu2."""
+    def mutated(surface="fast_terminal", reaching="two_power"):
+        deriv = original(surface, reaching)
+        u = deriv.u.replace(lambda x: x.is_Pow and x.exp == 2 - symbolic.mu2,
+                            lambda x: x.base ** (x.exp + sp.Rational(1, 50)))
+        assert u != deriv.u
+        return type(deriv)(deriv.surface, deriv.reaching, deriv.s, deriv.sdot,
+                           deriv.input_gain, deriv.target, u, deriv.closed_loop, deriv.params)
+    monkeypatch.setattr(symbolic, "derive_control_law", mutated)
+
+
+def test_a_changed_exponent_in_the_derivation_fails_the_check(monkeypatch):
+    dep = deployment("example1")
+    law_functions_source()   # the simulator keeps the derivation it was built from
+    before = controller_library(dep.plant, dep.controllers, dt=1e-3)
+    _mutated_law(symbolic.derive_control_law, monkeypatch)
+    files = controller_library(dep.plant, dep.controllers, dt=1e-3)
+    assert files[SOURCE] != before[SOURCE]
+    result = check(dep, files, t_final=0.5, repeats=1)
+    assert not result["passed"]
+    assert any(r.startswith("relative deviation of u") for r in result["reasons"])
+
+
+def test_a_changed_adaptive_exponent_fails_the_check(monkeypatch):
+    dep = deployment("example2")
+    law_functions_source()
+    rate = symbolic.adaptive_law_rate
+    monkeypatch.setattr(symbolic, "adaptive_law_rate", lambda: rate().subs(
+        symbolic.alpha1 / symbolic.alpha2, symbolic.alpha1 / symbolic.alpha2 + sp.Rational(1, 10)))
+    result = check(dep, controller_library(dep.plant, dep.controllers, dt=1e-3), t_final=0.5,
+                   repeats=1)
+    assert not result["passed"]
+    assert any("v_norm" in r for r in result["reasons"])
+
+
+def test_cli_refuses_a_missing_file_in_one_line(tmp_path, capsys):
+    assert main(["export", "c", str(tmp_path / "nope.toml"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no such file" in err
+
+
+def test_cli_refuses_a_horizon_off_the_grid(tmp_path, capsys):
+    assert main(["export", "c", "example1", "--out", str(tmp_path / "o"), "--check",
+                 "--t-final", "0.0005"]) == 2
+    assert "--t-final" in capsys.readouterr().err
