@@ -207,3 +207,50 @@ def test_cli_refuses_a_horizon_off_the_grid(tmp_path, capsys):
     assert main(["export", "c", "example1", "--out", str(tmp_path / "o"), "--check",
                  "--t-final", "0.0005"]) == 2
     assert "--t-final" in capsys.readouterr().err
+
+
+def _c_and_numba(tmp_path, name, inputs, expr):
+    """The expression compiled through the C printer and through the numba printer."""
+    import ctypes
+
+    from fvsafc.codegen import loader, printer
+    from fvsafc.codegen.c_printer import C_HELPERS, c_function_source
+
+    body = c_function_source(name, inputs, [expr], static=False)
+    prelude = ["#include <math.h>", "typedef double fvsafc_real;", "#define fvsafc_pow pow",
+               "#define fvsafc_fabs fabs", "#define fvsafc_sqrt sqrt"]
+    prelude += [text for h, text in C_HELPERS.items() if f"{h}(" in body]
+    so = compile_shared({f"{name}.c": "\n".join(prelude) + "\n" + body}, tmp_path / name,
+                        name=name)
+    cfun = getattr(ctypes.CDLL(str(so)), name)
+    cfun.argtypes = [ctypes.c_double] * len(inputs)
+    cfun.restype = ctypes.c_double
+    mod = loader.load_module(f"ctest_{name}", printer.MODULE_HEADER + "\n\n" +
+                             printer.function_source(name, [(x.name, x) for x in inputs], expr))
+    return cfun, getattr(mod, name)
+
+
+def test_printed_c_rounds_as_the_compiled_laws(tmp_path):
+    """Every law of the simulator, printed as C, gives the numba-compiled law's bits."""
+    from fvsafc.control.laws import PAIRS, law_arguments
+
+    rng = np.random.default_rng(5)
+    for surface, reaching in PAIRS:
+        deriv = symbolic.derive_control_law(surface, reaching)
+        args = law_arguments(surface, reaching)
+        cfun, nfun = _c_and_numba(tmp_path, f"u_{surface}_{reaching}", args, deriv.u)
+        for _ in range(200):
+            point = [*rng.normal(scale=2.0, size=6), *rng.uniform(0.05, 3.0, len(args) - 6)]
+            if surface == "fast_terminal":
+                point[8:10] = [rng.uniform(1.5, 2.5), rng.uniform(1.05, 1.95)]   # mu1 > mu2
+            assert cfun(*point) == nfun(*point), (surface, reaching, point)
+
+
+def test_printed_c_integer_powers_are_numbas(tmp_path):
+    """x**n: numba multiplies by squaring for |n| <= 4 and calls pow beyond; so must the C."""
+    x, y = sp.symbols("x y", real=True)
+    expr = (x ** 2 + y * x ** 3 - x ** 4 / y + x ** -2 + x ** -3 + y ** 7 + x ** -5
+            + sp.sqrt(y ** 2 + 1) + sp.Min(x, y) * sp.Max(x, 1) + sp.Rational(1, 3) * sp.sign(y))
+    cfun, nfun = _c_and_numba(tmp_path, "powers", (x, y), expr)
+    for a, b in np.random.default_rng(6).normal(scale=3.0, size=(500, 2)):
+        assert cfun(a, b) == nfun(a, b), (a, b)

@@ -106,11 +106,8 @@ class CPrinter(NumbaPrinter):
             return f"1.0/fvsafc_sqrt({b})"
         if exp == -1:
             return f"1.0/({b})"
-        if exp.is_Integer:
-            # A larger literal integer power: numba unrolls it the same way.
-            n = int(exp)
-            prod = _power_by_squaring(b, abs(n))
-            return prod if n > 0 else f"1.0/({prod})"
+        # Any other power, a larger integer one too: NumbaPrinter prints it with a float
+        # exponent (x**7.0), which numba computes by pow.
         return f"fvsafc_pow({b}, {self._print(exp)})"
 
     def _print_Min(self, expr):
