@@ -74,10 +74,14 @@ def pendulum(tmp_path_factory):
 def _passes(result: dict) -> None:
     assert result["passed"], result["reasons"]
     double = result["double"]
-    assert double["status"] == "ok" and double["steps"] == result["steps"] > 0
-    for key in ("u", "s", "v_norm"):
-        assert double["deviation"][key]["relative"] <= TOLERANCE
-        assert double["deviation"][key]["scale"] > 0
+    loop = double["closed_loop"]
+    assert loop["status"] == "ok" and loop["steps"] == result["steps"] > 0
+    for run in (loop, double["shadow"]):
+        for key in ("u", "s", "v_norm"):
+            assert run["deviation"][key]["relative"] <= TOLERANCE
+            assert run["deviation"][key]["scale"] > 0
+    # Under the simulator's own u the plant retraces the simulator's run exactly.
+    assert double["shadow"]["deviation"]["x"]["max_abs"] == 0.0
     assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
 
 
@@ -100,7 +104,7 @@ def test_cli_check_example1_over_10_s_at_round_off(tmp_path, capsys):
     assert sorted(p.rsplit("/", 1)[-1] for p in res["files"]) == sorted([HEADER, SOURCE])
     c = res["check"]
     assert c["t_final"] == 10.0 and c["steps"] == 10_000
-    assert c["double"]["deviation"]["u"]["relative"] <= 1e-9
+    assert c["double"]["closed_loop"]["deviation"]["u"]["relative"] <= 1e-9
     assert c["passed"]
 
 
@@ -108,10 +112,11 @@ def test_float_build_is_single_precision_and_close():
     """-DFVSAFC_FLOAT must change the arithmetic (a flag that did nothing would give the
     double's 1e-16) while the closed loop stays near the double one."""
     result = check(deployment("example2"), t_final=0.5, repeats=1)
-    dev = result["float"]["deviation"]
-    assert result["float"]["status"] == "ok"
-    assert 1e-9 < dev["u"]["relative"] < 5e-2
-    assert 1e-9 < dev["x"]["relative"] < 1e-2
+    loop, shadow = result["float"]["closed_loop"], result["float"]["shadow"]
+    assert loop["status"] == "ok"
+    assert 1e-9 < loop["deviation"]["u"]["relative"] < 5e-2
+    assert 1e-9 < loop["deviation"]["x"]["relative"] < 1e-2
+    assert 1e-9 < shadow["deviation"]["u"]["relative"] < 1e-2
 
 
 @pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
@@ -182,7 +187,7 @@ def test_a_changed_exponent_in_the_derivation_fails_the_check(monkeypatch):
     assert files[SOURCE] != before[SOURCE]
     result = check(dep, files, t_final=0.5, repeats=1)
     assert not result["passed"]
-    assert any(r.startswith("relative deviation of u") for r in result["reasons"])
+    assert any(r.startswith("shadow: relative deviation of u") for r in result["reasons"])
 
 
 def test_a_changed_adaptive_exponent_fails_the_check(monkeypatch):

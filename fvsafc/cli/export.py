@@ -41,10 +41,28 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _row(label: str, build: dict) -> str:
-    dev = build["deviation"]
-    cells = [f"{dev[k]['relative']:.2e}" for k in ("u", "s", "v_norm", "fhat", "ghat", "x")]
-    return f"{label:<7} " + " ".join(f"{c:>10}" for c in cells) + f" {build['ns_per_step']:>9.0f}"
+def _row(label: str, deviation: dict, ns: str) -> str:
+    cells = [f"{deviation[k]['relative']:.2e}" for k in ("u", "s", "v_norm", "fhat", "ghat", "x")]
+    return f"{label:<20} " + " ".join(f"{c:>9}" for c in cells) + f" {ns:>8}"
+
+
+def _report(c: dict, dt: float) -> None:
+    print(f"C controller against the simulator, {c['t_final']:g} s ({c['steps']} steps at "
+          f"dt = {dt:g} s); largest deviation relative to the largest |value| of each trace:")
+    print(f"{'run':<20} " + " ".join(f"{h:>9}" for h in ("u", "s", "||v||", "fhat", "ghat", "x"))
+          + f" {'ns/step':>8}")
+    for build in ("double", "float"):
+        b = c[build]
+        print(_row(f"{build} closed loop", b["closed_loop"]["deviation"],
+                   f"{b['ns_per_step']:.0f}"))
+        print(_row(f"{build} shadow", b["shadow"]["deviation"], ""))
+    print(f"the simulator itself under a last-bit change of its initial weights: u moves by "
+          f"{c['sensitivity']:.2e}")
+    verdict = "passed" if c["passed"] else "FAILED: " + "; ".join(c["reasons"])
+    if c["note"]:
+        print(f"note: {c['note']}")
+    print(f"{verdict} (tolerance {c['tolerance']:g} on u, s and ||v|| of the double build, "
+          f"closed loop and shadow)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,20 +113,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{dep.title}: wrote {', '.join(written)}")
         if args.check:
-            c = result["check"]
-            print(f"closed loop with the C controller, {c['t_final']:g} s ({c['steps']} steps "
-                  f"at dt = {dt:g} s), largest deviation from the simulator relative to the "
-                  f"largest |value|:")
-            print(f"{'build':<7} " + " ".join(f"{h:>10}" for h in
-                                             ("u", "s", "||v||", "fhat", "ghat", "x"))
-                  + f" {'ns/step':>9}")
-            print(_row("double", c["double"]))
-            print(_row("float", c["float"]))
-            verdict = "passed" if c["passed"] else "FAILED: " + "; ".join(c["reasons"])
-            print(f"{verdict} (tolerance {c['tolerance']:g} on u, s and ||v|| of the double "
-                  f"build)")
+            _report(result["check"], dt)
     if args.check and not result["check"]["passed"]:
         if args.json:
-            print(f"fvsafc export: {'; '.join(result['check']['reasons'])}", file=sys.stderr)
+            print(f"fvsafc export: check failed: {'; '.join(result['check']['reasons'])}",
+                  file=sys.stderr)
         return 1
     return 0

@@ -35,6 +35,8 @@ COMPARED = {"u": "u", "s": "s", "v_norm": "v_norm", "fhat": "fhat", "ghat": "gha
             "eps": "eps", "x": "x"}
 #: The traces the tolerance applies to.
 CHECKED = ("u", "s", "v_norm")
+#: Status of a C closed loop by the return code of its run.
+_STATUS = {0: "ok", 1: "diverged", 2: "delay_lookup_failed"}
 
 
 @dataclass(frozen=True)
@@ -125,9 +127,38 @@ def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float
     return best / max(n, 1) * 1e9
 
 
+def _sensitivity(dep: Deployment, res, horizon: float) -> float:
+    """Largest relative change of the simulator's own u under a last-bit change of its initial
+    weights (each way): how much the closed loop amplifies round-off."""
+    from fvsafc.simulation.simulator import simulate
+
+    s = dep.simulation
+    worst = 0.0
+    for toward in (np.inf, -np.inf):
+        other = simulate(dep.plant, list(dep.controllers), horizon, dt=s["dt"],
+                         substeps=s["substeps"], seed=s["seed"],
+                         weights=np.nextafter(dep.weights, toward), band=s["band"],
+                         divergence_bound=s["divergence_bound"])
+        worst = max(worst, _deviation(res.u, other.u)["relative"])
+    return worst
+
+
 def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: float | None = None,
           build_dir: Path | None = None, repeats: int = 5, tolerance: float = TOLERANCE) -> dict:
     """Compile the library, run the closed loop with it and compare with the simulator.
+
+    Two runs per build (double, and float with ``-DFVSAFC_FLOAT``):
+
+    - ``closed_loop``: the plant under the C controller's u, against the simulator's run;
+    - ``shadow``: the plant under the simulator's u, the C controller stepped alongside on the
+      very signals the simulator's controller read (the code compared without the closed
+      loop's amplification of round-off).
+
+    The double build passes if, in both runs, u, s and ||v|| stay within ``tolerance`` of the
+    simulator's (relative to the largest value of each trace) and the closed loop runs to the
+    simulator's end with its status. ``sensitivity`` reports how far the simulator itself moves
+    under a last-bit change of its initial weights, the scale of round-off amplification in
+    this loop.
 
     Parameters
     ----------
@@ -147,10 +178,12 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
     Returns
     -------
     dict
-        ``passed``, ``tolerance``, ``t_final``, ``steps``, the simulator's ``status``, and per
-        build (``double``, ``float``): ``status`` of the C closed loop, ``steps``,
-        ``deviation`` (per trace of :data:`COMPARED`: ``max_abs``, ``scale``, ``relative``)
-        and ``ns_per_step``; ``reasons`` lists what failed.
+        ``passed``, ``reasons`` (what failed), ``tolerance``, ``t_final``, ``steps`` and
+        ``status`` of the simulator's run, ``sensitivity``, ``note`` (why a closed loop fails
+        whose shadow run passes, else empty), and per build (``double``,
+        ``float``): ``closed_loop`` (``status``, ``steps``, ``deviation``), ``shadow``
+        (``deviation``) and ``ns_per_step``; a deviation holds per trace of :data:`COMPARED`
+        ``max_abs``, ``scale`` and ``relative``.
     """
     from fvsafc.simulation.simulator import simulate
 
@@ -163,30 +196,47 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                    divergence_bound=s["divergence_bound"])
     rules = dep.weights.shape[2]
     out = {"t_final": horizon, "steps": int(len(res.t)), "status": res.status,
-           "tolerance": tolerance, "reasons": []}
+           "tolerance": tolerance, "sensitivity": _sensitivity(dep, res, horizon),
+           "reasons": []}
+    opts = {"t_final": horizon, "dt": s["dt"], "substeps": s["substeps"], "seed": s["seed"],
+            "divergence_bound": s["divergence_bound"]}
     with tempfile.TemporaryDirectory(prefix="fvsafc-c-") as tmp:
         root = Path(build_dir) if build_dir is not None else Path(tmp)
         for label, single in (("double", False), ("float", True)):
             so = compile_shared({**files, "fvsafc_bench.c": BENCH_C}, root / label,
                                 single=single)
             ctrl = CController(so, dep.plant.n_loops, dep.plant.n_states, rules, single=single)
-            run = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights,
-                                  t_final=horizon, dt=s["dt"], substeps=s["substeps"],
-                                  seed=s["seed"], divergence_bound=s["divergence_bound"])
-            dev = {key: _deviation(getattr(res, attr), run[key])
-                   for key, attr in COMPARED.items()}
-            out[label] = {"status": "ok" if run["code"] == 0 else
-                          ("diverged" if run["code"] == 1 else "delay_lookup_failed"),
-                          "steps": run["steps"], "deviation": dev,
-                          "ns_per_step": _bench(ctrl, dep, run, repeats)}
+            run = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights, **opts)
+            shadow = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights,
+                                     drive=res.u, **opts)
+            out[label] = {
+                "closed_loop": {"status": _STATUS[run["code"]], "steps": run["steps"],
+                                "deviation": {key: _deviation(getattr(res, attr), run[key])
+                                              for key, attr in COMPARED.items()}},
+                "shadow": {"steps": shadow["steps"],
+                           "deviation": {key: _deviation(getattr(res, attr), shadow[key])
+                                         for key, attr in COMPARED.items()}},
+                "ns_per_step": _bench(ctrl, dep, run, repeats)}
     d = out["double"]
-    if d["steps"] != out["steps"] or d["status"] != res.status:
-        out["reasons"].append(f"the C closed loop ran {d['steps']} steps ({d['status']}), the "
-                              f"simulator {out['steps']} ({res.status})")
-    for key in CHECKED:
-        rel = d["deviation"][key]["relative"]
-        if not rel <= tolerance:
-            out["reasons"].append(f"relative deviation of {key} {rel:.3g} exceeds {tolerance:g}")
+    loop = d["closed_loop"]
+    if loop["steps"] != out["steps"] or loop["status"] != res.status:
+        out["reasons"].append(f"the C closed loop ran {loop['steps']} steps ({loop['status']}), "
+                              f"the simulator {out['steps']} ({res.status})")
+    if d["shadow"]["deviation"]["x"]["max_abs"] != 0.0:
+        # The plant under the simulator's own u must retrace its run to the bit.
+        out["reasons"].append("the plant driven by the simulator's u left the simulator's "
+                              "trajectory")
+    for run_name in ("shadow", "closed_loop"):
+        for key in CHECKED:
+            rel = d[run_name]["deviation"][key]["relative"]
+            if not rel <= tolerance:
+                out["reasons"].append(f"{run_name.replace('_', ' ')}: relative deviation of "
+                                      f"{key} {rel:.3g} exceeds {tolerance:g}")
     out["passed"] = not out["reasons"]
+    shadow_ok = all(d["shadow"]["deviation"][key]["relative"] <= tolerance for key in CHECKED)
+    out["note"] = ""
+    if shadow_ok and not out["passed"]:
+        out["note"] = (f"fed the simulator's signals the C controller agrees within {tolerance:g}; "
+                       f"the closed loop amplifies round-off (the simulator itself moves u by "
+                       f"{out['sensitivity']:.2g} under a last-bit change of its initial weights)")
     return out
-

@@ -64,8 +64,14 @@ def plant_stepper(plant: Plant):
 
 def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: CController,
                     weights: np.ndarray, *, t_final: float, dt: float = 1e-3,
-                    substeps: int = 1, seed: int = 0, divergence_bound: float = 1e6) -> dict:
+                    substeps: int = 1, seed: int = 0, divergence_bound: float = 1e6,
+                    drive: np.ndarray | None = None) -> dict:
     """Run the plant under the C controller, with the tables of :func:`simulate` for ``seed``.
+
+    With ``drive`` (the simulator's u trace) the plant receives those controls instead of the
+    C controller's: the plant then retraces the simulator's run and the C controller, still
+    stepped every period, sees exactly the simulator controller's inputs (a shadow run, which
+    compares the two controllers without the closed loop's amplification of round-off).
 
     Parameters
     ----------
@@ -79,6 +85,9 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         Initial weights, as passed to :func:`fvsafc.simulation.simulator.simulate`.
     t_final, dt, substeps, seed, divergence_bound
         As in :func:`fvsafc.simulation.simulator.simulate` (constant history).
+    drive : ndarray (n_steps, n_loops), optional
+        Controls applied to the plant instead of the C controller's (shadow run); the run
+        stops where ``drive`` ends.
 
     Returns
     -------
@@ -132,7 +141,13 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         if code:
             k += 1
             break
-        u[:] = u_c
+        if drive is None:
+            u[:] = u_c
+        elif k < len(drive):
+            u[:] = drive[k]
+        else:
+            k += 1
+            break
         code = mod.plant_period(k, x, u, substeps, n_hist, h, xs, dr, dl, *tables, xt, gd,
                                 xt_mid, gd_mid, acc, divergence_bound, fail, fail_value)
         if code:
