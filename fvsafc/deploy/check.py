@@ -10,6 +10,7 @@ simulator's traces over the whole run, and the C step's cost per control period.
 
 from __future__ import annotations
 
+import inspect
 import tempfile
 import time
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from fvsafc.deploy.tables import controller_library
 from fvsafc.examples.registry import EXAMPLE_NAMES, example_spec
 from fvsafc.experiments.build import build, initial_weights, n_rules
 from fvsafc.experiments.experiment import load_experiment
+from fvsafc.simulation.simulator import simulate
 
 __all__ = ["Deployment", "deployment", "check", "TOLERANCE", "COMPARED"]
 
@@ -35,6 +37,8 @@ COMPARED = {"u": "u", "s": "s", "v_norm": "v_norm", "fhat": "fhat", "ghat": "gha
             "eps": "eps", "x": "x"}
 #: The traces the tolerance applies to.
 CHECKED = ("u", "s", "v_norm")
+#: Run options of a deployment (keywords of simulate).
+_RUN_OPTIONS = ("t_final", "dt", "substeps", "seed", "band", "divergence_bound")
 #: Status of a C closed loop by the return code of its run.
 _STATUS = {0: "ok", 1: "diverged", 2: "delay_lookup_failed"}
 
@@ -88,17 +92,18 @@ def deployment(target: str) -> Deployment:
         plant = spec.plant("nominal")
         ctrls = tuple(spec.controllers("oracle"))
         rules = next((c.basis_f.n_rules for c in ctrls if c.uses_fuzzy), 1)
-        sim = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "seed": 0, "band": 5e-3,
-               "divergence_bound": 1e6}
-        # simulate() draws these very weights from seed 0 when none are given.
+        # The run fvsafc simulate makes: simulate()'s defaults, and the weights it draws
+        # from the seed when none are given.
+        sim = {k: v.default for k, v in inspect.signature(simulate).parameters.items()
+               if k in _RUN_OPTIONS}
         return Deployment(f"{target} (nominal), fvsafc, eps oracle", plant, ctrls, sim,
-                          initial_weights(0, plant.n_loops, rules))
+                          initial_weights(sim["seed"], plant.n_loops, rules))
     exp = load_experiment(target)
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
     b = build(cfg)
     s = dict(b.simulation)
-    sim = {k: s[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound")}
+    sim = {k: s[k] for k in _RUN_OPTIONS}
     title = (f"{exp.name}: {cfg['controller']['kind']} (eps {cfg['controller']['eps_source']}),"
              f" first case")
     return Deployment(title, b.plant, tuple(b.controllers), sim,
@@ -130,8 +135,6 @@ def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float
 def _sensitivity(dep: Deployment, res, horizon: float) -> float:
     """Largest relative change of the simulator's own u under a last-bit change of its initial
     weights (each way): how much the closed loop amplifies round-off."""
-    from fvsafc.simulation.simulator import simulate
-
     s = dep.simulation
     worst = 0.0
     for toward in (np.inf, -np.inf):
@@ -185,8 +188,6 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
         (``deviation``) and ``ns_per_step``; a deviation holds per trace of :data:`COMPARED`
         ``max_abs``, ``scale`` and ``relative``.
     """
-    from fvsafc.simulation.simulator import simulate
-
     s = dict(dep.simulation)
     horizon = float(t_final if t_final is not None else s["t_final"])
     if files is None:
