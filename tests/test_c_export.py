@@ -259,3 +259,22 @@ def test_printed_c_integer_powers_are_numbas(tmp_path):
     cfun, nfun = _c_and_numba(tmp_path, "powers", (x, y), expr)
     for a, b in np.random.default_rng(6).normal(scale=3.0, size=(500, 2)):
         assert cfun(a, b) == nfun(a, b), (a, b)
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["export", "py", "example1", "--out", "{tmp}/o"], "invalid choice: 'py'"),
+    (["export", "c", "example3", "--out", "{tmp}/o"], "neither an example"),
+    (["export", "c", "example1", "--out", "{file}"], "is a file"),
+    (["export", "c", "example1"], "--out"),
+])
+def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, fragment):
+    (tmp_path / "f.txt").write_text("x")
+    argv = [a.format(tmp=tmp_path, file=tmp_path / "f.txt") for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err
+    assert err.strip().count("\n") == 0 or err.startswith("usage")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
