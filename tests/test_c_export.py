@@ -125,7 +125,9 @@ def test_generated_files_compile_alone_without_warnings(tmp_path, pendulum, sing
         dep = deployment(target)
         d = tmp_path / ("ex1" if target == "example1" else "user")
         d.mkdir()
-        for name, text in controller_library(dep.plant, dep.controllers, dt=1e-3).items():
+        # A title that would close the header's comment early must not break the build.
+        files = controller_library(dep.plant, dep.controllers, dt=1e-3, title="a */ b /* c")
+        for name, text in files.items():
             (d / name).write_text(text)
         flags = [*CFLAGS, *(["-DFVSAFC_FLOAT"] if single else [])]
         proc = subprocess.run(f"{compiler()} {' '.join(flags)} -c {d}/*.c -o {d}/lib.o",
@@ -278,3 +280,21 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, fr
     assert code == 2 and fragment in err and "Traceback" not in err
     assert err.strip().count("\n") == 0 or err.startswith("usage")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
+
+
+def test_c_law_agrees_with_the_casadi_export(tmp_path):
+    """The two exports of (15), C and casadi, agree to rounding at random points."""
+    from fvsafc.control.laws import casadi_law, law_arguments
+
+    deriv = symbolic.derive_control_law("fast_terminal", "two_power")
+    args = law_arguments("fast_terminal", "two_power")
+    cfun, _ = _c_and_numba(tmp_path, "u_paper", args, deriv.u)
+    fun = casadi_law("fast_terminal", "two_power")
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        e, edot, fhat, ghat, xdd = rng.normal(size=5)
+        gains = (0.5, 0.01, 1.2, 1.1, 170.0, 60.0, 1.1, 0.3)
+        s = float(fun(e, edot, 0.0, fhat, ghat, xdd, *gains, 0.0)[0])
+        point = (e, edot, s, fhat, ghat, xdd, *gains)
+        u_casadi = float(fun(*point, 0.0)[1])
+        assert cfun(*point) == pytest.approx(u_casadi, rel=1e-12, abs=1e-12)

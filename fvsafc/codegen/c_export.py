@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fvsafc.codegen.c_printer import C_HELPERS, c_function_source
+from fvsafc.codegen.c_printer import C_HELPERS, c_comment, c_function_source
 from fvsafc.codegen.c_runtime import RUNTIME_C
 from fvsafc.derive import symbolic
 
@@ -187,8 +187,9 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
     """The statements of loop ``i`` in the step, in the order of the simulator's loop."""
     ind = "        "
     fs, gs = lp.f_src, lp.g_src
-    out = [f"    /* loop {i + 1}: {lp.name}, surface {lp.surface}, reaching {lp.reaching}, "
-           f"adaptation {lp.adaptation}, eps {lp.eps_source} */", *_gains_comment(lp), "    {",
+    out = [f"    /* loop {i + 1}: {c_comment(lp.name)}, surface {lp.surface}, reaching "
+           f"{lp.reaching}, adaptation {lp.adaptation}, eps {lp.eps_source} */",
+           *_gains_comment(lp), "    {",
            f"{ind}const fvsafc_real e = x[{2 * i}] - ref[{3 * i}];",
            f"{ind}const fvsafc_real edot = x[{2 * i + 1}] - ref[{3 * i + 1}];",
            f"{ind}fvsafc_real fhat = 0;", f"{ind}fvsafc_real ghat = 0;",
@@ -339,7 +340,8 @@ def _header(loops: Sequence[LoopTables], *, n_x: int, dt: float, title: str) -> 
     desc = "; ".join(f"{i + 1} {lp.name} ({lp.surface}, {lp.reaching}, {lp.adaptation}, eps "
                      f"{lp.eps_source})" for i, lp in enumerate(loops))
     return _HEADER_TEXT.format(
-        title=title, loops=desc, n_loops=len(loops), n_x=n_x, n_in=n_in, n_sets=m,
+        title=c_comment(title), loops=c_comment(desc), n_loops=len(loops), n_x=n_x, n_in=n_in,
+        n_sets=m,
         n_rules=n_rules, dt=float(dt), dt_hex=_hex(dt),
         needs_tau=int(any(lp.fuzzy and lp.g_src == i for i, lp in enumerate(loops))),
         needs_lumped=int(any(lp.eps_source == "oracle" for lp in loops)),

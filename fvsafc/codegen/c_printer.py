@@ -23,7 +23,7 @@ import sympy as sp
 
 from fvsafc.codegen.printer import NumbaPrinter
 
-__all__ = ["CPrinter", "c_function_source", "C_HELPERS"]
+__all__ = ["CPrinter", "c_function_source", "c_comment", "C_HELPERS"]
 
 #: Static helpers the printed C calls, by name; a file defines those it uses, before its
 #: functions (fvsafc_real is the library's floating type, double or, with -DFVSAFC_FLOAT,
@@ -145,6 +145,22 @@ class CPrinter(NumbaPrinter):
     _print_ComplexInfinity = _print_Infinity
 
 
+def c_comment(text: str) -> str:
+    """``text`` made safe inside a C block comment (no ``*/``, one line).
+
+    Parameters
+    ----------
+    text : str
+        Any text, e.g. an experiment's name from a file.
+
+    Returns
+    -------
+    str
+        The text with ``*/`` broken up and line breaks replaced by spaces.
+    """
+    return " ".join(text.replace("*/", "* /").replace("/*", "/ *").split())
+
+
 def c_function_source(name: str, inputs: Sequence[sp.Symbol], outputs: Sequence[sp.Expr], *,
                       out_names: Sequence[str] | None = None, doc: str = "",
                       static: bool = True) -> str:
@@ -194,7 +210,7 @@ def c_function_source(name: str, inputs: Sequence[sp.Symbol], outputs: Sequence[
         head = f"fvsafc_real {name}({', '.join(args) or 'void'})"
     else:
         head = f"void {name}({', '.join(args + [f'fvsafc_real *{o}' for o in out_names])})"
-    lines = [f"/* {doc} */"] if doc else []
+    lines = [f"/* {c_comment(doc)} */"] if doc else []
     lines += [("static " if static else "") + head, "{"]
     used = {x.name for ex in exprs for x in ex.free_symbols}
     # An input the expression does not use (the linear laws ignore e) is still an argument.

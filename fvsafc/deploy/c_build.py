@@ -158,29 +158,15 @@ class CController:
         self._keep = (v0, x0)
         self.lib.fvsafc_init(self._st, v0.ctypes.data, x0.ctypes.data)
 
-    def pointer(self, a: np.ndarray) -> int:
-        """Address of a contiguous array of the library's real type.
-
-        Parameters
-        ----------
-        a : ndarray
-            Must be C-contiguous with the dtype of the build (not checked per call).
-
-        Returns
-        -------
-        int
-            ``a.ctypes.data``.
-        """
-        return a.ctypes.data
-
     def step(self, x: int, x_tau: int, ref: int, lumped: int, u: int) -> int:
-        """``fvsafc_step`` on addresses from :meth:`pointer` (the hot path, no conversions).
+        """``fvsafc_step`` on raw addresses (the hot path: no conversion, no check).
 
         Parameters
         ----------
         x, x_tau, ref, lumped, u : int
-            Addresses of the state, delayed states, references, lumped f + g + d and the
-            output controls, as the header lays them out.
+            Addresses (``ndarray.ctypes.data`` of C-contiguous arrays of the build's dtype)
+            of the state, delayed states, references, lumped f + g + d and the output
+            controls, as the header lays them out.
 
         Returns
         -------
