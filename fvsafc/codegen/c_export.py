@@ -377,6 +377,9 @@ def _source(loops: Sequence[LoopTables], *, n_x: int) -> str:
     return "\n".join([
         "/* fvsafc embedded controller; see fvsafc_controller.h. Generated, do not edit. */",
         f'#include "{HEADER}"', "",
+        "/* No fused multiply-add: the simulator's compiled laws round a*b + c twice. GCC in",
+        "   ISO C mode does not contract; clang would unless told. */",
+        "#ifdef __clang__", "#pragma STDC FP_CONTRACT OFF", "#endif", "",
         "/* ---------------------------------------------- printed from fvsafc.derive.symbolic */",
         *(text for name, text in C_HELPERS.items() if f"{name}(" in laws),
         laws,
