@@ -331,12 +331,12 @@ def _header(loops: Sequence[LoopTables], *, n_x: int, dt: float, title: str) -> 
                 "s": "surface (2)", "e": "tracking error", "edot": "its rate",
                 "fhat": "estimate of f", "ghat": "estimate of g", "eps": "eps (9)",
                 "v_norm": "||v|| after the update"}
-    dims = {n_x: "FVSAFC_N_STATES", n_rules: "FVSAFC_N_RULES"}
-    fields = []
-    for name, shape in state_fields(len(loops), n_rules):
-        ext = "".join(f"[{'FVSAFC_N_LOOPS' if k == 0 else dims.get(d, d)}]"
-                      for k, d in enumerate(shape))
-        fields.append(f"    fvsafc_real {name}{ext};  /* {comments[name]} */")
+    # C extents by field: the axes of state_fields, named.
+    extents = {"v": "[FVSAFC_N_LOOPS][2][FVSAFC_N_RULES]",
+               "phi_f": "[FVSAFC_N_LOOPS][FVSAFC_N_RULES]",
+               "phi_g": "[FVSAFC_N_LOOPS][FVSAFC_N_RULES]"}
+    fields = [f"    fvsafc_real {name}{extents.get(name, '[FVSAFC_N_LOOPS]')};  "
+              f"/* {comments[name]} */" for name, _ in state_fields(len(loops), n_rules)]
     desc = "; ".join(f"{i + 1} {lp.name} ({lp.surface}, {lp.reaching}, {lp.adaptation}, eps "
                      f"{lp.eps_source})" for i, lp in enumerate(loops))
     return _HEADER_TEXT.format(

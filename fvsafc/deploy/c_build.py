@@ -34,6 +34,13 @@ BENCH_C = f"""\
 
 int fvsafc_bench_run(fvsafc_state *st, long n, const fvsafc_real *xs, const fvsafc_real *xts,
                      const fvsafc_real *refs, const fvsafc_real *lumpeds, fvsafc_real *us);
+long fvsafc_bench_state_size(void);
+
+/* sizeof(fvsafc_state), against which the caller checks its own layout of the struct. */
+long fvsafc_bench_state_size(void)
+{{
+    return (long)sizeof(fvsafc_state);
+}}
 
 int fvsafc_bench_run(fvsafc_state *st, long n, const fvsafc_real *xs, const fvsafc_real *xts,
                      const fvsafc_real *refs, const fvsafc_real *lumpeds, fvsafc_real *us)
@@ -138,6 +145,12 @@ class CController:
         self.lib.fvsafc_step.argtypes = [ptr] * 6
         self.lib.fvsafc_step.restype = ctypes.c_int
         self._st = self.state.ctypes.data
+        if hasattr(self.lib, "fvsafc_bench_state_size"):
+            self.lib.fvsafc_bench_state_size.restype = ctypes.c_long
+            size_c = self.lib.fvsafc_bench_state_size()
+            if size_c != self.state.nbytes:
+                raise RuntimeError(f"fvsafc_state is {size_c} bytes in C, {self.state.nbytes} "
+                                   f"in the layout of state_fields")
 
     def init(self, v0: np.ndarray, x0: np.ndarray) -> None:
         """``fvsafc_init`` with the initial weights and the state at t = 0.
