@@ -79,7 +79,8 @@ def _passes(result: dict) -> None:
     for run in (loop, double["shadow"]):
         for key in ("u", "s", "v_norm"):
             assert run["deviation"][key]["relative"] <= TOLERANCE
-            assert run["deviation"][key]["scale"] > 0
+        # Real traces, not zeros (||v|| is 0 for a loop without a fuzzy part).
+        assert run["deviation"]["u"]["scale"] > 0 and run["deviation"]["s"]["scale"] > 0
     # Under the simulator's own u the plant retraces the simulator's run exactly.
     assert double["shadow"]["deviation"]["x"]["max_abs"] == 0.0
     assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
@@ -94,6 +95,22 @@ def test_check_passes_on_a_user_plant_with_measured_eps(pendulum):
     result = check(deployment(pendulum), repeats=1)
     _passes(result)
     assert result["t_final"] == 1.0
+
+
+@pytest.mark.parametrize("kind,gains", [
+    ("gd-fuzzy", {"c": 10.0, "K": 100.0, "Phi": 0.2, "gamma": 300.0}),   # gradient law, sat
+    ("linear-smc", {"c": 10.0, "K": 100.0, "Phi": 0.2}),                  # no fuzzy part
+])
+def test_check_passes_for_the_baselines(tmp_path, kind, gains):
+    head, tail = PENDULUM.split("[[controller.loop]]")
+    text = (head.replace('kind = "fvsafc"', f'kind = "{kind}"') + "[[controller.loop]]\n"
+            + "".join(f"{k} = {v!r}\n" for k, v in gains.items())
+            + tail[tail.index("[simulation]"):])
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(text.replace("t_final = 1.0", "t_final = 0.5"), encoding="utf-8")
+    dep = deployment(str(path))
+    assert dep.controllers[0].surface == "linear"
+    _passes(check(dep, repeats=1))
 
 
 @pytest.mark.slow
