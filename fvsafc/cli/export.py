@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         input, no C compiler, or a compilation error).
     """
     from fvsafc.common.files import write_text_atomic
+    from fvsafc.common.jsonsafe import json_safe
     from fvsafc.examples.registry import EXAMPLE_NAMES
 
     out_dir = _args.output_dir("--out", args.out)
@@ -109,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         result["check"] = check(dep, files, t_final=args.t_final)
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(json_safe(result)))
     else:
         print(f"{dep.title}: wrote {', '.join(written)}")
         if args.check:
