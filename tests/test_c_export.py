@@ -1,0 +1,317 @@
+"""The controller as generated C99: it compiles without a warning, computes what the simulator
+computes in the closed loop (u, s, weights at round-off level), and a changed derivation or a
+dropped precision flag is caught by the check."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from fvsafc.cli import main
+from fvsafc.codegen.c_export import HEADER, SOURCE
+from fvsafc.control.laws import law_functions_source
+from fvsafc.deploy.c_build import CFLAGS, CController, compile_shared, compiler
+from fvsafc.deploy.check import TOLERANCE, check, deployment
+from fvsafc.deploy.tables import controller_library
+from fvsafc.derive import symbolic
+
+pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on the PATH")
+
+#: A user plant of one loop: a damped pendulum with a time-varying delayed coupling, eps
+#: measured (the filter of the C library), gains in the style of Example 1.
+PENDULUM = """
+[experiment]
+name = "damped-pendulum"
+description = "damped pendulum, delayed coupling with time-varying delay, measured eps"
+
+[plant]
+loops = 1
+f = ["-a*sin(x1) - c*x1dot"]
+g = ["0.5*tanh(x1_tau)"]
+tau = ["0.2 + 0.1*sin(t)^2"]
+d = ["0.1*sin(3*t)"]
+x0 = [0.5, 0.0]
+
+[plant.parameters]
+a = 9.8
+c = 0.2
+
+[controller]
+kind = "fvsafc"
+eps_source = "measured"
+centres = [-1.0, 0.0, 1.0]
+reference = ["0.25*sin(t)"]
+
+[[controller.loop]]
+sigma1 = 0.06
+sigma2 = 0.01
+mu1 = 1.2
+mu2 = 1.1
+k1 = 230.0
+k2 = 185.0
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.01
+lambda2 = 0.01
+
+[simulation]
+t_final = 1.0
+seed = 1
+"""
+
+
+@pytest.fixture(scope="module")
+def pendulum(tmp_path_factory):
+    path = tmp_path_factory.mktemp("plant") / "pendulum.toml"
+    path.write_text(PENDULUM, encoding="utf-8")
+    return str(path)
+
+
+def _passes(result: dict) -> None:
+    assert result["passed"], result["reasons"]
+    double = result["double"]
+    loop = double["closed_loop"]
+    assert loop["status"] == "ok" and loop["steps"] == result["steps"] > 0
+    for run in (loop, double["shadow"]):
+        for key in ("u", "s", "v_norm"):
+            assert run["deviation"][key]["relative"] <= TOLERANCE
+        # Real traces, not zeros (||v|| is 0 for a loop without a fuzzy part).
+        assert run["deviation"]["u"]["scale"] > 0 and run["deviation"]["s"]["scale"] > 0
+    # Under the simulator's own u the plant retraces the simulator's run exactly.
+    assert double["shadow"]["deviation"]["x"]["max_abs"] == 0.0
+    assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
+
+
+@pytest.mark.parametrize("target", ["example1", "example2"])
+def test_check_passes_on_the_examples(target):
+    _passes(check(deployment(target), t_final=1.0, repeats=1))
+
+
+def test_check_passes_on_a_user_plant_with_measured_eps(pendulum):
+    result = check(deployment(pendulum), repeats=1)
+    _passes(result)
+    assert result["t_final"] == 1.0
+
+
+@pytest.mark.parametrize("kind,gains", [
+    ("gd-fuzzy", {"c": 10.0, "K": 100.0, "Phi": 0.2, "gamma": 300.0}),   # gradient law, sat
+    ("linear-smc", {"c": 10.0, "K": 100.0, "Phi": 0.2}),                  # no fuzzy part
+])
+def test_check_passes_for_the_baselines(tmp_path, kind, gains):
+    head, tail = PENDULUM.split("[[controller.loop]]")
+    text = (head.replace('kind = "fvsafc"', f'kind = "{kind}"') + "[[controller.loop]]\n"
+            + "".join(f"{k} = {v!r}\n" for k, v in gains.items())
+            + tail[tail.index("[simulation]"):])
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(text.replace("t_final = 1.0", "t_final = 0.5"), encoding="utf-8")
+    dep = deployment(str(path))
+    assert dep.controllers[0].surface == "linear"
+    _passes(check(dep, repeats=1))
+
+
+@pytest.mark.slow
+def test_cli_check_example1_over_10_s_at_round_off(tmp_path, capsys):
+    out = tmp_path / "lib"
+    assert main(["export", "c", "example1", "--out", str(out), "--check", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert sorted(p.rsplit("/", 1)[-1] for p in res["files"]) == sorted([HEADER, SOURCE])
+    c = res["check"]
+    assert c["t_final"] == 10.0 and c["steps"] == 10_000
+    assert c["double"]["closed_loop"]["deviation"]["u"]["relative"] <= 1e-9
+    assert c["passed"]
+
+
+def test_float_build_is_single_precision_and_close():
+    """-DFVSAFC_FLOAT must change the arithmetic (a flag that did nothing would give the
+    double's 1e-16) while the closed loop stays near the double one."""
+    result = check(deployment("example2"), t_final=0.5, repeats=1)
+    loop, shadow = result["float"]["closed_loop"], result["float"]["shadow"]
+    assert loop["status"] == "ok"
+    assert 1e-9 < loop["deviation"]["u"]["relative"] < 5e-2
+    assert 1e-9 < loop["deviation"]["x"]["relative"] < 1e-2
+    assert 1e-9 < shadow["deviation"]["u"]["relative"] < 1e-2
+
+
+@pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
+def test_generated_files_compile_alone_without_warnings(tmp_path, pendulum, single):
+    for target in ("example1", pendulum):
+        dep = deployment(target)
+        d = tmp_path / ("ex1" if target == "example1" else "user")
+        d.mkdir()
+        # A title that would close the header's comment early must not break the build.
+        files = controller_library(dep.plant, dep.controllers, dt=1e-3, title="a */ b /* c")
+        for name, text in files.items():
+            (d / name).write_text(text)
+        flags = [*CFLAGS, *(["-DFVSAFC_FLOAT"] if single else [])]
+        proc = subprocess.run(f"{compiler()} {' '.join(flags)} -c {d}/*.c -o {d}/lib.o",
+                              shell=True, capture_output=True, text=True, check=False)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+def test_the_state_is_the_callers_alone(tmp_path):
+    """No global state: two instances stepped alternately give each its own run."""
+    dep = deployment("example1")
+    so = compile_shared(controller_library(dep.plant, dep.controllers, dt=1e-3), tmp_path)
+    n_rules = dep.weights.shape[2]
+    a, b = (CController(so, 2, 4, n_rules) for _ in range(2))
+    rng = np.random.default_rng(0)
+    x = np.ascontiguousarray(rng.normal(size=(20, 4)))
+    x_tau = np.ascontiguousarray(rng.normal(size=(20, 2, 4)))
+    ref = np.ascontiguousarray(rng.normal(size=(20, 2, 3)))
+    lumped = np.ascontiguousarray(rng.normal(size=(20, 2)))
+
+    def steps(ctrl, k0, k1, u):
+        for k in range(k0, k1):
+            assert ctrl.step(x[k].ctypes.data, x_tau[k].ctypes.data, ref[k].ctypes.data,
+                             lumped[k].ctypes.data, u[k].ctypes.data) == 0
+
+    ua, ub, alone = (np.zeros((20, 2)) for _ in range(3))
+    a.init(dep.weights, x[0])
+    b.init(np.zeros_like(dep.weights), x[0])
+    for k in range(20):
+        steps(a, k, k + 1, ua)
+        steps(b, k, k + 1, ub)
+    c = CController(so, 2, 4, n_rules)
+    c.init(dep.weights, x[0])
+    steps(c, 0, 20, alone)
+    np.testing.assert_array_equal(ua, alone)
+    assert not np.array_equal(ua, ub)
+    # NULL weights are zeros.
+    c.lib.fvsafc_init(c.state.ctypes.data, None, x[0].ctypes.data)
+    assert not np.any(c.views["v"])
+
+
+def _mutated_law(original, monkeypatch):
+    """derive_control_law with the exponent 2 - mu2 of (15) changed to 2.02 - mu2."""
+    def mutated(surface="fast_terminal", reaching="two_power"):
+        deriv = original(surface, reaching)
+        u = deriv.u.replace(lambda x: x.is_Pow and x.exp == 2 - symbolic.mu2,
+                            lambda x: x.base ** (x.exp + sp.Rational(1, 50)))
+        assert u != deriv.u
+        return type(deriv)(deriv.surface, deriv.reaching, deriv.s, deriv.sdot,
+                           deriv.input_gain, deriv.target, u, deriv.closed_loop, deriv.params)
+    monkeypatch.setattr(symbolic, "derive_control_law", mutated)
+
+
+def test_a_changed_exponent_in_the_derivation_fails_the_check(monkeypatch):
+    dep = deployment("example1")
+    law_functions_source()   # the simulator keeps the derivation it was built from
+    before = controller_library(dep.plant, dep.controllers, dt=1e-3)
+    _mutated_law(symbolic.derive_control_law, monkeypatch)
+    files = controller_library(dep.plant, dep.controllers, dt=1e-3)
+    assert files[SOURCE] != before[SOURCE]
+    result = check(dep, files, t_final=0.5, repeats=1)
+    assert not result["passed"]
+    assert any(r.startswith("shadow: relative deviation of u") for r in result["reasons"])
+
+
+def test_a_changed_adaptive_exponent_fails_the_check(monkeypatch):
+    dep = deployment("example2")
+    law_functions_source()
+    rate = symbolic.adaptive_law_rate
+    monkeypatch.setattr(symbolic, "adaptive_law_rate", lambda: rate().subs(
+        symbolic.alpha1 / symbolic.alpha2, symbolic.alpha1 / symbolic.alpha2 + sp.Rational(1, 10)))
+    result = check(dep, controller_library(dep.plant, dep.controllers, dt=1e-3), t_final=0.5,
+                   repeats=1)
+    assert not result["passed"]
+    assert any("v_norm" in r for r in result["reasons"])
+
+
+def test_cli_refuses_a_missing_file_in_one_line(tmp_path, capsys):
+    assert main(["export", "c", str(tmp_path / "nope.toml"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no such file" in err
+
+
+def test_cli_refuses_a_horizon_off_the_grid(tmp_path, capsys):
+    assert main(["export", "c", "example1", "--out", str(tmp_path / "o"), "--check",
+                 "--t-final", "0.0005"]) == 2
+    assert "--t-final" in capsys.readouterr().err
+
+
+def _c_and_numba(tmp_path, name, inputs, expr):
+    """The expression compiled through the C printer and through the numba printer."""
+    import ctypes
+
+    from fvsafc.codegen import loader, printer
+    from fvsafc.codegen.c_printer import C_HELPERS, c_function_source
+
+    body = c_function_source(name, inputs, [expr], static=False)
+    prelude = ["#include <math.h>", "typedef double fvsafc_real;", "#define fvsafc_pow pow",
+               "#define fvsafc_fabs fabs", "#define fvsafc_sqrt sqrt"]
+    prelude += [text for h, text in C_HELPERS.items() if f"{h}(" in body]
+    so = compile_shared({f"{name}.c": "\n".join(prelude) + "\n" + body}, tmp_path / name,
+                        name=name)
+    cfun = getattr(ctypes.CDLL(str(so)), name)
+    cfun.argtypes = [ctypes.c_double] * len(inputs)
+    cfun.restype = ctypes.c_double
+    mod = loader.load_module(f"ctest_{name}", printer.MODULE_HEADER + "\n\n" +
+                             printer.function_source(name, [(x.name, x) for x in inputs], expr))
+    return cfun, getattr(mod, name)
+
+
+def test_printed_c_rounds_as_the_compiled_laws(tmp_path):
+    """Every law of the simulator, printed as C, gives the numba-compiled law's bits."""
+    from fvsafc.control.laws import PAIRS, law_arguments
+
+    rng = np.random.default_rng(5)
+    for surface, reaching in PAIRS:
+        deriv = symbolic.derive_control_law(surface, reaching)
+        args = law_arguments(surface, reaching)
+        cfun, nfun = _c_and_numba(tmp_path, f"u_{surface}_{reaching}", args, deriv.u)
+        for _ in range(200):
+            point = [*rng.normal(scale=2.0, size=6), *rng.uniform(0.05, 3.0, len(args) - 6)]
+            if surface == "fast_terminal":
+                point[8:10] = [rng.uniform(1.5, 2.5), rng.uniform(1.05, 1.95)]   # mu1 > mu2
+            assert cfun(*point) == nfun(*point), (surface, reaching, point)
+
+
+def test_printed_c_integer_powers_are_numbas(tmp_path):
+    """x**n: numba multiplies by squaring for |n| <= 4 and calls pow beyond; so must the C."""
+    x, y = sp.symbols("x y", real=True)
+    expr = (x ** 2 + y * x ** 3 - x ** 4 / y + x ** -2 + x ** -3 + y ** 7 + x ** -5
+            + sp.sqrt(y ** 2 + 1) + sp.Min(x, y) * sp.Max(x, 1) + sp.Rational(1, 3) * sp.sign(y))
+    cfun, nfun = _c_and_numba(tmp_path, "powers", (x, y), expr)
+    for a, b in np.random.default_rng(6).normal(scale=3.0, size=(500, 2)):
+        assert cfun(a, b) == nfun(a, b), (a, b)
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["export", "py", "example1", "--out", "{tmp}/o"], "invalid choice: 'py'"),
+    (["export", "c", "example3", "--out", "{tmp}/o"], "neither an example"),
+    (["export", "c", "example1", "--out", "{file}"], "is a file"),
+    (["export", "c", "example1"], "--out"),
+])
+def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, fragment):
+    (tmp_path / "f.txt").write_text("x")
+    argv = [a.format(tmp=tmp_path, file=tmp_path / "f.txt") for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err
+    assert err.strip().count("\n") == 0 or err.startswith("usage")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]
+
+
+def test_c_law_agrees_with_the_casadi_export(tmp_path):
+    """The two exports of (15), C and casadi, agree to rounding at random points."""
+    from fvsafc.control.laws import casadi_law, law_arguments
+
+    deriv = symbolic.derive_control_law("fast_terminal", "two_power")
+    args = law_arguments("fast_terminal", "two_power")
+    cfun, _ = _c_and_numba(tmp_path, "u_paper", args, deriv.u)
+    fun = casadi_law("fast_terminal", "two_power")
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        e, edot, fhat, ghat, xdd = rng.normal(size=5)
+        gains = (0.5, 0.01, 1.2, 1.1, 170.0, 60.0, 1.1, 0.3)
+        s = float(fun(e, edot, 0.0, fhat, ghat, xdd, *gains, 0.0)[0])
+        point = (e, edot, s, fhat, ghat, xdd, *gains)
+        u_casadi = float(fun(*point, 0.0)[1])
+        assert cfun(*point) == pytest.approx(u_casadi, rel=1e-12, abs=1e-12)
