@@ -221,7 +221,8 @@ def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, p
 @pytest.mark.parametrize("path", [PENDULUM, DELAY_FREE])
 def test_sweep_of_a_user_plant_runs_its_cases(tmp_path, capsys, path):
     text = Path(path).read_text().replace("t_final = 5.0", "t_final = 0.5")
-    text += "\n[sweep]\nseeds = 4\n[sweep.grid]\n'controller.k1' = [100.0, 200.0, 300.0, 400.0, 500.0]\n"
+    text += ("\n[sweep]\nseeds = 4\n[sweep.grid]\n"
+             "'controller.k1' = [100.0, 200.0, 300.0, 400.0, 500.0]\n")
     f = tmp_path / "sweep.toml"
     f.write_text(text)
     d = _json(capsys, ["sweep", str(f), "--limit", "20", "--store", str(tmp_path / "s.sqlite"),

@@ -98,6 +98,7 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         lumped per step, in the build's dtype) for the timing harness.
     """
     n_steps, h = control_grid(t_final, dt, substeps)
+    plant = plant.sampled_data_form(h)   # as the simulator: tau = 0 is an ordinary ODE term
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     _, rng_var, rng_noise = random_streams(seed)
     ref = reference_table(controllers, n_steps, dt)
