@@ -91,7 +91,8 @@ def test_every_named_controller_runs_on_both_examples(example):
 
 
 def test_registry_and_gain_validation():
-    assert set(CONTROLLERS) == set(CONTROLLER_NAMES)
+    # The comparison runs every controller but the building block of files.
+    assert set(CONTROLLERS) - set(CONTROLLER_NAMES) == {"sliding"}
     assert {"fvsafc", "linear-smc", "linear-smc-sgn", "gd-fuzzy", "fvsafc-gd",
             "fvsafc-linear-reach"} <= set(CONTROLLER_NAMES)
     loops = controllers_for("example2", "linear-smc", [{"c": 5, "K": 50, "Phi": 0.1},

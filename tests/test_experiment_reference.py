@@ -87,6 +87,8 @@ def test_each_documented_lower_bound_is_refused_below_it_naming_the_key(doc):
                          ids=lambda d: f"{d.table}.{d.key}")
 def test_each_documented_default_is_the_value_filled_in(doc):
     given, absent = copy.deepcopy(BASE), copy.deepcopy(BASE)
+    if doc.key in ("surface", "reaching"):     # keys of kind sliding (the base's gains fit)
+        given["controller"]["kind"] = absent["controller"]["kind"] = "sliding"
     _table(given, doc.table)[doc.key] = doc.default
     _table(absent, doc.table).pop(doc.key, None)
     a = parse_experiment(dumps_toml(given), "probe.toml")

@@ -45,6 +45,7 @@ def describe(exp) -> dict:
         estimated seconds and memory of one run) and ``sweep`` (cases, grid and random paths,
         the first cases).
     """
+    from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
     from fvsafc.simulation.budget import run_memory, run_seconds
 
@@ -56,9 +57,12 @@ def describe(exp) -> dict:
     loops = []
     for i in range(plant.n_loops):
         f, g, d = plant.lumped(i)
+        c = built.controllers[i]
         loops.append({"f": str(f), "g": str(g), "tau": str(plant.delay(i)), "d": str(d),
-                      "reference": str(built.controllers[i].reference),
-                      "gains": dict(cfg["controller"]["loop"][i])})
+                      "reference": str(c.reference),
+                      "gains": dict(cfg["controller"]["loop"][i]),
+                      "law": law_verdicts(c.surface, c.reaching, c.surface_params,
+                                          c.reaching_params)})
     rules = n_rules(built)
     n_steps = round(sim["t_final"] / sim["dt"])
     memory = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=sim["substeps"],
@@ -112,7 +116,8 @@ def render(d: dict) -> str:
                   f"    f   = {loop['f']}", f"    g   = {loop['g']}",
                   f"    tau = {loop['tau']}", f"    d   = {loop['d']}",
                   f"    xd  = {loop['reference']}",
-                  "    gains: " + ", ".join(f"{k} = {v:g}" for k, v in loop["gains"].items())]
+                  "    gains: " + ", ".join(f"{k} = {v:g}" for k, v in loop["gains"].items()),
+                  "    law: " + _law_line(loop["law"])]
     if p["variation"]:
         lines.append(f"  coefficient variation: {p['variation']}")
     if p["noise"]:
@@ -136,6 +141,19 @@ def render(d: dict) -> str:
         f = d["falsify"]
         lines.append(f"falsify: objective {f['objective']}, box {f['bounds']}")
     return "\n".join(lines)
+
+
+def _law_line(v: dict) -> str:
+    """One line of the law's verdicts (:func:`fvsafc.derive.verdicts.law_verdicts`)."""
+    if not v["nonsingular"]:
+        where = ", ".join(f"{x} = 0 (power {p:g})" for x, p in v["singular_at"].items())
+        cont = f"SINGULAR: u is unbounded as {where}"
+    elif not v["continuous"]:
+        cont = f"non-singular, DISCONTINUOUS: u jumps at {', '.join(v['jumps_at'])} = 0"
+    else:
+        cont = f"non-singular and continuous (Hoelder r = {v['holder_exponent']:.4g})"
+    return (f"surface {v['surface']}, reaching law {v['reaching']}: {cont}; Lemma 1: "
+            f"{v['lemma1_reason']}")
 
 
 def run(args: argparse.Namespace) -> int:

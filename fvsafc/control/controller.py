@@ -31,7 +31,7 @@ from fvsafc.control.params import FVSAFCParams
 from fvsafc.model.plant import t as t_sym
 
 __all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
-           "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
+           "sliding_controller", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
            "open_loop"]
 
 #: Adaptation kinds and their codes in the compiled loop.
@@ -218,6 +218,55 @@ def fvsafc_controller(params: FVSAFCParams, reference: sp.Expr, *,
         reference, "terminal", (a.lambda1, a.lambda2, a.alpha1, a.alpha2), basis, basis,
         f_in, g_in, eps_source, filter_time, info={"params": params.as_dict()})
 
+
+
+def sliding_controller(surface: str, reaching: str, surface_params: Sequence[float],
+                       reaching_params: Sequence[float], adaptive: Sequence[float],
+                       reference: sp.Expr, *, basis: FuzzyBasis | None = None,
+                       n_states: int = 4, eps_source: str = "oracle", filter_time: float = 0.01,
+                       name: str = "sliding", info: dict | None = None) -> LoopController:
+    """A surface and a reaching law chosen by name, with the fuzzy estimates and (14).
+
+    The control law is the one the symbolic core derives for the pair (as (15) for the
+    paper's ``fast_terminal`` + ``two_power``); the estimates fhat, ghat of (5)-(7) adapt by
+    (14).
+
+    Parameters
+    ----------
+    surface : {"fast_terminal", "linear", "terminal"}
+        Key of :data:`fvsafc.derive.symbolic.SURFACES`.
+    reaching : {"two_power", "linear", "saturation", "sign"}
+        Key of :data:`fvsafc.derive.symbolic.REACHING_LAWS`.
+    surface_params, reaching_params : sequence of float
+        In the order of the symbolic core's parameters of the surface and the law.
+    adaptive : sequence of float
+        ``(lambda1, lambda2, alpha1, alpha2)`` of (14).
+    reference : sympy.Expr
+        ``xd(t)``.
+    basis : FuzzyBasis, optional
+        Basis (5)-(7) of both estimators (default as :func:`fvsafc_controller`).
+    n_states : int
+        Plant states the estimators read.
+    eps_source : {"oracle", "measured"}
+        Source of eps (9).
+    filter_time : float
+        Time constant (s) of the dirty derivative of ``measured``.
+    name : str
+        Controller name.
+    info : dict, optional
+        Recorded with the controller (the gains by name).
+
+    Returns
+    -------
+    LoopController
+        With ``terminal`` adaptation (14).
+    """
+    basis, f_in, g_in = _bases(basis, n_states, None, None)
+    return LoopController(
+        name, surface, reaching, tuple(float(v) for v in surface_params),
+        tuple(float(v) for v in reaching_params), reference, "terminal",
+        tuple(float(v) for v in adaptive), basis, basis, f_in, g_in, eps_source, filter_time,
+        info=dict(info or {}))
 
 
 def fvsafc_gradient(params: FVSAFCParams, reference: sp.Expr, *, gamma: float,

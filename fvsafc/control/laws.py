@@ -34,6 +34,13 @@ PAIRS: tuple[tuple[str, str], ...] = (
     ("linear", "sign"),               # linear SMC with sgn (chattering reference)
     ("linear", "two_power"),
     ("linear", "linear"),
+    # Every other pair, for surfaces and reaching laws chosen by name (controller kind
+    # ``sliding``); appended so that the codes above keep their values.
+    ("fast_terminal", "sign"),
+    ("terminal", "two_power"),
+    ("terminal", "linear"),
+    ("terminal", "saturation"),
+    ("terminal", "sign"),
 )
 
 #: Code of each pair in the compiled loop's dispatch; ``OPEN_LOOP`` means u = 0, s = 0.

@@ -48,6 +48,7 @@ from fvsafc.control.controller import (
     fvsafc_linear_reach,
     gd_fuzzy,
     linear_smc,
+    sliding_controller,
 )
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.params import FVSAFCParams
@@ -70,9 +71,11 @@ from fvsafc.control.tuning_grid import (
     _linear_point,
     _sgn_point,
 )
+from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 
 __all__ = ["GainSchema", "LoopContext", "ControllerSpec", "CONTROLLERS",
-           "CONTROLLER_NAMES", "FVSAFC_GAINS", "controller_spec",
+           "CONTROLLER_NAMES", "FVSAFC_GAINS", "ADAPTIVE_GAINS", "sliding_gain_names",
+           "controller_spec",
            "loop_gains", "per_loop_gains", "build_controllers"]
 
 #: The flat gains of (2), (14), (15), in the paper's order.
@@ -111,6 +114,9 @@ class GainSchema:
     defaults : callable
         ``(paper gains of the loop or None) -> {name: value}``: the values of the optional
         gains not given (none for a plant without the paper's gains).
+    partial : bool
+        The optional gains without a default may be absent: the loop builder needs a subset
+        that depends on more than the gains (the surface and reaching law of ``sliding``).
     """
 
     required: tuple[str, ...] = ()
@@ -118,6 +124,7 @@ class GainSchema:
     positive: frozenset[str] = frozenset()
     integer: frozenset[str] = frozenset()
     defaults: Callable[[FVSAFCParams | None], Mapping[str, float]] = _no_defaults
+    partial: bool = False
 
     def __post_init__(self) -> None:
         names = set(self.names)
@@ -181,10 +188,10 @@ class GainSchema:
         if unknown:
             raise ParameterError(f"unknown gain(s) {unknown}; takes {list(self.names)}")
         missing = [k for k in self.names if k not in gains]
-        if missing:
+        if missing and not self.partial:
             raise ParameterError(f"missing gain(s) {missing}")
         out = {}
-        for name in self.names:
+        for name in (k for k in self.names if k in gains):
             value = gains[name]
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(f"{name} must be a number, got {value!r}")
@@ -216,6 +223,10 @@ class LoopContext:
         Source of eps (9).
     filter_time : float
         Time constant (s) of the dirty derivative of ``measured``.
+    surface, reaching : str
+        The surface and reaching law of the ``sliding`` kind (keys of the symbolic core's
+        :data:`~fvsafc.derive.symbolic.SURFACES` and
+        :data:`~fvsafc.derive.symbolic.REACHING_LAWS`); the other kinds have their own.
     """
 
     reference: sp.Expr
@@ -223,6 +234,8 @@ class LoopContext:
     n_states: int
     eps_source: str = "oracle"
     filter_time: float = 0.01
+    surface: str = "fast_terminal"
+    reaching: str = "two_power"
 
     def fuzzy_options(self) -> dict:
         """Keyword arguments of the fuzzy controllers' factories.
@@ -257,6 +270,49 @@ def _loop_fvsafc_linear_reach(ctx: LoopContext, gains: dict) -> LoopController:
                                **ctx.fuzzy_options())
 
 
+def sliding_gain_names(surface: str, reaching: str) -> tuple[str, ...]:
+    """The gains of a ``sliding`` loop: the surface's, the reaching law's and those of (14).
+
+    Parameters
+    ----------
+    surface, reaching : str
+        Keys of :data:`fvsafc.derive.symbolic.SURFACES` and
+        :data:`~fvsafc.derive.symbolic.REACHING_LAWS`.
+
+    Returns
+    -------
+    tuple of str
+        Surface parameters, reaching-law parameters (in the symbolic core's order), then
+        ``lambda1, lambda2, alpha1, alpha2``.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown surface or reaching law, listing the known ones.
+    """
+    if surface not in SURFACES:
+        raise ParameterError(f"surface must be one of {list(SURFACES)}, got {surface!r}")
+    if reaching not in REACHING_LAWS:
+        raise ParameterError(f"reaching must be one of {list(REACHING_LAWS)}, got {reaching!r}")
+    return (*(p.name for p in SURFACES[surface][1]), *(p.name for p in REACHING_LAWS[reaching][1]),
+            *ADAPTIVE_GAINS)
+
+
+def _loop_sliding(ctx: LoopContext, gains: dict) -> LoopController:
+    names = sliding_gain_names(ctx.surface, ctx.reaching)
+    missing = [g for g in names if g not in gains]
+    if missing:
+        raise ParameterError(f"missing gain(s) {missing} of surface {ctx.surface!r} and "
+                             f"reaching law {ctx.reaching!r}")
+    n_s, n_r = len(SURFACES[ctx.surface][1]), len(REACHING_LAWS[ctx.reaching][1])
+    values = [float(gains[g]) for g in names]
+    return sliding_controller(ctx.surface, ctx.reaching, values[:n_s], values[n_s:n_s + n_r],
+                              values[n_s + n_r:], ctx.reference, basis=ctx.basis,
+                              n_states=ctx.n_states, eps_source=ctx.eps_source,
+                              filter_time=ctx.filter_time,
+                              info={g: gains[g] for g in names})
+
+
 def _loop_linear_smc(ctx: LoopContext, gains: dict) -> LoopController:
     return linear_smc(gains["c"], gains["K"], ctx.reference, Phi=gains["Phi"])
 
@@ -287,6 +343,9 @@ class ControllerSpec:
         ``(LoopContext, checked gains) -> LoopController`` for one loop.
     grid : TuningGrid
         Its tuning grid (no axes: the paper's gains, not searched).
+    compared : bool
+        Whether the comparison runs it (:data:`CONTROLLER_NAMES`); ``sliding`` is a
+        building block of experiment files, not a controller of the comparison.
     """
 
     name: str
@@ -294,6 +353,7 @@ class ControllerSpec:
     gains: GainSchema
     build_loop: Callable[[LoopContext, dict], LoopController]
     grid: TuningGrid = field(default_factory=TuningGrid)
+    compared: bool = True
 
     def loop_gains(self, gains: Mapping, paper: FVSAFCParams | None = None) -> dict:
         """The checked gains of one loop: ``gains`` completed by the defaults.
@@ -342,6 +402,18 @@ class ControllerSpec:
 
 
 _FAMILY_GAINS = dict(optional=FVSAFC_GAINS, integer=_FVSAFC_INTEGERS, defaults=_paper_defaults)
+#: The gains of (14), after the surface's and the reaching law's in a ``sliding`` loop.
+ADAPTIVE_GAINS = ("lambda1", "lambda2", "alpha1", "alpha2")
+#: Every gain a ``sliding`` loop may take (those of its pair are required, see
+#: :func:`sliding_gain_names`).
+_SLIDING_GAINS = tuple(dict.fromkeys(
+    [p.name for _, ps in SURFACES.values() for p in ps]
+    + [p.name for _, ps in REACHING_LAWS.values() for p in ps] + list(ADAPTIVE_GAINS)))
+
+
+def _sliding_defaults(paper: FVSAFCParams | None) -> dict:
+    # alpha1/alpha2 of (14) default to 3/5 as for the fvsafc family on a user plant.
+    return {"alpha1": 3, "alpha2": 5}
 _LINEAR_AXES = {"slow_pole": SLOW_POLES, "K_fraction": K_FRACTIONS}
 
 #: name -> spec, in table order (the comparison's rows).
@@ -379,10 +451,16 @@ CONTROLLERS: dict[str, ControllerSpec] = {spec.name: spec for spec in (
         "fvsafc-linear-reach", "ablation: (15) with reaching law k s for the two-power law",
         GainSchema(required=("k",), positive=frozenset({"k"}), **_FAMILY_GAINS),
         _loop_fvsafc_linear_reach, TuningGrid({"k": LINEAR_REACH_GAINS}, _k_point)),
+    ControllerSpec(
+        "sliding", "surface and reaching law by name (controller.surface, controller.reaching), "
+        "fuzzy estimates (5)-(7) adapted by (14)",
+        GainSchema(optional=_SLIDING_GAINS, positive=frozenset(_SLIDING_GAINS),
+                   integer=_FVSAFC_INTEGERS, defaults=_sliding_defaults, partial=True),
+        _loop_sliding, compared=False),
 )}
 
-#: Names of every controller, in table order.
-CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
+#: Names of the controllers of the comparison, in table order.
+CONTROLLER_NAMES: tuple[str, ...] = tuple(n for n, spec in CONTROLLERS.items() if spec.compared)
 
 
 def controller_spec(name: str) -> ControllerSpec:

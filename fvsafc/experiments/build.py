@@ -178,7 +178,8 @@ def build_controllers(cfg: dict) -> list:
     spec = CONTROLLERS[c["kind"]]
     out = []
     for i, (gains, ref) in enumerate(zip(c["loop"], refs)):
-        ctx = LoopContext(ref, basis, 2 * n, c["eps_source"], c["filter_time"])
+        ctx = LoopContext(ref, basis, 2 * n, c["eps_source"], c["filter_time"],
+                          c.get("surface", "fast_terminal"), c.get("reaching", "two_power"))
         try:
             out.append(spec.build(ctx, gains))
         except ParameterError as exc:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fvsafc.control.registry import CONTROLLERS
+from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.experiments.expressions import FUNCTIONS
 from fvsafc.experiments.schema import OBJECTIVES, PLANT_OPTIONS, SIMULATION_DEFAULTS
 
@@ -129,6 +130,12 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            low=0.0, strict=True),
     KeyDoc("controller", "reference", "array of strings", "one smooth expression of t per "
            "loop", REQUIRED, "Desired trajectory xd_i(t); (15) uses xd' and xd''."),
+    KeyDoc("controller", "surface", "string", ", ".join(SURFACES), "fast_terminal",
+           "Kind sliding only: the sliding surface, derived by the symbolic core ((2) is "
+           "fast_terminal; terminal is the classic one, singular at e = 0)."),
+    KeyDoc("controller", "reaching", "string", ", ".join(REACHING_LAWS), "two_power",
+           "Kind sliding only: the reaching law R(s) of s' = -N R(s) (two_power is (15); "
+           "sign chatters)."),
     KeyDoc("controller", "loop", "array of tables", "one [[controller.loop]] per loop",
            NO_DEFAULT, "Per-loop gains, overriding the gains given in [controller] itself "
            "(which apply to every loop)."),
@@ -191,9 +198,20 @@ def _gain_rows() -> list[str]:
             "| --- | --- | --- | --- | --- |"]
     for name, spec in CONTROLLERS.items():
         g = spec.gains
-        rows.append(f"| `{name}` | {', '.join(g.names)} | {', '.join(g.required) or '-'} | "
+        required = ", ".join(g.required) or "-"
+        if g.partial:
+            required = "those of its surface and reaching law, and lambda1, lambda2 (below)"
+        rows.append(f"| `{name}` | {', '.join(g.names)} | {required} | "
                     f"{', '.join(sorted(g.integer)) or '-'} | "
                     f"{', '.join(sorted(g.positive)) or '-'} |")
+    rows += ["", "The gains of each surface and reaching law of kind `sliding` (its "
+             "`validate` output says whether the derived law is singular, continuous, and "
+             "whether Lemma 1 applies):", "", "| surface or reaching law | gains |",
+             "| --- | --- |"]
+    rows += [f"| surface `{k}` | {', '.join(p.name for p in ps)} |"
+             for k, (_, ps) in SURFACES.items()]
+    rows += [f"| reaching `{k}` | {', '.join(p.name for p in ps)} |"
+             for k, (_, ps) in REACHING_LAWS.items()]
     return rows
 
 

@@ -21,7 +21,8 @@ import numpy as np
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.control.registry import CONTROLLERS, ControllerSpec
+from fvsafc.control.registry import CONTROLLERS, ControllerSpec, sliding_gain_names
+from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
 from fvsafc.experiments import config
 from fvsafc.experiments.build import build, build_controllers, build_plant, n_rules
@@ -47,7 +48,8 @@ KEYS = {
               "parameters", "variation", "noise"},
     "plant.variation": {"amplitude", "cutoff_hz", "order"},
     "plant.noise": {"low", "high", "start"},
-    "controller": {"kind", "eps_source", "filter_time", "centres", "width", "reference", "loop"},
+    "controller": {"kind", "eps_source", "filter_time", "centres", "width", "reference", "loop",
+                   "surface", "reaching"},
     "controller.loop": set(),
     "simulation": {"t_final", "dt", "substeps", "band", "seed", "weights_seed",
                    "divergence_bound"},
@@ -257,6 +259,18 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
                                    ("oracle", "measured")),
            "filter_time": ck.number(t.get("filter_time", 0.01), "controller.filter_time",
                                     low=0.0, strict_low=True)}
+    if kind == "sliding":
+        # The pair names the derivation; its parameters are the loop's gains.
+        out["surface"] = ck.string(t.get("surface", "fast_terminal"), "controller.surface",
+                                   list(SURFACES))
+        out["reaching"] = ck.string(t.get("reaching", "two_power"), "controller.reaching",
+                                    list(REACHING_LAWS))
+        gains = sliding_gain_names(out["surface"], out["reaching"])
+    else:
+        for key in ("surface", "reaching"):
+            if key in t:
+                raise ck.fail(f"controller.{key}", f"applies to controller kind 'sliding' only "
+                                                   f"(kind {kind!r} has its own)")
     centres = example.centres if example is not None else DEFAULT_CENTRES
     out["centres"] = ck.numbers(t.get("centres", list(centres)), "controller.centres")
     if not out["centres"]:
@@ -272,7 +286,7 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     shared = {}
     for name in _all_gains():
         if name in t:
-            shared[name] = _gain(ck, name, t[name], f"controller.{name}", spec)
+            shared[name] = _gain(ck, name, t[name], f"controller.{name}", spec, gains)
     per_loop = t.get("loop", [])
     if not isinstance(per_loop, list) or not all(isinstance(x, dict) for x in per_loop):
         raise ck.fail("controller.loop", "must be an array of tables ([[controller.loop]])")
@@ -288,7 +302,8 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
         if per_loop:
             ck.keys(per_loop[i], "controller.loop", f"controller.loop[{i + 1}]")
             for name, value in per_loop[i].items():
-                merged[name] = _gain(ck, name, value, f"controller.loop[{i + 1}].{name}", spec)
+                merged[name] = _gain(ck, name, value, f"controller.loop[{i + 1}].{name}", spec,
+                                     gains)
         missing = [g for g in gains if g not in merged]
         if missing:
             raise ck.fail(f"controller.loop[{i + 1}]",
@@ -302,10 +317,13 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     return out
 
 
-def _gain(ck: _Checker, name: str, value, key: str, spec: ControllerSpec):
-    if name not in spec.gains.names:
-        raise ck.fail(key, f"not a gain of controller kind {spec.name!r} "
-                           f"(gains: {list(spec.gains.names)})")
+def _gain(ck: _Checker, name: str, value, key: str, spec: ControllerSpec,
+          names: tuple[str, ...] | None = None):
+    if name not in (names or spec.gains.names):
+        what = ("of this surface and reaching law"
+                if names is not None and names != spec.gains.names
+                else f"of controller kind {spec.name!r}")
+        raise ck.fail(key, f"not a gain {what} (gains: {list(names or spec.gains.names)})")
     if name in spec.gains.integer:
         return ck.integer(value, key)
     return ck.number(value, key)
@@ -352,7 +370,8 @@ def _check_path(ck: _Checker, cfg: dict, path: str, key: str, *, vector_ok: bool
     if section == "plant" and (rest in names or rest in plant["parameters"]):
         return
     if section == "controller":
-        gains = CONTROLLERS[ctrl["kind"]].gains.names
+        gains = (sliding_gain_names(ctrl["surface"], ctrl["reaching"])
+                 if ctrl["kind"] == "sliding" else CONTROLLERS[ctrl["kind"]].gains.names)
         head, _, gain = rest.partition(".")
         if not gain and rest in gains:
             return

@@ -130,14 +130,19 @@ def _derivation(ctx: _Ctx) -> str:
         d = derive_control_law(surface, reaching)
         lines += [f"Surface `{surface}`, reaching law `{reaching}` (the paper's pair: (2), (15)); "
                   "the symbolic core derives:", "", "```", *d.steps, "```", ""]
+    from fvsafc.derive.verdicts import law_verdicts
+
     rows = []
-    for i, g in enumerate(subject.paper_gains):
-        s, r = g.surface, g.reaching
-        hoelder = min(1.0, s.mu1 - 1.0, 2.0 - s.mu2, r.omega2)
-        ok = hoelder > 0
-        rows.append({"loop": i + 1, "mu1": s.mu1, "mu2": s.mu2, "omega1": r.omega1,
-                     "omega2": r.omega2, "holder_exponent": hoelder, "nonsingular": ok,
-                     "lemma1_defined": r.omega1 > 1})
+    for i, c in enumerate(ctrls):
+        v = law_verdicts(c.surface, c.reaching, c.surface_params, c.reaching_params)
+        w = c.reaching_params
+        rows.append({"loop": i + 1, "surface": c.surface, "reaching": c.reaching,
+                     "mu1": c.surface_params[2], "mu2": c.surface_params[3],
+                     "omega1": w[2] if len(w) == 4 else None,
+                     "omega2": w[3] if len(w) == 4 else None,
+                     "holder_exponent": v["holder_exponent"],
+                     "nonsingular": v["nonsingular"] and v["continuous"],
+                     "lemma1_defined": v["lemma1_applicable"], "verdicts": v})
     ctx.data["derivation"] = {"pairs": [list(p) for p in pairs], "loops": rows}
     lines += ["| loop | mu1, mu2 | omega1, omega2 | Hoelder exponent r of (15) | non-singular "
               "and continuous (Remark 2) | (20) defined (omega1 > 1) |",
@@ -147,9 +152,11 @@ def _derivation(ctx: _Ctx) -> str:
                      f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | "
                      f"{fmt(r['holder_exponent'], 4)} | {'yes' if r['nonsingular'] else '**no**'}"
                      f" | {'yes' if r['lemma1_defined'] else 'no'} |")
-    lines += ["", "r = min(1, mu1 - 1, 2 - mu2, omega2) > 0 is the condition of Remark 2: (15) "
-              "then has no negative power of |e| or |e'| and is Hoelder continuous with "
-              "exponent r (claim remark2 of the ledger below tests the bound at these gains)."]
+    lines += ["", "Read from the derived law at these gains (fvsafc.derive.verdicts): no negative "
+              "power of abs(e), abs(e') or abs(s) (non-singular), no sign without a vanishing "
+              "factor (continuous); r is the smallest power, for (15) Remark 2's "
+              "min(1, mu1 - 1, 2 - mu2, omega2) (claim remark2 of the ledger below tests the "
+              "bound at these gains)."]
     return "\n".join(lines)
 
 

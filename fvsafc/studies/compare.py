@@ -35,7 +35,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
-from fvsafc.control.registry import CONTROLLERS, per_loop_gains
+from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
@@ -279,7 +279,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     for v in variants:
         if v not in setup.variants:
             raise ParameterError(f"variant {v!r} is not one of {setup.name}'s variants")
-    controllers = tuple(controllers or CONTROLLERS)
+    controllers = tuple(controllers or CONTROLLER_NAMES)
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
         raise ParameterError(f"unknown controller(s) {unknown}; known: {list(CONTROLLERS)}")
