@@ -23,6 +23,9 @@ QUICK_GAINS = {
     "gd-fuzzy": {"c": 10.0, "K": 100.0, "Phi": 0.2, "gamma": 300.0},
     "fvsafc-gd": {"gamma": 100.0},
     "fvsafc-linear-reach": {"k": 200.0},
+    # The paper's pair by name: the gains of (2), (15) and (14) of Example 2's first cart.
+    "sliding": {"sigma1": 0.06, "sigma2": 0.01, "mu1": 1.4, "mu2": 1.3, "k1": 230.0,
+                "k2": 185.0, "omega1": 1.1, "omega2": 0.4, "lambda1": 0.01, "lambda2": 0.01},
 }
 
 

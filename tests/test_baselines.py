@@ -123,6 +123,9 @@ def test_the_baselines_own_gains_are_positive_and_the_alphas_integers():
     # The gains a baseline adds (c, K, Phi, gamma, k) are slopes, gains and widths: > 0. The
     # fvsafc family's gains of (2), (14), (15) are checked by FVSAFCParams instead.
     for name, spec in CONTROLLERS.items():
+        if spec.gains.partial:   # sliding: every gain of every pair is positive
+            assert spec.gains.positive == set(spec.gains.names), name
+            continue
         assert spec.gains.positive == set(spec.gains.required), name
         family = "alpha1" in spec.gains.names
         assert spec.gains.integer == ({"alpha1", "alpha2"} if family else set()), name

@@ -12,13 +12,16 @@ from fvsafc.cli import main
 from fvsafc.control.registry import CONTROLLER_NAMES
 from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
 
+#: The hand-picked gains of the controllers the comparison runs.
+COMPARED_GAINS = {name: QUICK_GAINS[name] for name in CONTROLLER_NAMES}
+
 SIMULATE_KEYS = {"rms", "settle_time", "reach_time", "max_abs_u", "chattering", "diverged",
                  "wall_time_s"}
 
 
 @pytest.fixture(scope="module")
 def short_comparison():
-    return compare("example2", seeds=2, t_final=0.4, gains=QUICK_GAINS)
+    return compare("example2", seeds=2, t_final=0.4, gains=COMPARED_GAINS)
 
 
 def test_harness_returns_documented_keys(short_comparison):
@@ -98,4 +101,4 @@ def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):
     monkeypatch.setitem(EXAMPLES, "example1", changed)
     assert "RMS e1 0.5, e2 0.25 rad" in paper_reference("example1")
     with pytest.raises(ParameterError, match="not one of example2's variants"):
-        compare("example2", seeds=1, t_final=0.1, variants=["step"], gains=QUICK_GAINS)
+        compare("example2", seeds=1, t_final=0.1, variants=["step"], gains=COMPARED_GAINS)

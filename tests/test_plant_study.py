@@ -184,9 +184,9 @@ def test_a_negative_delay_is_still_refused():
 def test_compare_on_a_user_plant_tunes_every_baseline_within_the_budget(capsys, path):
     d = _json(capsys, ["compare", path, "--seeds", "2", "--t-final", "1", "--tuning-t-final",
                        "1", "--json"])
-    from fvsafc.control.registry import CONTROLLERS
+    from fvsafc.control.registry import CONTROLLER_NAMES
 
-    assert [r["controller"] for r in d["results"]] == list(CONTROLLERS)
+    assert [r["controller"] for r in d["results"]] == list(CONTROLLER_NAMES)
     assert all(r["n_seeds"] == 2 for r in d["results"])
     for name, tuning in d["tuning"].items():
         # Every loop's max |u| of the tuning run within FVSAFC's on the same run.
