@@ -108,9 +108,9 @@ BAD = [
     (["falsify", "{fexp}", "--maxiter", "0"], "--maxiter"),
     (["falsify", "{fexp}", "--popsize", "-1"], "--popsize"),
     (["falsify", "{fexp}", "--maxiter", "nan"], "'nan'"),
-    (["falsify", "{fexp}", *SMALL_FALSIFY, "--out", "{tmp}/missing/worst.toml"],
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{tmp}/missing/worst.toml"],
      "does not exist"),
-    (["falsify", "{fexp}", *SMALL_FALSIFY, "--out", "{dir}"], "is a directory"),
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{dir}"], "is a directory"),
     # prove: names
     (["prove", "nosuch"], "nosuch"),
     (["prove", "lemma1", "nosuch"], "nosuch"),

@@ -37,7 +37,7 @@ def _json(capsys, argv) -> dict:
 @pytest.mark.parametrize("name,variant", [("example1", "step"), ("example2", "nominal")])
 def test_show_writes_an_example_that_runs_bit_for_bit_as_the_example(tmp_path, name, variant):
     path = tmp_path / "copy.toml"
-    argv = ["show", name, "--out", str(path)] + (["--variant", variant]
+    argv = ["show", name, "--save", str(path)] + (["--variant", variant]
                                                   if variant != "nominal" else [])
     assert main(argv) == 0
     text = path.read_text()

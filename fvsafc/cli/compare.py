@@ -30,7 +30,9 @@ def register(p: argparse.ArgumentParser) -> None:
     variants = list(dict.fromkeys(v for ex in EXAMPLES.values() for v in ex.variants))
     _args.add_subject(p)
     p.add_argument("--seeds", type=_args.count, default=5, metavar="N",
-                   help="number of seeds 0..N-1 (initial weights, scenario noise); default 5")
+                   help="number of seeds S..S+N-1 (initial weights, scenario noise)")
+    p.add_argument("--seed", type=_args.seed, default=0, metavar="S",
+                   help="first seed")
     p.add_argument("--variant", action="append", choices=variants, dest="variants",
                    help="example1 variant(s) to run (repeatable; default: all)")
     p.add_argument("--controller", action="append", choices=list(CONTROLLERS), dest="controllers",
@@ -116,7 +118,8 @@ def run(args: argparse.Namespace) -> int:
     )
 
     subject = check(args)
-    result = compare(subject, seeds=args.seeds, variants=args.variants,
+    result = compare(subject, seeds=range(args.seed, args.seed + args.seeds),
+                     variants=args.variants,
                      controllers=args.controllers, t_final=args.t_final,
                      eps_source=args.eps_source, tuning_t_final=args.tuning_t_final,
                      retune=args.retune)

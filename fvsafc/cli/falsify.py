@@ -34,8 +34,9 @@ def register(p: argparse.ArgumentParser) -> None:
                         "theta_ratio (N-time to the self-consistent layer over the corrected "
                         "Lemma 1 time), layer_invariance (max |s|/delta after entry), "
                         "error_bounds (|e|/(36), |e'|/(37) inside), reaching_ratio, layer_exit")
-    p.add_argument("--out", default=None, metavar="PATH",
-                   help="replay file (default: falsify.out, else FILE_worst.toml)")
+    p.add_argument("--save", default=None, metavar="FILE",
+                   help="where to save the worst case as a replayable experiment file "
+                        "(default: the file's falsify.out, else FILE_worst.toml beside FILE)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -70,11 +71,11 @@ def check(args: argparse.Namespace):
         raise _args.UsageError(f"FILE {args.file!r}: the file has no [falsify] table")
     # The replay file as fvsafc.experiments.falsify resolves it: relative paths are taken from
     # the experiment file's folder.
-    out = args.out or exp.falsify["out"]
+    out = args.save or exp.falsify["out"]
     if out:
         path = Path(out)
         path = path if path.is_absolute() else Path(exp.file).parent / path
-        _args.output_file("--out" if args.out else "falsify.out", path)
+        _args.output_file("--save" if args.save else "falsify.out", path)
     return exp
 
 
@@ -101,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"\rgeneration {gen}: worst {best:.4g}", end="", file=sys.stderr, flush=True)
     try:
         res = falsify(exp, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
-                      out=args.out, progress=progress, objective=args.objective)
+                      out=args.save, progress=progress, objective=args.objective)
     except ParameterError as exc:
         print(f"fvsafc falsify: {exc}", file=sys.stderr)
         return 2

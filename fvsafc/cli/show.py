@@ -25,7 +25,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help=f"a built-in example: {', '.join(EXAMPLE_NAMES)}")
     p.add_argument("--variant", default="nominal", choices=variants,
                    help="Example 1 scenario (Figs. 2-4) (default: %(default)s)")
-    p.add_argument("--out", metavar="FILE", default=None,
+    p.add_argument("--save", metavar="FILE", default=None,
                    help="write the file there instead of printing it")
 
 
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if args.variant not in spec.variants:
         raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
                                f"(its variants: {', '.join(spec.variants)})")
-    out = _args.output_file("--out", args.out) if args.out else None
+    out = _args.output_file("--save", args.save) if args.save else None
     header = (f"# {spec.description}\n# `fvsafc show {args.example}"
               + (f" --variant {args.variant}" if args.variant != "nominal" else "")
               + "`: the built-in example as an experiment file (docs/experiment-files.md).\n"
