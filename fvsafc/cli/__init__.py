@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -97,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
     SystemExit
         With code 2 for usage errors, 0 for ``--help`` and ``--version``.
     """
+    # Figures are files here: no window, whatever the platform's default backend. A backend
+    # the user chose (MPLBACKEND) wins; the library itself never picks one.
+    os.environ.setdefault("MPLBACKEND", "Agg")
     parser, runners = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

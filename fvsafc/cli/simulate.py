@@ -44,6 +44,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=_args.positive, default=1e-3, help="control period (s)")
     p.add_argument("--substeps", type=_args.count, default=1, help="RK4 steps per control period")
     p.add_argument("--plot", metavar="DIR", help="write the figure panels as PNG into DIR")
+    p.add_argument("--save", metavar="FILE", help="write every trace with units and the run's "
+                   "metadata to FILE (.csv, .npz, .mat or .parquet with pyarrow)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -124,6 +126,9 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
 
         out["plots"] = [str(p) for p in plot_run(res, plot_dir, prefix=out.pop("_prefix", ""))]
     out.pop("_prefix", None)
+    if out.get("_save"):
+        out["saved"] = str(res.save(out["_save"]))
+    out.pop("_save", None)
     if json_out:
         print(json.dumps(out))
         return 0
@@ -142,6 +147,8 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         print(f"{name:<26} {'  '.join(fmt(x) for x in vals)}")
     if out.get("plots"):
         print("figures: " + ", ".join(out["plots"]))
+    if out.get("saved"):
+        print(f"wrote {out['saved']}")
     return 0
 
 
@@ -172,6 +179,38 @@ def check(args: argparse.Namespace) -> None:
                                f"(its variants: {', '.join(spec.variants)})")
     if args.plot:
         _args.output_dir("--plot", args.plot)
+    if args.save:
+        save_target("--save", args.save)
+
+
+def save_target(option: str, value: str) -> None:
+    """Refuse a ``--save`` file before the run: its folder, its suffix, pyarrow for Parquet.
+
+    Parameters
+    ----------
+    option : str
+        The option to name.
+    value : str
+        The path given.
+
+    Raises
+    ------
+    UsageError
+        If the file cannot be written, has another suffix or needs a missing pyarrow.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    from fvsafc.simulation.export import SAVE_FORMATS
+
+    _args.output_file(option, value)
+    suffix = Path(value).suffix.lower()
+    if suffix not in SAVE_FORMATS:
+        raise _args.UsageError(f"{option} {value!r}: the suffix must be one of "
+                               f"{', '.join(SAVE_FORMATS)}, got {suffix or 'none'!r}")
+    if suffix == ".parquet" and importlib.util.find_spec("pyarrow") is None:
+        raise _args.UsageError(f"{option} {value!r}: .parquet needs pyarrow, which is not "
+                               f"installed (pip install pyarrow), or use .csv, .npz or .mat")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -203,7 +242,8 @@ def run(args: argparse.Namespace) -> int:
     header = [plant.description,
               f"controller {args.controller}, eps {args.eps}, seed {args.seed}, "
               f"{args.t_final:g} s at dt = {args.dt:g} s"]
-    extra = {"_plot_dir": args.plot, "_prefix": f"{args.example}_{args.variant}_"}
+    extra = {"_plot_dir": args.plot, "_prefix": f"{args.example}_{args.variant}_",
+             "_save": args.save}
     return run_and_report(
         lambda: simulate(plant, ctrls, args.t_final, dt=args.dt, substeps=args.substeps,
                          seed=args.seed, throw=True),

@@ -38,6 +38,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--summary", metavar="DIR", default=None,
                    help="write heatmaps, the reaching-time distribution and the worst cases "
                         "into DIR")
+    p.add_argument("--export", metavar="FILE", default=None,
+                   help="also write the store's cases as a table to FILE (.parquet with "
+                        "pyarrow, or .csv)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: cases_total, cases_done, cases_run_now, "
                         "cases_per_s, ...")
@@ -69,6 +72,11 @@ def check(args: argparse.Namespace):
         _args.output_file("--store", args.store)
     if args.summary:
         _args.output_dir("--summary", args.summary)
+    if args.export:
+        _args.output_file("--export", args.export)
+        if not args.export.lower().endswith((".parquet", ".csv")):
+            raise _args.UsageError(f"--export {args.export!r}: the suffix must be .parquet or "
+                                   f".csv")
     return exp
 
 
@@ -180,6 +188,10 @@ def run(args: argparse.Namespace) -> int:
                 out["summary"] = {"dir": args.summary, "figures": summary.get("figures", [])}
             except StoreEmpty as exc:   # the sweep itself succeeded: say so, not an error
                 out["summary"] = {"dir": args.summary, "figures": [], "note": str(exc)}
+        if args.export:
+            from fvsafc.experiments.store_export import export_store
+
+            out["export"] = str(export_store(report.store, args.export))
     except ParameterError as exc:
         print(f"fvsafc sweep: {exc}", file=sys.stderr)
         return 2
@@ -198,4 +210,6 @@ def run(args: argparse.Namespace) -> int:
     elif args.summary:
         print("summary: " + ", ".join([f"{args.summary}/summary.json",
                                        *out["summary"]["figures"]]))
+    if args.export:
+        print(f"wrote {out['export']}")
     return 0

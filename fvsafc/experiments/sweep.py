@@ -559,9 +559,6 @@ def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
 
 
 def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str]:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     paths = []

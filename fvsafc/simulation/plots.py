@@ -1,7 +1,10 @@
 """Figures of closed-loop runs: the paper's panels (tracking, error, surface, control).
 
-Every file is written atomically (:func:`fvsafc.common.files.write_atomic`), so an
-interrupted run never leaves a half-written PNG.
+:func:`run_figure` returns one panel as a matplotlib Figure (what ``SimResult.plot()`` and a
+notebook want); :func:`plot_run` writes all four. No backend is chosen here: a notebook keeps
+its inline backend, and the command line picks Agg itself (:func:`fvsafc.cli.main`). Every
+file is written atomically (:func:`fvsafc.common.files.write_atomic`), so an interrupted run
+never leaves a half-written figure; the format follows ``fmt`` (``png``, ``svg``, ``pdf``).
 """
 
 from __future__ import annotations
@@ -10,38 +13,67 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from fvsafc.common.errors import ParameterError
+from fvsafc.common.files import write_atomic
 
-from fvsafc.common.files import write_atomic  # noqa: E402
-
-__all__ = ["save_figure", "plot_run", "symlog_axis", "PANELS"]
+__all__ = ["save_figure", "plot_run", "run_figure", "symlog_axis", "zoom_window", "PANELS",
+           "FIGURE_FORMATS"]
 
 PANELS = ("tracking", "error", "surface", "control")
+#: Formats of the written figures: raster for the report, vector for papers.
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 
-def save_figure(fig, path: str | os.PathLike) -> Path:
-    """Save ``fig`` as PNG to ``path`` atomically and close it.
+def check_format(fmt: str) -> str:
+    """``fmt`` lower-cased if it is one of :data:`FIGURE_FORMATS`.
+
+    Parameters
+    ----------
+    fmt : str
+        ``png``, ``svg`` or ``pdf`` (a leading dot is allowed).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ParameterError
+        For another format.
+    """
+    out = str(fmt).lower().lstrip(".")
+    if out not in FIGURE_FORMATS:
+        raise ParameterError(f"figure format must be one of {', '.join(FIGURE_FORMATS)}, "
+                             f"got {fmt!r}")
+    return out
+
+
+def save_figure(fig, path: str | os.PathLike, *, fmt: str = "png") -> Path:
+    """Save ``fig`` to ``path`` atomically in format ``fmt`` and close it.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         The figure (closed afterwards, also on error).
     path : str or path-like
-        Destination (``.png``).
+        Destination.
+    fmt : str
+        ``png`` (110 dpi), ``svg`` or ``pdf`` (:data:`FIGURE_FORMATS`).
 
     Returns
     -------
     Path
         The destination.
     """
+    fmt = check_format(fmt)
+    # Vector files embed no date, so a rerun with the same numbers writes the same bytes.
+    meta = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[fmt]
     try:
-        # PNG whatever the suffix, as the report's figures have always been written.
-        return write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=110,
-                                                         bbox_inches="tight"),
+        return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110,
+                                                         bbox_inches="tight", metadata=meta),
                             binary=True, parents=True)
     finally:
         plt.close(fig)
@@ -63,22 +95,154 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
     Returns
     -------
     None
+        The axis stays linear, with its own ticks, when the data reaches no whole decade
+        beyond ``linthresh``.
     """
     from matplotlib.ticker import FixedLocator
 
-    ax.set_yscale("symlog", linthresh=linthresh, linscale=linscale)
     lo, hi = ax.get_ylim()
     top = max(abs(lo), abs(hi), linthresh)
     first = int(np.ceil(np.log10(linthresh * 1.0000001)))
     decades = [10.0 ** k for k in range(first, int(np.floor(np.log10(top))) + 1)]
+    if not decades:
+        # Everything lies within a decade of the band: a symlog axis would carry the single
+        # tick 0, and the data is (nearly) linear there anyway.
+        return
+    ax.set_yscale("symlog", linthresh=linthresh, linscale=linscale)
     ticks = sorted({0.0, *decades, *(-d for d in decades)})
     ax.yaxis.set_major_locator(FixedLocator(ticks))
     ax.yaxis.set_minor_locator(FixedLocator([]))
 
 
+def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 20.0
+                ) -> tuple[float, float, float] | None:
+    """Where a trace stays within ``factor * band`` up to the end: the window of its inset.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Times.
+    sig : ndarray (n,)
+        The trace.
+    band : float
+        The Table-1 band.
+    factor : float
+        The inset shows the tail inside ``factor * band``.
+
+    Returns
+    -------
+    (t0, t1, ylim) or None
+        From the first instant after which ``|sig| <= factor * band`` holds to the end, with
+        ``ylim`` the largest ``|sig|`` there (at least ``band``); None if the trace never
+        settles there or holds fewer than two samples in the window, so no inset zooms on an
+        empty window.
+    """
+    outside = np.flatnonzero(~(np.abs(sig) <= factor * band))
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    if t.size - first < 2:
+        return None
+    tail = np.abs(sig[first:])
+    return float(t[first]), float(t[-1]), max(float(tail.max()), band)
+
+
+def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
+               loop_names: Sequence[str] | None = None, unit: str = "rad"):
+    """One panel of a :class:`~fvsafc.simulation.result.SimResult` as a matplotlib Figure.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run (a failed run plots the samples it holds).
+    panel : str
+        One of :data:`PANELS`: tracking (``x_i`` against ``xd_i``), error (``e_i``, ``e_i'``
+        with an inset on the settled tail), surface (2) and control (15).
+    band : float
+        Band drawn on the error and surface panels.
+    loop_names : sequence of str, optional
+        Panel labels (default ``loop 1``, ...).
+    unit : str
+        Unit of the outputs (``rad`` in both examples).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left open: show it, save it (:func:`save_figure`) or close it.
+    """
+    if panel not in PANELS:
+        raise ParameterError(f"panel must be one of {', '.join(PANELS)}, got {panel!r}")
+    n = result.e.shape[1]
+    names = list(loop_names or [f"loop {i + 1}" for i in range(n)])
+    t = result.t
+    title = f"{result.plant} / {', '.join(dict.fromkeys(result.controllers))}"
+    if panel == "tracking":
+        fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), sharex=True, squeeze=False)
+        for i, ax in enumerate(axes[:, 0]):
+            ax.plot(t, result.xd[:, i], "k--", lw=1.2, label="desired $x_d$")
+            ax.plot(t, result.x[:, 2 * i], lw=1.2, label="actual $x$")
+            ax.set_ylabel(f"{names[i]} [{unit}]")
+            ax.legend(loc="upper right", fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel("time [s]")
+        axes[0, 0].set_title(f"Tracking - {title}")
+        return fig
+    if panel == "error":
+        fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
+        for i in range(n):
+            panels = ((result.e, "e", unit), (result.edot, "e'", unit + "/s"))
+            for j, (sig, lab, u) in enumerate(panels):
+                ax = axes[i, j]
+                ax.plot(t, sig[:, i], lw=1.0, label=f"${lab}_{i + 1}$")
+                ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
+                ax.set_ylabel(f"{lab} {names[i]} [{u}]")
+                ax.grid(alpha=0.3)
+                ax.legend(loc="upper right", fontsize=8)
+                window = zoom_window(t, sig[:, i], band)
+                if window is None:
+                    continue
+                t0, t1, top = window
+                inset = ax.inset_axes([0.42, 0.3, 0.38, 0.38])
+                keep = t >= t0
+                inset.plot(t[keep], sig[keep, i], lw=0.8)
+                inset.axhspan(-band, band, color="tab:green", alpha=0.25)
+                inset.set_xlim(t0, t1)
+                inset.set_ylim(-1.1 * top, 1.1 * top)
+                inset.tick_params(labelsize=6)
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s]")
+        axes[0, 0].set_title(f"Tracking errors - {title}")
+        return fig
+    if panel == "surface":
+        fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
+        for i, ax in enumerate(axes[:, 0]):
+            ax.plot(t, result.s[:, i], lw=1.0, label=f"$s_{i + 1}$")
+            ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|s| <= {band:g}")
+            delta = None if result.delta is None else result.delta[i]
+            if delta is not None and np.isfinite(delta) and delta != band:
+                ax.axhline(delta, color="tab:red", ls=":", lw=1, label=r"$\delta$")
+                ax.axhline(-delta, color="tab:red", ls=":", lw=1)
+            ax.set_ylabel(f"s {names[i]} [{unit}]")
+            symlog_axis(ax, band)
+            ax.grid(alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+        axes[-1, 0].set_xlabel("time [s]")
+        axes[0, 0].set_title(f"Sliding surface (2) - {title}")
+        return fig
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
+    for i, ax in enumerate(axes[:, 0]):
+        ax.plot(t, result.u[:, i], lw=0.8, label=f"$u_{i + 1}$")
+        ax.set_ylabel(f"u {names[i]} [{unit}/s$^2$]")
+        symlog_axis(ax, 1.0)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[0, 0].set_title(f"Control input (15) - {title}")
+    return fig
+
+
 def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float = 5e-3,
-             loop_names: Sequence[str] | None = None, unit: str = "rad") -> list[Path]:
-    """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as PNG files.
+             loop_names: Sequence[str] | None = None, unit: str = "rad",
+             fmt: str = "png") -> list[Path]:
+    """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as files.
 
     Parameters
     ----------
@@ -94,74 +258,15 @@ def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: floa
         Panel labels (default ``loop 1``, ...).
     unit : str
         Unit of the outputs (``rad`` in Example 1).
+    fmt : str
+        File format, one of :data:`FIGURE_FORMATS`; also the suffix.
 
     Returns
     -------
     list of Path
-        ``<prefix>tracking.png``, ``error``, ``surface``, ``control``.
+        ``<prefix>tracking.<fmt>``, ``error``, ``surface``, ``control``.
     """
+    fmt = check_format(fmt)
     out_dir = Path(out_dir)
-    n = result.e.shape[1]
-    names = list(loop_names or [f"loop {i + 1}" for i in range(n)])
-    t = result.t
-    paths = []
-    title = f"{result.plant} / {', '.join(dict.fromkeys(result.controllers))}"
-
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), sharex=True, squeeze=False)
-    for i, ax in enumerate(axes[:, 0]):
-        ax.plot(t, result.xd[:, i], "k--", lw=1.2, label="desired $x_d$")
-        ax.plot(t, result.x[:, 2 * i], lw=1.2, label="actual $x$")
-        ax.set_ylabel(f"{names[i]} [{unit}]")
-        ax.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("time [s]")
-    axes[0, 0].set_title(f"Tracking - {title}")
-    paths.append(save_figure(fig, out_dir / f"{prefix}tracking.png"))
-
-    fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
-    for i in range(n):
-        panels = ((result.e, "e", unit), (result.edot, "e'", unit + "/s"))
-        for j, (sig, lab, u) in enumerate(panels):
-            ax = axes[i, j]
-            ax.plot(t, sig[:, i], lw=1.0, label=f"${lab}_{i + 1}$")
-            ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
-            ax.set_ylabel(f"{lab} {names[i]} [{u}]")
-            ax.grid(alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
-            inset = ax.inset_axes([0.45, 0.45, 0.35, 0.35])
-            inset.plot(t, sig[:, i], lw=0.8)
-            inset.axhspan(-band, band, color="tab:green", alpha=0.25)
-            inset.set_xlim(0, min(t[-1], 1.0))
-            inset.set_ylim(-20 * band, 20 * band)
-            inset.tick_params(labelsize=6)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    axes[0, 0].set_title(f"Tracking errors - {title}")
-    paths.append(save_figure(fig, out_dir / f"{prefix}error.png"))
-
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
-    for i, ax in enumerate(axes[:, 0]):
-        ax.plot(t, result.s[:, i], lw=1.0, label=f"$s_{i + 1}$")
-        ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|s| <= {band:g}")
-        if np.isfinite(result.delta[i]) and result.delta[i] != band:
-            ax.axhline(result.delta[i], color="tab:red", ls=":", lw=1, label=r"$\delta$")
-            ax.axhline(-result.delta[i], color="tab:red", ls=":", lw=1)
-        ax.set_ylabel(f"s {names[i]} [{unit}]")
-        symlog_axis(ax, band)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    axes[0, 0].set_title(f"Sliding surface (2) - {title}")
-    paths.append(save_figure(fig, out_dir / f"{prefix}surface.png"))
-
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
-    for i, ax in enumerate(axes[:, 0]):
-        ax.plot(t, result.u[:, i], lw=0.8, label=f"$u_{i + 1}$")
-        ax.set_ylabel(f"u {names[i]} [{unit}/s$^2$]")
-        symlog_axis(ax, 1.0)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    axes[0, 0].set_title(f"Control input - {title}")
-    paths.append(save_figure(fig, out_dir / f"{prefix}control.png"))
-    return paths
+    return [save_figure(run_figure(result, panel, band=band, loop_names=loop_names, unit=unit),
+                        out_dir / f"{prefix}{panel}.{fmt}", fmt=fmt) for panel in PANELS]

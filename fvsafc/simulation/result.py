@@ -179,6 +179,9 @@ class SimResult:
         What happened; for a failure it names time, loop and state.
     error : SimulationFailed or None
         The failure as an exception.
+    gains : tuple of dict
+        Per loop, the numbers that define its controller
+        (:func:`fvsafc.simulation.export.controller_gains`); saved with the traces.
     """
 
     t: np.ndarray
@@ -206,6 +209,7 @@ class SimResult:
     message: str = ""
     error: SimulationFailed | None = None
     info: dict = field(default_factory=dict)
+    gains: tuple[dict, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -249,6 +253,85 @@ class SimResult:
                               "state": self.error.state}
         out.update(self.info)
         return out
+
+    def to_timeresponse(self, *, unit: str = "rad"):
+        """The run as python-control's :class:`control.TimeResponseData`, (n, n_times) layout.
+
+        Parameters
+        ----------
+        unit : str
+            Unit of the outputs ``q_i``.
+
+        Returns
+        -------
+        control.TimeResponseData
+            States ``x1, x1dot, ...``, inputs ``u1, ...`` (15), outputs the positions and every
+            other trace, all labelled (:func:`fvsafc.simulation.export.to_timeresponse`);
+            ``.to_pandas()`` and ``control.time_response_plot`` work on it.
+        """
+        from fvsafc.simulation.export import to_timeresponse
+
+        return to_timeresponse(self, unit=unit)
+
+    def to_pandas(self, *, unit: str = "rad"):
+        """Every trace as a :class:`pandas.DataFrame` indexed by time.
+
+        Parameters
+        ----------
+        unit : str
+            Unit of the outputs ``q_i``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns of :func:`fvsafc.simulation.export.signal_table`; units and the run's
+            metadata in ``df.attrs``.
+        """
+        from fvsafc.simulation.export import to_pandas
+
+        return to_pandas(self, unit=unit)
+
+    def save(self, path, *, unit: str = "rad"):
+        """Write every trace with units and metadata; the format follows the suffix.
+
+        Parameters
+        ----------
+        path : str or path-like
+            ``.csv``, ``.npz``, ``.mat`` or ``.parquet`` (with pyarrow); written atomically.
+        unit : str
+            Unit of the outputs ``q_i``.
+
+        Returns
+        -------
+        Path
+            The destination (:func:`fvsafc.simulation.export.save_result`).
+        """
+        from fvsafc.simulation.export import save_result
+
+        return save_result(self, path, unit=unit)
+
+    def plot(self, panel: str = "tracking", *, band: float = 5e-3,
+             loop_names=None, unit: str = "rad"):
+        """One figure of the run, without writing a file (Jupyter shows it inline).
+
+        Parameters
+        ----------
+        panel : {"tracking", "error", "surface", "control"}
+            The figure of :func:`fvsafc.simulation.plots.plot_run`.
+        band : float
+            Band drawn on the error and surface panels.
+        loop_names : sequence of str, optional
+            Panel labels (default ``loop 1``, ...).
+        unit : str
+            Unit of the outputs.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from fvsafc.simulation.plots import run_figure
+
+        return run_figure(self, panel, band=band, loop_names=loop_names, unit=unit)
 
 
 @add_metric_attributes("values")

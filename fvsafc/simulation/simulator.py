@@ -34,6 +34,7 @@ from fvsafc.model.plant import Plant, state
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.compiled import generator_digest, module_source, plant_module
 from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.export import controller_gains
 from fvsafc.simulation.metrics import (
     compute_metrics,
     max_abs_tail,
@@ -214,7 +215,8 @@ def simulate(
         ghat=cut["gh"], v_norm=cut["vn"], x_final=x, metrics=metrics, delta=delta,
         plant=plant.name, controllers=tuple(c.name for c in controllers),
         eps_source=tuple(c.eps_source for c in controllers), seed=int(seed), dt=dt,
-        substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error)
+        substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
+        gains=tuple(controller_gains(c) for c in controllers))
 
 
 def simulate_batch(

@@ -502,9 +502,6 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
     list of Path
         The files written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     directory = Path(directory)

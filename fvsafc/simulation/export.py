@@ -1,0 +1,349 @@
+"""A run as the ecosystem's objects and files: labelled signals, python-control, pandas, files.
+
+Every trace of a :class:`~fvsafc.simulation.result.SimResult` becomes one named column of one
+table (:func:`signal_table`), loop by loop: the state ``x1, x1dot, ...`` (the symbols of
+:func:`fvsafc.model.plant.state`), the references ``xd<i>``, the error and its rate ``e<i>``,
+``e<i>dot``, the surface ``s<i>`` (2), the control ``u<i>`` (15), the approximation error
+``eps<i>`` (9), the estimates ``fhat<i>``, ``ghat<i>`` and the weight norm ``vnorm<i>`` of the
+adaptive law (14). Each column carries its unit and the table carries the run's metadata
+(:func:`run_metadata`: plant, controllers, gains, seed, sampling, status, versions), so a saved
+file is self-describing:
+
+=========  =====================================================================================
+suffix     content
+=========  =====================================================================================
+``.csv``   ``# fvsafc: {metadata JSON}`` and ``# units: {column: unit}`` comment lines, then
+           a header row and one row per control instant (``pandas.read_csv(comment="#")``)
+``.npz``   one 1-D array per column, ``metadata`` and ``units`` as JSON strings
+``.mat``   the same through :func:`scipy.io.savemat` (MATLAB identifiers)
+``.parquet`` one column per signal, the unit in each field's metadata and the run's metadata
+           under the schema key ``fvsafc`` (needs pyarrow)
+=========  =====================================================================================
+
+The module reads a result by its attributes only (it never imports
+:mod:`fvsafc.simulation.result`, whose methods call it).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.common.files import write_atomic
+from fvsafc.common.jsonsafe import json_safe
+
+__all__ = ["SAVE_FORMATS", "signal_table", "run_metadata", "controller_gains", "to_timeresponse",
+           "to_pandas", "save_result", "load_saved", "versions"]
+
+#: Suffixes :func:`save_result` writes.
+SAVE_FORMATS = (".csv", ".npz", ".mat", ".parquet")
+#: Packages whose versions a saved run records.
+_VERSIONED = ("fvsafc", "numpy", "scipy", "sympy", "numba", "control")
+#: Per-loop traces: (column prefix, attribute of SimResult, unit with ``{q}`` the output's unit).
+_LOOP_TRACES = (
+    ("xd", "xd", "{q}"),
+    ("e", "e", "{q}"),
+    ("edot", "edot", "{q}/s"),
+    ("s", "s", "{q}"),  # (2) sums e and powers of e, e'; the report's figures label it so
+    ("u", "u", "{q}/s^2"),
+    ("eps", "eps", "{q}/s^2"),
+    ("fhat", "fhat", "{q}/s^2"),
+    ("ghat", "ghat", "{q}/s^2"),
+    ("vnorm", "v_norm", ""),
+)
+
+
+def _loop_column(prefix: str, i: int) -> str:
+    # e1dot, not edot1: the names of fvsafc.design.interop.output_names.
+    return f"e{i + 1}dot" if prefix == "edot" else f"{prefix}{i + 1}"
+
+
+def signal_table(result, *, unit: str = "rad") -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Every trace of a run as named 1-D columns, with their units.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run (a failed run gives the samples it holds).
+    unit : str
+        Unit of the outputs ``q_i`` (``rad`` in both of the paper's examples).
+
+    Returns
+    -------
+    columns : dict of str to ndarray (n,)
+        ``time``, the state ``x1, x1dot, ...``, then per trace of the module table and per
+        loop ``xd1, xd2, e1, e2, e1dot, ...``, in that order.
+    units : dict of str to str
+        Column -> unit (``""`` for the weight norms).
+    """
+    n_loops = result.e.shape[1]
+    cols: dict[str, np.ndarray] = {"time": np.asarray(result.t, float)}
+    units = {"time": "s"}
+    for i in range(n_loops):
+        for j, suffix in enumerate(("", "dot")):
+            name = f"x{i + 1}{suffix}"
+            cols[name] = np.asarray(result.x[:, 2 * i + j], float)
+            units[name] = unit if j == 0 else f"{unit}/s"
+    for prefix, attr, u in _LOOP_TRACES:
+        trace = np.asarray(getattr(result, attr), float)
+        for i in range(n_loops):
+            name = _loop_column(prefix, i)
+            cols[name] = trace[:, i]
+            units[name] = u.format(q=unit)
+    return cols, units
+
+
+def controller_gains(controller) -> dict:
+    """The numbers that define one loop's controller, JSON-ready.
+
+    Parameters
+    ----------
+    controller : LoopController
+        A loop of the run.
+
+    Returns
+    -------
+    dict
+        ``name``, ``surface``, ``reaching``, ``adaptation``, ``eps_source`` and the parameter
+        tuples of surface (2), reaching law and adaptive law (14), plus the controller's
+        ``info`` (the flat gains of FVSAFC).
+    """
+    return json_safe({"name": controller.name, "surface": controller.surface,
+                      "surface_params": list(controller.surface_params),
+                      "reaching": controller.reaching,
+                      "reaching_params": list(controller.reaching_params),
+                      "adaptation": controller.adaptation,
+                      "adaptation_params": list(controller.adaptation_params),
+                      "eps_source": controller.eps_source, "info": dict(controller.info)})
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and of the packages a run depends on.
+
+    Returns
+    -------
+    dict of str to str
+        ``python`` and each of ``fvsafc, numpy, scipy, sympy, numba, control`` (``"not
+        installed"`` if absent), in that order.
+    """
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for name in _VERSIONED:
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def run_metadata(result) -> dict:
+    """What a saved run records besides its traces.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+
+    Returns
+    -------
+    dict
+        ``plant``, ``controllers``, ``eps_source``, ``gains`` (one
+        :func:`controller_gains` per loop, empty if the run did not record them), ``seed``,
+        ``dt``, ``substeps``, ``n_samples``, ``status``, ``message`` and ``versions``.
+    """
+    return json_safe({"plant": result.plant, "controllers": list(result.controllers),
+                      "eps_source": list(result.eps_source),
+                      "gains": list(getattr(result, "gains", ()) or ()),
+                      "seed": result.seed, "dt": result.dt, "substeps": result.substeps,
+                      "n_samples": int(np.size(result.t)), "status": result.status,
+                      "message": result.message, "versions": versions()})
+
+
+def to_timeresponse(result, *, unit: str = "rad"):
+    """The run as a :class:`control.TimeResponseData` in python-control's (n, n_times) layout.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    unit : str
+        Unit of the outputs (see :func:`signal_table`).
+
+    Returns
+    -------
+    control.TimeResponseData
+        ``time`` (n_times,); ``states`` the plant state ``x1, x1dot, ...`` (2 n_loops,
+        n_times); ``inputs`` the controls ``u1, ...`` of (15); ``outputs`` the positions
+        ``x1, x2, ...`` followed by every other per-loop trace of :func:`signal_table`
+        (``xd``, ``e``, ``edot``, ``s``, ``eps``, ``fhat``, ``ghat``, ``vnorm``). Each
+        signal is labelled, so ``.to_pandas()`` and ``control.time_response_plot`` name
+        them; units and metadata are the attributes ``units`` and ``metadata`` of the
+        returned object.
+    """
+    import control
+
+    cols, units = signal_table(result, unit=unit)
+    n_loops = result.e.shape[1]
+    state_labels = [f"x{i + 1}{s}" for i in range(n_loops) for s in ("", "dot")]
+    input_labels = [f"u{i + 1}" for i in range(n_loops)]
+    output_labels = [f"x{i + 1}" for i in range(n_loops)]
+    output_labels += [_loop_column(prefix, i) for prefix, _, _ in _LOOP_TRACES
+                      if prefix != "u" for i in range(n_loops)]
+    stack = lambda labels: np.array([cols[k] for k in labels]).reshape(len(labels), -1)
+    title = f"{result.plant} / {', '.join(dict.fromkeys(result.controllers))}"
+    resp = control.TimeResponseData(
+        cols["time"], stack(output_labels), states=stack(state_labels),
+        inputs=stack(input_labels), output_labels=output_labels, state_labels=state_labels,
+        input_labels=input_labels, title=title, sysname=result.plant, plot_inputs=True)
+    resp.units = units
+    resp.metadata = run_metadata(result)
+    return resp
+
+
+def to_pandas(result, *, unit: str = "rad"):
+    """The run as a :class:`pandas.DataFrame`, one row per control instant.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    unit : str
+        Unit of the outputs (see :func:`signal_table`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index ``time`` (s), the other columns of :func:`signal_table`;
+        ``df.attrs["units"]`` and ``df.attrs["metadata"]`` (:func:`run_metadata`).
+
+    Raises
+    ------
+    ParameterError
+        If pandas is not installed (``pip install 'fvsafc[pandas]'``).
+    """
+    pd = _require("pandas", "to_pandas()", "fvsafc[pandas]")
+    cols, units = signal_table(result, unit=unit)
+    df = pd.DataFrame(cols).set_index("time")
+    df.attrs["units"] = units
+    df.attrs["metadata"] = run_metadata(result)
+    return df
+
+
+def _require(module: str, what: str, extra: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ParameterError(f"{what} needs {module}, which is not installed "
+                             f"(pip install {module}, or pip install '{extra}')") from None
+
+
+def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
+    """Write every trace of a run with units and metadata, in the format of the suffix.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    path : str or path-like
+        Destination ending in one of :data:`SAVE_FORMATS`; written atomically, its folder
+        must exist.
+    unit : str
+        Unit of the outputs (see :func:`signal_table`).
+
+    Returns
+    -------
+    Path
+        The destination.
+
+    Raises
+    ------
+    ParameterError
+        For another suffix, or ``.parquet`` without pyarrow.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in SAVE_FORMATS:
+        raise ParameterError(f"cannot save a run as {path.name!r}: the suffix must be one of "
+                             f"{', '.join(SAVE_FORMATS)}, got {suffix or 'none'!r}")
+    cols, units = signal_table(result, unit=unit)
+    meta = run_metadata(result)
+    meta_json, units_json = json.dumps(meta, sort_keys=True), json.dumps(units)
+    if suffix == ".csv":
+        def write(fh):
+            fh.write(f"# fvsafc: {meta_json}\n# units: {units_json}\n")
+            fh.write(",".join(cols) + "\n")
+            np.savetxt(fh, np.column_stack(list(cols.values())), delimiter=",", fmt="%.17g")
+        return write_atomic(path, write)
+    if suffix == ".npz":
+        return write_atomic(path, lambda fh: np.savez_compressed(
+            fh, metadata=np.array(meta_json), units=np.array(units_json), **cols), binary=True)
+    if suffix == ".mat":
+        from scipy.io import savemat
+
+        return write_atomic(path, lambda fh: savemat(
+            fh, {**cols, "metadata": meta_json, "units": units_json}, do_compression=True),
+            binary=True)
+    pa = _require("pyarrow", "saving a .parquet file", "fvsafc[parquet]")
+    import pyarrow.parquet as pq
+
+    fields = [pa.field(k, pa.float64(), metadata={"unit": units[k]}) for k in cols]
+    table = pa.Table.from_arrays([pa.array(v) for v in cols.values()],
+                                 schema=pa.schema(fields, metadata={"fvsafc": meta_json}))
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    return write_atomic(path, lambda fh: fh.write(buf.getvalue()), binary=True)
+
+
+def load_saved(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
+    """Read back a file of :func:`save_result`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.csv``, ``.npz``, ``.mat`` or ``.parquet`` file written by :func:`save_result`.
+
+    Returns
+    -------
+    columns : dict of str to ndarray (n,)
+        In the saved order.
+    units : dict of str to str
+    metadata : dict
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        with open(path, encoding="utf-8") as fh:
+            meta = json.loads(fh.readline().removeprefix("# fvsafc: "))
+            units = json.loads(fh.readline().removeprefix("# units: "))
+            names = fh.readline().strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        return {k: data[:, j] for j, k in enumerate(names)}, units, meta
+    if suffix == ".npz":
+        with np.load(path) as z:
+            units = json.loads(str(z["units"]))
+            return ({k: z[k] for k in units}, units, json.loads(str(z["metadata"])))
+    if suffix == ".mat":
+        from scipy.io import loadmat
+
+        m = loadmat(path, squeeze_me=True)
+        units = json.loads(str(m["units"]))
+        return ({k: np.atleast_1d(m[k]).astype(float) for k in units}, units,
+                json.loads(str(m["metadata"])))
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        units = {f.name: f.metadata[b"unit"].decode() for f in table.schema}
+        return ({k: table.column(k).to_numpy() for k in units}, units,
+                json.loads(table.schema.metadata[b"fvsafc"]))
+    raise ParameterError(f"cannot read {path.name!r}: the suffix must be one of "
+                         f"{', '.join(SAVE_FORMATS)}")
