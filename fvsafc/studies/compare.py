@@ -481,12 +481,17 @@ def paper_reference(example: str, variant: str = "nominal") -> str:
 
 # ----------------------------------------------------------------------------- plots
 def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
-                    zoom: float = 1.0) -> list[Path]:
-    """Tracking error and control of every controller, overlaid, per variant (first seed).
+                    zoom: float = 1.0, fmt: str = "png",
+                    yscales: tuple[str, ...] = ("symlog", "linear")) -> list[Path]:
+    """Tracking error and control of every controller, one row each, per variant (first seed).
 
-    Writes ``<example>-<variant>.png`` (whole run) and ``<example>-<variant>-zoom.png``
-    (``[0, zoom]`` s) into ``directory``: top row ``e_i`` (symmetric-log axis, linear within
-    the Table-1 band, which is shaded), bottom row ``u_i``. Files are written atomically.
+    Small multiples: one row per controller, columns ``e_1, u_1, e_2, u_2, ...`` with a shared
+    y-axis per column, so the sgn law's chattering stays in its own row instead of painting
+    over the others. Writes, into ``directory``, ``<example>-<variant>.<fmt>`` (whole run,
+    symmetric-log axes: linear within the Table-1 band, which is shaded),
+    ``<example>-<variant>-linear.<fmt>`` (the paper's linear axes) and
+    ``<example>-<variant>-zoom.<fmt>`` (``[0, zoom]`` s, the first of ``yscales``). Files are
+    written atomically.
 
     Parameters
     ----------
@@ -496,6 +501,10 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
         Created if missing.
     zoom : float
         End (s) of the zoomed figure.
+    fmt : str
+        ``png``, ``svg`` or ``pdf`` (:data:`fvsafc.simulation.plots.FIGURE_FORMATS`).
+    yscales : tuple of str
+        ``symlog`` and/or ``linear``: the whole-run figures to write.
 
     Returns
     -------
@@ -504,6 +513,11 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
     """
     import matplotlib.pyplot as plt
 
+    from fvsafc.simulation.plots import check_format
+
+    fmt = check_format(fmt)
+    if not yscales or set(yscales) - {"symlog", "linear"}:
+        raise ParameterError(f"yscales must hold 'symlog' and/or 'linear', got {yscales!r}")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
@@ -515,39 +529,42 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
             continue
         n = next(iter(runs.values())).e.shape[1]
         band = next(iter(runs.values())).metrics.band
-        for suffix, t_max in (("", result.t_final), ("-zoom", min(zoom, result.t_final))):
-            fig, axes = plt.subplots(2, n, figsize=(6.5 * n, 7.5), sharex=True, squeeze=False)
-            for name, res in runs.items():
+        views = [("" if sc == "symlog" else "-linear", result.t_final, sc) for sc in yscales]
+        views.append(("-zoom", min(zoom, result.t_final), yscales[0]))
+        for suffix, t_max, yscale in views:
+            rows = len(runs)
+            fig, axes = plt.subplots(rows, 2 * n, figsize=(4.2 * n * 2, 1.45 * rows + 1.2),
+                                     sharex=True, sharey="col", squeeze=False)
+            for r, (name, res) in enumerate(runs.items()):
                 keep = res.t <= t_max
-                # The sgn variant's chattering would hide the others: drawn faint, underneath.
-                sgn = name.endswith("sgn")
-                style = {"color": colours[name], "lw": 0.9, "alpha": 0.45 if sgn else 0.95,
-                         "zorder": 1 if sgn else 2}
                 for i in range(n):
-                    axes[0, i].plot(res.t[keep], res.e[keep, i], label=name, **style)
-                    axes[1, i].plot(res.t[keep], res.u[keep, i], label=name, **style)
+                    ax_e, ax_u = axes[r, 2 * i], axes[r, 2 * i + 1]
+                    ax_e.plot(res.t[keep], res.e[keep, i], color=colours[name], lw=0.8)
+                    ax_e.axhspan(-band, band, color="0.8", alpha=0.6, zorder=0)
+                    ax_u.plot(res.t[keep], res.u[keep, i], color=colours[name], lw=0.6)
+                    for ax in (ax_e, ax_u):
+                        ax.grid(True, which="major", alpha=0.3)
+                        ax.tick_params(labelsize=7)
+                axes[r, 0].set_ylabel(name, fontsize=8, rotation=0, ha="right", va="center",
+                                      color=colours[name])
             for i in range(n):
-                ax = axes[0, i]
-                ax.axhspan(-band, band, color="0.8", alpha=0.6, zorder=0,
-                           label=f"|e| <= {band:g}")
-                ax.axhline(band, color="0.4", lw=0.6, ls="--")
-                ax.axhline(-band, color="0.4", lw=0.6, ls="--")
-                symlog_axis(ax, band, linscale=2.0)
-                ax.set_ylabel(f"tracking error e{i + 1} (rad)")
-                ax.set_title(f"loop {i + 1}: e{i + 1} = x{i + 1} - xd{i + 1}")
-                ax.grid(True, which="major", alpha=0.3)
-                ax2 = axes[1, i]
-                symlog_axis(ax2, 10.0)
-                ax2.set_ylabel(f"control u{i + 1} (rad/s^2)")
-                ax2.set_xlabel("time t (s)")
-                ax2.grid(True, which="major", alpha=0.3)
-                ax2.set_xlim(0.0, t_max)
-            axes[0, 0].legend(loc="upper right", fontsize=8, ncol=2)
+                axes[0, 2 * i].set_title(f"e{i + 1} = x{i + 1} - xd{i + 1} (rad)", fontsize=9)
+                axes[0, 2 * i + 1].set_title(f"control u{i + 1} (rad/s^2)", fontsize=9)
+                if yscale == "symlog":
+                    # Shared per column: the scale and ticks set on one row hold for all.
+                    symlog_axis(axes[0, 2 * i], band, linscale=2.0)
+                    symlog_axis(axes[0, 2 * i + 1], 10.0)
+                for j in (2 * i, 2 * i + 1):
+                    axes[-1, j].set_xlabel("time t (s)", fontsize=8)
+            axes[0, 0].set_xlim(0.0, t_max)
+            axes_kind = ("symmetric-log y (linear within the shaded band |e| <= "
+                         f"{band:g})" if yscale == "symlog" else "linear y (as in the paper)")
             fig.suptitle(f"{result.example} / {variant}, seed {result.seeds[0]}, "
-                         f"eps: {result.eps_source}")
+                         f"eps: {result.eps_source}; {axes_kind}", fontsize=10)
             fig.tight_layout()
-            path = directory / f"{result.example}-{variant}{suffix}.png"
-            save_figure_atomic(fig, path, dpi=120)
+            path = directory / f"{result.example}-{variant}{suffix}.{fmt}"
+            meta = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[fmt]
+            save_figure_atomic(fig, path, dpi=100, metadata=meta)
             plt.close(fig)
             written.append(path)
     return written
