@@ -19,6 +19,7 @@ import sys
 
 from fvsafc import __version__
 from fvsafc.cli._args import ArgumentParser, UsageError, one_line
+from fvsafc.common import progress
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["main", "build_parser"]
@@ -108,7 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     prog = f"fvsafc {args.command}"
     try:
-        return int(runners[args.command](args) or 0)
+        # --json prints one JSON object and nothing else: no progress bars either.
+        with progress.quiet(bool(getattr(args, "json", False))):
+            return int(runners[args.command](args) or 0)
     except UsageError as exc:
         _say(f"{prog}: error: {one_line(str(exc))}")
         return 2

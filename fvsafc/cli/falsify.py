@@ -85,13 +85,10 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.experiments.falsify import falsify
 
     exp = check(args)
-    progress = None
-    if not args.json:
-        def progress(gen: int, best: float) -> None:
-            print(f"\rgeneration {gen}: worst {best:.4g}", end="", file=sys.stderr, flush=True)
     try:
+        # The library's progress bar (fvsafc.common.progress) shows generations and the worst.
         res = falsify(exp, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed,
-                      out=args.out, progress=progress)
+                      out=args.out)
     except ParameterError as exc:
         print(f"fvsafc falsify: {exc}", file=sys.stderr)
         return 2

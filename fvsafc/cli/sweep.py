@@ -173,14 +173,9 @@ def run(args: argparse.Namespace) -> int:
     exp = check(args)
     client = connect(args.scheduler) if args.scheduler else None
     try:
-        progress = None
-        if not args.json:
-            def progress(done: int, total: int) -> None:
-                print(f"\r{done}/{total} cases", end="", file=sys.stderr, flush=True)
+        # The library's progress bar (fvsafc.common.progress) shows cases/s and the ETA.
         report = run_sweep(exp, store=args.store, workers=args.workers,
-                           scheduler=client, limit=args.limit, progress=progress)
-        if not args.json:
-            print(file=sys.stderr)
+                           scheduler=client, limit=args.limit)
         out = report.as_dict()
         if args.summary:
             try:

@@ -33,6 +33,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_text_atomic
+from fvsafc.common.progress import bar as progress_bar
 from fvsafc.experiments.build import build, simulate_config
 from fvsafc.experiments.config import Experiment, assign
 from fvsafc.experiments.schema import load_experiment
@@ -237,14 +238,18 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
 
     def callback(xk, convergence=0.0):
         history.append(-score(xk))
+        shown.update(1)
+        shown.set_postfix_str(f"worst {history[-1]:.4g}")
         if progress is not None:
             progress(len(history), history[-1])
 
     start = time.perf_counter()
-    result = differential_evolution(
-        score, box, maxiter=maxiter or spec["maxiter"], popsize=popsize or spec["popsize"],
-        seed=spec["seed"] if seed is None else seed, polish=False, init="latinhypercube",
-        tol=0.0, callback=callback)
+    with progress_bar(maxiter or spec["maxiter"], f"falsifying {exp.name}",
+                      unit="generation") as shown:
+        result = differential_evolution(
+            score, box, maxiter=maxiter or spec["maxiter"], popsize=popsize or spec["popsize"],
+            seed=spec["seed"] if seed is None else seed, polish=False, init="latinhypercube",
+            tol=0.0, callback=callback)
     seconds = time.perf_counter() - start
     # The best point of every evaluation (DE reports its population's best only).
     best_key = max(cache, key=lambda k: cache[k].score) if cache else tuple(result.x)

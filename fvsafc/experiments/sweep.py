@@ -45,6 +45,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
+from fvsafc.common.progress import bar as progress_bar
 from fvsafc.experiments.experiment import (
     Case,
     Experiment,
@@ -295,7 +296,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         if _count_done(exp, db, limit) < total:
             db.close()
             raise refused from None
-    with db:
+    with db, progress_bar(total, exp.name, unit="case") as shown:
         chunks = _pending(exp, db, limit, counts)
 
         def commit(rows):
@@ -303,6 +304,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
             counts["run"] += len(rows)
             for r in rows:
                 statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+            # Cases found in the store count as done, so the ETA covers the rest only.
+            shown.update(counts["run"] + counts["skipped"] - shown.n)
             if progress is not None:
                 progress(counts["run"] + counts["skipped"], total)
 

@@ -31,9 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fvsafc.common.files import save_figure_atomic, write_text_atomic
+from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
 from fvsafc.common.formatting import fmt as _fmt
 from fvsafc.common.jsonsafe import json_safe
+from fvsafc.common.progress import activity
 
 __all__ = ["ReportConfig", "build_report", "EXTRA_SECTIONS"]
 
@@ -105,13 +106,18 @@ def _section_proofs(ctx: _Context) -> str:
     results = run_proofs()
     ctx.certificates = dict(results)
     ctx.data["proofs"] = {name: cert.as_dict() for name, cert in results}
+    # One file per certificate, so that every claim of the summary links to its proof.
+    for name, cert in results:
+        write_text_atomic(ctx.config.out / "certificates" / f"{name}.txt", cert.render() + "\n",
+                          parents=True)
     lines = ["## Proofs of the paper's analytic claims", "",
              "Each row is a script in `proofs/` (run `fvsafc prove -v` for the certificates).", "",
              "| claim | where | verdict | finding | steps |", "| --- | --- | --- | --- | --- |"]
     for _, cert in results:
         status = "" if cert.passed else " (**a step FAILED**)"
-        lines.append(f"| {cert.claim} | {cert.reference} | **{cert.verdict}**{status} | "
-                     f"{cert.summary} | {sum(s.ok for s in cert.steps)}/{len(cert.steps)} |")
+        lines.append(f"| {_cell(cert.claim)} | {_cell(cert.reference)} | **{cert.verdict}**"
+                     f"{status} | {_cell(cert.summary)} | "
+                     f"{sum(s.ok for s in cert.steps)}/{len(cert.steps)} |")
     return "\n".join(lines)
 
 
@@ -329,7 +335,7 @@ def _section_example2(ctx: _Context) -> str:
                      + " | ".join(_fmt(x) for x in r.metrics.max_abs_u) + " |")
     data["spring_sensitivity"] = sens
     paths = plot_run(runs[0], ctx.fig_dir, prefix="example2_",
-                     loop_names=("cart 1", "cart 2"))
+                     loop_names=("pendulum 1", "pendulum 2"))
     lines += [""] + [f"![example2 {p.stem}]({ctx.rel(p)})" for p in paths]
     ctx.data["example2"] = data
     return "\n".join(lines)
@@ -469,8 +475,9 @@ def _section_reproducibility(ctx: _Context) -> str:
         for i, g in enumerate(gains):
             lines.append(f"| {ex}, {i + 1} | "
                          + ", ".join(f"{k}={_fmt(v, 6)}" for k, v in g.items()) + " |")
-    lines += ["", "Wall time per stage:", "", "| stage | seconds |", "| --- | --- |"]
-    lines += [f"| {k} | {v:.1f} |" for k, v in ctx.timings.items()]
+    # Wall times differ between runs: kept out of the tracked files, in timings.json.
+    lines += ["", "Wall time per stage: `timings.json` beside this file (not tracked: it "
+              "changes with every run)."]
     return "\n".join(lines)
 
 
@@ -493,8 +500,9 @@ def _summary(ctx: _Context) -> str:
              "Fast variable-structure adaptive fuzzy control (FVSAFC) for nonlinear state-delay "
              "systems, re-derived, proved, simulated and compared. Regenerate with "
              "`fvsafc report`.", "", "## Summary", "", "| claim | verdict |", "| --- | --- |"]
-    for cert in d.get("proofs", {}).values():
-        lines.append(f"| {cert['claim']} | {cert['verdict']}: {cert['summary']} |")
+    for name, cert in d.get("proofs", {}).items():
+        lines.append(f"| [{_cell(cert['claim'])}](certificates/{name}.txt) | {cert['verdict']}: "
+                     f"{_cell(cert['summary'])} |")
     if "ledger" in d:
         counts: dict[str, int] = {}
         for entry in d["ledger"].values():
@@ -513,7 +521,15 @@ def _summary(ctx: _Context) -> str:
                      + " / ".join(_fmt(e2['paper'][k], 6) for k in keys)
                      + " s | ours " + " / ".join(_fmt(e2['ours_seed0'][k]) for k in keys)
                      + f" s (seed 0, k = {_fmt(e2['spring_k'], 6)} N/m) |")
+    if d.get("comparative_claims"):
+        # The bottom line first: what the comparison says of the paper's claims.
+        lines += ["", "### Bottom line", "", *[f"- {c}" for c in d["comparative_claims"]]]
     return "\n".join(lines)
+
+
+def _cell(text) -> str:
+    """Text for a Markdown table cell: a literal ``|`` would split the cell."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
 
 
 def build_report(config: ReportConfig | None = None) -> Path:
@@ -537,7 +553,8 @@ def build_report(config: ReportConfig | None = None) -> Path:
     for n, (name, fn) in enumerate(stages, 1):
         config.progress(f"[{n}/{total}] {name} ...")
         start = time.perf_counter()
-        bodies.append(fn(ctx))
+        with activity(f"[{n}/{total}] {name}"):
+            bodies.append(fn(ctx))
         ctx.timings[name] = time.perf_counter() - start
         config.progress(f"[{n}/{total}] {name} done in {ctx.timings[name]:.1f} s")
     config.progress(f"[{total}/{total}] reproducibility")
@@ -549,7 +566,22 @@ def build_report(config: ReportConfig | None = None) -> Path:
                       json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
+    write_json_atomic(config.out / "timings.json", ctx.timings)
+    _write_html(ctx, text)
     return index
+
+
+def _write_html(ctx: _Context, text: str) -> None:
+    """``index.html`` beside ``index.md``: the same content, figures inline and captioned."""
+    import re
+
+    from fvsafc.report.html import figure_command, write_html_report
+
+    cfg = ctx.config
+    captions = {src: figure_command(src, seeds=cfg.seeds, quick=cfg.quick)
+                for src in re.findall(r"^!\[[^\]]*\]\(([^)\s]+)\)$", text, flags=re.M)}
+    write_html_report(text, cfg.out / "index.html", captions=captions,
+                      title="fvsafc report: Montazeri et al. (2022), checked")
 
 
 def _drop_times(obj):

@@ -24,6 +24,7 @@ import sympy as sp
 from fvsafc.codegen import loader, printer
 from fvsafc.codegen.loader import source_digest
 from fvsafc.common.files import write_text_atomic
+from fvsafc.common.progress import activity
 from fvsafc.control.laws import law_functions_source
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
@@ -165,7 +166,8 @@ def plant_module(plant: Plant):
     if index.exists():
         module = loader.load_module_file(index.read_text().strip())
     if module is None:
-        module = loader.load_module("sim", module_source(plant))
+        with activity(f"generating the closed loop of {plant.name} from its derivation"):
+            module = loader.load_module("sim", module_source(plant))
         write_text_atomic(index, module.__file__)
     _MODULES[key] = module
     return module

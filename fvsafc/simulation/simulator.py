@@ -29,6 +29,7 @@ import numpy as np
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.progress import activity
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, state
 from fvsafc.simulation.budget import check_run_size
@@ -188,8 +189,9 @@ def simulate(
     if not mod.run.signatures:
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
-        mod.run(*[a.copy() if isinstance(a, np.ndarray) else a for a in args[:1]], 0,
-                *[a.copy() if isinstance(a, np.ndarray) else a for a in args[2:]])
+        with activity(f"loading the compiled loop of {plant.name} (compiled once, cached)"):
+            mod.run(*[a.copy() if isinstance(a, np.ndarray) else a for a in args[:1]], 0,
+                    *[a.copy() if isinstance(a, np.ndarray) else a for a in args[2:]])
     start = time.perf_counter()
     code = mod.run(*args)
     wall = time.perf_counter() - start

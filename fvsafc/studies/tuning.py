@@ -55,6 +55,7 @@ import numpy as np
 
 from fvsafc.codegen import loader
 from fvsafc.common.files import write_json_atomic
+from fvsafc.common.progress import bar as progress_bar
 from fvsafc.control.registry import build_controllers, controller_spec
 from fvsafc.control.tuning_grid import (
     ABLATION_GAMMAS,
@@ -325,7 +326,11 @@ def tune(example: str, controller: str, *, eps_source: str = "oracle", t_final: 
             return cached
     n_loops = len(b)
     budget_arr = np.array(b)
-    runs = [_run(example, controller, gains, eps_source, t_final, seed) for _, gains in points]
+    with progress_bar(len(points), f"tuning {controller} on {example}", unit="point") as shown:
+        runs = []
+        for _, gains in points:
+            runs.append(_run(example, controller, gains, eps_source, t_final, seed))
+            shown.update(1)
     n_sims = len(points)
 
     chosen, feasible = [], []
