@@ -4,8 +4,8 @@ Two shapes: :func:`bar` for counted work (sweep cases, tuning grid points, falsi
 generations: rate and ETA) and :func:`activity` for one long step of unknown length (the first
 compile of a plant, a report stage), which shows the elapsed time while it runs. Both are
 silent when stderr is not a terminal (a pipe, a CI log, a test) and while :func:`quiet` is in
-force (``--json`` commands: one JSON object and nothing else). ``FVSAFC_PROGRESS=1`` forces
-them on, ``FVSAFC_PROGRESS=0`` off.
+force (``--json`` commands: one JSON object and nothing else). Outside :func:`quiet`,
+``FVSAFC_PROGRESS=1`` forces them on and ``FVSAFC_PROGRESS=0`` off.
 
 Why tqdm and not rich: tqdm is one pure-Python package without dependencies of its own, and
 its counted bar already gives rate and ETA; rich would bring pygments and markdown-it-py into
@@ -33,14 +33,14 @@ def enabled() -> bool:
     Returns
     -------
     bool
-        ``FVSAFC_PROGRESS`` if set to 0 or 1; else not under :func:`quiet` and stderr is a
-        terminal.
+        False under :func:`quiet`; else ``FVSAFC_PROGRESS`` if set to 0 or 1; else whether
+        stderr is a terminal.
     """
+    if _quiet_depth:
+        return False
     forced = os.environ.get("FVSAFC_PROGRESS", "").strip()
     if forced in ("0", "1"):
         return forced == "1"
-    if _quiet_depth:
-        return False
     isatty = getattr(sys.stderr, "isatty", None)
     return bool(isatty and isatty())
 

@@ -242,8 +242,9 @@ def _require(module: str, what: str, extra: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise ParameterError(f"{what} needs {module}, which is not installed "
-                             f"(pip install {module}, or pip install '{extra}')") from None
+        package = module.partition(".")[0]
+        raise ParameterError(f"{what} needs {package}, which is not installed "
+                             f"(pip install {package}, or pip install '{extra}')") from None
 
 
 def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
@@ -293,7 +294,7 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
             fh, {**cols, "metadata": meta_json, "units": units_json}, do_compression=True),
             binary=True)
     pa = _require("pyarrow", "saving a .parquet file", "fvsafc[parquet]")
-    import pyarrow.parquet as pq
+    pq = _require("pyarrow.parquet", "saving a .parquet file", "fvsafc[parquet]")
 
     fields = [pa.field(k, pa.float64(), metadata={"unit": units[k]}) for k in cols]
     table = pa.Table.from_arrays([pa.array(v) for v in cols.values()],

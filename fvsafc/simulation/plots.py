@@ -69,12 +69,14 @@ def save_figure(fig, path: str | os.PathLike, *, fmt: str = "png") -> Path:
         The destination.
     """
     fmt = check_format(fmt)
-    # Vector files embed no date, so a rerun with the same numbers writes the same bytes.
+    # Vector files embed no date and SVG ids come from a fixed salt, so a rerun with the same
+    # numbers writes the same bytes.
     meta = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[fmt]
     try:
-        return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110,
-                                                         bbox_inches="tight", metadata=meta),
-                            binary=True, parents=True)
+        with plt.rc_context({"svg.hashsalt": "fvsafc"}):
+            return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110,
+                                                             bbox_inches="tight", metadata=meta),
+                                binary=True, parents=True)
     finally:
         plt.close(fig)
 

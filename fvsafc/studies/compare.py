@@ -564,7 +564,8 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
             fig.tight_layout()
             path = directory / f"{result.example}-{variant}{suffix}.{fmt}"
             meta = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[fmt]
-            save_figure_atomic(fig, path, dpi=100, metadata=meta)
+            with plt.rc_context({"svg.hashsalt": "fvsafc"}):
+                save_figure_atomic(fig, path, dpi=100, metadata=meta)
             plt.close(fig)
             written.append(path)
     return written

@@ -1,0 +1,61 @@
+"""Figures of runs: vector formats, insets that zoom on data, symlog axes with real ticks."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.simulation.plots import PANELS, plot_run, save_figure, symlog_axis, zoom_window
+
+
+def test_the_inset_window_holds_the_settled_tail_and_nothing_else():
+    t = np.linspace(0.0, 2.0, 201)
+    sig = np.exp(-5 * t)                      # |sig| <= 0.1 from t = ln(10)/5 = 0.46 s on
+    t0, t1, top = zoom_window(t, sig, 5e-3)
+    assert t0 == pytest.approx(np.log(10) / 5, abs=0.011) and t1 == 2.0
+    assert np.all(np.abs(sig[t >= t0]) <= top) and top <= 0.1
+    # A trace that leaves the window again at the end gets no inset (no empty zoom).
+    assert zoom_window(t, np.where(t > 1.95, 1.0, sig), 5e-3) is None
+    assert zoom_window(t, np.ones_like(t), 5e-3) is None
+
+
+def test_a_symlog_axis_without_a_whole_decade_stays_linear_with_ticks():
+    fig, (a, b) = plt.subplots(1, 2)
+    a.plot([0, 1], [-60.0, 50.0])
+    symlog_axis(a, 10.0)                      # |u| < 100: no decade beyond 10
+    assert a.get_yscale() == "linear" and len(a.get_yticks()) > 2
+    b.plot([0, 1], [-600.0, 500.0])
+    symlog_axis(b, 10.0)
+    assert b.get_yscale() == "symlog" and set(b.get_yticks()) == {-100.0, 0.0, 100.0}
+    plt.close(fig)
+
+
+@pytest.fixture(scope="module")
+def run():
+    from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate
+
+    plant, ctrls = get_example("example2")
+    return simulate(plant, ctrls, 0.3, seed=0, throw=True)
+
+
+@pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF"), ("png", b"\x89PNG")])
+def test_figures_in_every_format(run, tmp_path, fmt, magic):
+    paths = plot_run(run, tmp_path, prefix="r_", fmt=fmt, loop_names=("pendulum 1", "pendulum 2"))
+    assert [p.name for p in paths] == [f"r_{p}.{fmt}" for p in PANELS]
+    assert all(p.read_bytes().startswith(magic) for p in paths)
+
+
+def test_vector_files_are_the_same_bytes_on_a_rerun(run, tmp_path):
+    a = save_figure(run.plot("control"), tmp_path / "a.svg", fmt="svg").read_bytes()
+    b = save_figure(run.plot("control"), tmp_path / "b.svg", fmt="svg").read_bytes()
+    assert a == b
+
+
+def test_an_unknown_format_or_panel_is_refused(run, tmp_path):
+    with pytest.raises(ParameterError, match="figure format must be one of png, svg, pdf"):
+        plot_run(run, tmp_path, fmt="jpg")
+    with pytest.raises(ParameterError, match="panel must be one of"):
+        run.plot("phase")
