@@ -192,3 +192,51 @@ def test_plant_nlsys_zero_delay_reads_current_state():
     P = interop.plant_nlsys(plant)
     np.testing.assert_allclose(P._rhs(0.0, np.array([0.3, 0.8]), np.array([0.1])),
                                [0.8, -0.3 + 0.4 + 0.1])
+
+
+# ----------------------------------------------------------------------------- gains as params
+def test_params_set_the_controllers_gains_at_run_time(pendulum):
+    # python-control's params reach the controller: the response with params={"K": 9}
+    # is the simulator's run of the controller built with K = 9, not the one built with 5.
+    dt, T = 2e-3, 0.6
+    base = controller.linear_smc(2.0, 5.0, REF, Phi=0.1)
+    other = controller.linear_smc(2.0, 9.0, REF, Phi=0.1)
+    loop = _interconnect(interop.plant_nlsys(pendulum, dt=dt), interop.controller_nlsys(base,
+                         dt=dt), ["x1", "u1"])
+    timepts = np.arange(int(round(T / dt))) * dt
+    with_k = control.input_output_response(loop, timepts, 0, [pendulum.x0], params={"K": 9.0})
+    built = control.input_output_response(loop, timepts, 0, [pendulum.x0])
+    sim9 = simulator.simulate(pendulum, [other], T, dt=dt)
+    sim5 = simulator.simulate(pendulum, [base], T, dt=dt)
+    assert rel_err(with_k.outputs[1], sim9.u[:, 0]) <= 1e-12
+    assert rel_err(built.outputs[1], sim5.u[:, 0]) <= 1e-12
+    assert rel_err(with_k.outputs[1], sim5.u[:, 0]) > 1e-3
+
+
+def test_gain_names_and_loop_indexed_params():
+    _, ctrls = examples.get_example("example2")
+    names = interop.gain_names(ctrls[0])
+    assert names["reaching_params"] == ("k1", "k2", "omega1", "omega2")
+    assert names["surface_params"] == ("sigma1", "sigma2", "mu1", "mu2")
+    assert names["adaptation_params"] == ("lambda1", "lambda2", "alpha1", "alpha2")
+    c2 = interop.with_gains(ctrls[1], {"k1": 1.0, "k1[2]": 77.0, "G": 9.8}, loop=1)
+    c1 = interop.with_gains(ctrls[0], {"k1": 1.0, "k1[2]": 77.0}, loop=0)
+    assert c2.reaching_params[0] == 77.0 and c1.reaching_params[0] == 1.0
+    assert c2.reaching_params[1:] == ctrls[1].reaching_params[1:]
+    assert interop.with_gains(ctrls[0], {"G": 9.8}, loop=0) is ctrls[0]
+    with pytest.raises(ParameterError, match="k2"):
+        interop.with_gains(ctrls[0], {"k2": "fast"}, loop=0)
+
+
+def test_closed_loop_params_and_a_short_print():
+    plant, ctrls = examples.get_example("example2")
+    T = 0.01
+    loop = interop.to_nlsys(plant, ctrls, T)
+    resp = loop.traces(loop.response(params={"k1[2]": 60.0}))
+    changed = [ctrls[0], interop.with_gains(ctrls[1], {"k1": 60.0}, loop=1)]
+    sim = simulator.simulate(plant, changed, T)
+    assert rel_err(resp["u"], sim.u) <= 1e-10
+    assert rel_err(resp["u"][:, 1], simulator.simulate(plant, ctrls, T).u[:, 1]) > 1e-6
+    text = str(loop.sys)
+    assert len(text) < 3000 and f"({loop.sys.nstates - 8} more" in text
+    assert loop.sys.find_state("z1") == loop.layout.blocks["z"][0]

@@ -28,25 +28,31 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
+from fvsafc.design.controller_io import (
+    controller_initial_state,
+    controller_nlsys,
+    gain_names,
+    with_gains,
+)
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.reference_sim import (
     LoopControl,
     LoopState,
     NodeHistory,
-    ReferenceController,
     ReferenceLoop,
     rk4_step,
 )
 
 __all__ = ["to_nlsys", "ClosedLoopNlsys", "StateLayout", "plant_nlsys", "controller_nlsys",
-           "controller_initial_state", "output_names"]
+           "controller_initial_state", "output_names", "gain_names", "with_gains"]
 
 
 # ----------------------------------------------------------------------------- closed loop
@@ -259,6 +265,36 @@ class ClosedLoopNlsys:
         return out
 
 
+#: Labels :func:`print` shows of a long signal list (the closed loop has ~10^4 states).
+_SHOWN_LABELS = 8
+
+
+@lru_cache(maxsize=1)
+def _closed_loop_class():
+    """``control.NonlinearIOSystem`` whose ``str`` abbreviates long label lists.
+
+    The delay history makes the closed loop's state tens of thousands of named entries
+    (:class:`StateLayout`); they stay in ``state_labels`` and ``find_state``, but printing the
+    system shows the first few and the block layout instead of every name.
+    """
+    import control
+
+    class ClosedLoopSystem(control.NonlinearIOSystem):
+        def __str__(self) -> str:
+            lines = []
+            for line in super().__str__().split("\n"):
+                head, sep, rest = line.partition(": [")
+                if sep and rest.count(",") >= _SHOWN_LABELS:
+                    labels = rest.rstrip("]").split(", ")
+                    line = (f"{head}: [{', '.join(labels[:_SHOWN_LABELS])}, ... "
+                            f"({len(labels) - _SHOWN_LABELS} more: .state_labels, "
+                            f".find_state(name))]")
+                lines.append(line)
+            return "\n".join(lines)
+
+    return ClosedLoopSystem
+
+
 def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float = 10.0, *,
              dt: float = 1e-3, substeps: int = 1, seed: int = 0,
              weights: np.ndarray | None = None,
@@ -280,6 +316,9 @@ def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float
         ``sys`` with ``dt`` set; ``input_output_response(sys, timepts, 0, x0)`` gives the
         simulator's traces at the control instants (outputs at ``t_k`` are the state at ``t_k``
         and the controls computed from it, as in :class:`fvsafc.simulation.simulator.SimResult`).
+        Its ``params`` set gains at run time (``{"k1": 120}``, ``{"k1[2]": 40}`` for loop 2
+        only; :func:`fvsafc.design.controller_io.with_gains`); ``print(sys)`` shows the first
+        state names and how many more there are.
 
     Notes
     -----
@@ -287,10 +326,23 @@ def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float
     (:class:`StateLayout`): with Example 1's 2.7 s delay at 1 ms that is about 33 000 states,
     and ``input_output_response`` stores all of them at every step, so keep horizons short.
     """
-    import control
 
-    loop = ReferenceLoop(plant, controllers, t_final, dt=dt, substeps=substeps, seed=seed,
-                         weights=weights, history=history)
+    options = {"dt": dt, "substeps": substeps, "seed": seed, "weights": weights,
+               "history": history}
+    loop = ReferenceLoop(plant, controllers, t_final, **options)
+    gains_of = lambda ctrls: tuple((c.surface_params, c.reaching_params, c.adaptation_params)
+                                   for c in ctrls)
+    loops = {gains_of(controllers): loop}
+
+    def loop_for(params) -> ReferenceLoop:
+        # python-control's params set the gains at run time ("k1", or "k1[2]" for loop 2);
+        # the same seed gives the same scenario tables and initial weights.
+        ctrls = [with_gains(c, params, loop=i) for i, c in enumerate(controllers)]
+        key = gains_of(ctrls)
+        if key not in loops:
+            loops[key] = ReferenceLoop(plant, ctrls, t_final, **options)
+        return loops[key]
+
     layout = StateLayout(plant.n_states, plant.n_loops, loop.n_rules, loop.n_hist + 1,
                          loop.substeps, loop.n_hist, loop.h)
     x0 = layout.pack(loop.initial_state(rows=layout.n_window))
@@ -303,30 +355,31 @@ def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float
                                  f"{loop.n_steps} (the horizon t_final = {t_final})")
         return k
 
-    def control_at(t: float, x: np.ndarray) -> tuple[LoopState, LoopControl]:
+    def control_at(t: float, x: np.ndarray, params) -> tuple[LoopState, LoopControl]:
         # input_output_response evaluates the output and then the update at the same (t, x):
         # the controllers run once per step.
-        if cache.get("t") == t and np.array_equal(cache["x"], x):
+        run = loop_for(params)
+        if cache.get("t") == t and cache.get("loop") is run and np.array_equal(cache["x"], x):
             return cache["st"], cache["ctl"]
         st = layout.unpack(x, step_of(t))
-        ctl = loop.control(st)
-        cache.update(t=t, x=np.array(x, dtype=float), st=st, ctl=ctl)
+        ctl = run.control(st)
+        cache.update(t=t, x=np.array(x, dtype=float), st=st, ctl=ctl, loop=run)
         return st, ctl
 
     def updfcn(t, x, u, params):
-        st, ctl = control_at(t, x)
+        st, ctl = control_at(t, x, params)
         cache.clear()  # advance() changes st in place
-        loop.advance(st, ctl)
+        loop_for(params).advance(st, ctl)
         return layout.pack(st)
 
     def outfcn(t, x, u, params):
-        st, ctl = control_at(t, x)
+        st, ctl = control_at(t, x, params)
         per_loop = [[getattr(o, name) for o in ctl.loops]
                     for name in ("u", "s", "e", "edot", "eps", "v_norm")]
         return np.concatenate([st.x, np.ravel(per_loop)])
 
-    sys = control.nlsys(updfcn, outfcn, inputs=0, outputs=output_names(plant.n_loops),
-                        states=layout.state_names(plant), dt=dt, name=name)
+    sys = _closed_loop_class()(updfcn, outfcn, inputs=0, outputs=output_names(plant.n_loops),
+                               states=layout.state_names(plant), dt=dt, name=name)
     return ClosedLoopNlsys(sys, x0, np.arange(loop.n_steps) * dt, layout, loop)
 
 
@@ -426,148 +479,3 @@ def plant_nlsys(plant: Plant, *, dt: float | None = None, substeps: int = 1,
     return control.nlsys(updfcn, outfcn, inputs=[f"u{i + 1}" for i in range(n)],
                          outputs=names + [f"lumped{i + 1}" for i in range(n)], states=names,
                          dt=0 if dt is None else dt, name=name)
-
-
-# ----------------------------------------------------------------------------- controller
-def _controller_states(controller: LoopController, loop: int, n_rules: int,
-                       discrete: bool) -> list[str]:
-    names = []
-    if controller.uses_fuzzy:
-        names += [f"v{loop + 1}{part}[{r}]" for part in "fg" for r in range(n_rules)]
-    if controller.eps_source == "measured":
-        names.append(f"z{loop + 1}")
-        if discrete:
-            names.append(f"u{loop + 1}prev")
-    return names
-
-
-def controller_initial_state(controller: LoopController, x0: Sequence[float], *, loop: int = 0,
-                             weights: np.ndarray | None = None, dt: float | None = None,
-                             seed: int = 0) -> np.ndarray:
-    """Initial state of :func:`controller_nlsys`.
-
-    Parameters
-    ----------
-    controller : LoopController
-        The loop's controller.
-    x0 : sequence of float
-        Initial plant state.
-    loop : int
-        Index of the loop.
-    weights : ndarray (2, n_rules), optional
-        Initial weights ``[v1; v2]``; default U[0, 1] from ``seed``.
-    dt : float, optional
-        A period for the discrete controller (adds ``u_prev = 0``).
-    seed : int
-        Seed of the default weights.
-
-    Returns
-    -------
-    ndarray
-        The weights, the filter at the initial velocity ``x0[2 loop + 1]`` and, in discrete
-        time, ``u_prev``.
-    """
-    parts = []
-    if controller.uses_fuzzy:
-        n_rules = controller.basis_f.n_rules
-        if weights is None:
-            weights = np.random.default_rng(seed).uniform(0.0, 1.0, (2, n_rules))
-        weights = np.asarray(weights, dtype=float)
-        if weights.shape != (2, n_rules):
-            raise ParameterError(f"weights must have shape (2, {n_rules}), got {weights.shape}")
-        parts.append(weights.ravel())
-    if controller.eps_source == "measured":
-        parts.append([float(x0[2 * loop + 1])])
-        if dt is not None:
-            parts.append([0.0])
-    return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def controller_nlsys(controller: LoopController, *, loop: int = 0, n_loops: int = 1,
-                     dt: float | None = None, name: str | None = None):
-    """One loop's controller as a ``control.nlsys`` with named signals (delay-free plants).
-
-    The g-estimator reads the current state (delay-free: ``x_tau = x``).
-
-    Parameters
-    ----------
-    controller : LoopController
-    loop : int
-        Index i of the loop: the controller tracks ``x<i+1>`` and drives ``u<i+1>``.
-    n_loops : int
-        Loops of the plant: the inputs are the whole state ``x1, x1dot, ..., xn, xndot``
-        (the estimators may read any state) and, for the ``oracle`` eps of an adaptive
-        controller, ``lumped<i+1>``.
-    dt : float, optional
-        None: continuous time, states the weights (``v' = r Phi``, (14) or the gradient law)
-        and the filter (``z' = (x' - z)/T_f``). A period: the sampled controller of the
-        simulator, ``v[k+1] = v[k] + dt r Phi`` and ``u`` held (state ``u<i>prev`` for the
-        ``measured`` eps).
-    name : str, optional
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        Outputs ``u<i>, s<i>, e<i>, e<i>dot`` (and ``eps<i>`` with adaptation); initial state
-        from :func:`controller_initial_state`.
-    """
-    import control
-
-    if not 0 <= loop < n_loops:
-        raise ParameterError(f"loop must lie in 0..{n_loops - 1}, got {loop}")
-    rc = ReferenceController(controller, loop)
-    n_x, tag = 2 * n_loops, loop + 1
-    n_rules = controller.basis_f.n_rules if controller.uses_fuzzy else 0
-    fuzzy, measured = controller.uses_fuzzy, controller.eps_source == "measured"
-    oracle = fuzzy and not measured
-    inputs = [sym.name for sym in state(n_loops)] + ([f"lumped{tag}"] if oracle else [])
-    outputs = [f"u{tag}", f"s{tag}", f"e{tag}", f"e{tag}dot"] + ([f"eps{tag}"] if fuzzy else [])
-    states = _controller_states(controller, loop, n_rules, dt is not None)
-
-    def split(xc, uin):
-        v = np.asarray(xc[:2 * n_rules], dtype=float).reshape(2, n_rules) if fuzzy else None
-        z = float(xc[2 * n_rules]) if measured else 0.0
-        u_prev = float(xc[2 * n_rules + 1]) if measured and dt is not None else 0.0
-        x = np.asarray(uin[:n_x], dtype=float)
-        lumped = float(uin[n_x]) if oracle else 0.0
-        return x, v, z, u_prev, lumped
-
-    if dt is not None:
-        def evaluate(t, xc, uin):
-            x, v, z, u_prev, lumped = split(xc, uin)
-            return rc.step(t, x, x, v, z, u_prev, lumped, dt)
-
-        def updfcn(t, xc, uin, params):
-            out = evaluate(t, xc, uin)
-            return np.concatenate([out.v.ravel() if fuzzy else [],
-                                   [out.z, out.u] if measured else []])
-
-        def outfcn(t, xc, uin, params):
-            out = evaluate(t, xc, uin)
-            return [out.u, out.s, out.e, out.edot] + ([out.eps] if fuzzy else [])
-    else:
-        def evaluate(t, xc, uin):
-            x, v, z, _, lumped = split(xc, uin)
-            lv = rc.evaluate(t, x, x, v)
-            zdot = 0.0
-            if measured:
-                zdot = (float(x[2 * loop + 1]) - z) / controller.filter_time
-                lumped = zdot - lv.u
-            return lv, lv.fhat + lv.ghat - lumped, zdot, v
-
-        def updfcn(t, xc, uin, params):
-            lv, eps, zdot, v = evaluate(t, xc, uin)
-            parts = []
-            if fuzzy:
-                r = rc.weight_rate(eps, lv.s)
-                parts += [r * lv.phi_f, r * lv.phi_g]
-            if measured:
-                parts.append([zdot])
-            return np.concatenate(parts) if parts else np.zeros(0)
-
-        def outfcn(t, xc, uin, params):
-            lv, eps, _, _ = evaluate(t, xc, uin)
-            return [lv.u, lv.s, lv.e, lv.edot] + ([eps] if fuzzy else [])
-
-    return control.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs, states=states,
-                         dt=0 if dt is None else dt, name=name or f"{controller.name}{tag}")
