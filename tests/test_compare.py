@@ -62,9 +62,31 @@ def test_diverged_baseline_is_reported_not_raised():
 
 def test_plots_are_written(short_comparison, tmp_path):
     paths = plot_comparison(short_comparison, tmp_path)
-    assert {p.name for p in paths} == {"example2-nominal.png", "example2-nominal-zoom.png"}
+    assert {p.name for p in paths} == {"example2-nominal.png", "example2-nominal-linear.png",
+                                       "example2-nominal-zoom.png"}
     assert all(p.stat().st_size > 10_000 for p in paths)
     assert not list(tmp_path.glob("*.tmp"))
+    svg = plot_comparison(short_comparison, tmp_path / "svg", fmt="svg", yscales=("linear",))
+    assert [p.name for p in svg] == ["example2-nominal-linear.svg", "example2-nominal-zoom.svg"]
+    assert all(p.read_text().lstrip().startswith("<?xml") for p in svg)
+
+
+def test_comparison_is_one_row_of_panels_per_controller(short_comparison, tmp_path,
+                                                        monkeypatch):
+    import matplotlib.pyplot as plt
+
+    figures = []
+    monkeypatch.setattr("fvsafc.studies.compare.save_figure_atomic",
+                        lambda fig, path, **kw: figures.append(fig))
+    monkeypatch.setattr(plt, "close", lambda fig=None: None)
+    plot_comparison(short_comparison, tmp_path, yscales=("symlog",))
+    fig = figures[0]
+    rows = len(short_comparison.controllers)
+    assert len(fig.axes) == rows * 4            # e1, u1, e2, u2 for each controller
+    # Each panel holds one controller's traces only (small multiples, not an overlay).
+    assert all(len(ax.get_lines()) == 1 for ax in fig.axes)
+    monkeypatch.undo()
+    plt.close("all")
 
 
 def test_cli_json_has_one_object_per_controller(capsys):

@@ -66,6 +66,12 @@ def test_two_runs_give_identical_numbers(quick_report, tmp_path):
     again = build_report(ReportConfig(out=tmp_path, quick=True, progress=lambda m: None))
     assert (tmp_path / "data.json").read_text() == (out / "data.json").read_text()
     assert again.exists()
+    # A rerun with the same numbers leaves the tracked files as they were, byte for byte
+    # (wall times go to the untracked timings.json).
+    for name in ("index.md", "index.html", *(str(p.relative_to(out)) for p in
+                                              sorted(out.glob("figures/**/*.png"))),
+                 *(str(p.relative_to(out)) for p in sorted(out.glob("certificates/*")))):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
 
 
 def test_ledger_is_written_with_a_verdict_per_claim(quick_report):
