@@ -198,7 +198,11 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
                 ax.set_ylabel(f"{lab} {names[i]} [{u}]")
                 ax.grid(alpha=0.3)
                 ax.legend(loc="upper right", fontsize=8)
-                window = zoom_window(t, sig[:, i], band)
+                # The tightest tail that holds data: near the band if the trace settles
+                # there, else within 20 bands.
+                window = zoom_window(t, sig[:, i], band, factor=3.0)
+                if window is None or window[1] - window[0] < 0.2 * (t[-1] - t[0]):
+                    window = zoom_window(t, sig[:, i], band) or window
                 if window is None:
                     continue
                 t0, t1, top = window
