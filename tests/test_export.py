@@ -139,3 +139,16 @@ def test_a_sweep_store_exports_to_a_frame_parquet_and_csv(tmp_path):
     assert list(csv["status"]) == ["ok", "diverged", "ok"]
     with pytest.raises(ParameterError, match="suffix must be one of .parquet, .csv"):
         export_store(store, tmp_path / "s.json")
+
+
+def test_simulate_save_writes_the_file_and_refuses_a_bad_one_first(tmp_path, capsys):
+    from fvsafc.cli import main
+
+    assert main(["simulate", "example2", "--t-final", "0.1", "--save",
+                 str(tmp_path / "r.npz"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    cols, units, meta = load_saved(out["saved"])
+    assert cols["time"].size == 100 and meta["plant"] == out["plant"]
+    assert main(["simulate", "example2", "--save", str(tmp_path / "r.txt")]) == 2
+    err = capsys.readouterr().err
+    assert "--save" in err and "suffix must be one of" in err and err.count("\n") == 1

@@ -229,7 +229,9 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.examples.registry import EXAMPLE_NAMES
 
     if args.example not in EXAMPLE_NAMES:
-        return run_experiment_file(args.example, args.json)
+        if args.save:
+            save_target("--save", args.save)
+        return run_experiment_file(args.example, args.json, save=args.save)
     from fvsafc.common.errors import ParameterError
     from fvsafc.simulation.simulator import simulate
 
@@ -250,7 +252,7 @@ def run(args: argparse.Namespace) -> int:
         json_out=args.json, header=header, extra=extra)
 
 
-def run_experiment_file(path: str, json_out: bool = False) -> int:
+def run_experiment_file(path: str, json_out: bool = False, *, save: str | None = None) -> int:
     """``fvsafc simulate FILE.toml``: run the experiment's first case and print its metrics.
 
     A file with a sweep runs its first grid point with its first seed here; ``fvsafc sweep``
@@ -262,6 +264,8 @@ def run_experiment_file(path: str, json_out: bool = False) -> int:
         The experiment file.
     json_out : bool
         Print one JSON object.
+    save : str, optional
+        Write the run's traces to this file (``--save``).
 
     Returns
     -------
@@ -289,6 +293,6 @@ def run_experiment_file(path: str, json_out: bool = False) -> int:
         header.append(f"first of {exp.n_cases} cases; `fvsafc sweep {path}` runs them all")
     extra = {"experiment": exp.name, "file": str(path),
              "case": {"seed": case.seed, "params": case.params, "drawn": exp.draw(case.seed)},
-             "cases_in_sweep": exp.n_cases}
+             "cases_in_sweep": exp.n_cases, "_save": save}
     return run_and_report(lambda: simulate_config(cfg), json_out=json_out, header=header,
                           extra=extra)
