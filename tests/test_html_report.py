@@ -26,9 +26,9 @@ def test_an_escaped_bar_stays_in_its_cell():
 
 
 def test_the_builders_cells_escape_bars_so_a_row_keeps_its_columns():
-    from fvsafc.report.builder import _cell
+    from fvsafc.report.html import table_cell
 
-    row = f"| {_cell('|e| <= delta')} | {_cell('holds: |s| < 1')} |"
+    row = f"| {table_cell('|e| <= delta')} | {table_cell('holds: |s| < 1')} |"
     assert split_row(row) == ["|e| <= delta", "holds: |s| < 1"]
 
 

@@ -1,7 +1,9 @@
 """The main job: one reproducible report of the whole study, written into ``reports/``.
 
 :func:`build_report` runs the stages in order, shows progress, and writes ``index.md`` (with
-PNG figures beside it) plus ``data.json``, which holds every number printed in the tables so
+PNG figures beside it), the same as one page ``index.html`` (:mod:`fvsafc.report.html`), the
+proofs' certificates (``certificates/``), the stages' wall times (``timings.json``, untracked)
+plus ``data.json``, which holds every number printed in the tables so
 tests and users can check them against the library. Every file is written atomically, so an
 interrupted run leaves the previous files intact, and a rerun regenerates everything.
 Results are seeded, so two runs give identical numbers.
@@ -15,7 +17,7 @@ Stages (each a function returning Markdown and adding to ``data``):
 5. baselines -- the fair comparison harness and what it says of the comparative claims;
 6. verification -- the claims ledger (property tests, interval certificates);
 7. sections registered in :data:`EXTRA_SECTIONS`;
-8. reproducibility -- versions, seeds, parameters, commands, wall times.
+8. reproducibility -- versions, seeds, parameters, commands.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_tex
 from fvsafc.common.formatting import fmt as _fmt
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.common.progress import activity
+from fvsafc.report.html import report_page, table_cell
 
 __all__ = ["ReportConfig", "build_report", "EXTRA_SECTIONS"]
 
@@ -115,8 +118,8 @@ def _section_proofs(ctx: _Context) -> str:
              "| claim | where | verdict | finding | steps |", "| --- | --- | --- | --- | --- |"]
     for _, cert in results:
         status = "" if cert.passed else " (**a step FAILED**)"
-        lines.append(f"| {_cell(cert.claim)} | {_cell(cert.reference)} | **{cert.verdict}**"
-                     f"{status} | {_cell(cert.summary)} | "
+        lines.append(f"| {table_cell(cert.claim)} | {table_cell(cert.reference)} | "
+                     f"**{cert.verdict}**{status} | {table_cell(cert.summary)} | "
                      f"{sum(s.ok for s in cert.steps)}/{len(cert.steps)} |")
     return "\n".join(lines)
 
@@ -501,8 +504,8 @@ def _summary(ctx: _Context) -> str:
              "systems, re-derived, proved, simulated and compared. Regenerate with "
              "`fvsafc report`.", "", "## Summary", "", "| claim | verdict |", "| --- | --- |"]
     for name, cert in d.get("proofs", {}).items():
-        lines.append(f"| [{_cell(cert['claim'])}](certificates/{name}.txt) | {cert['verdict']}: "
-                     f"{_cell(cert['summary'])} |")
+        lines.append(f"| [{table_cell(cert['claim'])}](certificates/{name}.txt) | "
+                     f"{cert['verdict']}: {table_cell(cert['summary'])} |")
     if "ledger" in d:
         counts: dict[str, int] = {}
         for entry in d["ledger"].values():
@@ -525,11 +528,6 @@ def _summary(ctx: _Context) -> str:
         # The bottom line first: what the comparison says of the paper's claims.
         lines += ["", "### Bottom line", "", *[f"- {c}" for c in d["comparative_claims"]]]
     return "\n".join(lines)
-
-
-def _cell(text) -> str:
-    """Text for a Markdown table cell: a literal ``|`` would split the cell."""
-    return str(text).replace("|", "\\|").replace("\n", " ")
 
 
 def build_report(config: ReportConfig | None = None) -> Path:
@@ -567,21 +565,8 @@ def build_report(config: ReportConfig | None = None) -> Path:
     index = config.out / "index.md"
     write_text_atomic(index, text)
     write_json_atomic(config.out / "timings.json", ctx.timings)
-    _write_html(ctx, text)
+    report_page(text, config.out / "index.html", seeds=config.seeds, quick=config.quick)
     return index
-
-
-def _write_html(ctx: _Context, text: str) -> None:
-    """``index.html`` beside ``index.md``: the same content, figures inline and captioned."""
-    import re
-
-    from fvsafc.report.html import figure_command, write_html_report
-
-    cfg = ctx.config
-    captions = {src: figure_command(src, seeds=cfg.seeds, quick=cfg.quick)
-                for src in re.findall(r"^!\[[^\]]*\]\(([^)\s]+)\)$", text, flags=re.M)}
-    write_html_report(text, cfg.out / "index.html", captions=captions,
-                      title="fvsafc report: Montazeri et al. (2022), checked")
 
 
 def _drop_times(obj):

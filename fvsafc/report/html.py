@@ -20,7 +20,8 @@ from pathlib import Path
 
 from fvsafc.common.files import write_text_atomic
 
-__all__ = ["markdown_to_html", "split_row", "write_html_report", "figure_command", "anchor"]
+__all__ = ["markdown_to_html", "split_row", "table_cell", "write_html_report", "report_page",
+           "figure_command", "anchor"]
 
 # Emphasis opens only after a space or bracket and closes before a non-word character, as
 # CommonMark's flanking rules do for the report's text ("r* < delta" is no emphasis).
@@ -45,6 +46,22 @@ pre { background: #f6f6f6; padding: 0.6em; overflow-x: auto; max-width: 100%; }
 code { overflow-wrap: anywhere; }
 .bottom-line { border-left: 4px solid #c60; padding: 0.2em 1em; background: #fff8f0; }
 """
+
+
+def table_cell(text) -> str:
+    """Text for a Markdown table cell: a literal ``|`` would split the cell, so it is escaped.
+
+    Parameters
+    ----------
+    text : object
+        The cell's content.
+
+    Returns
+    -------
+    str
+        One line, every ``|`` written ``\\|`` (read back by :func:`split_row`).
+    """
+    return str(text).replace("|", "\\|").replace("\n", " ")
 
 
 def split_row(line: str) -> list[str]:
@@ -321,3 +338,28 @@ def write_html_report(markdown: str, path: str | os.PathLike, *, title: str,
             f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>\n"
             + "\n".join(body) + "\n</body></html>\n")
     return write_text_atomic(path, page)
+
+
+def report_page(markdown: str, path: str | os.PathLike, *, seeds: int, quick: bool) -> Path:
+    """The report's ``index.html``: its Markdown with every figure captioned by its command.
+
+    Parameters
+    ----------
+    markdown : str
+        The content of ``index.md``.
+    path : str or path-like
+        Destination, beside ``index.md``.
+    seeds : int
+        Seeds of the report (for the captions' commands).
+    quick : bool
+        Whether the report was built with ``--quick``.
+
+    Returns
+    -------
+    Path
+        The page.
+    """
+    captions = {src: figure_command(src, seeds=seeds, quick=quick)
+                for src in re.findall(r"^!\[[^\]]*\]\(([^)\s]+)\)$", markdown, flags=re.M)}
+    return write_html_report(markdown, path, captions=captions,
+                             title="fvsafc report: Montazeri et al. (2022), checked")
