@@ -9,16 +9,16 @@ adaptive law (14). Each column carries its unit and the table carries the run's 
 (:func:`run_metadata`: plant, controllers, gains, seed, sampling, status, versions), so a saved
 file is self-describing:
 
-=========  =====================================================================================
-suffix     content
-=========  =====================================================================================
-``.csv``   ``# fvsafc: {metadata JSON}`` and ``# units: {column: unit}`` comment lines, then
-           a header row and one row per control instant (``pandas.read_csv(comment="#")``)
-``.npz``   one 1-D array per column, ``metadata`` and ``units`` as JSON strings
-``.mat``   the same through :func:`scipy.io.savemat` (MATLAB identifiers)
-``.parquet`` one column per signal, the unit in each field's metadata and the run's metadata
-           under the schema key ``fvsafc`` (needs pyarrow)
-=========  =====================================================================================
+============  ==================================================================================
+suffix        content
+============  ==================================================================================
+``.csv``      ``# fvsafc: {metadata JSON}`` and ``# units: {column: unit}`` comment lines, then
+              a header row and one row per control instant (``pandas.read_csv(comment="#")``)
+``.npz``      one 1-D array per column, ``metadata`` and ``units`` as JSON strings
+``.mat``      the same through :func:`scipy.io.savemat` (MATLAB identifiers)
+``.parquet``  one column per signal, the unit in each field's metadata and the run's metadata
+              under the schema key ``fvsafc`` (needs pyarrow)
+============  ==================================================================================
 
 The module reads a result by its attributes only (it never imports
 :mod:`fvsafc.simulation.result`, whose methods call it).
