@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
 from fvsafc import __version__
 from fvsafc.cli._args import ArgumentParser, UsageError, one_line
+from fvsafc.common import progress
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["main", "build_parser"]
@@ -109,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     SystemExit
         With code 2 for usage errors, 0 for ``--help`` and ``--version``.
     """
+    # Figures are files here: no window, whatever the platform's default backend. A backend
+    # the user chose (MPLBACKEND) wins; the library itself never picks one.
+    os.environ.setdefault("MPLBACKEND", "Agg")
     parser, runners = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
@@ -116,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     prog = f"fvsafc {args.command}"
     try:
-        return int(runners[args.command](args) or 0)
+        # --json prints one JSON object and nothing else: no progress bars either.
+        with progress.quiet(bool(getattr(args, "json", False))):
+            return int(runners[args.command](args) or 0)
     except UsageError as exc:
         _say(f"{prog}: error: {one_line(str(exc))}")
         return 2

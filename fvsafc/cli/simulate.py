@@ -54,6 +54,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--substeps", type=_args.count, default=None,
                    help="RK4 steps per control period (default: 1, or the file's)")
     p.add_argument("--plot", metavar="DIR", help="write the figure panels as PNG into DIR")
+    p.add_argument("--save", metavar="FILE", help="write every trace with units and the run's "
+                   "metadata to FILE (.csv, .npz, .mat or .parquet with pyarrow)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: the metrics and what ran (plant, controller, "
                         "gains, seed, t_final, dt)")
@@ -110,6 +112,9 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
 
         out["plots"] = [str(p) for p in plot_run(res, plot_dir, prefix=out.pop("_prefix", ""))]
     out.pop("_prefix", None)
+    if out.get("_save"):
+        out["saved"] = str(res.save(out["_save"]))
+    out.pop("_save", None)
     if json_out:
         print(json.dumps(out))
         return 0
@@ -128,7 +133,39 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         print(f"{name:<26} {'  '.join(fmt(x) for x in vals)}")
     for path in out.get("plots", []):
         print(f"wrote {path}")
+    if out.get("saved"):
+        print(f"wrote {out['saved']}")
     return 0
+
+
+def save_target(option: str, value: str) -> None:
+    """Refuse a ``--save`` file before the run: its folder, its suffix, pyarrow for Parquet.
+
+    Parameters
+    ----------
+    option : str
+        The option to name.
+    value : str
+        The path given.
+
+    Raises
+    ------
+    UsageError
+        If the file cannot be written, has another suffix or needs a missing pyarrow.
+    """
+    import importlib.util
+    from pathlib import Path
+
+    from fvsafc.simulation.export import SAVE_FORMATS
+
+    _args.output_file(option, value)
+    suffix = Path(value).suffix.lower()
+    if suffix not in SAVE_FORMATS:
+        raise _args.UsageError(f"{option} {value!r}: the suffix must be one of "
+                               f"{', '.join(SAVE_FORMATS)}, got {suffix or 'none'!r}")
+    if suffix == ".parquet" and importlib.util.find_spec("pyarrow") is None:
+        raise _args.UsageError(f"{option} {value!r}: .parquet needs pyarrow, which is not "
+                               f"installed (pip install pyarrow), or use .csv, .npz or .mat")
 
 
 def loop_record(ctrl) -> dict:
@@ -275,6 +312,8 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.experiments.subject import is_example_name
     from fvsafc.simulation.simulator import simulate
 
+    if args.save:
+        save_target("--save", args.save)
     if is_example_name(args.subject):
         plant, ctrls, opts, header, prefix, extra = _example_run(args)
     else:
@@ -285,7 +324,7 @@ def run(args: argparse.Namespace) -> int:
                                    f"built-in example ({', '.join(EXAMPLE_NAMES)}) nor an "
                                    f"experiment file FILE.toml")
         plant, ctrls, opts, header, prefix, extra = _file_run(args)
-    extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix,
+    extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix, "_save": args.save,
              "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls]}
     t_final = opts.pop("t_final")
     return run_and_report(lambda: simulate(plant, ctrls, t_final, throw=True, **opts),

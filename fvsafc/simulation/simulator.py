@@ -29,11 +29,13 @@ import numpy as np
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.progress import activity
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, state
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.compiled import generator_digest, module_source, plant_module
 from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.export import controller_gains
 from fvsafc.simulation.metrics import (
     compute_metrics,
     max_abs_tail,
@@ -189,8 +191,9 @@ def simulate(
     if not mod.run.signatures:
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
-        mod.run(*[a.copy() if isinstance(a, np.ndarray) else a for a in args[:1]], 0,
-                *[a.copy() if isinstance(a, np.ndarray) else a for a in args[2:]])
+        with activity(f"loading the compiled loop of {plant.name} (compiled once, cached)"):
+            mod.run(*[a.copy() if isinstance(a, np.ndarray) else a for a in args[:1]], 0,
+                    *[a.copy() if isinstance(a, np.ndarray) else a for a in args[2:]])
     start = time.perf_counter()
     code = mod.run(*args)
     wall = time.perf_counter() - start
@@ -217,7 +220,8 @@ def simulate(
         plant=plant.name, controllers=tuple(c.name for c in controllers),
         eps_source=tuple(c.eps_source for c in controllers), seed=int(seed), dt=dt,
         substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
-        laws=tuple(loop_law(c) for c in controllers))
+        laws=tuple(loop_law(c) for c in controllers),
+        gains=tuple(controller_gains(c) for c in controllers))
 
 
 def simulate_batch(

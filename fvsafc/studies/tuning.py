@@ -98,6 +98,7 @@ import sympy as sp
 from fvsafc.codegen import loader
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_json_atomic
+from fvsafc.common.progress import bar as progress_bar
 from fvsafc.control.registry import build_controllers, controller_spec
 from fvsafc.control.surface_design import linearised_error_dynamics
 from fvsafc.control.tuning_grid import (
@@ -410,7 +411,12 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
         return cached
     n_loops = len(b)
     budget_arr = np.array(b)
-    runs = [_run(key, controller, gains, eps_source, t_final, seed) for _, gains in points]
+    with progress_bar(len(points), f"tuning {controller} on {setup.name}",
+                      unit="point") as shown:
+        runs = []
+        for _, gains in points:
+            runs.append(_run(key, controller, gains, eps_source, t_final, seed))
+            shown.update(1)
     n_sims = len(points)
 
     chosen, feasible = [], []
