@@ -216,6 +216,32 @@ def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, p
     for line in text.splitlines():          # every figure the page names exists
         if line.startswith("!["):
             assert (out / line.split("](")[1].rstrip(")")).exists(), line
+    if path == PENDULUM:
+        _check_in_a_browser(out / "index.html", tmp_path / "study.png")
+
+
+def _check_in_a_browser(page, shot):
+    """The plant's index.html in headless Chromium: images load, tables fill, no overflow."""
+    from test_html_report import _browser
+
+    browser = _browser()
+    try:
+        browser.get(page.as_uri())
+        images = browser.execute_script(
+            "return Array.from(document.images).map(i => [i.complete, i.naturalWidth]);")
+        assert len(images) >= 6 and all(done and w > 0 for done, w in images), images
+        rows = browser.execute_script(
+            "return Array.from(document.querySelectorAll('table')).map("
+            "t => t.tBodies.length ? t.tBodies[0].rows.length : 0);")
+        assert len(rows) >= 5 and all(n > 0 for n in rows), rows
+        width = browser.execute_script("return [document.documentElement.scrollWidth, "
+                                       "document.documentElement.clientWidth];")
+        assert width[0] <= width[1], width
+        text = browser.find_element("tag name", "body").text
+        assert text.index("Bottom line") < text.index("Derivation and non-singularity")
+        assert browser.save_screenshot(str(shot))
+    finally:
+        browser.quit()
 
 
 @pytest.mark.parametrize("path", [PENDULUM, DELAY_FREE])

@@ -402,7 +402,17 @@ def build_plant_report(config: PlantReportConfig) -> Path:
                       json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
+    _html_page(ctx, text)
     return index
+
+
+def _html_page(ctx: _Ctx, text: str) -> Path:
+    """``index.html`` beside ``index.md``: the same page, the summary and bottom line first."""
+    from fvsafc.report.html import write_html_report
+
+    # The Markdown already captions each figure with the report's command.
+    return write_html_report(text, ctx.config.out / "index.html",
+                             title=f"fvsafc study: {ctx.subject.name}")
 
 
 def _drop_times(obj):
