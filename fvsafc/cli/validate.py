@@ -47,6 +47,7 @@ def describe(exp) -> dict:
     """
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
+    from fvsafc.experiments.subject import expression_text as text
     from fvsafc.simulation.budget import run_memory, run_seconds
 
     case = next(exp.cases(limit=1))
@@ -58,8 +59,8 @@ def describe(exp) -> dict:
     for i in range(plant.n_loops):
         f, g, d = plant.lumped(i)
         c = built.controllers[i]
-        loops.append({"f": str(f), "g": str(g), "tau": str(plant.delay(i)), "d": str(d),
-                      "reference": str(c.reference),
+        loops.append({"f": text(f), "g": text(g), "tau": text(plant.delay(i)), "d": text(d),
+                      "reference": text(c.reference),
                       "gains": dict(cfg["controller"]["loop"][i]),
                       "law": law_verdicts(c.surface, c.reaching, c.surface_params,
                                           c.reaching_params)})
