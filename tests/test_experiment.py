@@ -325,6 +325,10 @@ def test_controller_kinds_are_the_controller_registry():
                 parse_experiment(text, "k.toml")
         own = "".join(f"{g} = 2.0\n" for g in required)
         cfg = parse_experiment(text + own, "k.toml").resolve({})
+        if CONTROLLERS[kind].gains.partial:   # sliding: the gains of its (default) pair
+            from fvsafc.control.registry import sliding_gain_names
+
+            gains = sliding_gain_names("fast_terminal", "two_power")
         assert tuple(cfg["controller"]["loop"][0]) == gains
         assert [c.name for c in build(cfg).controllers] == [kind, kind]
 

@@ -22,7 +22,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p : argparse.ArgumentParser
         The subcommand's parser.
     """
-    p.add_argument("file", help="experiment file (TOML) with a [falsify] table")
+    p.add_argument("file", metavar="FILE", help="experiment file (TOML) with a [falsify] table")
     p.add_argument("--maxiter", type=_args.count, default=None,
                    help="generations (default: the file's)")
     p.add_argument("--popsize", type=_args.count, default=None,
@@ -113,5 +113,5 @@ def run(args: argparse.Namespace) -> int:
           + (" (diverged)" if ev.diverged else ""))
     for path, value in res.best.items():
         print(f"  {path} = {value:.6g}")
-    print(f"replay: fvsafc simulate {res.replay_file}")
+    print(f"wrote {res.replay_file} (replay: fvsafc simulate {res.replay_file})")
     return 0

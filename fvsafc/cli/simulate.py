@@ -37,7 +37,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default=None, choices=list(CONTROLLERS),
                    help="controller of fvsafc.control.registry; the baselines with tuned gains "
                         "(default: fvsafc, or the file's controller.kind)")
-    p.add_argument("--eps-source", "--eps", dest="eps_source", default=None,
+    p.add_argument("--eps-source", dest="eps_source", default=None,
                    choices=list(EPS_SOURCES),
                    help="source of the approximation error eps (9) (default: oracle, or the "
                         "file's)")

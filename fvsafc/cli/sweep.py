@@ -24,7 +24,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p : argparse.ArgumentParser
         The subcommand's parser.
     """
-    p.add_argument("file", help="experiment file (TOML)")
+    p.add_argument("file", metavar="FILE", help="experiment file (TOML) with its [sweep]")
     p.add_argument("--workers", type=_args.count, default=None,
                    help="threads of the embedded local pool (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
@@ -203,8 +203,8 @@ def run(args: argparse.Namespace) -> int:
     if args.summary and "note" in out["summary"]:
         print(f"summary: none written: {out['summary']['note']}")
     elif args.summary:
-        print("summary: " + ", ".join([f"{args.summary}/summary.json",
-                                       *out["summary"]["figures"]]))
+        for path in [f"{args.summary}/summary.json", *out["summary"]["figures"]]:
+            print(f"wrote {path}")
     if args.export:
         print(f"wrote {out['export']}")
     return 0

@@ -412,8 +412,9 @@ _SLIDING_GAINS = tuple(dict.fromkeys(
 
 
 def _sliding_defaults(paper: FVSAFCParams | None) -> dict:
-    # alpha1/alpha2 of (14) default to 3/5 as for the fvsafc family on a user plant.
-    return {"alpha1": 3, "alpha2": 5}
+    # As the fvsafc family: the paper's gains of (2), (14), (15) on a built-in example (the
+    # default pair is the paper's), alpha1/alpha2 = 3/5 of (14) on a user plant.
+    return _paper_defaults(paper)
 _LINEAR_AXES = {"slow_pole": SLOW_POLES, "K_fraction": K_FRACTIONS}
 
 #: name -> spec, in table order (the comparison's rows).
