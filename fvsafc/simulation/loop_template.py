@@ -162,8 +162,6 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     int
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     """
-    h = dt / n_sub
-    t_start = -n_hist * h
     n_in = f_idx.shape[1]
     n_rules = v.shape[2]
     n_sets = cf.shape[2]
@@ -173,18 +171,68 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     zf = np.zeros(n_in)
     zg = np.zeros(n_in)
     xt = np.zeros((N_LOOPS, N_X))
-    acc = np.zeros(N_LOOPS)
-    gd = np.zeros(N_LOOPS)
-    gd_mid = np.zeros(N_LOOPS)
     xt_mid = np.zeros((N_LOOPS, N_X))
-    u = np.zeros(N_LOOPS)
-    u_prev = np.zeros(N_LOOPS)
-    zflt = np.zeros(N_LOOPS)
-    k1 = np.zeros(N_X)
-    k2 = np.zeros(N_X)
-    k3 = np.zeros(N_X)
-    k4 = np.zeros(N_X)
-    xtmp = np.zeros(N_X)
+    # Rows: acc, gd, gd_mid, u, u_prev, zflt (N_LOOPS each); k1, k2, k3, k4, xtmp (N_X each).
+    loops = np.zeros((6, N_LOOPS))
+    states = np.zeros((5, N_X))
+    return run_core(
+        x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
+        dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
+        f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
+        stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
+        fail_value, phif, phig, work, zf, zg, xt, xt_mid, loops[0], loops[1], loops[2],
+        loops[3], loops[4], loops[5], states[0], states[1], states[2], states[3], states[4])
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
+             dntab, dn_stride,
+             law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
+             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
+             stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
+             fail_value, phif, phig, work, zf, zg, xt, xt_mid, acc, gd, gd_mid, u, u_prev, zflt,
+             k1, k2, k3, k4, xtmp):
+    """Body of :func:`run` on caller-owned scratch: no allocation, no reference counting.
+
+    Compiled with ``_nrt=False``: the loop creates array views (``v[i, 0]``, ``phif[fi]``,
+    ``ptab[k * p_stride]`` ...) on every step, and with reference counting each costs atomic
+    increments and decrements that took about half the time of a step. Without it the views
+    are plain pointers into the caller's arrays, which outlive the call, and the compiler
+    refuses any allocation here.
+
+    Parameters
+    ----------
+    x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab
+        As in :func:`run`.
+    dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf
+        As in :func:`run`.
+    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store
+        As in :func:`run`.
+    stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail
+        As in :func:`run`.
+    fail_value
+        As in :func:`run`.
+    phif, phig : ndarray (N_LOOPS, N)
+        Scratch: the bases of the f and g estimators of each loop.
+    work : ndarray (n_in, n_sets)
+        Scratch of :func:`fvsafc.control.fuzzy_kernels.basis_into`.
+    zf, zg : ndarray (n_in,)
+        Scratch: the estimators' inputs.
+    xt, xt_mid : ndarray (N_LOOPS, N_X)
+        Scratch: delayed states at the step end and at its midpoint.
+    acc, gd, gd_mid, u, u_prev, zflt : ndarray (N_LOOPS,)
+        Scratch: f_i, g_i + d_i (end and midpoint), held and previous controls, filter state.
+    k1, k2, k3, k4, xtmp : ndarray (N_X,)
+        Scratch of the RK4 stages.
+
+    Returns
+    -------
+    int
+        As :func:`run`.
+    """
+    h = dt / n_sub
+    t_start = -n_hist * h
+    n_in = f_idx.shape[1]
     for i in range(N_LOOPS):
         zflt[i] = x[2 * i + 1]
     for k in range(n_steps):
