@@ -77,13 +77,16 @@ def _stream_constants() -> str:
     return "\n".join([*lines, f"N_STREAMS = {len(STREAMS)}"]) + "\n"
 
 
-def module_source(plant: Plant) -> str:
+def module_source(plant: Plant, *, template: str | None = None) -> str:
     """Full source of the compiled simulator module of a plant.
 
     Parameters
     ----------
     plant : Plant
         The plant whose ``f`` and ``g`` are printed.
+    template : str, optional
+        Text of another loop with the same interface (a frozen earlier version, to compare
+        results bit for bit); :func:`loop_template_source` by default.
 
     Returns
     -------
@@ -92,8 +95,9 @@ def module_source(plant: Plant) -> str:
     header = printer.MODULE_HEADER + (
         f"# generator digest {generator_digest()}: the loop below compiles this suite's "
         "kernels in\n")
+    loop = loop_template_source() if template is None else template
     return "\n\n".join([header, law_functions_source(), _plant_source(plant),
-                        _stream_constants(), loop_template_source()])
+                        _stream_constants(), loop])
 
 
 def _generator_digest() -> str:
