@@ -15,7 +15,8 @@ from fvsafc.benchmarks import suite as bench
 
 TINY_BASIS = dict(n_calls=2_000, n_python_calls=50, n_numpy_calls=5, batch=50)
 KEYS = ("ms_per_run", "ms_per_call", "compile_s_fresh", "batch_1000_s", "batch_s",
-        "python_control_ms_per_run", "ratio", "basis_kernel_ns")
+        "python_control_ms_per_run", "ratio", "basis_kernel_ns", "reference_ms_per_run",
+        "reference_ratio", "gflops")
 
 
 def _positive_float(value) -> bool:
@@ -40,10 +41,37 @@ def test_run_bench_figures(tiny_result):
     json.loads(json.dumps(tiny_result))
 
 
+def test_peers_run_the_same_loop(tiny_result):
+    # The careful python-control system and the reference simulator close the same loop: a
+    # wrong packing of the weights or a history kept in the wrong place shows in e at once.
+    for peer in ("python_control", "reference"):
+        assert 0.0 <= tiny_result[f"{peer}_max_abs_de"] < 1e-9, peer
+        assert math.isclose(tiny_result[f"{peer}_ratio"], tiny_result[f"{peer}_ms_per_run"]
+                            / tiny_result["ms_per_run"])
+    # x (4), weights (2 loops x 2 estimators x 81 rules), filter states and held controls.
+    assert tiny_result["python_control_states"] == 4 + 2 * 2 * 81 + 2 + 2
+
+
+def test_flop_count_and_figures(tiny_result):
+    assert tiny_result["flops_per_step"] == sum(tiny_result["flops_by_part"].values())
+    # The fuzzy part dominates: 2 loops x (2 bases of 81 rules + 2 estimates + 2 updates).
+    assert tiny_result["flops_by_part"]["fuzzy"] > 2 * 6 * 81
+    assert tiny_result["libm_per_step"] > 0
+    assert math.isclose(tiny_result["gflops"], tiny_result["flops_per_step"]
+                        * tiny_result["n_steps"] / (tiny_result["ms_per_run"] * 1e-3) / 1e9)
+    figures = tiny_result["figures"]
+    assert figures["ms_per_run"]["target"] == "<= 5"
+    assert figures["gflops"]["target"] is None and figures["gflops"]["unit"] == "GFLOP/s"
+    assert all(name in figures for name in KEYS)
+
+
 def test_checks_and_table(tiny_result):
     rows = {row["figure"]: row for row in tiny_result["checks"]}
     assert set(rows) == set(bench.TARGETS)
-    assert all(isinstance(row["passed"], bool) for row in rows.values())
+    # bounds=False: the settling-time figure is not measured, every other one is.
+    assert rows["settling_time_evals_per_s"]["passed"] is None
+    assert all(isinstance(row["passed"], bool) for name, row in rows.items()
+               if name != "settling_time_evals_per_s")
     table = bench.format_table(tiny_result)
     for name in bench.TARGETS:
         assert name in table

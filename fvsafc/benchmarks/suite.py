@@ -10,10 +10,13 @@ weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period.
   the cached compiled module and runs once, from launch to exit (warm disk cache);
 - ``batch_1000_s`` -- :func:`fvsafc.simulation.simulator.simulate_batch` of 1000 seeded cases
   (initial weights U[0, 1], initial states ``x0 + U[-0.5, 0.5]``) on all cores;
-- ``python_control_ms_per_run`` -- the same loop as the discrete-time ``control.nlsys`` of
-  :func:`fvsafc.design.interop.to_nlsys` under ``control.input_output_response``, measured over a
-  shorter horizon and scaled linearly per step (its state stores the delay history, and
-  python-control keeps the state of every step); ``ratio`` = that / ``ms_per_run``;
+- the peers of :mod:`fvsafc.benchmarks.peers`, run over a shorter horizon and scaled linearly
+  per step: ``python_control_ms_per_run`` (a small discrete-time ``control.nlsys``, history kept
+  outside the state; ``ratio`` = that / ``ms_per_run``) and ``reference_ms_per_run`` (the
+  plain-Python reference simulator), each with its ratio and ``*_max_abs_de``, the largest
+  deviation of e from the compiled loop's;
+- ``flops_per_step``, ``libm_per_step`` (:func:`fvsafc.benchmarks.flops.flops_per_step`) and
+  ``gflops`` achieved by the single run;
 - the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and the bounds
   benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
 """
@@ -34,18 +37,20 @@ from fvsafc.benchmarks.bounds import bench_bounds
 from fvsafc.common.formatting import fmt
 
 __all__ = ["TARGETS", "bench_simulate", "bench_compile_fresh", "bench_batch",
-           "bench_python_control", "run_bench", "check_targets",
+           "bench_python_control", "run_bench", "check_targets", "figures_with_targets",
            "format_table"]
 
 #: Speed targets: figure -> (comparison, value).
 TARGETS: dict[str, tuple[str, float]] = {
-    "ms_per_run": ("<=", 10.0),
-    "batch_1000_s": ("<=", 5.0),
+    "ms_per_run": ("<=", 5.0),
+    "batch_1000_s": ("<=", 1.5),
     "compile_s_fresh": ("<", 2.0),
     "ratio": (">=", 50.0),
+    "settling_time_evals_per_s": (">=", 1e7),
 }
 
-_UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x"}
+_UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
+          "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s"}
 
 #: Run in the fresh process: argv[1] = t_final; prints the phases as JSON.
 FRESH_SCRIPT = """\
@@ -283,7 +288,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     t_final, dt : float
         Horizon and control period of the runs (10 s at 1 ms for the targets).
     python_control_horizon : float
-        Horizon actually simulated by python-control (scaled to ``t_final``).
+        Horizon actually simulated by the peers (scaled to ``t_final``).
     fresh, bounds : bool
         Run the fresh-process and the bounds benchmarks.
     basis_kwargs : dict, optional
@@ -297,7 +302,9 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
         prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the rows of
         :func:`check_targets`) and ``notes`` (list of str).
     """
+    from fvsafc.benchmarks.flops import flops_per_step
     from fvsafc.benchmarks.fuzzy_basis import bench_basis
+    from fvsafc.benchmarks.peers import bench_peers
 
     out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms"}
     notes = []
@@ -307,17 +314,51 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     out.update(bench_batch(batch, t_final=t_final, dt=dt))
     if batch != 1000:
         notes.append(f"batch_1000_s scaled linearly from {batch} cases")
-    out.update(bench_python_control(horizon=python_control_horizon, t_final=t_final, dt=dt))
-    out["ratio"] = out["python_control_ms_per_run"] / out["ms_per_run"]
-    notes.append(f"python-control measured over {python_control_horizon:g} s "
-                 f"({out['python_control_steps']} steps) and scaled linearly per step to "
-                 f"{t_final:g} s")
+    plant, controllers = _example1()
+    out.update(bench_peers(plant, controllers, horizon=python_control_horizon,
+                           t_final=t_final, dt=dt, ms_per_run=out["ms_per_run"]))
+    out["python_control_steps"] = int(round(python_control_horizon / dt))
+    out["ratio"] = out["python_control_ratio"]
+    notes.append(f"peers (python-control, reference) measured over "
+                 f"{python_control_horizon:g} s ({out['python_control_steps']} steps) and "
+                 f"scaled linearly per step to {t_final:g} s")
+    cost = flops_per_step(plant, controllers)
+    out.update(cost)
+    out["gflops"] = cost["flops_per_step"] * out["n_steps"] / (out["ms_per_run"] * 1e-3) / 1e9
+    notes.append("flops counted from the generated expressions after CSE (sympy count_ops) "
+                 "and from the kernels' loop bodies; libm calls (pow, sin, exp) counted apart")
     basis = bench_basis(**(basis_kwargs or {}))
     out.update({f"basis_{k}": v for k, v in basis.items()})
     if bounds:
         out["bounds"] = bench_bounds()
+        out["settling_time_evals_per_s"] = out["bounds"]["evals_per_s"]
     out["checks"] = check_targets(out)
+    out["figures"] = figures_with_targets(out)
     out["notes"] = notes
+    return out
+
+
+def figures_with_targets(result: dict) -> dict:
+    """Every numeric figure of ``result`` with its unit and its target (None if it has none).
+
+    Parameters
+    ----------
+    result : dict
+        Figures by name, as :func:`run_bench` collects them.
+
+    Returns
+    -------
+    dict
+        name -> ``{"value", "unit", "target"}``; ``target`` is the text of
+        :data:`TARGETS` (e.g. ``"<= 5"``) or None.
+    """
+    out = {}
+    for name, value in result.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        op_target = TARGETS.get(name)
+        out[name] = {"value": value, "unit": _UNITS.get(name, ""),
+                     "target": None if op_target is None else f"{op_target[0]} {op_target[1]:g}"}
     return out
 
 
@@ -348,7 +389,8 @@ def format_table(result: dict) -> str:
         verdict = {True: "pass", False: "FAIL", None: "not run"}[row["passed"]]
         lines.append(f"{row['figure']:<28}{row['target']:>10}{measured:>14}  {verdict}")
     lines += ["", "other figures:"]
-    skip = {row["figure"] for row in result["checks"]} | {"checks", "notes", "workload"}
+    skip = ({row["figure"] for row in result["checks"]}
+            | {"checks", "notes", "workload", "figures"})
     for key, value in result.items():
         if key in skip:
             continue
