@@ -79,6 +79,11 @@ def _lemma1_args(V0, beta1, beta2, a, b):
     return V0, beta1, beta2, a, b
 
 
+#: Points from which :func:`settling_time` uses the compiled kernel of
+#: :mod:`fvsafc.theory.settling_kernel`; smaller calls stay in numpy (no compilation to load).
+_KERNEL_MIN_SIZE = 4096
+
+
 # ----------------------------------------------------------------------------- Lemma 1
 def settling_time(V0, beta1, beta2, a, b):
     """Exact settling time of ``V' = -beta1 V^a - beta2 V^b``: the corrected Lemma 1 bound.
@@ -110,7 +115,13 @@ def settling_time(V0, beta1, beta2, a, b):
     """
     args = _lemma1_args(V0, beta1, beta2, a, b)
     shape, flat = _broadcast(*args)
-    T, _, _ = _lemma1_core(*flat, want_P=False)
+    if flat[0].size >= _KERNEL_MIN_SIZE:
+        # Large arrays: the compiled, parallel kernel (no incomplete Beta function).
+        from fvsafc.theory.settling_kernel import settling_time_kernel
+
+        T = settling_time_kernel(*flat)
+    else:
+        T, _, _ = _lemma1_core(*flat, want_P=False)
     return _result(T.reshape(shape), "settling time")
 
 
