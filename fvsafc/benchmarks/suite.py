@@ -50,7 +50,9 @@ TARGETS: dict[str, tuple[str, float]] = {
 }
 
 _UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
-          "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s"}
+          "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s", "ms_per_call": "ms",
+          "flops_per_step": "flop", "libm_per_step": "calls", "python_control_max_abs_de": "",
+          "reference_max_abs_de": ""}
 
 #: Run in the fresh process: argv[1] = t_final; prints the phases as JSON.
 FRESH_SCRIPT = """\
@@ -338,6 +340,16 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     return out
 
 
+def _unit(name: str) -> str:
+    if name in _UNITS:
+        return _UNITS[name]
+    for suffix, unit in (("_ms_per_run", "ms"), ("_ms", "ms"), ("_ns", "ns"), ("_s", "s"),
+                         ("_ratio", "x")):
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
 def figures_with_targets(result: dict) -> dict:
     """Every numeric figure of ``result`` with its unit and its target (None if it has none).
 
@@ -357,7 +369,7 @@ def figures_with_targets(result: dict) -> dict:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
         op_target = TARGETS.get(name)
-        out[name] = {"value": value, "unit": _UNITS.get(name, ""),
+        out[name] = {"value": value, "unit": _unit(name),
                      "target": None if op_target is None else f"{op_target[0]} {op_target[1]:g}"}
     return out
 
