@@ -20,7 +20,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["basis_into", "basis_into_layout", "basis_layout"]
+__all__ = ["basis_into", "basis_into_layout", "basis_layout", "layout_into"]
 
 #: Largest b = D^2/(2 w^2) of an input taken by the equally spaced route. Up to it
 #: g >= exp(-b) and q = exp(-2b) are normal floats, so h = q/g is never 0/0; a larger b
@@ -375,7 +375,20 @@ def basis_into_layout(x, centres, widths, layout, out, work):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _layout_into(centres, widths, layout):
+def layout_into(centres, widths, layout):
+    """:func:`basis_layout` into a caller-owned array, callable from compiled code.
+
+    Parameters
+    ----------
+    centres, widths : float64 arrays, shape (n, m)
+        As in :func:`basis_into`.
+    layout : float64 array, shape (n, 2)
+        Receives the route of every input (see :func:`basis_layout`).
+
+    Returns
+    -------
+    None
+    """
     for j in range(centres.shape[0]):
         layout[j, 0] = 0.0
         layout[j, 1] = 0.0
@@ -406,5 +419,5 @@ def basis_layout(centres, widths) -> np.ndarray:
             f"centres and widths must have one shape (n, m), got {centres.shape} and "
             f"{widths.shape}")
     layout = np.empty((centres.shape[0], 2))
-    _layout_into(centres, widths, layout)
+    layout_into(centres, widths, layout)
     return layout

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, prange
 
 from fvsafc.control.adaptive_law import estimate, update_weights
-from fvsafc.control.fuzzy_kernels import basis_into
+from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
 from fvsafc.simulation.delay_history import hermite_into
 
 
@@ -175,13 +175,22 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     # Rows: acc, gd, gd_mid, u, u_prev, zflt (N_LOOPS each); k1, k2, k3, k4, xtmp (N_X each).
     loops = np.zeros((6, N_LOOPS))
     states = np.zeros((5, N_X))
+    # The route of every basis input (equally spaced or general) and its constants, once per
+    # run instead of on every call: basis_into_layout gives the bits of basis_into.
+    layf = np.zeros((N_LOOPS, n_in, 2))
+    layg = np.zeros((N_LOOPS, n_in, 2))
+    for i in range(N_LOOPS):
+        if adapt_kind[i] != 0:
+            layout_into(cf[i], wf[i], layf[i])
+            layout_into(cg[i], wg[i], layg[i])
     return run_core(
         x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
         stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value, phif, phig, work, zf, zg, xt, xt_mid, loops[0], loops[1], loops[2],
-        loops[3], loops[4], loops[5], states[0], states[1], states[2], states[3], states[4])
+        fail_value, layf, layg, phif, phig, work, zf, zg, xt, xt_mid, loops[0], loops[1],
+        loops[2], loops[3], loops[4], loops[5], states[0], states[1], states[2], states[3],
+        states[4])
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -190,8 +199,8 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
              f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
              stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-             fail_value, phif, phig, work, zf, zg, xt, xt_mid, acc, gd, gd_mid, u, u_prev, zflt,
-             k1, k2, k3, k4, xtmp):
+             fail_value, layf, layg, phif, phig, work, zf, zg, xt, xt_mid, acc, gd, gd_mid, u,
+             u_prev, zflt, k1, k2, k3, k4, xtmp):
     """Body of :func:`run` on caller-owned scratch: no allocation, no reference counting.
 
     Compiled with ``_nrt=False``: the loop creates array views (``v[i, 0]``, ``phif[fi]``,
@@ -212,10 +221,13 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         As in :func:`run`.
     fail_value
         As in :func:`run`.
+    layf, layg : ndarray (N_LOOPS, n_in, 2)
+        Routes of the f and g bases' inputs
+        (:func:`fvsafc.control.fuzzy_kernels.basis_layout`).
     phif, phig : ndarray (N_LOOPS, N)
         Scratch: the bases of the f and g estimators of each loop.
     work : ndarray (n_in, n_sets)
-        Scratch of :func:`fvsafc.control.fuzzy_kernels.basis_into`.
+        Scratch of :func:`fvsafc.control.fuzzy_kernels.basis_into_layout`.
     zf, zg : ndarray (n_in,)
         Scratch: the estimators' inputs.
     xt, xt_mid : ndarray (N_LOOPS, N_X)
@@ -279,11 +291,11 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
                 if fi == i:
                     for j in range(n_in):
                         zf[j] = x[f_idx[i, j]]
-                    basis_into(zf, cf[i], wf[i], phif[i], work)
+                    basis_into_layout(zf, cf[i], wf[i], layf[i], phif[i], work)
                 if gi == i:
                     for j in range(n_in):
                         zg[j] = xt[i, g_idx[i, j]]
-                    basis_into(zg, cg[i], wg[i], phig[i], work)
+                    basis_into_layout(zg, cg[i], wg[i], layg[i], phig[i], work)
                 fh = estimate(v[i, 0], phif[fi])
                 gh = estimate(v[i, 1], phig[gi])
             s, ui = law_dispatch(law_id[i], e, ed, fh, gh, ref[k, i, 2], surf_p[i], reach_p[i])
