@@ -215,9 +215,12 @@ def bench_batch(n: int = 1000, *, t_final: float = 10.0, dt: float = 1e-3, seed:
 
 def bench_python_control(*, horizon: float = 0.5, t_final: float = 10.0,
                          dt: float = 1e-3) -> dict:
-    """The loop as a discrete-time ``control.nlsys`` under ``control.input_output_response``.
+    """The loop as the discrete-time ``control.nlsys`` of :func:`fvsafc.design.interop.to_nlsys`.
 
-    Measured over ``horizon`` seconds and scaled linearly per step to ``t_final``.
+    Measured over ``horizon`` seconds and scaled linearly per step to ``t_final``. Not part of
+    :func:`run_bench`: that system carries the whole delay history in its state (about 33 000
+    states for Example 1), so its time says more about the layout than about python-control;
+    the benchmark's peer is :func:`fvsafc.benchmarks.peers.careful_nlsys`.
 
     Parameters
     ----------

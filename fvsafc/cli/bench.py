@@ -9,8 +9,8 @@ import json
 from fvsafc.cli import _args
 
 NAME = "bench"
-HELP = ("time Example 1 (10 s at 1 ms): one run, a fresh process, a 1000-case batch and the "
-        "python-control version, against the speed targets")
+HELP = ("time Example 1 (10 s at 1 ms): one run, a fresh process, a 1000-case batch, the "
+        "python-control and plain-Python peers and settling_time, against the speed targets")
 
 
 def register(p: argparse.ArgumentParser) -> None:
@@ -21,7 +21,8 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="runs of the single-run benchmark, best taken (default 20)")
     p.add_argument("--t-final", type=_args.positive, default=10.0, help="horizon in s (default 10)")
     p.add_argument("--pc-horizon", type=_args.positive, default=0.5, metavar="S",
-                   help="horizon simulated by python-control, scaled to --t-final (default 0.5)")
+                   help="horizon simulated by the peers (python-control, reference), scaled to "
+                        "--t-final (default 0.5)")
     p.add_argument("--no-fresh", action="store_true", help="skip the fresh-process benchmark")
     p.add_argument("--no-bounds", action="store_true", help="skip the bounds benchmark")
     p.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")

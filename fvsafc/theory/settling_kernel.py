@@ -66,7 +66,12 @@ def _one(V0, beta1, beta2, a, b, coeffs):
     qc = (a - 1.0) / amb
     if V0 == 0.0:
         return 0.0
-    lb = math.log(beta1) - math.log(beta2)
+    ratio = beta1 / beta2
+    # One log where the ratio is a normal float (it always is for gains within 1e+-150).
+    if 1e-300 < ratio < 1e300:
+        lb = math.log(ratio)
+    else:
+        lb = math.log(beta1) - math.log(beta2)
     L = lb + amb * math.log(V0)
     if L <= 0.0:
         X = math.exp(L)
