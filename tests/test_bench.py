@@ -82,10 +82,26 @@ def test_cli_json(monkeypatch, capsys):
     monkeypatch.setattr(fuzzy_basis, "bench_basis",
                         functools.partial(fuzzy_basis.bench_basis, **TINY_BASIS))
     code = cli.main(["bench", "--json", "--batch", "2", "--repeat", "1", "--t-final", "0.02",
-                     "--pc-horizon", "0.01", "--no-fresh", "--no-bounds"])
+                     "--pc-horizon", "0.01", "--jitcdde-horizon", "0", "--no-fresh",
+                     "--no-bounds"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     for key in ("ms_per_run", "batch_1000_s", "python_control_ms_per_run", "ratio"):
         assert _positive_float(out[key]), key
     assert out["checks"][[r["figure"] for r in out["checks"]].index("compile_s_fresh")][
         "passed"] is None
+
+
+def test_jitcdde_peer_closes_the_same_loop():
+    # The plant handed to jitcdde (delayed symbols, tau(t), held u) must be the simulator's:
+    # a wrong delay or a control switched at the wrong time moves e by far more than 1e-9.
+    pytest.importorskip("jitcdde")
+    from fvsafc.benchmarks.peers import bench_peers
+    from fvsafc.examples import paper as examples
+
+    plant, controllers = examples.get_example("example1")
+    out = bench_peers(plant, controllers, horizon=0.01, t_final=0.02, ms_per_run=1.0,
+                      jitcdde_horizon=0.02)
+    assert 0.0 < out["jitcdde_max_abs_de"] < 1e-9
+    assert _positive_float(out["jitcdde_ms_per_run"]) and out["jitcdde_build_s"] > 0
+    assert any("jitcdde" in note for note in out["peer_notes"])

@@ -6,14 +6,10 @@
   in the closure; the state is the plant state, the weights, the filter states and the held
   control (332 numbers for Example 1). The law, basis and adaptive law are the numpy/sympy ones
   of :class:`fvsafc.simulation.reference_controller.ReferenceController`.
-- :func:`bench_peers` -- times it and the plain-Python reference simulator
-  (:func:`fvsafc.simulation.reference_sim.reference_simulate`) over a short horizon scaled per
-  step, with the largest deviation of the tracking error e from the compiled loop's over that
-  horizon.
-
-jitcdde is not among them yet: the control jumps at every sample, and jitcdde's way to restart
-its derivative at a jump (``adjust_diff``) reads the whole stored past on every call, which
-would time jitcdde's bookkeeping rather than its integrator.
+- :func:`bench_peers` -- times it, the plain-Python reference simulator
+  (:func:`fvsafc.simulation.reference_sim.reference_simulate`) and, if installed, jitcdde
+  (:func:`fvsafc.benchmarks.jitcdde_peer.run_jitcdde`) over short horizons scaled per step,
+  with the largest deviation of the tracking error e from the compiled loop's over the horizon.
 """
 
 from __future__ import annotations
@@ -94,7 +90,8 @@ def _deviation(e_peer: np.ndarray, e_ours: np.ndarray) -> float:
 
 
 def bench_peers(plant, controllers, *, horizon: float = 0.5, t_final: float = 10.0,
-                dt: float = 1e-3, ms_per_run: float) -> dict:
+                dt: float = 1e-3, ms_per_run: float, jitcdde_horizon: float = 0.0
+                ) -> dict:
     """Time the peers over ``horizon``, scaled per step to ``t_final``; their accuracy.
 
     Parameters
@@ -109,22 +106,26 @@ def bench_peers(plant, controllers, *, horizon: float = 0.5, t_final: float = 10
         Control period (s); 1 ms by default.
     ms_per_run : float
         The compiled loop's time per ``t_final`` run, for the ratios.
+    jitcdde_horizon : float, optional
+        Horizon (s) of the jitcdde peer, which is far slower per step (0: not run, the
+        default; also not run, with a note, when jitcdde is not installed).
 
     Returns
     -------
     dict
         For each peer ``<name>_ms_per_run`` (scaled), ``<name>_ratio`` (that / ours),
         ``<name>_max_abs_de`` (largest |e_peer - e_ours| over the horizon) and
-        ``<name>_measured_s``; names ``python_control`` and ``reference``;
-        ``python_control_states`` and ``peer_horizon_s``.
+        ``<name>_measured_s``; names ``python_control``, ``reference`` and ``jitcdde``;
+        ``python_control_states``, ``jitcdde_build_s``, ``peer_horizon_s`` and ``peer_notes``.
     """
     import control
 
     from fvsafc.simulation.simulator import simulate
 
     n_full = int(round(t_final / dt))
-    ours = simulate(plant, controllers, horizon, dt=dt).e
+    ours = simulate(plant, controllers, max(horizon, jitcdde_horizon), dt=dt).e
     out: dict = {"peer_horizon_s": float(horizon)}
+    notes: list[str] = []
 
     def record(name: str, seconds: float, steps: int, e: np.ndarray) -> None:
         ms = 1e3 * seconds / steps * n_full
@@ -144,4 +145,16 @@ def bench_peers(plant, controllers, *, horizon: float = 0.5, t_final: float = 10
     ref = reference_simulate(plant, controllers, horizon, dt=dt)
     record("reference", time.perf_counter() - start, len(ref["t"]), ref["e"])
 
+    if jitcdde_horizon > 0:
+        try:
+            from fvsafc.benchmarks.jitcdde_peer import run_jitcdde
+
+            res = run_jitcdde(plant, controllers, jitcdde_horizon, dt=dt)
+        except ImportError as exc:  # jitcdde is an optional extra
+            notes.append(f"jitcdde peer not run: {exc}")
+        else:
+            record("jitcdde", res["seconds"], res["steps"], res["e"])
+            out["jitcdde_build_s"] = res["build_s"]
+            notes.append(res["note"])
+    out["peer_notes"] = notes
     return out

@@ -281,7 +281,8 @@ def check_targets(result: dict) -> list[dict]:
 
 def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
               dt: float = 1e-3, python_control_horizon: float = 0.5, fresh: bool = True,
-              bounds: bool = True, basis_kwargs: dict | None = None) -> dict:
+              bounds: bool = True, basis_kwargs: dict | None = None,
+              jitcdde_horizon: float = 0.0) -> dict:
     """Every benchmark, sequentially; a flat dict of figures plus ``checks`` and ``notes``.
 
     Parameters
@@ -298,6 +299,8 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
         Run the fresh-process and the bounds benchmarks.
     basis_kwargs : dict, optional
         Sizes for :func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`.
+    jitcdde_horizon : float, optional
+        Horizon (s) of the jitcdde peer; 0 (not run) by default.
 
     Returns
     -------
@@ -321,7 +324,9 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
         notes.append(f"batch_1000_s scaled linearly from {batch} cases")
     plant, controllers = _example1()
     out.update(bench_peers(plant, controllers, horizon=python_control_horizon,
-                           t_final=t_final, dt=dt, ms_per_run=out["ms_per_run"]))
+                           t_final=t_final, dt=dt, ms_per_run=out["ms_per_run"],
+                           jitcdde_horizon=jitcdde_horizon))
+    notes += out.pop("peer_notes")
     out["python_control_steps"] = int(round(python_control_horizon / dt))
     out["ratio"] = out["python_control_ratio"]
     notes.append(f"peers (python-control, reference) measured over "

@@ -23,6 +23,10 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pc-horizon", type=_args.positive, default=0.5, metavar="S",
                    help="horizon simulated by the peers (python-control, reference), scaled to "
                         "--t-final (default 0.5)")
+    p.add_argument("--jitcdde-horizon", type=_args.number(0.0, strict=False), default=0.1,
+                   metavar="S",
+                   help="horizon simulated by the jitcdde peer, scaled to --t-final (default "
+                        "0.1; 0 skips it; it needs the jitcdde extra)")
     p.add_argument("--no-fresh", action="store_true", help="skip the fresh-process benchmark")
     p.add_argument("--no-bounds", action="store_true", help="skip the bounds benchmark")
     p.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
@@ -39,9 +43,11 @@ def run(args: argparse.Namespace) -> int:
     dt = inspect.signature(run_bench).parameters["dt"].default
     _args.horizon("--t-final", args.t_final, dt)
     _args.horizon("--pc-horizon", args.pc_horizon, dt)
+    if args.jitcdde_horizon > 0:
+        _args.horizon("--jitcdde-horizon", args.jitcdde_horizon, dt)
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
-                       bounds=not args.no_bounds)
+                       bounds=not args.no_bounds, jitcdde_horizon=args.jitcdde_horizon)
     if args.sweep > 0:
         from fvsafc.benchmarks.sweep import bench_sweep
 
