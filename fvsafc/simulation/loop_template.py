@@ -177,8 +177,8 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     states = np.zeros((5, N_X))
     # The route of every basis input (equally spaced or general) and its constants, once per
     # run instead of on every call: basis_into_layout gives the bits of basis_into.
-    layf = np.zeros((N_LOOPS, n_in, 2))
-    layg = np.zeros((N_LOOPS, n_in, 2))
+    layf = np.zeros((N_LOOPS, cf.shape[1], 2))
+    layg = np.zeros((N_LOOPS, cg.shape[1], 2))
     for i in range(N_LOOPS):
         if adapt_kind[i] != 0:
             layout_into(cf[i], wf[i], layf[i])
@@ -221,7 +221,7 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         As in :func:`run`.
     fail_value
         As in :func:`run`.
-    layf, layg : ndarray (N_LOOPS, n_in, 2)
+    layf, layg : ndarray (N_LOOPS, n_in, 2), n_in of the f and g sets
         Routes of the f and g bases' inputs
         (:func:`fvsafc.control.fuzzy_kernels.basis_layout`).
     phif, phig : ndarray (N_LOOPS, N)
