@@ -19,7 +19,7 @@ report: $(STAMP)
 test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/ruff check fvsafc proofs tests analysis
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 prove: $(STAMP)
 	$(BIN)/fvsafc prove

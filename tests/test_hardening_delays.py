@@ -61,5 +61,6 @@ def test_admissible_delays_still_run():
 
 
 def test_delay_below_the_step_stays_delay_too_short():
+    # tau = 0 is a delay-free loop (an ordinary ODE term); 0 < tau < h somewhere is refused.
     with pytest.raises(DelayTooShort, match="must be >= the integration step"):
-        simulate(_plant(sp.Integer(0)), [open_loop()], 0.1)
+        simulate(_plant(sp.Rational(1, 4000) * (1 + sp.sin(t))), [open_loop()], 0.1)

@@ -68,7 +68,7 @@ def test_validate_prints_the_loops_after_substitution(capsys):
     assert main(["validate", COUPLED]) == 0
     out = capsys.readouterr().out
     assert "valid experiment 'coupled-masses'" in out
-    assert "tau = cos(2*t)/10 + 3/10" in out          # a parameter-free expression, parsed
+    assert "tau = 3/10 + cos(2*t)/10" in out          # a parameter-free expression, parsed
     assert "81 rules per estimator" in out            # 3 sets on 4 states: 3^4
     d = _json(capsys, ["validate", COUPLED, "--json"])
     assert d["valid"] and d["plant"]["loops"] == 2 and d["sweep"]["cases"] == 1

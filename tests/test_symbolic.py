@@ -61,7 +61,13 @@ def law_point(draw, pair):
     vals = {e: draw(state_st), edot: draw(state_st), s: draw(state_st),
             symbolic.fhat: draw(st.floats(-5, 5)), symbolic.ghat: draw(st.floats(-5, 5)),
             symbolic.xdd: draw(st.floats(-5, 5))}
-    if surface == "fast_terminal":
+    if surface == "terminal":
+        # The classic terminal law carries |e|^(gamma - 1): singular at e = 0 (Remark 2's
+        # contrast), so e is drawn away from 0.
+        vals[e] = draw(st.floats(1e-3, 3.0)) * draw(st.sampled_from((1.0, -1.0)))
+        vals.update({symbolic.beta: draw(st.floats(0.1, 5.0)),
+                     symbolic.gamma_tsm: draw(st.floats(0.1, 0.99))})
+    elif surface == "fast_terminal":
         mu2 = draw(mu2_st)
         vals.update({symbolic.sigma1: draw(st.floats(0.01, 2)),
                      symbolic.sigma2: draw(st.floats(0.005, 1)),
