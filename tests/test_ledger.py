@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from fvsafc import cli
 from fvsafc.audit import ledger
 from fvsafc.audit.evidence import ClaimSpec, Outcome
-from fvsafc.audit.ledger import CLAIM_KEYS, SCHEMA, VERDICTS
+from fvsafc.audit.ledger import FILE_CLAIM_KEYS, SCHEMA, VERDICTS
 from fvsafc.audit.strategies import Violation, run_property
 
 #: The claims the issue lists, by id (Theorem 1's three parts, Lemmas 1-2, Remarks 1-3, the
@@ -52,7 +52,7 @@ def test_every_claim_has_a_verdict_and_the_schema_keys(verified):
     assert data["schema"] == SCHEMA and data["profile"] == "ci"
     assert {c["id"] for c in data["claims"]} == set(ledger.claim_ids())
     for c in data["claims"]:
-        assert tuple(c) == CLAIM_KEYS
+        assert tuple(c) == FILE_CLAIM_KEYS
         assert c["verdict"] in VERDICTS, (c["id"], c["verdict"], c["error"])
         assert c["evidence"] and c["command"].startswith("fvsafc verify")
         if c["verdict"] == "holds under":

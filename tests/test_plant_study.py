@@ -218,6 +218,14 @@ def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, p
             assert (out / line.split("](")[1].rstrip(")")).exists(), line
     if path == PENDULUM:
         _check_in_a_browser(out / "index.html", tmp_path / "study.png")
+    else:   # a rerun with the same numbers leaves every file but timings.json as it was
+        again = tmp_path / "again"
+        assert main(["report", path, "--quick", "--out", str(again)]) == 0
+        for name in ("data.json", "ledger.json", "ledger.md"):
+            assert (again / name).read_bytes() == (out / name).read_bytes(), name
+        strip = lambda p: p.read_text().replace(str(again), str(out))  # noqa: E731
+        for name in ("index.md", "index.html"):   # the command names its own folder
+            assert strip(again / name) == (out / name).read_text(), name
 
 
 def _check_in_a_browser(page, shot):
@@ -254,3 +262,17 @@ def test_sweep_of_a_user_plant_runs_its_cases(tmp_path, capsys, path):
     d = _json(capsys, ["sweep", str(f), "--limit", "20", "--store", str(tmp_path / "s.sqlite"),
                        "--json"])
     assert d["cases_done"] == 20 and d["cases_total"] == 20
+
+
+@pytest.mark.parametrize("path", [PENDULUM, COUPLED, DELAY_FREE])
+def test_simulate_bound_and_verify_on_each_user_plant(tmp_path, capsys, path):
+    sim = _json(capsys, ["simulate", path, "--t-final", "0.5", "--json"])
+    n = sim["cases_in_sweep"] and len(sim["loops"])
+    assert sim["success"] and len(sim["rms"]) == n and all(r["gains"] for r in sim["loops"])
+    assert len(sim["reaching"]) == n
+    b = _json(capsys, ["bound", path, "--json"])
+    assert len(b["loops"]) == n and all(r["exact"] > 0 for r in b["loops"])
+    v = _json(capsys, ["verify", path, "--json", "-q", "--out", str(tmp_path),
+                       "--only", "remark2,theorem1.bounded"])
+    assert {c["id"]: c["verdict"] for c in v["claims"]} == {"remark2": "holds",
+                                                            "theorem1.bounded": "holds"}

@@ -30,21 +30,26 @@ from pathlib import Path
 from fvsafc.audit.claims import CLAIMS
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.strategies import RANGES, Profile, get_profile
-from fvsafc.common.files import write_json_atomic, write_text_atomic
+from fvsafc.common.files import write_text_atomic
 from fvsafc.common.jsonsafe import json_safe
 
-__all__ = ["VERDICTS", "SCHEMA", "CLAIM_KEYS", "Claim", "ClaimSpec", "Outcome", "Ledger",
+__all__ = ["VERDICTS", "SCHEMA", "CLAIM_KEYS", "FILE_CLAIM_KEYS", "Claim", "ClaimSpec", "Outcome",
+           "Ledger",
            "CLAIMS", "claim_ids", "build_ledger", "write_ledger", "ledger_markdown",
            "ledger_markdown_section"]
 
 #: Verdicts a claim may receive; ``error`` marks a check that could not run.
 VERDICTS = ("proved", "holds", "holds under", "refuted", "not reproduced")
 #: Schema tag of the JSON ledger.
-SCHEMA = "fvsafc-claims-ledger/1"
+SCHEMA = "fvsafc-claims-ledger/2"
 #: Keys of every claim in the JSON ledger.
 CLAIM_KEYS = ("id", "reference", "claim", "verdict", "condition", "evidence", "command", "test",
               "n_cases", "paper", "ours", "counterexample", "certificates", "checks", "seconds",
               "error")
+#: The keys of a claim in ``ledger.json`` and ``fvsafc verify --json``: those of
+#: :data:`CLAIM_KEYS` but the wall time (the verify command prints it), so that a rerun with
+#: the same verdicts writes the same file (schema 2).
+FILE_CLAIM_KEYS = tuple(k for k in CLAIM_KEYS if k != "seconds")
 #: Indentation of the JSON ledger (``fvsafc verify --json`` prints the same text).
 _JSON_INDENT = 1
 
@@ -169,7 +174,8 @@ class Ledger:
         -------
         str
         """
-        return json.dumps(json_safe(self.as_dict()), indent=_JSON_INDENT, sort_keys=False)
+        return json.dumps(json_safe(_without_wall_times(self.as_dict())), indent=_JSON_INDENT,
+                          sort_keys=False)
 
 
 def claim_ids() -> list[str]:
@@ -269,6 +275,15 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
     return Ledger(prof.name, claims, time.perf_counter() - start, env)
 
 
+def _without_wall_times(obj):
+    """``obj`` without the ``seconds`` of the ledger, its claims and their checks."""
+    if isinstance(obj, dict):
+        return {k: _without_wall_times(v) for k, v in obj.items() if k != "seconds"}
+    if isinstance(obj, list):
+        return [_without_wall_times(v) for v in obj]
+    return obj
+
+
 def write_ledger(ledger: Ledger, out: Path | str = "reports") -> tuple[Path, Path]:
     """Write ``ledger.json`` and ``ledger.md`` into ``out``, each atomically.
 
@@ -284,7 +299,8 @@ def write_ledger(ledger: Ledger, out: Path | str = "reports") -> tuple[Path, Pat
     """
     out = Path(out)
     jpath, mpath = out / "ledger.json", out / "ledger.md"
-    write_json_atomic(jpath, ledger.as_dict(), indent=_JSON_INDENT, sort_keys=False)
+    # Without the wall times: a rerun with the same verdicts leaves the file as it was.
+    write_text_atomic(jpath, ledger.to_json() + "\n")
     write_text_atomic(mpath, ledger_markdown(ledger))
     return jpath, mpath
 

@@ -27,7 +27,7 @@ from fvsafc.common.errors import ParameterError
 __all__ = ["ArgumentParser", "UsageError", "usage_exit", "integer", "number", "count", "seed",
            "non_negative", "positive", "finite", "input_file", "output_file", "output_dir",
            "horizon", "experiment_file", "add_subject", "study_subject", "subject_help",
-           "SUBJECT_METAVAR"]
+           "SUBJECT_METAVAR", "add_plot"]
 
 
 class UsageError(ParameterError):
@@ -397,3 +397,18 @@ def study_subject(value: str):
         raise UsageError(f"{SUBJECT_METAVAR} {value!r}: neither a built-in example "
                          f"({', '.join(EXAMPLE_NAMES)}) nor an experiment file FILE.toml")
     return subject_from_experiment(experiment_file(SUBJECT_METAVAR, value))
+
+
+def add_plot(p: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--plot DIR`` and ``--format`` (png, svg, pdf) of a command's figures.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        A command's parser.
+    what : str
+        The figures, for the help text.
+    """
+    p.add_argument("--plot", metavar="DIR", help=f"write {what} into DIR")
+    p.add_argument("--format", dest="fig_format", default="png", choices=("png", "svg", "pdf"),
+                   help="figure format of --plot (vector: svg, pdf)")

@@ -48,8 +48,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="exponent omega2 in (0, 1)")
     p.add_argument("--s0", type=float, default=None, help="initial sliding variable s(0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="DIR",
-                   help="write a PNG of T, P and T_inf against V0 into DIR")
+    _args.add_plot(p, "the figure of T, P and T_inf against V0")
 
 
 #: The numbers of one reaching law (the mode without a subject).
@@ -177,7 +176,7 @@ def _run_subject(args: argparse.Namespace) -> int:
 
         Path(args.plot).mkdir(parents=True, exist_ok=True)
         path = plot_loop_bounds(loop_bounds(subject),
-                                Path(args.plot) / f"lemma1_{subject.name}.png",
+                                Path(args.plot) / f"lemma1_{subject.name}.{args.fig_format}",
                                 title=f"{subject.name}: Lemma 1 per loop at s(0)")
         out["plot"] = os.path.abspath(path)
     if args.json:
@@ -217,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
         from pathlib import Path
 
         Path(args.plot).mkdir(parents=True, exist_ok=True)
-        path = Path(args.plot) / "reaching_bound.png"
+        path = Path(args.plot) / f"reaching_bound.{args.fig_format}"
         try:
             write_plot(rep, str(path))
         except OSError as exc:

@@ -47,7 +47,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--retune", action="store_true", help="ignore cached tuning results")
     p.add_argument("--json", action="store_true",
                    help="print JSON: one object per controller (and variant) under 'results'")
-    p.add_argument("--plot", metavar="DIR", help="write error and control plots into DIR")
+    _args.add_plot(p, "the error and control figures of every controller")
 
 
 def check(args: argparse.Namespace):
@@ -123,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
                      controllers=args.controllers, t_final=args.t_final,
                      eps_source=args.eps_source, tuning_t_final=args.tuning_t_final,
                      retune=args.retune)
-    plots = [str(p) for p in plot_comparison(result, args.plot)] if args.plot else []
+    plots = ([str(p) for p in plot_comparison(result, args.plot, fmt=args.fig_format)]
+             if args.plot else [])
     if args.json:
         print(json.dumps({**result.as_dict(), "plots": plots}, indent=2))
         return 0

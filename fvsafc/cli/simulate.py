@@ -53,7 +53,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="control period in s (default: 0.001, or the file's)")
     p.add_argument("--substeps", type=_args.count, default=None,
                    help="RK4 steps per control period (default: 1, or the file's)")
-    p.add_argument("--plot", metavar="DIR", help="write the figure panels as PNG into DIR")
+    _args.add_plot(p, "the figure panels (tracking, error, surface, control)")
     p.add_argument("--save", metavar="FILE", help="write every trace with units and the run's "
                    "metadata to FILE (.csv, .npz, .mat or .parquet with pyarrow)")
     p.add_argument("--json", action="store_true",
@@ -110,7 +110,9 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     if plot_dir:
         from fvsafc.simulation.plots import plot_run
 
-        out["plots"] = [str(p) for p in plot_run(res, plot_dir, prefix=out.pop("_prefix", ""))]
+        out["plots"] = [str(p) for p in plot_run(res, plot_dir, prefix=out.pop("_prefix", ""),
+                                                 fmt=out.pop("_format", "png"))]
+    out.pop("_format", None)
     out.pop("_prefix", None)
     if out.get("_save"):
         out["saved"] = str(res.save(out["_save"]))
@@ -325,6 +327,7 @@ def run(args: argparse.Namespace) -> int:
                                    f"experiment file FILE.toml")
         plant, ctrls, opts, header, prefix, extra = _file_run(args)
     extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix, "_save": args.save,
+             "_format": args.fig_format,
              "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls]}
     t_final = opts.pop("t_final")
     return run_and_report(lambda: simulate(plant, ctrls, t_final, throw=True, **opts),

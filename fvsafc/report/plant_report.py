@@ -333,8 +333,8 @@ def _reproducibility(ctx: _Ctx) -> str:
     lines += ["| package | version |", "| --- | --- |",
               f"| python | {platform.python_version()} |",
               *[f"| {k} | {v} |" for k, v in versions.items()], "",
-              "Wall time per stage:", "", "| stage | seconds |", "| --- | --- |",
-              *[f"| {k} | {v:.1f} |" for k, v in ctx.timings.items()]]
+              "Wall times per stage are in `timings.json` (they differ between runs; the "
+              "numbers above do not)."]
     return "\n".join(lines)
 
 
@@ -402,6 +402,7 @@ def build_plant_report(config: PlantReportConfig) -> Path:
                       json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
+    write_text_atomic(config.out / "timings.json", json.dumps(ctx.timings, indent=1))
     _html_page(ctx, text)
     return index
 
