@@ -31,7 +31,7 @@ from fvsafc.audit.claims import CLAIMS
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.strategies import RANGES, Profile, get_profile
 from fvsafc.common.files import write_text_atomic
-from fvsafc.common.jsonsafe import json_safe
+from fvsafc.common.jsonsafe import json_safe, without_keys
 
 __all__ = ["VERDICTS", "SCHEMA", "CLAIM_KEYS", "FILE_CLAIM_KEYS", "Claim", "ClaimSpec", "Outcome",
            "Ledger",
@@ -174,8 +174,9 @@ class Ledger:
         -------
         str
         """
-        return json.dumps(json_safe(_without_wall_times(self.as_dict())), indent=_JSON_INDENT,
-                          sort_keys=False)
+        # Without the wall times: a rerun with the same verdicts writes the same text.
+        record = without_keys(self.as_dict(), ("seconds",))
+        return json.dumps(json_safe(record), indent=_JSON_INDENT, sort_keys=False)
 
 
 def claim_ids() -> list[str]:
@@ -273,15 +274,6 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
         env["subject"] = {"name": subject.name, "file": subject.source,
                           "description": subject.description}
     return Ledger(prof.name, claims, time.perf_counter() - start, env)
-
-
-def _without_wall_times(obj):
-    """``obj`` without the ``seconds`` of the ledger, its claims and their checks."""
-    if isinstance(obj, dict):
-        return {k: _without_wall_times(v) for k, v in obj.items() if k != "seconds"}
-    if isinstance(obj, list):
-        return [_without_wall_times(v) for v in obj]
-    return obj
 
 
 def write_ledger(ledger: Ledger, out: Path | str = "reports") -> tuple[Path, Path]:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["json_safe"]
+__all__ = ["json_safe", "without_keys", "WALL_TIME_KEYS"]
 
 
 def json_safe(obj: Any) -> Any:
@@ -41,3 +41,30 @@ def json_safe(obj: Any) -> Any:
     if obj is None or isinstance(obj, str):
         return obj
     return str(obj)
+
+
+#: Keys of wall times: they differ between runs, the numbers beside them must not.
+WALL_TIME_KEYS = ("wall_time_s", "seconds")
+
+
+def without_keys(obj: Any, keys: tuple[str, ...] = WALL_TIME_KEYS) -> Any:
+    """``obj`` without the entries ``keys`` of its dicts, in nested dicts and lists.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts and lists.
+    keys : tuple of str
+        Keys to leave out (default :data:`WALL_TIME_KEYS`: files rewritten by a rerun stay
+        byte-identical).
+
+    Returns
+    -------
+    object
+        A copy of the structure without those keys.
+    """
+    if isinstance(obj, dict):
+        return {k: without_keys(v, keys) for k, v in obj.items() if k not in keys}
+    if isinstance(obj, list):
+        return [without_keys(v, keys) for v in obj]
+    return obj

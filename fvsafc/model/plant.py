@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -64,6 +65,15 @@ def delayed(n_loops: int) -> tuple[sp.Symbol, ...]:
         The names of :func:`state` with the suffix ``_tau``, in the same order.
     """
     return tuple(sp.Symbol(f"{sym.name}_tau", real=True) for sym in state(n_loops))
+
+
+@lru_cache(maxsize=256)
+def _identically_zero(expr: sp.Expr) -> bool:
+    """``expr == 0`` for every t; cached, since every run of a plant asks (see delay_free)."""
+    zero = expr.is_zero   # assumptions first: cheap, and decisive for constants
+    if zero is not None:
+        return bool(zero)
+    return sp.simplify(expr) == 0
 
 
 @dataclass(frozen=True)
@@ -276,7 +286,7 @@ class Plant:
         tuple of bool
             ``tau_i(t) = 0`` for every t (the expression simplifies to 0).
         """
-        return tuple(sp.simplify(self.delay(i)) == 0 for i in range(self.n_loops))
+        return tuple(_identically_zero(self.delay(i)) for i in range(self.n_loops))
 
     def sampled_data_form(self, h: float) -> Plant:
         """The same plant with its delay-free loops written as ordinary ODE terms.

@@ -36,14 +36,13 @@ import numpy as np
 
 from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
 from fvsafc.common.formatting import fmt as _fmt
-from fvsafc.common.jsonsafe import json_safe
+from fvsafc.common.jsonsafe import json_safe, without_keys
 from fvsafc.common.progress import activity
 from fvsafc.report.html import report_page, table_cell
+from fvsafc.studies.loop_bounds import initial_surface
 
 __all__ = ["ReportConfig", "build_report", "EXTRA_SECTIONS"]
 
-#: Keys left out of data.json: wall times differ between runs, the numbers must not.
-_TIME_KEYS = ("wall_time_s", "seconds")
 
 
 @dataclass
@@ -126,18 +125,6 @@ def _section_proofs(ctx: _Context) -> str:
     return "\n".join(lines)
 
 
-def _initial_surface(plant, ctrl, i: int) -> float:
-    """s(0) of loop i from the initial state and the reference, by the compiled surface."""
-    import sympy as sp
-
-    from fvsafc.control.laws import surface_function
-    from fvsafc.model.plant import t as t_sym
-
-    xd, xd1, _ = ctrl.reference_derivatives()
-    e0 = plant.x0[2 * i] - float(xd.subs(t_sym, 0))
-    ed0 = plant.x0[2 * i + 1] - float(sp.sympify(xd1).subs(t_sym, 0))
-    return float(surface_function(ctrl.surface)(e0, ed0, *ctrl.surface_params)), e0, ed0
-
 
 def _section_bounds(ctx: _Context) -> str:
     import matplotlib.pyplot as plt
@@ -152,7 +139,7 @@ def _section_bounds(ctx: _Context) -> str:
         for i, c in enumerate(ctrls):
             k1, k2, w1, w2 = c.reaching_params
             beta1, beta2, a, b = (float(v) for v in bounds.reaching_betas(k1, k2, w1, w2))
-            s0, e0, ed0 = _initial_surface(plant, c, i)
+            s0, e0, ed0 = initial_surface(plant, c, i)
             V0 = 0.5 * s0 ** 2
             T = float(bounds.settling_time(V0, beta1, beta2, a, b))
             P = float(bounds.settling_time_paper(V0, beta1, beta2, a, b))
@@ -574,18 +561,9 @@ def build_report(config: ReportConfig | None = None) -> Path:
     # No trailing newline (unlike write_json_atomic): data.json stays byte-identical to the
     # reports already committed.
     write_text_atomic(config.out / "data.json",
-                      json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
+                      json.dumps(json_safe(without_keys(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
     write_json_atomic(config.out / "timings.json", ctx.timings)
     report_page(text, config.out / "index.html", seeds=config.seeds, quick=config.quick)
     return index
-
-
-def _drop_times(obj):
-    """``obj`` without the :data:`_TIME_KEYS` of its dicts (in nested dicts and lists)."""
-    if isinstance(obj, dict):
-        return {k: _drop_times(v) for k, v in obj.items() if k not in _TIME_KEYS}
-    if isinstance(obj, list):
-        return [_drop_times(v) for v in obj]
-    return obj

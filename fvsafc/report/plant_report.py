@@ -38,7 +38,7 @@ import numpy as np
 
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.formatting import fmt
-from fvsafc.common.jsonsafe import json_safe
+from fvsafc.common.jsonsafe import json_safe, without_keys
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
 
@@ -399,7 +399,7 @@ def build_plant_report(config: PlantReportConfig) -> Path:
     bodies.append(_reproducibility(ctx))
     text = "\n\n".join([_summary(ctx), *bodies]) + "\n"
     write_text_atomic(config.out / "data.json",
-                      json.dumps(json_safe(_drop_times(ctx.data)), indent=1, sort_keys=True))
+                      json.dumps(json_safe(without_keys(ctx.data)), indent=1, sort_keys=True))
     index = config.out / "index.md"
     write_text_atomic(index, text)
     write_text_atomic(config.out / "timings.json", json.dumps(ctx.timings, indent=1))
@@ -414,12 +414,3 @@ def _html_page(ctx: _Ctx, text: str) -> Path:
     # The Markdown already captions each figure with the report's command.
     return write_html_report(text, ctx.config.out / "index.html",
                              title=f"fvsafc study: {ctx.subject.name}")
-
-
-def _drop_times(obj):
-    """``obj`` without wall times (they differ between runs; the numbers must not)."""
-    if isinstance(obj, dict):
-        return {k: _drop_times(v) for k, v in obj.items() if k not in ("wall_time_s", "seconds")}
-    if isinstance(obj, list):
-        return [_drop_times(v) for v in obj]
-    return obj
