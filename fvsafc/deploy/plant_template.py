@@ -6,9 +6,10 @@ to the simulator module of a plant (:func:`fvsafc.simulation.compiled.module_sou
 functions below call that module's own ``delayed_part``, ``rhs``, ``accel_current`` and
 ``accel_delayed`` (plant (1), cubic-Hermite delay history, RK4). They split
 :func:`fvsafc.simulation.loop_template.run` at the controller: :func:`controller_inputs` is the
-part of step k before the control laws, :func:`plant_period` the part after them, statement
-for statement, so that a controller called between the two (the C library) sees what the
-compiled loop's controller sees and the plant receives its u as the simulator's would.
+part of step k before the control laws and :func:`plant_period` the part after them, by
+calling the very functions the compiled loop inlines (``step_inputs``, ``step_plant``), so that
+a controller called between the two (the C library) sees what the compiled loop's controller
+sees and the plant receives its u as the simulator's would.
 """
 import numpy as np
 from numba import njit
@@ -46,28 +47,9 @@ def controller_inputs(k, x, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_
     t_start = -n_hist * h
     idx = n_hist + k * n_sub
     tk = (idx - n_hist) * h
-    p = ptab[k * p_stride]
-    dn = dntab[k * dn_stride]
-    if k == 0:
-        bad = delayed_part(0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1, xt, gd)
-        if bad >= 0:
-            fail[0] = 2
-            fail[1] = k
-            fail[2] = bad
-            fail[3] = 0
-            fail_value[0] = tk - tautab[0, bad]
-            fail_value[1] = tk
-            return 2
-    elif p_stride != 0 or dn_stride != 0:
-        jk = 2 * (idx - n_hist)
-        accel_delayed(tk, xt, p, gd)
-        for i in range(N_LOOPS):
-            gd[i] += dtab[jk, i] + dn[i]
-    if k == 0 or p_stride != 0:
-        accel_current(tk, x, p, acc)
-    for i in range(N_LOOPS):
-        acc[i] += gd[i]
-    return 0
+    return step_inputs(k, idx, n_hist, tk, x, ptab[k * p_stride], dntab[k * dn_stride],
+                       p_stride, dn_stride, tautab, dtab, t_start, h, xs, dr, dl, xt, gd, acc,
+                       fail, fail_value)
 
 
 @njit(cache=True, error_model="numpy")
@@ -103,61 +85,7 @@ def plant_period(k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_st
     """
     t_start = -n_hist * h
     idx = n_hist + k * n_sub
-    p = ptab[k * p_stride]
-    dn = dntab[k * dn_stride]
-    k1 = np.zeros(N_X)
-    k2 = np.zeros(N_X)
-    k3 = np.zeros(N_X)
-    k4 = np.zeros(N_X)
-    xtmp = np.zeros(N_X)
-    for i in range(N_LOOPS):
-        dr[idx, 2 * i] = x[2 * i + 1]
-        dr[idx, 2 * i + 1] = acc[i] + u[i]
-    for j in range(n_sub):
-        n0 = idx + j
-        t0 = (n0 - n_hist) * h
-        jh = 2 * (n0 - n_hist)
-        tq = t0 + 0.5 * h
-        jq = jh + 1
-        bad = delayed_part(jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
-                           n0 + 1, xt_mid, gd_mid)
-        t1 = (n0 + 1 - n_hist) * h
-        if bad < 0:
-            tq = t1
-            jq = jh + 2
-            bad = delayed_part(jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
-                               dl, n0 + 1, xt, gd)
-        if bad >= 0:
-            fail[0] = 2
-            fail[1] = k
-            fail[2] = bad
-            fail[3] = jq
-            fail_value[0] = tq - tautab[jq, bad]
-            fail_value[1] = tq
-            return 2
-        for m in range(N_X):
-            k1[m] = dr[n0, m]
-            xtmp[m] = x[m] + 0.5 * h * k1[m]
-        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
-        for m in range(N_X):
-            xtmp[m] = x[m] + 0.5 * h * k2[m]
-        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
-        for m in range(N_X):
-            xtmp[m] = x[m] + h * k3[m]
-        rhs(t1, xtmp, u, p, gd, acc, k4)
-        for m in range(N_X):
-            x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
-            xs[n0 + 1, m] = x[m]
-        rhs(t1, x, u, p, gd, acc, k1)
-        for m in range(N_X):
-            dl[n0 + 1, m] = k1[m]
-            dr[n0 + 1, m] = k1[m]
-    for m in range(N_X):
-        if not (abs(x[m]) <= bound):
-            fail[0] = 1
-            fail[1] = k + 1
-            fail[2] = m // 2
-            fail[3] = m
-            fail_value[0] = x[m]
-            return 1
-    return 0
+    return step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, ptab[k * p_stride],
+                      dntab[k * dn_stride], tautab, dtab, xs, dr, dl, xt, xt_mid, gd, gd_mid,
+                      acc, np.zeros(N_X), np.zeros(N_X), np.zeros(N_X), np.zeros(N_X),
+                      np.zeros(N_X), bound, fail, fail_value)

@@ -100,6 +100,162 @@ def rhs(tq, x, u, p, gd, acc, dx):
         dx[2 * i + 1] = acc[i] + gd[i] + u[i]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab, t_start, h, xs,
+                dr, dl, xt, gd, acc, fail, fail_value):
+    """What the controllers of step k see of the plant: delayed states and f + g + d at t_k.
+
+    Parameters
+    ----------
+    k, idx : int
+        Control step and its node index.
+    n_hist : int
+        History intervals before t = 0.
+    tk : float
+        Time of step k.
+    x : ndarray (N_X,)
+        State at t_k.
+    p, dn : ndarray
+        Coefficients and disturbance noise of step k.
+    p_stride, dn_stride : int
+        Their strides in the per-step tables (0: one shared row).
+    tautab, dtab : ndarray
+        Delays and deterministic disturbances at the half-step times.
+    t_start, h : float
+        Time of node 0 and node spacing.
+    xs, dr, dl : ndarray (n_nodes, N_X)
+        History nodes and one-sided derivatives.
+    xt, gd : ndarray
+        Delayed states and g + d: on entry those of the previous step's last lookup.
+    acc : ndarray (N_LOOPS,)
+        f at t_k on entry (from the previous step's last stage, k > 0); receives f + g + d.
+    fail, fail_value : ndarray
+        Failure record, as in :func:`run`.
+
+    Returns
+    -------
+    int
+        0, or 2 if the lookup at t_0 left the stored history.
+    """
+    # The delayed states at t_k were looked up at the end of the previous step (same query,
+    # same stored data). g + d is re-evaluated when this step's coefficients or noise
+    # differ from the previous step's, so k1 and the oracle eps use the values of step k.
+    if k == 0:
+        bad = delayed_part(0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1, xt, gd)
+        if bad >= 0:
+            fail[0] = 2
+            fail[1] = k
+            fail[2] = bad
+            fail[3] = 0
+            fail_value[0] = tk - tautab[0, bad]
+            fail_value[1] = tk
+            return 2
+    elif p_stride != 0 or dn_stride != 0:
+        jk = 2 * (idx - n_hist)
+        accel_delayed(tk, xt, p, gd)
+        for i in range(N_LOOPS):
+            gd[i] += dtab[jk, i] + dn[i]
+    # f at t_k: the last stage of the previous step computed it at the same state, time and
+    # coefficients, unless the coefficients change from step to step.
+    if k == 0 or p_stride != 0:
+        accel_current(tk, x, p, acc)
+    for i in range(N_LOOPS):
+        acc[i] += gd[i]
+    return 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs, dr, dl, xt,
+               xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail, fail_value):
+    """Plant (1) over control period k under the held u: n_sub RK4 steps, history nodes stored.
+
+    Parameters
+    ----------
+    k, idx, n_sub, n_hist : int
+        Control step, its node index, RK4 steps per period, history intervals.
+    t_start, h : float
+        Time of node 0 and node spacing.
+    x : ndarray (N_X,)
+        State at t_k; receives the state at t_k+1.
+    u : ndarray (N_LOOPS,)
+        Controls of step k (zero-order hold).
+    p, dn, tautab, dtab
+        As in :func:`step_inputs`.
+    xs, dr, dl : ndarray (n_nodes, N_X)
+        History; the nodes of the period are written.
+    xt, gd : ndarray
+        Receive the delayed states and g + d at t_k+1 (the next step's inputs).
+    xt_mid, gd_mid : ndarray
+        Scratch: the midpoint lookups.
+    acc : ndarray (N_LOOPS,)
+        f + g + d at t_k on entry; f at t_k+1 on return.
+    k1, k2, k3, k4, xtmp : ndarray (N_X,)
+        Scratch of the RK4 stages.
+    bound : float
+        Divergence bound on |x|.
+    fail, fail_value : ndarray
+        Failure record, as in :func:`run`.
+
+    Returns
+    -------
+    int
+        0 (ok), 1 (diverged) or 2 (delay lookup failed).
+    """
+    for i in range(N_LOOPS):
+        dr[idx, 2 * i] = x[2 * i + 1]
+        dr[idx, 2 * i + 1] = acc[i] + u[i]
+    for j in range(n_sub):
+        n0 = idx + j
+        t0 = (n0 - n_hist) * h
+        # Delayed lookups depend on the stage time only: one at t0 + h/2, one at t0 + h.
+        jh = 2 * (n0 - n_hist)
+        tq = t0 + 0.5 * h
+        jq = jh + 1
+        bad = delayed_part(jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
+                           n0 + 1, xt_mid, gd_mid)
+        t1 = (n0 + 1 - n_hist) * h
+        if bad < 0:
+            tq = t1
+            jq = jh + 2
+            bad = delayed_part(jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
+                               dl, n0 + 1, xt, gd)
+        if bad >= 0:
+            fail[0] = 2
+            fail[1] = k
+            fail[2] = bad
+            fail[3] = jq
+            fail_value[0] = tq - tautab[jq, bad]
+            fail_value[1] = tq
+            return 2
+        for m in range(N_X):
+            k1[m] = dr[n0, m]
+            xtmp[m] = x[m] + 0.5 * h * k1[m]
+        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
+        for m in range(N_X):
+            xtmp[m] = x[m] + 0.5 * h * k2[m]
+        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
+        for m in range(N_X):
+            xtmp[m] = x[m] + h * k3[m]
+        rhs(t1, xtmp, u, p, gd, acc, k4)
+        for m in range(N_X):
+            x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
+            xs[n0 + 1, m] = x[m]
+        # Left derivative at the new node (u still held); it is the next right one too.
+        rhs(t1, x, u, p, gd, acc, k1)
+        for m in range(N_X):
+            dl[n0 + 1, m] = k1[m]
+            dr[n0 + 1, m] = k1[m]
+    for m in range(N_X):
+        if not (abs(x[m]) <= bound):
+            fail[0] = 1
+            fail[1] = k + 1
+            fail[2] = m // 2
+            fail[3] = m
+            fail_value[0] = x[m]
+            return 1
+    return 0
+
+
 @njit(cache=True, error_model="numpy")
 def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride,
@@ -253,31 +409,9 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         tk = (idx - n_hist) * h
         p = ptab[k * p_stride]
         dn = dntab[k * dn_stride]
-        # The delayed states at t_k were looked up at the end of the previous step (same query,
-        # same stored data). g + d is re-evaluated when this step's coefficients or noise
-        # differ from the previous step's, so k1 and the oracle eps use the values of step k.
-        if k == 0:
-            bad = delayed_part(0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1,
-                               xt, gd)
-            if bad >= 0:
-                fail[0] = 2
-                fail[1] = k
-                fail[2] = bad
-                fail[3] = 0
-                fail_value[0] = tk - tautab[0, bad]
-                fail_value[1] = tk
-                return 2
-        elif p_stride != 0 or dn_stride != 0:
-            jk = 2 * (idx - n_hist)
-            accel_delayed(tk, xt, p, gd)
-            for i in range(N_LOOPS):
-                gd[i] += dtab[jk, i] + dn[i]
-        # f at t_k: the last stage of the previous step computed it at the same state, time and
-        # coefficients, unless the coefficients change from step to step.
-        if k == 0 or p_stride != 0:
-            accel_current(tk, x, p, acc)
-        for i in range(N_LOOPS):
-            acc[i] += gd[i]
+        if step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
+                       t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value) != 0:
+            return 2
         for i in range(N_LOOPS):
             e = x[2 * i] - ref[k, i, 0]
             ed = x[2 * i + 1] - ref[k, i, 1]
@@ -370,58 +504,11 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         if store:
             for m in range(N_X):
                 tr_x[k, m] = x[m]
-        for i in range(N_LOOPS):
-            dr[idx, 2 * i] = x[2 * i + 1]
-            dr[idx, 2 * i + 1] = acc[i] + u[i]
-        for j in range(n_sub):
-            n0 = idx + j
-            t0 = (n0 - n_hist) * h
-            # Delayed lookups depend on the stage time only: one at t0 + h/2, one at t0 + h.
-            jh = 2 * (n0 - n_hist)
-            tq = t0 + 0.5 * h
-            jq = jh + 1
-            bad = delayed_part(jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
-                               n0 + 1, xt_mid, gd_mid)
-            t1 = (n0 + 1 - n_hist) * h
-            if bad < 0:
-                tq = t1
-                jq = jh + 2
-                bad = delayed_part(jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
-                                   dl, n0 + 1, xt, gd)
-            if bad >= 0:
-                fail[0] = 2
-                fail[1] = k
-                fail[2] = bad
-                fail[3] = jq
-                fail_value[0] = tq - tautab[jq, bad]
-                fail_value[1] = tq
-                return 2
-            for m in range(N_X):
-                k1[m] = dr[n0, m]
-                xtmp[m] = x[m] + 0.5 * h * k1[m]
-            rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
-            for m in range(N_X):
-                xtmp[m] = x[m] + 0.5 * h * k2[m]
-            rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
-            for m in range(N_X):
-                xtmp[m] = x[m] + h * k3[m]
-            rhs(t1, xtmp, u, p, gd, acc, k4)
-            for m in range(N_X):
-                x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
-                xs[n0 + 1, m] = x[m]
-            # Left derivative at the new node (u still held); it is the next right one too.
-            rhs(t1, x, u, p, gd, acc, k1)
-            for m in range(N_X):
-                dl[n0 + 1, m] = k1[m]
-                dr[n0 + 1, m] = k1[m]
-        for m in range(N_X):
-            if not (abs(x[m]) <= bound):
-                fail[0] = 1
-                fail[1] = k + 1
-                fail[2] = m // 2
-                fail[3] = m
-                fail_value[0] = x[m]
-                return 1
+        code = step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
+                          dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound,
+                          fail, fail_value)
+        if code != 0:
+            return code
         for i in range(N_LOOPS):
             u_prev[i] = u[i]
     return 0
