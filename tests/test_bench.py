@@ -105,3 +105,34 @@ def test_jitcdde_peer_closes_the_same_loop():
     assert 0.0 < out["jitcdde_max_abs_de"] < 1e-9
     assert _positive_float(out["jitcdde_ms_per_run"]) and out["jitcdde_build_s"] > 0
     assert any("jitcdde" in note for note in out["peer_notes"])
+
+
+def test_libm_calls_counted_by_kind_and_in_total():
+    # Two counts of the same calls must agree: flops_per_step's total (count_ops names the
+    # functions in capitals, which once hid every sin of the plant) and libm_calls_per_step
+    # by kind. Example 1 by hand from (41): f_i holds one sin, evaluated at 4 stages per step
+    # (8); g_1 holds sin(x1_tau), g_2 sin(x2_tau) and cos(x2_tau), at 2 lookups (4 sin, 2 cos);
+    # per loop surface (2) and law (15) call pow 6 times (|e|^mu1, |e'|^mu2, |e'|^(2-mu2),
+    # |s|^omega1, |s|^omega2, |e|^(mu1-1)) and the rate of (14) once; both loops share one f
+    # and one g basis of 4 inputs (8 exp).
+    from fvsafc.benchmarks.flops import flops_per_step
+    from fvsafc.benchmarks.libm_floor import libm_calls_per_step
+    from fvsafc.examples import paper as examples
+
+    plant, controllers = examples.get_example("example1")
+    kinds = libm_calls_per_step(plant, controllers)
+    assert kinds == {"sin": 12, "cos": 2, "exp": 8, "pow": 14}
+    assert flops_per_step(plant, controllers)["libm_per_step"] == sum(kinds.values())
+    plant2, controllers2 = examples.get_example("example2")
+    assert (flops_per_step(plant2, controllers2)["libm_per_step"]
+            == sum(libm_calls_per_step(plant2, controllers2).values()))
+
+
+def test_libm_floor_figures(tiny_result):
+    # The floor is compared with the run of the same session (no bound on the share: at this
+    # size one timing each, on a shared machine); the rest is what the loop adds.
+    assert _positive_float(tiny_result["libm_ms_per_run"])
+    assert _positive_float(tiny_result["libm_share"])
+    assert math.isclose(tiny_result["rest_ms_per_run"],
+                        tiny_result["ms_per_run"] - tiny_result["libm_ms_per_run"])
+    assert any("libm floor" in note for note in tiny_result["notes"])

@@ -43,8 +43,9 @@ def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:
         if counts == 0:
             continue
         for sym, n in counts.as_coefficients_dict().items():
+            # count_ops names the functions in capitals (SIN, EXP).
             name, n = str(sym), int(n)
-            if name in _LIBM:
+            if name.lower() in _LIBM:
                 libm += n
             elif name == "POW":
                 # Integer powers are printed as multiplications; others call pow().
@@ -64,9 +65,10 @@ def flops_per_step(plant, controllers) -> dict:
     Per control step (one RK4 substep): ``f`` four times (stages 2-4 and the left derivative at
     the new node; the first stage reuses it), ``g`` twice (the half-step and end lookups), two
     Hermite lookups of ``n_x`` components per loop (7 flops each plus 12 for the weights), the
-    RK4 combination (2 flops per state per stage update, 6 for the final sum), and per adaptive
-    loop two bases (6 flops and one exp per input, ``N`` products per rule of the grid, 3m per
-    input for normalising), two estimates (2N) and two weight updates with the norm (4N);
+    RK4 combination (2 flops per state per stage update, 6 for the final sum), every distinct
+    basis once (6 flops and one exp per input, ``N`` products per rule of the grid, 3m per input
+    for normalising; a loop whose basis equals an earlier loop's reuses it), and per adaptive
+    loop two estimates (2N) and two weight updates with the norm (4N);
     every loop's surface and law (15) and, with the adaptive law (14), its rate.
 
     Parameters
@@ -94,7 +96,10 @@ def flops_per_step(plant, controllers) -> dict:
     law = [0, 0]
     kernels = [0, 0]
     rate = expression_cost([symbolic.adaptive_law_rate()])
-    for c in controllers:
+    from fvsafc.simulation.setup import loop_arrays
+
+    src = loop_arrays(plant, controllers)
+    for i, c in enumerate(controllers):
         deriv = symbolic.derive_control_law(c.surface, c.reaching)
         cost = expression_cost([deriv.s, deriv.u])
         law[0] += cost[0] + 2
@@ -102,7 +107,10 @@ def flops_per_step(plant, controllers) -> dict:
         if c.uses_fuzzy:
             law[0] += rate[0]
             law[1] += rate[1]
-            for basis in (c.basis_f, c.basis_g):
+            # A basis identical to an earlier loop's is evaluated once per step and reused.
+            for basis, key in ((c.basis_f, "f_src"), (c.basis_g, "g_src")):
+                if src[key][i] != i:
+                    continue
                 n_in, m, rules = basis.n_inputs, basis.n_sets, basis.n_rules
                 kernels[0] += 6 * n_in + 3 * m * n_in + rules
                 kernels[1] += n_in

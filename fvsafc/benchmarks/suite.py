@@ -17,6 +17,9 @@ weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period.
   deviation of e from the compiled loop's;
 - ``flops_per_step``, ``libm_per_step`` (:func:`fvsafc.benchmarks.flops.flops_per_step`) and
   ``gflops`` achieved by the single run;
+- ``libm_ms_per_run``, ``libm_share`` and ``rest_ms_per_run``: the run's libm calls made alone
+  (:func:`fvsafc.benchmarks.libm_floor.bench_libm_floor`), the floor they put under
+  ``ms_per_run``;
 - the fuzzy-basis kernel (:func:`fvsafc.benchmarks.fuzzy_basis.bench_basis`) and the bounds
   benchmark (``fvsafc.benchmarks.bounds.bench_bounds``).
 """
@@ -52,6 +55,7 @@ TARGETS: dict[str, tuple[str, float]] = {
 _UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
           "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s", "ms_per_call": "ms",
           "flops_per_step": "flop", "libm_per_step": "calls", "python_control_max_abs_de": "",
+          "libm_share": "", "rest_ms_per_run": "ms",
           "reference_max_abs_de": ""}
 
 #: Run in the fresh process: argv[1] = t_final; prints the phases as JSON.
@@ -312,6 +316,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     """
     from fvsafc.benchmarks.flops import flops_per_step
     from fvsafc.benchmarks.fuzzy_basis import bench_basis
+    from fvsafc.benchmarks.libm_floor import bench_libm_floor
     from fvsafc.benchmarks.peers import bench_peers
 
     out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms"}
@@ -334,6 +339,14 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
                  f"scaled linearly per step to {t_final:g} s")
     cost = flops_per_step(plant, controllers)
     out.update(cost)
+    floor = bench_libm_floor(repeat=repeat, t_final=t_final, dt=dt,
+                             ms_per_run=out["ms_per_run"])
+    out.update(floor)
+    notes.append(f"libm floor: the {sum(floor['libm_calls_per_step'].values())} libm calls per "
+                 f"step of the run ({floor['libm_calls_per_step']}), made alone in one compiled "
+                 f"loop, take {floor['libm_ms_per_run']:.2f} ms per run, "
+                 f"{100 * floor['libm_share']:.0f} % of ms_per_run: a loop calling the C "
+                 f"library one value at a time cannot go below it")
     out["gflops"] = cost["flops_per_step"] * out["n_steps"] / (out["ms_per_run"] * 1e-3) / 1e9
     notes.append("flops counted from the generated expressions after CSE (sympy count_ops) "
                  "and from the kernels' loop bodies; libm calls (pow, sin, exp) counted apart")
