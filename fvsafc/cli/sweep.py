@@ -36,8 +36,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--limit", type=_args.non_negative, default=None, metavar="N",
                    help="only the first N cases")
     p.add_argument("--summary", metavar="DIR", default=None,
-                   help="write heatmaps, the reaching-time distribution and the worst cases "
-                        "into DIR")
+                   help="write heatmaps, the reaching-time distribution, the worst cases and "
+                        "(with [sweep] reaching = true) the N-time reaching distributions into "
+                        "DIR")
     p.add_argument("--export", metavar="FILE", default=None,
                    help="also write the store's cases as a table to FILE (.parquet with "
                         "pyarrow, or .csv)")
@@ -180,7 +181,8 @@ def run(args: argparse.Namespace) -> int:
         if args.summary:
             try:
                 summary = summarize(report.store, args.summary)
-                out["summary"] = {"dir": args.summary, "figures": summary.get("figures", [])}
+                out["summary"] = {"dir": args.summary, "figures": summary.get("figures", []),
+                                  "reaching_n_time": summary.get("reaching_n_time")}
             except StoreEmpty as exc:   # the sweep itself succeeded: say so, not an error
                 out["summary"] = {"dir": args.summary, "figures": [], "note": str(exc)}
         if args.export:
@@ -203,6 +205,10 @@ def run(args: argparse.Namespace) -> int:
     if args.summary and "note" in out["summary"]:
         print(f"summary: none written: {out['summary']['note']}")
     elif args.summary:
+        from fvsafc.experiments.sweep_reaching import format_reaching_summary
+
+        for line in format_reaching_summary(out["summary"]["reaching_n_time"]):
+            print(line)
         for path in [f"{args.summary}/summary.json", *out["summary"]["figures"]]:
             print(f"wrote {path}")
     if args.export:

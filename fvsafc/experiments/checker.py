@@ -97,6 +97,29 @@ class Checker:
             raise self.fail(key, f"must be one of {list(choices)}, got {value!r}")
         return value
 
+    def boolean(self, value, key: str) -> bool:
+        """Check ``value`` at ``key`` (``true`` or ``false``).
+
+        Parameters
+        ----------
+        value : object
+            The value read from the file.
+        key : str
+            The dotted key, named in the error.
+
+        Returns
+        -------
+        bool
+
+        Raises
+        ------
+        ExperimentError
+            Naming the file, the key and the reason (a number or string is refused).
+        """
+        if not isinstance(value, bool):
+            raise self.fail(key, f"must be true or false, got {type(value).__name__} {value!r}")
+        return value
+
     def number(self, value, key: str, *, low: float | None = None, high: float | None = None,
                strict_low: bool = False) -> float:
         """Check ``value`` at ``key`` (a finite number within bounds).

@@ -79,6 +79,9 @@ class Experiment:
         Cases per compiled batch.
     falsify : dict or None
         ``[falsify]`` with its defaults.
+    reaching : bool
+        ``[sweep] reaching``: store the reaching columns of each case (one traced run per
+        case, :mod:`fvsafc.experiments.sweep_reaching`).
     fingerprint : str
         Hash of everything that decides a case's result except its grid values and seed.
     source : str
@@ -92,6 +95,7 @@ class Experiment:
     seeds: range
     batch_size: int
     falsify: dict | None
+    reaching: bool = False
     fingerprint: str = field(default="", compare=False)
     source: str = field(default="", compare=False, repr=False)
 

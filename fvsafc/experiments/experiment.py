@@ -15,7 +15,7 @@ reason, as :class:`ExperimentError`)::
                             shared by every loop (k1 = 170)
     [[controller.loop]]     per-loop gains, one table per loop (override the shared ones)
     [simulation]            t_final, dt, substeps, band, seed, weights_seed, divergence_bound
-    [sweep]                 seeds, batch_size
+    [sweep]                 seeds, batch_size, reaching (store the N-time reaching columns)
     [sweep.grid]            "path" = [values]: the cartesian product of the lists
     [sweep.random]          "path" = {uniform = [lo, hi]} | {normal = [mean, sd]} | {spread = r}
     [falsify]               objective, maxiter, popsize, seed, t_final, out

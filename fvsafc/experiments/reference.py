@@ -158,6 +158,10 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            Said("simulation.weights_seed"),
            "Case seeds: a count (0..N-1) or [sweep.seeds] start, count."),
     KeyDoc("sweep", "batch_size", "integer", ">= 1", 500, "Cases per compiled batch.", low=1),
+    KeyDoc("sweep", "reaching", "boolean", "true, false", False,
+           "Store the reaching columns of every case (entry into the self-consistent layer in "
+           "N-time against the corrected Lemma 1 time, the checks (33)-(37) after it): one "
+           "traced run more per case; summarised by fvsafc sweep --summary."),
     KeyDoc("sweep", "grid", "table", "\"path\" = [values]", {},
            "Cartesian product of the listed values (paths below)."),
     KeyDoc("sweep", "random", "table", "\"path\" = {uniform = [lo, hi]} | {normal = [mean, "

@@ -53,7 +53,7 @@ KEYS = {
     "controller.loop": set(),
     "simulation": {"t_final", "dt", "substeps", "band", "seed", "weights_seed",
                    "divergence_bound"},
-    "sweep": {"seeds", "batch_size", "grid", "random"},
+    "sweep": {"seeds", "batch_size", "grid", "random", "reaching"},
     "sweep.seeds": {"start", "count"},
     "falsify": {"objective", "maxiter", "popsize", "seed", "t_final", "out", "bounds"},
 }
@@ -162,8 +162,11 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     falsify = None
     if "falsify" in raw:
         falsify = _parse_falsify(ck, ck.table(raw["falsify"], "falsify"), config)
-    exp = Experiment(file, config, grid, random, seeds, batch_size, falsify)
-    object.__setattr__(exp, "fingerprint", fingerprint(config, random))
+    # The reaching columns are part of a case's stored result: a store with them is another one.
+    reaching = ck.boolean(sweep.get("reaching", False), "sweep.reaching")
+    exp = Experiment(file, config, grid, random, seeds, batch_size, falsify, reaching)
+    object.__setattr__(exp, "fingerprint", fingerprint(
+        {**config, "sweep": {"reaching": True}} if reaching else config, random))
     object.__setattr__(exp, "source", text)
     _check_sweep_values(ck, exp)
     _check_run_size(ck, exp)

@@ -20,7 +20,9 @@ configuration was refused before it ran), ``message`` (the reason of a failure, 
 ``i`` (1-based) the columns ``<metric>_<i>`` of :data:`LOOP_METRICS`: every metric of
 :data:`fvsafc.simulation.metrics.METRICS` followed by the sweep's analytic columns
 :data:`SWEEP_COLUMNS` (NULL where a value does not apply: every metric of a failed run, the
-reaching bound of a linear surface). Table ``meta``: the experiment fingerprint, name and loop
+reaching bound of a linear surface, the reaching figures of a sweep without
+``[sweep] reaching = true``); the columns are defined in :mod:`fvsafc.experiments.store_columns`.
+Table ``meta``: the experiment fingerprint, name and loop
 count, the store schema version and the column list.
 
 A store written by an older schema (other columns) is refused with a message naming both
@@ -45,31 +47,20 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.simulation.metrics import METRIC_NAMES
+from fvsafc.experiments.store_columns import (
+    CASE_COLUMNS,
+    LOOP_METRICS,
+    SCHEMA_CONTENTS,
+    SCHEMA_VERSION,
+    STATUS_INVALID,
+    SWEEP_COLUMNS,
+)
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
            "STATUS_INVALID", "StoreError", "StoreMismatch", "StoreSchemaMismatch",
            "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
            "open_read_only", "read_rows"]
 
-#: Version of the table layout; bumped whenever the columns change meaning or number.
-#: 1: ``diverged`` flag, metrics of the former batch schema; 2: ``status`` and ``message``, the
-#: metrics of :data:`fvsafc.simulation.metrics.METRICS` (energy of the held control).
-SCHEMA_VERSION = 2
-
-#: Per-loop analytic columns a sweep adds to the metrics of a run.
-SWEEP_COLUMNS = (
-    "s0",                 # surface (2) at t = 0
-    "reach_bound",        # exact reaching time of the two-power law from s0 (bounds, (32))
-)
-#: Per-loop columns of a stored case: the run's metrics, then the sweep's columns.
-LOOP_METRICS = (*METRIC_NAMES, *SWEEP_COLUMNS)
-#: Columns of a case before the per-loop ones.
-CASE_COLUMNS = ("key", "case_index", "seed", "params", "drawn", "status", "message",
-                "fail_step")
-#: Status of a case whose configuration was refused before it ran (a gain outside its
-#: admissible set, a delay shorter than the step...); its ``message`` gives the reason.
-STATUS_INVALID = "invalid"
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
 #: The first 16 bytes of every SQLite 3 database file.
@@ -139,8 +130,8 @@ def check_schema(meta: dict, path: str | Path) -> None:
         return
     raise StoreSchemaMismatch(
         f"store {path} was written with result-store schema {version}, this fvsafc writes "
-        f"schema {SCHEMA_VERSION} (per-case status and the metrics of "
-        f"fvsafc.simulation.metrics.METRICS): its rows are not comparable with new ones; "
+        f"schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS}): its rows are not comparable with new "
+        f"ones; "
         f"move it away or give another --store, and rerun the sweep")
 
 

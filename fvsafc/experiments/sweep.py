@@ -63,6 +63,12 @@ from fvsafc.experiments.store import (
     open_read_only,
     read_rows,
 )
+from fvsafc.experiments.sweep_reaching import (
+    bound_columns,
+    reaching_columns,
+    reaching_figures,
+    reaching_summary,
+)
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
@@ -189,7 +195,8 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
             # The cases of a group share their configuration: refused together.
             rows.extend(_invalid_row(exp, case, exc) for case in group)
             continue
-        extra = _reaching(b, x0)
+        extra = bound_columns(b, x0)
+        extra.update(reaching_columns(b, x0, weights) if exp.reaching else {})
         for j, case in enumerate(group):
             status = str(res.status[j])
             failed = status != STATUS_OK
@@ -212,29 +219,6 @@ def _invalid_row(exp: Experiment, case: Case, exc: Exception) -> dict:
             "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
             "message": " ".join(str(exc).split()), "fail_step": -1,
             **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
-
-
-def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
-    """s(0) and the reaching-time bound (32) from s(0), per case and loop."""
-    import sympy as sp
-
-    from fvsafc.control.laws import surface_function
-    from fvsafc.model.plant import t as t_sym
-    from fvsafc.theory.bounds import reaching_time
-
-    B, n = x0.shape[0], b.plant.n_loops
-    out = {k: np.full((B, n), np.nan) for k in SWEEP_COLUMNS}
-    for i, c in enumerate(b.controllers):
-        if c.surface == "none":
-            continue
-        xd, xd1, _ = (float(sp.lambdify(t_sym, e)(0.0)) for e in c.reference_derivatives())
-        surf = surface_function(c.surface)
-        s0 = np.array([surf(x[2 * i] - xd, x[2 * i + 1] - xd1, *c.surface_params) for x in x0])
-        out["s0"][:, i] = s0
-        if c.reaching == "two_power":
-            k1, k2, w1, w2 = c.reaching_params
-            out["reach_bound"][:, i] = reaching_time(np.abs(s0), k1, k2, w1, w2)
-    return out
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -410,7 +394,9 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
       traces.
       ``inf``: never stayed in the band, which the theory allows when the layer delta
       (33)-(34) is wider than the band (counted too);
-    - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``).
+    - the worst cases by RMS and by the largest finite ratio (``worst_cases.md``);
+    - with ``[sweep] reaching = true``, the distributions of the reaching columns
+      (:func:`fvsafc.experiments.sweep_reaching.reaching_summary`) and their figure.
 
     Only the cases with status ``"ok"`` enter the statistics; the others are counted per status
     (``invalid`` ones listed with their reasons); without any, only the counts are written.
@@ -431,7 +417,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     dict
         ``experiment``, ``cases``, ``failed``, ``diverged``, ``invalid``, ``statuses``,
         ``loops``, ``per_loop``, ``invalid_cases`` (the first ``top``), ``worst_rms``,
-        ``worst_reaching_ratio``, ``heatmaps`` and ``figures``.
+        ``worst_reaching_ratio``, ``heatmaps``, ``reaching_n_time`` and ``figures``.
 
     Raises
     ------
@@ -489,6 +475,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
         out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
+    out["reaching_n_time"] = reaching_summary(ok, n_loops)  # None without [sweep] reaching
     return _write_summary(out, out_dir, ratios)
 
 
@@ -596,4 +583,4 @@ def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str
         save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
         plt.close(fig)
         paths.append(str(path))
-    return paths
+    return paths + reaching_figures(summary, out_dir)
