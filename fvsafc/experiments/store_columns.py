@@ -33,6 +33,8 @@ REACHING_COLUMNS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("theta_r", ("theta_r",), "N-time theta(t_r) = integral_0^t_r N dt of (22)"),
     ("T_to_delta", ("T_to_delta",), "corrected Lemma 1 time of (15) from |s0| to delta"),
     ("theta_ratio", ("ratio",), "theta_r / T_to_delta (> 1: slower than the bound)"),
+    ("theta_ratio_low", ("ratio_low",), "the ratio at the sample before t_r (the entry lies "
+     "between the two): > 1 is slower than the bound beyond the sampling"),
     ("theta_end_ratio", ("theta_end_ratio",),
      "theta(T_end) / T_to_delta of a loop that never enters (a lower bound of the ratio)"),
     ("N_min", ("N_min",), "inf of the input gain N over [0, t_r] (0: e' = 0 there)"),

@@ -34,8 +34,9 @@ __all__ = ["bound_columns", "reaching_columns", "reaching_summary", "reaching_fi
 #: Quantiles of each distribution, by name (numpy's default linear interpolation).
 QUANTILES = (("min", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("max", 1.0))
 #: The columns summarised by their distribution (the others are flags or times of checks).
-DISTRIBUTED = ("t_r", "theta_r", "T_to_delta", "theta_ratio", "N_min", "t_bound", "layer_D",
-               "layer_delta", "max_s_over_delta", "max_e_over_e36", "max_edot_over_e37")
+DISTRIBUTED = ("t_r", "theta_r", "T_to_delta", "theta_ratio", "theta_ratio_low", "N_min",
+               "t_bound", "layer_D", "layer_delta", "max_s_over_delta", "max_e_over_e36",
+               "max_edot_over_e37")
 #: Bins of the histogram of theta(t_r) / T over all loops.
 HISTOGRAM_BINS = 40
 
@@ -162,7 +163,8 @@ def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
         ``cases`` analysed (law (15)), ``reached`` and ``never_reached`` (the self-consistent
         layer), a distribution per name of :data:`DISTRIBUTED` (``n``, ``min``, ``p5``,
         ``p50``, ``p95``, ``max`` of the finite values, None without any), and the shares
-        ``theta_ratio_above_1``, ``layer_invariance_violated`` (among the cases reaching),
+        ``theta_ratio_above_1``, ``theta_ratio_low_above_1`` (slower than the bound beyond
+        the sampling), ``layer_invariance_violated`` (among the cases reaching),
         ``error_bounds_violated`` ((36) or (37), among those whose |e| entered (36)),
         ``t_bound_violated`` (among those with a finite bound) and
         ``never_reached_end_ratio_above_1``) and ``histogram`` (``edges`` and one list of
@@ -181,6 +183,7 @@ def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
         with np.errstate(invalid="ignore"):
             entry["shares"] = {
                 "theta_ratio_above_1": _share(col["theta_ratio"] > 1.0, reached),
+                "theta_ratio_low_above_1": _share(col["theta_ratio_low"] > 1.0, reached),
                 "layer_invariance_violated": _share(col["layer_invariant"] == 0.0, reached),
                 "error_bounds_violated": _share((col["e36_holds"] == 0.0)
                                                 | (col["e37_holds"] == 0.0), e36),
@@ -258,7 +261,8 @@ def format_reaching_summary(rs: dict | None) -> list[str]:
         frac = lambda s: f"{s['count']}/{s['of']}"  # noqa: E731
         lines.append(f"reaching loop {e['loop']} ({e['cases']} cases, {e['never_reached']} "
                      f"never in the layer): {q}; ratio > 1 in "
-                     f"{frac(sh['theta_ratio_above_1'])}, layer left after t_r in "
+                     f"{frac(sh['theta_ratio_above_1'])} (at the sample before t_r in "
+                     f"{frac(sh['theta_ratio_low_above_1'])}), layer left after t_r in "
                      f"{frac(sh['layer_invariance_violated'])}, (36)-(37) violated in "
                      f"{frac(sh['error_bounds_violated'])}")
     return lines
