@@ -263,3 +263,12 @@ def test_column_paths_name_keys_of_the_reaching_object():
     for name, path, _ in REACHING_COLUMNS:
         v = _get(never if name == "theta_end_ratio" else out, path, strict=True)
         assert v is None or math.isfinite(float(v)), name
+
+
+def test_the_sweeps_page_documents_every_reaching_column():
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    rows = [line for line in page.splitlines() if line.startswith("| `")]
+    for name in REACHING_NAMES:
+        assert any(f"`{name}`" in line.split("|")[1] for line in rows), name

@@ -161,7 +161,8 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
     KeyDoc("sweep", "reaching", "boolean", "true, false", False,
            "Store the reaching columns of every case (entry into the self-consistent layer in "
            "N-time against the corrected Lemma 1 time, the checks (33)-(37) after it): one "
-           "traced run more per case; summarised by fvsafc sweep --summary."),
+           "traced run more per case (about 40 ms on Example 1 over 10 s, docs/sweeps.md); "
+           "summarised by fvsafc sweep --summary."),
     KeyDoc("sweep", "grid", "table", "\"path\" = [values]", {},
            "Cartesian product of the listed values (paths below)."),
     KeyDoc("sweep", "random", "table", "\"path\" = {uniform = [lo, hi]} | {normal = [mean, "

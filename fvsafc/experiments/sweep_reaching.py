@@ -231,7 +231,8 @@ def reaching_figures(summary: dict, out_dir: str | Path) -> list[str]:
     ax.axvline(1.0, color="k", lw=1, ls="--", label="ratio = 1 (bound)")
     ax.set_xlabel("theta(t_r) / T: N-time of the entry against the corrected Lemma 1 time")
     ax.set_ylabel("cases")
-    ax.legend()
+    ax.set_ylim(0, 1.3 * max(max(c) for c in rs["histogram"]["counts"]))  # room for the legend
+    ax.legend(loc="upper left", fontsize="small", framealpha=0.9)
     path = Path(out_dir) / "theta_ratio.png"
     save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
     plt.close(fig)
