@@ -272,3 +272,22 @@ def test_the_sweeps_page_documents_every_reaching_column():
     rows = [line for line in page.splitlines() if line.startswith("| `")]
     for name in REACHING_NAMES:
         assert any(f"`{name}`" in line.split("|")[1] for line in rows), name
+
+
+def test_the_command_prints_and_returns_the_distributions(paper_sweep, capsys):
+    from fvsafc.cli import main
+
+    exp, store, tmp = paper_sweep
+    assert main(["sweep", exp.file, "--store", str(store), "--summary", str(tmp / "cli")]) == 0
+    printed = capsys.readouterr().out
+    lines = [ln for ln in printed.splitlines() if ln.startswith("reaching loop ")]
+    assert len(lines) == 2 and "theta(t_r)/T min " in lines[0] and " of " not in lines[0]
+    assert f"wrote {tmp / 'cli'}/theta_ratio.png" in printed
+    assert main(["sweep", exp.file, "--store", str(store), "--summary", str(tmp / "cli"),
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["cases_run_now"] == 0       # all stored: only the summary is computed
+    per_loop = out["summary"]["reaching_n_time"]["per_loop"]
+    assert [e["reached"] for e in per_loop] == [4, 4]
+    assert main(["validate", exp.file]) == 0
+    assert "reaching columns (one traced run per case)" in capsys.readouterr().out

@@ -85,7 +85,7 @@ def describe(exp) -> dict:
                 "estimated_memory_bytes": float(sum(memory.values()))},
         "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
                   "grid": {k: list(v) for k, v in exp.grid.items()},
-                  "random": dict(exp.random),
+                  "random": dict(exp.random), "reaching_columns": exp.reaching,
                   "first_cases": [{"seed": c.seed, "params": c.params}
                                   for c in exp.cases(limit=SHOWN_CASES)]},
         "falsify": exp.falsify,
@@ -132,7 +132,9 @@ def render(d: dict) -> str:
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
                  + (f", grid {w['grid']}" if w["grid"] else "")
-                 + (f", random {w['random']}" if w["random"] else ""))
+                 + (f", random {w['random']}" if w["random"] else "")
+                 + (", reaching columns (one traced run per case)" if w["reaching_columns"]
+                    else ""))
     if w["cases"] > 1:
         for case in w["first_cases"]:
             lines.append(f"  case seed {case['seed']}: {case['params'] or '(no grid)'}")
