@@ -177,6 +177,17 @@ def test_summary_quantiles_come_from_the_stored_column(paper_sweep):
         v > 1 for v in col[1:])
     assert again["per_loop"][1]["shares"]["layer_invariance_violated"]["count"] >= 1
     assert any("ratio > 1 in" in line for line in format_reaching_summary(again))
+    # Worst cases by the ratio, as the stored columns rank them, and in worst_cases.md.
+    worst = again["worst"]
+    assert worst[0]["case_index"] == 0 and worst[0]["theta_ratio"] == 7.5 and worst[0]["loop"] == 1
+    rows = _rows(store)
+    by_ratio = sorted(rows, key=lambda r: -max(r["theta_ratio_1"], r["theta_ratio_2"]))
+    assert [w["case_index"] for w in worst] == [r["case_index"] for r in by_ratio]
+    table = (out / "worst_cases.md").read_text()
+    section = table.split("## by theta_ratio")[1].strip().splitlines()[2:]
+    top = first["worst"][0]      # the file was written before the update
+    assert len(section) == 2 + len(rows)
+    assert section[2].startswith(f"| {top['theta_ratio']:.4g} | {top['loop']} | ")
     # The paper's gains: no entry later than the bound beyond the sampling (no false alarm).
     for e in first["per_loop"]:
         assert e["reached"] == 4 and e["shares"]["theta_ratio_low_above_1"]["count"] == 0
@@ -209,6 +220,7 @@ def test_a_sweep_without_reaching_stores_nulls(tmp_path):
     assert summary["reaching_n_time"] is None
     assert not (tmp_path / "out" / "theta_ratio.png").exists()
     assert format_reaching_summary(summary["reaching_n_time"]) == []
+    assert "theta_ratio" not in (tmp_path / "out" / "worst_cases.md").read_text()
 
 
 # ---------------------------------------------------------------------------- file and store
@@ -291,3 +303,19 @@ def test_the_command_prints_and_returns_the_distributions(paper_sweep, capsys):
     assert [e["reached"] for e in per_loop] == [4, 4]
     assert main(["validate", exp.file]) == 0
     assert "reaching columns (one traced run per case)" in capsys.readouterr().out
+
+
+def test_the_reaching_sweep_files_load_and_match_their_plant_file():
+    from pathlib import Path
+
+    from fvsafc.experiments.schema import load_experiment
+
+    root = Path(__file__).resolve().parents[1]
+    ex1 = load_experiment(root / "analysis/sweeps/example1_reaching.toml")
+    pend = load_experiment(root / "analysis/sweeps/pendulum_reaching.toml")
+    plant = load_experiment(root / "analysis/plants/pendulum.toml")
+    assert ex1.reaching and pend.reaching and not plant.reaching
+    assert ex1.n_cases == 200 and pend.n_cases == 100
+    # The same plant, controller and run as the user-plant file.
+    for table in ("plant", "controller", "simulation"):
+        assert pend.config[table] == plant.config[table], table

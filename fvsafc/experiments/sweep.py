@@ -68,6 +68,7 @@ from fvsafc.experiments.sweep_reaching import (
     reaching_columns,
     reaching_figures,
     reaching_summary,
+    worst_cases_lines,
 )
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
@@ -475,7 +476,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
         out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
-    out["reaching_n_time"] = reaching_summary(ok, n_loops)  # None without [sweep] reaching
+    out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
     return _write_summary(out, out_dir, ratios)
 
 
@@ -528,7 +529,7 @@ def _worst_table(summary: dict) -> str:
                 for k, v in d.items()) or "-"
             lines.append(f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
                          f"{fmt(r['params'])} | {fmt(r['drawn'])} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + worst_cases_lines(summary)) + "\n"
 
 
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:

@@ -29,7 +29,8 @@ from fvsafc.common.files import save_figure_atomic
 from fvsafc.experiments.store_columns import REACHING_COLUMNS, REACHING_NAMES, SWEEP_COLUMNS
 
 __all__ = ["bound_columns", "reaching_columns", "reaching_summary", "reaching_figures",
-           "format_reaching_summary", "QUANTILES", "DISTRIBUTED", "HISTOGRAM_BINS"]
+           "format_reaching_summary", "worst_cases_lines", "QUANTILES", "DISTRIBUTED",
+           "HISTOGRAM_BINS"]
 
 #: Quantiles of each distribution, by name (numpy's default linear interpolation).
 QUANTILES = (("min", 0.0), ("p5", 0.05), ("p50", 0.5), ("p95", 0.95), ("max", 1.0))
@@ -146,7 +147,7 @@ def _share(flags: np.ndarray, among: np.ndarray) -> dict:
     return {"count": k, "of": n, "share": k / n if n else None}
 
 
-def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
+def reaching_summary(rows: list[dict], n_loops: int, top: int = 10) -> dict | None:
     """Distributions of the stored reaching columns, per loop.
 
     Parameters
@@ -154,6 +155,8 @@ def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
     rows : list of dict
         Stored cases (status ``"ok"``), with the columns ``<name>_<loop>``.
     n_loops : int
+    top : int
+        Number of worst cases listed.
 
     Returns
     -------
@@ -168,7 +171,9 @@ def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
         ``error_bounds_violated`` ((36) or (37), among those whose |e| entered (36)),
         ``t_bound_violated`` (among those with a finite bound) and
         ``never_reached_end_ratio_above_1``) and ``histogram`` (``edges`` and one list of
-        ``counts`` per loop of the finite theta(t_r) / T).
+        ``counts`` per loop of the finite theta(t_r) / T) and ``worst`` (the ``top`` cases
+        by their largest theta(t_r) / T over the loops: ``theta_ratio``, ``loop``,
+        ``theta_ratio_low``, ``case_index``, ``seed``, ``params``, ``drawn``, ``key``).
     """
     per_loop, ratios = [], []
     for i in range(n_loops):
@@ -200,7 +205,59 @@ def reaching_summary(rows: list[dict], n_loops: int) -> dict | None:
     edges = np.linspace(lo, hi, HISTOGRAM_BINS + 1) if hi > lo else np.array([lo - 0.5, hi + 0.5])
     return {"quantiles": [name for name, _ in QUANTILES], "per_loop": per_loop,
             "histogram": {"of": "theta_ratio", "edges": edges.tolist(),
-                          "counts": [np.histogram(r, edges)[0].tolist() for r in ratios]}}
+                          "counts": [np.histogram(r, edges)[0].tolist() for r in ratios]},
+            "worst": _worst(rows, n_loops, top)}
+
+
+def _worst(rows: list[dict], n_loops: int, top: int) -> list[dict]:
+    """The cases with the largest theta(t_r) / T over their loops, largest first."""
+    ratio = np.stack([_column(rows, "theta_ratio", i) for i in range(n_loops)], axis=1)
+    low = np.stack([_column(rows, "theta_ratio_low", i) for i in range(n_loops)], axis=1)
+    has = np.isfinite(ratio).any(axis=1)
+    loop = np.argmax(np.where(np.isfinite(ratio), ratio, -np.inf), axis=1)
+    score = np.where(has, ratio[np.arange(len(rows)), loop], -np.inf)
+    out = []
+    for j in np.argsort(-score, kind="stable")[:top]:
+        if not has[j]:
+            break
+        r = rows[j]
+        out.append({"theta_ratio": float(score[j]), "loop": int(loop[j]) + 1,
+                    "theta_ratio_low": float(low[j, loop[j]]), "case_index": r["case_index"],
+                    "seed": r["seed"], "params": r["params"], "drawn": r["drawn"],
+                    "key": r["key"]})
+    return out
+
+
+def worst_cases_lines(summary: dict) -> list[str]:
+    """The table of ``worst_cases.md`` by theta(t_r) / T (none without reaching columns).
+
+    Parameters
+    ----------
+    summary : dict
+        A sweep summary with its ``reaching_n_time`` (:func:`reaching_summary`).
+
+    Returns
+    -------
+    list of str
+        Markdown lines, starting with an empty one.
+    """
+    worst = (summary.get("reaching_n_time") or {}).get("worst")
+    if not worst:
+        return []
+
+    def fmt(d: dict) -> str:
+        return ", ".join(f"{k} = " + (f"{v:.4g}" if isinstance(v, float) else
+                                      "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
+                         for k, v in d.items()) or "-"
+
+    lines = ["", "## by theta_ratio (theta(t_r) / T, N-time against the corrected Lemma 1 "
+             "time; the ratio at the sample before t_r beside it)", "",
+             "| theta_ratio | loop | before t_r | case | seed | params | drawn |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {r['theta_ratio']:.4g} | {r['loop']} | {r['theta_ratio_low']:.4g} | "
+              f"{r['case_index']} | {r['seed']} | {fmt(r['params'])} | {fmt(r['drawn'])} |"
+              for r in worst]
+    return lines
 
 
 def reaching_figures(summary: dict, out_dir: str | Path) -> list[str]:
