@@ -13,7 +13,9 @@ judged here on the subject's gains and runs instead:
   the exact reaching time of the pure law only if ``V0 <= V0*``;
 - ``theorem1.bounded``, ``theorem1.reaching``, ``reaching.32``, ``layers.closed-loop`` --
   the closed-loop runs of the subject over the profile's seeds, with the analyses of
-  :mod:`fvsafc.audit.traces` (sup |Delta| over the second half of the run for (33)-(34));
+  :mod:`fvsafc.audit.traces` (sup |Delta| over the second half of the run for (33)-(34)),
+  with the self-consistent layer's verdict beside the tail-based one in ``theorem1.reaching``
+  and ``layers.closed-loop`` (:mod:`fvsafc.audit.self_consistent`);
 - ``sim.chattering`` -- FVSAFC against the sgn law on the same plant.
 
 The numbers the paper reports for its own examples (RMS (38), Table 1, Fig. 5c, the overlap
@@ -29,6 +31,7 @@ import numpy as np
 from fvsafc.audit import settling_time, traces
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.properties import check_holder, holder_exponent
+from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
 from fvsafc.audit.strategies import finite_floats, fmt_num, st
 from fvsafc.common.formatting import fmt
 from fvsafc.theory import bounds
@@ -199,19 +202,23 @@ def judge_reaching(ctx: ClaimContext, subject) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds`` or ``refuted`` (a loop that never enters its layer).
+        ``holds`` or ``refuted`` (a loop that never enters its tail-based layer); the
+        self-consistent layer's verdict beside it (:mod:`fvsafc.audit.self_consistent`).
     """
     _, run, ctrls = _runs(ctx, subject)[0]
     rows = [traces.reaching_analysis(run, ctrls, i, tail_start=_tail(subject))
             for i in range(len(ctrls))]
+    sc = self_consistent_loops([(_label(subject), run)])
+    sc_verdict, sc_note = reaching_check(sc, label=lambda r: f"loop {r['loop']}")
     evidence = (f"{_label(subject)}: |s| <= delta of (33)-(34) (D = sup |Delta| over the second "
                 "half of the run) reached on " + ", ".join(
                     f"loop {r['loop']} at {fmt_num(r['t_reach'], 4)} s (delta "
-                    f"{fmt_num(r['delta'], 3)})" for r in rows))
+                    f"{fmt_num(r['delta'], 3)})" for r in rows) + f"; {sc_note}")
+    ours = {"loops": rows, "self_consistent": sc, "self_consistent_verdict": sc_verdict}
     if all(r["reached"] for r in rows):
-        return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+        return Outcome("holds", evidence, len(rows), ours=ours)
     return Outcome("refuted", evidence, len(rows),
-                   counterexample=next(r for r in rows if not r["reached"]), ours={"loops": rows})
+                   counterexample=next(r for r in rows if not r["reached"]), ours=ours)
 
 
 def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
@@ -273,20 +280,25 @@ def judge_layers(ctx: ClaimContext, subject) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds`` or ``refuted`` with the loop and the largest ratio to its bound.
+        ``holds`` or ``refuted`` with the loop and the largest ratio to its bound (the
+        tail-based D); the self-consistent layer's verdict beside it
+        (:mod:`fvsafc.audit.self_consistent`).
     """
     _, run, ctrls = _runs(ctx, subject)[0]
     rows = [traces.layer_invariance(run, ctrls, i, t_after=_tail(subject),
                                     window=0.2 * float(subject.run.get("t_final", 10.0)))
             for i in range(len(ctrls))]
+    sc = self_consistent_loops([(_label(subject), run)])
+    sc_verdict, sc_note = layer_checks(sc)
     evidence = f"{_label(subject)}, D = sup |Delta| over the second half: " + "; ".join(
         f"loop {r['loop']}: max |s|/delta = {fmt_num(r['s_ratio'], 3)}, |e|/(36) = "
-        f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}" for r in rows)
+        f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}" for r in rows
+    ) + f"; {sc_note}"
+    ours = {"loops": rows, "self_consistent": sc, "self_consistent_verdict": sc_verdict}
     if all(r["holds_constant_D"] for r in rows):
-        return Outcome("holds", evidence, len(rows), ours={"loops": rows})
+        return Outcome("holds", evidence, len(rows), ours=ours)
     return Outcome("refuted", evidence, len(rows),
-                   counterexample=next(r for r in rows if not r["holds_constant_D"]),
-                   ours={"loops": rows})
+                   counterexample=next(r for r in rows if not r["holds_constant_D"]), ours=ours)
 
 
 def judge_chattering(ctx: ClaimContext, subject) -> Outcome:

@@ -15,6 +15,7 @@ import numpy as np
 
 from fvsafc.audit import settling_time, traces
 from fvsafc.audit.evidence import ClaimContext, Outcome
+from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
 from fvsafc.audit.strategies import fmt_num
 from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import max_abs
@@ -92,30 +93,6 @@ def judge_theorem1_bounded(ctx: ClaimContext) -> Outcome:
     return Outcome("holds" if ok else "refuted", evidence, n, ours={"runs": rows})
 
 
-def _self_consistent(runs: list[tuple[str, object]]) -> list[dict]:
-    """The self-consistent layer of every two-power loop of the runs ``(label, run)``.
-
-    :func:`fvsafc.simulation.reaching.reaching_report`: delta of (33)-(34) with
-    D = sup |Delta| over [t_r, T_end], t_r its own entry, floored at the run's band, and the
-    checks of invariance and (36)-(37) after t_r; beside the tail-based layer of the paper's
-    reading (D over t >= 5 s), whose numbers stay as they are.
-    """
-    from fvsafc.simulation.reaching import reaching_report
-
-    out = []
-    for label, run in runs:
-        for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                                 floor=run.metrics.band):
-            if r["applicable"]:
-                lay = r["layer"]
-                out.append({"run": label, "loop": r["loop"], "reached": r["reached"],
-                             "t_r": r["t_r"], "D": lay["D"], "delta": lay["delta"],
-                             **{k: lay.get(k) for k in (
-                                 "invariant", "max_s_over_delta", "first_exit", "e36_holds",
-                                 "e37_holds", "max_e_over_e36", "max_edot_over_e37")}})
-    return out
-
-
 def judge_theorem1_reaching(ctx: ClaimContext) -> Outcome:
     """Theorem 1; (30)-(34): |s| <= delta is reached in finite time.
 
@@ -129,7 +106,7 @@ def judge_theorem1_reaching(ctx: ClaimContext) -> Outcome:
         ``holds`` when every loop of Examples 1 and 2 reaches its tail-based layer (the
         paper's reading), else ``refuted``; ``ours["self_consistent"]`` and
         ``ours["self_consistent_verdict"]`` give the same check for the self-consistent layer
-        (:func:`_self_consistent`), named in the evidence beside it.
+        (:mod:`fvsafc.audit.self_consistent`), named in the evidence beside it.
     """
     rows, runs = [], []
     for name in ("example1", "example2"):
@@ -141,15 +118,11 @@ def judge_theorem1_reaching(ctx: ClaimContext) -> Outcome:
     reached = all(r["reached"] for r in rows)
     times = ", ".join(f"{r['example'][-1]}.{r['loop']}: {_fmt(r['t_reach'])} s "
                       f"(delta {_fmt(r['delta'], 3)})" for r in rows)
-    sc = _self_consistent(runs)
-    sc_verdict = "holds" if all(r["reached"] for r in sc) else "refuted"
-    sc_times = ", ".join(f"{r['run'][-1]}.{r['loop']}: {_fmt(r['t_r'])} s (delta "
-                         f"{_fmt(r['delta'], 3)})" for r in sc)
+    sc = self_consistent_loops(runs)
+    sc_verdict, sc_note = reaching_check(sc, label=lambda r: f"{r['run'][-1]}.{r['loop']}")
     evidence = (f"|s| <= delta of (33)-(34) (D = sup |Delta| over t >= 5 s) is reached on "
                 f"{sum(r['reached'] for r in rows)}/{len(rows)} loops (example.loop: {times}); "
-                f"self-consistent layer (D = sup |Delta| over [t_r, T_end], t_r its own entry): "
-                f"{sc_verdict}, reached on {sum(r['reached'] for r in sc)}/{len(sc)} loops "
-                f"({sc_times}); the time bound (32) itself: see claim reaching.32")
+                f"{sc_note}; the time bound (32) itself: see claim reaching.32")
     return Outcome("holds" if reached else "refuted", evidence, len(rows),
                    ours={"loops": rows, "self_consistent": sc,
                          "self_consistent_verdict": sc_verdict})
@@ -348,7 +321,7 @@ def judge_layers_closed_loop(ctx: ClaimContext) -> Outcome:
         ``holds`` with both forms of D, ``holds under`` a constant D when the trailing-window
         form leaves the layer, ``refuted`` otherwise (the tail-based D, the paper's reading);
         ``ours["self_consistent"]`` and ``ours["self_consistent_verdict"]`` give the checks
-        after t_r of the self-consistent layer (:func:`_self_consistent`), named in the
+        after t_r of the self-consistent layer (:mod:`fvsafc.audit.self_consistent`), named in the
         evidence beside them.
     """
     rows, runs = [], []
@@ -359,8 +332,8 @@ def judge_layers_closed_loop(ctx: ClaimContext) -> Outcome:
         runs.append((f"{name}-{variant}", run))
         for i in range(2):
             rows.append({"run": f"{name}-{variant}", **traces.layer_invariance(run, ctrls, i)})
-    sc = _self_consistent(runs)
-    sc_verdict, sc_note = _self_consistent_layers(sc)
+    sc = self_consistent_loops(runs)
+    sc_verdict, sc_note = layer_checks(sc)
     const_ok = all(r["holds_constant_D"] for r in rows)
     w_ratio = max(r.get("window_s_ratio", 0.0) for r in rows)
     w_e = max(max(r.get("window_e_ratio", 0.0), r.get("window_edot_ratio", 0.0)) for r in rows)
@@ -382,28 +355,6 @@ def judge_layers_closed_loop(ctx: ClaimContext) -> Outcome:
                    condition=f"delta from sup |Delta| over the whole time after entry; from "
                              f"a 1 s trailing window |s| leaves delta(t) by up to a factor "
                              f"{fmt_num(w_ratio, 4)}")
-
-
-def _self_consistent_layers(sc: list[dict]) -> tuple[str, str]:
-    """Verdict and evidence of (33)-(37) after t_r for the self-consistent layers ``sc``."""
-    reached = [r for r in sc if r["reached"]]
-    inside = [r for r in reached if r["invariant"]]
-    e_in = [r for r in reached if r["e36_holds"] is not None]
-    e_ok = [r for r in e_in if r["e36_holds"] and r["e37_holds"]]
-    ok = len(reached) == len(sc) and len(inside) == len(reached) and len(e_ok) == len(e_in)
-    worst = lambda key: max((r[key] for r in reached if r[key] is not None),  # noqa: E731
-                            default=None)
-    note = (f"self-consistent layer (D = sup |Delta| over [t_r, T_end]): "
-            f"{'holds' if ok else 'refuted'}, entered on {len(reached)}/{len(sc)} loops, "
-            f"invariant after t_r on {len(inside)}/{len(reached)} (max |s|/delta = "
-            f"{_fmt(worst('max_s_over_delta'), 4)}), (36)-(37) once |e| is inside (36) on "
-            f"{len(e_ok)}/{len(e_in)} (max |e|/(36) = {_fmt(worst('max_e_over_e36'), 3)}, "
-            f"|e'|/(37) = {_fmt(worst('max_edot_over_e37'), 3)})")
-    bad = [f"{r['run']} loop {r['loop']} leaves it at t = {_fmt(r['first_exit'])} s"
-           for r in reached if not r["invariant"]]
-    if bad:
-        note += " -- " + ", ".join(bad)
-    return ("holds" if ok else "refuted"), note
 
 
 def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
