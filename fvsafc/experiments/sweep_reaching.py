@@ -222,7 +222,8 @@ def _worst(rows: list[dict], n_loops: int, top: int) -> list[dict]:
             break
         r = rows[j]
         out.append({"theta_ratio": float(score[j]), "loop": int(loop[j]) + 1,
-                    "theta_ratio_low": float(low[j, loop[j]]), "case_index": r["case_index"],
+                    "theta_ratio_low": (float(low[j, loop[j]]) if np.isfinite(low[j, loop[j]])
+                                        else None), "case_index": r["case_index"],
                     "seed": r["seed"], "params": r["params"], "drawn": r["drawn"],
                     "key": r["key"]})
     return out
@@ -250,11 +251,14 @@ def worst_cases_lines(summary: dict) -> list[str]:
                                       "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
                          for k, v in d.items()) or "-"
 
+    def fmt_low(v: float | None) -> str:
+        return "-" if v is None else f"{v:.4g}"
+
     lines = ["", "## by theta_ratio (theta(t_r) / T, N-time against the corrected Lemma 1 "
              "time; the ratio at the sample before t_r beside it)", "",
              "| theta_ratio | loop | before t_r | case | seed | params | drawn |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
-    lines += [f"| {r['theta_ratio']:.4g} | {r['loop']} | {r['theta_ratio_low']:.4g} | "
+    lines += [f"| {r['theta_ratio']:.4g} | {r['loop']} | {fmt_low(r['theta_ratio_low'])} | "
               f"{r['case_index']} | {r['seed']} | {fmt(r['params'])} | {fmt(r['drawn'])} |"
               for r in worst]
     return lines
