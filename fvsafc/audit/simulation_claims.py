@@ -15,6 +15,7 @@ import numpy as np
 
 from fvsafc.audit import settling_time, traces
 from fvsafc.audit.evidence import ClaimContext, Outcome
+from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
 from fvsafc.audit.strategies import fmt_num
 from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import max_abs
@@ -102,21 +103,29 @@ def judge_theorem1_reaching(ctx: ClaimContext) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds`` when every loop of Examples 1 and 2 reaches its layer, else ``refuted``.
+        ``holds`` when every loop of Examples 1 and 2 reaches its tail-based layer (the
+        paper's reading), else ``refuted``; ``ours["self_consistent"]`` and
+        ``ours["self_consistent_verdict"]`` give the same check for the self-consistent layer
+        (:mod:`fvsafc.audit.self_consistent`), named in the evidence beside it.
     """
-    rows = []
+    rows, runs = [], []
     for name in ("example1", "example2"):
         run, ctrls = traces.example_run(name, "nominal", ctx.profile.seeds[0])
+        runs.append((name, run))
         for i in range(len(ctrls)):
             ra = traces.reaching_analysis(run, ctrls, i)
             rows.append({"example": name, **ra})
     reached = all(r["reached"] for r in rows)
     times = ", ".join(f"{r['example'][-1]}.{r['loop']}: {_fmt(r['t_reach'])} s "
                       f"(delta {_fmt(r['delta'], 3)})" for r in rows)
+    sc = self_consistent_loops(runs)
+    sc_verdict, sc_note = reaching_check(sc, label=lambda r: f"{r['run'][-1]}.{r['loop']}")
     evidence = (f"|s| <= delta of (33)-(34) (D = sup |Delta| over t >= 5 s) is reached on "
                 f"{sum(r['reached'] for r in rows)}/{len(rows)} loops (example.loop: {times}); "
-                "the time bound (32) itself: see claim reaching.32")
-    return Outcome("holds" if reached else "refuted", evidence, len(rows), ours={"loops": rows})
+                f"{sc_note}; the time bound (32) itself: see claim reaching.32")
+    return Outcome("holds" if reached else "refuted", evidence, len(rows),
+                   ours={"loops": rows, "self_consistent": sc,
+                         "self_consistent_verdict": sc_verdict})
 
 
 def judge_reaching_bound32(ctx: ClaimContext) -> Outcome:
@@ -310,15 +319,21 @@ def judge_layers_closed_loop(ctx: ClaimContext) -> Outcome:
     -------
     Outcome
         ``holds`` with both forms of D, ``holds under`` a constant D when the trailing-window
-        form leaves the layer, ``refuted`` otherwise.
+        form leaves the layer, ``refuted`` otherwise (the tail-based D, the paper's reading);
+        ``ours["self_consistent"]`` and ``ours["self_consistent_verdict"]`` give the checks
+        after t_r of the self-consistent layer (:mod:`fvsafc.audit.self_consistent`), named in the
+        evidence beside them.
     """
-    rows = []
+    rows, runs = [], []
     seed = ctx.profile.seeds[0]
     for name, variant in (("example1", "nominal"), ("example1", "varying"),
                           ("example1", "step"), ("example2", "nominal")):
         run, ctrls = traces.example_run(name, variant, seed)
+        runs.append((f"{name}-{variant}", run))
         for i in range(2):
             rows.append({"run": f"{name}-{variant}", **traces.layer_invariance(run, ctrls, i)})
+    sc = self_consistent_loops(runs)
+    sc_verdict, sc_note = layer_checks(sc)
     const_ok = all(r["holds_constant_D"] for r in rows)
     w_ratio = max(r.get("window_s_ratio", 0.0) for r in rows)
     w_e = max(max(r.get("window_e_ratio", 0.0), r.get("window_edot_ratio", 0.0)) for r in rows)
@@ -328,13 +343,15 @@ def judge_layers_closed_loop(ctx: ClaimContext) -> Outcome:
                 f"{fmt_num(max(r['e_ratio'] for r in rows), 3)}, max |e'|/(37) = "
                 f"{fmt_num(max(r['edot_ratio'] for r in rows), 3)}; with a 1 s trailing window "
                 f"from t_r + 1 s: max |s|/delta(t) = {fmt_num(w_ratio, 4)} (inside on >= "
-                f"{100 * w_frac:.2f} % of samples), max |e|/(36), |e'|/(37) = {fmt_num(w_e, 3)}")
+                f"{100 * w_frac:.2f} % of samples), max |e|/(36), |e'|/(37) = {fmt_num(w_e, 3)}"
+                f"; {sc_note}")
+    ours = {"loops": rows, "self_consistent": sc, "self_consistent_verdict": sc_verdict}
     if not const_ok:
         bad = next(r for r in rows if not r["holds_constant_D"])
-        return Outcome("refuted", evidence, len(rows), counterexample=bad, ours={"loops": rows})
+        return Outcome("refuted", evidence, len(rows), counterexample=bad, ours=ours)
     if w_ratio <= 1.0 and w_e <= 1.0:
-        return Outcome("holds", evidence, len(rows), ours={"loops": rows})
-    return Outcome("holds under", evidence, len(rows), ours={"loops": rows},
+        return Outcome("holds", evidence, len(rows), ours=ours)
+    return Outcome("holds under", evidence, len(rows), ours=ours,
                    condition=f"delta from sup |Delta| over the whole time after entry; from "
                              f"a 1 s trailing window |s| leaves delta(t) by up to a factor "
                              f"{fmt_num(w_ratio, 4)}")
