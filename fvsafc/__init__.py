@@ -28,6 +28,8 @@ _API: dict[str, str] = {
     "delayed": "fvsafc.model.plant",
     "t": "fvsafc.model.plant",
     "FuzzyBasis": "fvsafc.control.fuzzy_basis",
+    "estimator_inputs": "fvsafc.control.estimator_inputs",
+    "loop_basis": "fvsafc.control.estimator_inputs",
     "LoopController": "fvsafc.control.controller",
     "fvsafc_controller": "fvsafc.control.controller",
     "linear_smc": "fvsafc.control.controller",

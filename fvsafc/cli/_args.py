@@ -327,15 +327,36 @@ def experiment_file(option: str, value: str):
         If the file is missing, a directory or not UTF-8 text.
     ParameterError
         If its content is not a valid experiment (the message names file, key and reason).
+
+    Notes
+    -----
+    A basis of more than :data:`fvsafc.cli._rules.RULE_WARNING` rules per estimator prints
+    one warning line on stderr (rules, expected time, the fix ``basis = "loop"``).
     """
     from fvsafc.experiments.experiment import load_experiment
 
     input_file(option, value)
     try:
-        return load_experiment(value)
+        exp = load_experiment(value)
     except UnicodeDecodeError as exc:
         raise UsageError(f"{option} {str(value)!r}: not a text file ({exc.reason} at byte "
                          f"{exc.start}); an experiment file is TOML") from None
+    _warn_rule_growth(exp)
+    return exp
+
+
+def _warn_rule_growth(exp) -> None:
+    """Print :func:`fvsafc.cli._rules.rule_warning` of a file once, to stderr, when it applies."""
+    from fvsafc.cli._rules import rule_warning
+    from fvsafc.experiments.build import build
+
+    built = build(exp.config)     # cached: the command's own build reuses it
+    sim = exp.config["simulation"]
+    line = rule_warning(built.plant, built.controllers, n_steps=round(sim["t_final"] / sim["dt"]),
+                        substeps=sim["substeps"], dt=sim["dt"], where=exp.file)
+    if line:
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()
 
 
 # ----------------------------------------------------------------------------- subjects

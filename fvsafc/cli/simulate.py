@@ -326,9 +326,17 @@ def run(args: argparse.Namespace) -> int:
                                    f"built-in example ({', '.join(EXAMPLE_NAMES)}) nor an "
                                    f"experiment file FILE.toml")
         plant, ctrls, opts, header, prefix, extra = _file_run(args)
+    from fvsafc.cli._rules import cost_line, rule_cost
+
+    # No flop count here: it needs the symbolic derivation, ~1 s that a warm run never spends
+    # (fvsafc validate and fvsafc bench print it).
+    cost = rule_cost(plant, ctrls, n_steps=round(opts["t_final"] / opts["dt"]),
+                     substeps=opts["substeps"], flops=False)
+    header = [*header, cost_line(cost)]
     extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix, "_save": args.save,
              "_format": args.fig_format,
-             "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls]}
+             "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls],
+             "rules": cost}
     t_final = opts.pop("t_final")
     return run_and_report(lambda: simulate(plant, ctrls, t_final, throw=True, **opts),
                           json_out=args.json, header=header, extra=extra)

@@ -41,10 +41,12 @@ def describe(exp) -> dict:
     dict
         ``experiment``, ``plant`` (per loop f, g, tau, d after substituting the parameters
         into tau and d, the coefficients and x0), ``controller`` (kind, eps source, per loop
-        reference and gains, rules per estimator), ``simulation``, ``run`` (control periods,
-        estimated seconds and memory of one run) and ``sweep`` (cases, grid and random paths,
-        the first cases).
+        reference and gains, rules per estimator and ``rules``: the basis, weights, flops
+        per step and expected time of :func:`fvsafc.cli._rules.rule_cost`), ``simulation``,
+        ``run`` (control periods, expected and ceiling seconds and memory of one run) and
+        ``sweep`` (cases, grid and random paths, the first cases).
     """
+    from fvsafc.cli._rules import rule_cost
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
     from fvsafc.experiments.subject import expression_text as text
@@ -66,6 +68,7 @@ def describe(exp) -> dict:
                                           c.reaching_params)})
     rules = n_rules(built)
     n_steps = round(sim["t_final"] / sim["dt"])
+    cost = rule_cost(plant, built.controllers, n_steps=n_steps, substeps=sim["substeps"])
     memory = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=sim["substeps"],
                         n_rules=rules)
     out = {
@@ -77,9 +80,11 @@ def describe(exp) -> dict:
         "controller": {"kind": cfg["controller"]["kind"],
                        "eps_source": cfg["controller"]["eps_source"],
                        "centres": cfg["controller"]["centres"],
-                       "width": cfg["controller"]["width"], "rules_per_estimator": rules},
+                       "width": cfg["controller"]["width"], "rules_per_estimator": rules,
+                       "rules": cost},
         "simulation": dict(sim),
         "run": {"control_periods": n_steps,
+                "expected_seconds": cost["expected_seconds"],
                 "estimated_seconds": run_seconds(n_loops=plant.n_loops, n_steps=n_steps,
                                                  substeps=sim["substeps"], n_rules=rules),
                 "estimated_memory_bytes": float(sum(memory.values()))},
@@ -106,6 +111,8 @@ def render(d: dict) -> str:
     str
         One block per part, the expressions one line each.
     """
+    from fvsafc.cli._rules import cost_line
+
     p, c, s, r, w = d["plant"], d["controller"], d["simulation"], d["run"], d["sweep"]
     lines = [f"{d['file']}: valid experiment {d['experiment']!r}",
              f"plant {p['name']}: {p['loops']} loop(s), x0 = {p['x0']}"]
@@ -124,11 +131,12 @@ def render(d: dict) -> str:
     if p["noise"]:
         lines.append(f"  disturbance noise: {p['noise']}")
     lines.append(f"controller {c['kind']} (eps {c['eps_source']}): basis centres {c['centres']}, "
-                 f"width {c['width']:g}, {c['rules_per_estimator']} rules per estimator")
+                 f"width {c['width']:g}")
+    lines.append("  " + cost_line(c["rules"], seconds=False))
     lines.append(f"run: {s['t_final']:g} s at dt = {s['dt']:g} s ({r['control_periods']} control "
                  f"periods, {s['substeps']} RK4 step(s) each), band {s['band']:g}, seed "
-                 f"{s['seed']}, weights seed {s['weights_seed']}; estimated "
-                 f"{r['estimated_seconds']:.2g} s and "
+                 f"{s['seed']}, weights seed {s['weights_seed']}; expected "
+                 f"~{r['expected_seconds']:.2g} s (ceiling {r['estimated_seconds']:.2g} s) and "
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
                  + (f", grid {w['grid']}" if w["grid"] else "")

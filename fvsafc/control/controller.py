@@ -223,8 +223,10 @@ def fvsafc_controller(params: FVSAFCParams, reference: sp.Expr, *,
 def sliding_controller(surface: str, reaching: str, surface_params: Sequence[float],
                        reaching_params: Sequence[float], adaptive: Sequence[float],
                        reference: sp.Expr, *, basis: FuzzyBasis | None = None,
-                       n_states: int = 4, eps_source: str = "oracle", filter_time: float = 0.01,
-                       name: str = "sliding", info: dict | None = None) -> LoopController:
+                       n_states: int = 4, f_inputs: Sequence[int] | None = None,
+                       g_inputs: Sequence[int] | None = None, eps_source: str = "oracle",
+                       filter_time: float = 0.01, name: str = "sliding",
+                       info: dict | None = None) -> LoopController:
     """A surface and a reaching law chosen by name, with the fuzzy estimates and (14).
 
     The control law is the one the symbolic core derives for the pair (as (15) for the
@@ -246,7 +248,10 @@ def sliding_controller(surface: str, reaching: str, surface_params: Sequence[flo
     basis : FuzzyBasis, optional
         Basis (5)-(7) of both estimators (default as :func:`fvsafc_controller`).
     n_states : int
-        Plant states the estimators read.
+        Plant states the estimators read when ``basis``, ``f_inputs`` or ``g_inputs`` are not
+        given.
+    f_inputs, g_inputs : sequence of int, optional
+        Indices of the current (f) and delayed (g) states fed to the bases; default all.
     eps_source : {"oracle", "measured"}
         Source of eps (9).
     filter_time : float
@@ -261,7 +266,7 @@ def sliding_controller(surface: str, reaching: str, surface_params: Sequence[flo
     LoopController
         With ``terminal`` adaptation (14).
     """
-    basis, f_in, g_in = _bases(basis, n_states, None, None)
+    basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     return LoopController(
         name, surface, reaching, tuple(float(v) for v in surface_params),
         tuple(float(v) for v in reaching_params), reference, "terminal",

@@ -29,7 +29,8 @@ all read :data:`CONTROLLERS`: a new baseline is one entry here.
 :func:`build_controllers` builds every loop from a *setup*: any object with ``references`` (one
 sympy expression of ``t`` per loop), ``basis`` (a :class:`~fvsafc.control.fuzzy_basis.FuzzyBasis`)
 and ``paper_gains`` (one :class:`~fvsafc.control.params.FVSAFCParams` per loop), such as an entry
-of :data:`fvsafc.examples.registry.EXAMPLES`.
+of :data:`fvsafc.examples.registry.EXAMPLES`; an optional ``inputs`` (per loop the states its
+estimators read, :mod:`fvsafc.control.estimator_inputs`) restricts the basis.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ from fvsafc.control.controller import (
     linear_smc,
     sliding_controller,
 )
+from fvsafc.control.estimator_inputs import estimator_inputs, loop_basis
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.params import FVSAFCParams
 from fvsafc.control.tuning_grid import (
@@ -216,9 +218,10 @@ class LoopContext:
     reference : sympy.Expr
         ``xd(t)`` of the loop.
     basis : FuzzyBasis
-        Basis (5)-(7) of the fuzzy estimators (unused by the model-free baselines).
+        Basis (5)-(7) of the fuzzy estimators on every plant state (unused by the model-free
+        baselines).
     n_states : int
-        Plant states (the estimators read all of them).
+        Plant states.
     eps_source : {"oracle", "measured"}
         Source of eps (9).
     filter_time : float
@@ -227,6 +230,9 @@ class LoopContext:
         The surface and reaching law of the ``sliding`` kind (keys of the symbolic core's
         :data:`~fvsafc.derive.symbolic.SURFACES` and
         :data:`~fvsafc.derive.symbolic.REACHING_LAWS`); the other kinds have their own.
+    inputs : tuple of int, optional
+        The states both estimators of the loop read
+        (:func:`~fvsafc.control.estimator_inputs.estimator_inputs`); None: every state.
     """
 
     reference: sp.Expr
@@ -236,6 +242,7 @@ class LoopContext:
     filter_time: float = 0.01
     surface: str = "fast_terminal"
     reaching: str = "two_power"
+    inputs: tuple[int, ...] | None = None
 
     def fuzzy_options(self) -> dict:
         """Keyword arguments of the fuzzy controllers' factories.
@@ -243,10 +250,15 @@ class LoopContext:
         Returns
         -------
         dict
-            ``basis``, ``n_states``, ``eps_source``, ``filter_time``.
+            ``basis``, ``n_states``, ``eps_source``, ``filter_time``; with :attr:`inputs`
+            also ``f_inputs``, ``g_inputs`` and the basis restricted to those states.
         """
-        return {"basis": self.basis, "n_states": self.n_states, "eps_source": self.eps_source,
-                "filter_time": self.filter_time}
+        out = {"basis": self.basis, "n_states": self.n_states, "eps_source": self.eps_source,
+               "filter_time": self.filter_time}
+        if self.inputs is not None:
+            out.update(basis=loop_basis(self.basis, self.inputs), f_inputs=self.inputs,
+                       g_inputs=self.inputs)
+        return out
 
 
 def _fvsafc_params(gains: Mapping) -> FVSAFCParams:
@@ -307,9 +319,7 @@ def _loop_sliding(ctx: LoopContext, gains: dict) -> LoopController:
     n_s, n_r = len(SURFACES[ctx.surface][1]), len(REACHING_LAWS[ctx.reaching][1])
     values = [float(gains[g]) for g in names]
     return sliding_controller(ctx.surface, ctx.reaching, values[:n_s], values[n_s:n_s + n_r],
-                              values[n_s + n_r:], ctx.reference, basis=ctx.basis,
-                              n_states=ctx.n_states, eps_source=ctx.eps_source,
-                              filter_time=ctx.filter_time,
+                              values[n_s + n_r:], ctx.reference, **ctx.fuzzy_options(),
                               info={g: gains[g] for g in names})
 
 
@@ -535,8 +545,8 @@ def per_loop_gains(gains, n_loops: int, name: str) -> list[dict]:
     return [dict(g) for g in gains]
 
 
-def build_controllers(setup, name: str, gains, eps_source: str = "oracle"
-                      ) -> list[LoopController]:
+def build_controllers(setup, name: str, gains, eps_source: str = "oracle", *,
+                      basis=None) -> list[LoopController]:
     """The per-loop controllers ``name`` on ``setup`` with explicit ``gains``.
 
     Parameters
@@ -551,6 +561,11 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle"
         ``setup.paper_gains``.
     eps_source : {"oracle", "measured"}
         Source of eps (9) for the fuzzy controllers.
+    basis : {"full", "loop"} or sequence of sequences of int, optional
+        The states each loop's estimators read
+        (:func:`~fvsafc.control.estimator_inputs.estimator_inputs`): ``"loop"`` gives
+        ``m^2`` rules per estimator instead of ``m^(2n)``. Default: the setup's ``inputs``
+        (every state when it has none).
 
     Returns
     -------
@@ -560,8 +575,13 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle"
     spec = controller_spec(name)
     refs = setup.references
     per_loop = per_loop_gains(gains, len(refs), name)
+    inputs = (estimator_inputs(basis, len(refs)) if basis is not None
+              else tuple(getattr(setup, "inputs", ())))
+    if inputs == estimator_inputs("full", len(refs)):
+        inputs = ()    # every state: the full basis as before
     out = []
     for i, g in enumerate(per_loop):
-        ctx = LoopContext(refs[i], setup.basis, 2 * len(refs), eps_source)
+        ctx = LoopContext(refs[i], setup.basis, 2 * len(refs), eps_source,
+                          inputs=inputs[i] if inputs else None)
         out.append(spec.build_loop(ctx, spec.loop_gains(g, setup.paper_gains[i])))
     return out

@@ -129,6 +129,10 @@ class Example:
         The experiment file a user plant was read from; empty for a built-in example.
     eps_source : str
         The source of eps (9) the study's fuzzy controllers use by default.
+    inputs : tuple of tuple of int
+        Per loop, the states its fuzzy estimators read
+        (:func:`fvsafc.control.estimator_inputs.estimator_inputs`); empty: every state, the
+        paper's choice (:attr:`basis` is the basis on every state either way).
     """
 
     name: str
@@ -146,6 +150,7 @@ class Example:
     run: Mapping[str, float] = field(default_factory=dict)
     source: str = ""
     eps_source: str = "oracle"
+    inputs: tuple[tuple[int, ...], ...] = ()
 
     @property
     def builtin(self) -> bool:

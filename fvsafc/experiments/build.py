@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.control.estimator_inputs import estimator_inputs
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.registry import CONTROLLERS, LoopContext
 from fvsafc.examples.registry import example_spec
@@ -26,8 +27,8 @@ from fvsafc.experiments.expressions import parse_expression
 from fvsafc.model.plant import CoefficientVariation, DisturbanceNoise, Plant, delayed, state, t
 from fvsafc.simulation.setup import check_smooth_reference
 
-__all__ = ["Built", "build", "build_plant", "build_controllers", "initial_weights", "n_rules",
-           "simulate_config"]
+__all__ = ["Built", "build", "build_plant", "build_controllers", "basis_inputs",
+           "initial_weights", "n_rules", "simulate_config"]
 
 
 @dataclass(frozen=True)
@@ -154,7 +155,8 @@ def build_controllers(cfg: dict) -> list:
     Returns
     -------
     list of LoopController
-        Built by the registry entry of ``controller.kind`` with each loop's gains.
+        Built by the registry entry of ``controller.kind`` with each loop's gains, the fuzzy
+        estimators on the states of ``controller.basis`` (:func:`basis_inputs`).
 
     Raises
     ------
@@ -175,16 +177,43 @@ def build_controllers(cfg: dict) -> list:
     else:
         refs = list(example_spec(p["example"]).references)
     basis = FuzzyBasis.uniform(2 * n, centres=c["centres"], width=c["width"])
+    inputs = basis_inputs(cfg)
     spec = CONTROLLERS[c["kind"]]
     out = []
     for i, (gains, ref) in enumerate(zip(c["loop"], refs)):
         ctx = LoopContext(ref, basis, 2 * n, c["eps_source"], c["filter_time"],
-                          c.get("surface", "fast_terminal"), c.get("reaching", "two_power"))
+                          c.get("surface", "fast_terminal"), c.get("reaching", "two_power"),
+                          inputs[i] if inputs else None)
         try:
             out.append(spec.build(ctx, gains))
         except ParameterError as exc:
             raise ParameterError(f"controller.loop[{i + 1}]: {exc}") from None
     return out
+
+
+def basis_inputs(cfg: dict) -> tuple[tuple[int, ...], ...]:
+    """Per loop, the states its fuzzy estimators read, from ``controller.basis``.
+
+    Parameters
+    ----------
+    cfg : dict
+        A configuration with ``plant`` and ``controller`` tables.
+
+    Returns
+    -------
+    tuple of tuple of int
+        :func:`~fvsafc.control.estimator_inputs.estimator_inputs` of ``controller.basis``;
+        empty for the full-state basis (the default), which builds as before.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``controller.basis`` and the value for an inadmissible choice.
+    """
+    n = cfg["plant"]["loops"]
+    choice = cfg["controller"].get("basis", "full")
+    inputs = estimator_inputs(choice, n, key="controller.basis")
+    return () if inputs == estimator_inputs("full", n) else inputs
 
 
 def initial_weights(seed: int, n_loops: int, n_rules: int) -> np.ndarray:

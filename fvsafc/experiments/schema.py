@@ -21,6 +21,7 @@ import numpy as np
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.control.estimator_inputs import BASIS_CHOICES, estimator_inputs
 from fvsafc.control.registry import CONTROLLERS, ControllerSpec, sliding_gain_names
 from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
@@ -49,7 +50,7 @@ KEYS = {
     "plant.variation": {"amplitude", "cutoff_hz", "order"},
     "plant.noise": {"low", "high", "start"},
     "controller": {"kind", "eps_source", "filter_time", "centres", "width", "reference", "loop",
-                   "surface", "reaching"},
+                   "surface", "reaching", "basis"},
     "controller.loop": set(),
     "simulation": {"t_final", "dt", "substeps", "band", "seed", "weights_seed",
                    "divergence_bound"},
@@ -278,6 +279,8 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     width = example.width if example is not None else DEFAULT_WIDTH
     out["width"] = ck.number(t.get("width", width), "controller.width", low=0.0,
                              strict_low=True)
+    if "basis" in t:
+        out.update(_parse_basis(ck, t["basis"], loops))
     if "reference" in t:
         out["reference"] = ck.strings(t["reference"], "controller.reference", loops)
     elif example is None:
@@ -315,6 +318,28 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
         raise ck.fail(f"controller.{', '.join(shared)}", "the shared gains must be admissible as "
                       f"a loop without overrides runs them: {exc}") from None
     return out
+
+
+def _parse_basis(ck: _Checker, value, loops: int) -> dict:
+    """``controller.basis``: "full", "loop" or one list of state indices per loop.
+
+    The full basis is the default and is not stored, so files without the key (and with
+    ``basis = "full"``) keep their fingerprint and stored sweeps.
+    """
+    if isinstance(value, str):
+        value = ck.string(value, "controller.basis", BASIS_CHOICES)
+        return {} if value == "full" else {"basis": value}
+    if not isinstance(value, list) or not all(isinstance(x, list) for x in value):
+        raise ck.fail("controller.basis", f"must be one of {list(BASIS_CHOICES)} or an array "
+                                          f"of one array of state indices per loop, got "
+                                          f"{value!r}")
+    try:
+        inputs = estimator_inputs(value, loops, key="controller.basis")
+    except ParameterError as exc:
+        raise ExperimentError(f"{ck.file}: {exc}") from None
+    if inputs == estimator_inputs("full", loops):
+        return {}
+    return {"basis": [list(x) for x in inputs]}
 
 
 def _gain(ck: _Checker, name: str, value, key: str, spec: ControllerSpec,

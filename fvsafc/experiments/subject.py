@@ -30,7 +30,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.params import FVSAFCParams
 from fvsafc.control.registry import FVSAFC_GAINS
 from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES, Example
-from fvsafc.experiments.build import build
+from fvsafc.experiments.build import basis_inputs, build
 from fvsafc.experiments.config import Experiment
 from fvsafc.experiments.schema import load_experiment
 
@@ -102,8 +102,9 @@ def subject_from_experiment(exp: Experiment) -> Example:
     -------
     Example
         ``name`` the experiment's name, one variant ``"nominal"`` (the file's plant), the
-        file's references, basis centres and width, its FVSAFC gains per loop, run options
-        and eps source; no paper numbers. The factory returns the file's plant.
+        file's references, basis centres and width and the states its estimators read
+        (``controller.basis``), its FVSAFC gains per loop, run options and eps source; no
+        paper numbers. The factory returns the file's plant.
 
     Raises
     ------
@@ -136,7 +137,8 @@ def subject_from_experiment(exp: Experiment) -> Example:
         factory=factory, variants=("nominal",), options={},
         references=tuple(c.reference for c in built.controllers),
         centres=tuple(ctrl["centres"]), width=float(ctrl["width"]), paper_gains=gains,
-        run=run, source=str(exp.file), eps_source=ctrl["eps_source"])
+        run=run, source=str(exp.file), eps_source=ctrl["eps_source"],
+        inputs=basis_inputs(cfg))
 
 
 # ----------------------------------------------------------------------------- templates

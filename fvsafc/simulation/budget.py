@@ -109,6 +109,40 @@ def run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, batc
     return per_case * max(1.0, batch / max(threads, 1))
 
 
+#: The typical cost of the compiled loop, for the figure printed beside a run (not for refusing
+#: one). Measured on a busy 2-core machine (AMD EPYC, 512 KB L2 per core, 32 MB L3): per loop
+#: and control step ~0.6 us besides the rules (Example 1 and a 4-loop plant of 9-rule bases),
+#: and per rule ~1 ns while the weights stay in L2 (4 loops x 6,561 rules: 0.14-0.23 s per 5-s
+#: run), ~4 ns in L3 (4 loops x 65,536 rules: 1.9 s per 2-s run); beyond L3 the ceiling's
+#: :data:`_RULE_S`.
+_LOOP_STEP_TYPICAL_S = 0.6e-6
+_RULE_TIERS = ((512e3, 1e-9), (32e6, 4e-9))
+
+
+def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int) -> float:
+    """The expected wall time of one run by the compiled loop's measured typical cost.
+
+    Unlike :func:`run_seconds` (an upper-side ceiling, up to ~100x the typical time on a base
+    that fits the cache) this is the figure to expect on an ordinary machine; it is what
+    ``fvsafc validate`` and ``fvsafc simulate`` print beside the rule count.
+
+    Parameters
+    ----------
+    n_loops, n_steps, substeps, n_rules : int
+        Loops, control periods, RK4 steps per period, fuzzy rules per estimator (0 or 1
+        without fuzzy estimators).
+
+    Returns
+    -------
+    float
+        Seconds: per control step and loop ~0.6 us per RK4 substep plus the rules at the
+        cost of the cache level their two estimators' weights (16 bytes a rule) fit in.
+    """
+    weights_bytes = 16.0 * n_rules * n_loops
+    per_rule = next((cost for size, cost in _RULE_TIERS if weights_bytes <= size), _RULE_S)
+    return float(n_steps) * n_loops * (substeps * _LOOP_STEP_TYPICAL_S + n_rules * per_rule)
+
+
 def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
                n_coefficients: int = 0, variation: bool = False, noise: bool = False,
                traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:

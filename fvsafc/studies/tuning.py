@@ -252,12 +252,15 @@ def _setup_source(setup: Example) -> dict:
     """What defines a plant of one's own for the cache: its symbolic source and its gains."""
     plant = setup.plant("nominal")
     exprs = lambda seq: [sp.srepr(x) for x in seq]  # noqa: E731
-    return {"name": setup.name, "f": exprs(plant.f), "g": exprs(plant.g),
-            "tau": exprs(plant.tau), "d": exprs(plant.d), "x0": list(plant.x0),
-            "coefficients": dict(plant.coefficients), "variation": repr(plant.variation),
-            "noise": repr(plant.noise), "references": exprs(setup.references),
-            "centres": [float(c) for c in setup.centres], "width": float(setup.width),
-            "paper_gains": [p.as_dict() for p in setup.paper_gains]}
+    out = {"name": setup.name, "f": exprs(plant.f), "g": exprs(plant.g),
+           "tau": exprs(plant.tau), "d": exprs(plant.d), "x0": list(plant.x0),
+           "coefficients": dict(plant.coefficients), "variation": repr(plant.variation),
+           "noise": repr(plant.noise), "references": exprs(setup.references),
+           "centres": [float(c) for c in setup.centres], "width": float(setup.width),
+           "paper_gains": [p.as_dict() for p in setup.paper_gains]}
+    if setup.inputs:   # only a restricted basis enters, so full-basis caches stay valid
+        out["inputs"] = [list(x) for x in setup.inputs]
+    return out
 
 
 @lru_cache(maxsize=1)
