@@ -11,8 +11,9 @@ reason, as :class:`ExperimentError`)::
     [plant.parameters]      named constants usable in f, g, tau and d
     [plant.variation]       amplitude, cutoff_hz, order (time-varying coefficients, Fig. 3)
     [plant.noise]           low, high, start (uniform disturbance noise, Example 2)
-    [controller]            kind, eps_source, filter_time, centres, width, reference, and gains
-                            shared by every loop (k1 = 170)
+    [controller]            kind, eps_source, filter_time, centres, width, basis (the states
+                            the estimators read: "full", "loop" or lists), reference, and
+                            gains shared by every loop (k1 = 170)
     [[controller.loop]]     per-loop gains, one table per loop (override the shared ones)
     [simulation]            t_final, dt, substeps, band, seed, weights_seed, divergence_bound
     [sweep]                 seeds, batch_size

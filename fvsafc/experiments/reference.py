@@ -128,6 +128,13 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "state (an example's own by default)."),
     KeyDoc("controller", "width", "number", "> 0", 1.0, "Width of every Gaussian set.",
            low=0.0, strict=True),
+    KeyDoc("controller", "basis", "string or array of arrays of integers",
+           "full, loop, or one array of state indices per loop (0-based into x1, x1dot, x2, "
+           "..., in range, no repeats, equal lengths)", "full",
+           "States each loop's estimators (7) read, f_hat the current, g_hat the delayed "
+           "ones: full = every state, m^(2n) rules per estimator (the paper's; 3 sets on 4 "
+           "loops: 6,561); loop = the loop's own x_i, x_i' (m^2 rules: 9). Over 2,000 rules "
+           "loading the file warns."),
     KeyDoc("controller", "reference", "array of strings", "one smooth expression of t per "
            "loop", REQUIRED, "Desired trajectory xd_i(t); (15) uses xd' and xd''."),
     KeyDoc("controller", "surface", "string", ", ".join(SURFACES), "fast_terminal",
