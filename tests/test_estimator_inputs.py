@@ -21,6 +21,8 @@ from fvsafc.experiments.build import build, initial_weights, n_rules
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.schema import parse_experiment
 from fvsafc.experiments.subject import subject_from_experiment
+from fvsafc.experiments.toml_writer import config_document, dumps_toml
+from fvsafc.simulation.budget import run_seconds, typical_run_seconds
 from fvsafc.simulation.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -217,3 +219,21 @@ def test_the_warning_threshold_is_on_the_rule_count(tmp_path, capsys):
     assert main(["validate", str(big)]) == 0
     err = capsys.readouterr().err
     assert "4,096 rules per estimator (4^6)" in err and "(16 rules per estimator" in err
+
+
+@pytest.mark.parametrize("loops,rules", [(1, 9), (2, 81), (4, 9), (4, 6561), (4, 65_536),
+                                         (2, 2_560_000)])
+def test_the_expected_time_stays_under_the_ceiling_that_refuses_runs(loops, rules):
+    size = {"n_loops": loops, "n_steps": 5000, "substeps": 1, "n_rules": rules}
+    assert 0 < typical_run_seconds(**size) <= run_seconds(**size)
+    # More rules never cost less, across the cache tiers too.
+    assert typical_run_seconds(**{**size, "n_rules": 2 * rules}) > typical_run_seconds(**size)
+
+
+@pytest.mark.parametrize("value", ['"loop"', "[[1, 0], [3, 2]]"])
+def test_a_case_written_back_as_a_file_keeps_its_basis(value):
+    exp = parse_experiment(_with_basis(COUPLED, value), "c.toml")
+    doc = config_document(exp.config, name="replay")
+    again = parse_experiment(dumps_toml(doc), "replay.toml")
+    assert again.config["controller"]["basis"] == exp.config["controller"]["basis"]
+    assert again.fingerprint == exp.fingerprint

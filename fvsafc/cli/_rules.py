@@ -11,8 +11,6 @@ warning printed once when a file is loaded (:func:`fvsafc.cli._args.experiment_f
 
 from __future__ import annotations
 
-import math
-
 __all__ = ["RULE_WARNING", "rule_cost", "rule_warning", "cost_line", "describe_inputs"]
 
 #: Rules per estimator above which loading a file warns. The rest of a loop's control step
@@ -70,8 +68,9 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
     -------
     dict
         ``basis`` (:func:`describe_inputs`), ``rules_per_estimator`` (0 without fuzzy loops),
-        ``sets_per_input``, ``weights`` (every estimator's, in all), ``expected_seconds``
-        (:func:`fvsafc.simulation.budget.typical_run_seconds`), ``ceiling_seconds``
+        ``sets_per_input``, ``states_per_estimator``, ``weights`` (every estimator's, in all),
+        ``expected_seconds`` (:func:`fvsafc.simulation.budget.typical_run_seconds`),
+        ``ceiling_seconds``
         (:func:`~fvsafc.simulation.budget.run_seconds`, the bound that refuses a run) and with
         ``flops`` ``flops_per_step`` and ``libm_per_step``.
     """
@@ -83,6 +82,7 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
             "n_rules": rules}
     out = {"basis": describe_inputs(controllers), "rules_per_estimator": rules,
            "sets_per_input": fuzzy[0].basis_f.n_sets if fuzzy else 0,
+           "states_per_estimator": fuzzy[0].basis_f.n_inputs if fuzzy else 0,
            "weights": sum(c.basis_f.n_rules + c.basis_g.n_rules for c in fuzzy),
            "expected_seconds": typical_run_seconds(**size),
            "ceiling_seconds": run_seconds(**size)}
@@ -111,14 +111,15 @@ def cost_line(cost: dict, *, seconds: bool = True) -> str:
         ``basis B: N rules per estimator (m sets on k states), W weights in all, F flops and
         L libm calls per control step; expected ~T s per run (ceiling C s)``.
     """
-    basis = cost["basis"] if isinstance(cost["basis"], str) else f"states {cost['basis']}"
-    rules, m = cost["rules_per_estimator"], cost["sets_per_input"]
-    k = round(math.log(rules, m)) if m > 1 and rules else None
-    shape = f" ({m} sets on {k} states)" if k else ""
-    flops = (f", {cost['flops_per_step']:,} flops and {cost['libm_per_step']} libm calls per "
-             f"control step" if "flops_per_step" in cost else "")
     time = (f"; expected ~{cost['expected_seconds']:.2g} s per run (ceiling "
             f"{cost['ceiling_seconds']:.2g} s)" if seconds else "")
+    if not cost["weights"]:
+        return f"no fuzzy estimators{time}"
+    basis = cost["basis"] if isinstance(cost["basis"], str) else f"states {cost['basis']}"
+    rules, m = cost["rules_per_estimator"], cost["sets_per_input"]
+    shape = f" ({m} sets on {cost['states_per_estimator']} states)"
+    flops = (f", {cost['flops_per_step']:,} flops and {cost['libm_per_step']} libm calls per "
+             f"control step" if "flops_per_step" in cost else "")
     return (f"basis {basis}: {rules:,} rules per estimator{shape}, {cost['weights']:,} weights "
             f"in all{flops}{time}")
 
@@ -152,12 +153,13 @@ def rule_warning(plant, controllers, *, n_steps: int, substeps: int, dt: float,
     rules = cost["rules_per_estimator"]
     if rules <= RULE_WARNING:
         return None
-    m, n = cost["sets_per_input"], plant.n_loops
+    m, n, k = cost["sets_per_input"], plant.n_loops, cost["states_per_estimator"]
     loop_rules = m ** 2
     loop_s = typical_run_seconds(n_loops=n, n_steps=n_steps, substeps=substeps,
                                  n_rules=loop_rules)
-    what = (f"the full-state basis has {rules:,} rules per estimator ({m}^{2 * n})"
-            if cost["basis"] == "full" else f"the basis has {rules:,} rules per estimator")
+    what = (f"the full-state basis has {rules:,} rules per estimator ({m}^{k})"
+            if cost["basis"] == "full" else f"the basis has {rules:,} rules per estimator "
+                                            f"({m}^{k})")
     fix = (f'set basis = "loop" in [controller] ({loop_rules} rules per estimator, each loop '
            f"its own states; ~{loop_s:.2g} s)")
     return (f"fvsafc: warning: {where}: {what}, {cost['weights']:,} weights in all, expected "
