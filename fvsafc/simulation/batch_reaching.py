@@ -6,8 +6,8 @@ and eps of each loop (D = sup |Delta| over [t_r, T_end], t_r its own entry). For
 differ only in initial state and initial weights (the groups of a sweep), :func:`batch_reaching`
 builds what :func:`~fvsafc.simulation.simulator.simulate` builds once (time grid, delay and
 disturbance tables, references, seeded scenario tables, the compiled module) and then runs the
-compiled traced loop (``run`` of :mod:`fvsafc.simulation.loop_template`, with the traces
-stored) once per case, with that case's history buffers and weights, and hands the traces to
+compiled traced loop (:func:`~fvsafc.simulation.traced_run.traced_run`, as ``simulate`` runs
+it) once per case, with that case's history buffers and weights, and hands the traces to
 :func:`~fvsafc.simulation.reaching.reaching_report` exactly as
 :meth:`~fvsafc.simulation.result.SimResult.as_dict` does (layer floored at the settle band).
 Each case's figures are those of ``simulate(...)`` + ``reaching_report`` for that case, bit for
@@ -30,23 +30,12 @@ from fvsafc.model.plant import Plant, state
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.compiled import plant_module
 from fvsafc.simulation.delay_history import history_buffers
-from fvsafc.simulation.metrics import new_streams
 from fvsafc.simulation.reaching import loop_law, reaching_report
 from fvsafc.simulation.result import STATUS_OK, loop_failure
-from fvsafc.simulation.setup import (
-    check_run_options,
-    control_grid,
-    loop_arrays,
-    random_streams,
-    reference_table,
-    scenario_tables,
-    time_tables,
-)
+from fvsafc.simulation.setup import check_run_options, control_grid, loop_arrays, run_tables
+from fvsafc.simulation.traced_run import traced_run
 
 __all__ = ["CaseReaching", "batch_reaching"]
-
-#: Trace arrays of a traced run, per loop, in the order ``run`` takes them.
-_TRACES = ("u", "s", "e", "ed", "eps", "fh", "gh", "vn")
 
 
 class CaseReaching(NamedTuple):
@@ -125,14 +114,9 @@ def batch_reaching(
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(weights))):
         raise ParameterError("x0 and weights must be finite")
     check_run_size(plant, n_steps, dt, substeps, n_rules, traced=True)
-    # The shared setup, built as simulate builds it (same calls, same order of the streams).
-    tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
-    _, rng_var, rng_noise = random_streams(seed)
-    times = np.arange(n_steps) * dt
-    # The tail of the run's delta (33)-(35): t_k >= t_final / 2, as simulate streams it.
-    tail_step = int(np.searchsorted(times, 0.5 * t_final, side="left"))
-    ref = reference_table(controllers, n_steps, dt)
-    ptab, p_stride, dntab, dn_stride = scenario_tables(plant, n_steps, dt, rng_var, rng_noise)
+    # The shared setup, built by the call simulate makes.
+    tables, _ = run_tables(plant, controllers, t_final, dt, substeps, seed)
+    n_hist, times = tables.n_hist, tables.times
     n_nodes = n_hist + n_steps * substeps + 1
     mod = plant_module(plant)
     laws = tuple(loop_law(c) for c in controllers)
@@ -140,22 +124,9 @@ def batch_reaching(
     out = []
     for b in range(x0.shape[0]):
         xs, dr, dl, x = history_buffers("constant", x0[b], h, n_hist, n_nodes)
-        x = x.copy()
-        v = weights[b].copy()
-        tr = {name: np.zeros((n_steps, n_loops)) for name in _TRACES}
-        tr_x = np.zeros((n_steps, plant.n_states))
-        met = new_streams((n_loops,))
-        fail = np.full(4, -1, np.int64)
-        fail_value = np.full(2, np.nan)
-        code = mod.run(
-            x, n_steps, substeps, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
-            dntab, dn_stride,
-            arr["law_id"], arr["surf_p"], arr["reach_p"], arr["adapt_kind"], arr["adapt_p"],
-            arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
-            arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, np.full(n_loops, float(band)),
-            divergence_bound, tail_step, True, False,
-            tr_x, tr["u"], tr["s"], tr["e"], tr["ed"], tr["eps"], tr["fh"], tr["gh"], tr["vn"],
-            met, fail, fail_value)
+        run = traced_run(mod, arr, tables, x.copy(), xs, dr, dl, weights[b].copy(), band=band,
+                         divergence_bound=divergence_bound)
+        code, tr, fail, fail_value = run.code, run.traces, run.fail, run.fail_value
         error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
                              state_names=names)
         if error is not None:

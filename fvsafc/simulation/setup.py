@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import sympy as sp
@@ -25,12 +26,55 @@ from fvsafc.simulation.budget import MEMORY_ENV, _gb, memory_limit_gb
 from fvsafc.simulation.result import DelayTooShort
 from fvsafc.simulation.time_functions import on_grid, time_function
 
-__all__ = ["control_grid", "loop_arrays", "time_tables", "reference_table", "scenario_tables",
+__all__ = ["RunTables", "run_tables", "control_grid", "loop_arrays", "time_tables",
+           "reference_table", "scenario_tables",
            "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
            "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
 MAX_SEED = 2 ** 63
+
+
+class RunTables(NamedTuple):
+    """What every run on one time grid shares (:mod:`fvsafc.simulation.setup` builds it).
+
+    Attributes
+    ----------
+    n_steps, substeps : int
+        Control periods and RK4 steps per period.
+    dt : float
+        Control period.
+    n_hist : int
+        History intervals before t = 0.
+    ref : ndarray (n_steps, n_loops, 3)
+        References and their derivatives at the control instants.
+    tautab, dtab : ndarray
+        Delays and deterministic disturbances at the half-step times.
+    ptab, p_stride, dntab, dn_stride
+        Coefficients and disturbance noise per step (stride 0: one shared row).
+    tail_step : int
+        First step of the tail ``t_k >= t_final / 2`` (the D of (33)-(35)).
+    times : ndarray (n_steps,)
+        The control instants.
+    h : float
+        RK4 step (node spacing of the history).
+    """
+
+    n_steps: int
+    substeps: int
+    dt: float
+    n_hist: int
+    ref: np.ndarray
+    tautab: np.ndarray
+    dtab: np.ndarray
+    ptab: np.ndarray
+    p_stride: int
+    dntab: np.ndarray
+    dn_stride: int
+    tail_step: int
+    times: np.ndarray
+    h: float
+
 
 
 def check_seed(seed, name: str = "seed") -> int:
@@ -409,3 +453,41 @@ def random_streams(seed: int):
 def _reference_functions(reference: sp.Expr):
     """(xd, xd', xd'') as numpy functions of t, by symbolic differentiation (Assumption 1)."""
     return tuple(time_function(sp.diff(reference, t_sym, j)) for j in range(3))
+
+
+def run_tables(plant: Plant, controllers: Sequence[LoopController], t_final: float, dt: float,
+               substeps: int, seed: int) -> tuple[RunTables, np.random.Generator]:
+    """The tables every run on this time grid shares, and the stream of the initial weights.
+
+    Call it after :func:`fvsafc.simulation.budget.check_run_size`: tabulating the delays and
+    disturbances is the first work that grows with the run.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant in its sampled-data form (:meth:`Plant.sampled_data_form`).
+    controllers : sequence of LoopController
+        One per loop (their references are tabulated).
+    t_final, dt : float
+        Horizon and control period.
+    substeps : int
+        RK4 steps per control period.
+    seed : int
+        Scenario seed (:func:`random_streams`).
+
+    Returns
+    -------
+    tables : RunTables
+    rng_weights : numpy.random.Generator
+        The stream of the U[0, 1] initial weights of the same seed.
+    """
+    n_steps, h = control_grid(t_final, dt, substeps)
+    tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
+    rng_w, rng_var, rng_noise = random_streams(seed)
+    times = np.arange(n_steps) * dt
+    # The tail of the run's delta (33)-(35): t_k >= t_final / 2, the samples the loop streams.
+    tail_step = int(np.searchsorted(times, 0.5 * t_final, side="left"))
+    ref = reference_table(controllers, n_steps, dt)
+    ptab, p_stride, dntab, dn_stride = scenario_tables(plant, n_steps, dt, rng_var, rng_noise)
+    return RunTables(n_steps, int(substeps), dt, n_hist, ref, tautab, dtab, ptab, p_stride,
+                     dntab, dn_stride, tail_step, times, h), rng_w

@@ -56,15 +56,8 @@ from fvsafc.simulation.result import (
     loop_failure,
     ok_message,
 )
-from fvsafc.simulation.setup import (
-    check_run_options,
-    control_grid,
-    loop_arrays,
-    random_streams,
-    reference_table,
-    scenario_tables,
-    time_tables,
-)
+from fvsafc.simulation.setup import check_run_options, control_grid, loop_arrays, run_tables
+from fvsafc.simulation.traced_run import traced_run
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "SimulationFailed",
            "SimulationDiverged", "DelayLookupFailed", "DelayTooShort", "plant_module",
@@ -72,15 +65,6 @@ __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "Simulation
 
 #: The generator digest under its former name (the tuning cache keys on it).
 _cached_generator_digest = generator_digest
-
-#: Trace arrays of a traced run, per loop.
-_TRACES = ("u", "s", "e", "ed", "eps", "fh", "gh", "vn")
-
-
-def _tail_step(times: np.ndarray, t_final: float) -> int:
-    """First control step of the tail ``t_k >= t_final / 2`` (the D of (33)-(35))."""
-    return int(np.searchsorted(times, 0.5 * t_final, side="left"))
-
 
 def _valid_samples(code: int, fail: np.ndarray) -> int:
     """Control instants whose state and control were computed before a failure."""
@@ -156,8 +140,7 @@ def simulate(
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
-    tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
-    rng_w, rng_var, rng_noise = random_streams(seed)
+    tables, rng_w = run_tables(plant, controllers, t_final, dt, substeps, seed)
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
     if weights is None:
         v = rng_w.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
@@ -166,37 +149,21 @@ def simulate(
         if v.shape != (n_loops, 2, n_rules) or not np.all(np.isfinite(v)):
             raise ParameterError(f"weights must be finite with shape {(n_loops, 2, n_rules)}, "
                                  f"got {v.shape}")
-    times = np.arange(n_steps) * dt
-    tail_step = _tail_step(times, t_final)
-    ref = reference_table(controllers, n_steps, dt)
-    ptab, p_stride, dntab, dn_stride = scenario_tables(plant, n_steps, dt, rng_var, rng_noise)
+    times, ref, n_hist = tables.times, tables.ref, tables.n_hist
     n_nodes = n_hist + n_steps * substeps + 1
     xs, dr, dl, x_init = history_buffers(history, np.array(plant.x0), h, n_hist, n_nodes)
     x = x_init.copy()
     mod = plant_module(plant)
-    tr = {name: np.zeros((n_steps, n_loops)) for name in _TRACES}
-    tr_x = np.zeros((n_steps, plant.n_states))
-    met = new_streams((n_loops,))
-    fail = np.full(4, -1, np.int64)
-    fail_value = np.full(2, np.nan)
-    args = (
-        x, n_steps, substeps, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
-        dn_stride,
-        arr["law_id"], arr["surf_p"], arr["reach_p"], arr["adapt_kind"], arr["adapt_p"],
-        arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
-        arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, np.full(n_loops, float(band)),
-        divergence_bound, tail_step, True, False,
-        tr_x, tr["u"], tr["s"], tr["e"], tr["ed"], tr["eps"], tr["fh"], tr["gh"], tr["vn"],
-        met, fail, fail_value)
     if not mod.run.signatures:
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
         with activity(f"loading the compiled loop of {plant.name} (compiled once, cached)"):
-            mod.run(*[a.copy() if isinstance(a, np.ndarray) else a for a in args[:1]], 0,
-                    *[a.copy() if isinstance(a, np.ndarray) else a for a in args[2:]])
-    start = time.perf_counter()
-    code = mod.run(*args)
-    wall = time.perf_counter() - start
+            traced_run(mod, arr, tables._replace(n_steps=0), x.copy(), xs.copy(), dr.copy(),
+                       dl.copy(), v.copy(), band=band, divergence_bound=divergence_bound)
+    run = traced_run(mod, arr, tables, x, xs, dr, dl, v, band=band,
+                     divergence_bound=divergence_bound)
+    code, tr, tr_x, fail, fail_value, wall = (run.code, run.traces, run.x_trace, run.fail,
+                                              run.fail_value, run.wall_time_s)
     error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
                          state_names=tuple(x.name for x in state(n_loops)))
     if error is not None and throw:
@@ -275,7 +242,6 @@ def simulate_batch(
     n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,
                    threads=get_num_threads(), what=f"batch of {n_cases} cases")
-    tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     x0 = np.ascontiguousarray(x0, dtype=float)
     weights = np.ascontiguousarray(weights, dtype=float)
     n_loops = plant.n_loops
@@ -286,11 +252,10 @@ def simulate_batch(
         raise ParameterError(f"weights must have shape {want}, got {weights.shape}")
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(weights))):
         raise ParameterError("x0 and weights must be finite")
-    _, rng_var, rng_noise = random_streams(seed)
-    times = np.arange(n_steps) * dt
-    tail_step = _tail_step(times, t_final)
-    ref = reference_table(controllers, n_steps, dt)
-    ptab, p_stride, dntab, dn_stride = scenario_tables(plant, n_steps, dt, rng_var, rng_noise)
+    tb, _ = run_tables(plant, controllers, t_final, dt, substeps, seed)
+    times, tail_step, ref, n_hist = tb.times, tb.tail_step, tb.ref, tb.n_hist
+    tautab, dtab, ptab, p_stride, dntab, dn_stride = (tb.tautab, tb.dtab, tb.ptab, tb.p_stride,
+                                                      tb.dntab, tb.dn_stride)
     mod = plant_module(plant)
     B = x0.shape[0]
 

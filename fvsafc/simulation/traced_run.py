@@ -1,0 +1,99 @@
+"""One traced run of the compiled closed loop (22), on tables built by the caller.
+
+:func:`traced_run` is the single place that calls the compiled ``run`` of
+:mod:`fvsafc.simulation.loop_template` with its traces stored: :func:`fvsafc.simulation.
+simulator.simulate` calls it once, :func:`fvsafc.simulation.batch_reaching.batch_reaching` once
+per case of a group on shared tables. Both therefore hand the loop the same arguments in the
+same order, and a change of the loop's signature is made here alone.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from fvsafc.simulation.metrics import new_streams
+from fvsafc.simulation.setup import RunTables
+
+__all__ = ["TRACES", "TracedRun", "traced_run"]
+
+#: Trace arrays of a traced run, per loop, in the order ``run`` takes them.
+TRACES = ("u", "s", "e", "ed", "eps", "fh", "gh", "vn")
+
+
+class TracedRun(NamedTuple):
+    """The outcome of :func:`traced_run`.
+
+    Attributes
+    ----------
+    code : int
+        0 (ok), 1 (diverged) or 2 (delay lookup failed).
+    traces : dict of str to ndarray (n_steps, n_loops)
+        The traces named in :data:`TRACES`.
+    x_trace : ndarray (n_steps, n_x)
+        The state at the control instants.
+    met : ndarray (n_loops, N_STREAMS)
+        The metric streams.
+    fail, fail_value : ndarray
+        The failure record (see ``run``).
+    wall_time_s : float
+        Time of the compiled call alone.
+    """
+
+    code: int
+    traces: dict
+    x_trace: np.ndarray
+    met: np.ndarray
+    fail: np.ndarray
+    fail_value: np.ndarray
+    wall_time_s: float
+
+
+def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
+               dr: np.ndarray, dl: np.ndarray, v: np.ndarray, *, band: float,
+               divergence_bound: float) -> TracedRun:
+    """Run the compiled loop once with its traces stored.
+
+    Parameters
+    ----------
+    mod : module
+        The plant's compiled module (:func:`fvsafc.simulation.compiled.plant_module`).
+    arr : dict
+        Controller arrays of :func:`fvsafc.simulation.setup.loop_arrays`.
+    tables : RunTables
+        The shared tables of the time grid (:func:`fvsafc.simulation.setup.run_tables`).
+    x : ndarray (n_x,)
+        State at t = 0; holds the last state computed on return.
+    xs, dr, dl : ndarray (n_nodes, n_x)
+        History buffers, history nodes filled (:func:`fvsafc.simulation.delay_history.
+        history_buffers`); the run's nodes are written.
+    v : ndarray (n_loops, 2, N)
+        Initial weights, updated in place.
+    band : float
+        Band of the settle and entry streams (also the ``first_in_layer`` threshold).
+    divergence_bound : float
+        Bound on |x| beyond which the run stops as diverged.
+
+    Returns
+    -------
+    TracedRun
+    """
+    n_steps, n_loops = tables.n_steps, v.shape[0]
+    traces = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
+    x_trace = np.zeros((n_steps, x.shape[0]))
+    met = new_streams((n_loops,))
+    fail = np.full(4, -1, np.int64)
+    fail_value = np.full(2, np.nan)
+    start = time.perf_counter()
+    code = mod.run(
+        x, n_steps, tables.substeps, tables.dt, tables.n_hist, xs, dr, dl, tables.ref,
+        tables.tautab, tables.dtab, tables.ptab, tables.p_stride, tables.dntab, tables.dn_stride,
+        arr["law_id"], arr["surf_p"], arr["reach_p"], arr["adapt_kind"], arr["adapt_p"],
+        arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
+        arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, np.full(n_loops, float(band)),
+        divergence_bound, tables.tail_step, True, False, x_trace,
+        *(traces[name] for name in TRACES), met, fail, fail_value)
+    wall = time.perf_counter() - start
+    return TracedRun(int(code), traces, x_trace, met, fail, fail_value, wall)
