@@ -47,12 +47,13 @@ TARGETS: dict[str, tuple[str, float]] = {
     "compile_s_fresh": ("<", 2.0),
     "ratio": (">=", 50.0),
     "settling_time_evals_per_s": (">=", 1e7),
+    "sweep_10000_s": ("<=", 20.0),   # fvsafc bench --sweep N (fvsafc.benchmarks.sweep)
 }
 
 _UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
           "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s", "ms_per_call": "ms",
           "flops_per_step": "flop", "libm_per_step": "calls", "python_control_max_abs_de": "",
-          "reference_max_abs_de": ""}
+          "reference_max_abs_de": "", "sweep_10000_s": "s"}
 
 #: Run in the fresh process: argv[1] = t_final; prints the phases as JSON.
 FRESH_SCRIPT = """\

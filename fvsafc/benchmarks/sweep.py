@@ -1,5 +1,10 @@
 """Sweep throughput: cases per second of a 10,000-case Example 1 sweep, local pool or dask.
 
+The target (issue 16): the 10,000-case ``example1_seeds`` sweep in at most
+:data:`TARGET_SECONDS` on the embedded pool, memory flat in the number of cases. Beside the
+time it reports the share spent outside the compiled batches (grouping, draws, s(0) and bound
+columns, store commits): the sweep's serial Python overhead.
+
 The stores it writes are fresh SQLite result stores (:mod:`fvsafc.experiments.store`), in a
 temporary folder unless one is given.
 """
@@ -9,10 +14,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from fvsafc.benchmarks.suite import TARGETS
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.sweep import _warm_worker, run_sweep
 
-__all__ = ["bench_sweep"]
+__all__ = ["bench_sweep", "TARGET_CASES", "TARGET_SECONDS"]
+
+#: The sweep target: TARGET_CASES cases of ``example1_seeds`` in TARGET_SECONDS on 2 cores
+#: (the figure ``sweep_10000_s`` of :data:`fvsafc.benchmarks.suite.TARGETS`).
+TARGET_CASES = 10_000
+TARGET_SECONDS = TARGETS["sweep_10000_s"][1]
 
 
 # ----------------------------------------------------------------------------- benchmark
@@ -41,9 +52,11 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
     Returns
     -------
     dict
-        ``file``, ``n_cases``, ``local`` (cases, seconds, cases/s, CPU time per case, peak
-        memory after a tenth and after all cases) and, with ``cluster``, ``cluster`` (the
-        :class:`~fvsafc.experiments.sweep.SweepReport` with the workers' CPU time).
+        ``file``, ``n_cases``, ``local`` (cases, seconds, cases/s, CPU time per case, the
+        time in the compiled batches and its ratio to the sweep's, the time scaled to
+        :data:`TARGET_CASES` cases, peak memory after a tenth and after all cases) and, with
+        ``cluster``, ``cluster`` (the :class:`~fvsafc.experiments.sweep.SweepReport` with the
+        workers' CPU time).
     """
     import tempfile
 
@@ -63,14 +76,24 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
     seconds = first.seconds + rest.seconds
     cpu = first.cpu_seconds + rest.cpu_seconds
     n_run = first.cases_run_now + rest.cases_run_now
+    batch = first.batch_seconds + rest.batch_seconds
+    scaled = seconds * TARGET_CASES / n_run
     out["local"] = {"cases": n_run, "seconds": seconds, "cases_per_s": n_run / seconds,
                     "cpu_seconds": cpu, "cpu_ms_per_case": 1e3 * cpu / n_run,
+                    "batch_seconds": batch, "seconds_over_batch": seconds / batch,
+                    "serial_share": 1.0 - batch / seconds,
+                    f"seconds_per_{TARGET_CASES}": scaled,
                     "peak_rss_mb_after": {first.cases_run_now: first.peak_rss_mb,
                                           n_run: rest.peak_rss_mb}}
     print(f"local pool: {n_run} cases in {seconds:.1f} s = {n_run / seconds:.0f} cases/s "
           f"({cpu:.1f} CPU s, {1e3 * cpu / n_run:.1f} ms per case); peak RSS "
           f"{first.peak_rss_mb:.0f} MB after {first.cases_run_now} cases, "
           f"{rest.peak_rss_mb:.0f} MB after {n_run}")
+    scale = "" if n_run == TARGET_CASES else f" (scaled from {n_run} cases)"
+    print(f"  {TARGET_CASES} cases in {scaled:.1f} s{scale} against the target of "
+          f"{TARGET_SECONDS:g} s: {'pass' if scaled <= TARGET_SECONDS else 'FAIL'}; "
+          f"compiled batches {batch:.1f} s, sweep / batches = {seconds / batch:.3f} "
+          f"(serial Python {100 * (1 - batch / seconds):.1f} %)")
     if cluster:
         from distributed import Client, LocalCluster
 

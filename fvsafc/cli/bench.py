@@ -32,7 +32,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     p.add_argument("--sweep", type=_args.non_negative, default=0, metavar="N",
                    help="also time an N-case Example 1 sweep, embedded pool and a 2-worker dask "
-                        "LocalCluster (issue target: 10000 cases in 60 s)")
+                        "LocalCluster (target: 10000 cases in 20 s on the embedded pool; "
+                        "other sizes are scaled)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,9 +50,15 @@ def run(args: argparse.Namespace) -> int:
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds, jitcdde_horizon=args.jitcdde_horizon)
     if args.sweep > 0:
-        from fvsafc.benchmarks.sweep import bench_sweep
+        from fvsafc.benchmarks.suite import check_targets, figures_with_targets
+        from fvsafc.benchmarks.sweep import TARGET_CASES, bench_sweep
 
         result["sweep"] = bench_sweep(args.sweep)
+        result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
+        if args.sweep != TARGET_CASES:
+            result["notes"].append(f"sweep_10000_s scaled linearly from {args.sweep} cases")
+        result["checks"] = check_targets(result)
+        result["figures"] = figures_with_targets(result)
     if args.json:
         print(json.dumps(result, indent=2, default=str))
     else:

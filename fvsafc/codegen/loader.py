@@ -17,14 +17,15 @@ import importlib.util
 import os
 import shutil
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from types import ModuleType
 
 from fvsafc.common.files import write_text_atomic
 
-__all__ = ["load_module", "cache_dir", "cache_root", "load_module_file", "source_digest",
-           "package_sources", "cache_info", "clear_cache", "CACHE_KINDS", "COMPILE_KINDS"]
+__all__ = ["load_module", "cache_dir", "cache_root", "load_module_file", "load_indexed",
+           "source_digest", "package_sources", "cache_info", "clear_cache", "CACHE_KINDS",
+           "COMPILE_KINDS"]
 
 
 def cache_root() -> Path:
@@ -111,6 +112,37 @@ def load_module(name: str, source: str) -> ModuleType:
     return _import_file(modname, path)
 
 
+def load_indexed(name: str, key: str, source: Callable[[], str]) -> ModuleType:
+    """The generated module filed under ``key``, generating it only when the cache lacks it.
+
+    A small index file ``index_<name>_<key>.txt`` names the module file, so a fresh process
+    imports the module without calling ``source`` (a symbolic derivation, seconds of sympy).
+
+    Parameters
+    ----------
+    name : str
+        Short name, as in :func:`load_module`.
+    key : str
+        Identity of the source that ``source`` would return (a digest of what it is made
+        from); a new key generates a new module.
+    source : callable () -> str
+        Produces the module's source when the index is missing or names a removed file.
+
+    Returns
+    -------
+    module
+    """
+    index = cache_dir() / f"index_{name}_{key}.txt"
+    if index.exists():
+        # The file's name only: the cache directory may have moved since.
+        module = load_module_file(cache_dir() / Path(index.read_text().strip()).name)
+        if module is not None:
+            return module
+    module = load_module(name, source())
+    write_text_atomic(index, Path(module.__file__).name)
+    return module
+
+
 def package_sources(module: str, *, also: Iterable[str | os.PathLike] = ()) -> list[Path]:
     """Source files of ``module`` and of every package module it imports, transitively.
 
@@ -182,6 +214,22 @@ def source_digest(module: str, *, extra: str = "", also: Iterable[str | os.PathL
         Hex digest.
     """
     root = Path(__file__).resolve().parents[1]
+    also = [Path(f).resolve() for f in also]
+    # Parsing the imports of every module costs more than a process start; the digest is
+    # kept per state of the package's files (name, size, modification time) instead.
+    state = hashlib.sha256(repr((module, extra, [str(f) for f in also])).encode())
+    for path in sorted([*root.rglob("*.py"), *also]):
+        st = path.stat()
+        state.update(f"{path}:{st.st_size}:{st.st_mtime_ns};".encode())
+    memo = cache_dir() / f"index_digest_{state.hexdigest()[:24]}.txt"
+    if memo.exists() and len(known := memo.read_text().strip()) == 64:
+        return known
+    digest = _source_digest(root, module, extra, also)
+    write_text_atomic(memo, digest)
+    return digest
+
+
+def _source_digest(root: Path, module: str, extra: str, also: Sequence[Path]) -> str:
     h = hashlib.sha256(extra.encode())
     for path in package_sources(module, also=also):
         # Package-relative names, so the digest does not depend on where it is installed.

@@ -132,16 +132,23 @@ def law_source() -> str:
     return printer.MODULE_HEADER + "\n\n" + law_functions_source()
 
 
+@cache
 def law_module() -> ModuleType:
     """The compiled module (written to the cache directory and imported once).
+
+    Filed in the cache under the digest of this module's sources and the sympy version, so a
+    fresh process (a sweep, a cluster worker) loads it without deriving the laws again.
 
     Returns
     -------
     module
         The module of :func:`law_source`, loaded by
-        :func:`fvsafc.codegen.loader.load_module`; its functions compile on first call.
+        :func:`fvsafc.codegen.loader.load_indexed`; its functions compile on first call.
     """
-    return loader.load_module("control_law", law_source())
+    import numba
+
+    key = loader.source_digest(__name__, extra=f"sympy {sp.__version__} numba {numba.__version__}")
+    return loader.load_indexed("control_law", key[:20], law_source)
 
 
 def law_function(surface: str = "fast_terminal", reaching: str = "two_power"):

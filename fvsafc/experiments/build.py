@@ -202,7 +202,8 @@ def initial_weights(seed: int, n_loops: int, n_rules: int) -> np.ndarray:
     ndarray (n_loops, 2, n_rules)
         The draw :func:`fvsafc.simulation.simulator.simulate` makes from ``seed`` (stream 0).
     """
-    rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[0])
+    # Stream 0 of SeedSequence(seed).spawn(3), built directly: the same draw at half the cost.
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(0,)))
     return rng.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
 
 

@@ -193,7 +193,8 @@ class Experiment:
         """
         if not self.random:
             return {}
-        rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(4)[3])
+        # Child 3 of SeedSequence(seed).spawn(4), built directly (the same stream, cheaper).
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(3,)))
         n_x = 2 * self.config["plant"]["loops"]
         out = {}
         for path in sorted(self.random):

@@ -47,7 +47,6 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.experiments.experiment import (
-    Case,
     Experiment,
     build,
     initial_weights,
@@ -63,10 +62,12 @@ from fvsafc.experiments.store import (
     open_read_only,
     read_rows,
 )
+from fvsafc.experiments.sweep_groups import Group, group_cases, invalid_row
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
-__all__ = ["run_sweep", "run_cases", "SweepReport", "summarize", "default_store_path"]
+__all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize",
+           "default_store_path"]
 
 #: Chunks in flight per cluster worker thread: enough to hide the round trip, few enough that
 #: memory does not grow with the sweep.
@@ -91,6 +92,7 @@ class SweepReport:
     failed: int = 0       # cases among those run now that did not reach t_final (any status)
     statuses: dict = field(default_factory=dict)  # status -> count among those run now
     invalid: int = 0      # cases among those run now whose configuration was refused
+    batch_seconds: float = 0.0  # of ``seconds``, in the compiled batches (the rest: Python)
 
     def as_dict(self) -> dict:
         """The report as a JSON-ready dict.
@@ -125,18 +127,15 @@ def _experiment(source: str, file: str) -> Experiment:
     return parse_experiment(source, file)
 
 
-def _group_config(exp: Experiment, case: Case) -> tuple[str, dict, list[float]]:
-    """(signature, configuration with x0 and weights seed neutralised, the case's x0)."""
-    cfg = exp.resolve(case.params, case.seed)
-    x0 = list(cfg["plant"]["x0"])
-    cfg["plant"]["x0"] = [0.0] * len(x0)
-    cfg["simulation"]["weights_seed"] = 0
-    cfg["experiment"] = {"name": exp.name, "description": ""}
-    return json.dumps(cfg, sort_keys=True), cfg, x0
+class ChunkRows(list):
+    """The store rows of a chunk (a list), with ``batch_seconds``, the time its compiled
+    batches took (the rest of :func:`run_cases` is the chunk's serial Python work)."""
+
+    batch_seconds: float = 0.0
 
 
 def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | None = None
-              ) -> list[dict]:
+              ) -> ChunkRows:
     """Simulate cases of the experiment ``source`` and return one store row per case.
 
     Parameters
@@ -150,10 +149,11 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
 
     Returns
     -------
-    list of dict
+    ChunkRows
         Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`: one per case, a case
         whose configuration is refused (``ParameterError`` while resolving, building or setting
-        up its run) with status :data:`~fvsafc.experiments.store.STATUS_INVALID` and the reason.
+        up its run) with status :data:`~fvsafc.experiments.store.STATUS_INVALID` and the reason;
+        ``batch_seconds`` is the time spent in the compiled batches.
     """
     import numba
 
@@ -162,64 +162,60 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     exp = _experiment(source, file)
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    groups: dict[str, tuple[dict, list, list]] = {}
-    rows = []
-    for index, seed, params, key in cases:
-        case = Case(index, seed, params, key)
+    groups, invalid = group_cases(exp, cases)
+    rows = ChunkRows(invalid)
+    for group in groups:
         try:
-            sig, cfg, x0 = _group_config(exp, case)
-            if not all(np.isfinite(x0)):
-                raise ParameterError(f"plant.x0 must be finite, got {x0}")
-        except ParameterError as exc:
-            rows.append(_invalid_row(exp, case, exc))
-            continue
-        groups.setdefault(sig, (cfg, [], []))[1].append(case)
-        groups[sig][2].append(x0)
-    for cfg, group, x0s in groups.values():
-        try:
-            b = build(cfg)
+            b = build(group.cfg)
             s = b.simulation
-            n_loops = b.plant.n_loops
-            x0 = np.array(x0s, dtype=float)
-            weights = np.stack([initial_weights(c.seed, n_loops, n_rules(b)) for c in group])
+            x0 = np.array(group.x0, dtype=float)
+            weights = np.stack([initial_weights(c.seed, b.plant.n_loops, n_rules(b))
+                                for c in group.cases])
             res = simulate_batch(b.plant, list(b.controllers), x0, weights, s["t_final"],
                                  dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
                                  band=s["band"], divergence_bound=s["divergence_bound"])
         except ParameterError as exc:
             # The cases of a group share their configuration: refused together.
-            rows.extend(_invalid_row(exp, case, exc) for case in group)
+            rows.extend(invalid_row(exp, case, exc, drawn)
+                        for case, drawn in zip(group.cases, group.drawn))
             continue
-        extra = _reaching(b, x0)
-        for j, case in enumerate(group):
-            status = str(res.status[j])
-            failed = status != STATUS_OK
-            row = {"key": case.key, "case_index": case.index, "seed": case.seed,
-                   "params": case.params, "drawn": exp.draw(case.seed), "status": status,
-                   "message": str(res.message[j]) if failed else "",
-                   "fail_step": int(res.fail_step[j])}
-            for m in (*METRIC_NAMES, *SWEEP_COLUMNS):
-                values = extra[m][j] if m in extra else res.values[m][j]
-                # A failed run's metrics stop mid-way: stored as NULL, never as numbers.
-                row[m] = [None if failed else float(v) for v in values]
-            rows.append(row)
+        rows.batch_seconds += res.wall_time_s
+        extra = _reaching(b, x0)   # columns of this group beside the batch's metrics
+        rows.extend(_case_rows(group, res, extra))
     return rows
 
 
-def _invalid_row(exp: Experiment, case: Case, exc: Exception) -> dict:
-    """The store row of a case whose configuration was refused: status, reason, no metrics."""
-    empty = [None] * exp.config["plant"]["loops"]
-    return {"key": case.key, "case_index": case.index, "seed": case.seed, "params": case.params,
-            "drawn": exp.draw(case.seed), "status": STATUS_INVALID,
-            "message": " ".join(str(exc).split()), "fail_step": -1,
-            **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
+def _case_rows(group: Group, res, extra: dict[str, np.ndarray]) -> Iterator[dict]:
+    """Store rows of a group's cases from its batch result and its extra columns."""
+    columns = [(m, np.asarray(extra[m] if m in extra else res.values[m], float).tolist())
+               for m in (*METRIC_NAMES, *SWEEP_COLUMNS)]
+    for j, (case, drawn) in enumerate(zip(group.cases, group.drawn)):
+        status = str(res.status[j])
+        failed = status != STATUS_OK
+        row = {"key": case.key, "case_index": case.index, "seed": case.seed,
+               "params": case.params, "drawn": drawn, "status": status,
+               "message": str(res.message[j]) if failed else "",
+               "fail_step": int(res.fail_step[j])}
+        for m, values in columns:
+            # A failed run's metrics stop mid-way: stored as NULL, never as numbers.
+            row[m] = [None] * len(values[j]) if failed else values[j]
+        yield row
+
+
+@lru_cache(maxsize=64)
+def _reference_start(reference) -> tuple[float, float]:
+    """xd(0) and xd'(0) of a reference expression (lambdified once per process)."""
+    import sympy as sp
+
+    from fvsafc.model.plant import t as t_sym
+
+    xd = sp.sympify(reference)
+    return tuple(float(sp.lambdify(t_sym, e)(0.0)) for e in (xd, sp.diff(xd, t_sym)))
 
 
 def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
     """s(0) and the reaching-time bound (32) from s(0), per case and loop."""
-    import sympy as sp
-
     from fvsafc.control.laws import surface_function
-    from fvsafc.model.plant import t as t_sym
     from fvsafc.theory.bounds import reaching_time
 
     B, n = x0.shape[0], b.plant.n_loops
@@ -227,9 +223,11 @@ def _reaching(b, x0: np.ndarray) -> dict[str, np.ndarray]:
     for i, c in enumerate(b.controllers):
         if c.surface == "none":
             continue
-        xd, xd1, _ = (float(sp.lambdify(t_sym, e)(0.0)) for e in c.reference_derivatives())
+        xd, xd1 = _reference_start(c.reference)
         surf = surface_function(c.surface)
-        s0 = np.array([surf(x[2 * i] - xd, x[2 * i + 1] - xd1, *c.surface_params) for x in x0])
+        params = tuple(c.surface_params)
+        e, edot = x0[:, 2 * i] - xd, x0[:, 2 * i + 1] - xd1
+        s0 = np.array([surf(a, ad, *params) for a, ad in zip(e.tolist(), edot.tolist())])
         out["s0"][:, i] = s0
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
@@ -283,7 +281,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         raise ValueError(f"limit must be >= 0, got {limit}")
     total = exp.n_cases if limit is None else min(limit, exp.n_cases)
     store_path = Path(store) if store is not None else default_store_path(exp)
-    counts = {"skipped": 0, "run": 0}
+    counts = {"skipped": 0, "run": 0, "batch_seconds": 0.0}
     statuses: dict[str, int] = {}
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
@@ -302,6 +300,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         def commit(rows):
             db.commit(rows)
             counts["run"] += len(rows)
+            counts["batch_seconds"] += getattr(rows, "batch_seconds", 0.0)
             for r in rows:
                 statuses[r["status"]] = statuses.get(r["status"], 0) + 1
             # Cases found in the store count as done, so the ETA covers the rest only.
@@ -326,7 +325,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         cpu_seconds=time.process_time() - cpu_start,
         diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
         failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
-        invalid=statuses.get(STATUS_INVALID, 0))
+        invalid=statuses.get(STATUS_INVALID, 0), batch_seconds=counts["batch_seconds"])
 
 
 def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:

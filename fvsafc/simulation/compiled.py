@@ -3,8 +3,10 @@
 The module is the concatenation of
 
 - the header of :mod:`fvsafc.codegen.printer`, with the generator digest;
-- the surfaces, control laws (15) and adaptive rate (14), printed from
-  :mod:`fvsafc.derive.symbolic` (:func:`fvsafc.control.laws.law_functions_source`);
+- ``law_dispatch`` (surfaces and control laws, e.g. (2) and (15)) and ``adaptive_rate`` (14),
+  taken from the shared law module :func:`fvsafc.control.laws.law_module`, printed from
+  :mod:`fvsafc.derive.symbolic` and compiled once for every plant (numba links their
+  compiled code into the loop, which inlines them as before);
 - the plant's ``f`` and ``g`` and the loop constants, printed from its sympy expressions, and
   the column numbers of the metric streams (:data:`fvsafc.simulation.metrics.STREAMS`);
 - the text of :mod:`fvsafc.simulation.loop_template` (the loop itself, shared by every plant).
@@ -25,7 +27,7 @@ from fvsafc.codegen import loader, printer
 from fvsafc.codegen.loader import source_digest
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.progress import activity
-from fvsafc.control.laws import law_functions_source
+from fvsafc.control.laws import law_module
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import STREAMS
@@ -97,8 +99,21 @@ def module_source(plant: Plant, *, template: str | None = None) -> str:
         f"# generator digest {generator_digest()}: the loop below compiles this suite's "
         "kernels in\n")
     loop = loop_template_source() if template is None else template
-    return "\n\n".join([header, law_functions_source(), _plant_source(plant),
-                        _stream_constants(), loop])
+    return "\n\n".join([header, _law_import(), _plant_source(plant), _stream_constants(), loop])
+
+
+def _law_import() -> str:
+    """Lines binding ``law_dispatch`` and ``adaptive_rate`` of the shared law module.
+
+    The law module's file name carries the hash of its source, so a plant module names the
+    laws it was compiled with; both files live in the cache directory.
+    """
+    name = Path(law_module().__file__).name
+    return ("from pathlib import Path as _Path\n\n"
+            "from fvsafc.codegen.loader import load_module_file as _load_module_file\n\n"
+            f"_laws = _load_module_file(_Path(__file__).with_name({name!r}))\n"
+            "law_dispatch = _laws.law_dispatch\n"
+            "adaptive_rate = _laws.adaptive_rate\n")
 
 
 def _generator_digest() -> str:
@@ -167,6 +182,7 @@ def plant_module(plant: Plant):
         return _MODULES[key]
     index = loader.cache_dir() / f"index_{key}.txt"
     module = None
+    law_module()  # the plant module imports it: present (regenerated if cleared) and loaded
     if index.exists():
         module = loader.load_module_file(index.read_text().strip())
     if module is None:

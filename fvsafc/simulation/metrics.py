@@ -83,10 +83,11 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
     for i, c in enumerate(controllers):
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
-            for idx in np.ndindex(d.shape[:-1]):
-                if d[idx + (i,)] > 0:
-                    layer = float(boundary_layer(d[idx + (i,)], k1, k2, w1, w2).delta)
-                    out[idx + (i,)] = max(band, layer)
+            # Every case at once: elementwise the same numbers as one call per case.
+            col, pos = out[..., i], d[..., i] > 0
+            if pos.any():
+                layer = np.asarray(boundary_layer(d[..., i][pos], k1, k2, w1, w2).delta, float)
+                col[pos] = np.where(layer > band, layer, float(band))
         elif c.reaching == "saturation":
             out[..., i] = c.reaching_params[1]
     return out
