@@ -1,0 +1,93 @@
+"""The shared law module: compiled once for every plant, loaded from the cache by a fresh process
+without deriving the laws again; indexed modules and source digests in the cache."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from fvsafc.codegen import loader
+from fvsafc.control.laws import law_module
+from fvsafc.examples import paper as examples
+from fvsafc.simulation.compiled import module_source, plant_module
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# A sweep case in a fresh process whose derivation refuses to run: everything it needs (the
+# laws, the plant's loop, the s(0) column) must come from the cache.
+NO_DERIVATION = """
+import fvsafc.derive.symbolic as symbolic
+
+def refuse(*args, **kwargs):
+    raise AssertionError("the laws were derived again")
+
+symbolic.derive_control_law = refuse
+symbolic.adaptive_law_rate = refuse
+from fvsafc.experiments.experiment import load_experiment
+from fvsafc.experiments.sweep import run_cases
+
+exp = load_experiment({file!r})
+c = next(exp.cases(1))
+row = run_cases(exp.source, exp.file, [(c.index, c.seed, c.params, c.key)])[0]
+print(row["status"], row["s0"][0] != 0.0)
+"""
+
+
+def test_a_plant_module_calls_the_shared_law_module():
+    plant, _ = examples.get_example("example2")
+    source = module_source(plant)
+    law_file = Path(law_module().__file__).name
+    assert law_file in source
+    # The laws are not compiled again in the plant's module.
+    assert "def law_dispatch" not in source and "def u_fast_terminal_two_power" not in source
+    mod = plant_module(plant)
+    assert mod.law_dispatch is law_module().law_dispatch
+    assert mod.adaptive_rate is law_module().adaptive_rate
+
+
+def test_a_fresh_process_runs_a_sweep_case_without_deriving_the_laws():
+    file = ROOT / "analysis" / "sweeps" / "example1_seeds.toml"
+    warm = subprocess.run([sys.executable, "-c", NO_DERIVATION.replace(
+        "symbolic.derive_control_law = refuse\nsymbolic.adaptive_law_rate = refuse\n", "")
+        .format(file=str(file))], capture_output=True, text=True, cwd=ROOT)
+    assert warm.returncode == 0, warm.stderr   # fills the cache if it is empty
+    out = subprocess.run([sys.executable, "-c", NO_DERIVATION.format(file=str(file))],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["ok", "True"]
+
+
+def test_an_indexed_module_is_generated_once_and_again_when_its_file_is_gone(tmp_path,
+                                                                            monkeypatch):
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path))
+    calls = []
+
+    def source(value):
+        def make():
+            calls.append(value)
+            return f"VALUE = {value}\n"
+        return make
+
+    first = loader.load_indexed("probe", "k1", source(1))
+    assert (first.VALUE, calls) == (1, [1])
+    assert loader.load_indexed("probe", "k1", source(2)).VALUE == 1 and calls == [1]
+    assert loader.load_indexed("probe", "k2", source(3)).VALUE == 3 and calls == [1, 3]
+    # A removed module file is regenerated (the index alone proves nothing).
+    Path(first.__file__).unlink()
+    sys.modules.pop(first.__name__)
+    assert loader.load_indexed("probe", "k1", source(4)).VALUE == 4 and calls == [1, 3, 4]
+
+
+def test_the_source_digest_follows_an_edited_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "cache"))
+    extra = tmp_path / "template.py"
+    extra.write_text("x = 1\n")
+    before = loader.source_digest("fvsafc.common.errors", also=[extra])
+    assert loader.source_digest("fvsafc.common.errors", also=[extra]) == before  # memo
+    extra.write_text("x = 22\n")
+    after = loader.source_digest("fvsafc.common.errors", also=[extra])
+    assert after != before
+    # The memo returns what a full computation gives.
+    assert after == loader._source_digest(Path(loader.__file__).resolve().parents[1],
+                                          "fvsafc.common.errors", "", [extra.resolve()])
