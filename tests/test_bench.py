@@ -68,10 +68,11 @@ def test_flop_count_and_figures(tiny_result):
 def test_checks_and_table(tiny_result):
     rows = {row["figure"]: row for row in tiny_result["checks"]}
     assert set(rows) == set(bench.TARGETS)
-    # bounds=False: the settling-time figure is not measured, every other one is.
-    assert rows["settling_time_evals_per_s"]["passed"] is None
+    # bounds=False and no sweep: those figures are not measured, every other one is.
+    not_run = {"settling_time_evals_per_s", "sweep_10000_s"}
+    assert all(rows[name]["passed"] is None for name in not_run)
     assert all(isinstance(row["passed"], bool) for name, row in rows.items()
-               if name != "settling_time_evals_per_s")
+               if name not in not_run)
     table = bench.format_table(tiny_result)
     for name in bench.TARGETS:
         assert name in table
@@ -105,3 +106,33 @@ def test_jitcdde_peer_closes_the_same_loop():
     assert 0.0 < out["jitcdde_max_abs_de"] < 1e-9
     assert _positive_float(out["jitcdde_ms_per_run"]) and out["jitcdde_build_s"] > 0
     assert any("jitcdde" in note for note in out["peer_notes"])
+
+
+def test_sweep_bench_reports_the_target_and_the_serial_share(tmp_path, capsys):
+    from fvsafc.benchmarks.sweep import TARGET_CASES, TARGET_SECONDS, bench_sweep
+
+    file = tmp_path / "tiny.toml"
+    file.write_text('''
+[experiment]
+name = "tiny"
+[plant]
+example = "example1"
+[simulation]
+t_final = 0.2
+[sweep]
+seeds = 20
+batch_size = 4
+[sweep.random]
+"plant.x0" = { spread = 0.5 }
+''')
+    out = bench_sweep(10, file=file, store_dir=tmp_path / "stores", cluster=False)
+    local = out["local"]
+    assert local["cases"] == 10 and 0 < local["batch_seconds"] <= local["seconds"]
+    assert math.isclose(local["serial_share"], 1 - local["batch_seconds"] / local["seconds"])
+    assert math.isclose(local[f"seconds_per_{TARGET_CASES}"],
+                        local["seconds"] * TARGET_CASES / 10)
+    assert sorted(local["peak_rss_mb_after"]) == [1, 10]
+    printed = capsys.readouterr().out
+    assert f"against the target of {TARGET_SECONDS:g} s" in printed
+    assert "(scaled from 10 cases)" in printed and "serial Python" in printed
+    assert bench.TARGETS["sweep_10000_s"] == ("<=", TARGET_SECONDS)
