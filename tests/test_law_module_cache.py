@@ -3,6 +3,7 @@ without deriving the laws again; indexed modules and source digests in the cache
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -91,3 +92,21 @@ def test_the_source_digest_follows_an_edited_file(tmp_path, monkeypatch):
     # The memo returns what a full computation gives.
     assert after == loader._source_digest(Path(loader.__file__).resolve().parents[1],
                                           "fvsafc.common.errors", "", [extra.resolve()])
+
+
+def test_a_plant_module_generated_in_another_cache_directory_finds_its_laws(tmp_path,
+                                                                            monkeypatch):
+    from fvsafc.simulation import compiled
+
+    plant, _ = examples.get_example("example1")
+    law_module()   # loaded from the first cache directory
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(compiled, "_MODULES", {})
+    mod = plant_module(plant)   # generated in the new directory (imported once per process)
+    assert (tmp_path / "generated" / Path(law_module().__file__).name).exists()
+    # The copy in the new directory imports on its own: its laws are found beside it.
+    path = tmp_path / "generated" / Path(mod.__file__).name
+    spec = importlib.util.spec_from_file_location("fvsafc_probe_plant_copy", path)
+    copy = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(copy)
+    assert copy.law_dispatch is law_module().law_dispatch

@@ -104,9 +104,13 @@ def load_module(name: str, source: str) -> ModuleType:
     digest = hashlib.sha256(
         (source + numba.__version__ + sys.version).encode()).hexdigest()[:16]
     modname = f"fvsafc_gen_{name}_{digest}"
-    if modname in sys.modules:
-        return sys.modules[modname]
     path = cache_dir() / f"{modname}.py"
+    if modname in sys.modules:
+        # Imported from another cache directory earlier: generated modules that import it
+        # find it beside them, so the file is written here too.
+        if not path.exists():
+            write_text_atomic(path, source)
+        return sys.modules[modname]
     if not path.exists() or path.read_text() != source:
         write_text_atomic(path, source)
     return _import_file(modname, path)

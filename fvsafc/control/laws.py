@@ -132,7 +132,6 @@ def law_source() -> str:
     return printer.MODULE_HEADER + "\n\n" + law_functions_source()
 
 
-@cache
 def law_module() -> ModuleType:
     """The compiled module (written to the cache directory and imported once).
 
@@ -145,6 +144,12 @@ def law_module() -> ModuleType:
         The module of :func:`law_source`, loaded by
         :func:`fvsafc.codegen.loader.load_indexed`; its functions compile on first call.
     """
+    # Per cache directory: a plant module finds the law module beside it.
+    return _law_module(str(loader.cache_dir()))
+
+
+@cache
+def _law_module(cache_dir: str) -> ModuleType:
     import numba
 
     key = loader.source_digest(__name__, extra=f"sympy {sp.__version__} numba {numba.__version__}")
