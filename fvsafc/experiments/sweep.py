@@ -5,8 +5,9 @@ points outer, seeds inner) in chunks of ``sweep.batch_size``, skips the cases al
 result store (:mod:`fvsafc.experiments.store`), and runs each chunk with :func:`run_cases`: cases
 of a chunk that differ only in initial state and initial weights share one configuration and go
 into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compiled loop over the
-cases (``prange``). Each finished chunk is committed in one transaction, so a sweep killed at any
-instant resumes with only the missing cases and ends with every case exactly once.
+cases (``prange``), grouped by :mod:`fvsafc.experiments.sweep_groups`. Each finished chunk is
+committed in one transaction, so a sweep killed at any instant resumes with only the missing
+cases and ends with every case exactly once.
 
 A case whose configuration is refused (``ParameterError`` while resolving it, building its
 plant and controllers or setting up its run: a gain <= 0, a delay below the step) is stored as
@@ -128,8 +129,7 @@ def _experiment(source: str, file: str) -> Experiment:
 
 
 class ChunkRows(list):
-    """The store rows of a chunk (a list), with ``batch_seconds``, the time its compiled
-    batches took (the rest of :func:`run_cases` is the chunk's serial Python work)."""
+    """The store rows of a chunk, with ``batch_seconds``: the time in its compiled batches."""
 
     batch_seconds: float = 0.0
 
