@@ -136,3 +136,25 @@ batch_size = 4
     assert f"against the target of {TARGET_SECONDS:g} s" in printed
     assert "(scaled from 10 cases)" in printed and "serial Python" in printed
     assert bench.TARGETS["sweep_10000_s"] == ("<=", TARGET_SECONDS)
+
+
+def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capsys):
+    from fvsafc.benchmarks import sweep as sweep_bench
+
+    def fake_sweep(n):
+        print("local pool: progress line")
+        return {"local": {f"seconds_per_{sweep_bench.TARGET_CASES}": 25.0}}
+
+    monkeypatch.setattr(fuzzy_basis, "bench_basis",
+                        functools.partial(fuzzy_basis.bench_basis, **TINY_BASIS))
+    monkeypatch.setattr(sweep_bench, "bench_sweep", fake_sweep)
+    code = cli.main(["bench", "--json", "--batch", "2", "--repeat", "1", "--t-final", "0.02",
+                     "--pc-horizon", "0.01", "--jitcdde-horizon", "0", "--no-fresh",
+                     "--no-bounds", "--sweep", "40", "--strict"])
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)   # the progress line went to stderr
+    assert "progress line" in captured.err
+    row = {r["figure"]: r for r in out["checks"]}["sweep_10000_s"]
+    assert (row["measured"], row["target"], row["passed"]) == (25.0, "<= 20", False)
+    assert "sweep_10000_s scaled linearly from 40 cases" in out["notes"]
+    assert code == 1   # --strict: a missed target

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import json
+import sys
 
 from fvsafc.cli import _args
 
@@ -53,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
         from fvsafc.benchmarks.suite import check_targets, figures_with_targets
         from fvsafc.benchmarks.sweep import TARGET_CASES, bench_sweep
 
-        result["sweep"] = bench_sweep(args.sweep)
+        # Its progress lines go to stderr under --json, which prints one JSON object.
+        with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
+            result["sweep"] = bench_sweep(args.sweep)
         result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
         if args.sweep != TARGET_CASES:
             result["notes"].append(f"sweep_10000_s scaled linearly from {args.sweep} cases")
