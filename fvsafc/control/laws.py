@@ -135,13 +135,25 @@ def law_source() -> str:
 def law_module() -> ModuleType:
     """The compiled module (written to the cache directory and imported once).
 
+    Filed in the cache under the digest of this module's sources and the sympy version, so a
+    fresh process (a sweep, a cluster worker) loads it without deriving the laws again.
+
     Returns
     -------
     module
         The module of :func:`law_source`, loaded by
-        :func:`fvsafc.codegen.loader.load_module`; its functions compile on first call.
+        :func:`fvsafc.codegen.loader.load_indexed`; its functions compile on first call.
     """
-    return loader.load_module("control_law", law_source())
+    # Per cache directory: a plant module finds the law module beside it.
+    return _law_module(str(loader.cache_dir()))
+
+
+@cache
+def _law_module(cache_dir: str) -> ModuleType:
+    import numba
+
+    key = loader.source_digest(__name__, extra=f"sympy {sp.__version__} numba {numba.__version__}")
+    return loader.load_indexed("control_law", key[:20], law_source)
 
 
 def law_function(surface: str = "fast_terminal", reaching: str = "two_power"):

@@ -21,6 +21,7 @@ layer left after t_r and with (36)-(37) violated, and the histogram of ``theta(t
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +53,17 @@ def _value(loop: dict, path: tuple[str, ...]) -> float:
     return float(v)   # booleans as 1.0 / 0.0
 
 
+@lru_cache(maxsize=64)
+def _reference_start(reference) -> tuple[float, float]:
+    """xd(0) and xd'(0) of a reference expression (lambdified once per process)."""
+    import sympy as sp
+
+    from fvsafc.model.plant import t as t_sym
+
+    xd = sp.sympify(reference)
+    return tuple(float(sp.lambdify(t_sym, e)(0.0)) for e in (xd, sp.diff(xd, t_sym)))
+
+
 def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:
     """s(0) of surface (2) and the reaching-time bound (32) from it, per case and loop.
 
@@ -69,10 +81,7 @@ def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:
         (stored NULL) but ``s0`` (a loop with a surface) and ``reach_bound`` (the exact time of
         the two-power law (15) from |s0|, :func:`fvsafc.theory.bounds.reaching_time`).
     """
-    import sympy as sp
-
     from fvsafc.control.laws import surface_function
-    from fvsafc.model.plant import t as t_sym
     from fvsafc.theory.bounds import reaching_time
 
     B, n = x0.shape[0], built.plant.n_loops
@@ -80,9 +89,11 @@ def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:
     for i, c in enumerate(built.controllers):
         if c.surface == "none":
             continue
-        xd, xd1, _ = (float(sp.lambdify(t_sym, e)(0.0)) for e in c.reference_derivatives())
+        xd, xd1 = _reference_start(c.reference)
         surf = surface_function(c.surface)
-        s0 = np.array([surf(x[2 * i] - xd, x[2 * i + 1] - xd1, *c.surface_params) for x in x0])
+        params = tuple(c.surface_params)
+        e, edot = x0[:, 2 * i] - xd, x0[:, 2 * i + 1] - xd1
+        s0 = np.array([surf(a, ad, *params) for a, ad in zip(e.tolist(), edot.tolist())])
         out["s0"][:, i] = s0
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
