@@ -13,6 +13,7 @@ import sympy as sp
 from fvsafc.control.laws import surface_function
 from fvsafc.experiments.experiment import build, initial_weights, n_rules, parse_experiment
 from fvsafc.experiments.store import STATUS_INVALID, SWEEP_COLUMNS, open_read_only, read_rows
+from fvsafc.experiments.store_columns import REACHING_NAMES
 from fvsafc.experiments.sweep import run_cases, run_sweep
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import METRIC_NAMES, reaching_layer
@@ -89,6 +90,8 @@ def _case_by_case(exp, case) -> dict:
         k1, k2, w1, w2 = c.reaching_params
         bound.append(float(reaching_time(abs(s0[-1]), k1, k2, w1, w2)))
     row["s0"], row["reach_bound"] = s0, bound
+    # No [sweep] reaching in these files: its columns are empty (NaN in a row, NULL stored).
+    row.update({m: [float("nan")] * len(s0) for m in REACHING_NAMES})
     return row
 
 
