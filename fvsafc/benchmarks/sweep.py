@@ -95,10 +95,14 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
           f"compiled batches {batch:.1f} s, sweep / batches = {seconds / batch:.3f} "
           f"(serial Python {100 * (1 - batch / seconds):.1f} %)")
     if cluster:
+        import logging
+
         from distributed import Client, LocalCluster
 
+        # The cluster's own start-up and shutdown logs would interleave with the figures.
         with LocalCluster(n_workers=cluster_workers, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as lc, Client(lc) as client:
+                          dashboard_address=None, silence_logs=logging.ERROR) as lc, \
+                Client(lc) as client:
             # Warm every worker: import and load the compiled module (once per process).
             client.run(_warm_worker, exp.source, exp.file)
             cpu0 = client.run(time.process_time)
