@@ -147,3 +147,31 @@ def test_run_property_reports_a_shrunk_counterexample():
     assert res.counterexample["x"] <= 2.0          # shrunk towards the boundary
     ok = run_property("no condition", st.floats(0, 10), lambda x: {}, n=20)
     assert ok.holds and ok.n_cases == 20 and "holds on 20 examples" in ok.summary
+
+
+def test_run_property_draws_the_same_examples_whatever_was_imported(tmp_path, monkeypatch):
+    # Hypothesis mixes literal constants of every imported local module into its draws, so a
+    # module imported in between (here one full of in-range literals, as fvsafc's own modules
+    # and the generated plant modules are) would change the examples of the same derandomized
+    # property, and the ledger's worst cases would depend on what the process did before.
+    import importlib
+    import sys
+
+    from fvsafc.audit.strategies import finite_floats
+
+    strategy = st.tuples(*[finite_floats(0.0, 1.0)] * 6)
+
+    def drawn():
+        seen = []
+        run_property("any", strategy, lambda x: seen.append(x), n=80)
+        return seen
+
+    before = drawn()
+    literals = ", ".join(f"{k / 997:.17g}" for k in range(1, 400))
+    (tmp_path / "many_constants.py").write_text(f"VALUES = [{literals}]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("many_constants")
+    try:
+        assert drawn() == before
+    finally:
+        sys.modules.pop("many_constants", None)

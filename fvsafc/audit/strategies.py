@@ -16,6 +16,7 @@ ODE stays representable in float64 while it is simulated.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import time
@@ -175,6 +176,37 @@ class CheckResult:
         return json_safe(asdict(self))
 
 
+@contextlib.contextmanager
+def _examples_from_the_seed_alone():
+    """Draw examples that depend on the derandomized seed and nothing else.
+
+    Hypothesis mixes into its draws, with a small probability each, literal constants it
+    collects from every local module imported so far (``fvsafc`` itself, the generated plant
+    modules in the cache). Which modules a process has imported depends on what it did before,
+    so the same derandomized property drew other examples in ``fvsafc verify --only X`` than
+    in the full ledger, and the ledger's worst-case numbers could not be reproduced claim by
+    claim. Inside this context the pool of local constants is empty and the cache of allowed
+    constants starts and ends clear, so the examples follow from the seed (and the strategy)
+    alone. The pool is internal to hypothesis: if it moves, the examples merely depend on
+    the imports again.
+    """
+    try:
+        from hypothesis.internal.conjecture import providers
+        empty = providers.Constants()
+        original = providers._get_local_constants
+        cache = providers.CONSTANTS_CACHE
+    except (ImportError, AttributeError):  # pragma: no cover - another hypothesis layout
+        yield
+        return
+    cache.cache.clear()
+    providers._get_local_constants = lambda: empty
+    try:
+        yield
+    finally:
+        providers._get_local_constants = original
+        cache.cache.clear()
+
+
 def _settings(n: int) -> settings:
     return settings(max_examples=n, derandomize=True, database=None, deadline=None,
                     report_multiple_bugs=False, print_blob=False,
@@ -226,7 +258,8 @@ def run_property(name: str, strategy: st.SearchStrategy, check: Callable, *, n: 
             worst[key] = max(worst.get(key, -math.inf), float(value))
 
     try:
-        prop()
+        with _examples_from_the_seed_alone():
+            prop()
     except Violation:
         example, exc = failures[-1]  # hypothesis replays the shrunk example last
         ce = {"example": describe(example) if describe else json_safe(example),
@@ -268,10 +301,11 @@ def search(strategy: st.SearchStrategy, condition: Callable, *, n: int):
         return condition(x)
 
     try:
-        found = find(strategy, counted, settings=settings(
-            max_examples=n, derandomize=True, database=None, deadline=None,
-            suppress_health_check=list(HealthCheck),
-            phases=[Phase.generate, Phase.shrink]))
+        with _examples_from_the_seed_alone():
+            found = find(strategy, counted, settings=settings(
+                max_examples=n, derandomize=True, database=None, deadline=None,
+                suppress_health_check=list(HealthCheck),
+                phases=[Phase.generate, Phase.shrink]))
     except (NoSuchExample, Unsatisfiable):
         return None, calls
     return found, calls
