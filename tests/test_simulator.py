@@ -94,6 +94,63 @@ def test_batch_and_simulate_agree_on_every_metric(ex1, controllers):
         assert np.all(batch.delta > batch.band)   # the layer came from the run: replayed
 
 
+class _CountingModule:
+    """A plant module whose run_batch counts its calls (the first run and any replay)."""
+
+    def __init__(self, mod):
+        self.mod, self.calls = mod, 0
+
+    def __getattr__(self, name):
+        return getattr(self.mod, name)
+
+    def run_batch(self, *args):
+        self.calls += 1
+        return self.mod.run_batch(*args)
+
+
+def test_reaching_layers_come_from_the_record_lows_without_a_second_run(ex1, monkeypatch):
+    """delta of a two-power loop is known at the end of a run; the first entry into it comes
+    from the record lows of |s| the run kept, and equals the replay's bit for bit, for every
+    case and loop, also when some loops overflow the records and are replayed."""
+    from fvsafc.simulation import simulator
+
+    plant, ctrls = ex1
+    rng = np.random.default_rng(7)
+    x0 = np.array(plant.x0) + rng.uniform(-0.4, 0.4, (6, 4))
+    w = rng.uniform(0, 1, (6, 2, 2, 81))
+    counting = _CountingModule(simulator.plant_module(plant))
+    monkeypatch.setattr(simulator, "plant_module", lambda _plant: counting)
+    records = simulate_batch(plant, ctrls, x0, w, 3.0)
+    assert counting.calls == 1                      # no replay
+    reach = records.values["reach_time"]
+    assert np.all(records.delta > records.band) and np.isfinite(reach).all()
+    # The same batch with no records at all: every loop replayed.
+    monkeypatch.setattr(simulator, "RECORD_LOWS", 0)
+    counting.calls = 0
+    replayed = simulate_batch(plant, ctrls, x0, w, 3.0)
+    assert counting.calls == 2
+    # Records too few for loop 1 only (it reaches its layer in 0.7-1.1 s, loop 2 in 50 ms):
+    # loop 1 is replayed, loop 2 read from its records.
+    # (Loop 2 enters the band within 0.15 s, so it keeps at most 151 records.)
+    assert records.values["first_entry_s"][:, 1].max() < 0.15 < 0.5 < reach[:, 0].min()
+    n_low = 200
+    monkeypatch.setattr(simulator, "RECORD_LOWS", n_low)
+    counting.calls = 0
+    mixed = simulate_batch(plant, ctrls, x0, w, 3.0)
+    assert counting.calls == 2
+    for name, value in records.values.items():
+        assert value.tobytes() == replayed.values[name].tobytes(), name
+        assert value.tobytes() == mixed.values[name].tobytes(), name
+    # A chunk of cases at a time gives the same numbers.
+    monkeypatch.setattr(simulator, "RECORD_LOWS", 4096)
+    monkeypatch.setattr(simulator, "RECORD_BYTES", 1)
+    counting.calls = 0
+    chunked = simulate_batch(plant, ctrls, x0, w, 3.0)
+    assert counting.calls == 6
+    for name, value in records.values.items():
+        assert value.tobytes() == chunked.values[name].tobytes(), name
+
+
 def test_the_compiled_loop_is_the_template_file(ex1):
     import inspect
 

@@ -262,7 +262,7 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
         stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value):
+        fail_value, rec_s, rec_k, n_rec):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
 
     Parameters
@@ -312,6 +312,12 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         lookup].
     fail_value : ndarray (2,)
         On failure [offending value, unchanged] or [query time, stage time].
+    rec_s, rec_k : ndarray (N_LOOPS, R), float and int32
+        Receive the record lows of |s| of each loop, value and step, until |s| first enters
+        the band: the first entry into any layer delta >= band is the first record <= delta,
+        so the driver finds it once the run has given delta, without a second run.
+    n_rec : ndarray of int (N_LOOPS,)
+        Records written so far; -1 (on entry: do not record) once more than R were due.
 
     Returns
     -------
@@ -344,9 +350,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
         stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value, layf, layg, phif, phig, work, zf, zg, xt, xt_mid, loops[0], loops[1],
-        loops[2], loops[3], loops[4], loops[5], states[0], states[1], states[2], states[3],
-        states[4])
+        fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
+        loops[0], loops[1], loops[2], loops[3], loops[4], loops[5], states[0], states[1],
+        states[2], states[3], states[4])
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -355,8 +361,8 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
              f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
              stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-             fail_value, layf, layg, phif, phig, work, zf, zg, xt, xt_mid, acc, gd, gd_mid, u,
-             u_prev, zflt, k1, k2, k3, k4, xtmp):
+             fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
+             acc, gd, gd_mid, u, u_prev, zflt, k1, k2, k3, k4, xtmp):
     """Body of :func:`run` on caller-owned scratch: no allocation, no reference counting.
 
     Compiled with ``_nrt=False``: the loop creates array views (``v[i, 0]``, ``phif[fi]``,
@@ -375,7 +381,7 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         As in :func:`run`.
     stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail
         As in :func:`run`.
-    fail_value
+    fail_value, rec_s, rec_k, n_rec
         As in :func:`run`.
     layf, layg : ndarray (N_LOOPS, n_in, 2), n_in of the f and g sets
         Routes of the f and g bases' inputs
@@ -453,6 +459,16 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
                 nv = (update_weights(v[i, 0], phif[fi], step)
                       + update_weights(v[i, 1], phig[gi], step))
             u[i] = ui
+            # Record lows of |s| before the first entry into the band: a new low is strictly
+            # below all earlier |s|, so the first sample inside any layer >= band is one.
+            c = n_rec[i]
+            if c >= 0 and met[i, MET_FIRST_IN_S] < 0 and (c == 0 or abs(s) < rec_s[i, c - 1]):
+                if c < rec_s.shape[1]:
+                    rec_s[i, c] = abs(s)
+                    rec_k[i, c] = k
+                    n_rec[i] = c + 1
+                else:
+                    n_rec[i] = -1
             # Streams of fvsafc.simulation.metrics.METRICS: sample indices, not times, so the
             # driver converts them with the same time grid the traces carry.
             met[i, MET_SUM_E2] += e * e
@@ -519,7 +535,7 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
               ptab, p_stride, dntab, dn_stride,
               law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
               f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, band, bound, tail_step, met_all,
-              fail_all, fail_value_all):
+              fail_all, fail_value_all, rec_s_all, rec_k_all, n_rec_all):
     """Runs for many initial states and weights in parallel; metrics only.
 
     A run of fewer steps is the exact prefix of the full run (same operations on the same
@@ -551,6 +567,10 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
         Failure record per case (-1: none).
     fail_value_all : ndarray (B, 2)
         Failure values per case.
+    rec_s_all, rec_k_all : ndarray (B, N_LOOPS, R)
+        Record lows of |s| per case (see :func:`run`).
+    n_rec_all : ndarray of int (B, N_LOOPS)
+        Records per case and loop: 0 on entry to record, -1 not to.
 
     Returns
     -------
@@ -573,4 +593,4 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
             law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
             False, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
-            fail_value_all[b])
+            fail_value_all[b], rec_s_all[b], rec_k_all[b], n_rec_all[b])

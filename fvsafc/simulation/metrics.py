@@ -254,8 +254,8 @@ METRICS: tuple[MetricSpec, ...] = (
     MetricSpec("reach_time", "s", "empirical reaching time: first sample time with "
                "|s| <= delta (the layer below); inf if never",
                "empirical_reaching_time; stream first_in_layer of a run whose layer input is "
-               "delta (simulate_batch replays the cases whose delta was not known beforehand "
-               "up to their first entry into the band)", ("reach_time",),
+               "delta (when delta was not known beforehand, simulate_batch takes it from the "
+               "record lows of |s| the run kept, or replays the case)", ("reach_time",),
                lambda c: empirical_reaching_time(c.t, c.s, c.delta),
                lambda c: c.time_at("first_in_layer", math.inf)),
     MetricSpec("max_abs_u", "[u]", "peak control magnitude max_k |u_k|",

@@ -66,6 +66,44 @@ __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "Simulation
 #: The generator digest under its former name (the tuning cache keys on it).
 _cached_generator_digest = generator_digest
 
+#: Record lows of |s| kept per case and loop by :func:`simulate_batch` (a loop with more before
+#: its first entry into the band is replayed instead), and the memory of a chunk of cases.
+RECORD_LOWS = 4096
+RECORD_BYTES = 64 * 2**20
+
+
+def _first_record_within(rec_s: np.ndarray, rec_k: np.ndarray, n_rec: np.ndarray,
+                         delta: np.ndarray) -> np.ndarray:
+    """First step with |s| <= delta per case and loop, from the record lows of |s|.
+
+    The records are the strictly decreasing lows of |s| up to its first entry into the band,
+    kept by the compiled loop (``rec_s`` and ``rec_k`` of ``run`` in
+    ``fvsafc/simulation/loop_template.py``). For delta >= band the first sample inside delta
+    is the first record <= delta, and no such record means the run never entered delta.
+
+    Parameters
+    ----------
+    rec_s, rec_k : ndarray (B, n_loops, R)
+        Values and steps of the records.
+    n_rec : ndarray (B, n_loops)
+        Records per case and loop (-1: too many, not usable).
+    delta : ndarray (B, n_loops)
+        The layers.
+
+    Returns
+    -------
+    ndarray (B, n_loops)
+        The step as a float sample index, -1.0 if none (as the ``first_in_layer`` stream).
+    """
+    if rec_s.shape[2] == 0:
+        return np.full(n_rec.shape, -1.0)
+    valid = np.arange(rec_s.shape[2]) < n_rec[:, :, None]
+    inside = valid & (rec_s <= delta[:, :, None])
+    first = np.argmax(inside, axis=2)
+    step = np.take_along_axis(rec_k, first[:, :, None], axis=2)[:, :, 0]
+    return np.where(inside.any(axis=2), step.astype(float), -1.0)
+
+
 def _valid_samples(code: int, fail: np.ndarray) -> int:
     """Control instants whose state and control were computed before a failure."""
     if code == 1:
@@ -212,9 +250,10 @@ def simulate_batch(
 
     The reaching time needs the layer delta, which for a two-power law depends on the late
     sup of ``|eps|`` (:func:`fvsafc.simulation.metrics.reaching_layer`), known only at the end
-    of the run; the cases whose delta differs from the band are replayed (the run is
-    deterministic, so the replay is the same run, an exact prefix) until every replayed loop
-    has entered its delta, at most up to its first entry into the band (delta >= band).
+    of the run. The run keeps the record lows of each ``|s|`` until its first entry into the
+    band (delta >= band), and the first entry into delta is the first record inside it. A loop
+    with more than :data:`RECORD_LOWS` records is replayed instead (the run is deterministic,
+    so the replay is the same run, an exact prefix) until it has entered its delta.
 
     Parameters
     ----------
@@ -259,11 +298,14 @@ def simulate_batch(
     mod = plant_module(plant)
     B = x0.shape[0]
 
-    def run(X0, V0, n_run, layer, stop_in_layer):
+    def run(X0, V0, n_run, layer, stop_in_layer, n_records=0):
         b = X0.shape[0]
         met = new_streams((b, n_loops))
         fail = np.full((b, 4), -1, np.int64)
         fail_value = np.full((b, 2), np.nan)
+        rec_s = np.zeros((b, n_loops, n_records))
+        rec_k = np.zeros((b, n_loops, n_records), np.int32)
+        n_rec = np.full((b, n_loops), 0 if n_records else -1, np.int64)
         start = time.perf_counter()
         mod.run_batch(X0, V0, n_run, layer, stop_in_layer, substeps, dt, n_hist, ref, tautab,
                       dtab, ptab, p_stride, dntab, dn_stride, arr["law_id"], arr["surf_p"],
@@ -271,18 +313,36 @@ def simulate_batch(
                       arr["adapt_kind"], arr["adapt_p"], arr["eps_kind"], arr["tf"],
                       arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"], arr["cf"],
                       arr["wf"], arr["cg"], arr["wg"], band, divergence_bound, tail_step, met,
-                      fail, fail_value)
-        return met, fail, fail_value, time.perf_counter() - start
+                      fail, fail_value, rec_s, rec_k, n_rec)
+        return met, fail, fail_value, (rec_s, rec_k, n_rec), time.perf_counter() - start
 
     # The layer each loop's reaching time uses when it does not depend on the run.
     layer0 = reaching_layer(controllers, np.zeros(n_loops), band)
-    met, fail, fail_value, wall = run(x0, weights, np.full(B, n_steps, np.int64),
-                                      np.ascontiguousarray(np.tile(layer0, (B, 1))), False)
+    # A loop whose layer depends on the run keeps its record lows of |s| (at most one per step
+    # before the band), so its first entry into the layer needs no second run; a chunk of
+    # cases at a time bounds their memory.
+    n_records = min(n_steps, RECORD_LOWS)
+    chunk = max(1, RECORD_BYTES // max(1, 12 * n_loops * n_records))
+    parts = []
+    for a in range(0, B, chunk):
+        rows = slice(a, min(a + chunk, B))
+        n = rows.stop - a
+        parts.append((rows, *run(x0[rows], weights[rows], np.full(n, n_steps, np.int64),
+                                 np.ascontiguousarray(np.tile(layer0, (n, 1))), False,
+                                 n_records)))
+    met, fail, fail_value = (np.concatenate([p[j] for p in parts]) for j in (1, 2, 3))
+    wall = sum(p[5] for p in parts)
     codes = np.maximum(fail[:, 0], 0)
     failed = codes != 0
     d_tail = np.where(failed[:, None], 0.0, met[:, :, stream_column("max_abs_eps_tail")])
     delta = np.where(failed[:, None], np.nan, reaching_layer(controllers, d_tail, band))
     replay = ~failed[:, None] & (delta != layer0)
+    col = stream_column("first_in_layer")
+    for rows, _, _, _, (rec_s, rec_k, n_rec), _ in parts:
+        found = _first_record_within(rec_s, rec_k, n_rec, delta[rows])
+        use = replay[rows] & (n_rec >= 0)
+        met[rows, :, col] = np.where(use, found, met[rows, :, col])
+        replay[rows] &= ~use
     cases = np.flatnonzero(replay.any(axis=1))
     if cases.size:
         entered = met[cases][:, :, stream_column("first_in_s")]
@@ -291,12 +351,11 @@ def simulate_batch(
         # Loops that need no replay get an infinite layer (inside at once), so the replay
         # stops as soon as the replayed loops have entered theirs.
         layer = np.where(replay[cases], delta[cases], np.inf)
-        met2, fail2, _, wall2 = run(np.ascontiguousarray(x0[cases]),
-                                    np.ascontiguousarray(weights[cases]), n_run,
-                                    np.ascontiguousarray(layer), True)
+        met2, fail2, _, _, wall2 = run(np.ascontiguousarray(x0[cases]),
+                                       np.ascontiguousarray(weights[cases]), n_run,
+                                       np.ascontiguousarray(layer), True)
         if np.any(fail2[:, 0] >= 0):
             raise RuntimeError("a replayed case failed where its first run did not")
-        col = stream_column("first_in_layer")
         met[cases, :, col] = np.where(replay[cases], met2[:, :, col], met[cases, :, col])
         wall += wall2
     values = metrics_from_streams(met, times, dt, delta, failed)

@@ -94,6 +94,8 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
         arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
         arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, np.full(n_loops, float(band)),
         divergence_bound, tables.tail_step, True, False, x_trace,
-        *(traces[name] for name in TRACES), met, fail, fail_value)
+        *(traces[name] for name in TRACES), met, fail, fail_value,
+        # No record lows: the traces give every first entry.
+        np.zeros((n_loops, 0)), np.zeros((n_loops, 0), np.int32), np.full(n_loops, -1))
     wall = time.perf_counter() - start
     return TracedRun(int(code), traces, x_trace, met, fail, fail_value, wall)

@@ -2,7 +2,10 @@
 """FROZEN: the compiled loop as it was before issue 16 (array views, reference counted).
 
 Kept unchanged as the oracle of tests/test_loop_bit_identity.py: the allocation-free loop of
-fvsafc/simulation/loop_template.py must give the same bits. Do not edit.
+fvsafc/simulation/loop_template.py must give the same bits. Do not edit the loop. Only its
+interface follows the driver's: run and run_batch take the record-low arrays of the new loop,
+which this one never fills (n_rec = -1), so the driver replays every case here and the test
+compares the records against the replays.
 
 The compiled closed loop (22): plant (1) by RK4, control law (15), adaptive law (14).
 
@@ -111,7 +114,7 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
         stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value):
+        fail_value, rec_s, rec_k, n_rec):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
 
     Parameters
@@ -377,7 +380,8 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
               ptab, p_stride, dntab, dn_stride,
               law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
               f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, band, bound, tail_step, met_all,
-              fail_all, fail_value_all):
+              fail_all, fail_value_all, rec_s_all, rec_k_all,
+              n_rec_all):
     """Runs for many initial states and weights in parallel; metrics only.
 
     A run of fewer steps is the exact prefix of the full run (same operations on the same
@@ -431,4 +435,7 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
             law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
             False, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
-            fail_value_all[b])
+            fail_value_all[b], rec_s_all[b], rec_k_all[b], n_rec_all[b])
+        # No record lows here (the interface only): the driver replays every case.
+        for i in range(N_LOOPS):
+            n_rec_all[b, i] = -1
