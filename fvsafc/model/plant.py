@@ -67,6 +67,18 @@ def delayed(n_loops: int) -> tuple[sp.Symbol, ...]:
     return tuple(sp.Symbol(f"{sym.name}_tau", real=True) for sym in state(n_loops))
 
 
+@lru_cache(maxsize=4096)
+def _canonical_symbols(expr: sp.Expr, n_loops: int, coefficients: tuple[str, ...]) -> sp.Expr:
+    """``expr`` with every symbol replaced by the canonical one of the same name.
+
+    Symbols may have been created with other assumptions; they are matched by name. Cached:
+    every run of a plant asks for its terms and delays again.
+    """
+    table = {s.name: s for s in (*state(n_loops), *delayed(n_loops), t,
+                                 *(sp.Symbol(k, real=True) for k in coefficients))}
+    return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
+
+
 @lru_cache(maxsize=256)
 def _identically_zero(expr: sp.Expr) -> bool:
     """``expr == 0`` for every t; cached, since every run of a plant asks (see delay_free)."""
@@ -272,10 +284,7 @@ class Plant:
         return tuple(sp.Symbol(k, real=True) for k in self.coefficients)
 
     def _rename(self, expr: sp.Expr) -> sp.Expr:
-        # Symbols may have been created with other assumptions; match them by name.
-        table = {s.name: s for s in (*state(self.n_loops), *delayed(self.n_loops), t,
-                                     *self.coefficient_symbols)}
-        return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
+        return _canonical_symbols(expr, self.n_loops, tuple(self.coefficients))
 
     @property
     def delay_free(self) -> tuple[bool, ...]:
