@@ -169,11 +169,16 @@ batch_size = 4
     assert bench.TARGETS["sweep_10000_s"] == ("<=", TARGET_SECONDS)
 
 
-def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capsys):
+def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):
+    import subprocess
+    import sys
+
     from fvsafc.benchmarks import sweep as sweep_bench
 
     def fake_sweep(n):
         print("local pool: progress line")
+        # A worker process inheriting descriptor 1 and logging to it, as dask's may.
+        subprocess.run([sys.executable, "-c", "print('worker log line')"], check=True)
         return {"local": {f"seconds_per_{sweep_bench.TARGET_CASES}": 25.0}}
 
     monkeypatch.setattr(fuzzy_basis, "bench_basis",
@@ -182,9 +187,9 @@ def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capsys):
     code = cli.main(["bench", "--json", "--batch", "2", "--repeat", "1", "--t-final", "0.02",
                      "--pc-horizon", "0.01", "--jitcdde-horizon", "0", "--no-fresh",
                      "--no-bounds", "--sweep", "40", "--strict"])
-    captured = capsys.readouterr()
-    out = json.loads(captured.out)   # the progress line went to stderr
-    assert "progress line" in captured.err
+    captured = capfd.readouterr()
+    out = json.loads(captured.out)   # the progress and worker lines went to stderr
+    assert "progress line" in captured.err and "worker log line" in captured.err
     row = {r["figure"]: r for r in out["checks"]}["sweep_10000_s"]
     assert (row["measured"], row["target"], row["passed"]) == (25.0, "<= 20", False)
     assert "sweep_10000_s scaled linearly from 40 cases" in out["notes"]

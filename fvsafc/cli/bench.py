@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import inspect
 import json
+import os
 import sys
 
 from fvsafc.cli import _args
@@ -38,6 +39,28 @@ def register(p: argparse.ArgumentParser) -> None:
                         "other sizes are scaled)")
 
 
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Send everything written to stdout to stderr, file descriptor 1 included.
+
+    Under ``--json`` stdout carries one JSON object. The sweep benchmark's dask cluster starts
+    worker processes that inherit descriptor 1 and may log to it whatever the logging levels
+    of this process say (a 10,000-case run once put 33 lines of them before the JSON), so
+    redirecting ``sys.stdout`` alone is not enough.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def run(args: argparse.Namespace) -> int:
     from fvsafc.benchmarks.suite import format_table, run_bench
 
@@ -56,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         from fvsafc.benchmarks.sweep import TARGET_CASES, bench_sweep
 
         # Its progress lines go to stderr under --json, which prints one JSON object.
-        with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
+        with stdout_to_stderr() if args.json else contextlib.nullcontext():
             result["sweep"] = bench_sweep(args.sweep)
         result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
         if args.sweep != TARGET_CASES:
