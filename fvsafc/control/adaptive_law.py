@@ -20,7 +20,7 @@ from numba import njit
 
 from fvsafc.control.params import AdaptiveLawParams
 
-__all__ = ["estimate", "update_weights", "terminal_rate", "euler_step"]
+__all__ = ["estimate", "update_weights", "add_scaled", "terminal_rate", "euler_step"]
 
 # Reassociation and contraction only: no 'nnan'/'ninf', so a NaN still propagates.
 _FAST = {"reassoc", "contract", "nsz", "arcp"}
@@ -75,6 +75,30 @@ def update_weights(v, phi, step):
         v[r] = w
         acc += w * w
     return acc
+
+
+@njit(cache=True, fastmath=_FAST)
+def add_scaled(v, phi, step):
+    """``v <- v + step * phi`` in place: :func:`update_weights` without the norm.
+
+    The same update, bit for bit (the same expression under the same flags); a run that keeps
+    no traces has no use for ``||v||^2``, which cost as much as the update.
+
+    Parameters
+    ----------
+    v : float64 array, shape (N,)
+        Weights, overwritten with the updated ones.
+    phi : float64 array, shape (N,) or longer
+        Basis; only the first ``N`` entries are read.
+    step : float
+        Scalar factor of ``phi``.
+
+    Returns
+    -------
+    None
+    """
+    for r in range(v.shape[0]):
+        v[r] = v[r] + step * phi[r]
 
 
 def terminal_rate(eps: np.ndarray | float, params: AdaptiveLawParams) -> np.ndarray:

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from fvsafc.control.adaptive_law import estimate, update_weights
+from fvsafc.control.adaptive_law import add_scaled, estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
 from fvsafc.simulation.delay_history import hermite_into
 
@@ -447,17 +447,20 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
                 lumped = a_meas - u_prev[i]
                 zflt[i] += dt * a_meas
             eps = fh + gh - lumped
-            # Euler step of the adaptive law: v <- v + dt v'.
+            # Euler step of the adaptive law: v <- v + dt v'; ||v||^2 only for the trace.
             nv = 0.0
-            if ak == 1:
-                step = -dt * adaptive_rate(eps, adapt_p[i, 0], adapt_p[i, 1], adapt_p[i, 2],
-                                           adapt_p[i, 3])
-                nv = (update_weights(v[i, 0], phif[fi], step)
-                      + update_weights(v[i, 1], phig[gi], step))
-            elif ak == 2:
-                step = dt * adapt_p[i, 0] * s
-                nv = (update_weights(v[i, 0], phif[fi], step)
-                      + update_weights(v[i, 1], phig[gi], step))
+            if ak != 0:
+                if ak == 1:
+                    step = -dt * adaptive_rate(eps, adapt_p[i, 0], adapt_p[i, 1],
+                                               adapt_p[i, 2], adapt_p[i, 3])
+                else:
+                    step = dt * adapt_p[i, 0] * s
+                if store:
+                    nv = (update_weights(v[i, 0], phif[fi], step)
+                          + update_weights(v[i, 1], phig[gi], step))
+                else:
+                    add_scaled(v[i, 0], phif[fi], step)
+                    add_scaled(v[i, 1], phig[gi], step)
             u[i] = ui
             # Record lows of |s| before the first entry into the band: a new low is strictly
             # below all earlier |s|, so the first sample inside any layer >= band is one.
