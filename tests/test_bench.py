@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -108,6 +111,25 @@ def test_jitcdde_peer_closes_the_same_loop():
     assert any("jitcdde" in note for note in out["peer_notes"])
 
 
+def test_jitcdde_peer_leaves_the_root_logger_as_it_found_it():
+    # The C build (setuptools) configures the root logger of a process that has none: DEBUG,
+    # and a handler printing to stdout. Left so, the sweep benchmark's dask cluster printed its
+    # INFO messages into the figures. In a fresh process (pytest's own handlers would hide it).
+    pytest.importorskip("jitcdde")
+    script = (
+        "import logging\n"
+        "from fvsafc.benchmarks.jitcdde_peer import run_jitcdde\n"
+        "from fvsafc.examples import paper as examples\n"
+        "plant, controllers = examples.get_example('example1')\n"
+        "run_jitcdde(plant, controllers, 0.002)\n"
+        "logging.getLogger('distributed.scheduler').info('scheduler chatter')\n"
+        "print('root', logging.getLogger().level, len(logging.getLogger().handlers))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=True)
+    assert "scheduler chatter" not in proc.stdout + proc.stderr
+    assert f"root {logging.WARNING} 0" in proc.stdout
+
+
 def test_libm_calls_counted_by_kind_and_in_total():
     # Two counts of the same calls must agree: flops_per_step's total (count_ops names the
     # functions in capitals, which once hid every sin of the plant) and libm_calls_per_step
@@ -170,9 +192,6 @@ batch_size = 4
 
 
 def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):
-    import subprocess
-    import sys
-
     from fvsafc.benchmarks import sweep as sweep_bench
 
     def fake_sweep(n):

@@ -18,6 +18,8 @@ short horizon and scales it per step, which understates a full run.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import time
 import warnings
 
@@ -56,6 +58,26 @@ class _JitcddeHistory:
         if tq <= 0.0 or self.spline is None:
             return self.x0.copy()
         return np.asarray(self.spline.get_state(tq), dtype=float).ravel()
+
+
+@contextlib.contextmanager
+def _root_logging_kept():
+    """Undo what the C build does to the root logger on the way out.
+
+    setuptools, which jitcdde compiles with, configures the root logger for its own use: level
+    DEBUG and a handler printing to stdout. Left in place, every library's INFO messages reach
+    stdout afterwards (the sweep benchmark's dask cluster printed 33 lines of its start-up
+    and shutdown into the figures).
+    """
+    root = logging.getLogger()
+    level, handlers = root.level, list(root.handlers)
+    try:
+        yield
+    finally:
+        root.setLevel(level)
+        for handler in list(root.handlers):
+            if handler not in handlers:
+                root.removeHandler(handler)
 
 
 def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: int = 0) -> dict:
@@ -102,7 +124,7 @@ def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: i
     max_delay = max(float(np.max(np.broadcast_to(tau(grid), grid.shape))) for tau in taus) + dt
     start = time.perf_counter()
     dde = jitcdde.jitcdde(rhs, control_pars=u_hold, max_delay=max_delay, verbose=False)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _root_logging_kept():
         # The C build's setuptools chatter is not the benchmark's business.
         warnings.simplefilter("ignore")
         dde.compile_C(verbose=False)
