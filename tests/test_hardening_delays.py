@@ -64,3 +64,16 @@ def test_delay_below_the_step_stays_delay_too_short():
     # tau = 0 is a delay-free loop (an ordinary ODE term); 0 < tau < h somewhere is refused.
     with pytest.raises(DelayTooShort, match="must be >= the integration step"):
         simulate(_plant(sp.Rational(1, 4000) * (1 + sp.sin(t))), [open_loop()], 0.1)
+
+
+@pytest.mark.parametrize("tau, free", [
+    (sp.Integer(0), True),
+    (sp.sin(t) ** 2 + sp.cos(t) ** 2 - 1, True),        # zero, though not syntactically
+    (sp.Float(0.1) + 0.05 * sp.sin(t), False),
+    (1e-12 * (1 + sp.sin(t) ** 2), False),               # tiny at every probe: simplify decides
+    (sp.Piecewise((0, t < 100), (0.1, True)), False),    # zero at every probe time, not after
+])
+def test_delay_free_loops_are_found_exactly(tau, free):
+    # The delay-free form replaces x(t - tau) by x(t): a nonzero delay taken for zero would
+    # silently change the plant, a zero one taken for nonzero only costs the history.
+    assert _plant(tau).delay_free == (free,)

@@ -79,12 +79,24 @@ def _canonical_symbols(expr: sp.Expr, n_loops: int, coefficients: tuple[str, ...
     return expr.xreplace({s: table[s.name] for s in expr.free_symbols if s.name in table})
 
 
+#: Times at which a delay is evaluated before sympy's simplify is asked: a nonzero value at
+#: any of them proves the delay is not identically zero.
+_PROBE_TIMES = (0.0, 0.37, 1.9, 7.3, 41.0)
+
+
 @lru_cache(maxsize=256)
 def _identically_zero(expr: sp.Expr) -> bool:
     """``expr == 0`` for every t; cached, since every run of a plant asks (see delay_free)."""
     zero = expr.is_zero   # assumptions first: cheap, and decisive for constants
     if zero is not None:
         return bool(zero)
+    # A sample clearly away from 0 decides at once (evalf's rounding is far below 1e-9);
+    # simplify (0.4 s in a fresh process, most of it the first import of sympy.physics) is
+    # left for delays that are tiny or zero at every probe.
+    for time in _PROBE_TIMES:
+        value = expr.xreplace({t: sp.Float(time)}).evalf()
+        if value.is_Number and abs(value) > 1e-9:
+            return False
     return sp.simplify(expr) == 0
 
 
