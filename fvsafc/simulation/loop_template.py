@@ -591,9 +591,12 @@ def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, t
         v = V0[b].copy()
         d1 = np.zeros((1, N_X))
         d2 = np.zeros((1, N_LOOPS))
+        # No traces. A runtime False, not the literal: numba would compile run, the whole
+        # loop, a second time for a Literal[bool] argument (15 s more per plant).
+        store = n_run.shape[0] < 0
         run(x, n_run[b], n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
             dn_stride,
             law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
-            False, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
+            store, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
             fail_value_all[b], rec_s_all[b], rec_k_all[b], n_rec_all[b])
