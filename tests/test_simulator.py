@@ -95,17 +95,20 @@ def test_batch_and_simulate_agree_on_every_metric(ex1, controllers):
 
 
 class _CountingModule:
-    """A plant module whose run_batch counts its calls (the first run and any replay)."""
+    """A plant module whose run counts the runs of a batch (first runs and replays)."""
 
     def __init__(self, mod):
-        self.mod, self.calls = mod, 0
+        import threading
+
+        self.mod, self.runs, self._lock = mod, 0, threading.Lock()
 
     def __getattr__(self, name):
         return getattr(self.mod, name)
 
-    def run_batch(self, *args):
-        self.calls += 1
-        return self.mod.run_batch(*args)
+    def run(self, *args):
+        with self._lock:    # the batch calls it from several threads
+            self.runs += 1
+        return self.mod.run(*args)
 
 
 def test_reaching_layers_come_from_the_record_lows_without_a_second_run(ex1, monkeypatch):
@@ -121,32 +124,29 @@ def test_reaching_layers_come_from_the_record_lows_without_a_second_run(ex1, mon
     counting = _CountingModule(simulator.plant_module(plant))
     monkeypatch.setattr(simulator, "plant_module", lambda _plant: counting)
     records = simulate_batch(plant, ctrls, x0, w, 3.0)
-    assert counting.calls == 1                      # no replay
+    assert counting.runs == 6                       # no replay
     reach = records.values["reach_time"]
     assert np.all(records.delta > records.band) and np.isfinite(reach).all()
     # The same batch with no records at all: every loop replayed.
     monkeypatch.setattr(simulator, "RECORD_LOWS", 0)
-    counting.calls = 0
+    counting.runs = 0
     replayed = simulate_batch(plant, ctrls, x0, w, 3.0)
-    assert counting.calls == 2
+    assert counting.runs == 12
     # Records too few for loop 1 only (it reaches its layer in 0.7-1.1 s, loop 2 in 50 ms):
     # loop 1 is replayed, loop 2 read from its records.
     # (Loop 2 enters the band within 0.15 s, so it keeps at most 151 records.)
     assert records.values["first_entry_s"][:, 1].max() < 0.15 < 0.5 < reach[:, 0].min()
-    n_low = 200
-    monkeypatch.setattr(simulator, "RECORD_LOWS", n_low)
-    counting.calls = 0
+    monkeypatch.setattr(simulator, "RECORD_LOWS", 200)
+    counting.runs = 0
     mixed = simulate_batch(plant, ctrls, x0, w, 3.0)
-    assert counting.calls == 2
+    assert 6 < counting.runs <= 12
     for name, value in records.values.items():
         assert value.tobytes() == replayed.values[name].tobytes(), name
         assert value.tobytes() == mixed.values[name].tobytes(), name
     # A chunk of cases at a time gives the same numbers.
     monkeypatch.setattr(simulator, "RECORD_LOWS", 4096)
     monkeypatch.setattr(simulator, "RECORD_BYTES", 1)
-    counting.calls = 0
     chunked = simulate_batch(plant, ctrls, x0, w, 3.0)
-    assert counting.calls == 6
     for name, value in records.values.items():
         assert value.tobytes() == chunked.values[name].tobytes(), name
 
@@ -160,7 +160,7 @@ def test_the_compiled_loop_is_the_template_file(ex1):
     text = TEMPLATE_PATH.read_text()
     assert module_source(plant).endswith(text)
     mod = plant_module(plant)
-    for fn in (mod.run, mod.run_batch, mod.delayed_part):
+    for fn in (mod.run, mod.run_core, mod.delayed_part):
         assert inspect.getsource(fn.py_func) in text
 
 

@@ -175,7 +175,7 @@ def plant_module(plant: Plant):
     Returns
     -------
     module
-        With ``run`` and ``run_batch`` (:mod:`fvsafc.simulation.loop_template`).
+        With ``run`` (:mod:`fvsafc.simulation.loop_template`).
     """
     key = _plant_key(plant)
     if key in _MODULES:

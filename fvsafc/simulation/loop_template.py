@@ -20,7 +20,7 @@ Return codes of :func:`run` are those of :data:`fvsafc.simulation.result.STATUSE
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from fvsafc.control.adaptive_law import add_scaled, estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
@@ -256,7 +256,7 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride,
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
@@ -264,6 +264,11 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
         fail_value, rec_s, rec_k, n_rec):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
+
+    Compiled without the GIL: a batch runs its cases on a pool of Python threads, one call
+    each, with the same machine code as a traced run. A run of fewer steps is the exact prefix
+    of the full run (same operations on the same data), which lets the driver replay a case up
+    to a step.
 
     Parameters
     ----------
@@ -531,72 +536,3 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         for i in range(N_LOOPS):
             u_prev[i] = u[i]
     return 0
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, tautab, dtab,
-              ptab, p_stride, dntab, dn_stride,
-              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-              f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, band, bound, tail_step, met_all,
-              fail_all, fail_value_all, rec_s_all, rec_k_all, n_rec_all):
-    """Runs for many initial states and weights in parallel; metrics only.
-
-    A run of fewer steps is the exact prefix of the full run (same operations on the same
-    data), which lets the driver replay a case up to a step.
-
-    Parameters
-    ----------
-    X0 : ndarray (B, N_X)
-        Initial states (constant history).
-    V0 : ndarray (B, N_LOOPS, 2, N)
-        Initial weights.
-    n_run : ndarray of int (B,)
-        Control steps of each case.
-    layer_all : ndarray (B, N_LOOPS)
-        |s| threshold of the ``first_in_layer`` stream per case.
-    stop_in_layer : bool
-        Stop each case once all its loops are inside their layer (see :func:`run`).
-    n_sub, dt, n_hist, ref, tautab, dtab, ptab, p_stride, dntab, dn_stride
-        As in :func:`run`.
-    law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf : ndarray
-        As in :func:`run`.
-    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg : ndarray
-        As in :func:`run`.
-    band, bound, tail_step
-        As in :func:`run`.
-    met_all : ndarray (B, N_LOOPS, N_STREAMS)
-        Metric accumulators per case, at their initial values.
-    fail_all : ndarray of int (B, 4)
-        Failure record per case (-1: none).
-    fail_value_all : ndarray (B, 2)
-        Failure values per case.
-    rec_s_all, rec_k_all : ndarray (B, N_LOOPS, R)
-        Record lows of |s| per case (see :func:`run`).
-    n_rec_all : ndarray of int (B, N_LOOPS)
-        Records per case and loop: 0 on entry to record, -1 not to.
-
-    Returns
-    -------
-    None
-    """
-    for b in prange(X0.shape[0]):
-        n_nodes = n_hist + n_run[b] * n_sub + 1
-        xs = np.zeros((n_nodes, N_X))
-        dr = np.zeros((n_nodes, N_X))
-        dl = np.zeros((n_nodes, N_X))
-        for j in range(n_hist + 1):
-            for m in range(N_X):
-                xs[j, m] = X0[b, m]
-        x = X0[b].copy()
-        v = V0[b].copy()
-        d1 = np.zeros((1, N_X))
-        d2 = np.zeros((1, N_LOOPS))
-        # No traces. A runtime False, not the literal: numba would compile run, the whole
-        # loop, a second time for a Literal[bool] argument (15 s more per plant).
-        store = n_run.shape[0] < 0
-        run(x, n_run[b], n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
-            dn_stride,
-            law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-            f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
-            store, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
-            fail_value_all[b], rec_s_all[b], rec_k_all[b], n_rec_all[b])

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import get_num_threads
@@ -57,7 +58,7 @@ from fvsafc.simulation.result import (
     ok_message,
 )
 from fvsafc.simulation.setup import check_run_options, control_grid, loop_arrays, run_tables
-from fvsafc.simulation.traced_run import traced_run
+from fvsafc.simulation.traced_run import run_case, traced_run
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "SimulationFailed",
            "SimulationDiverged", "DelayLookupFailed", "DelayTooShort", "plant_module",
@@ -292,9 +293,7 @@ def simulate_batch(
     if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(weights))):
         raise ParameterError("x0 and weights must be finite")
     tb, _ = run_tables(plant, controllers, t_final, dt, substeps, seed)
-    times, tail_step, ref, n_hist = tb.times, tb.tail_step, tb.ref, tb.n_hist
-    tautab, dtab, ptab, p_stride, dntab, dn_stride = (tb.tautab, tb.dtab, tb.ptab, tb.p_stride,
-                                                      tb.dntab, tb.dn_stride)
+    times = tb.times
     mod = plant_module(plant)
     B = x0.shape[0]
 
@@ -307,13 +306,13 @@ def simulate_batch(
         rec_k = np.zeros((b, n_loops, n_records), np.int32)
         n_rec = np.full((b, n_loops), 0 if n_records else -1, np.int64)
         start = time.perf_counter()
-        mod.run_batch(X0, V0, n_run, layer, stop_in_layer, substeps, dt, n_hist, ref, tautab,
-                      dtab, ptab, p_stride, dntab, dn_stride, arr["law_id"], arr["surf_p"],
-                      arr["reach_p"],
-                      arr["adapt_kind"], arr["adapt_p"], arr["eps_kind"], arr["tf"],
-                      arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"], arr["cf"],
-                      arr["wf"], arr["cg"], arr["wg"], band, divergence_bound, tail_step, met,
-                      fail, fail_value, rec_s, rec_k, n_rec)
+        with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:
+            # The compiled run releases the GIL: one case per call, on all threads.
+            list(pool.map(lambda c: run_case(mod, tb, arr, X0[c], V0[c], int(n_run[c]),
+                                             layer[c], stop_in_layer, met[c], fail[c],
+                                             fail_value[c], rec_s[c], rec_k[c], n_rec[c],
+                                             band=band, divergence_bound=divergence_bound),
+                          range(b)))
         return met, fail, fail_value, (rec_s, rec_k, n_rec), time.perf_counter() - start
 
     # The layer each loop's reaching time uses when it does not depend on the run.

@@ -1,10 +1,11 @@
-"""One traced run of the compiled closed loop (22), on tables built by the caller.
+"""Calls of the compiled closed loop (22), on tables built by the caller.
 
 :func:`traced_run` is the single place that calls the compiled ``run`` of
 :mod:`fvsafc.simulation.loop_template` with its traces stored: :func:`fvsafc.simulation.
 simulator.simulate` calls it once, :func:`fvsafc.simulation.batch_reaching.batch_reaching` once
-per case of a group on shared tables. Both therefore hand the loop the same arguments in the
-same order, and a change of the loop's signature is made here alone.
+per case of a group on shared tables. :func:`run_case` is the single place that calls it
+without traces, once per case of :func:`fvsafc.simulation.simulator.simulate_batch`. A change
+of the loop's signature is made here alone.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 from fvsafc.simulation.metrics import new_streams
 from fvsafc.simulation.setup import RunTables
 
-__all__ = ["TRACES", "TracedRun", "traced_run"]
+__all__ = ["TRACES", "TracedRun", "traced_run", "run_case"]
 
 #: Trace arrays of a traced run, per loop, in the order ``run`` takes them.
 TRACES = ("u", "s", "e", "ed", "eps", "fh", "gh", "vn")
@@ -99,3 +100,54 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
         np.zeros((n_loops, 0)), np.zeros((n_loops, 0), np.int32), np.full(n_loops, -1))
     wall = time.perf_counter() - start
     return TracedRun(int(code), traces, x_trace, met, fail, fail_value, wall)
+
+
+def run_case(mod, tables: RunTables, arr: dict, x0: np.ndarray, v0: np.ndarray, n_steps: int,
+             layer: np.ndarray, stop_in_layer: bool, met: np.ndarray, fail: np.ndarray,
+             fail_value: np.ndarray, rec_s: np.ndarray, rec_k: np.ndarray, n_rec: np.ndarray, *,
+             band: float, divergence_bound: float) -> None:
+    """One case of a batch: the compiled loop without traces, constant history, metrics only.
+
+    The same compiled ``run`` as :func:`traced_run` (one compilation serves both), called
+    without holding the GIL, so a thread pool runs cases in parallel.
+
+    Parameters
+    ----------
+    mod : module
+        The plant's compiled module.
+    tables : RunTables
+        The shared tables of the time grid.
+    arr : dict
+        Controller arrays of :func:`fvsafc.simulation.setup.loop_arrays`.
+    x0 : ndarray (n_x,)
+        Initial state, also the constant history.
+    v0 : ndarray (n_loops, 2, N)
+        Initial weights (not modified).
+    n_steps : int
+        Control steps to run (a prefix of the grid's).
+    layer : ndarray (n_loops,)
+        ``first_in_layer`` thresholds.
+    stop_in_layer : bool
+        Stop once every loop is inside its layer.
+    met, fail, fail_value, rec_s, rec_k, n_rec : ndarray
+        The case's accumulators and records, written in place (``run`` of the loop template).
+    band, divergence_bound : float
+        As in :func:`traced_run`.
+
+    Returns
+    -------
+    None
+    """
+    n_x, n_loops = x0.shape[0], v0.shape[0]
+    xs = np.zeros((tables.n_hist + n_steps * tables.substeps + 1, n_x))
+    xs[: tables.n_hist + 1] = x0
+    no_trace = np.zeros((1, n_loops))
+    mod.run(
+        x0.copy(), n_steps, tables.substeps, tables.dt, tables.n_hist, xs, np.zeros_like(xs),
+        np.zeros_like(xs), tables.ref, tables.tautab, tables.dtab, tables.ptab,
+        tables.p_stride, tables.dntab, tables.dn_stride, arr["law_id"], arr["surf_p"],
+        arr["reach_p"], arr["adapt_kind"], arr["adapt_p"], arr["eps_kind"], arr["tf"],
+        arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"], arr["cf"], arr["wf"],
+        arr["cg"], arr["wg"], v0.copy(), band, layer, divergence_bound, tables.tail_step, False,
+        stop_in_layer, np.zeros((1, n_x)), *([no_trace] * len(TRACES)), met, fail, fail_value,
+        rec_s, rec_k, n_rec)
