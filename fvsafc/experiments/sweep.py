@@ -4,8 +4,8 @@ A sweep walks the cases of an :class:`~fvsafc.experiments.experiment.Experiment`
 points outer, seeds inner) in chunks of ``sweep.batch_size``, skips the cases already in the
 result store (:mod:`fvsafc.experiments.store`), and runs each chunk with :func:`run_cases`: cases
 of a chunk that differ only in initial state and initial weights share one configuration and go
-into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. one compiled loop over the
-cases (``prange``), grouped by :mod:`fvsafc.experiments.sweep_groups`. Each finished chunk is
+into one :func:`fvsafc.simulation.simulator.simulate_batch` call, i.e. the compiled loop once per
+case on a thread pool, grouped by :mod:`fvsafc.experiments.sweep_groups`. Each finished chunk is
 committed in one transaction, so a sweep killed at any instant resumes with only the missing
 cases and ends with every case exactly once.
 
@@ -16,8 +16,9 @@ plant and controllers or setting up its run: a gain <= 0, a delay below the step
 Executors:
 
 - the embedded local pool (default): chunks run in this process, each spread over ``workers``
-  numba threads (default: every core). Measured faster here than a process pool, which pays
-  an import and a compiled-module load per process and ships results between processes;
+  threads (numba's thread count, default: every core). Measured faster here than a process
+  pool, which pays an import and a compiled-module load per process and ships results between
+  processes;
 - ``scheduler=ADDRESS``: chunks are dask tasks on a dask.distributed cluster (the optional
   ``distributed`` extra), at most a few per worker thread in flight so memory stays flat; each
   task parses the experiment text again (cached per worker) and runs single-threaded numba,
@@ -152,7 +153,7 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
         cluster workers as it runs locally).
     cases : sequence of (index, seed, params, key)
     threads : int, optional
-        numba threads for the batch (default: numba's current setting).
+        Threads of the batch, set as numba's thread count (default: its current setting).
 
     Returns
     -------

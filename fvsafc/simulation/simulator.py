@@ -245,7 +245,8 @@ def simulate_batch(
 ) -> BatchResult:
     """Run B cases that differ in initial state and initial weights, in parallel, metrics only.
 
-    The same closed loop (22) as :func:`simulate`, case by case on numba threads. The scenario
+    The same closed loop (22) as :func:`simulate`, case by case on a pool of
+    :func:`numba.get_num_threads` threads (the compiled loop releases the GIL). The scenario
     tables (coefficient variation, disturbance noise) are drawn once from ``seed`` and shared by
     the batch; the history is constant. Failed cases are reported by their status, not raised.
 
