@@ -92,10 +92,13 @@ def test_batch_equals_the_frozen_loop_bit_for_bit(monkeypatch):
     rng = np.random.default_rng(11)
     x0 = np.asarray(plant.x0) + rng.uniform(-0.5, 0.5, (5, plant.n_states))
     weights = rng.uniform(0.0, 1.0, (5, plant.n_loops, 2, controllers[0].basis_f.n_rules))
-    new = simulator.simulate_batch(plant, controllers, x0, weights, T_FINAL, seed=4)
+    # Over 2 s the layers come from the runs (delta > band): the new loop's record lows
+    # against the frozen loop's replays.
+    new = simulator.simulate_batch(plant, controllers, x0, weights, 2.0, seed=4)
+    assert np.all(new.delta > new.band)
     frozen = _frozen_module(plant)
     monkeypatch.setattr(simulator, "plant_module", lambda _plant: frozen)
-    old = simulator.simulate_batch(plant, controllers, x0, weights, T_FINAL, seed=4)
+    old = simulator.simulate_batch(plant, controllers, x0, weights, 2.0, seed=4)
     assert new.values and new.status.tolist() == old.status.tolist()
     for name, value in new.values.items():
         _assert_same_bits(value, old.values[name], name)

@@ -3,9 +3,9 @@
 
 Kept unchanged as the oracle of tests/test_loop_bit_identity.py: the allocation-free loop of
 fvsafc/simulation/loop_template.py must give the same bits. Do not edit the loop. Only its
-interface follows the driver's: run and run_batch take the record-low arrays of the new loop,
-which this one never fills (n_rec = -1), so the driver replays every case here and the test
-compares the records against the replays.
+interface follows the driver's: run takes the record-low arrays of the new loop and marks them
+unused (n_rec = -1), so the driver replays every case here and the test compares the new
+loop's records against these replays; the batch calls run once per case (run_batch is gone).
 
 The compiled closed loop (22): plant (1) by RK4, control law (15), adaptive law (14).
 
@@ -28,7 +28,7 @@ Return codes of :func:`run` are those of :data:`fvsafc.simulation.result.STATUSE
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from fvsafc.control.adaptive_law import estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into
@@ -170,6 +170,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     int
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     """
+    # Interface only: this loop keeps no record lows, so the driver replays every case.
+    for i in range(n_rec.shape[0]):
+        n_rec[i] = -1
     h = dt / n_sub
     t_start = -n_hist * h
     n_in = f_idx.shape[1]
@@ -373,69 +376,3 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         for i in range(N_LOOPS):
             u_prev[i] = u[i]
     return 0
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(X0, V0, n_run, layer_all, stop_in_layer, n_sub, dt, n_hist, ref, tautab, dtab,
-              ptab, p_stride, dntab, dn_stride,
-              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-              f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, band, bound, tail_step, met_all,
-              fail_all, fail_value_all, rec_s_all, rec_k_all,
-              n_rec_all):
-    """Runs for many initial states and weights in parallel; metrics only.
-
-    A run of fewer steps is the exact prefix of the full run (same operations on the same
-    data), which lets the driver replay a case up to a step.
-
-    Parameters
-    ----------
-    X0 : ndarray (B, N_X)
-        Initial states (constant history).
-    V0 : ndarray (B, N_LOOPS, 2, N)
-        Initial weights.
-    n_run : ndarray of int (B,)
-        Control steps of each case.
-    layer_all : ndarray (B, N_LOOPS)
-        |s| threshold of the ``first_in_layer`` stream per case.
-    stop_in_layer : bool
-        Stop each case once all its loops are inside their layer (see :func:`run`).
-    n_sub, dt, n_hist, ref, tautab, dtab, ptab, p_stride, dntab, dn_stride
-        As in :func:`run`.
-    law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf : ndarray
-        As in :func:`run`.
-    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg : ndarray
-        As in :func:`run`.
-    band, bound, tail_step
-        As in :func:`run`.
-    met_all : ndarray (B, N_LOOPS, N_STREAMS)
-        Metric accumulators per case, at their initial values.
-    fail_all : ndarray of int (B, 4)
-        Failure record per case (-1: none).
-    fail_value_all : ndarray (B, 2)
-        Failure values per case.
-
-    Returns
-    -------
-    None
-    """
-    for b in prange(X0.shape[0]):
-        n_nodes = n_hist + n_run[b] * n_sub + 1
-        xs = np.zeros((n_nodes, N_X))
-        dr = np.zeros((n_nodes, N_X))
-        dl = np.zeros((n_nodes, N_X))
-        for j in range(n_hist + 1):
-            for m in range(N_X):
-                xs[j, m] = X0[b, m]
-        x = X0[b].copy()
-        v = V0[b].copy()
-        d1 = np.zeros((1, N_X))
-        d2 = np.zeros((1, N_LOOPS))
-        run(x, n_run[b], n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
-            dn_stride,
-            law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-            f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer_all[b], bound, tail_step,
-            False, stop_in_layer, d1, d2, d2, d2, d2, d2, d2, d2, d2, met_all[b], fail_all[b],
-            fail_value_all[b], rec_s_all[b], rec_k_all[b], n_rec_all[b])
-        # No record lows here (the interface only): the driver replays every case.
-        for i in range(N_LOOPS):
-            n_rec_all[b, i] = -1
