@@ -135,16 +135,16 @@ def test_libm_calls_counted_by_kind_and_in_total():
     # functions in capitals, which once hid every sin of the plant) and libm_calls_per_step
     # by kind. Example 1 by hand from (41): f_i holds one sin, evaluated at 4 stages per step
     # (8); g_1 holds sin(x1_tau), g_2 sin(x2_tau) and cos(x2_tau), at 2 lookups (4 sin, 2 cos);
-    # per loop surface (2) and law (15) call pow 6 times (|e|^mu1, |e'|^mu2, |e'|^(2-mu2),
-    # |s|^omega1, |s|^omega2, |e|^(mu1-1)) and the rate of (14) once; both loops share one f
-    # and one g basis of 4 inputs (8 exp).
+    # per loop surface (2) and law (15) call pow 4 times (|e|^mu1, |e'|^mu2, |s|^omega1,
+    # |s|^omega2; |e|^(mu1-1) and |e'|^(2-mu2) are taken from the first two) and the rate of
+    # (14) once; both loops share one f and one g basis of 4 inputs (8 exp).
     from fvsafc.benchmarks.flops import flops_per_step
     from fvsafc.benchmarks.libm_floor import libm_calls_per_step
     from fvsafc.examples import paper as examples
 
     plant, controllers = examples.get_example("example1")
     kinds = libm_calls_per_step(plant, controllers)
-    assert kinds == {"sin": 12, "cos": 2, "exp": 8, "pow": 14}
+    assert kinds == {"sin": 12, "cos": 2, "exp": 8, "pow": 10}
     assert flops_per_step(plant, controllers)["libm_per_step"] == sum(kinds.values())
     plant2, controllers2 = examples.get_example("example2")
     assert (flops_per_step(plant2, controllers2)["libm_per_step"]

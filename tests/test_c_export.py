@@ -233,18 +233,28 @@ def test_cli_refuses_a_horizon_off_the_grid(tmp_path, capsys):
     assert "--t-final" in capsys.readouterr().err
 
 
+#: What the header gives the printed functions, in double precision.
+_C_PRELUDE = "\n".join([
+    "#include <float.h>", "#include <math.h>", "typedef double fvsafc_real;",
+    "#define FVSAFC_REAL_MIN DBL_MIN", "#define fvsafc_pow pow", "#define fvsafc_fabs fabs",
+    "#define fvsafc_sqrt sqrt"]) + "\n"
+
+
+def _helpers_of(body):
+    from fvsafc.codegen.c_printer import C_HELPERS
+
+    return "".join(text for h, text in C_HELPERS.items() if f"{h}(" in body)
+
+
 def _c_and_numba(tmp_path, name, inputs, expr):
     """The expression compiled through the C printer and through the numba printer."""
     import ctypes
 
     from fvsafc.codegen import loader, printer
-    from fvsafc.codegen.c_printer import C_HELPERS, c_function_source
+    from fvsafc.codegen.c_printer import c_function_source
 
     body = c_function_source(name, inputs, [expr], static=False)
-    prelude = ["#include <math.h>", "typedef double fvsafc_real;", "#define fvsafc_pow pow",
-               "#define fvsafc_fabs fabs", "#define fvsafc_sqrt sqrt"]
-    prelude += [text for h, text in C_HELPERS.items() if f"{h}(" in body]
-    so = compile_shared({f"{name}.c": "\n".join(prelude) + "\n" + body}, tmp_path / name,
+    so = compile_shared({f"{name}.c": _C_PRELUDE + _helpers_of(body) + body}, tmp_path / name,
                         name=name)
     cfun = getattr(ctypes.CDLL(str(so)), name)
     cfun.argtypes = [ctypes.c_double] * len(inputs)
@@ -268,6 +278,40 @@ def test_printed_c_rounds_as_the_compiled_laws(tmp_path):
             if surface == "fast_terminal":
                 point[8:10] = [rng.uniform(1.5, 2.5), rng.uniform(1.05, 1.95)]   # mu1 > mu2
             assert cfun(*point) == nfun(*point), (surface, reaching, point)
+
+
+def test_printed_c_steps_round_as_the_compiled_steps(tmp_path):
+    """(s, u) in one pass, powers shared, printed as C: the compiled step's bits, on both
+    routes of the shared powers (normal operands, and 0 or subnormal ones where pow serves)."""
+    import ctypes
+
+    from fvsafc.codegen.c_printer import c_function_source
+    from fvsafc.control.laws import PAIRS, law_module
+
+    rng = np.random.default_rng(8)
+    special = [0.0, -0.0, 5e-324, -1e-310, 1e-300, 3e-160]
+    mod = law_module()
+    for surface, reaching in PAIRS:
+        deriv = symbolic.derive_control_law(surface, reaching)
+        name = f"step_{surface}_{reaching}"
+        body = c_function_source(name, deriv.step_inputs, deriv.step_outputs(),
+                                 out_names=("s", "u"), static=False)
+        so = compile_shared({f"{name}.c": _C_PRELUDE + _helpers_of(body) + body},
+                            tmp_path / name, name=name)
+        cfun = getattr(ctypes.CDLL(str(so)), name)
+        n_in = len(deriv.step_inputs)
+        cfun.argtypes = [ctypes.c_double] * n_in + [ctypes.POINTER(ctypes.c_double)] * 2
+        nfun = getattr(mod, name)
+        for k in range(300):
+            point = [*rng.normal(scale=2.0, size=5), *rng.uniform(0.05, 3.0, n_in - 5)]
+            if surface == "fast_terminal":
+                point[7:9] = [rng.uniform(1.5, 2.5), rng.uniform(1.05, 1.95)]   # mu1 > mu2
+            if k % 3 == 0:
+                point[k % 2] = special[(k // 3) % len(special)]
+            s_c, u_c = ctypes.c_double(), ctypes.c_double()
+            cfun(*point, ctypes.byref(s_c), ctypes.byref(u_c))
+            s_n, u_n = nfun(*point)
+            assert (s_c.value, u_c.value) == (s_n, u_n), (surface, reaching, point)
 
 
 def test_printed_c_integer_powers_are_numbas(tmp_path):

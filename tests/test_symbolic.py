@@ -103,11 +103,37 @@ def test_compiled_law_equals_sympy_to_1e12(pair):
     check()
 
 
+@pytest.mark.parametrize("pair", control_law.PAIRS)
+def test_compiled_step_and_its_dispatch_equal_sympy_to_1e12(pair):
+    """The loop's one-pass (s, u), shared powers and all, is the derivation's (2) and (15)."""
+    deriv = symbolic.derive_control_law(*pair)
+    mod = control_law.law_module()
+    step = getattr(mod, f"step_{pair[0]}_{pair[1]}")
+    code = control_law.LAW_IDS[pair]
+    n_s = len(symbolic.SURFACES[pair[0]][1])
+
+    @given(law_point(pair))
+    def check(vals):
+        with mpmath.workdps(30):
+            s_ref = float(deriv.s.subs(vals).evalf(30))
+            u_ref = float(deriv.u.subs({**vals, s: deriv.s.subs(vals)}).evalf(30))
+        args = [float(vals[a]) for a in deriv.step_inputs]
+        params = np.array(args[5:])
+        for s_got, u_got in (step(*args),
+                             mod.law_dispatch(code, *args[:5], params[:n_s], params[n_s:])):
+            assert abs(s_got - s_ref) <= 1e-12 * max(1.0, abs(s_ref))
+            assert abs(u_got - u_ref) <= 1e-12 * max(1.0, abs(u_ref))
+
+    check()
+
+
 def test_compiled_law_is_finite_at_the_switching_set():
     fn = control_law.law_function()
     params = (0.5, 0.01, 1.2, 1.1, 170.0, 60.0, 1.1, 0.3)
-    for z in [(0.0, 0.0, 0.0), (0.0, 1e-300, 0.0), (-1e-300, 0.0, 1e-300)]:
+    step = control_law.law_module().step_fast_terminal_two_power
+    for z in [(0.0, 0.0, 0.0), (0.0, 1e-300, 0.0), (-1e-300, 0.0, 1e-300), (5e-324, -5e-324, 0)]:
         assert np.isfinite(fn(*z, 0.0, 0.0, 0.0, *params))
+        assert np.all(np.isfinite(step(*z[:2], 0.0, 0.0, 0.0, *params)))
 
 
 def test_casadi_law_equals_numba_law():

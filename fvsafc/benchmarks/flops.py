@@ -1,10 +1,11 @@
 """Floating-point operations per control step of the compiled loop, counted from its sources.
 
-The printed expressions (plant f and g, surface (2), control law (15), rate of the adaptive
-law (14)) are counted as numba receives them: after the common-subexpression elimination of
-:func:`fvsafc.codegen.printer.function_source`, with :func:`sympy.count_ops` (one flop per
-addition, multiplication, division, negation, ``abs`` and sign, one *libm call* per ``pow``
-with a non-integer exponent and per ``sin``/``cos``/``exp``/``log``). The array kernels of the
+The printed expressions (plant f and g, surface (2) with control law (15), rate of the adaptive
+law (14)) are counted as numba receives them: after the shared powers and the
+common-subexpression elimination of :func:`fvsafc.codegen.printer.function_source`, with
+:func:`sympy.count_ops` (one flop per addition, multiplication, division, negation, ``abs``
+and sign, one *libm call* per ``pow`` with a non-integer exponent and per
+``sin``/``cos``/``exp``/``log``). The array kernels of the
 loop, which have no sympy form, are counted from their loop bodies (see
 :func:`flops_per_step`). The count is a model of the work, not a hardware counter: achieved
 GFLOP/s = flops per step x steps / loop time, libm calls counted once each.
@@ -16,13 +17,22 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+from fvsafc.codegen.printer import POWER_FROM_SHARED, reduce_expressions
+
 __all__ = ["expression_cost", "flops_per_step"]
 
 _LIBM = ("sin", "cos", "exp", "log", "tan", "atan", "sinh", "cosh", "tanh")
+# A power taken from a shared one costs a division, or two operations (b / ba * b); count_ops
+# names these functions FUNC_<NAME>.
+_SHARED_FLOPS = {f"FUNC_{name.upper()}": (2 if name == "_pow_mirror2" else 1)
+                 for name in POWER_FROM_SHARED}
 
 
 def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:
-    """(flops, libm calls) of expressions after common-subexpression elimination.
+    """(flops, libm calls) of expressions after the printer's reduction.
+
+    The reduction is :func:`fvsafc.codegen.printer.reduce_expressions`: shared powers, then
+    common subexpressions.
 
     Parameters
     ----------
@@ -35,8 +45,7 @@ def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:
         Arithmetic operations and calls of transcendental functions (non-integer powers
         included) of the reduced expressions and their subexpressions.
     """
-    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"),
-                           optimizations="basic")
+    repl, reduced = reduce_expressions(list(exprs))
     flops = libm = 0
     for expr in [val for _, val in repl] + list(reduced):
         counts = sp.count_ops(expr, visual=True)
@@ -47,6 +56,8 @@ def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:
             name, n = str(sym), int(n)
             if name.lower() in _LIBM:
                 libm += n
+            elif name in _SHARED_FLOPS:
+                flops += n * _SHARED_FLOPS[name]
             elif name == "POW":
                 # Integer powers are printed as multiplications; others call pow().
                 for p in expr.atoms(sp.Pow):
@@ -101,7 +112,7 @@ def flops_per_step(plant, controllers) -> dict:
     src = loop_arrays(plant, controllers)
     for i, c in enumerate(controllers):
         deriv = symbolic.derive_control_law(c.surface, c.reaching)
-        cost = expression_cost([deriv.s, deriv.u])
+        cost = expression_cost(deriv.step_outputs())
         law[0] += cost[0] + 2
         law[1] += cost[1]
         if c.uses_fuzzy:

@@ -1,7 +1,8 @@
 """The libm calls of one run, timed alone: the floor they put under the compiled loop.
 
 A control step of Example 1 calls ``pow`` for every non-integer power of the surface (2), the
-control law (15) and the rate of the adaptive law (14), ``sin`` in the plant's f and g at every
+control law (15) and the rate of the adaptive law (14) that is not taken from another power of
+the same base (:func:`fvsafc.codegen.printer.share_powers`), ``sin`` in the plant's f and g at every
 RK4 stage and delayed lookup, and ``exp`` once per input of every fuzzy basis (6). These calls
 go to the C library one value at a time, and nothing the loop does around them makes them
 cheaper. :func:`bench_libm_floor` makes the same calls, kind by kind and as many per step as
@@ -20,16 +21,19 @@ import numpy as np
 import sympy as sp
 from numba import njit
 
+from fvsafc.codegen.printer import share_powers
+
 __all__ = ["libm_calls_per_step", "bench_libm_floor"]
 
 _PLANT_FUNCS = {"sin": 0, "cos": 1, "exp": 2}
 
 
 def _powers(exprs) -> list[sp.Pow]:
-    """The distinct non-integer powers of expressions: one ``pow`` call each once the
-    printer's CSE has shared the repeated ones."""
+    """The pow calls of expressions printed together: their distinct non-integer powers once
+    the printer has taken the shareable ones from others (:func:`share_powers`) and CSE has
+    merged the repeated ones."""
     found: set = set()
-    for expr in exprs:
+    for expr in share_powers(list(exprs)):
         found |= {p for p in expr.atoms(sp.Pow) if not p.exp.is_Integer}
     return sorted(found, key=sp.default_sort_key)
 
@@ -71,7 +75,7 @@ def libm_calls_per_step(plant, controllers) -> dict[str, int]:
     out["pow"] = 0
     for i, c in enumerate(controllers):
         deriv = symbolic.derive_control_law(c.surface, c.reaching)
-        out["pow"] += len(_powers([deriv.s])) + len(_powers([deriv.u]))
+        out["pow"] += len(_powers(deriv.step_outputs()))
         if c.uses_fuzzy:
             out["pow"] += len(_powers([symbolic.adaptive_law_rate()]))
             # A basis identical to an earlier loop's is evaluated once (setup.loop_arrays).
@@ -93,15 +97,15 @@ def _power_arguments(controllers, res) -> tuple[np.ndarray, np.ndarray]:
         # compiled law receives them.
         gains = {sym.name: float(v) for sym, v in
                  zip(deriv.params, (*c.surface_params, *c.reaching_params), strict=True)}
-        exprs = [deriv.s, deriv.u]
+        groups = [deriv.step_outputs()]
         if c.uses_fuzzy:
             gains.update({sym.name: float(v) for sym, v in
                           zip(rate_params, c.adaptation_params, strict=True)})
-            exprs.append(rate)
+            groups.append([rate])
         traces = {"e": res.e[:, i], "edot": res.edot[:, i], "s": res.s[:, i],
                   "epsilon": res.eps[:, i]}
-        for expr in exprs:
-            for p in _powers([expr]):
+        for group in groups:
+            for p in _powers(group):
                 num = {sym: gains[sym.name] for sym in p.free_symbols if sym.name in gains}
                 exponent = float(p.exp.subs(num))
                 base = p.base.subs(num)

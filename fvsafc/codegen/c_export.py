@@ -4,8 +4,9 @@
 
 - ``fvsafc_controller.h`` -- the documented interface: sizes, the caller-owned state struct,
   ``fvsafc_init`` and ``fvsafc_step`` (no allocation, no global state, no I/O);
-- ``fvsafc_controller.c`` -- per loop the surface (2), the control law (15) (or the loop's
-  surface and reaching law), the rate of the adaptive law (14), all printed from
+- ``fvsafc_controller.c`` -- per loop the surface (2) and the control law (15) (or the loop's
+  surface and reaching law) in one function that shares their powers, as the simulator's
+  step does, and the rate of the adaptive law (14), all printed from
   :mod:`fvsafc.derive.symbolic` by :mod:`fvsafc.codegen.c_printer`; the fuzzy basis (5)-(7),
   the estimates and the Euler step of (14) (:mod:`fvsafc.codegen.c_runtime`); the loop's
   constants as exact hexadecimal literals; and one step, written out loop by loop in the order
@@ -146,21 +147,16 @@ def _shape(loops: Sequence[LoopTables]) -> tuple[int, int]:
 
 def _laws_source(loops: Sequence[LoopTables]) -> str:
     parts = []
-    surfaces = dict.fromkeys(lp.surface for lp in loops if lp.surface != "none")
-    for surface in surfaces:
-        expr, params = symbolic.SURFACES[surface]
-        parts.append(c_function_source(
-            f"fvsafc_surface_{surface}", (symbolic.e, symbolic.edot, *params), [expr],
-            doc=f"Surface {surface}: s = {expr}"))
     for pair in dict.fromkeys((lp.surface, lp.reaching) for lp in loops
                               if lp.surface != "none"):
         deriv = symbolic.derive_control_law(*pair)
-        inputs = (symbolic.e, symbolic.edot, symbolic.s, symbolic.fhat, symbolic.ghat,
-                  symbolic.xdd, *deriv.params)
+        s_expr, u_expr = deriv.step_outputs()
         parts.append(c_function_source(
-            f"fvsafc_u_{pair[0]}_{pair[1]}", inputs, [deriv.u],
-            doc=f"Control law ({pair[0]}, {pair[1]}), solved from s' = -N R(s): "
-                f"u = {deriv.u}"))
+            f"fvsafc_step_{pair[0]}_{pair[1]}", deriv.step_inputs, [s_expr, u_expr],
+            out_names=("s", "u"),
+            doc=f"Surface {pair[0]} and control law ({pair[0]}, {pair[1]}), solved from "
+                f"s' = -N R(s), in one pass with their powers shared (as the simulator's "
+                f"step_{pair[0]}_{pair[1]}): s = {s_expr}, u = {deriv.u}"))
     if any(lp.adaptation == "terminal" for lp in loops):
         rate = symbolic.adaptive_law_rate()
         parts.append(c_function_source(
@@ -208,9 +204,9 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
     if lp.surface != "none":
         sp_ = ", ".join(_hex(v) for v in lp.surface_params)
         rp_ = ", ".join(_hex(v) for v in lp.reaching_params)
-        out += [f"{ind}s = fvsafc_surface_{lp.surface}(e, edot, {sp_});",
-                f"{ind}u_i = fvsafc_u_{lp.surface}_{lp.reaching}(e, edot, s, fhat, ghat, "
-                f"ref[{3 * i + 2}], {sp_}, {rp_});"]
+        params = ", ".join(x for x in (sp_, rp_) if x)
+        out.append(f"{ind}fvsafc_step_{lp.surface}_{lp.reaching}(e, edot, fhat, ghat, "
+                   f"ref[{3 * i + 2}], {params}, &s, &u_i);")
     if lp.eps_source == "oracle":
         out.append(f"{ind}lumped_i = lumped[{i}];")
     else:
@@ -264,16 +260,19 @@ _HEADER_TEXT = """\
 #ifndef FVSAFC_CONTROLLER_H
 #define FVSAFC_CONTROLLER_H
 
+#include <float.h>
 #include <math.h>
 
 #ifdef FVSAFC_FLOAT
 typedef float fvsafc_real;
+#define FVSAFC_REAL_MIN FLT_MIN
 #define fvsafc_pow powf
 #define fvsafc_fabs fabsf
 #define fvsafc_exp expf
 #define fvsafc_sqrt sqrtf
 #else
 typedef double fvsafc_real;
+#define FVSAFC_REAL_MIN DBL_MIN
 #define fvsafc_pow pow
 #define fvsafc_fabs fabs
 #define fvsafc_exp exp

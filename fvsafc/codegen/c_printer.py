@@ -21,9 +21,42 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from fvsafc.codegen.printer import NumbaPrinter
+from fvsafc.codegen.printer import POWER_FROM_SHARED, NumbaPrinter, reduce_expressions
 
 __all__ = ["CPrinter", "c_function_source", "c_comment", "C_HELPERS"]
+
+# The C twins of the power helpers of fvsafc.codegen.printer: name -> (shared power, first
+# operation, second operation or None).
+_SHARED_FORMS = {
+    "_pow_times": ("b**(c - 1)", "ba * b", None),
+    "_pow_over": ("b**(c + 1)", "ba / b", None),
+    "_pow_mirror1": ("b**(1 - c)", "b / ba", None),
+    "_pow_mirror2": ("b**(2 - c)", "b / ba", "q * b"),
+}
+assert set(_SHARED_FORMS) == set(POWER_FROM_SHARED)
+
+
+def _shared_power_helper(name: str, shared: str, first: str, second: str | None) -> str:
+    # C of the printer's helper `name`: the same operations and the same guards, pow otherwise.
+    normal = "{v} >= FVSAFC_REAL_MIN && {v} < INFINITY"
+    result = "q" if second else "r"
+    body = [f"        const fvsafc_real {result} = {first};"]
+    inner = ["if (" + normal.format(v="r") + ") {", "    return r;", "}"]
+    if second:
+        inner = ["if (" + normal.format(v="q") + ") {",
+                 f"    const fvsafc_real r = {second};", *("    " + x for x in inner), "}"]
+    body += ["        " + x for x in inner]
+    return "\n".join([
+        f"/* b**c from ba = {shared}, a power shared with another term (the simulator's "
+        f"{name}); pow where an operand or a result is not a normal number. */",
+        f"static fvsafc_real fvsafc{name}(fvsafc_real b, fvsafc_real ba, fvsafc_real c)",
+        "{",
+        "    if (" + normal.format(v="b") + " && " + normal.format(v="ba") + ") {",
+        *body,
+        "    }",
+        "    return fvsafc_pow(b, c);",
+        "}",
+    ]) + "\n"
 
 #: Static helpers the printed C calls, by name; a file defines those it uses, before its
 #: functions (fvsafc_real is the library's floating type, double or, with -DFVSAFC_FLOAT,
@@ -55,6 +88,8 @@ static fvsafc_real fvsafc_max(fvsafc_real a, fvsafc_real b)
     return b > a ? b : a;
 }
 """,
+    # b**c from a shared power (fvsafc.codegen.printer.share_powers).
+    **{f"fvsafc{name}": _shared_power_helper(name, *form) for name, form in _SHARED_FORMS.items()},
 }
 
 #: Functions of ``math`` with the same name and rounding in C99's <math.h>.
@@ -129,6 +164,8 @@ class CPrinter(NumbaPrinter):
         return f"{name}({', '.join(self._print(a) for a in expr.args)})"
 
     def _print_Function(self, expr):
+        if expr.func.__name__ in POWER_FROM_SHARED:
+            return f"fvsafc{expr.func.__name__}({', '.join(self._print(a) for a in expr.args)})"
         raise NotImplementedError(f"no C99 counterpart for {expr.func.__name__}: {expr}")
 
     def _print_Symbol(self, expr):
@@ -167,8 +204,10 @@ def c_function_source(name: str, inputs: Sequence[sp.Symbol], outputs: Sequence[
     """C99 function computing ``outputs`` from scalar ``inputs``, as the numba printer would.
 
     One output is returned; several are written through pointer arguments named
-    ``out_names``. Common subexpressions are eliminated by the very call of
-    :func:`fvsafc.codegen.printer.function_source`, so the temporaries are the simulator's.
+    ``out_names``. Shared powers and common subexpressions are eliminated by the reduction of
+    :func:`fvsafc.codegen.printer.function_source`
+    (:func:`fvsafc.codegen.printer.reduce_expressions`), so the temporaries are the
+    simulator's.
 
     Parameters
     ----------
@@ -204,7 +243,7 @@ def c_function_source(name: str, inputs: Sequence[sp.Symbol], outputs: Sequence[
     missing = {x.name for ex in exprs for x in ex.free_symbols} - {x.name for x in inputs}
     if missing:
         raise ValueError(f"{name}: expression uses symbols that are no inputs: {sorted(missing)}")
-    repl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    repl, reduced = reduce_expressions(exprs)
     args = [f"fvsafc_real {printer.doprint(x)}" for x in inputs]
     if len(exprs) == 1:
         head = f"fvsafc_real {name}({', '.join(args) or 'void'})"

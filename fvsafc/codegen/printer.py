@@ -9,12 +9,14 @@ from the symbolic derivation (:mod:`fvsafc.derive.symbolic`). :func:`function_so
 
 from __future__ import annotations
 
+from collections import defaultdict
 from collections.abc import Sequence
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["NumbaPrinter", "function_source", "MODULE_HEADER"]
+__all__ = ["NumbaPrinter", "function_source", "MODULE_HEADER", "POWER_FROM_SHARED",
+           "share_powers", "reduce_expressions"]
 
 #: Imports and helpers at the top of every generated module.
 MODULE_HEADER = '''\
@@ -32,7 +34,128 @@ def _sgn(z):
     if z < 0.0:
         return -1.0
     return 0.0
+
+
+# Powers taken from a shared power ba of the same base b (see share_powers). Where b, ba and
+# every intermediate are normal floats the result is within 2 ulp of pow; elsewhere (0,
+# subnormal, inf, NaN, a negative base) it is pow itself, so pow's special cases are kept.
+@njit(cache=True, inline="always")
+def _pow_times(b, ba, c):
+    # b**c from ba = b**(c - 1).
+    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
+        r = ba * b
+        if 2.2250738585072014e-308 <= r < math.inf:
+            return r
+    return b ** c
+
+
+@njit(cache=True, inline="always")
+def _pow_over(b, ba, c):
+    # b**c from ba = b**(c + 1).
+    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
+        r = ba / b
+        if 2.2250738585072014e-308 <= r < math.inf:
+            return r
+    return b ** c
+
+
+@njit(cache=True, inline="always")
+def _pow_mirror1(b, ba, c):
+    # b**c from ba = b**(1 - c).
+    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
+        r = b / ba
+        if 2.2250738585072014e-308 <= r < math.inf:
+            return r
+    return b ** c
+
+
+@njit(cache=True, inline="always")
+def _pow_mirror2(b, ba, c):
+    # b**c from ba = b**(2 - c).
+    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
+        q = b / ba
+        if 2.2250738585072014e-308 <= q < math.inf:
+            r = q * b
+            if 2.2250738585072014e-308 <= r < math.inf:
+                return r
+    return b ** c
 '''
+
+#: The helpers of :data:`MODULE_HEADER` that take ``b**c`` from a shared power ``ba = b**a``,
+#: by name: ``(form, k)`` with ``a = c - k`` (form ``"shift"``) or ``a = k - c``
+#: (``"mirror"``).
+POWER_FROM_SHARED: dict[str, tuple[str, int]] = {
+    "_pow_times": ("shift", 1), "_pow_over": ("shift", -1),
+    "_pow_mirror1": ("mirror", 1), "_pow_mirror2": ("mirror", 2),
+}
+_SHARED_BY_RELATION = {rel: sp.Function(name) for name, rel in POWER_FROM_SHARED.items()}
+
+
+def share_powers(exprs: Sequence[sp.Expr]) -> list[sp.Expr]:
+    """Rewrite powers of a common base so that one pow serves several exponents.
+
+    A power ``b**c`` with a symbolic exponent is taken from another power ``b**a`` of the same
+    base in the same expressions when ``c = a +- 1`` (one multiplication or division) or
+    ``c = k - a`` with ``k`` = 1 or 2 (``b**c = b**k / b**a``), through the helpers of
+    :data:`POWER_FROM_SHARED`. For the surface (2) and control law (15) printed together,
+    ``|e|**(mu1 - 1)`` comes from ``|e|**mu1`` and ``|e'|**(2 - mu2)`` from ``|e'|**mu2``:
+    four pow calls instead of six. The exponents with the fewest operations are
+    computed by pow (``mu1`` before ``mu1 - 1``), so the rewrite is deterministic.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        Expressions printed together (one function).
+
+    Returns
+    -------
+    list of sympy.Expr
+        The expressions with every shareable power replaced by a helper call; a power with a
+        number for exponent (printed as multiplications, ``sqrt`` or ``pow``) is left alone.
+    """
+    powers = sorted({p for x in exprs for p in sp.sympify(x).atoms(sp.Pow)
+                     if not p.exp.is_Number},
+                    key=lambda p: (sp.count_ops(p), sp.default_sort_key(p)))
+    # Fewest operations first: a power either follows from an earlier one that pow computes
+    # (never from another derived power), or pow computes it.
+    computed: dict[sp.Expr, list[sp.Expr]] = defaultdict(list)
+    repl: dict[sp.Expr, sp.Expr] = {}
+    for p in powers:
+        base, c = p.base, p.exp
+        for a in computed[base]:
+            shift, mirror = sp.expand(c - a), sp.expand(c + a)
+            fun = (_SHARED_BY_RELATION.get(("shift", int(shift))) if shift.is_Integer else
+                   _SHARED_BY_RELATION.get(("mirror", int(mirror))) if mirror.is_Integer else
+                   None)
+            if fun is not None:
+                # Inner powers (of the base, say) were rewritten before: smaller.
+                repl[p] = fun(base.xreplace(repl), sp.Pow(base, a).xreplace(repl),
+                              c.xreplace(repl))
+                break
+        else:
+            computed[base].append(c)
+    return [sp.sympify(x).xreplace(repl) for x in exprs]
+
+
+def reduce_expressions(exprs: Sequence[sp.Expr]) -> tuple[list, list]:
+    """Shared powers (:func:`share_powers`), then common subexpressions (:func:`sympy.cse`).
+
+    The one reduction of the numba and the C printer, so both print the same temporaries in
+    the same order.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+
+    Returns
+    -------
+    replacements : list of (sympy.Symbol, sympy.Expr)
+        Temporaries ``_c0, _c1, ...`` in order of evaluation.
+    reduced : list of sympy.Expr
+        The expressions in terms of the temporaries.
+    """
+    return sp.cse(share_powers(exprs), symbols=sp.numbered_symbols("_c"),
+                  optimizations="basic")
 
 
 class NumbaPrinter(PythonCodePrinter):
@@ -67,6 +190,11 @@ class NumbaPrinter(PythonCodePrinter):
     def _print_Min(self, expr):
         return "min(" + ", ".join(f"float({self._print(a)})" for a in expr.args) + ")"
 
+    def _print_Function(self, expr):
+        if expr.func.__name__ in POWER_FROM_SHARED:
+            return f"{expr.func.__name__}({', '.join(self._print(a) for a in expr.args)})"
+        return super()._print_Function(expr)
+
     def _print_Max(self, expr):
         return "max(" + ", ".join(f"float({self._print(a)})" for a in expr.args) + ")"
 
@@ -98,9 +226,10 @@ def function_source(
         ``spec`` is a symbol (a scalar argument), a sequence of symbols (a 1-D array argument,
         unpacked by index) or a sequence of sequences (a 2-D array argument).
     outputs : sympy.Expr or sequence of sympy.Expr
-        One expression is returned; several are written into the array argument ``out``.
+        One expression is returned; several are written into the array argument ``out``, or
+        returned as a tuple without it.
     out : str, optional
-        Name of the output array argument (required for several outputs).
+        Name of the output array argument.
     doc : str
         Docstring of the generated function.
     decorator : str, optional
@@ -110,17 +239,16 @@ def function_source(
     Returns
     -------
     str
-        Python source, common subexpressions eliminated.
+        Python source, shared powers and common subexpressions eliminated
+        (:func:`reduce_expressions`).
 
     Raises
     ------
     ValueError
-        If several outputs have no ``out``, or an expression uses a symbol that is no input.
+        If an expression uses a symbol that is no input.
     """
     printer = NumbaPrinter()
     exprs = [outputs] if isinstance(outputs, sp.Basic) else list(outputs)
-    if len(exprs) != 1 and out is None:
-        raise ValueError("several outputs need an output array name `out`")
     args: list[str] = []
     lines: list[str] = []
     rename: dict[sp.Symbol, sp.Symbol] = {}
@@ -152,11 +280,11 @@ def function_source(
     # Only unpack what is used: numba would do the same, but the source reads better.
     used = {sym.name for x in exprs for sym in x.free_symbols}
     lines = [ln for ln in lines if ln.split(" = ")[0] in used]
-    repl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    repl, reduced = reduce_expressions(exprs)
     body = list(lines)
     body += [f"{_identifier(sym)} = {printer.doprint(val)}" for sym, val in repl]
     if out is None:
-        body.append(f"return {printer.doprint(reduced[0])}")
+        body.append(f"return {', '.join(printer.doprint(x) for x in reduced)}")
     else:
         body += [f"{out}[{i}] = {printer.doprint(x)}" for i, x in enumerate(reduced)]
     text = [decorator, f"def {name}({', '.join(args)}):"]

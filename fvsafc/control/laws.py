@@ -7,6 +7,12 @@ derivation, never from a retyped formula:
 - ``u_<surface>_<reaching>(e, edot, s, fhat, ghat, xdd, *surface_params, *reaching_params)``
   -- the control law, e.g. (15) for ``fast_terminal`` + ``two_power``.
 
+The simulator's step calls a third, ``step_<surface>_<reaching>(e, edot, fhat, ghat, xdd,
+*params) -> (s, u)``, printed from both expressions at once
+(:meth:`fvsafc.derive.symbolic.ControlLawDerivation.step_outputs`) so that they share their
+powers: for (2) with (15), four pow calls instead of six
+(:func:`fvsafc.codegen.printer.share_powers`). The C export prints the same function.
+
 The same expressions are available as casadi functions (:func:`casadi_law`) for
 optimisation-based analysis. Argument order is the order of ``ControlLawDerivation.params``.
 """
@@ -82,8 +88,9 @@ def law_functions_source() -> str:
     -------
     str
         Python source of the ``@njit`` functions ``surface_<surface>`` of every surface in
-        :data:`PAIRS`, ``u_<surface>_<reaching>`` of every pair, ``law_dispatch`` and
-        ``adaptive_rate``, without :data:`fvsafc.codegen.printer.MODULE_HEADER`. Cached.
+        :data:`PAIRS`, ``u_<surface>_<reaching>`` and ``step_<surface>_<reaching>`` of every
+        pair, ``law_dispatch`` and ``adaptive_rate``, without
+        :data:`fvsafc.codegen.printer.MODULE_HEADER`. Cached.
     """
     parts = []
     for surface in dict.fromkeys(sf for sf, _ in PAIRS):
@@ -97,6 +104,11 @@ def law_functions_source() -> str:
             f"u_{surface}_{reaching}",
             [(x.name, x) for x in law_arguments(surface, reaching)], deriv.u,
             doc=f"Control law ({surface}, {reaching}): u = {deriv.u}"))
+        parts.append(printer.function_source(
+            f"step_{surface}_{reaching}", [(x.name, x) for x in deriv.step_inputs],
+            deriv.step_outputs(),
+            doc=f"Surface {surface} and control law ({surface}, {reaching}) in one pass, "
+                f"powers shared: s = {deriv.s}; u = {deriv.u}"))
     lines = ["@njit(cache=True)",
              "def law_dispatch(law_id, e, edot, fhat, ghat, xdd, sp, rp):",
              '    """(s, u) of the pair with code law_id (see fvsafc.control.laws.LAW_IDS)."""']
@@ -106,9 +118,8 @@ def law_functions_source() -> str:
         sargs = ", ".join(f"sp[{i}]" for i in range(n_s))
         rargs = ", ".join(f"rp[{i}]" for i in range(n_r))
         lines += [f"    if law_id == {code}:",
-                  f"        s = surface_{surface}(e, edot, {sargs})",
-                  f"        return s, u_{surface}_{reaching}(e, edot, s, fhat, ghat, xdd, "
-                  f"{sargs}, {rargs})"]
+                  f"        return step_{surface}_{reaching}(e, edot, fhat, ghat, xdd, "
+                  f"{', '.join(x for x in (sargs, rargs) if x)})"]
     lines.append("    return 0.0, 0.0")
     parts.append("\n".join(lines) + "\n")
     rate = symbolic.adaptive_law_rate()

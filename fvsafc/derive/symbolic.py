@@ -260,6 +260,24 @@ class ControlLawDerivation:
     params: tuple[sp.Symbol, ...]
     steps: tuple[str, ...] = field(default=(), compare=False)
 
+    @property
+    def step_inputs(self) -> tuple[sp.Symbol, ...]:
+        """Inputs of one control step: ``(e, edot, fhat, ghat, xdd)`` and :attr:`params`."""
+        return (e, edot, fhat, ghat, xdd) + self.params
+
+    def step_outputs(self) -> tuple[sp.Expr, sp.Expr]:
+        """``(s, u)`` of one control step in :attr:`step_inputs`: u with s substituted.
+
+        Evaluated together, the surface and the law share their powers (``|e|^mu1`` of (2)
+        and ``|e|^(mu1 - 1)`` of (15); see :func:`fvsafc.codegen.printer.share_powers`).
+
+        Returns
+        -------
+        tuple of sympy.Expr
+            The surface, e.g. (2), and the control law, e.g. (15), with ``s`` replaced by it.
+        """
+        return self.s, self.u.xreplace({s: self.s})
+
 
 def _derive_sdot(s_expr: sp.Expr) -> sp.Expr:
     """Differentiate a surface in (e, edot) along time, in case form; return generic form.

@@ -1,7 +1,9 @@
 """One loop's controller of the reference simulator, in plain Python.
 
 The surface (2), control law (15) and the rate of the adaptive law (14) come from
-:mod:`fvsafc.derive.symbolic` through :func:`sympy.lambdify`, and the basis (10) from
+:mod:`fvsafc.derive.symbolic` through :func:`sympy.lambdify` (the surface and the law in one
+pass, reduced as the compiled step is: :func:`fvsafc.codegen.printer.reduce_expressions`), and
+the basis (10) from
 :meth:`fvsafc.control.fuzzy_basis.FuzzyBasis.evaluate`: nothing is retyped from the compiled
 loop. :mod:`fvsafc.simulation.reference_sim` closes the loop with these controllers.
 """
@@ -15,8 +17,9 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import POWER_FROM_SHARED, reduce_expressions
 from fvsafc.control.controller import OPEN_LOOP_PAIR, LoopController
-from fvsafc.control.laws import law_arguments
+from fvsafc.control.laws import law_module
 from fvsafc.derive import symbolic
 from fvsafc.model.plant import t as t_sym
 
@@ -87,12 +90,12 @@ class ReferenceController:
         if self.open_loop:
             return
         deriv = symbolic.derive_control_law(controller.surface, controller.reaching)
-        n_s = len(symbolic.SURFACES[controller.surface][1])
-        surface_args = (symbolic.e, symbolic.edot) + deriv.params[:n_s]
-        self._surface = sp.lambdify(surface_args, deriv.s, "math")
-        self._law = sp.lambdify(law_arguments(controller.surface, controller.reaching),
-                                deriv.u, "math")
-        self._surface_params = controller.surface_params
+        # The step as the compiled loop evaluates it: s and u in one pass, with the same
+        # shared powers and temporaries (the printer's reduction) and the generated module's
+        # own power helpers, run as plain Python.
+        helpers = {name: getattr(law_module(), name).py_func for name in POWER_FROM_SHARED}
+        self._step = sp.lambdify(deriv.step_inputs, deriv.step_outputs(),
+                                 [helpers, "math"], cse=reduce_expressions)
         self._law_params = controller.surface_params + controller.reaching_params
 
     def reference(self, t: float) -> tuple[float, float, float]:
@@ -147,8 +150,8 @@ class ReferenceController:
         """
         if self.open_loop:
             return 0.0, 0.0
-        s = float(self._surface(e, edot, *self._surface_params))
-        return s, float(self._law(e, edot, s, fhat, ghat, xdd, *self._law_params))
+        s, u = self._step(e, edot, fhat, ghat, xdd, *self._law_params)
+        return float(s), float(u)
 
     def weight_rate(self, eps: float, s: float) -> float:
         """Scalar ``r`` with ``v' = r Phi``: ``-r(eps)`` of (14), ``gamma s``, or 0.
