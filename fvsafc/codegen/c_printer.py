@@ -21,42 +21,38 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from fvsafc.codegen.printer import POWER_FROM_SHARED, NumbaPrinter, reduce_expressions
+from fvsafc.codegen.printer import (
+    POWER_FROM_SHARED,
+    SHARED_POWER_FORMS,
+    NumbaPrinter,
+    reduce_expressions,
+    shared_power_of,
+)
 
 __all__ = ["CPrinter", "c_function_source", "c_comment", "C_HELPERS"]
 
-# The C twins of the power helpers of fvsafc.codegen.printer: name -> (shared power, first
-# operation, second operation or None).
-_SHARED_FORMS = {
-    "_pow_times": ("b**(c - 1)", "ba * b", None),
-    "_pow_over": ("b**(c + 1)", "ba / b", None),
-    "_pow_mirror1": ("b**(1 - c)", "b / ba", None),
-    "_pow_mirror2": ("b**(2 - c)", "b / ba", "q * b"),
-}
-assert set(_SHARED_FORMS) == set(POWER_FROM_SHARED)
-
-
-def _shared_power_helper(name: str, shared: str, first: str, second: str | None) -> str:
-    # C of the printer's helper `name`: the same operations and the same guards, pow otherwise.
+def _shared_power_helper(name: str) -> str:
+    # C of the printer's helper `name` (SHARED_POWER_FORMS): the same operations and guards.
+    _, _, first, second = SHARED_POWER_FORMS[name]
     normal = "{v} >= FVSAFC_REAL_MIN && {v} < INFINITY"
-    result = "q" if second else "r"
-    body = [f"        const fvsafc_real {result} = {first};"]
     inner = ["if (" + normal.format(v="r") + ") {", "    return r;", "}"]
     if second:
-        inner = ["if (" + normal.format(v="q") + ") {",
-                 f"    const fvsafc_real r = {second};", *("    " + x for x in inner), "}"]
-    body += ["        " + x for x in inner]
+        body = [f"const fvsafc_real q = {first};", "if (" + normal.format(v="q") + ") {",
+                f"    const fvsafc_real r = {second};", *("    " + x for x in inner), "}"]
+    else:
+        body = [f"const fvsafc_real r = {first};", *inner]
     return "\n".join([
-        f"/* b**c from ba = {shared}, a power shared with another term (the simulator's "
-        f"{name}); pow where an operand or a result is not a normal number. */",
+        f"/* b**c from ba = {shared_power_of(name)}, a power shared with another term (the",
+        f"   simulator's {name}); pow where an operand or a result is not a normal number. */",
         f"static fvsafc_real fvsafc{name}(fvsafc_real b, fvsafc_real ba, fvsafc_real c)",
         "{",
         "    if (" + normal.format(v="b") + " && " + normal.format(v="ba") + ") {",
-        *body,
+        *("        " + x for x in body),
         "    }",
         "    return fvsafc_pow(b, c);",
         "}",
     ]) + "\n"
+
 
 #: Static helpers the printed C calls, by name; a file defines those it uses, before its
 #: functions (fvsafc_real is the library's floating type, double or, with -DFVSAFC_FLOAT,
@@ -89,7 +85,7 @@ static fvsafc_real fvsafc_max(fvsafc_real a, fvsafc_real b)
 }
 """,
     # b**c from a shared power (fvsafc.codegen.printer.share_powers).
-    **{f"fvsafc{name}": _shared_power_helper(name, *form) for name, form in _SHARED_FORMS.items()},
+    **{f"fvsafc{name}": _shared_power_helper(name) for name in SHARED_POWER_FORMS},
 }
 
 #: Functions of ``math`` with the same name and rounding in C99's <math.h>.

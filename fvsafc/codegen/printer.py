@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["NumbaPrinter", "function_source", "MODULE_HEADER", "POWER_FROM_SHARED",
-           "share_powers", "reduce_expressions"]
+__all__ = ["NumbaPrinter", "function_source", "MODULE_HEADER", "SHARED_POWER_FORMS",
+           "POWER_FROM_SHARED", "shared_power_of", "share_powers", "reduce_expressions"]
 
 #: Imports and helpers at the top of every generated module.
 MODULE_HEADER = '''\
@@ -34,60 +34,61 @@ def _sgn(z):
     if z < 0.0:
         return -1.0
     return 0.0
-
-
-# Powers taken from a shared power ba of the same base b (see share_powers). Where b, ba and
-# every intermediate are normal floats the result is within 2 ulp of pow; elsewhere (0,
-# subnormal, inf, NaN, a negative base) it is pow itself, so pow's special cases are kept.
-@njit(cache=True, inline="always")
-def _pow_times(b, ba, c):
-    # b**c from ba = b**(c - 1).
-    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
-        r = ba * b
-        if 2.2250738585072014e-308 <= r < math.inf:
-            return r
-    return b ** c
-
-
-@njit(cache=True, inline="always")
-def _pow_over(b, ba, c):
-    # b**c from ba = b**(c + 1).
-    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
-        r = ba / b
-        if 2.2250738585072014e-308 <= r < math.inf:
-            return r
-    return b ** c
-
-
-@njit(cache=True, inline="always")
-def _pow_mirror1(b, ba, c):
-    # b**c from ba = b**(1 - c).
-    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
-        r = b / ba
-        if 2.2250738585072014e-308 <= r < math.inf:
-            return r
-    return b ** c
-
-
-@njit(cache=True, inline="always")
-def _pow_mirror2(b, ba, c):
-    # b**c from ba = b**(2 - c).
-    if 2.2250738585072014e-308 <= b < math.inf and 2.2250738585072014e-308 <= ba < math.inf:
-        q = b / ba
-        if 2.2250738585072014e-308 <= q < math.inf:
-            r = q * b
-            if 2.2250738585072014e-308 <= r < math.inf:
-                return r
-    return b ** c
 '''
 
-#: The helpers of :data:`MODULE_HEADER` that take ``b**c`` from a shared power ``ba = b**a``,
-#: by name: ``(form, k)`` with ``a = c - k`` (form ``"shift"``) or ``a = k - c``
-#: (``"mirror"``).
-POWER_FROM_SHARED: dict[str, tuple[str, int]] = {
-    "_pow_times": ("shift", 1), "_pow_over": ("shift", -1),
-    "_pow_mirror1": ("mirror", 1), "_pow_mirror2": ("mirror", 2),
+#: The helpers that take ``b**c`` from a shared power ``ba = b**a`` (:func:`share_powers`), by
+#: name: ``(form, k, first, second)`` with ``a = c - k`` (form ``"shift"``) or ``a = k - c``
+#: (``"mirror"``), and the one or two operations giving ``b**c`` (``q`` is the first's
+#: result), written alike in Python and C. Where ``b``, ``ba`` and every result are normal
+#: numbers, each operation adds one rounding to pow's; elsewhere (0, subnormal, inf, NaN, a
+#: negative base) the helper is pow itself, so pow's special values are kept. The numba
+#: helpers below and the C ones of :mod:`fvsafc.codegen.c_printer` are printed from it.
+SHARED_POWER_FORMS: dict[str, tuple[str, int, str, str | None]] = {
+    "_pow_times": ("shift", 1, "ba * b", None),
+    "_pow_over": ("shift", -1, "ba / b", None),
+    "_pow_mirror1": ("mirror", 1, "b / ba", None),
+    "_pow_mirror2": ("mirror", 2, "b / ba", "q * b"),
 }
+#: Name -> (form, k) of every helper of :data:`SHARED_POWER_FORMS`.
+POWER_FROM_SHARED: dict[str, tuple[str, int]] = {
+    name: (form, k) for name, (form, k, _, _) in SHARED_POWER_FORMS.items()}
+
+
+def shared_power_of(name: str) -> str:
+    """The power ``ba`` helper ``name`` takes ``b**c`` from, as text (``b**(c - 1)``...).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SHARED_POWER_FORMS`.
+
+    Returns
+    -------
+    str
+    """
+    form, k = POWER_FROM_SHARED[name]
+    if form == "shift":
+        return f"b**(c {'-' if k > 0 else '+'} {abs(k)})"
+    return f"b**({k} - c)"
+
+
+def _numba_shared_power(name: str) -> str:
+    _, _, first, second = SHARED_POWER_FORMS[name]
+    normal = "{} <= {v} < math.inf".format("2.2250738585072014e-308", v="{v}")
+    lines = ['@njit(cache=True, inline="always")', f"def {name}(b, ba, c):",
+             f"    # b**c from ba = {shared_power_of(name)}, or pow (SHARED_POWER_FORMS).",
+             f"    if {normal.format(v='b')} and {normal.format(v='ba')}:"]
+    if second:
+        lines += [f"        q = {first}", f"        if {normal.format(v='q')}:",
+                  f"            r = {second}", f"            if {normal.format(v='r')}:",
+                  "                return r"]
+    else:
+        lines += [f"        r = {first}", f"        if {normal.format(v='r')}:",
+                  "            return r"]
+    return "\n".join([*lines, "    return b ** c"]) + "\n"
+
+
+MODULE_HEADER += "".join("\n\n" + _numba_shared_power(name) for name in SHARED_POWER_FORMS)
 _SHARED_BY_RELATION = {rel: sp.Function(name) for name, rel in POWER_FROM_SHARED.items()}
 
 
