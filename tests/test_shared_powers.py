@@ -134,5 +134,9 @@ def test_every_relation_is_rewritten_and_evaluates_to_the_original():
 
 def test_powers_with_numbers_or_unrelated_exponents_are_left_alone():
     x, a, b = sp.symbols("x a b", positive=True)
-    exprs = [x ** sp.Float(1.5) + x ** sp.Float(0.5), x ** a + x ** b, x ** a * sp.Abs(x) ** a]
+    y = sp.Symbol("y", real=True)
+    # Numbers for exponents, exponents with no integer relation, and two different bases
+    # (y and |y|: y**a is NaN for y < 0, |y|**(a + 1) is not).
+    exprs = [x ** sp.Float(1.5) + x ** sp.Float(0.5), x ** a + x ** b,
+             y ** a * sp.Abs(y) ** (a + 1)]
     assert share_powers(exprs) == exprs

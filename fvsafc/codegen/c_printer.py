@@ -31,6 +31,7 @@ from fvsafc.codegen.printer import (
 
 __all__ = ["CPrinter", "c_function_source", "c_comment", "C_HELPERS"]
 
+
 def _shared_power_helper(name: str) -> str:
     # C of the printer's helper `name` (SHARED_POWER_FORMS): the same operations and guards.
     _, _, first, second = SHARED_POWER_FORMS[name]

@@ -2,7 +2,8 @@
 
 The simulator never runs a retyped formula: it runs functions whose source this module prints
 from the symbolic derivation (:mod:`fvsafc.derive.symbolic`). :func:`function_source` prints one
-``@njit`` function per expression (with the paper's sig() as a compiled helper);
+``@njit`` function per expression (with the paper's sig() and the shared powers of
+:func:`share_powers` as compiled helpers);
 :mod:`fvsafc.codegen.loader` writes the source to the cache and imports it, so tracebacks,
 ``inspect.getsource`` and numba's on-disk cache all work on generated code.
 """
@@ -74,7 +75,7 @@ def shared_power_of(name: str) -> str:
 
 def _numba_shared_power(name: str) -> str:
     _, _, first, second = SHARED_POWER_FORMS[name]
-    normal = "{} <= {v} < math.inf".format("2.2250738585072014e-308", v="{v}")
+    normal = "2.2250738585072014e-308 <= {v} < math.inf"
     lines = ['@njit(cache=True, inline="always")', f"def {name}(b, ba, c):",
              f"    # b**c from ba = {shared_power_of(name)}, or pow (SHARED_POWER_FORMS).",
              f"    if {normal.format(v='b')} and {normal.format(v='ba')}:"]
