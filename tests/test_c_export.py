@@ -5,6 +5,7 @@ dropped precision flag is caught by the check."""
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 
 import numpy as np
@@ -84,6 +85,10 @@ def _passes(result: dict) -> None:
     # Under the simulator's own u the plant retraces the simulator's run exactly.
     assert double["shadow"]["deviation"]["x"]["max_abs"] == 0.0
     assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
+    # Finite controls everywhere: no step is named, and no note says otherwise.
+    for build in ("double", "float"):
+        assert result[build]["first_nonfinite_u"] == {"closed_loop": None, "shadow": None}
+    assert "not finite" not in result["note"]
 
 
 @pytest.mark.parametrize("target", ["example1", "example2"])
@@ -95,6 +100,28 @@ def test_check_passes_on_a_user_plant_with_measured_eps(pendulum):
     result = check(deployment(pendulum), repeats=1)
     _passes(result)
     assert result["t_final"] == 1.0
+
+
+def test_check_says_where_the_float_build_of_a_singular_law_stops_being_finite(tmp_path):
+    # The classic terminal surface makes (15)'s counterpart singular at e = 0 (|e|^(gamma-1),
+    # gamma < 1): the double build follows the simulator, the float one meets the singular
+    # point within 4 s of this run; the check still passes (it judges the double build) but
+    # names the step.
+    head, tail = PENDULUM.split("[[controller.loop]]")
+    gains = {"beta": 2.0, "gamma": 0.6, "k1": 20.0, "k2": 10.0, "omega1": 1.2, "omega2": 0.5,
+             "lambda1": 0.05, "lambda2": 0.05}
+    text = (head.replace('kind = "fvsafc"', 'kind = "sliding"\nsurface = "terminal"')
+            + "[[controller.loop]]\n" + "".join(f"{k} = {v!r}\n" for k, v in gains.items())
+            + tail[tail.index("[simulation]"):]).replace("t_final = 1.0", "t_final = 4.0")
+    path = tmp_path / "terminal.toml"
+    path.write_text(text, encoding="utf-8")
+    result = check(deployment(str(path)), repeats=1)
+    assert result["passed"], result["reasons"]
+    assert result["double"]["first_nonfinite_u"] == {"closed_loop": None, "shadow": None}
+    k = result["float"]["first_nonfinite_u"]["shadow"]
+    assert isinstance(k, int) and 0 < k < result["steps"]
+    assert f"not finite from step {k} " in result["note"]
+    assert result["float"]["shadow"]["deviation"]["u"]["relative"] == math.inf
 
 
 @pytest.mark.parametrize("kind,gains", [

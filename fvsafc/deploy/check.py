@@ -119,6 +119,13 @@ def _deviation(sim: np.ndarray, c: np.ndarray) -> dict:
             "relative": worst / scale if scale > 0 else worst}
 
 
+def _first_nonfinite(u: np.ndarray) -> int | None:
+    """First step whose u (any loop) is not finite, or None."""
+    rows = np.asarray(u, float).reshape(len(u), -1)
+    bad = np.flatnonzero(~np.isfinite(rows).all(axis=1))
+    return int(bad[0]) if bad.size else None
+
+
 def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float:
     inputs = {k: np.ascontiguousarray(v[:run["steps"]]) for k, v in run["inputs"].items()}
     n = run["steps"]
@@ -183,10 +190,12 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
     dict
         ``passed``, ``reasons`` (what failed), ``tolerance``, ``t_final``, ``steps`` and
         ``status`` of the simulator's run, ``sensitivity``, ``note`` (why a closed loop fails
-        whose shadow run passes, else empty), and per build (``double``,
-        ``float``): ``closed_loop`` (``status``, ``steps``, ``deviation``), ``shadow``
-        (``deviation``) and ``ns_per_step``; a deviation holds per trace of :data:`COMPARED`
-        ``max_abs``, ``scale`` and ``relative``.
+        whose shadow run passes, and where the float build's u first is not finite, if it is
+        not; else empty), and per build (``double``, ``float``): ``closed_loop``
+        (``status``, ``steps``, ``deviation``), ``shadow`` (``deviation``), ``ns_per_step``
+        and ``first_nonfinite_u`` (the first step of each run whose u is not finite, or None);
+        a deviation holds per trace of :data:`COMPARED` ``max_abs``, ``scale`` and
+        ``relative``.
     """
     s = dict(dep.simulation)
     horizon = float(t_final if t_final is not None else s["t_final"])
@@ -217,7 +226,9 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                 "shadow": {"steps": shadow["steps"],
                            "deviation": {key: _deviation(getattr(res, attr), shadow[key])
                                          for key, attr in COMPARED.items()}},
-                "ns_per_step": _bench(ctrl, dep, run, repeats)}
+                "ns_per_step": _bench(ctrl, dep, run, repeats),
+                "first_nonfinite_u": {"closed_loop": _first_nonfinite(run["u"]),
+                                      "shadow": _first_nonfinite(shadow["u"])}}
     d = out["double"]
     loop = d["closed_loop"]
     if loop["steps"] != out["steps"] or loop["status"] != res.status:
@@ -235,9 +246,19 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                                       f"{key} {rel:.3g} exceeds {tolerance:g}")
     out["passed"] = not out["reasons"]
     shadow_ok = all(d["shadow"]["deviation"][key]["relative"] <= tolerance for key in CHECKED)
-    out["note"] = ""
+    notes = []
     if shadow_ok and not out["passed"]:
-        out["note"] = (f"fed the simulator's signals the C controller agrees within {tolerance:g}; "
-                       f"the closed loop amplifies round-off (the simulator itself moves u by "
-                       f"{out['sensitivity']:.2g} under a last-bit change of its initial weights)")
+        notes.append(f"fed the simulator's signals the C controller agrees within {tolerance:g}; "
+                     f"the closed loop amplifies round-off (the simulator itself moves u by "
+                     f"{out['sensitivity']:.2g} under a last-bit change of its initial weights)")
+    bad = out["float"]["first_nonfinite_u"]
+    for run_name in ("shadow", "closed_loop"):
+        if bad[run_name] is not None:
+            k = bad[run_name]
+            notes.append(f"the float build's u is not finite from step {k} (t = "
+                         f"{k * s['dt']:.6g} s) of its {run_name.replace('_', ' ')} run: in single "
+                         f"precision the law overflows or meets a singular point there (fvsafc "
+                         f"validate names the law's); deploy the double build")
+            break
+    out["note"] = "; ".join(notes)
     return out
