@@ -17,15 +17,15 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from fvsafc.codegen.printer import POWER_FROM_SHARED, reduce_expressions
+from fvsafc.codegen.printer import SHARED_POWER_FORMS, reduce_expressions
 
 __all__ = ["expression_cost", "flops_per_step"]
 
 _LIBM = ("sin", "cos", "exp", "log", "tan", "atan", "sinh", "cosh", "tanh")
-# A power taken from a shared one costs a division, or two operations (b / ba * b); count_ops
-# names these functions FUNC_<NAME>.
-_SHARED_FLOPS = {f"FUNC_{name.upper()}": (2 if name == "_pow_mirror2" else 1)
-                 for name in POWER_FROM_SHARED}
+# A power taken from a shared one costs its one or two operations (printer.SHARED_POWER_FORMS);
+# count_ops names these functions FUNC_<NAME>.
+_SHARED_FLOPS = {f"FUNC_{name.upper()}": 1 + (second is not None)
+                 for name, (_, _, _, second) in SHARED_POWER_FORMS.items()}
 
 
 def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:

@@ -7,7 +7,8 @@ casadi's C code generator: casadi evaluates its own expression graph (it re-asso
 and work vectors that ``-Wextra`` flags as unused), so its C would differ from the simulator's
 compiled law in the last bits. :class:`CPrinter` is the C twin of
 :class:`fvsafc.codegen.printer.NumbaPrinter`: the same term order, the same common
-subexpressions (the same :func:`sympy.cse` call), the same parenthesisation, and for each
+subexpressions and shared powers (the same
+:func:`fvsafc.codegen.printer.reduce_expressions` call), the same parenthesisation, and for each
 operation the C one that rounds as numba's does: ``fabs`` for ``abs``, ``pow`` for a real
 power (through the library's ``fvsafc_fabs``/``fvsafc_pow`` macros, the float functions under
 ``-DFVSAFC_FLOAT``), multiplication by squaring for a literal integer power (numba unrolls

@@ -266,7 +266,7 @@ class ControlLawDerivation:
         return (e, edot, fhat, ghat, xdd) + self.params
 
     def step_outputs(self) -> tuple[sp.Expr, sp.Expr]:
-        """``(s, u)`` of one control step in :attr:`step_inputs`: u with s substituted.
+        """``(s, u)`` of one control step in :attr:`step_inputs`, the surface put for s in u.
 
         Evaluated together, the surface and the law share their powers (``|e|^mu1`` of (2)
         and ``|e|^(mu1 - 1)`` of (15); see :func:`fvsafc.codegen.printer.share_powers`).
