@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -36,6 +38,20 @@ def test_a_missing_folder_is_an_error_unless_asked_for(tmp_path):
     with pytest.raises(FileNotFoundError):
         write_text_atomic(tmp_path / "no" / "x.txt", "x")
     assert write_text_atomic(tmp_path / "a" / "b.txt", "x", parents=True).read_text() == "x"
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
+@pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_a_written_file_has_the_mode_the_umask_gives(tmp_path, mask, mode):
+    # The temporary file behind an atomic write is created 0600; the file must not keep that.
+    old = os.umask(mask)
+    try:
+        paths = [write_text_atomic(tmp_path / "a.html", "x"),
+                 write_json_atomic(tmp_path / "d.json", {"a": 1}),
+                 write_atomic(tmp_path / "b.bin", lambda fh: fh.write(b"1"), binary=True)]
+    finally:
+        os.umask(old)
+    assert [stat.S_IMODE(p.stat().st_mode) for p in paths] == [mode] * 3
 
 
 def test_json_is_strict_and_keeps_finite_numbers_exact(tmp_path):
