@@ -5,6 +5,7 @@ that follows the plant; the surface design on the linearised loop places the pol
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -14,11 +15,12 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.registry import CONTROLLERS, build_controllers
 from fvsafc.control.surface_design import linearised_error_dynamics, surface_design
 from fvsafc.control.tuning_grid import LAYER_POLE
+from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import EXAMPLE2_GAINS, EXAMPLES, Example
 from fvsafc.model.plant import Plant, delayed, state, t
 from fvsafc.simulation.simulator import simulate
 from fvsafc.studies import tuning, tuning_search
-from fvsafc.studies.compare import compare
+from fvsafc.studies.compare import compare, format_linear_checks
 from fvsafc.studies.controllers import controllers_for
 from fvsafc.studies.tuning_search import SearchAxis, SearchSettings, search
 
@@ -292,3 +294,26 @@ def test_penalty_ranks_every_feasible_point_first():
     over, ok = pen((np.array([0.0, 0.0]), np.array([1.1, 2.0])), (1.0, 2.0))
     worse, _ = pen((np.array([0.0, 0.0]), np.array([1.0, 3.0])), (1.0, 2.0))
     assert not ok and feasible < over < worse < pen(None, (1.0, 2.0))[0]
+
+
+def test_a_loop_driven_only_by_another_loop_s_delayed_state_gets_no_plant_path_check():
+    # g_1 holds only loop 2's delayed state: loop 1's own path has no delay (a = b = 0), so its
+    # plant-path margin is not computed (it was a ParameterError that aborted compare and the
+    # report at their last stage); loop 2 keeps its own delayed coupling and its check.
+    x1, x1dot, x2, x2dot = state(2)
+    x1_tau, _, x2_tau, _ = delayed(2)
+    plant = Plant(name="cross", f=(-x1, -x2),
+                  g=(sp.Rational(3, 10) * sp.sin(x2_tau),
+                     sp.Rational(3, 10) * sp.sin(x1_tau) + sp.Rational(1, 10) * x2_tau),
+                  tau=(sp.Rational(1, 5), sp.Rational(1, 5)), d=(0, 0), x0=(0.5, 0.0, 0.2, 0.0))
+    ex = _example("cross", plant, (sp.sin(t) / 4, sp.Integer(0)), EXAMPLE2_GAINS)
+    checks = linear_robustness(ex, dict(c=2.0, K=5.0, Phi=0.1), t_final=2.0)
+    one, two = checks["loops"]
+    assert one["coupling"] == [0.0, 0.0] and one["plant"] is None
+    assert two["coupling"][0] == pytest.approx(0.1, rel=1e-12) and two["coupling"][1] == 0.0
+    assert two["plant"]["coupling"] == two["coupling"]
+    table = format_linear_checks(types.SimpleNamespace(linear_checks=checks, t_final=2.0))
+    rows = [line for line in table.splitlines() if line.startswith("| 1 ") or
+            line.startswith("| 2 ")]
+    assert rows[0].endswith("| no own delayed state |")
+    assert "no own delayed state" not in rows[1]

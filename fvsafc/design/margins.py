@@ -258,7 +258,8 @@ def delay_margin_check(c: float, K: float, Phi: float, tau: float, *, path: str 
         loops = [control.tf([k2, k1], [1.0, 0.0, 0.0])]
     else:
         if not (np.isfinite(a) and np.isfinite(b)) or (a == 0 and b == 0):
-            raise ParameterError(f"coupling (a, b) must be finite and not both 0, got {coupling}")
+            raise ParameterError("coupling (a, b) must be finite and not both 0, got "
+                                 f"({a:g}, {b:g})")
         base = control.tf([b, a], [1.0, k2, k1])
         loops = [base, -base]
     pade = control.tf(*control.pade(tau, int(pade_order))) if tau > 0 else control.tf(1, 1)
@@ -307,7 +308,9 @@ def linear_robustness(example: str, gains, *, dt: float = 1e-3, t_final: float =
     - ``feedback``: the same with the plant's largest delay ``tau_max`` on ``[0, t_final]``, as
       if the controller only saw the state that late (conservative);
     - ``plant``: the plant path with ``tau_max`` and the delayed coupling of
-      :func:`delayed_coupling` (where the delay really is in (1));
+      :func:`delayed_coupling` (where the delay really is in (1)); ``None`` for a loop whose
+      g_i holds no delayed state of its own (a = b = 0: the path has no delay to check) or
+      whose coupling is not finite;
     - ``linearisation``: :func:`linearise_closed_loop` at 0, 1, ..., t_final s.
 
     Parameters
@@ -336,6 +339,7 @@ def linear_robustness(example: str, gains, *, dt: float = 1e-3, t_final: float =
     coupling = delayed_coupling(example, plant=plant)
     loops = []
     for i, (c, K, Phi) in enumerate(loop_gains):
+        own = coupling[i]
         tau = np.broadcast_to(sp.lambdify(t_sym, plant.delay(i), "numpy")(grid), grid.shape)
         tau_max = float(np.max(tau))
         loops.append({
@@ -343,8 +347,11 @@ def linear_robustness(example: str, gains, *, dt: float = 1e-3, t_final: float =
             "coupling": coupling[i].tolist(),
             "zoh": delay_margin_check(c, K, Phi, dt / 2).as_dict(),
             "feedback": delay_margin_check(c, K, Phi, tau_max).as_dict(),
-            "plant": delay_margin_check(c, K, Phi, tau_max, path="plant",
-                                        coupling=tuple(coupling[i])).as_dict()})
+            # No delayed state of loop i in g_i (only other loops'): its own path has no delay;
+            # a coupling not finite along the reference has no linear check either.
+            "plant": (delay_margin_check(c, K, Phi, tau_max, path="plant",
+                                         coupling=tuple(own)).as_dict()
+                      if np.any(own) and np.all(np.isfinite(own)) else None)})
     lin = linearise_closed_loop(example, [dict(c=c, K=K, Phi=Phi) for c, K, Phi in loop_gains],
                                 times=tuple(np.arange(0.0, t_final + 1e-9, 1.0)), plant=plant)
     return {"dt": dt, "loops": loops,

@@ -457,6 +457,8 @@ def format_linear_checks(result: ComparisonResult) -> str:
             num(zoh["with_delay"]["gain_margin"], ".2f"), f"{lp['tau_max']:.3g}",
             "stable" if fb["stable_with_delay"] else "unstable",
             f"({a:.3g}, {b:.3g})",
+            ("no own delayed state" if a == b == 0 else "not checked (a, b not finite)")
+            if pl is None else
             num(pl["with_delay"]["gain_margin"], ".3g")
             + ("" if pl["stable_with_delay"] else " (unstable)")]) + " |")
     lin = checks["linearisation"]
