@@ -267,6 +267,23 @@ BAD = [
     ("[plant]\nexample = 'example1'\n[falsify.bounds]\n'plant.x1' = [1, -1]\n", ["lo < hi"]),
     ("[plant]\nexample = 'example1'\n[simulation\n", ["not valid TOML"]),
     ("[controller]\nkind = 'fvsafc'\n", ["plant", "missing"]),
+    ("[plant]\nexample = 'example1'\ntau = ['0.15 - 0.1*t', '2']\n",
+     ["plant.tau:", "delay tau_1(t) must be >= 0", "at t = 1.5"]),
+    ("[plant]\nexample = 'example1'\ntau = ['2', '0.2 + 0.1*sin(20*t)']\n",
+     ["plant.tau:", "delay tau_2(t) must grow slower than time", "d tau/dt = 2"]),
+    ("[plant]\nexample = 'example1'\ntau = ['sqrt(0.01 - t)', '2']\n",
+     ["plant.tau:", "delay tau_1(t) is not finite"]),
+    ("[plant]\nexample = 'example1'\nd = ['0', 'dd*dd*sin(t)']\n[plant.parameters]\n"
+     "dd = 1e200\n", ["plant.d:", "disturbance d_2(t) is not finite"]),
+    ("[plant]\nexample = 'example1'\ntau = ['0.15 + 0.05*sin(dd*dd*t)', '2']\n"
+     "[plant.parameters]\ndd = 1e308\n", ["plant.tau:", "delay tau_1(t) is not finite"]),
+    ("[plant]\nexample = 'example1'\n[falsify]\nseed = 4294967296\n"
+     "[falsify.bounds]\n'plant.x1' = [0, 1]\n", ["falsify.seed", "<= 4294967295"]),
+    ("[experiment]\nname = '../evil'\n[plant]\nexample = 'example1'\n",
+     ["experiment.name", "must be a file name", "'../evil'"]),
+    ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
+    ("[experiment]\nname = '.hidden'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
+    ("[experiment]\nname = ''\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
 ]
 
 

@@ -180,7 +180,7 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "What the search maximises (fvsafc falsify)."),
     KeyDoc("falsify", "maxiter", "integer", ">= 1", 20, "Generations of the search.", low=1),
     KeyDoc("falsify", "popsize", "integer", ">= 1", 8, "Population per dimension.", low=1),
-    KeyDoc("falsify", "seed", "integer", "[0, 2^63)", 0, "Seed of the optimiser.", low=0),
+    KeyDoc("falsify", "seed", "integer", "[0, 2^32)", 0, "Seed of the optimiser.", low=0),
     KeyDoc("falsify", "t_final", "number", "> 0", Said("simulation.t_final"),
            "Horizon of each evaluation (s).", low=0.0, strict=True),
     KeyDoc("falsify", "out", "string", "a path", Said("FILE_worst.toml beside FILE"),

@@ -31,7 +31,7 @@ from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.simulation.budget import check_run_size
-from fvsafc.simulation.setup import MAX_SEED
+from fvsafc.simulation.setup import MAX_SEED, control_grid, time_tables
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
@@ -142,7 +142,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     meta = ck.table(raw.get("experiment", {}), "experiment")
     ck.keys(meta, "experiment")
     config = {"experiment": {
-        "name": ck.string(meta.get("name", Path(file).stem), "experiment.name"),
+        "name": _experiment_name(ck, meta.get("name", Path(file).stem)),
         "description": ck.string(meta.get("description", ""), "experiment.description")}}
     config["plant"] = _parse_plant(ck, ck.table(raw["plant"], "plant"))
     try:
@@ -171,10 +171,26 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     object.__setattr__(exp, "source", text)
     _check_sweep_values(ck, exp)
     _check_run_size(ck, exp)
+    _check_time_functions(ck, exp)
     return exp
 
 
+#: Largest ``falsify.seed``: the optimiser's seed is a RandomState seed.
+FALSIFY_MAX_SEED = 2 ** 32 - 1
+
+
 # ----------------------------------------------------------------------------- tables
+def _experiment_name(ck: _Checker, value) -> str:
+    """``experiment.name``: it names output files and folders, so one plain path component."""
+    name = ck.string(value, "experiment.name")
+    bad = [c for c in name if c in "/\\:" or ord(c) < 32]
+    if not name or name.startswith(".") or bad or len(name) > 100:
+        raise ck.fail("experiment.name",
+                      "must be a file name (1-100 characters, no leading '.', no '/', '\\', ':' "
+                      f"or control characters): it names the output files, got {name!r}")
+    return name
+
+
 def _parse_plant(ck: _Checker, t: dict) -> dict:
     ck.keys(t, "plant")
     out: dict = {}
@@ -507,7 +523,8 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
                                OBJECTIVES),
         "maxiter": ck.integer(t.get("maxiter", 20), "falsify.maxiter", low=1),
         "popsize": ck.integer(t.get("popsize", 8), "falsify.popsize", low=1),
-        "seed": ck.seed(t.get("seed", 0), "falsify.seed"),
+        # scipy's differential_evolution seeds a RandomState: [0, 2^32), as the CLI's --seed.
+        "seed": ck.integer(t.get("seed", 0), "falsify.seed", low=0, high=FALSIFY_MAX_SEED),
         "t_final": ck.number(t.get("t_final", cfg["simulation"]["t_final"]), "falsify.t_final",
                              low=0.0, strict_low=True),
         "out": ck.string(t.get("out", ""), "falsify.out"),
@@ -548,6 +565,23 @@ def _check_sweep_values(ck: _Checker, exp: Experiment) -> None:
             for end in spec["uniform"]:
                 _build_checked(ck, _with(exp.config, {path: end}),
                                f"sweep.random.{path!r} = {end:g}", plant=False)
+
+
+def _check_time_functions(ck: _Checker, exp: Experiment) -> None:
+    """Delays and disturbances on the run's own time grid, checked as a run checks them.
+
+    A delay that is negative, grows as fast as time, or is shorter than the integration step
+    somewhere on [0, t_final], and a disturbance that is not finite there, are refused here
+    (after the memory check, which bounds the grid) instead of at the first run.
+    """
+    sim = exp.config["simulation"]
+    n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
+    plant = build(exp.config).plant.sampled_data_form(h)
+    try:
+        time_tables(plant, sim["t_final"], h, 2 * n_steps * sim["substeps"] + 1)
+    except ParameterError as exc:
+        raise ck.fail("plant.tau" if str(exc).startswith("delay") else "plant.d",
+                      str(exc)) from None
 
 
 def _check_run_size(ck: _Checker, exp: Experiment) -> None:

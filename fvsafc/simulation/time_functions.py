@@ -47,6 +47,13 @@ def on_grid(fn, grid: np.ndarray) -> np.ndarray:
     Returns
     -------
     ndarray
-        ``fn(grid)``, shape ``grid.shape``.
+        ``fn(grid)``, shape ``grid.shape``; NaN where it is not a real float (out of range, a
+        negative square root ...), which every caller refuses by name as not finite.
     """
-    return np.broadcast_to(np.asarray(fn(grid), dtype=float), grid.shape)
+    with np.errstate(all="ignore"):
+        try:
+            values = np.asarray(fn(grid), dtype=float)
+        except (OverflowError, ZeroDivisionError, ValueError, TypeError):
+            # A constant beyond float range (1e308**2 printed as an integer) fails as a whole.
+            return np.full(grid.shape, np.nan)
+    return np.broadcast_to(values, grid.shape)
