@@ -1,6 +1,6 @@
 """The result store refuses, by name and before writing anything, every file it cannot trust: a
 damaged or truncated store, a file that is not SQLite, another application's database, a
-directory; a read-only store can be read and summarized but not written; an empty store has
+directory, an edited table or a row that is not its experiment's case; a read-only store can be read and summarized but not written; an empty store has
 nothing to summarize; ``done`` answers for every key across its query chunks."""
 
 from __future__ import annotations
@@ -326,3 +326,81 @@ def test_a_store_in_a_read_only_folder_is_refused_for_writing(shared_dir):
     assert message == (f"store {store} cannot be written: its folder is read-only (SQLite "
                        f"keeps its log s.sqlite-wal beside it)")
     assert _as_unprivileged(lambda: summarize(store)["cases"]) == ("ok", 10)
+
+
+# ----------------------------------------------------------------------------- edited rows
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """A store written by a real sweep of the tiny experiment (6 cases), and the experiment."""
+    root = tmp_path_factory.mktemp("swept")
+    path = root / "tiny.toml"
+    path.write_text(TINY)
+    exp = load_experiment(path)
+    store = root / "tiny.sqlite"
+    assert run_sweep(exp, store=store).cases_done == 6
+    return exp, store
+
+
+EDITS = [
+    # The integrity check passes on each of these; the rows are not what a sweep writes.
+    (f"UPDATE cases SET {LOOP_METRICS[0]}_1 = 'abc' WHERE case_index = 1",
+     f"case 1 has 'abc' in column {LOOP_METRICS[0]}_1"),
+    (f"ALTER TABLE cases DROP COLUMN {LOOP_METRICS[-1]}_2",
+     f"its cases table has other columns than schema .* \\(missing \\['{LOOP_METRICS[-1]}_2'\\]"),
+    ("UPDATE cases SET status = 'weird' WHERE case_index = 4", "case 4 has status 'weird'"),
+    ("UPDATE cases SET case_index = -3 WHERE case_index = 2", "case -3 has a negative case_index -3"),
+    ("UPDATE cases SET seed = 'x' WHERE case_index = 0", "case 0 has 'x' in column seed"),
+    ("INSERT INTO cases SELECT 'k2', case_index, seed, params, drawn, status, message, "
+     "fail_step, " + ", ".join(f"{m}_{i}" for i in (1, 2) for m in LOOP_METRICS)
+     + ", finished FROM cases WHERE case_index = 1", "case 1 is stored more than once"),
+]
+#: Edits only the experiment can see: the row is well formed, its case is not the one stored.
+EDITS_VS_EXPERIMENT = [
+    ("UPDATE cases SET key = 'deadbeef' WHERE case_index = 1",
+     "case 1 is stored under key 'deadbeef', not the key"),
+    ("UPDATE cases SET seed = 77 WHERE case_index = 5", "case 5 is stored with seed 77, not "),
+    ("UPDATE cases SET case_index = 99 WHERE case_index = 3", "case 3's key is stored as case 99"),
+]
+
+
+def _edited(store: Path, tmp_path: Path, sql: str) -> Path:
+    copy = tmp_path / "edited.sqlite"
+    shutil.copy(store, copy)
+    db = sqlite3.connect(copy)
+    db.execute(sql)
+    db.commit()
+    assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    db.close()
+    return copy
+
+
+@pytest.mark.parametrize("sql, reason", EDITS, ids=[f"edit{i}" for i in range(len(EDITS))])
+def test_an_edited_store_is_refused_naming_the_case(swept, tmp_path, sql, reason):
+    exp, store = swept
+    edited = _edited(store, tmp_path, sql)
+    before = _digest(edited)
+    for use in (lambda: run_sweep(exp, store=edited), lambda: summarize(edited)):
+        with pytest.raises(StoreDamaged, match=rf"edited.sqlite is damaged: {reason}"):
+            use()
+    assert _digest(edited) == before
+
+
+@pytest.mark.parametrize("sql, reason", EDITS_VS_EXPERIMENT,
+                         ids=[f"case{i}" for i in range(len(EDITS_VS_EXPERIMENT))])
+def test_a_row_that_is_not_the_experiment_s_case_is_refused_before_any_run(swept, tmp_path,
+                                                                          sql, reason):
+    # Without the check the sweep ran the renamed case again (a 7th row) and the export
+    # carried the false seed or index.
+    exp, store = swept
+    edited = _edited(store, tmp_path, sql)
+    with pytest.raises(StoreDamaged, match=rf"edited.sqlite is damaged: {reason}"):
+        run_sweep(exp, store=edited)
+    db = sqlite3.connect(edited)
+    assert db.execute("SELECT COUNT(*) FROM cases").fetchone()[0] == 6
+    db.close()
+
+
+def test_the_unedited_store_is_resumed_with_nothing_to_run(swept):
+    exp, store = swept
+    report = run_sweep(exp, store=store)
+    assert (report.cases_done, report.cases_run_now) == (6, 0)

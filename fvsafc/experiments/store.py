@@ -32,7 +32,10 @@ Before anything writes to a file (:func:`open_read_only`), a one-line :class:`St
 naming it refuses a directory, a file not SQLite or cut short, another application's database
 (left byte for byte as it was), another schema or experiment, a store failing
 ``PRAGMA integrity_check`` (10-15 ms on 10,000 two-loop cases, 5.6 MB; it finds damaged pages
-and indexes, not a changed number in a row), and writing a read-only store (reading works). An
+and indexes, not a changed number in a row), an edited ``cases`` table (other columns, a case
+stored twice, a value of a type or a status no sweep writes), and writing a read-only store
+(reading works). A sweep also refuses a row whose index, seed and key are not those its
+experiment gives the case (:meth:`ResultStore.check_cases`), before it runs anything. An
 empty file or a database without tables (a sweep killed while creating it) is a new store.
 """
 
@@ -55,6 +58,7 @@ from fvsafc.experiments.store_columns import (
     STATUS_INVALID,
     SWEEP_COLUMNS,
 )
+from fvsafc.simulation.result import STATUSES
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
            "STATUS_INVALID", "StoreError", "StoreMismatch", "StoreSchemaMismatch",
@@ -222,6 +226,8 @@ def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
                                  f"untouched; give another --store")
         check_schema(meta, path)
         problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
+        if problems == ["ok"] and tables.get("cases") == "table":
+            _check_rows(db, path, int(meta["n_loops"]))
     except sqlite3.DatabaseError as exc:
         raise _database_error(path, exc) from None
     if problems != ["ok"]:
@@ -231,6 +237,52 @@ def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
         raise StoreDamaged(f"store {path} is damaged: SQLite's integrity check reports "
                            f"{lines[0]!r}{more}; {_RESTORE}")
     return meta
+
+
+def _check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
+    """Refuse a ``cases`` table whose layout or rows no sweep of this schema writes.
+
+    SQLite's integrity check sees damaged pages, not an edited table: a dropped column, a case
+    stored twice, a number replaced by text or an unknown status. Two queries over the table
+    (a few ms for 10,000 cases) find the first such row.
+    """
+    have = [c[1] for c in db.execute("PRAGMA table_info(cases)")]
+    want = [*CASE_COLUMNS, *_columns(n_loops), "finished"]
+    if have != want:
+        missing = [c for c in want if c not in have]
+        extra = [c for c in have if c not in want]
+        raise StoreDamaged(f"store {path} is damaged: its cases table has other columns than "
+                           f"schema {SCHEMA_VERSION} writes (missing {missing or '-'}, extra "
+                           f"{extra or '-'}); {_RESTORE}")
+    twice = db.execute("SELECT case_index FROM cases GROUP BY case_index HAVING COUNT(*) > 1 "
+                       "LIMIT 1").fetchone()
+    if twice:
+        raise StoreDamaged(f"store {path} is damaged: case {twice[0]} is stored more than once "
+                           f"(under different keys); {_RESTORE}")
+    kinds = {"key": "('text')", "case_index": "('integer')", "seed": "('integer')",
+             "params": "('text')", "drawn": "('text')", "status": "('text')",
+             "message": "('text', 'null')", "fail_step": "('integer')",
+             **{c: "('real', 'integer', 'null')" for c in (*_columns(n_loops), "finished")}}
+    statuses = sorted({*STATUSES.values(), STATUS_INVALID})
+    wrong = " OR ".join([f"typeof({c}) NOT IN {k}" for c, k in kinds.items()]
+                        + ["case_index < 0", "seed < 0",
+                           f"status NOT IN ({', '.join('?' * len(statuses))})"])
+    row = db.execute(f"SELECT * FROM cases WHERE {wrong} LIMIT 1", statuses).fetchone()
+    if row is None:
+        return
+    values = dict(zip(have, row))
+    bad = next((c for c, k in kinds.items()
+                if db.execute(f"SELECT typeof(?) IN {k}", (values[c],)).fetchone()[0] == 0),
+               None)
+    if bad is not None:
+        reason = f"{values[bad]!r} in column {bad}, not a value a sweep writes there"
+    elif values["case_index"] < 0 or values["seed"] < 0:
+        bad = "case_index" if values["case_index"] < 0 else "seed"
+        reason = f"a negative {bad} {values[bad]}"
+    else:
+        reason = f"status {values['status']!r}, not one of {statuses}"
+    raise StoreDamaged(f"store {path} is damaged: case {values['case_index']!r} has {reason}; "
+                       f"{_RESTORE}")
 
 
 def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
@@ -506,6 +558,45 @@ class ResultStore:
             q = f"SELECT key FROM cases WHERE key IN ({', '.join('?' * len(part))})"
             out.update(k for (k,) in self.db.execute(q, part))
         return out
+
+    def check_cases(self, cases: Sequence[tuple[int, int, str]]) -> None:
+        """Refuse stored rows that disagree with the experiment's own cases.
+
+        A case's key follows from its index, seed and parameters; a row stored under a case's
+        index with another key, or under a case's key with another index or seed, was not
+        written by a sweep of this experiment (an edited store) and would be run again or
+        exported with false values.
+
+        Parameters
+        ----------
+        cases : sequence of (case_index, seed, key)
+            Cases of the experiment.
+
+        Raises
+        ------
+        StoreDamaged
+            Naming the first disagreeing case.
+        """
+        want = {index: (seed, key) for index, seed, key in cases}
+        by_key = {key: index for index, (_, key) in want.items()}
+        for i in range(0, len(cases), _IN_CHUNK):
+            part = cases[i:i + _IN_CHUNK]
+            marks = ", ".join("?" * len(part))
+            q = (f"SELECT case_index, seed, key FROM cases WHERE case_index IN ({marks}) "
+                 f"OR key IN ({marks})")
+            for index, seed, key in self.db.execute(q, [c[0] for c in part]
+                                                    + [c[2] for c in part]):
+                expected = want.get(index)
+                if expected != (seed, key):
+                    if expected is None:
+                        reason = (f"case {by_key[key]}'s key is stored as case {index}, seed "
+                                  f"{seed}")
+                    elif expected[1] != key:
+                        reason = (f"case {index} is stored under key {key!r}, not the key "
+                                  f"{expected[1]!r} this experiment gives it")
+                    else:
+                        reason = f"case {index} is stored with seed {seed}, not {expected[0]}"
+                    raise StoreDamaged(f"store {self.path} is damaged: {reason}; {_RESTORE}")
 
     def count(self) -> int:
         """Number of stored cases.

@@ -221,6 +221,7 @@ def _pending(exp: Experiment, store: ResultStore, limit: int | None,
         chunk = list(itertools.islice(cases, exp.batch_size))
         if not chunk:
             return
+        store.check_cases([(c.index, c.seed, c.key) for c in chunk])
         done = store.done(c.key for c in chunk)
         counts["skipped"] += len(done)
         todo = [(c.index, c.seed, c.params, c.key) for c in chunk if c.key not in done]
