@@ -279,6 +279,12 @@ BAD = [
      "[plant.parameters]\ndd = 1e308\n", ["plant.tau:", "delay tau_1(t) is not finite"]),
     ("[plant]\nexample = 'example1'\n[falsify]\nseed = 4294967296\n"
      "[falsify.bounds]\n'plant.x1' = [0, 1]\n", ["falsify.seed", "<= 4294967295"]),
+    ("[plant]\nexample = 'example1'\n[sweep.random]\n'plant.x0' = {spread = 0.3}\n"
+     "'plant.x1' = {uniform = [0.2, 0.8]}\n", ["sweep:", "'plant.x0' and 'plant.x1' both set x1"]),
+    ("[plant]\nexample = 'example1'\n[sweep.random]\n'plant.x0' = {spread = 0.3}\n"
+     "[sweep.grid]\n'plant.x2dot' = [0.1, 0.2]\n", ["'plant.x0' and 'plant.x2dot'"]),
+    ("[plant]\nexample = 'example1'\nd = ['grav*sin(t)', '0']\n[plant.parameters]\n"
+     "grav = 9.81\ngarv = 1.0\n", ["plant.parameters.garv", "is used by no expression"]),
     ("[experiment]\nname = '../evil'\n[plant]\nexample = 'example1'\n",
      ["experiment.name", "must be a file name", "'../evil'"]),
     ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
@@ -367,7 +373,8 @@ gamma = 300.0
 
 def test_only_integer_gains_are_integer_paths():
     # A plant parameter may share a gain's name: it is a real number, drawn like any other.
-    text = SHORT_EXAMPLE1 + """[plant.parameters]
+    text = SHORT_EXAMPLE1.replace("[simulation]", 'd = ["alpha1*sin(t)", "0"]\n[simulation]') \
+        + """[plant.parameters]
 alpha1 = 0.5
 [sweep]
 seeds = 2

@@ -102,7 +102,8 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Initial state (x1, x1dot, x2, x2dot, ...); also the history for t <= 0."),
     KeyDoc("plant", "parameters", "table", "name = number", {},
            "Named constants. Those in f or g are runtime coefficients (sweeps never "
-           "recompile); the others are substituted into tau and d."),
+           "recompile); the others are substituted into tau, d and the reference. A name "
+           "no expression uses is refused (a misspelt name)."),
     KeyDoc("plant", "variation", "table", "see plant.variation", NO_DEFAULT,
            "Time-varying coefficients (Fig. 3): each coefficient times 1 + a r(t)."),
     KeyDoc("plant", "noise", "table", "see plant.noise", NO_DEFAULT,

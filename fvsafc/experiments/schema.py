@@ -61,6 +61,8 @@ KEYS = {
 SIMULATION_DEFAULTS = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "band": 5e-3, "seed": 0,
                        "divergence_bound": 1e6}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
+#: The names in an expression's text (a superset of its symbols: functions too).
+_IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
 
 def _all_gains() -> list[str]:
@@ -155,6 +157,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
                                                           "simulation"))
     # Build once: out-of-range gains and bad expressions fail here, before any sweep runs.
     _build_checked(ck, config, "")
+    _check_parameters_used(ck, raw["plant"].get("parameters", {}), config)
     sweep = ck.table(raw.get("sweep", {}), "sweep")
     ck.keys(sweep, "sweep")
     grid, random = _parse_grid(ck, sweep, config), _parse_random(ck, sweep, config)
@@ -265,6 +268,25 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
         out["noise"] = {k: ck.number(v.get(k, d), f"plant.noise.{k}")
                         for k, d in (("low", 0.0), ("high", 0.5), ("start", 3.0))}
     return out
+
+
+def _check_parameters_used(ck: _Checker, given: Mapping, cfg: dict) -> None:
+    """Refuse a parameter of the file that no expression uses: most likely a misspelt name.
+
+    A built-in example's own coefficients count as used (its f and g hold them).
+    """
+    plant = cfg["plant"]
+    texts = [e for key in ("f", "g", "tau", "d") for e in plant.get(key, ())]
+    texts += cfg["controller"].get("reference", [])
+    words = {w for text in texts for w in _IDENT_IN_TEXT.findall(text)}
+    if "example" in plant:
+        words |= set(EXAMPLES[plant["example"]].plant(
+            plant.get("variant", "nominal")).coefficients)
+    for name in given:
+        if name not in words:
+            raise ck.fail(f"plant.parameters.{name}",
+                          "is used by no expression (f, g, tau, d or the reference): a "
+                          "misspelt name? remove it or use it")
 
 
 def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
@@ -513,6 +535,15 @@ def _parse_random(ck: _Checker, sweep: dict, cfg: dict) -> dict:
     overlap = sorted(set(out) & set(sweep.get("grid", {})))
     if overlap:
         raise ck.fail("sweep.random", f"{overlap} also in sweep.grid")
+    # One value set twice: the whole initial state and one of its states. The later
+    # assignment would silently win, and the store would record a draw the run never used.
+    names = set(state_names(cfg["plant"]["loops"]))
+    paths = [*out, *sweep.get("grid", {})]
+    if "plant.x0" in paths:
+        both = [p for p in paths if p.startswith("plant.") and p[6:] in names]
+        if both:
+            raise ck.fail("sweep", f"'plant.x0' and {both[0]!r} both set {both[0][6:]}: one "
+                                   "would silently override the other; keep one")
     return out
 
 
