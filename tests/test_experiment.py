@@ -285,6 +285,12 @@ BAD = [
      "[sweep.grid]\n'plant.x2dot' = [0.1, 0.2]\n", ["'plant.x0' and 'plant.x2dot'"]),
     ("[plant]\nexample = 'example1'\nd = ['grav*sin(t)', '0']\n[plant.parameters]\n"
      "grav = 9.81\ngarv = 1.0\n", ["plant.parameters.garv", "is used by no expression"]),
+    ("[plant]\nloops = 1\nf = ['sqrt(x1 - 1)']\ng = ['0']\ntau = ['1']\nx0 = [0.5, 0]\n",
+     ["plant.f[0]", "is complex", "at the initial state (x1 = 0.5, x1dot = 0"]),
+    ("[plant]\nloops = 1\nf = ['0']\ng = ['1/(x1_tau - 0.5)']\ntau = ['1']\nx0 = [0.5, 0]\n",
+     ["plant.g[0]", "is not finite at the initial state"]),
+    ("[plant]\nloops = 1\nf = ['x1*1e200*1e200']\ng = ['0']\ntau = ['1']\nx0 = [0.5, 0]\n",
+     ["plant.f[0]", "constant beyond the float range"]),
     ("[experiment]\nname = '../evil'\n[plant]\nexample = 'example1'\n",
      ["experiment.name", "must be a file name", "'../evil'"]),
     ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),

@@ -213,8 +213,9 @@ def test_a_non_finite_control_keeps_only_the_samples_before_it(ex1):
     w[1] = 1e308   # the estimates of loop 2 overflow at the first step
     res = simulate(plant, ctrls, 0.1, weights=w)
     assert res.status == "diverged" and res.error.state == -1 and res.error.loop == 1
+    # A value that is not finite did not cross the bound: the message does not name one.
     assert res.message == ("simulation diverged at t = 0.0000 s: loop 2, control u = -inf "
-                           "(bound 1e+06)")
+                           "(not finite)")
     assert res.t.shape == (0,) and res.u.shape == (0, 2) and res.x.shape == (0, 4)
     np.testing.assert_array_equal(res.x_final, plant.x0)
     batch = simulate_batch(plant, ctrls, np.array([plant.x0]), w[None], 0.1)

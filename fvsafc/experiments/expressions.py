@@ -452,4 +452,13 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *,
         raise ExpressionError(f"{where}: {text!r} is not finite (it evaluates to {expr})")
     if expr.has(sp.I):
         raise ExpressionError(f"{where}: {text!r} is not real-valued (it evaluates to {expr})")
+    for number in expr.atoms(sp.Number):
+        # sympy's numbers have no exponent limit: 1e200*1e200 is a finite sympy Float.
+        try:
+            finite = math.isfinite(float(number))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise ExpressionError(f"{where}: {text!r} holds a constant beyond the float range "
+                                  f"({sp.Float(number, 3)})")
     return expr

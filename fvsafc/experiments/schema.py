@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+import sympy as sp
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
@@ -30,6 +31,8 @@ from fvsafc.experiments.build import build, build_controllers, build_plant, n_ru
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.setup import MAX_SEED, control_grid, time_tables
 
@@ -148,9 +151,10 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
         "description": ck.string(meta.get("description", ""), "experiment.description")}}
     config["plant"] = _parse_plant(ck, ck.table(raw["plant"], "plant"))
     try:
-        build_plant(config)      # expressions fail here, in file order, before the controller
+        built = build_plant(config)  # expressions fail here, in file order, before the controller
     except ParameterError as exc:
         raise ExperimentError(f"{file}: {exc}") from None
+    _check_initial_state(ck, built)
     config["controller"] = _parse_controller(ck, ck.table(raw.get("controller", {}),
                                                           "controller"), config["plant"])
     config["simulation"] = _parse_simulation(ck, ck.table(raw.get("simulation", {}),
@@ -268,6 +272,30 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
         out["noise"] = {k: ck.number(v.get(k, d), f"plant.noise.{k}")
                         for k, d in (("low", 0.0), ("high", 0.5), ("start", 3.0))}
     return out
+
+
+def _check_initial_state(ck: _Checker, plant: Plant) -> None:
+    """f_i and g_i must be finite at x(0), the history being x(0) (``sqrt(x1 - 1)`` at x1 =
+    0.5 would make the first step NaN, reported as a divergence)."""
+    n = plant.n_loops
+    x0 = [sp.Float(v) for v in plant.x0]
+    at = dict(zip(state(n), x0)) | dict(zip(delayed(n), x0)) | {t_sym: sp.Integer(0)}
+    at |= {sp.Symbol(k, real=True): sp.Float(v) for k, v in plant.coefficients.items()}
+    names = ", ".join(f"{s} = {v:g}" for s, v in zip(state_names(n), plant.x0))
+    for key, exprs in (("f", plant.f), ("g", plant.g)):
+        for i, e in enumerate(exprs):
+            try:
+                value = complex(sp.sympify(e).xreplace(at).evalf())
+            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+                value = complex(math.nan)
+            if not (math.isfinite(value.real) and math.isfinite(value.imag)):
+                got = "is not finite"
+            elif value.imag != 0:
+                got = f"is complex, {value.real:g}{value.imag:+g}i"
+            else:
+                continue
+            raise ck.fail(f"plant.{key}[{i}]", f"{e} {got} at the initial state ({names}, "
+                                               "history the same, t = 0)")
 
 
 def _check_parameters_used(ck: _Checker, given: Mapping, cfg: dict) -> None:

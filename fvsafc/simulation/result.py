@@ -18,6 +18,8 @@ status                        exception               the loop stopped because
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,9 +72,11 @@ class SimulationDiverged(SimulationFailed):
                  name: str = ""):
         self.value, self.bound = value, bound
         what = f"state {name} (x[{state}])" if state >= 0 else "control u"
+        # A NaN or inf did not cross the bound: the plant or the law produced it.
+        how = f"(bound {bound:g})" if math.isfinite(value) else "(not finite)"
         super().__init__(
             f"simulation diverged at t = {time:.4f} s: loop {loop + 1}, {what} = "
-            f"{value:.4g} (bound {bound:g})", time=time, loop=loop, state=state)
+            f"{value:.4g} {how}", time=time, loop=loop, state=state)
 
 
 class DelayLookupFailed(SimulationFailed, DelayTooShort):
