@@ -291,6 +291,8 @@ BAD = [
      ["plant.g[0]", "is not finite at the initial state"]),
     ("[plant]\nloops = 1\nf = ['x1*1e200*1e200']\ng = ['0']\ntau = ['1']\nx0 = [0.5, 0]\n",
      ["plant.f[0]", "constant beyond the float range"]),
+    ("[plant]\nexample = 'example1'\n[sweep]\nseeds = 100000000000\n",
+     ["sweep:", "100000000000 cases would take ~", "years", "FVSAFC_MAX_SWEEP_SECONDS"]),
     ("[experiment]\nname = '../evil'\n[plant]\nexample = 'example1'\n",
      ["experiment.name", "must be a file name", "'../evil'"]),
     ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),

@@ -8,18 +8,23 @@ import time
 import numpy as np
 import pytest
 import sympy as sp
+from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import open_loop
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.simulation.budget import (
+    DEFAULT_MAX_SWEEP_SECONDS,
     MEMORY_ENV,
+    SWEEP_TIME_ENV,
     TIME_ENV,
+    duration,
     memory_limit_gb,
     run_memory,
     run_seconds,
     run_time_limit_s,
+    typical_run_seconds,
 )
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
@@ -179,3 +184,29 @@ def test_a_bad_time_ceiling_is_named(monkeypatch, value):
     monkeypatch.setenv(TIME_ENV, value)
     with pytest.raises(ParameterError, match=f"{TIME_ENV} must be a number of seconds > 0"):
         run_time_limit_s()
+
+
+def test_a_sweep_that_could_never_finish_is_refused_and_the_ceiling_is_the_user_s(monkeypatch):
+    # 10^9 Example 1 cases at its typical ~5 ms per case on the machine's threads: months.
+    monkeypatch.delenv(SWEEP_TIME_ENV, raising=False)
+    text = "[plant]\nexample = 'example1'\n[sweep]\nseeds = {n}\n"
+    threads = get_num_threads()
+    per_case = typical_run_seconds(n_loops=2, n_steps=10_000, substeps=1, n_rules=81)
+    n = int(DEFAULT_MAX_SWEEP_SECONDS * threads / per_case) + 1   # just over 30 days
+    with pytest.raises(ExperimentError, match=rf"sweep: {n} cases would take ~30 days on "
+                                              rf"{threads} thread\(s\), over the ceiling of "
+                                              rf"30 days \({SWEEP_TIME_ENV}\)"):
+        parse_experiment(text.format(n=n))
+    assert parse_experiment(text.format(n=n - 2)).n_cases == n - 2
+    monkeypatch.setenv(SWEEP_TIME_ENV, str(60 * 86400))
+    assert parse_experiment(text.format(n=n)).n_cases == n
+    monkeypatch.setenv(SWEEP_TIME_ENV, "never")
+    with pytest.raises(ExperimentError, match=f"{SWEEP_TIME_ENV} must be a number of seconds"):
+        parse_experiment(text.format(n=n))
+
+
+@pytest.mark.parametrize("seconds, text", [(0.5, "0.5 s"), (59.0, "59 s"), (90.0, "1.5 min"),
+                                           (7200.0, "2 h"), (86400.0 * 3, "3 days"),
+                                           (86400.0 * 365.25 * 12, "12 years")])
+def test_durations_are_written_in_the_largest_unit_that_keeps_them_at_least_1(seconds, text):
+    assert duration(seconds) == text

@@ -46,6 +46,8 @@ def describe(exp) -> dict:
         ``run`` (control periods, expected and ceiling seconds and memory of one run) and
         ``sweep`` (cases, grid and random paths, the first cases).
     """
+    from numba import get_num_threads
+
     from fvsafc.cli._rules import rule_cost
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
@@ -89,6 +91,9 @@ def describe(exp) -> dict:
                                                  substeps=sim["substeps"], n_rules=rules),
                 "estimated_memory_bytes": float(sum(memory.values()))},
         "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
+                  "threads": get_num_threads(),
+                  "expected_seconds": exp.n_cases * cost["expected_seconds"]
+                  / get_num_threads(),
                   "grid": {k: list(v) for k, v in exp.grid.items()},
                   "random": dict(exp.random), "reaching_columns": exp.reaching,
                   "first_cases": [{"seed": c.seed, "params": c.params}
@@ -112,6 +117,7 @@ def render(d: dict) -> str:
         One block per part, the expressions one line each.
     """
     from fvsafc.cli._rules import cost_line
+    from fvsafc.simulation.budget import duration
 
     p, c, s, r, w = d["plant"], d["controller"], d["simulation"], d["run"], d["sweep"]
     lines = [f"{d['file']}: valid experiment {d['experiment']!r}",
@@ -139,6 +145,8 @@ def render(d: dict) -> str:
                  f"~{r['expected_seconds']:.2g} s (ceiling {r['estimated_seconds']:.2g} s) and "
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
+                 + (f", expected ~{duration(w['expected_seconds'])} in all on {w['threads']} "
+                    "thread(s)" if w["cases"] > 1 else "")
                  + (f", grid {w['grid']}" if w["grid"] else "")
                  + (f", random {w['random']}" if w["random"] else "")
                  + (", reaching columns (one traced run per case)" if w["reaching_columns"]

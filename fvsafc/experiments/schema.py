@@ -33,7 +33,13 @@ from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, 
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
-from fvsafc.simulation.budget import check_run_size
+from fvsafc.simulation.budget import (
+    SWEEP_TIME_ENV,
+    check_run_size,
+    duration,
+    sweep_time_limit_s,
+    typical_run_seconds,
+)
 from fvsafc.simulation.setup import MAX_SEED, control_grid, time_tables
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
@@ -662,6 +668,20 @@ def _check_run_size(ck: _Checker, exp: Experiment) -> None:
                        threads=get_num_threads(), what=f"a sweep batch of {cases} cases")
     except ParameterError as exc:
         raise ck.fail("simulation", str(exc)) from None
+    # The whole sweep at the typical speed on this machine's threads: a sweep resumes, so only
+    # one that could never finish is refused.
+    threads = get_num_threads()
+    total = exp.n_cases * typical_run_seconds(
+        n_loops=built.plant.n_loops, n_steps=round(sim["t_final"] / sim["dt"]),
+        substeps=sim["substeps"], n_rules=rules) / threads
+    try:
+        limit = sweep_time_limit_s()
+    except ParameterError as exc:
+        raise ck.fail("sweep", str(exc)) from None
+    if total > limit:
+        raise ck.fail("sweep", f"{exp.n_cases} cases would take ~{duration(total)} on "
+                               f"{threads} thread(s), over the ceiling of {duration(limit)} "
+                               f"({SWEEP_TIME_ENV}): fewer seeds or grid points, or raise it")
 
 
 def _build_checked(ck: _Checker, cfg: dict, what: str, *, plant: bool = True) -> None:

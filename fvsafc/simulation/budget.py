@@ -89,6 +89,50 @@ def run_time_limit_s() -> float:
     return _ceiling(TIME_ENV, DEFAULT_MAX_RUN_SECONDS, "seconds")
 
 
+#: Seconds ceiling of a whole sweep without FVSAFC_MAX_SWEEP_SECONDS (30 days).
+SWEEP_TIME_ENV = "FVSAFC_MAX_SWEEP_SECONDS"
+DEFAULT_MAX_SWEEP_SECONDS = 30 * 86400.0
+
+
+def sweep_time_limit_s() -> float:
+    """The expected-time ceiling of a whole sweep, in seconds.
+
+    A sweep can be interrupted and resumed, so its ceiling is far above one run's: it only
+    refuses a sweep that could never finish (10^11 cases). Read from
+    ``FVSAFC_MAX_SWEEP_SECONDS`` (:data:`SWEEP_TIME_ENV`); 30 days without it.
+
+    Returns
+    -------
+    float
+        The ceiling in seconds, > 0.
+
+    Raises
+    ------
+    ParameterError
+        If the variable is set to something that is not a number > 0.
+    """
+    return _ceiling(SWEEP_TIME_ENV, DEFAULT_MAX_SWEEP_SECONDS, "seconds")
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` in the largest unit that keeps it >= 1 (s, min, h, days, years), 2 digits.
+
+    Parameters
+    ----------
+    seconds : float
+        A duration.
+
+    Returns
+    -------
+    str
+    """
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400.0), ("h", 3600.0),
+                       ("min", 60.0)):
+        if seconds >= size:
+            return f"{seconds / size:.2g} {unit}"
+    return f"{seconds:.2g} s"
+
+
 def run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, batch: int = 0,
                 threads: int = 1) -> float:
     """Order-of-magnitude wall time of a run (or a batch) by the compiled loop's cost model.
