@@ -276,3 +276,22 @@ def test_simulate_bound_and_verify_on_each_user_plant(tmp_path, capsys, path):
                        "--only", "remark2,theorem1.bounded"])
     assert {c["id"]: c["verdict"] for c in v["claims"]} == {"remark2": "holds",
                                                             "theorem1.bounded": "holds"}
+
+
+def test_a_study_says_what_it_takes_from_a_file_that_is_not_its_own_controller(tmp_path):
+    # A file of another FVSAFC-family kind and with a sweep: the study's subject is FVSAFC (15)
+    # with the file's gains of its first case; before, the report called that "the file's
+    # gains" without a word about the kind (k = 40 appeared nowhere) or the case.
+    text = Path(PENDULUM).read_text()
+    assert "[sweep" not in text and text.count('kind = "fvsafc"\n') == 1
+    text = text.replace('kind = "fvsafc"\n', 'kind = "fvsafc-linear-reach"\nk = 40\n')
+    text += '\n[sweep]\nseeds = 3\n[sweep.grid]\n"controller.k2" = [150.0, 250.0]\n'
+    path = tmp_path / "lr.toml"
+    path.write_text(text)
+    subject = study_subject(str(path))
+    note = subject.subject_note
+    assert "the file's controller kind is fvsafc-linear-reach (k = 40 in loop 1)" in note
+    assert "compared as a baseline" in note
+    assert "a sweep of 6 cases: the study takes its first case (case seed 0, " \
+           "controller.k2 = 150)" in note
+    assert study_subject(PENDULUM).subject_note == ""

@@ -20,7 +20,7 @@ from fvsafc.examples.registry import EXAMPLE2_GAINS, EXAMPLES, Example
 from fvsafc.model.plant import Plant, delayed, state, t
 from fvsafc.simulation.simulator import simulate
 from fvsafc.studies import tuning, tuning_search
-from fvsafc.studies.compare import compare, format_linear_checks
+from fvsafc.studies.compare import compare, format_linear_checks, format_tuning_table
 from fvsafc.studies.controllers import controllers_for
 from fvsafc.studies.tuning_search import SearchAxis, SearchSettings, search
 
@@ -317,3 +317,13 @@ def test_a_loop_driven_only_by_another_loop_s_delayed_state_gets_no_plant_path_c
             line.startswith("| 2 ")]
     assert rows[0].endswith("| no own delayed state |")
     assert "no own delayed state" not in rows[1]
+
+
+@pytest.mark.parametrize("example, own", [("example1", "paper"), ("damped-pendulum", "the file's")])
+def test_the_tuning_table_names_whose_gains_an_untuned_controller_runs(example, own):
+    untuned = types.SimpleNamespace(gains=[{}, {}], max_abs_u=[1.0, 2.0], budget=[1.0, 2.0],
+                                    at_grid_edge=[(), ()], shared_fallback=False,
+                                    objective=0.1, n_simulations=0)
+    table = format_tuning_table(types.SimpleNamespace(example=example,
+                                                      tuning={"fvsafc": untuned}))
+    assert f"| fvsafc | {own} | {own} | 0.1000 |" in table

@@ -133,6 +133,10 @@ class Example:
         Per loop, the states its fuzzy estimators read
         (:func:`fvsafc.control.estimator_inputs.estimator_inputs`); empty: every state, the
         paper's choice (:attr:`basis` is the basis on every state either way).
+    subject_note : str
+        What a study of a user file takes from it where that is not the file as written (the
+        first case of its sweep, the FVSAFC gains of another kind of the family); empty when
+        the study runs the file's own controller. Reports print it beside the runs.
     """
 
     name: str
@@ -151,6 +155,7 @@ class Example:
     source: str = ""
     eps_source: str = "oracle"
     inputs: tuple[tuple[int, ...], ...] = ()
+    subject_note: str = ""
 
     @property
     def builtin(self) -> bool:

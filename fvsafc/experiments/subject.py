@@ -27,6 +27,7 @@ import sympy as sp
 from sympy.printing.str import StrPrinter
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.formatting import fmt
 from fvsafc.control.params import FVSAFCParams
 from fvsafc.control.registry import FVSAFC_GAINS
 from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES, Example
@@ -131,6 +132,24 @@ def subject_from_experiment(exp: Experiment) -> Example:
     def factory(variant: str = "nominal") -> object:
         return plant
 
+    notes = []
+    if ctrl["kind"] != "fvsafc":
+        # The subject is always FVSAFC (15); the file's own kind is among the baselines,
+        # which the comparison tunes by its search.
+        own = {g: v for g, v in ctrl["loop"][0].items() if g not in FVSAFC_GAINS}
+        notes.append(f"the file's controller kind is {ctrl['kind']}"
+                     + (f" ({', '.join(f'{k} = {fmt(v)}' for k, v in own.items())} in loop 1)"
+                        if own else "")
+                     + f": the study's subject is FVSAFC (15) with the file's gains of (2), "
+                       f"(14) and (15); {ctrl['kind']} is compared as a baseline, tuned by the "
+                       f"comparison's search")
+    if exp.n_cases > 1:
+        notes.append(f"the file holds a sweep of {exp.n_cases} cases: the study takes its first "
+                     f"case (case seed {case.seed}"
+                     + (f", {', '.join(f'{k} = {fmt(v)}' for k, v in case.params.items())}"
+                        if case.params else "")
+                     + (", with its random draws" if exp.random else "") + ")")
+
     return Example(
         name=exp.name, description=cfg["experiment"]["description"] or plant.description
         or f"user plant of {Path(exp.file).name}",
@@ -138,7 +157,7 @@ def subject_from_experiment(exp: Experiment) -> Example:
         references=tuple(c.reference for c in built.controllers),
         centres=tuple(ctrl["centres"]), width=float(ctrl["width"]), paper_gains=gains,
         run=run, source=str(exp.file), eps_source=ctrl["eps_source"],
-        inputs=basis_inputs(cfg))
+        inputs=basis_inputs(cfg), subject_note="; ".join(notes))
 
 
 # ----------------------------------------------------------------------------- templates

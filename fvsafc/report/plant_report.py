@@ -206,7 +206,9 @@ def _simulation(ctx: _Ctx) -> str:
                               "reaching": [{k: v for k, v in r.items() if k != "curve"}
                                            for r in theta]}
     t_final = subject.run.get("t_final", 10.0)
+    note = subject.subject_note
     lines = ["## Closed-loop runs", "",
+             *([f"Note: {note}.", ""] if note else []),
              f"FVSAFC with the file's gains, {fmt(t_final)} s at dt = "
              f"{fmt(subject.run.get('dt', 1e-3))} s, eps {subject.eps_source}, seeds "
              f"0..{ctx.config.seeds - 1}: mean [min, max] over the seeds.", "",
@@ -345,6 +347,8 @@ _STAGES = [("derivation", _derivation), ("bounds", _bounds), ("simulation", _sim
 def _summary(ctx: _Ctx) -> str:
     subject, d = ctx.subject, ctx.data
     lines = [f"# fvsafc study: {subject.name}", "", subject.description, "", "## Summary", ""]
+    if subject.subject_note:
+        lines += [f"**Studied:** {subject.subject_note}.", ""]
     rank = d.get("rank", {})
     if rank.get("fvsafc"):
         lines.append(f"**Bottom line:** FVSAFC ranks {rank['fvsafc']} of {rank['of']} "

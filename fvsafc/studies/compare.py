@@ -37,7 +37,7 @@ from fvsafc.common.formatting import fmt
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
-from fvsafc.examples.registry import Example
+from fvsafc.examples.registry import EXAMPLES, Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
@@ -410,8 +410,10 @@ def format_tuning_table(result: ComparisonResult) -> str:
     head = ["controller", *(f"gains loop {i + 1}" for i in range(n_loops)),
             "J = sum RMS (tuning run)", "max abs u / budget", "grid edge", "simulations"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    # A controller run with its subject's own gains: the paper's, or a user file's.
+    own = "paper" if result.example in EXAMPLES else "the file's"
     for name, r in result.tuning.items():
-        gains = [", ".join(f"{k} {fmt(v)}" for k, v in g.items()) or "paper" for g in r.gains]
+        gains = [", ".join(f"{k} {fmt(v)}" for k, v in g.items()) or own for g in r.gains]
         ratio = " / ".join(f"{u:.1f} ≤ {b:.1f}" if u <= b else f"{u:.1f} > {b:.1f}"
                            for u, b in zip(r.max_abs_u, r.budget))
         edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
