@@ -293,6 +293,10 @@ BAD = [
      ["plant.f[0]", "constant beyond the float range"]),
     ("[plant]\nexample = 'example1'\n[sweep]\nseeds = 100000000000\n",
      ["sweep:", "100000000000 cases would take ~", "years", "FVSAFC_MAX_SWEEP_SECONDS"]),
+    ("[plant]\nexample = 'example1'\n[controller]\nkind = 'sliding'\nsurface = 'terminal'\n"
+     "beta = 2.0\ngamma = 1.4\n", ["gamma of the terminal surface must lie in (0, 1), got 1.4"]),
+    ("[plant]\nexample = 'example1'\n[plant.noise]\nlow = 1.0\nhigh = -1.0\n",
+     ["plant.noise.high", "must be >= plant.noise.low = 1, got -1"]),
     ("[experiment]\nname = '../evil'\n[plant]\nexample = 'example1'\n",
      ["experiment.name", "must be a file name", "'../evil'"]),
     ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),

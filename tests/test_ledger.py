@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from fvsafc import cli
 from fvsafc.audit import ledger
 from fvsafc.audit.evidence import ClaimSpec, Outcome
-from fvsafc.audit.ledger import FILE_CLAIM_KEYS, SCHEMA, VERDICTS
+from fvsafc.audit.ledger import FILE_CLAIM_KEYS, SCHEMA, VERDICTS, ledger_markdown_section
 from fvsafc.audit.strategies import Violation, run_property
 
 #: The claims the issue lists, by id (Theorem 1's three parts, Lemmas 1-2, Remarks 1-3, the
@@ -175,3 +175,14 @@ def test_run_property_draws_the_same_examples_whatever_was_imported(tmp_path, mo
         assert drawn() == before
     finally:
         sys.modules.pop("many_constants", None)
+
+
+@pytest.mark.parametrize("environment, command", [
+    ({}, "`fvsafc verify --profile ci`"),
+    ({"subject": {"name": "p", "file": "my plants/p.toml"}},
+     "`fvsafc verify 'my plants/p.toml' --profile ci`"),
+])
+def test_the_ledger_s_regenerate_command_names_a_user_plant_s_file(environment, command):
+    # A user plant's ledger said `fvsafc verify --profile ci`, which verifies the paper instead.
+    text = ledger_markdown_section({"profile": "ci", "claims": [], "environment": environment})
+    assert f"Regenerate with {command}." in text

@@ -13,6 +13,7 @@ import shutil
 import sqlite3
 import stat
 import tempfile
+import warnings
 from pathlib import Path
 
 import pytest
@@ -404,3 +405,15 @@ def test_the_unedited_store_is_resumed_with_nothing_to_run(swept):
     exp, store = swept
     report = run_sweep(exp, store=store)
     assert (report.cases_done, report.cases_run_now) == (6, 0)
+
+
+def test_a_summary_of_cases_without_a_figure_in_any_loop_warns_nothing(swept, tmp_path):
+    # NULL in every loop's rms of a case: its worst value is NaN, without numpy's all-NaN
+    # RuntimeWarning printed with its source line (found on a user's terminal).
+    _, store = swept
+    edited = _edited(store, tmp_path, "UPDATE cases SET rms_1 = NULL, rms_2 = NULL "
+                                      "WHERE case_index = 0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        summary = summarize(edited, tmp_path / "summary")
+    assert summary["cases"] == 6

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import platform
+import shlex
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -304,6 +305,12 @@ def _claims_of(ledger) -> tuple[str, list[dict]]:
     return ledger.get("profile", "?"), list(ledger["claims"])
 
 
+def _subject_file(ledger) -> str:
+    """The experiment file of a user plant's ledger; empty for the paper's."""
+    env = ledger.environment if isinstance(ledger, Ledger) else ledger.get("environment", {})
+    return (env.get("subject") or {}).get("file", "")
+
+
 def _cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
@@ -346,6 +353,7 @@ def ledger_markdown_section(ledger) -> str:
     str
     """
     profile, claims = _claims_of(ledger)
+    file = _subject_file(ledger)
     counts: dict[str, int] = {}
     for c in claims:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
@@ -355,7 +363,8 @@ def ledger_markdown_section(ledger) -> str:
              f"{tally}). `proved`: symbolically; `holds`: on the N cases named; `holds under`: "
              "only with the condition named; `refuted`: with the (shrunk) counterexample; "
              "`not reproduced`: ours beside the paper's. Regenerate with "
-             f"`fvsafc verify --profile {profile}`.", "", *_table(claims)]
+             f"`fvsafc verify {shlex.quote(file) + ' ' if file else ''}--profile {profile}`.",
+             "", *_table(claims)]
     ces = _counterexamples(claims)
     if ces:
         lines += ["", "Counterexamples:", "", *ces]

@@ -316,6 +316,10 @@ def _loop_sliding(ctx: LoopContext, gains: dict) -> LoopController:
     if missing:
         raise ParameterError(f"missing gain(s) {missing} of surface {ctx.surface!r} and "
                              f"reaching law {ctx.reaching!r}")
+    if ctx.surface == "terminal" and not 0 < float(gains["gamma"]) < 1:
+        # s = e' + beta sig(e)^gamma is terminal (finite-time sliding) only for gamma < 1.
+        raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
+                             f"{float(gains['gamma']):g}")
     n_s, n_r = len(SURFACES[ctx.surface][1]), len(REACHING_LAWS[ctx.reaching][1])
     values = [float(gains[g]) for g in names]
     return sliding_controller(ctx.surface, ctx.reaching, values[:n_s], values[n_s:n_s + n_r],

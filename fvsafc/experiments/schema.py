@@ -277,6 +277,10 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
         ck.keys(v, "plant.noise")
         out["noise"] = {k: ck.number(v.get(k, d), f"plant.noise.{k}")
                         for k, d in (("low", 0.0), ("high", 0.5), ("start", 3.0))}
+        if not out["noise"]["high"] >= out["noise"]["low"]:
+            raise ck.fail("plant.noise.high", f"must be >= plant.noise.low = "
+                                              f"{out['noise']['low']:g}, got "
+                                              f"{out['noise']['high']:g}")
     return out
 
 

@@ -401,7 +401,7 @@ class ResultStore:
         if meta.get("fingerprint") != self.fingerprint or int(meta["n_loops"]) != self.n_loops:
             raise StoreMismatch(
                 f"store {self.path} holds experiment {meta.get('name')!r} (fingerprint "
-                f"{meta.get('fingerprint')}, {meta.get('n_loops')} loops), not this one "
+                f"{meta.get('fingerprint')}, {meta.get('n_loops')} loop(s)), not this one "
                 f"(fingerprint {self.fingerprint}): give another --store")
 
     def _check_writable(self) -> None:

@@ -37,6 +37,7 @@ import json
 import resource
 import sys
 import time
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
@@ -430,7 +431,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
                      for r in rows if r["status"] == STATUS_INVALID][:top]}
     if not ok:
         return _write_summary(out, out_dir, [])
-    worst_rms = np.nanmax(np.stack([_column(ok, "rms", i) for i in range(n_loops)]), axis=0)
+    worst_rms = _worst_over_loops(np.stack([_column(ok, "rms", i) for i in range(n_loops)]))
     ratios = []
     for i in range(n_loops):
         rms = _column(ok, "rms", i)
@@ -524,12 +525,23 @@ def _worst_table(summary: dict) -> str:
     return "\n".join(lines + worst_cases_lines(summary)) + "\n"
 
 
+def _worst_over_loops(values: np.ndarray) -> np.ndarray:
+    """The largest value over the loops of each case (axis 0), NaN where every loop's is NaN.
+
+    A case whose loops all lack a figure (a layer never entered) has no worst value: NaN,
+    without numpy's all-NaN warning on the user's terminal.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmax(values, axis=0)
+
+
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
     xs = sorted({r["params"][x] for r in rows if x in r["params"]})
     ys = sorted({r["params"][y] for r in rows if y in r["params"]})
     maps = {}
     for metric in ("rms", "settle_e", "max_abs_u", "delta"):
-        worst = np.nanmax(np.stack([_column(rows, metric, i) for i in range(n_loops)]), axis=0)
+        worst = _worst_over_loops(np.stack([_column(rows, metric, i) for i in range(n_loops)]))
         grid = np.full((len(ys), len(xs)), np.nan)
         for iy, vy in enumerate(ys):
             for ix, vx in enumerate(xs):
