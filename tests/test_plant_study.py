@@ -126,6 +126,22 @@ def test_verify_on_a_user_plant_judges_its_claims(tmp_path, capsys):
     assert (tmp_path / "ledger.json").exists() and (tmp_path / "ledger.md").exists()
 
 
+def test_remark3_on_a_user_plant_scans_that_plant_s_gains(tmp_path, capsys):
+    # Its evidence quoted Example 2's gain scan on every user plant's ledger.
+    d = _json(capsys, ["verify", PENDULUM, "--json", "--out", str(tmp_path), "-q",
+                       "--only", "remark3"])
+    (claim,) = d["claims"]
+    assert "pendulum with k1, k2 scaled by 0.5/1/2" in claim["evidence"]
+    assert "Example 2" not in claim["evidence"]
+    scan = claim["ours"]["gain_scan"]
+    assert [r["gain_scale"] for r in scan] == [0.5, 1.0, 2.0] and len(scan[0]["delta"]) == 1
+    # Monotone max |u| over the scan, as the verdict requires of it.
+    u = [r["max_abs_u"][0] for r in scan]
+    assert (claim["verdict"] == "holds") == (u[0] < u[1] < u[2] and
+                                            scan[0]["delta"][0] > scan[1]["delta"][0]
+                                            > scan[2]["delta"][0])
+
+
 def test_verify_refutes_lemma1_where_s0_lies_beyond_the_crossover(tmp_path, capsys):
     # Small reaching gains and a far initial state: V0 > V0*, where (20) is below T(V0).
     # k2/k1 = 0.01 puts V0* near 0.5 (|s0*| ~ 1); x0 = 3 starts beyond it.

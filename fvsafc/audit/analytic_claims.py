@@ -16,7 +16,8 @@ from fvsafc.audit.evidence import ClaimContext, Outcome, interval_record
 from fvsafc.audit.strategies import fmt_num
 
 __all__ = ["judge_surface_attractor", "judge_law_closed_loop", "judge_lemma1", "judge_lemma2",
-           "judge_remark1", "judge_remark2", "judge_remark3", "judge_layers_outside",
+           "judge_remark1", "judge_remark2", "judge_remark3", "remark3_outcome",
+           "judge_layers_outside",
            "judge_layers_inside"]
 
 
@@ -224,20 +225,45 @@ def judge_remark3(ctx: ClaimContext) -> Outcome:
         ``holds`` when delta is monotone on samples and on Example 2 with the gains scaled by
         0.5/1/2, and max |u| grows with them.
     """
+    return remark3_outcome(ctx, "Example 2", lambda scale: traces.example_run(
+        "example2", "nominal", ctx.profile.seeds[0], scale), tail_start=5.0)
+
+
+def remark3_outcome(ctx: ClaimContext, label: str, run_scaled, *, tail_start: float) -> Outcome:
+    """Remark 3's verdict: the property check of (33)-(34) and a gain scan of one subject.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    label : str
+        The subject, as the evidence names it.
+    run_scaled : callable
+        ``gain_scale -> (SimResult, controllers)``: the subject's run with k1, k2 scaled.
+    tail_start : float
+        Start of the window of sup |Delta| of the layer delta (s).
+
+    Returns
+    -------
+    Outcome
+        ``holds`` when delta is monotone on samples and over the scan 0.5/1/2, and max |u|
+        grows with the gains.
+    """
     check = ctx.prop("delta of (33)-(34) does not grow with k1 or k2, falls when both grow; "
                      "delta_sharp <= delta", strategies.layer_cases(),
                      boundary_layers.check_layer_monotone)
     rows = []
     for scale in (0.5, 1.0, 2.0):
-        run, ctrls = traces.example_run("example2", "nominal", ctx.profile.seeds[0], scale)
-        deltas = [traces.reaching_analysis(run, ctrls, i)["delta"] for i in range(2)]
+        run, ctrls = run_scaled(scale)
+        deltas = [traces.reaching_analysis(run, ctrls, i, tail_start=tail_start)["delta"]
+                  for i in range(len(ctrls))]
         rows.append({"gain_scale": scale, "max_abs_u": list(run.metrics.max_abs_u),
                      "delta": deltas})
+    n = len(rows[0]["delta"])
     mono_u = all(rows[j]["max_abs_u"][i] < rows[j + 1]["max_abs_u"][i]
-                 for j in range(len(rows) - 1) for i in range(2))
+                 for j in range(len(rows) - 1) for i in range(n))
     mono_d = all(rows[j]["delta"][i] > rows[j + 1]["delta"][i]
-                 for j in range(len(rows) - 1) for i in range(2))
-    evidence = (f"{check.summary}; Example 2 with k1, k2 scaled by 0.5/1/2: max |u| = "
+                 for j in range(len(rows) - 1) for i in range(n))
+    evidence = (f"{check.summary}; {label} with k1, k2 scaled by 0.5/1/2: max |u| = "
                 + "; ".join(", ".join(fmt_num(u, 4) for u in r["max_abs_u"]) for r in rows)
                 + " and delta (observed D) = "
                 + "; ".join(", ".join(fmt_num(d, 3) for d in r["delta"]) for r in rows))

@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from fvsafc.audit import settling_time, traces
+from fvsafc.audit.analytic_claims import remark3_outcome
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.properties import check_holder, holder_exponent
 from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
@@ -40,7 +41,7 @@ __all__ = ["plant_claims", "PLANT_INDEPENDENT"]
 
 #: Claims whose judges do not depend on the plant (kept as they are for any subject).
 PLANT_INDEPENDENT = ("surface.2", "law.15-22", "lemma2", "remark1", "layers.33-35",
-                     "layers.36-37", "remark3")
+                     "layers.36-37")
 
 _T = "pytest tests/test_properties.py -k "
 
@@ -98,6 +99,24 @@ def judge_remark2(ctx: ClaimContext, subject) -> Outcome:
     bad = next(r for r in rows if not (r["conditions"] and r["property_ok"]))
     return Outcome("refuted", evidence, len(rows), counterexample=bad, ours={"loops": rows},
                    checks=checks)
+
+
+def judge_remark3(ctx: ClaimContext, subject) -> Outcome:
+    """Remark 3 on the subject: larger k1, k2 give a smaller layer delta and a larger input.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        As :func:`fvsafc.audit.analytic_claims.remark3_outcome`, the gain scan run on the
+        subject's own plant and gains.
+    """
+    return remark3_outcome(ctx, _label(subject), lambda scale: traces.subject_run(
+        subject, ctx.profile.seeds[0], gain_scale=scale), tail_start=_tail(subject))
 
 
 def judge_lemma1(ctx: ClaimContext, subject) -> Outcome:
@@ -377,6 +396,10 @@ def plant_claims(subject) -> tuple[ClaimSpec, ...]:
         "remark2": ClaimSpec("remark2", "Remark 2",
                              "u of (15) is continuous and non-singular for these gains",
                              _bind(judge_remark2, subject), _T + "'singular or holder'"),
+        "remark3": ClaimSpec("remark3", "Remark 3",
+                             "Larger k1, k2 give a smaller layer delta and a larger control "
+                             "input",
+                             _bind(judge_remark3, subject), test),
         "sim.chattering": ClaimSpec("sim.chattering", "Section 3 (Fig. 2)",
                                     "The control signals are chattering-free",
                                     _bind(judge_chattering, subject), test),

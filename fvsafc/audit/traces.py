@@ -78,7 +78,7 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
 
 
 @lru_cache(maxsize=32)
-def subject_run(subject, seed: int = 0, baseline: str = ""):
+def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 1.0):
     """One run of a study subject over its own horizon (cached per process).
 
     Parameters
@@ -88,6 +88,8 @@ def subject_run(subject, seed: int = 0, baseline: str = ""):
         its ``run`` options (horizon, period, substeps, band) apply.
     seed : int
         Initial weights and noise.
+    gain_scale : float
+        Multiplies k1 and k2 of every loop (Remark 3).
     baseline : str
         ``"sgn"``: the linear SMC ``u = xd'' - c e' - K sgn(s)`` with c = 10, K = 20 instead
         of FVSAFC (15) with the subject's gains (the chattering contrast).
@@ -97,10 +99,16 @@ def subject_run(subject, seed: int = 0, baseline: str = ""):
     run : SimResult
     controllers : tuple of LoopController
     """
+    from dataclasses import replace
+
     from fvsafc.control.controller import linear_smc
     from fvsafc.simulation.simulator import simulate
 
     ctrls = subject.controllers(subject.eps_source)
+    if gain_scale != 1.0:
+        ctrls = [replace(c, reaching_params=(c.reaching_params[0] * gain_scale,
+                                             c.reaching_params[1] * gain_scale,
+                                             *c.reaching_params[2:])) for c in ctrls]
     if baseline == "sgn":
         ctrls = [linear_smc(10.0, 20.0, c.reference, sign=True) for c in ctrls]
     elif baseline:
