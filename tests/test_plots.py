@@ -59,3 +59,26 @@ def test_an_unknown_format_or_panel_is_refused(run, tmp_path):
         plot_run(run, tmp_path, fmt="jpg")
     with pytest.raises(ParameterError, match="panel must be one of"):
         run.plot("phase")
+
+
+@pytest.mark.parametrize("surface, title, unit", [
+    ("fast_terminal", "Sliding surface (2) - ", "[rad]"),
+    ("linear", "Sliding surface linear - ", "[rad/s]"),
+    ("terminal", "Sliding surface terminal - ", "[rad/s]"),
+])
+def test_the_surface_panel_names_the_surface_and_its_unit(surface, title, unit):
+    # s = e + ... of (2) has the unit of e; s = e' + c e and s = e' + beta sig(e)^gamma the
+    # unit of e' (the panel said "(2)" and "[rad]" for every surface).
+    from types import SimpleNamespace
+
+    from fvsafc.simulation.plots import run_figure
+    from fvsafc.simulation.reaching import LoopLaw
+
+    t = np.linspace(0.0, 1.0, 11)
+    law = LoopLaw(surface, "two_power", (1.0, 0.5), (1.0, 1.0, 0.5, 0.5))
+    res = SimpleNamespace(t=t, s=np.exp(-t)[:, None], e=np.exp(-t)[:, None], delta=None,
+                          laws=(law,), plant="p", controllers=("c",))
+    fig = run_figure(res, "surface")
+    ax = fig.axes[0]
+    assert ax.get_title().startswith(title) and ax.get_ylabel().endswith(unit)
+    plt.close(fig)

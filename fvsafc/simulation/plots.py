@@ -226,12 +226,17 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
             if delta is not None and np.isfinite(delta) and delta != band:
                 ax.axhline(delta, color="tab:red", ls=":", lw=1, label=r"$\delta$")
                 ax.axhline(-delta, color="tab:red", ls=":", lw=1)
-            ax.set_ylabel(f"s {names[i]} [{unit}]")
+            # Surface (2) is s = e + ...: the unit of e; the linear and terminal surfaces
+            # are s = e' + ...: the unit of e'.
+            rate = bool(result.laws) and result.laws[i].surface != "fast_terminal"
+            ax.set_ylabel(f"s {names[i]} [{unit}{'/s' if rate else ''}]")
             symlog_axis(ax, band)
             ax.grid(alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)
         axes[-1, 0].set_xlabel("time [s]")
-        axes[0, 0].set_title(f"Sliding surface (2) - {title}")
+        surfaces = sorted({law.surface for law in result.laws}) or ["fast_terminal"]
+        which = "(2)" if surfaces == ["fast_terminal"] else ", ".join(surfaces)
+        axes[0, 0].set_title(f"Sliding surface {which} - {title}")
         return fig
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
