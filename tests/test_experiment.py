@@ -128,6 +128,15 @@ def test_simulate_command_runs_a_file(tmp_path, capsys):
     ref = simulate(plant, ctrls, 0.5, seed=0)
     assert out["rms"] == pytest.approx(list(ref.metrics.rms), rel=1e-12)
     assert out["experiment"] == "short"
+    # The text table: every column starts where its heading does, whatever the digits.
+    assert main(["simulate", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = next(line for line in lines if line.startswith("metric "))
+    starts = [head.index("loop 1"), head.index("loop 2")]
+    for line in lines[lines.index(head) + 1:]:
+        if line.startswith("wrote"):
+            break
+        assert [line[k - 1] for k in starts] == [" ", " "] and line[starts[1]] != " ", line
 
 
 def test_case_seed_draws_the_weights_simulate_draws():

@@ -130,9 +130,12 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
             ("reach |s| <= delta [s]", m.reach_time), ("delta", res.delta),
             ("max |u|", m.max_abs_u), ("chattering [TV(u)/s]", m.chattering),
             ("energy int u^2 dt", m.energy)]
-    print(f"{'metric':<26} " + "  ".join(f"loop {i + 1:<6}" for i in range(len(m.rms))))
-    for name, vals in rows:
-        print(f"{name:<26} {'  '.join(fmt(x) for x in vals)}")
+    cells = [[fmt(x) for x in vals] for _, vals in rows]
+    width = max(len(c) for line in cells for c in [*line, f"loop {len(m.rms)}"])
+    print(f"{'metric':<26} " + "  ".join(f"{f'loop {i + 1}':<{width}}"
+                                         for i in range(len(m.rms))).rstrip())
+    for (name, _), line in zip(rows, cells):
+        print(f"{name:<26} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
     for path in out.get("plots", []):
         print(f"wrote {path}")
     if out.get("saved"):
