@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fvsafc.report.reaching_section import theta_ylim
 from fvsafc.simulation.reaching import (
     LoopLaw,
     input_gain,
@@ -261,3 +262,12 @@ def test_claim_32_verdict_follows_the_theta_time_check():
             worst["example"], worst["loop"])
     else:
         assert out.verdict in ("holds", "holds under")
+
+
+@pytest.mark.parametrize("delta, tail, low", [(1e-3, 5e-5, 1.5e-5), (2e-5, 1e-2, 6e-6),
+                                              (math.inf, 1e-3, 3e-4), (1e-14, 1e-3, 1e-12)])
+def test_the_n_time_figure_shows_both_layers_it_names(delta, tail, low):
+    # A tail delta of 5e-5 lay below the axis floor of 1e-4, yet its line was in the legend.
+    bottom, top = theta_ylim(delta, tail, -0.4)
+    assert bottom == pytest.approx(low) and top == 0.8
+    assert all(bottom < d < top for d in (delta, tail) if math.isfinite(d) and d > 1e-12)

@@ -12,7 +12,7 @@ import numpy as np
 
 from fvsafc.common.formatting import fmt
 
-__all__ = ["reaching_block"]
+__all__ = ["reaching_block", "theta_figure", "theta_ylim"]
 
 _EXAMPLES = ("example1", "example2")
 #: Worst cases of ``fvsafc falsify`` (theta_ratio) kept in the repository, replayed here.
@@ -71,6 +71,26 @@ def _worst_cases(ctx) -> list[str]:
             *rows, "", *[f"![worst case in N-time]({ctx.rel(p)})" for p in figures], ""]
 
 
+def theta_ylim(delta: float, tail_delta: float, s0: float) -> tuple[float, float]:
+    """|s| range of the N-time figure: from below the lower of the two layers to 2 |s0|.
+
+    Both layers are drawn and named in the legend, so both must lie inside the axis.
+
+    Parameters
+    ----------
+    delta, tail_delta : float
+        The self-consistent and the tail-based layers (non-finite or 0: not drawn).
+    s0 : float
+        s(0).
+
+    Returns
+    -------
+    (float, float)
+    """
+    layers = [d for d in (delta, tail_delta) if np.isfinite(d) and d > 0]
+    return max(1e-12, 0.3 * min(layers, default=1e-4)), 2 * abs(s0)
+
+
 def theta_figure(ctx, name: str, r: dict):
     """|s| against the N-time theta beside the pure law from the same |s0|, one loop.
 
@@ -107,7 +127,7 @@ def theta_figure(ctx, name: str, r: dict):
         ax.axvline(r["T_to_delta"], color="tab:green", ls="-.", lw=1,
                    label=r"corrected Lemma 1 $T(|s_0| \to \delta)$")
         ax.set_xlim(0, 3 * max(r["theta_r"], r["T_to_delta"]))
-    ax.set_ylim(max(1e-4, 0.3 * min(delta, r["tail_layer"]["delta"])), 2 * abs(r["s0"]))
+    ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"]))
     ax.set_xlabel(r"N-time $\theta = \int_0^t N\,dr$")
     ax.set_ylabel("|s|")
     ax.set_title(f"{name}, loop {r['loop']}")
