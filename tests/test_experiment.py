@@ -23,6 +23,7 @@ from fvsafc.experiments.experiment import (
     parse_experiment,
     simulate_config,
 )
+from fvsafc.simulation.plots import PANELS
 from fvsafc.simulation.simulator import module_source, plant_module, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -459,3 +460,49 @@ def test_a_user_plant_file_defaults_alpha1_alpha2_to_3_5_as_the_api_does():
     assert (loop["alpha1"], loop["alpha2"]) == (3, 5)
     with pytest.raises(ExperimentError, match="alpha"):
         parse_experiment(USER_PLANT + "alpha1 = 4\n")   # even: not an odd integer
+
+
+DIVERGING = """
+[plant]
+loops = 1
+f = ["50*x1^3 + 10*x1dot"]
+g = ["0.5*tanh(x1_tau)"]
+tau = ["0.15 + 0.05*sin(t)"]
+x0 = [0.5, 0.0]
+[controller]
+reference = ["sin(t)/4"]
+sigma1 = 0.06
+sigma2 = 0.01
+mu1 = 1.4
+mu2 = 1.3
+k1 = 230
+k2 = 185
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.01
+lambda2 = 0.01
+[simulation]
+t_final = 2.0
+divergence_bound = 1.0
+"""
+
+
+def test_a_diverged_simulate_still_writes_its_figures_and_traces_up_to_the_failure(tmp_path,
+                                                                                   capsys):
+    # They were not written at all, leaving nothing to inspect.
+    from fvsafc.cli import main
+    from fvsafc.experiments.build import simulate_config
+
+    path = tmp_path / "d.toml"
+    path.write_text(DIVERGING)
+    res = simulate_config(load_experiment(path).resolve({}, 0), throw=False)
+    assert res.status == "diverged" and res.t.size > 1
+    code = main(["simulate", str(path), "--plot", str(tmp_path), "--save",
+                 str(tmp_path / "run.csv")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.rstrip().endswith(res.message.strip())
+    assert f"wrote {tmp_path / 'run.csv'} (up to the failure)" in err
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(
+        f"d_{panel}.png" for panel in PANELS)
+    data = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=3)
+    np.testing.assert_array_equal(data[:, 0], res.t)

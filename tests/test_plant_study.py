@@ -14,6 +14,7 @@ from scipy.integrate import solve_ivp
 from fvsafc.cli import main
 from fvsafc.examples.paper import get_example
 from fvsafc.experiments.build import simulate_config
+from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.schema import load_experiment, parse_experiment
 from fvsafc.experiments.subject import example_document, study_subject
 from fvsafc.experiments.toml_writer import dumps_toml
@@ -189,10 +190,11 @@ def test_a_delay_free_plant_runs_the_same_in_the_reference_simulator():
 
 
 def test_a_negative_delay_is_still_refused():
+    # By the file's check, naming the key (a run refuses it too: test_hardening_delays.py).
     text = Path(DELAY_FREE).read_text().replace('tau = ["0"]', 'tau = ["-0.1"]')
-    subject = study_subject(parse_experiment(text, "neg.toml"))
-    with pytest.raises(Exception, match="must be >= 0"):
-        simulate(subject.plant(), subject.controllers(), 0.1)
+    with pytest.raises(ExperimentError, match=r"neg.toml: plant.tau: delay tau_1\(t\) must be "
+                                              r">= 0, got tau_1 = -0.1 at t = 0 s"):
+        parse_experiment(text, "neg.toml")
 
 
 # --------------------------------------------------------------------------- the whole study

@@ -75,7 +75,8 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     Parameters
     ----------
     make_run : callable
-        ``() -> SimResult``; may raise SimulationDiverged or ParameterError.
+        ``() -> SimResult``, failed or not (a failed run's traces up to the failure are
+        plotted and saved as asked for); may raise ParameterError.
     json_out : bool
         Print one JSON object instead of the table.
     header : list of str
@@ -95,6 +96,11 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
 
     try:
         res = make_run()
+        if not res.success:
+            # The traces up to the failure are what a user needs to see why: written as
+            # asked for, then the failure is reported.
+            _write_partial(res, extra or {})
+            res.raise_for_status()
     except SimulationDiverged as exc:
         if json_out:
             print(json.dumps({"diverged": True, "error": str(exc), "time": exc.time,
@@ -141,6 +147,20 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     if out.get("saved"):
         print(f"wrote {out['saved']}")
     return 0
+
+
+def _write_partial(res, extra: dict) -> None:
+    """Figures and the saved traces of a failed run, up to its failure (on stderr)."""
+    if res.t.size < 2:
+        return    # failed at its first step: nothing to draw
+    if extra.get("_plot_dir"):
+        from fvsafc.simulation.plots import plot_run
+
+        for path in plot_run(res, extra["_plot_dir"], prefix=extra.get("_prefix", ""),
+                             fmt=extra.get("_format", "png")):
+            print(f"wrote {path} (up to the failure)", file=sys.stderr)
+    if extra.get("_save"):
+        print(f"wrote {res.save(extra['_save'])} (up to the failure)", file=sys.stderr)
 
 
 def save_target(option: str, value: str) -> None:
@@ -341,5 +361,5 @@ def run(args: argparse.Namespace) -> int:
              "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls],
              "rules": cost}
     t_final = opts.pop("t_final")
-    return run_and_report(lambda: simulate(plant, ctrls, t_final, throw=True, **opts),
+    return run_and_report(lambda: simulate(plant, ctrls, t_final, **opts),
                           json_out=args.json, header=header, extra=extra)
