@@ -1,7 +1,8 @@
 """The result store refuses, by name and before writing anything, every file it cannot trust: a
 damaged or truncated store, a file that is not SQLite, another application's database, a
-directory, an edited table or a row that is not its experiment's case; a read-only store can be read and summarized but not written; an empty store has
-nothing to summarize; ``done`` answers for every key across its query chunks."""
+directory, an edited table or a row that is not its experiment's case; a read-only store can
+be read and summarized but not written; an empty store has nothing to summarize; ``done``
+answers for every key across its query chunks."""
 
 from __future__ import annotations
 
@@ -347,9 +348,11 @@ EDITS = [
     (f"UPDATE cases SET {LOOP_METRICS[0]}_1 = 'abc' WHERE case_index = 1",
      f"case 1 has 'abc' in column {LOOP_METRICS[0]}_1"),
     (f"ALTER TABLE cases DROP COLUMN {LOOP_METRICS[-1]}_2",
-     f"its cases table has other columns than schema .* \\(missing \\['{LOOP_METRICS[-1]}_2'\\]"),
+     f"its cases table has other columns than schema .* "
+     f"\\(missing \\['{LOOP_METRICS[-1]}_2'\\]"),
     ("UPDATE cases SET status = 'weird' WHERE case_index = 4", "case 4 has status 'weird'"),
-    ("UPDATE cases SET case_index = -3 WHERE case_index = 2", "case -3 has a negative case_index -3"),
+    ("UPDATE cases SET case_index = -3 WHERE case_index = 2",
+     "case -3 has a negative case_index -3"),
     ("UPDATE cases SET seed = 'x' WHERE case_index = 0", "case 0 has 'x' in column seed"),
     ("INSERT INTO cases SELECT 'k2', case_index, seed, params, drawn, status, message, "
      "fail_step, " + ", ".join(f"{m}_{i}" for i in (1, 2) for m in LOOP_METRICS)

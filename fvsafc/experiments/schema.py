@@ -10,7 +10,6 @@ and their gains come from :mod:`fvsafc.examples.registry` and :mod:`fvsafc.contr
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 import tomllib
@@ -18,8 +17,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
-from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.estimator_inputs import BASIS_CHOICES, estimator_inputs
@@ -27,20 +24,20 @@ from fvsafc.control.registry import CONTROLLERS, ControllerSpec, sliding_gain_na
 from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
 from fvsafc.experiments import config
-from fvsafc.experiments.build import build, build_controllers, build_plant, n_rules
+from fvsafc.experiments.build import build_plant
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
-from fvsafc.model.plant import Plant, delayed, state
-from fvsafc.model.plant import t as t_sym
-from fvsafc.simulation.budget import (
-    SWEEP_TIME_ENV,
-    check_run_size,
-    duration,
-    sweep_time_limit_s,
-    typical_run_seconds,
+from fvsafc.experiments.file_checks import (
+    build_checked,
+    check_ceilings,
+    check_initial_state,
+    check_parameters_used,
+    check_sweep_values,
+    check_time_functions,
+    with_values,
 )
-from fvsafc.simulation.setup import MAX_SEED, control_grid, time_tables
+from fvsafc.simulation.setup import MAX_SEED
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
            "SIMULATION_DEFAULTS", "PLANT_OPTIONS"]
@@ -70,8 +67,6 @@ KEYS = {
 SIMULATION_DEFAULTS = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "band": 5e-3, "seed": 0,
                        "divergence_bound": 1e6}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
-#: The names in an expression's text (a superset of its symbols: functions too).
-_IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
 
 def _all_gains() -> list[str]:
@@ -160,14 +155,14 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
         built = build_plant(config)  # expressions fail here, in file order, before the controller
     except ParameterError as exc:
         raise ExperimentError(f"{file}: {exc}") from None
-    _check_initial_state(ck, built)
+    check_initial_state(ck, built)
     config["controller"] = _parse_controller(ck, ck.table(raw.get("controller", {}),
                                                           "controller"), config["plant"])
     config["simulation"] = _parse_simulation(ck, ck.table(raw.get("simulation", {}),
                                                           "simulation"))
     # Build once: out-of-range gains and bad expressions fail here, before any sweep runs.
-    _build_checked(ck, config, "")
-    _check_parameters_used(ck, raw["plant"].get("parameters", {}), config)
+    build_checked(ck, config, "")
+    check_parameters_used(ck, raw["plant"].get("parameters", {}), config)
     sweep = ck.table(raw.get("sweep", {}), "sweep")
     ck.keys(sweep, "sweep")
     grid, random = _parse_grid(ck, sweep, config), _parse_random(ck, sweep, config)
@@ -182,9 +177,9 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     object.__setattr__(exp, "fingerprint", fingerprint(
         {**config, "sweep": {"reaching": True}} if reaching else config, random))
     object.__setattr__(exp, "source", text)
-    _check_sweep_values(ck, exp)
-    _check_run_size(ck, exp)
-    _check_time_functions(ck, exp)
+    check_sweep_values(ck, exp)
+    check_ceilings(ck, exp)
+    check_time_functions(ck, exp)
     return exp
 
 
@@ -282,49 +277,6 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
                                               f"{out['noise']['low']:g}, got "
                                               f"{out['noise']['high']:g}")
     return out
-
-
-def _check_initial_state(ck: _Checker, plant: Plant) -> None:
-    """f_i and g_i must be finite at x(0), the history being x(0) (``sqrt(x1 - 1)`` at x1 =
-    0.5 would make the first step NaN, reported as a divergence)."""
-    n = plant.n_loops
-    x0 = [sp.Float(v) for v in plant.x0]
-    at = dict(zip(state(n), x0)) | dict(zip(delayed(n), x0)) | {t_sym: sp.Integer(0)}
-    at |= {sp.Symbol(k, real=True): sp.Float(v) for k, v in plant.coefficients.items()}
-    names = ", ".join(f"{s} = {v:g}" for s, v in zip(state_names(n), plant.x0))
-    for key, exprs in (("f", plant.f), ("g", plant.g)):
-        for i, e in enumerate(exprs):
-            try:
-                value = complex(sp.sympify(e).xreplace(at).evalf())
-            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
-                value = complex(math.nan)
-            if not (math.isfinite(value.real) and math.isfinite(value.imag)):
-                got = "is not finite"
-            elif value.imag != 0:
-                got = f"is complex, {value.real:g}{value.imag:+g}i"
-            else:
-                continue
-            raise ck.fail(f"plant.{key}[{i}]", f"{e} {got} at the initial state ({names}, "
-                                               "history the same, t = 0)")
-
-
-def _check_parameters_used(ck: _Checker, given: Mapping, cfg: dict) -> None:
-    """Refuse a parameter of the file that no expression uses: most likely a misspelt name.
-
-    A built-in example's own coefficients count as used (its f and g hold them).
-    """
-    plant = cfg["plant"]
-    texts = [e for key in ("f", "g", "tau", "d") for e in plant.get(key, ())]
-    texts += cfg["controller"].get("reference", [])
-    words = {w for text in texts for w in _IDENT_IN_TEXT.findall(text)}
-    if "example" in plant:
-        words |= set(EXAMPLES[plant["example"]].plant(
-            plant.get("variant", "nominal")).coefficients)
-    for name in given:
-        if name not in words:
-            raise ck.fail(f"plant.parameters.{name}",
-                          "is used by no expression (f, g, tau, d or the reference): a "
-                          "misspelt name? remove it or use it")
 
 
 def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
@@ -610,93 +562,9 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
         lo, hi = ck.numbers(pair, key, 2)
         if not lo < hi:
             raise ck.fail(key, f"needs lo < hi, got {pair!r}")
-        _build_checked(ck, _with(cfg, {path: lo}), f"{key} = {lo:g}", plant=False)
-        _build_checked(ck, _with(cfg, {path: hi}), f"{key} = {hi:g}", plant=False)
+        build_checked(ck, with_values(cfg, {path: lo}), f"{key} = {lo:g}", plant=False)
+        build_checked(ck, with_values(cfg, {path: hi}), f"{key} = {hi:g}", plant=False)
         out["bounds"][path] = [lo, hi]
     return out
 
 
-def _with(cfg: dict, params: Mapping) -> dict:
-    out = copy.deepcopy(cfg)
-    for path, value in params.items():
-        config.assign(out, path, value)
-    return out
-
-
-def _check_sweep_values(ck: _Checker, exp: Experiment) -> None:
-    """Every grid point (and the ends of every uniform draw) must give admissible gains."""
-    if math.prod(len(v) for v in exp.grid.values()) <= 100_000:
-        for point in exp.grid_points():
-            if any(p.startswith("controller.") for p in point):
-                _build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False)
-    for path, spec in exp.random.items():
-        if path.startswith("controller.") and "uniform" in spec:
-            for end in spec["uniform"]:
-                _build_checked(ck, _with(exp.config, {path: end}),
-                               f"sweep.random.{path!r} = {end:g}", plant=False)
-
-
-def _check_time_functions(ck: _Checker, exp: Experiment) -> None:
-    """Delays and disturbances on the run's own time grid, checked as a run checks them.
-
-    A delay that is negative, grows as fast as time, or is shorter than the integration step
-    somewhere on [0, t_final], and a disturbance that is not finite there, are refused here
-    (after the memory check, which bounds the grid) instead of at the first run.
-    """
-    sim = exp.config["simulation"]
-    n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
-    plant = build(exp.config).plant.sampled_data_form(h)
-    try:
-        time_tables(plant, sim["t_final"], h, 2 * n_steps * sim["substeps"] + 1)
-    except ParameterError as exc:
-        raise ck.fail("plant.tau" if str(exc).startswith("delay") else "plant.d",
-                      str(exc)) from None
-
-
-def _check_run_size(ck: _Checker, exp: Experiment) -> None:
-    """A single traced run and one sweep batch must fit the memory ceiling
-    (:func:`~fvsafc.simulation.budget.check_run_size`), refused here before any run."""
-    sim = exp.config["simulation"]
-    t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
-    built = build(exp.config)
-    if not math.isfinite(t_final / sim["dt"]):
-        raise ck.fail("falsify.t_final", f"t_final / dt must be finite, got {t_final:g} / "
-                                         f"{sim['dt']:g}")
-    n_steps = max(1, round(t_final / sim["dt"]))
-    rules = n_rules(built)
-    try:
-        check_run_size(built.plant, n_steps, sim["dt"], sim["substeps"], rules, traced=True)
-        cases = min(exp.batch_size, exp.n_cases)
-        check_run_size(built.plant, round(sim["t_final"] / sim["dt"]), sim["dt"],
-                       sim["substeps"], rules, traced=False, batch=cases,
-                       threads=get_num_threads(), what=f"a sweep batch of {cases} cases")
-    except ParameterError as exc:
-        raise ck.fail("simulation", str(exc)) from None
-    # The whole sweep at the typical speed on this machine's threads: a sweep resumes, so only
-    # one that could never finish is refused.
-    threads = get_num_threads()
-    total = exp.n_cases * typical_run_seconds(
-        n_loops=built.plant.n_loops, n_steps=round(sim["t_final"] / sim["dt"]),
-        substeps=sim["substeps"], n_rules=rules) / threads
-    try:
-        limit = sweep_time_limit_s()
-    except ParameterError as exc:
-        raise ck.fail("sweep", str(exc)) from None
-    if total > limit:
-        raise ck.fail("sweep", f"{exp.n_cases} cases would take ~{duration(total)} on "
-                               f"{threads} thread(s), over the ceiling of {duration(limit)} "
-                               f"({SWEEP_TIME_ENV}): fewer seeds or grid points, or raise it")
-
-
-def _build_checked(ck: _Checker, cfg: dict, what: str, *, plant: bool = True) -> None:
-    try:
-        if plant:
-            build(cfg)
-        else:
-            build_controllers(cfg)
-    except ExperimentError:
-        raise
-    except ParameterError as exc:
-        if not what:
-            raise ExperimentError(f"{ck.file}: {exc}") from None
-        raise ck.fail(what, str(exc)) from None

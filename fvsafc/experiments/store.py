@@ -34,7 +34,8 @@ naming it refuses a directory, a file not SQLite or cut short, another applicati
 ``PRAGMA integrity_check`` (10-15 ms on 10,000 two-loop cases, 5.6 MB; it finds damaged pages
 and indexes, not a changed number in a row), an edited ``cases`` table (other columns, a case
 stored twice, a value of a type or a status no sweep writes), and writing a read-only store
-(reading works). A sweep also refuses a row whose index, seed and key are not those its
+(reading works); :mod:`fvsafc.experiments.store_checks` makes these checks and defines the
+errors. A sweep also refuses a row whose index, seed and key are not those its
 experiment gives the case (:meth:`ResultStore.check_cases`), before it runs anything. An
 empty file or a database without tables (a sweep killed while creating it) is a new store.
 """
@@ -49,16 +50,30 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
-from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.store_checks import (
+    RESTORE,
+    StoreDamaged,
+    StoreEmpty,
+    StoreError,
+    StoreMismatch,
+    StoreNotAStore,
+    StoreReadOnly,
+    StoreSchemaMismatch,
+    check_file,
+    check_schema,
+    database_error,
+    inspect_store,
+    loop_columns,
+    one_line,
+    write_error,
+)
 from fvsafc.experiments.store_columns import (
     CASE_COLUMNS,
     LOOP_METRICS,
-    SCHEMA_CONTENTS,
     SCHEMA_VERSION,
     STATUS_INVALID,
     SWEEP_COLUMNS,
 )
-from fvsafc.simulation.result import STATUSES
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
            "STATUS_INVALID", "StoreError", "StoreMismatch", "StoreSchemaMismatch",
@@ -67,134 +82,6 @@ __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHE
 
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
-#: The first 16 bytes of every SQLite 3 database file.
-_SQLITE_MAGIC = b"SQLite format 3\x00"
-#: The ``meta`` keys every store of this project has had (schema 1 on).
-_META_KEYS = ("fingerprint", "n_loops")
-_RESTORE = "restore it from a copy or move it away and rerun the sweep"
-_UNTOUCHED = "so not a result store: left untouched; give another --store"
-
-
-class StoreError(ParameterError):
-    """A file that cannot serve as the result store asked for; the message names it."""
-
-
-class StoreMismatch(StoreError):
-    """The store holds another experiment (other fingerprint or loop count)."""
-
-
-class StoreSchemaMismatch(StoreMismatch):
-    """The store was written with another table layout (:data:`SCHEMA_VERSION`)."""
-
-
-class StoreNotAStore(StoreError):
-    """Not a result store: a directory, a file that is not SQLite, another application's."""
-
-
-class StoreDamaged(StoreError):
-    """A store cut short or failing SQLite's integrity check."""
-
-
-class StoreReadOnly(StoreError):
-    """A store to be written whose file or folder cannot be written."""
-
-
-class StoreEmpty(StoreError):
-    """A store without cases, where cases are needed (summaries)."""
-
-
-def _columns(n_loops: int) -> list[str]:
-    return [f"{m}_{i + 1}" for i in range(n_loops) for m in LOOP_METRICS]
-
-
-def check_schema(meta: dict, path: str | Path) -> None:
-    """Refuse a store whose recorded schema is not this version's.
-
-    Parameters
-    ----------
-    meta : dict
-        The store's ``meta`` table (key -> text).
-    path : str or Path
-        The store, for the message.
-
-    Returns
-    -------
-    None
-
-    Raises
-    ------
-    StoreSchemaMismatch
-        If the version or the column list differs.
-    """
-    version = meta.get("schema_version", "1")
-    n_loops = int(meta.get("n_loops", 0))
-    columns = meta.get("columns")
-    if version == str(SCHEMA_VERSION) and (columns is None
-                                           or json.loads(columns) == _columns(n_loops)):
-        return
-    raise StoreSchemaMismatch(
-        f"store {path} was written with result-store schema {version}, this fvsafc writes "
-        f"schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS}): its rows are not comparable with new "
-        f"ones; "
-        f"move it away or give another --store, and rerun the sweep")
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
-def _check_file(path: Path) -> bool:
-    """Refuse what cannot be a store file, from its bytes alone; False if there is none."""
-    if path.is_dir():
-        raise StoreNotAStore(f"store {path} is a directory, not a result store file: give the "
-                             f"path of a file (--store DIR/NAME.sqlite)")
-    if not path.exists():
-        return False
-    try:
-        with open(path, "rb") as f:
-            header = f.read(100)
-        size = path.stat().st_size
-    except OSError as exc:
-        raise StoreError(f"store {path} cannot be read: {exc.strerror or exc}") from None
-    if size == 0:
-        return True
-    if header[:16] != _SQLITE_MAGIC and not (len(header) < 16
-                                             and _SQLITE_MAGIC.startswith(header)):
-        raise StoreNotAStore(f"store {path} is not a SQLite database (it does not start with "
-                             f"the SQLite header), {_UNTOUCHED}")
-    if len(header) < 100:
-        raise StoreDamaged(f"store {path} is truncated: {size} bytes, shorter than the "
-                           f"100-byte SQLite header; {_RESTORE}")
-    page_size = int.from_bytes(header[16:18], "big")
-    page_size = 65536 if page_size == 1 else page_size
-    pages = int.from_bytes(header[28:32], "big")
-    # The page count is valid if "version-valid-for" equals the change counter; with frames in
-    # the log the file may lag behind it (a checkpoint cut short, which SQLite recovers).
-    valid = header[24:28] == header[92:96] and pages > 0
-    wal = path.with_name(path.name + "-wal")
-    if valid and not (wal.exists() and wal.stat().st_size) and size < pages * page_size:
-        raise StoreDamaged(f"store {path} is truncated: {size} bytes, its header records "
-                           f"{pages} pages of {page_size} bytes; {_RESTORE}")
-    return True
-
-
-def _database_error(path: Path, exc: sqlite3.DatabaseError) -> StoreError:
-    if getattr(exc, "sqlite_errorname", "").startswith(("SQLITE_READONLY", "SQLITE_CANTOPEN")):
-        return StoreError(f"store {path} cannot be read here: {_one_line(exc)}")
-    if getattr(exc, "sqlite_errorname", "") == "SQLITE_NOTADB":
-        return StoreNotAStore(f"store {path} is not a SQLite database ({_one_line(exc)}), "
-                              f"{_UNTOUCHED}")
-    return StoreDamaged(f"store {path} is damaged: SQLite reports {_one_line(exc)!r}; {_RESTORE}")
-
-
-def _write_error(path: Path, exc: sqlite3.DatabaseError, what: str) -> StoreError:
-    if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
-        return StoreReadOnly(f"store {path} cannot be written: {_one_line(exc)}")
-    if what:
-        return StoreError(f"store {path}: {what}{_one_line(exc)}")
-    return _database_error(path, exc)
-
-
 def _connect_read_only(path: Path) -> sqlite3.Connection:
     """A connection that cannot write, checkpoint or leave a file beside the store."""
     with open(path, "rb") as f:
@@ -206,83 +93,6 @@ def _connect_read_only(path: Path) -> sqlite3.Connection:
     mode = "ro&immutable=1" if lone else "ro"
     return sqlite3.connect(f"{path.resolve().as_uri()}?mode={mode}", uri=True, timeout=60.0,
                            isolation_level=None)
-
-
-def _inspect(db: sqlite3.Connection, path: Path) -> dict | None:
-    """The store's ``meta`` after the identity, schema and integrity checks (None: no tables)."""
-    try:
-        tables = dict(db.execute("SELECT name, type FROM sqlite_master"))
-        if not tables:
-            return None
-        meta = None
-        if tables.get("meta") == "table":
-            cols = [c[1] for c in db.execute("PRAGMA table_info(meta)")]
-            if cols == ["key", "value"]:
-                meta = dict(db.execute("SELECT key, value FROM meta"))
-        if meta is None or not all(k in meta for k in _META_KEYS):
-            names = ", ".join(sorted(n for n in tables if not n.startswith("sqlite_"))) or "-"
-            raise StoreNotAStore(f"store {path} is a SQLite database of another application "
-                                 f"(tables: {names}), not an fvsafc result store: left "
-                                 f"untouched; give another --store")
-        check_schema(meta, path)
-        problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
-        if problems == ["ok"] and tables.get("cases") == "table":
-            _check_rows(db, path, int(meta["n_loops"]))
-    except sqlite3.DatabaseError as exc:
-        raise _database_error(path, exc) from None
-    if problems != ["ok"]:
-        lines = [line.strip() for text in problems for line in str(text).splitlines()
-                 if line.strip() and not line.startswith("***")]
-        more = f" and {len(lines) - 1} more problems" if len(lines) > 1 else ""
-        raise StoreDamaged(f"store {path} is damaged: SQLite's integrity check reports "
-                           f"{lines[0]!r}{more}; {_RESTORE}")
-    return meta
-
-
-def _check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
-    """Refuse a ``cases`` table whose layout or rows no sweep of this schema writes.
-
-    SQLite's integrity check sees damaged pages, not an edited table: a dropped column, a case
-    stored twice, a number replaced by text or an unknown status. Two queries over the table
-    (a few ms for 10,000 cases) find the first such row.
-    """
-    have = [c[1] for c in db.execute("PRAGMA table_info(cases)")]
-    want = [*CASE_COLUMNS, *_columns(n_loops), "finished"]
-    if have != want:
-        missing = [c for c in want if c not in have]
-        extra = [c for c in have if c not in want]
-        raise StoreDamaged(f"store {path} is damaged: its cases table has other columns than "
-                           f"schema {SCHEMA_VERSION} writes (missing {missing or '-'}, extra "
-                           f"{extra or '-'}); {_RESTORE}")
-    twice = db.execute("SELECT case_index FROM cases GROUP BY case_index HAVING COUNT(*) > 1 "
-                       "LIMIT 1").fetchone()
-    if twice:
-        raise StoreDamaged(f"store {path} is damaged: case {twice[0]} is stored more than once "
-                           f"(under different keys); {_RESTORE}")
-    kinds = {"key": "('text')", "case_index": "('integer')", "seed": "('integer')",
-             "params": "('text')", "drawn": "('text')", "status": "('text')",
-             "message": "('text', 'null')", "fail_step": "('integer')",
-             **{c: "('real', 'integer', 'null')" for c in (*_columns(n_loops), "finished")}}
-    statuses = sorted({*STATUSES.values(), STATUS_INVALID})
-    wrong = " OR ".join([f"typeof({c}) NOT IN {k}" for c, k in kinds.items()]
-                        + ["case_index < 0", "seed < 0",
-                           f"status NOT IN ({', '.join('?' * len(statuses))})"])
-    row = db.execute(f"SELECT * FROM cases WHERE {wrong} LIMIT 1", statuses).fetchone()
-    if row is None:
-        return
-    values = dict(zip(have, row))
-    bad = next((c for c, k in kinds.items()
-                if db.execute(f"SELECT typeof(?) IN {k}", (values[c],)).fetchone()[0] == 0),
-               None)
-    if bad is not None:
-        reason = f"{values[bad]!r} in column {bad}, not a value a sweep writes there"
-    elif values["case_index"] < 0 or values["seed"] < 0:
-        bad = "case_index" if values["case_index"] < 0 else "seed"
-        reason = f"a negative {bad} {values[bad]}"
-    else:
-        reason = f"status {values['status']!r}, not one of {statuses}"
-    raise StoreDamaged(f"store {path} is damaged: case {values['case_index']!r} has {reason}; "
-                       f"{_RESTORE}")
 
 
 def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
@@ -310,16 +120,16 @@ def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
         :class:`StoreDamaged`, :class:`StoreSchemaMismatch`, :class:`StoreEmpty` (no tables).
     """
     path = Path(path)
-    if not _check_file(path):
+    if not check_file(path):
         raise StoreError(f"no result store at {path}: run the sweep first")
     if path.stat().st_size == 0:
         raise StoreEmpty(f"store {path} is empty (0 bytes): no sweep has stored a case in it")
     try:
         db = _connect_read_only(path)
     except sqlite3.DatabaseError as exc:
-        raise _database_error(path, exc) from None
+        raise database_error(path, exc) from None
     try:
-        meta = _inspect(db, path)
+        meta = inspect_store(db, path)
     except BaseException:
         db.close()
         raise
@@ -358,7 +168,7 @@ class ResultStore:
                  info: dict | None = None, *, read_only: bool = False):
         self.path = Path(path)
         self.n_loops = int(n_loops)
-        self.columns = _columns(self.n_loops)
+        self.columns = loop_columns(self.n_loops)
         self.fingerprint = fingerprint
         self.read_only = bool(read_only)
         if read_only:
@@ -376,19 +186,19 @@ class ResultStore:
             # isolation_level=None: transactions are opened explicitly, one per committed batch.
             self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         except (OSError, sqlite3.Error) as exc:
-            raise StoreError(f"store {self.path} cannot be created: {_one_line(exc)}") from None
+            raise StoreError(f"store {self.path} cannot be created: {one_line(exc)}") from None
         try:
             self.meta = self._create(fingerprint, name, info)
         except sqlite3.DatabaseError as exc:
             self.db.close()
-            raise _write_error(self.path, exc, "") from None
+            raise write_error(self.path, exc, "") from None
         except BaseException:
             self.db.close()
             raise
 
     def _check_existing(self) -> None:
         """Check an existing file before anything writes to it (an empty one is new)."""
-        if not _check_file(self.path):
+        if not check_file(self.path):
             return
         try:
             db, meta = open_read_only(self.path)
@@ -506,7 +316,7 @@ class ResultStore:
                     self.db.execute("ROLLBACK")
                 raise
         except sqlite3.DatabaseError as exc:
-            raise _write_error(self.path, exc, f"storing {len(rows)} cases failed: ") from None
+            raise write_error(self.path, exc, f"storing {len(rows)} cases failed: ") from None
         return added
 
     def _values(self, row: dict, now: float) -> tuple:
@@ -596,7 +406,7 @@ class ResultStore:
                                   f"{expected[1]!r} this experiment gives it")
                     else:
                         reason = f"case {index} is stored with seed {seed}, not {expected[0]}"
-                    raise StoreDamaged(f"store {self.path} is damaged: {reason}; {_RESTORE}")
+                    raise StoreDamaged(f"store {self.path} is damaged: {reason}; {RESTORE}")
 
     def count(self) -> int:
         """Number of stored cases.
@@ -668,7 +478,7 @@ def read_rows(db: sqlite3.Connection, path: str | Path,
                         row[k] = json.loads(row[k])
                     except (TypeError, ValueError):
                         raise StoreDamaged(f"store {path} is damaged: case {row.get('case_index')}"
-                                           f" has an unreadable {k} column; {_RESTORE}") from None
+                                           f" has an unreadable {k} column; {RESTORE}") from None
             yield row
     except sqlite3.DatabaseError as exc:
-        raise _database_error(Path(path), exc) from None
+        raise database_error(Path(path), exc) from None

@@ -19,7 +19,6 @@ status                        exception               the loop stopped because
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -1,0 +1,268 @@
+"""Checks of a parsed experiment against what its runs would refuse, made when it is read.
+
+:func:`fvsafc.experiments.schema.parse_experiment` calls these after the tables are parsed, so a
+file is refused with its key before any run: the plant not finite at its initial state, a
+parameter no expression uses, a grid point or draw end with gains outside their admissible set,
+a run, a sweep batch or a whole sweep over its ceilings, and delays or disturbances a run would
+refuse on its own time grid.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+from collections.abc import Mapping
+
+import sympy as sp
+from numba import get_num_threads
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.examples.registry import EXAMPLES
+from fvsafc.experiments import config
+from fvsafc.experiments.build import build, build_controllers, n_rules
+from fvsafc.experiments.checker import Checker
+from fvsafc.experiments.config import Experiment, ExperimentError, state_names
+from fvsafc.model.plant import Plant, delayed, state
+from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.budget import (
+    SWEEP_TIME_ENV,
+    check_run_size,
+    duration,
+    sweep_time_limit_s,
+    typical_run_seconds,
+)
+from fvsafc.simulation.setup import control_grid, time_tables
+
+__all__ = ["check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
+           "check_time_functions", "check_ceilings", "build_checked"]
+
+#: The names in an expression's text (a superset of its symbols: functions too).
+_IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+def check_initial_state(ck: Checker, plant: Plant) -> None:
+    """f_i and g_i of (1) must be finite and real at x(0), the history being x(0).
+
+    ``sqrt(x1 - 1)`` at x1 = 0.5 would make the first step NaN, reported as a divergence.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    plant : Plant
+        The file's plant.
+
+    Raises
+    ------
+    ExperimentError
+        At ``plant.f[i]`` or ``plant.g[i]``.
+    """
+    n = plant.n_loops
+    x0 = [sp.Float(v) for v in plant.x0]
+    at = dict(zip(state(n), x0)) | dict(zip(delayed(n), x0)) | {t_sym: sp.Integer(0)}
+    at |= {sp.Symbol(k, real=True): sp.Float(v) for k, v in plant.coefficients.items()}
+    names = ", ".join(f"{s} = {v:g}" for s, v in zip(state_names(n), plant.x0))
+    for key, exprs in (("f", plant.f), ("g", plant.g)):
+        for i, e in enumerate(exprs):
+            try:
+                value = complex(sp.sympify(e).xreplace(at).evalf())
+            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+                value = complex(math.nan)
+            if not (math.isfinite(value.real) and math.isfinite(value.imag)):
+                got = "is not finite"
+            elif value.imag != 0:
+                got = f"is complex, {value.real:g}{value.imag:+g}i"
+            else:
+                continue
+            raise ck.fail(f"plant.{key}[{i}]", f"{e} {got} at the initial state ({names}, "
+                                               "history the same, t = 0)")
+
+
+def check_parameters_used(ck: Checker, given: Mapping, cfg: dict) -> None:
+    """Refuse a parameter of the file that no expression uses: most likely a misspelt name.
+
+    A built-in example's own coefficients count as used (its f and g hold them).
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    given : mapping
+        The file's ``[plant.parameters]`` as written.
+    cfg : dict
+        The parsed configuration.
+
+    Raises
+    ------
+    ExperimentError
+        At ``plant.parameters.NAME``.
+    """
+    plant = cfg["plant"]
+    texts = [e for key in ("f", "g", "tau", "d") for e in plant.get(key, ())]
+    texts += cfg["controller"].get("reference", [])
+    words = {w for text in texts for w in _IDENT_IN_TEXT.findall(text)}
+    if "example" in plant:
+        words |= set(EXAMPLES[plant["example"]].plant(
+            plant.get("variant", "nominal")).coefficients)
+    for name in given:
+        if name not in words:
+            raise ck.fail(f"plant.parameters.{name}",
+                          "is used by no expression (f, g, tau, d or the reference): a "
+                          "misspelt name? remove it or use it")
+
+
+def with_values(cfg: dict, params: Mapping) -> dict:
+    """A copy of ``cfg`` with ``{path: value}`` assigned (a grid point, a draw's end).
+
+    Parameters
+    ----------
+    cfg : dict
+        A parsed configuration (left unchanged).
+    params : mapping
+        Dotted paths and their values.
+
+    Returns
+    -------
+    dict
+    """
+    out = copy.deepcopy(cfg)
+    for path, value in params.items():
+        config.assign(out, path, value)
+    return out
+
+
+def check_sweep_values(ck: Checker, exp: Experiment) -> None:
+    """Every grid point (and the ends of every uniform draw) must give admissible gains.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    exp : Experiment
+        The parsed experiment.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the grid point or the draw's end.
+    """
+    if math.prod(len(v) for v in exp.grid.values()) <= 100_000:
+        for point in exp.grid_points():
+            if any(p.startswith("controller.") for p in point):
+                build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False)
+    for path, spec in exp.random.items():
+        if path.startswith("controller.") and "uniform" in spec:
+            for end in spec["uniform"]:
+                build_checked(ck, with_values(exp.config, {path: end}),
+                               f"sweep.random.{path!r} = {end:g}", plant=False)
+
+
+def check_time_functions(ck: Checker, exp: Experiment) -> None:
+    """Delays and disturbances on the run's own time grid, checked as a run checks them.
+
+    A delay that is negative, grows as fast as time, or is shorter than the integration step
+    somewhere on [0, t_final], and a disturbance that is not finite there, are refused here
+    (after the memory check, which bounds the grid) instead of at the first run.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    exp : Experiment
+        The parsed experiment.
+
+    Raises
+    ------
+    ExperimentError
+        At ``plant.tau`` or ``plant.d``.
+    """
+    sim = exp.config["simulation"]
+    n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
+    plant = build(exp.config).plant.sampled_data_form(h)
+    try:
+        time_tables(plant, sim["t_final"], h, 2 * n_steps * sim["substeps"] + 1)
+    except ParameterError as exc:
+        raise ck.fail("plant.tau" if str(exc).startswith("delay") else "plant.d",
+                      str(exc)) from None
+
+
+def check_ceilings(ck: Checker, exp: Experiment) -> None:
+    """A traced run, a sweep batch and the whole sweep within their ceilings.
+
+    The run and the batch (memory and time) by :func:`~fvsafc.simulation.budget.check_run_size`; the sweep at
+    the typical speed on this machine's threads against
+    :func:`~fvsafc.simulation.budget.sweep_time_limit_s` (a sweep resumes, so only one that
+    could never finish is refused).
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    exp : Experiment
+        The parsed experiment.
+
+    Raises
+    ------
+    ExperimentError
+        At ``simulation``, ``falsify.t_final`` or ``sweep``.
+    """
+    sim = exp.config["simulation"]
+    t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
+    built = build(exp.config)
+    if not math.isfinite(t_final / sim["dt"]):
+        raise ck.fail("falsify.t_final", f"t_final / dt must be finite, got {t_final:g} / "
+                                         f"{sim['dt']:g}")
+    n_steps = max(1, round(t_final / sim["dt"]))
+    rules = n_rules(built)
+    try:
+        check_run_size(built.plant, n_steps, sim["dt"], sim["substeps"], rules, traced=True)
+        cases = min(exp.batch_size, exp.n_cases)
+        check_run_size(built.plant, round(sim["t_final"] / sim["dt"]), sim["dt"],
+                       sim["substeps"], rules, traced=False, batch=cases,
+                       threads=get_num_threads(), what=f"a sweep batch of {cases} cases")
+    except ParameterError as exc:
+        raise ck.fail("simulation", str(exc)) from None
+    threads = get_num_threads()
+    total = exp.n_cases * typical_run_seconds(
+        n_loops=built.plant.n_loops, n_steps=round(sim["t_final"] / sim["dt"]),
+        substeps=sim["substeps"], n_rules=rules) / threads
+    try:
+        limit = sweep_time_limit_s()
+    except ParameterError as exc:
+        raise ck.fail("sweep", str(exc)) from None
+    if total > limit:
+        raise ck.fail("sweep", f"{exp.n_cases} cases would take ~{duration(total)} on "
+                               f"{threads} thread(s), over the ceiling of {duration(limit)} "
+                               f"({SWEEP_TIME_ENV}): fewer seeds or grid points, or raise it")
+
+
+def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True) -> None:
+    """Build ``cfg`` (the plant too, or only the controllers) and refuse what fails to build.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    cfg : dict
+        A configuration.
+    what : str
+        The key the error names; empty: the message as the build gives it, after the file.
+    plant : bool
+        Build the plant too.
+
+    Raises
+    ------
+    ExperimentError
+    """
+    try:
+        if plant:
+            build(cfg)
+        else:
+            build_controllers(cfg)
+    except ExperimentError:
+        raise
+    except ParameterError as exc:
+        if not what:
+            raise ExperimentError(f"{ck.file}: {exc}") from None
+        raise ck.fail(what, str(exc)) from None

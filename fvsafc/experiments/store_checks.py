@@ -1,0 +1,330 @@
+"""What makes a file a result store this suite can trust, and the errors that refuse one.
+
+:func:`check_file` looks at the bytes (a directory, a file that is not SQLite or is cut short),
+:func:`inspect_store` at the database: another application's tables, another schema
+(:func:`check_schema`), SQLite's integrity check, and :func:`check_rows`, the edits that check
+cannot see (other columns, a case stored twice, a value of a type or a status no sweep
+writes). :mod:`fvsafc.experiments.store` opens a store only after these.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.store_columns import (
+    CASE_COLUMNS,
+    LOOP_METRICS,
+    SCHEMA_CONTENTS,
+    SCHEMA_VERSION,
+    STATUS_INVALID,
+)
+from fvsafc.simulation.result import STATUSES
+
+__all__ = ["StoreError", "StoreMismatch", "StoreSchemaMismatch", "StoreNotAStore",
+           "StoreDamaged", "StoreReadOnly", "StoreEmpty", "SQLITE_MAGIC", "META_KEYS",
+           "RESTORE", "UNTOUCHED", "loop_columns", "check_schema", "one_line", "check_file",
+           "database_error", "write_error", "inspect_store", "check_rows"]
+
+#: The first 16 bytes of every SQLite 3 database file.
+SQLITE_MAGIC = b"SQLite format 3\x00"
+#: The ``meta`` keys every store of this project has had (schema 1 on).
+META_KEYS = ("fingerprint", "n_loops")
+RESTORE = "restore it from a copy or move it away and rerun the sweep"
+UNTOUCHED = "so not a result store: left untouched; give another --store"
+
+
+class StoreError(ParameterError):
+    """A file that cannot serve as the result store asked for; the message names it."""
+
+
+class StoreMismatch(StoreError):
+    """The store holds another experiment (other fingerprint or loop count)."""
+
+
+class StoreSchemaMismatch(StoreMismatch):
+    """The store was written with another table layout (:data:`SCHEMA_VERSION`)."""
+
+
+class StoreNotAStore(StoreError):
+    """Not a result store: a directory, a file that is not SQLite, another application's."""
+
+
+class StoreDamaged(StoreError):
+    """A store cut short or failing SQLite's integrity check."""
+
+
+class StoreReadOnly(StoreError):
+    """A store to be written whose file or folder cannot be written."""
+
+
+class StoreEmpty(StoreError):
+    """A store without cases, where cases are needed (summaries)."""
+
+
+def loop_columns(n_loops: int) -> list[str]:
+    """The per-loop columns ``<metric>_<i>`` of a store of ``n_loops`` loops, in table order.
+
+    Parameters
+    ----------
+    n_loops : int
+
+    Returns
+    -------
+    list of str
+    """
+    return [f"{m}_{i + 1}" for i in range(n_loops) for m in LOOP_METRICS]
+
+
+def check_schema(meta: dict, path: str | Path) -> None:
+    """Refuse a store whose recorded schema is not this version's.
+
+    Parameters
+    ----------
+    meta : dict
+        The store's ``meta`` table (key -> text).
+    path : str or Path
+        The store, for the message.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    StoreSchemaMismatch
+        If the version or the column list differs.
+    """
+    version = meta.get("schema_version", "1")
+    n_loops = int(meta.get("n_loops", 0))
+    columns = meta.get("columns")
+    if version == str(SCHEMA_VERSION) and (columns is None
+                                           or json.loads(columns) == loop_columns(n_loops)):
+        return
+    raise StoreSchemaMismatch(
+        f"store {path} was written with result-store schema {version}, this fvsafc writes "
+        f"schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS}): its rows are not comparable with new "
+        f"ones; "
+        f"move it away or give another --store, and rerun the sweep")
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line (SQLite's messages may hold newlines).
+
+    Parameters
+    ----------
+    text : object
+        A message or an exception.
+
+    Returns
+    -------
+    str
+    """
+    return " ".join(str(text).split())
+
+
+def check_file(path: Path) -> bool:
+    """Refuse what cannot be a store file, from its bytes alone.
+
+    Parameters
+    ----------
+    path : Path
+        The store.
+
+    Returns
+    -------
+    bool
+        False if there is no file, True for a file that may be a store (an empty one too).
+
+    Raises
+    ------
+    StoreError
+        A directory, an unreadable file, a file that is not SQLite or that is cut short.
+    """
+    if path.is_dir():
+        raise StoreNotAStore(f"store {path} is a directory, not a result store file: give the "
+                             f"path of a file (--store DIR/NAME.sqlite)")
+    if not path.exists():
+        return False
+    try:
+        with open(path, "rb") as f:
+            header = f.read(100)
+        size = path.stat().st_size
+    except OSError as exc:
+        raise StoreError(f"store {path} cannot be read: {exc.strerror or exc}") from None
+    if size == 0:
+        return True
+    if header[:16] != SQLITE_MAGIC and not (len(header) < 16
+                                             and SQLITE_MAGIC.startswith(header)):
+        raise StoreNotAStore(f"store {path} is not a SQLite database (it does not start with "
+                             f"the SQLite header), {UNTOUCHED}")
+    if len(header) < 100:
+        raise StoreDamaged(f"store {path} is truncated: {size} bytes, shorter than the "
+                           f"100-byte SQLite header; {RESTORE}")
+    page_size = int.from_bytes(header[16:18], "big")
+    page_size = 65536 if page_size == 1 else page_size
+    pages = int.from_bytes(header[28:32], "big")
+    # The page count is valid if "version-valid-for" equals the change counter; with frames in
+    # the log the file may lag behind it (a checkpoint cut short, which SQLite recovers).
+    valid = header[24:28] == header[92:96] and pages > 0
+    wal = path.with_name(path.name + "-wal")
+    if valid and not (wal.exists() and wal.stat().st_size) and size < pages * page_size:
+        raise StoreDamaged(f"store {path} is truncated: {size} bytes, its header records "
+                           f"{pages} pages of {page_size} bytes; {RESTORE}")
+    return True
+
+
+def database_error(path: Path, exc: sqlite3.DatabaseError) -> StoreError:
+    """The store error of a SQLite error met while reading ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The store.
+    exc : sqlite3.DatabaseError
+        What SQLite raised.
+
+    Returns
+    -------
+    StoreError
+    """
+    if getattr(exc, "sqlite_errorname", "").startswith(("SQLITE_READONLY", "SQLITE_CANTOPEN")):
+        return StoreError(f"store {path} cannot be read here: {one_line(exc)}")
+    if getattr(exc, "sqlite_errorname", "") == "SQLITE_NOTADB":
+        return StoreNotAStore(f"store {path} is not a SQLite database ({one_line(exc)}), "
+                              f"{UNTOUCHED}")
+    return StoreDamaged(f"store {path} is damaged: SQLite reports {one_line(exc)!r}; {RESTORE}")
+
+
+def write_error(path: Path, exc: sqlite3.DatabaseError, what: str) -> StoreError:
+    """The store error of a SQLite error met while writing ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The store.
+    exc : sqlite3.DatabaseError
+        What SQLite raised.
+    what : str
+        What was being written (prefixes the message); empty: as :func:`database_error`.
+
+    Returns
+    -------
+    StoreError
+    """
+    if getattr(exc, "sqlite_errorname", "").startswith("SQLITE_READONLY"):
+        return StoreReadOnly(f"store {path} cannot be written: {one_line(exc)}")
+    if what:
+        return StoreError(f"store {path}: {what}{one_line(exc)}")
+    return database_error(path, exc)
+
+
+def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
+    """The store's ``meta`` after the identity, schema, integrity and row checks.
+
+    Parameters
+    ----------
+    db : sqlite3.Connection
+        A read-only connection to the store.
+    path : Path
+        The store, for messages.
+
+    Returns
+    -------
+    dict or None
+        The ``meta`` table; None for a database without tables.
+
+    Raises
+    ------
+    StoreError
+        As the module says.
+    """
+    try:
+        tables = dict(db.execute("SELECT name, type FROM sqlite_master"))
+        if not tables:
+            return None
+        meta = None
+        if tables.get("meta") == "table":
+            cols = [c[1] for c in db.execute("PRAGMA table_info(meta)")]
+            if cols == ["key", "value"]:
+                meta = dict(db.execute("SELECT key, value FROM meta"))
+        if meta is None or not all(k in meta for k in META_KEYS):
+            names = ", ".join(sorted(n for n in tables if not n.startswith("sqlite_"))) or "-"
+            raise StoreNotAStore(f"store {path} is a SQLite database of another application "
+                                 f"(tables: {names}), not an fvsafc result store: left "
+                                 f"untouched; give another --store")
+        check_schema(meta, path)
+        problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
+        if problems == ["ok"] and tables.get("cases") == "table":
+            check_rows(db, path, int(meta["n_loops"]))
+    except sqlite3.DatabaseError as exc:
+        raise database_error(path, exc) from None
+    if problems != ["ok"]:
+        lines = [line.strip() for text in problems for line in str(text).splitlines()
+                 if line.strip() and not line.startswith("***")]
+        more = f" and {len(lines) - 1} more problems" if len(lines) > 1 else ""
+        raise StoreDamaged(f"store {path} is damaged: SQLite's integrity check reports "
+                           f"{lines[0]!r}{more}; {RESTORE}")
+    return meta
+
+
+def check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
+    """Refuse a ``cases`` table whose layout or rows no sweep of this schema writes.
+
+    SQLite's integrity check sees damaged pages, not an edited table: a dropped column, a case
+    stored twice, a number replaced by text or an unknown status. Two queries over the table
+    (a few ms for 10,000 cases) find the first such row.
+
+    Parameters
+    ----------
+    db : sqlite3.Connection
+        A connection to the store.
+    path : Path
+        The store, for messages.
+    n_loops : int
+        Its loop count.
+
+    Raises
+    ------
+    StoreDamaged
+        Naming the first such case.
+    """
+    have = [c[1] for c in db.execute("PRAGMA table_info(cases)")]
+    want = [*CASE_COLUMNS, *loop_columns(n_loops), "finished"]
+    if have != want:
+        missing = [c for c in want if c not in have]
+        extra = [c for c in have if c not in want]
+        raise StoreDamaged(f"store {path} is damaged: its cases table has other columns than "
+                           f"schema {SCHEMA_VERSION} writes (missing {missing or '-'}, extra "
+                           f"{extra or '-'}); {RESTORE}")
+    twice = db.execute("SELECT case_index FROM cases GROUP BY case_index HAVING COUNT(*) > 1 "
+                       "LIMIT 1").fetchone()
+    if twice:
+        raise StoreDamaged(f"store {path} is damaged: case {twice[0]} is stored more than once "
+                           f"(under different keys); {RESTORE}")
+    kinds = {"key": "('text')", "case_index": "('integer')", "seed": "('integer')",
+             "params": "('text')", "drawn": "('text')", "status": "('text')",
+             "message": "('text', 'null')", "fail_step": "('integer')",
+             **{c: "('real', 'integer', 'null')" for c in (*loop_columns(n_loops), "finished")}}
+    statuses = sorted({*STATUSES.values(), STATUS_INVALID})
+    wrong = " OR ".join([f"typeof({c}) NOT IN {k}" for c, k in kinds.items()]
+                        + ["case_index < 0", "seed < 0",
+                           f"status NOT IN ({', '.join('?' * len(statuses))})"])
+    row = db.execute(f"SELECT * FROM cases WHERE {wrong} LIMIT 1", statuses).fetchone()
+    if row is None:
+        return
+    values = dict(zip(have, row))
+    bad = next((c for c, k in kinds.items()
+                if db.execute(f"SELECT typeof(?) IN {k}", (values[c],)).fetchone()[0] == 0),
+               None)
+    if bad is not None:
+        reason = f"{values[bad]!r} in column {bad}, not a value a sweep writes there"
+    elif values["case_index"] < 0 or values["seed"] < 0:
+        bad = "case_index" if values["case_index"] < 0 else "seed"
+        reason = f"a negative {bad} {values[bad]}"
+    else:
+        reason = f"status {values['status']!r}, not one of {statuses}"
+    raise StoreDamaged(f"store {path} is damaged: case {values['case_index']!r} has {reason}; "
+                       f"{RESTORE}")
