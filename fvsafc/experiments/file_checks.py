@@ -190,10 +190,10 @@ def check_time_functions(ck: Checker, exp: Experiment) -> None:
 def check_ceilings(ck: Checker, exp: Experiment) -> None:
     """A traced run, a sweep batch and the whole sweep within their ceilings.
 
-    The run and the batch (memory and time) by :func:`~fvsafc.simulation.budget.check_run_size`; the sweep at
-    the typical speed on this machine's threads against
-    :func:`~fvsafc.simulation.budget.sweep_time_limit_s` (a sweep resumes, so only one that
-    could never finish is refused).
+    The run and the batch (memory and time) by
+    :func:`~fvsafc.simulation.budget.check_run_size`; the sweep at the typical speed on this
+    machine's threads against :func:`~fvsafc.simulation.budget.sweep_time_limit_s` (a sweep
+    resumes, so only one that could never finish is refused).
 
     Parameters
     ----------
