@@ -68,6 +68,19 @@ def test_clear_all_removes_the_whole_cache(cache):
     assert (info["exists"], info["files"], info["bytes"]) == (False, 0, 0)
 
 
+def test_clear_all_leaves_files_fvsafc_did_not_write(cache):
+    # FVSAFC_CACHE_DIR may name any folder: --all removed every file under it, a user's too.
+    (cache / "docs").mkdir()
+    (cache / "docs" / "thesis.txt").write_text("important")
+    (cache / "notes.md").write_text("x")
+    assert loader.cache_info()["kinds"]["foreign"]["files"] == 2
+    out = loader.clear_cache(["all"])
+    assert out["removed"] == _expected() and "foreign" not in out["removed"]
+    assert sorted(str(p.relative_to(cache)) for p in cache.rglob("*") if p.is_file()) == [
+        "docs/thesis.txt", "notes.md"]
+    assert not (cache / "generated").exists()
+
+
 def test_a_generated_module_is_counted_and_regenerated_after_clear(tmp_path, monkeypatch):
     monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "c"))
     module = loader.load_module("cachetest", "VALUE = 41 + 1\n")

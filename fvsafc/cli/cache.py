@@ -29,7 +29,8 @@ def register(p: argparse.ArgumentParser) -> None:
     clear = sub.add_parser("clear", help="remove the generated modules, index files and "
                                          "compiled code (regenerated on the next run)")
     clear.add_argument("--all", action="store_true",
-                       help="remove everything under the cache directory, tuning results too")
+                       help="remove everything fvsafc wrote there (generated/, tuning "
+                            "results too); other files in the folder are left")
     clear.add_argument("--json", action="store_true", help="print one JSON object")
 
 

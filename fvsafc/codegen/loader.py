@@ -12,6 +12,7 @@ directory.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import os
@@ -252,6 +253,7 @@ CACHE_KINDS = {
     "numba": "numba machine code (__pycache__/*.nbi, *.nbc)",
     "bytecode": "Python bytecode of the generated modules (__pycache__/*.pyc)",
     "other": "anything else at the top of the generated folder",
+    "foreign": "files outside generated/, not written by fvsafc (never removed)",
 }
 #: What :func:`clear_cache` removes by default: everything compilation regenerates.
 COMPILE_KINDS = ("generated", "index", "numba", "bytecode")
@@ -275,7 +277,7 @@ def _kind(rel: Path) -> str:
                 return "bytecode"
             return "other"
         return parts[1]
-    return parts[0] if len(parts) >= 2 else "other"
+    return "foreign"
 
 
 def _files(root: Path) -> Iterable[tuple[Path, str, int]]:
@@ -331,7 +333,9 @@ def clear_cache(kinds: Sequence[str] | None = None, root: str | os.PathLike | No
     ----------
     kinds : sequence of str, optional
         Kinds to remove (see :func:`cache_info`); default :data:`COMPILE_KINDS`. ``["all"]``
-        removes everything under the cache root, the root included.
+        removes everything fvsafc wrote: the folder ``generated/`` (tuning results too), and
+        the root if nothing else is left in it. Files outside ``generated/`` are never
+        removed: the root may be any folder ``$FVSAFC_CACHE_DIR`` names.
     root : path, optional
         The cache root (default :func:`cache_root`).
 
@@ -347,7 +351,7 @@ def clear_cache(kinds: Sequence[str] | None = None, root: str | os.PathLike | No
     removed: dict[str, dict[str, int]] = {}
     if root.is_dir():
         for path, kind, size in list(_files(root)):
-            if not (everything or kind in wanted):
+            if kind == "foreign" or not (everything or kind in wanted):
                 continue
             try:
                 path.unlink()
@@ -357,7 +361,10 @@ def clear_cache(kinds: Sequence[str] | None = None, root: str | os.PathLike | No
             entry["files"] += 1
             entry["bytes"] += size
         if everything:
-            shutil.rmtree(root, ignore_errors=True)
+            # Only the suite's own folder; the root goes only if that leaves it empty.
+            shutil.rmtree(root / "generated", ignore_errors=True)
+            with contextlib.suppress(OSError):
+                root.rmdir()
         else:
             pycache = root / "generated" / "__pycache__"
             if pycache.is_dir() and not any(pycache.iterdir()):
