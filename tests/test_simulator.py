@@ -11,7 +11,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import linear_smc, open_loop
 from fvsafc.examples.paper import example1, example1_controllers, get_example
 from fvsafc.model.plant import Plant, delayed, state, t
-from fvsafc.simulation.metrics import METRIC_NAMES, METRICS
+from fvsafc.simulation.metrics import METRIC_NAMES, METRICS, compute_metrics
 from fvsafc.simulation.result import SimulationFailed
 from fvsafc.simulation.simulator import SimulationDiverged, simulate, simulate_batch
 
@@ -63,9 +63,11 @@ def _linear_smc_example1():
 
 @pytest.mark.parametrize("controllers", ["fvsafc", "linear-smc"])
 def test_batch_and_simulate_agree_on_every_metric(ex1, controllers):
-    """Every entry of the metric table, through traces (simulate) and through the compiled
-    loop's streams (simulate_batch): one definition, two evaluations. Two-power laws exercise
-    the replay for the layer delta, the saturation law the layer Phi known beforehand."""
+    """Every entry of the metric table: simulate and simulate_batch agree bit for bit (both
+    evaluate the compiled loop's streams; a sweep row reproduces ``fvsafc simulate``), and the
+    evaluation from traces (compute_metrics) agrees to rounding: one definition, two
+    evaluations. Two-power laws exercise the replay for the layer delta, the saturation law
+    the layer Phi known beforehand."""
     plant, ctrls = ex1
     if controllers == "linear-smc":
         ctrls = _linear_smc_example1()
@@ -79,9 +81,14 @@ def test_batch_and_simulate_agree_on_every_metric(ex1, controllers):
     finite = set()
     for b in range(3):
         single = simulate(plant.with_changes(x0=tuple(x0[b])), ctrls, 2.0, weights=w[b])
+        traced = compute_metrics(single.t, single.e, single.edot, single.s, single.u,
+                                 eps=single.eps, band=single.metrics.band, delta=single.delta,
+                                 t_end=2.0)
         for spec in METRICS:
             got, want = batch.values[spec.name][b], np.array(single.metrics.values[spec.name])
-            np.testing.assert_allclose(got, want, rtol=1e-12, atol=0, err_msg=spec.name)
+            np.testing.assert_array_equal(got, want, err_msg=spec.name)
+            np.testing.assert_allclose(np.array(traced.values[spec.name]), want, rtol=1e-12,
+                                       atol=0, err_msg=spec.name)
             # Attribute access follows the same table.
             assert np.array_equal(getattr(batch, spec.name)[b], got)
             if np.isfinite(want).any():

@@ -53,7 +53,7 @@ __all__ = ["rms", "band_settle_time", "first_entry_time", "empirical_reaching_ti
            "max_abs_tail", "chattering_index", "control_energy", "reaching_layer", "MetricSpec",
            "METRICS", "METRIC_NAMES", "STREAMS", "N_STREAMS", "stream_column", "new_streams",
            "add_metric_attributes", "Metrics", "compute_metrics", "metrics_from_streams",
-           "DEFAULT_BAND"]
+           "traced_run_metrics", "DEFAULT_BAND"]
 
 
 def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
@@ -483,3 +483,41 @@ def metrics_from_streams(met: np.ndarray, times: np.ndarray, dt: float, delta: n
         for v in out.values():
             v[np.asarray(failed, bool)] = np.nan
     return out
+
+
+def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
+                       delta: np.ndarray, band: float) -> Metrics:
+    """The metrics of one traced run of the compiled loop, as a batch gives them for its case.
+
+    Every metric but the reaching time comes from the run's accumulators, evaluated by
+    :func:`metrics_from_streams`: a single run and the same case of
+    :func:`~fvsafc.simulation.simulator.simulate_batch` (or of a sweep) then agree bit for bit
+    (sums over the traces, :func:`compute_metrics`, differ from the loop's running sums in
+    their last bits). The reaching time is the first sample of the trace of ``s`` inside
+    ``delta``, which is known only after the run (the traced run's ``first_in_layer`` stream
+    used the band): the same sample the batch finds from its record lows.
+
+    Parameters
+    ----------
+    met : ndarray, shape (n_loops, N_STREAMS)
+        The run's accumulators.
+    t : ndarray, shape (n_steps,)
+        Its control instants.
+    s : ndarray, shape (n_steps, n_loops)
+        Its sliding variables (2).
+    dt : float
+        Control period.
+    delta : ndarray, shape (n_loops,)
+        Layer of the reaching time (:func:`reaching_layer`).
+    band : float
+        The band the streams were accumulated with.
+
+    Returns
+    -------
+    Metrics
+    """
+    delta = np.asarray(delta, float)
+    values = metrics_from_streams(np.asarray(met)[None], t, dt, delta[None])
+    values["reach_time"] = np.atleast_1d(empirical_reaching_time(t, s, delta))[None]
+    return Metrics(values={m.name: _floats(values[m.name][0]) for m in METRICS},
+                   band=float(band))

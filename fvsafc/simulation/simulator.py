@@ -38,12 +38,12 @@ from fvsafc.simulation.compiled import generator_digest, module_source, plant_mo
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.export import controller_gains
 from fvsafc.simulation.metrics import (
-    compute_metrics,
     max_abs_tail,
     metrics_from_streams,
     new_streams,
     reaching_layer,
     stream_column,
+    traced_run_metrics,
 )
 from fvsafc.simulation.reaching import loop_law
 from fvsafc.simulation.result import (
@@ -212,9 +212,7 @@ def simulate(
         # The tail is the one the loop streams (k >= tail_step): the same samples.
         d_tail = max_abs_tail(times, tr["eps"], 0.5 * t_final)
         delta = reaching_layer(controllers, d_tail, band)
-        metrics = compute_metrics(times, tr["e"], tr["ed"], tr["s"], tr["u"], eps=tr["eps"],
-                                  band=band, delta=delta, tail_start=0.5 * t_final,
-                                  t_end=n_steps * dt)
+        metrics = traced_run_metrics(run.met, times, tr["s"], dt, delta, band)
     else:
         n, status, message = _valid_samples(code, fail), error.status, str(error)
         delta = metrics = None
