@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import subprocess
 
 import numpy as np
@@ -386,3 +387,82 @@ def test_c_law_agrees_with_the_casadi_export(tmp_path):
         point = (e, edot, s, fhat, ghat, xdd, *gains)
         u_casadi = float(fun(*point, 0.0)[1])
         assert cfun(*point) == pytest.approx(u_casadi, rel=1e-12, abs=1e-12)
+
+
+def test_a_non_finite_input_changes_nothing_and_a_non_finite_control_keeps_the_weights(
+        tmp_path):
+    # One NaN input made every weight NaN (through the filter and the adaptive law): the
+    # controller returned 1 on every later step. Now the step refuses the input (2) and the
+    # next finite step is the one a controller that never saw it takes.
+    dep = deployment("example1")
+    so = compile_shared(controller_library(dep.plant, dep.controllers, dt=1e-3), tmp_path)
+    n_rules = dep.weights.shape[2]
+    rng = np.random.default_rng(1)
+    x = np.ascontiguousarray(rng.normal(size=(3, 4)))
+    x_tau = np.ascontiguousarray(rng.normal(size=(3, 2, 4)))
+    ref = np.ascontiguousarray(rng.normal(size=(3, 2, 3)))
+    lumped = np.ascontiguousarray(rng.normal(size=(3, 2)))
+    hit, clean = CController(so, 2, 4, n_rules), CController(so, 2, 4, n_rules)
+    for c in (hit, clean):
+        c.init(dep.weights, x[0])
+    u_hit, u_clean = np.zeros((3, 2)), np.zeros((3, 2))
+
+    def step(c, k, u, xk=None, refk=None):
+        xk = x[k] if xk is None else xk
+        refk = ref[k] if refk is None else refk
+        return c.step(xk.ctypes.data, x_tau[k].ctypes.data, refk.ctypes.data,
+                      lumped[k].ctypes.data, u[k].ctypes.data)
+
+    assert step(hit, 0, u_hit) == step(clean, 0, u_clean) == 0
+    before = hit.state.copy()
+    for bad in ("x", "ref"):
+        poisoned = (x[1] if bad == "x" else ref[1]).copy()
+        poisoned.flat[1] = np.nan
+        assert step(hit, 1, u_hit, **({"xk": poisoned} if bad == "x" else
+                                      {"refk": poisoned})) == 2
+        np.testing.assert_array_equal(hit.state, before)
+    for k in (1, 2):
+        assert step(hit, k, u_hit) == step(clean, k, u_clean) == 0
+    np.testing.assert_array_equal(u_hit, u_clean)
+    np.testing.assert_array_equal(hit.state, clean.state)
+    # A finite but huge state gives a non-finite control: 1, with the weights kept finite.
+    huge = np.full(4, 1e300)
+    assert step(hit, 2, u_hit, xk=huge) == 1
+    assert np.all(np.isfinite(hit.views["v"]))
+
+
+CPP_MAIN = r"""
+#include <cstdio>
+#include "fvsafc_controller.h"
+
+int main() {
+    static fvsafc_state st;
+    fvsafc_real x[FVSAFC_N_STATES] = {0.5, 0.0, 0.2, 0.0};
+    fvsafc_real x_tau[FVSAFC_N_LOOPS * FVSAFC_N_STATES] = {0};
+    fvsafc_real ref[FVSAFC_N_LOOPS * 3] = {0};
+    fvsafc_real lumped[FVSAFC_N_LOOPS] = {0};
+    fvsafc_real u[FVSAFC_N_LOOPS];
+    fvsafc_init(&st, nullptr, x);
+    const int r = fvsafc_step(&st, x, x_tau, ref, lumped, u);
+    std::printf("%d %.17g %.17g\n", r, (double)u[0], (double)u[1]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("c++") is None, reason="no C++ compiler (.ci/run installs g++)")
+def test_a_cpp_program_links_the_controller_through_its_header(tmp_path):
+    # The header had no extern "C" block: a C++ caller's names were mangled and did not link.
+    dep = deployment("example1")
+    for name, text in controller_library(dep.plant, dep.controllers, dt=1e-3).items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "main.cpp").write_text(CPP_MAIN)
+    cmds = [f"{compiler()} -std=c99 -O2 -c {tmp_path / SOURCE} -o {tmp_path / 'c.o'}",
+            f"c++ -std=c++11 -Wall -Wextra -Werror -I{tmp_path} {tmp_path / 'main.cpp'} "
+            f"{tmp_path / 'c.o'} -lm -o {tmp_path / 'main'}"]
+    for cmd in cmds:
+        proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, check=False)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    out = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True, check=True)
+    code, *u = out.stdout.split()
+    assert code == "0" and all(math.isfinite(float(v)) for v in u)

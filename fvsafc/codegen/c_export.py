@@ -216,6 +216,15 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
                 f"{ind}    lumped_i = a - st->u_prev[{i}];",
                 f"{ind}    st->z[{i}] += FVSAFC_DT * a;", f"{ind}}}"]
     out.append(f"{ind}eps = fhat + ghat - lumped_i;")
+    out += [f"{ind}u[{i}] = u_i;"]
+    # A control that is not finite ends the step before the weights move: the simulator's
+    # run stops there too, and a deployed loop keeps weights it can go on with.
+    value = {"u": "u_i", "v_norm": "fvsafc_sqrt(nv)"}
+    finite = "isfinite(u_i)" + (" && isfinite(eps)" if lp.adaptation != "none" else "")
+    out += [f"{ind}if (!({finite})) {{",
+            *(f"{ind}    st->{name}[{i}] = {value.get(name, name)};" for name in _OUTPUTS
+              if name != "v_norm"),
+            f"{ind}    return 1;", f"{ind}}}"]
     if lp.adaptation != "none":
         if lp.adaptation == "terminal":
             args = ", ".join(_hex(v) for v in lp.adaptation_params[:4])
@@ -226,10 +235,8 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
                 f"{ind}    nv = fvsafc_update_weights(st->v[{i}][0], st->phi_f[{fs}], step)",
                 f"{ind}         + fvsafc_update_weights(st->v[{i}][1], st->phi_g[{gs}], step);",
                 f"{ind}}}"]
-    out += [f"{ind}u[{i}] = u_i;"]
-    value = {"u": "u_i", "v_norm": "fvsafc_sqrt(nv)"}
     out += [f"{ind}st->{name}[{i}] = {value.get(name, name)};" for name in _OUTPUTS]
-    out += [f"{ind}if (!isfinite(u_i)) {{", f"{ind}    return 1;", f"{ind}}}", "    }"]
+    out += ["    }"]
     return out
 
 
@@ -237,7 +244,8 @@ _HEADER_TEXT = """\
 /* fvsafc embedded controller: {title}
  *
  * Written by `fvsafc export c` from the symbolic derivation (fvsafc.derive.symbolic); do not
- * edit, regenerate. One translation unit, fvsafc_controller.c, C99, <math.h> only.
+ * edit, regenerate. One translation unit, fvsafc_controller.c, C99, <math.h> and <float.h>
+ * only; callable from C++ as well.
  *
  * Per loop i (plant (1): q_i'' = f_i(x) + g_i(x(t - tau_i)) + d_i + u_i, x = (q_1, q_1', ...)):
  * surface (2), control law (15) solved from s' = -N R(s), fuzzy basis (5)-(7), estimates
@@ -262,6 +270,10 @@ _HEADER_TEXT = """\
 
 #include <float.h>
 #include <math.h>
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
 
 #ifdef FVSAFC_FLOAT
 typedef float fvsafc_real;
@@ -312,9 +324,16 @@ void fvsafc_init(fvsafc_state *st, const fvsafc_real *v0, const fvsafc_real *x0)
      lumped  per loop f_i + g_i + d_i at t_k for the oracle eps source (NULL if
              FVSAFC_NEEDS_LUMPED is 0);
      u       receives the control of every loop.
-   Returns 0, or 1 if a control is not finite (st then holds that step's values). */
+   Returns 0; 2 if an input is not finite (nothing is changed: hold a safe input, and the
+   next step with finite inputs goes on as if this one had not been called); 1 if a control
+   or eps is not finite (that loop's weights are not updated and st holds its step's values;
+   the loops before it have stepped). */
 int fvsafc_step(fvsafc_state *st, const fvsafc_real *x, const fvsafc_real *x_tau,
                 const fvsafc_real *ref, const fvsafc_real *lumped, fvsafc_real *u);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """
@@ -369,6 +388,16 @@ def _source(loops: Sequence[LoopTables], *, n_x: int) -> str:
         step.append("    (void)x_tau;")
     if not uses_lumped:
         step.append("    (void)lumped;")
+    # Inputs first: a NaN or inf would reach the filter and the weights, for good.
+    checks = [("x", "FVSAFC_N_STATES"), ("ref", "3 * FVSAFC_N_LOOPS")]
+    if uses_tau:
+        checks.append(("x_tau", "FVSAFC_N_LOOPS * FVSAFC_N_STATES"))
+    if uses_lumped:
+        checks.append(("lumped", "FVSAFC_N_LOOPS"))
+    for name, size in checks:
+        step += [f"    for (i = 0; i < {size}; ++i) {{",
+                 f"        if (!isfinite({name}[i])) {{", "            return 2;", "        }",
+                 "    }"]
     for i, lp in enumerate(loops):
         step += _loop_step(i, lp, n_x)
     fuzzy = any(lp.fuzzy for lp in loops)

@@ -184,7 +184,8 @@ class CController:
         Returns
         -------
         int
-            0, or 1 for a non-finite control.
+            0; 1 for a non-finite control or eps; 2 for a non-finite input (nothing
+            changed).
         """
         return self.lib.fvsafc_step(self._st, x, x_tau, ref, lumped, u)
 

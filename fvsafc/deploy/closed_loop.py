@@ -140,6 +140,7 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         for name in TRACES:
             rec[name][k] = views[name]
         if code:
+            code = 1    # the controller's failure: a non-finite control (2: input, the same)
             k += 1
             break
         if drive is None:
