@@ -268,8 +268,53 @@ def test_wrong_number_of_controllers(ex1):
 
 def test_bad_weights_shape(ex1):
     plant, ctrls = ex1
-    with pytest.raises(ParameterError, match="weights must be finite with shape"):
+    with pytest.raises(ParameterError, match=r"weights must have shape \(2, 2, 81\), got "
+                                             r"\(2, 2, 80\)"):
         simulate(plant, ctrls, 1.0, weights=np.zeros((2, 2, 80)))
+
+
+def test_bad_weights_and_initial_states_are_named_by_what_is_wrong(ex1):
+    # A NaN weight was reported as a wrong shape ("got (2, 2, 81)"); text, a batch of no case
+    # and NaN initial states failed inside numpy.
+    plant, ctrls = ex1
+    w = np.zeros((2, 2, 81))
+    w[1, 0, 7] = np.nan
+    with pytest.raises(ParameterError, match=r"weights must be finite, got nan at index "
+                                             r"\(1, 0, 7\)"):
+        simulate(plant, ctrls, 0.1, weights=w)
+    with pytest.raises(ParameterError, match="weights must be an array of numbers"):
+        simulate(plant, ctrls, 0.1, weights="abc")
+    with pytest.raises(ParameterError, match=r"x0 must have shape \(B, 4\) with B >= 1 cases, "
+                                             r"got \(0, 4\)"):
+        simulate_batch(plant, ctrls, np.zeros((0, 4)), np.zeros((0, 2, 2, 81)), 0.1)
+    x0 = np.zeros((2, 4))
+    x0[1, 3] = np.inf
+    with pytest.raises(ParameterError, match="x0 must be finite, got inf for case 1, state 3"):
+        simulate_batch(plant, ctrls, x0, np.zeros((2, 2, 2, 81)), 0.1)
+
+
+def test_plants_and_references_the_simulator_cannot_evaluate_are_refused():
+    # An undefined function, an unevaluated derivative and a NaN coefficient were accepted
+    # and failed in a printer or ran to a NaN divergence.
+    from fvsafc.model.plant import delayed, state, t
+    from fvsafc.simulation.setup import check_smooth_reference
+
+    x1, _ = state(1)
+    x1_tau, _ = delayed(1)
+    a = sp.Symbol("a", real=True)
+    base = dict(name="p", g=(x1_tau,), tau=(sp.Rational(1, 5),), x0=(0.5, 0.0))
+    for f, msg in ((sp.Function("h")(x1), r"f\[0\] uses function\(s\) \['h'\] without a "
+                                          r"definition"),
+                   (sp.Derivative(x1, t), "unevaluated derivative or integral"),
+                   (sp.Integral(x1, t), "unevaluated derivative or integral")):
+        with pytest.raises(ParameterError, match=msg):
+            Plant(f=(f,), **base)
+    with pytest.raises(ParameterError, match="coefficient a must be finite, got nan"):
+        Plant(f=(-a * x1,), coefficients={"a": float("nan")}, **base)
+    with pytest.raises(ParameterError, match=r"uses function\(s\) \['r'\]"):
+        check_smooth_reference(sp.Function("r")(t), "reference of loop 1")
+    with pytest.raises(ParameterError, match="must be real-valued and finite, got zoo"):
+        check_smooth_reference(sp.zoo * t, "reference of loop 1")
 
 
 def test_plant_rejects_unknown_symbols():

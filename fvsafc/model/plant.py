@@ -22,11 +22,13 @@ from functools import lru_cache
 
 import numpy as np
 import sympy as sp
+from sympy.core.function import AppliedUndef
 
 from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 
-__all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "DisturbanceNoise"]
+__all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "DisturbanceNoise",
+           "check_expression"]
 
 #: Time symbol shared by every plant expression.
 t = sp.Symbol("t", real=True)
@@ -209,6 +211,33 @@ class DisturbanceNoise:
         return noise
 
 
+def check_expression(where: str, expr: sp.Expr) -> None:
+    """Refuse an expression the simulator cannot evaluate as a real function.
+
+    Parameters
+    ----------
+    where : str
+        Names it in the message (``f[0]``, ``reference of loop 1``).
+    expr : sympy.Expr
+        The expression.
+
+    Raises
+    ------
+    ParameterError
+        For a complex, infinite or undefined value (``I``, ``zoo``, ``nan``, ``oo``), a
+        function without a definition (``h(x1)``), or an unevaluated derivative or integral.
+    """
+    if expr.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise ParameterError(f"{where} must be real-valued and finite, got {expr}")
+    undefined = sorted({str(type(f)) for f in expr.atoms(AppliedUndef)})
+    if undefined:
+        raise ParameterError(f"{where} uses function(s) {undefined} without a definition, got "
+                             f"{expr}")
+    if expr.has(sp.Derivative, sp.Integral):
+        raise ParameterError(f"{where} holds an unevaluated derivative or integral (give its "
+                             f"closed form), got {expr}")
+
+
 @dataclass(frozen=True)
 class Plant:
     """A plant of class (1) with one second-order loop per controller.
@@ -261,11 +290,13 @@ class Plant:
         object.__setattr__(self, "x0", x0)
         object.__setattr__(self, "coefficients", {str(k): real_number(f"coefficient {k}", v)
                                                   for k, v in self.coefficients.items()})
+        bad = {k: v for k, v in self.coefficients.items() if not np.isfinite(v)}
+        if bad:
+            k, v = next(iter(bad.items()))
+            raise ParameterError(f"coefficient {k} must be finite, got {v}")
         for name in ("f", "g", "tau", "d"):
             for i, expr in enumerate(getattr(self, name)):
-                if expr.has(sp.I, sp.zoo, sp.nan, sp.oo, -sp.oo):
-                    raise ParameterError(f"{name}[{i}] must be real-valued and finite, got "
-                                         f"{expr}")
+                check_expression(f"{name}[{i}]", expr)
         coef = set(self.coefficient_symbols)
         allowed_f = set(state(n)) | {t} | coef
         allowed_g = set(delayed(n)) | {t} | coef

@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
@@ -43,6 +42,7 @@ from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.reference_controller import ControlOutput, LawValues, ReferenceController
 from fvsafc.simulation.result import DelayTooShort, SimulationDiverged
 from fvsafc.simulation.setup import (
+    checked_weights,
     control_grid,
     loop_arrays,
     random_streams,
@@ -285,10 +285,7 @@ class ReferenceLoop:
         if weights is None:
             self.v0 = rng_w.uniform(0.0, 1.0, size=shape)
         else:
-            self.v0 = np.array(weights, dtype=float)
-            if self.v0.shape != shape or not np.all(np.isfinite(self.v0)):
-                raise ParameterError(f"weights must be finite with shape {shape}, "
-                                     f"got {self.v0.shape}")
+            self.v0 = checked_weights(weights, shape)
         self._ptab, self._p_stride, self._dntab, self._dn_stride = scenario_tables(
             plant, self.n_steps, dt, rng_var, rng_noise)
         self.history_kind = history

@@ -20,7 +20,7 @@ from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import ADAPTATIONS, EPS_SOURCES, OPEN_LOOP_PAIR, LoopController
 from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
-from fvsafc.model.plant import Plant
+from fvsafc.model.plant import Plant, check_expression
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.budget import MEMORY_ENV, _gb, memory_limit_gb
 from fvsafc.simulation.result import DelayTooShort
@@ -139,6 +139,42 @@ NON_SMOOTH: dict[type, str] = {
 }
 
 
+def checked_weights(weights, shape: tuple[int, ...]) -> np.ndarray:
+    """Initial weights given by the caller, as a float array of ``shape``, all finite.
+
+    Parameters
+    ----------
+    weights : array_like
+        The weights [v1; v2] of (10) per loop.
+    shape : tuple of int
+        ``(n_loops, 2, n_rules)``.
+
+    Returns
+    -------
+    ndarray
+
+    Raises
+    ------
+    ParameterError
+        Naming the expected shape and what was given: not numbers, another shape, or a
+        value that is not finite (with its index).
+    """
+    try:
+        v = np.array(weights, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"weights must be an array of numbers of shape {shape}, got "
+                             f"{type(weights).__name__} {str(weights)[:60]}") from None
+    if v.shape != tuple(shape):
+        raise ParameterError(f"weights must have shape {tuple(shape)}, got {v.shape}")
+    bad = np.argwhere(~np.isfinite(v))
+    if bad.size:
+        idx = tuple(int(i) for i in bad[0])
+        raise ParameterError(f"weights must be finite, got {v[idx]} at index {idx} (and "
+                             f"{len(bad) - 1} more)" if len(bad) > 1 else
+                             f"weights must be finite, got {v[idx]} at index {idx}")
+    return v
+
+
 def check_smooth_reference(reference: sp.Expr, where: str = "reference") -> None:
     """Refuse a reference xd(t) that is not smooth.
 
@@ -159,6 +195,7 @@ def check_smooth_reference(reference: sp.Expr, where: str = "reference") -> None
     ParameterError
         Naming the non-smooth functions found.
     """
+    check_expression(where, sp.sympify(reference))
     found = sorted({name for kind, name in NON_SMOOTH.items() if reference.atoms(kind)})
     if found:
         raise ParameterError(

@@ -57,7 +57,13 @@ from fvsafc.simulation.result import (
     loop_failure,
     ok_message,
 )
-from fvsafc.simulation.setup import check_run_options, control_grid, loop_arrays, run_tables
+from fvsafc.simulation.setup import (
+    check_run_options,
+    checked_weights,
+    control_grid,
+    loop_arrays,
+    run_tables,
+)
 from fvsafc.simulation.traced_run import run_case, traced_run
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "SimulationFailed",
@@ -184,10 +190,7 @@ def simulate(
     if weights is None:
         v = rng_w.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
     else:
-        v = np.array(weights, dtype=float)
-        if v.shape != (n_loops, 2, n_rules) or not np.all(np.isfinite(v)):
-            raise ParameterError(f"weights must be finite with shape {(n_loops, 2, n_rules)}, "
-                                 f"got {v.shape}")
+        v = checked_weights(weights, (n_loops, 2, n_rules))
     times, ref, n_hist = tables.times, tables.ref, tables.n_hist
     n_nodes = n_hist + n_steps * substeps + 1
     xs, dr, dl, x_init = history_buffers(history, np.array(plant.x0), h, n_hist, n_nodes)
@@ -281,16 +284,20 @@ def simulate_batch(
     n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,
                    threads=get_num_threads(), what=f"batch of {n_cases} cases")
-    x0 = np.ascontiguousarray(x0, dtype=float)
-    weights = np.ascontiguousarray(weights, dtype=float)
+    try:
+        x0 = np.ascontiguousarray(x0, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"x0 must be an array of numbers of shape (B, {plant.n_states}), "
+                             f"got {type(x0).__name__}") from None
     n_loops = plant.n_loops
-    if x0.ndim != 2 or x0.shape[1] != plant.n_states:
-        raise ParameterError(f"x0 must have shape (B, {plant.n_states}), got {x0.shape}")
-    want = (x0.shape[0], n_loops, 2, arr["n_rules"])
-    if weights.shape != want:
-        raise ParameterError(f"weights must have shape {want}, got {weights.shape}")
-    if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(weights))):
-        raise ParameterError("x0 and weights must be finite")
+    if x0.ndim != 2 or x0.shape[1] != plant.n_states or x0.shape[0] == 0:
+        raise ParameterError(f"x0 must have shape (B, {plant.n_states}) with B >= 1 cases, got "
+                             f"{x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        b, j = (int(i) for i in np.argwhere(~np.isfinite(x0))[0])
+        raise ParameterError(f"x0 must be finite, got {x0[b, j]} for case {b}, state {j}")
+    weights = np.ascontiguousarray(checked_weights(weights, (x0.shape[0], n_loops, 2,
+                                                             arr["n_rules"])))
     tb, _ = run_tables(plant, controllers, t_final, dt, substeps, seed)
     times = tb.times
     mod = plant_module(plant)
