@@ -210,3 +210,26 @@ def test_a_sweep_that_could_never_finish_is_refused_and_the_ceiling_is_the_user_
                                            (86400.0 * 365.25 * 12, "12 years")])
 def test_durations_are_written_in_the_largest_unit_that_keeps_them_at_least_1(seconds, text):
     assert duration(seconds) == text
+
+
+def test_a_comparison_or_a_search_that_would_run_for_days_is_refused_at_once(monkeypatch):
+    # Both started at once and ran silently until killed; neither can be resumed, so the run
+    # ceiling applies to the whole study.
+    from pathlib import Path
+
+    from fvsafc.experiments.falsify import falsify
+    from fvsafc.studies.compare import compare
+
+    monkeypatch.delenv(TIME_ENV, raising=False)
+    start = time.perf_counter()
+    # Example 1 has three variants: 3 x 10^8 runs.
+    with pytest.raises(ParameterError, match=r"compare on example1: 300000000 closed-loop runs "
+                                             r"would take ~.* over the limit of 1 h "
+                                             r"\(FVSAFC_MAX_RUN_SECONDS\)"):
+        compare("example1", seeds=100_000_000, controllers=["fvsafc"])
+    root = Path(__file__).resolve().parents[1]
+    with pytest.raises(ParameterError, match=r"falsify pendulum_falsify: \d+ closed-loop runs "
+                                             r"would take ~.* years"):
+        falsify(root / "analysis/experiments/pendulum_falsify.toml", maxiter=100_000_000,
+                popsize=100_000)
+    assert time.perf_counter() - start < 10.0

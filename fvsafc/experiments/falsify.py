@@ -44,10 +44,11 @@ import numpy as np
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.progress import bar as progress_bar
-from fvsafc.experiments.build import build, simulate_config
+from fvsafc.experiments.build import build, n_rules, simulate_config
 from fvsafc.experiments.config import Experiment, assign
 from fvsafc.experiments.schema import OBJECTIVES, load_experiment
 from fvsafc.experiments.toml_writer import config_document, dumps_toml
+from fvsafc.simulation.budget import check_study_time, typical_run_seconds
 from fvsafc.simulation.reaching import reaching_report
 from fvsafc.simulation.simulator import SimulationDiverged
 from fvsafc.theory.bounds import reaching_time
@@ -280,6 +281,13 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     objective = spec["objective"] if objective is None else objective
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    # scipy's population is popsize x dimensions, evaluated once more than maxiter times.
+    n_evals = ((maxiter or spec["maxiter"]) + 1) * (popsize or spec["popsize"]) * len(paths)
+    sim = base["simulation"]
+    built = build(base)
+    check_study_time(f"falsify {exp.name}", n_evals, typical_run_seconds(
+        n_loops=built.plant.n_loops, n_steps=max(1, round(t_final / sim["dt"])),
+        substeps=sim["substeps"], n_rules=n_rules(built)))
     cache: dict[tuple, Evaluation] = {}
 
     def config(vec) -> dict:

@@ -114,6 +114,32 @@ def sweep_time_limit_s() -> float:
     return _ceiling(SWEEP_TIME_ENV, DEFAULT_MAX_SWEEP_SECONDS, "seconds")
 
 
+def check_study_time(what: str, n_runs: int, seconds_per_run: float) -> None:
+    """Refuse a study of many runs that cannot be resumed (a comparison, a falsification
+    search) whose expected time exceeds :func:`run_time_limit_s`.
+
+    Parameters
+    ----------
+    what : str
+        Names the study in the message.
+    n_runs : int
+        Closed-loop runs it makes.
+    seconds_per_run : float
+        Expected seconds of one (:func:`typical_run_seconds`).
+
+    Raises
+    ------
+    ParameterError
+        With the estimate and the ceiling's variable.
+    """
+    total = float(n_runs) * float(seconds_per_run)
+    limit = run_time_limit_s()
+    if total > limit:
+        raise ParameterError(f"{what}: {n_runs} closed-loop runs would take ~{duration(total)}, "
+                             f"over the limit of {duration(limit)} ({TIME_ENV}): fewer runs, "
+                             f"or raise it")
+
+
 def duration(seconds: float) -> str:
     """``seconds`` in the largest unit that keeps it >= 1 (s, min, h, days, years), 2 digits.
 
