@@ -466,3 +466,13 @@ def test_a_cpp_program_links_the_controller_through_its_header(tmp_path):
     out = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True, check=True)
     code, *u = out.stdout.split()
     assert code == "0" and all(math.isfinite(float(v)) for v in u)
+
+
+def test_the_float_build_computes_in_float():
+    # Bare double constants (2.0 - mu2, a filter time) made the float build compute in double;
+    # every number of the printed C is in the working precision, which -Wdouble-promotion
+    # in CFLAGS enforces on every build.
+    assert "-Wdouble-promotion" in CFLAGS
+    dep = deployment("example1")
+    src = controller_library(dep.plant, dep.controllers, dt=1e-3)[SOURCE]
+    assert "(fvsafc_real)2.0 - mu2" in src and "mu1 - (fvsafc_real)1.0" in src

@@ -212,7 +212,7 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
     else:
         # Dirty derivative of the measured velocity: a = (q' - z)/Tf, z' = a.
         out += [f"{ind}{{", f"{ind}    const fvsafc_real a = (x[{2 * i + 1}] - st->z[{i}]) / "
-                f"{_hex(lp.filter_time)};",
+                f"(fvsafc_real){_hex(lp.filter_time)};",
                 f"{ind}    lumped_i = a - st->u_prev[{i}];",
                 f"{ind}    st->z[{i}] += FVSAFC_DT * a;", f"{ind}}}"]
     out.append(f"{ind}eps = fhat + ghat - lumped_i;")
@@ -230,7 +230,7 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
             args = ", ".join(_hex(v) for v in lp.adaptation_params[:4])
             step = f"-FVSAFC_DT * fvsafc_adaptive_rate(eps, {args})"
         else:
-            step = f"FVSAFC_DT * {_hex(lp.adaptation_params[0])} * s"
+            step = f"FVSAFC_DT * (fvsafc_real){_hex(lp.adaptation_params[0])} * s"
         out += [f"{ind}{{", f"{ind}    const fvsafc_real step = {step};",
                 f"{ind}    nv = fvsafc_update_weights(st->v[{i}][0], st->phi_f[{fs}], step)",
                 f"{ind}         + fvsafc_update_weights(st->v[{i}][1], st->phi_g[{gs}], step);",

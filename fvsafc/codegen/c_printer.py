@@ -36,7 +36,7 @@ __all__ = ["CPrinter", "c_function_source", "c_comment", "C_HELPERS"]
 def _shared_power_helper(name: str) -> str:
     # C of the printer's helper `name` (SHARED_POWER_FORMS): the same operations and guards.
     _, _, first, second = SHARED_POWER_FORMS[name]
-    normal = "{v} >= FVSAFC_REAL_MIN && {v} < INFINITY"
+    normal = "{v} >= FVSAFC_REAL_MIN && {v} < (fvsafc_real)INFINITY"
     inner = ["if (" + normal.format(v="r") + ") {", "    return r;", "}"]
     if second:
         body = [f"const fvsafc_real q = {first};", "if (" + normal.format(v="q") + ") {",
@@ -109,6 +109,10 @@ def _power_by_squaring(base: str, n: int) -> str:
     return res
 
 
+#: 1 in the working precision (double, or float with -DFVSAFC_FLOAT).
+_ONE = "(fvsafc_real)1.0"
+
+
 class CPrinter(NumbaPrinter):
     """Print sympy expressions as C99 that rounds as the numba-printed Python does.
 
@@ -130,18 +134,31 @@ class CPrinter(NumbaPrinter):
             # As NumbaPrinter: x**n with a literal n, which numba unrolls (1/x**n if n < 0).
             n = int(exp)
             if n == 0:
-                return "1.0"
+                return _ONE
             prod = _power_by_squaring(b, abs(n))
-            return prod if n > 0 else f"1.0/({prod})"
+            return prod if n > 0 else f"{_ONE}/({prod})"
         if exp == sp.Rational(1, 2):
             return f"fvsafc_sqrt({b})"
         if exp == -sp.Rational(1, 2):
-            return f"1.0/fvsafc_sqrt({b})"
+            return f"{_ONE}/fvsafc_sqrt({b})"
         if exp == -1:
-            return f"1.0/({b})"
+            return f"{_ONE}/({b})"
         # Any other power, a larger integer one too: NumbaPrinter prints it with a float
         # exponent (x**7.0), which numba computes by pow.
         return f"fvsafc_pow({b}, {self._print(exp)})"
+
+    # Numbers in the working precision: a bare 2.0 would make the float build compute in
+    # double (and pull soft-double into an FPU-less target). The double build is unchanged.
+    def _print_Float(self, expr):
+        text = super()._print_Float(abs(expr))
+        return f"-(fvsafc_real){text}" if expr < 0 else f"(fvsafc_real){text}"
+
+    def _print_Integer(self, expr):
+        text = super()._print_Integer(abs(expr))
+        return f"-(fvsafc_real){text}" if expr < 0 else f"(fvsafc_real){text}"
+
+    def _print_Rational(self, expr):
+        return f"((fvsafc_real){int(expr.p)}.0/(fvsafc_real){int(expr.q)}.0)"
 
     def _print_Min(self, expr):
         acc = self._print(expr.args[0])

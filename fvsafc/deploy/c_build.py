@@ -1,12 +1,12 @@
 """Compile the generated C library with the system C compiler and call it through ctypes.
 
-The library is compiled with ``cc -std=c99 -Wall -Wextra -Werror -O2`` (plus ``-shared
--fPIC`` and ``-lm`` to make a loadable object, and ``-DFVSAFC_FLOAT`` for the single-precision
-build); any warning fails the build. :class:`CController` owns one ``fvsafc_state`` (a numpy
-buffer laid out as :func:`fvsafc.codegen.c_export.state_fields`) and calls ``fvsafc_init`` and
-``fvsafc_step``. The timing harness :data:`BENCH_C` (compiled into the checked object only,
-never written to the library's directory) replays recorded inputs through the step in C, so
-the time per step has no Python in it.
+The library is compiled with ``cc -std=c99 -pedantic -Wall -Wextra -Wdouble-promotion -Werror
+-O2`` (plus ``-shared -fPIC`` and ``-lm`` to make a loadable object, and ``-DFVSAFC_FLOAT`` for
+the single-precision build); any warning fails the build. :class:`CController` owns one
+``fvsafc_state`` (a numpy buffer laid out as :func:`fvsafc.codegen.c_export.state_fields`) and
+calls ``fvsafc_init`` and ``fvsafc_step``. The timing harness :data:`BENCH_C` (compiled into
+the checked object only, never written to the library's directory) replays recorded inputs
+through the step in C, so the time per step has no Python in it.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from fvsafc.common.errors import ParameterError
 __all__ = ["CFLAGS", "compiler", "compile_shared", "CController", "BENCH_C"]
 
 #: Flags of every compilation: C99, every warning an error.
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
+CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Wdouble-promotion", "-Werror",
+          "-O2")
 
 #: Replays n recorded steps (inputs of one run, row-major per step) through fvsafc_step.
 BENCH_C = f"""\
