@@ -476,3 +476,26 @@ def test_the_float_build_computes_in_float():
     dep = deployment("example1")
     src = controller_library(dep.plant, dep.controllers, dt=1e-3)[SOURCE]
     assert "(fvsafc_real)2.0 - mu2" in src and "mu1 - (fvsafc_real)1.0" in src
+
+
+@pytest.mark.parametrize("cc, fragment", [("/nonexistent/cc", "CC='/nonexistent/cc' is not a "
+                                                               "program found on the PATH"),
+                                          (None, "no C compiler (cc) on the PATH")])
+def test_a_missing_compiler_is_named_as_the_user_set_it(tmp_path, capsys, monkeypatch, cc,
+                                                        fragment):
+    # CC=/nonexistent said "no C compiler (cc) on the PATH", which is not what was wrong.
+    if cc is None:
+        monkeypatch.delenv("CC", raising=False)
+        monkeypatch.setenv("PATH", str(tmp_path))
+    else:
+        monkeypatch.setenv("CC", cc)
+    assert main(["export", "c", "example1", "--out", str(tmp_path / "o"), "--check"]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_a_write_that_cannot_be_made_names_the_destination(tmp_path):
+    from fvsafc.common.files import write_text_atomic
+
+    target = tmp_path / "no" / "x.csv"
+    with pytest.raises(FileNotFoundError, match=f"cannot write {target}"):
+        write_text_atomic(target, "x")

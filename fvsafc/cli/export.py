@@ -98,11 +98,10 @@ def run(args: argparse.Namespace) -> int:
     if args.t_final is not None:
         _args.horizon("--t-final", args.t_final, dt)
     if args.check:
-        from fvsafc.deploy.c_build import compiler
+        from fvsafc.deploy.c_build import compiler, no_compiler_message
 
         if compiler() is None:
-            raise _args.UsageError("--check: no C compiler (cc) on the PATH; install one or "
-                                   "set CC")
+            raise _args.UsageError(f"--check: {no_compiler_message()}")
     files = controller_library(dep.plant, dep.controllers, dt=dt, title=dep.title)
     written = [str(write_text_atomic(out_dir / name, text, parents=True))
                for name, text in files.items()]

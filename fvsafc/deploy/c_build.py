@@ -72,6 +72,19 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc"))
 
 
+def no_compiler_message() -> str:
+    """Why :func:`compiler` found none: ``$CC`` names no program, or no ``cc`` on the PATH.
+
+    Returns
+    -------
+    str
+    """
+    cc = os.environ.get("CC")
+    if cc:
+        return f"CC={cc!r} is not a program found on the PATH; install one or fix CC"
+    return "no C compiler (cc) on the PATH; install one or set CC"
+
+
 def compile_shared(sources: Mapping[str, str], build_dir: Path, *, single: bool = False,
                    name: str = "fvsafc_controller") -> Path:
     """Write ``sources`` into ``build_dir`` and compile their ``.c`` files into a shared object.
@@ -100,7 +113,7 @@ def compile_shared(sources: Mapping[str, str], build_dir: Path, *, single: bool 
     """
     cc = compiler()
     if cc is None:
-        raise ParameterError("no C compiler: install one (cc) or set CC")
+        raise ParameterError(no_compiler_message())
     build_dir.mkdir(parents=True, exist_ok=True)
     for fname, text in sources.items():
         (build_dir / fname).write_text(text, encoding="utf-8")
