@@ -124,3 +124,14 @@ def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):
     assert "RMS e1 0.5, e2 0.25 rad" in paper_reference("example1")
     with pytest.raises(ParameterError, match="not one of example2's variants"):
         compare("example2", seeds=1, t_final=0.1, variants=["step"], gains=COMPARED_GAINS)
+
+
+def test_equal_values_over_seeds_have_no_spread_and_their_own_mean():
+    # np.std of ten equal energies gave 2.5e-10 (the mean's rounding), printed as a spread.
+    from fvsafc.studies.compare import _stats
+
+    x = 1928003.1234567891
+    assert _stats([x] * 10) == (x, 0.0, 10)
+    mean, std, n = _stats([1.0, 2.0, 3.0])
+    assert (mean, n) == (2.0, 3) and std == pytest.approx(1.0, rel=1e-15)
+    assert _stats([1.0, math.inf]) == (math.inf, math.inf, 1)

@@ -63,8 +63,10 @@ def _stats(values: Sequence[float]) -> tuple[float | None, float | None, int]:
     finite = int(np.isfinite(arr).sum())
     if finite < arr.size:
         return math.inf, math.inf, finite
-    std = float(arr.std(ddof=1)) if arr.size > 1 else 0.0
-    return float(arr.mean()), std, finite
+    if np.all(arr == arr[0]):
+        # Equal values have spread 0 and mean the value: numpy's sums round (1e-16 relative).
+        return float(arr[0]), 0.0, finite
+    return float(arr.mean()), float(arr.std(ddof=1)), finite
 
 
 @dataclass
