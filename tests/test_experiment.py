@@ -462,29 +462,9 @@ def test_a_user_plant_file_defaults_alpha1_alpha2_to_3_5_as_the_api_does():
         parse_experiment(USER_PLANT + "alpha1 = 4\n")   # even: not an odd integer
 
 
-DIVERGING = """
-[plant]
-loops = 1
-f = ["50*x1^3 + 10*x1dot"]
-g = ["0.5*tanh(x1_tau)"]
-tau = ["0.15 + 0.05*sin(t)"]
-x0 = [0.5, 0.0]
-[controller]
-reference = ["sin(t)/4"]
-sigma1 = 0.06
-sigma2 = 0.01
-mu1 = 1.4
-mu2 = 1.3
-k1 = 230
-k2 = 185
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.01
-lambda2 = 0.01
-[simulation]
-t_final = 2.0
-divergence_bound = 1.0
-"""
+DIVERGING = (USER_PLANT.replace('f = ["-9.8*sin(x1) - 0.2*x1dot"]', 'f = ["50*x1^3 + 10*x1dot"]')
+             .replace('tau = ["0.2"]', 'tau = ["0.15 + 0.05*sin(t)"]')
+             + "[simulation]\nt_final = 2.0\ndivergence_bound = 1.0\n")
 
 
 def test_a_diverged_simulate_still_writes_its_figures_and_traces_up_to_the_failure(tmp_path,
