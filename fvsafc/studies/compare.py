@@ -39,10 +39,10 @@ from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gain
 from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import EXAMPLES, Example
 from fvsafc.examples.setup import example_setup
-from fvsafc.simulation.budget import check_study_time, typical_run_seconds
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.controllers import controllers_for
+from fvsafc.studies.study_budget import check_compare_time
 from fvsafc.studies.tuning import SEARCH_SETTINGS, TuningResult, tune
 from fvsafc.studies.tuning_search import SearchSettings
 
@@ -224,23 +224,6 @@ def _seed_list(seeds) -> tuple[int, ...]:
     return out
 
 
-def _check_time(setup: Example, seeds, variants, controllers, t_final: float) -> None:
-    """Refuse a comparison expected to run beyond the run ceiling, before it starts."""
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        n_seeds = max(int(seeds), 0)
-    else:
-        n_seeds = len(seeds) if hasattr(seeds, "__len__") else 0
-    n_runs = n_seeds * len(variants) * len(controllers or CONTROLLER_NAMES)
-    dt = float(setup.run.get("dt", 1e-3))
-    if not (math.isfinite(t_final) and t_final > 0 and n_runs > 0):
-        return  # the run's own checks name a bad horizon or seed list
-    n_inputs = len(setup.inputs[0]) if setup.inputs else 2 * setup.n_loops
-    one = typical_run_seconds(n_loops=setup.n_loops, n_steps=max(1, round(t_final / dt)),
-                              substeps=int(setup.run.get("substeps", 1)),
-                              n_rules=len(setup.centres) ** n_inputs)
-    check_study_time(f"compare on {setup.name}", n_runs, one)
-
-
 def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             variants: Sequence[str] | None = None,
             controllers: Sequence[str] | None = None, t_final: float = 10.0,
@@ -295,7 +278,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     """
     setup = example_setup(example)
     variants = tuple(setup.variants if variants is None else variants)
-    _check_time(setup, seeds, variants, controllers, t_final)
+    check_compare_time(setup, seeds, variants, controllers or CONTROLLER_NAMES, t_final)
     seed_list = _seed_list(seeds)
     for v in variants:
         if v not in setup.variants:
