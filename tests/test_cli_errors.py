@@ -323,3 +323,39 @@ def test_a_summary_of_a_sweep_that_ran_no_case_says_so_and_succeeds(tmp_path, ca
     out = capsys.readouterr().out
     assert code == 0
     assert "summary: none written" in out and "no cases" in out
+
+
+def test_small_cli_slips_are_refused_or_done_once(tmp_path, capsys, monkeypatch):
+    # --out "" wrote into the current folder, --t-final without --check was ignored, and a
+    # proof named twice ran twice.
+    from fvsafc.cli import main
+
+    assert main(["export", "c", "example1", "--out", ""]) == 2
+    assert "give a folder" in capsys.readouterr().err
+    assert main(["export", "c", "example1", "--out", str(tmp_path / "c"), "--t-final", "1"]) == 2
+    assert "--t-final sets the horizon of --check only" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+    import fvsafc.cli.prove as prove_cli
+    from fvsafc.audit import proof_runner
+
+    seen = []
+    monkeypatch.setattr(prove_cli, "run_proofs",
+                        lambda names: seen.append(names) or proof_runner.run_proofs(names))
+    name = proof_runner.proof_names()[0]
+    main(["prove", name, name, "--json"])
+    capsys.readouterr()
+    assert seen == [[name]]
+
+
+def test_controllers_that_are_not_a_list_of_loop_controllers_are_named():
+    import sympy as sp
+
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.examples.paper import get_example
+    from fvsafc.simulation.simulator import simulate
+
+    plant, ctrls = get_example("example1")
+    for bad in (ctrls[0], None, ["fvsafc", "fvsafc"], sp.Integer(2)):
+        with pytest.raises(ParameterError, match="controllers must be a list of one "
+                                                 "LoopController per loop"):
+            simulate(plant, bad, 0.1)

@@ -291,8 +291,10 @@ def output_dir(option: str, value: str | os.PathLike) -> Path:
     UsageError
         If the path or an ancestor is a file, or the folder cannot be created or written.
     """
-    path = Path(value)
     head = f"{option} {str(value)!r}: "
+    if not str(value).strip():
+        raise UsageError(f"{head}give a folder (an empty path would write into the current one)")
+    path = Path(value)
     probe = path
     while not probe.exists():
         if probe.parent == probe:

@@ -96,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     dep = deployment(args.example)
     dt = dep.simulation["dt"]
     if args.t_final is not None:
+        if not args.check:
+            raise _args.UsageError("--t-final sets the horizon of --check only; add --check")
         _args.horizon("--t-final", args.t_final, dt)
     if args.check:
         from fvsafc.deploy.c_build import compiler, no_compiler_message

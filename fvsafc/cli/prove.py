@@ -23,7 +23,8 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f"NAME: unknown proof(s) {sorted(unknown)}; "
                          f"available: {proof_names()}")
-    results = run_proofs(args.names or None)
+    # Each proof once, in the order given (a repeated name ran it twice).
+    results = run_proofs(list(dict.fromkeys(args.names)) or None)
     if args.json:
         print(json.dumps({name: cert.as_dict() for name, cert in results}, indent=2))
     else:

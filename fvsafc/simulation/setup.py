@@ -223,6 +223,10 @@ def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
         Array name -> ndarray, and ``n_rules`` (rules per basis).
     """
     n = plant.n_loops
+    if not isinstance(controllers, (list, tuple)) or not all(
+            isinstance(c, LoopController) for c in controllers):
+        raise ParameterError(f"controllers must be a list of one LoopController per loop ({n}), "
+                             f"got {type(controllers).__name__} {str(controllers)[:60]}")
     if len(controllers) != n:
         raise ParameterError(f"need one controller per loop ({n}), got {len(controllers)}")
     fuzzy = [c for c in controllers if c.uses_fuzzy]
