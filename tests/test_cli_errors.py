@@ -359,3 +359,26 @@ def test_controllers_that_are_not_a_list_of_loop_controllers_are_named():
         with pytest.raises(ParameterError, match="controllers must be a list of one "
                                                  "LoopController per loop"):
             simulate(plant, bad, 0.1)
+
+
+def test_an_overflowing_s0_and_a_reference_that_is_not_finite_are_named(capsys):
+    # They said "V0 must be finite, got inf" (a value the user never gave) and "a reference
+    # or its derivatives is not finite on the time grid" (which loop, which derivative, when?).
+    from dataclasses import replace
+
+    import sympy as sp
+
+    from fvsafc.cli import main
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.examples.paper import get_example
+    from fvsafc.model.plant import t
+    from fvsafc.simulation.setup import reference_table
+
+    assert main(["bound", "--k1", "1", "--k2", "1", "--omega1", "1.1", "--omega2", "0.5",
+                 "--s0", "1e300"]) == 2
+    assert "s0 must satisfy s0^2/2 < 1.8e308 (V0 finite), got 1e+300" in capsys.readouterr().err
+    _, ctrls = get_example("example1")
+    bad = [ctrls[0], replace(ctrls[1], reference=1 / (t - sp.Rational(1, 100)))]
+    with pytest.raises(ParameterError, match=r"the reference of loop 2 \(1/\(t - 1/100\)\): xd "
+                                             r"is not finite at t = 0.01 s"):
+        reference_table(bad, 100, 1e-3)

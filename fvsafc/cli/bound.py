@@ -63,9 +63,12 @@ def reaching_report(k1: float, k2: float, omega1: float, omega2: float, s0: floa
     ParameterError
         For gains or exponents outside the admissible set.
     """
+    V0 = s0 * s0 / 2
+    if not math.isfinite(V0):
+        # V0 = s0^2/2 overflows first: name the value the user gave.
+        raise ParameterError(f"s0 must satisfy s0^2/2 < 1.8e308 (V0 finite), got {s0:g}")
     exact = bounds.reaching_time(s0, k1, k2, omega1, omega2)
     beta1, beta2, a, b = bounds.reaching_betas(k1, k2, omega1, omega2)
-    V0 = s0 * s0 / 2
     out = {"k1": k1, "k2": k2, "omega1": omega1, "omega2": omega2, "s0": s0, "V0": V0,
            "beta1": beta1, "beta2": beta2, "a": a, "b": b,
            "q": (1 - b) / (a - b), "p": (a - 1) / (a - b) if a > 1 else None, "exact": exact,

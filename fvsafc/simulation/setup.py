@@ -433,7 +433,10 @@ def _reference_table_cached(references, n_steps: int, dt: float) -> np.ndarray:
         for j, fn in enumerate(_reference_functions(reference)):
             ref[:, i, j] = on_grid(fn, times)
     if not np.all(np.isfinite(ref)):
-        raise ParameterError("a reference or its derivatives is not finite on the time grid")
+        k, i, j = (int(v) for v in np.argwhere(~np.isfinite(ref))[0])
+        what = ("xd", "xd'", "xd''")[j]
+        raise ParameterError(f"the reference of loop {i + 1} ({references[i]}): {what} is not "
+                             f"finite at t = {times[k]:g} s")
     return ref
 
 
