@@ -64,7 +64,7 @@ def reaching_report(k1: float, k2: float, omega1: float, omega2: float, s0: floa
         For gains or exponents outside the admissible set.
     """
     V0 = s0 * s0 / 2
-    if not math.isfinite(V0):
+    if math.isfinite(s0) and not math.isfinite(V0):
         # V0 = s0^2/2 overflows first: name the value the user gave.
         raise ParameterError(f"s0 must satisfy s0^2/2 < 1.8e308 (V0 finite), got {s0:g}")
     exact = bounds.reaching_time(s0, k1, k2, omega1, omega2)
