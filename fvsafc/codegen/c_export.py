@@ -217,14 +217,12 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
                 f"{ind}    st->z[{i}] += FVSAFC_DT * a;", f"{ind}}}"]
     out.append(f"{ind}eps = fhat + ghat - lumped_i;")
     out += [f"{ind}u[{i}] = u_i;"]
+    out += [f"{ind}st->{name}[{i}] = {'u_i' if name == 'u' else name};" for name in _OUTPUTS
+            if name != "v_norm"]
     # A control that is not finite ends the step before the weights move: the simulator's
     # run stops there too, and a deployed loop keeps weights it can go on with.
-    value = {"u": "u_i", "v_norm": "fvsafc_sqrt(nv)"}
     finite = "isfinite(u_i)" + (" && isfinite(eps)" if lp.adaptation != "none" else "")
-    out += [f"{ind}if (!({finite})) {{",
-            *(f"{ind}    st->{name}[{i}] = {value.get(name, name)};" for name in _OUTPUTS
-              if name != "v_norm"),
-            f"{ind}    return 1;", f"{ind}}}"]
+    out += [f"{ind}if (!({finite})) {{", f"{ind}    return 1;", f"{ind}}}"]
     if lp.adaptation != "none":
         if lp.adaptation == "terminal":
             args = ", ".join(_hex(v) for v in lp.adaptation_params[:4])
@@ -235,8 +233,7 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
                 f"{ind}    nv = fvsafc_update_weights(st->v[{i}][0], st->phi_f[{fs}], step)",
                 f"{ind}         + fvsafc_update_weights(st->v[{i}][1], st->phi_g[{gs}], step);",
                 f"{ind}}}"]
-    out += [f"{ind}st->{name}[{i}] = {value.get(name, name)};" for name in _OUTPUTS]
-    out += ["    }"]
+    out += [f"{ind}st->v_norm[{i}] = fvsafc_sqrt(nv);", "    }"]
     return out
 
 
@@ -326,8 +323,8 @@ void fvsafc_init(fvsafc_state *st, const fvsafc_real *v0, const fvsafc_real *x0)
      u       receives the control of every loop.
    Returns 0; 2 if an input is not finite (nothing is changed: hold a safe input, and the
    next step with finite inputs goes on as if this one had not been called); 1 if a control
-   or eps is not finite (that loop's weights are not updated and st holds its step's values;
-   the loops before it have stepped). */
+   or eps is not finite (that loop's weights are not updated, st holds its step's values but
+   ||v||, which stays the last update's; the loops before it have stepped). */
 int fvsafc_step(fvsafc_state *st, const fvsafc_real *x, const fvsafc_real *x_tau,
                 const fvsafc_real *ref, const fvsafc_real *lumped, fvsafc_real *u);
 

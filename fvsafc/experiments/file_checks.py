@@ -20,7 +20,7 @@ from numba import get_num_threads
 from fvsafc.common.errors import ParameterError
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.experiments import config
-from fvsafc.experiments.build import build, build_controllers, n_rules
+from fvsafc.experiments.build import Built, build, build_controllers, n_rules
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, state_names
 from fvsafc.model.plant import Plant, delayed, state
@@ -158,7 +158,7 @@ def check_sweep_values(ck: Checker, exp: Experiment) -> None:
                                f"sweep.random.{path!r} = {end:g}", plant=False)
 
 
-def check_time_functions(ck: Checker, exp: Experiment) -> None:
+def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     """Delays and disturbances on the run's own time grid, checked as a run checks them.
 
     A delay that is negative, grows as fast as time, or is shorter than the integration step
@@ -171,6 +171,8 @@ def check_time_functions(ck: Checker, exp: Experiment) -> None:
         The file's checker (names the file and the key in errors).
     exp : Experiment
         The parsed experiment.
+    built : Built
+        The base configuration, built (:func:`~fvsafc.experiments.build.build`).
 
     Raises
     ------
@@ -179,7 +181,7 @@ def check_time_functions(ck: Checker, exp: Experiment) -> None:
     """
     sim = exp.config["simulation"]
     n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
-    plant = build(exp.config).plant.sampled_data_form(h)
+    plant = built.plant.sampled_data_form(h)
     try:
         time_tables(plant, sim["t_final"], h, 2 * n_steps * sim["substeps"] + 1)
     except ParameterError as exc:
@@ -187,7 +189,7 @@ def check_time_functions(ck: Checker, exp: Experiment) -> None:
                       str(exc)) from None
 
 
-def check_ceilings(ck: Checker, exp: Experiment) -> None:
+def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:
     """A traced run, a sweep batch and the whole sweep within their ceilings.
 
     The run and the batch (memory and time) by
@@ -201,6 +203,8 @@ def check_ceilings(ck: Checker, exp: Experiment) -> None:
         The file's checker (names the file and the key in errors).
     exp : Experiment
         The parsed experiment.
+    built : Built
+        The base configuration, built (:func:`~fvsafc.experiments.build.build`).
 
     Raises
     ------
@@ -209,7 +213,6 @@ def check_ceilings(ck: Checker, exp: Experiment) -> None:
     """
     sim = exp.config["simulation"]
     t_final = max(sim["t_final"], exp.falsify["t_final"] if exp.falsify else 0.0)
-    built = build(exp.config)
     if not math.isfinite(t_final / sim["dt"]):
         raise ck.fail("falsify.t_final", f"t_final / dt must be finite, got {t_final:g} / "
                                          f"{sim['dt']:g}")

@@ -24,7 +24,7 @@ from fvsafc.control.registry import CONTROLLERS, ControllerSpec, sliding_gain_na
 from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.examples.registry import DEFAULT_CENTRES, DEFAULT_WIDTH, EXAMPLE_NAMES, EXAMPLES
 from fvsafc.experiments import config
-from fvsafc.experiments.build import build_plant
+from fvsafc.experiments.build import build, build_plant
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, fingerprint, state_names
 from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
@@ -178,8 +178,9 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
         {**config, "sweep": {"reaching": True}} if reaching else config, random))
     object.__setattr__(exp, "source", text)
     check_sweep_values(ck, exp)
-    check_ceilings(ck, exp)
-    check_time_functions(ck, exp)
+    built = build(exp.config)
+    check_ceilings(ck, exp, built)
+    check_time_functions(ck, exp, built)
     return exp
 
 
