@@ -124,6 +124,9 @@ def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):
     assert "RMS e1 0.5, e2 0.25 rad" in paper_reference("example1")
     with pytest.raises(ParameterError, match="not one of example2's variants"):
         compare("example2", seeds=1, t_final=0.1, variants=["step"], gains=COMPARED_GAINS)
+    # bool("no") is True: the string would have retuned every controller.
+    with pytest.raises(ParameterError, match="retune must be True or False, got str 'no'"):
+        compare("example2", seeds=1, t_final=0.1, gains=COMPARED_GAINS, retune="no")
 
 
 def test_equal_values_over_seeds_have_no_spread_and_their_own_mean():

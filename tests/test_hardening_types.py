@@ -103,6 +103,17 @@ def test_time_symbol_is_shared():
     ({"coefficients": {"a": True}}, "coefficient a must be a real number, got bool True"),
     ({"f": (sp.sqrt(-1) * state(1)[0],)}, r"f\[0\] must be real-valued and finite"),
     ({"tau": (sp.zoo,)}, r"tau\[0\] must be real-valued and finite"),
+    ({"x0": None}, r"x0 must be a sequence \(list or tuple\), got NoneType None"),
+    ({"x0": 0.1}, r"x0 must be a sequence \(list or tuple\), got float 0.1"),
+    # A string is a sequence of characters: "x1" would have been a plant of two loops.
+    ({"f": "x1"}, r"f must be a sequence \(list or tuple\), got str 'x1'"),
+    ({"g": None}, r"g must be a sequence"),
+    ({"d": {"a": 1}}, r"d must be a sequence"),
+    ({"f": (object(),)}, r"f\[0\] must be a sympy expression, got object"),
+    ({"coefficients": [("a", 1.0)]}, r"coefficients must map names to numbers, got list"),
+    ({"variation": 0.5}, r"variation must be a CoefficientVariation or None, got float 0.5"),
+    ({"noise": (0, 1)}, r"noise must be a DisturbanceNoise or None, got tuple"),
+    ({"name": 3}, r"name must be a non-empty string, got 3"),
 ])
 def test_plant_refuses_non_numbers(kwargs, message):
     x1, x1dot = state(1)
@@ -119,3 +130,39 @@ def test_plant_refuses_non_numbers(kwargs, message):
 def test_scenario_models_refuse_non_numbers(build, message):
     with pytest.raises(ParameterError, match=message):
         build()
+
+
+@pytest.mark.parametrize("value", ["yes", "false", 1, None])
+def test_throw_is_a_flag(value):
+    # bool("false") is True: a string flag would have raised on the first failure.
+    with pytest.raises(ParameterError, match=f"throw must be True or False, got .*{value!r}"):
+        simulate(_plant(), [open_loop()], 0.01, throw=value)
+
+
+def test_plant_argument_must_be_a_plant():
+    with pytest.raises(ParameterError, match="plant must be a Plant .*got str 'example1'"):
+        simulate("example1", [open_loop()], 0.01)
+    with pytest.raises(ParameterError, match="plant must be a Plant"):
+        simulate_batch(None, [open_loop()], np.zeros((1, 2)), np.zeros((1, 1, 2, 1)), 0.01)
+
+
+@pytest.mark.parametrize("gains, message", [
+    ({**GAINS, "sigma_1": 0.5}, "unknown gain 'sigma_1'; the gains are sigma1, sigma2"),
+    ({k: v for k, v in GAINS.items() if k not in ("k2", "mu1")}, r"missing gain\(s\) mu1, k2$"),
+])
+def test_from_flat_names_unknown_and_missing_gains(gains, message):
+    with pytest.raises(ParameterError, match=message):
+        FVSAFCParams.from_flat(**gains)
+
+
+def test_from_flat_defaults_alphas_and_takes_them():
+    assert (FVSAFCParams.from_flat(**GAINS).adaptive.alpha1,
+            FVSAFCParams.from_flat(**GAINS).adaptive.alpha2) == (3, 5)
+    assert FVSAFCParams.from_flat(**GAINS, alpha1=5, alpha2=7).adaptive.ratio == 5 / 7
+
+
+def test_controller_params_must_be_params():
+    from fvsafc.control.controller import fvsafc_controller
+
+    with pytest.raises(ParameterError, match="params must be FVSAFCParams .*got dict"):
+        fvsafc_controller(dict(GAINS), sp.Integer(0))

@@ -6,7 +6,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 
-__all__ = ["real_number"]
+__all__ = ["real_number", "boolean", "sequence"]
 
 
 def real_number(name: str, value) -> float:
@@ -38,3 +38,62 @@ def real_number(name: str, value) -> float:
         except (TypeError, ValueError):
             pass
     raise ParameterError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+
+
+def boolean(name: str, value) -> bool:
+    """``value`` as a bool; only ``True`` and ``False`` (or numpy's) are flags here.
+
+    ``bool()`` would take ``"no"`` and ``"false"`` as true.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value given.
+
+    Returns
+    -------
+    bool
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be True or False, got <type> <value>"``.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ParameterError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
+
+
+def sequence(name: str, value) -> tuple:
+    """``value`` as a tuple of its items; a string, a mapping or a non-iterable is refused.
+
+    Iterating a string would take its characters as items, and ``None`` would fail inside
+    the caller with a message about ``NoneType``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value given.
+
+    Returns
+    -------
+    tuple
+        The items.
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be a sequence (list or tuple), got <type> <value>"``.
+    """
+    if not isinstance(value, (str, bytes, dict)):
+        try:
+            return tuple(value)
+        except TypeError:
+            pass
+    raise ParameterError(
+        f"{name} must be a sequence (list or tuple), got {type(value).__name__} {value!r}")

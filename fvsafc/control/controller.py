@@ -210,6 +210,9 @@ def fvsafc_controller(params: FVSAFCParams, reference: sp.Expr, *,
     LoopController
         ``fast_terminal`` surface, ``two_power`` reaching law, ``terminal`` adaptation.
     """
+    if not isinstance(params, FVSAFCParams):
+        raise ParameterError("params must be FVSAFCParams (FVSAFCParams.from_flat(...) builds "
+                             f"it from the gains), got {type(params).__name__} {params!r}")
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     a = params.adaptive
     return LoopController(

@@ -162,6 +162,12 @@ class AdaptiveLawParams(_Params):
         return self.alpha1 / self.alpha2
 
 
+#: The gains of :meth:`FVSAFCParams.from_flat`, in the paper's order.
+FLAT_GAINS = ("sigma1", "sigma2", "mu1", "mu2", "k1", "k2", "omega1", "omega2", "lambda1",
+              "lambda2", "alpha1", "alpha2")
+_DEFAULTS = {"alpha1": 3, "alpha2": 5}
+
+
 @dataclass(frozen=True)
 class FVSAFCParams:
     """All gains of one FVSAFC loop: surface (2), reaching law (15), adaptive law (14)."""
@@ -171,39 +177,21 @@ class FVSAFCParams:
     adaptive: AdaptiveLawParams
 
     @classmethod
-    def from_flat(
-        cls,
-        *,
-        sigma1: float,
-        sigma2: float,
-        mu1: float,
-        mu2: float,
-        k1: float,
-        k2: float,
-        omega1: float,
-        omega2: float,
-        lambda1: float,
-        lambda2: float,
-        alpha1: int = 3,
-        alpha2: int = 5,
-    ) -> FVSAFCParams:
+    def from_flat(cls, **gains: float) -> FVSAFCParams:
         """Build from the flat list of gains in which the paper states them.
 
         Parameters
         ----------
-        sigma1, sigma2 : float
-            Surface gains of (2), > 0.
-        mu1, mu2 : float
-            Surface exponents of (2): 1 < mu2 < 2 and mu1 > mu2.
-        k1, k2 : float
-            Reaching gains of control law (15), > 0.
-        omega1, omega2 : float
-            Reaching exponents of (15): 1 < omega1 < 3 and 0 < omega2 < 1.
-        lambda1, lambda2 : float
-            Adaptation gains of (14), > 0.
-        alpha1, alpha2 : int, optional
-            Odd positive integers with alpha2 > alpha1, the exponent alpha1/alpha2 of (14);
-            3 and 5 by default (the paper gives none).
+        **gains : float
+            The gains of :data:`FLAT_GAINS` by name, each required except the alphas:
+
+            - ``sigma1, sigma2``: surface gains of (2), > 0;
+            - ``mu1, mu2``: surface exponents of (2), 1 < mu2 < 2 and mu1 > mu2;
+            - ``k1, k2``: reaching gains of control law (15), > 0;
+            - ``omega1, omega2``: reaching exponents of (15), 1 < omega1 < 3, 0 < omega2 < 1;
+            - ``lambda1, lambda2``: adaptation gains of (14), > 0;
+            - ``alpha1, alpha2``: odd positive integers with alpha2 > alpha1, the exponent
+              alpha1/alpha2 of (14); 3 and 5 by default (the paper gives none).
 
         Returns
         -------
@@ -213,12 +201,20 @@ class FVSAFCParams:
         Raises
         ------
         ParameterError
-            If a gain lies outside its admissible set.
+            If a gain is unknown, missing, or outside its admissible set.
         """
+        unknown = [name for name in gains if name not in FLAT_GAINS]
+        if unknown:
+            raise ParameterError(f"unknown gain {unknown[0]!r}; the gains are "
+                                 f"{', '.join(FLAT_GAINS)}")
+        missing = [name for name in FLAT_GAINS if name not in gains and name not in _DEFAULTS]
+        if missing:
+            raise ParameterError(f"missing gain(s) {', '.join(missing)}")
+        g = {**_DEFAULTS, **gains}
         return cls(
-            SurfaceParams(sigma1, sigma2, mu1, mu2),
-            ReachingLawParams(k1, k2, omega1, omega2),
-            AdaptiveLawParams(lambda1, lambda2, alpha1, alpha2),
+            SurfaceParams(g["sigma1"], g["sigma2"], g["mu1"], g["mu2"]),
+            ReachingLawParams(g["k1"], g["k2"], g["omega1"], g["omega2"]),
+            AdaptiveLawParams(g["lambda1"], g["lambda2"], g["alpha1"], g["alpha2"]),
         )
 
     def as_dict(self) -> dict[str, float]:

@@ -53,7 +53,7 @@ from fvsafc.control.controller import (
 )
 from fvsafc.control.estimator_inputs import estimator_inputs, loop_basis
 from fvsafc.control.fuzzy_basis import FuzzyBasis
-from fvsafc.control.params import FVSAFCParams
+from fvsafc.control.params import FLAT_GAINS, FVSAFCParams
 from fvsafc.control.tuning_grid import (
     ABLATION_GAMMAS,
     GD_GAMMAS,
@@ -81,8 +81,7 @@ __all__ = ["GainSchema", "LoopContext", "ControllerSpec", "CONTROLLERS",
            "loop_gains", "per_loop_gains", "build_controllers"]
 
 #: The flat gains of (2), (14), (15), in the paper's order.
-FVSAFC_GAINS: tuple[str, ...] = ("sigma1", "sigma2", "mu1", "mu2", "k1", "k2", "omega1", "omega2",
-                                 "lambda1", "lambda2", "alpha1", "alpha2")
+FVSAFC_GAINS: tuple[str, ...] = FLAT_GAINS
 #: The odd integers alpha1 < alpha2 of adaptive law (14).
 _FVSAFC_INTEGERS = frozenset({"alpha1", "alpha2"})
 

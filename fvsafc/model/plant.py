@@ -24,7 +24,7 @@ import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from fvsafc.common.checks import real_number
+from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["t", "state", "delayed", "Plant", "CoefficientVariation", "DisturbanceNoise",
@@ -211,6 +211,32 @@ class DisturbanceNoise:
         return noise
 
 
+def _expression(where: str, value) -> sp.Expr:
+    """``value`` as a sympy expression; what sympy cannot read is refused by its place.
+
+    Parameters
+    ----------
+    where : str
+        Its place, e.g. ``"f[0]"``.
+    value : object
+        An expression, a number, or text in sympy's syntax.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Raises
+    ------
+    ParameterError
+        If sympy cannot make an expression of it.
+    """
+    try:
+        return sp.sympify(value)
+    except (sp.SympifyError, TypeError, SyntaxError):
+        raise ParameterError(f"{where} must be a sympy expression, got "
+                             f"{type(value).__name__} {value!r}") from None
+
+
 def check_expression(where: str, expr: sp.Expr) -> None:
     """Refuse an expression the simulator cannot evaluate as a real function.
 
@@ -271,23 +297,34 @@ class Plant:
     description: str = ""
 
     def __post_init__(self) -> None:
-        n = len(self.f)
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError(f"name must be a non-empty string, got {self.name!r}")
+        for name, kind in (("variation", CoefficientVariation), ("noise", DisturbanceNoise)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise ParameterError(f"{name} must be a {kind.__name__} or None, got "
+                                     f"{type(value).__name__} {value!r}")
+        n = len(sequence("f", self.f))
         if n == 0:
             raise ParameterError("a plant needs at least one loop (f is empty)")
-        as_tuple = lambda seq: tuple(sp.sympify(x) for x in seq)  # noqa: E731
-        object.__setattr__(self, "f", as_tuple(self.f))
-        object.__setattr__(self, "g", as_tuple(self.g))
-        object.__setattr__(self, "tau", as_tuple(self.tau))
-        object.__setattr__(self, "d", as_tuple(self.d) if self.d else (sp.Integer(0),) * n)
+        for name in ("f", "g", "tau", "d"):
+            items = sequence(name, getattr(self, name))
+            if name == "d" and not items:
+                items = (sp.Integer(0),) * n
+            object.__setattr__(self, name, tuple(_expression(f"{name}[{i}]", v)
+                                                 for i, v in enumerate(items)))
         for name in ("g", "tau", "d"):
             if len(getattr(self, name)) != n:
                 got = len(getattr(self, name))
                 raise ParameterError(f"{name} must have one expression per loop ({n}), got {got}")
-        x0 = tuple(real_number(f"x0[{j}]", v) for j, v in enumerate(self.x0))
+        x0 = tuple(real_number(f"x0[{j}]", v) for j, v in enumerate(sequence("x0", self.x0)))
         if len(x0) != 2 * n or not all(np.isfinite(x0)):
             raise ParameterError(
                 f"x0 must hold 2 * n_loops = {2 * n} finite numbers, got {self.x0}")
         object.__setattr__(self, "x0", x0)
+        if not isinstance(self.coefficients, Mapping):
+            raise ParameterError("coefficients must map names to numbers, got "
+                                 f"{type(self.coefficients).__name__} {self.coefficients!r}")
         object.__setattr__(self, "coefficients", {str(k): real_number(f"coefficient {k}", v)
                                                   for k, v in self.coefficients.items()})
         bad = {k: v for k, v in self.coefficients.items() if not np.isfinite(v)}

@@ -99,7 +99,7 @@ def batch_reaching(
     ParameterError
         For invalid arguments (those of ``simulate``), all found before the first run.
     """
-    check_run_options(band, divergence_bound, seed)
+    check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)

@@ -105,11 +105,13 @@ def check_seed(seed, name: str = "seed") -> int:
     return int(seed)
 
 
-def check_run_options(band, divergence_bound, seed) -> None:
-    """Check the scalar options of a run before any work (settle band, bound, seed).
+def check_run_options(plant, band, divergence_bound, seed) -> None:
+    """Check the plant and the scalar options of a run before any work.
 
     Parameters
     ----------
+    plant : Plant
+        The plant (1); anything else (e.g. an example's name) is refused.
     band : float
         Settle band of the metrics (Table 1 uses 5e-3), finite and > 0.
     divergence_bound : float
@@ -122,6 +124,9 @@ def check_run_options(band, divergence_bound, seed) -> None:
     ParameterError
         Naming the option and the value (``band must be a finite number > 0, got 'x'``).
     """
+    if not isinstance(plant, Plant):
+        raise ParameterError(f"plant must be a Plant (fvsafc.get_example gives the "
+                             f"paper's), got {type(plant).__name__} {plant!r}")
     b = real_number("band", band)
     if not (math.isfinite(b) and b > 0):
         raise ParameterError(f"band must be a finite number > 0, got {band!r}")

@@ -29,6 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numba import get_num_threads
 
+from fvsafc.common.checks import boolean
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.progress import activity
 from fvsafc.control.controller import LoopController
@@ -180,7 +181,8 @@ def simulate(
         (:class:`DelayTooShort`), negative or with d tau/dt >= 1, a run whose estimated memory
         exceeds the ceiling (:func:`fvsafc.simulation.budget.check_run_size`).
     """
-    check_run_options(band, divergence_bound, seed)
+    check_run_options(plant, band, divergence_bound, seed)
+    throw = boolean("throw", throw)
     n_steps, h = control_grid(t_final, dt, substeps)
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)
@@ -277,7 +279,7 @@ def simulate_batch(
         Every metric of :data:`~fvsafc.simulation.metrics.METRICS` per case (NaN for a failed
         case), the status and message of each case.
     """
-    check_run_options(band, divergence_bound, seed)
+    check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     arr = loop_arrays(plant, controllers)

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fvsafc.common.checks import boolean
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import fmt
@@ -263,8 +264,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         or one per loop, as :func:`fvsafc.studies.controllers.controllers_for` takes them); those
         controllers are not tuned and have no entry in ``tuning``.
     divergence_bound : float
-        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is recorded as
-        diverged.
+        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is diverged.
     keep_traces : bool
         Keep the first seed's :class:`SimResult` per controller and variant (for plots).
     tuning_settings : SearchSettings
@@ -276,6 +276,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     ComparisonResult
         Summaries in (variant, controller) order.
     """
+    retune, keep_traces = boolean("retune", retune), boolean("keep_traces", keep_traces)
     setup = example_setup(example)
     variants = tuple(setup.variants if variants is None else variants)
     check_compare_time(setup, seeds, variants, controllers or CONTROLLER_NAMES, t_final)
