@@ -228,6 +228,24 @@ def test_gain_names_and_loop_indexed_params():
         interop.with_gains(ctrls[0], {"k2": "fast"}, loop=0)
 
 
+@pytest.mark.parametrize("params, message", [
+    ({"k1": -5.0}, "params: k1 must be > 0, got -5"),
+    ({"mu2": 2.5}, "params: mu2 must lie in"),
+    ({"mu1": 1.05}, "params: mu1 must be > mu2"),
+    ({"omega2": 1.5}, "params: omega2 must lie in"),
+    ({"alpha1[1]": 7.0}, "params: alpha2 must be > alpha1"),
+    ({"k1[3]": 400.0}, r"params\['k1\[3\]'\]: the loop index must lie in 1..2, got '3'"),
+    ({"k1[0]": 400.0}, r"the loop index must lie in 1..2, got '0'"),
+])
+def test_run_time_gains_outside_their_sets_are_refused(params, message):
+    # The gains python-control passes at run time meet the checks the built gains met.
+    _, ctrls = examples.get_example("example2")
+    with pytest.raises(ParameterError, match=message):
+        interop.with_gains(ctrls[0], params, loop=0, n_loops=2)
+    assert interop.with_gains(ctrls[0], {"k1[2]": 400.0, "kk1": 3.0}, loop=0, n_loops=2) \
+        is ctrls[0]
+
+
 def test_closed_loop_params_and_a_short_print():
     plant, ctrls = examples.get_example("example2")
     T = 0.01

@@ -22,10 +22,11 @@ from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.control.laws import law_arguments
+from fvsafc.control.params import AdaptiveLawParams, ReachingLawParams, SurfaceParams
 from fvsafc.model.plant import state
 from fvsafc.simulation.reference_sim import ReferenceController
 
-__all__ = ["gain_names", "with_gains", "controller_initial_state", "controller_nlsys"]
+__all__ = ["gain_names", "with_gains", "check_admissible", "controller_initial_state", "controller_nlsys"]
 
 #: Parameters of each weight update, in the order of ``LoopController.adaptation_params``.
 _ADAPTATION_NAMES = {"none": (), "terminal": ("lambda1", "lambda2", "alpha1", "alpha2"),
@@ -56,7 +57,7 @@ def gain_names(controller: LoopController) -> dict[str, tuple[str, ...]]:
 
 
 def with_gains(controller: LoopController, params: Mapping[str, float] | None, *,
-               loop: int = 0) -> LoopController:
+               loop: int = 0, n_loops: int | None = None) -> LoopController:
     """The controller with the gains named in ``params`` replaced.
 
     Parameters
@@ -68,6 +69,9 @@ def with_gains(controller: LoopController, params: Mapping[str, float] | None, *
         keys are ignored.
     loop : int
         Index (0-based) of the controller's loop.
+    n_loops : int, optional
+        Loops of the interconnection: ``name[i]`` of a gain of this controller with ``i``
+        outside ``1..n_loops`` is refused (it would set nothing).
 
     Returns
     -------
@@ -77,10 +81,13 @@ def with_gains(controller: LoopController, params: Mapping[str, float] | None, *
     Raises
     ------
     ParameterError
-        For a gain that is not a finite real number.
+        For a gain that is not a real number or lies outside its admissible set
+        (:func:`check_admissible`).
     """
     if not params:
         return controller
+    if n_loops is not None:
+        _check_loop_indices(controller, params, n_loops)
     changes = {}
     for field, names in gain_names(controller).items():
         values = list(getattr(controller, field))
@@ -92,7 +99,60 @@ def with_gains(controller: LoopController, params: Mapping[str, float] | None, *
                     hit = True
         if hit:
             changes[field] = tuple(values)
-    return replace(controller, **changes) if changes else controller
+    if not changes:
+        return controller
+    changed = replace(controller, **changes)
+    check_admissible(changed)
+    return changed
+
+
+def check_admissible(controller: LoopController) -> None:
+    """Check a controller's gains against the admissible sets of its laws.
+
+    The gains of every law here are positive; (2), (15) and (14) add their own sets
+    (:class:`~fvsafc.control.params.SurfaceParams` and the others), and the terminal surface's
+    exponent lies in (0, 1).
+
+    Parameters
+    ----------
+    controller : LoopController
+        The loop's controller.
+
+    Raises
+    ------
+    ParameterError
+        ``params: <constraint>, got <value>``, naming the gain.
+    """
+    try:
+        for field, names in gain_names(controller).items():
+            for name, value in zip(names, getattr(controller, field)):
+                if not value > 0:
+                    raise ParameterError(f"{name} must be > 0, got {value:g}")
+        if controller.surface == "fast_terminal":
+            SurfaceParams(*controller.surface_params)
+        elif controller.surface == "terminal" and not controller.surface_params[1] < 1:
+            raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
+                                 f"{controller.surface_params[1]:g}")
+        if controller.reaching == "two_power":
+            ReachingLawParams(*controller.reaching_params)
+        if controller.adaptation == "terminal":
+            AdaptiveLawParams(*controller.adaptation_params)
+    except ParameterError as exc:
+        raise ParameterError(f"params: {exc}") from None
+
+
+def _check_loop_indices(controller: LoopController, params, n_loops: int) -> None:
+    # "k1[3]" on a plant of two loops sets no gain: refused, not ignored as an unknown name.
+    if not params:
+        return
+    names = {n for group in gain_names(controller).values() for n in group}
+    for key in params:
+        name, _, rest = str(key).partition("[")
+        if name in names and rest.endswith("]"):
+            index = rest[:-1]
+            if not (index.isdigit() and 1 <= int(index) <= n_loops):
+                raise ParameterError(f"params[{key!r}]: the loop index must lie in "
+                                     f"1..{n_loops}, got {index!r}")
 
 
 # ----------------------------------------------------------------------------- controller
@@ -187,7 +247,7 @@ def controller_nlsys(controller: LoopController, *, loop: int = 0, n_loops: int 
     def controller_for(params) -> ReferenceController:
         # Gains from python-control's params at each call (the lambdified laws are cached
         # per set of gains).
-        ctrl = with_gains(controller, params, loop=loop)
+        ctrl = with_gains(controller, params, loop=loop, n_loops=n_loops)
         key = (ctrl.surface_params, ctrl.reaching_params, ctrl.adaptation_params)
         if key not in built:
             built[key] = ReferenceController(ctrl, loop)

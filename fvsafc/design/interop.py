@@ -337,7 +337,8 @@ def to_nlsys(plant: Plant, controllers: Sequence[LoopController], t_final: float
     def loop_for(params) -> ReferenceLoop:
         # python-control's params set the gains at run time ("k1", or "k1[2]" for loop 2);
         # the same seed gives the same scenario tables and initial weights.
-        ctrls = [with_gains(c, params, loop=i) for i, c in enumerate(controllers)]
+        ctrls = [with_gains(c, params, loop=i, n_loops=len(controllers))
+                 for i, c in enumerate(controllers)]
         key = gains_of(ctrls)
         if key not in loops:
             loops[key] = ReferenceLoop(plant, ctrls, t_final, **options)
