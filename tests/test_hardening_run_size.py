@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -160,13 +161,28 @@ def test_a_run_that_would_take_hours_is_refused_by_its_time_estimate(monkeypatch
     monkeypatch.delenv(TIME_ENV, raising=False)
     text = FORTY_CENTRES.format(centres=", ".join(f"{c:.2f}" for c in np.linspace(-2, 2, 40)))
     start = time.perf_counter()
-    msg = (r"would take ~5\.1e\+03 s .*rules = 2\.56e\+06.*over the limit of 3600 s "
+    msg = (r"is expected to take ~5\.1e\+03 s .*rules = 2\.56e\+06.*over the limit of 3600 s "
            r"\(FVSAFC_MAX_RUN_SECONDS\)")
     with pytest.raises(ExperimentError, match=msg):
         parse_experiment(text)
     assert time.perf_counter() - start < 2.0
     monkeypatch.setenv(TIME_ENV, "1e5")      # the ceiling is the user's to raise
     parse_experiment(text)
+
+
+def test_a_run_is_refused_by_its_expected_time_not_the_upper_side_one(monkeypatch):
+    # 4 loops of 6,561 rules, 1,500 s at 1 ms: expected ~43 s (measured 45 s), while the
+    # upper-side estimate is over an hour. It was refused as "would take ~3.9e+03 s".
+    monkeypatch.delenv(TIME_ENV, raising=False)
+    text = (Path(__file__).parent / "data" / "four_masses.toml").read_text()
+    long = text.replace("t_final = 5.0", "t_final = 1500.0")
+    assert long != text
+    size = dict(n_loops=4, n_steps=1_500_000, substeps=1, n_rules=6561)
+    assert typical_run_seconds(**size) < 3600 < run_seconds(**size)
+    assert parse_experiment(long).config["simulation"]["t_final"] == 1500.0
+    monkeypatch.setenv(MEMORY_ENV, "1000")   # its traces need ~170 GB: the time is asked
+    with pytest.raises(ExperimentError, match=r"is expected to take ~4\.3e\+03 s"):
+        parse_experiment(text.replace("t_final = 5.0", "t_final = 150000.0"))
 
 
 def test_the_time_estimate_scales_with_steps_rules_and_batch():

@@ -70,8 +70,8 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
         ``basis`` (:func:`describe_inputs`), ``rules_per_estimator`` (0 without fuzzy loops),
         ``sets_per_input``, ``states_per_estimator``, ``weights`` (every estimator's, in all),
         ``expected_seconds`` (:func:`fvsafc.simulation.budget.typical_run_seconds`),
-        ``ceiling_seconds``
-        (:func:`~fvsafc.simulation.budget.run_seconds`, the bound that refuses a run) and with
+        ``upper_seconds``
+        (:func:`~fvsafc.simulation.budget.run_seconds`, the upper-side estimate) and with
         ``flops`` ``flops_per_step`` and ``libm_per_step``.
     """
     from fvsafc.simulation.budget import run_seconds, typical_run_seconds
@@ -85,7 +85,7 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
            "states_per_estimator": fuzzy[0].basis_f.n_inputs if fuzzy else 0,
            "weights": sum(c.basis_f.n_rules + c.basis_g.n_rules for c in fuzzy),
            "expected_seconds": typical_run_seconds(**size),
-           "ceiling_seconds": run_seconds(**size)}
+           "upper_seconds": run_seconds(**size)}
     if flops:
         from fvsafc.benchmarks.flops import flops_per_step
 
@@ -109,10 +109,10 @@ def cost_line(cost: dict, *, seconds: bool = True) -> str:
     -------
     str
         ``basis B: N rules per estimator (m sets on k states), W weights in all, F flops and
-        L libm calls per control step; expected ~T s per run (ceiling C s)``.
+        L libm calls per control step; expected ~T s per run (at most ~C s)``.
     """
-    time = (f"; expected ~{cost['expected_seconds']:.2g} s per run (ceiling "
-            f"{cost['ceiling_seconds']:.2g} s)" if seconds else "")
+    time = (f"; expected ~{cost['expected_seconds']:.2g} s per run (at most ~"
+            f"{cost['upper_seconds']:.2g} s)" if seconds else "")
     if not cost["weights"]:
         return f"no fuzzy estimators{time}"
     basis = cost["basis"] if isinstance(cost["basis"], str) else f"states {cost['basis']}"

@@ -43,7 +43,7 @@ def describe(exp) -> dict:
         into tau and d, the coefficients and x0), ``controller`` (kind, eps source, per loop
         reference and gains, rules per estimator and ``rules``: the basis, weights, flops
         per step and expected time of :func:`fvsafc.cli._rules.rule_cost`), ``simulation``,
-        ``run`` (control periods, expected and ceiling seconds and memory of one run) and
+        ``run`` (control periods, expected and upper-side seconds and memory of one run) and
         ``sweep`` (cases, grid and random paths, the first cases).
     """
     from numba import get_num_threads
@@ -142,7 +142,7 @@ def render(d: dict) -> str:
     lines.append(f"run: {s['t_final']:g} s at dt = {s['dt']:g} s ({r['control_periods']} control "
                  f"periods, {s['substeps']} RK4 step(s) each), band {s['band']:g}, seed "
                  f"{s['seed']}, weights seed {s['weights_seed']}; expected "
-                 f"~{r['expected_seconds']:.2g} s (ceiling {r['estimated_seconds']:.2g} s) and "
+                 f"~{r['expected_seconds']:.2g} s (at most ~{r['estimated_seconds']:.2g} s) and "
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
                  + (f", expected ~{duration(w['expected_seconds'])} in all on {w['threads']} "

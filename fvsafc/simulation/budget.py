@@ -62,8 +62,8 @@ def memory_limit_gb() -> float:
 #: Seconds ceiling of one run (or one batch) without FVSAFC_MAX_RUN_SECONDS.
 TIME_ENV = "FVSAFC_MAX_RUN_SECONDS"
 DEFAULT_MAX_RUN_SECONDS = 3600.0
-#: Cost model of the compiled loop, deliberately on the high side so that only runs far beyond
-#: the ceiling are refused: per control step and loop, ~100 ns per fuzzy rule (basis, estimates
+#: Upper-side cost model of the compiled loop (:func:`run_seconds`, a slow machine with the
+#: weights out of cache): per control step and loop, ~100 ns per fuzzy rule (basis, estimates
 #: and weight update of both estimators; measured 80-160 ns on 2.56M-rule bases, the paper's
 #: 81-rule bases take far less), and ~2 us per RK4 substep and loop (plant and delay lookups).
 _RULE_S = 100e-9
@@ -161,7 +161,9 @@ def duration(seconds: float) -> str:
 
 def run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, batch: int = 0,
                 threads: int = 1) -> float:
-    """Order-of-magnitude wall time of a run (or a batch) by the compiled loop's cost model.
+    """Upper-side wall time of a run (or a batch) by the compiled loop's cost model.
+
+    Printed as the most to expect; runs are refused by :func:`typical_run_seconds`.
 
     Parameters
     ----------
@@ -189,7 +191,8 @@ _LOOP_STEP_TYPICAL_S = 0.6e-6
 _RULE_TIERS = ((512e3, 1e-9), (32e6, 4e-9))
 
 
-def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int) -> float:
+def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: int,
+                        batch: int = 0, threads: int = 1) -> float:
     """The expected wall time of one run by the compiled loop's measured typical cost.
 
     Unlike :func:`run_seconds` (an upper-side ceiling, up to ~100x the typical time on a base
@@ -201,6 +204,8 @@ def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: i
     n_loops, n_steps, substeps, n_rules : int
         Loops, control periods, RK4 steps per period, fuzzy rules per estimator (0 or 1
         without fuzzy estimators).
+    batch, threads : int
+        Cases and cases at once of a batch (0: a single run).
 
     Returns
     -------
@@ -210,7 +215,8 @@ def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: i
     """
     weights_bytes = 16.0 * n_rules * n_loops
     per_rule = next((cost for size, cost in _RULE_TIERS if weights_bytes <= size), _RULE_S)
-    return float(n_steps) * n_loops * (substeps * _LOOP_STEP_TYPICAL_S + n_rules * per_rule)
+    per_case = float(n_steps) * n_loops * (substeps * _LOOP_STEP_TYPICAL_S + n_rules * per_rule)
+    return per_case * max(1.0, batch / max(threads, 1))
 
 
 def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
@@ -290,8 +296,9 @@ def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules
                    what: str = "run") -> None:
     """Refuse a run whose estimated memory or time is over its ceiling.
 
-    Memory by :func:`run_memory` against :func:`memory_limit_gb`; time by :func:`run_seconds`
-    against :func:`run_time_limit_s` (``FVSAFC_MAX_RUN_SECONDS``, one hour by default).
+    Memory by :func:`run_memory` against :func:`memory_limit_gb`; time by
+    :func:`typical_run_seconds` (the expected time) against :func:`run_time_limit_s`
+    (``FVSAFC_MAX_RUN_SECONDS``, one hour by default).
 
     The largest delay, which sets the history, is estimated on a coarse grid; the ceiling is
     :func:`memory_limit_gb` (environment variable ``FVSAFC_MAX_MEMORY_GB``, 4 GB by default).
@@ -337,11 +344,13 @@ def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules
             f"{substeps}, history nodes = {float(n_hist):.3g}, rules = {float(n_rules):.3g}, "
             f"loops = {plant.n_loops}; largest part: {largest} {_gb(parts[largest])}), over "
             f"the limit of {limit:g} GB ({MEMORY_ENV})")
-    seconds = run_seconds(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
-                          n_rules=n_rules, batch=batch, threads=threads)
+    # The expected time, not the upper-side one: a 45-s run (4 loops of 6,561 rules, 1,500 s
+    # at 1 ms) has an upper-side estimate over an hour.
+    seconds = typical_run_seconds(n_loops=plant.n_loops, n_steps=n_steps, substeps=substeps,
+                                  n_rules=n_rules, batch=batch, threads=threads)
     limit_s = run_time_limit_s()
     if not seconds <= limit_s:
         raise ParameterError(
-            f"{what} would take ~{seconds:.2g} s (n_steps = {float(n_steps):.3g}, substeps = "
+            f"{what} is expected to take ~{seconds:.2g} s (n_steps = {float(n_steps):.3g}, substeps = "
             f"{substeps}, rules = {float(n_rules):.3g}, loops = {plant.n_loops}), over the limit "
             f"of {limit_s:g} s ({TIME_ENV})")
