@@ -218,6 +218,23 @@ seeds = {start = 7, count = 1}
     assert cli_main(["simulate", str(path), "--json"]) == 0
 
 
+def test_a_spread_of_a_gain_shared_by_every_loop_draws_around_it():
+    # It was refused for any file ("the loops' nominal values differ"), also when they agree.
+    root = Path(__file__).parents[1]
+    text = (root / "analysis" / "plants" / "coupled.toml").read_text()
+    text += '\n[sweep]\nseeds = 20\n[sweep.random]\n"controller.k1" = {spread = 12.0}\n'
+    exp = parse_experiment(text, "coupled.toml")
+    drawn = [exp.draw(c.seed)["controller.k1"] for c in exp.cases()]
+    assert len(set(drawn)) == 20 and all(108.0 <= k <= 132.0 for k in drawn)
+    cfg = exp.resolve({}, 0)
+    assert [loop["k1"] for loop in cfg["controller"]["loop"]] == [drawn[0]] * 2
+    # Example 1's loops have their own paper gains: no one nominal value.
+    with pytest.raises(ExperimentError, match=r"spread needs one nominal value, and the loops' "
+                                              r"k1 differ \(\[.*\]\); draw "
+                                              r"controller.loopI.k1"):
+        parse_experiment(SHORT_EXAMPLE1 + '[sweep.random]\n"controller.k1" = {spread = 1.0}\n')
+
+
 # --------------------------------------------------------------------------- bad files
 BAD = [
     ("[plant]\nexample = 'example1'\n[bogus]\nx = 1\n",

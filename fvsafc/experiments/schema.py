@@ -508,8 +508,12 @@ def _parse_random(ck: _Checker, sweep: dict, cfg: dict) -> dict:
 
         if kind == "spread":
             if path.startswith("controller.") and path.count(".") == 1:
-                raise ck.fail(key, "spread needs one loop's gain (controller.loopI.GAIN): the "
-                                   "loops' nominal values differ")
+                # A spread draws around the nominal value: one shared by every loop.
+                gain = path.partition(".")[2]
+                nominal = [loop.get(gain) for loop in cfg["controller"]["loop"]]
+                if len(set(nominal)) > 1:
+                    raise ck.fail(key, f"spread needs one nominal value, and the loops' {gain} "
+                                       f"differ ({nominal}); draw controller.loopI.{gain}")
             r = value(arg, f"{key}.spread")
             if np.any(np.asarray(r) < 0):
                 raise ck.fail(f"{key}.spread", f"must be >= 0, got {r}")
