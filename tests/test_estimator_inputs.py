@@ -190,6 +190,12 @@ def test_a_four_loop_full_basis_warns_once_and_the_loop_basis_does_not(tmp_path,
     # The expected time follows the rules: the full basis costs several times the loop one.
     full = json.loads(_run_json(capsys, ["validate", str(FOUR), "--json"]))
     assert full["run"]["expected_seconds"] > 5 * d["run"]["expected_seconds"]
+    # The README's rule-growth table shows these counts (it had kept an older flop count).
+    readme = (ROOT / "README.md").read_text()
+    for row, counted in (("| full (default) | 6,561 | 52,488 |", full),
+                         ('| `basis = "loop"` | 9 | 72 |', d)):
+        flops = counted["controller"]["rules"]["flops_per_step"]
+        assert f"{row} {flops:,} |" in readme, (row, flops)
 
 
 def _run_json(capsys, argv) -> str:

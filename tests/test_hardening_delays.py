@@ -64,6 +64,14 @@ def test_delay_below_the_step_stays_delay_too_short():
     # tau = 0 is a delay-free loop (an ordinary ODE term); 0 < tau < h somewhere is refused.
     with pytest.raises(DelayTooShort, match="must be >= the integration step"):
         simulate(_plant(sp.Rational(1, 4000) * (1 + sp.sin(t))), [open_loop()], 0.1)
+    # Positive but short: more substeps help, and the message says how far.
+    with pytest.raises(DelayTooShort, match=r"got min 0.0005 at t = 0 \(use more substeps: "
+                                            r"h <= 0.0005 s\)"):
+        simulate(_plant(sp.Rational(1, 2000) * (1 + t)), [open_loop()], 0.1)
+    # Reaching 0 (sin^2 at t = 0): no number of substeps helps, which it had advised.
+    with pytest.raises(DelayTooShort, match=r"got min 0 at t = 0 \(a delay that reaches 0 "
+                                            r"cannot be looked up"):
+        simulate(_plant(sp.sin(t) ** 2 / 10), [open_loop()], 0.1)
 
 
 @pytest.mark.parametrize("tau, free", [

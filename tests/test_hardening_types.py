@@ -166,3 +166,104 @@ def test_controller_params_must_be_params():
 
     with pytest.raises(ParameterError, match="params must be FVSAFCParams .*got dict"):
         fvsafc_controller(dict(GAINS), sp.Integer(0))
+
+
+@pytest.mark.parametrize("value, shown", [("1", "str '1'"), (None, "NoneType None"),
+                                          (True, "bool True"), ([1.0, "2"], "list")])
+def test_bounds_take_numbers_not_text(value, shown):
+    # np.asarray("1", float) is 1.0, and None became nan ("V0 must be finite, got nan").
+    from fvsafc.theory.bounds import boundary_layer, reaching_time, settling_time
+
+    for call, name in ((lambda v: settling_time(v, 1, 1, 2, 0.5), "V0"),
+                       (lambda v: reaching_time(v, 1, 1, 2, 0.5), "s0"),
+                       (lambda v: boundary_layer(v, 1, 1, 2, 0.5), "D")):
+        with pytest.raises(ParameterError, match=f"{name} must be a real number or array, "
+                                                 f"got {shown}"):
+            call(value)
+    assert settling_time(np.array([1.0]), 1, 1, 2, 0.5)[0] == settling_time(1, 1, 1, 2, 0.5)
+
+
+def test_studies_take_an_example_not_a_plant():
+    from fvsafc.examples import paper as examples
+    from fvsafc.studies.compare import compare
+    from fvsafc.studies.tuning import tune
+
+    plant, _ = examples.get_example("example1")
+    for call in (lambda: tune(plant, "linear-smc"), lambda: compare(plant, seeds=1),
+                 lambda: compare(examples.get_example("example1"), seeds=1)):
+        with pytest.raises(ParameterError, match=r"example must be one of \['example1', "
+                                                 r"'example2'\] or an Example"):
+            call()
+    with pytest.raises(ParameterError, match="controllers must be a sequence .*str 'fvsafc'"):
+        compare("example1", controllers="fvsafc", seeds=1)
+    with pytest.raises(ParameterError, match="tuning t_final must be a real number, got str"):
+        tune("example1", "linear-smc", t_final="5")
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"reference": None}, "reference must be a sympy expression in t, got NoneType None"),
+    ({"basis": 3}, r"basis must be a FuzzyBasis \(FuzzyBasis.uniform\(n\) is the paper's\), "
+                   r"got int 3"),
+    ({"n_states": "2"}, "n_states must be a positive integer, got str '2'"),
+    ({"eps_source": "measured", "filter_time": "0.01"},
+     "filter_time must be a real number, got str '0.01'"),
+    ({"f_inputs": "01"}, r"f_inputs must be a sequence \(list or tuple\), got str '01'"),
+    ({"g_inputs": (0, 1.0, 2, 3)}, r"g_inputs must hold state indices \(integers >= 0\)"),
+    ({"f_inputs": (0, 1, 2, -1)}, r"f_inputs must hold state indices \(integers >= 0\)"),
+])
+def test_controller_arguments_are_named(kwargs, message):
+    from fvsafc.control.controller import fvsafc_controller
+
+    kwargs = {"reference": sp.Integer(0), **kwargs}
+    with pytest.raises(ParameterError, match=message):
+        fvsafc_controller(FVSAFCParams.from_flat(**GAINS), **kwargs)
+
+
+def test_example_options_are_numbers_of_the_example_that_has_them():
+    from fvsafc.examples.paper import get_example
+
+    with pytest.raises(ParameterError, match="spring_k must be a real number, got str '1'"):
+        get_example("example2", spring_k="1")
+    with pytest.raises(ParameterError, match=r"spring_k is an option of \['example2'\] only, "
+                                             r"not of example1"):
+        get_example("example1", spring_k=2.0)
+    assert get_example("example2", spring_k=2.0)[0].name == "example2-k2"
+
+
+def test_python_control_helpers_name_their_arguments():
+    from fvsafc.control.estimator_inputs import estimator_inputs
+    from fvsafc.design import interop
+    from fvsafc.examples.paper import get_example
+
+    plant, ctrls = get_example("example2")
+    delay_free = _plant().sampled_data_form(1.0)   # tau = 0.01 < 1: a delay-free plant
+    cases = [
+        (lambda: interop.to_nlsys(plant, ctrls[0], 0.1),
+         r"controllers must be a sequence \(list or tuple\), got LoopController$"),
+        (lambda: interop.plant_nlsys(delay_free, dt="1e-3"), "dt must be a real number"),
+        (lambda: interop.plant_nlsys(delay_free, dt=-1e-3),
+         r"dt must be a finite number > 0 \(or None: continuous time\), got -0.001"),
+        (lambda: interop.controller_nlsys(plant, dt=1e-3),
+         "controller must be a LoopController, got Plant"),
+        (lambda: interop.controller_initial_state(ctrls[0], None), "x0 must be a sequence"),
+        (lambda: interop.controller_initial_state(ctrls[0], (0.5,)),
+         r"x0 must hold the plant state \(at least x1, x1dot: 2 numbers\), got 1"),
+        (lambda: estimator_inputs("loop", "2"), "n_loops must be a positive integer, got str"),
+        (lambda: estimator_inputs("loop", 0), "n_loops must be a positive integer, got int 0"),
+    ]
+    for call, message in cases:
+        with pytest.raises(ParameterError, match=message):
+            call()
+
+
+def test_build_controllers_names_a_setup_that_is_not_one_and_gains_that_are_none():
+    from fvsafc.control.registry import build_controllers
+    from fvsafc.examples.paper import get_example
+    from fvsafc.examples.registry import EXAMPLES
+
+    with pytest.raises(ParameterError, match="setup must be an Example .*got tuple"):
+        build_controllers(get_example("example1"), "fvsafc", {}, basis="loop")
+    with pytest.raises(ParameterError, match=r"controller 'fvsafc': gains must be a mapping or "
+                                             r"one mapping per loop \(2\), got \[None\]"):
+        build_controllers(EXAMPLES["example1"], "fvsafc", None)
+    assert len(build_controllers(EXAMPLES["example1"], "fvsafc", {})) == 2

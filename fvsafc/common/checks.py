@@ -95,5 +95,7 @@ def sequence(name: str, value) -> tuple:
             return tuple(value)
         except TypeError:
             pass
+    shown = repr(value)
+    shown = f" {shown}" if len(shown) <= 60 else ""   # not a whole controller's repr
     raise ParameterError(
-        f"{name} must be a sequence (list or tuple), got {type(value).__name__} {value!r}")
+        f"{name} must be a sequence (list or tuple), got {type(value).__name__}{shown}")

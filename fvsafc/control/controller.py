@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import sympy as sp
 
+from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.laws import PAIRS
@@ -98,9 +99,12 @@ class LoopController:
         if self.eps_source not in EPS_SOURCES:
             raise ParameterError(f"eps_source must be one of {sorted(EPS_SOURCES)}, "
                                  f"got {self.eps_source!r}")
-        if not self.filter_time > 0:
+        if not real_number("filter_time", self.filter_time) > 0:
             raise ParameterError(f"filter_time must be > 0, got {self.filter_time}")
         ref = sp.sympify(self.reference)
+        if not isinstance(ref, sp.Expr):
+            raise ParameterError(f"reference must be a sympy expression in t, got "
+                                 f"{type(self.reference).__name__} {self.reference!r}")
         # A reference parsed elsewhere may carry its own Symbol("t") (other assumptions):
         # unify it with the plant's t so the derivatives and the compiled loop agree.
         ref = ref.xreplace({s: t_sym for s in ref.free_symbols if s.name == "t"})
@@ -115,6 +119,17 @@ class LoopController:
         if self.adaptation != "none":
             if self.basis_f is None or self.basis_g is None:
                 raise ParameterError(f"adaptation {self.adaptation!r} needs basis_f and basis_g")
+            for name in ("basis_f", "basis_g"):
+                if not isinstance(getattr(self, name), FuzzyBasis):
+                    raise ParameterError(f"{name} must be a FuzzyBasis, got "
+                                         f"{type(getattr(self, name)).__name__}")
+            for name in ("f_inputs", "g_inputs"):
+                idx = sequence(name, getattr(self, name))
+                if not all(isinstance(i, (int, np.integer)) and not isinstance(i, bool)
+                           and i >= 0 for i in idx):
+                    raise ParameterError(f"{name} must hold state indices (integers >= 0), "
+                                         f"got {getattr(self, name)!r}")
+                object.__setattr__(self, name, tuple(int(i) for i in idx))
             if len(self.f_inputs) != self.basis_f.n_inputs:
                 raise ParameterError(f"f_inputs must have {self.basis_f.n_inputs} indices, "
                                      f"got {self.f_inputs}")
@@ -171,9 +186,16 @@ def open_loop(reference: sp.Expr = sp.Integer(0), *, name: str = "open-loop") ->
 
 
 def _bases(basis: FuzzyBasis | None, n_states: int, f_inputs, g_inputs):
+    if isinstance(n_states, bool) or not isinstance(n_states, (int, np.integer)) \
+            or n_states < 1:
+        raise ParameterError(f"n_states must be a positive integer, got "
+                             f"{type(n_states).__name__} {n_states!r}")
+    if basis is not None and not isinstance(basis, FuzzyBasis):
+        raise ParameterError(f"basis must be a FuzzyBasis (FuzzyBasis.uniform(n) is the "
+                             f"paper's), got {type(basis).__name__} {basis!r}")
     basis = basis or FuzzyBasis.uniform(n_states)
-    f_in = tuple(range(n_states)) if f_inputs is None else tuple(f_inputs)
-    g_in = tuple(range(n_states)) if g_inputs is None else tuple(g_inputs)
+    f_in = tuple(range(n_states)) if f_inputs is None else sequence("f_inputs", f_inputs)
+    g_in = tuple(range(n_states)) if g_inputs is None else sequence("g_inputs", g_inputs)
     return basis, f_in, g_in
 
 

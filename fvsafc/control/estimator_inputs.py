@@ -57,6 +57,9 @@ def estimator_inputs(basis: str | Sequence[Sequence[int]], n_loops: int, *,
         empty list, an index that is not an integer or outside ``[0, 2 n_loops)``, a repeated
         index, or lists of different lengths.
     """
+    if isinstance(n_loops, bool) or not isinstance(n_loops, numbers.Integral) or n_loops < 1:
+        raise ParameterError(f"n_loops must be a positive integer, got "
+                             f"{type(n_loops).__name__} {n_loops!r}")
     n_x = 2 * n_loops
     if isinstance(basis, str):
         if basis == "full":

@@ -541,7 +541,7 @@ def per_loop_gains(gains, n_loops: int, name: str) -> list[dict]:
     """
     if isinstance(gains, Mapping):
         return [dict(gains) for _ in range(n_loops)]
-    gains = list(gains)
+    gains = list(gains) if isinstance(gains, (list, tuple)) else [gains]
     if len(gains) != n_loops or not all(isinstance(g, Mapping) for g in gains):
         raise ParameterError(f"controller {name!r}: gains must be a mapping or one mapping per "
                              f"loop ({n_loops}), got {gains!r}")
@@ -576,6 +576,11 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle", *,
         One per loop.
     """
     spec = controller_spec(name)
+    if not all(hasattr(setup, a) for a in ("references", "basis", "paper_gains")):
+        # get_example's (plant, controllers) has none of them.
+        raise ParameterError(f"setup must be an Example (fvsafc.examples.registry.EXAMPLES, "
+                             f"or study_subject(FILE) for a plant's file), got "
+                             f"{type(setup).__name__}")
     refs = setup.references
     per_loop = per_loop_gains(gains, len(refs), name)
     inputs = (estimator_inputs(basis, len(refs)) if basis is not None

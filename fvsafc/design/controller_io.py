@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from fvsafc.common.checks import real_number
+from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.control.laws import law_arguments
@@ -26,7 +26,8 @@ from fvsafc.control.params import AdaptiveLawParams, ReachingLawParams, SurfaceP
 from fvsafc.model.plant import state
 from fvsafc.simulation.reference_sim import ReferenceController
 
-__all__ = ["gain_names", "with_gains", "check_admissible", "controller_initial_state", "controller_nlsys"]
+__all__ = ["gain_names", "with_gains", "check_admissible", "check_period",
+           "controller_initial_state", "controller_nlsys"]
 
 #: Parameters of each weight update, in the order of ``LoopController.adaptation_params``.
 _ADAPTATION_NAMES = {"none": (), "terminal": ("lambda1", "lambda2", "alpha1", "alpha2"),
@@ -155,6 +156,34 @@ def _check_loop_indices(controller: LoopController, params, n_loops: int) -> Non
                                      f"1..{n_loops}, got {index!r}")
 
 
+def check_period(dt) -> float | None:
+    """A sampled system's period, or None for continuous time.
+
+    Parameters
+    ----------
+    dt : float or None
+        The period (s).
+
+    Returns
+    -------
+    float or None
+        ``dt`` as a float.
+
+    Raises
+    ------
+    ParameterError
+        Unless None or a finite real number > 0 (python-control's timebase would take
+        ``True`` as "discrete, unspecified" and refuse -1e-3 with its own message).
+    """
+    if dt is None:
+        return None
+    value = real_number("dt", dt)
+    if not (np.isfinite(value) and value > 0):
+        raise ParameterError(f"dt must be a finite number > 0 (or None: continuous time), "
+                             f"got {dt!r}")
+    return value
+
+
 # ----------------------------------------------------------------------------- controller
 def _controller_states(controller: LoopController, loop: int, n_rules: int,
                        discrete: bool) -> list[str]:
@@ -194,6 +223,14 @@ def controller_initial_state(controller: LoopController, x0: Sequence[float], *,
         The weights, the filter at the initial velocity ``x0[2 loop + 1]`` and, in discrete
         time, ``u_prev``.
     """
+    if not isinstance(controller, LoopController):
+        raise ParameterError(f"controller must be a LoopController, got "
+                             f"{type(controller).__name__}")
+    x0 = tuple(real_number(f"x0[{j}]", v) for j, v in enumerate(sequence("x0", x0)))
+    if len(x0) < 2 * loop + 2:
+        raise ParameterError(f"x0 must hold the plant state (at least x{loop + 1}, "
+                             f"x{loop + 1}dot: {2 * loop + 2} numbers), got {len(x0)}")
+    dt = check_period(dt)
     parts = []
     if controller.uses_fuzzy:
         n_rules = controller.basis_f.n_rules
@@ -240,6 +277,10 @@ def controller_nlsys(controller: LoopController, *, loop: int = 0, n_loops: int 
     """
     import control
 
+    if not isinstance(controller, LoopController):
+        raise ParameterError(f"controller must be a LoopController, got "
+                             f"{type(controller).__name__}")
+    dt = check_period(dt)
     if not 0 <= loop < n_loops:
         raise ParameterError(f"loop must lie in 0..{n_loops - 1}, got {loop}")
     built: dict[tuple, ReferenceController] = {}

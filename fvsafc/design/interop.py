@@ -36,6 +36,7 @@ import sympy as sp
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.design.controller_io import (
+    check_period,
     controller_initial_state,
     controller_nlsys,
     gain_names,
@@ -437,6 +438,9 @@ def plant_nlsys(plant: Plant, *, dt: float | None = None, substeps: int = 1,
     if plant.variation is not None or plant.noise is not None:
         raise ParameterError(f"plant_nlsys takes a deterministic plant; {plant.name!r} has "
                              f"coefficient variation or disturbance noise (use to_nlsys)")
+    if not isinstance(plant, Plant):
+        raise ParameterError(f"plant must be a Plant, got {type(plant).__name__}")
+    dt = check_period(dt)
     n = plant.n_loops
     xs, coef = state(n), plant.coefficient_symbols
     p = list(plant.coefficients.values())

@@ -8,6 +8,8 @@ plant and the paper's FVSAFC loops (15) of ``example1`` or ``example2``.
 
 from __future__ import annotations
 
+from fvsafc.common.checks import real_number
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.examples.plants import DEFAULT_SPRING_K, STEP_DISTURBANCE, VARIANTS, example1, example2
 from fvsafc.examples.registry import (
@@ -83,5 +85,11 @@ def get_example(name: str, *, variant: str = "nominal", eps_source: str = "oracl
         The paper's FVSAFC loops (15).
     """
     spec = example_spec(name)
+    spring_k = real_number("spring_k", spring_k)
+    if "spring_k" not in spec.options and spring_k != DEFAULT_SPRING_K:
+        # As the CLI's --spring-k and the file key plant.spring_k: a value no plant uses.
+        raise ParameterError(f"spring_k is an option of "
+                             f"{[n for n, e in EXAMPLES.items() if 'spring_k' in e.options]} "
+                             f"only, not of {name}")
     options = {"spring_k": spring_k} if "spring_k" in spec.options else {}
     return spec.plant(variant, **options), spec.controllers(eps_source)

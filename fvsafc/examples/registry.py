@@ -274,6 +274,11 @@ def example_spec(name: str) -> Example:
     ParameterError
         For an unknown name, listing the known ones.
     """
+    if not isinstance(name, str):
+        # A Plant or what get_example returns: studies take a name or an Example.
+        raise ParameterError(f"example must be one of {list(EXAMPLE_NAMES)} or an Example "
+                             f"(fvsafc.experiments.subject.study_subject makes one of a "
+                             f"plant's file), got {type(name).__name__}")
     try:
         return EXAMPLES[name]
     except KeyError:

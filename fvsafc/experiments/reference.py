@@ -174,9 +174,9 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
     KeyDoc("sweep", "grid", "table", "\"path\" = [values]", {},
            "Cartesian product of the listed values (paths below)."),
     KeyDoc("sweep", "random", "table", "\"path\" = {uniform = [lo, hi]} | {normal = [mean, "
-           "sd]} | {spread = r}", {}, "Random draws per case (independent of the weights); a spread "
-           "draws uniformly within r of the nominal value, which for controller.GAIN every loop "
-           "must share."),
+           "sd]} | {spread = r}", {}, "Random draws per case (independent of the weights); a "
+           "spread draws uniformly within r of the nominal value, which for controller.GAIN "
+           "every loop must share."),
     KeyDoc("sweep.seeds", "start", "integer", "[0, 2^63)", 0, "First case seed.", low=0),
     KeyDoc("sweep.seeds", "count", "integer", ">= 1", REQUIRED, "Number of case seeds.", low=1),
     KeyDoc("falsify", "objective", "string", ", ".join(OBJECTIVES), "reaching_ratio",

@@ -351,6 +351,6 @@ def check_run_size(plant: Plant, n_steps: int, dt: float, substeps: int, n_rules
     limit_s = run_time_limit_s()
     if not seconds <= limit_s:
         raise ParameterError(
-            f"{what} is expected to take ~{seconds:.2g} s (n_steps = {float(n_steps):.3g}, substeps = "
-            f"{substeps}, rules = {float(n_rules):.3g}, loops = {plant.n_loops}), over the limit "
-            f"of {limit_s:g} s ({TIME_ENV})")
+            f"{what} is expected to take ~{seconds:.2g} s (n_steps = {float(n_steps):.3g}, "
+            f"substeps = {substeps}, rules = {float(n_rules):.3g}, loops = {plant.n_loops}), "
+            f"over the limit of {limit_s:g} s ({TIME_ENV})")

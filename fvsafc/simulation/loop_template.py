@@ -412,6 +412,15 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
     h = dt / n_sub
     t_start = -n_hist * h
     n_in = f_idx.shape[1]
+    for m in range(N_X):
+        # Already beyond the bound at t = 0: diverged there, not after the first step.
+        if not (abs(x[m]) <= bound):
+            fail[0] = 1
+            fail[1] = 0
+            fail[2] = m // 2
+            fail[3] = m
+            fail_value[0] = x[m]
+            return 1
     for i in range(N_LOOPS):
         zflt[i] = x[2 * i + 1]
     for k in range(n_steps):

@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from fvsafc.common.checks import sequence
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
@@ -258,7 +260,9 @@ class ReferenceLoop:
                  dt: float = 1e-3, substeps: int = 1, seed: int = 0,
                  weights: np.ndarray | None = None,
                  history: str | Callable[[np.ndarray], np.ndarray] = "constant"):
-        self.controllers = tuple(controllers)
+        if not isinstance(plant, Plant):
+            raise ParameterError(f"plant must be a Plant, got {type(plant).__name__}")
+        self.controllers = sequence("controllers", controllers)
         self.n_steps, self.h = control_grid(t_final, dt, substeps)
         # As the compiled simulator: a delay-free loop is an ordinary ODE term.
         self.plant = plant = plant.sampled_data_form(self.h)
@@ -453,7 +457,8 @@ class ReferenceLoop:
         bad = np.flatnonzero(~(np.abs(x) <= divergence_bound))
         if bad.size:
             m = int(bad[0])
-            raise SimulationDiverged((k + 1) * self.dt, m // 2, m, float(x[m]), divergence_bound)
+            raise SimulationDiverged((k + 1) * self.dt, m // 2, m, float(x[m]), divergence_bound,
+                                     state(self.plant.n_loops)[m].name)
         st.x = x
         st.u_prev = u.copy()
         st.k = k + 1
@@ -513,6 +518,11 @@ def reference_simulate(
                          weights=weights, history=history)
     st = loop.initial_state()
     n_steps, n_loops = loop.n_steps, plant.n_loops
+    bad = np.flatnonzero(~(np.abs(st.x) <= divergence_bound))
+    if bad.size:   # as the compiled loop: beyond the bound at t = 0
+        m = int(bad[0])
+        raise SimulationDiverged(0.0, m // 2, m, float(st.x[m]), divergence_bound,
+                                 state(plant.n_loops)[m].name)
     out = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
     out["x"] = np.zeros((n_steps, plant.n_states))
     for k in range(n_steps):

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvsafc.common.checks import boolean
+from fvsafc.common.checks import boolean, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import fmt
@@ -278,13 +278,13 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     """
     retune, keep_traces = boolean("retune", retune), boolean("keep_traces", keep_traces)
     setup = example_setup(example)
-    variants = tuple(setup.variants if variants is None else variants)
-    check_compare_time(setup, seeds, variants, controllers or CONTROLLER_NAMES, t_final)
+    variants = sequence("variants", setup.variants if variants is None else variants)
+    controllers = sequence("controllers", controllers or CONTROLLER_NAMES)
+    check_compare_time(setup, seeds, variants, controllers, t_final)
     seed_list = _seed_list(seeds)
     for v in variants:
         if v not in setup.variants:
             raise ParameterError(f"variant {v!r} is not one of {setup.name}'s variants")
-    controllers = tuple(controllers or CONTROLLER_NAMES)
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown:
         raise ParameterError(f"unknown controller(s) {unknown}; known: {list(CONTROLLERS)}")

@@ -96,6 +96,7 @@ import numpy as np
 import sympy as sp
 
 from fvsafc.codegen import loader
+from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_json_atomic
 from fvsafc.common.progress import bar as progress_bar
@@ -220,7 +221,7 @@ def tuning_horizon(example: ExampleLike, t_final: float | None = None) -> float:
     """
     if t_final is None:
         return PAPER_TUNING_T_FINAL if is_built_in(example) else USER_TUNING_T_FINAL
-    t_final = float(t_final)
+    t_final = real_number("tuning t_final", t_final)
     if not (np.isfinite(t_final) and t_final > 0):
         raise ParameterError(f"tuning t_final must be > 0, got {t_final}")
     return t_final

@@ -13,10 +13,17 @@ from fvsafc.common.errors import ParameterError
 
 # ----------------------------------------------------------------------------- validation
 def _as_array(name: str, value) -> np.ndarray:
+    # np.asarray("1", float) is 1.0 and None becomes nan: only numbers are numbers here.
+    raw = np.asarray(value, dtype=object) if value is None else np.asarray(value)
+    odd = raw.dtype.kind not in "iufO" or (raw.dtype.kind == "O" and any(
+        v is None or isinstance(v, (str, bytes, bool, np.bool_)) for v in raw.flat))
     try:
-        arr = np.asarray(value, dtype=float)
+        if odd:
+            raise TypeError
+        arr = raw.astype(float)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a real number or array, got {value!r}") from None
+        raise ParameterError(f"{name} must be a real number or array, got "
+                             f"{type(value).__name__} {value!r}") from None
     if not np.isfinite(arr).all():
         bad = arr[~np.isfinite(arr)].flat[0]
         raise ParameterError(f"{name} must be finite, got {bad}")
