@@ -382,8 +382,8 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
         if low < h:
             at = float(grid[int(np.argmin(tau))])
             # More substeps shorten h only down to a delay that stays away from 0.
-            hint = (f"a delay that reaches 0 cannot be looked up; keep tau > 0, or tau = 0 "
-                    f"everywhere for no delay" if low <= 0 else
+            hint = ("a delay that reaches 0 cannot be looked up; keep tau > 0, or tau = 0 "
+                    "everywhere for no delay" if low <= 0 else
                     f"use more substeps: h <= {low:g} s")
             raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
                                 f"on [0, {t_final}], got min {low:g} at t = {at:g} ({hint})")
