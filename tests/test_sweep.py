@@ -167,8 +167,10 @@ def test_a_sweep_stores_the_status_of_each_case(tmp_path):
         bad = json.loads(r["params"])["plant.x1"] == 50.0
         assert r["status"] == ("diverged" if bad else "ok")
         if bad:
-            assert r["message"].startswith("simulation diverged at t = 0.0010 s: loop 1")
-            assert r["fail_step"] == 1 and r["rms_1"] is None and r["energy_2"] is None
+            # x1 = 50 is beyond the bound at t = 0: diverged there, not after the first step.
+            assert r["message"] == ("simulation diverged at t = 0.0000 s: loop 1, state x1 "
+                                    "(x[0]) = 50 (bound 40)")
+            assert r["fail_step"] == 0 and r["rms_1"] is None and r["energy_2"] is None
         else:
             assert r["message"] == "" and r["rms_1"] > 0
     out = summarize(store)
