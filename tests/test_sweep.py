@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -428,3 +429,38 @@ def test_falsify_saves_a_replayable_worst_case(tmp_path):
     assert cfg["plant"]["parameters"]["tau_b"] == pytest.approx(res.best["plant.tau_b"])
     ev = evaluate(cfg, "reaching_ratio")
     assert ev.reaching_ratio == pytest.approx(res.evaluation.reaching_ratio, rel=1e-12)
+
+
+GRID = """
+[experiment]
+name = "grid"
+[plant]
+example = "example1"
+[simulation]
+t_final = 0.05
+[sweep]
+seeds = {seeds}
+[sweep.grid]
+"controller.loop1.k1" = {k1}
+"""
+
+
+@pytest.mark.parametrize("seeds, k1, shown", [
+    (2, "[100.0]", "seeds 0..1, grid {'controller.loop1.k1': [100.0]}"),
+    (3, "[100.0, 170.0]", "seeds 0..2, grid {'controller.loop1.k1': [100.0, 170.0]}"),
+    (2, "[170.0, 100.0]", "seeds 0..1, grid {'controller.loop1.k1': [170.0, 100.0]}"),
+])
+def test_a_store_holds_one_set_of_cases(tmp_path, seeds, k1, shown):
+    # A smaller grid had been accepted, its summary and export then holding the cases the
+    # file no longer lists; more seeds or another order were called a damaged store.
+    store = tmp_path / "g.sqlite"
+    first = parse_experiment(GRID.format(seeds=2, k1="[100.0, 170.0]"), "g.toml")
+    assert run_sweep(first, store=store).cases_done == 4
+    other = parse_experiment(GRID.format(seeds=seeds, k1=k1), "g.toml")
+    message = (f"store {store} holds this experiment with other cases (seeds 0..1, grid "
+               f"{{'controller.loop1.k1': [100.0, 170.0]}}), not this file's ({shown}): give "
+               f"another --store")
+    with pytest.raises(StoreMismatch, match=re.escape(message)):
+        run_sweep(other, store=store)
+    again = run_sweep(first, store=store)
+    assert (again.cases_done, again.cases_run_now) == (4, 0)

@@ -121,6 +121,19 @@ class Experiment:
         """
         return math.prod(len(v) for v in self.grid.values()) * len(self.seeds)
 
+    @property
+    def case_set(self) -> dict:
+        """The set of cases, as a sweep's store records it: seed range and grid.
+
+        Returns
+        -------
+        dict
+            ``{"seeds": [start, stop], "grid": {path: [values]}}`` in plain JSON types.
+        """
+        return json.loads(json.dumps(canonical({
+            "seeds": [self.seeds.start, self.seeds.stop],
+            "grid": {k: list(v) for k, v in self.grid.items()}})))
+
     def grid_points(self) -> Iterator[dict]:
         """The points of ``[sweep.grid]``, the first path outermost.
 

@@ -139,6 +139,12 @@ def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
     return db, meta
 
 
+def _case_set(cases: dict) -> str:
+    """``seeds a..b, grid {...}`` of a store's recorded set of cases, for messages."""
+    start, stop = cases["seeds"]
+    return f"seeds {start}..{stop - 1}, grid {cases['grid'] or 'none'}"
+
+
 class ResultStore:
     """The SQLite result store of one experiment.
 
@@ -170,6 +176,7 @@ class ResultStore:
         self.n_loops = int(n_loops)
         self.columns = loop_columns(self.n_loops)
         self.fingerprint = fingerprint
+        self.info = dict(info or {})
         self.read_only = bool(read_only)
         if read_only:
             self.db, self.meta = open_read_only(self.path)
@@ -213,6 +220,15 @@ class ResultStore:
                 f"store {self.path} holds experiment {meta.get('name')!r} (fingerprint "
                 f"{meta.get('fingerprint')}, {meta.get('n_loops')} loop(s)), not this one "
                 f"(fingerprint {self.fingerprint}): give another --store")
+        # The fingerprint leaves out the grid and the seeds; a store holds one set of cases,
+        # so that its summary and export are the file's. (Stores written before the set was
+        # recorded have no "cases" entry.)
+        want, have = self.info.get("cases"), meta.get("cases")
+        if want is not None and have is not None and json.loads(have) != want:
+            raise StoreMismatch(
+                f"store {self.path} holds this experiment with other cases "
+                f"({_case_set(json.loads(have))}), not this file's ({_case_set(want)}): give "
+                f"another --store")
 
     def _check_writable(self) -> None:
         """Refuse, by name, a store that this process could read but not write."""

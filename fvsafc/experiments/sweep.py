@@ -267,7 +267,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     n_loops = exp.config["plant"]["loops"]
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
-                         {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file})
+                         {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
+                          "cases": exp.case_set})
     except StoreReadOnly as refused:  # a finished store needs no writing: reported as it is
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
