@@ -16,15 +16,18 @@ from fvsafc.control.controller import open_loop
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.simulation.budget import (
+    CASE_OVERHEAD_S,
     DEFAULT_MAX_SWEEP_SECONDS,
     MEMORY_ENV,
     SWEEP_TIME_ENV,
     TIME_ENV,
+    TRACED_CALL_S,
     duration,
     memory_limit_gb,
     run_memory,
     run_seconds,
     run_time_limit_s,
+    sweep_seconds,
     typical_run_seconds,
 )
 from fvsafc.simulation.simulator import simulate, simulate_batch
@@ -202,12 +205,23 @@ def test_a_bad_time_ceiling_is_named(monkeypatch, value):
         run_time_limit_s()
 
 
+def test_a_sweep_s_expected_time_counts_the_python_work_and_the_reaching_run():
+    # validate had said ~0.61 s for 450 two-second cases with the reaching columns (4.9 s
+    # measured) and ~0.068 s for 200 half-second cases (0.7 s): only the compiled loops.
+    run = typical_run_seconds(n_loops=2, n_steps=500, substeps=1, n_rules=81)
+    plain = sweep_seconds(200, run, 2)
+    assert plain == pytest.approx(100 * (run + CASE_OVERHEAD_S)) and plain > 3 * 100 * run
+    with_reaching = sweep_seconds(200, run, 2, reaching=True)
+    assert with_reaching == pytest.approx(plain + 100 * (run + TRACED_CALL_S))
+
+
 def test_a_sweep_that_could_never_finish_is_refused_and_the_ceiling_is_the_user_s(monkeypatch):
     # 10^9 Example 1 cases at its typical ~5 ms per case on the machine's threads: months.
     monkeypatch.delenv(SWEEP_TIME_ENV, raising=False)
     text = "[plant]\nexample = 'example1'\n[sweep]\nseeds = {n}\n"
     threads = get_num_threads()
     per_case = typical_run_seconds(n_loops=2, n_steps=10_000, substeps=1, n_rules=81)
+    per_case += CASE_OVERHEAD_S                                   # the Python work of a case
     n = int(DEFAULT_MAX_SWEEP_SECONDS * threads / per_case) + 1   # just over 30 days
     with pytest.raises(ExperimentError, match=rf"sweep: {n} cases would take ~30 days on "
                                               rf"{threads} thread\(s\), over the ceiling of "
@@ -248,4 +262,10 @@ def test_a_comparison_or_a_search_that_would_run_for_days_is_refused_at_once(mon
                                              r"would take ~.* years"):
         falsify(root / "analysis/experiments/pendulum_falsify.toml", maxiter=100_000_000,
                 popsize=100_000)
+    # Each evaluation is a traced call (~10 ms measured on short runs), not the compiled loop
+    # alone: popsize 100,000 had been accepted at "~16 min" for a 4.5-h search.
+    monkeypatch.setenv(TIME_ENV, "3600")
+    with pytest.raises(ParameterError, match=r"falsify pendulum_falsify: \d+ closed-loop runs "
+                                             r"would take ~\d+(\.\d+)? h"):
+        falsify(root / "analysis/experiments/pendulum_falsify.toml", popsize=100_000)
     assert time.perf_counter() - start < 10.0

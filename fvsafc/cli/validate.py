@@ -52,7 +52,7 @@ def describe(exp) -> dict:
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
     from fvsafc.experiments.subject import expression_text as text
-    from fvsafc.simulation.budget import run_memory, run_seconds
+    from fvsafc.simulation.budget import run_memory, run_seconds, sweep_seconds
 
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
@@ -92,8 +92,8 @@ def describe(exp) -> dict:
                 "estimated_memory_bytes": float(sum(memory.values()))},
         "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
                   "threads": get_num_threads(),
-                  "expected_seconds": exp.n_cases * cost["expected_seconds"]
-                  / get_num_threads(),
+                  "expected_seconds": sweep_seconds(exp.n_cases, cost["expected_seconds"],
+                                                    get_num_threads(), reaching=exp.reaching),
                   "grid": {k: list(v) for k, v in exp.grid.items()},
                   "random": dict(exp.random), "reaching_columns": exp.reaching,
                   "first_cases": [{"seed": c.seed, "params": c.params}

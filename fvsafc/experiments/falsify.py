@@ -48,7 +48,7 @@ from fvsafc.experiments.build import build, n_rules, simulate_config
 from fvsafc.experiments.config import Experiment, assign
 from fvsafc.experiments.schema import OBJECTIVES, load_experiment
 from fvsafc.experiments.toml_writer import config_document, dumps_toml
-from fvsafc.simulation.budget import check_study_time, typical_run_seconds
+from fvsafc.simulation.budget import TRACED_CALL_S, check_study_time, typical_run_seconds
 from fvsafc.simulation.reaching import reaching_report
 from fvsafc.simulation.simulator import SimulationDiverged
 from fvsafc.theory.bounds import reaching_time
@@ -285,7 +285,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     n_evals = ((maxiter or spec["maxiter"]) + 1) * (popsize or spec["popsize"]) * len(paths)
     sim = base["simulation"]
     built = build(base)
-    check_study_time(f"falsify {exp.name}", n_evals, typical_run_seconds(
+    check_study_time(f"falsify {exp.name}", n_evals, TRACED_CALL_S + typical_run_seconds(
         n_loops=built.plant.n_loops, n_steps=max(1, round(t_final / sim["dt"])),
         substeps=sim["substeps"], n_rules=n_rules(built)))
     cache: dict[tuple, Evaluation] = {}

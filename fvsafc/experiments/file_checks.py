@@ -29,6 +29,7 @@ from fvsafc.simulation.budget import (
     SWEEP_TIME_ENV,
     check_run_size,
     duration,
+    sweep_seconds,
     sweep_time_limit_s,
     typical_run_seconds,
 )
@@ -227,9 +228,9 @@ def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:
     except ParameterError as exc:
         raise ck.fail("simulation", str(exc)) from None
     threads = get_num_threads()
-    total = exp.n_cases * typical_run_seconds(
+    total = sweep_seconds(exp.n_cases, typical_run_seconds(
         n_loops=built.plant.n_loops, n_steps=round(sim["t_final"] / sim["dt"]),
-        substeps=sim["substeps"], n_rules=rules) / threads
+        substeps=sim["substeps"], n_rules=rules), threads, reaching=exp.reaching)
     try:
         limit = sweep_time_limit_s()
     except ParameterError as exc:

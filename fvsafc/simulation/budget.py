@@ -219,6 +219,38 @@ def typical_run_seconds(*, n_loops: int, n_steps: int, substeps: int, n_rules: i
     return per_case * max(1.0, batch / max(threads, 1))
 
 
+#: Python work besides the compiled loop, measured on the machine of the README's Performance
+#: section: a sweep case ~2 ms (draws, tables, its share of the chunk's commit; 200-case sweeps
+#: of 0.5-s Example 1 runs: 0.7 s where the loop alone is 0.07 s), a traced call of simulate
+#: with its evaluation ~10 ms (a falsify evaluation, 10.2 ms measured on 0.5-s runs; a case's
+#: reaching run, 1.1-1.7 s more for those 200 cases).
+CASE_OVERHEAD_S = 2e-3
+TRACED_CALL_S = 10e-3
+
+
+def sweep_seconds(n_cases: int, run_s: float, threads: int, *, reaching: bool = False) -> float:
+    """The expected wall time of a sweep: its cases' runs and the Python work around them.
+
+    Parameters
+    ----------
+    n_cases : int
+        Cases of the sweep.
+    run_s : float
+        :func:`typical_run_seconds` of one case.
+    threads : int
+        Cases at once.
+    reaching : bool
+        Whether each case adds a traced run for the reaching columns.
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
+    per_case = run_s + CASE_OVERHEAD_S + ((run_s + TRACED_CALL_S) if reaching else 0.0)
+    return n_cases * per_case / max(threads, 1)
+
+
 def run_memory(*, n_loops: int, n_steps: int, substeps: int, n_rules: int, n_hist: int = 2,
                n_coefficients: int = 0, variation: bool = False, noise: bool = False,
                traced: bool = True, batch: int = 0, threads: int = 1) -> dict[str, float]:
