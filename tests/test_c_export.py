@@ -497,5 +497,7 @@ def test_a_write_that_cannot_be_made_names_the_destination(tmp_path):
     from fvsafc.common.files import write_text_atomic
 
     target = tmp_path / "no" / "x.csv"
-    with pytest.raises(FileNotFoundError, match=f"cannot write {target}"):
+    with pytest.raises(FileNotFoundError, match=f"No such file or directory: '{target}'") as info:
         write_text_atomic(target, "x")
+    # A filename lets the command line report it in one line (without it: a traceback).
+    assert info.value.filename == str(target)

@@ -252,6 +252,14 @@ def test_an_os_error_on_a_path_is_one_line(monkeypatch, capsys):
     assert err == "fvsafc cache: error: cannot access '/some/file': Permission denied\n"
 
 
+def test_a_write_that_fails_after_the_work_is_one_line(capsys):
+    # /proc exists, so the output folder passes the checks made before the run; the write
+    # itself fails. It was a traceback (sweep --export, falsify --save, simulate --save).
+    assert call(["simulate", "example1", "--t-final", "0.01", "--save", "/proc/x.csv"]) == 2
+    err = capsys.readouterr().err
+    assert err == "fvsafc simulate: error: cannot access '/proc/x.csv': No such file or directory\n"
+
+
 def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
     _patch_run(monkeypatch, KeyboardInterrupt())
     assert call(["cache", "info"]) == 130

@@ -46,8 +46,9 @@ def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary:
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
-        # Name the destination, not the temporary file beside it that could not be made.
-        raise type(exc)(exc.errno, f"cannot write {path}: {exc.strerror}") from None
+        # Name the destination, not the temporary file beside it that could not be made, as
+        # the error's filename: the command line reports it in one line without a traceback.
+        raise type(exc)(exc.errno, exc.strerror, str(path)) from None
     try:
         with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8") as fh:
             write(fh)
