@@ -464,3 +464,18 @@ def test_a_store_holds_one_set_of_cases(tmp_path, seeds, k1, shown):
         run_sweep(other, store=store)
     again = run_sweep(first, store=store)
     assert (again.cases_done, again.cases_run_now) == (4, 0)
+
+
+def test_a_resumed_sweep_shows_its_stored_cases_as_done_from_the_start(tmp_path, monkeypatch,
+                                                                       capsys):
+    # The stored cases had counted as progress made at the sweep's rate: a resume showed
+    # "300/450 ... 298.93case/s" and an ETA of 00:00 with 150 cases (2 s) still to run.
+    store = tmp_path / "g.sqlite"
+    exp = parse_experiment(GRID.format(seeds=3, k1="[100.0, 170.0]"), "g.toml")
+    assert run_sweep(exp, store=store, limit=4).cases_done == 4
+    monkeypatch.setenv("FVSAFC_PROGRESS", "1")
+    capsys.readouterr()
+    assert run_sweep(exp, store=store).cases_run_now == 2
+    err = capsys.readouterr().err
+    counts = re.findall(r"(\d)/6", err)
+    assert counts and counts[0] == "4", err     # it started at 0/6

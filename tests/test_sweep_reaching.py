@@ -295,6 +295,9 @@ def test_the_command_prints_and_returns_the_distributions(paper_sweep, capsys):
     lines = [ln for ln in printed.splitlines() if ln.startswith("reaching loop ")]
     assert len(lines) == 2 and "theta(t_r)/T min " in lines[0] and " of " not in lines[0]
     assert f"wrote {tmp / 'cli'}/theta_ratio.png" in printed
+    # Every file written is listed (worst_cases.md was written but not named).
+    for name in ("summary.json", "worst_cases.md"):
+        assert f"wrote {tmp / 'cli'}/{name}" in printed and (tmp / "cli" / name).is_file()
     assert main(["sweep", exp.file, "--store", str(store), "--summary", str(tmp / "cli"),
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

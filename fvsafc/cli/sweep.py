@@ -209,7 +209,8 @@ def run(args: argparse.Namespace) -> int:
 
         for line in format_reaching_summary(out["summary"]["reaching_n_time"]):
             print(line)
-        for path in [f"{args.summary}/summary.json", *out["summary"]["figures"]]:
+        for path in [f"{args.summary}/summary.json", f"{args.summary}/worst_cases.md",
+                     *out["summary"]["figures"]]:
             print(f"wrote {path}")
     if args.export:
         print(f"wrote {out['export']}")

@@ -82,7 +82,7 @@ class _Silent:
 
 
 @contextmanager
-def bar(total: int | None, desc: str, *, unit: str = "it") -> Iterator[object]:
+def bar(total: int | None, desc: str, *, unit: str = "it", initial: int = 0) -> Iterator[object]:
     """A counted progress bar: done/total, rate (``unit``/s) and ETA.
 
     Parameters
@@ -93,6 +93,9 @@ def bar(total: int | None, desc: str, *, unit: str = "it") -> Iterator[object]:
         What is counted, shown on the left.
     unit : str
         Unit of the steps (``case``, ``point``, ``generation``).
+    initial : int
+        Steps done before (a resumed sweep's stored cases): shown in the count, left out of
+        the rate and the ETA.
 
     Yields
     ------
@@ -105,7 +108,7 @@ def bar(total: int | None, desc: str, *, unit: str = "it") -> Iterator[object]:
     from tqdm import tqdm
 
     with tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True,
-              leave=False, mininterval=0.2) as b:
+              leave=False, mininterval=0.2, initial=initial) as b:
         yield b
 
 

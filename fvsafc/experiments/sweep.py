@@ -49,6 +49,7 @@ import numpy as np
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
 from fvsafc.common.progress import bar as progress_bar
+from fvsafc.common.progress import enabled as progress_enabled
 from fvsafc.experiments.experiment import (
     Experiment,
     build,
@@ -274,7 +275,9 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         if _count_done(exp, db, limit) < total:
             db.close()
             raise refused from None
-    with db, progress_bar(total, exp.name, unit="case") as shown:
+    # The stored cases count as done from the start, so the rate and ETA cover the rest only.
+    already = _count_done(exp, db, limit) if progress_enabled() else 0
+    with db, progress_bar(total, exp.name, unit="case", initial=already) as shown:
         chunks = _pending(exp, db, limit, counts)
 
         def commit(rows):
@@ -283,8 +286,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
             counts["batch_seconds"] += getattr(rows, "batch_seconds", 0.0)
             for r in rows:
                 statuses[r["status"]] = statuses.get(r["status"], 0) + 1
-            # Cases found in the store count as done, so the ETA covers the rest only.
-            shown.update(counts["run"] + counts["skipped"] - shown.n)
+            shown.update(max(0, already + counts["run"] - shown.n))
             if progress is not None:
                 progress(counts["run"] + counts["skipped"], total)
 
