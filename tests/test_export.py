@@ -141,6 +141,21 @@ def test_a_sweep_store_exports_to_a_frame_parquet_and_csv(tmp_path):
         export_store(store, tmp_path / "s.json")
 
 
+def test_an_empty_store_exports_its_header(tmp_path):
+    # It wrote the metadata line and nothing else: read_csv raised EmptyDataError.
+    pd = pytest.importorskip("pandas")
+    from fvsafc.experiments.store import ResultStore
+    from fvsafc.experiments.store_export import export_store
+
+    path = tmp_path / "e.sqlite"
+    ResultStore(path, "fp0", 2, "empty").close()
+    csv = pd.read_csv(export_store(path, tmp_path / "e.csv"), comment="#")
+    assert len(csv) == 0
+    assert list(csv.columns[:3]) == ["key", "case_index", "seed"]
+    assert {"status", "message", "rms_1", "rms_2"} <= set(csv.columns)
+    assert "params" not in csv.columns
+
+
 def test_simulate_save_writes_the_file_and_refuses_a_bad_one_first(tmp_path, capsys):
     from fvsafc.cli import main
 

@@ -479,3 +479,16 @@ def test_a_resumed_sweep_shows_its_stored_cases_as_done_from_the_start(tmp_path,
     err = capsys.readouterr().err
     counts = re.findall(r"(\d)/6", err)
     assert counts and counts[0] == "4", err     # it started at 0/6
+
+
+def test_a_limited_sweep_says_its_count_is_of_the_first_cases(tmp_path, capsys):
+    # "0/0 cases in part.sqlite" was printed for a store holding 200 of 450 cases.
+    from fvsafc.cli import main
+
+    path = tmp_path / "g.toml"
+    path.write_text(GRID.format(seeds=3, k1="[100.0, 170.0]"))
+    store = tmp_path / "g.sqlite"
+    assert main(["sweep", str(path), "--store", str(store), "--limit", "2"]) == 0
+    assert "2/2 cases (the first 2 of the file's 6, --limit) in " in capsys.readouterr().out
+    assert main(["sweep", str(path), "--store", str(store)]) == 0
+    assert f"6/6 cases in {store}; ran 4 now" in capsys.readouterr().out

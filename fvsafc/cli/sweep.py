@@ -198,7 +198,10 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases in "
+    # With --limit the count is of the first cases only; the summary reads the whole store.
+    of = (f" (the first {report.cases_total} of the file's {exp.n_cases}, --limit)"
+          if args.limit is not None else "")
+    print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases{of} in "
           f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "
           f"({report.cases_per_s:.3g} cases/s, {report.executor}); {report.diverged} diverged, "
           f"{report.invalid} invalid")

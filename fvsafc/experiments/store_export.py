@@ -60,6 +60,7 @@ def store_frame(store: str | os.PathLike):
     db, meta = open_read_only(store)
     try:
         rows = list(read_rows(db, store))
+        table = [r[1] for r in db.execute("PRAGMA table_info(cases)")]
     finally:
         db.close()
     spread = []
@@ -70,7 +71,10 @@ def store_frame(store: str | os.PathLike):
         out.update({f"drawn.{k}": _scalar(v) for k, v in sorted(drawn.items())})
         out.update({k: v for k, v in row.items() if k not in out})
         spread.append(out)
-    df = pd.DataFrame(spread)
+    # No case yet: the columns all the same, so that a reader of the export finds its header.
+    first = [c for c in ("key", "case_index", "seed") if c in table]
+    empty = first + [c for c in table if c not in (*first, "params", "drawn")]
+    df = pd.DataFrame(spread) if spread else pd.DataFrame(columns=empty)
     df.attrs["store"] = {k: meta[k] for k in sorted(meta)}
     return df
 
