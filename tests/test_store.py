@@ -306,7 +306,12 @@ def test_a_read_only_store_is_read_but_not_written(tiny, shared_dir):
     kind, name, message = _as_unprivileged(lambda: run_sweep(tiny, store=partial))
     assert (kind, name) == ("raised", "StoreReadOnly")
     assert message == (f"store {partial} is read-only: a sweep must write it (summaries can "
-                       f"read it as it is)")
+                       f"read it as it is: fvsafc sweep FILE --store {partial} --limit 0 "
+                       f"--summary DIR)")
+    # ... as it says: nothing to run within the limit, and the summary reads every case.
+    got = _as_unprivileged(lambda: (run_sweep(tiny, store=partial, limit=0).cases_done,
+                                    summarize(partial)["cases"]))
+    assert got == ("ok", (0, 4))
     kind, name, message = _as_unprivileged(lambda: ResultStore(store, tiny.fingerprint, 2))
     assert (kind, name) == ("raised", "StoreReadOnly") and str(store) in message
     kind, name, message = _as_unprivileged(

@@ -235,7 +235,8 @@ class ResultStore:
         if self.path.exists():
             if not os.access(self.path, os.W_OK):
                 raise StoreReadOnly(f"store {self.path} is read-only: a sweep must write it "
-                                    f"(summaries can read it as it is)")
+                                    f"(summaries can read it as it is: fvsafc sweep FILE --store "
+                                    f"{self.path} --limit 0 --summary DIR)")
             if not os.access(self.path.parent, os.W_OK | os.X_OK):
                 raise StoreReadOnly(f"store {self.path} cannot be written: its folder is read-"
                                     f"only (SQLite keeps its log {self.path.name}-wal beside it)")
