@@ -492,3 +492,24 @@ def test_a_limited_sweep_says_its_count_is_of_the_first_cases(tmp_path, capsys):
     assert "2/2 cases (the first 2 of the file's 6, --limit) in " in capsys.readouterr().out
     assert main(["sweep", str(path), "--store", str(store)]) == 0
     assert f"6/6 cases in {store}; ran 4 now" in capsys.readouterr().out
+
+
+def test_a_store_being_written_is_refused_to_a_second_writer_and_open_to_readers(tmp_path):
+    # Two sweeps on one store had each run every case (880 runs for 450 cases).
+    from fvsafc.experiments.store import StoreBusy
+
+    store = tmp_path / "g.sqlite"
+    exp = parse_experiment(GRID.format(seeds=2, k1="[100.0, 170.0]"), "g.toml")
+    assert run_sweep(exp, store=store, limit=2).cases_done == 2
+    writer = ResultStore(store, exp.fingerprint, 2, exp.name, {"cases": exp.case_set})
+    try:
+        with pytest.raises(StoreBusy, match=re.escape(
+                f"store {store} is being written by another sweep: wait for it to finish")):
+            run_sweep(exp, store=store)
+        assert summarize(store)["cases"] == 2          # readers are not blocked
+        assert run_sweep(exp, store=store, limit=2).cases_done == 2   # nothing to write
+        with ResultStore(store, exp.fingerprint, 2, read_only=True) as reader:
+            assert reader.count() == 2
+    finally:
+        writer.close()
+    assert run_sweep(exp, store=store).cases_run_now == 2   # released on close

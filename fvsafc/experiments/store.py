@@ -52,6 +52,7 @@ from pathlib import Path
 
 from fvsafc.experiments.store_checks import (
     RESTORE,
+    StoreBusy,
     StoreDamaged,
     StoreEmpty,
     StoreError,
@@ -76,7 +77,7 @@ from fvsafc.experiments.store_columns import (
 )
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
-           "STATUS_INVALID", "StoreError", "StoreMismatch", "StoreSchemaMismatch",
+           "STATUS_INVALID", "StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch",
            "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
            "open_read_only", "read_rows"]
 
@@ -139,6 +140,27 @@ def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
     return db, meta
 
 
+def _lock_for_writing(path: Path) -> int | None:
+    """An exclusive lock on the store file for this writer, held until :meth:`close`.
+
+    Two sweeps writing one store stay correct (keys are unique) but each runs every case;
+    the second is refused instead. ``flock`` is independent of SQLite's own byte-range
+    locks, so readers (summaries, exports) are not blocked.
+    """
+    try:
+        import fcntl
+    except ImportError:      # not POSIX: no lock, as before
+        return None
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise StoreBusy(f"store {path} is being written by another sweep: wait for it to "
+                        f"finish (it resumes nothing twice), or give another --store") from None
+    return fd
+
+
 def _case_set(cases: dict) -> str:
     """``seeds a..b, grid {...}`` of a store's recorded set of cases, for messages."""
     start, stop = cases["seeds"]
@@ -196,6 +218,7 @@ class ResultStore:
             raise StoreError(f"store {self.path} cannot be created: {one_line(exc)}") from None
         try:
             self.meta = self._create(fingerprint, name, info)
+            self._lock = _lock_for_writing(self.path)
         except sqlite3.DatabaseError as exc:
             self.db.close()
             raise write_error(self.path, exc, "") from None
@@ -290,6 +313,10 @@ class ResultStore:
         None
         """
         self.db.close()
+        lock = getattr(self, "_lock", None)
+        if lock is not None:
+            os.close(lock)    # releases the writer's lock
+            self._lock = None
 
     def __enter__(self) -> ResultStore:
         return self

@@ -23,7 +23,7 @@ from fvsafc.experiments.store_columns import (
 )
 from fvsafc.simulation.result import STATUSES
 
-__all__ = ["StoreError", "StoreMismatch", "StoreSchemaMismatch", "StoreNotAStore",
+__all__ = ["StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch", "StoreNotAStore",
            "StoreDamaged", "StoreReadOnly", "StoreEmpty", "SQLITE_MAGIC", "META_KEYS",
            "RESTORE", "UNTOUCHED", "loop_columns", "check_schema", "one_line", "check_file",
            "database_error", "write_error", "inspect_store", "check_rows"]
@@ -58,6 +58,10 @@ class StoreDamaged(StoreError):
 
 class StoreReadOnly(StoreError):
     """A store to be written whose file or folder cannot be written."""
+
+
+class StoreBusy(StoreError):
+    """A store another process is writing."""
 
 
 class StoreEmpty(StoreError):

@@ -61,6 +61,7 @@ from fvsafc.experiments.store import (
     STATUS_INVALID,
     SWEEP_COLUMNS,
     ResultStore,
+    StoreBusy,
     StoreEmpty,
     StoreReadOnly,
     open_read_only,
@@ -270,7 +271,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
                           "cases": exp.case_set})
-    except StoreReadOnly as refused:  # a finished store needs no writing: reported as it is
+    except (StoreReadOnly, StoreBusy) as refused:  # a finished store needs no writing
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
             db.close()
