@@ -27,13 +27,18 @@ import sympy as sp
 from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.fuzzy_basis import FuzzyBasis
-from fvsafc.control.laws import PAIRS
-from fvsafc.control.params import FVSAFCParams
+from fvsafc.control.laws import PAIRS, law_arguments
+from fvsafc.control.params import (
+    AdaptiveLawParams,
+    FVSAFCParams,
+    ReachingLawParams,
+    SurfaceParams,
+)
 from fvsafc.model.plant import t as t_sym
 
 __all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
            "sliding_controller", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
-           "open_loop"]
+           "open_loop", "gain_names", "check_admissible"]
 
 #: Adaptation kinds and their codes in the compiled loop.
 ADAPTATIONS = {"none": 0, "terminal": 1, "gradient": 2}
@@ -165,6 +170,66 @@ class LoopController:
         """
         xd = self.reference
         return xd, sp.diff(xd, t_sym), sp.diff(xd, t_sym, 2)
+
+
+#: Parameters of each weight update, in the order of ``LoopController.adaptation_params``.
+_ADAPTATION_NAMES = {"none": (), "terminal": ("lambda1", "lambda2", "alpha1", "alpha2"),
+                     "gradient": ("gamma",)}
+
+
+def gain_names(controller: LoopController) -> dict[str, tuple[str, ...]]:
+    """The names of a controller's gains, per parameter tuple.
+
+    Parameters
+    ----------
+    controller : LoopController
+        The loop's controller.
+
+    Returns
+    -------
+    dict
+        ``surface_params``, ``reaching_params`` (the symbols of the derivation, e.g. ``sigma1,
+        sigma2, mu1, mu2`` and ``k1, k2, omega1, omega2`` for (15)) and ``adaptation_params``.
+    """
+    if (controller.surface, controller.reaching) == ("none", "none"):
+        law = ()
+    else:
+        law = tuple(sym.name for sym in law_arguments(controller.surface, controller.reaching)[6:])
+    n_s = len(controller.surface_params)
+    return {"surface_params": law[:n_s], "reaching_params": law[n_s:],
+            "adaptation_params": _ADAPTATION_NAMES[controller.adaptation]}
+
+
+def check_admissible(controller: LoopController) -> None:
+    """Check a controller's gains against the admissible sets of its laws.
+
+    The gains of every law here are positive; (2), (15) and (14) add their own sets
+    (:class:`~fvsafc.control.params.SurfaceParams` and the others), and the terminal surface's
+    exponent lies in (0, 1).
+
+    Parameters
+    ----------
+    controller : LoopController
+        The loop's controller.
+
+    Raises
+    ------
+    ParameterError
+        ``<constraint>, got <value>``, naming the gain.
+    """
+    for part, names in gain_names(controller).items():
+        for name, value in zip(names, getattr(controller, part)):
+            if not value > 0:
+                raise ParameterError(f"{name} must be > 0, got {value:g}")
+    if controller.surface == "fast_terminal":
+        SurfaceParams(*controller.surface_params)
+    elif controller.surface == "terminal" and not controller.surface_params[1] < 1:
+        raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
+                             f"{controller.surface_params[1]:g}")
+    if controller.reaching == "two_power":
+        ReachingLawParams(*controller.reaching_params)
+    if controller.adaptation == "terminal":
+        AdaptiveLawParams(*controller.adaptation_params)
 
 
 def open_loop(reference: sp.Expr = sp.Integer(0), *, name: str = "open-loop") -> LoopController:

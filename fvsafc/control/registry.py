@@ -44,6 +44,7 @@ import sympy as sp
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import (
     LoopController,
+    check_admissible,
     fvsafc_controller,
     fvsafc_gradient,
     fvsafc_linear_reach,
@@ -315,15 +316,15 @@ def _loop_sliding(ctx: LoopContext, gains: dict) -> LoopController:
     if missing:
         raise ParameterError(f"missing gain(s) {missing} of surface {ctx.surface!r} and "
                              f"reaching law {ctx.reaching!r}")
-    if ctx.surface == "terminal" and not 0 < float(gains["gamma"]) < 1:
-        # s = e' + beta sig(e)^gamma is terminal (finite-time sliding) only for gamma < 1.
-        raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
-                             f"{float(gains['gamma']):g}")
     n_s, n_r = len(SURFACES[ctx.surface][1]), len(REACHING_LAWS[ctx.reaching][1])
     values = [float(gains[g]) for g in names]
-    return sliding_controller(ctx.surface, ctx.reaching, values[:n_s], values[n_s:n_s + n_r],
+    ctrl = sliding_controller(ctx.surface, ctx.reaching, values[:n_s], values[n_s:n_s + n_r],
                               values[n_s + n_r:], ctx.reference, **ctx.fuzzy_options(),
                               info={g: gains[g] for g in names})
+    # The admissible sets of the chosen laws (e.g. 0 < gamma < 1 for the terminal surface,
+    # which is finite-time sliding only then), as python-control's run-time gains meet them.
+    check_admissible(ctrl)
+    return ctrl
 
 
 def _loop_linear_smc(ctx: LoopContext, gains: dict) -> LoopController:

@@ -20,42 +20,12 @@ import numpy as np
 
 from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
-from fvsafc.control.controller import LoopController
-from fvsafc.control.laws import law_arguments
-from fvsafc.control.params import AdaptiveLawParams, ReachingLawParams, SurfaceParams
+from fvsafc.control.controller import LoopController, check_admissible, gain_names
 from fvsafc.model.plant import state
 from fvsafc.simulation.reference_sim import ReferenceController
 
 __all__ = ["gain_names", "with_gains", "check_admissible", "check_period",
            "controller_initial_state", "controller_nlsys"]
-
-#: Parameters of each weight update, in the order of ``LoopController.adaptation_params``.
-_ADAPTATION_NAMES = {"none": (), "terminal": ("lambda1", "lambda2", "alpha1", "alpha2"),
-                     "gradient": ("gamma",)}
-
-
-def gain_names(controller: LoopController) -> dict[str, tuple[str, ...]]:
-    """The names of a controller's gains, per parameter tuple.
-
-    Parameters
-    ----------
-    controller : LoopController
-        The loop's controller.
-
-    Returns
-    -------
-    dict
-        ``surface_params``, ``reaching_params`` (the symbols of the derivation, e.g. ``sigma1,
-        sigma2, mu1, mu2`` and ``k1, k2, omega1, omega2`` for (15)) and ``adaptation_params``.
-    """
-    if (controller.surface, controller.reaching) == ("none", "none"):
-        law = ()
-    else:
-        law = tuple(sym.name for sym in law_arguments(controller.surface, controller.reaching)[6:])
-    n_s = len(controller.surface_params)
-    return {"surface_params": law[:n_s], "reaching_params": law[n_s:],
-            "adaptation_params": _ADAPTATION_NAMES[controller.adaptation]}
-
 
 def with_gains(controller: LoopController, params: Mapping[str, float] | None, *,
                loop: int = 0, n_loops: int | None = None) -> LoopController:
@@ -103,43 +73,11 @@ def with_gains(controller: LoopController, params: Mapping[str, float] | None, *
     if not changes:
         return controller
     changed = replace(controller, **changes)
-    check_admissible(changed)
-    return changed
-
-
-def check_admissible(controller: LoopController) -> None:
-    """Check a controller's gains against the admissible sets of its laws.
-
-    The gains of every law here are positive; (2), (15) and (14) add their own sets
-    (:class:`~fvsafc.control.params.SurfaceParams` and the others), and the terminal surface's
-    exponent lies in (0, 1).
-
-    Parameters
-    ----------
-    controller : LoopController
-        The loop's controller.
-
-    Raises
-    ------
-    ParameterError
-        ``params: <constraint>, got <value>``, naming the gain.
-    """
     try:
-        for field, names in gain_names(controller).items():
-            for name, value in zip(names, getattr(controller, field)):
-                if not value > 0:
-                    raise ParameterError(f"{name} must be > 0, got {value:g}")
-        if controller.surface == "fast_terminal":
-            SurfaceParams(*controller.surface_params)
-        elif controller.surface == "terminal" and not controller.surface_params[1] < 1:
-            raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
-                                 f"{controller.surface_params[1]:g}")
-        if controller.reaching == "two_power":
-            ReachingLawParams(*controller.reaching_params)
-        if controller.adaptation == "terminal":
-            AdaptiveLawParams(*controller.adaptation_params)
+        check_admissible(changed)
     except ParameterError as exc:
         raise ParameterError(f"params: {exc}") from None
+    return changed
 
 
 def _check_loop_indices(controller: LoopController, params, n_loops: int) -> None:

@@ -14,7 +14,7 @@ from fvsafc.common.errors import ParameterError
 # ----------------------------------------------------------------------------- validation
 def _as_array(name: str, value) -> np.ndarray:
     # np.asarray("1", float) is 1.0 and None becomes nan: only numbers are numbers here.
-    raw = np.asarray(value, dtype=object) if value is None else np.asarray(value)
+    raw = np.asarray(value)
     odd = raw.dtype.kind not in "iufO" or (raw.dtype.kind == "O" and any(
         v is None or isinstance(v, (str, bytes, bool, np.bool_)) for v in raw.flat))
     try:
