@@ -157,7 +157,8 @@ def _lock_for_writing(path: Path) -> int | None:
     except BlockingIOError:
         os.close(fd)
         raise StoreBusy(f"store {path} is being written by another sweep: wait for it to "
-                        f"finish (it resumes nothing twice), or give another --store") from None
+                        f"finish (a rerun then runs only the cases still missing), or give another "
+                        f"--store") from None
     return fd
 
 
