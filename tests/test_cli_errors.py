@@ -70,6 +70,7 @@ BAD = [
     (["bench", *SMALL_BENCH, "--t-final", "0.0005"], "--t-final 0.0005"),
     (["bench", *SMALL_BENCH, "--pc-horizon", "inf"], "--pc-horizon"),
     (["bench", *SMALL_BENCH, "--sweep", "-1"], "--sweep"),
+    (["bench", *SMALL_BENCH, "--strict", "--repeat"], "--repeat"),
     # bound: numbers (the theory's checks), the plot file
     (["bound", "--k1", "x", "--k2", "60", "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"],
      "--k1"),
@@ -82,10 +83,12 @@ BAD = [
     (["bound", *EX1_C1, "--s0", "1", "--plot", "{txt}"], "is a file, not a folder"),
     (["bound", "example1", "--s0", "1"], "cannot be combined with EXAMPLE|FILE"),
     (["bound", "nonexistent.toml"], "no such file"),
+    (["bound", *EX1_C1, "--s0", "1", "--plot", ""], "argument --plot: must be a path, got ''"),
     # cache: actions
     (["cache"], "ACTION"),
     (["cache", "frob"], "'frob'"),
     (["cache", "info", "--bogus"], "--bogus"),
+    (["cache", "info", "--bogus"], "fvsafc cache: error: unrecognized arguments: --bogus"),
     # compare: counts, horizons, variants, the plot folder
     (["compare", "example2", *SMALL_COMPARE, "--seeds", "0"], "--seeds"),
     (["compare", "example2", *SMALL_COMPARE, "--seeds", "-2"], "'-2'"),
@@ -97,6 +100,7 @@ BAD = [
     (["compare", "example2", *SMALL_COMPARE, "--variant", "varying"], "--variant 'varying'"),
     (["compare", "example3"], "'example3'"),
     (["compare", "example2", *SMALL_COMPARE, "--plot", "{txt}/figures"], "--plot"),
+    (["compare", "example2", *SMALL_COMPARE, "--plot", " "], "--plot: must be a path, got ' '"),
     # falsify: the file, counts, the seed, the replay file
     (["falsify", "{tmp}/missing.toml", *SMALL_FALSIFY], "no such file"),
     (["falsify", "{dir}", *SMALL_FALSIFY], "is a directory"),
@@ -111,6 +115,8 @@ BAD = [
     (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{tmp}/missing/worst.toml"],
      "does not exist"),
     (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{dir}"], "is a directory"),
+    # An empty --save read as not given: the worst case was written to the file's default.
+    (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", ""], "--save: must be a path, got ''"),
     # prove: names
     (["prove", "nosuch"], "nosuch"),
     (["prove", "lemma1", "nosuch"], "nosuch"),
@@ -120,6 +126,8 @@ BAD = [
     (["report", "--quick", "--seeds", "x"], "'x'"),
     (["report", "--quick", "--out", "{txt}"], "--out"),
     (["report", "--quick", "--out", "{txt}/sub"], "is a file"),
+    # An empty --out read as not given: the whole report was written into reports/.
+    (["report", "--quick", "--out", ""], "argument --out: must be a path, got ''"),
     # simulate: example or file, numbers, the plot folder
     (["simulate", "{tmp}/missing.toml"], "no such file"),
     (["simulate", "{dir}"], "is a directory"),
@@ -138,6 +146,13 @@ BAD = [
     (["simulate", "example2", *SMALL_SIM, "--variant", "varying"], "--variant 'varying'"),
     (["simulate", "example1", "--controller", "linear-smc", "--t-final", "0"], "--t-final"),
     (["simulate", "example1", *SMALL_SIM, "--plot", "{txt}"], "--plot"),
+    (["simulate", "example1", *SMALL_SIM, "--save", ""], "--save: must be a path, got ''"),
+    (["simulate", "example1", *SMALL_SIM, "--plot", ""], "--plot: must be a path, got ''"),
+    # An option of another command is named under this one's name, not as "fvsafc: error".
+    (["simulate", "example1", *SMALL_SIM, "--seeds", "2"],
+     "fvsafc simulate: error: unrecognized arguments: --seeds 2"),
+    # show: the file it writes
+    (["show", "example1", "--save", ""], "--save: must be a path, got ''"),
     # sweep: the file, counts, the store, the summary folder, the scheduler
     (["sweep", "{tmp}/missing.toml"], "no such file"),
     (["sweep", "{dir}"], "is a directory"),
@@ -148,6 +163,9 @@ BAD = [
     (["sweep", "{exp}", "--limit", "1", "--store", "{tmp}/missing/x.sqlite"], "does not exist"),
     (["sweep", "{exp}", "--limit", "1", "--store", "{dir}"], "is a directory"),
     (["sweep", "{exp}", "--limit", "1", "--summary", "{txt}"], "--summary"),
+    (["sweep", "{exp}", "--limit", "1", "--store", ""], "--store: must be a path, got ''"),
+    (["sweep", "{exp}", "--limit", "1", "--summary", ""], "--summary: must be a path, got ''"),
+    (["sweep", "{exp}", "--limit", "1", "--export", ""], "--export: must be a path, got ''"),
     (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:1"], "127.0.0.1:1"),
     (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:port"], "--scheduler"),
     # verify: claims, profile, the output folder
@@ -155,6 +173,8 @@ BAD = [
     (["verify", "-q", "--profile", "bogus"], "'bogus'"),
     (["verify", "-q", "--only", "lemma2", "--out", "{txt}"], "--out"),
     (["verify", "-q", "--only", "lemma2", "--out", "{txt}/sub"], "is a file"),
+    (["verify", "-q", "--only", "lemma2", "--out", ""], "--out: must be a path, got ''"),
+    (["verify", "-q", "--seeds=2"], "fvsafc verify: error: unrecognized arguments: --seeds=2"),
 ]
 
 COMMANDS = ("bench", "bound", "cache", "compare", "falsify", "prove", "report", "simulate",
@@ -338,8 +358,8 @@ def test_small_cli_slips_are_refused_or_done_once(tmp_path, capsys, monkeypatch)
     # proof named twice ran twice.
     from fvsafc.cli import main
 
-    assert main(["export", "c", "example1", "--out", ""]) == 2
-    assert "give a folder" in capsys.readouterr().err
+    assert call(["export", "c", "example1", "--out", ""]) == 2
+    assert "argument --out: must be a path, got ''" in capsys.readouterr().err
     assert main(["export", "c", "example1", "--out", str(tmp_path / "c"), "--t-final", "1"]) == 2
     assert "--t-final sets the horizon of --check only" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()

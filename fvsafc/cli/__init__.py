@@ -66,6 +66,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP,
                            formatter_class=_DefaultsFormatter)
         mod.register(p)
+        # Its own parser reports what it does not know, under its own name.
+        p.set_defaults(_command_parser=p)
         runners[mod.NAME] = mod.run
     return parser, runners
 
@@ -115,7 +117,11 @@ def main(argv: list[str] | None = None) -> int:
     # the user chose (MPLBACKEND) wins; the library itself never picks one.
     os.environ.setdefault("MPLBACKEND", "Agg")
     parser, runners = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # ``fvsafc verify --seeds 2``: "fvsafc verify: error: ...", not "fvsafc: error: ...".
+        getattr(args, "_command_parser", parser).error(
+            f"unrecognized arguments: {' '.join(unknown)}")
     if args.command is None:
         parser.print_help()
         return 2

@@ -203,6 +203,32 @@ def horizon(option: str, t_final: float, dt: float) -> None:
 
 
 # ----------------------------------------------------------------------------- paths
+def path(text: str) -> str:
+    """An argparse ``type=`` for a path option: any text but an empty one.
+
+    An empty ``--plot ""`` or ``--save ""`` would otherwise read as the option not given (or
+    as the current folder) and be ignored without a word.
+
+    Parameters
+    ----------
+    text : str
+        The value given.
+
+    Returns
+    -------
+    str
+        ``text`` unchanged.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        If ``text`` is empty or only blanks.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a path, got {text!r}")
+    return text
+
+
 def input_file(option: str, value: str | os.PathLike) -> Path:
     """A file that must exist and be a regular file (or a readable stream such as a FIFO).
 
@@ -253,10 +279,12 @@ def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Pat
     Raises
     ------
     UsageError
-        If the folder is missing or not a folder, or the path is a directory.
+        If the path is empty or a directory, or its folder is missing or not a folder.
     """
     path = Path(value)
     head = f"{option} {str(value)!r}: " + (f"{what}: " if what else "")
+    if not str(value).strip():
+        raise UsageError(f"{head}give a file name (the path is empty)")
     if path.is_dir():
         raise UsageError(f"{head}is a directory, not a file")
     parent = path.parent
@@ -432,6 +460,6 @@ def add_plot(p: argparse.ArgumentParser, what: str) -> None:
     what : str
         The figures, for the help text.
     """
-    p.add_argument("--plot", metavar="DIR", help=f"write {what} into DIR")
+    p.add_argument("--plot", type=path, metavar="DIR", help=f"write {what} into DIR")
     p.add_argument("--format", dest="fig_format", default="png", choices=("png", "svg", "pdf"),
                    help="figure format of --plot (vector: svg, pdf)")

@@ -30,7 +30,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("target", choices=TARGETS, help="what to write: c (a C99 library)")
     p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
                                    f"FILE.toml (its first case)")
-    p.add_argument("--out", required=True, metavar="DIR",
+    p.add_argument("--out", required=True, type=_args.path, metavar="DIR",
                    help="folder for fvsafc_controller.h and fvsafc_controller.c (created)")
     p.add_argument("--check", action="store_true",
                    help="compile with cc (double and -DFVSAFC_FLOAT), run the closed loop with "

@@ -34,7 +34,7 @@ def register(p: argparse.ArgumentParser) -> None:
                         "theta_ratio (N-time to the self-consistent layer over the corrected "
                         "Lemma 1 time), layer_invariance (max |s|/delta after entry), "
                         "error_bounds (|e|/(36), |e'|/(37) inside), reaching_ratio, layer_exit")
-    p.add_argument("--save", default=None, metavar="FILE",
+    p.add_argument("--save", default=None, type=_args.path, metavar="FILE",
                    help="where to save the worst case as a replayable experiment file "
                         "(default: the file's falsify.out, else FILE_worst.toml beside FILE)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -71,11 +71,15 @@ def check(args: argparse.Namespace):
         raise _args.UsageError(f"FILE {args.file!r}: the file has no [falsify] table")
     # The replay file as fvsafc.experiments.falsify resolves it: relative paths are taken from
     # the experiment file's folder.
-    out = args.save or exp.falsify["out"]
-    if out:
+    option, out = ("falsify.out", exp.falsify["out"]) if args.save is None else ("--save",
+                                                                               args.save)
+    if out is not None:
+        if not str(out).strip():
+            # Refused before it is joined to the file's folder, which would make it that folder.
+            raise _args.UsageError(f"{option} {out!r}: give a file name (the path is empty)")
         path = Path(out)
         path = path if path.is_absolute() else Path(exp.file).parent / path
-        _args.output_file("--save" if args.save else "falsify.out", path)
+        _args.output_file(option, path)
     return exp
 
 

@@ -23,7 +23,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("subject", metavar=_args.SUBJECT_METAVAR, nargs="?", default=None,
                    help="an experiment file FILE.toml (or example1/example2 taken as one): "
                         "the whole study of its plant. Default: the paper's report")
-    p.add_argument("--out", default=None, metavar="DIR",
+    p.add_argument("--out", default=None, type=_args.path, metavar="DIR",
                    help="output folder (default: reports/, or reports/NAME/ for a plant NAME)")
     p.add_argument("--quick", action="store_true",
                    help="fewer seeds, the ci ledger profile and shorter tuning (for CI)")
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if args.subject is None:
         from fvsafc.report.builder import ReportConfig, build_report
 
-        out = _args.output_dir("--out", args.out or "reports")
+        out = _args.output_dir("--out", "reports" if args.out is None else args.out)
         out.mkdir(parents=True, exist_ok=True)
         index = build_report(ReportConfig(out=out, quick=args.quick,
                                           seeds=args.seeds or 10))
@@ -57,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.report.plant_report import PlantReportConfig, build_plant_report
 
     subject = _args.study_subject(args.subject)
-    out = _args.output_dir("--out", args.out or f"reports/{subject.name}")
+    out = _args.output_dir(
+        "--out", f"reports/{subject.name}" if args.out is None else args.out)
     command = " ".join(["fvsafc report", args.subject, "--out", str(out)]
                        + (["--quick"] if args.quick else [])
                        + ([f"--seeds {args.seeds}"] if args.seeds else []))

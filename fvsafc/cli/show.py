@@ -25,7 +25,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help=f"a built-in example: {', '.join(EXAMPLE_NAMES)}")
     p.add_argument("--variant", default="nominal", choices=variants,
                    help="Example 1 scenario (Figs. 2-4) (default: %(default)s)")
-    p.add_argument("--save", metavar="FILE", default=None,
+    p.add_argument("--save", metavar="FILE", default=None, type=_args.path,
                    help="write the file there instead of printing it")
 
 

@@ -54,8 +54,9 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--substeps", type=_args.count, default=None,
                    help="RK4 steps per control period (default: 1, or the file's)")
     _args.add_plot(p, "the figure panels (tracking, error, surface, control)")
-    p.add_argument("--save", metavar="FILE", help="write every trace with units and the run's "
-                   "metadata to FILE (.csv, .npz, .mat or .parquet with pyarrow)")
+    p.add_argument("--save", metavar="FILE", type=_args.path,
+                   help="write every trace with units and the run's metadata to FILE (.csv, "
+                        ".npz, .mat or .parquet with pyarrow)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: the metrics and what ran (plant, controller, "
                         "gains, seed, t_final, dt)")

@@ -30,16 +30,16 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on this dask.distributed scheduler instead (tcp://host:8786); an "
                         f"unreachable one fails after {CONNECT_TIMEOUT_S:g} s")
-    p.add_argument("--store", metavar="PATH", default=None,
+    p.add_argument("--store", metavar="PATH", default=None, type=_args.path,
                    help="SQLite result store (default: FILE with the suffix .sqlite); its folder "
                         "must exist")
     p.add_argument("--limit", type=_args.non_negative, default=None, metavar="N",
                    help="only the first N cases")
-    p.add_argument("--summary", metavar="DIR", default=None,
+    p.add_argument("--summary", metavar="DIR", default=None, type=_args.path,
                    help="write heatmaps, the reaching-time distribution, the worst cases and "
                         "(with [sweep] reaching = true) the N-time reaching distributions into "
                         "DIR")
-    p.add_argument("--export", metavar="FILE", default=None,
+    p.add_argument("--export", metavar="FILE", default=None, type=_args.path,
                    help="also write the store's cases as a table to FILE (.parquet with "
                         "pyarrow, or .csv)")
     p.add_argument("--json", action="store_true",

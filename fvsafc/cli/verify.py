@@ -50,7 +50,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=PROFILE_NAMES, default="ci",
                    help="amount of evidence: 'ci' (derandomized, quick) or 'thorough'")
     p.add_argument("--json", action="store_true", help="print the ledger as JSON on stdout")
-    p.add_argument("--out", default=None, metavar="DIR",
+    p.add_argument("--out", default=None, type=_args.path, metavar="DIR",
                    help="folder of ledger.json and ledger.md (default: reports/, or "
                         "reports/NAME/ for an experiment file named NAME)")
     p.add_argument("--only", default="", type=_claim_ids,
