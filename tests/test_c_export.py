@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 import shutil
 import subprocess
 
@@ -95,6 +96,13 @@ def _passes(result: dict) -> None:
 @pytest.mark.parametrize("target", ["example1", "example2"])
 def test_check_passes_on_the_examples(target):
     _passes(check(deployment(target), t_final=1.0, repeats=1))
+
+
+def test_check_passes_on_a_delay_free_plant_fed_the_current_state():
+    # The header asks x_tau row i = x(t_k) of a loop with tau = 0; the check fed the C the
+    # simulator's x(t_k - h) and could not see that the two differed (u by ~1e-4).
+    plant_file = Path(__file__).parents[1] / "analysis" / "plants" / "delay_free.toml"
+    _passes(check(deployment(str(plant_file)), t_final=1.0, repeats=1))
 
 
 def test_check_passes_on_a_user_plant_with_measured_eps(pendulum):

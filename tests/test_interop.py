@@ -132,6 +132,29 @@ def test_discrete_interconnect_equals_simulator(pendulum):
     assert rel_err(y[3], sim.s[:, 0]) <= 1e-12
 
 
+def test_a_delay_free_loops_g_estimator_reads_the_current_state():
+    # tau = 0: g(x(t - 0)) is g(x(t)), and the controller's g-estimator (7) reads x(t_k), as
+    # python-control's controller and the C header take it. The simulator had read x(t_k - h),
+    # the last stored node (u off by ~1e-4 relative from the second step).
+    xt, xtd = delayed(1)
+    plant = Plant("zero-delay", f=[-sp.sin(X1) - X1DOT / 5], g=[sp.Rational(1, 2) * xt],
+                  tau=[0], d=[sp.sin(t) / 2], x0=(0.4, -0.3))
+    fz = controller.gd_fuzzy(2.0, 5.0, 2.0, REF, Phi=0.1, basis=FuzzyBasis.uniform(2),
+                             n_states=2)
+    w = np.random.default_rng(3).uniform(0.0, 1.0, (1, 2, 9))
+    dt, T, n_sub = 2e-3, 0.6, 2
+    loop = _interconnect(interop.plant_nlsys(plant, dt=dt, substeps=n_sub),
+                         interop.controller_nlsys(fz, dt=dt), ["x1", "u1", "eps1"])
+    x0 = [plant.x0, interop.controller_initial_state(fz, plant.x0, weights=w[0], dt=dt)]
+    resp = control.input_output_response(loop, np.arange(int(round(T / dt))) * dt, 0, x0)
+    sim = simulator.simulate(plant, [fz], T, dt=dt, substeps=n_sub, weights=w)
+    assert rel_err(resp.outputs[2], sim.eps[:, 0]) <= 1e-12   # fhat + ghat - lumped
+    assert rel_err(resp.outputs[1], sim.u[:, 0]) <= 1e-12
+    assert rel_err(resp.outputs[0], sim.x[:, 0]) <= 1e-12
+    slow = reference_simulate(plant, [fz], T, dt=dt, substeps=n_sub, weights=w)
+    assert rel_err(slow["ghat"][:, 0], sim.ghat[:, 0]) <= 1e-12
+
+
 def test_continuous_interconnect_is_zero_hold_limit(pendulum):
     # The sampled loop converges to the continuous one at the zero-order hold's first order.
     c = controller.linear_smc(2.0, 5.0, REF, Phi=0.1)

@@ -315,8 +315,8 @@ void fvsafc_init(fvsafc_state *st, const fvsafc_real *v0, const fvsafc_real *x0)
 /* One control period at t_k.
      x       measured state at t_k, FVSAFC_N_STATES values;
      x_tau   delayed states, FVSAFC_N_LOOPS x FVSAFC_N_STATES row-major: row i is
-             x(t_k - tau_i(t_k)) as loop i's g-estimator sees it (NULL if FVSAFC_NEEDS_X_TAU
-             is 0);
+             x(t_k - tau_i(t_k)) as loop i's g-estimator sees it, x(t_k) itself for a loop
+             with tau_i = 0 (NULL if FVSAFC_NEEDS_X_TAU is 0);
      ref     FVSAFC_N_LOOPS x 3 row-major: reference q_di and its first two derivatives;
      lumped  per loop f_i + g_i + d_i at t_k for the oracle eps source (NULL if
              FVSAFC_NEEDS_LUMPED is 0);

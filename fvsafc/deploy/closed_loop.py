@@ -98,7 +98,10 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         lumped per step, in the build's dtype) for the timing harness.
     """
     n_steps, h = control_grid(t_final, dt, substeps)
-    plant = plant.sampled_data_form(h)   # as the simulator: tau = 0 is an ordinary ODE term
+    # As the simulator: tau = 0 is an ordinary ODE term, and the loop's g-estimator reads the
+    # current state, as the header asks of x_tau (x(t_k - 0)).
+    g_now = plant.delay_free
+    plant = plant.sampled_data_form(h)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     _, rng_var, rng_noise = random_streams(seed)
     ref = reference_table(controllers, n_steps, dt)
@@ -132,6 +135,9 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
             break
         inputs["x"][k] = x
         inputs["x_tau"][k] = xt
+        for i in range(n_loops):
+            if g_now[i]:
+                inputs["x_tau"][k, i] = x
         inputs["lumped"][k] = acc
         rec["x"][k] = x
         code = ctrl.step(inputs["x"][k].ctypes.data, inputs["x_tau"][k].ctypes.data,

@@ -383,8 +383,10 @@ class Plant:
         A loop with ``tau_i = 0`` has ``g_i(x(t - 0)) = g_i(x(t))``: the form moves it into
         ``f_i`` (the delayed symbols replaced by the current state) and leaves ``g_i = 0``,
         so the plant integrates as an ordinary sampled-data loop. The delay of such a loop
-        becomes the step ``h``: only the g-estimator of the fuzzy controllers (5)-(7) reads
-        the delayed state of the loop, and it then reads x(t - h), the last stored node.
+        becomes the step ``h``, which keeps its history lookups inside the stored nodes; they
+        serve no estimate: the g-estimator of the fuzzy controllers (5)-(7) reads
+        x(t - 0) = x(t), the current state (``g_now`` of
+        :func:`fvsafc.simulation.setup.loop_arrays`, which takes the plant as given).
 
         Parameters
         ----------

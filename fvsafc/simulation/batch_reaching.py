@@ -101,8 +101,8 @@ def batch_reaching(
     """
     check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
+    arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
-    arr = loop_arrays(plant, controllers)
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
     x0 = np.asarray(x0, dtype=float)
     weights = np.asarray(weights, dtype=float)

@@ -260,9 +260,9 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
 def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride,
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-        f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
-        stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value, rec_s, rec_k, n_rec):
+        f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step,
+        store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
+        fail, fail_value, rec_s, rec_k, n_rec):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
 
     Compiled without the GIL: a batch runs its cases on a pool of Python threads, one call
@@ -291,8 +291,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf : ndarray
         Controller arrays of :func:`fvsafc.simulation.setup.loop_arrays`: law code, surface,
         reaching and adaptation parameters, eps source, filter time.
-    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg : ndarray
-        Estimator inputs, reused bases, fuzzy-set centres and widths (same source).
+    f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg : ndarray
+        Estimator inputs, reused bases, the loops whose g-estimator reads the current state
+        (delay-free, 1) instead of the delayed one, fuzzy-set centres and widths (same source).
     v : ndarray (N_LOOPS, 2, N)
         Initial weights, updated in place.
     band : float
@@ -353,9 +354,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     return run_core(
         x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-        f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
-        stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
+        f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step,
+        store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
+        fail, fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
         loops[0], loops[1], loops[2], loops[3], loops[4], loops[5], states[0], states[1],
         states[2], states[3], states[4])
 
@@ -364,10 +365,10 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
 def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
              dntab, dn_stride,
              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-             f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
-             stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-             fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
-             acc, gd, gd_mid, u, u_prev, zflt, k1, k2, k3, k4, xtmp):
+             f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound,
+             tail_step, store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh,
+             tr_vn, met, fail, fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf,
+             zg, xt, xt_mid, acc, gd, gd_mid, u, u_prev, zflt, k1, k2, k3, k4, xtmp):
     """Body of :func:`run` on caller-owned scratch: no allocation, no reference counting.
 
     Compiled with ``_nrt=False``: the loop creates array views (``v[i, 0]``, ``phif[fi]``,
@@ -382,7 +383,9 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         As in :func:`run`.
     dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf
         As in :func:`run`.
-    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store
+    f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step
+        As in :func:`run`.
+    store
         As in :func:`run`.
     stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail
         As in :func:`run`.
@@ -447,8 +450,10 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
                         zf[j] = x[f_idx[i, j]]
                     basis_into_layout(zf, cf[i], wf[i], layf[i], phif[i], work)
                 if gi == i:
+                    # x(t_k - tau_i(t_k)); a delay-free loop's is x(t_k) itself (its lookup,
+                    # at the step h, only serves the plant's machinery).
                     for j in range(n_in):
-                        zg[j] = xt[i, g_idx[i, j]]
+                        zg[j] = x[g_idx[i, j]] if g_now[i] else xt[i, g_idx[i, j]]
                     basis_into_layout(zg, cg[i], wg[i], layg[i], phig[i], work)
                 fh = estimate(v[i, 0], phif[fi])
                 gh = estimate(v[i, 1], phig[gi])

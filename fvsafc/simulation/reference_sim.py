@@ -264,7 +264,9 @@ class ReferenceLoop:
             raise ParameterError(f"plant must be a Plant, got {type(plant).__name__}")
         self.controllers = sequence("controllers", controllers)
         self.n_steps, self.h = control_grid(t_final, dt, substeps)
-        # As the compiled simulator: a delay-free loop is an ordinary ODE term.
+        # As the compiled simulator: a delay-free loop is an ordinary ODE term, and its
+        # g-estimator reads the current state.
+        self._g_now = plant.delay_free
         self.plant = plant = plant.sampled_data_form(self.h)
         self.t_final, self.dt, self.substeps = float(t_final), float(dt), int(substeps)
         self.n_rules = loop_arrays(plant, self.controllers)["n_rules"]
@@ -406,7 +408,8 @@ class ReferenceLoop:
         xl = st.x.tolist()
         lumped = np.array([float(self._f[i](tk, xl, p)) + gd[i]
                            for i in range(self.plant.n_loops)])
-        outs = tuple(c.step(tk, st.x, xt[i], st.v[i] if c.controller.uses_fuzzy else None,
+        outs = tuple(c.step(tk, st.x, st.x if self._g_now[i] else xt[i],
+                            st.v[i] if c.controller.uses_fuzzy else None,
                             float(st.z[i]), float(st.u_prev[i]), float(lumped[i]), self.dt)
                      for i, c in enumerate(self.loops))
         return LoopControl(outs, np.array([o.u for o in outs]), gd, lumped)

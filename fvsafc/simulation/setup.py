@@ -213,12 +213,15 @@ def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
     """Controller data of every loop as the arrays the compiled loop reads.
 
     Laws (15) by code, surface, reaching and adaptation (14) parameters, fuzzy-basis centres
-    and widths, estimator inputs, and which earlier loop's basis a loop may reuse.
+    and widths, estimator inputs, which earlier loop's basis a loop may reuse, and ``g_now``:
+    1 for a loop whose delay is identically zero, whose g-estimator (7) reads the current
+    state x(t_k) = x(t_k - 0) rather than a stored node.
 
     Parameters
     ----------
     plant : Plant
-        The plant (loop count, state size, delays).
+        The plant as given, not its :meth:`~Plant.sampled_data_form` (whose delay-free loops
+        carry the step h as delay): loop count, state size, delays.
     controllers : sequence of LoopController
         One per loop.
 
@@ -282,6 +285,7 @@ def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
             if (arr["g_src"][i] == i and same(c.basis_g, o.basis_g) and c.g_inputs == o.g_inputs
                     and sp.simplify(plant.delay(i) - plant.delay(j)) == 0):
                 arr["g_src"][i] = arr["g_src"][j]
+    arr["g_now"] = np.array(plant.delay_free, np.int64)
     arr["n_rules"] = m ** n_in
     return arr
 

@@ -184,8 +184,8 @@ def simulate(
     check_run_options(plant, band, divergence_bound, seed)
     throw = boolean("throw", throw)
     n_steps, h = control_grid(t_final, dt, substeps)
+    arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
-    arr = loop_arrays(plant, controllers)
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
     tables, rng_w = run_tables(plant, controllers, t_final, dt, substeps, seed)
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
@@ -281,8 +281,8 @@ def simulate_batch(
     """
     check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
+    arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
-    arr = loop_arrays(plant, controllers)
     n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,
                    threads=get_num_threads(), what=f"batch of {n_cases} cases")

@@ -112,9 +112,9 @@ def rhs(tq, x, u, p, gd, acc, dx):
 def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
         dn_stride,
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
-        f_idx, g_idx, f_src, g_src, cf, wf, cg, wg, v, band, layer, bound, tail_step, store,
-        stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met, fail,
-        fail_value, rec_s, rec_k, n_rec):
+        f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step,
+        store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
+        fail, fail_value, rec_s, rec_k, n_rec):
     """One closed-loop run (22): surfaces (2), control law (15), adaptive law (14), plant (1).
 
     Parameters
@@ -138,8 +138,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
     law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf : ndarray
         Controller arrays of :func:`fvsafc.simulation.setup.loop_arrays`: law code, surface,
         reaching and adaptation parameters, eps source, filter time.
-    f_idx, g_idx, f_src, g_src, cf, wf, cg, wg : ndarray
-        Estimator inputs, reused bases, fuzzy-set centres and widths (same source).
+    f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg : ndarray
+        Estimator inputs, reused bases, the loops whose g-estimator reads the current state
+        (delay-free, 1) instead of the delayed one, fuzzy-set centres and widths (same source).
     v : ndarray (N_LOOPS, 2, N)
         Initial weights, updated in place.
     band : float
@@ -244,8 +245,10 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
                         zf[j] = x[f_idx[i, j]]
                     basis_into(zf, cf[i], wf[i], phif[i], work)
                 if gi == i:
+                    # x(t_k - tau_i(t_k)); a delay-free loop's is x(t_k) itself (its lookup,
+                    # at the step h, only serves the plant's machinery).
                     for j in range(n_in):
-                        zg[j] = xt[i, g_idx[i, j]]
+                        zg[j] = x[g_idx[i, j]] if g_now[i] else xt[i, g_idx[i, j]]
                     basis_into(zg, cg[i], wg[i], phig[i], work)
                 fh = estimate(v[i, 0], phif[fi])
                 gh = estimate(v[i, 1], phig[gi])
