@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
+import platform
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -452,7 +453,7 @@ int main() {
     fvsafc_real u[FVSAFC_N_LOOPS];
     fvsafc_init(&st, nullptr, x);
     const int r = fvsafc_step(&st, x, x_tau, ref, lumped, u);
-    std::printf("%d %.17g %.17g\n", r, (double)u[0], (double)u[1]);
+    std::printf("%d %.17g %.17g %a\n", r, (double)u[0], (double)u[1], (double)FVSAFC_DT);
     return 0;
 }
 """
@@ -466,14 +467,28 @@ def test_a_cpp_program_links_the_controller_through_its_header(tmp_path):
         (tmp_path / name).write_text(text)
     (tmp_path / "main.cpp").write_text(CPP_MAIN)
     cmds = [f"{compiler()} -std=c99 -O2 -c {tmp_path / SOURCE} -o {tmp_path / 'c.o'}",
-            f"c++ -std=c++11 -Wall -Wextra -Werror -I{tmp_path} {tmp_path / 'main.cpp'} "
+            # FVSAFC_DT used: it was a hexadecimal literal, not C++ before C++17.
+            f"c++ -std=c++11 -pedantic -Wall -Wextra -Werror -I{tmp_path} "
+            f"{tmp_path / 'main.cpp'} "
             f"{tmp_path / 'c.o'} -lm -o {tmp_path / 'main'}"]
     for cmd in cmds:
         proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, check=False)
         assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     out = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True, check=True)
-    code, *u = out.stdout.split()
+    code, *u, dt = out.stdout.split()
     assert code == "0" and all(math.isfinite(float(v)) for v in u)
+    assert float.fromhex(dt) == 1e-3   # the decimal literal is the period to the bit
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+def test_a_fast_math_build_is_refused_by_the_compiler(tmp_path, flag):
+    # -ffast-math folds the finiteness tests away: one NaN input made every weight NaN, rc 0.
+    dep = deployment("example1")
+    for name, text in controller_library(dep.plant, dep.controllers, dt=1e-3).items():
+        (tmp_path / name).write_text(text)
+    cmd = [compiler(), "-std=c99", flag, "-c", str(tmp_path / SOURCE), "-o", str(tmp_path / "c.o")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert proc.returncode != 0 and "must not be built with -ffast-math" in proc.stderr
 
 
 def test_the_float_build_computes_in_float():
@@ -509,3 +524,22 @@ def test_a_write_that_cannot_be_made_names_the_destination(tmp_path):
         write_text_atomic(target, "x")
     # A filename lets the command line report it in one line (without it: a traceback).
     assert info.value.filename == str(target)
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64", reason="checks x86-64 FMA instructions")
+def test_gcc_outside_iso_mode_does_not_fuse_multiply_adds(tmp_path):
+    # gnu17 with -mfma contracted a*b + c into one rounding: s moved by 1e-16 from the
+    # simulator's, whose compiled laws round twice.
+    dep = deployment("example1")
+    for name, text in controller_library(dep.plant, dep.controllers, dt=1e-3).items():
+        (tmp_path / name).write_text(text)
+    probe = subprocess.run([compiler(), "--version"], capture_output=True, text=True)
+    if "Free Software Foundation" not in probe.stdout:
+        pytest.skip("cc is not GCC")
+    cmd = [compiler(), "-std=gnu17", "-O2", "-mfma", "-S", "-o", "-", str(tmp_path / SOURCE)]
+    asm = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+    assert "vfmadd" in subprocess.run(
+        [compiler(), "-std=gnu17", "-O2", "-mfma", "-S", "-o", "-", "-x", "c", "-"],
+        input="double f(double a, double b, double c) { return a * b + c; }\n",
+        capture_output=True, text=True, check=True).stdout   # the probe can see a fusion
+    assert "vfmadd" not in asm and "vfmsub" not in asm and "vfnmadd" not in asm

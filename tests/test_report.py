@@ -86,3 +86,23 @@ def test_ledger_is_written_with_a_verdict_per_claim(quick_report):
 def test_no_temporary_files_are_left_behind(quick_report):
     out, _, _ = quick_report
     assert not list(out.rglob("*.tmp"))
+
+
+def test_a_baseline_over_the_budget_is_not_ranked():
+    # A baseline whose tuning broke FVSAFC's max |u| budget had been ranked first ("FVSAFC
+    # ranks 5 of 7 (best: gd-fuzzy)") while the gains table showed it at 34.6 > 17.0.
+    from fvsafc.report.plant_report import rms_rank
+
+    def run(name, rms):
+        return {"controller": name, "rms": rms}
+
+    data = {"results": [run("fvsafc", [0.02, 0.03]), run("gd-fuzzy", [0.001, 0.001]),
+                        run("linear-smc", [0.03, 0.04]), run("linear-smc-sgn", [0.01, None])],
+            "tuning": {"gd-fuzzy": {"feasible": [True, False]},
+                       "linear-smc": {"feasible": [True, True]},
+                       "linear-smc-sgn": {"feasible": [True, True]}}}
+    rank = rms_rank(data)
+    assert rank["order"] == ["fvsafc", "linear-smc"] and rank["fvsafc"] == 1
+    assert rank["of"] == 2 and rank["over_budget"] == ["gd-fuzzy"]
+    data["tuning"]["gd-fuzzy"]["feasible"] = [True, True]
+    assert rms_rank(data)["order"][0] == "gd-fuzzy" and rms_rank(data)["fvsafc"] == 2

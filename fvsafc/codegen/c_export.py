@@ -295,8 +295,9 @@ typedef double fvsafc_real;
 #define FVSAFC_N_INPUTS {n_in}
 #define FVSAFC_N_SETS {n_sets}
 #define FVSAFC_N_RULES {n_rules}
-/* Control period (s): {dt!r}. */
-#define FVSAFC_DT ((fvsafc_real){dt_hex})
+/* Control period (s), in decimal (the shortest digits that round to it): a hexadecimal
+   literal is not C++ before C++17. */
+#define FVSAFC_DT ((fvsafc_real){dt!r})
 /* 1 if fvsafc_step reads x_tau (some loop estimates g from the delayed state), 0 if NULL
    may be passed; likewise for the lumped f + g + d of the oracle eps source. */
 #define FVSAFC_NEEDS_X_TAU {needs_tau}
@@ -357,7 +358,7 @@ def _header(loops: Sequence[LoopTables], *, n_x: int, dt: float, title: str) -> 
     return _HEADER_TEXT.format(
         title=c_comment(title), loops=c_comment(desc), n_loops=len(loops), n_x=n_x, n_in=n_in,
         n_sets=m,
-        n_rules=n_rules, dt=float(dt), dt_hex=_hex(dt),
+        n_rules=n_rules, dt=float(dt),
         needs_tau=int(any(lp.fuzzy and lp.g_src == i for i, lp in enumerate(loops))),
         needs_lumped=int(any(lp.eps_source == "oracle" for lp in loops)),
         fields="\n".join(fields))
@@ -402,9 +403,15 @@ def _source(loops: Sequence[LoopTables], *, n_x: int) -> str:
     return "\n".join([
         "/* fvsafc embedded controller; see fvsafc_controller.h. Generated, do not edit. */",
         f'#include "{HEADER}"', "",
-        "/* No fused multiply-add: the simulator's compiled laws round a*b + c twice. GCC in",
-        "   ISO C mode does not contract; clang would unless told. */",
-        "#ifdef __clang__", "#pragma STDC FP_CONTRACT OFF", "#endif", "",
+        "/* No fused multiply-add: the simulator's compiled laws round a*b + c twice. GCC",
+        "   contracts outside ISO C mode (gnu17, with -mfma or on aarch64), clang by default. */",
+        "#ifdef __clang__", "#pragma STDC FP_CONTRACT OFF",
+        "#elif defined(__GNUC__)", '#pragma GCC optimize ("fp-contract=off")', "#endif",
+        "/* -ffast-math assumes no NaN or inf: the return codes' finiteness tests would be",
+        "   folded away and one NaN input would reach every weight. */",
+        "#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)",
+        '#error "fvsafc_controller.c must not be built with -ffast-math or -ffinite-math-only"',
+        "#endif", "",
         "/* ---------------------------------------------- printed from fvsafc.derive.symbolic */",
         *(text for name, text in C_HELPERS.items() if f"{name}(" in laws),
         laws,

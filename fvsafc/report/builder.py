@@ -39,6 +39,7 @@ from fvsafc.common.formatting import fmt as _fmt
 from fvsafc.common.jsonsafe import json_safe, without_keys
 from fvsafc.common.progress import activity
 from fvsafc.report.html import report_page, table_cell
+from fvsafc.report.plant_report import rms_rank
 from fvsafc.studies.loop_bounds import initial_surface
 
 __all__ = ["ReportConfig", "build_report", "EXTRA_SECTIONS"]
@@ -372,13 +373,14 @@ def _claims_from_comparison(ex1, ex2) -> list[str]:
                "supported against the sgn law; against a boundary-layer law, compare the ratios.")
     # Precision: RMS rank of FVSAFC.
     for res, name in ((ex1, "Example 1 nominal"), (ex2, "Example 2")):
-        total = {c: sum(m(res, c)["rms"]) for c in res.controllers
-                 if m(res, c)["rms"] is not None and None not in m(res, c)["rms"]}
-        ranked = sorted(total, key=total.get)
-        rank = ranked.index("fvsafc") + 1 if "fvsafc" in ranked else None
+        ranking = rms_rank(res.as_dict())
+        total, ranked, rank = ranking["scores"], ranking["order"], ranking["fvsafc"]
+        over = ranking["over_budget"]
         out.append(f"**Higher precision** ({name}, RMS e1 + e2): FVSAFC with the paper's gains "
                    f"ranks {rank} of {len(ranked)} (best: {ranked[0]} with "
-                   f"{total[ranked[0]]:.4f} rad against {total.get('fvsafc', float('nan')):.4f})."
+                   f"{total[ranked[0]]:.4f} rad against {total.get('fvsafc', float('nan')):.4f})"
+                   + (f"; over the max abs(u) budget, not ranked: {', '.join(over)}"
+                      if over else "") + "."
                    + (" Supported." if rank == 1 else " Not supported."))
     return out
 

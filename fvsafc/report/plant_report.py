@@ -286,7 +286,7 @@ def _baselines(ctx: _Ctx) -> str:
     paths = plot_comparison(result, ctx.fig_dir)
     data = result.as_dict()
     ctx.data["comparison"] = data
-    rank = _rms_rank(data)
+    rank = rms_rank(data)
     ctx.data["rank"] = rank
     lines = ["## Tuned baselines and ablations", "",
              f"Every controller of the registry, its gains found by the tuning procedure on this "
@@ -300,17 +300,36 @@ def _baselines(ctx: _Ctx) -> str:
     return "\n".join(lines)
 
 
-def _rms_rank(data: dict) -> dict:
-    """FVSAFC's rank by mean RMS (38) summed over loops among the controllers that finished."""
+def rms_rank(data: dict) -> dict:
+    """FVSAFC's rank by mean RMS (38) summed over loops, among the controllers that finished
+    and kept the max abs(u) budget on their tuning runs.
+
+    A baseline over the budget bought its precision with more control than FVSAFC's: it is
+    listed under ``over_budget``, not ranked.
+
+    Parameters
+    ----------
+    data : dict
+        :meth:`fvsafc.studies.compare.ComparisonResult.as_dict`.
+
+    Returns
+    -------
+    dict
+        ``order`` (best first), ``scores``, ``fvsafc`` (its rank from 1, or None), ``of``
+        (controllers ranked) and ``over_budget`` (names).
+    """
+    over = sorted(name for name, tuned in data.get("tuning", {}).items()
+                  if not all(tuned["feasible"]))
     scores = {}
     for s in data["results"]:
         rms = s.get("rms")
-        if rms is not None and all(v is not None and np.isfinite(v) for v in rms):
+        if (s["controller"] not in over and rms is not None
+                and all(v is not None and np.isfinite(v) for v in rms)):
             scores[s["controller"]] = float(sum(rms))
     order = sorted(scores, key=scores.get)
     return {"order": order, "scores": scores,
             "fvsafc": order.index("fvsafc") + 1 if "fvsafc" in order else None,
-            "of": len(order)}
+            "of": len(order), "over_budget": over}
 
 
 def _reproducibility(ctx: _Ctx) -> str:
@@ -351,9 +370,12 @@ def _summary(ctx: _Ctx) -> str:
         lines += [f"**Studied:** {subject.subject_note}.", ""]
     rank = d.get("rank", {})
     if rank.get("fvsafc"):
+        over = rank.get("over_budget", [])
         lines.append(f"**Bottom line:** FVSAFC ranks {rank['fvsafc']} of {rank['of']} "
                      f"controllers by RMS tracking error (38) on this plant (best: "
-                     f"{rank['order'][0]}), all tuned under the same max abs(u) budget.")
+                     f"{rank['order'][0]}), all within the same max abs(u) budget"
+                     + (f"; not ranked, over that budget on their tuning runs: "
+                        f"{', '.join(over)}." if over else "."))
         lines.append("")
     if "ledger" in d:
         counts: dict[str, int] = {}
