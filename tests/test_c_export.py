@@ -17,11 +17,14 @@ import sympy as sp
 
 from fvsafc.cli import main
 from fvsafc.codegen.c_export import HEADER, SOURCE
+from fvsafc.control import controller
+from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.laws import law_functions_source
 from fvsafc.deploy.c_build import CFLAGS, CController, compile_shared, compiler
 from fvsafc.deploy.check import TOLERANCE, check, deployment
 from fvsafc.deploy.tables import controller_library
 from fvsafc.derive import symbolic
+from fvsafc.examples import paper as examples
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler (cc) on the PATH")
 
@@ -217,9 +220,11 @@ def test_the_state_is_the_callers_alone(tmp_path):
     steps(c, 0, 20, alone)
     np.testing.assert_array_equal(ua, alone)
     assert not np.array_equal(ua, ub)
-    # NULL weights are zeros.
+    # NULL weights are zeros; a NULL x0 (it had crashed) starts the eps filter at 0.
     c.lib.fvsafc_init(c.state.ctypes.data, None, x[0].ctypes.data)
     assert not np.any(c.views["v"])
+    c.lib.fvsafc_init(c.state.ctypes.data, dep.weights.ctypes.data, None)
+    assert np.array_equal(c.views["v"], dep.weights) and not np.any(c.views["z"])
 
 
 def _mutated_law(original, monkeypatch):
@@ -366,6 +371,9 @@ def test_printed_c_integer_powers_are_numbas(tmp_path):
     (["export", "c", "example3", "--out", "{tmp}/o"], "neither an example"),
     (["export", "c", "example1", "--out", "{file}"], "is a file"),
     (["export", "c", "example1"], "--out"),
+    # A check over the memory ceiling had written both files before it was refused.
+    (["export", "c", "example1", "--out", "{tmp}/o", "--check", "--t-final", "1e6"],
+     "check run needs"),
 ])
 def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, fragment):
     (tmp_path / "f.txt").write_text("x")
@@ -501,9 +509,10 @@ def test_the_float_build_computes_in_float():
     assert "(fvsafc_real)2.0 - mu2" in src and "mu1 - (fvsafc_real)1.0" in src
 
 
-@pytest.mark.parametrize("cc, fragment", [("/nonexistent/cc", "CC='/nonexistent/cc' is not a "
-                                                               "program found on the PATH"),
-                                          (None, "no C compiler (cc) on the PATH")])
+@pytest.mark.parametrize("cc, fragment", [
+    ("/nonexistent/cc", "CC='/nonexistent/cc' does not start with a program found on the PATH"),
+    ("'gcc", "CC=\"'gcc\" does not start with a program"),
+    (None, "no C compiler (cc) on the PATH")])
 def test_a_missing_compiler_is_named_as_the_user_set_it(tmp_path, capsys, monkeypatch, cc,
                                                         fragment):
     # CC=/nonexistent said "no C compiler (cc) on the PATH", which is not what was wrong.
@@ -543,3 +552,49 @@ def test_gcc_outside_iso_mode_does_not_fuse_multiply_adds(tmp_path):
         input="double f(double a, double b, double c) { return a * b + c; }\n",
         capture_output=True, text=True, check=True).stdout   # the probe can see a fusion
     assert "vfmadd" not in asm and "vfmsub" not in asm and "vfnmadd" not in asm
+
+
+@pytest.mark.parametrize("make", [
+    lambda r: controller.linear_smc(5.0, 50.0, r, Phi=0.1),
+    lambda r: controller.gd_fuzzy(5.0, 50.0, 0.1, r, Phi=0.1,
+                                  basis=FuzzyBasis.uniform(4), n_states=4),
+], ids=["linear-smc", "gd-fuzzy"])
+def test_a_loop_whose_law_never_reads_eps_does_not_need_lumped(tmp_path, make):
+    # linear-smc and gd-fuzzy with the oracle eps asked for lumped (FVSAFC_NEEDS_LUMPED 1):
+    # NULL crashed and a NaN lumped stopped the step (rc 2), though u and the weights never
+    # read eps. They now step the same without it; eps is reported NaN.
+    plant = examples.example1()
+    ctrls = [make(r) for r in examples.example1_references()]
+    files = controller_library(plant, ctrls, dt=1e-3)
+    assert "#define FVSAFC_NEEDS_LUMPED 0" in files[HEADER]
+    so = compile_shared(files, tmp_path)
+    n_rules = ctrls[0].basis_f.n_rules if ctrls[0].uses_fuzzy else 1
+    rng = np.random.default_rng(2)
+    x = np.ascontiguousarray(rng.normal(size=(30, 4)))
+    x_tau = np.ascontiguousarray(rng.normal(size=(30, 2, 4)))
+    ref = np.ascontiguousarray(rng.normal(size=(30, 2, 3)))
+    lumped = np.ascontiguousarray(rng.normal(size=(30, 2)))
+    v0 = rng.uniform(0.0, 1.0, (2, 2, n_rules))
+    runs = []
+    for given in (True, False):
+        c = CController(so, 2, 4, n_rules)
+        c.init(v0, x[0])
+        u = np.zeros((30, 2))
+        eps = []
+        for k in range(30):
+            assert c.step(x[k].ctypes.data, x_tau[k].ctypes.data, ref[k].ctypes.data,
+                          lumped[k].ctypes.data if given else None, u[k].ctypes.data) == 0
+            eps.append(np.array(c.views["eps"]))
+        runs.append((u, np.array(c.views["v"]), np.array(eps)))
+    (u1, v1, eps1), (u2, v2, eps2) = runs
+    np.testing.assert_array_equal(u1, u2)
+    np.testing.assert_array_equal(v1, v2)
+    assert np.all(np.isfinite(eps1)) and np.all(np.isnan(eps2))
+
+
+def test_cc_may_be_a_command_with_arguments(tmp_path, monkeypatch):
+    # CC='ccache gcc' (or 'gcc -m64') was refused as "not a program found on the PATH".
+    monkeypatch.setenv("CC", f"env FVSAFC_PROBE=1 {compiler()}")
+    dep = deployment("example1")
+    so = compile_shared(controller_library(dep.plant, dep.controllers, dt=1e-3), tmp_path)
+    assert so.exists() and CController(so, 2, 4, dep.weights.shape[2]).n_rules == 81

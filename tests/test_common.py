@@ -85,3 +85,48 @@ def test_figure_format_follows_the_suffix(tmp_path):
     png = save_figure_atomic(fig, tmp_path / "f.png")
     assert svg.read_text().lstrip().startswith("<?xml")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ----------------------------------------------------------------------------- staged folders
+def _tree(folder) -> dict[str, str]:
+    return {p.relative_to(folder).as_posix(): p.read_text() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_a_staged_folder_publishes_the_new_files_and_removes_only_its_stale_ones(tmp_path):
+    # A rerun into the same folder left the last plant's figures behind.
+    from fvsafc.common.files import MANIFEST, staged_folder
+
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's own")
+    with staged_folder(out) as stage:
+        (stage / "figures").mkdir()
+        (stage / "figures" / "a.png").write_text("a1")
+        (stage / "index.md").write_text("first")
+        assert not (out / "index.md").exists()   # nothing published while it is built
+    assert _tree(out) == {MANIFEST: "figures/a.png\nindex.md\n", "figures/a.png": "a1",
+                          "index.md": "first", "notes.txt": "the user's own"}
+    with staged_folder(out) as stage:
+        (stage / "figures").mkdir()
+        (stage / "figures" / "b.png").write_text("b2")
+        (stage / "index.md").write_text("second")
+    assert _tree(out) == {MANIFEST: "figures/b.png\nindex.md\n", "figures/b.png": "b2",
+                          "index.md": "second", "notes.txt": "the user's own"}
+    assert not list(out.glob(".stage-*"))
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
+def test_an_interrupted_stage_leaves_the_folder_as_it_was(tmp_path, exc):
+    # Ctrl-C during a rerun had left index.md of the old gains beside the new ledger.
+    from fvsafc.common.files import staged_folder
+
+    out = tmp_path / "report"
+    with staged_folder(out) as stage:
+        (stage / "index.md").write_text("old")
+        (stage / "ledger.md").write_text("old")
+    before = _tree(out)
+    with pytest.raises(exc), staged_folder(out) as stage:
+        (stage / "ledger.md").write_text("new")
+        raise exc()
+    assert _tree(out) == before and not list(out.glob(".stage-*"))

@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+import sympy
 
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.reference import KEY_DOCS, Said, render_reference
@@ -109,3 +110,39 @@ def test_the_worked_examples_on_the_page_are_valid_files():
         exp = parse_experiment(text, "worked.toml")
         assert exp.config["plant"]["loops"] >= 1
     assert "tau = [\"0\"]" in page    # one of them is delay-free
+
+
+@pytest.mark.parametrize("law, values, bad", [
+    ("SurfaceParams", dict(sigma1=1.0, sigma2=1.0, mu1=1.9, mu2=1.5), [("mu2", 2.0), ("mu2", 1.0),
+                                                                       ("mu1", 1.5)]),
+    ("ReachingLawParams", dict(k1=1.0, k2=1.0, omega1=1.5, omega2=0.5),
+     [("omega1", 3.0), ("omega1", 1.0), ("omega2", 1.0), ("omega2", 0.0)]),
+    ("AdaptiveLawParams", dict(lambda1=1.0, lambda2=1.0, alpha1=3, alpha2=5),
+     [("alpha1", 5), ("alpha2", 4)]),
+])
+def test_the_admissible_sets_the_page_states_are_the_ones_checked(law, values, bad):
+    # The page states each law's set in words; each edge it names is refused, the inside kept.
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.control import params
+
+    page = (ROOT / "docs" / "experiment-files.md").read_text()
+    assert ("1 < mu2 < 2 and mu1 > mu2" in page and "1 < omega1 < 3 and 0 < omega2 < 1" in page
+            and "alpha1 < alpha2, both odd" in page and "0 < gamma < 1" in page)
+    cls = getattr(params, law)
+    cls(**values)
+    for name, value in bad:
+        with pytest.raises(ParameterError, match=name):
+            cls(**{**values, name: value})
+
+
+def test_the_terminal_surface_exponent_is_refused_at_one():
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.control import controller
+
+    t = sympy.Symbol("t", real=True)
+    ok = controller.sliding_controller("terminal", "sign", (1.0, 0.6), (2.0,), (0.01, 0.01, 3, 5),
+                                       sympy.sin(t))
+    controller.check_admissible(ok)
+    with pytest.raises(ParameterError, match=r"gamma of the terminal surface must lie in \(0, 1\)"):
+        controller.check_admissible(controller.sliding_controller(
+            "terminal", "sign", (1.0, 1.0), (2.0,), (0.01, 0.01, 3, 5), sympy.sin(t)))

@@ -143,6 +143,47 @@ def test_remark3_on_a_user_plant_scans_that_plant_s_gains(tmp_path, capsys):
                                             > scan[2]["delta"][0])
 
 
+def test_layers_33_35_on_a_user_plant_certify_that_plant_s_loops(tmp_path, capsys):
+    # Its faces and counterexample box were Example 1's and 2's four loops on every user
+    # plant's ledger ("the paper's 4 loops").
+    from fvsafc.audit import traces
+    from fvsafc.theory.bounds import boundary_layer
+
+    d = _json(capsys, ["verify", PENDULUM, "--json", "--out", str(tmp_path), "-q",
+                       "--only", "layers.33-35"])
+    (claim,) = d["claims"]
+    assert claim["verdict"] == "holds under"
+    assert "pendulum's 1 loop (D observed)" in claim["evidence"]
+    assert "paper" not in claim["evidence"]
+    (face,) = claim["ours"]["loops"]
+    assert face["example"] == "pendulum" and face["loop"] == 1
+    # The face's layer is (33)-(34) at the pendulum's gains and its run's D.
+    subject = study_subject(PENDULUM)
+    run, ctrls = traces.subject_run(subject, 0)
+    D = traces.reaching_analysis(run, ctrls, 0, tail_start=2.5)["D"]   # t_final = 5 s
+    k1, k2, omega1, omega2 = traces.loop_gains(ctrls[0])[4:]
+    assert face["D"] == D > 0
+    assert face["delta"] == boundary_layer(D, k1, k2, omega1, omega2).delta
+
+
+def test_reaching_32_on_a_user_plant_shows_the_printed_bound_beside_its_reading(tmp_path,
+                                                                               capsys):
+    # The plant ledger judged (32) in N-time only and never showed (32) as printed, which the
+    # paper ledger's claim of the same id tests (infinite on a loop whose e' changes sign).
+    from fvsafc.audit import traces
+
+    d = _json(capsys, ["verify", PENDULUM, "--json", "--out", str(tmp_path), "-q",
+                       "--only", "reaching.32"])
+    (claim,) = d["claims"]
+    (printed,) = claim["ours"]["printed_32"]
+    run, ctrls = traces.subject_run(study_subject(PENDULUM), 0)
+    own = traces.reaching_analysis(run, ctrls, 0, tail_start=2.5)
+    assert printed["bound32_paper"] == own["bound32_paper"]
+    assert printed["vacuous"] == own["vacuous"]
+    text = ("vacuous" if own["vacuous"] else f"{own['bound32_paper']:.4g} s")
+    assert f"(32) as printed, with k1bar_min, k2bar_min: loop 1: {text}" in claim["evidence"]
+
+
 def test_verify_refutes_lemma1_where_s0_lies_beyond_the_crossover(tmp_path, capsys):
     # Small reaching gains and a far initial state: V0 > V0*, where (20) is below T(V0).
     # k2/k1 = 0.01 puts V0* near 0.5 (|s0*| ~ 1); x0 = 3 starts beyond it.
@@ -220,13 +261,24 @@ def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, p
     assert main(["report", path, "--quick", "--out", str(out)]) == 0
     assert f"wrote {out / 'index.md'}" in capsys.readouterr().out
     text = (out / "index.md").read_text()
-    for heading in ("## Summary", "## Derivation and non-singularity",
+    for heading in ("## Summary", "## Plant and controller studied",
+                    "## Derivation and non-singularity",
                     "## Analytic settling-time analysis", "## Closed-loop runs",
                     "### Reaching in N-time", "## Claims ledger",
                     "## Tuned baselines and ablations", "## Reproducibility"):
         assert heading in text, heading
     assert text.index("**Bottom line:**") < text.index("## Derivation")
     data = json.loads((out / "data.json").read_text())
+    # The page states the plant and gains it ran, as validate reads them from the file.
+    assert main(["validate", path, "--json"]) == 0
+    valid = json.loads(capsys.readouterr().out)
+    for mine, theirs in zip(data["studied"]["loops"], valid["plant"]["per_loop"]):
+        for key in ("f", "g", "tau", "d", "reference"):
+            assert mine[key] == theirs[key] and f"`{theirs[key]}`" in text, key
+        assert mine["gains"]["k1"] == theirs["gains"]["k1"]
+    # Published from a stage: none left, and the folder lists what it wrote.
+    assert not list(out.glob(".stage-*"))
+    assert "index.md" in (out / ".fvsafc-files").read_text().split()
     assert data["rank"]["of"] == 7 and 1 <= data["rank"]["fvsafc"] <= 7
     assert {c for c in data["ledger"]} >= {"remark2", "lemma1", "reaching.32"}
     for name in ("lemma1_bounds.png", "run_tracking.png"):

@@ -17,6 +17,7 @@ from fvsafc.audit.strategies import fmt_num
 
 __all__ = ["judge_surface_attractor", "judge_law_closed_loop", "judge_lemma1", "judge_lemma2",
            "judge_remark1", "judge_remark2", "judge_remark3", "remark3_outcome",
+           "layers_outside_outcome",
            "judge_layers_outside",
            "judge_layers_inside"]
 
@@ -286,16 +287,37 @@ def judge_layers_outside(ctx: ClaimContext) -> Outcome:
         ``holds under`` e' != 0, with the interval certificates over the normalised gains and
         the paper's four loops, and the e' = 0 counterexample face.
     """
+    runs = [(name, *traces.example_run(name, "nominal", ctx.profile.seeds[0]), 5.0)
+            for name in ("example1", "example2")]
+    return layers_outside_outcome(ctx, "the paper's", runs)
+
+
+def layers_outside_outcome(ctx: ClaimContext, whose: str, runs) -> Outcome:
+    """(33)-(35) with the normalised-gain certificate and the state-space faces of ``runs``.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    whose : str
+        Whose loops the faces are, for the evidence ("the paper's", a plant's name).
+    runs : list of (str, SimResult, list of LoopController, float)
+        The runs whose loops' gains and observed D = sup |Delta| (from the time given, the
+        start of the run's second half) are certified.
+
+    Returns
+    -------
+    Outcome
+        As :func:`judge_layers_outside`, on those loops.
+    """
     check = ctx.prop("s s' < 0 by (22) for |s| > delta_sharp, every |Delta| <= D, e' != 0",
                      strategies.layer_cases(), boundary_layers.check_layer_outside)
     reduction = interval.boundary_layer_reduction_holds()
     ic = interval.certify_boundary_layer(max_boxes=ctx.profile.max_boxes)
     certs = [interval_record(ic)]
     faces = []
-    for name in ("example1", "example2"):
-        run, ctrls = traces.example_run(name, "nominal", ctx.profile.seeds[0])
+    for name, run, ctrls, tail_start in runs:
         for i, c in enumerate(ctrls):
-            D = traces.reaching_analysis(run, ctrls, i)["D"]
+            D = traces.reaching_analysis(run, ctrls, i, tail_start=tail_start)["D"]
             res = interval.certify_layer_state_space(traces.loop_gains(c), D,
                                                      max_boxes=ctx.profile.max_boxes)
             for q in res["quadrants"]:
@@ -312,10 +334,11 @@ def judge_layers_outside(ctx: ClaimContext) -> Outcome:
     face = faces[0]["edot_zero_counterexample"]
     evidence = (f"normalised margin g = k1 r^w1/D + k2 r^w2/D - 1 > 0 for r >= delta "
                 f"(reduction checked by sympy: {reduction}): {ic.summary()} over omega1 in "
-                f"[1,3], omega2 in [0,1], |ln(delta2/delta1)| <= 50; the paper's 4 loops "
-                f"(D observed): s s' < 0 certified for 1e-3 <= |e'| <= 10, delta (1 + 1e-3) <= "
-                f"|s| <= 10 in {sum(f['quadrant_boxes'] for f in faces)} boxes; on e' = 0 the "
-                f"enclosure of s s' is [0, 0] (counterexample box); sampled: {check.summary}{note}")
+                f"[1,3], omega2 in [0,1], |ln(delta2/delta1)| <= 50; {whose} {len(faces)} "
+                f"loop{'s' if len(faces) != 1 else ''} (D observed): s s' < 0 certified for "
+                f"1e-3 <= |e'| <= 10, delta (1 + 1e-3) <= |s| <= 10 in "
+                f"{sum(f['quadrant_boxes'] for f in faces)} boxes; on e' = 0 the enclosure of "
+                f"s s' is [0, 0] (counterexample box); sampled: {check.summary}{note}")
     if not ok:
         return Outcome("refuted", evidence, check.n_cases + n_boxes,
                        counterexample=check.counterexample, certificates=certs,

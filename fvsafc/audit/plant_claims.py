@@ -1,10 +1,13 @@
 """The claims of the paper that concern one plant, judged on a user's plant and gains.
 
 ``fvsafc verify FILE`` evaluates the claims ledger on the plant of an experiment file. The
-claims that hold for any plant of class (1) (the derivation (15) <=> (22), Lemmas 1 and 2 as
-statements, Remark 1, the layers (33)-(37) as statements, Remark 3) keep their judges of
+claims that hold for any plant of class (1) (the derivation (15) <=> (22), Lemma 2 as a
+statement, Remark 1, the layers (36)-(37) as statements) keep their judges of
 :mod:`fvsafc.audit.analytic_claims`; the claims the paper makes about *its* gains and runs are
 judged here on the subject's gains and runs instead:
+
+- ``layers.33-35`` -- s s' < 0 outside the layer: the normalised-gain certificate (any plant)
+  and the state-space faces at the subject's loops' gains and observed D;
 
 - ``remark2`` -- u of (15) is non-singular and continuous for the subject's gains: the
   exponent conditions of Remark 2 per loop, and the Hoelder bound
@@ -29,7 +32,7 @@ import math
 import numpy as np
 
 from fvsafc.audit import settling_time, traces
-from fvsafc.audit.analytic_claims import remark3_outcome
+from fvsafc.audit.analytic_claims import layers_outside_outcome, remark3_outcome
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.properties import check_holder, holder_exponent
 from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
@@ -40,8 +43,7 @@ from fvsafc.theory import bounds
 __all__ = ["plant_claims", "PLANT_INDEPENDENT"]
 
 #: Claims whose judges do not depend on the plant (kept as they are for any subject).
-PLANT_INDEPENDENT = ("surface.2", "law.15-22", "lemma2", "remark1", "layers.33-35",
-                     "layers.36-37")
+PLANT_INDEPENDENT = ("surface.2", "law.15-22", "lemma2", "remark1", "layers.36-37")
 
 _T = "pytest tests/test_properties.py -k "
 
@@ -261,31 +263,65 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
     """
     from fvsafc.simulation.reaching import reaching_report
 
-    _, run, _ = _runs(ctx, subject)[0]
+    _, run, ctrls = _runs(ctx, subject)[0]
     loops = [r for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
                                         floor=run.metrics.band) if r["applicable"]]
     if not loops:
         return Outcome("holds under", f"{_label(subject)}: no loop uses the two-power law (15)",
                        0, condition="(32) concerns the two-power reaching law only")
+    # (32) as printed, with the infima k1bar_min, k2bar_min along the reaching phase: the
+    # paper ledger's test of the same claim, shown beside the N-time reading it is judged by.
+    printed = [traces.reaching_analysis(run, ctrls, r["loop"] - 1, tail_start=_tail(subject))
+               for r in loops]
     evidence = f"{_label(subject)}, theta(t_r) / T(abs(s0) -> delta): " + "; ".join(
         (f"loop {r['loop']}: {fmt_num(r['theta_r'], 4)}/{fmt_num(r['T_to_delta'], 4)} = "
          f"{fmt_num(r['ratio'], 4)} (t_r {fmt_num(r['t_r'], 4)} s; physical bound "
          + (f"{fmt_num(r['t_bound'], 4)} s)" if r["t_bound"] is not None else
             f"none: {r['no_bound']})"))
-        if r["reached"] else f"loop {r['loop']}: never reaches" for r in loops)
+        if r["reached"] else f"loop {r['loop']}: never reaches" for r in loops) + (
+        "; (32) as printed, with k1bar_min, k2bar_min: " + "; ".join(
+            f"loop {p['loop']}: " + ("vacuous (e' = 0 while reaching makes k1bar_min = 0)"
+                                     if p.get("vacuous") else
+                                     f"{fmt_num(p['bound32_paper'], 4)} s" if p["reached"]
+                                     else "never reaches") for p in printed)
+        + " (docs/errata.md: why the N-time reading)")
     bad = [r for r in loops if not r["reached"]
            or (r["ratio_low"] is not None and r["ratio_low"] > 1.0)
            or r["bound_holds"] is False]
     if bad:
-        return Outcome("refuted", evidence, len(loops), ours={"loops": loops},
+        return Outcome("refuted", evidence, len(loops), ours={"loops": loops,
+                                                              "printed_32": printed},
                        counterexample={k: bad[0].get(k) for k in (
                            "loop", "s0", "t_r", "theta_r", "T_to_delta", "ratio",
                            "ratio_low", "N_min", "t_bound")})
     if any(r["t_bound"] is None for r in loops):
-        return Outcome("holds under", evidence, len(loops), ours={"loops": loops},
+        return Outcome("holds under", evidence, len(loops),
+                       ours={"loops": loops, "printed_32": printed},
                        condition="in N-time on every loop; in physical time only where "
                                  "N_min > 0 (e' = 0 while reaching makes (32) vacuous)")
-    return Outcome("holds", evidence, len(loops), ours={"loops": loops})
+    return Outcome("holds", evidence, len(loops), ours={"loops": loops, "printed_32": printed})
+
+
+def judge_layers_outside(ctx: ClaimContext, subject) -> Outcome:
+    """(33)-(35) on the subject: s s' < 0 outside |s| <= delta, certified at its loops' gains.
+
+    The normalised-gain certificate holds for any plant; the state-space faces are those of
+    the subject's loops with their observed D, not the paper's.
+
+    Parameters
+    ----------
+    ctx : ClaimContext
+    subject : Example
+
+    Returns
+    -------
+    Outcome
+        As :func:`fvsafc.audit.analytic_claims.judge_layers_outside`.
+    """
+    seed = ctx.profile.seeds[0]
+    return layers_outside_outcome(ctx, f"{_label(subject)}'s",
+                                  [(_label(subject), *traces.subject_run(subject, seed),
+                                    _tail(subject))])
 
 
 def judge_layers(ctx: ClaimContext, subject) -> Outcome:
@@ -388,8 +424,12 @@ def plant_claims(subject) -> tuple[ClaimSpec, ...]:
                             "At this plant's V0, (20) bounds the pure law's reaching time",
                             _bind(judge_lemma1, subject), test),
         "reaching.32": ClaimSpec("reaching.32", "(31)-(32)",
-                                 "The reaching time is bounded by (32)",
+                                 "The reaching time is bounded by (32), read in N-time (the "
+                                 "printed (32) beside it)",
                                  _bind(judge_bound32, subject), test),
+        "layers.33-35": ClaimSpec("layers.33-35", "(33)-(35)",
+                                  "Outside |s| <= delta, s s' < 0 at this plant's gains",
+                                  _bind(judge_layers_outside, subject), test),
         "layers.closed-loop": ClaimSpec("layers.closed-loop", "Theorem 1; (33)-(37)",
                                         "After reaching, the loop stays in |s| <= delta and "
                                         "(36)-(37)", _bind(judge_layers, subject), test),

@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
                 f"EXAMPLE {args.example!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
                 f"nor an experiment file FILE.toml")
         _args.experiment_file("EXAMPLE", args.example)
-    from fvsafc.deploy.check import check, deployment
+    from fvsafc.deploy.check import check, check_size, deployment
     from fvsafc.deploy.tables import controller_library
 
     dep = deployment(args.example)
@@ -104,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
 
         if compiler() is None:
             raise _args.UsageError(f"--check: {no_compiler_message()}")
+        check_size(dep, args.t_final)   # refused before the files are written
     files = controller_library(dep.plant, dep.controllers, dt=dt, title=dep.title)
     written = [str(write_text_atomic(out_dir / name, text, parents=True))
                for name, text in files.items()]

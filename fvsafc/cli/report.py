@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from fvsafc.cli import _args
+from fvsafc.common.files import staged_folder
 
 NAME = "report"
 HELP = ("regenerate the full reproducible report into reports/ (Markdown + PNG + data.json), "
@@ -49,10 +49,12 @@ def run(args: argparse.Namespace) -> int:
         from fvsafc.report.builder import ReportConfig, build_report
 
         out = _args.output_dir("--out", "reports" if args.out is None else args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        index = build_report(ReportConfig(out=out, quick=args.quick,
-                                          seeds=args.seeds or 10))
-        print(f"wrote {index}")
+        # Built in a stage and published at the end: an interrupted report leaves the
+        # folder's previous one whole, not half old and half new.
+        with staged_folder(out) as stage:
+            index = build_report(ReportConfig(out=stage, quick=args.quick,
+                                              seeds=args.seeds or 10))
+        print(f"wrote {out / index.relative_to(stage)}")
         return 0
     from fvsafc.report.plant_report import PlantReportConfig, build_plant_report
 
@@ -62,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
     command = " ".join(["fvsafc report", args.subject, "--out", str(out)]
                        + (["--quick"] if args.quick else [])
                        + ([f"--seeds {args.seeds}"] if args.seeds else []))
-    index = build_plant_report(PlantReportConfig(subject, Path(out), quick=args.quick,
-                                                 seeds=args.seeds or 5, command=command))
-    print(f"wrote {index}")
+    with staged_folder(out) as stage:
+        index = build_plant_report(PlantReportConfig(subject, stage, quick=args.quick,
+                                                     seeds=args.seeds or 5, command=command))
+    print(f"wrote {out / index.relative_to(stage)}")
     return 0

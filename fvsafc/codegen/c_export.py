@@ -179,6 +179,12 @@ def _gains_comment(lp: LoopTables) -> list[str]:
     return [f"    /* gains: {text} */"] if text else []
 
 
+def _reads_eps(lp: LoopTables) -> bool:
+    """Whether the loop's weights move by eps: the adaptive law (14); the gradient law moves
+    them by s, and the linear SMC has none."""
+    return lp.adaptation == "terminal"
+
+
 def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
     """The statements of loop ``i`` in the step, in the order of the simulator's loop."""
     ind = "        "
@@ -207,7 +213,10 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
         params = ", ".join(x for x in (sp_, rp_) if x)
         out.append(f"{ind}fvsafc_step_{lp.surface}_{lp.reaching}(e, edot, fhat, ghat, "
                    f"ref[{3 * i + 2}], {params}, &s, &u_i);")
-    if lp.eps_source == "oracle":
+    if lp.eps_source == "oracle" and not _reads_eps(lp):
+        # eps is only reported (u and the weights do not read it): from lumped if given.
+        out.append(f"{ind}lumped_i = lumped ? lumped[{i}] : (fvsafc_real)NAN;")
+    elif lp.eps_source == "oracle":
         out.append(f"{ind}lumped_i = lumped[{i}];")
     else:
         # Dirty derivative of the measured velocity: a = (q' - z)/Tf, z' = a.
@@ -221,7 +230,7 @@ def _loop_step(i: int, lp: LoopTables, n_x: int) -> list[str]:
             if name != "v_norm"]
     # A control that is not finite ends the step before the weights move: the simulator's
     # run stops there too, and a deployed loop keeps weights it can go on with.
-    finite = "isfinite(u_i)" + (" && isfinite(eps)" if lp.adaptation != "none" else "")
+    finite = "isfinite(u_i)" + (" && isfinite(eps)" if _reads_eps(lp) else "")
     out += [f"{ind}if (!({finite})) {{", f"{ind}    return 1;", f"{ind}}}"]
     if lp.adaptation != "none":
         if lp.adaptation == "terminal":
@@ -299,7 +308,8 @@ typedef double fvsafc_real;
    literal is not C++ before C++17. */
 #define FVSAFC_DT ((fvsafc_real){dt!r})
 /* 1 if fvsafc_step reads x_tau (some loop estimates g from the delayed state), 0 if NULL
-   may be passed; likewise for the lumped f + g + d of the oracle eps source. */
+   may be passed; likewise for the lumped f + g + d, which the adaptive law (14) of an
+   oracle-eps loop reads (other loops only report their eps from it, NaN without it). */
 #define FVSAFC_NEEDS_X_TAU {needs_tau}
 #define FVSAFC_NEEDS_LUMPED {needs_lumped}
 
@@ -310,7 +320,7 @@ typedef struct fvsafc_state {{
 
 /* Initialise: weights from v0 (FVSAFC_N_LOOPS x 2 x FVSAFC_N_RULES, row-major: loop,
    estimator [v1 of fhat, v2 of ghat], rule; NULL gives zeros), the measured-eps filter from
-   the velocities of x0 (FVSAFC_N_STATES), every output 0. */
+   the velocities of x0 (FVSAFC_N_STATES; NULL starts it at 0), every output 0. */
 void fvsafc_init(fvsafc_state *st, const fvsafc_real *v0, const fvsafc_real *x0);
 
 /* One control period at t_k.
@@ -325,7 +335,9 @@ void fvsafc_init(fvsafc_state *st, const fvsafc_real *v0, const fvsafc_real *x0)
    Returns 0; 2 if an input is not finite (nothing is changed: hold a safe input, and the
    next step with finite inputs goes on as if this one had not been called); 1 if a control
    or eps is not finite (that loop's weights are not updated, st holds its step's values but
-   ||v||, which stays the last update's; the loops before it have stepped). */
+   ||v||, which stays the last update's; the loops before it have stepped, the loops after it
+   have not: their u is not written and every loop's previous control stays the last
+   step's). */
 int fvsafc_step(fvsafc_state *st, const fvsafc_real *x, const fvsafc_real *x_tau,
                 const fvsafc_real *ref, const fvsafc_real *lumped, fvsafc_real *u);
 
@@ -360,7 +372,7 @@ def _header(loops: Sequence[LoopTables], *, n_x: int, dt: float, title: str) -> 
         n_sets=m,
         n_rules=n_rules, dt=float(dt),
         needs_tau=int(any(lp.fuzzy and lp.g_src == i for i, lp in enumerate(loops))),
-        needs_lumped=int(any(lp.eps_source == "oracle" for lp in loops)),
+        needs_lumped=int(any(lp.eps_source == "oracle" and _reads_eps(lp) for lp in loops)),
         fields="\n".join(fields))
 
 
@@ -380,7 +392,7 @@ def _tables(loops: Sequence[LoopTables]) -> str:
 
 def _source(loops: Sequence[LoopTables], *, n_x: int) -> str:
     uses_tau = any(lp.fuzzy and lp.g_src == i for i, lp in enumerate(loops))
-    uses_lumped = any(lp.eps_source == "oracle" for lp in loops)
+    uses_lumped = any(lp.eps_source == "oracle" and _reads_eps(lp) for lp in loops)
     step = []
     if not uses_tau:
         step.append("    (void)x_tau;")
@@ -430,7 +442,7 @@ def _source(loops: Sequence[LoopTables], *, n_x: int) -> str:
         "            st->phi_f[i][r] = 0;",
         "            st->phi_g[i][r] = 0;",
         "        }",
-        "        st->z[i] = x0[2 * i + 1];",
+        "        st->z[i] = x0 ? x0[2 * i + 1] : 0;",
         "        st->u_prev[i] = 0;",
         *[f"        st->{name}[i] = 0;" for name in _OUTPUTS],
         "    }",

@@ -9,14 +9,19 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
 from fvsafc.common.jsonsafe import json_safe
 
-__all__ = ["write_atomic", "write_text_atomic", "write_json_atomic", "save_figure_atomic"]
+__all__ = ["write_atomic", "write_text_atomic", "write_json_atomic", "save_figure_atomic",
+           "staged_folder", "MANIFEST"]
 
 
 def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary: bool = False,
@@ -145,3 +150,65 @@ def save_figure_atomic(fig, path: str | os.PathLike, *, parents: bool = False, *
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     return write_atomic(path, lambda fh: fig.savefig(fh, format=fmt, **savefig_kw),
                         binary=True, parents=parents)
+
+
+#: File in a folder written by :func:`staged_folder`: the files its last publication wrote.
+MANIFEST = ".fvsafc-files"
+
+
+@contextmanager
+def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
+    """Build a folder's files in a hidden stage inside it, then publish them all at once.
+
+    An interrupted or failed build leaves ``out`` as it was: the stage is removed and nothing
+    of the new build is published. On success every file of the stage is renamed onto its
+    place in ``out`` (Ctrl-C is held back meanwhile), and the files the previous publication
+    listed in :data:`MANIFEST` that this one did not write are removed, so that a report of
+    another plant or with other figures leaves none of the old ones behind. Files ``out``
+    holds that no publication wrote are never touched.
+
+    Parameters
+    ----------
+    out : str or path-like
+        The folder (created with its parents if missing).
+
+    Yields
+    ------
+    Path
+        The stage, an empty folder inside ``out`` on the same file system: write there.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".stage-"))
+    try:
+        yield stage
+        written = sorted(p.relative_to(stage).as_posix() for p in stage.rglob("*")
+                         if p.is_file())
+        with _interrupts_held():
+            old = out / MANIFEST
+            before = set(old.read_text(encoding="utf-8").split("\n")) if old.is_file() else set()
+            for name in written:
+                (out / name).parent.mkdir(parents=True, exist_ok=True)
+                os.replace(stage / name, out / name)
+            for name in sorted(before - set(written) - {""}):
+                stale = out / name
+                # Only plain relative names a publication wrote, never outside the folder.
+                if ".." not in Path(name).parts and stale.is_file():
+                    stale.unlink()
+            write_text_atomic(old, "".join(f"{name}\n" for name in written))
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """SIGINT held back in the block (main thread, POSIX), delivered when it ends."""
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        block(signal.SIG_UNBLOCK, {signal.SIGINT})

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import shlex
 import shutil
 import subprocess
 from collections.abc import Mapping
@@ -61,15 +62,33 @@ int fvsafc_bench_run(fvsafc_state *st, long n, const fvsafc_real *xs, const fvsa
 """
 
 
+def compiler_command() -> list[str] | None:
+    """The C compiler's command: ``$CC`` if set (words, as a shell splits them: ``ccache gcc``
+    or ``gcc -m64``), else ``cc``, its program found on the PATH.
+
+    Returns
+    -------
+    list of str or None
+        The program's path and its own arguments, or None if there is no such program.
+    """
+    try:
+        words = shlex.split(os.environ.get("CC", "cc"))
+    except ValueError:   # an unbalanced quote
+        return None
+    program = shutil.which(words[0]) if words else None
+    return None if program is None else [program, *words[1:]]
+
+
 def compiler() -> str | None:
-    """The system C compiler: ``$CC`` if set, else ``cc`` on the PATH.
+    """The C compiler's program (:func:`compiler_command`'s first word), found on the PATH.
 
     Returns
     -------
     str or None
         Its path, or None if there is none.
     """
-    return shutil.which(os.environ.get("CC", "cc"))
+    cmd = compiler_command()
+    return None if cmd is None else cmd[0]
 
 
 def no_compiler_message() -> str:
@@ -81,7 +100,8 @@ def no_compiler_message() -> str:
     """
     cc = os.environ.get("CC")
     if cc:
-        return f"CC={cc!r} is not a program found on the PATH; install one or fix CC"
+        return (f"CC={cc!r} does not start with a program found on the PATH; install one or "
+                "fix CC")
     return "no C compiler (cc) on the PATH; install one or set CC"
 
 
@@ -111,14 +131,14 @@ def compile_shared(sources: Mapping[str, str], build_dir: Path, *, single: bool 
         If there is no C compiler, or the compiler reports an error or a warning (the
         message holds its first lines).
     """
-    cc = compiler()
+    cc = compiler_command()
     if cc is None:
         raise ParameterError(no_compiler_message())
     build_dir.mkdir(parents=True, exist_ok=True)
     for fname, text in sources.items():
         (build_dir / fname).write_text(text, encoding="utf-8")
     out = build_dir / f"{name}{'_float' if single else ''}.so"
-    cmd = [cc, *CFLAGS, *(["-DFVSAFC_FLOAT"] if single else []), "-shared", "-fPIC",
+    cmd = [*cc, *CFLAGS, *(["-DFVSAFC_FLOAT"] if single else []), "-shared", "-fPIC",
            "-o", str(out), *(str(build_dir / f) for f in sources if f.endswith(".c")), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0 or proc.stderr.strip():

@@ -24,9 +24,11 @@ from fvsafc.deploy.tables import controller_library
 from fvsafc.examples.registry import EXAMPLE_NAMES, example_spec
 from fvsafc.experiments.build import build, initial_weights, n_rules
 from fvsafc.experiments.experiment import load_experiment
+from fvsafc.simulation.budget import check_run_size
+from fvsafc.simulation.setup import control_grid
 from fvsafc.simulation.simulator import simulate
 
-__all__ = ["Deployment", "deployment", "check", "TOLERANCE", "COMPARED"]
+__all__ = ["Deployment", "deployment", "check", "check_size", "TOLERANCE", "COMPARED"]
 
 #: Largest deviation of u, s and ||v|| of the double build, relative to the largest |value| of
 #: the simulator's trace: round-off level.
@@ -151,6 +153,28 @@ def _sensitivity(dep: Deployment, res, horizon: float) -> float:
                          divergence_bound=s["divergence_bound"])
         worst = max(worst, _deviation(res.u, other.u)["relative"])
     return worst
+
+
+def check_size(dep: Deployment, t_final: float | None = None) -> None:
+    """Refuse a check whose simulator run is over the memory or time ceiling, before any file
+    is written or compiled.
+
+    Parameters
+    ----------
+    dep : Deployment
+    t_final : float, optional
+        Horizon of the check (s); the experiment's by default.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`fvsafc.simulation.budget.check_run_size`.
+    """
+    s = dep.simulation
+    horizon = float(t_final if t_final is not None else s["t_final"])
+    n_steps, h = control_grid(horizon, s["dt"], s["substeps"])
+    check_run_size(dep.plant.sampled_data_form(h), n_steps, s["dt"], s["substeps"],
+                   dep.weights.shape[2], traced=True, what="check run")
 
 
 def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: float | None = None,

@@ -227,6 +227,11 @@ def _gain_rows() -> list[str]:
              for k, (_, ps) in SURFACES.items()]
     rows += [f"| reaching `{k}` | {', '.join(p.name for p in ps)} |"
              for k, (_, ps) in REACHING_LAWS.items()]
+    rows += ["", "Beyond > 0, the laws' own admissible sets apply to every kind that uses them, "
+             "checked when the file is read (`fvsafc.control.params`, `check_admissible`): "
+             "surface (2) 1 < mu2 < 2 and mu1 > mu2; reaching law (15) 1 < omega1 < 3 and "
+             "0 < omega2 < 1; adaptive law (14) alpha1 < alpha2, both odd; the terminal "
+             "surface 0 < gamma < 1."]
     return rows
 
 

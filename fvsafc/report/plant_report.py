@@ -119,13 +119,57 @@ def _range(values) -> str:
 
 
 # ----------------------------------------------------------------------------- stages
+def _studied(subject, ctrls) -> tuple[list[str], dict]:
+    """The plant (1) and the controllers as the study runs them: every expression after
+    substitution, x0, the coefficients, and each loop's reference, gains and basis."""
+    from fvsafc.control.controller import gain_names
+    from fvsafc.experiments.subject import expression_text as text
+
+    plant = subject.plant()
+    loops = []
+    lines = ["## Plant and controller studied", "",
+             f"Plant (1), {plant.n_loops} loop(s): q_i'' = f_i(x, t) + g_i(x(t - tau_i(t)), t) "
+             f"+ d_i(t) + u_i, x0 = {list(plant.x0)}"
+             + (", coefficients " + ", ".join(f"{k} = {fmt(v, 6)}" for k, v in
+                                             plant.coefficients.items())
+                if plant.coefficients else "") + ".", "",
+             "| loop | f | g | tau | d | reference xd | gains | fuzzy basis |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for i, c in enumerate(ctrls):
+        f, g, d = plant.lumped(i)
+        gains = {name: value for part, names in gain_names(c).items()
+                 for name, value in zip(names, getattr(c, part))}
+        basis = "none"
+        if c.uses_fuzzy:
+            b = c.basis_f
+            sets = ("centres " + ", ".join(fmt(v, 4) for v in b.centres[0]) + "; width "
+                    + ", ".join(fmt(v, 4) for v in np.unique(b.widths))
+                    if np.all(b.centres == b.centres[0]) else "per-input sets")
+            basis = (f"{b.n_rules} rules per estimator ({sets}); f_hat reads x["
+                     f"{', '.join(map(str, c.f_inputs))}], g_hat x_tau["
+                     f"{', '.join(map(str, c.g_inputs))}]")
+        row = {"loop": i + 1, "f": text(f), "g": text(g), "tau": text(plant.delay(i)),
+               "d": text(d), "reference": text(c.reference), "gains": gains,
+               "eps_source": c.eps_source, "basis": basis}
+        loops.append(row)
+        lines.append(f"| {i + 1} | `{row['f']}` | `{row['g']}` | `{row['tau']}` | `{row['d']}` "
+                     f"| `{row['reference']}` | "
+                     + ", ".join(f"{k} = {fmt(v, 6)}" for k, v in gains.items())
+                     + f" | {basis} |")
+    lines += ["", f"eps source of (14): {ctrls[0].eps_source}; every number above is the one "
+              "the runs below use (defaults of the file's schema included).", ""]
+    return lines, {"loops": loops, "x0": list(plant.x0),
+                   "coefficients": dict(plant.coefficients)}
+
+
 def _derivation(ctx: _Ctx) -> str:
     from fvsafc.derive.symbolic import derive_control_law
 
     subject = ctx.subject
     ctrls = subject.controllers(subject.eps_source)
     pairs = sorted({(c.surface, c.reaching) for c in ctrls})
-    lines = ["## Derivation and non-singularity", ""]
+    lines, ctx.data["studied"] = _studied(subject, ctrls)
+    lines += ["## Derivation and non-singularity", ""]
     for surface, reaching in pairs:
         d = derive_control_law(surface, reaching)
         lines += [f"Surface `{surface}`, reaching law `{reaching}` (the paper's pair: (2), (15)); "
