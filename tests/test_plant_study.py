@@ -315,6 +315,15 @@ def _check_in_a_browser(page, shot):
         width = browser.execute_script("return [document.documentElement.scrollWidth, "
                                        "document.documentElement.clientWidth];")
         assert width[0] <= width[1], width
+        # No word is broken across lines in a narrow column ("lo / o / p", "2.731e / +04").
+        lines = browser.execute_script(
+            "return Array.from(document.querySelectorAll('th, td')).filter("
+            "c => c.textContent.trim() && !/\\s/.test(c.textContent.trim())).map(c => {"
+            "const r = document.createRange(); r.selectNodeContents(c);"
+            "const em = parseFloat(getComputedStyle(c).fontSize);"
+            "return [c.textContent.trim(), r.getBoundingClientRect().height / em]; });")
+        # One line is about 1.45 em high (the page's line height), two are about 2.9 em.
+        assert lines and all(h < 2.0 for _, h in lines), [x for x in lines if x[1] >= 2.0]
         text = browser.find_element("tag name", "body").text
         assert text.index("Bottom line") < text.index("Derivation and non-singularity")
         assert browser.save_screenshot(str(shot))

@@ -37,13 +37,14 @@ body { font-family: system-ui, sans-serif; line-height: 1.45; margin: 0 auto; pa
 table { border-collapse: collapse; margin: 0.6em 0; display: block; max-width: 100%;
         overflow-x: auto; }
 th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; vertical-align: top;
-         overflow-wrap: anywhere; }
+         overflow-wrap: break-word; }
 th { background: #eee; }
 figure { margin: 1em 0; }
 img { max-width: 100%; height: auto; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f6f6f6; padding: 0.6em; overflow-x: auto; max-width: 100%; }
-code { overflow-wrap: anywhere; }
+code { overflow-wrap: break-word; }
+.nw { white-space: nowrap; }
 .bottom-line { border-left: 4px solid #c60; padding: 0.2em 1em; background: #fff8f0; }
 """
 
@@ -140,6 +141,14 @@ def figure_command(src: str, *, seeds: int, quick: bool) -> str:
     if m:
         return f"fvsafc compare {m.group(1)} --seeds {seeds} --plot DIR"
     return "fvsafc report" + (" --quick" if quick else "")
+
+
+def _cell(text: str, links) -> str:
+    """A table cell's HTML: a cell of one token (a number such as 1.868e-05, a name such as
+    fvsafc-linear-reach) is kept on one line, not broken at its hyphen in a narrow column."""
+    html = _inline(text, links)
+    token = text.strip()
+    return f'<span class="nw">{html}</span>' if token and not re.search(r"\s", token) else html
 
 
 def _inline(text: str, links: dict[str, str]) -> str:
@@ -245,8 +254,8 @@ def markdown_to_html(text: str, *, base: str | os.PathLike | None = None,
             while i < len(lines) and lines[i].strip().startswith("|"):
                 rows.append(split_row(lines[i]))
                 i += 1
-            cells = "".join(f"<th>{_inline(c, links)}</th>" for c in head)
-            body = "".join("<tr>" + "".join(f"<td>{_inline(c, links)}</td>" for c in r)
+            cells = "".join(f"<th>{_cell(c, links)}</th>" for c in head)
+            body = "".join("<tr>" + "".join(f"<td>{_cell(c, links)}</td>" for c in r)
                            + "</tr>" for r in rows)
             out.append(f"<table><thead><tr>{cells}</tr></thead><tbody>{body}</tbody></table>")
             continue
