@@ -199,7 +199,8 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
                      "max_v_norm": float(run.v_norm.max())})
     ok = all(r["finite"] for r in rows)
     fine = [r for r in rows if "max_abs_x" in r]
-    evidence = (f"{_label(subject)}: {len(rows)} runs of {fmt(subject.run.get('t_final', 10.0))} s "
+    evidence = (f"{_label(subject)}: {len(rows)} run{'s' if len(rows) != 1 else ''} of "
+                f"{fmt(subject.run.get('t_final', 10.0))} s "
                 f"(seeds {list(ctx.profile.seeds)}): "
                 + (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in fine), 3)}, max |u| = "
                    f"{fmt_num(max(r['max_abs_u'] for r in fine), 3)}, max |v| = "
