@@ -74,12 +74,25 @@ def test_checks_and_table(tiny_result):
     # bounds=False and no sweep: those figures are not measured, every other one is.
     not_run = {"settling_time_evals_per_s", "sweep_10000_s"}
     assert all(rows[name]["passed"] is None for name in not_run)
-    assert all(isinstance(row["passed"], bool) for name, row in rows.items()
-               if name not in not_run)
+    # A 0.05-s run is not the 10-s workload of the run-size targets: not judged (a 0.03-ms
+    # "run" had passed ms_per_run <= 5, and --strict accepted it).
+    for name in bench.WORKLOAD_TARGETS:
+        assert rows[name]["passed"] is None and rows[name]["note"].startswith("n/a"), name
     table = bench.format_table(tiny_result)
     for name in bench.TARGETS:
         assert name in table
-    assert "pass" in table or "FAIL" in table
+    assert "n/a: the target is for 10 s at 1 ms" in table
+
+
+@pytest.mark.parametrize("ms, passed", [(4.0, True), (6.0, False)])
+def test_run_size_targets_are_judged_at_their_workload(ms, passed):
+    rows = {r["figure"]: r for r in bench.check_targets(
+        {"t_final_s": 10.0, "dt_s": 1e-3, "ms_per_run": ms, "batch_1000_s": 1.0})}
+    assert rows["ms_per_run"]["passed"] is passed and "note" not in rows["ms_per_run"]
+    assert rows["batch_1000_s"]["passed"] is True
+    off = {r["figure"]: r for r in bench.check_targets(
+        {"t_final_s": 10.0, "dt_s": 2e-3, "ms_per_run": ms})}
+    assert off["ms_per_run"]["passed"] is None
 
 
 def test_cli_json(monkeypatch, capsys):
@@ -213,3 +226,54 @@ def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):
     assert (row["measured"], row["target"], row["passed"]) == (25.0, "<= 20", False)
     assert "sweep_10000_s scaled linearly from 40 cases" in out["notes"]
     assert code == 1   # --strict: a missed target
+
+
+@pytest.mark.parametrize("n_in, m", [(2, 3), (3, 3), (4, 3), (2, 2), (3, 4), (1, 3)])
+def test_the_grid_product_count_is_the_kernels(n_in, m):
+    # The flop model counted m^n products for the grid (6); the kernel forms 102 for 4 inputs
+    # of 3 sets. Count the multiplications the kernel's Python body really makes.
+    import numpy as np
+
+    from fvsafc.benchmarks.flops import grid_products
+    from fvsafc.control.fuzzy_kernels import _grid_product
+
+    count = [0]
+
+    class Counted(float):
+        def __mul__(self, other):
+            count[0] += 1
+            return Counted(float(self) * float(other))
+
+        __rmul__ = __mul__
+
+    work = np.empty((n_in, m), dtype=object)
+    for j in range(n_in):
+        for k in range(m):
+            work[j, k] = Counted(0.5 + 0.1 * k)
+    out = np.empty(m ** n_in, dtype=object)
+    _grid_product.py_func(work, out, n_in, m)
+    assert count[0] == grid_products(n_in, m)
+
+
+def test_the_peers_numpy_basis_is_the_basis_and_is_shared():
+    # The python-control peer's basis is the plain numpy one a user writing for speed writes:
+    # it must be (6), and loops reading the same inputs with the same sets compute it once.
+    import numpy as np
+
+    from fvsafc.benchmarks.peers import numpy_bases
+    from fvsafc.examples import paper as examples
+    from fvsafc.simulation.reference_sim import ReferenceLoop
+
+    plant, controllers = examples.get_example("example1")
+    loop = ReferenceLoop(plant, controllers, 0.01)
+    exact = [rc.bases for rc in loop.loops]
+    numpy_bases(loop)
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        x, x_tau = rng.normal(scale=1.5, size=(2, 4))
+        for rc, bases in zip(loop.loops, exact):
+            for fast, slow in zip(rc.bases(x, x_tau), bases(x, x_tau)):
+                np.testing.assert_allclose(fast, slow, rtol=1e-13, atol=1e-16)
+    a = loop.loops[0].bases(x, x_tau)
+    b = loop.loops[1].bases(x, x_tau)
+    assert a[0] is b[0] and a[1] is b[1]   # both loops share Example 1's f and g bases

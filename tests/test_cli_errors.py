@@ -69,6 +69,8 @@ BAD = [
     (["bench", *SMALL_BENCH, "--t-final", "nan"], "'nan'"),
     (["bench", *SMALL_BENCH, "--t-final", "0.0005"], "--t-final 0.0005"),
     (["bench", *SMALL_BENCH, "--pc-horizon", "inf"], "--pc-horizon"),
+    # One period gave python-control a single time point: IndexError inside it.
+    (["bench", *SMALL_BENCH, "--pc-horizon", "0.001"], "must be at least two control periods"),
     (["bench", *SMALL_BENCH, "--sweep", "-1"], "--sweep"),
     (["bench", *SMALL_BENCH, "--strict", "--repeat"], "--repeat"),
     # bound: numbers (the theory's checks), the plot file

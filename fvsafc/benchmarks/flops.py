@@ -19,7 +19,7 @@ import sympy as sp
 
 from fvsafc.codegen.printer import SHARED_POWER_FORMS, reduce_expressions
 
-__all__ = ["expression_cost", "flops_per_step"]
+__all__ = ["expression_cost", "flops_per_step", "grid_products"]
 
 _LIBM = ("sin", "cos", "exp", "log", "tan", "atan", "sinh", "cosh", "tanh")
 # A power taken from a shared one costs its one or two operations (printer.SHARED_POWER_FORMS);
@@ -70,6 +70,27 @@ def expression_cost(exprs: Sequence[sp.Expr]) -> tuple[int, int]:
     return flops, libm
 
 
+def grid_products(n_in: int, m: int) -> int:
+    """Multiplications of the full-grid product (6) as the kernel forms it.
+
+    The successive outer products of lengths m^2, ..., m^n; for the paper's m = 3 the kernel
+    keeps the last two inputs' 9 products in registers and expands the rest by 3 and then by
+    9 (:func:`fvsafc.control.fuzzy_kernels._grid_product`): 9 + 3 + ... + 3^(n-2) + 3^n.
+
+    Parameters
+    ----------
+    n_in, m : int
+        Inputs and sets per input.
+
+    Returns
+    -------
+    int
+    """
+    if m == 3 and n_in >= 2:
+        return 9 + sum(3 ** j for j in range(1, n_in - 1)) + 3 ** n_in
+    return sum(m ** j for j in range(2, n_in + 1))
+
+
 def flops_per_step(plant, controllers) -> dict:
     """Flops and libm calls of one control step of :func:`fvsafc.simulation.simulator.simulate`.
 
@@ -77,9 +98,10 @@ def flops_per_step(plant, controllers) -> dict:
     the new node; the first stage reuses it), ``g`` twice (the half-step and end lookups), two
     Hermite lookups of ``n_x`` components per loop (7 flops each plus 12 for the weights), the
     RK4 combination (2 flops per state per stage update, 6 for the final sum), every distinct
-    basis once (6 flops and one exp per input, ``N`` products per rule of the grid, 3m per input
-    for normalising; a loop whose basis equals an earlier loop's reuses it), and per adaptive
-    loop two estimates (2N) and two weight updates with the norm (4N);
+    basis once (6 flops and one exp per input, the grid's products of :func:`grid_products`
+    (102 for 4 inputs of 3 sets), 3m per input for normalising; a loop whose basis equals an
+    earlier loop's reuses it), and per adaptive loop two estimates (2N) and two weight updates
+    with the norm (4N);
     every loop's surface and law (15) and, with the adaptive law (14), its rate.
 
     Parameters
@@ -122,8 +144,8 @@ def flops_per_step(plant, controllers) -> dict:
             for basis, key in ((c.basis_f, "f_src"), (c.basis_g, "g_src")):
                 if src[key][i] != i:
                     continue
-                n_in, m, rules = basis.n_inputs, basis.n_sets, basis.n_rules
-                kernels[0] += 6 * n_in + 3 * m * n_in + rules
+                n_in, m = basis.n_inputs, basis.n_sets
+                kernels[0] += 6 * n_in + 3 * m * n_in + grid_products(n_in, m)
                 kernels[1] += n_in
             kernels[0] += 2 * 2 * c.basis_f.n_rules + 2 * 4 * c.basis_f.n_rules
     parts["law"] = (law[0], law[1])

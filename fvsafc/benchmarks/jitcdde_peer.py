@@ -6,14 +6,15 @@ sympy expressions, delayed symbols as ``y(j, t - tau_i(t))``) with the held cont
 parameters. At every control instant the project's numpy controller
 (:class:`fvsafc.simulation.reference_sim.ReferenceLoop`) computes the controls from the state and
 from jitcdde's own Hermite history (the delayed states); then, as jitcdde's documentation asks
-after a parameter change, ``adjust_diff`` restarts the derivative at the jump, and
-``integrate_blindly`` takes :data:`SUBSTEPS` fixed steps to the next instant (the adaptive
-``integrate`` would let the control switch at the integrator's own step times, not at the
-samples).
+after a parameter change, a zero-amplitude backward ``jump`` (what ``adjust_diff`` does, without
+its copy of the past) restarts the derivative, and ``integrate_blindly`` takes :data:`SUBSTEPS`
+fixed steps to the next instant (the adaptive ``integrate`` would let the control switch at the
+integrator's own step times, not at the samples).
 
-Both ``adjust_diff`` and the history read copy jitcdde's whole stored past (up to the largest
-delay), so the time per step grows with t until t reaches the delay; the benchmark measures a
-short horizon and scales it per step, which understates a full run.
+The history read copies jitcdde's whole stored past (up to the largest delay) through its only
+public accessor, ``get_state``; it is needed once t - tau(t) > 0, so the time per step is flat
+before the delay has passed and grows after it. The benchmark measures a short horizon and
+scales it per step, which understates a full run.
 """
 
 from __future__ import annotations
@@ -37,11 +38,21 @@ SUBSTEPS = 10
 
 
 class _JitcddeHistory:
-    """The delayed-state lookup of :class:`ReferenceLoop` served from jitcdde's past."""
+    """The delayed-state lookup of :class:`ReferenceLoop` served from jitcdde's past.
+
+    ``get_state`` copies jitcdde's whole stored past into a spline, so it is called only when a
+    lookup of the step needs it (a query after t = 0), once per step: before the delay has
+    passed, every query is on the constant past and nothing is copied.
+    """
 
     def __init__(self, x0: np.ndarray):
         self.x0 = x0
+        self.dde = None
         self.spline = None
+
+    def new_step(self, dde) -> None:
+        """The integrator of the step; its past is copied at the step's first query after 0."""
+        self.dde, self.spline = dde, None
 
     def lookup(self, tq: float) -> np.ndarray:
         """State at ``tq``: the constant history before 0, jitcdde's Hermite spline after.
@@ -55,8 +66,10 @@ class _JitcddeHistory:
         -------
         ndarray (n_x,)
         """
-        if tq <= 0.0 or self.spline is None:
+        if tq <= 0.0 or self.dde is None:
             return self.x0.copy()
+        if self.spline is None:
+            self.spline = self.dde.get_state()
         return np.asarray(self.spline.get_state(tq), dtype=float).ravel()
 
 
@@ -129,8 +142,8 @@ def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: i
         warnings.simplefilter("ignore")
         dde.compile_C(verbose=False)
     build = time.perf_counter() - start
-    dde.set_integration_parameters(atol=1e-10, rtol=1e-10, first_step=dt / SUBSTEPS,
-                                   max_step=dt)
+    # integrate_blindly takes fixed steps: no tolerance applies, only the step dt / SUBSTEPS.
+    dde.set_integration_parameters(first_step=dt / SUBSTEPS, max_step=dt)
     x = np.array(plant.x0, dtype=float)
     dde.constant_past(x, time=0.0)
     st = loop.initial_state()
@@ -139,7 +152,7 @@ def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: i
     start = time.perf_counter()
     for k in range(loop.n_steps):
         if k > 0:
-            st.history.spline = dde.get_state()
+            st.history.new_step(dde)
         st.k, st.x = k, x
         ctl = loop.control(st)
         for i, out in enumerate(ctl.loops):
@@ -148,12 +161,15 @@ def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: i
                 st.v[i] = out.v
             st.z[i] = out.z
         dde.set_parameters(*ctl.u)
-        dde.adjust_diff()
+        # adjust_diff() is this zero-amplitude backward jump, after a get_state() (a copy of
+        # the whole past) that only reads the last step's length, known here.
+        dde.jump(0.0, k * dt, 1e-4 * (dt / SUBSTEPS), forward=False)
         x = np.array(dde.integrate_blindly((k + 1) * dt, step=dt / SUBSTEPS), dtype=float)
         st.u_prev = ctl.u.copy()
     seconds = time.perf_counter() - start
     return {"seconds": seconds, "build_s": build, "steps": loop.n_steps, "e": e,
-            "note": (f"jitcdde: sampled-data loop (control held, adjust_diff at every sample, "
-                     f"{SUBSTEPS} fixed steps per period), measured over {t_final:g} s; its "
-                     "cost per step grows with the stored past, so the scaled time is a lower "
-                     "bound")}
+            "note": (f"jitcdde: sampled-data loop (control held, a zero-amplitude backward "
+                     f"jump at every sample, {SUBSTEPS} fixed Bogacki-Shampine steps per "
+                     f"period), measured over {t_final:g} s; once t passes the delay every "
+                     "step copies jitcdde's stored past for its delayed lookups, so the scaled "
+                     "time of a short horizon is a lower bound")}

@@ -4,10 +4,12 @@
   ``control.nlsys`` at the control period whose update integrates the plant over the period by
   RK4 (one step per period, as the simulator) and keeps the delay history *outside* the state,
   in the closure; the state is the plant state, the weights, the filter states and the held
-  control (332 numbers for Example 1). The law, basis and adaptive law are the numpy/sympy ones
-  of :class:`fvsafc.simulation.reference_controller.ReferenceController`.
+  control (332 numbers for Example 1). The law and adaptive law are the numpy/sympy ones of
+  :class:`fvsafc.simulation.reference_controller.ReferenceController`, the basis a plain numpy
+  one shared between loops (:func:`numpy_bases`).
 - :func:`bench_peers` -- times it, the plain-Python reference simulator
-  (:func:`fvsafc.simulation.reference_sim.reference_simulate`) and, if installed, jitcdde
+  (the loop of :func:`fvsafc.simulation.reference_sim.reference_simulate`, without its set-up)
+  and, if installed, jitcdde
   (:func:`fvsafc.benchmarks.jitcdde_peer.run_jitcdde`) over short horizons scaled per step,
   with the largest deviation of the tracking error e from the compiled loop's over the horizon.
 """
@@ -18,9 +20,55 @@ import time
 
 import numpy as np
 
-from fvsafc.simulation.reference_sim import ReferenceLoop, reference_simulate
+from fvsafc.simulation.reference_sim import ReferenceLoop
 
-__all__ = ["careful_nlsys", "bench_peers"]
+__all__ = ["careful_nlsys", "bench_peers", "numpy_bases", "PEER_REPEATS"]
+
+#: Runs of the python-control and reference peers, the best taken.
+PEER_REPEATS = 3
+
+
+def numpy_bases(loop: ReferenceLoop) -> None:
+    """Give the loop's controllers the fuzzy basis (5)-(7) a user writing for speed writes.
+
+    Gaussian memberships ``exp(-((z - c)/w)^2 / 2)``, normalised per input, and the full grid by
+    outer products, in numpy; a basis a loop shares with another (same sets, same inputs) is
+    computed once per step. :meth:`FuzzyBasis.evaluate` instead takes care far from the sets
+    (a softmax of exact log-ratios) at several times the cost; on the peers' runs the two
+    agree to about 3e-16.
+
+    Parameters
+    ----------
+    loop : ReferenceLoop
+        Its controllers' ``bases`` are replaced (the reference simulator keeps its own).
+    """
+    last: dict = {}
+
+    def phi(basis, z: np.ndarray) -> np.ndarray:
+        key = (id(basis), z.tobytes())
+        if key not in last:
+            d = (z[:, None] - basis.centres) / basis.widths
+            mu = np.exp(-0.5 * d * d)
+            p = mu / mu.sum(axis=1, keepdims=True)
+            out = p[0]
+            for row in p[1:]:
+                out = np.multiply.outer(out, row).ravel()
+            if len(last) > 8:
+                last.clear()
+            last[key] = out
+        return last[key]
+
+    for rc in loop.loops:
+        c = rc.controller
+        if not c.uses_fuzzy:
+            continue
+        f_in, g_in = list(c.f_inputs), list(c.g_inputs)
+
+        def bases(x, x_tau, c=c, f_in=f_in, g_in=g_in):
+            return (phi(c.basis_f, np.asarray(x, dtype=float)[f_in]),
+                    phi(c.basis_g, np.asarray(x_tau, dtype=float)[g_in]))
+
+        rc.bases = bases
 
 
 def careful_nlsys(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: int = 0):
@@ -49,6 +97,7 @@ def careful_nlsys(plant, controllers, t_final: float, *, dt: float = 1e-3, seed:
     import control
 
     loop = ReferenceLoop(plant, controllers, t_final, dt=dt, seed=seed)
+    numpy_bases(loop)
     st = loop.initial_state()
     n_x, n = plant.n_states, plant.n_loops
     v_shape, v_size = st.v.shape, st.v.size
@@ -134,16 +183,30 @@ def bench_peers(plant, controllers, *, horizon: float = 0.5, t_final: float = 10
         out[f"{name}_max_abs_de"] = _deviation(e, ours)
         out[f"{name}_measured_s"] = seconds
 
-    sys, x0, timepts = careful_nlsys(plant, controllers, horizon, dt=dt)
-    start = time.perf_counter()
-    resp = control.input_output_response(sys, timepts, 0.0, x0)
-    record("python_control", time.perf_counter() - start, len(timepts),
+    # Best of PEER_REPEATS, as ours is a best of several: a single run of a peer varied by up
+    # to 50 % on a shared machine.
+    best = np.inf
+    for _ in range(PEER_REPEATS):
+        sys, x0, timepts = careful_nlsys(plant, controllers, horizon, dt=dt)
+        start = time.perf_counter()
+        resp = control.input_output_response(sys, timepts, 0.0, x0)
+        best = min(best, time.perf_counter() - start)
+    record("python_control", best, len(timepts),
            np.asarray(resp.outputs).reshape(plant.n_loops, -1).T)
     out["python_control_states"] = int(sys.nstates)
 
-    start = time.perf_counter()
-    ref = reference_simulate(plant, controllers, horizon, dt=dt)
-    record("reference", time.perf_counter() - start, len(ref["t"]), ref["e"])
+    # The loop alone, as ours and python-control's are timed: its set-up (lambdifying the
+    # plant and the laws, about 70 ms) happens before.
+    best = np.inf
+    for _ in range(PEER_REPEATS):
+        loop = ReferenceLoop(plant, controllers, horizon, dt=dt)
+        st = loop.initial_state()
+        e = np.zeros((loop.n_steps, plant.n_loops))
+        start = time.perf_counter()
+        for k in range(loop.n_steps):
+            e[k] = [o.e for o in loop.step(st).loops]
+        best = min(best, time.perf_counter() - start)
+    record("reference", best, loop.n_steps, e)
 
     if jitcdde_horizon > 0:
         try:

@@ -53,6 +53,12 @@ TARGETS: dict[str, tuple[str, float]] = {
     "sweep_10000_s": ("<=", 20.0),   # fvsafc bench --sweep N (fvsafc.benchmarks.sweep)
 }
 
+#: The workload the run-size targets are set for (10 s at 1 ms); on another ``--t-final`` they
+#: are not judged ("n/a"), since a shorter run passes them by being short.
+TARGET_WORKLOAD = {"t_final_s": 10.0, "dt_s": 1e-3}
+#: Targets that hold only at :data:`TARGET_WORKLOAD` (settling_time and the sweep have their own).
+WORKLOAD_TARGETS = frozenset({"ms_per_run", "batch_1000_s", "compile_s_fresh", "ratio"})
+
 _UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
           "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s", "ms_per_call": "ms",
           "flops_per_step": "flop", "libm_per_step": "calls", "python_control_max_abs_de": "",
@@ -273,14 +279,20 @@ def check_targets(result: dict) -> list[dict]:
     list of dict
         One row per entry of :data:`TARGETS`, with keys ``figure``, ``target`` (comparison and
         value as text, e.g. ``"<= 10"``), ``measured`` (the figure or None) and ``passed``
-        (bool, or None if not measured).
+        (bool, or None if not measured or, with ``note``, measured on another workload than
+        :data:`TARGET_WORKLOAD`).
     """
     ops = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b, ">=": lambda a, b: a >= b}
+    off = [k for k, v in TARGET_WORKLOAD.items() if k in result and result[k] != v]
     rows = []
     for name, (op, target) in TARGETS.items():
         value = result.get(name)
-        rows.append({"figure": name, "target": f"{op} {target:g}", "measured": value,
-                     "passed": None if value is None else bool(ops[op](value, target))})
+        row = {"figure": name, "target": f"{op} {target:g}", "measured": value,
+               "passed": None if value is None else bool(ops[op](value, target))}
+        if value is not None and off and name in WORKLOAD_TARGETS:
+            row["passed"] = None
+            row["note"] = "n/a: the target is for 10 s at 1 ms"
+        rows.append(row)
     return rows
 
 
@@ -320,14 +332,17 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     from fvsafc.benchmarks.libm_floor import bench_libm_floor
     from fvsafc.benchmarks.peers import bench_peers
 
-    out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms"}
+    out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms",
+                 "t_final_s": float(t_final), "dt_s": float(dt)}
     notes = []
     out.update(bench_simulate(repeat=repeat, t_final=t_final, dt=dt))
     if fresh:
         out.update(bench_compile_fresh(t_final=t_final))
     out.update(bench_batch(batch, t_final=t_final, dt=dt))
     if batch != 1000:
-        notes.append(f"batch_1000_s scaled linearly from {batch} cases")
+        notes.append(f"batch_1000_s scaled linearly from {batch} case{'s' if batch != 1 else ''}"
+                     + (" (one case keeps one thread busy: an upper side)"
+                        if batch < out["threads"] else ""))
     plant, controllers = _example1()
     out.update(bench_peers(plant, controllers, horizon=python_control_horizon,
                            t_final=t_final, dt=dt, ms_per_run=out["ms_per_run"],
@@ -420,7 +435,7 @@ def format_table(result: dict) -> str:
     for row in result["checks"]:
         unit = _UNITS.get(row["figure"], "")
         measured = "--" if row["measured"] is None else f"{row['measured']:.4g} {unit}"
-        verdict = {True: "pass", False: "FAIL", None: "not run"}[row["passed"]]
+        verdict = row.get("note") or {True: "pass", False: "FAIL", None: "not run"}[row["passed"]]
         lines.append(f"{row['figure']:<28}{row['target']:>10}{measured:>14}  {verdict}")
     lines += ["", "other figures:"]
     skip = ({row["figure"] for row in result["checks"]}

@@ -69,6 +69,10 @@ def run(args: argparse.Namespace) -> int:
     dt = inspect.signature(run_bench).parameters["dt"].default
     _args.horizon("--t-final", args.t_final, dt)
     _args.horizon("--pc-horizon", args.pc_horizon, dt)
+    if args.pc_horizon < 2 * dt:
+        # python-control's input_output_response needs two time points.
+        raise _args.UsageError(f"--pc-horizon {args.pc_horizon:g}: must be at least two "
+                               f"control periods ({2 * dt:g} s)")
     if args.jitcdde_horizon > 0:
         _args.horizon("--jitcdde-horizon", args.jitcdde_horizon, dt)
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
