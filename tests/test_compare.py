@@ -93,9 +93,10 @@ def test_comparison_is_one_row_of_panels_per_controller(short_comparison, tmp_pa
 
 
 def test_cli_json_has_one_object_per_controller(capsys):
+    # A controller named twice runs once (it had run, and printed, twice).
     code = main(["compare", "example2", "--seeds", "2", "--t-final", "0.3",
                  "--tuning-t-final", "0.3", "--controller", "fvsafc",
-                 "--controller", "linear-smc", "--json"])
+                 "--controller", "linear-smc", "--controller", "fvsafc", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert [r["controller"] for r in out["results"]] == ["fvsafc", "linear-smc"]
@@ -138,3 +139,56 @@ def test_equal_values_over_seeds_have_no_spread_and_their_own_mean():
     mean, std, n = _stats([1.0, 2.0, 3.0])
     assert (mean, n) == (2.0, 3) and std == pytest.approx(1.0, rel=1e-15)
     assert _stats([1.0, math.inf]) == (math.inf, math.inf, 1)
+
+
+def test_the_gains_heading_names_the_procedure_and_whose_gains_set_the_budget(capsys,
+                                                                          tmp_path):
+    # It always said "grid-per-loop ... the paper's gains", also for a user file, whose
+    # baselines the search procedure tunes under the file's gains.
+    from pathlib import Path
+
+    plant = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+    text = plant.read_text().replace("t_final = 5.0", "t_final = 0.3")
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    assert main(["compare", str(path), "--seeds", "1", "--controller", "linear-smc"]) == 0
+    out = capsys.readouterr().out
+    assert "search-shared; budget = max|u| of fvsafc with the file's gains" in out
+    assert main(["compare", "example2", "--seeds", "1", "--t-final", "0.3",
+                 "--tuning-t-final", "0.3", "--controller", "linear-smc"]) == 0
+    assert "grid-per-loop; budget = max|u| of fvsafc with the paper's gains" in \
+        capsys.readouterr().out
+
+
+def test_compare_runs_under_the_file_s_divergence_bound(capsys, tmp_path):
+    # compare had ignored the file's divergence_bound: simulate said "diverged at 0.006 s",
+    # compare showed the same FVSAFC run as finished. Its budget run now diverges under the
+    # bound, which is one refusal, not a RuntimeError's traceback.
+    from pathlib import Path
+
+    plant = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+    text = plant.read_text().replace("t_final = 5.0", "t_final = 0.5\ndivergence_bound = 1.0")
+    path = tmp_path / "bounded.toml"
+    path.write_text(text)
+    assert main(["simulate", str(path)]) == 1
+    assert "diverged at t = 0.0060 s" in capsys.readouterr().err
+    assert main(["compare", str(path), "--seeds", "1", "--controller", "fvsafc"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "the budget run (fvsafc with the file's gains, pendulum, 0.5 s) diverged" in err
+
+
+def test_simulate_of_a_baseline_reproduces_compare_s_row(capsys, tmp_path):
+    # simulate FILE --controller X tuned over a fixed 5 s where compare tunes over the file's
+    # horizon: other gains (6th digit), and no row of compare could be reproduced.
+    from pathlib import Path
+
+    plant = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+    path = tmp_path / "short.toml"
+    path.write_text(plant.read_text().replace("t_final = 5.0", "t_final = 0.3"))
+    assert main(["compare", str(path), "--seeds", "1", "--controller", "linear-smc",
+                 "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)["results"][0]
+    assert main(["simulate", str(path), "--controller", "linear-smc", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert run["rms"] == row["rms"] and run["max_abs_u"] == row["max_abs_u"]

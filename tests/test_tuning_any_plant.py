@@ -152,9 +152,11 @@ def test_a_changed_plant_changes_the_fingerprint(tuned, tmp_path):
     # The delay is runtime data of the compiled module, not part of its key: it must still
     # count; so must the references and the FVSAFC gains (they set the budget and the
     # fuzzy baselines' defaults).
+    # So must the file's period: a plant run at 2 ms had reused the gains tuned at 1 ms.
     changed = [pendulum_example(tau=sp.Rational(3, 10) + sp.sin(t) ** 2 / 10),
                dataclasses.replace(ex, references=(sp.sin(t) / 3,)),
-               dataclasses.replace(ex, paper_gains=(EXAMPLE2_GAINS[1],))]
+               dataclasses.replace(ex, paper_gains=(EXAMPLE2_GAINS[1],)),
+               dataclasses.replace(ex, run={"dt": 2e-3})]
     prints = {base.fingerprint}
     for other in changed:
         r = tuning.tune(other, "linear-smc", t_final=T_TUNE, cache_dir=root)
@@ -327,3 +329,32 @@ def test_the_tuning_table_names_whose_gains_an_untuned_controller_runs(example, 
     table = format_tuning_table(types.SimpleNamespace(example=example,
                                                       tuning={"fvsafc": untuned}))
     assert f"| fvsafc | {own} | {own} | 0.1000 |" in table
+
+
+def test_a_hand_edited_cache_is_tuned_again_not_trusted(tuned, tmp_path, capsys):
+    # The cache's fingerprint names what was tuned, not what the file holds: gains and a
+    # claimed max |u| edited by hand had been used as they were.
+    import json
+
+    ex, results, _ = tuned["damped-pendulum"]
+    first = tuning.tune(ex, "linear-smc", t_final=T_TUNE, cache_dir=tmp_path)
+    (path,) = tmp_path.glob("damped-pendulum-linear-smc-*.json")
+    data = json.loads(path.read_text())
+    data["gains"][0]["K"] *= 10
+    data["max_abs_u"] = [1.0]
+    path.write_text(json.dumps(data))
+    again = tuning.tune(ex, "linear-smc", t_final=T_TUNE, cache_dir=tmp_path)
+    assert again == first
+    assert "does not match its content digest" in capsys.readouterr().err
+    assert json.loads(path.read_text())["gains"] == json.loads(json.dumps(first.gains))
+
+
+def test_a_budget_run_that_diverges_is_one_refusal_naming_the_file_s_gains(monkeypatch):
+    # It was a RuntimeError with a traceback, and said "paper's gains" of a user file.
+    ex = pendulum_example()
+    tuning._budget_cached.cache_clear()
+    monkeypatch.setattr(tuning, "_run", lambda *a, **k: None)
+    with pytest.raises(tuning.TuningFailed, match="fvsafc with the file's gains.*diverged"):
+        tuning.budget(ex, t_final=T_TUNE)
+    assert issubclass(tuning.TuningFailed, ParameterError)
+    tuning._budget_cached.cache_clear()

@@ -80,6 +80,11 @@ def check(args: argparse.Namespace):
     args.eps_source = args.eps_source or subject.eps_source
     _args.horizon("--t-final", args.t_final, dt)
     _args.horizon("--tuning-t-final", args.tuning_t_final, dt)
+    # A name given twice is run once (it had run, and printed, four times).
+    if args.variants:
+        args.variants = list(dict.fromkeys(args.variants))
+    if args.controllers:
+        args.controllers = list(dict.fromkeys(args.controllers))
     have = subject.variants
     for v in args.variants or ():
         if v not in have:
@@ -133,8 +138,13 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(paper_reference(result.example, variant))
         print()
-    print("**Gains** (procedure: fvsafc.studies.tuning, grid-per-loop; budget = max|u| of "
-          "fvsafc with the paper's gains, nominal, seed 0)")
+    from fvsafc.examples.registry import EXAMPLES
+    from fvsafc.studies.tuning import TUNING_SEED
+
+    procedures = ", ".join(sorted({r.procedure for r in result.tuning.values()})) or "none"
+    own = "the paper's gains" if result.example in EXAMPLES else "the file's gains"
+    print(f"**Gains** (procedure: fvsafc.studies.tuning, {procedures}; budget = max|u| of "
+          f"fvsafc with {own}, nominal, seed {TUNING_SEED})")
     print()
     print(format_tuning_table(result))
     if result.linear_checks:

@@ -295,10 +295,12 @@ def _file_run(args: argparse.Namespace) -> tuple:
     ctrls = list(built.controllers)
     if args.controller is not None and args.controller != kind:
         # Another controller on the file's plant: the gains of the tuning procedure, budgeted
-        # against FVSAFC with the file's gains.
+        # against FVSAFC with the file's gains, over the file's horizon as compare and report
+        # tune them (a 5-s default had given other gains, so no row of compare reproduced).
         subject = subject_from_experiment(exp)
         ctrls = controllers_for(subject, args.controller,
-                                eps_source=cfg["controller"]["eps_source"])
+                                eps_source=cfg["controller"]["eps_source"],
+                                tuning_t_final=subject.run.get("t_final"))
         kind = args.controller
     weights = initial_weights(sim["weights_seed"], built.plant.n_loops, n_rules(built)) \
         if args.controller in (None, cfg["controller"]["kind"]) else None

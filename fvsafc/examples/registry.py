@@ -33,7 +33,7 @@ from fvsafc.model.plant import Plant, t
 __all__ = ["Example", "EXAMPLES", "EXAMPLE_NAMES", "example_spec", "example1_references",
            "EXAMPLE2_REFERENCE", "EXAMPLE1_GAINS", "EXAMPLE2_GAINS", "EXAMPLE1_CENTRES",
            "EXAMPLE2_CENTRES", "BASIS_WIDTH", "DEFAULT_CENTRES", "DEFAULT_WIDTH", "PAPER_RMS",
-           "PAPER_TABLE1", "PAPER_TABLE1_REF19"]
+           "PAPER_TABLE1", "PAPER_TABLE1_REF19", "RUN_OPTIONS"]
 
 #: RMS tracking errors (rad) reported by the paper, (38): Figs. 2-4.
 PAPER_RMS = {"nominal": (0.1152, 0.1591), "varying": (0.1168, 0.1621),
@@ -91,6 +91,11 @@ def _example1_plant(variant: str) -> Plant:
 
 def _example2_plant(variant: str, spring_k: float = DEFAULT_SPRING_K) -> Plant:
     return example2(spring_k)
+
+
+#: Keys of :attr:`Example.run` that every run of a study passes to ``simulate``: a file's
+#: control period, RK4 substeps, band and divergence bound (the horizon is the study's).
+RUN_OPTIONS = ("dt", "substeps", "band", "divergence_bound")
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,6 +161,17 @@ class Example:
     eps_source: str = "oracle"
     inputs: tuple[tuple[int, ...], ...] = ()
     subject_note: str = ""
+
+    def run_options(self) -> dict:
+        """The options of :attr:`run` every run of a study takes (simulate's keywords).
+
+        Returns
+        -------
+        dict
+            Those of :data:`RUN_OPTIONS` the subject sets (a built-in example: none, the
+            defaults).
+        """
+        return {k: self.run[k] for k in RUN_OPTIONS if k in self.run}
 
     @property
     def builtin(self) -> bool:

@@ -230,7 +230,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             controllers: Sequence[str] | None = None, t_final: float = 10.0,
             eps_source: str = "oracle", tuning_t_final: float | None = None,
             cache_dir: str | os.PathLike | None = None, retune: bool = False,
-            gains: Mapping | None = None, divergence_bound: float = 1e6,
+            gains: Mapping | None = None, divergence_bound: float | None = None,
             keep_traces: bool = True,
             tuning_settings: SearchSettings = SEARCH_SETTINGS) -> ComparisonResult:
     """Run every controller on ``example`` over seeds and variants.
@@ -263,8 +263,8 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         Gains to use instead of the tuned ones for some controllers (a mapping for every loop
         or one per loop, as :func:`fvsafc.studies.controllers.controllers_for` takes them); those
         controllers are not tuned and have no entry in ``tuning``.
-    divergence_bound : float
-        Passed to :func:`fvsafc.simulation.simulator.simulate`; a run beyond it is diverged.
+    divergence_bound : float, optional
+        A run beyond it is diverged; by default the subject's own (a file's), else 1e6.
     keep_traces : bool
         Keep the first seed's :class:`SimResult` per controller and variant (for plots).
     tuning_settings : SearchSettings
@@ -298,8 +298,9 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         for name in controllers if name not in given}
     per_loop = {name: (per_loop_gains(given[name], setup.n_loops, name) if name in given
                        else tuning[name].gains) for name in controllers}
-    # A user plant's own period, substeps and band (a built-in example runs the defaults).
-    run_opts = {k: v for k, v in setup.run.items() if k in ("dt", "substeps", "band")}
+    # A user plant's own period, substeps, band and bound; an explicit bound wins.
+    run_opts = {**setup.run_options(), **({} if divergence_bound is None
+                                          else {"divergence_bound": divergence_bound})}
     summaries, traces = [], {}
     for variant in variants:
         plant = setup.plant(variant)
@@ -308,8 +309,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
             runs = []
             for k, seed in enumerate(seed_list):
                 try:
-                    res = simulate(plant, loops, t_final, seed=seed,
-                                   divergence_bound=divergence_bound, throw=True, **run_opts)
+                    res = simulate(plant, loops, t_final, seed=seed, throw=True, **run_opts)
                 except SimulationDiverged as exc:
                     runs.append({"seed": seed, "diverged": True, "diverged_at": exc.time,
                                  "message": str(exc)})

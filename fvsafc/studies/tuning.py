@@ -98,7 +98,6 @@ import sympy as sp
 from fvsafc.codegen import loader
 from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
-from fvsafc.common.files import write_json_atomic
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.control.registry import build_controllers, controller_spec
 from fvsafc.control.surface_design import linearised_error_dynamics
@@ -123,10 +122,11 @@ from fvsafc.studies.tuning_result import (
     fingerprint_of,
     read_cached,
     tuning_cache_dir,
+    write_cached,
 )
 from fvsafc.studies.tuning_search import SearchSettings, identity_point, search, search_space
 
-__all__ = ["PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE", "SEARCH_VERSION",
+__all__ = ["TuningFailed", "PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE", "SEARCH_VERSION",
            "TUNING_SEED", "PAPER_TUNING_T_FINAL", "USER_TUNING_T_FINAL", "LINEARISATION_SAMPLES",
            "SEARCH_SETTINGS", "QUICK_SEARCH_SETTINGS", "TuningResult", "budget", "tune",
            "tuned_gains", "grid_points", "tuning_cache_dir", "tuning_procedure", "tuning_horizon",
@@ -261,6 +261,11 @@ def _setup_source(setup: Example) -> dict:
            "paper_gains": [p.as_dict() for p in setup.paper_gains]}
     if setup.inputs:   # only a restricted basis enters, so full-basis caches stay valid
         out["inputs"] = [list(x) for x in setup.inputs]
+    # The tuning runs take the file's period, substeps, band and bound (_run): a plant at 4 ms
+    # had reused the gains tuned at 1 ms, over budget on its own tuning run.
+    run = setup.run_options()
+    if run:
+        out["run"] = run
     return out
 
 
@@ -285,8 +290,10 @@ def _fingerprint(example: str, controller: str, eps_source: str, t_final: float,
                "t_final": t_final, "seed": seed, "budget": list(budget_values),
                "procedure": PROCEDURE,
                "version": PROCEDURE_VERSION,
-               # A change to the simulator or its kernels invalidates cached tunings.
+               # A change to the simulator or its kernels invalidates cached tunings, and so
+               # does one to the tuning's own code (its grids and constants).
                "simulator": _cached_generator_digest(),
+               "sources": _tuning_sources_digest(),
                "points": [coords for coords, _ in points]}
     # The paper's examples keep the payload above (and so their published fingerprints).
     return fingerprint_of(payload if extra is None else {**payload, **extra})
@@ -299,22 +306,30 @@ def _run(example: ExampleLike, controller: str, gains, eps_source: str, t_final:
     setup = example_setup(example)
     try:
         ctrls = build_controllers(setup, controller, gains, eps_source)
-        # A user plant's own period, substeps and band (the examples run the defaults).
-        opts = {k: v for k, v in setup.run.items() if k in ("dt", "substeps", "band")}
-        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True, **opts)
+        # A user plant's own period, substeps, band and bound (the examples: the defaults).
+        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True,
+                       **setup.run_options())
     except SimulationDiverged:
         return None
     return np.array(res.metrics.rms), np.array(res.metrics.max_abs_u)
+
+
+class TuningFailed(ParameterError):
+    """A tuning that cannot be made on this plant: FVSAFC's own run, which sets the budget,
+    diverges, or every candidate of a baseline does. A property of the plant and gains given,
+    reported in one line like any refused input."""
 
 
 @lru_cache(maxsize=16)
 def _budget_cached(example: ExampleLike, eps_source: str, t_final: float, seed: int) -> tuple:
     out = _run(example, "fvsafc", {}, eps_source, t_final, seed)
     name = example if isinstance(example, str) else example.name
+    gains = "the paper's gains" if is_built_in(example) else "the file's gains"
     if out is None:
-        raise RuntimeError(f"the budget run (fvsafc, paper's gains, {name}) diverged")
+        raise TuningFailed(f"the budget run (fvsafc with {gains}, {name}, {t_final:g} s) "
+                           "diverged: there is no max |u| budget to tune the baselines under")
     if not all(np.isfinite(v) and v > 0 for v in out[1]):
-        raise RuntimeError(f"the budget run (fvsafc, paper's gains, {name}) gave max |u| = "
+        raise TuningFailed(f"the budget run (fvsafc with {gains}, {name}) gave max |u| = "
                            f"{list(out[1])}: no budget to tune under")
     return tuple(float(v) for v in out[1])
 
@@ -432,7 +447,7 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
         else:
             alive = [k for k, r in enumerate(runs) if r is not None]
             if not alive:
-                raise RuntimeError(f"every grid point of {controller!r} diverged on {setup.name}")
+                raise TuningFailed(f"every grid point of {controller!r} diverged on {setup.name}")
             chosen.append(min(alive, key=lambda k: (runs[k][1][i] / budget_arr[i], k)))
             feasible.append(False)
 
@@ -456,7 +471,7 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
             coords = [points[best_shared][0]] * n_loops
             result_run = runs[best_shared]
         elif result_run is None:
-            raise RuntimeError(f"the tuned combination of {controller!r} diverged on {setup.name} "
+            raise TuningFailed(f"the tuned combination of {controller!r} diverged on {setup.name} "
                                f"and no grid point is feasible on every loop")
     rms, umax = result_run
     result = TuningResult(
@@ -470,7 +485,7 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
         shared_fallback=fallback, at_grid_edge=[grid.at_edge(c) for c in coords],
         n_simulations=n_sims,
         wall_time_s=time.perf_counter() - start)
-    write_json_atomic(path, result.as_dict(), sort_keys=False)  # gains keep their order
+    write_cached(path, result)
     return result
 
 
@@ -523,7 +538,7 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         run = evaluate(coords)
         n_ok = int(run is not None and bool(np.all(run[1] <= np.array(b))))
     if run is None:
-        raise RuntimeError(f"every point of {controller!r} diverged on {setup.name}")
+        raise TuningFailed(f"every point of {controller!r} diverged on {setup.name}")
     rms, umax = run
     n = setup.n_loops
     result = TuningResult(
@@ -537,7 +552,7 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         shared_fallback=False, at_grid_edge=[list(edge) for _ in range(n)],
         n_simulations=n_sims, wall_time_s=time.perf_counter() - start,
         search={**record, "n_feasible": n_ok})
-    write_json_atomic(path, result.as_dict(), sort_keys=False)
+    write_cached(path, result)
     return result
 
 

@@ -12,12 +12,14 @@ import hashlib
 import json
 import os
 import re
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from fvsafc.codegen import loader
 
-__all__ = ["TuningResult", "tuning_cache_dir", "cache_path", "read_cached", "fingerprint_of"]
+__all__ = ["TuningResult", "tuning_cache_dir", "cache_path", "read_cached", "write_cached",
+           "content_digest", "CONTENT_KEY", "fingerprint_of"]
 
 
 # ----------------------------------------------------------------------------- results
@@ -204,12 +206,65 @@ def read_cached(path: Path, fingerprint: str) -> TuningResult | None:
     Returns
     -------
     TuningResult or None
-        None if the file is missing, unreadable, of an older layout or of another fingerprint.
+        None if the file is missing, unreadable, of an older layout, of another fingerprint, or
+        if its content does not match its digest (a warning says so on stderr).
     """
     if not path.exists():
         return None
     try:
-        cached = TuningResult.from_dict(json.loads(path.read_text()))
+        data = json.loads(path.read_text())
+        stored = data.pop(CONTENT_KEY, None) if isinstance(data, dict) else None
+        if stored is None:
+            return None   # an older layout, without its digest: re-tune
+        if stored != content_digest(data):
+            # Edited by hand, or damaged: its gains are not what a tuning found.
+            sys.stderr.write(f"fvsafc: warning: tuning cache {path} does not match its content "
+                             "digest (edited?): tuning again\n")
+            return None
+        cached = TuningResult.from_dict(data)
     except (ValueError, TypeError, KeyError):
         return None  # unreadable or an older layout: re-tune
     return cached if cached.fingerprint == fingerprint else None
+
+
+#: Key of a cache file's digest of its own content.
+CONTENT_KEY = "content_sha256"
+
+
+def content_digest(data: dict) -> str:
+    """SHA-256 of a cached result's content (its wall time aside), as written.
+
+    Parameters
+    ----------
+    data : dict
+        :meth:`TuningResult.as_dict`, without :data:`CONTENT_KEY`.
+
+    Returns
+    -------
+    str
+    """
+    kept = {k: v for k, v in data.items() if k not in (CONTENT_KEY, "wall_time_s")}
+    return hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest()
+
+
+def write_cached(path: Path, result: TuningResult) -> Path:
+    """Write ``result`` to its cache file (atomically) with the digest of its content.
+
+    :func:`read_cached` refuses a file whose content no longer matches it: a hand-edited gain
+    or budget is re-tuned, not trusted.
+
+    Parameters
+    ----------
+    path : Path
+        From :func:`cache_path`.
+    result : TuningResult
+
+    Returns
+    -------
+    Path
+    """
+    from fvsafc.common.files import write_json_atomic
+
+    data = result.as_dict()
+    data[CONTENT_KEY] = content_digest(data)
+    return write_json_atomic(path, data, sort_keys=False)  # gains keep their order
