@@ -132,7 +132,7 @@ def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):
 
 def test_equal_values_over_seeds_have_no_spread_and_their_own_mean():
     # np.std of ten equal energies gave 2.5e-10 (the mean's rounding), printed as a spread.
-    from fvsafc.studies.compare import _stats
+    from fvsafc.studies.compare_result import _stats
 
     x = 1928003.1234567891
     assert _stats([x] * 10) == (x, 0.0, 10)
@@ -192,3 +192,35 @@ def test_simulate_of_a_baseline_reproduces_compare_s_row(capsys, tmp_path):
     assert main(["simulate", str(path), "--controller", "linear-smc", "--json"]) == 0
     run = json.loads(capsys.readouterr().out)
     assert run["rms"] == row["rms"] and run["max_abs_u"] == row["max_abs_u"]
+
+
+def test_a_baseline_over_fvsafc_s_max_u_on_the_runs_is_marked():
+    # Tuned within FVSAFC's max |u| on the tuning run, a baseline may use more on the runs of
+    # the comparison (other seeds, a longer horizon); neither the table nor the JSON said so.
+    from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary
+
+    def summary(name, umax):
+        n = len(umax)
+        per_loop = {"rms": [0.1] * n, "reach_time": [0.2] * n, "max_abs_u": umax,
+                    "chattering": [1.0] * n, "energy": [2.0] * n,
+                    "settle_time": {k: [0.3] * n for k in ("e", "edot", "s")}}
+        count = {k: ({s: [1] * n for s in v} if isinstance(v, dict) else [1] * n)
+                 for k, v in per_loop.items()}
+        spread = {k: ({s: [0.0] * n for s in v} if isinstance(v, dict) else [0.0] * n)
+                  for k, v in per_loop.items()}
+        return ControllerSummary(name, "nominal", (0,), n, {**per_loop, "wall_time_s": 0.0},
+                                 {**spread, "wall_time_s": 0.0}, count, [{"band": 5e-3}],
+                                 0, [{}] * n)
+
+    rows = [summary("fvsafc", [10.0, 20.0]), summary("linear-smc", [9.0, 25.0]),
+            summary("gd-fuzzy", [10.0, 20.0])]
+    result = ComparisonResult("p", ("nominal",), ("fvsafc", "linear-smc", "gd-fuzzy"), (0,),
+                              1.0, "oracle", rows, {})
+    flags = {r["controller"]: r["max_abs_u_over_fvsafc"] for r in result.as_dict()["results"]}
+    assert flags == {"fvsafc": None, "linear-smc": [False, True], "gd-fuzzy": [False, False]}
+    table = format_table(result)
+    row = {line.split(" | ")[0].strip("| "): line for line in table.splitlines()
+           if line.startswith("| ") and "±" in line}
+    assert "25.0 ± 0.0 †" in row["linear-smc"] and "9.0 ± 0.0 †" not in row["linear-smc"]
+    assert "†" not in row["fvsafc"] and "†" not in row["gd-fuzzy"]
+    assert "per second. † max abs u above FVSAFC's on these runs" in table

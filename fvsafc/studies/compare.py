@@ -23,10 +23,8 @@ For each (controller, variant) the result holds the mean and spread (sample stan
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,14 +32,19 @@ import numpy as np
 from fvsafc.common.checks import boolean, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
-from fvsafc.common.formatting import fmt
-from fvsafc.common.jsonsafe import json_safe
 from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
-from fvsafc.examples.registry import EXAMPLES, Example
+from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
+from fvsafc.studies.compare_result import (
+    METRIC_KEYS,
+    ComparisonResult,
+    ControllerSummary,
+    _summarise,
+)
+from fvsafc.studies.compare_tables import format_linear_checks, format_table, format_tuning_table
 from fvsafc.studies.controllers import controllers_for
 from fvsafc.studies.study_budget import check_compare_time
 from fvsafc.studies.tuning import SEARCH_SETTINGS, TuningResult, tune
@@ -50,169 +53,6 @@ from fvsafc.studies.tuning_search import SearchSettings
 __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
            "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
            "METRIC_KEYS"]
-
-#: Per-loop metrics aggregated over seeds (``settle_time`` is a dict of e, edot, s).
-METRIC_KEYS = ("rms", "settle_time", "reach_time", "max_abs_u", "chattering", "energy")
-_SETTLE = ("e", "edot", "s")
-
-
-def _stats(values: Sequence[float]) -> tuple[float | None, float | None, int]:
-    """(mean, sample std, number finite) of one metric over seeds; inf if any is inf."""
-    if not values:
-        return None, None, 0
-    arr = np.asarray(values, dtype=float)
-    finite = int(np.isfinite(arr).sum())
-    if finite < arr.size:
-        return math.inf, math.inf, finite
-    if np.all(arr == arr[0]):
-        # Equal values have spread 0 and mean the value: numpy's sums round (1e-16 relative).
-        return float(arr[0]), 0.0, finite
-    return float(arr.mean()), float(arr.std(ddof=1)), finite
-
-
-@dataclass
-class ControllerSummary:
-    """One controller on one variant, over seeds.
-
-    Attributes
-    ----------
-    mean, std, n_finite : dict
-        Metric -> list per loop (``settle_time`` -> {"e", "edot", "s"} -> list per loop);
-        ``None`` where every seed diverged. Also ``wall_time_s`` (a float).
-    per_seed : list of dict
-        ``Metrics.as_dict()`` with ``seed``, ``diverged``, ``wall_time_s`` per seed (or the
-        divergence time and message).
-    gains : list of dict
-        Per-loop gains used.
-    """
-
-    controller: str
-    variant: str
-    seeds: tuple[int, ...]
-    n_loops: int
-    mean: dict
-    std: dict
-    n_finite: dict
-    per_seed: list
-    n_diverged: int
-    gains: list
-
-    @property
-    def diverged(self) -> bool:
-        """Whether any seed diverged.
-
-        Returns
-        -------
-        bool
-            ``n_diverged > 0``.
-        """
-        return self.n_diverged > 0
-
-    def as_dict(self) -> dict:
-        """One JSON object: the mean metrics under the keys of ``fvsafc simulate --json``.
-
-        Returns
-        -------
-        dict
-            JSON types only; ``inf`` ("never") as ``None``.
-        """
-        return json_safe({"controller": self.controller, "variant": self.variant,
-                      "seeds": list(self.seeds), "n_seeds": len(self.seeds),
-                      **{k: self.mean[k] for k in METRIC_KEYS},
-                      "diverged": self.diverged, "n_diverged": self.n_diverged,
-                      "wall_time_s": self.mean["wall_time_s"],
-                      "std": self.std, "n_finite": self.n_finite, "gains": self.gains,
-                      "per_seed": self.per_seed})
-
-
-def _summarise(controller, variant, seeds, n_loops, runs, gains) -> ControllerSummary:
-    ok = [r for r in runs if not r["diverged"]]
-    mean, std, n_fin = {}, {}, {}
-
-    def per_loop(getter):
-        cols = [_stats([getter(r)[i] for r in ok]) for i in range(n_loops)]
-        return [c[0] for c in cols], [c[1] for c in cols], [c[2] for c in cols]
-
-    for key in METRIC_KEYS:
-        if key == "settle_time":
-            mean[key], std[key], n_fin[key] = {}, {}, {}
-            for sig in _SETTLE:
-                m, s, n = per_loop(lambda r, sig=sig: _inf(r["settle_time"][sig]))
-                mean[key][sig], std[key][sig], n_fin[key][sig] = m, s, n
-        else:
-            mean[key], std[key], n_fin[key] = per_loop(lambda r, key=key: _inf(r[key]))
-    w = _stats([r["wall_time_s"] for r in ok])
-    mean["wall_time_s"], std["wall_time_s"] = w[0], w[1]
-    return ControllerSummary(controller, variant, tuple(seeds), n_loops, mean, std, n_fin,
-                             runs, len(runs) - len(ok), gains)
-
-
-def _inf(values):
-    return [math.inf if v is None else float(v) for v in values]
-
-
-@dataclass
-class ComparisonResult:
-    """All summaries of one :func:`compare` call.
-
-    Attributes
-    ----------
-    summaries : list of ControllerSummary
-        In (variant, controller) order.
-    tuning : dict name -> TuningResult
-    traces : dict (controller, variant) -> SimResult
-        The run of the first seed, for plots (not serialised); absent where it diverged.
-    linear_checks : dict, optional
-        :func:`fvsafc.design.margins.linear_robustness` of the linear SMC's gains (when it ran).
-    """
-
-    example: str
-    variants: tuple[str, ...]
-    controllers: tuple[str, ...]
-    seeds: tuple[int, ...]
-    t_final: float
-    eps_source: str
-    summaries: list
-    tuning: dict
-    traces: dict = field(default_factory=dict, repr=False)
-    linear_checks: dict | None = None
-
-    def summary(self, controller: str, variant: str = "nominal") -> ControllerSummary:
-        """The summary of one controller on one variant.
-
-        Parameters
-        ----------
-        controller : str
-            A compared controller.
-        variant : str
-            A compared variant.
-
-        Returns
-        -------
-        ControllerSummary
-            Its aggregate over the seeds.
-        """
-        for s in self.summaries:
-            if s.controller == controller and s.variant == variant:
-                return s
-        raise KeyError(f"no summary for controller {controller!r}, variant {variant!r}")
-
-    def as_dict(self) -> dict:
-        """The comparison as one JSON object (traces left out).
-
-        Returns
-        -------
-        dict
-            Example, variants, controllers, seeds, the summaries under ``results``, the tuning
-            results and the linear checks.
-        """
-        return {"example": self.example, "variants": list(self.variants),
-                "controllers": list(self.controllers), "seeds": list(self.seeds),
-                "t_final": self.t_final, "eps_source": self.eps_source,
-                "results": [s.as_dict() for s in self.summaries],
-                "tuning": {k: v.as_dict() for k, v in self.tuning.items()},
-                "linear_checks": self.linear_checks}
-
 
 def _seed_list(seeds) -> tuple[int, ...]:
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
@@ -324,156 +164,6 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
               if "linear-smc" in controllers else None)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks)
-
-
-# ----------------------------------------------------------------------------- tables
-def _cell(mean, std, n_fin, n_ok, spec: str) -> str:
-    if mean is None:
-        return "diverged"
-    if math.isinf(mean):
-        return "never" if n_fin == 0 else f"never in {n_ok - n_fin}/{n_ok}"
-    return f"{mean:{spec}} ± {std:{spec}}"
-
-
-def _cells(s: ControllerSummary, key: str, spec: str, n_ok: int) -> list[str]:
-    """Per-loop cells of one metric of a summary."""
-    return [_cell(s.mean[key][i], s.std[key][i], s.n_finite[key][i], n_ok, spec)
-            for i in range(s.n_loops)]
-
-
-def format_table(result: ComparisonResult, variant: str | None = None) -> str:
-    """Markdown table(s), one row per controller: mean ± std over seeds.
-
-    Columns: RMS of e per loop, Table-1 settle times (|.| <= band for good) of e and e' per
-    loop, reaching time of s, max |u|, chattering index (total variation of u per second),
-    control energy, diverged seeds. One table per variant unless ``variant`` is given.
-    The reaching time is into each controller's own layer (``Phi`` for saturation laws, the
-    delta of (33)-(34) for two-power laws, the band otherwise), so it compares a controller
-    with its own design, not across surfaces; the settle times share one band.
-
-    Parameters
-    ----------
-    result : ComparisonResult
-        From :func:`compare`.
-    variant : str, optional
-        Only this variant.
-
-    Returns
-    -------
-    str
-        Markdown, the rows in the registry's order.
-    """
-    variants = (variant,) if variant else result.variants
-    n = result.summaries[0].n_loops if result.summaries else 0
-    loops = range(1, n + 1)
-    head = (["controller"] + [f"RMS e{i} (rad)" for i in loops]
-            + [f"settle {sig}{i} (s)" for i in loops for sig in ("e", "e'")]
-            + [f"reach s{i} (s)" for i in loops] + [f"max abs u{i}" for i in loops]
-            + [f"chatter u{i} (1/s)" for i in loops] + [f"energy u{i}" for i in loops]
-            + ["diverged"])
-    out = []
-    for v in variants:
-        rows = [s for s in result.summaries if s.variant == v]
-        lines = [f"**{result.example} / {v}** ({len(result.seeds)} seeds, "
-                 f"{result.t_final:g} s, eps: {result.eps_source})", "",
-                 "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        for s in rows:
-            n_ok = len(s.seeds) - s.n_diverged
-            settle = []
-            for i in range(s.n_loops):
-                for sig in ("e", "edot"):
-                    settle.append(_cell(s.mean["settle_time"][sig][i],
-                                        s.std["settle_time"][sig][i],
-                                        s.n_finite["settle_time"][sig][i], n_ok, ".3f"))
-            row = ([s.controller] + _cells(s, "rms", ".4f", n_ok) + settle
-                   + _cells(s, "reach_time", ".3f", n_ok) + _cells(s, "max_abs_u", ".1f", n_ok)
-                   + _cells(s, "chattering", ".1f", n_ok) + _cells(s, "energy", ".4g", n_ok)
-                   + [f"{s.n_diverged}/{len(s.seeds)}"])
-            lines.append("| " + " | ".join(row) + " |")
-        lines += ["", "reach: time into the controller's own layer (Phi for sat laws, delta of "
-                      "(33)-(34) for two-power laws); settle: last exit from |.| <= "
-                      f"{rows[0].per_seed[0].get('band', 5e-3) if rows else 5e-3:g}; chatter: "
-                      "total variation of u per second."]
-        out.append("\n".join(lines))
-    return "\n\n".join(out)
-
-
-def format_tuning_table(result: ComparisonResult) -> str:
-    """Markdown table of the gains used, their tuning objective and the max |u| budget.
-
-    Parameters
-    ----------
-    result : ComparisonResult
-        From :func:`compare`.
-
-    Returns
-    -------
-    str
-        One row per tuned controller.
-    """
-    n_loops = max((len(r.gains) for r in result.tuning.values()), default=2)
-    head = ["controller", *(f"gains loop {i + 1}" for i in range(n_loops)),
-            "J = sum RMS (tuning run)", "max abs u / budget", "grid edge", "simulations"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    # A controller run with its subject's own gains: the paper's, or a user file's.
-    own = "paper" if result.example in EXAMPLES else "the file's"
-    for name, r in result.tuning.items():
-        gains = [", ".join(f"{k} {fmt(v)}" for k, v in g.items()) or own for g in r.gains]
-        ratio = " / ".join(f"{u:.1f} ≤ {b:.1f}" if u <= b else f"{u:.1f} > {b:.1f}"
-                           for u, b in zip(r.max_abs_u, r.budget))
-        edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
-        fallback = " (shared point)" if r.shared_fallback else ""
-        gains = (gains + ["-"] * n_loops)[:n_loops]
-        lines.append("| " + " | ".join([name, *gains, f"{r.objective:.4f}{fallback}", ratio,
-                                        edge, str(r.n_simulations)]) + " |")
-    return "\n".join(lines)
-
-
-def format_linear_checks(result: ComparisonResult) -> str:
-    """Markdown table of the linear SMC's margins (python-control) with and without delay.
-
-    Parameters
-    ----------
-    result : ComparisonResult
-        From :func:`compare`, with ``linear-smc`` among its controllers.
-
-    Returns
-    -------
-    str
-        One row per loop and the frozen-time linearisation; empty without linear checks.
-    """
-    checks = result.linear_checks
-    if not checks:
-        return ""
-
-    def num(v, fmt):
-        return "inf" if v is None else f"{v:{fmt}}"
-
-    head = ["loop", "c (1/s)", "K/Phi (1/s)", "PM no delay (deg)", "delay margin (ms)",
-            "PM, ZOH dt/2 (deg)", "GM, ZOH dt/2", "tau_max (s)", "feedback delayed tau_max",
-            "plant path (a, b)", "plant path GM, tau_max"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for i, lp in enumerate(checks["loops"], start=1):
-        zoh, fb, pl = lp["zoh"], lp["feedback"], lp["plant"]
-        a, b = lp["coupling"]
-        lines.append("| " + " | ".join([
-            str(i), f"{lp['c']:.4g}", f"{lp['lam']:.4g}",
-            num(zoh["without_delay"]["phase_margin_deg"], ".1f"),
-            num(None if zoh["delay_margin"] is None else 1e3 * zoh["delay_margin"], ".3f"),
-            num(zoh["with_delay"]["phase_margin_deg"], ".1f"),
-            num(zoh["with_delay"]["gain_margin"], ".2f"), f"{lp['tau_max']:.3g}",
-            "stable" if fb["stable_with_delay"] else "unstable",
-            f"({a:.3g}, {b:.3g})",
-            ("no own delayed state" if a == b == 0 else "not checked (a, b not finite)")
-            if pl is None else
-            num(pl["with_delay"]["gain_margin"], ".3g")
-            + ("" if pl["stable_with_delay"] else " (unstable)")]) + " |")
-    lin = checks["linearisation"]
-    lines += ["", f"Delay-free loop linearised around the reference (control.linearize, frozen "
-                  f"t = 0..{result.t_final:g} s): largest pole real part "
-                  f"{lin['max_real_part']:.4g} 1/s (design poles "
-                  + ", ".join(f"({p[0]:.4g}, {p[1]:.4g})" for p in lin["design_poles"]) + ")."]
-    return "\n".join(lines)
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:
