@@ -224,3 +224,9 @@ def test_a_baseline_over_fvsafc_s_max_u_on_the_runs_is_marked():
     assert "25.0 ± 0.0 †" in row["linear-smc"] and "9.0 ± 0.0 †" not in row["linear-smc"]
     assert "†" not in row["fvsafc"] and "†" not in row["gd-fuzzy"]
     assert "per second. † max abs u above FVSAFC's on these runs" in table
+    # The oracle eps source, which the linear SMC does without, is said under the table.
+    assert "eps oracle: the adaptive laws of FVSAFC and of the fuzzy baselines read the true" \
+        in table
+    measured = ComparisonResult("p", ("nominal",), result.controllers, (0,), 1.0, "measured",
+                                rows, {})
+    assert "eps oracle" not in format_table(measured)

@@ -96,6 +96,12 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
         if marked:
             lines[-1] += (f" {OVER_MARK.strip()} max abs u above FVSAFC's on these runs: the "
                           "tuning kept it within FVSAFC's on the tuning run only.")
+        if result.eps_source == "oracle":
+            # What the comparison grants the adaptive controllers, said where it is read.
+            lines[-1] += (" eps oracle: the adaptive laws of FVSAFC and of the fuzzy baselines "
+                          "read the true f + g + d (the paper's (9)), a model the linear SMC "
+                          "does without; --eps-source measured gives them a filtered "
+                          "measurement instead.")
         out.append("\n".join(lines))
     return "\n\n".join(out)
 
