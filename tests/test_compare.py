@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from conftest import QUICK_GAINS  # noqa: E402
 
 from fvsafc.cli import main
 from fvsafc.control.registry import CONTROLLER_NAMES
+from fvsafc.examples.paper import get_example as examples_get
 from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
 
 #: The hand-picked gains of the controllers the comparison runs.
@@ -230,3 +232,79 @@ def test_a_baseline_over_fvsafc_s_max_u_on_the_runs_is_marked():
     measured = ComparisonResult("p", ("nominal",), result.controllers, (0,), 1.0, "measured",
                                 rows, {})
     assert "eps oracle" not in format_table(measured)
+
+
+def test_rms_cells_keep_their_significant_digits():
+    # Printed to four decimals, every controller near 1e-4 read "0.0001": RMS 1.0e-4 and
+    # 1.4e-4 were one cell. The cells now carry significant digits, the spread two.
+    from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary
+
+    def summary(name, rms, spread):
+        per_loop = {"rms": [rms], "reach_time": [0.2], "max_abs_u": [1.0], "chattering": [1.0],
+                    "energy": [2.5e-5], "settle_time": {k: [0.3] for k in ("e", "edot", "s")}}
+        count = {k: ({s: [1] for s in v} if isinstance(v, dict) else [1])
+                 for k, v in per_loop.items()}
+        std = {k: ({s: [0.0] for s in v} if isinstance(v, dict) else [0.0])
+               for k, v in per_loop.items()}
+        std["rms"] = [spread]
+        return ControllerSummary(name, "nominal", (0,), 1, {**per_loop, "wall_time_s": 0.0},
+                                 {**std, "wall_time_s": 0.0}, count, [{"band": 5e-3}], 0, [{}])
+
+    rows = [summary("fvsafc", 1.0e-4, 1.234e-6), summary("linear-smc", 1.4e-4, 0.0)]
+    table = format_table(ComparisonResult("p", ("nominal",), ("fvsafc", "linear-smc"), (0,),
+                                          1.0, "measured", rows, {}))
+    cells = {line.split(" | ")[0].strip("| "): line.split(" | ")[1] for line in
+             table.splitlines() if line.startswith("| ") and "±" in line}
+    assert cells == {"fvsafc": "0.0001 ± 1.2e-06", "linear-smc": "0.00014 ± 0"}
+    assert "2.5e-05 ± 0" in table   # energy alike
+
+
+def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
+    # compare ran seeds 0..N-1 whatever the file said: its first FVSAFC row was not the run
+    # `fvsafc simulate FILE` shows. The file's scenario seed (noise) and weights seed differ
+    # here, so a swap of the two fails as well.
+    from pathlib import Path
+
+    plant = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+    text = plant.read_text().replace(
+        "t_final = 5.0", "t_final = 0.4\nseed = 3\nweights_seed = 8").replace(
+        "[plant.parameters]", "[plant.noise]\nlow = -0.5\nhigh = 0.5\nstart = 0.0\n\n"
+        "[plant.parameters]")
+    path = tmp_path / "seeded.toml"
+    path.write_text(text)
+    assert main(["simulate", str(path), "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["seeds"] == [3, 4] and out["weights_seeds"] == [8, 9]
+    first = out["results"][0]["per_seed"][0]
+    assert (first["seed"], first["weights_seed"]) == (3, 8)
+    assert first["rms"] == run["rms"] and first["max_abs_u"] == run["max_abs_u"]
+    # --seed S sets both, as simulate's --seed does.
+    assert main(["compare", str(path), "--seeds", "1", "--seed", "8", "--controller",
+                 "fvsafc", "--json"]) == 0
+    both = json.loads(capsys.readouterr().out)
+    assert both["seeds"] == [8] and both["weights_seeds"] == [8]
+    assert main(["simulate", str(path), "--seed", "8", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms"] == both["results"][0]["per_seed"][0]["rms"]
+    assert both["results"][0]["per_seed"][0]["rms"] != first["rms"]
+    # The table names the runs' seeds.
+    assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc"]) == 0
+    assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in capsys.readouterr().out
+
+
+def test_weights_seed_is_the_draw_of_that_seed():
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.experiments.build import initial_weights
+    from fvsafc.simulation.simulator import simulate
+
+    plant, ctrls = examples_get("example2")
+    n_rules = ctrls[0].basis_f.n_rules
+    a = simulate(plant, ctrls, 0.05, seed=1, weights_seed=6)
+    b = simulate(plant, ctrls, 0.05, seed=1, weights=initial_weights(6, 2, n_rules))
+    c = simulate(plant, ctrls, 0.05, seed=1)
+    assert np.array_equal(a.u, b.u) and not np.array_equal(a.u, c.u)
+    with pytest.raises(ParameterError, match="weights or weights_seed, not both"):
+        simulate(plant, ctrls, 0.05, weights_seed=6, weights=initial_weights(6, 2, n_rules))
+    with pytest.raises(ParameterError, match="weights_seed"):
+        simulate(plant, ctrls, 0.05, weights_seed=-1)

@@ -243,3 +243,17 @@ def test_a_case_written_back_as_a_file_keeps_its_basis(value):
     again = parse_experiment(dumps_toml(doc), "replay.toml")
     assert again.config["controller"]["basis"] == exp.config["controller"]["basis"]
     assert again.fingerprint == exp.fingerprint
+
+
+@pytest.mark.parametrize("word", ["loop", "full"])
+def test_a_one_loop_file_is_described_by_its_own_word(word, tmp_path, capsys):
+    # With one loop "full" and "loop" are the same two states; validate and simulate printed
+    # "basis full" for a file that said "loop".
+    path = _write(tmp_path, ROOT / "analysis" / "plants" / "pendulum.toml", f'"{word}"')
+    assert main(["validate", path, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["controller"]["rules"]["basis"] == word
+    assert main(["validate", path]) == 0
+    assert f"basis {word}: 9 rules per estimator (3 sets on 2 states)" in capsys.readouterr().out
+    assert main(["simulate", path, "--t-final", "0.05", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["rules"]["basis"] == word and "_basis" not in d

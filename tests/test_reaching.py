@@ -271,3 +271,43 @@ def test_the_n_time_figure_shows_both_layers_it_names(delta, tail, low):
     bottom, top = theta_ylim(delta, tail, -0.4)
     assert bottom == pytest.approx(low) and top == 0.8
     assert all(bottom < d < top for d in (delta, tail) if math.isfinite(d) and d > 1e-12)
+
+
+def test_the_tail_layer_takes_the_samples_the_simulator_sized_delta_from():
+    # The report's tail layer took its window from the end rebuilt from the samples,
+    # t[-1] + (t[-1] - t[-2]), which at t_final = 0.24 s (dt = 1 ms) lies above 0.24: the
+    # sample at t_final / 2 fell out of the window that the simulator, the ledger and
+    # max_abs_tail include, and one run had two tail layers. A spike of eps on that sample
+    # tells the windows apart.
+    import dataclasses
+
+    import sympy as sp
+
+    from fvsafc.audit.traces import reaching_analysis
+    from fvsafc.control.controller import fvsafc_controller
+    from fvsafc.control.params import FVSAFCParams
+    from fvsafc.model.plant import Plant
+    from fvsafc.simulation.signals import max_abs_tail
+    from fvsafc.simulation.simulator import simulate
+
+    x1, x1d, x1t = sp.symbols("x1 x1dot x1_tau", real=True)
+    plant = Plant(name="p", f=(-x1 - x1d,), g=(sp.Rational(1, 2) * sp.tanh(x1t),),
+                  tau=(sp.Rational(1, 10),), x0=(0.5, 0.0))
+    gains = FVSAFCParams.from_flat(sigma1=0.06, sigma2=0.01, mu1=1.4, mu2=1.3, k1=230.0,
+                                   k2=185.0, omega1=1.1, omega2=0.4, lambda1=0.01,
+                                   lambda2=0.01)
+    t_final = 0.24
+    run = simulate(plant, [fvsafc_controller(gains, sp.Integer(0), n_states=2)], t_final)
+    mid = int(np.searchsorted(run.t, 0.5 * t_final))
+    assert run.t[mid] >= 0.5 * t_final > run.t[mid - 1]
+    assert run.t[-1] + (run.t[-1] - run.t[-2]) > t_final      # the case the rebuild got wrong
+    eps = run.eps.copy()
+    eps[mid, 0] = 10.0 * np.abs(eps).max()
+    spiked = dataclasses.replace(run, eps=eps)
+    D = max_abs_tail(run.t, eps[:, 0], 0.5 * t_final)
+    assert D == abs(eps[mid, 0])
+    assert spiked.reaching()[0]["tail_layer"]["D"] == D
+    assert spiked.as_dict()["reaching"][0]["tail_layer"]["D"] == D
+    ledger = reaching_analysis(spiked, [fvsafc_controller(gains, sp.Integer(0), n_states=2)], 0,
+                               tail_start=0.5 * t_final)
+    assert ledger["D"] == D

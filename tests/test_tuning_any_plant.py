@@ -328,7 +328,7 @@ def test_the_tuning_table_names_whose_gains_an_untuned_controller_runs(example, 
                                     objective=0.1, n_simulations=0)
     table = format_tuning_table(types.SimpleNamespace(example=example,
                                                       tuning={"fvsafc": untuned}))
-    assert f"| fvsafc | {own} | {own} | 0.1000 |" in table
+    assert f"| fvsafc | {own} | {own} | 0.1 |" in table
 
 
 def test_a_hand_edited_cache_is_tuned_again_not_trusted(tuned, tmp_path, capsys):

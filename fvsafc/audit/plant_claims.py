@@ -199,9 +199,13 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
                      "max_v_norm": float(run.v_norm.max())})
     ok = all(r["finite"] for r in rows)
     fine = [r for r in rows if "max_abs_x" in r]
+    # Run k's seeds are the subject's (a file's seed and weights seed, plus k).
+    pairs = [subject.study_seeds(k + 1)[k] for k in ctx.profile.seeds]
+    seeds = f"seeds {[p[0] for p in pairs]}" + (
+        "" if all(a == b for a, b in pairs) else f", weights seeds {[p[1] for p in pairs]}")
     evidence = (f"{_label(subject)}: {len(rows)} run{'s' if len(rows) != 1 else ''} of "
                 f"{fmt(subject.run.get('t_final', 10.0))} s "
-                f"(seeds {list(ctx.profile.seeds)}): "
+                f"({seeds}): "
                 + (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in fine), 3)}, max |u| = "
                    f"{fmt_num(max(r['max_abs_u'] for r in fine), 3)}, max |v| = "
                    f"{fmt_num(max(r['max_v_norm'] for r in fine), 3)}" if fine else "none finished")
@@ -262,11 +266,9 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
         ``refuted`` if theta exceeds T one sample before the entry, a loop never enters, or
         ``t_r > T / N_min``; ``holds under`` N_min > 0 when e' = 0 while reaching; ``holds``.
     """
-    from fvsafc.simulation.reaching import reaching_report
 
     _, run, ctrls = _runs(ctx, subject)[0]
-    loops = [r for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                                        floor=run.metrics.band) if r["applicable"]]
+    loops = [r for r in run.reaching(floor=run.metrics.band) if r["applicable"]]
     if not loops:
         return Outcome("holds under", f"{_label(subject)}: no loop uses the two-power law (15)",
                        0, condition="(32) concerns the two-power reaching law only")

@@ -42,12 +42,10 @@ def self_consistent_loops(runs: list[tuple[str, object]]) -> list[dict]:
         checks after t_r (``invariant``, ``max_s_over_delta``, ``first_exit``, ``e36_holds``,
         ``e37_holds``, ``max_e_over_e36``, ``max_edot_over_e37``; None where not reached).
     """
-    from fvsafc.simulation.reaching import reaching_report
 
     out = []
     for label, run in runs:
-        for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                                 floor=run.metrics.band):
+        for r in run.reaching(floor=run.metrics.band):
             if r["applicable"]:
                 lay = r["layer"]
                 out.append({"run": label, "loop": r["loop"], "reached": r["reached"],

@@ -216,7 +216,6 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
     Refuted if theta at the last sample before the entry already exceeds T, or t_r > T / N_min.
     Judged on Examples 1 and 2 and on the user plants of :data:`USER_PLANTS`.
     """
-    from fvsafc.simulation.reaching import reaching_report
 
     def _label(r: dict) -> str:   # "1.2" for Example 1 loop 2, "name.1" for a user plant
         name = r["example"]
@@ -225,8 +224,7 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
     loops = []
     for name, run in [(name, traces.example_run(name, "nominal", ctx.profile.seeds[0])[0])
                       for name in ("example1", "example2")] + _user_plant_runs():
-        for r in reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                                 floor=run.metrics.band):
+        for r in run.reaching(floor=run.metrics.band):
             loops.append({"example": name, **r})
     ours = {**ours, "theta_time": loops}
     two_power = [r for r in loops if r["applicable"]]

@@ -47,7 +47,9 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
     variant : str
         Example 1's ``"nominal"``, ``"varying"`` or ``"step"``.
     seed : int
-        Initial weights and noise.
+        Run k of the subject's runs over seeds: scenario seed ``subject.seed + k`` and weights
+        seed ``subject.weights_seed + k`` (:meth:`Example.study_seeds`; ``k`` and ``k`` for
+        the built-in examples), so run 0 of a file is ``fvsafc simulate FILE``'s.
     gain_scale : float
         Multiplies k1 and k2 of every loop (Remark 3).
     baseline : str
@@ -87,7 +89,9 @@ def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 
         A built-in example or a user plant (:func:`fvsafc.experiments.subject.study_subject`);
         its ``run`` options (horizon, period, substeps, band) apply.
     seed : int
-        Initial weights and noise.
+        Run k of the subject's runs over seeds: scenario seed ``subject.seed + k`` and weights
+        seed ``subject.weights_seed + k`` (:meth:`Example.study_seeds`; ``k`` and ``k`` for
+        the built-in examples), so run 0 of a file is ``fvsafc simulate FILE``'s.
     gain_scale : float
         Multiplies k1 and k2 of every loop (Remark 3).
     baseline : str
@@ -115,8 +119,9 @@ def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 
         raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
     opts = dict(subject.run)
     t_final = opts.pop("t_final", 10.0)
-    return simulate(subject.plant(subject.variants[0]), ctrls, t_final, seed=seed, throw=True,
-                    **opts), tuple(ctrls)
+    scenario, weights = subject.study_seeds(seed + 1)[seed]
+    return simulate(subject.plant(subject.variants[0]), ctrls, t_final, seed=scenario,
+                    weights_seed=weights, throw=True, **opts), tuple(ctrls)
 
 
 def loop_gains(ctrl) -> tuple[float, ...]:

@@ -20,13 +20,16 @@ __all__ = ["RULE_WARNING", "rule_cost", "rule_warning", "cost_line", "describe_i
 RULE_WARNING = 2_000
 
 
-def describe_inputs(controllers) -> str | list:
+def describe_inputs(controllers, declared=None) -> str | list:
     """Which states the fuzzy estimators read: ``"full"``, ``"loop"`` or the lists.
 
     Parameters
     ----------
     controllers : sequence of LoopController
         One per loop.
+    declared : str or sequence, optional
+        The file's ``controller.basis``: the name printed when the inputs match it (with one
+        loop, ``"full"`` and ``"loop"`` are the same two states, and the file's word is kept).
 
     Returns
     -------
@@ -41,14 +44,18 @@ def describe_inputs(controllers) -> str | list:
         return "none"
     n = len(controllers)
     inputs = tuple(tuple(c.f_inputs) for c in controllers if c.uses_fuzzy)
-    for name in ("full", "loop"):
+    names = ("full", "loop")
+    if isinstance(declared, str) and declared in names:
+        names = (declared, *(x for x in names if x != declared))
+    for name in names:
         expected = estimator_inputs(name, n)
         if inputs == tuple(expected[i] for i, c in enumerate(controllers) if c.uses_fuzzy):
             return name
     return [list(x) for x in inputs]
 
 
-def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = True) -> dict:
+def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = True,
+              basis=None) -> dict:
     """Rules, weights, flops per step and expected time of one run.
 
     Parameters
@@ -63,6 +70,8 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
         Also count the flops of a control step
         (:func:`fvsafc.benchmarks.flops.flops_per_step`; a sympy pass over the plant and
         laws, about a second for 4 loops).
+    basis : str or sequence, optional
+        The file's ``controller.basis`` (:func:`describe_inputs`).
 
     Returns
     -------
@@ -80,7 +89,7 @@ def rule_cost(plant, controllers, *, n_steps: int, substeps: int, flops: bool = 
     rules = max((c.basis_f.n_rules for c in fuzzy), default=0)
     size = {"n_loops": plant.n_loops, "n_steps": int(n_steps), "substeps": int(substeps),
             "n_rules": rules}
-    out = {"basis": describe_inputs(controllers), "rules_per_estimator": rules,
+    out = {"basis": describe_inputs(controllers, basis), "rules_per_estimator": rules,
            "sets_per_input": fuzzy[0].basis_f.n_sets if fuzzy else 0,
            "states_per_estimator": fuzzy[0].basis_f.n_inputs if fuzzy else 0,
            "weights": sum(c.basis_f.n_rules + c.basis_g.n_rules for c in fuzzy),

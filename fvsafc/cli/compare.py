@@ -31,8 +31,10 @@ def register(p: argparse.ArgumentParser) -> None:
     _args.add_subject(p)
     p.add_argument("--seeds", type=_args.count, default=5, metavar="N",
                    help="number of seeds S..S+N-1 (initial weights, scenario noise)")
-    p.add_argument("--seed", type=_args.seed, default=0, metavar="S",
-                   help="first seed")
+    p.add_argument("--seed", type=_args.seed, default=None, metavar="S",
+                   help="first seed, of the scenario and the weights alike (default: 0, or "
+                        "the file's simulation.seed and weights_seed, so the first run is "
+                        "`fvsafc simulate FILE`'s)")
     p.add_argument("--variant", action="append", choices=variants, dest="variants",
                    help="example1 variant(s) to run (repeatable; default: all)")
     p.add_argument("--controller", action="append", choices=list(CONTROLLERS), dest="controllers",
@@ -123,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
     )
 
     subject = check(args)
-    result = compare(subject, seeds=range(args.seed, args.seed + args.seeds),
+    # Without --seed the subject's own runs: a file's seed and weights seed, each + k.
+    seeds = args.seeds if args.seed is None else range(args.seed, args.seed + args.seeds)
+    result = compare(subject, seeds=seeds,
                      variants=args.variants,
                      controllers=args.controllers, t_final=args.t_final,
                      eps_source=args.eps_source, tuning_t_final=args.tuning_t_final,

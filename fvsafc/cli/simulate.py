@@ -124,6 +124,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     if out.get("_save"):
         out["saved"] = str(res.save(out["_save"]))
     out.pop("_save", None)
+    out.pop("_basis", None)
     if json_out:
         print(json.dumps(out))
         return 0
@@ -253,7 +254,7 @@ def _example_run(args: argparse.Namespace) -> tuple:
 def _file_run(args: argparse.Namespace) -> tuple:
     """(plant, controllers, run options, header) of ``fvsafc simulate FILE``, flags applied."""
     from fvsafc.examples.registry import EXAMPLES
-    from fvsafc.experiments.build import build, initial_weights, n_rules
+    from fvsafc.experiments.build import build
     from fvsafc.experiments.subject import subject_from_experiment
     from fvsafc.studies.controllers import controllers_for
 
@@ -302,11 +303,10 @@ def _file_run(args: argparse.Namespace) -> tuple:
                                 eps_source=cfg["controller"]["eps_source"],
                                 tuning_t_final=subject.run.get("t_final"))
         kind = args.controller
-    weights = initial_weights(sim["weights_seed"], built.plant.n_loops, n_rules(built)) \
-        if args.controller in (None, cfg["controller"]["kind"]) else None
-    run = {k: sim[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound")}
-    if weights is not None:
-        run["weights"] = weights
+    # The file's weights seed for any controller (a fuzzy baseline's draw too), as compare
+    # takes it, so that compare's first row is this run.
+    run = {k: sim[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound",
+                               "weights_seed")}
     header = [f"{exp.name}: {kind} (eps {cfg['controller']['eps_source']}), case seed "
               f"{case.seed}, scenario seed {sim['seed']}, weights seed {sim['weights_seed']}, "
               f"{sim['t_final']:g} s at dt = {sim['dt']:g} s"]
@@ -314,7 +314,7 @@ def _file_run(args: argparse.Namespace) -> tuple:
         header.append(f"first of {exp.n_cases} cases; `fvsafc sweep {path}` runs them all")
     extra = {"experiment": exp.name, "file": str(path),
              "case": {"seed": case.seed, "params": case.params, "drawn": exp.draw(case.seed)},
-             "cases_in_sweep": exp.n_cases}
+             "cases_in_sweep": exp.n_cases, "_basis": cfg["controller"].get("basis")}
     return built.plant, ctrls, run, header, f"{exp.name}_", extra
 
 
@@ -357,7 +357,7 @@ def run(args: argparse.Namespace) -> int:
     # No flop count here: it needs the symbolic derivation, ~1 s that a warm run never spends
     # (fvsafc validate and fvsafc bench print it).
     cost = rule_cost(plant, ctrls, n_steps=round(opts["t_final"] / opts["dt"]),
-                     substeps=opts["substeps"], flops=False)
+                     substeps=opts["substeps"], flops=False, basis=extra.get("_basis"))
     header = [*header, cost_line(cost)]
     extra = {**extra, "_plot_dir": args.plot, "_prefix": prefix, "_save": args.save,
              "_format": args.fig_format,

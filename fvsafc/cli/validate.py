@@ -70,7 +70,8 @@ def describe(exp) -> dict:
                                           c.reaching_params)})
     rules = n_rules(built)
     n_steps = round(sim["t_final"] / sim["dt"])
-    cost = rule_cost(plant, built.controllers, n_steps=n_steps, substeps=sim["substeps"])
+    cost = rule_cost(plant, built.controllers, n_steps=n_steps, substeps=sim["substeps"],
+                     basis=cfg["controller"].get("basis"))
     memory = run_memory(n_loops=plant.n_loops, n_steps=n_steps, substeps=sim["substeps"],
                         n_rules=rules)
     out = {

@@ -142,6 +142,11 @@ class Example:
         What a study of a user file takes from it where that is not the file as written (the
         first case of its sweep, the FVSAFC gains of another kind of the family); empty when
         the study runs the file's own controller. Reports print it beside the runs.
+    seed, weights_seed : int
+        Scenario seed (coefficient variation, noise) and initial-weights seed of the study's
+        first run: a file's ``simulation.seed`` and ``simulation.weights_seed`` (its first
+        case's), 0 for the built-in examples. Run k of a study takes both plus k
+        (:meth:`study_seeds`), so its first run is the file's own.
     """
 
     name: str
@@ -161,6 +166,23 @@ class Example:
     eps_source: str = "oracle"
     inputs: tuple[tuple[int, ...], ...] = ()
     subject_note: str = ""
+    seed: int = 0
+    weights_seed: int = 0
+
+    def study_seeds(self, n: int) -> tuple[tuple[int, int], ...]:
+        """(scenario seed, weights seed) of the ``n`` runs of a study over seeds.
+
+        Parameters
+        ----------
+        n : int
+            Number of runs.
+
+        Returns
+        -------
+        tuple of (int, int)
+            Run k: ``(seed + k, weights_seed + k)``; for the built-in examples ``(k, k)``.
+        """
+        return tuple((self.seed + k, self.weights_seed + k) for k in range(n))
 
     def run_options(self) -> dict:
         """The options of :attr:`run` every run of a study takes (simulate's keywords).

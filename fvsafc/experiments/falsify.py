@@ -49,7 +49,6 @@ from fvsafc.experiments.config import Experiment, assign
 from fvsafc.experiments.schema import OBJECTIVES, load_experiment
 from fvsafc.experiments.toml_writer import config_document, dumps_toml
 from fvsafc.simulation.budget import TRACED_CALL_S, check_study_time, typical_run_seconds
-from fvsafc.simulation.reaching import reaching_report
 from fvsafc.simulation.simulator import SimulationDiverged
 from fvsafc.theory.bounds import reaching_time
 
@@ -162,8 +161,7 @@ def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Eval
             bounds.append(None)
         if k >= 0:
             exits.append(float(np.max(np.abs(s[k:]))) / delta)
-    reach = reaching_report(res.laws, t, res.s, res.e, res.edot, res.eps,
-                            floor=res.metrics.band)
+    reach = res.reaching(floor=res.metrics.band)
     theta, invariance, errors = _reaching_scores(reach)
     ev = Evaluation(0.0, max(ratios, default=0.0), max(exits, default=0.0), entries, bounds,
                     [float(d) for d in res.delta], [float(v) for v in res.s[0]],

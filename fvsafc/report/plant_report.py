@@ -62,7 +62,8 @@ class PlantReportConfig:
     quick : bool
         2 seeds at most, the ``ci`` ledger profile and short tuning runs.
     seeds : int
-        Seeds 0 .. seeds-1 of the runs and the comparison.
+        Number of runs of the subject and the comparison: the file's seed and weights seed
+        plus 0 .. seeds-1 (:meth:`fvsafc.examples.registry.Example.study_seeds`).
     command : str
         The command line that regenerates the report (quoted in captions).
     progress : callable
@@ -233,9 +234,10 @@ def _simulation(ctx: _Ctx) -> str:
     from fvsafc.audit import traces
     from fvsafc.report.reaching_section import theta_figure as _figure
     from fvsafc.simulation.plots import plot_run
-    from fvsafc.simulation.reaching import reaching_report
+    from fvsafc.studies.compare_tables import seeds_text
 
     subject = ctx.subject
+    seeds = subject.study_seeds(ctx.config.seeds)
     runs = [traces.subject_run(subject, k) for k in range(ctx.config.seeds)]
     res, ctrls = runs[0]
     n = len(ctrls)
@@ -243,10 +245,10 @@ def _simulation(ctx: _Ctx) -> str:
                for name in ("rms", "max_abs_u", "chattering", "energy", "reach_time")}
     settle = {k: [[r.metrics.settle_time[k][i] for r, _ in runs] for i in range(n)]
               for k in ("e", "edot", "s")}
-    theta = reaching_report(res.laws, res.t, res.s, res.e, res.edot, res.eps,
-                            floor=res.metrics.band, curve=True)
+    theta = res.reaching(floor=res.metrics.band, curve=True)
     paths = plot_run(res, ctx.fig_dir, prefix="run_")
-    ctx.data["simulation"] = {"seeds": ctx.config.seeds, "metrics": metrics, "settle": settle,
+    ctx.data["simulation"] = {"seeds": ctx.config.seeds, "run_seeds": [list(p) for p in seeds],
+                              "metrics": metrics, "settle": settle,
                               "reaching": [{k: v for k, v in r.items() if k != "curve"}
                                            for r in theta]}
     t_final = subject.run.get("t_final", 10.0)
@@ -254,8 +256,8 @@ def _simulation(ctx: _Ctx) -> str:
     lines = ["## Closed-loop runs", "",
              *([f"Note: {note}.", ""] if note else []),
              f"FVSAFC with the file's gains, {fmt(t_final)} s at dt = "
-             f"{fmt(subject.run.get('dt', 1e-3))} s, eps {subject.eps_source}, seeds "
-             f"0..{ctx.config.seeds - 1}: mean [min, max] over the seeds.", "",
+             f"{fmt(subject.run.get('dt', 1e-3))} s, eps {subject.eps_source}, "
+             f"{seeds_text(seeds)}: mean [min, max] over the seeds.", "",
              "| metric | " + " | ".join(f"loop {i + 1}" for i in range(n)) + " |",
              "| --- | " + " | ".join("---" for _ in range(n)) + " |"]
     labels = {"rms": "RMS e (38)", "max_abs_u": "max abs(u)", "chattering": "TV(u)/s",

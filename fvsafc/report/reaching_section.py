@@ -26,11 +26,9 @@ def _f(x, digits: int = 4) -> str:
 
 def _loops(name: str, seed: int, *, curve: bool = False) -> list[dict]:
     from fvsafc.audit.traces import example_run
-    from fvsafc.simulation.reaching import reaching_report
 
     run, _ = example_run(name, "nominal", seed)
-    return reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                           floor=run.metrics.band, curve=curve)
+    return run.reaching(floor=run.metrics.band, curve=curve)
 
 
 def _worst_cases(ctx) -> list[str]:
@@ -39,7 +37,6 @@ def _worst_cases(ctx) -> list[str]:
 
     from fvsafc.experiments.build import simulate_config
     from fvsafc.experiments.schema import load_experiment
-    from fvsafc.simulation.reaching import reaching_report
 
     root = Path(__file__).resolve().parents[2]
     rows, figures, data = [], [], {}
@@ -50,8 +47,7 @@ def _worst_cases(ctx) -> list[str]:
         exp = load_experiment(path)
         case = next(exp.cases(limit=1))
         res = simulate_config(exp.resolve(case.params, case.seed))
-        loops = reaching_report(res.laws, res.t, res.s, res.e, res.edot, res.eps,
-                                floor=res.metrics.band, curve=True)
+        loops = res.reaching(floor=res.metrics.band, curve=True)
         data[rel] = [{k: v for k, v in r.items() if k != "curve"} for r in loops]
         for r in loops:
             if not r["applicable"]:

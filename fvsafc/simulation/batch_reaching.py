@@ -133,5 +133,6 @@ def batch_reaching(
             out.append(CaseReaching(error.status, None))
             continue
         out.append(CaseReaching(STATUS_OK, reaching_report(
-            laws, times, tr["s"], tr["e"], tr["ed"], tr["eps"], floor=float(band))))
+            laws, times, tr["s"], tr["e"], tr["ed"], tr["eps"], floor=float(band),
+            tail_start=0.5 * float(t_final))))
     return out

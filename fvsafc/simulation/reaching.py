@@ -287,6 +287,7 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
         ``bound_holds``, ``layer`` (self-consistent, with the checks after t_r) and
         ``tail_layer``.
     """
+    from fvsafc.simulation.signals import max_abs_tail
     from fvsafc.theory.bounds import boundary_layer, reaching_time
 
     if law.reaching != "two_power":
@@ -342,7 +343,7 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     # The paper's reading: D from the run's tail, applied from t = 0.
     end = float(t[-1] + (t[-1] - t[-2])) if t.size > 1 else float(t[-1])
     start = 0.5 * end if tail_start is None else float(tail_start)
-    D_tail = float(np.max(np.abs(Delta[np.searchsorted(t, start):]), initial=0.0))
+    D_tail = float(max_abs_tail(t, Delta, start))
     tl = boundary_layer(D_tail, k1, k2, w1, w2)
     kt = _entry_index(s, float(tl.delta))
     tail = {"tail_start": start, "D": D_tail, "delta": float(tl.delta),

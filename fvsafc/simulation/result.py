@@ -190,6 +190,9 @@ class SimResult:
     gains : tuple of dict
         Per loop, the numbers that define its controller
         (:func:`fvsafc.simulation.export.controller_gains`); saved with the traces.
+    t_final : float or None
+        The horizon the run was asked for (None: a result assembled elsewhere, whose end is
+        taken from its samples).
     """
 
     t: np.ndarray
@@ -219,6 +222,38 @@ class SimResult:
     info: dict = field(default_factory=dict)
     laws: tuple = ()
     gains: tuple[dict, ...] = ()
+    t_final: float | None = None
+
+    @property
+    def tail_start(self) -> float | None:
+        """Start of the run's tail, ``t_final / 2``: D of the tail layer is sup |eps| over the
+        samples ``t >= t_final / 2``, the ones whose |eps| sized :attr:`delta`.
+
+        Returns
+        -------
+        float or None
+            None without :attr:`t_final`.
+        """
+        return None if self.t_final is None else 0.5 * self.t_final
+
+    def reaching(self, **kw) -> list[dict]:
+        """:func:`fvsafc.simulation.reaching.reaching_report` of this run, its tail at
+        :attr:`tail_start` (the samples the simulator sized :attr:`delta` from).
+
+        Parameters
+        ----------
+        **kw
+            Passed on (``floor``, ``curve``).
+
+        Returns
+        -------
+        list of dict
+            One per loop.
+        """
+        from fvsafc.simulation.reaching import reaching_report
+
+        kw.setdefault("tail_start", self.tail_start)
+        return reaching_report(self.laws, self.t, self.s, self.e, self.edot, self.eps, **kw)
 
     @property
     def success(self) -> bool:
@@ -263,11 +298,8 @@ class SimResult:
             out.update(self.metrics.as_dict())
             if self.laws:
                 from fvsafc.common.jsonsafe import json_safe
-                from fvsafc.simulation.reaching import reaching_report
 
-                out["reaching"] = json_safe(reaching_report(
-                    self.laws, self.t, self.s, self.e, self.edot, self.eps,
-                    floor=self.metrics.band))
+                out["reaching"] = json_safe(self.reaching(floor=self.metrics.band))
         if self.error is not None:
             out["failure"] = {"time": self.error.time, "loop": self.error.loop + 1,
                               "state": self.error.state}

@@ -60,9 +60,11 @@ from fvsafc.simulation.result import (
 )
 from fvsafc.simulation.setup import (
     check_run_options,
+    check_seed,
     checked_weights,
     control_grid,
     loop_arrays,
+    random_streams,
     run_tables,
 )
 from fvsafc.simulation.traced_run import run_case, traced_run
@@ -135,6 +137,7 @@ def simulate(
     band: float = 5e-3,
     divergence_bound: float = 1e6,
     throw: bool = False,
+    weights_seed: int | None = None,
 ) -> SimResult:
     """Simulate ``plant`` under one controller per loop: the closed loop (22) with the control
     law (15) and the adaptive law (14), sampled at ``dt``.
@@ -165,6 +168,10 @@ def simulate(
     throw : bool
         Raise the failure (:class:`SimulationDiverged`, :class:`DelayLookupFailed`) instead of
         returning a result with ``success`` False.
+    weights_seed : int, optional
+        Seeds the U[0, 1] initial weights instead of ``seed`` (the same draw ``seed`` would
+        make, from this seed): an experiment file's ``simulation.weights_seed``. Not with
+        ``weights``.
 
     Returns
     -------
@@ -182,6 +189,10 @@ def simulate(
         exceeds the ceiling (:func:`fvsafc.simulation.budget.check_run_size`).
     """
     check_run_options(plant, band, divergence_bound, seed)
+    if weights_seed is not None:
+        if weights is not None:
+            raise ParameterError("give weights or weights_seed, not both")
+        check_seed(weights_seed, "weights_seed")
     throw = boolean("throw", throw)
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
@@ -190,6 +201,8 @@ def simulate(
     tables, rng_w = run_tables(plant, controllers, t_final, dt, substeps, seed)
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
     if weights is None:
+        if weights_seed is not None:
+            rng_w = random_streams(weights_seed)[0]
         v = rng_w.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
     else:
         v = checked_weights(weights, (n_loops, 2, n_rules))
@@ -230,7 +243,7 @@ def simulate(
         eps_source=tuple(c.eps_source for c in controllers), seed=int(seed), dt=dt,
         substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
         laws=tuple(loop_law(c) for c in controllers),
-        gains=tuple(controller_gains(c) for c in controllers))
+        gains=tuple(controller_gains(c) for c in controllers), t_final=float(t_final))
 
 
 def simulate_batch(

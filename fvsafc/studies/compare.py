@@ -54,18 +54,29 @@ __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
            "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
            "METRIC_KEYS"]
 
-def _seed_list(seeds) -> tuple[int, ...]:
+def _seed_pairs(seeds, weights_seeds, setup: Example) -> tuple[tuple[int, int], ...]:
+    """(scenario seed, weights seed) of every run: a count from the subject's own seeds."""
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
         if seeds < 1:
             raise ParameterError(f"seeds must be >= 1, got {seeds}")
-        return tuple(range(int(seeds)))
+        pairs = setup.study_seeds(int(seeds))
+        if weights_seeds is None:
+            return pairs
+        seeds = [p[0] for p in pairs]
     out = tuple(int(s) for s in seeds)
     if not out or any(s < 0 for s in out):
         raise ParameterError(f"seeds must be a positive count or non-negative seeds, got {seeds}")
-    return out
+    if weights_seeds is None:
+        return tuple((s, s) for s in out)
+    w = tuple(int(s) for s in weights_seeds)
+    if len(w) != len(out) or any(s < 0 for s in w):
+        raise ParameterError(f"weights_seeds must be {len(out)} non-negative seeds, one per "
+                             f"seed, got {weights_seeds}")
+    return tuple(zip(out, w))
 
 
 def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
+            weights_seeds: Sequence[int] | None = None,
             variants: Sequence[str] | None = None,
             controllers: Sequence[str] | None = None, t_final: float = 10.0,
             eps_source: str = "oracle", tuning_t_final: float | None = None,
@@ -82,7 +93,13 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         :class:`~fvsafc.examples.registry.Example` (tuned by the search procedure of
         :mod:`fvsafc.studies.tuning`).
     seeds : int or sequence of int
-        A count ``N`` (seeds ``0..N-1``) or explicit seeds.
+        A count ``N``: the subject's own N runs (:meth:`Example.study_seeds`: scenario seeds
+        ``seed..seed+N-1`` and weights seeds ``weights_seed..weights_seed+N-1``, a file's
+        ``simulation.seed`` and ``weights_seed``; ``0..N-1`` for the built-in examples), so the
+        first run is ``fvsafc simulate``'s. Or explicit scenario seeds.
+    weights_seeds : sequence of int, optional
+        The initial-weights seed of each run (one per seed); default: the scenario seeds
+        (explicit seeds) or the subject's (a count).
     variants : sequence of str, optional
         Default: every variant of the example (Example 1: ``nominal``, ``varying``, ``step``).
     controllers : sequence of str, optional
@@ -121,7 +138,8 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     variants = sequence("variants", setup.variants if variants is None else variants)
     controllers = sequence("controllers", controllers or CONTROLLER_NAMES)
     check_compare_time(setup, seeds, variants, controllers, t_final)
-    seed_list = _seed_list(seeds)
+    pairs = _seed_pairs(seeds, weights_seeds, setup)
+    seed_list = tuple(p[0] for p in pairs)
     for v in variants:
         if v not in setup.variants:
             raise ParameterError(f"variant {v!r} is not one of {setup.name}'s variants")
@@ -147,15 +165,16 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
         for name in controllers:
             loops = controllers_for(setup, name, per_loop[name], eps_source)
             runs = []
-            for k, seed in enumerate(seed_list):
+            for k, (seed, w_seed) in enumerate(pairs):
                 try:
-                    res = simulate(plant, loops, t_final, seed=seed, throw=True, **run_opts)
+                    res = simulate(plant, loops, t_final, seed=seed, weights_seed=w_seed,
+                                   throw=True, **run_opts)
                 except SimulationDiverged as exc:
-                    runs.append({"seed": seed, "diverged": True, "diverged_at": exc.time,
-                                 "message": str(exc)})
+                    runs.append({"seed": seed, "weights_seed": w_seed, "diverged": True,
+                                 "diverged_at": exc.time, "message": str(exc)})
                     continue
-                runs.append({"seed": seed, "diverged": False, "wall_time_s": res.wall_time_s,
-                             **res.metrics.as_dict()})
+                runs.append({"seed": seed, "weights_seed": w_seed, "diverged": False,
+                             "wall_time_s": res.wall_time_s, **res.metrics.as_dict()})
                 if keep_traces and k == 0:
                     traces[(name, variant)] = res
             summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs,
@@ -163,7 +182,8 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     checks = (linear_robustness(setup, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
-                            eps_source, summaries, tuning, traces, checks)
+                            eps_source, summaries, tuning, traces, checks,
+                            tuple(p[1] for p in pairs))
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:

@@ -126,6 +126,9 @@ class ComparisonResult:
         The run of the first seed, for plots (not serialised); absent where it diverged.
     linear_checks : dict, optional
         :func:`fvsafc.design.margins.linear_robustness` of the linear SMC's gains (when it ran).
+    weights_seeds : tuple of int
+        The initial-weights seed of each run, one per entry of ``seeds``; empty: the scenario
+        seeds themselves.
     """
 
     example: str
@@ -138,6 +141,17 @@ class ComparisonResult:
     tuning: dict
     traces: dict = field(default_factory=dict, repr=False)
     linear_checks: dict | None = None
+    weights_seeds: tuple[int, ...] = ()
+
+    @property
+    def run_seeds(self) -> tuple[tuple[int, int], ...]:
+        """(scenario seed, weights seed) of every run.
+
+        Returns
+        -------
+        tuple of (int, int)
+        """
+        return tuple(zip(self.seeds, self.weights_seeds or self.seeds))
 
     def summary(self, controller: str, variant: str = "nominal") -> ControllerSummary:
         """The summary of one controller on one variant.
@@ -171,6 +185,7 @@ class ComparisonResult:
         """
         return {"example": self.example, "variants": list(self.variants),
                 "controllers": list(self.controllers), "seeds": list(self.seeds),
+                "weights_seeds": [w for _, w in self.run_seeds],
                 "t_final": self.t_final, "eps_source": self.eps_source,
                 "results": [{**s.as_dict(),
                              "max_abs_u_over_fvsafc": over_fvsafc_u(self.summaries, s)}

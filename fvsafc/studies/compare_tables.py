@@ -15,10 +15,16 @@ from fvsafc.common.formatting import fmt
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary, over_fvsafc_u
 
-__all__ = ["format_table", "format_tuning_table", "format_linear_checks", "OVER_MARK"]
+__all__ = ["format_table", "format_tuning_table", "format_linear_checks", "OVER_MARK",
+           "seeds_text"]
 
 #: Marks a max |u| cell above FVSAFC's on the same runs.
 OVER_MARK = " †"
+
+
+#: Format of the cells whose values span decades (RMS and energy): significant digits, so a
+#: controller at 1e-4 does not read 0.0001 beside one at 1.4e-4; the spread to 2 digits.
+SIGNIFICANT = "sig"
 
 
 def _cell(mean, std, n_fin, n_ok, spec: str) -> str:
@@ -26,7 +32,35 @@ def _cell(mean, std, n_fin, n_ok, spec: str) -> str:
         return "diverged"
     if math.isinf(mean):
         return "never" if n_fin == 0 else f"never in {n_ok - n_fin}/{n_ok}"
+    if spec == SIGNIFICANT:
+        return f"{mean:.4g} ± {std:.2g}"
     return f"{mean:{spec}} ± {std:{spec}}"
+
+
+def _span(values) -> str:
+    values = list(values)
+    if len(values) > 2 and values == list(range(values[0], values[0] + len(values))):
+        return f"{values[0]}..{values[-1]}"
+    return ", ".join(str(v) for v in values)
+
+
+def seeds_text(pairs) -> str:
+    """The runs' seeds in a few words: ``5 seeds 0..4``, and the weights seeds where they differ.
+
+    Parameters
+    ----------
+    pairs : sequence of (int, int)
+        (scenario seed, weights seed) of every run
+        (:attr:`~fvsafc.studies.compare_result.ComparisonResult.run_seeds`).
+
+    Returns
+    -------
+    str
+    """
+    scenario, weights = [p[0] for p in pairs], [p[1] for p in pairs]
+    n = len(pairs)
+    text = f"{n} seed{'s' if n != 1 else ''} {_span(scenario)}"
+    return text if weights == scenario else f"{text}, weights seeds {_span(weights)}"
 
 
 def _cells(s: ControllerSummary, key: str, spec: str, n_ok: int) -> list[str]:
@@ -68,7 +102,7 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
     out = []
     for v in variants:
         rows = [s for s in result.summaries if s.variant == v]
-        lines = [f"**{result.example} / {v}** ({len(result.seeds)} seeds, "
+        lines = [f"**{result.example} / {v}** ({seeds_text(result.run_seeds)}, "
                  f"{result.t_final:g} s, eps: {result.eps_source})", "",
                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         marked = False
@@ -84,9 +118,9 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
             umax = [c + (OVER_MARK if o else "")
                     for c, o in zip(_cells(s, "max_abs_u", ".1f", n_ok), over)]
             marked = marked or any(over)
-            row = ([s.controller] + _cells(s, "rms", ".4f", n_ok) + settle
+            row = ([s.controller] + _cells(s, "rms", SIGNIFICANT, n_ok) + settle
                    + _cells(s, "reach_time", ".3f", n_ok) + umax
-                   + _cells(s, "chattering", ".1f", n_ok) + _cells(s, "energy", ".4g", n_ok)
+                   + _cells(s, "chattering", ".1f", n_ok) + _cells(s, "energy", SIGNIFICANT, n_ok)
                    + [f"{s.n_diverged}/{len(s.seeds)}"])
             lines.append("| " + " | ".join(row) + " |")
         lines += ["", "reach: time into the controller's own layer (Phi for sat laws, delta of "
@@ -132,7 +166,7 @@ def format_tuning_table(result: ComparisonResult) -> str:
         edge = "; ".join(", ".join(e) or "-" for e in r.at_grid_edge)
         fallback = " (shared point)" if r.shared_fallback else ""
         gains = (gains + ["-"] * n_loops)[:n_loops]
-        lines.append("| " + " | ".join([name, *gains, f"{r.objective:.4f}{fallback}", ratio,
+        lines.append("| " + " | ".join([name, *gains, f"{r.objective:.4g}{fallback}", ratio,
                                         edge, str(r.n_simulations)]) + " |")
     return "\n".join(lines)
 
