@@ -77,8 +77,11 @@ def test_the_surface_panel_names_the_surface_and_its_unit(surface, title, unit):
     t = np.linspace(0.0, 1.0, 11)
     law = LoopLaw(surface, "two_power", (1.0, 0.5), (1.0, 1.0, 0.5, 0.5))
     res = SimpleNamespace(t=t, s=np.exp(-t)[:, None], e=np.exp(-t)[:, None], delta=None,
-                          laws=(law,), plant="p", controllers=("c",))
+                          laws=(law,), plant="p", controllers=("c",), units=("rad",))
     fig = run_figure(res, "surface")
     ax = fig.axes[0]
     assert ax.get_title().startswith(title) and ax.get_ylabel().endswith(unit)
+    # A plant that states no unit is labelled with none.
+    res.units = ()
+    assert run_figure(res, "surface").axes[0].get_ylabel() == "s loop 1"
     plt.close(fig)

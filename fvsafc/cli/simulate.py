@@ -92,7 +92,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         parameters).
     """
     from fvsafc.common.errors import ParameterError
-    from fvsafc.common.formatting import fmt
+    from fvsafc.common.formatting import fmt, in_unit, loop_units
     from fvsafc.simulation.simulator import SimulationDiverged
 
     try:
@@ -132,16 +132,20 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     for line in header:
         print(line)
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
-    rows = [("RMS e (38) [rad]", m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
+    # The unit of e in the row's name where every loop has the same; in the loop columns else.
+    units = loop_units(res.units, len(m.rms))
+    same = units[0] if len(set(units)) == 1 else ""
+    rows = [(in_unit("RMS e (38)", same), m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),
             ("reach |s| <= delta [s]", m.reach_time), ("delta", res.delta),
             ("max |u|", m.max_abs_u), ("chattering [TV(u)/s]", m.chattering),
             ("energy int u^2 dt", m.energy)]
     cells = [[fmt(x) for x in vals] for _, vals in rows]
-    width = max(len(c) for line in cells for c in [*line, f"loop {len(m.rms)}"])
-    print(f"{'metric':<26} " + "  ".join(f"{f'loop {i + 1}':<{width}}"
-                                         for i in range(len(m.rms))).rstrip())
+    heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
+             for i, u in enumerate(units)]
+    width = max(len(c) for line in cells for c in [*line, *heads])
+    print(f"{'metric':<26} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip())
     for (name, _), line in zip(rows, cells):
         print(f"{name:<26} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
     for path in out.get("plots", []):

@@ -77,6 +77,7 @@ def describe(exp) -> dict:
     out = {
         "file": exp.file, "experiment": exp.name,
         "plant": {"name": plant.name, "loops": plant.n_loops, "x0": list(plant.x0),
+                  "units": list(plant.units),
                   "coefficients": dict(plant.coefficients),
                   "variation": cfg["plant"].get("variation"), "noise": cfg["plant"].get("noise"),
                   "per_loop": loops},
@@ -122,7 +123,8 @@ def render(d: dict) -> str:
 
     p, c, s, r, w = d["plant"], d["controller"], d["simulation"], d["run"], d["sweep"]
     lines = [f"{d['file']}: valid experiment {d['experiment']!r}",
-             f"plant {p['name']}: {p['loops']} loop(s), x0 = {p['x0']}"]
+             f"plant {p['name']}: {p['loops']} loop(s), x0 = {p['x0']}"
+             + (f", outputs in {', '.join(p['units'])}" if p["units"] else "")]
     if p["coefficients"]:
         lines.append("  coefficients: " + ", ".join(f"{k} = {v:g}"
                                                     for k, v in p["coefficients"].items()))

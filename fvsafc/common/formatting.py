@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["fmt"]
+__all__ = ["fmt", "unit_of", "in_unit", "loop_units"]
 
 
 def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
@@ -40,3 +40,65 @@ def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
         if math.isinf(x):
             return inf if x > 0 else "-inf"
     return f"{x:.{digits}g}"
+
+
+def unit_of(unit: str, per_s: int = 0) -> str:
+    """The unit of an output's ``per_s``-th derivative: ``rad``, ``rad/s``, ``rad/s^2``.
+
+    Parameters
+    ----------
+    unit : str
+        Unit of the output ``q_i``; empty when not stated.
+    per_s : int
+        0 for ``q_i`` (and e), 1 for ``q_i'``, 2 for ``q_i''`` and the control u_i of (1).
+
+    Returns
+    -------
+    str
+        Empty when ``unit`` is.
+    """
+    if not unit:
+        return ""
+    return unit + ("", "/s", "/s^2")[per_s]
+
+
+def in_unit(label: str, unit: str, per_s: int = 0, *, brackets: str = "[]") -> str:
+    """``label [unit]`` (:func:`unit_of`), or ``label`` alone when no unit is stated.
+
+    Parameters
+    ----------
+    label : str
+        What is measured.
+    unit : str
+        Unit of the output; empty when not stated.
+    per_s : int
+        As in :func:`unit_of`.
+    brackets : str
+        The two characters around the unit.
+
+    Returns
+    -------
+    str
+    """
+    u = unit_of(unit, per_s)
+    return f"{label} {brackets[0]}{u}{brackets[1]}" if u else label
+
+
+def loop_units(units, n_loops: int) -> list[str]:
+    """One unit per loop: ``units`` as given (a plant's or a result's), or empty texts.
+
+    Parameters
+    ----------
+    units : str, sequence of str or None
+        One unit for every loop, one per loop, or nothing (not stated).
+    n_loops : int
+        Number of loops.
+
+    Returns
+    -------
+    list of str
+    """
+    if isinstance(units, str):
+        return [units] * n_loops
+    units = list(units or ())
+    return units if len(units) == n_loops else [""] * n_loops

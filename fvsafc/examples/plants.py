@@ -69,7 +69,8 @@ def example1(variant: str = "nominal") -> Plant:
         name=f"example1-{variant}", f=f, g=g, tau=(tau, tau), d=tuple(d),
         x0=(0.2, 0.5, 0.6, 0.4), coefficients=coefficients,
         variation=CoefficientVariation(0.5, 1.0) if variant != "nominal" else None,
-        description=f"Example 1 (39)-(42), {variant}: two coupled loops, tau = 0.7 cos t + 2")
+        description=f"Example 1 (39)-(42), {variant}: two coupled loops, tau = 0.7 cos t + 2",
+        units=("rad", "rad"))
 
 
 def example2(spring_k: float = DEFAULT_SPRING_K) -> Plant:
@@ -100,4 +101,5 @@ def example2(spring_k: float = DEFAULT_SPRING_K) -> Plant:
         tau=(sp.Rational(3, 10), sp.Rational(1, 5)), x0=(0.5, 0.5, -1.0, 2.0),
         coefficients={"G": 9.8, "m": 10.0, "M": 10.0, "L": 1.0, "k": float(spring_k)},
         noise=DisturbanceNoise(0.0, 0.5, 3.0),
-        description=f"Example 2 (43)-(45): two pendulums on carts, spring k = {spring_k:g} N/m")
+        description=f"Example 2 (43)-(45): two pendulums on carts, spring k = {spring_k:g} N/m",
+        units=("rad", "rad"))

@@ -139,7 +139,9 @@ def build_plant(cfg: dict) -> Plant:
     try:
         return Plant(name=name, f=tuple(f), g=tuple(g), tau=tau, d=d, x0=tuple(p["x0"]),
                      coefficients=coefficients, variation=variation, noise=noise,
-                     description=description)
+                     description=description,
+                     units=tuple(p["units"]) if "units" in p else
+                     (base.units if base is not None else ()))
     except ParameterError as exc:
         raise ParameterError(f"plant: {exc}") from None
 

@@ -284,8 +284,9 @@ def fingerprint(config: dict, random: dict) -> str:
     Parameters
     ----------
     config : dict
-        The normalised configuration; its ``experiment`` table (name, description) is left
-        out, so renaming a file keeps its stored cases.
+        The normalised configuration; its ``experiment`` table (name, description) and the
+        plant's ``units`` (labels) are left out, so renaming a file or labelling its outputs
+        keeps its stored cases.
     random : dict
         ``[sweep.random]``.
 
@@ -295,6 +296,8 @@ def fingerprint(config: dict, random: dict) -> str:
         32 hex digits; includes :data:`FORMAT_VERSION`.
     """
     body = {k: v for k, v in config.items() if k != "experiment"}
+    if "units" in body.get("plant", {}):
+        body["plant"] = {k: v for k, v in body["plant"].items() if k != "units"}
     text = json.dumps({"v": FORMAT_VERSION, "config": canonical(body),
                        "random": canonical(random)}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:32]

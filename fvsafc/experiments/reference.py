@@ -108,6 +108,12 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Time-varying coefficients (Fig. 3): each coefficient times 1 + a r(t)."),
     KeyDoc("plant", "noise", "table", "see plant.noise", NO_DEFAULT,
            "Uniform disturbance noise added to d (Example 2)."),
+    KeyDoc("plant", "units", "string or array of strings",
+           "one text for every loop, or one per loop; 1 to 16 printable characters",
+           Said("none (rad for the examples)"),
+           "Unit of each output q_i (\"m\", \"rad\"), for figures, tables and saved traces: "
+           "q_i' is in unit/s, u_i in unit/s^2. Not given: nothing is labelled with a unit. "
+           "A label only: not part of a store's fingerprint."),
     KeyDoc("plant.variation", "amplitude", "number", ">= 0", 0.5,
            "Relative amplitude a of the variation.", low=0.0),
     KeyDoc("plant.variation", "cutoff_hz", "number", "> 0", 1.0,

@@ -37,6 +37,7 @@ from fvsafc.experiments.file_checks import (
     check_time_functions,
     with_values,
 )
+from fvsafc.model.plant import MAX_UNIT_LENGTH
 from fvsafc.simulation.setup import MAX_SEED
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
@@ -52,7 +53,7 @@ SECTIONS = {"experiment", "plant", "controller", "simulation", "sweep", "falsify
 KEYS = {
     "experiment": {"name", "description"},
     "plant": {"example", "variant", *PLANT_OPTIONS, "loops", "f", "g", "tau", "d", "x0",
-              "parameters", "variation", "noise"},
+              "parameters", "variation", "noise", "units"},
     "plant.variation": {"amplitude", "cutoff_hz", "order"},
     "plant.noise": {"low", "high", "start"},
     "controller": {"kind", "eps_source", "filter_time", "centres", "width", "reference", "loop",
@@ -259,6 +260,19 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
             out[key] = ck.strings(t[key], f"plant.{key}", loops)
     out["x0"] = (ck.numbers(t["x0"], "plant.x0", 2 * loops) if "x0" in t
                  else list(defaults["x0"]))
+    if "units" in t:
+        # One text for every loop, or one per loop; checked again by Plant.
+        units = t["units"]
+        if not isinstance(units, (str, list)):
+            raise ck.fail("plant.units", f"must be a string or an array of strings (one per "
+                                         f"loop), got {type(units).__name__} {units!r}")
+        out["units"] = ([ck.string(units, "plant.units")] * loops if isinstance(units, str)
+                        else ck.strings(units, "plant.units", loops))
+        for i, u in enumerate(out["units"]):
+            if not (u and u.strip() == u and len(u) <= MAX_UNIT_LENGTH and u.isprintable()):
+                raise ck.fail("plant.units", f"entry {i + 1} must be a printable text of 1 to "
+                                             f"{MAX_UNIT_LENGTH} characters without surrounding "
+                                             f"spaces, got {u!r}")
     if "variation" in t:
         v = ck.table(t["variation"], "plant.variation")
         ck.keys(v, "plant.variation")

@@ -217,6 +217,8 @@ def example_document(name: str, variant: str = "nominal") -> dict:
     for key in ("f", "g", "tau", "d"):
         p[key] = [expression_text(e) for e in getattr(plant, key)]
     p["x0"] = [float(v) for v in plant.x0]
+    if plant.units:
+        p["units"] = list(plant.units)
     p["parameters"] = {k: float(v) for k, v in plant.coefficients.items()}
     if plant.variation is not None:
         v = plant.variation

@@ -101,7 +101,7 @@ def config_document(cfg: Mapping, *, name: str, description: str = "") -> dict:
     p = cfg["plant"]
     plant = {k: p[k] for k in ("example", "variant", *PLANT_OPTIONS) if k in p}
     plant["loops"] = p["loops"]
-    for k in ("f", "g", "tau", "d"):
+    for k in ("f", "g", "tau", "d", "units"):
         if k in p:
             plant[k] = list(p[k])
     plant["x0"] = [float(v) for v in p["x0"]]

@@ -264,6 +264,28 @@ def check_expression(where: str, expr: sp.Expr) -> None:
                              f"closed form), got {expr}")
 
 
+#: Longest unit text: a label, not a sentence.
+MAX_UNIT_LENGTH = 16
+
+
+def _units(units, n: int) -> tuple[str, ...]:
+    """Validated ``units`` of a plant of ``n`` loops: empty, or one short printable text each."""
+    if isinstance(units, str):
+        raise ParameterError(f"units must be a sequence of one unit per loop ({n}), got the "
+                             f"string {units!r}")
+    items = tuple(sequence("units", units))
+    if items and len(items) != n:
+        raise ParameterError(f"units must hold one unit per loop ({n}), got {len(items)}: "
+                             f"{list(items)}")
+    for i, u in enumerate(items):
+        if not (isinstance(u, str) and u.strip() == u and 0 < len(u) <= MAX_UNIT_LENGTH
+                and u.isprintable()):
+            raise ParameterError(f"units[{i}] must be a printable text of 1 to "
+                                 f"{MAX_UNIT_LENGTH} characters without surrounding spaces, "
+                                 f"got {u!r}")
+    return items
+
+
 @dataclass(frozen=True)
 class Plant:
     """A plant of class (1) with one second-order loop per controller.
@@ -283,6 +305,10 @@ class Plant:
         Random part of ``d``.
     description : str
         One line for reports.
+    units : sequence of str
+        Unit of each loop's output ``q_i`` (``"rad"``, ``"m"``), one per loop, for labels and
+        saved traces (``q_i'`` is in unit/s, ``u_i`` in unit/s^2); empty: not stated, and
+        nothing is labelled with a unit.
     """
 
     name: str
@@ -295,6 +321,7 @@ class Plant:
     variation: CoefficientVariation | None = None
     noise: DisturbanceNoise | None = None
     description: str = ""
+    units: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -334,6 +361,7 @@ class Plant:
         for name in ("f", "g", "tau", "d"):
             for i, expr in enumerate(getattr(self, name)):
                 check_expression(f"{name}[{i}]", expr)
+        object.__setattr__(self, "units", _units(self.units, n))
         coef = set(self.coefficient_symbols)
         allowed_f = set(state(n)) | {t} | coef
         allowed_g = set(delayed(n)) | {t} | coef
@@ -411,7 +439,7 @@ class Plant:
                 tau[i] = sp.Float(h)
         return Plant(name=self.name, f=tuple(f), g=tuple(g), tau=tuple(tau), x0=self.x0,
                      d=self.d, coefficients=self.coefficients, variation=self.variation,
-                     noise=self.noise, description=self.description)
+                     noise=self.noise, description=self.description, units=self.units)
 
     def lumped(self, i: int) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
         """``(f_i, g_i, d_i)`` with canonical symbols.

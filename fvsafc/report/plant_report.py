@@ -133,7 +133,9 @@ def _studied(subject, ctrls) -> tuple[list[str], dict]:
              f"+ d_i(t) + u_i, x0 = {list(plant.x0)}"
              + (", coefficients " + ", ".join(f"{k} = {fmt(v, 6)}" for k, v in
                                              plant.coefficients.items())
-                if plant.coefficients else "") + ".", "",
+                if plant.coefficients else "")
+             + (", outputs q_i in " + ", ".join(plant.units) if plant.units
+                else ", no units stated (plant.units)") + ".", "",
              "| loop | f | g | tau | d | reference xd | gains | fuzzy basis |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for i, c in enumerate(ctrls):
@@ -160,7 +162,7 @@ def _studied(subject, ctrls) -> tuple[list[str], dict]:
     lines += ["", f"eps source of (14): {ctrls[0].eps_source}; every number above is the one "
               "the runs below use (defaults of the file's schema included).", ""]
     return lines, {"loops": loops, "x0": list(plant.x0),
-                   "coefficients": dict(plant.coefficients)}
+                   "coefficients": dict(plant.coefficients), "units": list(plant.units)}
 
 
 def _derivation(ctx: _Ctx) -> str:

@@ -18,6 +18,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
+from fvsafc.common.formatting import in_unit, loop_units
 
 __all__ = ["save_figure", "plot_run", "run_figure", "symlog_axis", "zoom_window", "PANELS",
            "FIGURE_FORMATS"]
@@ -148,7 +149,7 @@ def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 
 
 
 def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
-               loop_names: Sequence[str] | None = None, unit: str = "rad"):
+               loop_names: Sequence[str] | None = None, unit: str | None = None):
     """One panel of a :class:`~fvsafc.simulation.result.SimResult` as a matplotlib Figure.
 
     Parameters
@@ -162,8 +163,9 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
         Band drawn on the error and surface panels.
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
-    unit : str
-        Unit of the outputs (``rad`` in both examples).
+    unit : str, optional
+        Unit of every loop's output; by default each loop's of the run (its plant's ``units``,
+        ``rad`` in both examples), and no unit where the plant states none.
 
     Returns
     -------
@@ -174,6 +176,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
         raise ParameterError(f"panel must be one of {', '.join(PANELS)}, got {panel!r}")
     n = result.e.shape[1]
     names = list(loop_names or [f"loop {i + 1}" for i in range(n)])
+    units = loop_units(getattr(result, "units", ()) if unit is None else unit, n)
     t = result.t
     title = f"{result.plant} / {', '.join(dict.fromkeys(result.controllers))}"
     if panel == "tracking":
@@ -181,7 +184,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
         for i, ax in enumerate(axes[:, 0]):
             ax.plot(t, result.xd[:, i], "k--", lw=1.2, label="desired $x_d$")
             ax.plot(t, result.x[:, 2 * i], lw=1.2, label="actual $x$")
-            ax.set_ylabel(f"{names[i]} [{unit}]")
+            ax.set_ylabel(in_unit(names[i], units[i]))
             ax.legend(loc="upper right", fontsize=8)
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
@@ -190,12 +193,12 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     if panel == "error":
         fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
         for i in range(n):
-            panels = ((result.e, "e", unit), (result.edot, "e'", unit + "/s"))
-            for j, (sig, lab, u) in enumerate(panels):
+            panels = ((result.e, "e", 0), (result.edot, "e'", 1))
+            for j, (sig, lab, per_s) in enumerate(panels):
                 ax = axes[i, j]
                 ax.plot(t, sig[:, i], lw=1.0, label=f"${lab}_{i + 1}$")
                 ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
-                ax.set_ylabel(f"{lab} {names[i]} [{u}]")
+                ax.set_ylabel(in_unit(f"{lab} {names[i]}", units[i], per_s))
                 ax.grid(alpha=0.3)
                 ax.legend(loc="upper right", fontsize=8)
                 # The tightest tail that holds data: near the band if the trace settles
@@ -229,7 +232,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
             # Surface (2) is s = e + ...: the unit of e; the linear and terminal surfaces
             # are s = e' + ...: the unit of e'.
             rate = bool(result.laws) and result.laws[i].surface != "fast_terminal"
-            ax.set_ylabel(f"s {names[i]} [{unit}{'/s' if rate else ''}]")
+            ax.set_ylabel(in_unit(f"s {names[i]}", units[i], 1 if rate else 0))
             symlog_axis(ax, band)
             ax.grid(alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)
@@ -241,7 +244,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(t, result.u[:, i], lw=0.8, label=f"$u_{i + 1}$")
-        ax.set_ylabel(f"u {names[i]} [{unit}/s$^2$]")
+        ax.set_ylabel(in_unit(f"u {names[i]}", units[i], 2).replace("^2", "$^2$"))
         symlog_axis(ax, 1.0)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
@@ -251,7 +254,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
 
 
 def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float = 5e-3,
-             loop_names: Sequence[str] | None = None, unit: str = "rad",
+             loop_names: Sequence[str] | None = None, unit: str | None = None,
              fmt: str = "png") -> list[Path]:
     """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as files.
 
@@ -267,8 +270,8 @@ def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: floa
         Band drawn on the error and surface panels.
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
-    unit : str
-        Unit of the outputs (``rad`` in Example 1).
+    unit : str, optional
+        As in :func:`run_figure`.
     fmt : str
         File format, one of :data:`FIGURE_FORMATS`; also the suffix.
 

@@ -193,6 +193,8 @@ class SimResult:
     t_final : float or None
         The horizon the run was asked for (None: a result assembled elsewhere, whose end is
         taken from its samples).
+    units : tuple of str
+        Unit of each loop's output (the plant's ``units``); empty: not stated.
     """
 
     t: np.ndarray
@@ -223,6 +225,7 @@ class SimResult:
     laws: tuple = ()
     gains: tuple[dict, ...] = ()
     t_final: float | None = None
+    units: tuple[str, ...] = ()
 
     @property
     def tail_start(self) -> float | None:

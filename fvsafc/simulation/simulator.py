@@ -243,7 +243,8 @@ def simulate(
         eps_source=tuple(c.eps_source for c in controllers), seed=int(seed), dt=dt,
         substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
         laws=tuple(loop_law(c) for c in controllers),
-        gains=tuple(controller_gains(c) for c in controllers), t_final=float(t_final))
+        gains=tuple(controller_gains(c) for c in controllers), t_final=float(t_final),
+        units=plant.units)
 
 
 def simulate_batch(

@@ -32,6 +32,7 @@ import numpy as np
 from fvsafc.common.checks import boolean, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.formatting import in_unit, loop_units
 from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import Example
@@ -183,7 +184,7 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
               if "linear-smc" in controllers else None)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks,
-                            tuple(p[1] for p in pairs))
+                            tuple(p[1] for p in pairs), setup.plant(variants[0]).units)
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:
@@ -286,9 +287,12 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
                         ax.tick_params(labelsize=7)
                 axes[r, 0].set_ylabel(name, fontsize=8, rotation=0, ha="right", va="center",
                                       color=colours[name])
+            units = loop_units(next(iter(runs.values())).units, n)
             for i in range(n):
-                axes[0, 2 * i].set_title(f"e{i + 1} = x{i + 1} - xd{i + 1} (rad)", fontsize=9)
-                axes[0, 2 * i + 1].set_title(f"control u{i + 1} (rad/s^2)", fontsize=9)
+                axes[0, 2 * i].set_title(in_unit(f"e{i + 1} = x{i + 1} - xd{i + 1}", units[i],
+                                                 brackets="()"), fontsize=9)
+                axes[0, 2 * i + 1].set_title(in_unit(f"control u{i + 1}", units[i], 2,
+                                                     brackets="()"), fontsize=9)
                 if yscale == "symlog":
                     # Shared per column: the scale and ticks set on one row hold for all.
                     symlog_axis(axes[0, 2 * i], band, linscale=2.0)

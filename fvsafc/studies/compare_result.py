@@ -129,6 +129,8 @@ class ComparisonResult:
     weights_seeds : tuple of int
         The initial-weights seed of each run, one per entry of ``seeds``; empty: the scenario
         seeds themselves.
+    units : tuple of str
+        Unit of each loop's output (the plant's ``units``); empty: not stated.
     """
 
     example: str
@@ -142,6 +144,7 @@ class ComparisonResult:
     traces: dict = field(default_factory=dict, repr=False)
     linear_checks: dict | None = None
     weights_seeds: tuple[int, ...] = ()
+    units: tuple[str, ...] = ()
 
     @property
     def run_seeds(self) -> tuple[tuple[int, int], ...]:
@@ -185,7 +188,7 @@ class ComparisonResult:
         """
         return {"example": self.example, "variants": list(self.variants),
                 "controllers": list(self.controllers), "seeds": list(self.seeds),
-                "weights_seeds": [w for _, w in self.run_seeds],
+                "weights_seeds": [w for _, w in self.run_seeds], "units": list(self.units),
                 "t_final": self.t_final, "eps_source": self.eps_source,
                 "results": [{**s.as_dict(),
                              "max_abs_u_over_fvsafc": over_fvsafc_u(self.summaries, s)}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from fvsafc.common.formatting import fmt
+from fvsafc.common.formatting import fmt, in_unit, loop_units
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary, over_fvsafc_u
 
@@ -94,7 +94,8 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
     variants = (variant,) if variant else result.variants
     n = result.summaries[0].n_loops if result.summaries else 0
     loops = range(1, n + 1)
-    head = (["controller"] + [f"RMS e{i} (rad)" for i in loops]
+    units = loop_units(result.units, n)
+    head = (["controller"] + [in_unit(f"RMS e{i}", units[i - 1], brackets="()") for i in loops]
             + [f"settle {sig}{i} (s)" for i in loops for sig in ("e", "e'")]
             + [f"reach s{i} (s)" for i in loops] + [f"max abs u{i}" for i in loops]
             + [f"chatter u{i} (1/s)" for i in loops] + [f"energy u{i}" for i in loops]

@@ -1,0 +1,124 @@
+"""The outputs' units of a plant: stated in the file, shown where values are labelled.
+
+A user plant of masses had been labelled rad and rad/s everywhere. ``plant.units`` states the
+unit of each output q_i (e' is in unit/s, u in unit/s^2); without it nothing is labelled with a
+unit; the paper's examples are in rad.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import pytest
+
+from fvsafc.cli import main
+from fvsafc.common.errors import ParameterError
+from fvsafc.examples.paper import get_example
+from fvsafc.experiments.schema import parse_experiment
+from fvsafc.simulation.plots import run_figure
+from fvsafc.simulation.simulator import simulate
+
+PENDULUM = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+COUPLED = Path(__file__).parents[1] / "analysis" / "plants" / "coupled.toml"
+
+
+def _file(tmp_path, source: Path, units: str | None, t_final: str = "0.2") -> str:
+    text = source.read_text()
+    if units is not None:
+        text = text.replace("[plant]\n", f"[plant]\nunits = {units}\n", 1)
+    text = text.replace("t_final = 5.0", f"t_final = {t_final}")
+    path = tmp_path / f"{source.stem}_units.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def _labels(res) -> dict[str, list[str]]:
+    out = {}
+    for panel in ("tracking", "error", "surface", "control"):
+        fig = run_figure(res, panel)
+        out[panel] = [ax.get_ylabel() for ax in fig.axes if ax.get_ylabel()]
+        plt.close(fig)
+    return out
+
+
+def test_a_file_s_units_label_the_figures_and_the_table(tmp_path, capsys):
+    path = _file(tmp_path, PENDULUM, '["m"]')
+    assert main(["validate", path, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant"]["units"] == ["m"]
+    assert main(["simulate", path]) == 0
+    out = capsys.readouterr().out
+    assert "RMS e (38) [m]" in out and "rad" not in out
+    exp = parse_experiment(Path(path).read_text(), path)
+    from fvsafc.experiments.build import simulate_config
+
+    res = simulate_config(exp.config)
+    assert res.units == ("m",)
+    labels = _labels(res)
+    assert labels["tracking"] == ["loop 1 [m]"]
+    assert labels["error"][:2] == ["e loop 1 [m]", "e' loop 1 [m/s]"]
+    assert labels["control"] == ["u loop 1 [m/s$^2$]"]
+    assert "rad" not in " ".join(sum(labels.values(), []))
+
+
+def test_without_units_nothing_is_labelled_with_one(tmp_path, capsys):
+    path = _file(tmp_path, PENDULUM, None)
+    assert main(["simulate", path]) == 0
+    out = capsys.readouterr().out
+    assert "RMS e (38) " in out and "[rad]" not in out
+    assert main(["compare", path, "--seeds", "1", "--controller", "fvsafc"]) == 0
+    table = capsys.readouterr().out
+    assert "| RMS e1 | settle e1" in table and "(rad)" not in table
+    exp = parse_experiment(Path(path).read_text(), path)
+    from fvsafc.experiments.build import simulate_config
+
+    labels = _labels(simulate_config(exp.config))
+    assert labels["tracking"] == ["loop 1"] and labels["control"] == ["u loop 1"]
+
+
+def test_one_text_for_every_loop_or_one_per_loop(tmp_path, capsys):
+    both = _file(tmp_path, COUPLED, '"m"', t_final="0.1")
+    assert main(["validate", both, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant"]["units"] == ["m", "m"]
+    mixed = _file(tmp_path, COUPLED, '["m", "rad"]', t_final="0.1")
+    assert main(["simulate", mixed]) == 0
+    out = capsys.readouterr().out
+    assert "loop 1 (m)" in out and "loop 2 (rad)" in out and "RMS e (38) [" not in out
+    assert main(["compare", mixed, "--seeds", "1", "--controller", "fvsafc"]) == 0
+    assert "| RMS e1 (m) | RMS e2 (rad) |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("units, reason", [
+    ('["m", "rad"]', "plant.units"),          # two for one loop
+    ('[""]', "plant.units"),
+    ('[" m"]', "plant.units"),
+    ('["a very long unit text"]', "plant.units"),
+    ("3", "plant.units"),
+])
+def test_bad_units_are_refused_in_one_line(units, reason, tmp_path, capsys):
+    path = _file(tmp_path, PENDULUM, units)
+    assert main(["validate", path]) == 1     # validate's "invalid file"
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and reason in err and "Traceback" not in err
+    assert main(["simulate", path]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and reason in err and "Traceback" not in err
+
+
+def test_units_are_labels_not_part_of_the_fingerprint(tmp_path):
+    plain = parse_experiment(Path(_file(tmp_path, PENDULUM, None)).read_text(), "a.toml")
+    labelled = parse_experiment(Path(_file(tmp_path, PENDULUM, '["m"]')).read_text(), "a.toml")
+    assert plain.fingerprint == labelled.fingerprint
+    assert labelled.config["plant"]["units"] == ["m"]
+
+
+def test_the_examples_are_in_rad_and_the_api_checks_units():
+    plant, ctrls = get_example("example2")
+    assert plant.units == ("rad", "rad")
+    res = simulate(plant, ctrls, 0.05)
+    assert _labels(res)["tracking"] == ["loop 1 [rad]", "loop 2 [rad]"]
+    with pytest.raises(ParameterError, match="one unit per loop"):
+        plant.with_changes(units=("m",))
+    with pytest.raises(ParameterError, match="a sequence of one unit per loop"):
+        plant.with_changes(units="m")
