@@ -106,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         The command's exit status: 0 (ok), 1 (a finding: a diverged run, a failed proof), 2
-        (an error above, or no command: the help is printed), 130 (interrupted).
+        (an error above, or no command: the help is printed), 3 (``export c --check``: the C
+        agrees with the simulator, its closed loop amplifies round-off), 130 (interrupted).
 
     Raises
     ------

@@ -12,6 +12,14 @@ from fvsafc.cli import _args
 NAME = "export"
 HELP = ("write the controllers of example1|example2|FILE.toml as a self-contained C99 library; "
         "--check runs the closed loop with it against the simulator")
+#: The exit statuses, as ``--help`` states them.
+EPILOG = ("exit status: 0 written (and with --check: passed, the C and its closed loop at "
+          "round-off); 1 --check failed: the C disagrees with the simulator; 2 invalid input, "
+          "no C compiler, or a compiler error or warning; 3 --check: the C agrees with the "
+          "simulator (shadow run), its closed loop moves beyond round-off by what the loop's "
+          "own sensitivity explains (docs/deploying.md)")
+#: Exit status of each verdict of --check.
+EXIT_STATUS = {"passed": 0, "failed": 1, "sensitive": 3}
 
 #: Export targets: the C99 library of fvsafc.codegen.c_export.
 TARGETS = ("c",)
@@ -27,6 +35,7 @@ def register(p: argparse.ArgumentParser) -> None:
     """
     from fvsafc.examples.registry import EXAMPLE_NAMES
 
+    p.epilog = EPILOG
     p.add_argument("target", choices=TARGETS, help="what to write: c (a C99 library)")
     p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
                                    f"FILE.toml (its first case)")
@@ -34,11 +43,18 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="folder for fvsafc_controller.h and fvsafc_controller.c (created)")
     p.add_argument("--check", action="store_true",
                    help="compile with cc (double and -DFVSAFC_FLOAT), run the closed loop with "
-                        "the C controller and compare u, s and the weights with the simulator")
+                        "the C controller and compare u, s and the weights with the simulator: "
+                        "the C fed the simulator's inputs (shadow) within 1e-9, the closed loop "
+                        "within 1e-9 or within 100 times the simulator's own movement under a "
+                        "last-bit change of its initial weights (exit status 3)")
     p.add_argument("--t-final", type=_args.positive, default=None,
                    help="horizon of the check (s); default the experiment's (10 s for the "
                         "examples)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+#: The table's row of the simulator's own run under a last-bit change of its initial weights.
+PERTURBED_LABEL = "simulator v0 +-1 ulp"
 
 
 def _row(label: str, deviation: dict, ns: str) -> str:
@@ -56,13 +72,22 @@ def _report(c: dict, dt: float) -> None:
         print(_row(f"{build} closed loop", b["closed_loop"]["deviation"],
                    f"{b['ns_per_step']:.0f}"))
         print(_row(f"{build} shadow", b["shadow"]["deviation"], ""))
-    print(f"the simulator itself under a last-bit change of its initial weights: u moves by "
-          f"{c['sensitivity']:.2e}")
-    verdict = "passed" if c["passed"] else "FAILED: " + "; ".join(c["reasons"])
+    print(_row(PERTURBED_LABEL, c["perturbed"]["deviation"], ""))
+    print(f"({PERTURBED_LABEL}: the simulator itself under a last-bit change of its initial "
+          f"weights, each way)")
     if c["note"]:
         print(f"note: {c['note']}")
-    print(f"{verdict} (tolerance {c['tolerance']:g} on u, s and ||v|| of the double build, "
-          f"closed loop and shadow)")
+    tol, factor = c["tolerance"], c["sensitivity_factor"]
+    if c["verdict"] == "passed":
+        print(f"passed: the C agrees with the simulator within {tol:g} (u, s and ||v|| of the "
+              f"double build, closed loop and shadow)")
+    elif c["verdict"] == "sensitive":
+        print(f"sensitive: the C agrees with the simulator (shadow within {tol:g}); its closed "
+              f"loop deviates by {', '.join(c['sensitive'])} (in parentheses: times the "
+              f"simulator's own movement under a last-bit change of its initial weights, at "
+              f"most {factor:g}): the loop amplifies round-off (exit status 3)")
+    else:
+        print(f"FAILED: {'; '.join(c['reasons'])}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,8 +101,9 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 (written, and the check passed), 1 (the check failed its tolerance), 2 (invalid
-        input, no C compiler, or a compilation error).
+        0 (written, and the check passed), 1 (the check failed: the C disagrees with the
+        simulator), 2 (invalid input, no C compiler, or a compilation error), 3 (the C agrees,
+        the closed loop is sensitive beyond round-off: :data:`EXIT_STATUS`).
     """
     from fvsafc.common.files import write_text_atomic
     from fvsafc.common.jsonsafe import json_safe
@@ -117,9 +143,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"{dep.title}: wrote {', '.join(written)}")
         if args.check:
             _report(result["check"], dt)
-    if args.check and not result["check"]["passed"]:
-        if args.json:
-            print(f"fvsafc export: check failed: {'; '.join(result['check']['reasons'])}",
-                  file=sys.stderr)
-        return 1
-    return 0
+    if not args.check:
+        return 0
+    c = result["check"]
+    if args.json and c["verdict"] == "failed":
+        print(f"fvsafc export: check failed: {'; '.join(c['reasons'])}", file=sys.stderr)
+    elif args.json and c["verdict"] == "sensitive":
+        print(f"fvsafc export: check: the C agrees with the simulator; its closed loop "
+              f"amplifies round-off: {', '.join(c['sensitive'])}", file=sys.stderr)
+    return EXIT_STATUS[c["verdict"]]

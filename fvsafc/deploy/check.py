@@ -5,7 +5,9 @@ controllers, the run options and the initial weights, exactly as ``fvsafc simula
 them. :func:`check` compiles the library (double, and float with ``-DFVSAFC_FLOAT``), runs the
 closed loop with it (:func:`fvsafc.deploy.closed_loop.run_closed_loop`), and reports the
 largest deviation of u, s, the weight norm ||v||, the estimates and the state from the
-simulator's traces over the whole run, and the C step's cost per control period.
+simulator's traces over the whole run, and the C step's cost per control period. Its verdict
+(:data:`VERDICTS`) judges the code by the shadow run and the closed loop against the loop's
+own sensitivity to round-off (:func:`verdict`).
 """
 
 from __future__ import annotations
@@ -28,11 +30,23 @@ from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.setup import control_grid
 from fvsafc.simulation.simulator import simulate
 
-__all__ = ["Deployment", "deployment", "check", "check_size", "TOLERANCE", "COMPARED"]
+__all__ = ["Deployment", "deployment", "check", "check_size", "verdict", "TOLERANCE",
+           "SENSITIVITY_FACTOR", "VERDICTS", "COMPARED"]
 
 #: Largest deviation of u, s and ||v|| of the double build, relative to the largest |value| of
 #: the simulator's trace: round-off level.
 TOLERANCE = 1e-9
+
+#: How many times the simulator's own movement under a last-bit change of its initial weights
+#: a closed-loop deviation may reach and still be the loop's amplification of round-off. The
+#: ratio measured where the closed loop left round-off (docs/deploying.md, six runs) was 0.13 to
+#: 8.6: the C's closed loop is one more round-off-perturbed run, whose deviation grows at the
+#: same events (e' crossing 0) by amounts that differ from run to run.
+SENSITIVITY_FACTOR = 100.0
+#: Outcomes of the check: the C and its closed loop agree with the simulator at round-off;
+#: the C agrees (shadow run) and its closed loop moves beyond round-off by no more than the
+#: loop's sensitivity explains; the C disagrees with the simulator.
+VERDICTS = ("passed", "sensitive", "failed")
 
 #: Compared traces: result key -> SimResult attribute.
 COMPARED = {"u": "u", "s": "s", "v_norm": "v_norm", "fhat": "fhat", "ghat": "ghat",
@@ -141,18 +155,71 @@ def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float
     return best / max(n, 1) * 1e9
 
 
-def _sensitivity(dep: Deployment, res, horizon: float) -> float:
-    """Largest relative change of the simulator's own u under a last-bit change of its initial
-    weights (each way): how much the closed loop amplifies round-off."""
+def _sensitivity(dep: Deployment, res, horizon: float) -> dict:
+    """Per trace of :data:`COMPARED`, the larger deviation of the simulator's own run under a
+    last-bit change of its initial weights, each way: how much the loop amplifies round-off."""
     s = dep.simulation
-    worst = 0.0
+    worst: dict = {}
     for toward in (np.inf, -np.inf):
         other = simulate(dep.plant, list(dep.controllers), horizon, dt=s["dt"],
                          substeps=s["substeps"], seed=s["seed"],
                          weights=np.nextafter(dep.weights, toward), band=s["band"],
                          divergence_bound=s["divergence_bound"])
-        worst = max(worst, _deviation(res.u, other.u)["relative"])
+        for key, attr in COMPARED.items():
+            d = _deviation(getattr(res, attr), getattr(other, attr))
+            if key not in worst or not d["relative"] <= worst[key]["relative"]:
+                worst[key] = d
     return worst
+
+
+def verdict(closed_loop: dict, shadow: dict, perturbed: dict, *,
+            tolerance: float = TOLERANCE, factor: float = SENSITIVITY_FACTOR) -> tuple:
+    """Judge the double build's deviations: the code by the shadow run, the closed loop against
+    the loop's own sensitivity.
+
+    For each of u, s and ||v||: the shadow run (the C fed the simulator's very inputs) must stay
+    within ``tolerance``, else the C disagrees with the simulator. The closed loop's deviation
+    within ``tolerance`` passes; beyond it, it is explained by the loop's amplification of
+    round-off when it is at most ``factor`` times the simulator's own deviation under a
+    last-bit change of its initial weights, and is a failure otherwise.
+
+    Parameters
+    ----------
+    closed_loop, shadow, perturbed : dict
+        Per trace of :data:`COMPARED`, a deviation (``relative`` is read): the C closed loop,
+        the shadow run and the perturbed simulator against the simulator's run.
+    tolerance : float
+        Round-off level of the relative deviations.
+    factor : float
+        :data:`SENSITIVITY_FACTOR`.
+
+    Returns
+    -------
+    verdict : str
+        One of :data:`VERDICTS`.
+    reasons : list of str
+        What makes it ``failed``.
+    sensitive : list of str
+        The closed-loop deviations beyond ``tolerance`` that the sensitivity explains, as
+        ``u 7.8e-08 (1.1x)``: the deviation and its ratio to the simulator's own.
+    """
+    reasons, sensitive = [], []
+    for key in CHECKED:
+        rel = shadow[key]["relative"]
+        if not rel <= tolerance:
+            reasons.append(f"shadow: relative deviation of {key} {rel:.3g} exceeds "
+                           f"{tolerance:g}")
+    for key in CHECKED:
+        rel, own = closed_loop[key]["relative"], perturbed[key]["relative"]
+        if rel <= tolerance:
+            continue
+        if rel <= factor * own:
+            sensitive.append(f"{key} {rel:.2g} ({rel / own:.2g}x)")
+        else:
+            reasons.append(f"closed loop: relative deviation of {key} {rel:.3g} exceeds "
+                           f"{tolerance:g} and {factor:g} times the simulator's own "
+                           f"{own:.3g} under a last-bit change of its initial weights")
+    return ("failed" if reasons else "sensitive" if sensitive else "passed"), reasons, sensitive
 
 
 def check_size(dep: Deployment, t_final: float | None = None) -> None:
@@ -188,11 +255,14 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
       very signals the simulator's controller read (the code compared without the closed
       loop's amplification of round-off).
 
-    The double build passes if, in both runs, u, s and ||v|| stay within ``tolerance`` of the
-    simulator's (relative to the largest value of each trace) and the closed loop runs to the
-    simulator's end with its status. ``sensitivity`` reports how far the simulator itself moves
-    under a last-bit change of its initial weights, the scale of round-off amplification in
-    this loop.
+    The double build is judged (:func:`verdict`): ``failed`` if the shadow run's u, s or
+    ||v|| leaves ``tolerance`` of the simulator's (relative to the largest value of each
+    trace), the plant under the simulator's u leaves its trajectory, the closed loop does not
+    run to the simulator's end with its status, or the closed loop's deviation exceeds both
+    ``tolerance`` and :data:`SENSITIVITY_FACTOR` times the simulator's own movement under a
+    last-bit change of its initial weights (``perturbed``, the scale of round-off amplification
+    in this loop); else ``sensitive`` if a closed-loop deviation exceeds ``tolerance``; else
+    ``passed``.
 
     Parameters
     ----------
@@ -212,10 +282,13 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
     Returns
     -------
     dict
-        ``passed``, ``reasons`` (what failed), ``tolerance``, ``t_final``, ``steps`` and
-        ``status`` of the simulator's run, ``sensitivity``, ``note`` (why a closed loop fails
-        whose shadow run passes, and where the float build's u first is not finite, if it is
-        not; else empty), and per build (``double``, ``float``): ``closed_loop``
+        ``verdict`` (of :data:`VERDICTS`), ``passed`` (the verdict is ``passed``),
+        ``reasons`` (what failed), ``sensitive`` (the closed-loop deviations the sensitivity
+        explains), ``tolerance``, ``sensitivity_factor``, ``t_final``, ``steps`` and
+        ``status`` of the simulator's run, ``perturbed`` (``deviation``: the simulator's own
+        under a last-bit change of its initial weights), ``sensitivity`` (its u), ``note``
+        (where the float build's u first is not finite, if it is not; else empty), and per
+        build (``double``, ``float``): ``closed_loop``
         (``status``, ``steps``, ``deviation``), ``shadow`` (``deviation``), ``ns_per_step``
         and ``first_nonfinite_u`` (the first step of each run whose u is not finite, or None);
         a deviation holds per trace of :data:`COMPARED` ``max_abs``, ``scale`` and
@@ -229,9 +302,10 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                    substeps=s["substeps"], seed=s["seed"], weights=dep.weights, band=s["band"],
                    divergence_bound=s["divergence_bound"])
     rules = dep.weights.shape[2]
+    perturbed = _sensitivity(dep, res, horizon)
     out = {"t_final": horizon, "steps": int(len(res.t)), "status": res.status,
-           "tolerance": tolerance, "sensitivity": _sensitivity(dep, res, horizon),
-           "reasons": []}
+           "tolerance": tolerance, "sensitivity_factor": SENSITIVITY_FACTOR,
+           "perturbed": {"deviation": perturbed}, "sensitivity": perturbed["u"]["relative"]}
     opts = {"t_final": horizon, "dt": s["dt"], "substeps": s["substeps"], "seed": s["seed"],
             "divergence_bound": s["divergence_bound"]}
     with tempfile.TemporaryDirectory(prefix="fvsafc-c-") as tmp:
@@ -255,26 +329,20 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                                       "shadow": _first_nonfinite(shadow["u"])}}
     d = out["double"]
     loop = d["closed_loop"]
+    out["verdict"], reasons, out["sensitive"] = verdict(
+        loop["deviation"], d["shadow"]["deviation"], perturbed, tolerance=tolerance)
+    runs = []
     if loop["steps"] != out["steps"] or loop["status"] != res.status:
-        out["reasons"].append(f"the C closed loop ran {loop['steps']} steps ({loop['status']}), "
-                              f"the simulator {out['steps']} ({res.status})")
+        runs.append(f"the C closed loop ran {loop['steps']} steps ({loop['status']}), the "
+                    f"simulator {out['steps']} ({res.status})")
     if d["shadow"]["deviation"]["x"]["max_abs"] != 0.0:
         # The plant under the simulator's own u must retrace its run to the bit.
-        out["reasons"].append("the plant driven by the simulator's u left the simulator's "
-                              "trajectory")
-    for run_name in ("shadow", "closed_loop"):
-        for key in CHECKED:
-            rel = d[run_name]["deviation"][key]["relative"]
-            if not rel <= tolerance:
-                out["reasons"].append(f"{run_name.replace('_', ' ')}: relative deviation of "
-                                      f"{key} {rel:.3g} exceeds {tolerance:g}")
-    out["passed"] = not out["reasons"]
-    shadow_ok = all(d["shadow"]["deviation"][key]["relative"] <= tolerance for key in CHECKED)
+        runs.append("the plant driven by the simulator's u left the simulator's trajectory")
+    if runs:
+        out["verdict"] = "failed"
+    out["reasons"] = runs + reasons
+    out["passed"] = out["verdict"] == "passed"
     notes = []
-    if shadow_ok and not out["passed"]:
-        notes.append(f"fed the simulator's signals the C controller agrees within {tolerance:g}; "
-                     f"the closed loop amplifies round-off (the simulator itself moves u by "
-                     f"{out['sensitivity']:.2g} under a last-bit change of its initial weights)")
     bad = out["float"]["first_nonfinite_u"]
     for run_name in ("shadow", "closed_loop"):
         if bad[run_name] is not None:
