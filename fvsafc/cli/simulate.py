@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Callable
 
 from fvsafc.cli import _args
 
@@ -56,7 +57,9 @@ def register(p: argparse.ArgumentParser) -> None:
     _args.add_plot(p, "the figure panels (tracking, error, surface, control)")
     p.add_argument("--save", metavar="FILE", type=_args.path,
                    help="write every trace with units and the run's metadata to FILE (.csv, "
-                        ".npz, .mat or .parquet with pyarrow)")
+                        ".npz, .mat or .parquet with pyarrow), with the inputs of the "
+                        "exported C library at every step: v0, x, x_tau, ref, lumped "
+                        "(docs/deploying.md)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: the metrics and what ran (plant, controller, "
                         "gains, seed, t_final, dt)")
@@ -83,7 +86,8 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     header : list of str
         Lines printed above the table.
     extra : dict, optional
-        Keys added to the JSON object; ``_plot_dir`` and ``_prefix`` ask for figures.
+        Keys added to the JSON object; ``_plot_dir`` and ``_prefix`` ask for figures,
+        ``_save`` a file, with ``_harness(res) -> dict`` the C library's inputs in it.
 
     Returns
     -------
@@ -122,9 +126,10 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     out.pop("_format", None)
     out.pop("_prefix", None)
     if out.get("_save"):
-        out["saved"] = str(res.save(out["_save"]))
+        out["saved"] = str(_save(res, out["_save"], out.get("_harness")))
     out.pop("_save", None)
     out.pop("_basis", None)
+    out.pop("_harness", None)
     if json_out:
         print(json.dumps(out))
         return 0
@@ -166,7 +171,19 @@ def _write_partial(res, extra: dict) -> None:
                              fmt=extra.get("_format", "png")):
             print(f"wrote {path} (up to the failure)", file=sys.stderr)
     if extra.get("_save"):
-        print(f"wrote {res.save(extra['_save'])} (up to the failure)", file=sys.stderr)
+        print(f"wrote {_save(res, extra['_save'], extra.get('_harness'))} (up to the failure)",
+              file=sys.stderr)
+
+
+def _save(res, path: str, harness: Callable | None) -> os.PathLike:
+    """``res`` saved to ``path``, with the C library's inputs if ``harness`` gives them."""
+    from fvsafc.common.progress import activity
+
+    if harness is None:
+        return res.save(path)
+    with activity("replaying the run for the C library's inputs (x_tau, ref, lumped)"):
+        inputs = harness(res)
+    return res.save(path, harness=inputs)
 
 
 def save_target(option: str, value: str) -> None:
@@ -368,5 +385,14 @@ def run(args: argparse.Namespace) -> int:
              "t_final": opts["t_final"], "loops": [loop_record(c) for c in ctrls],
              "rules": cost}
     t_final = opts.pop("t_final")
+
+    def harness(res):
+        # What the simulator's controller read at every step: the check's shadow replay.
+        from fvsafc.deploy.closed_loop import harness_inputs
+
+        return harness_inputs(plant, ctrls, res, t_final=t_final,
+                              divergence_bound=opts.get("divergence_bound", 1e6))
+
+    extra["_harness"] = harness
     return run_and_report(lambda: simulate(plant, ctrls, t_final, **opts),
                           json_out=args.json, header=header, extra=extra)

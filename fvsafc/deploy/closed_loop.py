@@ -7,7 +7,9 @@ the controller. :func:`run_closed_loop` then steps the plant under the C library
 ``fvsafc_step``, called once per control period with what the simulator's controller reads
 (measured state, delayed states, references, lumped f + g + d), and records the traces the
 simulator records. The tables (delays, disturbances, coefficient variation and noise, history)
-come from the simulator's own setup functions with the same seed.
+come from the simulator's own setup functions with the same seed. Without a controller, under
+the simulator's recorded u, the same run only records those inputs (:func:`harness_inputs`):
+what the simulator's controller read at every step, for a harness of one's own.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.codegen import loader
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.deploy.c_build import CController
 from fvsafc.model.plant import Plant
@@ -31,13 +34,16 @@ from fvsafc.simulation.setup import (
     time_tables,
 )
 
-__all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "TRACES"]
+__all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "harness_inputs", "TRACES",
+           "INPUTS"]
 
 #: The plant half of the control step, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("plant_template.py")
 
 #: Traces recorded per control step and loop (``x`` is per state).
 TRACES = ("u", "s", "e", "edot", "fhat", "ghat", "eps", "v_norm")
+#: The arguments of ``fvsafc_step`` that carry the plant's signals, per control step.
+INPUTS = ("x", "x_tau", "ref", "lumped")
 
 _MODULES: dict[str, object] = {}
 
@@ -62,16 +68,18 @@ def plant_stepper(plant: Plant):
     return _MODULES[source]
 
 
-def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: CController,
-                    weights: np.ndarray, *, t_final: float, dt: float = 1e-3,
-                    substeps: int = 1, seed: int = 0, divergence_bound: float = 1e6,
-                    drive: np.ndarray | None = None) -> dict:
+def run_closed_loop(plant: Plant, controllers: Sequence[LoopController],
+                    ctrl: CController | None, weights: np.ndarray, *, t_final: float,
+                    dt: float = 1e-3, substeps: int = 1, seed: int = 0,
+                    divergence_bound: float = 1e6, drive: np.ndarray | None = None) -> dict:
     """Run the plant under the C controller, with the tables of :func:`simulate` for ``seed``.
 
     With ``drive`` (the simulator's u trace) the plant receives those controls instead of the
     C controller's: the plant then retraces the simulator's run and the C controller, still
     stepped every period, sees exactly the simulator controller's inputs (a shadow run, which
     compares the two controllers without the closed loop's amplification of round-off).
+    Without ``ctrl`` (``drive`` then required) nothing is stepped: the run records those
+    inputs alone, in double precision.
 
     Parameters
     ----------
@@ -79,8 +87,8 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
         The plant (1).
     controllers : sequence of LoopController
         The loops the library was generated from (their references are tabulated here).
-    ctrl : CController
-        The compiled library (double or float build).
+    ctrl : CController or None
+        The compiled library (double or float build), or None to record the inputs only.
     weights : ndarray (n_loops, 2, N)
         Initial weights, as passed to :func:`fvsafc.simulation.simulator.simulate`.
     t_final, dt, substeps, seed, divergence_bound
@@ -93,10 +101,18 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
     -------
     dict
         ``code`` (0 ok, 1 diverged or non-finite u, 2 delay lookup failed), ``steps`` (control
-        steps recorded), the traces of :data:`TRACES` (n_steps, n_loops) and ``x``
-        (n_steps, n_states), and the recorded controller inputs ``inputs`` (x, x_tau, ref,
-        lumped per step, in the build's dtype) for the timing harness.
+        steps recorded), the traces of :data:`TRACES` (n_steps, n_loops; zeros without
+        ``ctrl``) and ``x`` (n_steps, n_states), and the recorded controller inputs
+        ``inputs`` (:data:`INPUTS` per step, in the build's dtype) for the timing harness.
+
+    Raises
+    ------
+    ValueError
+        Without ``ctrl`` and without ``drive``.
     """
+    if ctrl is None and drive is None:
+        raise ValueError("run_closed_loop: without a controller, drive (the u to apply) is "
+                         "required")
     n_steps, h = control_grid(t_final, dt, substeps)
     # As the simulator: tau = 0 is an ordinary ODE term, and the loop's g-estimator reads the
     # current state, as the header asks of x_tau (x(t_k - 0)).
@@ -116,7 +132,7 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
     fail = np.full(4, -1, np.int64)
     fail_value = np.full(2, np.nan)
     tables = (tautab, dtab, ptab, p_stride, dntab, dn_stride)
-    dtype = ctrl.dtype
+    dtype = ctrl.dtype if ctrl is not None else np.float64
     rec = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
     rec["x"] = np.zeros((n_steps, n_x))
     inputs = {"x": np.zeros((n_steps, n_x), dtype),
@@ -125,8 +141,8 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
               "lumped": np.zeros((n_steps, n_loops), dtype)}
     u_c = np.zeros(n_loops, dtype)
     u = np.zeros(n_loops)
-    ctrl.init(weights, x)
-    views = ctrl.views
+    if ctrl is not None:
+        ctrl.init(weights, x)
     code, k = 0, 0
     for k in range(n_steps):
         code = mod.controller_inputs(k, x, substeps, n_hist, h, xs, dr, dl, *tables, xt, gd,
@@ -140,11 +156,12 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
                 inputs["x_tau"][k, i] = x
         inputs["lumped"][k] = acc
         rec["x"][k] = x
-        code = ctrl.step(inputs["x"][k].ctypes.data, inputs["x_tau"][k].ctypes.data,
-                         inputs["ref"][k].ctypes.data, inputs["lumped"][k].ctypes.data,
-                         u_c.ctypes.data)
-        for name in TRACES:
-            rec[name][k] = views[name]
+        if ctrl is not None:
+            code = ctrl.step(inputs["x"][k].ctypes.data, inputs["x_tau"][k].ctypes.data,
+                             inputs["ref"][k].ctypes.data, inputs["lumped"][k].ctypes.data,
+                             u_c.ctypes.data)
+            for name in TRACES:
+                rec[name][k] = ctrl.views[name]
         if code:
             code = 1    # the controller's failure: a non-finite control (2: input, the same)
             k += 1
@@ -164,3 +181,59 @@ def run_closed_loop(plant: Plant, controllers: Sequence[LoopController], ctrl: C
     else:
         k = n_steps
     return {"code": int(code), "steps": int(k), **rec, "inputs": inputs}
+
+
+def harness_inputs(plant: Plant, controllers: Sequence[LoopController], result, *,
+                   t_final: float | None = None,
+                   divergence_bound: float = 1e6) -> dict[str, np.ndarray]:
+    """The arguments of ``fvsafc_init`` and ``fvsafc_step`` at every step of a simulator run.
+
+    The check's shadow run without a controller (:func:`run_closed_loop` with ``drive`` the
+    run's u and no ``ctrl``): the plant under the recorded u retraces the run, and the signals
+    the simulator's controller read are recorded as the check passes them to the C library.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (1) of the run.
+    controllers : sequence of LoopController
+        The run's loops (their references are tabulated).
+    result : SimResult
+        The run, of :func:`fvsafc.simulation.simulator.simulate` with the constant history
+        (its ``dt``, ``substeps``, ``seed`` and initial weights are used).
+    t_final : float, optional
+        The horizon the run was asked for (s), which sets its tables; by default the run's
+        own ``t_final``.
+    divergence_bound : float
+        As given to :func:`~fvsafc.simulation.simulator.simulate`.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``v0`` (n_loops, 2, N), and per step of the run ``x`` (n, n_states), ``x_tau``
+        (n, n_loops, n_states), ``ref`` (n, n_loops, 3), ``lumped`` (n, n_loops): float64,
+        C-contiguous; row k of each, flattened in C order, is the array step k passes.
+
+    Raises
+    ------
+    ParameterError
+        If the run holds no initial weights or no horizon, or the replay does not retrace the
+        run's states to the bit (another history, plant or seed than the run's).
+    """
+    horizon = t_final if t_final is not None else getattr(result, "t_final", None)
+    if getattr(result, "weights", None) is None or horizon is None:
+        raise ParameterError("harness inputs need the run's initial weights and horizon (a "
+                             "SimResult of fvsafc.simulation.simulator.simulate)")
+    n = len(result.t)
+    run = run_closed_loop(plant, controllers, None, result.weights, t_final=horizon,
+                          dt=result.dt, substeps=result.substeps, seed=result.seed,
+                          divergence_bound=divergence_bound,
+                          drive=np.asarray(result.u, float).reshape(n, -1))
+    if run["steps"] < n or not np.array_equal(run["x"][:n], result.x):
+        raise ParameterError(f"harness inputs: the plant under the run's u left the run's "
+                             f"states (replayed {min(run['steps'], n)} of {n} steps); the run "
+                             f"must be simulate()'s with the constant history, this plant and "
+                             f"seed {result.seed}")
+    out = {"v0": np.ascontiguousarray(result.weights, float)}
+    out |= {name: np.ascontiguousarray(run["inputs"][name][:n]) for name in INPUTS}
+    return out

@@ -20,6 +20,16 @@ suffix        content
               under the schema key ``fvsafc`` (needs pyarrow)
 ============  ==================================================================================
 
+The metadata holds the initial weights ``v0`` the run started from. Saved with ``harness``
+(what the C library's ``fvsafc_init`` and, at every step, ``fvsafc_step`` take, named as its
+header names them: :data:`HARNESS`, from :func:`fvsafc.deploy.closed_loop.harness_inputs`;
+``fvsafc simulate --save`` writes them), a ``.npz`` or ``.mat`` file also holds the arrays ``v0``
+(n_loops, 2, N), ``x`` (n, n_x), ``x_tau`` (n, n_loops, n_x), ``ref`` (n, n_loops, 3) and
+``lumped`` (n, n_loops), and a ``.csv`` or ``.parquet`` table one column per element of a
+step's array, ``x[j]``, ``x_tau[m]``, ``ref[m]``, ``lumped[i]``, ``m`` the index into the flat
+C array (``x_tau[i * n_x + j]``, ``ref[i * 3 + d]``). :func:`load_harness` reads them back
+from any of the four.
+
 The module reads a result by its attributes only (it never imports
 :mod:`fvsafc.simulation.result`, whose methods call it).
 """
@@ -38,11 +48,17 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.jsonsafe import json_safe
 
-__all__ = ["SAVE_FORMATS", "signal_table", "run_metadata", "controller_gains", "to_timeresponse",
-           "to_pandas", "save_result", "load_saved", "versions"]
+__all__ = ["SAVE_FORMATS", "HARNESS", "signal_table", "run_metadata", "controller_gains",
+           "to_timeresponse", "to_pandas", "save_result", "load_saved", "load_harness",
+           "harness_columns", "versions"]
 
 #: Suffixes :func:`save_result` writes.
 SAVE_FORMATS = (".csv", ".npz", ".mat", ".parquet")
+#: The C harness's arrays a saved run can hold: ``fvsafc_init``'s v0 and, per step,
+#: ``fvsafc_step``'s x, x_tau, ref and lumped.
+HARNESS = ("v0", "x", "x_tau", "ref", "lumped")
+#: Per-step harness arrays, as table columns.
+_HARNESS_STEP = HARNESS[1:]
 #: Packages whose versions a saved run records.
 _VERSIONED = ("fvsafc", "numpy", "scipy", "sympy", "numba", "control")
 #: Per-loop traces: (column prefix, attribute of SimResult, unit with ``{q}`` the output's unit).
@@ -156,14 +172,54 @@ def run_metadata(result) -> dict:
     dict
         ``plant``, ``controllers``, ``eps_source``, ``gains`` (one
         :func:`controller_gains` per loop, empty if the run did not record them), ``seed``,
-        ``dt``, ``substeps``, ``n_samples``, ``status``, ``message`` and ``versions``.
+        ``dt``, ``substeps``, ``n_samples``, ``status``, ``message``, ``versions`` and ``v0``
+        (the initial weights, nested lists (n_loops, 2, N) of exact floats; None if the run
+        did not record them).
     """
+    v0 = getattr(result, "weights", None)
     return json_safe({"plant": result.plant, "controllers": list(result.controllers),
                       "eps_source": list(result.eps_source),
                       "gains": list(getattr(result, "gains", ()) or ()),
                       "seed": result.seed, "dt": result.dt, "substeps": result.substeps,
                       "n_samples": int(np.size(result.t)), "status": result.status,
-                      "message": result.message, "versions": versions()})
+                      "message": result.message, "versions": versions(),
+                      "v0": None if v0 is None else np.asarray(v0, float).tolist()})
+
+
+def harness_columns(harness: dict, *, unit: str = "rad") -> tuple[dict[str, np.ndarray],
+                                                                   dict[str, str]]:
+    """The per-step harness arrays as table columns ``x[j]``, ``x_tau[m]``, ``ref[m]``,
+    ``lumped[i]``, ``m`` the index into the step's flat C array.
+
+    Parameters
+    ----------
+    harness : dict of str to ndarray
+        ``x`` (n, n_x), ``x_tau`` (n, n_loops, n_x), ``ref`` (n, n_loops, 3), ``lumped``
+        (n, n_loops), as :func:`fvsafc.deploy.closed_loop.harness_inputs` returns them.
+    unit : str
+        Unit of the outputs ``q_i``.
+
+    Returns
+    -------
+    columns : dict of str to ndarray (n,)
+    units : dict of str to str
+    """
+    state_units = (unit, f"{unit}/s")
+    ref_units = (unit, f"{unit}/s", f"{unit}/s^2")
+    cols, units = {}, {}
+    for name in _HARNESS_STEP:
+        a = np.asarray(harness[name], float)
+        flat = a.reshape(len(a), -1)
+        for m in range(flat.shape[1]):
+            key = f"{name}[{m}]"
+            cols[key] = flat[:, m]
+            if name == "lumped":
+                units[key] = f"{unit}/s^2"
+            elif name == "ref":
+                units[key] = ref_units[m % 3]
+            else:
+                units[key] = state_units[(m % a.shape[-1]) % 2]
+    return cols, units
 
 
 def to_timeresponse(result, *, unit: str = "rad"):
@@ -247,7 +303,8 @@ def _require(module: str, what: str, extra: str):
                              f"(pip install {package}, or pip install '{extra}')") from None
 
 
-def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
+def save_result(result, path: str | os.PathLike, *, unit: str = "rad",
+                harness: dict | None = None) -> Path:
     """Write every trace of a run with units and metadata, in the format of the suffix.
 
     Parameters
@@ -259,6 +316,9 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
         must exist.
     unit : str
         Unit of the outputs (see :func:`signal_table`).
+    harness : dict of str to ndarray, optional
+        The C library's arguments per step (:data:`HARNESS`, of
+        :func:`fvsafc.deploy.closed_loop.harness_inputs`), written as the module's table says.
 
     Returns
     -------
@@ -278,6 +338,11 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
     cols, units = signal_table(result, unit=unit)
     meta = run_metadata(result)
     meta_json, units_json = json.dumps(meta, sort_keys=True), json.dumps(units)
+    arrays = {k: np.asarray(harness[k], float) for k in HARNESS} if harness else {}
+    if arrays and suffix in (".csv", ".parquet"):
+        extra, extra_units = harness_columns(arrays, unit=unit)
+        cols, units = {**cols, **extra}, {**units, **extra_units}
+        units_json = json.dumps(units)
     if suffix == ".csv":
         def write(fh):
             fh.write(f"# fvsafc: {meta_json}\n# units: {units_json}\n")
@@ -286,13 +351,14 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad") -> Path:
         return write_atomic(path, write)
     if suffix == ".npz":
         return write_atomic(path, lambda fh: np.savez_compressed(
-            fh, metadata=np.array(meta_json), units=np.array(units_json), **cols), binary=True)
+            fh, metadata=np.array(meta_json), units=np.array(units_json), **cols, **arrays),
+            binary=True)
     if suffix == ".mat":
         from scipy.io import savemat
 
         return write_atomic(path, lambda fh: savemat(
-            fh, {**cols, "metadata": meta_json, "units": units_json}, do_compression=True),
-            binary=True)
+            fh, {**cols, **arrays, "metadata": meta_json, "units": units_json},
+            do_compression=True), binary=True)
     pa = _require("pyarrow", "saving a .parquet file", "fvsafc[parquet]")
     pq = _require("pyarrow.parquet", "saving a .parquet file", "fvsafc[parquet]")
 
@@ -348,3 +414,57 @@ def load_saved(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str
                 json.loads(table.schema.metadata[b"fvsafc"]))
     raise ParameterError(f"cannot read {path.name!r}: the suffix must be one of "
                          f"{', '.join(SAVE_FORMATS)}")
+
+
+def load_harness(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read the C harness's arrays back from a file of :func:`save_result` saved with them.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.csv``, ``.npz``, ``.mat`` or ``.parquet`` file.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``v0`` (n_loops, 2, N), ``x`` (n, n_x), ``x_tau`` (n, n_loops, n_x), ``ref``
+        (n, n_loops, 3), ``lumped`` (n, n_loops), float64 and C-contiguous: ``v0`` and row k
+        of each, flattened, are the arrays ``fvsafc_init`` and step k's ``fvsafc_step`` take.
+
+    Raises
+    ------
+    ParameterError
+        If the file holds no harness arrays (saved without them).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    missing = ParameterError(f"{path.name!r} holds no C harness inputs (x_tau, ...): save the "
+                             f"run with fvsafc simulate --save, or save_result(..., "
+                             f"harness=harness_inputs(...))")
+    if suffix == ".npz":
+        with np.load(path) as z:
+            if not set(HARNESS) <= set(z.files):
+                raise missing
+            out = {k: z[k] for k in HARNESS}
+    elif suffix == ".mat":
+        from scipy.io import loadmat
+
+        m = loadmat(path)
+        if not set(HARNESS) <= set(m):
+            raise missing
+        out = {k: m[k] for k in HARNESS}
+    else:
+        cols, _, meta = load_saved(path)
+        if meta.get("v0") is None or "x_tau[0]" not in cols:
+            raise missing
+        out = {"v0": np.array(meta["v0"], float)}
+        for name in _HARNESS_STEP:
+            keys = [k for k in cols if k.startswith(f"{name}[")]
+            out[name] = np.column_stack([cols[k] for k in keys])
+    n = len(out["x"])
+    n_loops, n_x = np.shape(out["lumped"])[1], np.shape(out["x"])[1]
+    # MATLAB drops trailing singleton axes and a table holds rows: the shapes are restored.
+    shapes = {"v0": (n_loops, 2, -1), "x": (n, n_x), "x_tau": (n, n_loops, n_x),
+              "ref": (n, n_loops, 3), "lumped": (n, n_loops)}
+    return {k: np.ascontiguousarray(np.asarray(out[k], float).reshape(shapes[k]))
+            for k in HARNESS}

@@ -195,6 +195,9 @@ class SimResult:
         taken from its samples).
     units : tuple of str
         Unit of each loop's output (the plant's ``units``); empty: not stated.
+    weights : ndarray (n_loops, 2, N) or None
+        The initial weights ``[v1; v2]`` the run started from (given, or drawn from the
+        seed): ``v0`` of the C library's ``fvsafc_init``; saved with the traces.
     """
 
     t: np.ndarray
@@ -226,6 +229,7 @@ class SimResult:
     gains: tuple[dict, ...] = ()
     t_final: float | None = None
     units: tuple[str, ...] = ()
+    weights: np.ndarray | None = None
 
     @property
     def tail_start(self) -> float | None:
@@ -346,7 +350,7 @@ class SimResult:
 
         return to_pandas(self, unit=unit)
 
-    def save(self, path, *, unit: str = "rad"):
+    def save(self, path, *, unit: str = "rad", harness: dict | None = None):
         """Write every trace with units and metadata; the format follows the suffix.
 
         Parameters
@@ -355,6 +359,9 @@ class SimResult:
             ``.csv``, ``.npz``, ``.mat`` or ``.parquet`` (with pyarrow); written atomically.
         unit : str
             Unit of the outputs ``q_i``.
+        harness : dict of str to ndarray, optional
+            The C library's inputs at every step
+            (:func:`fvsafc.deploy.closed_loop.harness_inputs`), saved beside the traces.
 
         Returns
         -------
@@ -363,7 +370,7 @@ class SimResult:
         """
         from fvsafc.simulation.export import save_result
 
-        return save_result(self, path, unit=unit)
+        return save_result(self, path, unit=unit, harness=harness)
 
     def plot(self, panel: str = "tracking", *, band: float = 5e-3,
              loop_names=None, unit: str = "rad"):

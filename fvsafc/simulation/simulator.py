@@ -206,6 +206,7 @@ def simulate(
         v = rng_w.uniform(0.0, 1.0, size=(n_loops, 2, n_rules))
     else:
         v = checked_weights(weights, (n_loops, 2, n_rules))
+    v0 = v.copy()   # the run updates v in place
     times, ref, n_hist = tables.times, tables.ref, tables.n_hist
     n_nodes = n_hist + n_steps * substeps + 1
     xs, dr, dl, x_init = history_buffers(history, np.array(plant.x0), h, n_hist, n_nodes)
@@ -244,7 +245,7 @@ def simulate(
         substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
         laws=tuple(loop_law(c) for c in controllers),
         gains=tuple(controller_gains(c) for c in controllers), t_final=float(t_final),
-        units=plant.units)
+        units=plant.units, weights=v0)
 
 
 def simulate_batch(
