@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pytest
 
 from fvsafc.cli import main
@@ -122,3 +123,28 @@ def test_the_examples_are_in_rad_and_the_api_checks_units():
         plant.with_changes(units=("m",))
     with pytest.raises(ParameterError, match="a sequence of one unit per loop"):
         plant.with_changes(units="m")
+
+
+def test_saved_traces_carry_each_loop_s_unit(tmp_path):
+    from fvsafc.simulation.export import harness_columns, load_saved, signal_table
+
+    plant, ctrls = get_example("example2")
+    res = simulate(plant.with_changes(units=("m", "rad")), ctrls, 0.02)
+    _, units = signal_table(res)
+    assert (units["x1"], units["x1dot"], units["u1"], units["e2"], units["e2dot"]) == (
+        "m", "m/s", "m/s^2", "rad", "rad/s")
+    assert units["vnorm1"] == "" and units["time"] == "s"
+    path = tmp_path / "run.csv"
+    res.save(path)
+    assert load_saved(path)[1] == units
+    bare = simulate(plant.with_changes(units=()), ctrls, 0.02)
+    assert {u for k, u in signal_table(bare)[1].items() if k != "time"} == {""}
+    # The C harness's flat arrays: x_tau row-major (loop, state), ref (loop, derivative).
+    n = 3
+    harness = {"x": np.zeros((n, 4)), "x_tau": np.zeros((n, 2, 4)), "ref": np.zeros((n, 2, 3)),
+               "lumped": np.zeros((n, 2))}
+    _, hu = harness_columns(harness, unit=("m", "rad"))
+    assert [hu[f"x_tau[{m}]"] for m in range(8)] == ["m", "m/s", "rad", "rad/s"] * 2
+    assert [hu[f"ref[{m}]"] for m in range(6)] == ["m", "m/s", "m/s^2", "rad", "rad/s",
+                                                   "rad/s^2"]
+    assert [hu["lumped[0]"], hu["lumped[1]"]] == ["m/s^2", "rad/s^2"]

@@ -46,6 +46,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
+from fvsafc.common.formatting import loop_units, unit_of
 from fvsafc.common.jsonsafe import json_safe
 
 __all__ = ["SAVE_FORMATS", "HARNESS", "signal_table", "run_metadata", "controller_gains",
@@ -61,17 +62,18 @@ HARNESS = ("v0", "x", "x_tau", "ref", "lumped")
 _HARNESS_STEP = HARNESS[1:]
 #: Packages whose versions a saved run records.
 _VERSIONED = ("fvsafc", "numpy", "scipy", "sympy", "numba", "control")
-#: Per-loop traces: (column prefix, attribute of SimResult, unit with ``{q}`` the output's unit).
+#: Per-loop traces: (column prefix, attribute of SimResult, unit: the output's unit per s to
+#: this power, :func:`fvsafc.common.formatting.unit_of`; None: no unit).
 _LOOP_TRACES = (
-    ("xd", "xd", "{q}"),
-    ("e", "e", "{q}"),
-    ("edot", "edot", "{q}/s"),
-    ("s", "s", "{q}"),  # (2) sums e and powers of e, e'; the report's figures label it so
-    ("u", "u", "{q}/s^2"),
-    ("eps", "eps", "{q}/s^2"),
-    ("fhat", "fhat", "{q}/s^2"),
-    ("ghat", "ghat", "{q}/s^2"),
-    ("vnorm", "v_norm", ""),
+    ("xd", "xd", 0),
+    ("e", "e", 0),
+    ("edot", "edot", 1),
+    ("s", "s", 0),  # (2) sums e and powers of e, e'; the report's figures label it so
+    ("u", "u", 2),
+    ("eps", "eps", 2),
+    ("fhat", "fhat", 2),
+    ("ghat", "ghat", 2),
+    ("vnorm", "v_norm", None),
 )
 
 
@@ -80,15 +82,22 @@ def _loop_column(prefix: str, i: int) -> str:
     return f"e{i + 1}dot" if prefix == "edot" else f"{prefix}{i + 1}"
 
 
-def signal_table(result, *, unit: str = "rad") -> tuple[dict[str, np.ndarray], dict[str, str]]:
+def _units(result, unit, n_loops: int) -> list[str]:
+    # One unit per loop: the one given for all, else the run's own (its plant's units).
+    return loop_units(getattr(result, "units", ()) if unit is None else unit, n_loops)
+
+
+def signal_table(result, *, unit: str | None = None) -> tuple[dict[str, np.ndarray],
+                                                              dict[str, str]]:
     """Every trace of a run as named 1-D columns, with their units.
 
     Parameters
     ----------
     result : SimResult
         The run (a failed run gives the samples it holds).
-    unit : str
-        Unit of the outputs ``q_i`` (``rad`` in both of the paper's examples).
+    unit : str, optional
+        Unit of every output ``q_i``; by default each loop's of the run (its plant's
+        ``units``: ``rad`` in both of the paper's examples, ``""`` where none is stated).
 
     Returns
     -------
@@ -99,19 +108,20 @@ def signal_table(result, *, unit: str = "rad") -> tuple[dict[str, np.ndarray], d
         Column -> unit (``""`` for the weight norms).
     """
     n_loops = result.e.shape[1]
+    q = _units(result, unit, n_loops)
     cols: dict[str, np.ndarray] = {"time": np.asarray(result.t, float)}
     units = {"time": "s"}
     for i in range(n_loops):
         for j, suffix in enumerate(("", "dot")):
             name = f"x{i + 1}{suffix}"
             cols[name] = np.asarray(result.x[:, 2 * i + j], float)
-            units[name] = unit if j == 0 else f"{unit}/s"
-    for prefix, attr, u in _LOOP_TRACES:
+            units[name] = unit_of(q[i], j)
+    for prefix, attr, per_s in _LOOP_TRACES:
         trace = np.asarray(getattr(result, attr), float)
         for i in range(n_loops):
             name = _loop_column(prefix, i)
             cols[name] = trace[:, i]
-            units[name] = u.format(q=unit)
+            units[name] = "" if per_s is None else unit_of(q[i], per_s)
     return cols, units
 
 
@@ -186,8 +196,8 @@ def run_metadata(result) -> dict:
                       "v0": None if v0 is None else np.asarray(v0, float).tolist()})
 
 
-def harness_columns(harness: dict, *, unit: str = "rad") -> tuple[dict[str, np.ndarray],
-                                                                   dict[str, str]]:
+def harness_columns(harness: dict, *, unit=None) -> tuple[dict[str, np.ndarray],
+                                                          dict[str, str]]:
     """The per-step harness arrays as table columns ``x[j]``, ``x_tau[m]``, ``ref[m]``,
     ``lumped[i]``, ``m`` the index into the step's flat C array.
 
@@ -196,16 +206,16 @@ def harness_columns(harness: dict, *, unit: str = "rad") -> tuple[dict[str, np.n
     harness : dict of str to ndarray
         ``x`` (n, n_x), ``x_tau`` (n, n_loops, n_x), ``ref`` (n, n_loops, 3), ``lumped``
         (n, n_loops), as :func:`fvsafc.deploy.closed_loop.harness_inputs` returns them.
-    unit : str
-        Unit of the outputs ``q_i``.
+    unit : str or sequence of str, optional
+        Unit of the outputs ``q_i``: one for all loops or one per loop; none by default.
 
     Returns
     -------
     columns : dict of str to ndarray (n,)
     units : dict of str to str
     """
-    state_units = (unit, f"{unit}/s")
-    ref_units = (unit, f"{unit}/s", f"{unit}/s^2")
+    n_loops = np.asarray(harness["lumped"]).shape[-1]
+    q = loop_units(unit, n_loops)
     cols, units = {}, {}
     for name in _HARNESS_STEP:
         a = np.asarray(harness[name], float)
@@ -214,23 +224,24 @@ def harness_columns(harness: dict, *, unit: str = "rad") -> tuple[dict[str, np.n
             key = f"{name}[{m}]"
             cols[key] = flat[:, m]
             if name == "lumped":
-                units[key] = f"{unit}/s^2"
+                units[key] = unit_of(q[m], 2)
             elif name == "ref":
-                units[key] = ref_units[m % 3]
+                units[key] = unit_of(q[m // 3], m % 3)
             else:
-                units[key] = state_units[(m % a.shape[-1]) % 2]
+                j = m % a.shape[-1]     # the state component: loop j // 2, rate if odd
+                units[key] = unit_of(q[j // 2], j % 2)
     return cols, units
 
 
-def to_timeresponse(result, *, unit: str = "rad"):
+def to_timeresponse(result, *, unit: str | None = None):
     """The run as a :class:`control.TimeResponseData` in python-control's (n, n_times) layout.
 
     Parameters
     ----------
     result : SimResult
         The run.
-    unit : str
-        Unit of the outputs (see :func:`signal_table`).
+    unit : str, optional
+        Unit of the outputs (see :func:`signal_table`); by default the run's own.
 
     Returns
     -------
@@ -263,15 +274,15 @@ def to_timeresponse(result, *, unit: str = "rad"):
     return resp
 
 
-def to_pandas(result, *, unit: str = "rad"):
+def to_pandas(result, *, unit: str | None = None):
     """The run as a :class:`pandas.DataFrame`, one row per control instant.
 
     Parameters
     ----------
     result : SimResult
         The run.
-    unit : str
-        Unit of the outputs (see :func:`signal_table`).
+    unit : str, optional
+        Unit of the outputs (see :func:`signal_table`); by default the run's own.
 
     Returns
     -------
@@ -303,7 +314,7 @@ def _require(module: str, what: str, extra: str):
                              f"(pip install {package}, or pip install '{extra}')") from None
 
 
-def save_result(result, path: str | os.PathLike, *, unit: str = "rad",
+def save_result(result, path: str | os.PathLike, *, unit: str | None = None,
                 harness: dict | None = None) -> Path:
     """Write every trace of a run with units and metadata, in the format of the suffix.
 
@@ -314,8 +325,8 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad",
     path : str or path-like
         Destination ending in one of :data:`SAVE_FORMATS`; written atomically, its folder
         must exist.
-    unit : str
-        Unit of the outputs (see :func:`signal_table`).
+    unit : str, optional
+        Unit of the outputs (see :func:`signal_table`); by default the run's own.
     harness : dict of str to ndarray, optional
         The C library's arguments per step (:data:`HARNESS`, of
         :func:`fvsafc.deploy.closed_loop.harness_inputs`), written as the module's table says.
@@ -340,7 +351,7 @@ def save_result(result, path: str | os.PathLike, *, unit: str = "rad",
     meta_json, units_json = json.dumps(meta, sort_keys=True), json.dumps(units)
     arrays = {k: np.asarray(harness[k], float) for k in HARNESS} if harness else {}
     if arrays and suffix in (".csv", ".parquet"):
-        extra, extra_units = harness_columns(arrays, unit=unit)
+        extra, extra_units = harness_columns(arrays, unit=_units(result, unit, result.e.shape[1]))
         cols, units = {**cols, **extra}, {**units, **extra_units}
         units_json = json.dumps(units)
     if suffix == ".csv":

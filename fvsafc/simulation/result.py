@@ -313,12 +313,12 @@ class SimResult:
         out.update(self.info)
         return out
 
-    def to_timeresponse(self, *, unit: str = "rad"):
+    def to_timeresponse(self, *, unit: str | None = None):
         """The run as python-control's :class:`control.TimeResponseData`, (n, n_times) layout.
 
         Parameters
         ----------
-        unit : str
+        unit : str, optional
             Unit of the outputs ``q_i``.
 
         Returns
@@ -332,12 +332,12 @@ class SimResult:
 
         return to_timeresponse(self, unit=unit)
 
-    def to_pandas(self, *, unit: str = "rad"):
+    def to_pandas(self, *, unit: str | None = None):
         """Every trace as a :class:`pandas.DataFrame` indexed by time.
 
         Parameters
         ----------
-        unit : str
+        unit : str, optional
             Unit of the outputs ``q_i``.
 
         Returns
@@ -350,14 +350,14 @@ class SimResult:
 
         return to_pandas(self, unit=unit)
 
-    def save(self, path, *, unit: str = "rad", harness: dict | None = None):
+    def save(self, path, *, unit: str | None = None, harness: dict | None = None):
         """Write every trace with units and metadata; the format follows the suffix.
 
         Parameters
         ----------
         path : str or path-like
             ``.csv``, ``.npz``, ``.mat`` or ``.parquet`` (with pyarrow); written atomically.
-        unit : str
+        unit : str, optional
             Unit of the outputs ``q_i``.
         harness : dict of str to ndarray, optional
             The C library's inputs at every step
@@ -373,7 +373,7 @@ class SimResult:
         return save_result(self, path, unit=unit, harness=harness)
 
     def plot(self, panel: str = "tracking", *, band: float = 5e-3,
-             loop_names=None, unit: str = "rad"):
+             loop_names=None, unit: str | None = None):
         """One figure of the run, without writing a file (Jupyter shows it inline).
 
         Parameters
@@ -384,7 +384,7 @@ class SimResult:
             Band drawn on the error and surface panels.
         loop_names : sequence of str, optional
             Panel labels (default ``loop 1``, ...).
-        unit : str
+        unit : str, optional
             Unit of the outputs.
 
         Returns
