@@ -70,7 +70,8 @@ def test_a_harness_fed_from_the_saved_file_reproduces_the_simulators_u(tmp_path,
         pytest.importorskip("pandas")
     subject = target if target.startswith("example") else str(PLANTS / target)
     saved = tmp_path / f"run{suffix}"
-    assert main(["simulate", subject, "--t-final", "1", "--save", str(saved), "--json"]) == 0
+    assert main(["simulate", subject, "--t-final", "1", "--save", str(saved), "--harness",
+                 "--json"]) == 0
     assert main(["export", "c", subject, "--out", str(tmp_path / "lib")]) == 0
     capsys.readouterr()
     files = {p.name: p.read_text() for p in (tmp_path / "lib").iterdir()}
@@ -152,3 +153,13 @@ def test_a_file_saved_without_the_inputs_says_so_and_a_foreign_run_is_refused(tm
     other = deployment(str(PLANTS / "pendulum.toml"))
     with pytest.raises(ParameterError, match="left the run's states"):
         harness_inputs(other.plant, other.controllers, res, t_final=0.05)
+
+
+def test_save_writes_the_inputs_only_when_asked(tmp_path, capsys):
+    # The replay behind x_tau and lumped compiles once per plant: a plain --save skips it.
+    saved = tmp_path / "plain.npz"
+    assert main(["simulate", "example2", "--t-final", "0.05", "--save", str(saved)]) == 0
+    capsys.readouterr()
+    with pytest.raises(ParameterError, match="holds no C harness inputs"):
+        load_harness(saved)
+    assert load_saved(saved)[2]["v0"] is not None

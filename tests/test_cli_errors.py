@@ -149,6 +149,7 @@ BAD = [
     (["simulate", "example1", "--controller", "linear-smc", "--t-final", "0"], "--t-final"),
     (["simulate", "example1", *SMALL_SIM, "--plot", "{txt}"], "--plot"),
     (["simulate", "example1", *SMALL_SIM, "--save", ""], "--save: must be a path, got ''"),
+    (["simulate", "example1", *SMALL_SIM, "--harness"], "--harness writes the C library's inputs"),
     (["simulate", "example1", *SMALL_SIM, "--plot", ""], "--plot: must be a path, got ''"),
     # An option of another command is named under this one's name, not as "fvsafc: error".
     (["simulate", "example1", *SMALL_SIM, "--seeds", "2"],

@@ -56,10 +56,13 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="RK4 steps per control period (default: 1, or the file's)")
     _args.add_plot(p, "the figure panels (tracking, error, surface, control)")
     p.add_argument("--save", metavar="FILE", type=_args.path,
-                   help="write every trace with units and the run's metadata to FILE (.csv, "
-                        ".npz, .mat or .parquet with pyarrow), with the inputs of the "
-                        "exported C library at every step: v0, x, x_tau, ref, lumped "
-                        "(docs/deploying.md)")
+                   help="write every trace with units and the run's metadata (the initial "
+                        "weights v0 among it) to FILE (.csv, .npz, .mat or .parquet with "
+                        "pyarrow)")
+    p.add_argument("--harness", action="store_true",
+                   help="with --save: also the exported C library's inputs at every step "
+                        "(x, x_tau, ref, lumped), replayed from the run (docs/deploying.md; "
+                        "the first time for a plant compiles the replay, ~15 s)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: the metrics and what ran (plant, controller, "
                         "gains, seed, t_final, dt)")
@@ -363,6 +366,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.save:
         save_target("--save", args.save)
+    elif args.harness:
+        raise _args.UsageError("--harness writes the C library's inputs into the --save file; "
+                               "add --save FILE")
     if is_example_name(args.subject):
         plant, ctrls, opts, header, prefix, extra = _example_run(args)
     else:
@@ -393,6 +399,7 @@ def run(args: argparse.Namespace) -> int:
         return harness_inputs(plant, ctrls, res, t_final=t_final,
                               divergence_bound=opts.get("divergence_bound", 1e6))
 
-    extra["_harness"] = harness
+    if args.harness:
+        extra["_harness"] = harness
     return run_and_report(lambda: simulate(plant, ctrls, t_final, **opts),
                           json_out=args.json, header=header, extra=extra)
