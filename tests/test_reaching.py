@@ -281,23 +281,18 @@ def test_the_tail_layer_takes_the_samples_the_simulator_sized_delta_from():
     # tells the windows apart.
     import dataclasses
 
-    import sympy as sp
-
     from fvsafc.audit.traces import reaching_analysis
-    from fvsafc.control.controller import fvsafc_controller
-    from fvsafc.control.params import FVSAFCParams
-    from fvsafc.model.plant import Plant
+    from fvsafc.experiments.schema import load_experiment
+    from fvsafc.experiments.subject import subject_from_experiment
     from fvsafc.simulation.signals import max_abs_tail
     from fvsafc.simulation.simulator import simulate
 
-    x1, x1d, x1t = sp.symbols("x1 x1dot x1_tau", real=True)
-    plant = Plant(name="p", f=(-x1 - x1d,), g=(sp.Rational(1, 2) * sp.tanh(x1t),),
-                  tau=(sp.Rational(1, 10),), x0=(0.5, 0.0))
-    gains = FVSAFCParams.from_flat(sigma1=0.06, sigma2=0.01, mu1=1.4, mu2=1.3, k1=230.0,
-                                   k2=185.0, omega1=1.1, omega2=0.4, lambda1=0.01,
-                                   lambda2=0.01)
+    # The docs' pendulum (its module is compiled by the other tests too).
+    subject = subject_from_experiment(load_experiment(
+        Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"))
+    plant, ctrls = subject.plant(), subject.controllers(subject.eps_source)
     t_final = 0.24
-    run = simulate(plant, [fvsafc_controller(gains, sp.Integer(0), n_states=2)], t_final)
+    run = simulate(plant, ctrls, t_final)
     mid = int(np.searchsorted(run.t, 0.5 * t_final))
     assert run.t[mid] >= 0.5 * t_final > run.t[mid - 1]
     assert run.t[-1] + (run.t[-1] - run.t[-2]) > t_final      # the case the rebuild got wrong
@@ -308,6 +303,5 @@ def test_the_tail_layer_takes_the_samples_the_simulator_sized_delta_from():
     assert D == abs(eps[mid, 0])
     assert spiked.reaching()[0]["tail_layer"]["D"] == D
     assert spiked.as_dict()["reaching"][0]["tail_layer"]["D"] == D
-    ledger = reaching_analysis(spiked, [fvsafc_controller(gains, sp.Integer(0), n_states=2)], 0,
-                               tail_start=0.5 * t_final)
+    ledger = reaching_analysis(spiked, ctrls, 0, tail_start=0.5 * t_final)
     assert ledger["D"] == D
