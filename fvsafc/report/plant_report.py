@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.files import write_text_atomic
-from fvsafc.common.formatting import fmt
+from fvsafc.common.formatting import fmt, in_unit, loop_units
 from fvsafc.common.jsonsafe import json_safe, without_keys
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
@@ -262,10 +262,16 @@ def _simulation(ctx: _Ctx) -> str:
              f"{seeds_text(seeds)}: mean [min, max] over the seeds.", "",
              "| metric | " + " | ".join(f"loop {i + 1}" for i in range(n)) + " |",
              "| --- | " + " | ".join("---" for _ in range(n)) + " |"]
-    labels = {"rms": "RMS e (38)", "max_abs_u": "max abs(u)", "chattering": "TV(u)/s",
+    # RMS e in the outputs' unit: in the row's name when the loops share it, else per cell.
+    units = loop_units(res.units, n)
+    same = units[0] if len(set(units)) == 1 else ""
+    labels = {"rms": in_unit("RMS e (38)", same), "max_abs_u": "max abs(u)",
+              "chattering": "TV(u)/s",
               "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
     for key, label in labels.items():
-        lines.append(f"| {label} | " + " | ".join(_range(v) for v in metrics[key]) + " |")
+        cells = [_range(v) + (f" {u}" if key == "rms" and u and not same else "")
+                 for v, u in zip(metrics[key], units)]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     for key, label in (("e", "settle abs(e) <= band [s]"), ("edot", "settle abs(e') <= band [s]"),
                        ("s", "settle abs(s) <= band [s]")):
         lines.append(f"| {label} | " + " | ".join(_range(v) for v in settle[key]) + " |")
@@ -442,8 +448,10 @@ def _summary(ctx: _Ctx) -> str:
             f"{fmt(r['paper'], none='undefined')} s" for r in d["bounds"]) + ".")
     if "simulation" in d:
         rms = d["simulation"]["metrics"]["rms"]
+        units = loop_units(d.get("studied", {}).get("units"), len(rms))
         lines.append("- RMS e (38) over the seeds: " + "; ".join(
-            f"loop {i + 1} {_range(v)}" for i, v in enumerate(rms)) + ".")
+            f"loop {i + 1} {_range(v)}" + (f" {u}" if u else "")
+            for i, (v, u) in enumerate(zip(rms, units))) + ".")
     return "\n".join(lines)
 
 
