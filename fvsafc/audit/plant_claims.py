@@ -370,26 +370,28 @@ def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds`` when the high-frequency RMS of u over the second half is below 5 % of the
-        sgn law's on every loop, ``refuted`` otherwise.
+        :func:`fvsafc.audit.traces.chattering_verdict` over every loop, second half of the
+        run: ``refuted`` when the high-frequency RMS of u exceeds 5 % of the sgn law's,
+        ``holds under`` when it does not but u still switches at the sampling rate beyond its
+        equivalent control, else ``holds``.
     """
     seed = ctx.profile.seeds[0]
-    run, _ = traces.subject_run(subject, seed)
+    run, ctrls = traces.subject_run(subject, seed)
     base, _ = traces.subject_run(subject, seed, "sgn")
-    rows = []
-    for i in range(run.u.shape[1]):
-        ours = traces.chattering(run.u[:, i], run.t, t_from=_tail(subject))
-        ref = traces.chattering(base.u[:, i], base.t, t_from=_tail(subject))
-        rows.append({"loop": i + 1, "fvsafc": ours, "sgn_smc": ref,
-                     "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"] if ref["hf_rms"] > 0
-                     else math.inf})
-    ok = all(r["hf_ratio_to_sgn"] <= 0.05 for r in rows)
+    rows = [traces.chattering_row(run, base, ctrls, i, t_from=_tail(subject))
+            for i in range(run.u.shape[1])]
+    verdict, condition = traces.chattering_verdict(rows)
     evidence = (f"{_label(subject)}, second half of the run, high-frequency RMS of u (u minus its "
                 "20 ms moving average), FVSAFC vs sgn SMC (c = 10, K = 20): " + "; ".join(
                     f"loop {r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
-                    f"{fmt_num(r['sgn_smc']['hf_rms'], 3)}" for r in rows)
-                + "; criterion: below 5 %")
-    return Outcome("holds" if ok else "refuted", evidence, len(rows), ours={"loops": rows})
+                    f"{fmt_num(r['sgn_smc']['hf_rms'], 3)} "
+                    f"({r['fvsafc']['reversals_per_s']:.0f} vs "
+                    f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
+                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)})" for r in rows)
+                + "; criterion: below 5 %, and no switching at the sampling rate (u reversing at "
+                  f"over {traces.SWITCHING_REVERSALS:.0%} of the samples with over "
+                  f"{traces.SWITCHING_OVER_PLANT:g} times u_eq's high-frequency RMS)")
+    return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows})
 
 
 def _bind(judge, subject):

@@ -365,23 +365,19 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
     Returns
     -------
     Outcome
-        ``holds`` when FVSAFC's high-frequency RMS of u is below 5 % of the sgn law's on both
-        loops of Example 1.
+        :func:`fvsafc.audit.traces.chattering_verdict` on both loops of Example 1 (t >= 5 s):
+        ``holds`` when FVSAFC's high-frequency RMS of u is below 5 % of the sgn law's and u
+        does not switch at the sampling rate beyond its equivalent control.
     """
     seed = ctx.profile.seeds[0]
     rows = []
     for name in ("example1", "example2"):
         run, ctrls = traces.example_run(name, "nominal", seed)
         base, _ = traces.example_run(name, "nominal", seed, 1.0, "sgn")
-        for i in range(2):
-            ours = traces.chattering(run.u[:, i], run.t)
-            ref = traces.chattering(base.u[:, i], base.t)
-            ueq = traces.chattering(traces.equivalent_control(run, ctrls, i), run.t)
-            rows.append({"example": name, "loop": i + 1, "fvsafc": ours, "sgn_smc": ref,
-                         "equivalent_control": ueq,
-                         "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"]})
+        rows += [{"example": name, **traces.chattering_row(run, base, ctrls, i, t_from=5.0)}
+                 for i in range(2)]
     ex1 = [r for r in rows if r["example"] == "example1"]
-    ok = all(r["hf_ratio_to_sgn"] <= 0.05 for r in ex1)
+    verdict, condition = traces.chattering_verdict(ex1)
     evidence = ("t >= 5 s, high-frequency RMS of u (u minus its 20 ms moving average), FVSAFC "
                 "vs linear SMC with sgn (c = 10, K = 20) on the same plant: " + "; ".join(
                     f"{r['example'][-1]}.{r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
@@ -389,8 +385,11 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
                     f"({r['fvsafc']['reversals_per_s']:.0f} vs "
                     f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
                     f"{fmt_num(r['equivalent_control']['hf_rms'], 3)})" for r in rows)
-                + "; criterion: below 5 % of the sgn law's on Example 1 (Fig. 2)")
-    return Outcome("holds" if ok else "refuted", evidence, len(rows), ours={"loops": rows},
+                + "; criterion: below 5 % of the sgn law's on Example 1 (Fig. 2), and no "
+                  "switching at the sampling rate (u reversing at over "
+                  f"{traces.SWITCHING_REVERSALS:.0%} of the samples with over "
+                  f"{traces.SWITCHING_OVER_PLANT:g} times u_eq's high-frequency RMS)")
+    return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
                    paper={"claim": "control signals are chattering-free (Fig. 2)"})
 
 

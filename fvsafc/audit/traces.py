@@ -31,8 +31,9 @@ from fvsafc.simulation.metrics import (
 from fvsafc.theory import bounds
 
 __all__ = ["example_run", "subject_run", "loop_gains", "reaching_analysis",
-           "layer_invariance", "equivalent_control", "chattering", "overlap_time",
-           "estimate_spread"]
+           "layer_invariance", "equivalent_control", "chattering", "residual_switching",
+           "chattering_row", "chattering_verdict", "overlap_time", "estimate_spread",
+           "SWITCHING_REVERSALS", "SWITCHING_OVER_PLANT", "CHATTER_RATIO"]
 
 
 @lru_cache(maxsize=64)
@@ -339,6 +340,105 @@ def chattering(u: np.ndarray, t: np.ndarray, *, t_from: float = 5.0,
             "reversals_per_s": float(np.count_nonzero(np.sign(du[1:]) * np.sign(du[:-1]) < 0)
                                      / span),
             "tv_per_s": float(chattering_index(t[m], x))}
+
+
+#: Share of the samples at which u's increment reverses, above which a loop still switches at
+#: the sampling rate (a bang-bang law reverses at nearly every sample; FVSAFC on Example 1 at
+#: 6-7 %, a period-2 cycle at all of them).
+SWITCHING_REVERSALS = 0.25
+#: ... when u's high-frequency RMS is also above this many times its equivalent control's, the
+#: plant's own: noise passed through eps (Example 2) leaves u at 0.2-3 times u_eq's, a
+#: sampled-data switching cycle at 10^3-10^4 times (the pendulum, the four masses' loop 3).
+SWITCHING_OVER_PLANT = 10.0
+
+
+def residual_switching(ours: dict, ueq: dict, dt: float) -> bool:
+    """Whether a control still switches at the sampling rate, beyond what the plant carries.
+
+    Parameters
+    ----------
+    ours, ueq : dict
+        :func:`chattering` of u and of the equivalent control :func:`equivalent_control` over
+        the same interval.
+    dt : float
+        Sample period (s).
+
+    Returns
+    -------
+    bool
+        u reverses at more than :data:`SWITCHING_REVERSALS` of the samples and its
+        high-frequency RMS exceeds :data:`SWITCHING_OVER_PLANT` times u_eq's: a switching
+        cycle of the sampled law, however small, not disturbance passed through.
+    """
+    return bool(ours["reversals_per_s"] * dt > SWITCHING_REVERSALS
+                and ours["hf_rms"] > SWITCHING_OVER_PLANT * ueq["hf_rms"])
+
+
+#: FVSAFC's high-frequency RMS of u against the sgn law's on the same plant, at most (Fig. 2).
+CHATTER_RATIO = 0.05
+
+
+def chattering_row(run, base, ctrls, loop: int, *, t_from: float) -> dict:
+    """Fig. 2's measures of one loop: FVSAFC's u, the sgn law's and the equivalent control's.
+
+    Parameters
+    ----------
+    run, base : SimResult
+        FVSAFC's run and the sgn law's on the same plant and seed.
+    ctrls : sequence of LoopController
+        FVSAFC's controllers (for the equivalent control).
+    loop : int
+        Loop index, from 0.
+    t_from : float
+        Start of the analysed interval.
+
+    Returns
+    -------
+    dict
+        ``fvsafc``, ``sgn_smc``, ``equivalent_control`` (:func:`chattering` of each),
+        ``hf_ratio_to_sgn``, ``reversal_share`` (of the samples at which u's increment
+        reverses) and ``switching`` (:func:`residual_switching`).
+    """
+    ours = chattering(run.u[:, loop], run.t, t_from=t_from)
+    ref = chattering(base.u[:, loop], base.t, t_from=t_from)
+    ueq = chattering(equivalent_control(run, ctrls, loop), run.t, t_from=t_from)
+    dt = float(run.t[1] - run.t[0])
+    return {"loop": loop + 1, "fvsafc": ours, "sgn_smc": ref, "equivalent_control": ueq,
+            "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"] if ref["hf_rms"] > 0 else math.inf,
+            "reversal_share": ours["reversals_per_s"] * dt,
+            "switching": residual_switching(ours, ueq, dt)}
+
+
+def chattering_verdict(rows: list[dict]) -> tuple[str, str]:
+    """Verdict on "the control signals are chattering-free" from :func:`chattering_row` rows.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The loops the claim is judged on.
+
+    Returns
+    -------
+    verdict : str
+        ``refuted`` when a loop's high-frequency RMS of u exceeds :data:`CHATTER_RATIO` of the
+        sgn law's; ``holds under`` when it does not but a loop still switches at the sampling
+        rate (:func:`residual_switching`): chattering reduced, not removed; else ``holds``.
+    condition : str
+        What ``holds under`` holds under (empty otherwise).
+    """
+    if not all(r["hf_ratio_to_sgn"] <= CHATTER_RATIO for r in rows):
+        return "refuted", ""
+    switching = [r for r in rows if r["switching"]]
+    if not switching:
+        return "holds", ""
+    return "holds under", (
+        "chattering reduced, not removed: " + "; ".join(
+            f"loop {r['loop']}'s u reverses direction at {r['reversal_share']:.0%} of the "
+            f"samples, with a high-frequency RMS {r['hf_ratio_to_sgn']:.2%} of the sgn law's and "
+            f"{r['fvsafc']['hf_rms'] / max(r['equivalent_control']['hf_rms'], 1e-300):.3g} "
+            f"times its equivalent control's" for r in switching)
+        + " (a switching cycle of the sampled law, not the plant's own high-frequency "
+          "content)")
 
 
 def overlap_time(run, loop: int, *, fraction: float = 0.02) -> tuple[float, float]:
