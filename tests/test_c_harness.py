@@ -163,3 +163,16 @@ def test_save_writes_the_inputs_only_when_asked(tmp_path, capsys):
     with pytest.raises(ParameterError, match="holds no C harness inputs"):
         load_harness(saved)
     assert load_saved(saved)[2]["v0"] is not None
+
+
+def test_load_saved_gives_the_traces_alone_in_every_format(tmp_path):
+    # .csv and .parquet hold the harness as flat columns: load_saved had returned them there,
+    # not for .npz and .mat.
+    dep = deployment(str(PLANTS / "delay_free.toml"))
+    res = simulate(dep.plant, list(dep.controllers), 0.05, seed=3)
+    h = harness_inputs(dep.plant, list(dep.controllers), res, t_final=0.05)
+    want = list(load_saved(res.save(tmp_path / "bare.csv"))[0])
+    for suffix in (".csv", ".npz", ".mat"):
+        cols, units, _ = load_saved(res.save(tmp_path / f"h{suffix}", harness=h))
+        assert list(cols) == want and list(units) == want, suffix
+        assert set(load_harness(tmp_path / f"h{suffix}")) >= {"x_tau", "lumped"}

@@ -186,3 +186,17 @@ def test_the_ledger_s_regenerate_command_names_a_user_plant_s_file(environment, 
     # A user plant's ledger said `fvsafc verify --profile ci`, which verifies the paper instead.
     text = ledger_markdown_section({"profile": "ci", "claims": [], "environment": environment})
     assert f"Regenerate with {command}." in text
+
+
+def test_a_partial_ledger_is_written_only_where_asked(tmp_path, monkeypatch, capsys):
+    # `fvsafc verify --only X` had replaced the full ledger of reports/ with one claim.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "reports" / "ledger.md").write_text("the full ledger")
+    assert cli.main(["verify", "--only", "lemma2", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "not written (--only: a partial ledger; --out DIR writes it)" in out
+    assert (tmp_path / "reports" / "ledger.md").read_text() == "the full ledger"
+    assert not (tmp_path / "reports" / "ledger.json").exists()
+    assert cli.main(["verify", "--only", "lemma2", "-q", "--out", "part"]) == 0
+    assert "wrote part/ledger.json" in capsys.readouterr().out

@@ -1,6 +1,7 @@
 """``fvsafc verify``: judge every claim of the paper and write the claims ledger.
 
-Writes ``ledger.json`` and ``ledger.md`` into ``--out`` (default ``reports/``) and prints one
+Writes ``ledger.json`` and ``ledger.md`` into ``--out`` (default ``reports/``; with ``--only``, a
+partial ledger, only into an ``--out`` given) and prints one
 line per claim. The exit status is non-zero only if a check errors; a refuted or
 not-reproduced claim is a finding, not a failure.
 """
@@ -52,7 +53,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the ledger as JSON on stdout")
     p.add_argument("--out", default=None, type=_args.path, metavar="DIR",
                    help="folder of ledger.json and ledger.md (default: reports/, or "
-                        "reports/NAME/ for an experiment file named NAME)")
+                        "reports/NAME/ for an experiment file named NAME; with --only, "
+                        "written only when given)")
     p.add_argument("--only", default="", type=_claim_ids,
                    help="comma-separated claim ids to judge (default: all; see --list)")
     p.add_argument("--list", action="store_true", help="list the claim ids and exit")
@@ -70,16 +72,23 @@ def run(args: argparse.Namespace) -> int:
     subject = None if args.subject is None else _args.study_subject(args.subject)
     if subject is not None and subject.builtin:
         subject = None   # a built-in example: the paper's ledger judges both examples
+    # A partial ledger (--only) is written only where asked: by default it would replace the
+    # full ledger of reports/ with a few claims.
+    write = args.out is not None or only is None
     if args.out is None:
         args.out = "reports" if subject is None else f"reports/{subject.name}"
-    out = _args.output_dir("--out", args.out)
+    out = _args.output_dir("--out", args.out) if write else None
     progress = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
         ledger = build_ledger(args.profile, only=only, progress=progress, subject=subject)
     except ValueError as exc:   # a claim id the subject's ledger does not judge
         raise _args.UsageError(f"--only {args.only}: {exc}") from None
-    out.mkdir(parents=True, exist_ok=True)
-    jpath, mpath = write_ledger(ledger, args.out)
+    if write:
+        out.mkdir(parents=True, exist_ok=True)
+        jpath, mpath = write_ledger(ledger, args.out)
+        wrote = f"wrote {jpath} and {mpath}"
+    else:
+        wrote = f"not written (--only: a partial ledger; --out DIR writes it), {args.out}/ kept"
     if args.json:
         print(ledger.to_json())
     else:
@@ -89,8 +98,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{c.id:<{width}}  {verdict:<16}  {c.evidence[:100]}")
         counts = ", ".join(f"{n} {v}" for v, n in sorted(ledger.counts().items()))
         print(f"\n{len(ledger.claims)} claims: {counts} ({ledger.seconds:.0f} s, profile "
-              f"{ledger.profile}); * = with a condition (see the ledger); wrote {jpath} and "
-              f"{mpath}")
+              f"{ledger.profile}); * = with a condition (see the ledger); {wrote}")
     for c in ledger.errors:
         print(f"fvsafc verify: check of {c.id} errored:\n{c.error}", file=sys.stderr)
     return 1 if ledger.errors else 0

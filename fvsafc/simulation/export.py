@@ -392,10 +392,20 @@ def load_saved(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str
     Returns
     -------
     columns : dict of str to ndarray (n,)
-        In the saved order.
+        The traces of :func:`signal_table`, in the saved order, whatever the format; the C
+        harness's inputs, when saved, are read by :func:`load_harness`.
     units : dict of str to str
     metadata : dict
     """
+    cols, units, meta = _load_saved(path)
+    # .csv and .parquet hold the harness as flat columns x_tau[m], ...: not traces.
+    harness = tuple(f"{name}[" for name in _HARNESS_STEP)
+    keep = [k for k in cols if not k.startswith(harness)]
+    return {k: cols[k] for k in keep}, {k: units[k] for k in keep}, meta
+
+
+def _load_saved(path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
+    # Every column of a saved file, harness columns included.
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".csv":
@@ -465,7 +475,7 @@ def load_harness(path: str | os.PathLike) -> dict[str, np.ndarray]:
             raise missing
         out = {k: m[k] for k in HARNESS}
     else:
-        cols, _, meta = load_saved(path)
+        cols, _, meta = _load_saved(path)
         if meta.get("v0") is None or "x_tau[0]" not in cols:
             raise missing
         out = {"v0": np.array(meta["v0"], float)}
