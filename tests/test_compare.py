@@ -291,6 +291,12 @@ def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
     # The table names the runs' seeds.
     assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc"]) == 0
     assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in capsys.readouterr().out
+    # The plant ledger's runs are the same (run k: both seeds + k), and its record says so.
+    assert main(["verify", str(path), "--only", "theorem1.bounded", "--json", "-q"]) == 0
+    claim = json.loads(capsys.readouterr().out)["claims"][0]
+    assert "(seeds [3], weights seeds [8])" in claim["evidence"]
+    assert [(r["seed"], r["weights_seed"]) for r in claim["ours"]["runs"]] == [(3, 8)]
+    assert claim["ours"]["runs"][0]["max_abs_u"] == max(run["max_abs_u"])
 
 
 def test_weights_seed_is_the_draw_of_that_seed():

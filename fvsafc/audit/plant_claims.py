@@ -186,21 +186,24 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
     from fvsafc.simulation.result import SimulationFailed
 
     rows = []
-    for seed in ctx.profile.seeds:
+    for k in ctx.profile.seeds:
+        # Run k of the subject: its scenario and weights seeds, as the evidence names them.
+        seed, w_seed = subject.study_seeds(k + 1)[k]
         try:
-            run, _ = traces.subject_run(subject, seed)
+            run, _ = traces.subject_run(subject, k)
         except SimulationFailed as exc:
-            rows.append({"seed": seed, "finite": False, "failure": str(exc)})
+            rows.append({"seed": seed, "weights_seed": w_seed, "finite": False,
+                         "failure": str(exc)})
             continue
-        rows.append({"seed": seed, "finite": bool(np.isfinite(run.x).all()
+        rows.append({"seed": seed, "weights_seed": w_seed,
+                     "finite": bool(np.isfinite(run.x).all()
                                                   and np.isfinite(run.u).all()),
                      "max_abs_x": float(np.abs(run.x).max()),
                      "max_abs_u": float(max(run.metrics.max_abs_u)),
                      "max_v_norm": float(run.v_norm.max())})
     ok = all(r["finite"] for r in rows)
     fine = [r for r in rows if "max_abs_x" in r]
-    # Run k's seeds are the subject's (a file's seed and weights seed, plus k).
-    pairs = [subject.study_seeds(k + 1)[k] for k in ctx.profile.seeds]
+    pairs = [(r["seed"], r["weights_seed"]) for r in rows]
     seeds = f"seeds {[p[0] for p in pairs]}" + (
         "" if all(a == b for a, b in pairs) else f", weights seeds {[p[1] for p in pairs]}")
     evidence = (f"{_label(subject)}: {len(rows)} run{'s' if len(rows) != 1 else ''} of "
