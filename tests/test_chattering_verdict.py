@@ -1,10 +1,12 @@
-"""Fig. 2's "chattering-free", judged so that a small switching cycle is not called absent.
+"""Fig. 2's "chattering-free", judged so that switching at the sampling rate is not called absent.
 
-Below 5 % of the sgn law's high-frequency RMS the claim had held outright, also on the docs'
-pendulum, whose u reverses direction at 65 % of the samples: a switching cycle of the sampled
-law, 6,750 times the high-frequency RMS of the plant's own equivalent control. Such a loop now
-gets "holds under" (reduced, not removed); disturbance noise passed through eps, which the
-equivalent control carries as well, does not count as switching.
+Below 5 % of the sgn law's high-frequency RMS the claim had held outright, also where u kept
+switching at the sampling rate: the docs' pendulum alternates u between two values at every
+sample from 3.4 s on, and Example 1 has bursts of 14-105 ms where u alternates by ~2.7 at the
+sampling rate. A sample switches when, over 20 ms, u's increment reverses at most samples with a
+high-frequency RMS far above the plant's own (its equivalent control's): bursts under half the
+interval give "holds under" (outside them), more "refuted"; disturbance noise passed through
+eps, which the equivalent control carries as well, is not switching.
 """
 
 from __future__ import annotations
@@ -21,48 +23,67 @@ from fvsafc.cli import main
 PLANTS = Path(__file__).parents[1] / "analysis" / "plants"
 DT = 1e-3
 T = np.arange(4000) * DT
+T_FROM = 2.0
 
 
 def _row(u, ueq, sgn_hf=20.0):
-    ours = traces.chattering(u, T, t_from=2.0)
-    q = traces.chattering(ueq, T, t_from=2.0)
-    return {"loop": 1, "fvsafc": ours, "equivalent_control": q,
-            "sgn_smc": {"hf_rms": sgn_hf}, "hf_ratio_to_sgn": ours["hf_rms"] / sgn_hf,
-            "reversal_share": ours["reversals_per_s"] * DT,
-            "switching": traces.residual_switching(ours, q, DT)}
+    ours = traces.chattering(u, T, t_from=T_FROM)
+    q = traces.chattering(ueq, T, t_from=T_FROM)
+    fraction, spans = traces.switching_spans(u, T, t_from=T_FROM, plant_hf=q["hf_rms"])
+    return {"loop": 1, "fvsafc": ours, "equivalent_control": q, "sgn_smc": {"hf_rms": sgn_hf},
+            "hf_ratio_to_sgn": ours["hf_rms"] / sgn_hf, "switching_fraction": fraction,
+            "switching_spans": [list(x) for x in spans]}
 
 
-def test_a_period_two_cycle_is_switching_and_noise_the_plant_carries_is_not():
-    smooth = np.sin(T)
-    cycle = smooth + 0.04 * (-1.0) ** np.arange(T.size)     # the cart's: every sample
-    row = _row(cycle, smooth)
-    assert row["reversal_share"] > 0.99 and row["switching"]
-    verdict, condition = traces.chattering_verdict([row])
-    assert verdict == "holds under" and "reduced, not removed" in condition
-    assert "at 100% of the samples" in condition
+SMOOTH = np.sin(T)
+ALTERNATE = 0.04 * (-1.0) ** np.arange(T.size)
+
+
+def test_a_burst_of_switching_is_found_where_it_is():
+    burst = (T >= 3.0) & (T < 3.2)
+    row = _row(SMOOTH + ALTERNATE * burst, SMOOTH)
+    assert len(row["switching_spans"]) == 1
+    a, b = row["switching_spans"][0]
+    assert abs(a - 3.0) <= 0.011 and abs(b - 3.2) <= 0.011       # within half a window
+    assert 0.09 <= row["switching_fraction"] <= 0.11            # 0.2 s of the 2-s interval
+    verdict, condition, counterexample = traces.chattering_verdict([row])
+    assert verdict == "holds under" and counterexample is None
+    assert condition.startswith("outside bursts where u switches at the sampling rate")
+    assert "1 burst" in condition and "[3.0" in condition
+
+
+def test_a_cycle_over_most_of_the_interval_refutes_it():
+    row = _row(SMOOTH + ALTERNATE * (T >= 2.5), SMOOTH)      # 75 % of [2, 4] s
+    verdict, condition, counterexample = traces.chattering_verdict([row])
+    assert verdict == "refuted" and "reduced, not removed" in condition
+    assert counterexample["loop"] == 1 and counterexample["switching_fraction"] > 0.7
+
+
+def test_what_the_plant_carries_and_rare_reversals_are_not_switching():
     # Noise passed through eps: u_eq has it too, u no more than a few times over.
     noise = np.random.default_rng(0).uniform(-0.3, 0.3, T.size)
-    row = _row(smooth + noise, smooth + 0.5 * noise)
-    assert row["reversal_share"] > 0.5 and not row["switching"]
-    assert traces.chattering_verdict([row]) == ("holds", "")
-    # Rare reversals (Example 1's 6-7 %) are not a cycle, however far above u_eq.
-    rare = smooth + 0.04 * (np.arange(T.size) % 15 == 0)
-    row = _row(rare, smooth)
-    assert row["reversal_share"] < traces.SWITCHING_REVERSALS and not row["switching"]
-    assert traces.chattering_verdict([row]) == ("holds", "")
-    # Above 5 % of the sgn law's: refuted, switching or not.
-    assert traces.chattering_verdict([_row(cycle, smooth, sgn_hf=0.5)])[0] == "refuted"
+    row = _row(SMOOTH + noise, SMOOTH + 0.5 * noise)
+    assert row["fvsafc"]["reversals_per_s"] * DT > 0.5 and not row["switching_spans"]
+    assert traces.chattering_verdict([row]) == ("holds", "", None)
+    # A step every 15 samples reverses at 13 % of them: no cycle, however far above u_eq.
+    rare = SMOOTH + 0.04 * (np.arange(T.size) % 15 == 0)
+    assert traces.chattering_verdict([_row(rare, SMOOTH)])[0] == "holds"
+    # Above 5 % of the sgn law's: refuted, with the loop and its ratio.
+    verdict, _, counterexample = traces.chattering_verdict([_row(SMOOTH + ALTERNATE, SMOOTH,
+                                                                 sgn_hf=0.5)])
+    assert verdict == "refuted" and counterexample["hf_ratio_to_sgn"] > 0.05
 
 
-@pytest.mark.parametrize("plant, verdict", [("pendulum.toml", "holds under"),
-                                            ("coupled.toml", "holds")])
-def test_the_plant_ledger_tells_a_switching_cycle_from_a_smooth_control(plant, verdict, capsys):
+@pytest.mark.parametrize("plant, verdict", [("pendulum.toml", "refuted"),
+                                            ("coupled.toml", "holds under")])
+def test_the_plant_ledger_names_the_switching(plant, verdict, capsys):
+    # The pendulum alternates u at every sample from 3.36 s to its end (65 % of the second
+    # half); the coupled masses' loop 1 in one burst at 4.1-4.3 s.
     assert main(["verify", str(PLANTS / plant), "--profile", "ci", "--only", "sim.chattering",
                  "--json"]) == 0
     claim = json.loads(capsys.readouterr().out)["claims"][0]
     assert claim["verdict"] == verdict
     loops = claim["ours"]["loops"]
     assert all(r["hf_ratio_to_sgn"] <= traces.CHATTER_RATIO for r in loops)
-    assert [r["switching"] for r in loops].count(True) == (verdict == "holds under")
-    if verdict == "holds under":
-        assert "times its equivalent control's" in claim["condition"]
+    assert loops[0]["switching_spans"] and "burst" in claim["condition"]
+    assert (claim["counterexample"] is not None) == (verdict == "refuted")

@@ -280,6 +280,8 @@ def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
     first = out["results"][0]["per_seed"][0]
     assert (first["seed"], first["weights_seed"]) == (3, 8)
     assert first["rms"] == run["rms"] and first["max_abs_u"] == run["max_abs_u"]
+    # The max |u| budget is FVSAFC's on that same run (it had been seed 0's).
+    assert out["tuning"]["fvsafc"]["budget"] == run["max_abs_u"]
     # --seed S sets both, as simulate's --seed does.
     assert main(["compare", str(path), "--seeds", "1", "--seed", "8", "--controller",
                  "fvsafc", "--json"]) == 0
@@ -288,9 +290,12 @@ def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
     assert main(["simulate", str(path), "--seed", "8", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rms"] == both["results"][0]["per_seed"][0]["rms"]
     assert both["results"][0]["per_seed"][0]["rms"] != first["rms"]
-    # The table names the runs' seeds.
+    # The table names the runs' seeds, and the budget's.
     assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc"]) == 0
-    assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in text
+    assert "budget = max|u| of fvsafc with the file's gains, nominal, seed 3, weights seed 8)" \
+        in text
     # The plant ledger's runs are the same (run k: both seeds + k), and its record says so.
     assert main(["verify", str(path), "--only", "theorem1.bounded", "--json", "-q"]) == 0
     claim = json.loads(capsys.readouterr().out)["claims"][0]

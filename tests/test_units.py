@@ -50,7 +50,7 @@ def test_a_file_s_units_label_the_figures_and_the_table(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["plant"]["units"] == ["m"]
     assert main(["simulate", path]) == 0
     out = capsys.readouterr().out
-    assert "RMS e (38) [m]" in out and "rad" not in out
+    assert "RMS e (38) [m]" in out and "max |u| [m/s^2]" in out and "rad" not in out
     exp = parse_experiment(Path(path).read_text(), path)
     from fvsafc.experiments.build import simulate_config
 
@@ -59,7 +59,7 @@ def test_a_file_s_units_label_the_figures_and_the_table(tmp_path, capsys):
     labels = _labels(res)
     assert labels["tracking"] == ["loop 1 [m]"]
     assert labels["error"][:2] == ["e loop 1 [m]", "e' loop 1 [m/s]"]
-    assert labels["control"] == ["u loop 1 [m/s$^2$]"]
+    assert labels["control"] == ["u loop 1 [m/s²]"]
     assert "rad" not in " ".join(sum(labels.values(), []))
 
 
@@ -87,7 +87,9 @@ def test_one_text_for_every_loop_or_one_per_loop(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "loop 1 (m)" in out and "loop 2 (rad)" in out and "RMS e (38) [" not in out
     assert main(["compare", mixed, "--seeds", "1", "--controller", "fvsafc"]) == 0
-    assert "| RMS e1 (m) | RMS e2 (rad) |" in capsys.readouterr().out
+    table = capsys.readouterr().out
+    assert "| RMS e1 (m) | RMS e2 (rad) |" in table
+    assert "| max abs u1 (m/s^2) | max abs u2 (rad/s^2) |" in table
 
 
 @pytest.mark.parametrize("units, reason", [
@@ -96,6 +98,8 @@ def test_one_text_for_every_loop_or_one_per_loop(tmp_path, capsys):
     ('[" m"]', "plant.units"),
     ('["a very long unit text"]', "plant.units"),
     ("3", "plant.units"),
+    ('["$"]', "must not hold $"),            # matplotlib's math markup
+    ('["a|b"]', "must not hold |"),          # a Markdown table's column
 ])
 def test_bad_units_are_refused_in_one_line(units, reason, tmp_path, capsys):
     path = _file(tmp_path, PENDULUM, units)
@@ -148,3 +152,5 @@ def test_saved_traces_carry_each_loop_s_unit(tmp_path):
     assert [hu[f"ref[{m}]"] for m in range(6)] == ["m", "m/s", "m/s^2", "rad", "rad/s",
                                                    "rad/s^2"]
     assert [hu["lumped[0]"], hu["lumped[1]"]] == ["m/s^2", "rad/s^2"]
+    with pytest.raises(ParameterError, match=r"units\[0\] must not hold \$"):
+        plant.with_changes(units=("$x$", "m"))

@@ -374,27 +374,27 @@ def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
     -------
     Outcome
         :func:`fvsafc.audit.traces.chattering_verdict` over every loop, second half of the
-        run: ``refuted`` when the high-frequency RMS of u exceeds 5 % of the sgn law's,
-        ``holds under`` when it does not but u still switches at the sampling rate beyond its
-        equivalent control, else ``holds``.
+        run: ``refuted`` when the high-frequency RMS of u exceeds 5 % of the sgn law's or u
+        switches at the sampling rate over half of it, ``holds under`` (outside the bursts)
+        when it switches less, else ``holds``.
     """
     seed = ctx.profile.seeds[0]
     run, ctrls = traces.subject_run(subject, seed)
     base, _ = traces.subject_run(subject, seed, "sgn")
     rows = [traces.chattering_row(run, base, ctrls, i, t_from=_tail(subject))
             for i in range(run.u.shape[1])]
-    verdict, condition = traces.chattering_verdict(rows)
+    verdict, condition, counterexample = traces.chattering_verdict(rows)
     evidence = (f"{_label(subject)}, second half of the run, high-frequency RMS of u (u minus its "
                 "20 ms moving average), FVSAFC vs sgn SMC (c = 10, K = 20): " + "; ".join(
                     f"loop {r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
                     f"{fmt_num(r['sgn_smc']['hf_rms'], 3)} "
                     f"({r['fvsafc']['reversals_per_s']:.0f} vs "
                     f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
-                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)})" for r in rows)
-                + "; criterion: below 5 %, and no switching at the sampling rate (u reversing at "
-                  f"over {traces.SWITCHING_REVERSALS:.0%} of the samples with over "
-                  f"{traces.SWITCHING_OVER_PLANT:g} times u_eq's high-frequency RMS)")
-    return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows})
+                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)}; switching over "
+                    f"{r['switching_fraction']:.1%})" for r in rows)
+                + "; " + traces.chattering_criterion())
+    return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
+                   counterexample=counterexample)
 
 
 def _bind(judge, subject):

@@ -367,7 +367,8 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
     Outcome
         :func:`fvsafc.audit.traces.chattering_verdict` on both loops of Example 1 (t >= 5 s):
         ``holds`` when FVSAFC's high-frequency RMS of u is below 5 % of the sgn law's and u
-        does not switch at the sampling rate beyond its equivalent control.
+        does not switch at the sampling rate beyond its equivalent control; ``holds under``
+        (outside them) when it switches in bursts.
     """
     seed = ctx.profile.seeds[0]
     rows = []
@@ -377,19 +378,18 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
         rows += [{"example": name, **traces.chattering_row(run, base, ctrls, i, t_from=5.0)}
                  for i in range(2)]
     ex1 = [r for r in rows if r["example"] == "example1"]
-    verdict, condition = traces.chattering_verdict(ex1)
+    verdict, condition, counterexample = traces.chattering_verdict(ex1)
     evidence = ("t >= 5 s, high-frequency RMS of u (u minus its 20 ms moving average), FVSAFC "
                 "vs linear SMC with sgn (c = 10, K = 20) on the same plant: " + "; ".join(
                     f"{r['example'][-1]}.{r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
                     f"{fmt_num(r['sgn_smc']['hf_rms'], 3)} "
                     f"({r['fvsafc']['reversals_per_s']:.0f} vs "
                     f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
-                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)})" for r in rows)
-                + "; criterion: below 5 % of the sgn law's on Example 1 (Fig. 2), and no "
-                  "switching at the sampling rate (u reversing at over "
-                  f"{traces.SWITCHING_REVERSALS:.0%} of the samples with over "
-                  f"{traces.SWITCHING_OVER_PLANT:g} times u_eq's high-frequency RMS)")
+                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)}; switching over "
+                    f"{r['switching_fraction']:.1%})" for r in rows)
+                + "; judged on Example 1 (Fig. 2); " + traces.chattering_criterion())
     return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
+                   counterexample=counterexample,
                    paper={"claim": "control signals are chattering-free (Fig. 2)"})
 
 

@@ -31,9 +31,10 @@ from fvsafc.simulation.metrics import (
 from fvsafc.theory import bounds
 
 __all__ = ["example_run", "subject_run", "loop_gains", "reaching_analysis",
-           "layer_invariance", "equivalent_control", "chattering", "residual_switching",
-           "chattering_row", "chattering_verdict", "overlap_time", "estimate_spread",
-           "SWITCHING_REVERSALS", "SWITCHING_OVER_PLANT", "CHATTER_RATIO"]
+           "layer_invariance", "equivalent_control", "chattering", "switching_spans",
+           "chattering_row", "chattering_verdict", "chattering_criterion", "overlap_time",
+           "estimate_spread",
+           "SWITCHING_REVERSALS", "SWITCHING_OVER_PLANT", "CHATTER_RATIO", "SWITCHING_BURSTS"]
 
 
 @lru_cache(maxsize=64)
@@ -342,40 +343,67 @@ def chattering(u: np.ndarray, t: np.ndarray, *, t_from: float = 5.0,
             "tv_per_s": float(chattering_index(t[m], x))}
 
 
-#: Share of the samples at which u's increment reverses, above which a loop still switches at
-#: the sampling rate (a bang-bang law reverses at nearly every sample; FVSAFC on Example 1 at
-#: 6-7 %, a period-2 cycle at all of them).
-SWITCHING_REVERSALS = 0.25
-#: ... when u's high-frequency RMS is also above this many times its equivalent control's, the
-#: plant's own: noise passed through eps (Example 2) leaves u at 0.2-3 times u_eq's, a
-#: sampled-data switching cycle at 10^3-10^4 times (the pendulum, the four masses' loop 3).
+#: Share of the samples in a window at which u's increment reverses, above which u switches
+#: at the sampling rate there (a bang-bang law reverses at nearly every sample, a period-2
+#: cycle at all of them; a smooth u at none).
+SWITCHING_REVERSALS = 0.5
+#: ... when u's high-frequency RMS in the window is also above this many times the equivalent
+#: control's over the whole interval, the plant's own: noise passed through eps (Example 2)
+#: leaves u at 0.2-3 times u_eq's, a switching cycle of the sampled law at 10^2-10^4 times.
 SWITCHING_OVER_PLANT = 10.0
+#: FVSAFC's high-frequency RMS of u against the sgn law's on the same plant, at most (Fig. 2).
+CHATTER_RATIO = 0.05
+#: Share of the interval over which u may switch for the claim to hold outside those bursts.
+SWITCHING_BURSTS = 0.5
 
 
-def residual_switching(ours: dict, ueq: dict, dt: float) -> bool:
-    """Whether a control still switches at the sampling rate, beyond what the plant carries.
+def switching_spans(u: np.ndarray, t: np.ndarray, *, t_from: float, plant_hf: float,
+                    window: float = 0.02) -> tuple[float, list[tuple[float, float]]]:
+    """Where a control switches at the sampling rate, beyond what the plant itself carries.
+
+    A sample of ``[t_from, T]`` switches when, over the ``window`` around it, u's increment
+    reverses at more than :data:`SWITCHING_REVERSALS` of the samples and u's high-frequency RMS
+    (u minus its moving average over ``window``, as in :func:`chattering`) exceeds
+    :data:`SWITCHING_OVER_PLANT` times ``plant_hf``.
 
     Parameters
     ----------
-    ours, ueq : dict
-        :func:`chattering` of u and of the equivalent control :func:`equivalent_control` over
-        the same interval.
-    dt : float
-        Sample period (s).
+    u, t : ndarray (n_steps,)
+        Control of one loop and its uniform sample times.
+    t_from : float
+        Start of the analysed interval.
+    plant_hf : float
+        High-frequency RMS of the equivalent control :func:`equivalent_control` over the same
+        interval (:func:`chattering`).
+    window : float
+        Length of the windows, s.
 
     Returns
     -------
-    bool
-        u reverses at more than :data:`SWITCHING_REVERSALS` of the samples and its
-        high-frequency RMS exceeds :data:`SWITCHING_OVER_PLANT` times u_eq's: a switching
-        cycle of the sampled law, however small, not disturbance passed through.
+    fraction : float
+        Share of the interval's samples that switch.
+    spans : list of (float, float)
+        The switching bursts (first and last sample), gaps shorter than ``window`` bridged.
     """
-    return bool(ours["reversals_per_s"] * dt > SWITCHING_REVERSALS
-                and ours["hf_rms"] > SWITCHING_OVER_PLANT * ueq["hf_rms"])
-
-
-#: FVSAFC's high-frequency RMS of u against the sgn law's on the same plant, at most (Fig. 2).
-CHATTER_RATIO = 0.05
+    m = t >= t_from
+    x, tt = u[m], t[m]
+    dt = float(t[1] - t[0])
+    w = max(3, int(round(window / dt)))
+    box = np.ones(w) / w
+    hf = x - np.convolve(x, box, mode="same")
+    du = np.diff(x)
+    rev = np.zeros(x.size)
+    rev[1:-1] = np.sign(du[1:]) * np.sign(du[:-1]) < 0
+    share = np.convolve(rev, box, mode="same")
+    local_hf = np.sqrt(np.convolve(hf ** 2, box, mode="same"))
+    on = np.flatnonzero((share > SWITCHING_REVERSALS) & (local_hf > SWITCHING_OVER_PLANT
+                                                         * plant_hf))
+    spans: list[tuple[float, float]] = []
+    if on.size:
+        cut = np.flatnonzero(np.diff(on) > w) + 1
+        for part in np.split(on, cut):
+            spans.append((float(tt[part[0]]), float(tt[part[-1]])))
+    return float(on.size / max(x.size, 1)), spans
 
 
 def chattering_row(run, base, ctrls, loop: int, *, t_from: float) -> dict:
@@ -396,20 +424,42 @@ def chattering_row(run, base, ctrls, loop: int, *, t_from: float) -> dict:
     -------
     dict
         ``fvsafc``, ``sgn_smc``, ``equivalent_control`` (:func:`chattering` of each),
-        ``hf_ratio_to_sgn``, ``reversal_share`` (of the samples at which u's increment
-        reverses) and ``switching`` (:func:`residual_switching`).
+        ``hf_ratio_to_sgn``, and ``switching_fraction`` and ``switching_spans`` of
+        :func:`switching_spans`.
     """
     ours = chattering(run.u[:, loop], run.t, t_from=t_from)
     ref = chattering(base.u[:, loop], base.t, t_from=t_from)
     ueq = chattering(equivalent_control(run, ctrls, loop), run.t, t_from=t_from)
-    dt = float(run.t[1] - run.t[0])
+    fraction, spans = switching_spans(run.u[:, loop], run.t, t_from=t_from,
+                                      plant_hf=ueq["hf_rms"])
     return {"loop": loop + 1, "fvsafc": ours, "sgn_smc": ref, "equivalent_control": ueq,
             "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"] if ref["hf_rms"] > 0 else math.inf,
-            "reversal_share": ours["reversals_per_s"] * dt,
-            "switching": residual_switching(ours, ueq, dt)}
+            "switching_fraction": fraction, "switching_spans": [list(x) for x in spans]}
 
 
-def chattering_verdict(rows: list[dict]) -> tuple[str, str]:
+def chattering_criterion() -> str:
+    """The rule of :func:`chattering_verdict` in words, for the evidence.
+
+    Returns
+    -------
+    str
+    """
+    return (f"criterion: high-frequency RMS of u below {CHATTER_RATIO:.0%} of the sgn law's, "
+            f"and no switching at the sampling rate (in 20 ms windows u reversing at over "
+            f"{SWITCHING_REVERSALS:.0%} of the samples with over {SWITCHING_OVER_PLANT:g} times "
+            f"u_eq's high-frequency RMS): in bursts under {SWITCHING_BURSTS:.0%} of the "
+            "interval it holds outside them, over more it is refuted")
+
+
+def _bursts(r: dict) -> str:
+    spans = r["switching_spans"]
+    longest = max(spans, key=lambda x: x[1] - x[0])
+    return (f"loop {r['loop']}: {len(spans)} burst{'s' if len(spans) != 1 else ''}, "
+            f"{r['switching_fraction']:.1%} of the interval, the longest over "
+            f"[{longest[0]:.3f}, {longest[1]:.3f}] s")
+
+
+def chattering_verdict(rows: list[dict]) -> tuple[str, str, dict | None]:
     """Verdict on "the control signals are chattering-free" from :func:`chattering_row` rows.
 
     Parameters
@@ -421,24 +471,34 @@ def chattering_verdict(rows: list[dict]) -> tuple[str, str]:
     -------
     verdict : str
         ``refuted`` when a loop's high-frequency RMS of u exceeds :data:`CHATTER_RATIO` of the
-        sgn law's; ``holds under`` when it does not but a loop still switches at the sampling
-        rate (:func:`residual_switching`): chattering reduced, not removed; else ``holds``.
+        sgn law's, or when u switches at the sampling rate (:func:`switching_spans`) over at
+        least :data:`SWITCHING_BURSTS` of the interval; ``holds under`` when it switches in
+        shorter bursts (the claim holds outside them); else ``holds``.
     condition : str
-        What ``holds under`` holds under (empty otherwise).
+        What ``holds under`` holds under, or why a switching loop refutes (empty otherwise).
+    counterexample : dict or None
+        For ``refuted``: the loop, and its ratio to the sgn law or its longest burst.
     """
-    if not all(r["hf_ratio_to_sgn"] <= CHATTER_RATIO for r in rows):
-        return "refuted", ""
-    switching = [r for r in rows if r["switching"]]
+    loud = [r for r in rows if not r["hf_ratio_to_sgn"] <= CHATTER_RATIO]
+    if loud:
+        r = max(loud, key=lambda x: x["hf_ratio_to_sgn"])
+        return "refuted", "", {"loop": r["loop"], "hf_rms": r["fvsafc"]["hf_rms"],
+                               "sgn_hf_rms": r["sgn_smc"]["hf_rms"],
+                               "hf_ratio_to_sgn": r["hf_ratio_to_sgn"]}
+    switching = [r for r in rows if r["switching_spans"]]
     if not switching:
-        return "holds", ""
+        return "holds", "", None
+    worst = max(rows, key=lambda x: x["switching_fraction"])
+    if worst["switching_fraction"] >= SWITCHING_BURSTS:
+        longest = max(worst["switching_spans"], key=lambda x: x[1] - x[0])
+        return "refuted", (
+            "u keeps switching at the sampling rate, at a high-frequency RMS below 5 % of the "
+            "sgn law's (reduced, not removed): " + "; ".join(_bursts(r) for r in switching)), {
+                "loop": worst["loop"], "switching_fraction": worst["switching_fraction"],
+                "burst": longest, "hf_ratio_to_sgn": worst["hf_ratio_to_sgn"]}
     return "holds under", (
-        "chattering reduced, not removed: " + "; ".join(
-            f"loop {r['loop']}'s u reverses direction at {r['reversal_share']:.0%} of the "
-            f"samples, with a high-frequency RMS {r['hf_ratio_to_sgn']:.2%} of the sgn law's and "
-            f"{r['fvsafc']['hf_rms'] / max(r['equivalent_control']['hf_rms'], 1e-300):.3g} "
-            f"times its equivalent control's" for r in switching)
-        + " (a switching cycle of the sampled law, not the plant's own high-frequency "
-          "content)")
+        "outside bursts where u switches at the sampling rate: "
+        + "; ".join(_bursts(r) for r in switching)), None
 
 
 def overlap_time(run, loop: int, *, fraction: float = 0.02) -> tuple[float, float]:

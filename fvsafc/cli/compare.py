@@ -147,8 +147,10 @@ def run(args: argparse.Namespace) -> int:
 
     procedures = ", ".join(sorted({r.procedure for r in result.tuning.values()})) or "none"
     own = "the paper's gains" if result.example in EXAMPLES else "the file's gains"
+    seed, w_seed = subject.study_seeds(TUNING_SEED + 1)[TUNING_SEED]
     print(f"**Gains** (procedure: fvsafc.studies.tuning, {procedures}; budget = max|u| of "
-          f"fvsafc with {own}, nominal, seed {TUNING_SEED})")
+          f"fvsafc with {own}, nominal, seed {seed}"
+          + (f", weights seed {w_seed}" if w_seed != seed else "") + ")")
     print()
     print(format_tuning_table(result))
     if result.linear_checks:

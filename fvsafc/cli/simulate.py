@@ -147,7 +147,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),
             ("reach |s| <= delta [s]", m.reach_time), ("delta", res.delta),
-            ("max |u|", m.max_abs_u), ("chattering [TV(u)/s]", m.chattering),
+            (in_unit("max |u|", same, 2), m.max_abs_u), ("chattering [TV(u)/s]", m.chattering),
             ("energy int u^2 dt", m.energy)]
     cells = [[fmt(x) for x in vals] for _, vals in rows]
     heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"

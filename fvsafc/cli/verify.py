@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         jpath, mpath = write_ledger(ledger, args.out)
         wrote = f"wrote {jpath} and {mpath}"
     else:
-        wrote = f"not written (--only: a partial ledger; --out DIR writes it), {args.out}/ kept"
+        wrote = "not written (--only: a partial ledger; --out DIR writes it)"
     if args.json:
         print(ledger.to_json())
     else:

@@ -109,7 +109,8 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
     KeyDoc("plant", "noise", "table", "see plant.noise", NO_DEFAULT,
            "Uniform disturbance noise added to d (Example 2)."),
     KeyDoc("plant", "units", "string or array of strings",
-           "one text for every loop, or one per loop; 1 to 16 printable characters",
+           "one text for every loop, or one per loop; 1 to 16 printable characters, none of "
+           "$ | \\ ` < > { } [ ]",
            Said("none (rad for the examples)"),
            "Unit of each output q_i (\"m\", \"rad\"), for figures, tables and saved traces: "
            "q_i' is in unit/s, u_i in unit/s^2. Not given: nothing is labelled with a unit. "

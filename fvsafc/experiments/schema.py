@@ -37,7 +37,7 @@ from fvsafc.experiments.file_checks import (
     check_time_functions,
     with_values,
 )
-from fvsafc.model.plant import MAX_UNIT_LENGTH
+from fvsafc.model.plant import unit_problem
 from fvsafc.simulation.setup import MAX_SEED
 
 __all__ = ["load_experiment", "parse_experiment", "OBJECTIVES", "SECTIONS", "KEYS",
@@ -269,10 +269,8 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
         out["units"] = ([ck.string(units, "plant.units")] * loops if isinstance(units, str)
                         else ck.strings(units, "plant.units", loops))
         for i, u in enumerate(out["units"]):
-            if not (u and u.strip() == u and len(u) <= MAX_UNIT_LENGTH and u.isprintable()):
-                raise ck.fail("plant.units", f"entry {i + 1} must be a printable text of 1 to "
-                                             f"{MAX_UNIT_LENGTH} characters without surrounding "
-                                             f"spaces, got {u!r}")
+            if unit_problem(u):
+                raise ck.fail("plant.units", f"entry {i + 1} {unit_problem(u)}")
     if "variation" in t:
         v = ck.table(t["variation"], "plant.variation")
         ck.keys(v, "plant.variation")

@@ -266,6 +266,33 @@ def check_expression(where: str, expr: sp.Expr) -> None:
 
 #: Longest unit text: a label, not a sentence.
 MAX_UNIT_LENGTH = 16
+#: Characters a unit may not hold: markup of the figures (matplotlib's $...$), the Markdown
+#: tables (|) and the pages.
+UNIT_MARKUP = "$|\\`<>{}[]"
+
+
+def unit_problem(unit) -> str:
+    """Why ``unit`` cannot label an output, or ``""`` when it can.
+
+    Parameters
+    ----------
+    unit : object
+        A candidate unit text (``"m"``, ``"rad"``, ``"°"``).
+
+    Returns
+    -------
+    str
+        Empty, or the violated rule with the value.
+    """
+    if not (isinstance(unit, str) and unit.strip() == unit and 0 < len(unit) <= MAX_UNIT_LENGTH
+            and unit.isprintable()):
+        return (f"must be a printable text of 1 to {MAX_UNIT_LENGTH} characters without "
+                f"surrounding spaces, got {unit!r}")
+    bad = sorted({c for c in unit if c in UNIT_MARKUP})
+    if bad:
+        return (f"must not hold {' '.join(bad)} (markup in figures, tables and pages), got "
+                f"{unit!r}")
+    return ""
 
 
 def _units(units, n: int) -> tuple[str, ...]:
@@ -278,11 +305,9 @@ def _units(units, n: int) -> tuple[str, ...]:
         raise ParameterError(f"units must hold one unit per loop ({n}), got {len(items)}: "
                              f"{list(items)}")
     for i, u in enumerate(items):
-        if not (isinstance(u, str) and u.strip() == u and 0 < len(u) <= MAX_UNIT_LENGTH
-                and u.isprintable()):
-            raise ParameterError(f"units[{i}] must be a printable text of 1 to "
-                                 f"{MAX_UNIT_LENGTH} characters without surrounding spaces, "
-                                 f"got {u!r}")
+        problem = unit_problem(u)
+        if problem:
+            raise ParameterError(f"units[{i}] {problem}")
     return items
 
 

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.files import write_text_atomic
-from fvsafc.common.formatting import fmt, in_unit, loop_units
+from fvsafc.common.formatting import fmt, in_unit, loop_units, unit_of
 from fvsafc.common.jsonsafe import json_safe, without_keys
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
@@ -265,12 +265,13 @@ def _simulation(ctx: _Ctx) -> str:
     # RMS e in the outputs' unit: in the row's name when the loops share it, else per cell.
     units = loop_units(res.units, n)
     same = units[0] if len(set(units)) == 1 else ""
-    labels = {"rms": in_unit("RMS e (38)", same), "max_abs_u": "max abs(u)",
+    labels = {"rms": in_unit("RMS e (38)", same), "max_abs_u": in_unit("max abs(u)", same, 2),
               "chattering": "TV(u)/s",
               "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
     for key, label in labels.items():
-        cells = [_range(v) + (f" {u}" if key == "rms" and u and not same else "")
-                 for v, u in zip(metrics[key], units)]
+        per_s = {"rms": 0, "max_abs_u": 2}.get(key)
+        cells = [_range(v) + (f" {unit_of(u, per_s)}" if per_s is not None and u and not same
+                              else "") for v, u in zip(metrics[key], units)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     for key, label in (("e", "settle abs(e) <= band [s]"), ("edot", "settle abs(e') <= band [s]"),
                        ("s", "settle abs(s) <= band [s]")):
@@ -306,7 +307,9 @@ def _simulation(ctx: _Ctx) -> str:
     lines += [""]
     for p in paths:
         lines += [f"![{p.stem}]({ctx.rel(p)})", ""]
-    lines.append(ctx.caption("Seed 0: tracking, error, surface and control"))
+    first, w_first = seeds[0]
+    weights = f", weights seed {w_first}" if w_first != first else ""
+    lines.append(ctx.caption(f"Seed {first}{weights}: tracking, error, surface and control"))
     return "\n".join(lines)
 
 

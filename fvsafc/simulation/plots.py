@@ -244,7 +244,8 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(t, result.u[:, i], lw=0.8, label=f"$u_{i + 1}$")
-        ax.set_ylabel(in_unit(f"u {names[i]}", units[i], 2).replace("^2", "$^2$"))
+        # Plain text (a unit is never markup): /s^2 as /s² on the axis.
+        ax.set_ylabel(in_unit(f"u {names[i]}", units[i], 2).replace("/s^2", "/s²"))
         symlog_axis(ax, 1.0)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)

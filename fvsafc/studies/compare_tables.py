@@ -97,7 +97,8 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
     units = loop_units(result.units, n)
     head = (["controller"] + [in_unit(f"RMS e{i}", units[i - 1], brackets="()") for i in loops]
             + [f"settle {sig}{i} (s)" for i in loops for sig in ("e", "e'")]
-            + [f"reach s{i} (s)" for i in loops] + [f"max abs u{i}" for i in loops]
+            + [f"reach s{i} (s)" for i in loops]
+            + [in_unit(f"max abs u{i}", units[i - 1], 2, brackets="()") for i in loops]
             + [f"chatter u{i} (1/s)" for i in loops] + [f"energy u{i}" for i in loops]
             + ["diverged"])
     out = []

@@ -15,8 +15,9 @@ overrides it. Every function here takes the example as a name or as an ``Example
 Procedure ``grid-per-loop`` (version :data:`PROCEDURE_VERSION`):
 
 1. **Budget.** Run FVSAFC with the paper's gains on the example's nominal plant, seed
-   :data:`TUNING_SEED`, ``t_final`` (10 s) and take ``B_i = max |u_i|`` per loop: no tuned
-   controller may use more control amplitude than the paper's controller did on the same run.
+   :data:`TUNING_SEED` (a file's own seed and weights seed), ``t_final`` (10 s) and take
+   ``B_i = max |u_i|`` per loop: no tuned controller may use more control amplitude than the
+   paper's controller did on the same run.
 2. **Grid.** Each controller has a small full-factorial grid (its
    :class:`~fvsafc.control.registry.TuningGrid` in :data:`fvsafc.control.registry.CONTROLLERS`,
    at most 60 points, listed below). A grid point is applied to both loops at once (gains that
@@ -141,7 +142,8 @@ PROCEDURE_VERSION = 1
 SEARCH_PROCEDURE = "search-shared"
 #: Bump whenever the search changes meaning.
 SEARCH_VERSION = 1
-#: Seed of the budget run and of every tuning run (weights U[0, 1], scenario noise).
+#: Run of the budget and of every tuning run among the subject's runs: run 0, the paper's seed 0
+#: on the examples and a file's own seed and weights seed (weights U[0, 1], scenario noise).
 TUNING_SEED = 0
 #: Horizon (s) of the tuning runs on the paper's examples (their published results).
 PAPER_TUNING_T_FINAL = 10.0
@@ -266,6 +268,9 @@ def _setup_source(setup: Example) -> dict:
     run = setup.run_options()
     if run:
         out["run"] = run
+    # The tuning run is the subject's own first run (_run): the file's seeds, where not 0.
+    if setup.seed or setup.weights_seed:
+        out["seeds"] = [setup.seed, setup.weights_seed]
     return out
 
 
@@ -302,13 +307,19 @@ def _fingerprint(example: str, controller: str, eps_source: str, t_final: float,
 # ----------------------------------------------------------------------------- runs
 def _run(example: ExampleLike, controller: str, gains, eps_source: str, t_final: float,
          seed: int):
-    """(rms per loop, max|u| per loop) or None if the run diverged."""
+    """(rms per loop, max|u| per loop) or None if the run diverged.
+
+    ``seed`` is the run's index k among the subject's runs (:meth:`Example.study_seeds`):
+    scenario seed ``setup.seed + k``, weights seed ``setup.weights_seed + k``, so the budget run
+    (k = 0) is the run ``fvsafc simulate FILE`` shows, and the paper's seed 0 on the examples.
+    """
     setup = example_setup(example)
+    scenario, weights = setup.study_seeds(seed + 1)[seed]
     try:
         ctrls = build_controllers(setup, controller, gains, eps_source)
         # A user plant's own period, substeps, band and bound (the examples: the defaults).
-        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=seed, throw=True,
-                       **setup.run_options())
+        res = simulate(setup.plant("nominal"), ctrls, t_final, seed=scenario,
+                       weights_seed=weights, throw=True, **setup.run_options())
     except SimulationDiverged:
         return None
     return np.array(res.metrics.rms), np.array(res.metrics.max_abs_u)
