@@ -386,12 +386,7 @@ def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
     verdict, condition, counterexample = traces.chattering_verdict(rows)
     evidence = (f"{_label(subject)}, second half of the run, high-frequency RMS of u (u minus its "
                 "20 ms moving average), FVSAFC vs sgn SMC (c = 10, K = 20): " + "; ".join(
-                    f"loop {r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
-                    f"{fmt_num(r['sgn_smc']['hf_rms'], 3)} "
-                    f"({r['fvsafc']['reversals_per_s']:.0f} vs "
-                    f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
-                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)}; switching over "
-                    f"{r['switching_fraction']:.1%})" for r in rows)
+                    f"loop {r['loop']}: {traces.chattering_measures(r)}" for r in rows)
                 + "; " + traces.chattering_criterion())
     return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
                    counterexample=counterexample)

@@ -381,12 +381,8 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
     verdict, condition, counterexample = traces.chattering_verdict(ex1)
     evidence = ("t >= 5 s, high-frequency RMS of u (u minus its 20 ms moving average), FVSAFC "
                 "vs linear SMC with sgn (c = 10, K = 20) on the same plant: " + "; ".join(
-                    f"{r['example'][-1]}.{r['loop']}: {fmt_num(r['fvsafc']['hf_rms'], 3)} vs "
-                    f"{fmt_num(r['sgn_smc']['hf_rms'], 3)} "
-                    f"({r['fvsafc']['reversals_per_s']:.0f} vs "
-                    f"{r['sgn_smc']['reversals_per_s']:.0f} reversals of du per s; u_eq "
-                    f"{fmt_num(r['equivalent_control']['hf_rms'], 3)}; switching over "
-                    f"{r['switching_fraction']:.1%})" for r in rows)
+                    f"{r['example'][-1]}.{r['loop']}: {traces.chattering_measures(r)}"
+                    for r in rows)
                 + "; judged on Example 1 (Fig. 2); " + traces.chattering_criterion())
     return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
                    counterexample=counterexample,

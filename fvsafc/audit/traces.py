@@ -21,6 +21,7 @@ import numpy as np
 import sympy as sp
 
 from fvsafc.audit.properties import input_gain
+from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import (
     band_settle_time,
     chattering_index,
@@ -32,7 +33,8 @@ from fvsafc.theory import bounds
 
 __all__ = ["example_run", "subject_run", "loop_gains", "reaching_analysis",
            "layer_invariance", "equivalent_control", "chattering", "switching_spans",
-           "chattering_row", "chattering_verdict", "chattering_criterion", "overlap_time",
+           "chattering_row", "chattering_verdict", "chattering_criterion", "chattering_measures",
+           "overlap_time",
            "estimate_spread",
            "SWITCHING_REVERSALS", "SWITCHING_OVER_PLANT", "CHATTER_RATIO", "SWITCHING_BURSTS"]
 
@@ -449,6 +451,29 @@ def chattering_criterion() -> str:
             f"{SWITCHING_REVERSALS:.0%} of the samples with over {SWITCHING_OVER_PLANT:g} times "
             f"u_eq's high-frequency RMS): in bursts under {SWITCHING_BURSTS:.0%} of the "
             "interval it holds outside them, over more it is refuted")
+
+
+def chattering_measures(r: dict) -> str:
+    """One loop's row of :func:`chattering_row` in a few words, for the evidence.
+
+    Parameters
+    ----------
+    r : dict
+        A row of :func:`chattering_row`.
+
+    Returns
+    -------
+    str
+        FVSAFC's and the sgn law's high-frequency RMS of u, their reversals per second, u_eq's
+        high-frequency RMS and the share of the interval that switches.
+    """
+    def num(x):
+        return fmt(x, 3, inf="inf", none="nan")
+
+    return (f"{num(r['fvsafc']['hf_rms'])} vs {num(r['sgn_smc']['hf_rms'])} "
+            f"({r['fvsafc']['reversals_per_s']:.0f} vs {r['sgn_smc']['reversals_per_s']:.0f} "
+            f"reversals of du per s; u_eq {num(r['equivalent_control']['hf_rms'])}; "
+            f"switching over {r['switching_fraction']:.1%})")
 
 
 def _bursts(r: dict) -> str:
