@@ -99,7 +99,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         parameters).
     """
     from fvsafc.common.errors import ParameterError
-    from fvsafc.common.formatting import fmt, in_unit, loop_units
+    from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit
     from fvsafc.simulation.simulator import SimulationDiverged
 
     try:
@@ -142,7 +142,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
     # The unit of e in the row's name where every loop has the same; in the loop columns else.
     units = loop_units(res.units, len(m.rms))
-    same = units[0] if len(set(units)) == 1 else ""
+    same = shared_unit(units)
     rows = [(in_unit("RMS e (38)", same), m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),

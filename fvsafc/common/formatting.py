@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["fmt", "unit_of", "in_unit", "loop_units"]
+__all__ = ["fmt", "unit_of", "in_unit", "loop_units", "shared_unit"]
 
 
 def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
@@ -102,3 +102,18 @@ def loop_units(units, n_loops: int) -> list[str]:
         return [units] * n_loops
     units = list(units or ())
     return units if len(units) == n_loops else [""] * n_loops
+
+
+def shared_unit(units: list[str]) -> str:
+    """The unit every loop shares, for a row's name; ``""`` when the loops differ (or state none).
+
+    Parameters
+    ----------
+    units : list of str
+        One unit per loop (:func:`loop_units`).
+
+    Returns
+    -------
+    str
+    """
+    return units[0] if len(set(units)) == 1 else ""

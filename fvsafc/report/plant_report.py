@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.files import write_text_atomic
-from fvsafc.common.formatting import fmt, in_unit, loop_units, unit_of
+from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit, unit_of
 from fvsafc.common.jsonsafe import json_safe, without_keys
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
@@ -264,7 +264,7 @@ def _simulation(ctx: _Ctx) -> str:
              "| --- | " + " | ".join("---" for _ in range(n)) + " |"]
     # RMS e in the outputs' unit: in the row's name when the loops share it, else per cell.
     units = loop_units(res.units, n)
-    same = units[0] if len(set(units)) == 1 else ""
+    same = shared_unit(units)
     labels = {"rms": in_unit("RMS e (38)", same), "max_abs_u": in_unit("max abs(u)", same, 2),
               "chattering": "TV(u)/s",
               "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
