@@ -67,6 +67,22 @@ def test_metadata_carries_the_gains_that_ran(run):
     assert list(cols) == list(units)
 
 
+def test_metadata_names_the_seed_the_weights_were_drawn_from(run, tmp_path):
+    from fvsafc.simulation.export import run_metadata
+
+    # Without weights_seed the weights come from seed 3; with it from 8; given, from none.
+    assert run.weights_seed == 3 and run_metadata(run)["weights_seed"] == 3
+    plant, ctrls = get_example("example2")
+    other = simulate(plant, ctrls, 0.05, seed=3, weights_seed=8)
+    assert other.weights_seed == 8 and other.as_dict()["weights_seed"] == 8
+    again = simulate(plant, ctrls, 0.05, seed=5, weights=other.weights)
+    np.testing.assert_array_equal(again.weights, other.weights)
+    assert again.weights_seed is None and run_metadata(again)["weights_seed"] is None
+    path = tmp_path / "run.npz"
+    other.save(path)
+    assert load_saved(path)[2]["weights_seed"] == 8
+
+
 @pytest.mark.parametrize("suffix", SAVE_FORMATS)
 def test_every_format_round_trips_every_trace_exactly(run, tmp_path, suffix):
     pytest.importorskip("pyarrow") if suffix == ".parquet" else None

@@ -51,6 +51,8 @@ def test_a_file_s_units_label_the_figures_and_the_table(tmp_path, capsys):
     assert main(["simulate", path]) == 0
     out = capsys.readouterr().out
     assert "RMS e (38) [m]" in out and "max |u| [m/s^2]" in out and "rad" not in out
+    # u in m/s^2: its total variation per second in m/s^3, int u^2 dt in m^2/s^3.
+    assert "chattering TV(u)/s [m/s^3]" in out and "energy int u^2 dt [m^2/s^3]" in out
     exp = parse_experiment(Path(path).read_text(), path)
     from fvsafc.experiments.build import simulate_config
 
@@ -90,6 +92,16 @@ def test_one_text_for_every_loop_or_one_per_loop(tmp_path, capsys):
     table = capsys.readouterr().out
     assert "| RMS e1 (m) | RMS e2 (rad) |" in table
     assert "| max abs u1 (m/s^2) | max abs u2 (rad/s^2) |" in table
+    assert "| chatter u1 (m/s^3) | chatter u2 (rad/s^3) |" in table
+    assert "| energy u1 (m^2/s^3) | energy u2 (rad^2/s^3) |" in table
+
+
+def test_derived_units_take_the_output_s_powers():
+    from fvsafc.common.formatting import unit_of
+
+    assert [unit_of("m", k) for k in range(4)] == ["m", "m/s", "m/s^2", "m/s^3"]
+    assert unit_of("rad", 3, 2) == "rad^2/s^3" and unit_of("N m", 3, 2) == "(N m)^2/s^3"
+    assert unit_of("", 3, 2) == ""
 
 
 @pytest.mark.parametrize("units, reason", [

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from fvsafc.audit import settling_time, traces
+from fvsafc.audit import chattering, settling_time, traces
 from fvsafc.audit.analytic_claims import layers_outside_outcome, remark3_outcome
 from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.properties import check_holder, holder_exponent
@@ -373,7 +373,7 @@ def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
     Returns
     -------
     Outcome
-        :func:`fvsafc.audit.traces.chattering_verdict` over every loop, second half of the
+        :func:`fvsafc.audit.chattering.chattering_verdict` over every loop, second half of the
         run: ``refuted`` when the high-frequency RMS of u exceeds 5 % of the sgn law's or u
         switches at the sampling rate over half of it, ``holds under`` (outside the bursts)
         when it switches less, else ``holds``.
@@ -381,13 +381,13 @@ def judge_chattering(ctx: ClaimContext, subject) -> Outcome:
     seed = ctx.profile.seeds[0]
     run, ctrls = traces.subject_run(subject, seed)
     base, _ = traces.subject_run(subject, seed, "sgn")
-    rows = [traces.chattering_row(run, base, ctrls, i, t_from=_tail(subject))
+    rows = [chattering.chattering_row(run, base, ctrls, i, t_from=_tail(subject))
             for i in range(run.u.shape[1])]
-    verdict, condition, counterexample = traces.chattering_verdict(rows)
+    verdict, condition, counterexample = chattering.chattering_verdict(rows)
     evidence = (f"{_label(subject)}, second half of the run, high-frequency RMS of u (u minus its "
-                "20 ms moving average), FVSAFC vs sgn SMC (c = 10, K = 20): " + "; ".join(
-                    f"loop {r['loop']}: {traces.chattering_measures(r)}" for r in rows)
-                + "; " + traces.chattering_criterion())
+                f"20 ms moving average), FVSAFC vs {chattering.sgn_yardstick()}: " + "; ".join(
+                    f"loop {r['loop']}: {chattering.chattering_measures(r)}" for r in rows)
+                + "; " + chattering.chattering_criterion())
     return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
                    counterexample=counterexample)
 

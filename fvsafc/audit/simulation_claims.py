@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fvsafc.audit import settling_time, traces
+from fvsafc.audit import chattering, settling_time, traces
 from fvsafc.audit.evidence import ClaimContext, Outcome
 from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
 from fvsafc.audit.strategies import fmt_num
@@ -365,7 +365,7 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
     Returns
     -------
     Outcome
-        :func:`fvsafc.audit.traces.chattering_verdict` on both loops of Example 1 (t >= 5 s):
+        :func:`fvsafc.audit.chattering.chattering_verdict` on both loops of Example 1 (t >= 5 s):
         ``holds`` when FVSAFC's high-frequency RMS of u is below 5 % of the sgn law's and u
         does not switch at the sampling rate beyond its equivalent control; ``holds under``
         (outside them) when it switches in bursts.
@@ -375,15 +375,15 @@ def judge_sim_chattering(ctx: ClaimContext) -> Outcome:
     for name in ("example1", "example2"):
         run, ctrls = traces.example_run(name, "nominal", seed)
         base, _ = traces.example_run(name, "nominal", seed, 1.0, "sgn")
-        rows += [{"example": name, **traces.chattering_row(run, base, ctrls, i, t_from=5.0)}
+        rows += [{"example": name, **chattering.chattering_row(run, base, ctrls, i, t_from=5.0)}
                  for i in range(2)]
     ex1 = [r for r in rows if r["example"] == "example1"]
-    verdict, condition, counterexample = traces.chattering_verdict(ex1)
+    verdict, condition, counterexample = chattering.chattering_verdict(ex1)
     evidence = ("t >= 5 s, high-frequency RMS of u (u minus its 20 ms moving average), FVSAFC "
-                "vs linear SMC with sgn (c = 10, K = 20) on the same plant: " + "; ".join(
-                    f"{r['example'][-1]}.{r['loop']}: {traces.chattering_measures(r)}"
+                f"vs {chattering.sgn_yardstick()} on the same plant: " + "; ".join(
+                    f"{r['example'][-1]}.{r['loop']}: {chattering.chattering_measures(r)}"
                     for r in rows)
-                + "; judged on Example 1 (Fig. 2); " + traces.chattering_criterion())
+                + "; judged on Example 1 (Fig. 2); " + chattering.chattering_criterion())
     return Outcome(verdict, evidence, len(rows), condition=condition, ours={"loops": rows},
                    counterexample=counterexample,
                    paper={"claim": "control signals are chattering-free (Fig. 2)"})

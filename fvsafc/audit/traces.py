@@ -4,11 +4,12 @@ Theorem 1, (30)-(37) and Figs. 2-5.
 - :func:`example_run` -- the paper's 10 s runs, cached per process;
 - :func:`reaching_analysis` -- reaching time of |s| <= delta against bound (32);
 - :func:`layer_invariance` -- after reaching, |s| <= delta and |e|, |e'| within (36)-(37);
-- :func:`equivalent_control`, :func:`chattering` -- the high-frequency content of u (Fig. 2);
+- :func:`subject_run` -- the same for any study subject over its own horizon;
 - :func:`overlap_time` -- when desired and actual trajectories "almost overlap" (Fig. 2);
 - :func:`estimate_spread` -- whether the weights of (14) converge to a common v* (Theorem 1).
 
-Times, RMS values and total variations are those of :mod:`fvsafc.simulation.metrics`; what is
+Fig. 2's chattering claim is judged in :mod:`fvsafc.audit.chattering`. Times, RMS values and
+total variations are those of :mod:`fvsafc.simulation.metrics`; what is
 computed here measures something those do not (see each docstring).
 """
 
@@ -18,25 +19,18 @@ import math
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
+from fvsafc.audit.chattering import sgn_controllers
 from fvsafc.audit.properties import input_gain
-from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import (
     band_settle_time,
-    chattering_index,
     empirical_reaching_time,
     first_entry_time,
-    rms,
 )
 from fvsafc.theory import bounds
 
 __all__ = ["example_run", "subject_run", "loop_gains", "reaching_analysis",
-           "layer_invariance", "equivalent_control", "chattering", "switching_spans",
-           "chattering_row", "chattering_verdict", "chattering_criterion", "chattering_measures",
-           "overlap_time",
-           "estimate_spread",
-           "SWITCHING_REVERSALS", "SWITCHING_OVER_PLANT", "CHATTER_RATIO", "SWITCHING_BURSTS"]
+           "layer_invariance", "overlap_time", "estimate_spread"]
 
 
 @lru_cache(maxsize=64)
@@ -57,8 +51,9 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
     gain_scale : float
         Multiplies k1 and k2 of every loop (Remark 3).
     baseline : str
-        ``"sgn"`` runs the linear SMC ``u = xd'' - c e' - K sgn(s)`` with c = 10, K = 20
-        instead (the chattering contrast); ``""`` runs FVSAFC (15).
+        ``"sgn"`` runs the linear SMC ``u = xd'' - c e' - K sgn(s)`` of
+        :func:`fvsafc.audit.chattering.sgn_controllers` instead (the chattering contrast, K
+        from FVSAFC's run with the same arguments); ``""`` runs FVSAFC (15).
 
     Returns
     -------
@@ -67,7 +62,6 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
     """
     from dataclasses import replace
 
-    from fvsafc.control.controller import linear_smc
     from fvsafc.examples.paper import get_example
     from fvsafc.simulation.simulator import simulate  # imports numba: only when a run is wanted
 
@@ -77,7 +71,7 @@ def example_run(name: str, variant: str = "nominal", seed: int = 0, gain_scale: 
                                              c.reaching_params[1] * gain_scale,
                                              *c.reaching_params[2:])) for c in ctrls]
     if baseline == "sgn":
-        ctrls = [linear_smc(10.0, 20.0, c.reference, sign=True) for c in ctrls]
+        ctrls = sgn_controllers(example_run(name, variant, seed, gain_scale)[0], ctrls)
     elif baseline:
         raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
     return simulate(plant, ctrls, 10.0, seed=seed, throw=True), tuple(ctrls)
@@ -99,8 +93,9 @@ def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 
     gain_scale : float
         Multiplies k1 and k2 of every loop (Remark 3).
     baseline : str
-        ``"sgn"``: the linear SMC ``u = xd'' - c e' - K sgn(s)`` with c = 10, K = 20 instead
-        of FVSAFC (15) with the subject's gains (the chattering contrast).
+        ``"sgn"``: the linear SMC ``u = xd'' - c e' - K sgn(s)`` of
+        :func:`fvsafc.audit.chattering.sgn_controllers` instead of FVSAFC (15) with the
+        subject's gains (the chattering contrast, K from FVSAFC's run of the same seed).
 
     Returns
     -------
@@ -109,7 +104,6 @@ def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 
     """
     from dataclasses import replace
 
-    from fvsafc.control.controller import linear_smc
     from fvsafc.simulation.simulator import simulate
 
     ctrls = subject.controllers(subject.eps_source)
@@ -118,7 +112,7 @@ def subject_run(subject, seed: int = 0, baseline: str = "", gain_scale: float = 
                                              c.reaching_params[1] * gain_scale,
                                              *c.reaching_params[2:])) for c in ctrls]
     if baseline == "sgn":
-        ctrls = [linear_smc(10.0, 20.0, c.reference, sign=True) for c in ctrls]
+        ctrls = sgn_controllers(subject_run(subject, seed, "", gain_scale)[0], ctrls)
     elif baseline:
         raise ValueError(f"baseline must be '' or 'sgn', got {baseline!r}")
     opts = dict(subject.run)
@@ -278,252 +272,6 @@ def layer_invariance(run, ctrls, loop: int, *, t_after: float = 5.0,
                    window_e_ratio=float((np.abs(e[m]) / ebW.e[m]).max()),
                    window_edot_ratio=float((np.abs(ed[m]) / ebW.edot[m]).max()))
     return out
-
-
-def equivalent_control(run, ctrls, loop: int) -> np.ndarray:
-    """The equivalent control ``u_eq = xd'' - (f + g + d)`` along the run.
-
-    From fhat + ghat - eps (eps of (9) from the oracle: the true f + g + d).
-
-    Parameters
-    ----------
-    run : SimResult
-    ctrls : sequence of LoopController
-    loop : int
-        Loop index, from 0.
-
-    Returns
-    -------
-    ndarray (n_steps,)
-    """
-    from fvsafc.model.plant import t as t_sym
-
-    xdd = sp.lambdify(t_sym, ctrls[loop].reference_derivatives()[2], "numpy")(run.t)
-    xdd = np.broadcast_to(np.asarray(xdd, float), run.t.shape)
-    return xdd - (run.fhat[:, loop] + run.ghat[:, loop]) + run.eps[:, loop]
-
-
-def chattering(u: np.ndarray, t: np.ndarray, *, t_from: float = 5.0,
-               smooth: float = 0.02) -> dict:
-    """High-frequency content of a control signal over ``[t_from, T]`` (Fig. 2's claim).
-
-    ``hf_rms``: RMS of u minus its centred moving average over ``smooth`` seconds (what a
-    20 ms low-pass would remove; unlike :func:`~fvsafc.simulation.metrics.chattering_index` it
-    ignores slow variation of u); ``reversals_per_s``: sign changes of the increment
-    u[k+1] - u[k] per second (at 1 ms sampling, a bang-bang switch reverses up to 1000 times a
-    second); ``rms`` and ``tv_per_s``: :func:`~fvsafc.simulation.metrics.rms` of u and
-    :func:`~fvsafc.simulation.metrics.chattering_index` (total variation per second) over the
-    same interval.
-
-    Parameters
-    ----------
-    u : ndarray (n_steps,)
-        Control of one loop.
-    t : ndarray (n_steps,)
-        Sample times, uniform.
-    t_from : float
-        Start of the analysed interval.
-    smooth : float
-        Length of the moving average, seconds.
-
-    Returns
-    -------
-    dict
-        ``hf_rms``, ``rms``, ``reversals_per_s``, ``tv_per_s``.
-    """
-    m = t >= t_from
-    x = u[m]
-    dt = float(t[1] - t[0])
-    w = max(3, int(round(smooth / dt)) | 1)
-    avg = np.convolve(x, np.ones(w) / w, mode="valid")
-    hf = x[w // 2: w // 2 + avg.size] - avg
-    du = np.diff(x)
-    span = float(t[m][-1] - t[m][0])
-    return {"hf_rms": float(np.sqrt(np.mean(hf ** 2))), "rms": float(rms(t[m], x)),
-            "reversals_per_s": float(np.count_nonzero(np.sign(du[1:]) * np.sign(du[:-1]) < 0)
-                                     / span),
-            "tv_per_s": float(chattering_index(t[m], x))}
-
-
-#: Share of the samples in a window at which u's increment reverses, above which u switches
-#: at the sampling rate there (a bang-bang law reverses at nearly every sample, a period-2
-#: cycle at all of them; a smooth u at none).
-SWITCHING_REVERSALS = 0.5
-#: ... when u's high-frequency RMS in the window is also above this many times the equivalent
-#: control's over the whole interval, the plant's own: noise passed through eps (Example 2)
-#: leaves u at 0.2-3 times u_eq's, a switching cycle of the sampled law at 10^2-10^4 times.
-SWITCHING_OVER_PLANT = 10.0
-#: FVSAFC's high-frequency RMS of u against the sgn law's on the same plant, at most (Fig. 2).
-CHATTER_RATIO = 0.05
-#: Share of the interval over which u may switch for the claim to hold outside those bursts.
-SWITCHING_BURSTS = 0.5
-
-
-def switching_spans(u: np.ndarray, t: np.ndarray, *, t_from: float, plant_hf: float,
-                    window: float = 0.02) -> tuple[float, list[tuple[float, float]]]:
-    """Where a control switches at the sampling rate, beyond what the plant itself carries.
-
-    A sample of ``[t_from, T]`` switches when, over the ``window`` around it, u's increment
-    reverses at more than :data:`SWITCHING_REVERSALS` of the samples and u's high-frequency RMS
-    (u minus its moving average over ``window``, as in :func:`chattering`) exceeds
-    :data:`SWITCHING_OVER_PLANT` times ``plant_hf``.
-
-    Parameters
-    ----------
-    u, t : ndarray (n_steps,)
-        Control of one loop and its uniform sample times.
-    t_from : float
-        Start of the analysed interval.
-    plant_hf : float
-        High-frequency RMS of the equivalent control :func:`equivalent_control` over the same
-        interval (:func:`chattering`).
-    window : float
-        Length of the windows, s.
-
-    Returns
-    -------
-    fraction : float
-        Share of the interval's samples that switch.
-    spans : list of (float, float)
-        The switching bursts (first and last sample), gaps shorter than ``window`` bridged.
-    """
-    m = t >= t_from
-    x, tt = u[m], t[m]
-    dt = float(t[1] - t[0])
-    w = max(3, int(round(window / dt)))
-    box = np.ones(w) / w
-    hf = x - np.convolve(x, box, mode="same")
-    du = np.diff(x)
-    rev = np.zeros(x.size)
-    rev[1:-1] = np.sign(du[1:]) * np.sign(du[:-1]) < 0
-    share = np.convolve(rev, box, mode="same")
-    local_hf = np.sqrt(np.convolve(hf ** 2, box, mode="same"))
-    on = np.flatnonzero((share > SWITCHING_REVERSALS) & (local_hf > SWITCHING_OVER_PLANT
-                                                         * plant_hf))
-    spans: list[tuple[float, float]] = []
-    if on.size:
-        cut = np.flatnonzero(np.diff(on) > w) + 1
-        for part in np.split(on, cut):
-            spans.append((float(tt[part[0]]), float(tt[part[-1]])))
-    return float(on.size / max(x.size, 1)), spans
-
-
-def chattering_row(run, base, ctrls, loop: int, *, t_from: float) -> dict:
-    """Fig. 2's measures of one loop: FVSAFC's u, the sgn law's and the equivalent control's.
-
-    Parameters
-    ----------
-    run, base : SimResult
-        FVSAFC's run and the sgn law's on the same plant and seed.
-    ctrls : sequence of LoopController
-        FVSAFC's controllers (for the equivalent control).
-    loop : int
-        Loop index, from 0.
-    t_from : float
-        Start of the analysed interval.
-
-    Returns
-    -------
-    dict
-        ``fvsafc``, ``sgn_smc``, ``equivalent_control`` (:func:`chattering` of each),
-        ``hf_ratio_to_sgn``, and ``switching_fraction`` and ``switching_spans`` of
-        :func:`switching_spans`.
-    """
-    ours = chattering(run.u[:, loop], run.t, t_from=t_from)
-    ref = chattering(base.u[:, loop], base.t, t_from=t_from)
-    ueq = chattering(equivalent_control(run, ctrls, loop), run.t, t_from=t_from)
-    fraction, spans = switching_spans(run.u[:, loop], run.t, t_from=t_from,
-                                      plant_hf=ueq["hf_rms"])
-    return {"loop": loop + 1, "fvsafc": ours, "sgn_smc": ref, "equivalent_control": ueq,
-            "hf_ratio_to_sgn": ours["hf_rms"] / ref["hf_rms"] if ref["hf_rms"] > 0 else math.inf,
-            "switching_fraction": fraction, "switching_spans": [list(x) for x in spans]}
-
-
-def chattering_criterion() -> str:
-    """The rule of :func:`chattering_verdict` in words, for the evidence.
-
-    Returns
-    -------
-    str
-    """
-    return (f"criterion: high-frequency RMS of u below {CHATTER_RATIO:.0%} of the sgn law's, "
-            f"and no switching at the sampling rate (in 20 ms windows u reversing at over "
-            f"{SWITCHING_REVERSALS:.0%} of the samples with over {SWITCHING_OVER_PLANT:g} times "
-            f"u_eq's high-frequency RMS): in bursts under {SWITCHING_BURSTS:.0%} of the "
-            "interval it holds outside them, over more it is refuted")
-
-
-def chattering_measures(r: dict) -> str:
-    """One loop's row of :func:`chattering_row` in a few words, for the evidence.
-
-    Parameters
-    ----------
-    r : dict
-        A row of :func:`chattering_row`.
-
-    Returns
-    -------
-    str
-        FVSAFC's and the sgn law's high-frequency RMS of u, their reversals per second, u_eq's
-        high-frequency RMS and the share of the interval that switches.
-    """
-    def num(x):
-        return fmt(x, 3, inf="inf", none="nan")
-
-    return (f"{num(r['fvsafc']['hf_rms'])} vs {num(r['sgn_smc']['hf_rms'])} "
-            f"({r['fvsafc']['reversals_per_s']:.0f} vs {r['sgn_smc']['reversals_per_s']:.0f} "
-            f"reversals of du per s; u_eq {num(r['equivalent_control']['hf_rms'])}; "
-            f"switching over {r['switching_fraction']:.1%})")
-
-
-def _bursts(r: dict) -> str:
-    spans = r["switching_spans"]
-    longest = max(spans, key=lambda x: x[1] - x[0])
-    return (f"loop {r['loop']}: {len(spans)} burst{'s' if len(spans) != 1 else ''}, "
-            f"{r['switching_fraction']:.1%} of the interval, the longest over "
-            f"[{longest[0]:.3f}, {longest[1]:.3f}] s")
-
-
-def chattering_verdict(rows: list[dict]) -> tuple[str, str, dict | None]:
-    """Verdict on "the control signals are chattering-free" from :func:`chattering_row` rows.
-
-    Parameters
-    ----------
-    rows : list of dict
-        The loops the claim is judged on.
-
-    Returns
-    -------
-    verdict : str
-        ``refuted`` when a loop's high-frequency RMS of u exceeds :data:`CHATTER_RATIO` of the
-        sgn law's, or when u switches at the sampling rate (:func:`switching_spans`) over at
-        least :data:`SWITCHING_BURSTS` of the interval; ``holds under`` when it switches in
-        shorter bursts (the claim holds outside them); else ``holds``.
-    condition : str
-        What ``holds under`` holds under, or why a switching loop refutes (empty otherwise).
-    counterexample : dict or None
-        For ``refuted``: the loop, and its ratio to the sgn law or its longest burst.
-    """
-    loud = [r for r in rows if not r["hf_ratio_to_sgn"] <= CHATTER_RATIO]
-    if loud:
-        r = max(loud, key=lambda x: x["hf_ratio_to_sgn"])
-        return "refuted", "", {"loop": r["loop"], "hf_rms": r["fvsafc"]["hf_rms"],
-                               "sgn_hf_rms": r["sgn_smc"]["hf_rms"],
-                               "hf_ratio_to_sgn": r["hf_ratio_to_sgn"]}
-    switching = [r for r in rows if r["switching_spans"]]
-    if not switching:
-        return "holds", "", None
-    worst = max(rows, key=lambda x: x["switching_fraction"])
-    if worst["switching_fraction"] >= SWITCHING_BURSTS:
-        longest = max(worst["switching_spans"], key=lambda x: x[1] - x[0])
-        return "refuted", (
-            "u keeps switching at the sampling rate, at a high-frequency RMS below 5 % of the "
-            "sgn law's (reduced, not removed): " + "; ".join(_bursts(r) for r in switching)), {
-                "loop": worst["loop"], "switching_fraction": worst["switching_fraction"],
-                "burst": longest, "hf_ratio_to_sgn": worst["hf_ratio_to_sgn"]}
-    return "holds under", (
-        "outside bursts where u switches at the sampling rate: "
-        + "; ".join(_bursts(r) for r in switching)), None
 
 
 def overlap_time(run, loop: int, *, fraction: float = 0.02) -> tuple[float, float]:

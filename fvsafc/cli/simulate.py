@@ -147,15 +147,17 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),
             ("reach |s| <= delta [s]", m.reach_time), ("delta", res.delta),
-            (in_unit("max |u|", same, 2), m.max_abs_u), ("chattering [TV(u)/s]", m.chattering),
-            ("energy int u^2 dt", m.energy)]
+            (in_unit("max |u|", same, 2), m.max_abs_u),
+            (in_unit("chattering TV(u)/s", same, 3), m.chattering),
+            (in_unit("energy int u^2 dt", same, 3, power=2), m.energy)]
     cells = [[fmt(x) for x in vals] for _, vals in rows]
     heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
              for i, u in enumerate(units)]
     width = max(len(c) for line in cells for c in [*line, *heads])
-    print(f"{'metric':<26} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip())
+    names = max(len(name) for name, _ in rows)
+    print(f"{'metric':<{names}} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip())
     for (name, _), line in zip(rows, cells):
-        print(f"{name:<26} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
+        print(f"{name:<{names}} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
     for path in out.get("plots", []):
         print(f"wrote {path}")
     if out.get("saved"):

@@ -42,15 +42,19 @@ def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
     return f"{x:.{digits}g}"
 
 
-def unit_of(unit: str, per_s: int = 0) -> str:
-    """The unit of an output's ``per_s``-th derivative: ``rad``, ``rad/s``, ``rad/s^2``.
+def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
+    """The unit of ``unit^power / s^per_s``: ``rad``, ``rad/s``, ``rad/s^2``, ``rad^2/s^3``.
 
     Parameters
     ----------
     unit : str
         Unit of the output ``q_i``; empty when not stated.
     per_s : int
-        0 for ``q_i`` (and e), 1 for ``q_i'``, 2 for ``q_i''`` and the control u_i of (1).
+        Power of the second in the denominator: 0 for ``q_i`` (and e), 1 for ``q_i'``, 2 for
+        ``q_i''`` and the control u_i of (1), 3 for u's total variation per second, and 3
+        with ``power=2`` for the control energy ``int u^2 dt``.
+    power : int
+        Power of ``unit``; a unit of more than letters and digits is put in parentheses.
 
     Returns
     -------
@@ -59,10 +63,12 @@ def unit_of(unit: str, per_s: int = 0) -> str:
     """
     if not unit:
         return ""
-    return unit + ("", "/s", "/s^2")[per_s]
+    base = unit if power == 1 else (unit if unit.isalnum() else f"({unit})") + f"^{power}"
+    return base + ("" if per_s == 0 else "/s" if per_s == 1 else f"/s^{per_s}")
 
 
-def in_unit(label: str, unit: str, per_s: int = 0, *, brackets: str = "[]") -> str:
+def in_unit(label: str, unit: str, per_s: int = 0, *, power: int = 1,
+            brackets: str = "[]") -> str:
     """``label [unit]`` (:func:`unit_of`), or ``label`` alone when no unit is stated.
 
     Parameters
@@ -71,7 +77,7 @@ def in_unit(label: str, unit: str, per_s: int = 0, *, brackets: str = "[]") -> s
         What is measured.
     unit : str
         Unit of the output; empty when not stated.
-    per_s : int
+    per_s, power : int
         As in :func:`unit_of`.
     brackets : str
         The two characters around the unit.
@@ -80,7 +86,7 @@ def in_unit(label: str, unit: str, per_s: int = 0, *, brackets: str = "[]") -> s
     -------
     str
     """
-    u = unit_of(unit, per_s)
+    u = unit_of(unit, per_s, power)
     return f"{label} {brackets[0]}{u}{brackets[1]}" if u else label
 
 

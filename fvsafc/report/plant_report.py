@@ -265,13 +265,16 @@ def _simulation(ctx: _Ctx) -> str:
     # RMS e in the outputs' unit: in the row's name when the loops share it, else per cell.
     units = loop_units(res.units, n)
     same = shared_unit(units)
-    labels = {"rms": in_unit("RMS e (38)", same), "max_abs_u": in_unit("max abs(u)", same, 2),
-              "chattering": "TV(u)/s",
+    # The powers (per_s, power) of unit_of for each metric's unit; reach times are in s.
+    powers = {"rms": (0, 1), "max_abs_u": (2, 1), "chattering": (3, 1), "energy": (3, 2)}
+    labels = {"rms": "RMS e (38)", "max_abs_u": "max abs(u)", "chattering": "TV(u)/s",
               "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
     for key, label in labels.items():
-        per_s = {"rms": 0, "max_abs_u": 2}.get(key)
-        cells = [_range(v) + (f" {unit_of(u, per_s)}" if per_s is not None and u and not same
-                              else "") for v, u in zip(metrics[key], units)]
+        p = powers.get(key)
+        if p:
+            label = in_unit(label, same, p[0], power=p[1])
+        cells = [_range(v) + (f" {unit_of(u, *p)}" if p and u and not same else "")
+                 for v, u in zip(metrics[key], units)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     for key, label in (("e", "settle abs(e) <= band [s]"), ("edot", "settle abs(e') <= band [s]"),
                        ("s", "settle abs(s) <= band [s]")):

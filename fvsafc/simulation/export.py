@@ -182,15 +182,17 @@ def run_metadata(result) -> dict:
     dict
         ``plant``, ``controllers``, ``eps_source``, ``gains`` (one
         :func:`controller_gains` per loop, empty if the run did not record them), ``seed``,
-        ``dt``, ``substeps``, ``n_samples``, ``status``, ``message``, ``versions`` and ``v0``
-        (the initial weights, nested lists (n_loops, 2, N) of exact floats; None if the run
-        did not record them).
+        ``weights_seed`` (None: the weights were given), ``dt``, ``substeps``, ``n_samples``,
+        ``status``, ``message``, ``versions`` and ``v0`` (the initial weights, nested lists
+        (n_loops, 2, N) of exact floats; None if the run did not record them).
     """
     v0 = getattr(result, "weights", None)
     return json_safe({"plant": result.plant, "controllers": list(result.controllers),
                       "eps_source": list(result.eps_source),
                       "gains": list(getattr(result, "gains", ()) or ()),
-                      "seed": result.seed, "dt": result.dt, "substeps": result.substeps,
+                      "seed": result.seed,
+                      "weights_seed": getattr(result, "weights_seed", None),
+                      "dt": result.dt, "substeps": result.substeps,
                       "n_samples": int(np.size(result.t)), "status": result.status,
                       "message": result.message, "versions": versions(),
                       "v0": None if v0 is None else np.asarray(v0, float).tolist()})

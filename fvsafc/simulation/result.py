@@ -198,6 +198,9 @@ class SimResult:
     weights : ndarray (n_loops, 2, N) or None
         The initial weights ``[v1; v2]`` the run started from (given, or drawn from the
         seed): ``v0`` of the C library's ``fvsafc_init``; saved with the traces.
+    weights_seed : int or None
+        The seed ``weights`` were drawn from (the run's ``weights_seed``, else ``seed``); None
+        when they were given.
     """
 
     t: np.ndarray
@@ -230,6 +233,7 @@ class SimResult:
     t_final: float | None = None
     units: tuple[str, ...] = ()
     weights: np.ndarray | None = None
+    weights_seed: int | None = None
 
     @property
     def tail_start(self) -> float | None:
@@ -296,7 +300,8 @@ class SimResult:
             ``None`` for a time never reached or a bound that does not exist.
         """
         out = {"plant": self.plant, "controllers": list(self.controllers),
-               "eps_source": list(self.eps_source), "seed": self.seed, "dt": self.dt,
+               "eps_source": list(self.eps_source), "seed": self.seed,
+               "weights_seed": self.weights_seed, "dt": self.dt,
                "substeps": self.substeps, "diverged": self.status == STATUS_DIVERGED,
                "success": self.success, "status": self.status, "message": self.message,
                "wall_time_s": self.wall_time_s}

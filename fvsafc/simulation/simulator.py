@@ -245,7 +245,9 @@ def simulate(
         substeps=int(substeps), wall_time_s=wall, status=status, message=message, error=error,
         laws=tuple(loop_law(c) for c in controllers),
         gains=tuple(controller_gains(c) for c in controllers), t_final=float(t_final),
-        units=plant.units, weights=v0)
+        units=plant.units, weights=v0,
+        weights_seed=None if weights is not None else int(
+            seed if weights_seed is None else weights_seed))
 
 
 def simulate_batch(

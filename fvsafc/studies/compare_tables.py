@@ -99,7 +99,8 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
             + [f"settle {sig}{i} (s)" for i in loops for sig in ("e", "e'")]
             + [f"reach s{i} (s)" for i in loops]
             + [in_unit(f"max abs u{i}", units[i - 1], 2, brackets="()") for i in loops]
-            + [f"chatter u{i} (1/s)" for i in loops] + [f"energy u{i}" for i in loops]
+            + [in_unit(f"chatter u{i}", units[i - 1], 3, brackets="()") for i in loops]
+            + [in_unit(f"energy u{i}", units[i - 1], 3, power=2, brackets="()") for i in loops]
             + ["diverged"])
     out = []
     for v in variants:
