@@ -3,8 +3,8 @@
 :func:`fvsafc.experiments.schema.parse_experiment` calls these after the tables are parsed, so a
 file is refused with its key before any run: the plant not finite at its initial state, a
 parameter no expression uses, a grid point or draw end with gains outside their admissible set,
-a run, a sweep batch or a whole sweep over its ceilings, and delays or disturbances a run would
-refuse on its own time grid.
+a run, a sweep batch or a whole sweep over its ceilings, and delays, disturbances or references a
+run would refuse on its own time grid.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from fvsafc.simulation.budget import (
     sweep_time_limit_s,
     typical_run_seconds,
 )
-from fvsafc.simulation.setup import control_grid, time_tables
+from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 
 __all__ = ["check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
            "check_time_functions", "check_ceilings", "build_checked"]
@@ -160,11 +160,13 @@ def check_sweep_values(ck: Checker, exp: Experiment) -> None:
 
 
 def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
-    """Delays and disturbances on the run's own time grid, checked as a run checks them.
+    """Delays, disturbances and references on the run's own time grid, as a run checks them.
 
     A delay that is negative, grows as fast as time, or is shorter than the integration step
-    somewhere on [0, t_final], and a disturbance that is not finite there, are refused here
-    (after the memory check, which bounds the grid) instead of at the first run.
+    somewhere on [0, t_final], and a disturbance or a reference (xd, xd', xd'') that is not
+    finite there, are refused here (after the memory check, which bounds the grid) instead of
+    at the first run, so that every command (``bound`` and ``report`` compute s(0) from the
+    reference before any run) names the key.
 
     Parameters
     ----------
@@ -178,7 +180,7 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     Raises
     ------
     ExperimentError
-        At ``plant.tau`` or ``plant.d``.
+        At ``plant.tau``, ``plant.d`` or ``controller.reference``.
     """
     sim = exp.config["simulation"]
     n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
@@ -188,6 +190,10 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     except ParameterError as exc:
         raise ck.fail("plant.tau" if str(exc).startswith("delay") else "plant.d",
                       str(exc)) from None
+    try:
+        reference_table(built.controllers, n_steps, sim["dt"])
+    except ParameterError as exc:
+        raise ck.fail("controller.reference", str(exc)) from None
 
 
 def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:

@@ -271,10 +271,10 @@ def render_reference(root: str | Path = ".") -> str:
              + " (parsed by a whitelist grammar, never `eval`).", "",
              "What a run would refuse is refused when the file is read, naming the key: a "
              "delay negative, growing as fast as time or shorter than the integration step "
-             "anywhere on the run's own time grid, a disturbance that is not finite there, "
-             "f or g not finite (or complex) at the initial state, a parameter no expression "
-             "uses, a run or a sweep batch over its memory or time ceiling, and a sweep that "
-             "could never finish.", ""]
+             "anywhere on the run's own time grid, a disturbance or a reference that is not "
+             "finite there, f or g not finite (or complex) at the initial state, a parameter "
+             "no expression uses, a run or a sweep batch over its memory or time ceiling, and a "
+             "sweep that could never finish.", ""]
     tables = list(dict.fromkeys(d.table for d in KEY_DOCS))
     for table in tables:
         head = f"[[{table}]]" if table == "controller.loop" else f"[{table}]"
