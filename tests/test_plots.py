@@ -85,3 +85,22 @@ def test_the_surface_panel_names_the_surface_and_its_unit(surface, title, unit):
     res.units = ()
     assert run_figure(res, "surface").axes[0].get_ylabel() == "s loop 1"
     plt.close(fig)
+
+
+def test_the_panels_draw_the_run_s_own_band(run, tmp_path):
+    # simulate FILE --plot and the plant report drew Table 1's 5e-3 whatever simulation.band
+    # the file gave, while the settle times beside them were measured against that band.
+    from dataclasses import replace
+
+    from fvsafc.simulation.plots import run_figure
+
+    wide = replace(run, metrics=replace(run.metrics, band=0.05))
+    for panel in ("error", "surface"):
+        fig = run_figure(wide, panel)
+        labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+        assert any(lab.endswith("<= 0.05") for lab in labels), labels
+        plt.close(fig)
+    fig = run_figure(wide, "error", band=2e-3)
+    assert any(t.get_text().endswith("<= 0.002")
+               for t in fig.axes[0].get_legend().get_texts())
+    plt.close(fig)

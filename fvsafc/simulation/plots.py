@@ -19,9 +19,10 @@ import numpy as np
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit, loop_units
+from fvsafc.simulation.signals import DEFAULT_BAND
 
-__all__ = ["save_figure", "plot_run", "run_figure", "symlog_axis", "zoom_window", "PANELS",
-           "FIGURE_FORMATS"]
+__all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
+           "PANELS", "FIGURE_FORMATS"]
 
 PANELS = ("tracking", "error", "surface", "control")
 #: Formats of the written figures: raster for the report, vector for papers.
@@ -148,7 +149,29 @@ def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 
     return float(t[first]), float(t[-1]), max(float(tail.max()), band)
 
 
-def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
+def run_band(result, band: float | None = None) -> float:
+    """The band to draw on a run's panels: ``band`` if given, else the run's own.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run; its ``metrics.band`` is the settle band its metrics were computed with
+        (``simulation.band`` of an experiment file).
+    band : float, optional
+        An explicit band.
+
+    Returns
+    -------
+    float
+        ``band``, else the run's band, else Table 1's 5e-3 (a result without metrics).
+    """
+    if band is not None:
+        return float(band)
+    own = getattr(getattr(result, "metrics", None), "band", None)
+    return float(own) if own is not None else DEFAULT_BAND
+
+
+def run_figure(result, panel: str = "tracking", *, band: float | None = None,
                loop_names: Sequence[str] | None = None, unit: str | None = None):
     """One panel of a :class:`~fvsafc.simulation.result.SimResult` as a matplotlib Figure.
 
@@ -159,8 +182,9 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     panel : str
         One of :data:`PANELS`: tracking (``x_i`` against ``xd_i``), error (``e_i``, ``e_i'``
         with an inset on the settled tail), surface (2) and control (15).
-    band : float
-        Band drawn on the error and surface panels.
+    band : float, optional
+        Band drawn on the error and surface panels; by default the run's own settle band
+        (:func:`run_band`), the one its settle times were measured against.
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
     unit : str, optional
@@ -174,6 +198,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     """
     if panel not in PANELS:
         raise ParameterError(f"panel must be one of {', '.join(PANELS)}, got {panel!r}")
+    band = run_band(result, band)
     n = result.e.shape[1]
     names = list(loop_names or [f"loop {i + 1}" for i in range(n)])
     units = loop_units(getattr(result, "units", ()) if unit is None else unit, n)
@@ -254,7 +279,7 @@ def run_figure(result, panel: str = "tracking", *, band: float = 5e-3,
     return fig
 
 
-def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float = 5e-3,
+def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float | None = None,
              loop_names: Sequence[str] | None = None, unit: str | None = None,
              fmt: str = "png") -> list[Path]:
     """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as files.
@@ -267,8 +292,8 @@ def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: floa
         Folder of the figures (created).
     prefix : str
         Prefix of the file names.
-    band : float
-        Band drawn on the error and surface panels.
+    band : float, optional
+        Band drawn on the error and surface panels; by default the run's own (:func:`run_band`).
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
     unit : str, optional
