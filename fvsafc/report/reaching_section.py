@@ -12,7 +12,7 @@ import numpy as np
 
 from fvsafc.common.formatting import fmt
 
-__all__ = ["reaching_block", "theta_figure", "theta_ylim"]
+__all__ = ["reaching_block", "theta_figure", "theta_xlim", "theta_ylim"]
 
 _EXAMPLES = ("example1", "example2")
 #: Worst cases of ``fvsafc falsify`` (theta_ratio) kept in the repository, replayed here.
@@ -87,6 +87,28 @@ def theta_ylim(delta: float, tail_delta: float, s0: float) -> tuple[float, float
     return max(1e-12, 0.3 * min(layers, default=1e-4)), 2 * abs(s0)
 
 
+def theta_xlim(r: dict) -> tuple[float, float] | None:
+    """N-time range of the figure: three times the later of theta(t_r) and T(|s0| -> delta).
+
+    Parameters
+    ----------
+    r : dict
+        A loop of :func:`fvsafc.simulation.reaching.loop_reaching`.
+
+    Returns
+    -------
+    (float, float) or None
+        From 0. Where s(0) already lies in the layer both times are 0: then three times the
+        pure law's time to 0 (``T_to_zero``), else matplotlib's own range (None); never a
+        range of zero width, which matplotlib widens to negative N-time.
+    """
+    for hi in (max(r.get("theta_r") or 0.0, r.get("T_to_delta") or 0.0),
+               r.get("T_to_zero") or 0.0):
+        if np.isfinite(hi) and hi > 0:
+            return 0.0, 3.0 * float(hi)
+    return None
+
+
 def theta_figure(ctx, name: str, r: dict):
     """|s| against the N-time theta beside the pure law from the same |s0|, one loop.
 
@@ -122,7 +144,9 @@ def theta_figure(ctx, name: str, r: dict):
         ax.plot([r["theta_r"]], [delta], "o", color="tab:red", ms=4)
         ax.axvline(r["T_to_delta"], color="tab:green", ls="-.", lw=1,
                    label=r"corrected Lemma 1 $T(|s_0| \to \delta)$")
-        ax.set_xlim(0, 3 * max(r["theta_r"], r["T_to_delta"]))
+        xlim = theta_xlim(r)
+        if xlim is not None:
+            ax.set_xlim(*xlim)
     ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"]))
     ax.set_xlabel(r"N-time $\theta = \int_0^t N\,dr$")
     ax.set_ylabel("|s|")
