@@ -104,3 +104,20 @@ def test_the_panels_draw_the_run_s_own_band(run, tmp_path):
     assert any(t.get_text().endswith("<= 0.002")
                for t in fig.axes[0].get_legend().get_texts())
     plt.close(fig)
+
+
+def test_no_inset_zooms_on_the_last_instants_of_a_trace_that_never_settles(run):
+    # With a band of 0.05 mm an error that never settled got an inset over its last 20 ms
+    # (3 s run), hiding the curve under a zoom on nothing.
+    from dataclasses import replace
+
+    from fvsafc.simulation.plots import run_figure
+
+    n = run.t.size
+    e = run.e.copy()
+    e[:, 0] = np.where(np.arange(n) >= n - 5, 0.5, 2.0)   # within 20 bands only at the end
+    e[:, 1] = np.exp(-20 * run.t)                         # settles early: keeps its inset
+    fig = run_figure(replace(run, e=e, metrics=replace(run.metrics, band=0.05)), "error")
+    insets = [len(ax.child_axes) for ax in fig.axes if ax.get_ylabel().startswith("e ")]
+    assert insets == [0, 1]
+    plt.close(fig)

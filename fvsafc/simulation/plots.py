@@ -27,6 +27,8 @@ __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "
 PANELS = ("tracking", "error", "surface", "control")
 #: Formats of the written figures: raster for the report, vector for papers.
 FIGURE_FORMATS = ("png", "svg", "pdf")
+#: Shortest settled tail (a fraction of the run) the error panel zooms on in an inset.
+INSET_MIN_SPAN = 0.1
 
 
 def check_format(fmt: str) -> str:
@@ -231,8 +233,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
                 window = zoom_window(t, sig[:, i], band, factor=3.0)
                 if window is None or window[1] - window[0] < 0.2 * (t[-1] - t[0]):
                     window = zoom_window(t, sig[:, i], band) or window
-                if window is None:
-                    continue
+                if window is None or window[1] - window[0] < INSET_MIN_SPAN * (t[-1] - t[0]):
+                    continue   # no settled tail, or one too short to read: no inset over it
                 t0, t1, top = window
                 inset = ax.inset_axes([0.42, 0.3, 0.38, 0.38])
                 keep = t >= t0
