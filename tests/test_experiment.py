@@ -329,6 +329,8 @@ BAD = [
     ("[experiment]\nname = 'a/b'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
     ("[experiment]\nname = '.hidden'\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
     ("[experiment]\nname = ''\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
+    ("[plant]\nexample = 'example1'\n[controller]\ncentres = [-1.0, 0.0, 0.0]\n",
+     ["controller.centres", "must be distinct", "got 0 twice"]),
 ]
 
 

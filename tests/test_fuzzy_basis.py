@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -46,6 +46,8 @@ def bases_and_points(draw, max_inputs: int = 3, max_sets: int = 3):
     centres = np.sort(draw(arrays(np.float64, (n, m), elements=st.floats(-2, 2))), axis=1)
     widths = draw(arrays(np.float64, (n, m), elements=st.floats(0.2, 3)))
     x = draw(arrays(np.float64, (n,), elements=st.floats(-5, 5)))
+    # The same set twice on an input is refused (FuzzyBasis): a repeated rule, not a basis.
+    assume(all(len(set(zip(c, w))) == m for c, w in zip(centres.tolist(), widths.tolist())))
     return FuzzyBasis(centres, widths), x
 
 
@@ -284,7 +286,7 @@ def test_equally_spaced_route_far_outside(m, value):
     ([[0.0, 1.0, np.nextafter(2.0, 3.0)]], 1.0),        # unequal by one ulp
     ([[-1.0, 0.0, 1.0]], [[1.0, 1.0, 1.1]]),            # unequal widths
     ([[1.0, 0.0, -1.0]], 1.0),                          # descending centres
-    ([[0.0, 0.0, 0.0]], 1.0),                           # coincident centres
+    ([[0.0, 0.0, 0.0]], [[1.0, 2.0, 0.5]]),             # coincident centres
     ([[-1.0, 0.0, 1.0]], 0.03),                         # b = 555 > 350: too far apart
     ([[0.5]], 1.0),                                     # a single set
 ])
@@ -353,10 +355,17 @@ def test_layout_values_and_validation():
     ([[0.0, 1.0]], [[1.0, 1.0, 1.0]], "does not broadcast"),
     (np.zeros((2, 0)), 1.0, "both >= 1"),
     ([["a", "b"]], 1.0, "real numbers"),
+    ([[-1.0, 0.0, 1.0], [0.0, 0.0, 1.0]], 1.0,
+     "the sets of input 1 must differ: centre 0 with width 1 is given twice"),
 ])
 def test_bad_parameters(centres, widths, message):
     with pytest.raises(ParameterError, match=message.replace("(", r"\(").replace(")", r"\)")):
         FuzzyBasis(centres, widths)
+
+
+def test_one_centre_with_two_widths_is_two_sets():
+    basis = FuzzyBasis([[0.0, 0.0, 1.0]], [[1.0, 2.0, 1.0]])
+    assert basis.n_rules == 3
 
 
 def test_widths_broadcast_and_arrays_are_read_only():

@@ -63,6 +63,23 @@ def test_embedded_figures_make_one_file(tmp_path):
     assert "data:image/png;base64,iVBORw0KGgo" in page and 'src="figures/' not in page
 
 
+def test_a_figure_with_a_caption_line_says_it_once():
+    # The caption line under an image became a second caption beside the alt text (the plant
+    # report's pages said "Lemma 1 per loop" twice).
+    md = ("![Lemma 1 per loop](figures/l.png)\n\n*Lemma 1 per loop: exact T. Regenerate: "
+          "`fvsafc report F`.*\n\nNext paragraph.")
+    page = markdown_to_html(md, captions={"figures/l.png": "fvsafc report --quick"})
+    assert page.count("Lemma 1 per loop") == 2          # the alt text and the caption
+    assert ("<figcaption>Lemma 1 per loop: exact T. Regenerate: <code>fvsafc report F</code>."
+            "</figcaption>") in page and "<em>" not in page
+    assert "<p>Next paragraph.</p>" in page
+    # Without a caption line: the alt text and the command, and the next paragraph kept.
+    bare = markdown_to_html("![a](figures/l.png)\n\n*emphasis* in a sentence.",
+                            captions={"figures/l.png": "fvsafc report --quick"})
+    assert "<figcaption>a &mdash; regenerate with <code>fvsafc report --quick</code>" in bare
+    assert "<p><em>emphasis</em> in a sentence.</p>" in bare
+
+
 def test_figure_captions_name_the_command_of_each_figure():
     assert figure_command("figures/example1_step_error.png", seeds=2, quick=True) == \
         "fvsafc simulate example1 --variant step --plot DIR"

@@ -110,3 +110,19 @@ def test_a_plant_module_generated_in_another_cache_directory_finds_its_laws(tmp_
     copy = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(copy)
     assert copy.law_dispatch is law_module().law_dispatch
+
+
+def test_the_first_run_of_a_plant_says_it_compiles_a_cached_one_that_it_loads(tmp_path):
+    # The progress line of a 10-40 s first compile had read "loading the compiled loop".
+    from types import SimpleNamespace
+
+    from fvsafc.simulation.compiled import loop_cached
+
+    mod = SimpleNamespace(__file__=str(tmp_path / "fvsafc_gen_sim_abc.py"))
+    assert not loop_cached(mod)
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "fvsafc_gen_sim_abc.run_core-465.py311.1.nbc").write_bytes(b"")
+    (tmp_path / "__pycache__" / "fvsafc_gen_sim_other.run-360.py311.1.nbc").write_bytes(b"")
+    assert not loop_cached(mod)             # another module's, and not run's own code
+    (tmp_path / "__pycache__" / "fvsafc_gen_sim_abc.run-360.py311.1.nbc").write_bytes(b"")
+    assert loop_cached(mod)

@@ -93,6 +93,12 @@ def test_simulate_flags_apply_over_the_file_and_json_records_what_ran(capsys):
     assert d["rms"] == list(simulate_config(cfg).metrics.rms)
     d2 = _json(capsys, ["simulate", PENDULUM, "--t-final", "0.5", "--json"])
     assert d2["rms"] != d["rms"]                       # the seed flag was not ignored
+    assert d["weights_seed"] == 3 and d2["weights_seed"] == d2["case"]["seed"]
+    # The header names the seeds that ran; a file without random draws has no case seed to
+    # name (it had printed the file's weights seed as "case seed" beside --seed's).
+    assert main(["simulate", PENDULUM, "--t-final", "0.05", "--seed", "3"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert "scenario seed 3, weights seed 3" in head and "case seed" not in head
 
 
 def test_a_flag_that_cannot_apply_to_a_user_plant_is_an_error(capsys):
@@ -164,6 +170,14 @@ def test_layers_33_35_on_a_user_plant_certify_that_plant_s_loops(tmp_path, capsy
     k1, k2, omega1, omega2 = traces.loop_gains(ctrls[0])[4:]
     assert face["D"] == D > 0
     assert face["delta"] == boundary_layer(D, k1, k2, omega1, omega2).delta
+    # The certificate's box holds the run's states; it was |e'|, |s| <= 10 on every plant,
+    # below Example 1's own |e'| = 13.4 of loop 2.
+    from fvsafc.audit.analytic_claims import STATE_BOX, state_box
+
+    assert (face["edot_max"], face["s_max"]) == state_box(run, 0)
+    ex1, _ = traces.example_run("example1")
+    E, S = state_box(ex1, 1)
+    assert E == 1.1 * np.abs(ex1.edot[:, 1]).max() > STATE_BOX and S == STATE_BOX
 
 
 def test_reaching_32_on_a_user_plant_shows_the_printed_bound_beside_its_reading(tmp_path,
@@ -378,3 +392,16 @@ def test_a_study_says_what_it_takes_from_a_file_that_is_not_its_own_controller(t
     assert "a sweep of 6 cases: the study takes its first case (case seed 0, " \
            "controller.k2 = 150)" in note
     assert study_subject(PENDULUM).subject_note == ""
+
+
+def test_reaching_32_of_a_run_that_starts_inside_its_layer_is_vacuous(tmp_path, capsys):
+    # x(0) on the reference: s(0) = 0 lies in every layer, theta(t_r)/T is 0/0 and the
+    # evidence read "0/0 = nan"; the claim holds only vacuously and says so.
+    path = tmp_path / "on_reference.toml"
+    path.write_text(Path(PENDULUM).read_text().replace("x0 = [0.5, 0.0]", "x0 = [0.0, 0.25]")
+                    .replace("t_final = 5.0", "t_final = 2.0"))
+    d = _json(capsys, ["verify", str(path), "--json", "--only", "reaching.32"])
+    (claim,) = d["claims"]
+    assert claim["verdict"] == "holds under" and claim["condition"].startswith("vacuously")
+    assert "already lies in its layer" in claim["evidence"] and "nan" not in claim["evidence"]
+    assert "loop 1: not exercised" in claim["evidence"]

@@ -87,6 +87,26 @@ def test_the_surface_panel_names_the_surface_and_its_unit(surface, title, unit):
     plt.close(fig)
 
 
+@pytest.mark.parametrize("reaching, params, name", [
+    ("saturation", (10.0, 0.3), r"$\Phi$"), ("two_power", (1.0, 1.0, 0.5, 0.5), r"$\delta$")])
+def test_the_surface_panel_names_the_layer_of_the_law(reaching, params, name):
+    # A linear SMC's layer is its width Phi; it was drawn and labelled as delta of (33)-(34).
+    from types import SimpleNamespace
+
+    from fvsafc.simulation.plots import run_figure
+    from fvsafc.simulation.reaching import LoopLaw
+
+    t = np.linspace(0.0, 1.0, 11)
+    law = LoopLaw("linear", reaching, (5.0,), params)
+    res = SimpleNamespace(t=t, s=np.exp(-t)[:, None], e=np.exp(-t)[:, None],
+                          delta=np.array([0.3]), laws=(law,), plant="p", controllers=("c",),
+                          units=())
+    fig = run_figure(res, "surface")
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert name in labels and ({r"$\Phi$", r"$\delta$"} - {name}).isdisjoint(labels)
+    plt.close(fig)
+
+
 def test_the_panels_draw_the_run_s_own_band(run, tmp_path):
     # simulate FILE --plot and the plant report drew Table 1's 5e-3 whatever simulation.band
     # the file gave, while the settle times beside them were measured against that band.
@@ -103,6 +123,10 @@ def test_the_panels_draw_the_run_s_own_band(run, tmp_path):
     fig = run_figure(wide, "error", band=2e-3)
     assert any(t.get_text().endswith("<= 0.002")
                for t in fig.axes[0].get_legend().get_texts())
+    plt.close(fig)
+    # SimResult.plot, the notebook's figure, takes the same default.
+    fig = wide.plot("surface")
+    assert any(t.get_text().endswith("<= 0.05") for t in fig.axes[0].get_legend().get_texts())
     plt.close(fig)
 
 

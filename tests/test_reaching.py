@@ -92,6 +92,23 @@ def test_edot_crossing_zero_has_no_finite_bound():
     assert out["no_bound"].startswith("no finite bound: e' = 0 at t = 0.5")
 
 
+def test_a_loop_that_starts_inside_its_layer_has_no_ratio_and_says_why():
+    # |Delta| = 60 over the whole run sizes a layer wider than |s(0)| = 0.2: t_r = 0, no
+    # reaching phase; the ratio theta/T would be 0/0, which the report showed as nan.
+    t = np.linspace(0.0, 1.0, 1001)
+    s = 0.2 * np.exp(-5 * t)
+    out = loop_reaching(LAW, t, s, np.zeros_like(t), np.ones_like(t), np.full_like(t, 60.0))
+    assert out["reached"] and out["inside_at_start"] and out["t_r"] == 0.0
+    assert out["layer"]["delta"] > 0.2 and out["T_to_delta"] == 0.0
+    assert out["ratio"] is None and out["t_bound"] is None and out["bound_holds"] is None
+    assert "already lies in its layer" in out["no_bound"]
+    # One sample later inside: an ordinary entry, with the sample before it as t_r_low.
+    later = loop_reaching(LAW, t, np.where(t > 0.0, s, 3.0), np.zeros_like(t),
+                          np.ones_like(t), np.full_like(t, 60.0))
+    assert not later["inside_at_start"] and later["t_r"] == t[1] and later["t_r_low"] == 0.0
+    assert later["ratio"] is not None
+
+
 def test_self_consistent_layer_is_a_fixed_point_later_than_the_first_guess():
     k1, k2, w1, w2 = LAW.reaching_params
     t = np.linspace(0.0, 1.0, 1001)

@@ -48,6 +48,8 @@ def test_a_file_s_units_label_the_figures_and_the_table(tmp_path, capsys):
     path = _file(tmp_path, PENDULUM, '["m"]')
     assert main(["validate", path, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["plant"]["units"] == ["m"]
+    assert main(["simulate", path, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["units"] == ["m"]
     assert main(["simulate", path]) == 0
     out = capsys.readouterr().out
     assert "RMS e (38) [m]" in out and "max |u| [m/s^2]" in out and "rad" not in out
@@ -150,6 +152,13 @@ def test_saved_traces_carry_each_loop_s_unit(tmp_path):
     assert (units["x1"], units["x1dot"], units["u1"], units["e2"], units["e2dot"]) == (
         "m", "m/s", "m/s^2", "rad", "rad/s")
     assert units["vnorm1"] == "" and units["time"] == "s"
+    # s of (2) is in e's unit; the linear SMC's s = e' + c e in e''s (it was saved as e's).
+    from fvsafc.control.controller import linear_smc
+
+    assert (units["s1"], units["s2"]) == ("m", "rad")
+    smc = simulate(plant.with_changes(units=("m", "rad")),
+                   [linear_smc(10.0, 20.0, c.reference) for c in ctrls], 0.02)
+    assert (signal_table(smc)[1]["s1"], signal_table(smc)[1]["s2"]) == ("m/s", "rad/s")
     path = tmp_path / "run.csv"
     res.save(path)
     assert load_saved(path)[1] == units

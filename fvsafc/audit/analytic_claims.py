@@ -11,6 +11,8 @@ the proof scripts of ``proofs/``. Where a claim concerns the paper's gains, the 
 
 from __future__ import annotations
 
+import numpy as np
+
 from fvsafc.audit import boundary_layers, interval, properties, settling_time, strategies, traces
 from fvsafc.audit.evidence import ClaimContext, Outcome, interval_record
 from fvsafc.audit.strategies import fmt_num
@@ -292,6 +294,30 @@ def judge_layers_outside(ctx: ClaimContext) -> Outcome:
     return layers_outside_outcome(ctx, "the paper's", runs)
 
 
+#: Least half-width of the state box of the (33)-(35) certificate, in |e'| and |s|.
+STATE_BOX = 10.0
+
+
+def state_box(run, loop: int) -> tuple[float, float]:
+    """Half-widths (E, S) in |e'| and |s| of the (33)-(35) certificate's box for one loop.
+
+    The box holds the run's own states with a tenth to spare (a plant in mm reaches |e'| of
+    50), and never less than :data:`STATE_BOX`.
+
+    Parameters
+    ----------
+    run : SimResult
+    loop : int
+        Loop index, from 0.
+
+    Returns
+    -------
+    tuple of float
+    """
+    return (max(STATE_BOX, 1.1 * float(np.max(np.abs(run.edot[:, loop])))),
+            max(STATE_BOX, 1.1 * float(np.max(np.abs(run.s[:, loop])))))
+
+
 def layers_outside_outcome(ctx: ClaimContext, whose: str, runs) -> Outcome:
     """(33)-(35) with the normalised-gain certificate and the state-space faces of ``runs``.
 
@@ -318,12 +344,15 @@ def layers_outside_outcome(ctx: ClaimContext, whose: str, runs) -> Outcome:
     for name, run, ctrls, tail_start in runs:
         for i, c in enumerate(ctrls):
             D = traces.reaching_analysis(run, ctrls, i, tail_start=tail_start)["D"]
+            edot_max, s_max = state_box(run, i)
             res = interval.certify_layer_state_space(traces.loop_gains(c), D,
+                                                     edot_max=edot_max, s_max=s_max,
                                                      max_boxes=ctx.profile.max_boxes)
             for q in res["quadrants"]:
                 certs.append(interval_record(q))
             certs.append(interval_record(res["edot_zero"]))
             faces.append({"example": name, "loop": i + 1, "D": D, "delta": res["delta"],
+                          "edot_max": edot_max, "s_max": s_max,
                           "quadrants_certified": all(q.certified for q in res["quadrants"]),
                           "quadrant_boxes": sum(q.boxes for q in res["quadrants"]),
                           "edot_zero_counterexample": res["edot_zero"].counterexample})
@@ -332,11 +361,19 @@ def layers_outside_outcome(ctx: ClaimContext, whose: str, runs) -> Outcome:
     ok = check.holds and reduction and ic.certified and all(f["quadrants_certified"]
                                                             for f in faces)
     face = faces[0]["edot_zero_counterexample"]
+
+    def named(f: dict) -> str:
+        return f"{f['example']} " if len(runs) > 1 else ""
+
+    box = ("E = S = 10" if all(f["edot_max"] == f["s_max"] == STATE_BOX for f in faces) else
+           "E, S = 1.1 max |e'|, |s| of the run, at least 10: " + ", ".join(
+               f"{named(f)}loop {f['loop']} {fmt_num(f['edot_max'], 3)}, "
+               f"{fmt_num(f['s_max'], 3)}" for f in faces))
     evidence = (f"normalised margin g = k1 r^w1/D + k2 r^w2/D - 1 > 0 for r >= delta "
                 f"(reduction checked by sympy: {reduction}): {ic.summary()} over omega1 in "
                 f"[1,3], omega2 in [0,1], |ln(delta2/delta1)| <= 50; {whose} {len(faces)} "
                 f"loop{'s' if len(faces) != 1 else ''} (D observed): s s' < 0 certified for "
-                f"1e-3 <= |e'| <= 10, delta (1 + 1e-3) <= |s| <= 10 in "
+                f"1e-3 <= |e'| <= E, delta (1 + 1e-3) <= |s| <= S ({box}) in "
                 f"{sum(f['quadrant_boxes'] for f in faces)} boxes; on e' = 0 the enclosure of "
                 f"s s' is [0, 0] (counterexample box); sampled: {check.summary}{note}")
     if not ok:

@@ -267,7 +267,8 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
     -------
     Outcome
         ``refuted`` if theta exceeds T one sample before the entry, a loop never enters, or
-        ``t_r > T / N_min``; ``holds under`` N_min > 0 when e' = 0 while reaching; ``holds``.
+        ``t_r > T / N_min``; ``holds under`` N_min > 0 when e' = 0 while reaching, and
+        vacuously when |s(0)| lies in its layer on every loop; ``holds``.
     """
 
     _, run, ctrls = _runs(ctx, subject)[0]
@@ -279,17 +280,32 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
     # paper ledger's test of the same claim, shown beside the N-time reading it is judged by.
     printed = [traces.reaching_analysis(run, ctrls, r["loop"] - 1, tail_start=_tail(subject))
                for r in loops]
+    def reading(r: dict) -> str:
+        if not r["reached"]:
+            return f"loop {r['loop']}: never reaches"
+        if r["inside_at_start"]:
+            return f"loop {r['loop']}: t_r = 0, {r['no_bound']}"
+        # Past the bound at the entry sample but not one sample before: the entry, somewhere
+        # in (t_r_low, t_r], is within it; both ends are shown.
+        ratio = fmt_num(r["ratio"], 4)
+        if r["ratio"] > 1.0 >= r["ratio_low"]:
+            ratio = f"{ratio}, {fmt_num(r['ratio_low'], 4)} one sample before"
+        t_r = fmt_num(r["t_r"], 4)
+        if r["t_bound"] is not None and r["t_r"] > r["t_bound"]:
+            t_r = f"in ({fmt_num(r['t_r_low'], 4)}, {t_r}]"
+        return (f"loop {r['loop']}: {fmt_num(r['theta_r'], 4)}/{fmt_num(r['T_to_delta'], 4)} = "
+                f"{ratio} (t_r {t_r} s; physical bound "
+                + (f"{fmt_num(r['t_bound'], 4)} s)" if r["t_bound"] is not None else
+                   f"none: {r['no_bound']})"))
+
     evidence = f"{_label(subject)}, theta(t_r) / T(abs(s0) -> delta): " + "; ".join(
-        (f"loop {r['loop']}: {fmt_num(r['theta_r'], 4)}/{fmt_num(r['T_to_delta'], 4)} = "
-         f"{fmt_num(r['ratio'], 4)} (t_r {fmt_num(r['t_r'], 4)} s; physical bound "
-         + (f"{fmt_num(r['t_bound'], 4)} s)" if r["t_bound"] is not None else
-            f"none: {r['no_bound']})"))
-        if r["reached"] else f"loop {r['loop']}: never reaches" for r in loops) + (
+        reading(r) for r in loops) + (
         "; (32) as printed, with k1bar_min, k2bar_min: " + "; ".join(
-            f"loop {p['loop']}: " + ("vacuous (e' = 0 while reaching makes k1bar_min = 0)"
+            f"loop {p['loop']}: " + ("not exercised" if r["inside_at_start"] else
+                                     "vacuous (e' = 0 while reaching makes k1bar_min = 0)"
                                      if p.get("vacuous") else
                                      f"{fmt_num(p['bound32_paper'], 4)} s" if p["reached"]
-                                     else "never reaches") for p in printed)
+                                     else "never reaches") for p, r in zip(printed, loops))
         + " (docs/errata.md: why the N-time reading)")
     bad = [r for r in loops if not r["reached"]
            or (r["ratio_low"] is not None and r["ratio_low"] > 1.0)
@@ -300,7 +316,14 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
                        counterexample={k: bad[0].get(k) for k in (
                            "loop", "s0", "t_r", "theta_r", "T_to_delta", "ratio",
                            "ratio_low", "N_min", "t_bound")})
-    if any(r["t_bound"] is None for r in loops):
+    exercised = [r for r in loops if not r["inside_at_start"]]
+    if not exercised:
+        return Outcome("holds under", evidence, len(loops),
+                       ours={"loops": loops, "printed_32": printed},
+                       condition="vacuously: |s(0)| lies in its self-consistent layer on every "
+                                 "loop (D over the whole run), so this run does not exercise "
+                                 "(32)")
+    if any(r["t_bound"] is None for r in exercised):
         return Outcome("holds under", evidence, len(loops),
                        ours={"loops": loops, "printed_32": printed},
                        condition="in N-time on every loop; in physical time only where "
@@ -342,7 +365,8 @@ def judge_layers(ctx: ClaimContext, subject) -> Outcome:
     -------
     Outcome
         ``holds`` or ``refuted`` with the loop and the largest ratio to its bound (the
-        tail-based D); the self-consistent layer's verdict beside it
+        tail-based D, from the first entry after the tail's start); the self-consistent
+        layer's verdict beside it
         (:mod:`fvsafc.audit.self_consistent`).
     """
     _, run, ctrls = _runs(ctx, subject)[0]
@@ -351,7 +375,10 @@ def judge_layers(ctx: ClaimContext, subject) -> Outcome:
             for i in range(len(ctrls))]
     sc = self_consistent_loops([(_label(subject), run)])
     sc_verdict, sc_note = layer_checks(sc)
-    evidence = f"{_label(subject)}, D = sup |Delta| over the second half: " + "; ".join(
+    evidence = (f"{_label(subject)}, D = sup |Delta| over the second half, checked from the "
+                "first entry into |s| <= delta after its start (simulate's and the report's "
+                "tail layer is checked from its first entry at any time, where an entry during "
+                "the transient may leave it again): ") + "; ".join(
         f"loop {r['loop']}: max |s|/delta = {fmt_num(r['s_ratio'], 3)}, |e|/(36) = "
         f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}" for r in rows
     ) + f"; {sc_note}"

@@ -146,7 +146,10 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     rows = [(in_unit("RMS e (38)", same), m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
             ("settle |e'| <= band [s]", m.settle_time["edot"]),
             ("settle |s| <= band [s]", m.settle_time["s"]),
-            ("reach |s| <= delta [s]", m.reach_time), ("delta", res.delta),
+            # The layer each loop's reach time is measured against: delta (33)-(34) from the
+            # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
+            ("reach |s| <= layer [s]", m.reach_time),
+            ("layer (delta >= band, or Phi)", res.delta),
             (in_unit("max |u|", same, 2), m.max_abs_u),
             (in_unit("chattering TV(u)/s", same, 3), m.chattering),
             (in_unit("energy int u^2 dt", same, 3, power=2), m.energy)]
@@ -333,8 +336,11 @@ def _file_run(args: argparse.Namespace) -> tuple:
     # takes it, so that compare's first row is this run.
     run = {k: sim[k] for k in ("t_final", "dt", "substeps", "seed", "band", "divergence_bound",
                                "weights_seed")}
-    header = [f"{exp.name}: {kind} (eps {cfg['controller']['eps_source']}), case seed "
-              f"{case.seed}, scenario seed {sim['seed']}, weights seed {sim['weights_seed']}, "
+    # The case seed only seeds the file's random draws (its weights seed is sim's, which
+    # --seed replaces): named only where there are draws.
+    draws = f"draws of case seed {case.seed}, " if exp.random else ""
+    header = [f"{exp.name}: {kind} (eps {cfg['controller']['eps_source']}), {draws}scenario "
+              f"seed {sim['seed']}, weights seed {sim['weights_seed']}, "
               f"{sim['t_final']:g} s at dt = {sim['dt']:g} s"]
     if exp.n_cases > 1:
         header.append(f"first of {exp.n_cases} cases; `fvsafc sweep {path}` runs them all")

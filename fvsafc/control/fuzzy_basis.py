@@ -110,7 +110,8 @@ class FuzzyBasis:
     Raises
     ------
     ParameterError
-        On a wrong shape, a non-finite centre or width, or a width <= 0.
+        On a wrong shape, a non-finite centre or width, a width <= 0, or the same set (centre
+        and width) twice on one input.
     """
 
     centres: np.ndarray
@@ -126,6 +127,14 @@ class FuzzyBasis:
         if tiny.any():
             raise ParameterError(
                 f"widths must have a finite reciprocal 1/width, got {widths[tiny][0]:g}")
+        for j in range(centres.shape[0]):
+            # The same (centre, width) twice on an input is one set counted twice: its rules
+            # repeat, and the weights of (14) split between copies that never differ.
+            pairs = list(zip(centres[j].tolist(), widths[j].tolist()))
+            if len(set(pairs)) < len(pairs):
+                c, w = next(p for p in pairs if pairs.count(p) > 1)
+                raise ParameterError(f"the sets of input {j} must differ: centre {c:g} with "
+                                     f"width {w:g} is given twice")
         object.__setattr__(self, "centres", centres)
         object.__setattr__(self, "widths", widths)
 

@@ -131,7 +131,7 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
     KeyDoc("controller", "filter_time", "number", "> 0", 0.01,
            "Time constant (s) of the dirty derivative of eps_source = measured.",
            low=0.0, strict=True),
-    KeyDoc("controller", "centres", "array of numbers", "at least one", [-1.0, 0.0, 1.0],
+    KeyDoc("controller", "centres", "array of numbers", "at least one, distinct", [-1.0, 0.0, 1.0],
            "Centres of the Gaussian sets of the fuzzy basis (5)-(7), the same on every "
            "state (an example's own by default)."),
     KeyDoc("controller", "width", "number", "> 0", 1.0, "Width of every Gaussian set.",

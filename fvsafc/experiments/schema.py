@@ -320,6 +320,12 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     out["centres"] = ck.numbers(t.get("centres", list(centres)), "controller.centres")
     if not out["centres"]:
         raise ck.fail("controller.centres", "needs at least one centre")
+    # One width for all sets: a repeated centre is a repeated set, every rule through it twice.
+    repeated = sorted({c for c in out["centres"] if out["centres"].count(c) > 1})
+    if repeated:
+        raise ck.fail("controller.centres", f"must be distinct (one width for every set: a "
+                                            f"repeated centre repeats its set), got "
+                                            f"{repeated[0]:g} twice in {out['centres']}")
     width = example.width if example is not None else DEFAULT_WIDTH
     out["width"] = ck.number(t.get("width", width), "controller.width", low=0.0,
                              strict_low=True)

@@ -173,16 +173,21 @@ def _inline(text: str, links: dict[str, str]) -> str:
     return "".join(out)
 
 
-def _image(alt: str, src: str, base: Path | None, caption: str) -> str:
-    """A captioned figure; embedded as a data URI when ``base`` is given and the file found."""
+def _image(alt: str, src: str, base: Path | None, caption: str,
+           text_caption: str | None = None) -> str:
+    """A captioned figure; embedded as a data URI when ``base`` is given and the file found.
+
+    ``text_caption`` (HTML), the Markdown's own caption line under the image, replaces the
+    alt text and the command as the figure's caption (which had repeated its first words).
+    """
     path = (base / src) if base is not None else None
     if path is not None and path.is_file() and path.suffix.lower() in _MIME:
         data = base64.b64encode(path.read_bytes()).decode("ascii")
         src_attr = f"data:{_MIME[path.suffix.lower()]};base64,{data}"
     else:
         src_attr = html.escape(src)
-    cap = f"{html.escape(alt)}" + (f" &mdash; regenerate with <code>{html.escape(caption)}</code>"
-                                   if caption else "")
+    cap = text_caption or f"{html.escape(alt)}" + (
+        f" &mdash; regenerate with <code>{html.escape(caption)}</code>" if caption else "")
     return (f'<figure><img src="{src_attr}" alt="{html.escape(alt)}">'
             f"<figcaption>{cap}</figcaption></figure>")
 
@@ -270,7 +275,17 @@ def markdown_to_html(text: str, *, base: str | os.PathLike | None = None,
         m = _IMAGE.match(stripped)
         if m:
             flush()
-            out.append(_image(m.group(1), m.group(2), base_path, captions.get(m.group(2), "")))
+            # A caption is one emphasised line after the image (blank lines between).
+            j = i + 1
+            while j < len(lines) and not lines[j].strip():
+                j += 1
+            below = lines[j].strip() if j < len(lines) else ""
+            text_caption = None
+            if re.fullmatch(r"\*[^*].*[^*]\*", below) and (j + 1 == len(lines)
+                                                          or not lines[j + 1].strip()):
+                text_caption, i = _inline(below[1:-1], links), j
+            out.append(_image(m.group(1), m.group(2), base_path, captions.get(m.group(2), ""),
+                              text_caption))
             i += 1
             continue
         if stripped.startswith("<details>") or stripped.startswith("</details>"):

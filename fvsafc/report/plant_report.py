@@ -250,6 +250,7 @@ def _simulation(ctx: _Ctx) -> str:
     theta = res.reaching(floor=res.metrics.band, curve=True)
     paths = plot_run(res, ctx.fig_dir, prefix="run_")
     ctx.data["simulation"] = {"seeds": ctx.config.seeds, "run_seeds": [list(p) for p in seeds],
+                              "units": list(res.units),
                               "metrics": metrics, "settle": settle,
                               "reaching": [{k: v for k, v in r.items() if k != "curve"}
                                            for r in theta]}
@@ -268,7 +269,8 @@ def _simulation(ctx: _Ctx) -> str:
     # The powers (per_s, power) of unit_of for each metric's unit; reach times are in s.
     powers = {"rms": (0, 1), "max_abs_u": (2, 1), "chattering": (3, 1), "energy": (3, 2)}
     labels = {"rms": "RMS e (38)", "max_abs_u": "max abs(u)", "chattering": "TV(u)/s",
-              "energy": "int u^2 dt", "reach_time": "reach abs(s) <= delta [s]"}
+              "energy": "int u^2 dt",
+              "reach_time": "reach abs(s) <= delta (tail D, >= band) [s]"}
     for key, label in labels.items():
         p = powers.get(key)
         if p:
@@ -296,8 +298,10 @@ def _simulation(ctx: _Ctx) -> str:
             continue
         lay, tl = r["layer"], r["tail_layer"]
         bound = fmt(r["t_bound"]) if r.get("t_bound") is not None else (r.get("no_bound") or "-")
+        # s(0) inside its layer: no reaching phase, no ratio (0/0).
+        ratio = "-" if r.get("inside_at_start") else fmt(r["ratio"])
         lines.append(f"| {r['loop']} | {fmt(r['t_r'])} | {fmt(r['theta_r'])} | "
-                     f"{fmt(r['T_to_delta'])} | {fmt(r['ratio'])} | {fmt(r['N_min'])} | {bound} | "
+                     f"{fmt(r['T_to_delta'])} | {ratio} | {fmt(r['N_min'])} | {bound} | "
                      f"{fmt(lay['delta'])} | {_yes(lay.get('invariant'))} | "
                      f"{_yes(lay.get('e36_holds'))} / {_yes(lay.get('e37_holds'))} | "
                      f"{fmt(tl['delta'])} | {_yes(tl.get('invariant'))} |")

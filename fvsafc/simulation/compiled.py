@@ -33,7 +33,7 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import STREAMS
 
 __all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "generator_digest",
-           "plant_module"]
+           "plant_module", "loop_cached"]
 
 #: The loop's source file, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("loop_template.py")
@@ -159,6 +159,25 @@ def _plant_key(plant: Plant) -> str:
 
 
 _MODULES: dict[str, object] = {}
+
+
+def loop_cached(module) -> bool:
+    """Whether numba's disk cache holds machine code of ``module``'s ``run`` (a fast load).
+
+    Parameters
+    ----------
+    module : module
+        From :func:`plant_module`.
+
+    Returns
+    -------
+    bool
+        False when the first call will compile the loop (a new plant, or a cleared cache).
+    """
+    from pathlib import Path
+
+    path = Path(module.__file__)
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.run-*.nbc"))
 
 
 def plant_module(plant: Plant):

@@ -48,6 +48,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import loop_units, unit_of
 from fvsafc.common.jsonsafe import json_safe
+from fvsafc.simulation.reaching import surface_per_s
 
 __all__ = ["SAVE_FORMATS", "HARNESS", "signal_table", "run_metadata", "controller_gains",
            "to_timeresponse", "to_pandas", "save_result", "load_saved", "load_harness",
@@ -63,12 +64,13 @@ _HARNESS_STEP = HARNESS[1:]
 #: Packages whose versions a saved run records.
 _VERSIONED = ("fvsafc", "numpy", "scipy", "sympy", "numba", "control")
 #: Per-loop traces: (column prefix, attribute of SimResult, unit: the output's unit per s to
-#: this power, :func:`fvsafc.common.formatting.unit_of`; None: no unit).
+#: this power, :func:`fvsafc.common.formatting.unit_of`; None: no unit; "surface": that of
+#: the loop's surface, :func:`fvsafc.simulation.reaching.surface_per_s`).
 _LOOP_TRACES = (
     ("xd", "xd", 0),
     ("e", "e", 0),
     ("edot", "edot", 1),
-    ("s", "s", 0),  # (2) sums e and powers of e, e'; the report's figures label it so
+    ("s", "s", "surface"),  # the unit of e for (2), of e' for the other surfaces
     ("u", "u", 2),
     ("eps", "eps", 2),
     ("fhat", "fhat", 2),
@@ -116,12 +118,16 @@ def signal_table(result, *, unit: str | None = None) -> tuple[dict[str, np.ndarr
             name = f"x{i + 1}{suffix}"
             cols[name] = np.asarray(result.x[:, 2 * i + j], float)
             units[name] = unit_of(q[i], j)
+    laws = getattr(result, "laws", ()) or ()
     for prefix, attr, per_s in _LOOP_TRACES:
         trace = np.asarray(getattr(result, attr), float)
         for i in range(n_loops):
             name = _loop_column(prefix, i)
             cols[name] = trace[:, i]
-            units[name] = "" if per_s is None else unit_of(q[i], per_s)
+            if per_s == "surface":
+                units[name] = unit_of(q[i], surface_per_s(laws[i] if laws else None))
+            else:
+                units[name] = "" if per_s is None else unit_of(q[i], per_s)
     return cols, units
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit, loop_units
+from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
@@ -254,12 +255,13 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
             ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|s| <= {band:g}")
             delta = None if result.delta is None else result.delta[i]
             if delta is not None and np.isfinite(delta) and delta != band:
-                ax.axhline(delta, color="tab:red", ls=":", lw=1, label=r"$\delta$")
+                # A saturation law's layer is its width Phi, not delta of (33)-(34).
+                sat = bool(result.laws) and result.laws[i].reaching == "saturation"
+                ax.axhline(delta, color="tab:red", ls=":", lw=1,
+                           label=r"$\Phi$" if sat else r"$\delta$")
                 ax.axhline(-delta, color="tab:red", ls=":", lw=1)
-            # Surface (2) is s = e + ...: the unit of e; the linear and terminal surfaces
-            # are s = e' + ...: the unit of e'.
-            rate = bool(result.laws) and result.laws[i].surface != "fast_terminal"
-            ax.set_ylabel(in_unit(f"s {names[i]}", units[i], 1 if rate else 0))
+            law = result.laws[i] if result.laws else None
+            ax.set_ylabel(in_unit(f"s {names[i]}", units[i], surface_per_s(law)))
             symlog_axis(ax, band)
             ax.grid(alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)

@@ -32,8 +32,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopLaw", "loop_law", "input_gain", "theta_time", "self_consistent_layer",
-           "pure_law_theta", "loop_reaching", "reaching_report"]
+__all__ = ["LoopLaw", "loop_law", "surface_per_s", "input_gain", "theta_time",
+           "self_consistent_layer", "pure_law_theta", "loop_reaching", "reaching_report"]
 
 #: Iterations of the fixed point in t_r; each one moves t_r by at least one sample.
 MAX_LAYER_ITERATIONS = 200
@@ -70,6 +70,24 @@ def loop_law(controller) -> LoopLaw:
     return LoopLaw(controller.surface, controller.reaching,
                    tuple(float(v) for v in controller.surface_params),
                    tuple(float(v) for v in controller.reaching_params))
+
+
+def surface_per_s(law: LoopLaw | None) -> int:
+    """Power of the second in the unit of a loop's surface, over the output's unit.
+
+    Surface (2) is ``s = e + ...`` (the unit of e: 0); the linear and terminal surfaces are
+    ``s = e' + ...`` (the unit of e': 1). Without a law, (2).
+
+    Parameters
+    ----------
+    law : LoopLaw or None
+
+    Returns
+    -------
+    int
+        The ``per_s`` of :func:`fvsafc.common.formatting.unit_of`.
+    """
+    return 0 if law is None or law.surface == "fast_terminal" else 1
 
 
 @functools.cache
@@ -278,14 +296,16 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
     Returns
     -------
     dict
-        ``applicable``; for a two-power loop ``t_r``, ``theta_r``, ``T_to_delta`` and
+        ``applicable``; for a two-power loop ``t_r`` (``t_r_low``: the sample before, the
+        entry lies in ``(t_r_low, t_r]``), ``theta_r``, ``T_to_delta`` and
         ``T_to_zero`` (pure law's exact time from |s0|), ``ratio`` (theta_r / T_to_delta),
         ``ratio_low`` (the same at the last sample outside), ``ratio_to_zero``, for a loop
         that never enters ``theta_end_ratio`` (theta(T_end) / T_to_delta, a lower bound of
         the ratio), ``N_min`` (inf of N over [0, t_r]: 0 if e' = 0 there; ``N_min_sampled``
         the least sample), ``t_bound`` (T_to_delta / N_min) or ``no_bound`` (why not),
         ``bound_holds``, ``layer`` (self-consistent, with the checks after t_r) and
-        ``tail_layer``.
+        ``tail_layer``; ``inside_at_start`` when |s(0)| already lies in the layer (t_r = 0,
+        T_to_delta = 0: the run does not exercise (32), and ``ratio`` is None).
     """
     from fvsafc.simulation.signals import max_abs_tail
     from fvsafc.theory.bounds import boundary_layer, reaching_time
@@ -308,7 +328,8 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
              "delta_sharp": lay["delta_sharp"], "iterations": lay["iterations"]}
     if k < 0:
         T_d = out["T_to_zero"] - float(reaching_time(min(abs(s0), delta), k1, k2, w1, w2))
-        out.update(reached=False, t_r=None, theta_r=None, T_to_delta=T_d, ratio=None,
+        out.update(reached=False, inside_at_start=False, t_r=None, theta_r=None,
+                   T_to_delta=T_d, ratio=None,
                    theta_end_ratio=float(theta[-1]) / T_d if T_d > 0 else None,
                    ratio_to_zero=None, N_min=float(np.min(N)), t_bound=None,
                    bound_holds=None, no_bound=f"|s| never enters its layer delta = "
@@ -324,13 +345,18 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
         N_at_zero = float(input_gain(law, 0.0, 0.0))
         if t0 is not None and N_at_zero == 0.0:
             N_min = 0.0
-        out.update(reached=True, t_r=t_r, theta_r=theta_r, T_to_delta=T_d,
+        out.update(reached=True, inside_at_start=k == 0, t_r=t_r,
+                   t_r_low=float(t[max(k - 1, 0)]), theta_r=theta_r, T_to_delta=T_d,
                    ratio=theta_r / T_d if T_d > 0 else None,
                    # The entry lies in (t[k-1], t[k]]: theta there bounds the ratio below.
                    ratio_low=float(theta[max(k - 1, 0)]) / T_d if T_d > 0 else None,
                    ratio_to_zero=theta_r / out["T_to_zero"] if out["T_to_zero"] > 0 else None,
                    N_min=N_min, N_min_sampled=N_sampled)
-        if N_min > 0:
+        if k == 0:
+            out.update(t_bound=None, bound_holds=None,
+                       no_bound=f"|s(0)| = {abs(s0):.4g} already lies in its layer delta = "
+                                f"{delta:.4g}: (32) is not exercised")
+        elif N_min > 0:
             # The entry lies in (t[k-1], t[k]]: the bound holds unless t[k-1] is already past it.
             out.update(t_bound=T_d / N_min, bound_holds=bool(t[max(k - 1, 0)] <= T_d / N_min),
                        no_bound=None)

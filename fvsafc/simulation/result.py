@@ -301,7 +301,7 @@ class SimResult:
         """
         out = {"plant": self.plant, "controllers": list(self.controllers),
                "eps_source": list(self.eps_source), "seed": self.seed,
-               "weights_seed": self.weights_seed, "dt": self.dt,
+               "weights_seed": self.weights_seed, "units": list(self.units), "dt": self.dt,
                "substeps": self.substeps, "diverged": self.status == STATUS_DIVERGED,
                "success": self.success, "status": self.status, "message": self.message,
                "wall_time_s": self.wall_time_s}
@@ -377,7 +377,7 @@ class SimResult:
 
         return save_result(self, path, unit=unit, harness=harness)
 
-    def plot(self, panel: str = "tracking", *, band: float = 5e-3,
+    def plot(self, panel: str = "tracking", *, band: float | None = None,
              loop_names=None, unit: str | None = None):
         """One figure of the run, without writing a file (Jupyter shows it inline).
 
@@ -385,8 +385,9 @@ class SimResult:
         ----------
         panel : {"tracking", "error", "surface", "control"}
             The figure of :func:`fvsafc.simulation.plots.plot_run`.
-        band : float
-            Band drawn on the error and surface panels.
+        band : float, optional
+            Band drawn on the error and surface panels; by default the run's own settle band
+            (:func:`fvsafc.simulation.plots.run_band`).
         loop_names : sequence of str, optional
             Panel labels (default ``loop 1``, ...).
         unit : str, optional

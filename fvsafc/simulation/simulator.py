@@ -35,7 +35,12 @@ from fvsafc.common.progress import activity
 from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, state
 from fvsafc.simulation.budget import check_run_size
-from fvsafc.simulation.compiled import generator_digest, module_source, plant_module
+from fvsafc.simulation.compiled import (
+    generator_digest,
+    loop_cached,
+    module_source,
+    plant_module,
+)
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.export import controller_gains
 from fvsafc.simulation.metrics import (
@@ -215,7 +220,10 @@ def simulate(
     if not mod.run.signatures:
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
-        with activity(f"loading the compiled loop of {plant.name} (compiled once, cached)"):
+        what = (f"loading the compiled loop of {plant.name} (compiled once, cached)"
+                if loop_cached(mod) else f"compiling the closed loop of {plant.name} (the first "
+                "run of a new plant: seconds to a minute, then cached)")
+        with activity(what):
             traced_run(mod, arr, tables._replace(n_steps=0), x.copy(), xs.copy(), dr.copy(),
                        dl.copy(), v.copy(), band=band, divergence_bound=divergence_bound)
     run = traced_run(mod, arr, tables, x, xs, dr, dl, v, band=band,
