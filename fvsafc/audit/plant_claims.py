@@ -280,6 +280,7 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
     # paper ledger's test of the same claim, shown beside the N-time reading it is judged by.
     printed = [traces.reaching_analysis(run, ctrls, r["loop"] - 1, tail_start=_tail(subject))
                for r in loops]
+
     def reading(r: dict) -> str:
         if not r["reached"]:
             return f"loop {r['loop']}: never reaches"
@@ -288,7 +289,7 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
         # Past the bound at the entry sample but not one sample before: the entry, somewhere
         # in (t_r_low, t_r], is within it; both ends are shown.
         ratio = fmt_num(r["ratio"], 4)
-        if r["ratio"] > 1.0 >= r["ratio_low"]:
+        if None not in (r["ratio"], r["ratio_low"]) and r["ratio"] > 1.0 >= r["ratio_low"]:
             ratio = f"{ratio}, {fmt_num(r['ratio_low'], 4)} one sample before"
         t_r = fmt_num(r["t_r"], 4)
         if r["t_bound"] is not None and r["t_r"] > r["t_bound"]:
