@@ -126,3 +126,22 @@ def test_the_first_run_of_a_plant_says_it_compiles_a_cached_one_that_it_loads(tm
     assert not loop_cached(mod)             # another module's, and not run's own code
     (tmp_path / "__pycache__" / "fvsafc_gen_sim_abc.run-360.py311.1.nbc").write_bytes(b"")
     assert loop_cached(mod)
+
+
+def test_validate_says_when_a_run_would_compile_the_loop(tmp_path, monkeypatch, capsys):
+    import json
+
+    from fvsafc.cli import main
+    from fvsafc.simulation.compiled import plant_compiled
+    from fvsafc.simulation.simulator import simulate
+
+    plant, ctrls = examples.get_example("example2")
+    simulate(plant, ctrls, 0.01)              # this cache now holds the loop
+    assert plant_compiled(plant)
+    pendulum = str(ROOT / "analysis" / "plants" / "pendulum.toml")
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "empty"))
+    assert not plant_compiled(plant)          # an empty cache: a first run compiles
+    assert main(["validate", pendulum, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["run"]["loop_compiled"] is False
+    assert main(["validate", pendulum]) == 0
+    assert "the first run also compiles the plant's loop" in capsys.readouterr().out

@@ -43,7 +43,8 @@ def describe(exp) -> dict:
         into tau and d, the coefficients and x0), ``controller`` (kind, eps source, per loop
         reference and gains, rules per estimator and ``rules``: the basis, weights, flops
         per step and expected time of :func:`fvsafc.cli._rules.rule_cost`), ``simulation``,
-        ``run`` (control periods, expected and upper-side seconds and memory of one run) and
+        ``run`` (control periods, expected and upper-side seconds and memory of one run,
+        ``loop_compiled``: whether its loop is compiled already) and
         ``sweep`` (cases, grid and random paths, the first cases).
     """
     from numba import get_num_threads
@@ -53,6 +54,7 @@ def describe(exp) -> dict:
     from fvsafc.experiments.build import build, n_rules
     from fvsafc.experiments.subject import expression_text as text
     from fvsafc.simulation.budget import run_memory, run_seconds, sweep_seconds
+    from fvsafc.simulation.compiled import plant_compiled
 
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
@@ -91,7 +93,9 @@ def describe(exp) -> dict:
                 "expected_seconds": cost["expected_seconds"],
                 "estimated_seconds": run_seconds(n_loops=plant.n_loops, n_steps=n_steps,
                                                  substeps=sim["substeps"], n_rules=rules),
-                "estimated_memory_bytes": float(sum(memory.values()))},
+                "estimated_memory_bytes": float(sum(memory.values())),
+                # A new plant's first run also compiles its loop: tens of seconds, once.
+                "loop_compiled": plant_compiled(plant)},
         "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
                   "threads": get_num_threads(),
                   "expected_seconds": sweep_seconds(exp.n_cases, cost["expected_seconds"],
@@ -146,7 +150,9 @@ def render(d: dict) -> str:
                  f"periods, {s['substeps']} RK4 step(s) each), band {s['band']:g}, seed "
                  f"{s['seed']}, weights seed {s['weights_seed']}; expected "
                  f"~{r['expected_seconds']:.2g} s (at most ~{r['estimated_seconds']:.2g} s) and "
-                 f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run")
+                 f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run"
+                 + ("" if r["loop_compiled"] else "; the first run also compiles the plant's "
+                    "loop (10-60 s, once: then cached)"))
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
                  + (f", expected ~{duration(w['expected_seconds'])} in all on {w['threads']} "
                     "thread(s)" if w["cases"] > 1 else "")

@@ -33,7 +33,7 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import STREAMS
 
 __all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "generator_digest",
-           "plant_module", "loop_cached"]
+           "plant_module", "loop_cached", "plant_compiled"]
 
 #: The loop's source file, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("loop_template.py")
@@ -174,10 +174,29 @@ def loop_cached(module) -> bool:
     bool
         False when the first call will compile the loop (a new plant, or a cleared cache).
     """
-    from pathlib import Path
+    return _run_cached(Path(module.__file__))
 
-    path = Path(module.__file__)
+
+def _run_cached(path: Path) -> bool:
+    # numba caches a module's function as __pycache__/<stem>.<function>-<line>....nbc.
     return any((path.parent / "__pycache__").glob(f"{path.stem}.run-*.nbc"))
+
+
+def plant_compiled(plant: Plant) -> bool:
+    """Whether a run of ``plant`` would load its compiled loop rather than compile it.
+
+    Reads the cache's index and numba's files only: nothing is generated or imported.
+
+    Parameters
+    ----------
+    plant : Plant
+
+    Returns
+    -------
+    bool
+    """
+    index = loader.cache_dir() / f"index_{_plant_key(plant)}.txt"
+    return index.exists() and _run_cached(Path(index.read_text().strip()))
 
 
 def plant_module(plant: Plant):
