@@ -73,8 +73,12 @@ def test_simulate_refuses_bad_arguments_at_once(kwargs, message):
 
 
 def test_seed_at_the_limit_runs():
-    res = simulate(_plant(), [open_loop()], 0.01, seed=2 ** 63 - 1)
-    assert res.success
+    # On a plant the suite compiles anyway (a plant of its own cost a 20-s compile).
+    from fvsafc.examples.paper import get_example
+
+    plant, ctrls = get_example("example2")
+    res = simulate(plant, ctrls, 0.01, seed=2 ** 63 - 1, weights_seed=2 ** 63 - 1)
+    assert res.success and res.seed == res.weights_seed == 2 ** 63 - 1
 
 
 @pytest.mark.parametrize("key, value", [

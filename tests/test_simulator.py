@@ -233,13 +233,15 @@ def test_a_state_beyond_the_bound_at_t0_diverges_at_t0():
     # It was reported after the first step ("diverged at t = 0.0010 s ... = 0.4999").
     from fvsafc.simulation.reference_sim import reference_simulate
 
-    plant = Plant(name="outside", f=(-x1,), g=(sp.Integer(0) * x1_tau,), tau=(sp.Integer(1),),
-                  x0=(0.5, 0.0))
+    # The unstable plant of the tests above (one compiled module): x(0) alone decides here,
+    # and the second case, x = 0.01 cosh(5 t), stays within 0.1 over the 0.1 s.
+    plant = Plant(name="outside", f=(25 * x1,), g=(sp.Integer(0) * x1_tau,),
+                  tau=(sp.Integer(1),), x0=(0.5, 0.0))
     res = simulate(plant, [open_loop()], 0.1, divergence_bound=0.1)
     assert res.message == ("simulation diverged at t = 0.0000 s: loop 1, state x1 (x[0]) = 0.5 "
                            "(bound 0.1)")
     assert res.t.shape == (0,) and res.error.time == 0.0
-    batch = simulate_batch(plant, [open_loop()], np.array([[0.5, 0.0], [0.05, 0.0]]),
+    batch = simulate_batch(plant, [open_loop()], np.array([[0.5, 0.0], [0.01, 0.0]]),
                            np.zeros((2, 1, 2, 1)), 0.1, divergence_bound=0.1)
     assert batch.message[0] == res.message and batch.status.tolist() == ["diverged", "ok"]
     with pytest.raises(SimulationDiverged) as info:
