@@ -571,7 +571,9 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
         "seed": ck.integer(t.get("seed", 0), "falsify.seed", low=0, high=FALSIFY_MAX_SEED),
         "t_final": ck.number(t.get("t_final", cfg["simulation"]["t_final"]), "falsify.t_final",
                              low=0.0, strict_low=True),
-        "out": ck.string(t.get("out", ""), "falsify.out"),
+        # None when not given (the replay file then defaults to FILE_worst.toml); a given
+        # empty path is refused by the command line, by name.
+        "out": ck.string(t["out"], "falsify.out") if "out" in t else None,
     }
     bounds = ck.table(t.get("bounds", {}), "falsify.bounds")
     if not bounds:
