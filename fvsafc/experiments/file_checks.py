@@ -153,10 +153,50 @@ def check_sweep_values(ck: Checker, exp: Experiment) -> None:
             if any(p.startswith("controller.") for p in point):
                 build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False)
     for path, spec in exp.random.items():
+        _check_draw_range(ck, exp, path, spec)
         if path.startswith("controller.") and "uniform" in spec:
             for end in spec["uniform"]:
                 build_checked(ck, with_values(exp.config, {path: end}),
                                f"sweep.random.{path!r} = {end:g}", plant=False)
+
+
+def _check_draw_range(ck: Checker, exp: Experiment, path: str, spec: dict) -> None:
+    """A uniform draw's range (``hi - lo``, or ``2 r`` around the nominal value) must be finite.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    exp : Experiment
+        The parsed experiment.
+    path : str
+        The drawn path.
+    spec : dict
+        Its ``{uniform = [lo, hi]}``, ``{normal = [mean, sd]}`` or ``{spread = r}``.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the draw, for a range beyond the float range (numpy cannot draw from it).
+    """
+    import numpy as np
+
+    if "uniform" in spec:
+        lo, hi = (np.asarray(v, float) for v in spec["uniform"])
+        key, given = f"sweep.random.{path!r}.uniform", spec["uniform"]
+    elif "spread" in spec:
+        r = np.asarray(spec["spread"], float)
+        centre = np.asarray(config.lookup(exp.config, path), float)
+        lo, hi = centre - r, centre + r
+        key, given = f"sweep.random.{path!r}.spread", spec["spread"]
+    else:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        finite = np.all(np.isfinite(hi - lo)) and np.all(np.isfinite(lo)) and np.all(
+            np.isfinite(hi))
+    if not finite:
+        raise ck.fail(key, f"the range to draw from must be finite (hi - lo below 1.8e308), got "
+                           f"{given!r}")
 
 
 def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
