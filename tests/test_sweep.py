@@ -513,3 +513,26 @@ def test_a_store_being_written_is_refused_to_a_second_writer_and_open_to_readers
     finally:
         writer.close()
     assert run_sweep(exp, store=store).cases_run_now == 2   # released on close
+
+
+def test_a_store_of_other_code_is_refused_for_resuming_and_read_when_finished(small, tmp_path):
+    # The store's fingerprint covered the file alone: a store begun before a change of the
+    # simulator was resumed after it, mixing two simulators' cases in one summary.
+    import sqlite3
+
+    store = tmp_path / "s.sqlite"
+    run_sweep(small, store=store, limit=3)
+    with sqlite3.connect(store) as db:
+        (code,) = db.execute("SELECT value FROM meta WHERE key = 'code'").fetchone()
+        db.execute("UPDATE meta SET value = ? WHERE key = 'code'", (json.dumps("0" * 64),))
+    assert len(json.loads(code)) == 64
+    with pytest.raises(StoreMismatch, match="computed by other code .* 000000000000"):
+        run_sweep(small, store=store)
+    assert run_sweep(small, store=store, limit=3).cases_done == 3    # nothing left to run
+    with sqlite3.connect(store) as db:                                # none recorded: refused
+        db.execute("DELETE FROM meta WHERE key = 'code'")
+    with pytest.raises(StoreMismatch, match="not recorded"):
+        run_sweep(small, store=store)
+    with sqlite3.connect(store) as db:                                # its own: resumed
+        db.execute("INSERT INTO meta VALUES ('code', ?)", (code,))
+    assert run_sweep(small, store=store).cases_done == 12

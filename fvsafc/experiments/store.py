@@ -79,7 +79,27 @@ from fvsafc.experiments.store_columns import (
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
            "STATUS_INVALID", "StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch",
            "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
-           "open_read_only", "read_rows"]
+           "open_read_only", "read_rows", "code_digest"]
+
+def code_digest() -> str:
+    """Digest of the code a sweep's results come from, recorded in its store.
+
+    The sweep driver's sources and every package module it imports, the loop template, and
+    numba's version (:func:`fvsafc.codegen.loader.source_digest`).
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
+    import numba
+
+    from fvsafc.codegen.loader import source_digest
+    from fvsafc.simulation.compiled import TEMPLATE_PATH
+
+    return source_digest("fvsafc.experiments.sweep", extra=numba.__version__,
+                         also=(TEMPLATE_PATH,))
+
 
 #: SQLite's limit on bound variables is 32766 in current builds; stay far below.
 _IN_CHUNK = 500
@@ -305,6 +325,34 @@ class ResultStore:
                 self.db.execute("ROLLBACK")
             raise
         return meta
+
+    def refuse_other_code(self, code: str, *, pending: bool) -> None:
+        """Refuse to add cases to a store whose cases other code computed (closing it).
+
+        A change of the simulator moves results (in their last bits at least): cases from two
+        versions would mix in one summary or export. A finished store is read as it is.
+
+        Parameters
+        ----------
+        code : str
+            :func:`code_digest` of this process.
+        pending : bool
+            Whether cases are left to run into the store.
+
+        Raises
+        ------
+        StoreMismatch
+            If cases are pending and the store records another digest, or none (a store
+            written before it was recorded).
+        """
+        have = json.loads(self.meta["code"]) if "code" in self.meta else None
+        if pending and have != code:
+            self.close()
+            raise StoreMismatch(
+                f"store {self.path} holds cases computed by other code (code digest "
+                f"{str(have)[:12] if have else 'not recorded'}, this one's {code[:12]}): "
+                f"resuming would mix two simulators' results; give another --store (its "
+                f"finished cases stay readable: --limit 0 --summary DIR)")
 
     def close(self) -> None:
         """Close the database connection.

@@ -64,6 +64,7 @@ from fvsafc.experiments.store import (
     StoreBusy,
     StoreEmpty,
     StoreReadOnly,
+    code_digest,
     open_read_only,
     read_rows,
 )
@@ -270,12 +271,13 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
-                          "cases": exp.case_set})
+                          "cases": exp.case_set, "code": code_digest()})
     except (StoreReadOnly, StoreBusy) as refused:  # a finished store needs no writing
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
             db.close()
             raise refused from None
+    db.refuse_other_code(code_digest(), pending=_count_done(exp, db, limit) < total)
     # The stored cases count as done from the start, so the rate and ETA cover the rest only.
     already = _count_done(exp, db, limit) if progress_enabled() else 0
     with db, progress_bar(total, exp.name, unit="case", initial=already) as shown:
