@@ -124,3 +124,16 @@ def test_the_generator_digest_follows_the_loop_template_and_its_imports(tmp_path
     assert {"errors.py", "fuzzy_basis.py", "a.py"} <= found
     assert (loader.source_digest("fvsafc.common.errors", also=[a])
             != loader.source_digest("fvsafc.common.errors", also=[b]))
+
+
+def test_an_empty_cache_variable_is_the_default_not_the_working_directory(monkeypatch):
+    # FVSAFC_CACHE_DIR= made the cache ".": runs wrote ./generated, cache clear --all emptied it.
+    from pathlib import Path
+
+    from fvsafc.codegen.loader import cache_root
+
+    for value in ("", "  "):
+        monkeypatch.setenv("FVSAFC_CACHE_DIR", value)
+        assert cache_root() == Path.home() / ".cache" / "fvsafc"
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", "/tmp/somewhere")
+    assert cache_root() == Path("/tmp/somewhere")

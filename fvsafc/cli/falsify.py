@@ -36,7 +36,8 @@ def register(p: argparse.ArgumentParser) -> None:
                         "error_bounds (|e|/(36), |e'|/(37) inside), reaching_ratio, layer_exit")
     p.add_argument("--save", default=None, type=_args.path, metavar="FILE",
                    help="where to save the worst case as a replayable experiment file "
-                        "(default: the file's falsify.out, else FILE_worst.toml beside FILE)")
+                        "(default: the file's falsify.out, else FILE_worst.toml beside FILE; "
+                        "a relative path is taken from FILE's folder, as falsify.out)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

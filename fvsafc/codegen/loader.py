@@ -32,11 +32,15 @@ __all__ = ["load_module", "cache_dir", "cache_root", "load_module_file", "load_i
 def cache_root() -> Path:
     """The cache directory, ``$FVSAFC_CACHE_DIR`` or ``~/.cache/fvsafc`` (not created).
 
+    An empty ``FVSAFC_CACHE_DIR`` counts as unset: as a path it would be the working directory,
+    which ``fvsafc cache clear --all`` would then empty.
+
     Returns
     -------
     Path
     """
-    return Path(os.environ.get("FVSAFC_CACHE_DIR", Path.home() / ".cache" / "fvsafc"))
+    return Path(os.environ.get("FVSAFC_CACHE_DIR", "").strip()
+                or Path.home() / ".cache" / "fvsafc")
 
 
 def cache_dir() -> Path:
