@@ -210,10 +210,29 @@ def test_weakened_controller_falsifies_the_theta_bound(tmp_path):
 
     path = tmp_path / "weak.toml"
     path.write_text(text.format(objective="theta_ratio", band=5e-3) + extra)
-    ev = falsify(path).evaluation
+    res = falsify(path)
+    ev = res.evaluation
     assert ev.theta_ratio > 1.2
     assert ev.layer_invariance <= 1.0
     assert math.isfinite(ev.theta_ratio)
+    # The worst case carries its bracket: the same loop's ratio one sample before the entry,
+    # and says whether the bound is exceeded beyond the sampling.
+    (top,) = [r for r in ev.reaching if r["applicable"] and r["ratio"] == ev.theta_ratio]
+    assert ev.theta_ratio_low == top["ratio_low"] > 1.0
+    assert "beyond the sampling" in ev.theta_reading()
+    assert ev.theta_reading() in Path(res.replay_file).read_text().splitlines()[0]
+
+
+def test_a_ratio_above_one_at_the_entry_sample_alone_is_within_the_sampling():
+    # falsify's worst case had read theta_ratio 1.143 with nothing said of its 0.856 one sample
+    # before: the entry lies between them, which shows no violation.
+    from fvsafc.experiments.falsify import Evaluation
+
+    ev = Evaluation(1.143, 0.0, 0.0, [], [], [], [], theta_ratio=1.143, theta_ratio_low=0.856)
+    assert "within the sampling, not shown to exceed the bound" in ev.theta_reading()
+    assert Evaluation(0.9, 0, 0, [], [], [], [], theta_ratio=0.9,
+                      theta_ratio_low=0.8).theta_reading().endswith("(within the bound)")
+    assert Evaluation(0.0, 0, 0, [], [], [], []).theta_reading() == ""
 
 
 @pytest.mark.slow

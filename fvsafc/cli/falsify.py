@@ -116,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{res.experiment}: {res.evaluations} runs in {res.seconds:.1f} s ({res.objective})")
     print("worst case: " + ", ".join(f"{k} = {v:.4g}" for k, v in ev.scores.items())
           + (" (diverged)" if ev.diverged else ""))
+    if res.objective == "theta_ratio" and ev.theta_reading():
+        print(f"  {ev.theta_reading()}")
     for path, value in res.best.items():
         print(f"  {path} = {value:.6g}")
     print(f"wrote {res.replay_file} (replay: fvsafc simulate {res.replay_file})")

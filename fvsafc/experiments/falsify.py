@@ -85,6 +85,10 @@ class Evaluation:
         Largest ``max |s| / delta`` after t_r for the self-consistent layer.
     error_bounds : float
         Largest ``|e| / (36)`` or ``|e'| / (37)`` once |e| is inside (36) after t_r.
+    theta_ratio_low : float or None
+        The same ratio one sample before the entry, on the loop of ``theta_ratio``: the entry
+        lies between the two samples, so only above 1 is the bound exceeded beyond the
+        sampling (None: no entry).
     reaching : list of dict
         Per loop, :func:`fvsafc.simulation.reaching.loop_reaching`.
     """
@@ -101,7 +105,25 @@ class Evaluation:
     theta_ratio: float = 0.0
     layer_invariance: float = 0.0
     error_bounds: float = 0.0
+    theta_ratio_low: float | None = None
     reaching: list[dict] = field(default_factory=list)
+
+    def theta_reading(self) -> str:
+        """``theta_ratio`` with its bracket in words, for the printed result and the replay.
+
+        Returns
+        -------
+        str
+            Empty without an entry sample's bracket.
+        """
+        low = self.theta_ratio_low
+        if low is None or self.diverged:
+            return ""
+        where = ("beyond the sampling: the bound is exceeded" if low > 1.0 else
+                 "the entry lies between the two samples: within the sampling, not shown "
+                 "to exceed the bound" if self.theta_ratio > 1.0 else "within the bound")
+        return (f"theta_ratio {self.theta_ratio:.4g} at the entry sample, {low:.4g} one sample "
+                f"before ({where})")
 
     @property
     def scores(self) -> dict[str, float]:
@@ -163,10 +185,12 @@ def evaluate(cfg: dict, objective: str, *, t_final: float | None = None) -> Eval
             exits.append(float(np.max(np.abs(s[k:]))) / delta)
     reach = res.reaching(floor=res.metrics.band)
     theta, invariance, errors = _reaching_scores(reach)
+    # The bracket of the loop that gives theta_ratio (entered: its ratio_low).
+    top = [r for r in reach if r["applicable"] and r["reached"] and r["ratio"] == theta]
     ev = Evaluation(0.0, max(ratios, default=0.0), max(exits, default=0.0), entries, bounds,
                     [float(d) for d in res.delta], [float(v) for v in res.s[0]],
                     theta_ratio=theta, layer_invariance=invariance, error_bounds=errors,
-                    reaching=reach)
+                    theta_ratio_low=top[0]["ratio_low"] if top else None, reaching=reach)
     ev.score = min(ev.scores[objective], DIVERGED_SCORE)
     return ev
 
@@ -332,6 +356,8 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     cfg["simulation"]["weights_seed"] = int(case_seed)
     note = (f"worst case of {exp.name} found by fvsafc falsify ({objective}): "
             + ", ".join(f"{k} {v:.4g}" for k, v in ev.scores.items()))
+    if objective == "theta_ratio" and ev.theta_reading():
+        note += f"; {ev.theta_reading()}"
     doc = config_document(cfg, name=f"{exp.name}-worst", description=note)
     header = "".join(f"# {line}\n" for line in (
         note, f"search: {len(cache)} runs of differential evolution over "
