@@ -137,3 +137,15 @@ def test_an_empty_cache_variable_is_the_default_not_the_working_directory(monkey
         assert cache_root() == Path.home() / ".cache" / "fvsafc"
     monkeypatch.setenv("FVSAFC_CACHE_DIR", "/tmp/somewhere")
     assert cache_root() == Path("/tmp/somewhere")
+
+
+def test_a_digest_needs_no_usable_cache(tmp_path, monkeypatch):
+    # A sweep's code digest under a cache the process cannot use (another user's) raised
+    # PermissionError before reading a finished store; the memo is only a shortcut.
+    from fvsafc.codegen.loader import source_digest
+
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "good"))
+    want = source_digest("fvsafc.common.errors", extra="x")
+    (tmp_path / "file").write_text("not a folder")
+    monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "file" / "cache"))
+    assert source_digest("fvsafc.common.errors", extra="x") == want

@@ -230,11 +230,17 @@ def source_digest(module: str, *, extra: str = "", also: Iterable[str | os.PathL
     for path in sorted([*root.rglob("*.py"), *also]):
         st = path.stat()
         state.update(f"{path}:{st.st_size}:{st.st_mtime_ns};".encode())
-    memo = cache_dir() / f"index_digest_{state.hexdigest()[:24]}.txt"
-    if memo.exists() and len(known := memo.read_text().strip()) == 64:
-        return known
+    try:
+        memo = cache_dir() / f"index_digest_{state.hexdigest()[:24]}.txt"
+        if memo.exists() and len(known := memo.read_text().strip()) == 64:
+            return known
+    except OSError:   # a cache this process cannot use: the digest, without the memo
+        return _source_digest(root, module, extra, also)
     digest = _source_digest(root, module, extra, also)
-    write_text_atomic(memo, digest)
+    try:
+        write_text_atomic(memo, digest)
+    except OSError:
+        pass
     return digest
 
 
