@@ -90,6 +90,8 @@ def _passes(result: dict) -> None:
         assert run["deviation"]["u"]["scale"] > 0 and run["deviation"]["s"]["scale"] > 0
     # Under the simulator's own u the plant retraces the simulator's run exactly.
     assert double["shadow"]["deviation"]["x"]["max_abs"] == 0.0
+    # A closed loop at round-off is on the simulator's trajectory: nothing is mirrored.
+    assert double["mirror"] is None and result["float"]["mirror"] is None
     assert double["ns_per_step"] > 0 and result["float"]["ns_per_step"] > 0
     # Finite controls everywhere: no step is named, and no note says otherwise.
     for build in ("double", "float"):

@@ -16,8 +16,8 @@ HELP = ("write the controllers of example1|example2|FILE.toml as a self-containe
 EPILOG = ("exit status: 0 written (and with --check: passed, the C and its closed loop at "
           "round-off); 1 --check failed: the C disagrees with the simulator; 2 invalid input, "
           "no C compiler, or a compiler error or warning; 3 --check: the C agrees with the "
-          "simulator (shadow run), its closed loop moves beyond round-off by what the loop's "
-          "own sensitivity explains (docs/deploying.md)")
+          "simulator (shadow run and mirror), its closed loop moves beyond round-off by what "
+          "the loop's own sensitivity explains (docs/deploying.md)")
 #: Exit status of each verdict of --check.
 EXIT_STATUS = {"passed": 0, "failed": 1, "sensitive": 3}
 
@@ -45,8 +45,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="compile with cc (double and -DFVSAFC_FLOAT), run the closed loop with "
                         "the C controller and compare u, s and the weights with the simulator: "
                         "the C fed the simulator's inputs (shadow) within 1e-9, the closed loop "
-                        "within 1e-9 or within 100 times the simulator's own movement under a "
-                        "last-bit change of its initial weights (exit status 3)")
+                        "within 1e-9 or, with the simulator's controller fed the closed loop's "
+                        "inputs (mirror) within 1e-9, within 100 times the simulator's own "
+                        "movement under a last-bit change of its initial weights (exit "
+                        "status 3)")
     p.add_argument("--t-final", type=_args.positive, default=None,
                    help="horizon of the check (s); default the experiment's (10 s for the "
                         "examples)")
@@ -58,7 +60,8 @@ PERTURBED_LABEL = "simulator v0 +-1 ulp"
 
 
 def _row(label: str, deviation: dict, ns: str) -> str:
-    cells = [f"{deviation[k]['relative']:.2e}" for k in ("u", "s", "v_norm", "fhat", "ghat", "x")]
+    cells = [f"{deviation[k]['relative']:.2e}" if k in deviation else "-"
+             for k in ("u", "s", "v_norm", "fhat", "ghat", "x")]
     return f"{label:<20} " + " ".join(f"{c:>9}" for c in cells) + f" {ns:>8}"
 
 
@@ -72,9 +75,13 @@ def _report(c: dict, dt: float) -> None:
         print(_row(f"{build} closed loop", b["closed_loop"]["deviation"],
                    f"{b['ns_per_step']:.0f}"))
         print(_row(f"{build} shadow", b["shadow"]["deviation"], ""))
+        if b["mirror"]:
+            print(_row(f"{build} mirror", b["mirror"]["deviation"], ""))
     print(_row(PERTURBED_LABEL, c["perturbed"]["deviation"], ""))
     print(f"({PERTURBED_LABEL}: the simulator itself under a last-bit change of its initial "
-          f"weights, each way)")
+          f"weights, each way" + ("; mirror: the closed loop against the simulator's controller "
+                                  "fed its own inputs, x the same by construction)"
+                                  if c["double"]["mirror"] else ")"))
     if c["note"]:
         print(f"note: {c['note']}")
     tol, factor = c["tolerance"], c["sensitivity_factor"]
@@ -82,7 +89,8 @@ def _report(c: dict, dt: float) -> None:
         print(f"passed: the C agrees with the simulator within {tol:g} (u, s and ||v|| of the "
               f"double build, closed loop and shadow)")
     elif c["verdict"] == "sensitive":
-        print(f"sensitive: the C agrees with the simulator (shadow within {tol:g}); its closed "
+        print(f"sensitive: the C agrees with the simulator's controller on the simulator's "
+              f"trajectory (shadow) and on its own (mirror), within {tol:g}; its closed "
               f"loop deviates by {', '.join(c['sensitive'])} (in parentheses: times the "
               f"simulator's own movement under a last-bit change of its initial weights, at "
               f"most {factor:g}): the loop amplifies round-off (exit status 3)")

@@ -6,8 +6,10 @@ them. :func:`check` compiles the library (double, and float with ``-DFVSAFC_FLOA
 closed loop with it (:func:`fvsafc.deploy.closed_loop.run_closed_loop`), and reports the
 largest deviation of u, s, the weight norm ||v||, the estimates and the state from the
 simulator's traces over the whole run, and the C step's cost per control period. Its verdict
-(:data:`VERDICTS`) judges the code by the shadow run and the closed loop against the loop's
-own sensitivity to round-off (:func:`verdict`).
+(:data:`VERDICTS`) judges the code by the shadow run (the C on the simulator's trajectory), by
+the mirror where the closed loop leaves round-off (the simulator's controller on the C's own
+trajectory), and the closed loop against the loop's own sensitivity to round-off
+(:func:`verdict`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.deploy.c_build import BENCH_C, CController, compile_shared
-from fvsafc.deploy.closed_loop import run_closed_loop
+from fvsafc.deploy.closed_loop import MIRRORED, mirror, run_closed_loop
 from fvsafc.deploy.tables import controller_library
 from fvsafc.examples.registry import EXAMPLE_NAMES, example_spec
 from fvsafc.experiments.build import build, initial_weights, n_rules
@@ -44,8 +46,9 @@ TOLERANCE = 1e-9
 #: same events (e' crossing 0) by amounts that differ from run to run.
 SENSITIVITY_FACTOR = 100.0
 #: Outcomes of the check: the C and its closed loop agree with the simulator at round-off;
-#: the C agrees (shadow run) and its closed loop moves beyond round-off by no more than the
-#: loop's sensitivity explains; the C disagrees with the simulator.
+#: the C agrees with the simulator's controller on both trajectories (shadow and mirror) and
+#: its closed loop moves beyond round-off by no more than the loop's sensitivity explains; the
+#: C disagrees with the simulator.
 VERDICTS = ("passed", "sensitive", "failed")
 
 #: Compared traces: result key -> SimResult attribute.
@@ -155,6 +158,17 @@ def _bench(ctrl: CController, dep: Deployment, run: dict, repeats: int) -> float
     return best / max(n, 1) * 1e9
 
 
+def _mirror(dep: Deployment, res, run: dict, tolerance: float) -> dict | None:
+    """The mirror of the double build's closed loop where it left the simulator's trajectory
+    (a deviation of u, s or ||v|| beyond ``tolerance``), else None: the C's deviation from the
+    simulator's controller fed the C closed loop's own inputs."""
+    if all(_deviation(getattr(res, key), run[key])["relative"] <= tolerance for key in CHECKED):
+        return None
+    ref = mirror(dep.controllers, dep.weights, run, dt=dep.simulation["dt"])
+    return {"steps": run["steps"],
+            "deviation": {key: _deviation(ref[key], run[key]) for key in MIRRORED}}
+
+
 def _sensitivity(dep: Deployment, res, horizon: float) -> dict:
     """Per trace of :data:`COMPARED`, the larger deviation of the simulator's own run under a
     last-bit change of its initial weights, each way: how much the loop amplifies round-off."""
@@ -172,22 +186,28 @@ def _sensitivity(dep: Deployment, res, horizon: float) -> dict:
     return worst
 
 
-def verdict(closed_loop: dict, shadow: dict, perturbed: dict, *,
+def verdict(closed_loop: dict, shadow: dict, perturbed: dict, mirrored: dict | None = None, *,
             tolerance: float = TOLERANCE, factor: float = SENSITIVITY_FACTOR) -> tuple:
-    """Judge the double build's deviations: the code by the shadow run, the closed loop against
-    the loop's own sensitivity.
+    """Judge the double build's deviations: the code by the shadow run and the mirror, the
+    closed loop against the loop's own sensitivity.
 
     For each of u, s and ||v||: the shadow run (the C fed the simulator's very inputs) must stay
     within ``tolerance``, else the C disagrees with the simulator. The closed loop's deviation
-    within ``tolerance`` passes; beyond it, it is explained by the loop's amplification of
-    round-off when it is at most ``factor`` times the simulator's own deviation under a
-    last-bit change of its initial weights, and is a failure otherwise.
+    within ``tolerance`` passes. Beyond it the C's trajectory has left the simulator's, and the
+    code is judged there too: the mirror (the simulator's controller fed the C closed loop's
+    inputs) must stay within ``tolerance`` of the C. The deviation is then explained by the
+    loop's amplification of round-off when it is at most ``factor`` times the simulator's own
+    deviation under a last-bit change of its initial weights, and is a failure otherwise.
 
     Parameters
     ----------
     closed_loop, shadow, perturbed : dict
         Per trace of :data:`COMPARED`, a deviation (``relative`` is read): the C closed loop,
         the shadow run and the perturbed simulator against the simulator's run.
+    mirrored : dict, optional
+        Per trace of :data:`~fvsafc.deploy.closed_loop.MIRRORED`, the C closed loop's deviation
+        from the mirror; required when a closed-loop deviation exceeds ``tolerance`` (without
+        it such a deviation is a failure: nothing judges the code where the C went).
     tolerance : float
         Round-off level of the relative deviations.
     factor : float
@@ -209,6 +229,16 @@ def verdict(closed_loop: dict, shadow: dict, perturbed: dict, *,
         if not rel <= tolerance:
             reasons.append(f"shadow: relative deviation of {key} {rel:.3g} exceeds "
                            f"{tolerance:g}")
+    left = [key for key in CHECKED if not closed_loop[key]["relative"] <= tolerance]
+    if left and mirrored is None:
+        reasons.append(f"closed loop: {', '.join(left)} beyond {tolerance:g} and no mirror on "
+                       f"the C's own trajectory to judge the code there")
+    for key in CHECKED if left and mirrored is not None else ():
+        rel = mirrored[key]["relative"]
+        if not rel <= tolerance:
+            reasons.append(f"mirror: relative deviation of {key} {rel:.3g} exceeds "
+                           f"{tolerance:g} (the simulator's controller on the C closed loop's "
+                           f"own inputs)")
     for key in CHECKED:
         rel, own = closed_loop[key]["relative"], perturbed[key]["relative"]
         if rel <= tolerance:
@@ -255,8 +285,12 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
       very signals the simulator's controller read (the code compared without the closed
       loop's amplification of round-off).
 
-    The double build is judged (:func:`verdict`): ``failed`` if the shadow run's u, s or
-    ||v|| leaves ``tolerance`` of the simulator's (relative to the largest value of each
+    Where the double build's closed loop leaves ``tolerance``, its trajectory is no longer the
+    simulator's, and a ``mirror`` compares the code there: the simulator's controllers stepped
+    on the inputs that closed loop gave the C (:func:`fvsafc.deploy.closed_loop.mirror`).
+
+    The double build is judged (:func:`verdict`): ``failed`` if the shadow run's or the
+    mirror's u, s or ||v|| leaves ``tolerance`` (relative to the largest value of each
     trace), the plant under the simulator's u leaves its trajectory, the closed loop does not
     run to the simulator's end with its status, or the closed loop's deviation exceeds both
     ``tolerance`` and :data:`SENSITIVITY_FACTOR` times the simulator's own movement under a
@@ -289,7 +323,10 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
         under a last-bit change of its initial weights), ``sensitivity`` (its u), ``note``
         (where the float build's u first is not finite, if it is not; else empty), and per
         build (``double``, ``float``): ``closed_loop``
-        (``status``, ``steps``, ``deviation``), ``shadow`` (``deviation``), ``ns_per_step``
+        (``status``, ``steps``, ``deviation``), ``shadow`` (``deviation``), ``mirror``
+        (``steps`` and ``deviation`` of the closed loop from the mirror, per trace of
+        :data:`~fvsafc.deploy.closed_loop.MIRRORED`; None for the float build and where the
+        closed loop stayed within ``tolerance``), ``ns_per_step``
         and ``first_nonfinite_u`` (the first step of each run whose u is not finite, or None);
         a deviation holds per trace of :data:`COMPARED` ``max_abs``, ``scale`` and
         ``relative``.
@@ -317,6 +354,8 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
             run = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights, **opts)
             shadow = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights,
                                      drive=res.u, **opts)
+            if label == "double":
+                mirrored = _mirror(dep, res, run, tolerance)
             out[label] = {
                 "closed_loop": {"status": _STATUS[run["code"]], "steps": run["steps"],
                                 "deviation": {key: _deviation(getattr(res, attr), run[key])
@@ -324,13 +363,15 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
                 "shadow": {"steps": shadow["steps"],
                            "deviation": {key: _deviation(getattr(res, attr), shadow[key])
                                          for key, attr in COMPARED.items()}},
+                "mirror": mirrored if label == "double" else None,
                 "ns_per_step": _bench(ctrl, dep, run, repeats),
                 "first_nonfinite_u": {"closed_loop": _first_nonfinite(run["u"]),
                                       "shadow": _first_nonfinite(shadow["u"])}}
     d = out["double"]
     loop = d["closed_loop"]
     out["verdict"], reasons, out["sensitive"] = verdict(
-        loop["deviation"], d["shadow"]["deviation"], perturbed, tolerance=tolerance)
+        loop["deviation"], d["shadow"]["deviation"], perturbed,
+        d["mirror"]["deviation"] if d["mirror"] else None, tolerance=tolerance)
     runs = []
     if loop["steps"] != out["steps"] or loop["status"] != res.status:
         runs.append(f"the C closed loop ran {loop['steps']} steps ({loop['status']}), the "

@@ -10,6 +10,8 @@ simulator records. The tables (delays, disturbances, coefficient variation and n
 come from the simulator's own setup functions with the same seed. Without a controller, under
 the simulator's recorded u, the same run only records those inputs (:func:`harness_inputs`):
 what the simulator's controller read at every step, for a harness of one's own.
+:func:`mirror` steps the simulator's controllers, in plain Python, on the inputs a C closed
+loop recorded: the two controllers compared on the C's own trajectory.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from fvsafc.deploy.c_build import CController
 from fvsafc.model.plant import Plant
 from fvsafc.simulation.compiled import module_source
 from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.reference_controller import ReferenceController
 from fvsafc.simulation.setup import (
     control_grid,
     random_streams,
@@ -34,8 +37,8 @@ from fvsafc.simulation.setup import (
     time_tables,
 )
 
-__all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "harness_inputs", "TRACES",
-           "INPUTS"]
+__all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "harness_inputs", "mirror",
+           "TRACES", "INPUTS", "MIRRORED"]
 
 #: The plant half of the control step, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("plant_template.py")
@@ -44,6 +47,8 @@ TEMPLATE_PATH = Path(__file__).with_name("plant_template.py")
 TRACES = ("u", "s", "e", "edot", "fhat", "ghat", "eps", "v_norm")
 #: The arguments of ``fvsafc_step`` that carry the plant's signals, per control step.
 INPUTS = ("x", "x_tau", "ref", "lumped")
+#: Traces :func:`mirror` gives per control step and loop.
+MIRRORED = ("u", "s", "fhat", "ghat", "eps", "v_norm")
 
 _MODULES: dict[str, object] = {}
 
@@ -236,4 +241,53 @@ def harness_inputs(plant: Plant, controllers: Sequence[LoopController], result, 
                              f"seed {result.seed}")
     out = {"v0": np.ascontiguousarray(result.weights, float)}
     out |= {name: np.ascontiguousarray(run["inputs"][name][:n]) for name in INPUTS}
+    return out
+
+
+def mirror(controllers: Sequence[LoopController], weights: np.ndarray, run: dict, *,
+           dt: float) -> dict[str, np.ndarray]:
+    """The simulator's controllers stepped on the inputs a C closed loop recorded.
+
+    Each loop's :class:`~fvsafc.simulation.reference_controller.ReferenceController` (the
+    surface (2), law (15) and adaptive law (14) lambdified from the derivation, the basis (10)
+    evaluated exactly) reads at step k what ``fvsafc_step`` read: the state, the delayed
+    states, the references and the lumped f + g + d of ``run``, and for the measured eps the
+    control held over the previous period, which in a closed loop is the C's own u. Its
+    weights and filter states evolve from ``weights`` and ``x0`` as the C's do. The
+    controllers are thereby compared on the C closed loop's own trajectory, wherever round-off
+    or an error of the C has taken it away from the simulator's.
+
+    Parameters
+    ----------
+    controllers : sequence of LoopController
+        The loops the library was generated from.
+    weights : ndarray (n_loops, 2, N)
+        Initial weights, as given to ``fvsafc_init``.
+    run : dict
+        Of :func:`run_closed_loop` with a controller: its ``inputs``, ``u`` and ``steps``.
+    dt : float
+        Control period (s).
+
+    Returns
+    -------
+    dict of str to ndarray
+        The traces of :data:`MIRRORED`, (steps, n_loops) each.
+    """
+    loops = [ReferenceController(c, i) for i, c in enumerate(controllers)]
+    n, inputs = run["steps"], {name: np.asarray(run["inputs"][name], float) for name in INPUTS}
+    v = np.array(weights, float)
+    z = [float(inputs["x"][0][2 * i + 1]) for i in range(len(loops))] if n else []
+    held = np.zeros(len(loops))
+    out = {name: np.zeros((n, len(loops))) for name in MIRRORED}
+    for k in range(n):
+        for i, loop in enumerate(loops):
+            o = loop.step(k * dt, inputs["x"][k], inputs["x_tau"][k, i],
+                          v[i] if loop.controller.uses_fuzzy else None, z[i], float(held[i]),
+                          float(inputs["lumped"][k, i]), dt, ref=inputs["ref"][k, i])
+            for name in MIRRORED:
+                out[name][k, i] = getattr(o, name)
+            if o.v is not None:
+                v[i] = o.v
+            z[i] = o.z
+        held = run["u"][k]
     return out

@@ -198,7 +198,7 @@ class ReferenceController:
         return 0.0
 
     def evaluate(self, t: float, x: np.ndarray, x_tau: np.ndarray,
-                 v: np.ndarray | None) -> LawValues:
+                 v: np.ndarray | None, ref: tuple | None = None) -> LawValues:
         """Surface, estimates and control at ``t`` from the state and the weights.
 
         Parameters
@@ -208,13 +208,16 @@ class ReferenceController:
             Current state and the state at ``t - tau_i(t)`` (the g-estimator's input).
         v : ndarray (2, N) or None
             Weights ``[v1; v2]`` (ignored without adaptation).
+        ref : tuple of float, optional
+            ``(xd, xd', xd'')`` as a target supplies them; by default :meth:`reference` at
+            ``t``.
 
         Returns
         -------
         LawValues
         """
         c, i = self.controller, self.loop
-        xd, xd1, xdd = self.reference(t)
+        xd, xd1, xdd = self.reference(t) if ref is None else (float(r) for r in ref)
         e = float(x[2 * i]) - xd
         edot = float(x[2 * i + 1]) - xd1
         fhat = ghat = 0.0
@@ -226,7 +229,8 @@ class ReferenceController:
         return LawValues(s, u, e, edot, fhat, ghat, phi_f, phi_g)
 
     def step(self, t: float, x: np.ndarray, x_tau: np.ndarray, v: np.ndarray | None, z: float,
-             u_prev: float, lumped: float, dt: float) -> ControlOutput:
+             u_prev: float, lumped: float, dt: float,
+             ref: tuple | None = None) -> ControlOutput:
         """The controller at the control instant ``t``, with the Euler step of its weights.
 
         Parameters
@@ -245,13 +249,15 @@ class ReferenceController:
             True ``f + g + d`` at ``t`` (``oracle`` eps).
         dt : float
             Control period.
+        ref : tuple of float, optional
+            As in :meth:`evaluate`.
 
         Returns
         -------
         ControlOutput
         """
         c = self.controller
-        lv = self.evaluate(t, x, x_tau, v)
+        lv = self.evaluate(t, x, x_tau, v, ref)
         if c.eps_source == "measured":
             a_meas = (float(x[2 * self.loop + 1]) - z) / c.filter_time
             lumped = a_meas - u_prev
