@@ -114,8 +114,10 @@ BAD = [
     (["falsify", "{fexp}", "--maxiter", "0"], "--maxiter"),
     (["falsify", "{fexp}", "--popsize", "-1"], "--popsize"),
     (["falsify", "{fexp}", "--maxiter", "nan"], "'nan'"),
+    # A file's missing folder is not made (a mistyped path), and the message says so.
     (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{tmp}/missing/worst.toml"],
-     "does not exist"),
+     "does not exist (a file's folder is not created, so that a mistyped path is not made: "
+     "create it first)"),
     (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", "{dir}"], "is a directory"),
     # An empty --save read as not given: the worst case was written to the file's default.
     (["falsify", "{fexp}", *SMALL_FALSIFY, "--save", ""], "--save: must be a path, got ''"),

@@ -289,7 +289,8 @@ def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Pat
         raise UsageError(f"{head}is a directory, not a file")
     parent = path.parent
     if not parent.exists():
-        raise UsageError(f"{head}folder {str(parent)!r} does not exist")
+        raise UsageError(f"{head}folder {str(parent)!r} does not exist (a file's folder is "
+                         f"not created, so that a mistyped path is not made: create it first)")
     if not parent.is_dir():
         raise UsageError(f"{head}{str(parent)!r} is not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
