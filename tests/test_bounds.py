@@ -279,6 +279,11 @@ def test_boundary_layer_formulas_and_sharp_root():
     r = layer.delta_sharp
     np.testing.assert_allclose(170.0 * r ** 1.1 + 60.0 * r ** 0.3, D, rtol=1e-14)
     assert layer.delta_sharp[0] == 0.0
+    # Without the root: the same (33)-(34), to the bit, and no delta_sharp.
+    plain = bounds.boundary_layer(D, 170.0, 60.0, 1.1, 0.3, sharp=False)
+    for name in ("delta1", "delta2", "delta"):
+        np.testing.assert_array_equal(getattr(plain, name), getattr(layer, name))
+    assert plain.delta_sharp is None
 
 
 @settings(max_examples=40)

@@ -11,6 +11,7 @@ import pytest
 from fvsafc.report.reaching_section import theta_ylim
 from fvsafc.simulation.reaching import (
     LoopLaw,
+    fixed_point_note,
     input_gain,
     loop_reaching,
     pure_law_theta,
@@ -128,6 +129,50 @@ def test_self_consistent_layer_is_a_fixed_point_later_than_the_first_guess():
     # The floor widens the layer and moves the entry earlier.
     floored = self_consistent_layer(s, Delta, k1, k2, w1, w2, floor=10 * delta)
     assert floored["delta"] >= 10 * delta and floored["k"] < k
+
+
+def _fixed_points_one_by_one(s, Delta, k1, k2, w1, w2, floor=0.0):
+    """Every k whose own layer's first entry is k, sample by sample (the oracle)."""
+    out = []
+    for k in range(len(s)):
+        D = float(np.abs(Delta[k:]).max())
+        delta = max(float(boundary_layer(D, k1, k2, w1, w2).delta), floor)
+        inside = np.flatnonzero(np.abs(s) <= delta)
+        if inside.size and inside[0] == k:
+            out.append((k, delta))
+    return out
+
+
+def test_every_fixed_point_is_counted_and_the_least_is_judged():
+    # |s| falls through three plateaus of |Delta|: the entries 4 (D = 0.3) and 7 (D = 0.04,
+    # |s| = delta exactly) are both self-consistent; the transient's D = 1 gives entry 2, not 0.
+    s = np.array([2, 1.5, 0.9, 0.6, 0.3, 0.1, 0.05, 0.04, 0.01, 0.01])
+    Delta = np.array([1.0, 1.0, 0.3, 0.3, 0.3, 0.3, 0.04, 0.04, 0.04, 0.04])
+    lay = self_consistent_layer(s, -Delta, 1.0, 1.0, 1.0, 1.0)
+    assert (lay["k"], lay["delta"], lay["fixed_points"]) == (4, 0.3, 2)
+    assert (lay["k_latest"], lay["delta_latest"]) == (7, 0.04)
+    assert _fixed_points_one_by_one(s, Delta, 1.0, 1.0, 1.0, 1.0) == [(4, 0.3), (7, 0.04)]
+    # A floor above the last plateau's layer moves the latest entry to |s| = 0.05.
+    floored = self_consistent_layer(s, Delta, 1.0, 1.0, 1.0, 1.0, floor=0.05)
+    assert (floored["k"], floored["fixed_points"], floored["k_latest"]) == (4, 2, 6)
+    # Never entered: no fixed point at all.
+    never = self_consistent_layer(s + 5.0, Delta, 1.0, 1.0, 1.0, 1.0)
+    assert (never["k"], never["fixed_points"], never["k_latest"]) == (-1, 0, -1)
+    assert never["delta_latest"] is None
+    # On a smooth run whose |s| falls in waves the count agrees with the one-by-one search,
+    # the least first.
+    k1, k2, w1, w2 = LAW.reaching_params
+    t = np.linspace(0.0, 1.0, 1001)
+    s = 1.5 * np.exp(-15 * t) * (1 + 0.6 * np.cos(40 * t))
+    Delta = 60.0 * np.exp(-5 * t) + 0.5
+    lay = self_consistent_layer(s, Delta, k1, k2, w1, w2)
+    oracle = _fixed_points_one_by_one(s, Delta, k1, k2, w1, w2)
+    assert lay["fixed_points"] == len(oracle) >= 2
+    assert lay["k"] == oracle[0][0] and lay["k_latest"] == oracle[-1][0]
+    # loop_reaching reports them in time.
+    out = loop_reaching(LAW, t, s, np.zeros_like(t), np.ones_like(t), Delta)
+    assert out["layer"]["fixed_points"] == len(oracle)
+    assert out["layer"]["t_r_latest"] == t[oracle[-1][0]]
 
 
 def test_invariance_failure_is_reported_where_it_happens():
@@ -341,3 +386,11 @@ def test_the_tail_layer_takes_the_samples_the_simulator_sized_delta_from():
     assert spiked.as_dict()["reaching"][0]["tail_layer"]["D"] == D
     ledger = reaching_analysis(spiked, ctrls, 0, tail_start=0.5 * t_final)
     assert ledger["D"] == D
+
+
+def test_the_note_names_the_choice_only_where_there_was_one():
+    assert fixed_point_note({"fixed_points": 1, "t_r_latest": 0.5, "delta_latest": 0.1}) == ""
+    assert fixed_point_note({"fixed_points": 0, "t_r_latest": None, "delta_latest": None}) == ""
+    assert fixed_point_note({"fixed_points": 3, "t_r_latest": 4.125, "delta_latest": 0.0123}) == (
+        "the earliest of 3 self-consistent entries (judged); the latest t = 4.125 s, delta = "
+        "0.0123")

@@ -38,6 +38,7 @@ from fvsafc.audit.properties import check_holder, holder_exponent
 from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_consistent_loops
 from fvsafc.audit.strategies import finite_floats, fmt_num, st
 from fvsafc.common.formatting import fmt
+from fvsafc.simulation.reaching import fixed_point_note
 from fvsafc.theory import bounds
 
 __all__ = ["plant_claims", "PLANT_INDEPENDENT"]
@@ -282,6 +283,10 @@ def judge_bound32(ctx: ClaimContext, subject) -> Outcome:
                for r in loops]
 
     def reading(r: dict) -> str:
+        choice = fixed_point_note(r["layer"])
+        return _reading(r) + (f" ({choice})" if choice else "")
+
+    def _reading(r: dict) -> str:
         if not r["reached"]:
             return f"loop {r['loop']}: never reaches"
         if r["inside_at_start"]:

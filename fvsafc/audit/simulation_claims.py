@@ -19,6 +19,7 @@ from fvsafc.audit.self_consistent import layer_checks, reaching_check, self_cons
 from fvsafc.audit.strategies import fmt_num
 from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import max_abs
+from fvsafc.simulation.reaching import fixed_point_note
 from fvsafc.theory import bounds
 
 __all__ = ["judge_theorem1_bounded", "judge_theorem1_reaching", "judge_theorem1_weights",
@@ -235,7 +236,8 @@ def _judge_theta_time(ctx: ClaimContext, parts: list[str], ours: dict, n: int) -
     no_bound = [r for r in two_power if r["reached"] and r["t_bound"] is None]
     parts.append("in N-time theta = int N dt (22): theta(t_r) / T(|s0| -> delta) = " + ", ".join(
         f"{_label(r)}: {_fmt(r['theta_r'], 4)}/{_fmt(r['T_to_delta'], 4)} = "
-        f"{_fmt(r['ratio'], 4)} (t_r {_fmt(r['t_r'])} s, delta {_fmt(r['layer']['delta'], 3)})"
+        f"{_fmt(r['ratio'], 4)} (t_r {_fmt(r['t_r'])} s, delta {_fmt(r['layer']['delta'], 3)}"
+        + (f"; {fixed_point_note(r['layer'])})" if fixed_point_note(r["layer"]) else ")")
         for r in two_power if r["reached"]))
     parts.append("physical bound T / N_min: " + ", ".join(
         f"{_label(r)}: "

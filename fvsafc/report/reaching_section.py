@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from fvsafc.common.formatting import fmt
+from fvsafc.simulation.reaching import fixed_point_note
 
 __all__ = ["reaching_block", "theta_figure", "theta_xlim", "theta_ylim"]
 
@@ -22,6 +23,11 @@ WORST_CASES = ("analysis/experiments/example1_falsify_theta_worst.toml",
 
 def _f(x, digits: int = 4) -> str:
     return fmt(x, digits, none="n/a")
+
+
+def _choice(layer: dict) -> str:
+    note = fixed_point_note(layer)
+    return f"; {note}" if note else ""
 
 
 def _loops(name: str, seed: int, *, curve: bool = False) -> list[dict]:
@@ -200,7 +206,8 @@ def reaching_block(ctx) -> str:
                 f"{_spread(rs[i].get('ratio') for rs in spread)} | "
                 f"{_f(r['N_min'])} ({_f(r.get('N_min_sampled'))}) | {bound} | "
                 f"{_f(lay['D'])}, {_f(lay['delta'])} ({_f(lay['delta_D'])}), "
-                f"{lay['iterations']} it. | {inv} ({_f(lay.get('max_s_over_delta'))}) | "
+                f"{lay['iterations']} it.{_choice(lay)} | {inv} "
+                f"({_f(lay.get('max_s_over_delta'))}) | "
                 f"{_f(lay.get('max_e_over_e36'))}, {_f(lay.get('max_edot_over_e37'))} |")
             tail_rows.append(
                 f"| {name} | {r['loop']} | {_f(tl['D'])} | {_f(tl['delta'])} | "

@@ -9,15 +9,17 @@ against, and ``t_r <= T / N_min`` follows in physical time only where ``N_min > 
 reaching phase.
 
 The layer is sized self-consistently: ``delta`` of (33)-(34) with ``D = sup |Delta|`` over
-``[t_r, T_end]``, ``t_r`` its own first entry time, found as the least fixed point of
-``t_r -> entry(delta(D(t_r)))`` by iteration from ``t_r = 0``. Each step can only move t_r
-later (D shrinks with the window, delta with D, and a narrower layer is entered no earlier),
-so the iteration is monotone and ends on the sample grid. After t_r, with ``|Delta| <= D``,
-(33)-(35) give ``s s' < 0`` outside the layer, so it must be invariant, and once |e| is inside
-(36) it must stay there, with |e'| inside (37). :func:`reaching_report` checks all three on the
-samples and says where they fail. The layer sized from the tail of the run (``t >= T_end/2``,
-the run's ``delta`` before its floor at the settle band) is reported beside it as
-``tail_layer``, the paper's reading of D.
+``[t_r, T_end]``, ``t_r`` its own first entry time, found as the least fixed point of ``t_r ->
+entry(delta(D(t_r)))`` by iteration from ``t_r = 0``. Each step can only move t_r later (D
+shrinks with the window, delta with D, and a narrower layer is entered no earlier), so the
+iteration is monotone and ends on the sample grid. The map may have later fixed points too (a
+window that starts later can exclude a transient whose D made the first layer wide); the number
+of them and the latest are reported beside the least, which is the one judged. After t_r, with
+``|Delta| <= D``, (33)-(35) give ``s s' < 0`` outside the layer, so it must be invariant, and
+once |e| is inside (36) it must stay there, with |e'| inside (37). :func:`reaching_report`
+checks all three on the samples and says where they fail. The layer sized from the tail of the
+run (``t >= T_end/2``, the run's ``delta`` before its floor at the settle band) is reported
+beside it as ``tail_layer``, the paper's reading of D.
 
 Only loops with the two-power reaching law (15) have these bounds; any other loop gets
 ``{"applicable": False, "reason": ...}``.
@@ -32,8 +34,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from fvsafc.common.formatting import fmt
+
 __all__ = ["LoopLaw", "loop_law", "surface_per_s", "input_gain", "theta_time",
-           "self_consistent_layer", "pure_law_theta", "loop_reaching", "reaching_report"]
+           "self_consistent_layer", "fixed_point_note", "pure_law_theta", "loop_reaching",
+           "reaching_report"]
 
 #: Iterations of the fixed point in t_r; each one moves t_r by at least one sample.
 MAX_LAYER_ITERATIONS = 200
@@ -154,6 +159,24 @@ def _entry_index(s: np.ndarray, delta: float) -> int:
     return int(np.argmax(inside)) if inside.any() else -1
 
 
+def _fixed_points(s: np.ndarray, sup_after: np.ndarray, k1: float, k2: float, omega1: float,
+                  omega2: float, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every sample k with ``entry(delta(sup_after[k])) == k``, and the floored layer there.
+
+    The map of :func:`self_consistent_layer` at every sample at once: the first entry into a
+    layer delta is the first k where the running minimum of |s| is <= delta.
+    """
+    from fvsafc.theory.bounds import boundary_layer
+
+    values, where = np.unique(sup_after, return_inverse=True)
+    delta = np.maximum(np.asarray(boundary_layer(values, k1, k2, omega1, omega2,
+                                                 sharp=False).delta, dtype=float), floor)[where]
+    running_min = np.minimum.accumulate(np.abs(s))
+    entry = np.searchsorted(-running_min, -delta, side="left")
+    fixed = np.flatnonzero(entry == np.arange(len(s)))
+    return fixed, delta[fixed]
+
+
 def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
                           omega2: float, *, floor: float = 0.0) -> dict:
     """Layer (33)-(34) with D = sup |Delta| over [t_r, T_end], t_r its own entry (a fixed point).
@@ -173,7 +196,9 @@ def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
     dict
         ``k`` (entry sample, -1 if never), ``D``, ``delta`` (floored), ``delta_D`` (the
         width (33)-(34) gives for D), ``delta_sharp`` and ``iterations``; with no entry, those
-        of the last iterate.
+        of the last iterate. ``fixed_points`` (how many samples are fixed points of the map,
+        the least ``k`` among them) and ``k_latest``, ``delta_latest`` (the latest one and its
+        floored layer; -1 and None if there is none).
     """
     from fvsafc.theory.bounds import boundary_layer
 
@@ -189,13 +214,38 @@ def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
         entry = _entry_index(s, delta)
         if entry < 0 or entry == k:
             # A layer entered at k is the fixed point; none entered: no layer of this run.
+            fixed, widths = _fixed_points(s, sup_after, k1, k2, omega1, omega2, float(floor))
             return {"k": entry, "D": D, "delta": delta, "delta_D": float(lay.delta),
-                    "delta_sharp": float(lay.delta_sharp), "iterations": it}
+                    "delta_sharp": float(lay.delta_sharp), "iterations": it,
+                    "fixed_points": int(fixed.size),
+                    "k_latest": int(fixed[-1]) if fixed.size else -1,
+                    "delta_latest": float(widths[-1]) if fixed.size else None}
         if entry < prev:   # cannot happen (monotone); guards the loop's termination
             raise RuntimeError("self-consistent layer: entry time moved back")
         prev, k = k, entry
     raise RuntimeError(f"self-consistent layer: no fixed point after {MAX_LAYER_ITERATIONS} "
                        f"iterations (t_r still moving at sample {k})")
+
+
+def fixed_point_note(layer: dict) -> str:
+    """How the self-consistent entry was chosen, where there was a choice; else ``""``.
+
+    Parameters
+    ----------
+    layer : dict
+        ``layer`` of :func:`loop_reaching`.
+
+    Returns
+    -------
+    str
+        ``the earliest of N self-consistent entries (judged); the latest t = ... s, delta =
+        ...`` when the map of :func:`self_consistent_layer` has more than one fixed point.
+    """
+    n = layer.get("fixed_points", 0)
+    if n <= 1:
+        return ""
+    return (f"the earliest of {n} self-consistent entries (judged); the latest t = "
+            f"{fmt(layer['t_r_latest'], 4)} s, delta = {fmt(layer['delta_latest'], 3)}")
 
 
 def pure_law_theta(s0: float, k1: float, k2: float, omega1: float, omega2: float,
@@ -325,7 +375,10 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
                  "T_to_zero": float(reaching_time(s0, k1, k2, w1, w2))}
     k, delta = lay["k"], lay["delta"]
     layer = {"D": lay["D"], "delta": delta, "delta_D": lay["delta_D"], "floor": float(floor),
-             "delta_sharp": lay["delta_sharp"], "iterations": lay["iterations"]}
+             "delta_sharp": lay["delta_sharp"], "iterations": lay["iterations"],
+             "fixed_points": lay["fixed_points"],
+             "t_r_latest": float(t[lay["k_latest"]]) if lay["k_latest"] >= 0 else None,
+             "delta_latest": lay["delta_latest"]}
     if k < 0:
         T_d = out["T_to_zero"] - float(reaching_time(min(abs(s0), delta), k1, k2, w1, w2))
         out.update(reached=False, inside_at_start=False, t_r=None, theta_r=None,

@@ -319,7 +319,7 @@ class BoundaryLayer(NamedTuple):
     delta_sharp: float | np.ndarray
 
 
-def boundary_layer(D, k1, k2, omega1, omega2):
+def boundary_layer(D, k1, k2, omega1, omega2, *, sharp: bool = True):
     """Boundary layers (33)-(34) for a bound |Delta| <= D of the estimation error.
 
     With closed loop (22), ``s s' = -N |s| (k1 |s|^omega1 + k2 |s|^omega2 - sgn(s) Delta)``,
@@ -334,6 +334,9 @@ def boundary_layer(D, k1, k2, omega1, omega2):
         Reaching gains, > 0.
     omega1, omega2 : array_like
         Reaching exponents, > 0.
+    sharp : bool
+        Also solve for ``delta_sharp`` (a Newton iteration per element); without it
+        ``delta_sharp`` is None, for callers that need (33)-(34) alone on many D.
 
     Returns
     -------
@@ -349,14 +352,14 @@ def boundary_layer(D, k1, k2, omega1, omega2):
         d1 = (D / k1) ** (1 / w1)
         d2 = (D / k2) ** (1 / w2)
         delta = np.minimum(d1, d2)
-        sharp = np.zeros_like(D)
+        root = np.zeros_like(D)
         m = (D > 0) & (delta > 0) & np.isfinite(delta)
-        if m.any():
-            sharp[m] = _log_newton_root(k1[m], w1[m], k2[m], w2[m], D[m], delta[m])
-        sharp = np.where(np.isfinite(delta) & ~m, delta, sharp)
+        if sharp and m.any():
+            root[m] = _log_newton_root(k1[m], w1[m], k2[m], w2[m], D[m], delta[m])
+        root = np.where(np.isfinite(delta) & ~m, delta, root)
     out = [_result(x.reshape(shape), name) for x, name in
-           ((d1, "delta1"), (d2, "delta2"), (delta, "delta"), (sharp, "delta_sharp"))]
-    return BoundaryLayer(*out)
+           ((d1, "delta1"), (d2, "delta2"), (delta, "delta"))]
+    return BoundaryLayer(*out, _result(root.reshape(shape), "delta_sharp") if sharp else None)
 
 
 class ErrorBounds(NamedTuple):
