@@ -22,6 +22,7 @@ from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.control.laws import law_functions_source
 from fvsafc.deploy.c_build import CFLAGS, CController, compile_shared, compiler
 from fvsafc.deploy.check import TOLERANCE, check, deployment
+from fvsafc.deploy.closed_loop import MIRRORED, mirror, run_closed_loop
 from fvsafc.deploy.tables import controller_library
 from fvsafc.derive import symbolic
 from fvsafc.examples import paper as examples
@@ -97,6 +98,27 @@ def _passes(result: dict) -> None:
     for build in ("double", "float"):
         assert result[build]["first_nonfinite_u"] == {"closed_loop": None, "shadow": None}
     assert "not finite" not in result["note"]
+
+
+def test_the_mirror_steps_the_simulators_controller_on_the_c_closed_loops_inputs(pendulum,
+                                                                                tmp_path):
+    # The measured eps reads the control held over the previous period: in a closed loop the
+    # C's own u. Fed what the C read, the simulator's controller gives the C's traces.
+    dep = deployment(pendulum)
+    s = dep.simulation
+    files = controller_library(dep.plant, dep.controllers, dt=s["dt"], title=dep.title)
+    assert dep.controllers[0].eps_source == "measured"
+    ctrl = CController(compile_shared(files, tmp_path), dep.plant.n_loops, dep.plant.n_states,
+                       dep.weights.shape[2])
+    run = run_closed_loop(dep.plant, dep.controllers, ctrl, dep.weights, t_final=1.0,
+                          dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
+                          divergence_bound=s["divergence_bound"])
+    ours = mirror(dep.controllers, dep.weights, run, dt=s["dt"])
+    assert set(ours) == set(MIRRORED) and ours["u"].shape == (run["steps"], 1) == (1000, 1)
+    for key in MIRRORED:
+        scale = np.max(np.abs(ours[key]))
+        assert scale > 0, key
+        assert np.max(np.abs(ours[key] - run[key][:run["steps"]])) <= 1e-12 * scale, key
 
 
 @pytest.mark.parametrize("target", ["example1", "example2"])
