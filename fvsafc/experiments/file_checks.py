@@ -33,7 +33,12 @@ from fvsafc.simulation.budget import (
     sweep_time_limit_s,
     typical_run_seconds,
 )
-from fvsafc.simulation.setup import control_grid, reference_table, time_tables
+from fvsafc.simulation.setup import (
+    check_filter_times,
+    control_grid,
+    reference_table,
+    time_tables,
+)
 
 __all__ = ["check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
            "check_time_functions", "check_ceilings", "build_checked"]
@@ -203,10 +208,11 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     """Delays, disturbances and references on the run's own time grid, as a run checks them.
 
     A delay that is negative, grows as fast as time, or is shorter than the integration step
-    somewhere on [0, t_final], and a disturbance or a reference (xd, xd', xd'') that is not
-    finite there, are refused here (after the memory check, which bounds the grid) instead of
-    at the first run, so that every command (``bound`` and ``report`` compute s(0) from the
-    reference before any run) names the key.
+    somewhere on [0, t_final], a disturbance or a reference (xd, xd', xd'') that is not finite
+    there, and a measured-eps filter time of dt/2 or less (an unstable dirty derivative) are
+    refused here (after the memory check, which bounds the grid) instead of at the first run,
+    so that every command (``bound`` and ``report`` compute s(0) from the reference before any
+    run) names the key.
 
     Parameters
     ----------
@@ -220,7 +226,7 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     Raises
     ------
     ExperimentError
-        At ``plant.tau``, ``plant.d`` or ``controller.reference``.
+        At ``plant.tau``, ``plant.d``, ``controller.reference`` or ``controller.filter_time``.
     """
     sim = exp.config["simulation"]
     n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
@@ -234,6 +240,10 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
         reference_table(built.controllers, n_steps, sim["dt"])
     except ParameterError as exc:
         raise ck.fail("controller.reference", str(exc)) from None
+    try:
+        check_filter_times(built.controllers, sim["dt"])
+    except ParameterError as exc:
+        raise ck.fail("controller.filter_time", str(exc)) from None
 
 
 def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:

@@ -128,8 +128,9 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "report) needs one of the fvsafc family: its gains are FVSAFC's."),
     KeyDoc("controller", "eps_source", "string", "oracle, measured", "oracle",
            "Source of the approximation error eps (9) in the adaptive law (14)."),
-    KeyDoc("controller", "filter_time", "number", "> 0", 0.01,
-           "Time constant (s) of the dirty derivative of eps_source = measured.",
+    KeyDoc("controller", "filter_time", "number", "> 0; > dt/2 with eps_source = measured", 0.01,
+           "Time constant (s) of the dirty derivative of eps_source = measured (forward Euler "
+           "at the control period: unstable at dt/2 or less).",
            low=0.0, strict=True),
     KeyDoc("controller", "centres", "array of numbers", "at least one, distinct", [-1.0, 0.0, 1.0],
            "Centres of the Gaussian sets of the fuzzy basis (5)-(7), the same on every "
@@ -272,7 +273,8 @@ def render_reference(root: str | Path = ".") -> str:
              "What a run would refuse is refused when the file is read, naming the key: a "
              "delay negative, growing as fast as time or shorter than the integration step "
              "anywhere on the run's own time grid, a disturbance or a reference that is not "
-             "finite there, f or g not finite (or complex) at the initial state, a parameter "
+             "finite there, a measured-eps filter time of dt/2 or less, f or g not finite (or "
+             "complex) at the initial state, a parameter "
              "no expression uses, a run or a sweep batch over its memory or time ceiling, and a "
              "sweep that could never finish.", ""]
     tables = list(dict.fromkeys(d.table for d in KEY_DOCS))

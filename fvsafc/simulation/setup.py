@@ -29,6 +29,7 @@ from fvsafc.simulation.time_functions import on_grid, time_function
 __all__ = ["RunTables", "run_tables", "control_grid", "loop_arrays", "time_tables",
            "reference_table", "scenario_tables",
            "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
+           "check_filter_times",
            "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
@@ -513,6 +514,25 @@ def _reference_functions(reference: sp.Expr):
     return tuple(time_function(sp.diff(reference, t_sym, j)) for j in range(3))
 
 
+def check_filter_times(controllers: Sequence[LoopController], dt: float) -> None:
+    """Refuse a measured-eps loop whose dirty derivative is unstable at the control period.
+
+    The filter ``a = (q' - z)/Tf, z <- z + dt a`` is stepped once per period: its error
+    shrinks by ``1 - dt/Tf`` per step, so ``Tf <= dt/2`` never settles (at ``dt/2``) or grows
+    geometrically (below), and the run diverges through eps of (14).
+
+    Raises
+    ------
+    ParameterError
+        Naming the loop, the bound ``dt/2`` and the value.
+    """
+    for i, c in enumerate(controllers):
+        if c.eps_source == "measured" and not c.filter_time > 0.5 * dt:
+            raise ParameterError(f"loop {i + 1}: filter_time of the measured eps must be > "
+                                 f"dt/2 = {0.5 * dt:g} s (its forward-Euler dirty derivative "
+                                 f"is unstable at or below it), got {c.filter_time:g}")
+
+
 def run_tables(plant: Plant, controllers: Sequence[LoopController], t_final: float, dt: float,
                substeps: int, seed: int) -> tuple[RunTables, np.random.Generator]:
     """The tables every run on this time grid shares, and the stream of the initial weights.
@@ -540,6 +560,7 @@ def run_tables(plant: Plant, controllers: Sequence[LoopController], t_final: flo
         The stream of the U[0, 1] initial weights of the same seed.
     """
     n_steps, h = control_grid(t_final, dt, substeps)
+    check_filter_times(controllers, dt)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
     rng_w, rng_var, rng_noise = random_streams(seed)
     times = np.arange(n_steps) * dt
