@@ -45,7 +45,8 @@ def describe(exp) -> dict:
         per step and expected time of :func:`fvsafc.cli._rules.rule_cost`), ``simulation``,
         ``run`` (control periods, expected and upper-side seconds and memory of one run,
         ``loop_compiled``: whether its loop is compiled already) and
-        ``sweep`` (cases, grid and random paths, the first cases).
+        ``sweep`` (cases, grid and random paths, the first cases); all of them for ``case``
+        (its seed, grid values and draws): the first case of the file's sweep.
     """
     from numba import get_num_threads
 
@@ -78,6 +79,8 @@ def describe(exp) -> dict:
                         n_rules=rules)
     out = {
         "file": exp.file, "experiment": exp.name,
+        # What follows is this case's (grid values and draws applied), as simulate runs it.
+        "case": {"seed": case.seed, "params": dict(case.params), "drawn": exp.draw(case.seed)},
         "plant": {"name": plant.name, "loops": plant.n_loops, "x0": list(plant.x0),
                   "units": list(plant.units),
                   "coefficients": dict(plant.coefficients),
@@ -129,6 +132,14 @@ def render(d: dict) -> str:
     lines = [f"{d['file']}: valid experiment {d['experiment']!r}",
              f"plant {p['name']}: {p['loops']} loop(s), x0 = {p['x0']}"
              + (f", outputs in {', '.join(p['units'])}" if p["units"] else "")]
+    if d["sweep"]["cases"] > 1:
+        # The loops, gains and run below are the first case's, not the file's own values.
+        case = d["case"]
+        values = ", ".join(f"{k} = {_number(v)}" for k, v in {**case["params"],
+                                                               **case["drawn"]}.items())
+        lines.insert(1, f"shown: the first of {d['sweep']['cases']} cases (case seed "
+                        f"{case['seed']}{': ' + values if values else ''}), the run `fvsafc "
+                        "simulate` makes; `fvsafc sweep` runs them all")
     if p["coefficients"]:
         lines.append("  coefficients: " + ", ".join(f"{k} = {v:g}"
                                                     for k, v in p["coefficients"].items()))
@@ -169,6 +180,13 @@ def render(d: dict) -> str:
         f = d["falsify"]
         lines.append(f"falsify: objective {f['objective']}, box {f['bounds']}")
     return "\n".join(lines)
+
+
+def _number(v) -> str:
+    """A grid value or a draw (a number, or the components of ``plant.x0``) in ``%g``."""
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_number(x) for x in v) + "]"
+    return f"{v:g}"
 
 
 def _law_line(v: dict) -> str:
