@@ -27,6 +27,9 @@ __all__ = ["main", "build_parser"]
 #: Exit status of a command interrupted by Ctrl-C (128 + SIGINT).
 EXIT_INTERRUPTED = 130
 
+#: Exit status of a command whose output reader went away (``| head``): 128 + SIGPIPE.
+EXIT_BROKEN_PIPE = 141
+
 
 def _command_modules():
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
@@ -93,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
       gain, a malformed experiment file...): ``fvsafc COMMAND: MESSAGE``, exit status 2;
     - an :class:`OSError` on a file (it names a path: an unreadable input, a full disk):
       ``fvsafc COMMAND: error: cannot access 'PATH': REASON``, exit status 2;
-    - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130.
+    - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130;
+    - stdout closed by its reader (``fvsafc ... | head``): nothing more, exit status 141.
 
     Any other exception is a bug and keeps its traceback.
 
@@ -107,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     int
         The command's exit status: 0 (ok), 1 (a finding: a diverged run, a failed proof), 2
         (an error above, or no command: the help is printed), 3 (``export c --check``: the C
-        agrees with the simulator, its closed loop amplifies round-off), 130 (interrupted).
+        agrees with the simulator, its closed loop amplifies round-off), 130 (interrupted),
+        141 (stdout closed by its reader).
 
     Raises
     ------
@@ -137,6 +142,13 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         _say(f"{prog}: {one_line(str(exc))}")
         return 2
+    except BrokenPipeError:
+        # The reader of stdout stopped early (``fvsafc ... | head``): nothing is wrong with
+        # the command. Point stdout at /dev/null so that the exit's flush cannot fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_BROKEN_PIPE
     except OSError as exc:
         if exc.filename is None:
             raise
