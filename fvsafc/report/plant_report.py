@@ -28,6 +28,7 @@ import importlib.metadata as md
 import json
 import os
 import platform
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -503,6 +504,9 @@ def _html_page(ctx: _Ctx, text: str) -> Path:
     """``index.html`` beside ``index.md``: the same page, the summary and bottom line first."""
     from fvsafc.report.html import write_html_report
 
-    # The Markdown already captions each figure with the report's command.
-    return write_html_report(text, ctx.config.out / "index.html",
+    # The Markdown captions a group of figures once, under its last: the others of the group
+    # are captioned on the page by the report's command too, not by their file names alone.
+    captions = {src: ctx.config.command
+                for src in re.findall(r"^!\[[^\]]*\]\(([^)\s]+)\)$", text, flags=re.M)}
+    return write_html_report(text, ctx.config.out / "index.html", captions=captions,
                              title=f"fvsafc study: {ctx.subject.name}")
