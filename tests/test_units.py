@@ -90,6 +90,8 @@ def test_one_text_for_every_loop_or_one_per_loop(tmp_path, capsys):
     assert main(["simulate", mixed]) == 0
     out = capsys.readouterr().out
     assert "loop 1 (m)" in out and "loop 2 (rad)" in out and "RMS e (38) [" not in out
+    # u's unit with each value: not read in the column's unit of q.
+    assert " m/s^2 " in out and " rad/s^2" in out and " m^2/s^3 " in out, out
     assert main(["compare", mixed, "--seeds", "1", "--controller", "fvsafc"]) == 0
     table = capsys.readouterr().out
     assert "| RMS e1 (m) | RMS e2 (rad) |" in table

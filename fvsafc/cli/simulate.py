@@ -99,7 +99,6 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         parameters).
     """
     from fvsafc.common.errors import ParameterError
-    from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit
     from fvsafc.simulation.simulator import SimulationDiverged
 
     try:
@@ -136,36 +135,72 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     if json_out:
         print(json.dumps(out))
         return 0
-    m = res.metrics
     for line in header:
         print(line)
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
-    # The unit of e in the row's name where every loop has the same; in the loop columns else.
-    units = loop_units(res.units, len(m.rms))
-    same = shared_unit(units)
-    rows = [(in_unit("RMS e (38)", same), m.rms), ("settle |e| <= band [s]", m.settle_time["e"]),
-            ("settle |e'| <= band [s]", m.settle_time["edot"]),
-            ("settle |s| <= band [s]", m.settle_time["s"]),
-            # The layer each loop's reach time is measured against: delta (33)-(34) from the
-            # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
-            ("reach |s| <= layer [s]", m.reach_time),
-            ("layer (delta >= band, or Phi)", res.delta),
-            (in_unit("max |u|", same, 2), m.max_abs_u),
-            (in_unit("chattering TV(u)/s", same, 3), m.chattering),
-            (in_unit("energy int u^2 dt", same, 3, power=2), m.energy)]
-    cells = [[fmt(x) for x in vals] for _, vals in rows]
-    heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
-             for i, u in enumerate(units)]
-    width = max(len(c) for line in cells for c in [*line, *heads])
-    names = max(len(name) for name, _ in rows)
-    print(f"{'metric':<{names}} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip())
-    for (name, _), line in zip(rows, cells):
-        print(f"{name:<{names}} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
+    for line in metrics_table(res.metrics, res.delta, res.units):
+        print(line)
     for path in out.get("plots", []):
         print(f"wrote {path}")
     if out.get("saved"):
         print(f"wrote {out['saved']}")
     return 0
+
+
+def metrics_table(m, delta, units) -> list[str]:
+    """The lines of simulate's metrics table, one column per loop.
+
+    Parameters
+    ----------
+    m : Metrics
+        The run's metrics.
+    delta : sequence of float
+        The layer of each loop's reach time (delta (33)-(34), never below the band; Phi).
+    units : str, sequence of str or None
+        The outputs' units (:func:`fvsafc.common.formatting.loop_units`).
+
+    Returns
+    -------
+    list of str
+        Where every loop has the same unit, it is in the rows' names (``max |u| [m/s^2]``);
+        where they differ, each loop's column is headed by its output's unit and every cell
+        of a quantity with a unit carries it (``131.2 rad/s^2``), so that no value of u is
+        read in the unit of q.
+    """
+    from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit, unit_of
+
+    units = loop_units(units, len(m.rms))
+    same = shared_unit(units)
+    # (name, values, (per_s, power) of the unit, or None for seconds and pure numbers).
+    rows = [("RMS e (38)", m.rms, (0, 1)), ("settle |e| <= band [s]", m.settle_time["e"], None),
+            ("settle |e'| <= band [s]", m.settle_time["edot"], None),
+            ("settle |s| <= band [s]", m.settle_time["s"], None),
+            # The layer each loop's reach time is measured against: delta (33)-(34) from the
+            # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
+            ("reach |s| <= layer [s]", m.reach_time, None),
+            ("layer (delta >= band, or Phi)", delta, None),
+            ("max |u|", m.max_abs_u, (2, 1)), ("chattering TV(u)/s", m.chattering, (3, 1)),
+            ("energy int u^2 dt", m.energy, (3, 2))]
+    names, cells = [], []
+    for name, vals, powers in rows:
+        if powers is None:
+            names.append(name)
+            cells.append([fmt(x) for x in vals])
+        elif same or not any(units):
+            names.append(in_unit(name, same, powers[0], power=powers[1]))
+            cells.append([fmt(x) for x in vals])
+        else:
+            names.append(name)
+            cells.append([(fmt(x) + " " + unit_of(u, powers[0], powers[1])).rstrip()
+                          for x, u in zip(vals, units)])
+    heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
+             for i, u in enumerate(units)]
+    width = max(len(c) for line in cells for c in [*line, *heads])
+    wide = max(len(name) for name in names)
+    lines = [f"{'metric':<{wide}} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip()]
+    for name, line in zip(names, cells):
+        lines.append(f"{name:<{wide}} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
+    return lines
 
 
 def _write_partial(res, extra: dict) -> None:

@@ -1,0 +1,39 @@
+"""simulate's metrics table: where the loops' outputs have different units, every value of a
+quantity with a unit carries its own (u in rad/s^2, not under a column headed '(rad)' alone)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from fvsafc.cli.simulate import metrics_table
+
+METRICS = SimpleNamespace(rms=[0.08146, 0.09732], settle_time={"e": [0.305, 0.333],
+                                                                "edot": [0.401, 0.426],
+                                                                "s": [0.213, 0.252]},
+                          reach_time=[0.214, 0.253], max_abs_u=[131.2, 164.6],
+                          chattering=[44.63, 53.67], energy=[308.1, 462.4])
+
+
+def _row(lines, name):
+    return next(line for line in lines if line.startswith(name))
+
+
+def test_mixed_units_are_given_per_cell():
+    lines = metrics_table(METRICS, [0.005, 0.005], ["rad", "m"])
+    assert "loop 1 (rad)" in lines[0] and "loop 2 (m)" in lines[0]
+    assert "131.2 rad/s^2" in _row(lines, "max |u|") and "164.6 m/s^2" in _row(lines, "max |u|")
+    assert "44.63 rad/s^3" in _row(lines, "chattering") and "53.67 m/s^3" in _row(lines,
+                                                                                "chattering")
+    assert "308.1 rad^2/s^3" in _row(lines, "energy") and "462.4 m^2/s^3" in _row(lines,
+                                                                                 "energy")
+    assert "0.08146 rad" in _row(lines, "RMS e (38)") and "RMS e (38) [" not in "\n".join(lines)
+    assert _row(lines, "settle |e| <= band [s]").split()[-2:] == ["0.305", "0.333"]
+
+
+def test_a_shared_unit_stays_in_the_row_names():
+    lines = metrics_table(METRICS, [0.005, 0.005], "rad")
+    assert lines[0].split() == ["metric", "loop", "1", "loop", "2"]
+    assert _row(lines, "max |u| [rad/s^2]").split()[-2:] == ["131.2", "164.6"]
+    assert _row(lines, "energy int u^2 dt [rad^2/s^3]").split()[-2:] == ["308.1", "462.4"]
+    plain = metrics_table(METRICS, [0.005, 0.005], None)
+    assert _row(plain, "max |u| ").split()[-2:] == ["131.2", "164.6"]
