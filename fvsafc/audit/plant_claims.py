@@ -241,9 +241,10 @@ def judge_reaching(ctx: ClaimContext, subject) -> Outcome:
     sc = self_consistent_loops([(_label(subject), run)])
     sc_verdict, sc_note = reaching_check(sc, label=lambda r: f"loop {r['loop']}")
     evidence = (f"{_label(subject)}: |s| <= delta of (33)-(34) (D = sup |Delta| over the second "
-                "half of the run) reached on " + ", ".join(
-                    f"loop {r['loop']} at {fmt_num(r['t_reach'], 4)} s (delta "
-                    f"{fmt_num(r['delta'], 3)})" for r in rows) + f"; {sc_note}")
+                "half of the run) reached: " + ", ".join(
+                    f"loop {r['loop']} " + (f"at {fmt_num(r['t_reach'], 4)} s" if r["reached"]
+                                            else "never")
+                    + f" (delta {fmt_num(r['delta'], 3)})" for r in rows) + f"; {sc_note}")
     ours = {"loops": rows, "self_consistent": sc, "self_consistent_verdict": sc_verdict}
     if all(r["reached"] for r in rows):
         return Outcome("holds", evidence, len(rows), ours=ours)
@@ -386,7 +387,9 @@ def judge_layers(ctx: ClaimContext, subject) -> Outcome:
                 "tail layer is checked from its first entry at any time, where an entry during "
                 "the transient may leave it again): ") + "; ".join(
         f"loop {r['loop']}: max |s|/delta = {fmt_num(r['s_ratio'], 3)}, |e|/(36) = "
-        f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}" for r in rows
+        f"{fmt_num(r['e_ratio'], 3)}, |e'|/(37) = {fmt_num(r['edot_ratio'], 3)}"
+        if math.isfinite(r["entry"]) else
+        f"loop {r['loop']}: never enters |s| <= delta = {fmt_num(r['delta'], 3)}" for r in rows
     ) + f"; {sc_note}"
     ours = {"loops": rows, "self_consistent": sc, "self_consistent_verdict": sc_verdict}
     if all(r["holds_constant_D"] for r in rows):
