@@ -329,8 +329,14 @@ def format_reaching_summary(rs: dict | None) -> list[str]:
         if not e["cases"]:
             continue
         d, sh = e["distributions"]["theta_ratio"], e["shares"]
+        # A case whose |s(0)| lies in its layer enters at t = 0: T = 0, no ratio to give.
+        inside = e["reached"] - (d["n"] if d else 0)
         q = ("theta(t_r)/T " + " ".join(f"{k} {d[k]:.4g}" for k in rs["quantiles"])
-             if d else "theta(t_r)/T: no entry")
+             if d else "theta(t_r)/T: none")
+        if inside:
+            q += f" ({inside} of {e['reached']} entering with |s(0)| in the layer: no ratio)"
+        elif not d:
+            q += " (no entry)"
         frac = lambda s: f"{s['count']}/{s['of']}"  # noqa: E731
         lines.append(f"reaching loop {e['loop']} ({e['cases']} cases, {e['never_reached']} "
                      f"never in the layer): {q}; ratio > 1 in "
