@@ -298,6 +298,8 @@ def render_reference(root: str | Path = ".") -> str:
               "`plant.x0` all of them (random draws only);",
               "- `controller.GAIN`: a gain of every loop; `controller.loop2.GAIN` of loop 2 "
               "only;", "- `simulation.seed`: the scenario seed.", "",
+              "The scenario seed and the integer gains (alpha1, alpha2) take whole values: "
+              "`[sweep.grid]` only (neither drawn nor searched).", "",
               "## Worked examples", ""]
     for title, rel in WORKED_EXAMPLES:
         text = (Path(root) / rel).read_text()

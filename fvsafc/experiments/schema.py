@@ -583,7 +583,8 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
         key = f"falsify.bounds.{path!r}"
         _check_path(ck, cfg, path, key, vector_ok=False)
         if _integer_path(cfg, path):
-            raise ck.fail(key, "the optimiser searches real values only")
+            raise ck.fail(key, "an integer (the scenario seed or an integer gain): the "
+                               "optimiser searches real values only; use sweep.grid")
         lo, hi = ck.numbers(pair, key, 2)
         if not lo < hi:
             raise ck.fail(key, f"needs lo < hi, got {pair!r}")
