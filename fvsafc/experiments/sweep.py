@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.common.files import save_figure_atomic, write_json_atomic, write_text_atomic
+from fvsafc.common.files import write_json_atomic, write_text_atomic
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.common.progress import enabled as progress_enabled
 from fvsafc.experiments.experiment import (
@@ -68,11 +68,11 @@ from fvsafc.experiments.store import (
     open_read_only,
     read_rows,
 )
+from fvsafc.experiments.sweep_figures import summary_figures
 from fvsafc.experiments.sweep_groups import Group, group_cases, invalid_row
 from fvsafc.experiments.sweep_reaching import (
     bound_columns,
     reaching_columns,
-    reaching_figures,
     reaching_summary,
     worst_cases_lines,
 )
@@ -484,7 +484,7 @@ def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarra
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        out["figures"] = _figures(out, ratios, out_dir) if ratios else []
+        out["figures"] = summary_figures(out, ratios, out_dir) if ratios else []
         write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
         write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
     return out
@@ -557,41 +557,3 @@ def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
                     grid[iy, ix] = float(np.mean(worst[sel]))
         maps[metric] = grid.tolist()
     return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": maps}
-
-
-def _figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str]:
-    import matplotlib.pyplot as plt
-
-    paths = []
-    hm = summary.get("heatmaps")
-    if hm:
-        for metric, grid in hm["mean_of_worst_loop"].items():
-            fig, ax = plt.subplots(figsize=(5, 4))
-            data = np.array(grid, float)
-            im = ax.imshow(np.where(np.isinf(data), np.nan, data), origin="lower",
-                           aspect="auto")
-            ax.set_xticks(range(len(hm["x_values"])), [f"{v:g}" for v in hm["x_values"]])
-            ax.set_yticks(range(len(hm["y_values"])), [f"{v:g}" for v in hm["y_values"]])
-            ax.set_xlabel(hm["x"])
-            ax.set_ylabel(hm["y"])
-            ax.set_title(f"{metric} (mean over seeds, worst loop)")
-            fig.colorbar(im, ax=ax)
-            path = out_dir / f"heatmap_{metric}.png"
-            save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
-            plt.close(fig)
-            paths.append(str(path))
-    finite = [r[np.isfinite(r)] for r in ratios]
-    if any(f.size for f in finite):
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        for i, f in enumerate(finite):
-            if f.size:
-                ax.hist(f, bins=50, alpha=0.6, label=f"loop {i + 1}")
-        ax.axvline(1.0, color="k", lw=1, ls="--", label="bound")
-        ax.set_xlabel("time to stay in |s| <= band / exact reaching time from s(0)")
-        ax.set_ylabel("cases")
-        ax.legend()
-        path = out_dir / "reaching_ratio.png"
-        save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
-        plt.close(fig)
-        paths.append(str(path))
-    return paths + reaching_figures(summary, out_dir)
