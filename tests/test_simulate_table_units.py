@@ -37,3 +37,13 @@ def test_a_shared_unit_stays_in_the_row_names():
     assert _row(lines, "energy int u^2 dt [rad^2/s^3]").split()[-2:] == ["308.1", "462.4"]
     plain = metrics_table(METRICS, [0.005, 0.005], None)
     assert _row(plain, "max |u| ").split()[-2:] == ["131.2", "164.6"]
+
+
+def test_a_quantity_without_a_value_is_not_called_never():
+    # A run of one sample: its total variation per second is 0/0, a time never reached is inf.
+    one = SimpleNamespace(**{**vars(METRICS), "chattering": [float("nan"), float("nan")],
+                             "reach_time": [float("inf"), float("inf")]})
+    for units in ("rad", ["rad", "m"]):
+        lines = metrics_table(one, [0.005, 0.005], units)
+        assert _row(lines, "chattering").split()[-2:] == ["n/a", "n/a"], lines
+        assert _row(lines, "reach |s|").split()[-2:] == ["never", "never"], lines

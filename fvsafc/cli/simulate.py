@@ -182,16 +182,20 @@ def metrics_table(m, delta, units) -> list[str]:
             ("max |u|", m.max_abs_u, (2, 1)), ("chattering TV(u)/s", m.chattering, (3, 1)),
             ("energy int u^2 dt", m.energy, (3, 2))]
     names, cells = [], []
+    # A time that does not exist was never reached; a quantity without a value (the
+    # total variation of a run of one sample) is not available: "n/a", not "never".
+    value = lambda x: fmt(x, none="n/a")  # noqa: E731
     for name, vals, powers in rows:
         if powers is None:
             names.append(name)
             cells.append([fmt(x) for x in vals])
         elif same or not any(units):
             names.append(in_unit(name, same, powers[0], power=powers[1]))
-            cells.append([fmt(x) for x in vals])
+            cells.append([value(x) for x in vals])
         else:
             names.append(name)
-            cells.append([(fmt(x) + " " + unit_of(u, powers[0], powers[1])).rstrip()
+            cells.append([value(x) + (" " + unit_of(u, powers[0], powers[1])
+                                      if u and value(x) != "n/a" else "")
                           for x, u in zip(vals, units)])
     heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
              for i, u in enumerate(units)]
