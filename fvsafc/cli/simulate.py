@@ -120,6 +120,11 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
         return 2
     out = {**(extra or {}), **res.as_dict()}
     plot_dir = out.pop("_plot_dir", None)
+    if plot_dir and res.t.size < 2:
+        # One sample (t_final = dt) draws no line: say so rather than write empty panels.
+        print(f"fvsafc simulate: no figures: the run holds {res.t.size} sample (t_final = dt);"
+              " a line needs two", file=sys.stderr)
+        out["plots"], plot_dir = [], None
     if plot_dir:
         from fvsafc.simulation.plots import plot_run
 
