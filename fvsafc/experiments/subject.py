@@ -169,7 +169,11 @@ class _FilePrinter(StrPrinter):
         (value, cond), rest = expr.args[0], expr.args[1:]
         if (len(rest) == 1 and rest[0].cond == sp.true and rest[0].expr == 0
                 and isinstance(cond, sp.GreaterThan)):
-            return f"{self._print(value)}*step({self._print(cond.lhs - cond.rhs)})"
+            step = f"step({self._print(cond.lhs - cond.rhs)})"
+            # The grammar's step is 1 past its edge: its own text then. Another height is a
+            # product, bracketed since sympy ranks a Piecewise as a function call (a power of
+            # it would otherwise take the step alone as its base).
+            return step if value == 1 else f"({self._print(value)}*{step})"
         raise ParameterError(f"cannot write {expr} in the experiment-file grammar")
 
 
