@@ -337,7 +337,7 @@ def output_dir(option: str, value: str | os.PathLike) -> Path:
     return path
 
 
-def experiment_file(option: str, value: str):
+def experiment_file(option: str, value: str, *, first_case: bool = True):
     """Load the experiment file of a command: it must exist, be a text file and valid.
 
     Parameters
@@ -346,6 +346,10 @@ def experiment_file(option: str, value: str):
         The argument to name (``FILE``).
     value : str
         The path given.
+    first_case : bool
+        The command runs the file's first case (every command but ``sweep``, which stores a
+        refused case as invalid): a first case whose random draws are refused is an error
+        naming the file, the case and the draws.
 
     Returns
     -------
@@ -373,7 +377,30 @@ def experiment_file(option: str, value: str):
         raise UsageError(f"{option} {str(value)!r}: not a text file ({exc.reason} at byte "
                          f"{exc.start}); an experiment file is TOML") from None
     _warn_rule_growth(exp)
+    if first_case and exp.random:
+        _check_first_draws(exp)
     return exp
+
+
+def _check_first_draws(exp) -> None:
+    """Refuse a first case whose [sweep.random] draws give a configuration no run can take.
+
+    Grid points and the ends of bounded draws are checked when the file is read; a normal
+    draw has no ends, so its first case is checked here, naming what it drew.
+    """
+    from fvsafc.common.errors import ParameterError
+    from fvsafc.experiments.build import build
+
+    case = next(exp.cases(limit=1))
+    try:
+        build(exp.resolve(case.params, case.seed))
+    except ParameterError as exc:
+        drawn = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
+                          for k, v in exp.draw(case.seed).items())
+        raise ParameterError(f"{exp.file}: sweep.random: the first case (case seed "
+                             f"{case.seed}: {drawn}) is refused: {one_line(str(exc))}; "
+                             "fvsafc sweep stores such a case as invalid, a single run needs "
+                             "another [sweep.seeds] start or narrower draws") from None
 
 
 def _warn_rule_growth(exp) -> None:

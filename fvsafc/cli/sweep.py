@@ -68,7 +68,8 @@ def check(args: argparse.Namespace):
     ParameterError
         For an invalid experiment file.
     """
-    exp = _args.experiment_file("FILE", args.file)
+    # A case a draw makes invalid is stored as such: the first one too.
+    exp = _args.experiment_file("FILE", args.file, first_case=False)
     if args.store is not None:
         _args.output_file("--store", args.store)
     if args.summary:
