@@ -27,13 +27,14 @@ import sympy as sp
 from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.fuzzy_basis import FuzzyBasis
-from fvsafc.control.laws import PAIRS, law_arguments
+from fvsafc.control.laws import PAIRS
 from fvsafc.control.params import (
     AdaptiveLawParams,
     FVSAFCParams,
     ReachingLawParams,
     SurfaceParams,
 )
+from fvsafc.derive.symbolic import REACHING_LAWS, SURFACES
 from fvsafc.model.plant import t as t_sym
 
 __all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
@@ -117,10 +118,16 @@ class LoopController:
             raise ParameterError(f"reference must depend on t only, got {ref}")
         object.__setattr__(self, "reference", ref)
         for name in ("surface_params", "reaching_params", "adaptation_params"):
-            values = tuple(float(v) for v in getattr(self, name))
+            items = sequence(name, getattr(self, name))
+            values = tuple(real_number(f"{name}[{j}]", v) for j, v in enumerate(items))
             if not all(np.isfinite(values)):
                 raise ParameterError(f"{name} must be finite, got {values}")
             object.__setattr__(self, name, values)
+        for name, names in _law_gain_names(self.surface, self.reaching).items():
+            if len(getattr(self, name)) != len(names):
+                raise ParameterError(
+                    f"{name} of ({self.surface}, {self.reaching}) must hold {len(names)} "
+                    f"value(s) ({', '.join(names) or 'none'}), got {getattr(self, name)}")
         if self.adaptation != "none":
             if self.basis_f is None or self.basis_g is None:
                 raise ParameterError(f"adaptation {self.adaptation!r} needs basis_f and basis_g")
@@ -191,13 +198,17 @@ def gain_names(controller: LoopController) -> dict[str, tuple[str, ...]]:
         ``surface_params``, ``reaching_params`` (the symbols of the derivation, e.g. ``sigma1,
         sigma2, mu1, mu2`` and ``k1, k2, omega1, omega2`` for (15)) and ``adaptation_params``.
     """
-    if (controller.surface, controller.reaching) == ("none", "none"):
-        law = ()
-    else:
-        law = tuple(sym.name for sym in law_arguments(controller.surface, controller.reaching)[6:])
-    n_s = len(controller.surface_params)
-    return {"surface_params": law[:n_s], "reaching_params": law[n_s:],
+    return {**_law_gain_names(controller.surface, controller.reaching),
             "adaptation_params": _ADAPTATION_NAMES[controller.adaptation]}
+
+
+def _law_gain_names(surface: str, reaching: str) -> dict[str, tuple[str, ...]]:
+    # The parameters of the derivation (ControlLawDerivation.params: the surface's, then the
+    # reaching law's), read from its tables without deriving the law.
+    if (surface, reaching) == OPEN_LOOP_PAIR:
+        return {"surface_params": (), "reaching_params": ()}
+    return {"surface_params": tuple(x.name for x in SURFACES[surface][1]),
+            "reaching_params": tuple(x.name for x in REACHING_LAWS[reaching][1])}
 
 
 def check_admissible(controller: LoopController) -> None:
@@ -358,10 +369,10 @@ def sliding_controller(surface: str, reaching: str, surface_params: Sequence[flo
     """
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     return LoopController(
-        name, surface, reaching, tuple(float(v) for v in surface_params),
-        tuple(float(v) for v in reaching_params), reference, "terminal",
-        tuple(float(v) for v in adaptive), basis, basis, f_in, g_in, eps_source, filter_time,
-        info=dict(info or {}))
+        name, surface, reaching, tuple(sequence("surface_params", surface_params)),
+        tuple(sequence("reaching_params", reaching_params)), reference, "terminal",
+        tuple(sequence("adaptive", adaptive)), basis, basis, f_in, g_in, eps_source,
+        filter_time, info=dict(info or {}))
 
 
 def fvsafc_gradient(params: FVSAFCParams, reference: sp.Expr, *, gamma: float,

@@ -18,7 +18,13 @@ import sympy as sp
 
 from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
-from fvsafc.control.controller import ADAPTATIONS, EPS_SOURCES, OPEN_LOOP_PAIR, LoopController
+from fvsafc.control.controller import (
+    ADAPTATIONS,
+    EPS_SOURCES,
+    OPEN_LOOP_PAIR,
+    LoopController,
+    check_admissible,
+)
 from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
 from fvsafc.model.plant import Plant, check_expression
 from fvsafc.model.plant import t as t_sym
@@ -238,6 +244,13 @@ def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
                              f"got {type(controllers).__name__} {str(controllers)[:60]}")
     if len(controllers) != n:
         raise ParameterError(f"need one controller per loop ({n}), got {len(controllers)}")
+    for i, c in enumerate(controllers):
+        # The gains against the admissible sets of their laws (2), (14), (15): a controller
+        # built directly (or by a baseline's factory) is checked here, before any work.
+        try:
+            check_admissible(c)
+        except ParameterError as exc:
+            raise ParameterError(f"controller of loop {i + 1} ({c.name!r}): {exc}") from None
     fuzzy = [c for c in controllers if c.uses_fuzzy]
     if fuzzy:
         n_in, m = fuzzy[0].basis_f.centres.shape
