@@ -228,13 +228,21 @@ def _expression(where: str, value) -> sp.Expr:
     Raises
     ------
     ParameterError
-        If sympy cannot make an expression of it.
+        If sympy cannot make an expression of it, or makes a truth value or a relation
+        (``None``, ``True``, ``x1 > 0``) of it.
     """
+    bad = ParameterError(f"{where} must be a sympy expression, got "
+                         f"{type(value).__name__} {value!r}")
+    if value is None or isinstance(value, (bool, np.bool_)):
+        raise bad
     try:
-        return sp.sympify(value)
+        expr = sp.sympify(value)
     except (sp.SympifyError, TypeError, SyntaxError):
-        raise ParameterError(f"{where} must be a sympy expression, got "
-                             f"{type(value).__name__} {value!r}") from None
+        raise bad from None
+    if not isinstance(expr, sp.Expr):
+        # True, x1 > 0, And(...): a truth value or a relation is no function of (1).
+        raise bad
+    return expr
 
 
 def check_expression(where: str, expr: sp.Expr) -> None:
