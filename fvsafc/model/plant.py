@@ -181,7 +181,11 @@ class DisturbanceNoise:
 
     def __post_init__(self) -> None:
         for name in ("low", "high", "start"):
-            object.__setattr__(self, name, real_number(name, getattr(self, name)))
+            value = real_number(name, getattr(self, name))
+            if not np.isfinite(value):
+                # inf bounds overflow the uniform draw; a NaN start would add noise from t = 0
+                raise ParameterError(f"{name} must be finite, got {value}")
+            object.__setattr__(self, name, value)
         if not self.high >= self.low:
             raise ParameterError(f"high must be >= low = {self.low}, got {self.high}")
 
