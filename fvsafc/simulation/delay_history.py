@@ -103,8 +103,16 @@ def history_buffers(
             raise ParameterError(f"history must be 'constant' or a callable, got {history!r}")
         xs[: n_hist + 1] = x0
         return xs, dr, dl, x0.copy()
+    if not callable(history):
+        raise ParameterError(f"history must be 'constant' or a callable, got "
+                             f"{type(history).__name__} {history!r}")
     times = (np.arange(n_hist + 1) - n_hist) * h
-    values = np.asarray(history(times), dtype=float)
+    out = history(times)
+    try:
+        values = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"history(t) must return an array of numbers of shape (len(t), "
+                             f"{n_x}), got {type(out).__name__}") from None
     if values.shape != (n_hist + 1, n_x):
         raise ParameterError(
             f"history(t) must return shape (len(t), {n_x}), got {values.shape}")
