@@ -304,8 +304,8 @@ def test_bad_weights_and_initial_states_are_named_by_what_is_wrong(ex1):
         simulate(plant, ctrls, 0.1, weights=w)
     with pytest.raises(ParameterError, match="weights must be an array of numbers"):
         simulate(plant, ctrls, 0.1, weights="abc")
-    with pytest.raises(ParameterError, match=r"x0 must have shape \(B, 4\) with B >= 1 cases, "
-                                             r"got \(0, 4\)"):
+    with pytest.raises(ParameterError, match=r"x0 must be an array of numbers of shape \(B, 4\) "
+                                             r"with B >= 1 cases, got shape \(0, 4\)"):
         simulate_batch(plant, ctrls, np.zeros((0, 4)), np.zeros((0, 2, 2, 81)), 0.1)
     x0 = np.zeros((2, 4))
     x0[1, 3] = np.inf

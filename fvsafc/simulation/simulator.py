@@ -129,6 +129,28 @@ def _valid_samples(code: int, fail: np.ndarray) -> int:
     return int(fail[1]) + 1 if int(fail[3]) > 0 else 0
 
 
+def _batch_states(x0, n_x: int) -> np.ndarray:
+    """``x0`` of :func:`simulate_batch` as a C-contiguous float array (B, n_x), B >= 1."""
+    want = f"x0 must be an array of numbers of shape (B, {n_x}) with B >= 1 cases"
+    if x0 is None or isinstance(x0, (str, bytes, bool, np.bool_)):
+        raise ParameterError(f"{want}, got {type(x0).__name__} {x0!r}")
+    try:
+        arr = np.array(x0)
+    except ValueError:   # ragged rows
+        raise ParameterError(f"{want}, got rows of different lengths") from None
+    if arr.dtype == object:   # numbers of other types (Decimal, sympy Float), or not numbers
+        try:
+            arr = arr.astype(float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{want}, got {type(x0).__name__} of objects") from None
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.number)
+                                 and not np.issubdtype(arr.dtype, np.complexfloating)):
+        raise ParameterError(f"{want}, got {type(x0).__name__} of {arr.dtype}")
+    if arr.ndim != 2 or arr.shape[1] != n_x or arr.shape[0] == 0:
+        raise ParameterError(f"{want}, got shape {arr.shape}")
+    return np.ascontiguousarray(arr, dtype=float)
+
+
 def simulate(
     plant: Plant,
     controllers: Sequence[LoopController],
@@ -308,18 +330,11 @@ def simulate_batch(
     n_steps, h = control_grid(t_final, dt, substeps)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
-    n_cases = int(np.shape(x0)[0]) if np.ndim(x0) else 1
+    x0 = _batch_states(x0, plant.n_states)
+    n_cases = x0.shape[0]
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=False, batch=n_cases,
                    threads=get_num_threads(), what=f"batch of {n_cases} cases")
-    try:
-        x0 = np.ascontiguousarray(x0, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"x0 must be an array of numbers of shape (B, {plant.n_states}), "
-                             f"got {type(x0).__name__}") from None
     n_loops = plant.n_loops
-    if x0.ndim != 2 or x0.shape[1] != plant.n_states or x0.shape[0] == 0:
-        raise ParameterError(f"x0 must have shape (B, {plant.n_states}) with B >= 1 cases, got "
-                             f"{x0.shape}")
     if not np.all(np.isfinite(x0)):
         b, j = (int(i) for i in np.argwhere(~np.isfinite(x0))[0])
         raise ParameterError(f"x0 must be finite, got {x0[b, j]} for case {b}, state {j}")
