@@ -404,6 +404,11 @@ def load_saved(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str
         harness's inputs, when saved, are read by :func:`load_harness`.
     units : dict of str to str
     metadata : dict
+
+    Raises
+    ------
+    ParameterError
+        For another suffix, or a file that is not a run of :func:`save_result`.
     """
     cols, units, meta = _load_saved(path)
     # .csv and .parquet hold the harness as flat columns x_tau[m], ...: not traces.
@@ -416,12 +421,30 @@ def _load_saved(path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
     # Every column of a saved file, harness columns included.
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix not in SAVE_FORMATS:
+        raise ParameterError(f"cannot read {path.name!r}: the suffix must be one of "
+                             f"{', '.join(SAVE_FORMATS)}")
+    try:
+        return _read_saved(path, suffix)
+    except (KeyError, ValueError, IndexError, TypeError) as exc:
+        # json's JSONDecodeError is a ValueError; a missing array or field a KeyError.
+        raise ParameterError(f"{path.name!r} is not a run saved by fvsafc (save_result, "
+                             f"SimResult.save): {type(exc).__name__}: {exc}") from None
+
+
+def _read_saved(path: Path, suffix: str) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
     if suffix == ".csv":
         with open(path, encoding="utf-8") as fh:
-            meta = json.loads(fh.readline().removeprefix("# fvsafc: "))
+            head = fh.readline()
+            if not head.startswith("# fvsafc: "):
+                raise ValueError("no '# fvsafc: ' metadata line")
+            meta = json.loads(head.removeprefix("# fvsafc: "))
             units = json.loads(fh.readline().removeprefix("# units: "))
             names = fh.readline().strip().split(",")
-            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+            rows = fh.read()
+        # A run that failed at its first sample holds the header and no row.
+        data = (np.loadtxt(io.StringIO(rows), delimiter=",", ndmin=2) if rows.strip()
+                else np.zeros((0, len(names))))
         return {k: data[:, j] for j, k in enumerate(names)}, units, meta
     if suffix == ".npz":
         with np.load(path) as z:
@@ -441,8 +464,6 @@ def _load_saved(path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
         units = {f.name: f.metadata[b"unit"].decode() for f in table.schema}
         return ({k: table.column(k).to_numpy() for k in units}, units,
                 json.loads(table.schema.metadata[b"fvsafc"]))
-    raise ParameterError(f"cannot read {path.name!r}: the suffix must be one of "
-                         f"{', '.join(SAVE_FORMATS)}")
 
 
 def load_harness(path: str | os.PathLike) -> dict[str, np.ndarray]:
