@@ -1,5 +1,6 @@
-"""Saved runs read back at their edges: a run that failed at its first sample (no rows) in
-every format, and a file that no run wrote is named as such, not by a JSON or index error."""
+"""Runs at their edges: a run that failed at its first sample (no rows) reads back in every
+format and its reaching report says why there is none; a file that no run wrote is named as
+such, not by a JSON or index error."""
 
 from __future__ import annotations
 
@@ -47,3 +48,9 @@ def test_a_file_no_run_wrote_is_named(tmp_path, name, write):
     write(tmp_path / name)
     with pytest.raises(ParameterError, match=rf"'{name}' is not a run saved by fvsafc"):
         load_saved(tmp_path / name)
+
+
+def test_the_reaching_report_of_a_run_without_samples_says_so():
+    with pytest.raises(ParameterError, match="the run holds no samples, so it has no reaching "
+                                             "phase .diverged: diverged at t = 0."):
+        _run(0).reaching()

@@ -260,9 +260,17 @@ class SimResult:
         -------
         list of dict
             One per loop.
+
+        Raises
+        ------
+        ParameterError
+            For a run without samples (one that failed at its first control instant).
         """
         from fvsafc.simulation.reaching import reaching_report
 
+        if len(self.t) == 0:
+            raise ParameterError(f"the run holds no samples, so it has no reaching phase "
+                                 f"({self.status}: {self.message})")
         kw.setdefault("tail_start", self.tail_start)
         return reaching_report(self.laws, self.t, self.s, self.e, self.edot, self.eps, **kw)
 
