@@ -52,7 +52,7 @@ from fvsafc.simulation.reaching import surface_per_s
 
 __all__ = ["SAVE_FORMATS", "HARNESS", "signal_table", "run_metadata", "controller_gains",
            "to_timeresponse", "to_pandas", "save_result", "load_saved", "load_harness",
-           "harness_columns", "versions"]
+           "harness_columns", "versions", "output_units"]
 
 #: Suffixes :func:`save_result` writes.
 SAVE_FORMATS = (".csv", ".npz", ".mat", ".parquet")
@@ -84,9 +84,47 @@ def _loop_column(prefix: str, i: int) -> str:
     return f"e{i + 1}dot" if prefix == "edot" else f"{prefix}{i + 1}"
 
 
-def _units(result, unit, n_loops: int) -> list[str]:
-    # One unit per loop: the one given for all, else the run's own (its plant's units).
-    return loop_units(getattr(result, "units", ()) if unit is None else unit, n_loops)
+def output_units(result, unit, n_loops: int) -> list[str]:
+    """One unit per loop: ``unit`` for all (or one per loop), else the run's own.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run; its ``units`` (its plant's) apply when ``unit`` is None.
+    unit : str, sequence of str or None
+        A unit for every loop's output, one per loop, or None.
+    n_loops : int
+        Loops of the run.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ParameterError
+        For a unit that is not a short printable text without markup (the rule of a plant's
+        ``units``), or a sequence of another length than ``n_loops``.
+    """
+    from fvsafc.model.plant import unit_problem
+
+    if unit is None:
+        return loop_units(getattr(result, "units", ()), n_loops)
+    items = [unit] if isinstance(unit, str) else unit
+    try:
+        items = list(items)
+    except TypeError:
+        raise ParameterError(f"unit must be a text or one text per loop ({n_loops}), got "
+                             f"{type(unit).__name__} {unit!r}") from None
+    if not isinstance(unit, str) and len(items) != n_loops:
+        raise ParameterError(f"unit must be a text or one text per loop ({n_loops}), got "
+                             f"{len(items)}: {items!r}")
+    for u in items:
+        problem = unit_problem(u)
+        if problem:
+            raise ParameterError(f"unit {problem}")
+    return loop_units(unit, n_loops)
+
 
 
 def signal_table(result, *, unit: str | None = None) -> tuple[dict[str, np.ndarray],
@@ -110,7 +148,7 @@ def signal_table(result, *, unit: str | None = None) -> tuple[dict[str, np.ndarr
         Column -> unit (``""`` for the weight norms).
     """
     n_loops = result.e.shape[1]
-    q = _units(result, unit, n_loops)
+    q = output_units(result, unit, n_loops)
     cols: dict[str, np.ndarray] = {"time": np.asarray(result.t, float)}
     units = {"time": "s"}
     for i in range(n_loops):
@@ -359,7 +397,8 @@ def save_result(result, path: str | os.PathLike, *, unit: str | None = None,
     meta_json, units_json = json.dumps(meta, sort_keys=True), json.dumps(units)
     arrays = {k: np.asarray(harness[k], float) for k in HARNESS} if harness else {}
     if arrays and suffix in (".csv", ".parquet"):
-        extra, extra_units = harness_columns(arrays, unit=_units(result, unit, result.e.shape[1]))
+        loops = output_units(result, unit, result.e.shape[1])
+        extra, extra_units = harness_columns(arrays, unit=loops)
         cols, units = {**cols, **extra}, {**units, **extra_units}
         units_json = json.dumps(units)
     if suffix == ".csv":

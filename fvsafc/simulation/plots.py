@@ -16,9 +16,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from fvsafc.common.checks import real_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
-from fvsafc.common.formatting import in_unit, loop_units
+from fvsafc.common.formatting import in_unit
+from fvsafc.simulation.export import output_units
 from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
@@ -167,9 +169,17 @@ def run_band(result, band: float | None = None) -> float:
     -------
     float
         ``band``, else the run's band, else Table 1's 5e-3 (a result without metrics).
+
+    Raises
+    ------
+    ParameterError
+        For a ``band`` that is not a finite number > 0.
     """
     if band is not None:
-        return float(band)
+        value = real_number("band", band)
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"band must be a finite number > 0, got {band!r}")
+        return value
     own = getattr(getattr(result, "metrics", None), "band", None)
     return float(own) if own is not None else DEFAULT_BAND
 
@@ -198,13 +208,25 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
     -------
     matplotlib.figure.Figure
         Left open: show it, save it (:func:`save_figure`) or close it.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown panel, a band that is not a finite number > 0, ``loop_names`` not one
+        text per loop, or a unit a plant's ``units`` would refuse.
     """
     if panel not in PANELS:
         raise ParameterError(f"panel must be one of {', '.join(PANELS)}, got {panel!r}")
     band = run_band(result, band)
     n = result.e.shape[1]
-    names = list(loop_names or [f"loop {i + 1}" for i in range(n)])
-    units = loop_units(getattr(result, "units", ()) if unit is None else unit, n)
+    if loop_names is None:
+        names = [f"loop {i + 1}" for i in range(n)]
+    else:
+        names = list(sequence("loop_names", loop_names))
+        if len(names) != n or not all(isinstance(x, str) for x in names):
+            raise ParameterError(f"loop_names must hold one text per loop ({n}), got "
+                                 f"{loop_names!r}")
+    units = output_units(result, unit, n)
     t = result.t
     title = f"{result.plant} / {', '.join(dict.fromkeys(result.controllers))}"
     if panel == "tracking":
