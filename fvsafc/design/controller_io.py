@@ -23,6 +23,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController, check_admissible, gain_names
 from fvsafc.model.plant import state
 from fvsafc.simulation.reference_sim import ReferenceController
+from fvsafc.simulation.setup import check_seed, checked_weights
 
 __all__ = ["gain_names", "with_gains", "check_admissible", "check_period",
            "controller_initial_state", "controller_nlsys"]
@@ -122,6 +123,16 @@ def check_period(dt) -> float | None:
     return value
 
 
+def _index(name: str, value, low: int) -> int:
+    # A loop index or count: an integer >= low (python-control's names would take 0.5 or
+    # True as "fvsafc1.5" and "fvsafcTrue").
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or value < low:
+        raise ParameterError(f"{name} must be an integer >= {low}, got "
+                             f"{type(value).__name__} {value!r}")
+    return int(value)
+
+
 # ----------------------------------------------------------------------------- controller
 def _controller_states(controller: LoopController, loop: int, n_rules: int,
                        discrete: bool) -> list[str]:
@@ -164,6 +175,8 @@ def controller_initial_state(controller: LoopController, x0: Sequence[float], *,
     if not isinstance(controller, LoopController):
         raise ParameterError(f"controller must be a LoopController, got "
                              f"{type(controller).__name__}")
+    loop = _index("loop", loop, 0)
+    seed = check_seed(seed)
     x0 = tuple(real_number(f"x0[{j}]", v) for j, v in enumerate(sequence("x0", x0)))
     if len(x0) < 2 * loop + 2:
         raise ParameterError(f"x0 must hold the plant state (at least x{loop + 1}, "
@@ -174,10 +187,7 @@ def controller_initial_state(controller: LoopController, x0: Sequence[float], *,
         n_rules = controller.basis_f.n_rules
         if weights is None:
             weights = np.random.default_rng(seed).uniform(0.0, 1.0, (2, n_rules))
-        weights = np.asarray(weights, dtype=float)
-        if weights.shape != (2, n_rules):
-            raise ParameterError(f"weights must have shape (2, {n_rules}), got {weights.shape}")
-        parts.append(weights.ravel())
+        parts.append(checked_weights(weights, (2, n_rules)).ravel())
     if controller.eps_source == "measured":
         parts.append([float(x0[2 * loop + 1])])
         if dt is not None:
@@ -219,7 +229,9 @@ def controller_nlsys(controller: LoopController, *, loop: int = 0, n_loops: int 
         raise ParameterError(f"controller must be a LoopController, got "
                              f"{type(controller).__name__}")
     dt = check_period(dt)
-    if not 0 <= loop < n_loops:
+    n_loops = _index("n_loops", n_loops, 1)
+    loop = _index("loop", loop, 0)
+    if not loop < n_loops:
         raise ParameterError(f"loop must lie in 0..{n_loops - 1}, got {loop}")
     built: dict[tuple, ReferenceController] = {}
 
