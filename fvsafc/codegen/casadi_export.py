@@ -39,6 +39,8 @@ def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]):
         For a free symbol of ``expr`` missing from ``symbols``.
     NotImplementedError
         For a sympy node with no casadi counterpart (the translation never guesses).
+    ValueError
+        For a number that is not finite (``nan``, ``oo``).
     """
     import casadi as ca
 
@@ -53,6 +55,9 @@ def to_casadi(expr: sp.Expr, symbols: Mapping[sp.Symbol, object]):
             except KeyError:
                 raise KeyError(f"no casadi symbol given for {x}") from None
         if x.is_Number or x in (sp.pi, sp.E):
+            if not x.is_finite:
+                # nan, oo: a function that returns them everywhere is no translation
+                raise ValueError(f"no finite value for the number {x} in {expr}")
             return float(x)
         if x.is_Add:
             acc = walk(x.args[0])
@@ -99,9 +104,24 @@ def casadi_function(name: str, inputs: Sequence[sp.Symbol], outputs: Mapping[str
     casadi.Function
         One scalar input per symbol and one output per entry of ``outputs``, in order, with
         those names.
+
+    Raises
+    ------
+    TypeError
+        For an input that is not a sympy symbol.
+    ValueError
+        For two inputs of the same name, or an output :func:`to_casadi` refuses.
     """
     import casadi as ca
 
+    inputs = tuple(inputs)
+    for sym in inputs:
+        if not isinstance(sym, sp.Symbol):
+            raise TypeError(f"inputs must be sympy symbols, got {type(sym).__name__} {sym}")
+    names = [sym.name for sym in inputs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"inputs must have distinct names, got {dup} more than once")
     sx = {sym: ca.SX.sym(sym.name) for sym in inputs}
     outs = [to_casadi(expr, sx) for expr in outputs.values()]
     return ca.Function(name, [sx[sym] for sym in inputs], outs,
