@@ -85,3 +85,12 @@ def test_gain_names_are_the_derivations_parameters_without_deriving():
         x.name for x in law_arguments("fast_terminal", "two_power")[6:])
     assert names["adaptation_params"] == ("lambda1", "lambda2", "alpha1", "alpha2")
     assert gain_names(linear_smc(5.0, 20.0, REF))["reaching_params"] == ("K", "Phi")
+
+
+@pytest.mark.parametrize("part", ["surface", "reaching", "adaptive"])
+def test_fvsafc_params_built_from_parts_takes_only_the_parts_types(part):
+    parts = {"surface": GAINS.surface, "reaching": GAINS.reaching, "adaptive": GAINS.adaptive}
+    with pytest.raises(ParameterError, match=f"{part} must be a [A-Za-z]+Params .or build all "
+                                             f"three with FVSAFCParams.from_flat., got dict"):
+        FVSAFCParams(**{**parts, part: {"k1": 1.0}})
+    assert FVSAFCParams(**parts) == GAINS

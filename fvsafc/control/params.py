@@ -176,6 +176,15 @@ class FVSAFCParams:
     reaching: ReachingLawParams
     adaptive: AdaptiveLawParams
 
+    def __post_init__(self) -> None:
+        for name, kind in (("surface", SurfaceParams), ("reaching", ReachingLawParams),
+                           ("adaptive", AdaptiveLawParams)):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                raise ParameterError(f"{name} must be a {kind.__name__} (or build all three "
+                                     f"with FVSAFCParams.from_flat), got "
+                                     f"{type(value).__name__} {value!r}")
+
     @classmethod
     def from_flat(cls, **gains: float) -> FVSAFCParams:
         """Build from the flat list of gains in which the paper states them.
