@@ -46,3 +46,16 @@ def test_simulate_names_a_history_that_is_not_callable():
     plant, ctrls = get_example("example2")
     with pytest.raises(ParameterError, match="history must be 'constant' or a callable, got int"):
         simulate(plant, ctrls, 0.1, history=5)
+
+
+def test_a_history_that_does_not_end_at_x0_is_refused():
+    x0 = np.array([0.5, 0.0])
+    with pytest.raises(ParameterError, match=r"history\(0\) must equal the plant's initial "
+                                             r"state x0 .*got history\(0\)\[0\] = 1.5 against "
+                                             r"x0\[0\] = 0.5"):
+        history_buffers(lambda ts: np.tile(x0 + [1.0, 0.0], (len(ts), 1)), x0, 1e-3, 4, 10)
+    # One ending at x0 (to round-off) is taken as given.
+    xs, _, _, x_init = history_buffers(
+        lambda ts: np.column_stack([0.5 + 0.2 * np.sin(ts) + 1e-15, 0.2 * np.cos(ts) - 0.2]),
+        x0, 1e-3, 4, 10)
+    assert x_init[0] == 0.5 + 1e-15 and xs[0, 0] == pytest.approx(0.5 + 0.2 * np.sin(-4e-3))

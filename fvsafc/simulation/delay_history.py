@@ -80,7 +80,8 @@ def history_buffers(
     ----------
     history : "constant" or callable
         ``"constant"``: ``x(t) = x0`` for t <= 0. A callable maps an array of times (t <= 0) to
-        states of shape (len(t), n_x); its derivative is taken by second-order differences.
+        states of shape (len(t), n_x), ending at ``x0`` (within 1e-9 relative); its
+        derivative is taken by second-order differences.
     x0 : ndarray, shape (n_x,)
     h : float
         Node spacing.
@@ -92,6 +93,12 @@ def history_buffers(
     xs, dr, dl : ndarray, shape (n_nodes, n_x)
     x_init : ndarray, shape (n_x,)
         The state at t = 0 (``x0`` or ``history(0)``).
+
+    Raises
+    ------
+    ParameterError
+        For a ``history`` that is neither ``"constant"`` nor a callable, values that are not
+        numbers of the shape (len(t), n_x) or not finite, or ``history(0) != x0``.
     """
     x0 = np.asarray(x0, dtype=float)
     n_x = x0.size
@@ -118,6 +125,13 @@ def history_buffers(
             f"history(t) must return shape (len(t), {n_x}), got {values.shape}")
     if not np.all(np.isfinite(values)):
         raise ParameterError("history(t) returned non-finite values")
+    if not np.allclose(values[-1], x0, rtol=1e-9, atol=1e-12):
+        # The run starts from history(0): one that is not the plant's x0 would silently
+        # replace the initial state the plant states (and its result would not show which).
+        j = int(np.argmax(np.abs(values[-1] - x0)))
+        raise ParameterError(f"history(0) must equal the plant's initial state x0 (the history "
+                             f"ends where the run starts), got history(0)[{j}] = "
+                             f"{values[-1, j]:.6g} against x0[{j}] = {x0[j]:.6g}")
     deriv = np.gradient(values, h, axis=0, edge_order=2) if n_hist >= 2 else np.zeros_like(values)
     xs[: n_hist + 1] = values
     dr[: n_hist + 1] = deriv

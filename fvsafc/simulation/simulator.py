@@ -185,7 +185,8 @@ def simulate(
         Seeds the initial weights (U[0, 1], as in the paper), the coefficient variation and
         the disturbance noise, from independent streams.
     history : "constant" or callable
-        State for t <= 0: constant initial state, or ``history(times) -> (len, n_x)``.
+        State for t <= 0: constant initial state, or ``history(times) -> (len, n_x)``, which
+        must end at the plant's ``x0`` (``history(0) == x0``).
     weights : ndarray (n_loops, 2, N), optional
         Initial weights ``[v1; v2]`` per loop instead of the seeded U[0, 1] draw.
     band : float
