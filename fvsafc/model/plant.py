@@ -395,6 +395,14 @@ class Plant:
         if bad:
             k, v = next(iter(bad.items()))
             raise ParameterError(f"coefficient {k} must be finite, got {v}")
+        # Symbols are matched by name: a coefficient named x1 would replace the state x1
+        # in f (and its variation would perturb it).
+        taken = {s.name for s in (*state(n), *delayed(n), t)}
+        clash = sorted(set(self.coefficients) & taken)
+        if clash:
+            raise ParameterError(f"coefficient names must differ from the state, delayed-state "
+                                 f"and time symbols ({', '.join(sorted(taken))}), got "
+                                 f"{', '.join(clash)}")
         for name in ("f", "g", "tau", "d"):
             for i, expr in enumerate(getattr(self, name)):
                 check_expression(f"{name}[{i}]", expr)
