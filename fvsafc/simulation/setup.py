@@ -335,7 +335,7 @@ def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
     if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
         raise ParameterError(f"t_final must be a whole number of control periods dt = {dt}, "
                              f"got {t_final}")
-    return n_steps, dt / substeps
+    return n_steps, float(dt) / int(substeps)
 
 
 def time_tables(plant: Plant, t_final: float, h: float, n_half: int):

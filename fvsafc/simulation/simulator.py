@@ -129,6 +129,12 @@ def _valid_samples(code: int, fail: np.ndarray) -> int:
     return int(fail[1]) + 1 if int(fail[3]) > 0 else 0
 
 
+def _as_python(t_final, dt, substeps, band, divergence_bound):
+    """The checked run options as Python floats and int: the compiled loop is specialised on
+    its argument types, so a numpy float32 (or int64 band) would compile it once more."""
+    return float(t_final), float(dt), int(substeps), float(band), float(divergence_bound)
+
+
 def _batch_states(x0, n_x: int) -> np.ndarray:
     """``x0`` of :func:`simulate_batch` as a C-contiguous float array (B, n_x), B >= 1."""
     want = f"x0 must be an array of numbers of shape (B, {n_x}) with B >= 1 cases"
@@ -223,6 +229,8 @@ def simulate(
         check_seed(weights_seed, "weights_seed")
     throw = boolean("throw", throw)
     n_steps, h = control_grid(t_final, dt, substeps)
+    t_final, dt, substeps, band, divergence_bound = _as_python(t_final, dt, substeps, band,
+                                                               divergence_bound)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
@@ -329,6 +337,8 @@ def simulate_batch(
     """
     check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
+    t_final, dt, substeps, band, divergence_bound = _as_python(t_final, dt, substeps, band,
+                                                               divergence_bound)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     x0 = _batch_states(x0, plant.n_states)
