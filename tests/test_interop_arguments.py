@@ -49,3 +49,16 @@ def test_controller_initial_state_is_the_seeded_draw_or_the_weights(ctrl):
     assert np.array_equal(controller_initial_state(ctrl, x0, seed=3), w.ravel())
     assert np.array_equal(controller_initial_state(ctrl, x0, loop=np.int64(1), weights=w),
                           w.ravel())
+
+
+@pytest.mark.parametrize("weights, got", [(np.ones((2, 81), bool), "ndarray of bool"),
+                                          (np.ones((2, 81), complex), "ndarray of complex128")])
+def test_weights_of_booleans_or_complex_numbers_are_refused(ctrl, weights, got):
+    from fvsafc.simulation.setup import checked_weights
+
+    with pytest.raises(ParameterError, match=rf"weights must be an array of real numbers of "
+                                             rf"shape \(2, 81\), got {got}"):
+        controller_initial_state(ctrl, (0.5, 0.5, -1.0, 2.0), weights=weights)
+    with pytest.raises(ParameterError, match=f"got {got}"):
+        checked_weights(weights[None], (1, 2, 81))
+    assert checked_weights(np.ones((1, 2, 81), int), (1, 2, 81)).dtype == float
