@@ -129,6 +129,13 @@ def _valid_samples(code: int, fail: np.ndarray) -> int:
     return int(fail[1]) + 1 if int(fail[3]) > 0 else 0
 
 
+def _loading_message(mod, plant: Plant) -> str:
+    """What the first call of a plant's loop in a process does, for the progress line."""
+    return (f"loading the compiled loop of {plant.name} (compiled once, cached)"
+            if loop_cached(mod) else f"compiling the closed loop of {plant.name} (the first "
+            "run of a new plant: seconds to a minute, then cached)")
+
+
 def _as_python(t_final, dt, substeps, band, divergence_bound):
     """The checked run options as Python floats and int: the compiled loop is specialised on
     its argument types, so a numpy float32 (or int64 band) would compile it once more."""
@@ -251,10 +258,7 @@ def simulate(
     if not mod.run.signatures:
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
-        what = (f"loading the compiled loop of {plant.name} (compiled once, cached)"
-                if loop_cached(mod) else f"compiling the closed loop of {plant.name} (the first "
-                "run of a new plant: seconds to a minute, then cached)")
-        with activity(what):
+        with activity(_loading_message(mod, plant)):
             traced_run(mod, arr, tables._replace(n_steps=0), x.copy(), xs.copy(), dr.copy(),
                        dl.copy(), v.copy(), band=band, divergence_bound=divergence_bound)
     run = traced_run(mod, arr, tables, x, xs, dr, dl, v, band=band,
@@ -381,6 +385,12 @@ def simulate_batch(
     # cases at a time bounds their memory.
     n_records = min(n_steps, RECORD_LOWS)
     chunk = max(1, RECORD_BYTES // max(1, 12 * n_loops * n_records))
+    if not getattr(mod.run, "signatures", True):
+        # First call in this process: load (or compile) the machine code outside the timing,
+        # as simulate does, with a zero-step case of the same types.
+        with activity(_loading_message(mod, plant)):
+            run(x0[:1], weights[:1], np.zeros(1, np.int64),
+                np.ascontiguousarray(layer0[None]), False, n_records)
     parts = []
     for a in range(0, B, chunk):
         rows = slice(a, min(a + chunk, B))
