@@ -158,6 +158,10 @@ BAD = [
      "fvsafc simulate: error: unrecognized arguments: --seeds 2"),
     # show: the file it writes
     (["show", "example1", "--save", ""], "--save: must be a path, got ''"),
+    (["show", "example1", "--force"], "--force overwrites the file of --save; add --save FILE"),
+    # A template that may hold the user's edits is not written over (--force does).
+    (["show", "example1", "--save", "{txt}"], "the file exists (it may hold your edits); give "
+     "another name, or add --force to overwrite it"),
     # sweep: the file, counts, the store, the summary folder, the scheduler
     (["sweep", "{tmp}/missing.toml"], "no such file"),
     (["sweep", "{dir}"], "is a directory"),

@@ -43,6 +43,10 @@ def test_show_writes_an_example_that_runs_bit_for_bit_as_the_example(tmp_path, n
     assert main(argv) == 0
     text = path.read_text()
     assert "example =" not in text            # a user plant, every expression written out
+    # Edited, the file is kept by a second --save, and replaced with --force.
+    path.write_text(text + "# edited\n")
+    assert main(argv) == 2 and path.read_text().endswith("# edited\n")
+    assert main([*argv, "--force"]) == 0 and path.read_text() == text
     cfg = load_experiment(path).resolve({}, 0)
     cfg["simulation"]["t_final"] = 0.6        # past the step's start would need 5 s: see d
     ours = simulate_config(cfg)

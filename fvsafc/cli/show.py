@@ -26,7 +26,10 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", default="nominal", choices=variants,
                    help="Example 1 scenario (Figs. 2-4) (default: %(default)s)")
     p.add_argument("--save", metavar="FILE", default=None, type=_args.path,
-                   help="write the file there instead of printing it")
+                   help="write the file there instead of printing it (an existing file is "
+                        "kept: it may hold your edits; --force overwrites it)")
+    p.add_argument("--force", action="store_true",
+                   help="with --save: overwrite an existing file")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +55,13 @@ def run(args: argparse.Namespace) -> int:
         raise _args.UsageError(f"--variant {args.variant!r}: not a variant of {args.example} "
                                f"(its variants: {', '.join(spec.variants)})")
     out = _args.output_file("--save", args.save) if args.save else None
+    if args.force and out is None:
+        raise _args.UsageError("--force overwrites the file of --save; add --save FILE")
+    if out is not None and out.exists() and not args.force:
+        # A template is written to be edited: writing it again over the same path would
+        # silently undo the edits.
+        raise _args.UsageError(f"--save {str(args.save)!r}: the file exists (it may hold your "
+                               f"edits); give another name, or add --force to overwrite it")
     header = (f"# {spec.description}\n# `fvsafc show {args.example}"
               + (f" --variant {args.variant}" if args.variant != "nominal" else "")
               + "`: the built-in example as an experiment file (docs/experiment-files.md).\n"

@@ -540,6 +540,17 @@ def check_filter_times(controllers: Sequence[LoopController], dt: float) -> None
     shrinks by ``1 - dt/Tf`` per step, so ``Tf <= dt/2`` never settles (at ``dt/2``) or grows
     geometrically (below), and the run diverges through eps of (14).
 
+    Parameters
+    ----------
+    controllers : sequence of LoopController
+        One per loop; only loops with ``eps_source == "measured"`` are checked.
+    dt : float
+        Control period (s).
+
+    Returns
+    -------
+    None
+
     Raises
     ------
     ParameterError
