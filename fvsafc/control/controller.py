@@ -39,7 +39,7 @@ from fvsafc.model.plant import t as t_sym
 
 __all__ = ["LoopController", "ADAPTATIONS", "EPS_SOURCES", "OPEN_LOOP_PAIR", "fvsafc_controller",
            "sliding_controller", "fvsafc_gradient", "fvsafc_linear_reach", "linear_smc", "gd_fuzzy",
-           "open_loop", "gain_names", "check_admissible"]
+           "open_loop", "gain_names", "check_admissible", "check_filter_times"]
 
 #: Adaptation kinds and their codes in the compiled loop.
 ADAPTATIONS = {"none": 0, "terminal": 1, "gradient": 2}
@@ -492,3 +492,33 @@ def gd_fuzzy(c: float, K: float, gamma: float, reference: sp.Expr, *, Phi: float
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     return LoopController(name, "linear", "saturation", (c,), (K, Phi), reference, "gradient",
                           (gamma,), basis, basis, f_in, g_in, eps_source, filter_time)
+
+
+def check_filter_times(controllers: Sequence[LoopController], dt: float) -> None:
+    """Refuse a measured-eps loop whose dirty derivative is unstable at the control period.
+
+    The filter ``a = (q' - z)/Tf, z <- z + dt a`` is stepped once per period: its error
+    shrinks by ``1 - dt/Tf`` per step, so ``Tf <= dt/2`` never settles (at ``dt/2``) or grows
+    geometrically (below), and the run diverges through eps of (14).
+
+    Parameters
+    ----------
+    controllers : sequence of LoopController
+        One per loop; only loops with ``eps_source == "measured"`` are checked.
+    dt : float
+        Control period (s).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ParameterError
+        Naming the loop, the bound ``dt/2`` and the value.
+    """
+    for i, c in enumerate(controllers):
+        if c.eps_source == "measured" and not c.filter_time > 0.5 * dt:
+            raise ParameterError(f"loop {i + 1}: filter_time of the measured eps must be > "
+                                 f"dt/2 = {0.5 * dt:g} s (its forward-Euler dirty derivative "
+                                 f"is unstable at or below it), got {c.filter_time:g}")

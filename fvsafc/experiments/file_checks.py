@@ -18,6 +18,7 @@ import sympy as sp
 from numba import get_num_threads
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.control.controller import check_filter_times
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.experiments import config
 from fvsafc.experiments.build import Built, build, build_controllers, n_rules
@@ -33,12 +34,7 @@ from fvsafc.simulation.budget import (
     sweep_time_limit_s,
     typical_run_seconds,
 )
-from fvsafc.simulation.setup import (
-    check_filter_times,
-    control_grid,
-    reference_table,
-    time_tables,
-)
+from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 
 __all__ = ["check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
            "check_time_functions", "check_ceilings", "build_checked"]

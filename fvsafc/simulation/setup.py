@@ -24,6 +24,7 @@ from fvsafc.control.controller import (
     OPEN_LOOP_PAIR,
     LoopController,
     check_admissible,
+    check_filter_times,
 )
 from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
 from fvsafc.model.plant import Plant, check_expression
@@ -35,7 +36,6 @@ from fvsafc.simulation.time_functions import on_grid, time_function
 __all__ = ["RunTables", "run_tables", "control_grid", "loop_arrays", "time_tables",
            "reference_table", "scenario_tables",
            "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
-           "check_filter_times",
            "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
@@ -531,36 +531,6 @@ def random_streams(seed: int):
 def _reference_functions(reference: sp.Expr):
     """(xd, xd', xd'') as numpy functions of t, by symbolic differentiation (Assumption 1)."""
     return tuple(time_function(sp.diff(reference, t_sym, j)) for j in range(3))
-
-
-def check_filter_times(controllers: Sequence[LoopController], dt: float) -> None:
-    """Refuse a measured-eps loop whose dirty derivative is unstable at the control period.
-
-    The filter ``a = (q' - z)/Tf, z <- z + dt a`` is stepped once per period: its error
-    shrinks by ``1 - dt/Tf`` per step, so ``Tf <= dt/2`` never settles (at ``dt/2``) or grows
-    geometrically (below), and the run diverges through eps of (14).
-
-    Parameters
-    ----------
-    controllers : sequence of LoopController
-        One per loop; only loops with ``eps_source == "measured"`` are checked.
-    dt : float
-        Control period (s).
-
-    Returns
-    -------
-    None
-
-    Raises
-    ------
-    ParameterError
-        Naming the loop, the bound ``dt/2`` and the value.
-    """
-    for i, c in enumerate(controllers):
-        if c.eps_source == "measured" and not c.filter_time > 0.5 * dt:
-            raise ParameterError(f"loop {i + 1}: filter_time of the measured eps must be > "
-                                 f"dt/2 = {0.5 * dt:g} s (its forward-Euler dirty derivative "
-                                 f"is unstable at or below it), got {c.filter_time:g}")
 
 
 def run_tables(plant: Plant, controllers: Sequence[LoopController], t_final: float, dt: float,
