@@ -486,6 +486,15 @@ DIVERGING = (USER_PLANT.replace('f = ["-9.8*sin(x1) - 0.2*x1dot"]', 'f = ["50*x1
              + "[simulation]\nt_final = 2.0\ndivergence_bound = 1.0\n")
 
 
+def test_a_divergence_bound_the_initial_state_exceeds_is_refused_at_its_key():
+    # It was read, and every run then stopped "diverged at t = 0".
+    with pytest.raises(ExperimentError, match=r"simulation\.divergence_bound: must bound the "
+                       r"initial state .* \|x0\| of x1 is 0\.5, got 0\.4"):
+        parse_experiment(USER_PLANT + "[simulation]\ndivergence_bound = 0.4\n")
+    # At |x0| itself the state is within the bound.
+    parse_experiment(USER_PLANT + "[simulation]\ndivergence_bound = 0.5\n")
+
+
 def test_a_diverged_simulate_still_writes_its_figures_and_traces_up_to_the_failure(tmp_path,
                                                                                    capsys):
     # They were not written at all, leaving nothing to inspect.

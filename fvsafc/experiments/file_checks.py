@@ -205,7 +205,8 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
 
     A delay that is negative, grows as fast as time, or is shorter than the integration step
     somewhere on [0, t_final], a disturbance or a reference (xd, xd', xd'') that is not finite
-    there, and a measured-eps filter time of dt/2 or less (an unstable dirty derivative) are
+    there, a measured-eps filter time of dt/2 or less (an unstable dirty derivative), and a
+    divergence bound that the initial state already exceeds (the run would stop at t = 0) are
     refused here (after the memory check, which bounds the grid) instead of at the first run,
     so that every command (``bound`` and ``report`` compute s(0) from the reference before any
     run) names the key.
@@ -222,9 +223,18 @@ def check_time_functions(ck: Checker, exp: Experiment, built: Built) -> None:
     Raises
     ------
     ExperimentError
-        At ``plant.tau``, ``plant.d``, ``controller.reference`` or ``controller.filter_time``.
+        At ``plant.tau``, ``plant.d``, ``controller.reference``, ``controller.filter_time`` or
+        ``simulation.divergence_bound``.
     """
     sim = exp.config["simulation"]
+    x0 = built.plant.x0
+    j = max(range(len(x0)), key=lambda i: abs(x0[i]))
+    if not abs(x0[j]) <= sim["divergence_bound"]:
+        name = state_names(built.plant.n_loops)[j]
+        raise ck.fail("simulation.divergence_bound",
+                      f"must bound the initial state (a run stops once a state leaves it, here "
+                      f"at t = 0): |x0| of {name} is {abs(x0[j]):g}, got "
+                      f"{sim['divergence_bound']:g}")
     n_steps, h = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
     plant = built.plant.sampled_data_form(h)
     try:
