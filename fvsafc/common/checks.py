@@ -6,7 +6,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 
-__all__ = ["real_number", "boolean", "sequence"]
+__all__ = ["real_number", "positive_number", "boolean", "sequence"]
 
 
 def real_number(name: str, value) -> float:
@@ -38,6 +38,32 @@ def real_number(name: str, value) -> float:
         except (TypeError, ValueError):
             pass
     raise ParameterError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
+
+
+def positive_number(name: str, value) -> float:
+    """``value`` as a finite float > 0 (a band, a width): :func:`real_number`, then the range.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value given.
+
+    Returns
+    -------
+    float
+        The value.
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be a finite number > 0, got <value>"``.
+    """
+    number = real_number(name, value)
+    if not (np.isfinite(number) and number > 0):
+        raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
+    return number
 
 
 def boolean(name: str, value) -> bool:

@@ -14,6 +14,7 @@ import math
 import re
 from collections.abc import Mapping
 
+import numpy as np
 import sympy as sp
 from numba import get_num_threads
 
@@ -180,8 +181,6 @@ def _check_draw_range(ck: Checker, exp: Experiment, path: str, spec: dict) -> No
     ExperimentError
         Naming the draw, for a range beyond the float range (numpy cannot draw from it).
     """
-    import numpy as np
-
     if "uniform" in spec:
         lo, hi = (np.asarray(v, float) for v in spec["uniform"])
         key, given = f"sweep.random.{path!r}.uniform", spec["uniform"]

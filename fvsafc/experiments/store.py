@@ -81,6 +81,7 @@ __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHE
            "StoreNotAStore", "StoreDamaged", "StoreReadOnly", "StoreEmpty", "check_schema",
            "open_read_only", "read_rows", "code_digest"]
 
+
 def code_digest() -> str:
     """Digest of the code a sweep's results come from, recorded in its store.
 

@@ -268,16 +268,17 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
     n_loops = exp.config["plant"]["loops"]
+    code = code_digest()
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
-                          "cases": exp.case_set, "code": code_digest()})
+                          "cases": exp.case_set, "code": code})
     except (StoreReadOnly, StoreBusy) as refused:  # a finished store needs no writing
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
             db.close()
             raise refused from None
-    db.refuse_other_code(code_digest(), pending=_count_done(exp, db, limit) < total)
+    db.refuse_other_code(code, pending=_count_done(exp, db, limit) < total)
     # The stored cases count as done from the start, so the rate and ETA cover the rest only.
     already = _count_done(exp, db, limit) if progress_enabled() else 0
     with db, progress_bar(total, exp.name, unit="case", initial=already) as shown:

@@ -126,7 +126,6 @@ def output_units(result, unit, n_loops: int) -> list[str]:
     return loop_units(unit, n_loops)
 
 
-
 def signal_table(result, *, unit: str | None = None) -> tuple[dict[str, np.ndarray],
                                                               dict[str, str]]:
     """Every trace of a run as named 1-D columns, with their units.

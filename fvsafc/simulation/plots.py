@@ -16,7 +16,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fvsafc.common.checks import real_number, sequence
+from fvsafc.common.checks import positive_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit
@@ -176,10 +176,7 @@ def run_band(result, band: float | None = None) -> float:
         For a ``band`` that is not a finite number > 0.
     """
     if band is not None:
-        value = real_number("band", band)
-        if not (np.isfinite(value) and value > 0):
-            raise ParameterError(f"band must be a finite number > 0, got {band!r}")
-        return value
+        return positive_number("band", band)
     own = getattr(getattr(result, "metrics", None), "band", None)
     return float(own) if own is not None else DEFAULT_BAND
 

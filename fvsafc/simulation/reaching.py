@@ -159,12 +159,13 @@ def _entry_index(s: np.ndarray, delta: float) -> int:
     return int(np.argmax(inside)) if inside.any() else -1
 
 
-def _fixed_points(s: np.ndarray, sup_after: np.ndarray, k1: float, k2: float, omega1: float,
-                  omega2: float, floor: float) -> tuple[np.ndarray, np.ndarray]:
-    """Every sample k with ``entry(delta(sup_after[k])) == k``, and the floored layer there.
+def _layer_map(s: np.ndarray, sup_after: np.ndarray, k1: float, k2: float, omega1: float,
+               omega2: float, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """The map of :func:`self_consistent_layer` at every sample at once.
 
-    The map of :func:`self_consistent_layer` at every sample at once: the first entry into a
-    layer delta is the first k where the running minimum of |s| is <= delta.
+    For a window starting at sample k, the floored layer ``delta_k`` of (33)-(34) with
+    ``D = sup_after[k]``, and the first sample with ``|s| <= delta_k`` (-1 if none): the first
+    k where the running minimum of |s| is <= delta_k.
     """
     from fvsafc.theory.bounds import boundary_layer
 
@@ -173,8 +174,7 @@ def _fixed_points(s: np.ndarray, sup_after: np.ndarray, k1: float, k2: float, om
                                                  sharp=False).delta, dtype=float), floor)[where]
     running_min = np.minimum.accumulate(np.abs(s))
     entry = np.searchsorted(-running_min, -delta, side="left")
-    fixed = np.flatnonzero(entry == np.arange(len(s)))
-    return fixed, delta[fixed]
+    return np.where(entry < len(s), entry, -1), delta
 
 
 def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
@@ -204,25 +204,24 @@ def self_consistent_layer(s, Delta, k1: float, k2: float, omega1: float,
 
     s = np.asarray(s, dtype=float)
     A = np.abs(np.asarray(Delta, dtype=float))
-    # sup |Delta| over [t_k, T_end] for every k, computed once.
+    # sup |Delta| over [t_k, T_end] for every k, and the map k -> entry(delta(D_k)), once.
     sup_after = np.maximum.accumulate(A[::-1])[::-1]
-    k, prev = 0, -1
+    entry, delta = _layer_map(s, sup_after, k1, k2, omega1, omega2, float(floor))
+    fixed = np.flatnonzero(entry == np.arange(len(s)))
+    k = 0
     for it in range(1, MAX_LAYER_ITERATIONS + 1):
-        D = float(sup_after[k])
-        lay = boundary_layer(D, k1, k2, omega1, omega2)
-        delta = max(float(lay.delta), float(floor))
-        entry = _entry_index(s, delta)
-        if entry < 0 or entry == k:
+        if entry[k] < 0 or entry[k] == k:
             # A layer entered at k is the fixed point; none entered: no layer of this run.
-            fixed, widths = _fixed_points(s, sup_after, k1, k2, omega1, omega2, float(floor))
-            return {"k": entry, "D": D, "delta": delta, "delta_D": float(lay.delta),
-                    "delta_sharp": float(lay.delta_sharp), "iterations": it,
-                    "fixed_points": int(fixed.size),
+            D = float(sup_after[k])
+            lay = boundary_layer(D, k1, k2, omega1, omega2)
+            return {"k": int(entry[k]), "D": D, "delta": float(delta[k]),
+                    "delta_D": float(lay.delta), "delta_sharp": float(lay.delta_sharp),
+                    "iterations": it, "fixed_points": int(fixed.size),
                     "k_latest": int(fixed[-1]) if fixed.size else -1,
-                    "delta_latest": float(widths[-1]) if fixed.size else None}
-        if entry < prev:   # cannot happen (monotone); guards the loop's termination
+                    "delta_latest": float(delta[fixed[-1]]) if fixed.size else None}
+        if entry[k] < k:   # cannot happen (monotone); guards the loop's termination
             raise RuntimeError("self-consistent layer: entry time moved back")
-        prev, k = k, entry
+        k = int(entry[k])
     raise RuntimeError(f"self-consistent layer: no fixed point after {MAX_LAYER_ITERATIONS} "
                        f"iterations (t_r still moving at sample {k})")
 

@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
-from fvsafc.common.checks import real_number
+from fvsafc.common.checks import positive_number, real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import (
     ADAPTATIONS,
@@ -134,9 +134,7 @@ def check_run_options(plant, band, divergence_bound, seed) -> None:
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant must be a Plant (fvsafc.get_example gives the "
                              f"paper's), got {type(plant).__name__} {plant!r}")
-    b = real_number("band", band)
-    if not (math.isfinite(b) and b > 0):
-        raise ParameterError(f"band must be a finite number > 0, got {band!r}")
+    positive_number("band", band)
     bound = real_number("divergence_bound", divergence_bound)
     if not bound > 0:
         raise ParameterError(f"divergence_bound must be > 0, got {divergence_bound!r}")
