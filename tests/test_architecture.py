@@ -110,9 +110,12 @@ def test_no_import_cycle_between_any_two_modules():
 
 def test_nothing_below_the_cli_imports_it():
     graph = _import_graph(_modules())
-    offenders = sorted(m for m, deps in graph.items() if not m.startswith("fvsafc.cli")
+    # fvsafc.__main__ (``python -m fvsafc``) is the one entry point above the CLI.
+    offenders = sorted(m for m, deps in graph.items()
+                       if not m.startswith("fvsafc.cli") and m != "fvsafc.__main__"
                        and any(d.startswith("fvsafc.cli") for d in deps))
     assert offenders == []
+    assert graph["fvsafc.__main__"] == {"fvsafc.cli"}
 
 
 def test_every_module_stays_under_the_size_of_one_role():

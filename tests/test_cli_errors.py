@@ -286,7 +286,8 @@ def test_a_write_that_fails_after_the_work_is_one_line(capsys):
     # itself fails. It was a traceback (sweep --export, falsify --save, simulate --save).
     assert call(["simulate", "example1", "--t-final", "0.01", "--save", "/proc/x.csv"]) == 2
     err = capsys.readouterr().err
-    assert err == "fvsafc simulate: error: cannot access '/proc/x.csv': No such file or directory\n"
+    assert err == ("fvsafc simulate: error: cannot access --save '/proc/x.csv': No such file or "
+                   "directory\n")
 
 
 def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
@@ -302,8 +303,9 @@ def test_other_exceptions_keep_their_traceback(monkeypatch, exc):
         main(["cache", "info"])
 
 
-def test_no_traceback_from_a_fresh_process(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "fvsafc.cli", "simulate", "nonexistent.toml"],
+@pytest.mark.parametrize("module", ["fvsafc", "fvsafc.cli"])
+def test_no_traceback_from_a_fresh_process(tmp_path, module):
+    proc = subprocess.run([sys.executable, "-m", module, "simulate", "nonexistent.toml"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

@@ -10,6 +10,7 @@ import pytest
 from conftest import QUICK_GAINS  # noqa: E402
 
 from fvsafc.cli import main
+from fvsafc.common.errors import ParameterError
 from fvsafc.control.registry import CONTROLLER_NAMES
 from fvsafc.examples.paper import get_example as examples_get
 from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
@@ -74,6 +75,19 @@ def test_plots_are_written(short_comparison, tmp_path):
     svg = plot_comparison(short_comparison, tmp_path / "svg", fmt="svg", yscales=("linear",))
     assert [p.name for p in svg] == ["example2-nominal-linear.svg", "example2-nominal-zoom.svg"]
     assert all(p.read_text().lstrip().startswith("<?xml") for p in svg)
+
+
+def test_a_quick_report_writes_the_whole_run_figure_alone(short_comparison, tmp_path,
+                                                         monkeypatch):
+    from fvsafc.studies.compare import QUICK_FIGURES
+
+    saved = []
+    monkeypatch.setattr("fvsafc.studies.compare.save_figure_atomic",
+                        lambda fig, path, **kw: saved.append(path.name))
+    plot_comparison(short_comparison, tmp_path, **QUICK_FIGURES)
+    assert saved == ["example2-nominal.png"]
+    with pytest.raises(ParameterError, match="zoom"):
+        plot_comparison(short_comparison, tmp_path, zoom=0.0)
 
 
 def test_comparison_is_one_row_of_panels_per_controller(short_comparison, tmp_path,

@@ -93,6 +93,15 @@ def test_edot_crossing_zero_has_no_finite_bound():
     assert out["no_bound"].startswith("no finite bound: e' = 0 at t = 0.5")
 
 
+def test_a_run_of_no_samples_or_of_mismatched_traces_is_named():
+    # It was an IndexError at s[0] (no samples) or a broadcast error deep in the layer search.
+    with pytest.raises(ValueError, match=r"t must have at least 1 sample\(s\), got 0"):
+        loop_reaching(LAW, [], [], [], [], [])
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ValueError, match=r"edot must have the shape of t, \(11,\), got \(10,\)"):
+        loop_reaching(LAW, t, np.ones_like(t), np.zeros_like(t), np.ones(10), np.ones_like(t))
+
+
 def test_a_loop_that_starts_inside_its_layer_has_no_ratio_and_says_why():
     # |Delta| = 60 over the whole run sizes a layer wider than |s(0)| = 0.2: t_r = 0, no
     # reaching phase; the ratio theta/T would be 0/0, which the report showed as nan.
@@ -292,33 +301,6 @@ def test_simulate_json_carries_the_reaching_object():
         assert r["applicable"] and r["reached"]
         assert 0.5 < r["ratio"] < 1.5
         assert r["layer"]["delta"] >= d["band"] and r["tail_layer"]["delta"] > 0
-
-
-@pytest.mark.slow
-def test_report_block_prints_the_library_figures(tmp_path):
-    from fvsafc.audit.traces import example_run
-    from fvsafc.report.builder import ReportConfig, _Context
-    from fvsafc.report.reaching_section import reaching_block
-    from fvsafc.simulation.reaching import reaching_report
-
-    ctx = _Context(ReportConfig(out=tmp_path, seeds=1, progress=lambda m: None))
-    text = reaching_block(ctx)
-    run, _ = example_run("example2", "nominal", 0)
-    want = reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
-                           floor=run.metrics.band)
-    got = ctx.data["reaching"]["example2"]["seed0"]
-    for w, g in zip(want, got):
-        assert g["ratio"] == w["ratio"] and g["layer"]["delta"] == w["layer"]["delta"]
-    row = next(ln for ln in text.splitlines() if ln.startswith("| example2 | 2 | "))
-    assert f"**{want[1]['ratio']:.4g}**" in row
-    figures = sorted((tmp_path / "figures").glob("reaching_theta_example?_loop?.png"))
-    assert len(figures) == 4 and all(p.read_bytes()[:4] == b"\x89PNG" for p in figures)
-    # The kept worst cases replay to the ratio their file's header records.
-    worst = ctx.data["reaching_worst_cases"]["analysis/experiments/pendulum_falsify_worst.toml"]
-    root = Path(__file__).resolve().parents[1]
-    first = (root / "analysis/experiments/pendulum_falsify_worst.toml").read_text().splitlines()[0]
-    recorded = float(first.split("theta_ratio ")[1].split(",")[0])
-    assert worst[0]["ratio"] == pytest.approx(recorded, rel=1e-3)
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,6 +35,13 @@ def test_report_has_every_section_and_its_figures(quick_report):
         path = out / rel
         assert path.exists() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", rel
     assert any("done in" in m for m in msgs)  # progress is shown per stage
+    # Every figure written is shown, and a quick report draws one comparison per variant.
+    assert sorted(str(p.relative_to(out)) for p in out.glob("figures/**/*.png")) == sorted(figures)
+    assert sorted(f for f in figures if "/compare_" in f) == [
+        f"figures/compare_{name}.png" for name in ("example1/example1-nominal",
+                                                   "example1/example1-step",
+                                                   "example1/example1-varying",
+                                                   "example2/example2-nominal")]
 
 
 def test_report_tables_are_the_library_results(quick_report):
@@ -72,6 +80,31 @@ def test_two_runs_give_identical_numbers(quick_report, tmp_path):
                                               sorted(out.glob("figures/**/*.png"))),
                  *(str(p.relative_to(out)) for p in sorted(out.glob("certificates/*")))):
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+
+
+def test_reaching_block_prints_the_library_figures(quick_report):
+    from fvsafc.audit.traces import example_run
+    from fvsafc.simulation.reaching import reaching_report
+
+    out, index, _ = quick_report
+    data = json.loads((out / "data.json").read_text())
+    run, _ = example_run("example2", "nominal", 0)
+    want = reaching_report(run.laws, run.t, run.s, run.e, run.edot, run.eps,
+                           floor=run.metrics.band)
+    got = data["reaching"]["example2"]["seed0"]
+    assert len(got) == len(want) == 2
+    for w, g in zip(want, got):
+        assert g["ratio"] == w["ratio"] and g["layer"]["delta"] == w["layer"]["delta"]
+    row = next(ln for ln in index.read_text().splitlines() if ln.startswith("| example2 | 2 | "))
+    assert f"**{want[1]['ratio']:.4g}**" in row
+    figures = sorted((out / "figures").glob("reaching_theta_example?_loop?.png"))
+    assert len(figures) == 4 and all(p.read_bytes()[:4] == b"\x89PNG" for p in figures)
+    # The kept worst cases replay to the ratio their file's header records.
+    name = "analysis/experiments/pendulum_falsify_worst.toml"
+    worst = data["reaching_worst_cases"][name]
+    first = (Path(__file__).resolve().parents[1] / name).read_text().splitlines()[0]
+    recorded = float(first.split("theta_ratio ")[1].split(",")[0])
+    assert worst[0]["ratio"] == pytest.approx(recorded, rel=1e-3)
 
 
 def test_ledger_is_written_with_a_verdict_per_claim(quick_report):

@@ -47,3 +47,18 @@ def test_a_quantity_without_a_value_is_not_called_never():
         lines = metrics_table(one, [0.005, 0.005], units)
         assert _row(lines, "chattering").split()[-2:] == ["n/a", "n/a"], lines
         assert _row(lines, "reach |s|").split()[-2:] == ["never", "never"], lines
+
+
+def test_a_settle_time_in_the_runs_last_tenth_is_marked_and_explained():
+    # Inside the band only from 9.2 s of a 10-s run: the run cannot tell that it stays there.
+    late = SimpleNamespace(**{**vars(METRICS), "settle_time": {"e": [9.2, 0.305],
+                                                               "edot": [8.9, 0.401],
+                                                               "s": [float("inf"), 0.213]}})
+    lines = metrics_table(late, [0.005, 0.005], "rad", 10.0)
+    assert _row(lines, "settle |e| <= band [s]").split()[-2:] == ["9.2*", "0.305"]
+    assert _row(lines, "settle |e'| <= band [s]").split()[-2:] == ["8.9", "0.401"]
+    assert _row(lines, "settle |s| <= band [s]").split()[-2:] == ["never", "0.213"]
+    assert lines[-1].startswith("* inside the band only over the run's last 10% or less")
+    # The same times in a 100-s run are early: no mark, no note.
+    early = metrics_table(late, [0.005, 0.005], "rad", 100.0)
+    assert "*" not in "\n".join(early) and len(early) == len(lines) - 1

@@ -379,7 +379,12 @@ def test_summaries_heatmaps_reaching_and_worst_cases(small, tmp_path):
     figs = {Path(f).name for f in out["figures"]}
     assert {"heatmap_rms.png", "heatmap_settle_e.png", "heatmap_max_abs_u.png"} <= figs
     assert json.loads((tmp_path / "summary" / "summary.json").read_text())["cases"] == 12
-    assert "| rms_worst_loop |" in (tmp_path / "summary" / "worst_cases.md").read_text()
+    # Example 1's loops are in rad and its surface (2) in the unit of e: every metric names it.
+    assert out["units"] == {"rms": "rad", "rms_worst_loop": "rad", "settle_e": "s",
+                            "max_abs_u": "rad/s^2", "delta": "rad", "reaching_ratio": ""}
+    assert hm["units"] == out["units"]
+    table = (tmp_path / "summary" / "worst_cases.md").read_text()
+    assert "| rms_worst_loop [rad] |" in table and "| reaching_ratio |" in table
     # Written atomically: no temporary file is left beside them.
     assert not [p.name for p in (tmp_path / "summary").iterdir() if p.name.startswith(".")]
 
@@ -536,3 +541,17 @@ def test_a_store_of_other_code_is_refused_for_resuming_and_read_when_finished(sm
     with sqlite3.connect(store) as db:                                # its own: resumed
         db.execute("INSERT INTO meta VALUES ('code', ?)", (code,))
     assert run_sweep(small, store=store).cases_done == 12
+
+
+def test_a_metric_has_a_unit_only_where_every_loop_shares_it():
+    from fvsafc.experiments.sweep_units import metric_units
+
+    # Linear surfaces s = e' + c e: the layer delta is in the unit of e'.
+    assert metric_units({"output": ["m", "m"], "surface_per_s": [1, 1]}, 2)["delta"] == "m/s"
+    # Loops in rad and m: a worst-loop value has no one unit; surfaces (2) and linear differ.
+    mixed = metric_units({"output": ["rad", "m"], "surface_per_s": [0, 1]}, 2)
+    assert (mixed["rms"], mixed["max_abs_u"], mixed["delta"]) == ("", "", "")
+    # One loop without a unit, and a store written before units were recorded.
+    assert metric_units({"output": ["m", ""], "surface_per_s": [0, 0]}, 2)["rms"] == ""
+    assert metric_units(None, 2) == {"rms": "", "rms_worst_loop": "", "settle_e": "s",
+                                     "max_abs_u": "", "delta": "", "reaching_ratio": ""}

@@ -40,3 +40,18 @@ def test_a_large_grid_names_only_the_uncoloured_cells(tmp_path, monkeypatch):
                             "mean_of_worst_loop": {"rms": grid.tolist()}}}
     sweep_figures.summary_figures(summary, [np.array([])], tmp_path)
     assert texts["heatmap_rms.png"] == ["never"]
+
+
+def test_a_heatmap_names_its_metrics_unit_in_title_and_colour_bar(tmp_path, monkeypatch):
+    labels = {}
+    monkeypatch.setattr(sweep_figures, "save_figure_atomic", lambda fig, path, **kw: labels.update(
+        {path.name: [ax.get_title() or ax.get_ylabel() for ax in fig.axes]}))
+    summary = {"heatmaps": {"x": "a", "y": "b", "x_values": [1, 2], "y_values": [1, 2],
+                            "mean_of_worst_loop": {"max_abs_u": [[1.0, 2.0], [3.0, 4.0]],
+                                                   "rms": [[1.0, 2.0], [3.0, 4.0]]},
+                            "units": {"max_abs_u": "rad/s^2", "rms": ""}}}
+    sweep_figures.summary_figures(summary, [np.array([])], tmp_path)
+    # The panel's title, then the colour bar's label; no unit stated, none printed.
+    assert labels["heatmap_max_abs_u.png"] == ["max_abs_u [rad/s^2] (mean over seeds, worst loop)",
+                                               "max_abs_u [rad/s^2]"]
+    assert labels["heatmap_rms.png"] == ["rms (mean over seeds, worst loop)", "rms"]

@@ -75,10 +75,21 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     return parser, runners
 
 
-def _os_error_line(exc: OSError) -> str:
-    """``cannot access 'PATH': REASON`` for an OSError on a file (both paths if two)."""
+def _os_error_line(exc: OSError, args: argparse.Namespace | None = None) -> str:
+    """``cannot access [OPTION] 'PATH': REASON`` for an OSError on a file (both paths if two).
+
+    The option is named where the path is the value the command line gave one (``--save
+    /proc/x.csv``), so that the user knows which argument to change.
+    """
     reason = exc.strerror or str(exc)
     paths = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)
+    parser = getattr(args, "_command_parser", None)
+    for action in getattr(parser, "_actions", ()):
+        value = getattr(args, action.dest, None)
+        if (action.option_strings and isinstance(value, str | os.PathLike)
+                and isinstance(exc.filename, str | os.PathLike)
+                and os.fspath(value) == os.fspath(exc.filename)):
+            return f"cannot access {action.option_strings[-1]} {paths}: {reason}"
     return f"cannot access {paths}: {reason}"
 
 
@@ -95,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     - a :class:`~fvsafc.common.errors.ParameterError` escaping a command (an inadmissible
       gain, a malformed experiment file...): ``fvsafc COMMAND: MESSAGE``, exit status 2;
     - an :class:`OSError` on a file (it names a path: an unreadable input, a full disk):
-      ``fvsafc COMMAND: error: cannot access 'PATH': REASON``, exit status 2;
+      ``fvsafc COMMAND: error: cannot access [OPTION] 'PATH': REASON`` (the option whose
+      value the path is, if any), exit status 2;
     - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130;
     - stdout closed by its reader (``fvsafc ... | head``): nothing more, exit status 141.
 
@@ -152,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.filename is None:
             raise
-        _say(f"{prog}: error: {one_line(_os_error_line(exc))}")
+        _say(f"{prog}: error: {one_line(_os_error_line(exc, args))}")
         return 2
     except KeyboardInterrupt:
         _say(f"{prog}: interrupted")

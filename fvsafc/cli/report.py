@@ -26,7 +26,8 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, type=_args.path, metavar="DIR",
                    help="output folder (default: reports/, or reports/NAME/ for a plant NAME)")
     p.add_argument("--quick", action="store_true",
-                   help="fewer seeds, the ci ledger profile and shorter tuning (for CI)")
+                   help="fewer seeds, the ci ledger profile, shorter tuning and one comparison "
+                        "figure per variant (for CI)")
     p.add_argument("--seeds", type=_args.count, default=None,
                    help="seeds per configuration (default: 10 for the paper's report, 5 for "
                         "a plant)")

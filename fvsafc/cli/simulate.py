@@ -143,7 +143,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     for line in header:
         print(line)
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
-    for line in metrics_table(res.metrics, res.delta, res.units):
+    for line in metrics_table(res.metrics, res.delta, res.units, float(res.t[-1])):
         print(line)
     for path in out.get("plots", []):
         print(f"wrote {path}")
@@ -152,7 +152,12 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     return 0
 
 
-def metrics_table(m, delta, units) -> list[str]:
+#: A settle time later than this share of the run is marked: inside for its last tenth or less,
+#: the run shows no more than that the signal was inside when it stopped.
+LATE_SETTLE_SHARE = 0.9
+
+
+def metrics_table(m, delta, units, t_end: float | None = None) -> list[str]:
     """The lines of simulate's metrics table, one column per loop.
 
     Parameters
@@ -163,6 +168,9 @@ def metrics_table(m, delta, units) -> list[str]:
         The layer of each loop's reach time (delta (33)-(34), never below the band; Phi).
     units : str, sequence of str or None
         The outputs' units (:func:`fvsafc.common.formatting.loop_units`).
+    t_end : float, optional
+        The run's last sample time: a settle time after :data:`LATE_SETTLE_SHARE` of it is
+        marked ``*`` and explained below the table.
 
     Returns
     -------
@@ -190,10 +198,16 @@ def metrics_table(m, delta, units) -> list[str]:
     # A time that does not exist was never reached; a quantity without a value (the
     # total variation of a run of one sample) is not available: "n/a", not "never".
     value = lambda x: fmt(x, none="n/a")  # noqa: E731
+    def late(name: str, x: float) -> bool:
+        return (t_end is not None and name.startswith("settle")
+                and LATE_SETTLE_SHARE * t_end < x <= t_end)
+
+    marked = False
     for name, vals, powers in rows:
         if powers is None:
             names.append(name)
-            cells.append([fmt(x) for x in vals])
+            cells.append([fmt(x) + ("*" if late(name, x) else "") for x in vals])
+            marked = marked or any(late(name, x) for x in vals)
         elif same or not any(units):
             names.append(in_unit(name, same, powers[0], power=powers[1]))
             cells.append([value(x) for x in vals])
@@ -209,6 +223,9 @@ def metrics_table(m, delta, units) -> list[str]:
     lines = [f"{'metric':<{wide}} " + "  ".join(f"{h:<{width}}" for h in heads).rstrip()]
     for name, line in zip(names, cells):
         lines.append(f"{name:<{wide}} " + "  ".join(f"{c:<{width}}" for c in line).rstrip())
+    if marked:
+        lines.append(f"* inside the band only over the run's last {1 - LATE_SETTLE_SHARE:.0%} "
+                     "or less: a longer run (--t-final) tells whether it stays")
     return lines
 
 

@@ -48,6 +48,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_json_atomic, write_text_atomic
+from fvsafc.common.formatting import in_unit
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.common.progress import enabled as progress_enabled
 from fvsafc.experiments.experiment import (
@@ -76,6 +77,7 @@ from fvsafc.experiments.sweep_reaching import (
     reaching_summary,
     worst_cases_lines,
 )
+from fvsafc.experiments.sweep_units import metric_units, units_info
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
@@ -272,7 +274,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
-                          "cases": exp.case_set, "code": code})
+                          "cases": exp.case_set, "code": code, "units": units_info(exp)})
     except (StoreReadOnly, StoreBusy) as refused:  # a finished store needs no writing
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
@@ -417,8 +419,10 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     -------
     dict
         ``experiment``, ``cases``, ``failed``, ``diverged``, ``invalid``, ``statuses``,
-        ``loops``, ``per_loop``, ``invalid_cases`` (the first ``top``), ``worst_rms``,
-        ``worst_reaching_ratio``, ``heatmaps``, ``reaching_n_time`` and ``figures``.
+        ``loops``, ``units`` (of each metric, shared by the loops; "" where not stated or
+        where the loops' differ), ``per_loop``, ``invalid_cases`` (the first ``top``),
+        ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps``, ``reaching_n_time`` and
+        ``figures``.
 
     Raises
     ------
@@ -436,6 +440,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
                  "loops": n_loops, "per_loop": [], "invalid_cases": [
                      {k: r[k] for k in ("case_index", "seed", "params", "message")}
                      for r in rows if r["status"] == STATUS_INVALID][:top]}
+    units = out["units"] = metric_units(json.loads(meta.get("units", "null")), n_loops)
     if not ok:
         return _write_summary(out, out_dir, [])
     worst_rms = _worst_over_loops(np.stack([_column(ok, "rms", i) for i in range(n_loops)]))
@@ -475,7 +480,7 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
-        out["heatmaps"] = _heatmaps(ok, n_loops, x, y)
+        out["heatmaps"] = _heatmaps(ok, n_loops, x, y) | {"units": units}
     out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
     return _write_summary(out, out_dir, ratios)
 
@@ -520,7 +525,8 @@ def _worst_table(summary: dict) -> str:
     for name, score in (("worst_rms", "rms_worst_loop"),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
-        lines += ["", f"## by {score}", "", f"| {score} | case | seed | params | drawn |",
+        head = in_unit(score, summary.get("units", {}).get(score, ""))
+        lines += ["", f"## by {score}", "", f"| {head} | case | seed | params | drawn |",
                   "| --- | --- | --- | --- | --- |"]
         for r in rows:
             fmt = lambda d: ", ".join(  # noqa: E731

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.formatting import in_unit
 from fvsafc.experiments.sweep_reaching import reaching_figures
 
 __all__ = ["summary_figures"]
@@ -53,8 +54,9 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             ax.set_yticks(range(len(hm["y_values"])), [f"{v:g}" for v in hm["y_values"]])
             ax.set_xlabel(hm["x"])
             ax.set_ylabel(hm["y"])
-            ax.set_title(f"{metric} (mean over seeds, worst loop)")
-            fig.colorbar(im, ax=ax)
+            label = in_unit(metric, hm.get("units", {}).get(metric, ""))
+            ax.set_title(f"{label} (mean over seeds, worst loop)")
+            fig.colorbar(im, ax=ax, label=label)
             _label_cells(ax, data)
             path = out_dir / f"heatmap_{metric}.png"
             save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")

@@ -55,8 +55,9 @@ class ReportConfig:
     out : Path
         Folder of ``index.md``, ``data.json``, the ledger and ``figures/``.
     quick : bool
-        Fewer seeds (at most 2), a shorter spring-constant study and the ``ci`` ledger profile
-        (for CI); otherwise the ``thorough`` profile.
+        Fewer seeds (at most 2), a shorter spring-constant study, the ``ci`` ledger profile and
+        one comparison figure per variant (:data:`fvsafc.studies.compare.QUICK_FIGURES`), for
+        CI; otherwise the ``thorough`` profile.
     seeds : int
         Seeds 0 .. seeds-1 of the Example 1 and 2 runs and the comparison.
     spring_k : tuple of float
@@ -387,6 +388,7 @@ def _claims_from_comparison(ex1, ex2) -> list[str]:
 
 def _section_baselines(ctx: _Context) -> str:
     from fvsafc.studies.compare import (
+        QUICK_FIGURES,
         compare,
         format_linear_checks,
         format_table,
@@ -418,7 +420,8 @@ def _section_baselines(ctx: _Context) -> str:
         if res.linear_checks is not None:
             lines += ["Linear robustness of the tuned linear SMC (python-control):", "",
                       format_linear_checks(res), ""]
-        for path in plot_comparison(res, ctx.fig_dir / f"compare_{example}"):
+        for path in plot_comparison(res, ctx.fig_dir / f"compare_{example}",
+                                    **QUICK_FIGURES if ctx.config.quick else {}):
             lines.append(f"![{example} {path.stem}]({ctx.rel(path)})")
         lines.append("")
     claims = _claims_from_comparison(results["example1"], results["example2"])

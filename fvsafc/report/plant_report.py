@@ -17,8 +17,8 @@ the page):
    budget (:mod:`fvsafc.studies.tuning`) and compared over the seeds;
 6. reproducibility -- the file's digest, the commands, versions and seeds.
 
-``quick`` (CI, a first look) uses 2 seeds, the ``ci`` ledger profile and tuning runs of at
-most 2 s.
+``quick`` (CI, a first look) uses 2 seeds, the ``ci`` ledger profile, tuning runs of at
+most 2 s and one comparison figure per variant (the whole run, symmetric-log axes).
 """
 
 from __future__ import annotations
@@ -337,7 +337,13 @@ def _ledger(ctx: _Ctx) -> str:
 
 
 def _baselines(ctx: _Ctx) -> str:
-    from fvsafc.studies.compare import compare, format_table, format_tuning_table, plot_comparison
+    from fvsafc.studies.compare import (
+        QUICK_FIGURES,
+        compare,
+        format_table,
+        format_tuning_table,
+        plot_comparison,
+    )
 
     subject = ctx.subject
     t_final = float(subject.run.get("t_final", 10.0))
@@ -348,7 +354,7 @@ def _baselines(ctx: _Ctx) -> str:
                      eps_source=subject.eps_source, tuning_t_final=tuning_t,
                      tuning_settings=QUICK_SEARCH_SETTINGS if ctx.config.quick
                      else SEARCH_SETTINGS)
-    paths = plot_comparison(result, ctx.fig_dir)
+    paths = plot_comparison(result, ctx.fig_dir, **QUICK_FIGURES if ctx.config.quick else {})
     data = result.as_dict()
     ctx.data["comparison"] = data
     rank = rms_rank(data)

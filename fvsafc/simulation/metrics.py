@@ -198,7 +198,8 @@ class MetricSpec:
         Attribute of :class:`Metrics` and of ``BatchResult``, prefix of the store columns.
     unit : str
         ``[x]`` is the unit of the loop's output (rad in Example 1, m in Example 2), ``[u]``
-        that of its control.
+        that of its control, ``[surface]`` that of its surface s: ``[x]`` for (2), ``[x]/s``
+        for the linear and terminal surfaces (:func:`fvsafc.simulation.reaching.surface_per_s`).
     description : str
         What the metric measures.
     computation : str
@@ -278,7 +279,7 @@ METRICS: tuple[MetricSpec, ...] = (
                ("max_abs_eps_tail",),
                lambda c: max_abs_tail(c.t, c.eps, c.tail_start),
                lambda c: c.col("max_abs_eps_tail")),
-    MetricSpec("delta", "[x]/s", "boundary layer of the reaching time: (33)-(34) with "
+    MetricSpec("delta", "[surface]", "boundary layer of the reaching time: (33)-(34) with "
                "D = max_abs_eps_tail for a two-power law (at least the band), Phi for a "
                "saturation law, the band otherwise",
                "reaching_layer of max_abs_eps_tail (the same call for traces and streams)",

@@ -356,15 +356,18 @@ def loop_reaching(law: LoopLaw, t, s, e, edot, Delta, *, tail_start: float | Non
         ``tail_layer``; ``inside_at_start`` when |s(0)| already lies in the layer (t_r = 0,
         T_to_delta = 0: the run does not exercise (32), and ``ratio`` is None).
     """
-    from fvsafc.simulation.signals import max_abs_tail
+    from fvsafc.simulation.signals import as_times, max_abs_tail
     from fvsafc.theory.bounds import boundary_layer, reaching_time
 
     if law.reaching != "two_power":
         return {"applicable": False,
                 "reason": f"not applicable: reaching law {law.reaching!r} is not the two-power "
                           "law (15)"}
-    t = np.asarray(t, dtype=float)
+    t = as_times(t)
     s, e, edot, Delta = (np.asarray(v, dtype=float) for v in (s, e, edot, Delta))
+    for name, v in (("s", s), ("e", e), ("edot", edot), ("Delta", Delta)):
+        if v.shape != t.shape:
+            raise ValueError(f"{name} must have the shape of t, {t.shape}, got {v.shape}")
     k1, k2, w1, w2 = law.reaching_params
     N = input_gain(law, e, edot)
     theta = theta_time(t, N)

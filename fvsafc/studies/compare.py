@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fvsafc.common.checks import boolean, sequence
+from fvsafc.common.checks import boolean, positive_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import in_unit, loop_units
@@ -53,7 +53,7 @@ from fvsafc.studies.tuning_search import SearchSettings
 
 __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
            "format_tuning_table", "format_linear_checks", "paper_reference", "plot_comparison",
-           "METRIC_KEYS"]
+           "METRIC_KEYS", "QUICK_FIGURES"]
 
 def _seed_pairs(seeds, weights_seeds, setup: Example) -> tuple[tuple[int, int], ...]:
     """(scenario seed, weights seed) of every run: a count from the subject's own seeds."""
@@ -220,8 +220,13 @@ def paper_reference(example: str, variant: str = "nominal") -> str:
 
 
 # ----------------------------------------------------------------------------- plots
+#: Options of :func:`plot_comparison` in quick reports: the whole run on symmetric-log axes
+#: only (each figure of 28 panels costs about 1.5 s of matplotlib time, data or not).
+QUICK_FIGURES = {"yscales": ("symlog",), "zoom": None}
+
+
 def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
-                    zoom: float = 1.0, fmt: str = "png",
+                    zoom: float | None = 1.0, fmt: str = "png",
                     yscales: tuple[str, ...] = ("symlog", "linear")) -> list[Path]:
     """Tracking error and control of every controller, one row each, per variant (first seed).
 
@@ -231,7 +236,8 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
     symmetric-log axes: linear within the Table-1 band, which is shaded),
     ``<example>-<variant>-linear.<fmt>`` (the paper's linear axes) and
     ``<example>-<variant>-zoom.<fmt>`` (``[0, zoom]`` s, the first of ``yscales``). Files are
-    written atomically.
+    written atomically. Each figure costs about 1.5 s of matplotlib time for seven
+    controllers (28 panels), whatever the run's length.
 
     Parameters
     ----------
@@ -239,8 +245,8 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
         From :func:`compare` with ``keep_traces``.
     directory : path
         Created if missing.
-    zoom : float
-        End (s) of the zoomed figure.
+    zoom : float or None
+        End (s) of the zoomed figure; None writes no zoomed figure.
     fmt : str
         ``png``, ``svg`` or ``pdf`` (:data:`fvsafc.simulation.plots.FIGURE_FORMATS`).
     yscales : tuple of str
@@ -258,6 +264,7 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
     fmt = check_format(fmt)
     if not yscales or set(yscales) - {"symlog", "linear"}:
         raise ParameterError(f"yscales must hold 'symlog' and/or 'linear', got {yscales!r}")
+    zoom = None if zoom is None else positive_number("zoom", zoom)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
@@ -270,7 +277,8 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
         n = next(iter(runs.values())).e.shape[1]
         band = next(iter(runs.values())).metrics.band
         views = [("" if sc == "symlog" else "-linear", result.t_final, sc) for sc in yscales]
-        views.append(("-zoom", min(zoom, result.t_final), yscales[0]))
+        if zoom is not None:
+            views.append(("-zoom", min(zoom, result.t_final), yscales[0]))
         for suffix, t_max, yscale in views:
             rows = len(runs)
             fig, axes = plt.subplots(rows, 2 * n, figsize=(4.2 * n * 2, 1.45 * rows + 1.2),

@@ -1,0 +1,74 @@
+"""Units of a sweep's summaries: what the store records, and each summarised metric's unit.
+
+The heatmaps and worst-case tables of :func:`fvsafc.experiments.sweep.summarize` take the worst
+loop of each case, so a metric carries a unit only where every loop shares it.
+"""
+
+from __future__ import annotations
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.common.formatting import loop_units, shared_unit, unit_of
+from fvsafc.experiments.build import build
+from fvsafc.experiments.config import Experiment
+from fvsafc.simulation.reaching import surface_per_s
+
+__all__ = ["units_info", "metric_units"]
+
+
+def units_info(exp: Experiment) -> dict:
+    """What a store records of its units, for the summaries of :mod:`fvsafc.experiments.sweep`.
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment the store runs.
+
+    Returns
+    -------
+    dict
+        ``output``: each loop's output unit ("" where not stated); ``surface_per_s``: the power
+        of the second in each loop's surface unit (:func:`~fvsafc.simulation.reaching.
+        surface_per_s`), None where a case may change the controller's kind or surface.
+    """
+    n_loops = exp.config["plant"]["loops"]
+    varied = any(path.startswith(("controller.kind", "controller.surface"))
+                 for path in (*exp.grid, *exp.random))
+    case = next(exp.cases(limit=1))
+    try:
+        built = build(exp.resolve(case.params, case.seed))
+    except ParameterError:
+        # A first case its own file refuses: the sweep records it as invalid; no units.
+        return {"output": [""] * n_loops, "surface_per_s": None}
+    return {"output": loop_units(built.plant.units, n_loops),
+            "surface_per_s": None if varied else [surface_per_s(c) for c in built.controllers]}
+
+
+def metric_units(info: dict | None, n_loops: int) -> dict:
+    """Unit of each summarised metric that every loop shares.
+
+    Parameters
+    ----------
+    info : dict or None
+        :func:`units_info` as the store recorded it (None: a store written before units were
+        recorded).
+    n_loops : int
+        Number of loops.
+
+    Returns
+    -------
+    dict
+        Metric -> unit: ``rms`` and ``rms_worst_loop`` (the output's), ``settle_e`` (s),
+        ``max_abs_u`` (the output's per s^2), ``delta`` (the surface's), ``reaching_ratio``
+        (none); "" where no unit is stated or the loops' differ.
+    """
+    output = loop_units((info or {}).get("output"), n_loops)
+    per_s = (info or {}).get("surface_per_s")
+
+    def same(units) -> str:
+        units = list(units)
+        return shared_unit(units) if all(units) else ""
+
+    return {"rms": same(output), "rms_worst_loop": same(output), "settle_e": "s",
+            "max_abs_u": same(unit_of(u, 2) for u in output),
+            "delta": same(unit_of(u, k) for u, k in zip(output, per_s)) if per_s else "",
+            "reaching_ratio": ""}
