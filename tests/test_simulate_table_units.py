@@ -62,3 +62,22 @@ def test_a_settle_time_in_the_runs_last_tenth_is_marked_and_explained():
     # The same times in a 100-s run are early: no mark, no note.
     early = metrics_table(late, [0.005, 0.005], "rad", 100.0)
     assert "*" not in "\n".join(early) and len(early) == len(lines) - 1
+
+
+def test_the_layer_is_in_the_unit_of_its_surface():
+    # delta of (33)-(34) bounds s: in the unit of e for surface (2), of e' for the linear one
+    # (Phi of a saturation law on s = e' + c e).
+    from fvsafc.simulation.reaching import LoopLaw
+
+    fast = LoopLaw("fast_terminal", "two_power", (), ())
+    linear = LoopLaw("linear", "saturation", (), ())
+    assert _row(metrics_table(METRICS, [0.005, 0.005], "m"), "layer").split()[-3:] == [
+        "[m]", "0.005", "0.005"]
+    lines = metrics_table(METRICS, [0.05, 0.05], "m", laws=[linear, linear])
+    assert _row(lines, "layer").split()[-3:] == ["[m/s]", "0.05", "0.05"]
+    lines = metrics_table(METRICS, [0.005, 0.05], "m", laws=[fast, linear])
+    assert _row(lines, "layer").split()[-4:] == ["0.005", "m", "0.05", "m/s"]
+    lines = metrics_table(METRICS, [0.005, 0.005], ["m", "rad"], laws=[fast, fast])
+    assert _row(lines, "layer").split()[-4:] == ["0.005", "m", "0.005", "rad"]
+    assert _row(metrics_table(METRICS, [0.005, 0.005], None), "layer").split()[-2:] == [
+        "0.005", "0.005"]

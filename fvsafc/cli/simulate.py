@@ -143,7 +143,8 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     for line in header:
         print(line)
     print(f"compiled loop {res.wall_time_s * 1e3:.1f} ms")
-    for line in metrics_table(res.metrics, res.delta, res.units, float(res.t[-1])):
+    for line in metrics_table(res.metrics, res.delta, res.units, float(res.t[-1]),
+                              laws=res.laws):
         print(line)
     for path in out.get("plots", []):
         print(f"wrote {path}")
@@ -157,7 +158,7 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
 LATE_SETTLE_SHARE = 0.9
 
 
-def metrics_table(m, delta, units, t_end: float | None = None) -> list[str]:
+def metrics_table(m, delta, units, t_end: float | None = None, *, laws=None) -> list[str]:
     """The lines of simulate's metrics table, one column per loop.
 
     Parameters
@@ -171,6 +172,10 @@ def metrics_table(m, delta, units, t_end: float | None = None) -> list[str]:
     t_end : float, optional
         The run's last sample time: a settle time after :data:`LATE_SETTLE_SHARE` of it is
         marked ``*`` and explained below the table.
+    laws : sequence of LoopLaw, optional
+        Each loop's law (:func:`fvsafc.simulation.reaching.loop_law`): the layer is in the unit
+        of its surface, that of e for (2) (the default), of e' for the linear and terminal
+        surfaces (:func:`fvsafc.simulation.reaching.surface_per_s`).
 
     Returns
     -------
@@ -180,18 +185,21 @@ def metrics_table(m, delta, units, t_end: float | None = None) -> list[str]:
         of a quantity with a unit carries it (``131.2 rad/s^2``), so that no value of u is
         read in the unit of q.
     """
-    from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit, unit_of
+    from fvsafc.common.formatting import fmt, loop_units, shared_unit, unit_of
+    from fvsafc.simulation.reaching import surface_per_s
 
     units = loop_units(units, len(m.rms))
     same = shared_unit(units)
-    # (name, values, (per_s, power) of the unit, or None for seconds and pure numbers).
+    surface = [surface_per_s(law) for law in laws] if laws else [0] * len(units)
+    # (name, values, (per_s, power) of the unit, or None for seconds and pure numbers; per_s
+    # a list where it is each loop's own: the layer, in the unit of s).
     rows = [("RMS e (38)", m.rms, (0, 1)), ("settle |e| <= band [s]", m.settle_time["e"], None),
             ("settle |e'| <= band [s]", m.settle_time["edot"], None),
             ("settle |s| <= band [s]", m.settle_time["s"], None),
             # The layer each loop's reach time is measured against: delta (33)-(34) from the
             # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
             ("reach |s| <= layer [s]", m.reach_time, None),
-            ("layer (delta >= band, or Phi)", delta, None),
+            ("layer (delta >= band, or Phi)", delta, (surface, 1)),
             ("max |u|", m.max_abs_u, (2, 1)), ("chattering TV(u)/s", m.chattering, (3, 1)),
             ("energy int u^2 dt", m.energy, (3, 2))]
     names, cells = [], []
@@ -208,14 +216,16 @@ def metrics_table(m, delta, units, t_end: float | None = None) -> list[str]:
             names.append(name)
             cells.append([fmt(x) + ("*" if late(name, x) else "") for x in vals])
             marked = marked or any(late(name, x) for x in vals)
-        elif same or not any(units):
-            names.append(in_unit(name, same, powers[0], power=powers[1]))
+            continue
+        per_s = powers[0] if isinstance(powers[0], list) else [powers[0]] * len(units)
+        row = [unit_of(u, k, powers[1]) for u, k in zip(units, per_s)]
+        if len(set(row)) == 1:
+            names.append(f"{name} [{row[0]}]" if row[0] else name)
             cells.append([value(x) for x in vals])
         else:
             names.append(name)
-            cells.append([value(x) + (" " + unit_of(u, powers[0], powers[1])
-                                      if u and value(x) != "n/a" else "")
-                          for x, u in zip(vals, units)])
+            cells.append([value(x) + (" " + r if r and value(x) != "n/a" else "")
+                          for x, r in zip(vals, row)])
     heads = [f"loop {i + 1}" if same or not u else f"loop {i + 1} ({u})"
              for i, u in enumerate(units)]
     width = max(len(c) for line in cells for c in [*line, *heads])
