@@ -79,10 +79,15 @@ def _os_error_line(exc: OSError, args: argparse.Namespace | None = None) -> str:
     """``cannot access [OPTION] 'PATH': REASON`` for an OSError on a file (both paths if two).
 
     The option is named where the path is the value the command line gave one (``--save
-    /proc/x.csv``), so that the user knows which argument to change.
+    /proc/x.csv``), so that the user knows which argument to change, and so is the option or
+    file key a command's checks resolved a path from (``args._path_names``: path -> name, for
+    ``falsify.out`` or a ``--save`` taken from the experiment file's folder).
     """
     reason = exc.strerror or str(exc)
     paths = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)
+    named = getattr(args, "_path_names", None) or {}
+    if isinstance(exc.filename, str | os.PathLike) and os.fspath(exc.filename) in named:
+        return f"cannot access {named[os.fspath(exc.filename)]} {paths}: {reason}"
     parser = getattr(args, "_command_parser", None)
     for action in getattr(parser, "_actions", ()):
         value = getattr(args, action.dest, None)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -81,6 +82,9 @@ def check(args: argparse.Namespace):
         path = Path(out)
         path = path if path.is_absolute() else Path(exp.file).parent / path
         _args.output_file(option, path)
+        # A write that fails after the search (a folder the checks cannot tell is unwritable,
+        # such as /proc) names the option or key too (fvsafc.cli._os_error_line).
+        args._path_names = {os.fspath(path): option}
     return exp
 
 
