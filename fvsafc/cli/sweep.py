@@ -171,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.common.errors import ParameterError
     from fvsafc.experiments.store import StoreEmpty
     from fvsafc.experiments.sweep import run_sweep, summarize
+    from fvsafc.experiments.sweep_units import units_info
 
     exp = check(args)
     client = connect(args.scheduler) if args.scheduler else None
@@ -181,7 +182,9 @@ def run(args: argparse.Namespace) -> int:
         out = report.as_dict()
         if args.summary:
             try:
-                summary = summarize(report.store, args.summary)
+                # The file's units, not those recorded when the store was made: a label
+                # edited since then leaves the cases valid and must not go stale.
+                summary = summarize(report.store, args.summary, units=units_info(exp))
                 out["summary"] = {"dir": args.summary, "figures": summary.get("figures", []),
                                   "reaching_n_time": summary.get("reaching_n_time")}
             except StoreEmpty as exc:   # the sweep itself succeeded: say so, not an error

@@ -383,7 +383,8 @@ def _column(rows: list[dict], metric: str, loop: int) -> np.ndarray:
 
 
 def summarize(store: str | Path, out_dir: str | Path | None = None, *,
-              x: str | None = None, y: str | None = None, top: int = 10) -> dict:
+              x: str | None = None, y: str | None = None, top: int = 10,
+              units: dict | None = None) -> dict:
     """Summaries of a result store; figures and ``summary.json`` into ``out_dir`` if given.
 
     - heatmaps of the mean RMS, settle time of e, max |u| and layer delta (worst loop; Remark
@@ -414,6 +415,10 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
         Swept parameters of the heatmaps.
     top : int
         Number of worst cases listed.
+    units : dict, optional
+        :func:`~fvsafc.experiments.sweep_units.units_info` of the file the summary is for (its
+        units are labels, outside the fingerprint, so they may have been edited since the
+        store was written); default the units the store recorded.
 
     Returns
     -------
@@ -440,7 +445,8 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
                  "loops": n_loops, "per_loop": [], "invalid_cases": [
                      {k: r[k] for k in ("case_index", "seed", "params", "message")}
                      for r in rows if r["status"] == STATUS_INVALID][:top]}
-    units = out["units"] = metric_units(json.loads(meta.get("units", "null")), n_loops)
+    recorded = json.loads(meta.get("units", "null")) if units is None else units
+    units = out["units"] = metric_units(recorded, n_loops)
     if not ok:
         return _write_summary(out, out_dir, [])
     worst_rms = _worst_over_loops(np.stack([_column(ok, "rms", i) for i in range(n_loops)]))
