@@ -25,6 +25,10 @@ or the disturbance, gains) for
 - ``error_bounds``: the largest of ``|e| / (36)`` and ``|e'| / (37)`` once |e| is inside (36)
   after t_r (> 1 contradicts (35)-(37)).
 
+All but ``layer_exit`` read the two-power law (15): with a controller that has no loop on it
+(``linear-smc``, a ``sliding`` kind with another reaching law) they are refused before the
+search, which would score 0 everywhere.
+
 Every evaluation is a full traced run (:func:`fvsafc.experiments.build.simulate_config`); the
 case seed (initial weights) is the experiment's first seed. The worst case found is written
 (atomically) as an experiment file without a sweep, which ``fvsafc simulate`` replays exactly.
@@ -260,6 +264,27 @@ class FalsifyResult:
         return out
 
 
+#: The objectives read off the two-power law (15): its reaching time (32) or the N-time and
+#: layer (33)-(37) of :mod:`fvsafc.simulation.reaching`.
+TWO_POWER_OBJECTIVES = ("reaching_ratio", "theta_ratio", "layer_invariance", "error_bounds")
+
+
+def _check_objective(exp: Experiment, built, objective: str, name: str) -> None:
+    """Refuse an objective that no loop of the controller has, before the search.
+
+    Without a loop on the two-power law (15) every evaluation of such an objective scores 0,
+    and the search would report a "worst case" of 0 for a figure that does not exist.
+    """
+    laws = sorted({c.reaching for c in built.controllers})
+    if objective in TWO_POWER_OBJECTIVES and "two_power" not in laws:
+        kind = exp.config["controller"]["kind"]
+        raise ParameterError(
+            f"{exp.file}: {name} {objective!r}: needs a loop on the two-power reaching law "
+            f"(15), and controller kind {kind!r} has reaching law {', '.join(map(repr, laws))} "
+            f"on every loop: use objective 'layer_exit' (max |s| / layer after the first "
+            f"entry)")
+
+
 def _base_config(exp: Experiment) -> tuple[dict, dict, int]:
     case = next(exp.cases(limit=1))
     return exp.resolve(case.params, case.seed), case.params, case.seed
@@ -300,6 +325,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     box = [tuple(spec["bounds"][p]) for p in paths]
     base, _, case_seed = _base_config(exp)
     t_final = spec["t_final"]
+    name = "falsify.objective" if objective is None else "objective"
     objective = spec["objective"] if objective is None else objective
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
@@ -307,6 +333,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     n_evals = ((maxiter or spec["maxiter"]) + 1) * (popsize or spec["popsize"]) * len(paths)
     sim = base["simulation"]
     built = build(base)
+    _check_objective(exp, built, objective, name)
     check_study_time(f"falsify {exp.name}", n_evals, TRACED_CALL_S + typical_run_seconds(
         n_loops=built.plant.n_loops, n_steps=max(1, round(t_final / sim["dt"])),
         substeps=sim["substeps"], n_rules=n_rules(built)))
