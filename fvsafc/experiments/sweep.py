@@ -532,6 +532,12 @@ def _worst_table(summary: dict) -> str:
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
         head = in_unit(score, summary.get("units", {}).get(score, ""))
+        if not rows and summary["cases"] > summary["failed"]:
+            # A table of no row would read as a lost result: say why there is none.
+            lines += ["", f"## by {score}", "", f"No case has a finite {score} (the time to "
+                      "stay in |s| <= band over the reaching time (32) of the two-power law "
+                      "(15)): no loop is on that law, or none stays in the band."]
+            continue
         lines += ["", f"## by {score}", "", f"| {head} | case | seed | params | drawn |",
                   "| --- | --- | --- | --- | --- |"]
         for r in rows:
