@@ -237,7 +237,9 @@ class ResultStore:
             # isolation_level=None: transactions are opened explicitly, one per committed batch.
             self.db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         except (OSError, sqlite3.Error) as exc:
-            raise StoreError(f"store {self.path} cannot be created: {one_line(exc)}") from None
+            # A folder the checks above take for writable (/proc for root) fails here.
+            raise StoreError(f"store {self.path} cannot be created: {one_line(exc)}: give "
+                             f"another --store") from None
         try:
             self.meta = self._create(fingerprint, name, info)
             self._lock = _lock_for_writing(self.path)
