@@ -35,9 +35,11 @@ def units_info(exp: Experiment) -> dict:
                  for path in (*exp.grid, *exp.random))
     case = next(exp.cases(limit=1))
     try:
-        built = build(exp.resolve(case.params, case.seed))
+        # The first grid point without its random draws: the units and the surfaces depend
+        # on neither, and the file's check passed every grid point, whereas a draw can be
+        # refused (a case the sweep stores as invalid), which left the whole summary bare.
+        built = build(exp.resolve(case.params))
     except ParameterError:
-        # A first case its own file refuses: the sweep records it as invalid; no units.
         return {"output": [""] * n_loops, "surface_per_s": None}
     return {"output": loop_units(built.plant.units, n_loops),
             "surface_per_s": None if varied else [surface_per_s(c) for c in built.controllers]}
