@@ -532,7 +532,7 @@ def _worst_table(summary: dict) -> str:
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
         head = in_unit(score, summary.get("units", {}).get(score, ""))
-        if not rows and summary["cases"] > summary["failed"]:
+        if name == "worst_reaching_ratio" and not rows and summary["cases"] > summary["failed"]:
             # A table of no row would read as a lost result: say why there is none.
             lines += ["", f"## by {score}", "", f"No case has a finite {score} (the time to "
                       "stay in |s| <= band over the reaching time (32) of the two-power law "
