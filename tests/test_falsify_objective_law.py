@@ -59,3 +59,16 @@ def test_an_override_is_named_and_layer_exit_runs(tmp_path):
         falsify(path, objective="theta_ratio")
     res = falsify(path)
     assert res.evaluations >= 1 and res.evaluation.layer_exit > 0
+
+
+def test_validate_refuses_the_file_the_search_would_refuse(tmp_path, capsys):
+    from fvsafc.cli import main
+
+    path = tmp_path / "f.toml"
+    path.write_text(FILE.format(objective="theta_ratio"))
+    assert main(["validate", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("fvsafc validate: ") and err.count("\n") == 1
+    assert "falsify.objective 'theta_ratio': needs a loop on the two-power reaching law" in err
+    path.write_text(FILE.format(objective="layer_exit"))
+    assert main(["validate", str(path)]) == 0

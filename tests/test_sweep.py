@@ -555,3 +555,15 @@ def test_a_metric_has_a_unit_only_where_every_loop_shares_it():
     assert metric_units({"output": ["m", ""], "surface_per_s": [0, 0]}, 2)["rms"] == ""
     assert metric_units(None, 2) == {"rms": "", "rms_worst_loop": "", "settle_e": "s",
                                      "max_abs_u": "", "delta": "", "reaching_ratio": ""}
+
+
+def test_the_local_pool_reports_the_threads_it_runs(monkeypatch):
+    import numba
+
+    from fvsafc.experiments import sweep
+
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 2)
+    assert sweep._local_executor(None) == "local (2 threads)"
+    assert sweep._local_executor(1) == "local (1 thread)"
+    # It had said "local (100000 threads)" while numba ran its 2.
+    assert sweep._local_executor(100000) == "local (2 threads, 100000 asked: numba has 2)"

@@ -106,6 +106,9 @@ def test_derived_units_take_the_output_s_powers():
     assert [unit_of("m", k) for k in range(4)] == ["m", "m/s", "m/s^2", "m/s^3"]
     assert unit_of("rad", 3, 2) == "rad^2/s^3" and unit_of("N m", 3, 2) == "(N m)^2/s^3"
     assert unit_of("", 3, 2) == ""
+    # A quotient divided further keeps its own division: it read m/s/s^2.
+    assert unit_of("m/s", 2) == "(m/s)/s^2" and unit_of("m/s", 0) == "m/s"
+    assert unit_of("m/s", 3, 2) == "(m/s)^2/s^3" and unit_of("N m", 2) == "N m/s^2"
 
 
 @pytest.mark.parametrize("units, reason", [

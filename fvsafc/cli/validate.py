@@ -53,6 +53,7 @@ def describe(exp) -> dict:
     from fvsafc.cli._rules import rule_cost
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
+    from fvsafc.experiments.falsify import check_objective
     from fvsafc.experiments.subject import expression_text as text
     from fvsafc.simulation.budget import run_memory, run_seconds, sweep_seconds
     from fvsafc.simulation.compiled import plant_compiled
@@ -60,6 +61,9 @@ def describe(exp) -> dict:
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
     built = build(cfg)
+    if exp.falsify:
+        # The search itself refuses it; a file that validate passes must not fail there.
+        check_objective(exp, built, exp.falsify["objective"])
     plant = built.plant
     sim = cfg["simulation"]
     loops = []

@@ -54,7 +54,8 @@ def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
         ``q_i''`` and the control u_i of (1), 3 for u's total variation per second, and 3
         with ``power=2`` for the control energy ``int u^2 dt``.
     power : int
-        Power of ``unit``; a unit of more than letters and digits is put in parentheses.
+        Power of ``unit``; a unit of more than letters and digits is put in parentheses, and
+        so is a quotient divided further (``(m/s)/s^2``).
 
     Returns
     -------
@@ -63,7 +64,10 @@ def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
     """
     if not unit:
         return ""
-    base = unit if power == 1 else (unit if unit.isalnum() else f"({unit})") + f"^{power}"
+    # Parenthesised where the power or the division would bind to part of it: (N m)^2,
+    # (m/s)/s^2 (not m/s/s^2).
+    wrap = (power != 1 and not unit.isalnum()) or (per_s != 0 and "/" in unit)
+    base = (f"({unit})" if wrap else unit) + ("" if power == 1 else f"^{power}")
     return base + ("" if per_s == 0 else "/s" if per_s == 1 else f"/s^{per_s}")
 
 

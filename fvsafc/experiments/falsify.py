@@ -269,11 +269,32 @@ class FalsifyResult:
 TWO_POWER_OBJECTIVES = ("reaching_ratio", "theta_ratio", "layer_invariance", "error_bounds")
 
 
-def _check_objective(exp: Experiment, built, objective: str, name: str) -> None:
+def check_objective(exp: Experiment, built, objective: str,
+                    name: str = "falsify.objective") -> None:
     """Refuse an objective that no loop of the controller has, before the search.
 
     Without a loop on the two-power law (15) every evaluation of such an objective scores 0,
     and the search would report a "worst case" of 0 for a figure that does not exist.
+
+    Parameters
+    ----------
+    exp : Experiment
+        The experiment file.
+    built : Built
+        Its first case, built (:func:`fvsafc.experiments.build.build`).
+    objective : str
+        One of :data:`OBJECTIVES`.
+    name : str
+        Where the objective came from, for the message (the key, or an override).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ParameterError
+        For an objective of :data:`TWO_POWER_OBJECTIVES` without a loop on (15).
     """
     laws = sorted({c.reaching for c in built.controllers})
     if objective in TWO_POWER_OBJECTIVES and "two_power" not in laws:
@@ -333,7 +354,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     n_evals = ((maxiter or spec["maxiter"]) + 1) * (popsize or spec["popsize"]) * len(paths)
     sim = base["simulation"]
     built = build(base)
-    _check_objective(exp, built, objective, name)
+    check_objective(exp, built, objective, name)
     check_study_time(f"falsify {exp.name}", n_evals, TRACED_CALL_S + typical_run_seconds(
         n_loops=built.plant.n_loops, n_steps=max(1, round(t_final / sim["dt"])),
         substeps=sim["substeps"], n_rules=n_rules(built)))

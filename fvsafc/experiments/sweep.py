@@ -297,7 +297,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
                 progress(counts["run"] + counts["skipped"], total)
 
         if scheduler is None:
-            executor = f"local ({workers or 'all'} threads)"
+            executor = _local_executor(workers)
             for chunk in chunks:
                 commit(run_cases(exp.source, exp.file, chunk, workers))
         else:
@@ -314,6 +314,17 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
         failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
         invalid=statuses.get(STATUS_INVALID, 0), batch_seconds=counts["batch_seconds"])
+
+
+def _local_executor(workers: int | None) -> str:
+    """The embedded pool as it runs: numba's threads never exceed those it started with (one
+    per core unless NUMBA_NUM_THREADS says otherwise), whatever ``workers`` asks."""
+    import numba
+
+    cap = numba.config.NUMBA_NUM_THREADS
+    used = cap if workers is None else max(1, min(int(workers), cap))
+    asked = f", {workers} asked: numba has {cap}" if workers is not None and workers > cap else ""
+    return f"local ({used} thread{'s' if used > 1 else ''}{asked})"
 
 
 def _count_done(exp: Experiment, db: ResultStore, limit: int | None) -> int:
