@@ -281,13 +281,37 @@ def test_an_os_error_on_a_path_is_one_line(monkeypatch, capsys):
     assert err == "fvsafc cache: error: cannot access '/some/file': Permission denied\n"
 
 
-def test_a_write_that_fails_after_the_work_is_one_line(capsys):
-    # /proc exists, so the output folder passes the checks made before the run; the write
-    # itself fails. It was a traceback (sweep --export, falsify --save, simulate --save).
-    assert call(["simulate", "example1", "--t-final", "0.01", "--save", "/proc/x.csv"]) == 2
+@pytest.mark.parametrize(("option", "path"), [("--save", "/proc/x.csv"),
+                                              ("--plot", "/proc/figures")])
+def test_a_folder_that_takes_no_file_is_refused_before_the_run(capsys, monkeypatch, option,
+                                                               path):
+    # /proc passes the permission bits for root (as every folder does: here for any user),
+    # yet takes no new file: the write failed only after the run ("cannot access
+    # '/proc/x.csv': No such file or directory").
+    monkeypatch.setattr("fvsafc.cli._args.os.access", lambda *args, **kwargs: True)
+    start = time.perf_counter()
+    assert call(["simulate", "example1", "--t-final", "0.01", option, path]) == 2
+    assert time.perf_counter() - start < MAX_SECONDS
+    assert capsys.readouterr().err == (
+        f"fvsafc simulate: error: {option} '{path}': folder '/proc' takes no new file (creating "
+        "one there failed: No such file or directory)\n")
+
+
+def test_a_write_that_fails_after_the_work_is_one_line(capsys, monkeypatch, tmp_path):
+    # A write that fails after the checks (a full disk, a folder removed meanwhile) names the
+    # option whose value the path is. It was a traceback (sweep --export, falsify --save,
+    # simulate --save).
+    from fvsafc.cli import simulate
+
+    def full(res, path, harness):
+        raise OSError(28, "No space left on device", path)
+
+    monkeypatch.setattr(simulate, "_save", full)
+    path = str(tmp_path / "x.csv")
+    assert call(["simulate", "example1", "--t-final", "0.01", "--save", path]) == 2
     err = capsys.readouterr().err
-    assert err == ("fvsafc simulate: error: cannot access --save '/proc/x.csv': No such file or "
-                   "directory\n")
+    assert err == (f"fvsafc simulate: error: cannot access --save '{path}': No space left on "
+                   "device\n")
 
 
 def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):

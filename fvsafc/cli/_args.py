@@ -295,7 +295,27 @@ def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Pat
         raise UsageError(f"{head}{str(parent)!r} is not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"{head}folder {str(parent)!r} is not writable")
+    if reason := _refuses_new_files(parent):
+        raise UsageError(f"{head}folder {str(parent)!r} takes no new file ({reason})")
     return path
+
+
+def _refuses_new_files(folder: Path) -> str:
+    """Why a file cannot be created in ``folder`` ("" if it can), found by creating one.
+
+    The permission bits do not tell it all: as root every folder passes ``os.access``, yet
+    /proc or /sys take no file, and a read-only mount fails only at the write. Checked here, it
+    fails before the work instead of after it.
+    """
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".fvsafc-probe-", dir=folder)
+    except OSError as exc:
+        return f"creating one there failed: {exc.strerror or exc}"
+    os.close(fd)
+    os.unlink(probe)
+    return ""
 
 
 def output_dir(option: str, value: str | os.PathLike) -> Path:
@@ -334,6 +354,8 @@ def output_dir(option: str, value: str | os.PathLike) -> Path:
         raise UsageError(f"{head}{where}, not a folder")
     if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
         raise UsageError(f"{head}folder {str(probe)!r} is not writable")
+    if probe.exists() and (reason := _refuses_new_files(probe)):
+        raise UsageError(f"{head}folder {str(probe)!r} takes no new file ({reason})")
     return path
 
 
