@@ -445,3 +445,15 @@ def test_an_overflowing_s0_and_a_reference_that_is_not_finite_are_named(capsys):
     with pytest.raises(ParameterError, match=r"the reference of loop 2 \(1/\(t - 1/100\)\): xd "
                                              r"is not finite at t = 0.01 s"):
         reference_table(bad, 100, 1e-3)
+
+
+@pytest.mark.parametrize(("argv", "head"), [
+    (["example1", "--dt", "0.003"], "--t-final 10 with --dt 0.003"),
+    (["example1", "--t-final", "0.0105"], "--t-final 0.0105"),
+])
+def test_a_horizon_off_the_control_grid_names_the_options_given(capsys, argv, head):
+    # With --dt alone, the message named only the horizon the user had not touched.
+    assert call(["simulate", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"fvsafc simulate: error: {head}: t_final must be a whole number of "
+                          "control periods dt = ")

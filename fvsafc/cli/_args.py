@@ -179,7 +179,7 @@ positive = number(0.0)
 finite = number()
 
 
-def horizon(option: str, t_final: float, dt: float) -> None:
+def horizon(option: str, t_final: float, dt: float, dt_option: str | None = None) -> None:
     """Check that ``t_final`` is a whole number of control periods ``dt`` (as the simulator will).
 
     Parameters
@@ -188,6 +188,9 @@ def horizon(option: str, t_final: float, dt: float) -> None:
         The option(s) to name in the message, e.g. ``"--t-final"``.
     t_final, dt : float
         Horizon and control period (s).
+    dt_option : str, optional
+        Where ``dt`` came from (``"--dt"``), named too when the user gave it: the one changed
+        may be either.
 
     Raises
     ------
@@ -199,7 +202,8 @@ def horizon(option: str, t_final: float, dt: float) -> None:
     try:
         control_grid(t_final, dt, 1)
     except ParameterError as exc:
-        raise UsageError(f"{option} {t_final:g}: {exc}") from None
+        given = f" with {dt_option} {dt:g}" if dt_option else ""
+        raise UsageError(f"{option} {t_final:g}{given}: {exc}") from None
 
 
 # ----------------------------------------------------------------------------- paths

@@ -327,7 +327,8 @@ def _example_run(args: argparse.Namespace) -> tuple:
     opts = {k: (getattr(args, k) if getattr(args, k) is not None else v)
             for k, v in EXAMPLE_DEFAULTS.items()}
     spec = example_spec(args.subject)
-    _args.horizon("--t-final", opts["t_final"], opts["dt"])
+    _args.horizon("--t-final", opts["t_final"], opts["dt"],
+                  "--dt" if args.dt is not None else None)
     options = {}
     if args.spring_k is not None:
         if "spring_k" not in spec.options:
@@ -369,7 +370,7 @@ def _file_run(args: argparse.Namespace) -> tuple:
     if args.seed is not None:
         sim["seed"] = sim["weights_seed"] = args.seed
     _args.horizon("--t-final" if args.t_final is not None else "simulation.t_final",
-                  sim["t_final"], sim["dt"])
+                  sim["t_final"], sim["dt"], "--dt" if args.dt is not None else None)
     example = plant_cfg.get("example")
     if args.variant is not None or args.spring_k is not None:
         flag = "--variant" if args.variant is not None else "--spring-k"
