@@ -180,3 +180,16 @@ def test_saved_traces_carry_each_loop_s_unit(tmp_path):
     assert [hu["lumped[0]"], hu["lumped[1]"]] == ["m/s^2", "rad/s^2"]
     with pytest.raises(ParameterError, match=r"units\[0\] must not hold \$"):
         plant.with_changes(units=("$x$", "m"))
+
+
+def test_every_metric_has_a_unit_of_the_loop_it_measures():
+    from fvsafc.simulation.metrics import METRIC_NAMES, metric_unit
+
+    # One definition: each MetricSpec unit resolves (a new spelling would raise KeyError).
+    units = {name: metric_unit(name, "rad") for name in METRIC_NAMES}
+    assert units["rms"] == "rad" and units["rms_edot"] == "rad/s"
+    assert units["max_abs_u"] == "rad/s^2" and units["chattering"] == "rad/s^3"
+    assert units["energy"] == "rad^2/s^3" and units["max_abs_eps_tail"] == "rad/s^2"
+    assert units["settle_e"] == units["reach_time"] == "s"
+    assert units["delta"] == "rad" and metric_unit("delta", "m", 1) == "m/s"
+    assert metric_unit("rms", "") == "" and metric_unit("settle_s", "") == "s"

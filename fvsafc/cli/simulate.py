@@ -185,40 +185,41 @@ def metrics_table(m, delta, units, t_end: float | None = None, *, laws=None) -> 
         of a quantity with a unit carries it (``131.2 rad/s^2``), so that no value of u is
         read in the unit of q.
     """
-    from fvsafc.common.formatting import fmt, loop_units, shared_unit, unit_of
+    from fvsafc.common.formatting import fmt, loop_units, shared_unit
+    from fvsafc.simulation.metrics import metric_unit
     from fvsafc.simulation.reaching import surface_per_s
 
     units = loop_units(units, len(m.rms))
     same = shared_unit(units)
     surface = [surface_per_s(law) for law in laws] if laws else [0] * len(units)
-    # (name, values, (per_s, power) of the unit, or None for seconds and pure numbers; per_s
-    # a list where it is each loop's own: the layer, in the unit of s).
-    rows = [("RMS e (38)", m.rms, (0, 1)), ("settle |e| <= band [s]", m.settle_time["e"], None),
+    # (name, values, the metric of METRICS whose unit it takes, or None for seconds).
+    rows = [("RMS e (38)", m.rms, "rms"), ("settle |e| <= band [s]", m.settle_time["e"], None),
             ("settle |e'| <= band [s]", m.settle_time["edot"], None),
             ("settle |s| <= band [s]", m.settle_time["s"], None),
             # The layer each loop's reach time is measured against: delta (33)-(34) from the
             # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
             ("reach |s| <= layer [s]", m.reach_time, None),
-            ("layer (delta >= band, or Phi)", delta, (surface, 1)),
-            ("max |u|", m.max_abs_u, (2, 1)), ("chattering TV(u)/s", m.chattering, (3, 1)),
-            ("energy int u^2 dt", m.energy, (3, 2))]
+            ("layer (delta >= band, or Phi)", delta, "delta"),
+            ("max |u|", m.max_abs_u, "max_abs_u"), ("chattering TV(u)/s", m.chattering,
+                                                     "chattering"),
+            ("energy int u^2 dt", m.energy, "energy")]
     names, cells = [], []
     # A time that does not exist was never reached; a quantity without a value (the
     # total variation of a run of one sample) is not available: "n/a", not "never".
     value = lambda x: fmt(x, none="n/a")  # noqa: E731
+
     def late(name: str, x: float) -> bool:
         return (t_end is not None and name.startswith("settle")
                 and LATE_SETTLE_SHARE * t_end < x <= t_end)
 
     marked = False
-    for name, vals, powers in rows:
-        if powers is None:
+    for name, vals, metric in rows:
+        if metric is None:
             names.append(name)
             cells.append([fmt(x) + ("*" if late(name, x) else "") for x in vals])
             marked = marked or any(late(name, x) for x in vals)
             continue
-        per_s = powers[0] if isinstance(powers[0], list) else [powers[0]] * len(units)
-        row = [unit_of(u, k, powers[1]) for u, k in zip(units, per_s)]
+        row = [metric_unit(metric, u, k) for u, k in zip(units, surface)]
         if len(set(row)) == 1:
             names.append(f"{name} [{row[0]}]" if row[0] else name)
             cells.append([value(x) for x in vals])

@@ -7,9 +7,10 @@ loop of each case, so a metric carries a unit only where every loop shares it.
 from __future__ import annotations
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.common.formatting import loop_units, shared_unit, unit_of
+from fvsafc.common.formatting import loop_units, shared_unit
 from fvsafc.experiments.build import build
 from fvsafc.experiments.config import Experiment
+from fvsafc.simulation.metrics import metric_unit
 from fvsafc.simulation.reaching import surface_per_s
 
 __all__ = ["units_info", "metric_units"]
@@ -66,11 +67,12 @@ def metric_units(info: dict | None, n_loops: int) -> dict:
     output = loop_units((info or {}).get("output"), n_loops)
     per_s = (info or {}).get("surface_per_s")
 
-    def same(units) -> str:
-        units = list(units)
+    def same(metric: str) -> str:
+        # The surface's unit is unknown where a case may change it: no unit for delta then.
+        if metric == "delta" and not per_s:
+            return ""
+        units = [metric_unit(metric, u, k) for u, k in zip(output, per_s or [0] * n_loops)]
         return shared_unit(units) if all(units) else ""
 
-    return {"rms": same(output), "rms_worst_loop": same(output), "settle_e": "s",
-            "max_abs_u": same(unit_of(u, 2) for u in output),
-            "delta": same(unit_of(u, k) for u, k in zip(output, per_s)) if per_s else "",
-            "reaching_ratio": ""}
+    return {"rms": same("rms"), "rms_worst_loop": same("rms"), "settle_e": same("settle_e"),
+            "max_abs_u": same("max_abs_u"), "delta": same("delta"), "reaching_ratio": ""}

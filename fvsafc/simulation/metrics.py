@@ -53,7 +53,7 @@ __all__ = ["rms", "band_settle_time", "first_entry_time", "empirical_reaching_ti
            "max_abs_tail", "chattering_index", "control_energy", "reaching_layer", "MetricSpec",
            "METRICS", "METRIC_NAMES", "STREAMS", "N_STREAMS", "stream_column", "new_streams",
            "add_metric_attributes", "Metrics", "compute_metrics", "metrics_from_streams",
-           "traced_run_metrics", "DEFAULT_BAND"]
+           "traced_run_metrics", "DEFAULT_BAND", "metric_unit"]
 
 
 def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
@@ -288,6 +288,38 @@ METRICS: tuple[MetricSpec, ...] = (
 
 #: Names of :data:`METRICS`, in order.
 METRIC_NAMES: tuple[str, ...] = tuple(m.name for m in METRICS)
+
+#: (power of the second, power of the output's unit) of each unit of :data:`METRICS` in the
+#: loop's output unit [x]; [u] = [x]/s^2 is the control's of (1).
+_UNIT_POWERS = {"[x]": (0, 1), "[x]/s": (1, 1), "[x]/s^2": (2, 1), "[u]": (2, 1),
+                "[u]/s": (3, 1), "[u]^2 s": (3, 2)}
+
+
+def metric_unit(name: str, output: str, surface_per_s: int = 0) -> str:
+    """The unit of metric ``name`` of :data:`METRICS` for one loop, as text.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`METRIC_NAMES`.
+    output : str
+        The loop's output unit; "" when not stated.
+    surface_per_s : int
+        Power of the second in the unit of the loop's surface over the output's
+        (:func:`fvsafc.simulation.reaching.surface_per_s`): 0 for (2).
+
+    Returns
+    -------
+    str
+        ``s`` for times, "" for a unit in [x] when ``output`` is "", else e.g. ``rad/s^2``.
+    """
+    from fvsafc.common.formatting import unit_of
+
+    unit = METRICS[METRIC_NAMES.index(name)].unit
+    if unit == "s":
+        return "s"
+    per_s, power = (surface_per_s, 1) if unit == "[surface]" else _UNIT_POWERS[unit]
+    return unit_of(output, per_s, power)
 
 
 # ---------------------------------------------------------------------------- summary
