@@ -4,6 +4,8 @@
   (many more examples), chosen with ``--thorough`` or ``FVSAFC_HYPOTHESIS_PROFILE``.
 - ``np.seterr(all="raise")`` in every test, so a silent NaN or overflow fails.
 - ``slow`` tests run by default; ``-m "not slow"`` skips them for a quick loop.
+- ``synthetic_run``: a factory of two-loop :class:`SimResult` objects of seeded random traces,
+  for tests of what a result does with its data (saving, plotting, checks), not of a run.
 """
 
 from __future__ import annotations
@@ -53,3 +55,28 @@ def _raise_on_float_errors():
     old = np.seterr(all="raise")
     yield
     np.seterr(**old)
+
+
+@pytest.fixture(scope="session")
+def synthetic_run():
+    """Factory ``make(n, **fields)``: a two-loop, four-state SimResult of ``n`` samples.
+
+    The traces are seeded normal draws (seed 0), units ("m", "rad"); ``fields`` override any
+    field (``status``, ``message``, ...).
+    """
+    from fvsafc.simulation.result import SimResult
+
+    def make(n: int, **fields):
+        rng = np.random.default_rng(0)
+
+        def loop():
+            return rng.normal(size=(n, 2))
+
+        base = dict(t=np.arange(n) * 1e-3, x=rng.normal(size=(n, 4)), xd=loop(), e=loop(),
+                    edot=loop(), s=loop(), u=loop(), eps=loop(), fhat=loop(), ghat=loop(),
+                    v_norm=loop(), x_final=np.zeros(4), metrics=None, delta=None, plant="p",
+                    controllers=("a", "b"), eps_source=("oracle", "oracle"), seed=0,
+                    dt=1e-3, substeps=1, wall_time_s=0.0, units=("m", "rad"))
+        return SimResult(**{**base, **fields})
+
+    return make

@@ -5,25 +5,16 @@ never a TypeError from deep inside, nor silently dropped or drawn."""
 from __future__ import annotations
 
 import matplotlib
-import numpy as np
 import pytest
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.simulation.result import SimResult
 
 matplotlib.use("Agg")
 
 
 @pytest.fixture(scope="module")
-def run():
-    n = 50
-    rng = np.random.default_rng(0)
-    loop = lambda: rng.normal(size=(n, 2))  # noqa: E731
-    return SimResult(t=np.arange(n) * 1e-3, x=rng.normal(size=(n, 4)), xd=loop(), e=loop(),
-                     edot=loop(), s=loop(), u=loop(), eps=loop(), fhat=loop(), ghat=loop(),
-                     v_norm=loop(), x_final=np.zeros(4), metrics=None, delta=None,
-                     plant="p", controllers=("a", "b"), eps_source=("oracle", "oracle"),
-                     seed=0, dt=1e-3, substeps=1, wall_time_s=0.0, units=("m", "rad"))
+def run(synthetic_run):
+    return synthetic_run(50)
 
 
 @pytest.mark.parametrize("unit, message", [

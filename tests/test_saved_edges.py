@@ -9,32 +9,25 @@ import pytest
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.simulation.export import SAVE_FORMATS, load_saved
-from fvsafc.simulation.result import SimResult
 
 
-def _run(n: int) -> SimResult:
-    rng = np.random.default_rng(0)
-    loop = lambda: rng.normal(size=(n, 2))  # noqa: E731
-    return SimResult(t=np.arange(n) * 1e-3, x=rng.normal(size=(n, 4)), xd=loop(), e=loop(),
-                     edot=loop(), s=loop(), u=loop(), eps=loop(), fhat=loop(), ghat=loop(),
-                     v_norm=loop(), x_final=np.zeros(4), metrics=None, delta=None,
-                     plant="p", controllers=("a", "b"), eps_source=("oracle", "oracle"),
-                     seed=0, dt=1e-3, substeps=1, wall_time_s=0.0, status="diverged",
-                     message="diverged at t = 0", units=("m", "rad"))
+@pytest.fixture
+def make_run(synthetic_run):
+    return lambda n: synthetic_run(n, status="diverged", message="diverged at t = 0")
 
 
 @pytest.mark.parametrize("n", [0, 1, 3])
 @pytest.mark.parametrize("suffix", [s for s in SAVE_FORMATS if s != ".parquet"])
-def test_a_run_of_any_length_reads_back_exactly(tmp_path, suffix, n):
-    run = _run(n)
+def test_a_run_of_any_length_reads_back_exactly(tmp_path, suffix, n, make_run):
+    run = make_run(n)
     cols, units, meta = load_saved(run.save(tmp_path / f"run{suffix}"))
     assert len(cols["time"]) == n and meta["status"] == "diverged" and units["x1"] == "m"
     assert np.array_equal(cols["u2"], run.u[:, 1]) and np.array_equal(cols["x2dot"], run.x[:, 3])
 
 
-def test_a_run_without_samples_reads_back_from_parquet(tmp_path):
+def test_a_run_without_samples_reads_back_from_parquet(tmp_path, make_run):
     pytest.importorskip("pyarrow")
-    cols, _, _ = load_saved(_run(0).save(tmp_path / "run.parquet"))
+    cols, _, _ = load_saved(make_run(0).save(tmp_path / "run.parquet"))
     assert len(cols["time"]) == 0 and len(cols["u1"]) == 0
 
 
@@ -50,7 +43,7 @@ def test_a_file_no_run_wrote_is_named(tmp_path, name, write):
         load_saved(tmp_path / name)
 
 
-def test_the_reaching_report_of_a_run_without_samples_says_so():
+def test_the_reaching_report_of_a_run_without_samples_says_so(make_run):
     with pytest.raises(ParameterError, match="the run holds no samples, so it has no reaching "
                                              "phase .diverged: diverged at t = 0."):
-        _run(0).reaching()
+        make_run(0).reaching()
