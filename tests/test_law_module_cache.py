@@ -42,9 +42,9 @@ def test_a_plant_module_calls_the_shared_law_module():
     assert law_file in source
     # The laws are not compiled again in the plant's module.
     assert "def law_dispatch" not in source and "def u_fast_terminal_two_power" not in source
-    mod = plant_module(plant)
-    assert mod.law_dispatch is law_module().law_dispatch
-    assert mod.adaptive_rate is law_module().adaptive_rate
+    loop = plant_module(plant).loop_module
+    assert loop.law_dispatch is law_module().law_dispatch
+    assert loop.adaptive_rate is law_module().adaptive_rate
 
 
 def test_a_fresh_process_runs_a_sweep_case_without_deriving_the_laws():
@@ -102,8 +102,8 @@ def test_a_plant_module_generated_in_another_cache_directory_finds_its_laws(tmp_
     law_module()   # loaded from the first cache directory
     monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(compiled, "_MODULES", {})
-    mod = plant_module(plant)   # generated in the new directory (imported once per process)
-    assert (tmp_path / "generated" / Path(law_module().__file__).name).exists()
+    mod = plant_module(plant).loop_module   # generated in the new directory (imported once
+    assert (tmp_path / "generated" / Path(law_module().__file__).name).exists()   # per process)
     # The copy in the new directory imports on its own: its laws are found beside it.
     path = tmp_path / "generated" / Path(mod.__file__).name
     spec = importlib.util.spec_from_file_location("fvsafc_probe_plant_copy", path)

@@ -161,13 +161,14 @@ def test_reaching_layers_come_from_the_record_lows_without_a_second_run(ex1, mon
 def test_the_compiled_loop_is_the_template_file(ex1):
     import inspect
 
-    from fvsafc.simulation.compiled import TEMPLATE_PATH, module_source, plant_module
+    from fvsafc.simulation.compiled import TEMPLATE_PATH, loop_source, module_source, plant_module
 
     plant, _ = ex1
     text = TEMPLATE_PATH.read_text()
     assert module_source(plant).endswith(text)
-    mod = plant_module(plant)
-    for fn in (mod.run, mod.run_core, mod.delayed_part):
+    assert loop_source().endswith(text)
+    loop = plant_module(plant).loop_module
+    for fn in (loop.run, loop.run_core, loop.delayed_part):
         assert inspect.getsource(fn.py_func) in text
 
 

@@ -8,6 +8,8 @@ weights), the 2.7 s time-varying delay, 10 s at the paper's 1 ms control period.
   (:attr:`SimResult.wall_time_s`); ``ms_per_call`` the whole call (tables, references, metrics);
 - ``compile_s_fresh`` -- a fresh Python process (a subprocess) that imports the package, loads
   the cached compiled module and runs once, from launch to exit (warm disk cache);
+- ``new_plant_s`` -- the first run of a plant no cache has seen (Example 1 with one more term
+  in f), the loop being loaded: its f and g are printed and compiled, the loop is not;
 - ``batch_1000_s`` -- :func:`fvsafc.simulation.simulator.simulate_batch` of 1000 seeded cases
   (initial weights U[0, 1], initial states ``x0 + U[-0.5, 0.5]``) on all cores;
 - the peers of :mod:`fvsafc.benchmarks.peers`, run over a shorter horizon and scaled linearly
@@ -60,6 +62,7 @@ TARGET_WORKLOAD = {"t_final_s": 10.0, "dt_s": 1e-3}
 WORKLOAD_TARGETS = frozenset({"ms_per_run", "batch_1000_s", "compile_s_fresh", "ratio"})
 
 _UNITS = {"ms_per_run": "ms", "batch_1000_s": "s", "compile_s_fresh": "s", "ratio": "x",
+          "new_plant_s": "s",
           "settling_time_evals_per_s": "/s", "gflops": "GFLOP/s", "ms_per_call": "ms",
           "flops_per_step": "flop", "libm_per_step": "calls", "python_control_max_abs_de": "",
           "libm_share": "", "rest_ms_per_run": "ms",
@@ -168,6 +171,32 @@ def bench_compile_fresh(*, t_final: float = 10.0, repeat: int = 1,
         if elapsed < best:
             best, phases = elapsed, json.loads(proc.stdout.strip().splitlines()[-1])
     return {"compile_s_fresh": best, **{f"fresh_{k}": v for k, v in phases.items()}}
+
+
+def bench_new_plant() -> dict:
+    """First run (0.1 s) of a plant whose expressions no cache holds, the loop already loaded.
+
+    The plant is Example 1 with ``1e-9 * k * x1`` added to f_1, ``k`` from the clock, so its
+    f and g are printed and compiled anew while the loop, shared by every plant, is not.
+
+    Returns
+    -------
+    dict
+        ``new_plant_s``, the whole first :func:`simulate` call.
+    """
+    import sympy as sp
+
+    from fvsafc.model.plant import state
+    from fvsafc.simulation.simulator import simulate
+
+    plant, controllers = _example1()
+    simulate(plant, controllers, 0.1)  # the shared loop is in this process before the timing
+    k = sp.Integer(time.time_ns() % 10**9 + 1)
+    new = plant.with_changes(name="example1-new-terms",
+                             f=(plant.f[0] + k / 10**9 * 1e-9 * state(2)[0], *plant.f[1:]))
+    start = time.perf_counter()
+    simulate(new, controllers, 0.1)
+    return {"new_plant_s": time.perf_counter() - start}
 
 
 def bench_batch(n: int = 1000, *, t_final: float = 10.0, dt: float = 1e-3, seed: int = 0,
@@ -323,7 +352,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     -------
     dict
         ``workload``, the figures of :func:`bench_simulate`, :func:`bench_compile_fresh`,
-        :func:`bench_batch` and :func:`bench_python_control`, ``ratio``, the basis figures
+        :func:`bench_new_plant`, :func:`bench_batch` and :func:`bench_python_control`, ``ratio``, the basis figures
         prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the rows of
         :func:`check_targets`) and ``notes`` (list of str).
     """
@@ -338,6 +367,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     out.update(bench_simulate(repeat=repeat, t_final=t_final, dt=dt))
     if fresh:
         out.update(bench_compile_fresh(t_final=t_final))
+    out.update(bench_new_plant())
     out.update(bench_batch(batch, t_final=t_final, dt=dt))
     if batch != 1000:
         notes.append(f"batch_1000_s scaled linearly from {batch} case{'s' if batch != 1 else ''}"

@@ -1,9 +1,9 @@
 """The simulator's plant with the compiled C controller in the loop.
 
-:func:`plant_stepper` compiles, for one plant, the simulator's module
-(:func:`fvsafc.simulation.compiled.module_source`: plant (1), delay history, RK4) with the text
-of :mod:`fvsafc.deploy.plant_template` appended, which splits the simulator's control step at
-the controller. :func:`run_closed_loop` then steps the plant under the C library's
+:func:`plant_stepper` compiles the simulator's loop module
+(:func:`fvsafc.simulation.compiled.loop_source`: plant (1) through its callbacks, delay history,
+RK4) with the text of :mod:`fvsafc.deploy.plant_template` appended, which splits the simulator's
+control step at the controller. :func:`run_closed_loop` then steps the plant under the C library's
 ``fvsafc_step``, called once per control period with what the simulator's controller reads
 (measured state, delayed states, references, lumped f + g + d), and records the traces the
 simulator records. The tables (delays, disturbances, coefficient variation and noise, history)
@@ -26,7 +26,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.deploy.c_build import CController
 from fvsafc.model.plant import Plant
-from fvsafc.simulation.compiled import module_source
+from fvsafc.simulation.compiled import loop_source, plant_module
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.reference_controller import ReferenceController
 from fvsafc.simulation.setup import (
@@ -53,9 +53,26 @@ MIRRORED = ("u", "s", "fhat", "ghat", "eps", "v_norm")
 _MODULES: dict[str, object] = {}
 
 
+class _Stepper:
+    """The shared stepper module's two functions called with one plant's callbacks."""
+
+    def __init__(self, module, callbacks) -> None:
+        self.module = module
+        self.callbacks = callbacks
+
+    def controller_inputs(self, *args):
+        return self.module.controller_inputs(*self.callbacks, *args)
+
+    def plant_period(self, *args):
+        return self.module.plant_period(*self.callbacks, *args)
+
+
 def plant_stepper(plant: Plant):
-    """The simulator module of ``plant`` with :func:`controller_inputs` and
-    :func:`plant_period` appended (generated once per content, cached on disk).
+    """:func:`controller_inputs` and :func:`plant_period` on ``plant``.
+
+    The two functions are appended to the simulator's loop module, which is the same for every
+    plant (generated once per content, cached on disk); the plant enters as its callbacks
+    (:func:`fvsafc.simulation.compiled.plant_module`), so a new plant compiles only its f and g.
 
     Parameters
     ----------
@@ -64,13 +81,14 @@ def plant_stepper(plant: Plant):
 
     Returns
     -------
-    module
-        With ``controller_inputs`` and ``plant_period`` of :mod:`fvsafc.deploy.plant_template`.
+    object
+        With ``controller_inputs`` and ``plant_period`` of :mod:`fvsafc.deploy.plant_template`,
+        taking their arguments after the callbacks.
     """
-    source = module_source(plant) + "\n\n" + TEMPLATE_PATH.read_text(encoding="utf-8")
+    source = loop_source() + "\n\n" + TEMPLATE_PATH.read_text(encoding="utf-8")
     if source not in _MODULES:
         _MODULES[source] = loader.load_module("deploy", source)
-    return _MODULES[source]
+    return _Stepper(_MODULES[source], plant_module(plant).callbacks)
 
 
 def run_closed_loop(plant: Plant, controllers: Sequence[LoopController],

@@ -2,9 +2,10 @@
 """The plant half of the simulator's control step, for a closed loop with an outside controller.
 
 This file is never imported. :func:`fvsafc.deploy.closed_loop.plant_stepper` appends its text
-to the simulator module of a plant (:func:`fvsafc.simulation.compiled.module_source`), so the
-functions below call that module's own ``delayed_part``, ``rhs``, ``accel_current`` and
-``accel_delayed`` (plant (1), cubic-Hermite delay history, RK4). They split
+to the simulator's loop module (:func:`fvsafc.simulation.compiled.loop_source`), the same for
+every plant, so the functions below call that module's own ``delayed_part`` and ``rhs`` with
+the plant's callbacks ``fcur`` and ``fdel`` (plant (1), cubic-Hermite delay history, RK4). They
+split
 :func:`fvsafc.simulation.loop_template.run` at the controller: :func:`controller_inputs` is the
 part of step k before the control laws and :func:`plant_period` the part after them, by
 calling the very functions the compiled loop inlines (``step_inputs``, ``step_plant``), so that
@@ -16,12 +17,14 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def controller_inputs(k, x, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_stride, dntab,
-                      dn_stride, xt, gd, acc, fail, fail_value):
+def controller_inputs(fcur, fdel, k, x, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab,
+                      p_stride, dntab, dn_stride, xt, gd, acc, fail, fail_value):
     """Delayed states ``xt`` and lumped ``acc = f + g + d`` at t_k, as :func:`run` forms them.
 
     Parameters
     ----------
+    fcur, fdel : callback
+        The plant's f_i and g_i (:mod:`fvsafc.simulation.plant_calls`).
     k : int
         Control step.
     x : ndarray (N_X,)
@@ -47,18 +50,20 @@ def controller_inputs(k, x, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_
     t_start = -n_hist * h
     idx = n_hist + k * n_sub
     tk = (idx - n_hist) * h
-    return step_inputs(k, idx, n_hist, tk, x, ptab[k * p_stride], dntab[k * dn_stride],
-                       p_stride, dn_stride, tautab, dtab, t_start, h, xs, dr, dl, xt, gd, acc,
-                       fail, fail_value)
+    return step_inputs(fcur, fdel, k, idx, n_hist, tk, x,
+                       ptab[k * p_stride], dntab[k * dn_stride], p_stride, dn_stride, tautab,
+                       dtab, t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value)
 
 
 @njit(cache=True, error_model="numpy")
-def plant_period(k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_stride, dntab,
-                 dn_stride, xt, gd, xt_mid, gd_mid, acc, bound, fail, fail_value):
+def plant_period(fcur, fdel, k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_stride,
+                 dntab, dn_stride, xt, gd, xt_mid, gd_mid, acc, bound, fail, fail_value):
     """Integrate the plant over control period k under the held ``u``, as :func:`run` does.
 
     Parameters
     ----------
+    fcur, fdel : callback
+        As in :func:`controller_inputs`.
     k : int
         Control step.
     x : ndarray (N_X,)
@@ -85,7 +90,8 @@ def plant_period(k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab, ptab, p_st
     """
     t_start = -n_hist * h
     idx = n_hist + k * n_sub
-    return step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, ptab[k * p_stride],
+    n_x = x.shape[0]
+    return step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, ptab[k * p_stride],
                       dntab[k * dn_stride], tautab, dtab, xs, dr, dl, xt, xt_mid, gd, gd_mid,
-                      acc, np.zeros(N_X), np.zeros(N_X), np.zeros(N_X), np.zeros(N_X),
-                      np.zeros(N_X), bound, fail, fail_value)
+                      acc, np.zeros(n_x), np.zeros(n_x), np.zeros(n_x), np.zeros(n_x),
+                      np.zeros(n_x), bound, fail, fail_value)

@@ -1,18 +1,22 @@
-"""The compiled simulator module of a plant: generated source, its digest, the cached module.
+"""The compiled closed loop of a plant: generated sources, their digest, the cached modules.
 
-The module is the concatenation of
+Two generated modules make a plant's loop (:func:`plant_module`):
 
-- the header of :mod:`fvsafc.codegen.printer`, with the generator digest;
-- ``law_dispatch`` (surfaces and control laws, e.g. (2) and (15)) and ``adaptive_rate`` (14),
-  taken from the shared law module :func:`fvsafc.control.laws.law_module`, printed from
-  :mod:`fvsafc.derive.symbolic` and compiled once for every plant (numba links their
-  compiled code into the loop, which inlines them as before);
-- the plant's ``f`` and ``g`` and the loop constants, printed from its sympy expressions, and
-  the column numbers of the metric streams (:data:`fvsafc.simulation.metrics.STREAMS`);
-- the text of :mod:`fvsafc.simulation.loop_template` (the loop itself, shared by every plant).
+- the **loop module**, one for every plant (:func:`loop_module`): the header of
+  :mod:`fvsafc.codegen.printer` with the generator digest; ``law_dispatch`` (surfaces and
+  control laws, e.g. (2) and (15)) and ``adaptive_rate`` (14), taken from the shared law module
+  :func:`fvsafc.control.laws.law_module`, printed from :mod:`fvsafc.derive.symbolic` (numba links
+  their compiled code into the loop, which inlines them); the column numbers of the metric
+  streams (:data:`fvsafc.simulation.metrics.STREAMS`); and the text of
+  :mod:`fvsafc.simulation.loop_template`, the loop itself;
+- the **plant module** (:func:`plant_source`): the plant's ``f`` and ``g`` printed from its
+  sympy expressions as numba functions of arrays, and a C callback of each
+  (:mod:`fvsafc.simulation.plant_calls`), which the loop receives as arguments.
 
-It is written to the cache directory once per content (:func:`fvsafc.codegen.loader.load_module`)
-so numba's disk cache serves later processes.
+So a new plant compiles two small functions, not the loop. :func:`module_source` gives both in
+one text (a frozen earlier loop and the deploy check compile it per plant). Each module is
+written to the cache directory once per content (:func:`fvsafc.codegen.loader.load_module`) so
+numba's disk cache serves later processes.
 """
 
 from __future__ import annotations
@@ -32,8 +36,9 @@ from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import STREAMS
 
-__all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "generator_digest",
-           "plant_module", "loop_cached", "plant_compiled"]
+__all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "plant_source",
+           "loop_source", "generator_digest", "PlantLoop", "loop_module", "plant_module",
+           "loop_cached", "plant_compiled"]
 
 #: The loop's source file, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("loop_template.py")
@@ -64,15 +69,38 @@ def _plant_source(plant: Plant) -> str:
         lagged.append(g_i.xreplace(dict(zip(xts, per_loop[i]))))
     coef = plant.coefficient_symbols
     parts = [
-        f"N_LOOPS = {n}\nN_X = {2 * n}\n",
+        f"N_LOOPS = {n}\nN_X = {2 * n}\nN_P = {len(coef)}\n",
         printer.function_source(
             "accel_current", [("t", t_sym), ("x", xs), ("p", coef)], current, out="out",
             doc="f_i(x, t) per loop"),
         printer.function_source(
             "accel_delayed", [("t", t_sym), ("xt", per_loop), ("p", coef)],
             lagged, out="out", doc="g_i(x(t - tau_i(t)), t) per loop (xt row i)"),
+        _CALLBACKS,
     ]
     return "\n\n".join(parts)
+
+
+#: The C callbacks of the plant's two functions (fvsafc.simulation.plant_calls): the same
+#: functions, inlined into a wrapper of pointers.
+_CALLBACKS = '''\
+from numba import carray as _carray
+from numba import cfunc as _cfunc
+
+from fvsafc.simulation.plant_calls import ACCEL_SIGNATURE as _ACCEL_SIGNATURE
+
+
+@_cfunc(_ACCEL_SIGNATURE, cache=True, error_model="numpy")
+def accel_current_c(t, x, p, out):
+    """accel_current through pointers (x: N_X, p: N_P, out: N_LOOPS values)"""
+    accel_current(t, _carray(x, (N_X,)), _carray(p, (N_P,)), _carray(out, (N_LOOPS,)))
+
+
+@_cfunc(_ACCEL_SIGNATURE, cache=True, error_model="numpy")
+def accel_delayed_c(t, xt, p, out):
+    """accel_delayed through pointers (xt: N_LOOPS x N_X row-major, p: N_P, out: N_LOOPS)"""
+    accel_delayed(t, _carray(xt, (N_LOOPS, N_X)), _carray(p, (N_P,)), _carray(out, (N_LOOPS,)))
+'''
 
 
 def _stream_constants() -> str:
@@ -80,26 +108,55 @@ def _stream_constants() -> str:
     return "\n".join([*lines, f"N_STREAMS = {len(STREAMS)}"]) + "\n"
 
 
+def _header() -> str:
+    return printer.MODULE_HEADER + (
+        f"# generator digest {generator_digest()}: the loop below compiles this suite's "
+        "kernels in\n")
+
+
 def module_source(plant: Plant, *, template: str | None = None) -> str:
-    """Full source of the compiled simulator module of a plant.
+    """The plant and loop modules of a plant in one text: one module compiled for it alone.
 
     Parameters
     ----------
     plant : Plant
         The plant whose ``f`` and ``g`` are printed.
     template : str, optional
-        Text of another loop with the same interface (a frozen earlier version, to compare
+        Text of another loop with the same names (a frozen earlier version, to compare
         results bit for bit); :func:`loop_template_source` by default.
 
     Returns
     -------
     str
     """
-    header = printer.MODULE_HEADER + (
-        f"# generator digest {generator_digest()}: the loop below compiles this suite's "
-        "kernels in\n")
     loop = loop_template_source() if template is None else template
-    return "\n\n".join([header, _law_import(), _plant_source(plant), _stream_constants(), loop])
+    return "\n\n".join([_header(), _law_import(), _plant_source(plant), _stream_constants(),
+                         loop])
+
+
+def plant_source(plant: Plant) -> str:
+    """Source of the plant module: f and g of ``plant`` and their C callbacks.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant whose ``f`` and ``g`` are printed.
+
+    Returns
+    -------
+    str
+    """
+    return "\n\n".join([_header(), _plant_source(plant)])
+
+
+def loop_source() -> str:
+    """Source of the loop module, the same for every plant.
+
+    Returns
+    -------
+    str
+    """
+    return "\n\n".join([_header(), _law_import(), _stream_constants(), loop_template_source()])
 
 
 def _law_import() -> str:
@@ -161,31 +218,70 @@ def _plant_key(plant: Plant) -> str:
 _MODULES: dict[str, object] = {}
 
 
-def loop_cached(module) -> bool:
-    """Whether numba's disk cache holds machine code of ``module``'s ``run`` (a fast load).
+class PlantLoop:
+    """A plant's compiled closed loop: the shared loop module called with the plant's callbacks.
+
+    ``run(...)`` takes the arguments of :func:`fvsafc.simulation.loop_template.run` after its
+    two callbacks.
 
     Parameters
     ----------
-    module : module
-        From :func:`plant_module`.
+    plant_mod : module
+        The plant module (:func:`plant_source`).
+    loop_mod : module
+        The loop module (:func:`loop_module`).
+    """
+
+    def __init__(self, plant_mod, loop_mod) -> None:
+        self.plant_module = plant_mod
+        self.loop_module = loop_mod
+        self.callbacks = (plant_mod.accel_current_c, plant_mod.accel_delayed_c)
+
+    def run(self, *args):
+        """The compiled ``run`` of the loop template on this plant.
+
+        Parameters
+        ----------
+        *args
+            The arguments of the template's ``run`` after ``fcur, fdel``.
+
+        Returns
+        -------
+        int
+            Its return code.
+        """
+        return self.loop_module.run(*self.callbacks, *args)
+
+
+def loop_cached(module) -> bool:
+    """Whether numba's disk cache holds the machine code of a plant's loop (a fast load).
+
+    Parameters
+    ----------
+    module : PlantLoop or module
+        From :func:`plant_module`, or a module compiled from :func:`module_source`.
 
     Returns
     -------
     bool
-        False when the first call will compile the loop (a new plant, or a cleared cache).
+        False when the first call will compile the loop or the plant's callbacks (a new
+        plant, or a cleared cache).
     """
-    return _run_cached(Path(module.__file__))
+    if isinstance(module, PlantLoop):
+        return (_cached(Path(module.loop_module.__file__), "run")
+                and _cached(Path(module.plant_module.__file__), "accel_delayed_c"))
+    return _cached(Path(module.__file__), "run")
 
 
-def _run_cached(path: Path) -> bool:
+def _cached(path: Path, function: str) -> bool:
     # numba caches a module's function as __pycache__/<stem>.<function>-<line>....nbc.
-    return any((path.parent / "__pycache__").glob(f"{path.stem}.run-*.nbc"))
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.{function}-*.nbc"))
 
 
 def plant_compiled(plant: Plant) -> bool:
     """Whether a run of ``plant`` would load its compiled loop rather than compile it.
 
-    Reads the cache's index and numba's files only: nothing is generated or imported.
+    Reads the cache's indexes and numba's files only: nothing is generated or imported.
 
     Parameters
     ----------
@@ -195,15 +291,47 @@ def plant_compiled(plant: Plant) -> bool:
     -------
     bool
     """
-    index = loader.cache_dir() / f"index_{_plant_key(plant)}.txt"
-    return index.exists() and _run_cached(Path(index.read_text().strip()))
+    plant_index = loader.cache_dir() / f"index_{_plant_key(plant)}.txt"
+    loop_index = loader.cache_dir() / f"index_loop_{generator_digest()[:20]}.txt"
+    return (plant_index.exists() and loop_index.exists()
+            and _cached(Path(plant_index.read_text().strip()), "accel_delayed_c")
+            and _cached(Path(loop_index.read_text().strip()), "run"))
 
 
-def plant_module(plant: Plant):
-    """The compiled simulator module of ``plant`` (generated once, cached on disk).
+def _indexed_module(index: Path, kind: str, source, what: str):
+    """The generated module an index file names, or ``source()`` generated and indexed."""
+    module = None
+    if index.exists():
+        module = loader.load_module_file(index.read_text().strip())
+    if module is None:
+        with activity(what):
+            module = loader.load_module(kind, source())
+        write_text_atomic(index, module.__file__)
+    return module
 
-    A small index file per plant key names the generated module, so a fresh process loads the
-    compiled code without re-running the symbolic derivation.
+
+def loop_module():
+    """The loop module, generated once and shared by every plant.
+
+    Returns
+    -------
+    module
+        With ``run`` (:mod:`fvsafc.simulation.loop_template`), whose first two arguments are a
+        plant's callbacks.
+    """
+    key = "loop_" + generator_digest()[:20]
+    if key not in _MODULES:
+        law_module()  # the loop module imports it: present (regenerated if cleared) and loaded
+        _MODULES[key] = _indexed_module(loader.cache_dir() / f"index_{key}.txt", "loop",
+                                        loop_source, "generating the closed loop")
+    return _MODULES[key]
+
+
+def plant_module(plant: Plant) -> PlantLoop:
+    """The compiled closed loop of ``plant`` (generated once, cached on disk).
+
+    A small index file per plant key names the generated plant module, so a fresh process
+    loads the compiled code without re-running the symbolic derivation.
 
     Parameters
     ----------
@@ -212,20 +340,13 @@ def plant_module(plant: Plant):
 
     Returns
     -------
-    module
-        With ``run`` (:mod:`fvsafc.simulation.loop_template`).
+    PlantLoop
+        Its ``run`` is :mod:`fvsafc.simulation.loop_template`'s on this plant.
     """
     key = _plant_key(plant)
-    if key in _MODULES:
-        return _MODULES[key]
-    index = loader.cache_dir() / f"index_{key}.txt"
-    module = None
-    law_module()  # the plant module imports it: present (regenerated if cleared) and loaded
-    if index.exists():
-        module = loader.load_module_file(index.read_text().strip())
-    if module is None:
-        with activity(f"generating the closed loop of {plant.name} from its derivation"):
-            module = loader.load_module("sim", module_source(plant))
-        write_text_atomic(index, module.__file__)
-    _MODULES[key] = module
-    return module
+    if key not in _MODULES:
+        plant_mod = _indexed_module(
+            loader.cache_dir() / f"index_{key}.txt", "plant", lambda: plant_source(plant),
+            f"generating the plant functions of {plant.name} from its derivation")
+        _MODULES[key] = PlantLoop(plant_mod, loop_module())
+    return _MODULES[key]

@@ -1,19 +1,22 @@
 # ruff: noqa: F821 -- names of the generated header this text is appended to (see below).
 """The compiled closed loop (22): plant (1) by RK4, control law (15), adaptive law (14).
 
-This file is never imported. :func:`fvsafc.simulation.compiled.module_source` reads its text
-and appends it to the functions generated for one plant; numba compiles the result. The
-generated part defines the names used here without a definition:
+This file is never imported. :func:`fvsafc.simulation.compiled.loop_source` reads its text and
+appends it to the generated law bindings and stream constants, once for every plant; numba
+compiles the result. The generated part defines the names used here without a definition:
 
-- ``N_LOOPS``, ``N_X``: number of loops and of states;
-- ``accel_current(t, x, p, out)``: f_i(x, t) of every loop, printed from the plant;
-- ``accel_delayed(t, xt, p, out)``: g_i(x(t - tau_i(t)), t), row i of ``xt`` holding loop i's
-  delayed state;
 - ``law_dispatch(law_id, e, edot, fhat, ghat, xdd, sp, rp) -> (s, u)``: surface (2) and control
   law (15) by code, and ``adaptive_rate(eps, lambda1, lambda2, alpha1, alpha2)``, the rate of
   the adaptive law (14), printed from the symbolic derivation;
 - ``MET_<NAME>`` and ``N_STREAMS``: the columns of the metric accumulators ``met``, one per
   entry of :data:`fvsafc.simulation.metrics.STREAMS`.
+
+The plant enters as two C callbacks of
+:data:`fvsafc.simulation.plant_calls.ACCEL_SIGNATURE`, the first arguments of :func:`run`:
+``fcur(t, x, p, out)``, f_i(x, t) of every loop, and ``fdel(t, xt, p, out)``,
+g_i(x(t - tau_i(t)), t) with row i of ``xt`` holding loop i's delayed state, both printed from
+the plant (:func:`fvsafc.simulation.compiled.plant_module`). The numbers of loops and states
+are read off the arrays, so this loop is compiled once for every plant.
 
 Return codes of :func:`run` are those of :data:`fvsafc.simulation.result.STATUSES`.
 """
@@ -25,10 +28,11 @@ from numba import njit
 from fvsafc.control.adaptive_law import add_scaled, estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
 from fvsafc.simulation.delay_history import hermite_into
+from fvsafc.simulation.plant_calls import data_pointer
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def delayed_part(jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_valid, xt, gd):
+def delayed_part(fdel, jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_valid, xt, gd):
     """Delayed states x(tq - tau_i(tq)) and g_i + d_i at tq = jh * h / 2.
 
     tau_i and the deterministic d_i depend on time only and are tabulated at the half-step
@@ -36,6 +40,8 @@ def delayed_part(jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_valid, x
 
     Parameters
     ----------
+    fdel : callback
+        g_i of every loop (see the module docstring).
     jh : int
         Half-step index of ``tq`` in ``tautab`` and ``dtab``.
     tq : float
@@ -60,21 +66,23 @@ def delayed_part(jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_valid, x
     int
         -1, or the loop whose lookup left the stored history.
     """
-    for i in range(N_LOOPS):
+    for i in range(xt.shape[0]):
         if not hermite_into(tq - tautab[jh, i], t_start, h, xs, dr, dl, n_valid, xt[i]):
             return i
-    accel_delayed(tq, xt, p, gd)
-    for i in range(N_LOOPS):
+    fdel(tq, data_pointer(xt), data_pointer(p), data_pointer(gd))
+    for i in range(xt.shape[0]):
         gd[i] += dtab[jh, i] + dn[i]
     return -1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def rhs(tq, x, u, p, gd, acc, dx):
+def rhs(fcur, tq, x, u, p, gd, acc, dx):
     """Plant (1): x_2i' = x_2i+1, x_2i+1' = f_i(x) + [g_i(x(t - tau_i)) + d_i] + u_i.
 
     Parameters
     ----------
+    fcur : callback
+        f_i of every loop (see the module docstring).
     tq : float
         Stage time.
     x : ndarray (N_X,)
@@ -94,19 +102,21 @@ def rhs(tq, x, u, p, gd, acc, dx):
     -------
     None
     """
-    accel_current(tq, x, p, acc)
-    for i in range(N_LOOPS):
+    fcur(tq, data_pointer(x), data_pointer(p), data_pointer(acc))
+    for i in range(acc.shape[0]):
         dx[2 * i] = x[2 * i + 1]
         dx[2 * i + 1] = acc[i] + gd[i] + u[i]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab, t_start, h, xs,
-                dr, dl, xt, gd, acc, fail, fail_value):
+def step_inputs(fcur, fdel, k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
+                t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value):
     """What the controllers of step k see of the plant: delayed states and f + g + d at t_k.
 
     Parameters
     ----------
+    fcur, fdel : callback
+        f_i and g_i of every loop (see the module docstring).
     k, idx : int
         Control step and its node index.
     n_hist : int
@@ -141,7 +151,8 @@ def step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
     # same stored data). g + d is re-evaluated when this step's coefficients or noise
     # differ from the previous step's, so k1 and the oracle eps use the values of step k.
     if k == 0:
-        bad = delayed_part(0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1, xt, gd)
+        bad = delayed_part(fdel, 0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1,
+                           xt, gd)
         if bad >= 0:
             fail[0] = 2
             fail[1] = k
@@ -152,25 +163,27 @@ def step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
             return 2
     elif p_stride != 0 or dn_stride != 0:
         jk = 2 * (idx - n_hist)
-        accel_delayed(tk, xt, p, gd)
-        for i in range(N_LOOPS):
+        fdel(tk, data_pointer(xt), data_pointer(p), data_pointer(gd))
+        for i in range(acc.shape[0]):
             gd[i] += dtab[jk, i] + dn[i]
     # f at t_k: the last stage of the previous step computed it at the same state, time and
     # coefficients, unless the coefficients change from step to step.
     if k == 0 or p_stride != 0:
-        accel_current(tk, x, p, acc)
-    for i in range(N_LOOPS):
+        fcur(tk, data_pointer(x), data_pointer(p), data_pointer(acc))
+    for i in range(acc.shape[0]):
         acc[i] += gd[i]
     return 0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs, dr, dl, xt,
-               xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail, fail_value):
+def step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs, dr,
+               dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail, fail_value):
     """Plant (1) over control period k under the held u: n_sub RK4 steps, history nodes stored.
 
     Parameters
     ----------
+    fcur, fdel : callback
+        f_i and g_i of every loop (see the module docstring).
     k, idx, n_sub, n_hist : int
         Control step, its node index, RK4 steps per period, history intervals.
     t_start, h : float
@@ -201,7 +214,8 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
     int
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     """
-    for i in range(N_LOOPS):
+    n_x = x.shape[0]
+    for i in range(u.shape[0]):
         dr[idx, 2 * i] = x[2 * i + 1]
         dr[idx, 2 * i + 1] = acc[i] + u[i]
     for j in range(n_sub):
@@ -211,13 +225,13 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
         jh = 2 * (n0 - n_hist)
         tq = t0 + 0.5 * h
         jq = jh + 1
-        bad = delayed_part(jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
+        bad = delayed_part(fdel, jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
                            n0 + 1, xt_mid, gd_mid)
         t1 = (n0 + 1 - n_hist) * h
         if bad < 0:
             tq = t1
             jq = jh + 2
-            bad = delayed_part(jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
+            bad = delayed_part(fdel, jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
                                dl, n0 + 1, xt, gd)
         if bad >= 0:
             fail[0] = 2
@@ -227,25 +241,25 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
             fail_value[0] = tq - tautab[jq, bad]
             fail_value[1] = tq
             return 2
-        for m in range(N_X):
+        for m in range(n_x):
             k1[m] = dr[n0, m]
             xtmp[m] = x[m] + 0.5 * h * k1[m]
-        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
-        for m in range(N_X):
+        rhs(fcur, t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
+        for m in range(n_x):
             xtmp[m] = x[m] + 0.5 * h * k2[m]
-        rhs(t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
-        for m in range(N_X):
+        rhs(fcur, t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
+        for m in range(n_x):
             xtmp[m] = x[m] + h * k3[m]
-        rhs(t1, xtmp, u, p, gd, acc, k4)
-        for m in range(N_X):
+        rhs(fcur, t1, xtmp, u, p, gd, acc, k4)
+        for m in range(n_x):
             x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
             xs[n0 + 1, m] = x[m]
         # Left derivative at the new node (u still held); it is the next right one too.
-        rhs(t1, x, u, p, gd, acc, k1)
-        for m in range(N_X):
+        rhs(fcur, t1, x, u, p, gd, acc, k1)
+        for m in range(n_x):
             dl[n0 + 1, m] = k1[m]
             dr[n0 + 1, m] = k1[m]
-    for m in range(N_X):
+    for m in range(n_x):
         if not (abs(x[m]) <= bound):
             fail[0] = 1
             fail[1] = k + 1
@@ -257,8 +271,8 @@ def step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
-        dn_stride,
+def run(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
+        dntab, dn_stride,
         law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step,
         store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
@@ -272,6 +286,8 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
 
     Parameters
     ----------
+    fcur, fdel : callback
+        The plant's f_i and g_i (see the module docstring).
     x : ndarray (N_X,)
         State at t = 0; holds the last state computed on return.
     n_steps, n_sub : int
@@ -331,29 +347,30 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     """
     n_in = f_idx.shape[1]
-    n_rules = v.shape[2]
+    n_loops, n_rules = v.shape[0], v.shape[2]
+    n_x = x.shape[0]
     n_sets = cf.shape[2]
-    phif = np.zeros((N_LOOPS, n_rules))
-    phig = np.zeros((N_LOOPS, n_rules))
+    phif = np.zeros((n_loops, n_rules))
+    phig = np.zeros((n_loops, n_rules))
     work = np.zeros((n_in, n_sets))
     zf = np.zeros(n_in)
     zg = np.zeros(n_in)
-    xt = np.zeros((N_LOOPS, N_X))
-    xt_mid = np.zeros((N_LOOPS, N_X))
+    xt = np.zeros((n_loops, n_x))
+    xt_mid = np.zeros((n_loops, n_x))
     # Rows: acc, gd, gd_mid, u, u_prev, zflt (N_LOOPS each); k1, k2, k3, k4, xtmp (N_X each).
-    loops = np.zeros((6, N_LOOPS))
-    states = np.zeros((5, N_X))
+    loops = np.zeros((6, n_loops))
+    states = np.zeros((5, n_x))
     # The route of every basis input (equally spaced or general) and its constants, once per
     # run instead of on every call: basis_into_layout gives the bits of basis_into.
-    layf = np.zeros((N_LOOPS, cf.shape[1], 2))
-    layg = np.zeros((N_LOOPS, cg.shape[1], 2))
-    for i in range(N_LOOPS):
+    layf = np.zeros((n_loops, cf.shape[1], 2))
+    layg = np.zeros((n_loops, cg.shape[1], 2))
+    for i in range(n_loops):
         if adapt_kind[i] != 0:
             layout_into(cf[i], wf[i], layf[i])
             layout_into(cg[i], wg[i], layg[i])
     return run_core(
-        x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab,
-        dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
+        fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
+        dntab, dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
         f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound, tail_step,
         store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
         fail, fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
@@ -362,8 +379,8 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride,
-             dntab, dn_stride,
+def run_core(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
+             p_stride, dntab, dn_stride,
              law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf,
              f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound,
              tail_step, store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh,
@@ -379,7 +396,9 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
 
     Parameters
     ----------
-    x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride, dntab
+    fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_stride
+        As in :func:`run`.
+    dntab
         As in :func:`run`.
     dn_stride, law_id, surf_p, reach_p, adapt_kind, adapt_p, eps_kind, tf
         As in :func:`run`.
@@ -415,7 +434,8 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
     h = dt / n_sub
     t_start = -n_hist * h
     n_in = f_idx.shape[1]
-    for m in range(N_X):
+    n_loops, n_x = u.shape[0], x.shape[0]
+    for m in range(n_x):
         # Already beyond the bound at t = 0: diverged there, not after the first step.
         if not (abs(x[m]) <= bound):
             fail[0] = 1
@@ -424,7 +444,7 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
             fail[3] = m
             fail_value[0] = x[m]
             return 1
-    for i in range(N_LOOPS):
+    for i in range(n_loops):
         zflt[i] = x[2 * i + 1]
     for k in range(n_steps):
         idx = n_hist + k * n_sub
@@ -432,10 +452,10 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
         tk = (idx - n_hist) * h
         p = ptab[k * p_stride]
         dn = dntab[k * dn_stride]
-        if step_inputs(k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
-                       t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value) != 0:
+        if step_inputs(fcur, fdel, k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab,
+                       dtab, t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value) != 0:
             return 2
-        for i in range(N_LOOPS):
+        for i in range(n_loops):
             e = x[2 * i] - ref[k, i, 0]
             ed = x[2 * i + 1] - ref[k, i, 1]
             fh = 0.0
@@ -534,19 +554,19 @@ def run_core(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab,
                 return 1
         if stop_in_layer:
             entered = True
-            for i in range(N_LOOPS):
+            for i in range(n_loops):
                 if met[i, MET_FIRST_IN_LAYER] < 0:
                     entered = False
             if entered:
                 return 0
         if store:
-            for m in range(N_X):
+            for m in range(n_x):
                 tr_x[k, m] = x[m]
-        code = step_plant(k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs,
-                          dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound,
-                          fail, fail_value)
+        code = step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab,
+                          dtab, xs, dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp,
+                          bound, fail, fail_value)
         if code != 0:
             return code
-        for i in range(N_LOOPS):
+        for i in range(n_loops):
             u_prev[i] = u[i]
     return 0

@@ -129,6 +129,13 @@ def _valid_samples(code: int, fail: np.ndarray) -> int:
     return int(fail[1]) + 1 if int(fail[3]) > 0 else 0
 
 
+def _loop_loaded(mod) -> bool:
+    """Whether this process has the machine code of ``mod``'s loop (a PlantLoop shares its
+    loop module's ``run``; a module compiled for one plant has its own)."""
+    run = getattr(mod, "loop_module", mod).run
+    return bool(getattr(run, "signatures", True))
+
+
 def _loading_message(mod, plant: Plant) -> str:
     """What the first call of a plant's loop in a process does, for the progress line."""
     return (f"loading the compiled loop of {plant.name} (compiled once, cached)"
@@ -255,7 +262,7 @@ def simulate(
     xs, dr, dl, x_init = history_buffers(history, np.array(plant.x0), h, n_hist, n_nodes)
     x = x_init.copy()
     mod = plant_module(plant)
-    if not mod.run.signatures:
+    if not _loop_loaded(mod):
         # First call in this process: load (or compile) the machine code outside the timing,
         # with a zero-step run on copies (same types, nothing computed).
         with activity(_loading_message(mod, plant)):
@@ -385,7 +392,7 @@ def simulate_batch(
     # cases at a time bounds their memory.
     n_records = min(n_steps, RECORD_LOWS)
     chunk = max(1, RECORD_BYTES // max(1, 12 * n_loops * n_records))
-    if not getattr(mod.run, "signatures", True):
+    if not _loop_loaded(mod):
         # First call in this process: load (or compile) the machine code outside the timing,
         # as simulate does, with a zero-step case of the same types.
         with activity(_loading_message(mod, plant)):
