@@ -40,6 +40,7 @@ import numpy as np
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit, unit_of
 from fvsafc.common.jsonsafe import json_safe, without_keys
+from fvsafc.report.html import table_cell
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
 
@@ -118,6 +119,35 @@ def _range(values) -> str:
         return "never"
     text = f"{fmt(fin.mean())} [{fmt(fin.min())}, {fmt(fin.max())}]"
     return text if fin.size == a.size else f"{text} ({a.size - fin.size}/{a.size} never)"
+
+
+def theta_row(r: dict) -> str:
+    """One loop's row of the plant report's table of reaching in N-time and the layers.
+
+    Parameters
+    ----------
+    r : dict
+        The loop's record of :meth:`SimResult.reaching` (``applicable``, ``t_r``, ``layer``...).
+
+    Returns
+    -------
+    str
+        A Markdown table row of 12 cells. The texts (a reason, why there is no bound) are
+        written with :func:`~fvsafc.report.html.table_cell`, so a ``|s(0)|`` in them stays in
+        its cell instead of splitting the row.
+    """
+    if not r["applicable"]:
+        return f"| {r['loop']} | {table_cell(r['reason'])} |" + " |" * 10
+    lay, tl = r["layer"], r["tail_layer"]
+    bound = (fmt(r["t_bound"]) if r.get("t_bound") is not None
+             else table_cell(r.get("no_bound") or "-"))
+    # s(0) inside its layer: no reaching phase, no ratio (0/0).
+    ratio = "-" if r.get("inside_at_start") else fmt(r["ratio"])
+    return (f"| {r['loop']} | {fmt(r['t_r'])} | {fmt(r['theta_r'])} | "
+            f"{fmt(r['T_to_delta'])} | {ratio} | {fmt(r['N_min'])} | {bound} | "
+            f"{fmt(lay['delta'])} | {_yes(lay.get('invariant'))} | "
+            f"{_yes(lay.get('e36_holds'))} / {_yes(lay.get('e37_holds'))} | "
+            f"{fmt(tl['delta'])} | {_yes(tl.get('invariant'))} |")
 
 
 # ----------------------------------------------------------------------------- stages
@@ -293,19 +323,7 @@ def _simulation(ctx: _Ctx) -> str:
               "| loop | t_r [s] | theta(t_r) | T to delta | ratio | N_min | T / N_min [s] | "
               "delta (self-consistent) | invariant after t_r | (36) / (37) hold | tail delta | "
               "tail invariant |", "|" + " --- |" * 12]
-    for r in theta:
-        if not r["applicable"]:
-            lines.append(f"| {r['loop']} | {r['reason']} |" + " |" * 10)
-            continue
-        lay, tl = r["layer"], r["tail_layer"]
-        bound = fmt(r["t_bound"]) if r.get("t_bound") is not None else (r.get("no_bound") or "-")
-        # s(0) inside its layer: no reaching phase, no ratio (0/0).
-        ratio = "-" if r.get("inside_at_start") else fmt(r["ratio"])
-        lines.append(f"| {r['loop']} | {fmt(r['t_r'])} | {fmt(r['theta_r'])} | "
-                     f"{fmt(r['T_to_delta'])} | {ratio} | {fmt(r['N_min'])} | {bound} | "
-                     f"{fmt(lay['delta'])} | {_yes(lay.get('invariant'))} | "
-                     f"{_yes(lay.get('e36_holds'))} / {_yes(lay.get('e37_holds'))} | "
-                     f"{fmt(tl['delta'])} | {_yes(tl.get('invariant'))} |")
+    lines += [theta_row(r) for r in theta]
     for r in theta:
         if r["applicable"] and r["reached"]:
             fig = _figure(ctx, subject.name, r)
