@@ -238,7 +238,10 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         axes[0, 0].set_title(f"Tracking - {title}")
         return fig
     if panel == "error":
-        fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
+        # Constrained: the right column's y label and ticks (e' can need wide labels such as
+        # -0.0025) get their own room instead of running into the left column.
+        fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False,
+                                 layout="constrained")
         for i in range(n):
             panels = ((result.e, "e", 0), (result.edot, "e'", 1))
             for j, (sig, lab, per_s) in enumerate(panels):
