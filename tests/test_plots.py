@@ -145,3 +145,19 @@ def test_no_inset_zooms_on_the_last_instants_of_a_trace_that_never_settles(run):
     insets = [len(ax.child_axes) for ax in fig.axes if ax.get_ylabel().startswith("e ")]
     assert insets == [0, 1]
     plt.close(fig)
+
+
+def test_no_inset_repeats_a_trace_that_never_leaves_the_zoom(run):
+    # An error within 3 bands over the whole run got an inset of the whole run at the panel's
+    # own scale: no zoom, and it hid the curve behind it (a one-loop motor plant, e in rad).
+    from dataclasses import replace
+
+    from fvsafc.simulation.plots import run_figure
+
+    e = run.e.copy()
+    e[:, 0] = 0.004 * np.sin(run.t)                      # |e| <= band = 5e-3 throughout
+    e[:, 1] = np.exp(-20 * run.t)                         # settles after 0.3 s: keeps its inset
+    fig = run_figure(replace(run, e=e), "error")
+    insets = [len(ax.child_axes) for ax in fig.axes if ax.get_ylabel().startswith("e ")]
+    assert insets == [0, 1]
+    plt.close(fig)

@@ -259,6 +259,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
                 if window is None or window[1] - window[0] < INSET_MIN_SPAN * (t[-1] - t[0]):
                     continue   # no settled tail, or one too short to read: no inset over it
                 t0, t1, top = window
+                if t0 <= t[0]:
+                    continue   # the whole run is the window: the panel itself is the zoom
                 inset = ax.inset_axes([0.42, 0.3, 0.38, 0.38])
                 keep = t >= t0
                 inset.plot(t[keep], sig[keep, i], lw=0.8)
