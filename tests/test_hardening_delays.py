@@ -85,3 +85,11 @@ def test_delay_free_loops_are_found_exactly(tau, free):
     # The delay-free form replaces x(t - tau) by x(t): a nonzero delay taken for zero would
     # silently change the plant, a zero one taken for nonzero only costs the history.
     assert _plant(tau).delay_free == (free,)
+
+
+def test_a_negative_delay_names_its_minimum_too():
+    # tau = 0.01 - 0.02 sin(t) first dips below 0 by 7e-6 at t = 0.524 s, which read as a
+    # rounding matter; it goes down to -0.01 at t = pi/2.
+    for err in _both(_plant(sp.Rational(1, 100) - sp.sin(t) / 50), t_final=3.0):
+        msg = str(err)
+        assert "at t = 0.524 s" in msg and "(min -0.01 at t = 1.571 s)" in msg, msg

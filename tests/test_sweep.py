@@ -215,7 +215,8 @@ def test_a_case_the_simulator_refuses_is_stored_invalid_and_the_sweep_goes_on(tm
     for (params, _), r in rows.items():
         if json.loads(params)["plant.tau_b"] == -1.0:
             assert r["status"] == "invalid" and r["fail_step"] == -1
-            assert r["message"] == "delay tau_1(t) must be >= 0, got tau_1 = -0.3 at t = 0 s"
+            assert r["message"] == ("delay tau_1(t) must be >= 0, got tau_1 = -0.3 at t = 0 s "
+                                    "(min -0.331264 at t = 0.3 s)")
             assert all(r[f"{m}_{i}"] is None for m in LOOP_METRICS for i in (1, 2))
         else:
             assert r["status"] == "ok" and r["rms_1"] > 0

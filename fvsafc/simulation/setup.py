@@ -418,12 +418,13 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
 
 
 def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray) -> None:
-    """Refuse tau_i < 0, or d tau_i/dt >= 1, on the tabulated delay (naming the first time)."""
+    """Refuse tau_i < 0, or d tau_i/dt >= 1, on the tabulated delay (naming the first time;
+    for a negative delay also its minimum, which the first sample below 0 understates)."""
     negative = np.flatnonzero(tau < 0)
     if negative.size:
-        j = int(negative[0])
+        j, k = int(negative[0]), int(np.argmin(tau))
         raise ParameterError(f"delay tau_{i + 1}(t) must be >= 0, got tau_{i + 1} = {tau[j]:g} "
-                             f"at t = {grid[j]:g} s")
+                             f"at t = {grid[j]:g} s (min {tau[k]:g} at t = {grid[k]:g} s)")
     # t - tau(t) must increase: a delay growing as fast as time (d tau/dt >= 1) makes the
     # delayed time stand still or run backwards.
     back = np.flatnonzero(np.diff(grid - tau) <= 0)
