@@ -190,10 +190,25 @@ def _studied(subject, ctrls) -> tuple[list[str], dict]:
                      f"| `{row['reference']}` | "
                      + ", ".join(f"{k} = {fmt(v, 6)}" for k, v in gains.items())
                      + f" | {basis} |")
-    lines += ["", f"eps source of (14): {ctrls[0].eps_source}; every number above is the one "
+    lines.append("")
+    v, nz = plant.variation, plant.noise
+    variation = None if v is None else {"amplitude": v.amplitude, "cutoff_hz": v.cutoff_hz,
+                                        "order": v.order}
+    noise = None if nz is None else {"low": nz.low, "high": nz.high, "start": nz.start}
+    if v is not None:
+        lines += [f"Coefficient variation (plant.variation): every coefficient times 1 + "
+                  f"{fmt(v.amplitude)} r(t), r(t) uniform noise low-pass filtered (order "
+                  f"{v.order}, cut-off {fmt(v.cutoff_hz)} Hz) to peak 1, drawn per scenario "
+                  "seed" + ("" if plant.coefficients else " (the plant has no coefficients: "
+                            "nothing varies)") + ".", ""]
+    if nz is not None:
+        lines += [f"Disturbance noise (plant.noise): uniform on [{fmt(nz.low)}, {fmt(nz.high)}] "
+                  f"added to each d_i after t = {fmt(nz.start)} s, drawn per scenario seed.", ""]
+    lines += [f"eps source of (14): {ctrls[0].eps_source}; every number above is the one "
               "the runs below use (defaults of the file's schema included).", ""]
     return lines, {"loops": loops, "x0": list(plant.x0),
-                   "coefficients": dict(plant.coefficients), "units": list(plant.units)}
+                   "coefficients": dict(plant.coefficients), "units": list(plant.units),
+                   "variation": variation, "noise": noise}
 
 
 def _derivation(ctx: _Ctx) -> str:
