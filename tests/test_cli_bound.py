@@ -89,3 +89,35 @@ def test_plot_into_a_file_exits_2(tmp_path, capsys):
     target.write_text("")
     assert main(["bound", *EX1_C1, "--s0", "1", "--plot", str(target)]) == 2
     assert "is a file, not a folder" in capsys.readouterr().err
+
+
+def test_a_file_with_units_prints_e0_and_its_rate_in_them(capsys, tmp_path):
+    # bound FILE printed 'e(0) = 0.2, e'(0) = -0.5' for a plant in m and rad, whose figures
+    # and tables are labelled with its units.
+    path = tmp_path / "two.toml"
+    path.write_text("""
+[plant]
+loops = 2
+f = ["-x1dot", "-x2dot"]
+g = ["0", "0"]
+tau = ["0", "0"]
+x0 = [0.2, 0.0, 0.1, 0.0]
+units = ["m", "rad"]
+[controller]
+reference = ["0", "0.5*t"]
+sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.3
+mu2 = 1.2
+k1 = 120
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+""")
+    assert main(["bound", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "loop 1: e(0) = 0.2 m, e'(0) = 0 m/s" in out, out
+    assert "loop 2: e(0) = 0.1 rad, e'(0) = -0.5 rad/s" in out, out
+    assert run_json(capsys, [str(path)])["units"] == ["m", "rad"]

@@ -18,6 +18,7 @@ import numpy as np
 from fvsafc.cli import _args
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.formatting import loop_units, unit_of
 from fvsafc.common.jsonsafe import json_safe
 from fvsafc.theory import bounds
 
@@ -173,7 +174,10 @@ def _run_subject(args: argparse.Namespace) -> int:
     for r in loop_bounds(subject):
         rep = reaching_report(r["k1"], r["k2"], r["omega1"], r["omega2"], r["s0"])
         rows.append({"loop": r["loop"], "e0": r["e0"], "edot0": r["edot0"], **rep})
-    out = {"subject": subject.name, "file": subject.source or None, "loops": rows}
+    # e(0) in the unit of the loop's output, e'(0) in it per second (plant.units).
+    units = loop_units(subject.plant().units, len(rows))
+    out = {"subject": subject.name, "file": subject.source or None, "units": units,
+           "loops": rows}
     if args.plot:
         from pathlib import Path
 
@@ -186,8 +190,9 @@ def _run_subject(args: argparse.Namespace) -> int:
         print(json.dumps(json_safe(out)))
         return 0
     print(f"{subject.name}: {subject.description}")
-    for r in rows:
-        print(f"\nloop {r['loop']}: e(0) = {r['e0']:.6g}, e'(0) = {r['edot0']:.6g}")
+    for r, unit in zip(rows, units):
+        e, edot = (f" {unit_of(unit, k)}" if unit else "" for k in (0, 1))
+        print(f"\nloop {r['loop']}: e(0) = {r['e0']:.6g}{e}, e'(0) = {r['edot0']:.6g}{edot}")
         print(render(r))
     if args.plot:
         print(f"\nwrote {out['plot']}")
