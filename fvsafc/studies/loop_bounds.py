@@ -124,6 +124,10 @@ def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = 
         if r["V0"] > 0:
             ax.plot([r["V0"]], [r["exact"]], "o", color="tab:green",
                     label=f"this loop: s(0) = {r['s0']:.3g}")
+        else:
+            # s(0) = 0: V0 = 0 has no place on the log axis; say so rather than leave the
+            # panel without the loop's own point and no word why.
+            ax.plot([], [], " ", label="this loop: s(0) = 0, T = 0 (V0 = 0, off the log axis)")
         ax.set_xlabel(r"$V_0 = s_0^2/2$")
         ax.set_ylabel("reaching time [s]")
         ax.set_title(f"loop {r['loop']}: k1 = {r['k1']:g}, k2 = {r['k2']:g}, "
