@@ -376,3 +376,12 @@ def test_the_note_names_the_choice_only_where_there_was_one():
     assert fixed_point_note({"fixed_points": 3, "t_r_latest": 4.125, "delta_latest": 0.0123}) == (
         "the earliest of 3 self-consistent entries (judged); the latest t = 4.125 s, delta = "
         "0.0123")
+
+
+def test_the_n_time_figure_keeps_a_layer_above_s0_and_the_curve_inside():
+    # A loop inside its layer from the start: s(0) = 0.0025 below delta = 0.005 put delta on
+    # the top edge (2 |s0| = 0.005); s(0) = 0 gave the axis a top of 0 while |s| rose to 0.0056.
+    bottom, top = theta_ylim(0.005, 1.36e-4, 0.002524)
+    assert bottom < 1.36e-4 and top >= 2 * 0.005
+    bottom, top = theta_ylim(0.00658, 0.00252, 0.0, peak=0.0056)
+    assert top > 0.00658 and top >= 1.5 * 0.0056 and bottom < 0.00252

@@ -73,10 +73,13 @@ def _worst_cases(ctx) -> list[str]:
             *rows, "", *[f"![worst case in N-time]({ctx.rel(p)})" for p in figures], ""]
 
 
-def theta_ylim(delta: float, tail_delta: float, s0: float) -> tuple[float, float]:
-    """|s| range of the N-time figure: from below the lower of the two layers to 2 |s0|.
+def theta_ylim(delta: float, tail_delta: float, s0: float, peak: float = 0.0
+               ) -> tuple[float, float]:
+    """|s| range of the N-time figure: from below the lower of the two layers to 2 |s0|, or
+    higher where a layer or the closed loop's |s| lies above that.
 
-    Both layers are drawn and named in the legend, so both must lie inside the axis.
+    Both layers are drawn and named in the legend, so both must lie inside the axis; so must
+    the closed loop of a loop that starts inside its layer (s(0) = 0 gave a top of 0).
 
     Parameters
     ----------
@@ -84,13 +87,17 @@ def theta_ylim(delta: float, tail_delta: float, s0: float) -> tuple[float, float
         The self-consistent and the tail-based layers (non-finite or 0: not drawn).
     s0 : float
         s(0).
+    peak : float
+        The largest closed-loop |s| drawn.
 
     Returns
     -------
     (float, float)
     """
     layers = [d for d in (delta, tail_delta) if np.isfinite(d) and d > 0]
-    return max(1e-12, 0.3 * min(layers, default=1e-4)), 2 * abs(s0)
+    peak = float(peak) if np.isfinite(peak) else 0.0
+    top = max(2 * abs(s0), 2 * max(layers, default=0.0), 1.5 * peak)
+    return max(1e-12, 0.3 * min(layers, default=1e-4)), top
 
 
 def theta_xlim(r: dict) -> tuple[float, float] | None:
@@ -153,7 +160,8 @@ def theta_figure(ctx, name: str, r: dict):
         xlim = theta_xlim(r)
         if xlim is not None:
             ax.set_xlim(*xlim)
-    ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"]))
+    peak = float(np.max(c["abs_s"])) if len(c["abs_s"]) else 0.0
+    ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"], peak))
     ax.set_xlabel(r"N-time $\theta = \int_0^t N\,dr$")
     ax.set_ylabel("|s|")
     ax.set_title(f"{name}, loop {r['loop']}")
