@@ -106,7 +106,7 @@ t_final = 0.1
     with pytest.raises(ExperimentError) as info:
         parse_experiment(text, "x.toml")
     msg = str(info.value)
-    assert msg.startswith("x.toml: controller.reference[0]: 'abs(t - 0.5)'")
+    assert msg.startswith("x.toml: controller.reference[0] (loop 1): 'abs(t - 0.5)'")
     assert "smooth" in msg and "(15)" in msg
 
 

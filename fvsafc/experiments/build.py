@@ -107,7 +107,7 @@ def build_plant(cfg: dict) -> Plant:
         if key not in p:
             return None
         table = {s.name: s for s in allowed} | psym
-        return tuple(parse_expression(text, table, where=f"plant.{key}[{i}]")
+        return tuple(parse_expression(text, table, where=f"plant.{key}[{i}] (loop {i + 1})")
                      for i, text in enumerate(p[key]))
 
     f = parse("f", (*state(n), t)) or base.f
@@ -169,10 +169,11 @@ def build_controllers(cfg: dict) -> list:
     n = p["loops"]
     if "reference" in c:
         psym = {k: sp.Symbol(k, real=True) for k in p["parameters"]}
-        refs = [parse_expression(text, {"t": t} | psym, where=f"controller.reference[{i}]")
+        refs = [parse_expression(text, {"t": t} | psym,
+                                 where=f"controller.reference[{i}] (loop {i + 1})")
                 for i, text in enumerate(c["reference"])]
         for i, (text, ref) in enumerate(zip(c["reference"], refs)):
-            check_smooth_reference(ref, f"controller.reference[{i}]: {text!r}")
+            check_smooth_reference(ref, f"controller.reference[{i}] (loop {i + 1}): {text!r}")
         values = {psym[k]: v for k, v in p["parameters"].items()}
         refs = [r.xreplace({s: sp.Float(values[s]) for s in r.free_symbols if s in values})
                 for r in refs]

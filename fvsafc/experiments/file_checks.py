@@ -78,8 +78,8 @@ def check_initial_state(ck: Checker, plant: Plant) -> None:
                 got = f"is complex, {value.real:g}{value.imag:+g}i"
             else:
                 continue
-            raise ck.fail(f"plant.{key}[{i}]", f"{e} {got} at the initial state ({names}, "
-                                               "history the same, t = 0)")
+            raise ck.fail(f"plant.{key}[{i}] (loop {i + 1})",
+                          f"{e} {got} at the initial state ({names}, history the same, t = 0)")
 
 
 def check_parameters_used(ck: Checker, given: Mapping, cfg: dict) -> None:
