@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from fvsafc.codegen import loader
@@ -128,20 +129,33 @@ def test_the_first_run_of_a_plant_says_it_compiles_a_cached_one_that_it_loads(tm
     assert loop_cached(mod)
 
 
-def test_validate_says_when_a_run_would_compile_the_loop(tmp_path, monkeypatch, capsys):
+def test_validate_says_what_a_first_run_would_compile(tmp_path, monkeypatch, capsys):
     import json
 
     from fvsafc.cli import main
-    from fvsafc.simulation.compiled import plant_compiled
+    from fvsafc.simulation.compiled import first_run_compiles, plant_compiled
     from fvsafc.simulation.simulator import simulate
 
     plant, ctrls = examples.get_example("example2")
     simulate(plant, ctrls, 0.01)              # this cache now holds the loop
-    assert plant_compiled(plant)
-    pendulum = str(ROOT / "analysis" / "plants" / "pendulum.toml")
+    assert plant_compiled(plant) and first_run_compiles(plant) == (False, False)
+    # A plant this cache has not seen: the loop is shared, only its f and g compile.
+    text = (ROOT / "analysis" / "plants" / "pendulum.toml").read_text()
+    new = tmp_path / "pendulum_new.toml"
+    # A term of its own (its digits from the clock), so no earlier run left it in the cache.
+    new.write_text(text.replace('f = ["', f'f = ["{time.time_ns() % 10**9 + 1}e-24*x1 + ', 1))
+    assert new.read_text() != text
+    assert main(["validate", str(new), "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["run"]
+    assert (run["compiles_loop"], run["compiles_plant"], run["loop_compiled"]) == (
+        False, True, False)
+    assert main(["validate", str(new)]) == 0
+    assert "the first run also compiles the plant's f and g" in capsys.readouterr().out
     monkeypatch.setenv("FVSAFC_CACHE_DIR", str(tmp_path / "empty"))
-    assert not plant_compiled(plant)          # an empty cache: a first run compiles
-    assert main(["validate", pendulum, "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["run"]["loop_compiled"] is False
-    assert main(["validate", pendulum]) == 0
-    assert "the first run also compiles the plant's loop" in capsys.readouterr().out
+    assert not plant_compiled(plant)          # an empty cache: a first run compiles both
+    assert first_run_compiles(plant) == (True, True)
+    assert main(["validate", str(new), "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["run"]
+    assert (run["compiles_loop"], run["loop_compiled"]) == (True, False)
+    assert main(["validate", str(new)]) == 0
+    assert "the first run also compiles the closed loop" in capsys.readouterr().out

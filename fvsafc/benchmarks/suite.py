@@ -352,9 +352,9 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     -------
     dict
         ``workload``, the figures of :func:`bench_simulate`, :func:`bench_compile_fresh`,
-        :func:`bench_new_plant`, :func:`bench_batch` and :func:`bench_python_control`, ``ratio``, the basis figures
-        prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the rows of
-        :func:`check_targets`) and ``notes`` (list of str).
+        :func:`bench_new_plant`, :func:`bench_batch` and :func:`bench_python_control`,
+        ``ratio``, the basis figures prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the
+        rows of :func:`check_targets`) and ``notes`` (list of str).
     """
     from fvsafc.benchmarks.flops import flops_per_step
     from fvsafc.benchmarks.fuzzy_basis import bench_basis

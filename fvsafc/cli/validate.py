@@ -56,7 +56,7 @@ def describe(exp) -> dict:
     from fvsafc.experiments.falsify import check_objective
     from fvsafc.experiments.subject import expression_text as text
     from fvsafc.simulation.budget import run_memory, run_seconds, sweep_seconds
-    from fvsafc.simulation.compiled import plant_compiled
+    from fvsafc.simulation.compiled import first_run_compiles
 
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
@@ -101,8 +101,10 @@ def describe(exp) -> dict:
                 "estimated_seconds": run_seconds(n_loops=plant.n_loops, n_steps=n_steps,
                                                  substeps=sim["substeps"], n_rules=rules),
                 "estimated_memory_bytes": float(sum(memory.values())),
-                # A new plant's first run also compiles its loop: tens of seconds, once.
-                "loop_compiled": plant_compiled(plant)},
+                # A first run compiles what the cache lacks: the loop shared by every plant
+                # (tens of seconds, once), the plant's f and g (about a second).
+                **dict(zip(("compiles_loop", "compiles_plant"), first_run_compiles(plant))),
+                "loop_compiled": not any(first_run_compiles(plant))},
         "sweep": {"cases": exp.n_cases, "seeds": [exp.seeds.start, exp.seeds.stop],
                   "threads": get_num_threads(),
                   "expected_seconds": sweep_seconds(exp.n_cases, cost["expected_seconds"],
@@ -166,8 +168,10 @@ def render(d: dict) -> str:
                  f"{s['seed']}, weights seed {s['weights_seed']}; expected "
                  f"~{r['expected_seconds']:.2g} s (at most ~{r['estimated_seconds']:.2g} s) and "
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run"
-                 + ("" if r["loop_compiled"] else "; the first run also compiles the plant's "
-                    "loop (10-60 s, once: then cached)"))
+                 + ("; the first run also compiles the closed loop (10-60 s, once for every "
+                    "plant: then cached)" if r["compiles_loop"] else
+                    "; the first run also compiles the plant's f and g (about a second, then "
+                    "cached)" if r["compiles_plant"] else ""))
     lines.append(f"sweep: {w['cases']} case(s), seeds {w['seeds'][0]}..{w['seeds'][1] - 1}"
                  + (f", expected ~{duration(w['expected_seconds'])} in all on {w['threads']} "
                     "thread(s)" if w["cases"] > 1 else "")

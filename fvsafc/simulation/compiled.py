@@ -38,7 +38,7 @@ from fvsafc.simulation.metrics import STREAMS
 
 __all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "plant_source",
            "loop_source", "generator_digest", "PlantLoop", "loop_module", "plant_module",
-           "loop_cached", "plant_compiled"]
+           "loop_cached", "plant_compiled", "first_run_compiles"]
 
 #: The loop's source file, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("loop_template.py")
@@ -278,8 +278,8 @@ def _cached(path: Path, function: str) -> bool:
     return any((path.parent / "__pycache__").glob(f"{path.stem}.{function}-*.nbc"))
 
 
-def plant_compiled(plant: Plant) -> bool:
-    """Whether a run of ``plant`` would load its compiled loop rather than compile it.
+def first_run_compiles(plant: Plant) -> tuple[bool, bool]:
+    """What a first run of ``plant`` would compile: (the shared loop, the plant's f and g).
 
     Reads the cache's indexes and numba's files only: nothing is generated or imported.
 
@@ -289,13 +289,32 @@ def plant_compiled(plant: Plant) -> bool:
 
     Returns
     -------
-    bool
+    (bool, bool)
+        Whether the loop (once for every plant, tens of seconds) and whether the plant's two
+        functions (about a second) are missing from the cache.
     """
     plant_index = loader.cache_dir() / f"index_{_plant_key(plant)}.txt"
     loop_index = loader.cache_dir() / f"index_loop_{generator_digest()[:20]}.txt"
-    return (plant_index.exists() and loop_index.exists()
-            and _cached(Path(plant_index.read_text().strip()), "accel_delayed_c")
-            and _cached(Path(loop_index.read_text().strip()), "run"))
+    loop = loop_index.exists() and _cached(Path(loop_index.read_text().strip()), "run")
+    own = plant_index.exists() and _cached(Path(plant_index.read_text().strip()),
+                                            "accel_delayed_c")
+    return not loop, not own
+
+
+def plant_compiled(plant: Plant) -> bool:
+    """Whether a run of ``plant`` would load its compiled loop rather than compile it.
+
+    Parameters
+    ----------
+    plant : Plant
+
+    Returns
+    -------
+    bool
+        Neither the shared loop nor the plant's f and g would be compiled
+        (:func:`first_run_compiles`).
+    """
+    return not any(first_run_compiles(plant))
 
 
 def _indexed_module(index: Path, kind: str, source, what: str):

@@ -139,8 +139,8 @@ def _loop_loaded(mod) -> bool:
 def _loading_message(mod, plant: Plant) -> str:
     """What the first call of a plant's loop in a process does, for the progress line."""
     return (f"loading the compiled loop of {plant.name} (compiled once, cached)"
-            if loop_cached(mod) else f"compiling the closed loop of {plant.name} (the first "
-            "run of a new plant: seconds to a minute, then cached)")
+            if loop_cached(mod) else "compiling the closed loop (the first run in this cache: "
+            "seconds to a minute, once for every plant, then cached)")
 
 
 def _as_python(t_final, dt, substeps, band, divergence_bound):
