@@ -64,3 +64,22 @@ def test_a_plant_without_them_says_nothing_of_them(tmp_path):
     text = "\n".join(lines)
     assert "noise" not in text and "variation" not in text, text
     assert data["noise"] is None and data["variation"] is None
+
+
+def test_validate_states_them_in_the_report_s_words(tmp_path, capsys):
+    # One wording (CoefficientVariation.describe, DisturbanceNoise.describe) for validate and
+    # the report; validate had printed the raw tables ({'low': -0.1, ...}).
+    from fvsafc.cli import main
+
+    path = tmp_path / "p.toml"
+    path.write_text(FILE + '\n[falsify]\nobjective = "layer_exit"\n[falsify.bounds]\n'
+                           '"plant.a" = [5.0, 12.5]\n')
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    lines, _ = _studied_of(tmp_path, FILE)
+    report = "\n".join(lines)
+    noise = next(line for line in out.splitlines() if "disturbance noise" in line)
+    variation = next(line for line in out.splitlines() if "coefficient variation" in line)
+    assert noise.split(": ", 1)[1] in report and "{" not in noise, noise
+    assert variation.split(": ", 1)[1] in report and "{" not in variation, variation
+    assert "falsify: objective layer_exit, box plant.a in [5, 12.5]" in out, out

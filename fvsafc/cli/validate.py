@@ -132,6 +132,7 @@ def render(d: dict) -> str:
         One block per part, the expressions one line each.
     """
     from fvsafc.cli._rules import cost_line
+    from fvsafc.model.plant import CoefficientVariation, DisturbanceNoise
     from fvsafc.simulation.budget import duration
 
     p, c, s, r, w = d["plant"], d["controller"], d["simulation"], d["run"], d["sweep"]
@@ -157,9 +158,10 @@ def render(d: dict) -> str:
                   "    gains: " + ", ".join(f"{k} = {v:g}" for k, v in loop["gains"].items()),
                   "    law: " + _law_line(loop["law"])]
     if p["variation"]:
-        lines.append(f"  coefficient variation: {p['variation']}")
+        variation = CoefficientVariation(**p["variation"])
+        lines.append(f"  coefficient variation: {variation.describe()}")
     if p["noise"]:
-        lines.append(f"  disturbance noise: {p['noise']}")
+        lines.append(f"  disturbance noise: {DisturbanceNoise(**p['noise']).describe()}")
     lines.append(f"controller {c['kind']} (eps {c['eps_source']}): basis centres {c['centres']}, "
                  f"width {c['width']:g}")
     lines.append("  " + cost_line(c["rules"], seconds=False))
@@ -186,7 +188,8 @@ def render(d: dict) -> str:
             lines.append(f"  ... and {w['cases'] - len(w['first_cases'])} more")
     if d["falsify"]:
         f = d["falsify"]
-        lines.append(f"falsify: objective {f['objective']}, box {f['bounds']}")
+        box = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in f["bounds"].items())
+        lines.append(f"falsify: objective {f['objective']}, box {box}")
     return "\n".join(lines)
 
 

@@ -127,6 +127,17 @@ class CoefficientVariation:
                 and self.order >= 1):
             raise ParameterError(f"order must be a positive integer, got {self.order}")
 
+    def describe(self) -> str:
+        """The variation in words, as the reports and ``fvsafc validate`` state it.
+
+        Returns
+        -------
+        str
+        """
+        return (f"every coefficient times 1 + {self.amplitude:g} r(t), r(t) uniform noise "
+                f"low-pass filtered (order {self.order}, cut-off {self.cutoff_hz:g} Hz) to "
+                "peak 1, drawn per scenario seed")
+
     def table(self, nominal: np.ndarray, n_steps: int, dt: float,
               rng: np.random.Generator) -> np.ndarray:
         """Coefficient values at each control step, shape (n_steps, len(nominal)).
@@ -188,6 +199,16 @@ class DisturbanceNoise:
             object.__setattr__(self, name, value)
         if not self.high >= self.low:
             raise ParameterError(f"high must be >= low = {self.low}, got {self.high}")
+
+    def describe(self) -> str:
+        """The noise in words, as the reports and ``fvsafc validate`` state it.
+
+        Returns
+        -------
+        str
+        """
+        return (f"uniform on [{self.low:g}, {self.high:g}] added to each d_i after "
+                f"t = {self.start:g} s, drawn per scenario seed")
 
     def table(self, n_loops: int, n_steps: int, dt: float,
               rng: np.random.Generator) -> np.ndarray:

@@ -196,14 +196,11 @@ def _studied(subject, ctrls) -> tuple[list[str], dict]:
                                         "order": v.order}
     noise = None if nz is None else {"low": nz.low, "high": nz.high, "start": nz.start}
     if v is not None:
-        lines += [f"Coefficient variation (plant.variation): every coefficient times 1 + "
-                  f"{fmt(v.amplitude)} r(t), r(t) uniform noise low-pass filtered (order "
-                  f"{v.order}, cut-off {fmt(v.cutoff_hz)} Hz) to peak 1, drawn per scenario "
-                  "seed" + ("" if plant.coefficients else " (the plant has no coefficients: "
-                            "nothing varies)") + ".", ""]
+        lines += [f"Coefficient variation (plant.variation): {v.describe()}"
+                  + ("" if plant.coefficients else " (the plant has no coefficients: "
+                     "nothing varies)") + ".", ""]
     if nz is not None:
-        lines += [f"Disturbance noise (plant.noise): uniform on [{fmt(nz.low)}, {fmt(nz.high)}] "
-                  f"added to each d_i after t = {fmt(nz.start)} s, drawn per scenario seed.", ""]
+        lines += [f"Disturbance noise (plant.noise): {nz.describe()}.", ""]
     lines += [f"eps source of (14): {ctrls[0].eps_source}; every number above is the one "
               "the runs below use (defaults of the file's schema included).", ""]
     return lines, {"loops": loops, "x0": list(plant.x0),
