@@ -43,3 +43,25 @@ def test_the_n_time_range_falls_back_to_the_pure_law_s_time_to_zero():
     assert theta_xlim(_loop(0.0, 0.0, 0.0092)) == (0.0, 3 * 0.0092)
     assert theta_xlim(_loop(4e-4, 3e-4, 1e-3)) == (0.0, 3 * 4e-4)    # the usual range
     assert theta_xlim(_loop(0.0, 0.0, 0.0)) is None                   # matplotlib's own
+
+
+def test_a_loop_starting_on_its_surface_lists_no_pure_law_it_cannot_draw(tmp_path, monkeypatch):
+    # From s(0) = 0 the pure law is 0 for all theta, below any log axis: its legend entry
+    # named a curve the figure did not show. With s(0) != 0 it is drawn and listed.
+    import fvsafc.common.files as files
+    from fvsafc.report.reaching_section import theta_figure
+
+    labels = []
+
+    def keep(fig, path, **kw):
+        labels.append([t.get_text() for t in fig.axes[0].get_legend().get_texts()])
+        return path
+
+    monkeypatch.setattr(files, "save_figure_atomic", keep)
+    ctx = SimpleNamespace(fig_dir=tmp_path)
+    on_surface = _loop(0.0, 0.0, 0.0)
+    on_surface.update(s0=0.0, curve={**on_surface["curve"], "pure": (np.zeros(3), np.zeros(3))})
+    theta_figure(ctx, "on-surface", on_surface)
+    theta_figure(ctx, "off-surface", _loop(4e-4, 3e-4, 1e-3))
+    assert not any("pure law" in t for t in labels[0]), labels[0]
+    assert any("pure law" in t for t in labels[1]), labels[1]

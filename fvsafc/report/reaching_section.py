@@ -147,8 +147,10 @@ def theta_figure(ctx, name: str, r: dict):
     fig, ax = plt.subplots(figsize=(5.2, 3.4))
     ax.semilogy(c["theta"], np.maximum(c["abs_s"], 1e-12), lw=1.2, label="closed loop |s|")
     th, s = c["pure"]
-    ax.semilogy(th, np.maximum(s, 1e-12), "--", lw=1.2,
-                label=r"pure law $ds/d\theta = -R(s)$, same $|s_0|$")
+    if np.any(np.asarray(s) > 0):
+        # From s(0) = 0 the pure law stays at 0: nothing to draw on the log axis, no entry.
+        ax.semilogy(th, np.maximum(s, 1e-12), "--", lw=1.2,
+                    label=r"pure law $ds/d\theta = -R(s)$, same $|s_0|$")
     delta = r["layer"]["delta"]
     ax.axhline(delta, color="tab:red", ls=":", lw=1, label=r"self-consistent $\delta$")
     ax.axhline(r["tail_layer"]["delta"], color="tab:gray", ls=":", lw=1,
