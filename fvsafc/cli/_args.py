@@ -263,7 +263,7 @@ def input_file(option: str, value: str | os.PathLike) -> Path:
 
 
 def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Path:
-    """A file to be written: its folder must exist, and it must not be a directory.
+    """A file to be written: its folder must exist, and it must be a regular file if it exists.
 
     A missing folder is an error (not created), so that a mistyped path is not silently made.
 
@@ -283,7 +283,8 @@ def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Pat
     Raises
     ------
     UsageError
-        If the path is empty or a directory, or its folder is missing or not a folder.
+        If the path is empty, a directory or another file than a regular one, or its folder
+        is missing or not a folder.
     """
     path = Path(value)
     head = f"{option} {str(value)!r}: " + (f"{what}: " if what else "")
@@ -291,6 +292,11 @@ def output_file(option: str, value: str | os.PathLike, *, what: str = "") -> Pat
         raise UsageError(f"{head}give a file name (the path is empty)")
     if path.is_dir():
         raise UsageError(f"{head}is a directory, not a file")
+    if path.exists() and not path.is_file():
+        # The atomic write renames a new file onto the path: a device or a pipe (/dev/null,
+        # as root) would be replaced by a regular file, not written to.
+        raise UsageError(f"{head}is not a regular file (a device, a pipe or a socket), which "
+                         f"writing would replace: give the path of a file")
     parent = path.parent
     if not parent.exists():
         raise UsageError(f"{head}folder {str(parent)!r} does not exist (a file's folder is "

@@ -7,6 +7,7 @@ POSIX and Windows when source and destination share a file system.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -44,8 +45,17 @@ def write_atomic(path: str | os.PathLike, write: Callable[[IO], Any], *, binary:
     -------
     Path
         The destination path.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` is a device, a pipe or a socket: the rename would replace it.
     """
     path = Path(path)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        # os.replace would put a regular file in place of the device or the pipe (/dev/null).
+        raise FileExistsError(errno.EEXIST, "not a regular file (a device, a pipe or a "
+                              "socket), which an atomic write would replace", str(path))
     if parents:
         path.parent.mkdir(parents=True, exist_ok=True)
     try:
