@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         Exit status 0 (ok) or 2 (invalid file or option).
     """
     from fvsafc.common.errors import ParameterError
+    from fvsafc.common.jsonsafe import json_safe
     from fvsafc.experiments.falsify import falsify
 
     exp = check(args)
@@ -113,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"fvsafc falsify: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(res.as_dict(), default=lambda o: None))
+        # Strict JSON: a diverged worst case scores inf, written as null (json_safe).
+        print(json.dumps(json_safe(res.as_dict())))
         return 0
     print(file=sys.stderr)
     ev = res.evaluation
