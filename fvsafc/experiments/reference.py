@@ -196,7 +196,7 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Horizon of each evaluation (s).", low=0.0, strict=True),
     KeyDoc("falsify", "out", "string", "a path", Said("FILE_worst.toml beside FILE"),
            "Where the worst case is saved as a runnable experiment file."),
-    KeyDoc("falsify", "bounds", "table", "\"path\" = [lo, hi], lo < hi", REQUIRED,
+    KeyDoc("falsify", "bounds", "table", "\"path\" = [lo, hi], lo < hi, hi - lo finite", REQUIRED,
            "The search box (paths below)."),
 )
 

@@ -586,8 +586,8 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
             raise ck.fail(key, "an integer (the scenario seed or an integer gain): the "
                                "optimiser searches real values only; use sweep.grid")
         lo, hi = ck.numbers(pair, key, 2)
-        if not lo < hi:
-            raise ck.fail(key, f"needs lo < hi, got {pair!r}")
+        if not lo < hi or not math.isfinite(hi - lo):
+            raise ck.fail(key, f"needs lo < hi, hi - lo finite (below 1.8e308), got {pair!r}")
         build_checked(ck, with_values(cfg, {path: lo}), f"{key} = {lo:g}", plant=False)
         build_checked(ck, with_values(cfg, {path: hi}), f"{key} = {hi:g}", plant=False)
         out["bounds"][path] = [lo, hi]
