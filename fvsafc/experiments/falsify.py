@@ -335,6 +335,11 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     Returns
     -------
     FalsifyResult
+
+    Raises
+    ------
+    ParameterError
+        For an invalid objective or search, or a box whose every point met was refused.
     """
     from scipy.optimize import differential_evolution
 
@@ -398,6 +403,14 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     best = dict(zip(paths, best_key))
     ev = cache[best_key] if best_key in cache else evaluate(config(best_key), objective,
                                                             t_final=t_final)
+    if ev.score < 0:
+        # Every point met was refused: there is no run to call the worst, and a replay file
+        # would hold a case that fvsafc simulate refuses.
+        where = ", ".join(f"{p} = {v:.6g}" for p, v in best.items())
+        raise ParameterError(
+            f"{exp.file}: falsify.bounds: every one of the {len(cache)} points of the search "
+            f"was refused, so there is no worst case (nothing written); the first, {where}: "
+            f"{ev.error}")
     replay = _replay_path(exp, out or spec["out"])
     cfg = config(best_key)
     cfg["simulation"]["t_final"] = float(t_final)
