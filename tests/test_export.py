@@ -119,13 +119,15 @@ def test_a_wrong_suffix_or_a_missing_pyarrow_is_one_clear_error(run, tmp_path, m
 
 
 def _store(tmp_path):
+    from fvsafc.experiments.config import case_key
     from fvsafc.experiments.store import CASE_COLUMNS, LOOP_METRICS, ResultStore
 
     path = tmp_path / "s.sqlite"
     rows = []
     for k in range(3):
-        row = {"key": f"k{k}", "case_index": k, "seed": 10 + k,
-               "params": {"controller.k1": 100.0 + k}, "drawn": {"x0": [0.1 * k, 0.0]},
+        params = {"controller.k1": 100.0 + k}
+        row = {"key": case_key("fp0", params, 10 + k), "case_index": k, "seed": 10 + k,
+               "params": params, "drawn": {"x0": [0.1 * k, 0.0]},
                "status": "ok" if k != 1 else "diverged", "message": "", "fail_step": -1}
         row.update({m: [float(k) + 0.5 * i for i in range(2)] for m in LOOP_METRICS})
         if k == 1:

@@ -21,6 +21,7 @@ import pytest
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.experiments import store as store_module
+from fvsafc.experiments.config import case_key
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.store import (
     LOOP_METRICS,
@@ -62,11 +63,17 @@ def _row(key: str, index: int, n_loops: int = 1) -> dict:
             **{m: [float(index) + 0.5] * n_loops for m in LOOP_METRICS}}
 
 
+def _key(index: int, fingerprint: str = "fp") -> str:
+    """The key a sweep gives the case of :func:`_row` (its grid values and seed)."""
+    return case_key(fingerprint, {"a": float(index)}, index)
+
+
 def _filled(path: Path, fingerprint: str = "fp", n_loops: int = 1, n: int = 2000,
             offset: int = 0) -> Path:
     with ResultStore(path, fingerprint, n_loops, "filled") as db:
         for i in range(0, n, 250):
-            db.commit([_row(f"key-{j}", offset + j, n_loops) for j in range(i, min(i + 250, n))])
+            db.commit([_row(_key(offset + j, fingerprint), offset + j, n_loops)
+                       for j in range(i, min(i + 250, n))])
     return path
 
 
@@ -217,7 +224,7 @@ def test_an_empty_file_or_an_empty_database_is_a_new_store(tmp_path):
         with pytest.raises(StoreEmpty, match=rf"store {re.escape(str(path))} (is empty|has no)"):
             summarize(path)
         with ResultStore(path, "fp", 1) as db:
-            assert db.commit([_row("k", 0)]) == 1
+            assert db.commit([_row(_key(0), 0)]) == 1
         assert summarize(path)["cases"] == 1
 
 
@@ -362,12 +369,21 @@ EDITS = [
     ("INSERT INTO cases SELECT 'k2', case_index, seed, params, drawn, status, message, "
      "fail_step, " + ", ".join(f"{m}_{i}" for i in (1, 2) for m in LOOP_METRICS)
      + ", finished FROM cases WHERE case_index = 1", "case 1 is stored more than once"),
+    # A row's key is the hash of its grid values and seed: an edit of one of the three shows.
+    ("UPDATE cases SET key = 'deadbeef' WHERE case_index = 1",
+     r"case 1 has grid values \{'controller.k1': 150.0\} that do not give its key 'deadbeef' "
+     r"with its seed 1"),
+    ("UPDATE cases SET seed = 77 WHERE case_index = 5",
+     "case 5 has grid values .* with its seed 77"),
+    # Grid values are what a summary groups the cases by: an edited one was another case's.
+    ("UPDATE cases SET params = '{}' WHERE case_index = 2", "case 2 has grid values {} that do "),
+    ("UPDATE cases SET params = '[1, 2]' WHERE case_index = 2",
+     "case 2 has a params column that is not a JSON object"),
+    ("UPDATE cases SET drawn = '3' WHERE case_index = 2",
+     "case 2 has a drawn column that is not a JSON object"),
 ]
 #: Edits only the experiment can see: the row is well formed, its case is not the one stored.
 EDITS_VS_EXPERIMENT = [
-    ("UPDATE cases SET key = 'deadbeef' WHERE case_index = 1",
-     "case 1 is stored under key 'deadbeef', not the key"),
-    ("UPDATE cases SET seed = 77 WHERE case_index = 5", "case 5 is stored with seed 77, not "),
     ("UPDATE cases SET case_index = 99 WHERE case_index = 3", "case 3's key is stored as case 99"),
 ]
 

@@ -262,7 +262,7 @@ def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
         check_schema(meta, path)
         problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
         if problems == ["ok"] and tables.get("cases") == "table":
-            check_rows(db, path, int(meta["n_loops"]))
+            check_rows(db, path, int(meta["n_loops"]), meta["fingerprint"])
     except sqlite3.DatabaseError as exc:
         raise database_error(path, exc) from None
     if problems != ["ok"]:
@@ -274,12 +274,16 @@ def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
     return meta
 
 
-def check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
+def check_rows(db: sqlite3.Connection, path: Path, n_loops: int,
+               fingerprint: str | None = None) -> None:
     """Refuse a ``cases`` table whose layout or rows no sweep of this schema writes.
 
     SQLite's integrity check sees damaged pages, not an edited table: a dropped column, a case
     stored twice, a number replaced by text or an unknown status. Two queries over the table
-    (a few ms for 10,000 cases) find the first such row.
+    (a few ms for 10,000 cases) find the first such row. With the store's ``fingerprint``,
+    every row's grid values must also be a JSON object that, with its seed, gives the row's key
+    (:func:`~fvsafc.experiments.config.case_key`), and its draws a JSON object: a summary
+    groups the cases by those values, and an edited one had been read as another case's.
 
     Parameters
     ----------
@@ -289,6 +293,8 @@ def check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
         The store, for messages.
     n_loops : int
         Its loop count.
+    fingerprint : str, optional
+        The store's experiment fingerprint (its ``meta``): check the rows' keys too.
 
     Raises
     ------
@@ -318,6 +324,8 @@ def check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
                            f"status NOT IN ({', '.join('?' * len(statuses))})"])
     row = db.execute(f"SELECT * FROM cases WHERE {wrong} LIMIT 1", statuses).fetchone()
     if row is None:
+        if fingerprint is not None:
+            _check_keys(db, path, fingerprint)
         return
     values = dict(zip(have, row))
     bad = next((c for c, k in kinds.items()
@@ -332,3 +340,28 @@ def check_rows(db: sqlite3.Connection, path: Path, n_loops: int) -> None:
         reason = f"status {values['status']!r}, not one of {statuses}"
     raise StoreDamaged(f"store {path} is damaged: case {values['case_index']!r} has {reason}; "
                        f"{RESTORE}")
+
+
+def _check_keys(db: sqlite3.Connection, path: Path, fingerprint: str) -> None:
+    """Refuse the first row whose grid values and seed do not give its key, or whose grid
+    values or draws are not a JSON object."""
+    from fvsafc.experiments.config import case_key
+
+    rows = db.execute("SELECT case_index, seed, key, params, drawn FROM cases "
+                      "ORDER BY case_index")
+    for index, seed, key, *texts in rows:
+        values = []
+        for text in texts:
+            try:
+                values.append(json.loads(text))
+            except ValueError:
+                values.append(None)
+        bad = [c for c, v in zip(("params", "drawn"), values) if not isinstance(v, dict)]
+        if bad:
+            reason = f"a {bad[0]} column that is not a JSON object"
+        elif case_key(fingerprint, values[0], seed) != key:
+            reason = (f"grid values {values[0]!r} that do not give its key {key!r} with its "
+                      f"seed {seed}")
+        else:
+            continue
+        raise StoreDamaged(f"store {path} is damaged: case {index!r} has {reason}; {RESTORE}")
