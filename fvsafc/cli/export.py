@@ -118,16 +118,18 @@ def run(args: argparse.Namespace) -> int:
     from fvsafc.examples.registry import EXAMPLE_NAMES
 
     out_dir = _args.output_dir("--out", args.out)
+    target = args.example
     if args.example not in EXAMPLE_NAMES:
         if not args.example.endswith(".toml") and not Path(args.example).exists():
             raise _args.UsageError(
                 f"EXAMPLE {args.example!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
                 f"nor an experiment file FILE.toml")
-        _args.experiment_file("EXAMPLE", args.example)
+        # Loaded once: a file read twice (a pipe, <(...)) was empty the second time.
+        target = _args.experiment_file("EXAMPLE", args.example)
     from fvsafc.deploy.check import check, check_size, deployment
     from fvsafc.deploy.tables import controller_library
 
-    dep = deployment(args.example)
+    dep = deployment(target)
     dt = dep.simulation["dt"]
     if args.t_final is not None:
         if not args.check:

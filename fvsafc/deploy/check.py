@@ -27,7 +27,7 @@ from fvsafc.deploy.closed_loop import MIRRORED, mirror, run_closed_loop
 from fvsafc.deploy.tables import controller_library
 from fvsafc.examples.registry import EXAMPLE_NAMES, example_spec
 from fvsafc.experiments.build import build, initial_weights, n_rules
-from fvsafc.experiments.experiment import load_experiment
+from fvsafc.experiments.experiment import Experiment, load_experiment
 from fvsafc.simulation.budget import check_run_size
 from fvsafc.simulation.setup import control_grid
 from fvsafc.simulation.simulator import simulate
@@ -87,15 +87,16 @@ class Deployment:
     weights: np.ndarray
 
 
-def deployment(target: str) -> Deployment:
+def deployment(target: str | Experiment) -> Deployment:
     """The plant, controllers, run options and weights of an example or an experiment file.
 
     Parameters
     ----------
-    target : str
+    target : str or Experiment
         ``example1`` or ``example2`` (nominal plant, the paper's FVSAFC loops (15), eps
         oracle, seed 0, 10 s at 1 ms, as ``fvsafc simulate``), or an experiment file: its first
-        case, as ``fvsafc simulate FILE.toml``.
+        case, as ``fvsafc simulate FILE.toml``; or the file already loaded (a file that can
+        be read once only, such as a pipe, is not read again).
 
     Returns
     -------
@@ -106,7 +107,7 @@ def deployment(target: str) -> Deployment:
     ParameterError
         For an invalid file (its message names the key).
     """
-    if target in EXAMPLE_NAMES:
+    if isinstance(target, str) and target in EXAMPLE_NAMES:
         spec = example_spec(target)
         plant = spec.plant("nominal")
         ctrls = tuple(spec.controllers("oracle"))
@@ -117,7 +118,7 @@ def deployment(target: str) -> Deployment:
                if k in _RUN_OPTIONS}
         return Deployment(f"{target} (nominal), fvsafc, eps oracle", plant, ctrls, sim,
                           initial_weights(sim["seed"], plant.n_loops, rules))
-    exp = load_experiment(target)
+    exp = target if isinstance(target, Experiment) else load_experiment(target)
     case = next(exp.cases(limit=1))
     cfg = exp.resolve(case.params, case.seed)
     b = build(cfg)
