@@ -145,13 +145,18 @@ def check_file(path: Path) -> bool:
     Raises
     ------
     StoreError
-        A directory, an unreadable file, a file that is not SQLite or that is cut short.
+        A directory, a pipe or a device, an unreadable file, a file that is not SQLite or that
+        is cut short.
     """
     if path.is_dir():
         raise StoreNotAStore(f"store {path} is a directory, not a result store file: give the "
                              f"path of a file (--store DIR/NAME.sqlite)")
     if not path.exists():
         return False
+    if not path.is_file():
+        # A pipe or a device is no store, and reading its header would wait for a writer.
+        raise StoreNotAStore(f"store {path} is not a regular file (a device, a pipe or a "
+                             f"socket), {UNTOUCHED}")
     try:
         with open(path, "rb") as f:
             header = f.read(100)
