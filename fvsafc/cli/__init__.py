@@ -15,7 +15,11 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from fvsafc import __version__
 from fvsafc.cli._args import ArgumentParser, UsageError, one_line
@@ -29,6 +33,32 @@ EXIT_INTERRUPTED = 130
 
 #: Exit status of a command whose output reader went away (``| head``): 128 + SIGPIPE.
 EXIT_BROKEN_PIPE = 141
+
+#: Exit status of a command ended by SIGTERM (128 + SIGTERM), as the shell reports one.
+EXIT_TERMINATED = 143
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as Ctrl-C is: the same cleanups run."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise _Terminated()
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`_Terminated` in the block (main thread only), as SIGINT raises
+    KeyboardInterrupt: by default it ended the process at once, leaving a report's stage
+    folder and the temporary file of a write behind, without a word."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _command_modules():
@@ -113,7 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     - an :class:`OSError` on a file (it names a path: an unreadable input, a full disk):
       ``fvsafc COMMAND: error: cannot access [OPTION] 'PATH': REASON`` (the option whose
       value the path is, if any), exit status 2;
-    - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130;
+    - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130; SIGTERM, after the same
+      cleanups (a store's open transaction rolled back, temporary files and stages removed):
+      ``fvsafc COMMAND: terminated``, exit status 143;
     - stdout closed by its reader (``fvsafc ... | head``): nothing more, exit status 141.
 
     Any other exception is a bug and keeps its traceback.
@@ -129,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         The command's exit status: 0 (ok), 1 (a finding: a diverged run, a failed proof), 2
         (an error above, or no command: the help is printed), 3 (``export c --check``: the C
         agrees with the simulator, its closed loop amplifies round-off), 130 (interrupted),
-        141 (stdout closed by its reader).
+        141 (stdout closed by its reader), 143 (terminated by SIGTERM).
 
     Raises
     ------
@@ -151,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     prog = f"fvsafc {args.command}"
     try:
         # --json prints one JSON object and nothing else: no progress bars either.
-        with progress.quiet(bool(getattr(args, "json", False))):
+        with _sigterm_as_interrupt(), progress.quiet(bool(getattr(args, "json", False))):
             return int(runners[args.command](args) or 0)
     except UsageError as exc:
         _say(f"{prog}: error: {one_line(str(exc))}")
@@ -171,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         _say(f"{prog}: error: {one_line(_os_error_line(exc, args))}")
         return 2
+    except _Terminated:
+        _say(f"{prog}: terminated")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         _say(f"{prog}: interrupted")
         return EXIT_INTERRUPTED

@@ -172,10 +172,10 @@ def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
 
     An interrupted or failed build leaves ``out`` as it was: the stage is removed and nothing
     of the new build is published. On success every file of the stage is renamed onto its
-    place in ``out`` (Ctrl-C is held back meanwhile), and the files the previous publication
-    listed in :data:`MANIFEST` that this one did not write are removed, so that a report of
-    another plant or with other figures leaves none of the old ones behind. Files ``out``
-    holds that no publication wrote are never touched.
+    place in ``out`` (Ctrl-C and SIGTERM are held back meanwhile), and the files the previous
+    publication listed in :data:`MANIFEST` that this one did not write are removed, so that a
+    report of another plant or with other figures leaves none of the old ones behind. Files
+    ``out`` holds that no publication wrote are never touched.
 
     Parameters
     ----------
@@ -212,13 +212,14 @@ def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
 
 @contextmanager
 def _interrupts_held() -> Iterator[None]:
-    """SIGINT held back in the block (main thread, POSIX), delivered when it ends."""
+    """SIGINT and SIGTERM held back in the block (main thread, POSIX), delivered when it ends."""
     block = getattr(signal, "pthread_sigmask", None)
     if block is None or threading.current_thread() is not threading.main_thread():
         yield
         return
-    block(signal.SIG_BLOCK, {signal.SIGINT})
+    held = {signal.SIGINT, signal.SIGTERM}
+    block(signal.SIG_BLOCK, held)
     try:
         yield
     finally:
-        block(signal.SIG_UNBLOCK, {signal.SIGINT})
+        block(signal.SIG_UNBLOCK, held)
