@@ -65,6 +65,12 @@ def _row(label: str, deviation: dict, ns: str) -> str:
     return f"{label:<20} " + " ".join(f"{c:>9}" for c in cells) + f" {ns:>8}"
 
 
+def _stopped(c: dict) -> str:
+    """Where and why the simulator's run of a check stopped before its horizon."""
+    return (f"the simulator's run stopped before {c['t_final']:g} s ({c['status']}: "
+            f"{c['message']}); the check compares the {c['steps']} steps it ran")
+
+
 def _report(c: dict, dt: float) -> None:
     print(f"C controller against the simulator, {c['t_final']:g} s ({c['steps']} steps at "
           f"dt = {dt:g} s); largest deviation relative to the largest |value| of each trace:")
@@ -82,6 +88,8 @@ def _report(c: dict, dt: float) -> None:
           f"weights, each way" + ("; mirror: the closed loop against the simulator's controller "
                                   "fed its own inputs, x the same by construction)"
                                   if c["double"]["mirror"] else ")"))
+    if c["status"] != "ok":
+        print(f"note: {_stopped(c)}")
     if c["note"]:
         print(f"note: {c['note']}")
     tol, factor = c["tolerance"], c["sensitivity_factor"]
@@ -156,6 +164,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.check:
         return 0
     c = result["check"]
+    if args.json and c["status"] != "ok":
+        print(f"fvsafc export: check: {_stopped(c)}", file=sys.stderr)
     if args.json and c["verdict"] == "failed":
         print(f"fvsafc export: check failed: {'; '.join(c['reasons'])}", file=sys.stderr)
     elif args.json and c["verdict"] == "sensitive":

@@ -330,7 +330,8 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
         closed loop stayed within ``tolerance``), ``ns_per_step``
         and ``first_nonfinite_u`` (the first step of each run whose u is not finite, or None);
         a deviation holds per trace of :data:`COMPARED` ``max_abs``, ``scale`` and
-        ``relative``.
+        ``relative``; ``message``: the simulator's message (where a run that stopped early
+        stopped, and why).
     """
     s = dict(dep.simulation)
     horizon = float(t_final if t_final is not None else s["t_final"])
@@ -342,7 +343,7 @@ def check(dep: Deployment, files: dict[str, str] | None = None, *, t_final: floa
     rules = dep.weights.shape[2]
     perturbed = _sensitivity(dep, res, horizon)
     out = {"t_final": horizon, "steps": int(len(res.t)), "status": res.status,
-           "tolerance": tolerance, "sensitivity_factor": SENSITIVITY_FACTOR,
+           "message": res.message, "tolerance": tolerance, "sensitivity_factor": SENSITIVITY_FACTOR,
            "perturbed": {"deviation": perturbed}, "sensitivity": perturbed["u"]["relative"]}
     opts = {"t_final": horizon, "dt": s["dt"], "substeps": s["substeps"], "seed": s["seed"],
             "divergence_bound": s["divergence_bound"]}
