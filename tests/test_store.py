@@ -425,6 +425,27 @@ def test_a_row_that_is_not_the_experiment_s_case_is_refused_before_any_run(swept
     db.close()
 
 
+#: Edits of the meta table: they had raised a ValueError, a JSONDecodeError, a TypeError or an
+#: AttributeError with its traceback, in the sweep (resuming) or in its summary, or were read.
+META_EDITS = [
+    ("n_loops", "'x'"), ("columns", "'garbage'"), ("cases", "'garbage'"), ("code", "'3'"),
+    ("band", "'NaN'"), ("band", "'\"a\"'"), ("t_final", "'garbage'"), ("units", "'[1]'"),
+    ("units", "'{\"output\": 5}'"), ("units", "'{\"output\": [\"\"], \"surface_per_s\": \"x\"}'"),
+    ("file", "'{}'"),
+]
+
+
+@pytest.mark.parametrize("key, value", META_EDITS, ids=[f"{k}={v}" for k, v in META_EDITS])
+def test_an_edited_meta_entry_is_refused_naming_it(swept, tmp_path, key, value):
+    exp, store = swept
+    edited = _edited(store, tmp_path, f"UPDATE meta SET value = {value} WHERE key = '{key}'")
+    shown = re.escape(repr(value[1:-1].replace("\\", "")))
+    for use in (lambda: run_sweep(exp, store=edited), lambda: summarize(edited)):
+        with pytest.raises(StoreDamaged, match=rf"edited.sqlite is damaged: its meta entry {key} "
+                                               rf"is {shown}, not a value a sweep writes there"):
+            use()
+
+
 def test_the_unedited_store_is_resumed_with_nothing_to_run(swept):
     exp, store = swept
     report = run_sweep(exp, store=store)

@@ -10,6 +10,7 @@ writes). :mod:`fvsafc.experiments.store` opens a store only after these.
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 from pathlib import Path
 
@@ -25,8 +26,9 @@ from fvsafc.simulation.result import STATUSES
 
 __all__ = ["StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch", "StoreNotAStore",
            "StoreDamaged", "StoreReadOnly", "StoreEmpty", "SQLITE_MAGIC", "META_KEYS",
-           "RESTORE", "UNTOUCHED", "loop_columns", "check_schema", "one_line", "check_file",
-           "database_error", "write_error", "inspect_store", "check_rows"]
+           "RESTORE", "UNTOUCHED", "META_JSON", "loop_columns", "check_schema", "check_meta",
+           "one_line", "check_file", "database_error", "write_error", "inspect_store",
+           "check_rows"]
 
 #: The first 16 bytes of every SQLite 3 database file.
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -102,7 +104,8 @@ def check_schema(meta: dict, path: str | Path) -> None:
         If the version or the column list differs.
     """
     version = meta.get("schema_version", "1")
-    n_loops = int(meta.get("n_loops", 0))
+    n_loops = meta.get("n_loops", "0")
+    n_loops = int(n_loops) if str(n_loops).isdigit() else 0
     columns = meta.get("columns")
     if version == str(SCHEMA_VERSION) and (columns is None
                                            or json.loads(columns) == loop_columns(n_loops)):
@@ -112,6 +115,64 @@ def check_schema(meta: dict, path: str | Path) -> None:
         f"schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS}): its rows are not comparable with new "
         f"ones; "
         f"move it away or give another --store, and rerun the sweep")
+
+
+#: The ``meta`` entries a sweep of this schema writes as JSON, and what each decodes to.
+META_JSON = {"columns": list, "band": (int, float), "t_final": (int, float), "file": str,
+             "cases": dict, "code": str, "units": dict}
+
+
+def check_meta(meta: dict, path: str | Path) -> None:
+    """Refuse a ``meta`` table of this schema whose entries no sweep writes.
+
+    The entries are read as they were written (``n_loops`` a count, the others of
+    :data:`META_JSON` JSON of one type): an edited one had raised a ValueError or a TypeError
+    with its traceback in the sweep or its summary.
+
+    Parameters
+    ----------
+    meta : dict
+        The store's ``meta`` table (key -> text).
+    path : str or Path
+        The store, for the message.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    StoreDamaged
+        Naming the first such entry.
+    """
+    def refuse(key: str) -> StoreDamaged:
+        return StoreDamaged(f"store {path} is damaged: its meta entry {key} is {meta[key]!r}, "
+                            f"not a value a sweep writes there; {RESTORE}")
+
+    n_loops = meta.get("n_loops")
+    if not (isinstance(n_loops, str) and n_loops.isdigit() and int(n_loops) >= 1):
+        raise refuse("n_loops")
+    for key, kind in META_JSON.items():
+        if key not in meta:
+            continue
+        try:
+            value = json.loads(meta[key])
+        except (TypeError, ValueError):
+            raise refuse(key) from None
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise refuse(key)
+        if key in ("band", "t_final") and not math.isfinite(value):
+            raise refuse(key)
+        if key == "units" and not _units_written(value):
+            raise refuse(key)
+
+
+def _units_written(units: dict) -> bool:
+    """``units`` as :func:`~fvsafc.experiments.sweep_units.units_info` writes it."""
+    output, per_s = units.get("output"), units.get("surface_per_s")
+    return (isinstance(output, list) and all(isinstance(u, str) for u in output)
+            and (per_s is None or isinstance(per_s, list)
+                 and all(isinstance(k, int) and not isinstance(k, bool) for k in per_s)))
 
 
 def one_line(text: str) -> str:
@@ -264,6 +325,8 @@ def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
             raise StoreNotAStore(f"store {path} is a SQLite database of another application "
                                  f"(tables: {names}), not an fvsafc result store: left "
                                  f"untouched; give another --store")
+        if meta.get("schema_version") == str(SCHEMA_VERSION):
+            check_meta(meta, path)
         check_schema(meta, path)
         problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
         if problems == ["ok"] and tables.get("cases") == "table":
