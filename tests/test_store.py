@@ -32,6 +32,7 @@ from fvsafc.experiments.store import (
     StoreMismatch,
     StoreNotAStore,
     StoreReadOnly,
+    StoreSchemaMismatch,
     open_read_only,
 )
 from fvsafc.experiments.sweep import run_sweep, summarize
@@ -443,6 +444,18 @@ def test_an_edited_meta_entry_is_refused_naming_it(swept, tmp_path, key, value):
     for use in (lambda: run_sweep(exp, store=edited), lambda: summarize(edited)):
         with pytest.raises(StoreDamaged, match=rf"edited.sqlite is damaged: its meta entry {key} "
                                                rf"is {shown}, not a value a sweep writes there"):
+            use()
+
+
+def test_a_loop_count_that_disagrees_with_the_columns_is_named(swept, tmp_path):
+    # The message said "written with result-store schema 3, this fvsafc writes schema 3".
+    exp, store = swept
+    edited = _edited(store, tmp_path, "UPDATE meta SET value = '3' WHERE key = 'n_loops'")
+    message = (r"edited.sqlite was written with result-store schema 3 with other columns than "
+               r"this fvsafc's schema 3 has for its 3 loop\(s\) \(an edited meta table, or "
+               r"another fvsafc version\): its rows are not comparable")
+    for use in (lambda: run_sweep(exp, store=edited), lambda: summarize(edited)):
+        with pytest.raises(StoreSchemaMismatch, match=message):
             use()
 
 

@@ -110,11 +110,14 @@ def check_schema(meta: dict, path: str | Path) -> None:
     if version == str(SCHEMA_VERSION) and (columns is None
                                            or json.loads(columns) == loop_columns(n_loops)):
         return
+    # The same version with other columns: its metrics or its loop count are not this one's.
+    which = (f"schema {version} with other columns than this fvsafc's schema {SCHEMA_VERSION} "
+             f"has for its {n_loops} loop(s) (an edited meta table, or another fvsafc version)"
+             if version == str(SCHEMA_VERSION) else
+             f"schema {version}, this fvsafc writes schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS})")
     raise StoreSchemaMismatch(
-        f"store {path} was written with result-store schema {version}, this fvsafc writes "
-        f"schema {SCHEMA_VERSION} ({SCHEMA_CONTENTS}): its rows are not comparable with new "
-        f"ones; "
-        f"move it away or give another --store, and rerun the sweep")
+        f"store {path} was written with result-store {which}: its rows are not comparable with "
+        f"new ones; move it away or give another --store, and rerun the sweep")
 
 
 #: The ``meta`` entries a sweep of this schema writes as JSON, and what each decodes to.
