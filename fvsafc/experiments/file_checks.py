@@ -37,11 +37,40 @@ from fvsafc.simulation.budget import (
 )
 from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 
-__all__ = ["check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
-           "check_time_functions", "check_ceilings", "build_checked"]
+__all__ = ["check_horizon", "check_initial_state", "check_parameters_used", "with_values",
+           "check_sweep_values", "check_time_functions", "check_ceilings", "build_checked"]
 
 #: The names in an expression's text (a superset of its symbols: functions too).
 _IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+def check_horizon(ck: Checker, key: str, t_final: float, dt: float) -> None:
+    """A horizon must be a whole number of control periods, as every run of it requires.
+
+    ``falsify.t_final`` was not checked: every evaluation of the search was refused.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker (names the file and the key in errors).
+    key : str
+        The horizon's key (``simulation.t_final``, ``falsify.t_final``).
+    t_final : float
+        The horizon (s), > 0.
+    dt : float
+        The control period (s), > 0.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the key, the period and the horizon.
+    """
+    if not math.isfinite(t_final / dt):
+        raise ck.fail(key, f"t_final / dt must be finite, got {t_final:g} / {dt:g}")
+    n = round(t_final / dt)
+    if n < 1 or abs(n * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise ck.fail(key, f"must be a whole number of control periods dt = {dt:g}, got "
+                           f"{t_final:g}")
 
 
 def check_initial_state(ck: Checker, plant: Plant) -> None:
@@ -280,8 +309,13 @@ def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:
                                          f"{sim['dt']:g}")
     n_steps = max(1, round(t_final / sim["dt"]))
     rules = n_rules(built)
+    # The traced run is the search's where its horizon is the longer: name that key.
+    longer = "simulation" if t_final == sim["t_final"] else "falsify.t_final"
     try:
         check_run_size(built.plant, n_steps, sim["dt"], sim["substeps"], rules, traced=True)
+    except ParameterError as exc:
+        raise ck.fail(longer, str(exc)) from None
+    try:
         cases = min(exp.batch_size, exp.n_cases)
         check_run_size(built.plant, round(sim["t_final"] / sim["dt"]), sim["dt"],
                        sim["substeps"], rules, traced=False, batch=cases,

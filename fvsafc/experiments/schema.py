@@ -31,6 +31,7 @@ from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.experiments.file_checks import (
     build_checked,
     check_ceilings,
+    check_horizon,
     check_initial_state,
     check_parameters_used,
     check_sweep_values,
@@ -420,13 +421,7 @@ def _parse_simulation(ck: _Checker, t: dict) -> dict:
     }
     out["weights_seed"] = ck.seed(t.get("weights_seed", out["seed"]),
                                   "simulation.weights_seed")
-    if not math.isfinite(out["t_final"] / out["dt"]):
-        raise ck.fail("simulation.t_final", f"t_final / dt must be finite, got "
-                                            f"{out['t_final']:g} / {out['dt']:g}")
-    n = round(out["t_final"] / out["dt"])
-    if n < 1 or abs(n * out["dt"] - out["t_final"]) > 1e-9 * max(1.0, out["t_final"]):
-        raise ck.fail("simulation.t_final", f"must be a whole number of control periods dt = "
-                                            f"{out['dt']:g}, got {out['t_final']:g}")
+    check_horizon(ck, "simulation.t_final", out["t_final"], out["dt"])
     return out
 
 
@@ -575,6 +570,7 @@ def _parse_falsify(ck: _Checker, t: dict, cfg: dict) -> dict:
         # empty path is refused by the command line, by name.
         "out": ck.string(t["out"], "falsify.out") if "out" in t else None,
     }
+    check_horizon(ck, "falsify.t_final", out["t_final"], cfg["simulation"]["dt"])
     bounds = ck.table(t.get("bounds", {}), "falsify.bounds")
     if not bounds:
         raise ck.fail("falsify.bounds", "missing: give the search box, \"path\" = [lo, hi]")
