@@ -174,11 +174,7 @@ def test_libm_floor_figures(tiny_result):
     assert any("libm floor" in note for note in tiny_result["notes"])
 
 
-def test_sweep_bench_reports_the_target_and_the_serial_share(tmp_path, capsys):
-    from fvsafc.benchmarks.sweep import TARGET_CASES, TARGET_SECONDS, bench_sweep
-
-    file = tmp_path / "tiny.toml"
-    file.write_text('''
+TINY_SWEEP = '''
 [experiment]
 name = "tiny"
 [plant]
@@ -190,7 +186,14 @@ seeds = 20
 batch_size = 4
 [sweep.random]
 "plant.x0" = { spread = 0.5 }
-''')
+'''
+
+
+def test_sweep_bench_reports_the_target_and_the_serial_share(tmp_path, capsys):
+    from fvsafc.benchmarks.sweep import TARGET_CASES, TARGET_SECONDS, bench_sweep
+
+    file = tmp_path / "tiny.toml"
+    file.write_text(TINY_SWEEP)
     out = bench_sweep(10, file=file, store_dir=tmp_path / "stores", cluster=False)
     local = out["local"]
     assert local["cases"] == 10 and 0 < local["batch_seconds"] <= local["seconds"]
@@ -198,10 +201,28 @@ batch_size = 4
     assert math.isclose(local[f"seconds_per_{TARGET_CASES}"],
                         local["seconds"] * TARGET_CASES / 10)
     assert sorted(local["peak_rss_mb_after"]) == [1, 10]
+    assert sorted(p.name for p in (tmp_path / "stores").iterdir()) == ["local.sqlite",
+                                                                      "warm.sqlite"]
     printed = capsys.readouterr().out
     assert f"against the target of {TARGET_SECONDS:g} s" in printed
     assert "(scaled from 10 cases)" in printed and "serial Python" in printed
     assert bench.TARGETS["sweep_10000_s"] == ("<=", TARGET_SECONDS)
+
+
+def test_the_sweep_bench_removes_its_temporary_stores(tmp_path, monkeypatch):
+    # Without a store folder the stores went to a fresh temporary folder that was never
+    # removed: every bench --sweep left one (three stores of up to 10,000 cases) behind.
+    import tempfile
+
+    from fvsafc.benchmarks.sweep import bench_sweep
+
+    file = tmp_path / "tiny.toml"
+    file.write_text(TINY_SWEEP)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    out = bench_sweep(2, file=file, cluster=False)
+    assert out["local"]["cases"] == 2
+    assert list((tmp_path / "tmp").iterdir()) == []
 
 
 def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):

@@ -45,7 +45,7 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
     cluster_workers : int
         Processes of the LocalCluster.
     store_dir : path, optional
-        Folder of the fresh stores (default: a new temporary folder).
+        Folder of the fresh stores, kept (default: a new temporary folder, removed at the end).
     cluster : bool
         Also measure the LocalCluster (needs the ``distributed`` extra).
 
@@ -60,11 +60,16 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
     """
     import tempfile
 
+    if store_dir is None:
+        # Removed with its stores: every bench --sweep had left one in the temporary folder.
+        with tempfile.TemporaryDirectory(prefix="fvsafc-bench-") as tmp:
+            return bench_sweep(n_cases, file=file, workers=workers,
+                               cluster_workers=cluster_workers, store_dir=tmp, cluster=cluster)
     # parents[2]: the repository root above the fvsafc package.
     file = Path(file) if file else (Path(__file__).resolve().parents[2] / "analysis"
                                     / "sweeps" / "example1_seeds.toml")
     exp = load_experiment(file)
-    store_dir = Path(store_dir or tempfile.mkdtemp(prefix="fvsafc-bench-"))
+    store_dir = Path(store_dir)
     out = {"file": str(file), "n_cases": n_cases}
     # Warm the compiled module outside the timing (a sweep pays it once per process).
     run_sweep(exp, store=store_dir / "warm.sqlite", limit=2, workers=workers)
