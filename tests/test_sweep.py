@@ -386,8 +386,10 @@ def test_summaries_heatmaps_reaching_and_worst_cases(small, tmp_path):
     assert hm["units"] == out["units"]
     table = (tmp_path / "summary" / "worst_cases.md").read_text()
     assert "| rms_worst_loop [rad] |" in table and "| reaching_ratio |" in table
-    # Written atomically: no temporary file is left beside them.
-    assert not [p.name for p in (tmp_path / "summary").iterdir() if p.name.startswith(".")]
+    # Written atomically: no temporary file is left beside them, only the manifest of what
+    # the summary wrote (the next one removes what it does not write again).
+    assert [p.name for p in (tmp_path / "summary").iterdir()
+            if p.name.startswith(".")] == [".fvsafc-summary-files"]
 
 
 def test_sweep_command_json(small, tmp_path, capsys):

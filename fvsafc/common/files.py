@@ -167,7 +167,7 @@ MANIFEST = ".fvsafc-files"
 
 
 @contextmanager
-def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
+def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[Path]:
     """Build a folder's files in a hidden stage inside it, then publish them all at once.
 
     An interrupted or failed build leaves ``out`` as it was: the stage is removed and nothing
@@ -181,6 +181,10 @@ def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
     ----------
     out : str or path-like
         The folder (created with its parents if missing).
+    manifest : str
+        The name of the manifest in ``out`` (default :data:`MANIFEST`): publications of
+        different kinds into one folder (a report, a sweep summary) keep their own lists and
+        never remove each other's files.
 
     Yields
     ------
@@ -195,7 +199,7 @@ def staged_folder(out: str | os.PathLike) -> Iterator[Path]:
         written = sorted(p.relative_to(stage).as_posix() for p in stage.rglob("*")
                          if p.is_file())
         with _interrupts_held():
-            old = out / MANIFEST
+            old = out / manifest
             before = set(old.read_text(encoding="utf-8").split("\n")) if old.is_file() else set()
             for name in written:
                 (out / name).parent.mkdir(parents=True, exist_ok=True)

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from fvsafc.common.errors import ParameterError
-from fvsafc.common.files import write_json_atomic, write_text_atomic
+from fvsafc.common.files import staged_folder, write_json_atomic, write_text_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.common.progress import enabled as progress_enabled
@@ -87,6 +87,8 @@ __all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize",
 #: Chunks in flight per cluster worker thread: enough to hide the round trip, few enough that
 #: memory does not grow with the sweep.
 IN_FLIGHT_PER_THREAD = 2
+#: The summary's manifest in its folder: a report published there keeps its own.
+SUMMARY_MANIFEST = ".fvsafc-summary-files"
 
 
 @dataclass
@@ -506,10 +508,13 @@ def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarra
     """Figures (none without ratios), ``worst_cases.md`` and ``summary.json`` into out_dir."""
     if out_dir is not None:
         out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        out["figures"] = summary_figures(out, ratios, out_dir) if ratios else []
-        write_text_atomic(out_dir / "worst_cases.md", _worst_table(out))
-        write_json_atomic(out_dir / "summary.json", out, indent=2, sort_keys=False)
+        # Published at once, with a manifest: a summary with other figures (fewer grid
+        # parameters) removes the previous one's instead of leaving them beside its own.
+        with staged_folder(out_dir, SUMMARY_MANIFEST) as stage:
+            figures = summary_figures(out, ratios, stage) if ratios else []
+            out["figures"] = [str(out_dir / Path(f).relative_to(stage)) for f in figures]
+            write_text_atomic(stage / "worst_cases.md", _worst_table(out))
+            write_json_atomic(stage / "summary.json", out, indent=2, sort_keys=False)
     return out
 
 
