@@ -121,11 +121,19 @@ def run(args: argparse.Namespace) -> int:
         simulator), 2 (invalid input, no C compiler, or a compilation error), 3 (the C agrees,
         the closed loop is sensitive beyond round-off: :data:`EXIT_STATUS`).
     """
+    from fvsafc.codegen.c_export import HEADER, SOURCE
     from fvsafc.common.files import write_text_atomic
     from fvsafc.common.jsonsafe import json_safe
     from fvsafc.examples.registry import EXAMPLE_NAMES
 
     out_dir = _args.output_dir("--out", args.out)
+    for name in (HEADER, SOURCE):
+        # Both checked before either is written: the header was written, then the source
+        # failed on a folder of its name, which left half a library.
+        if (out_dir / name).exists() and not (out_dir / name).is_file():
+            raise _args.UsageError(f"--out {str(args.out)!r}: {str(out_dir / name)!r} is a "
+                                   f"directory or another file than a regular one; the "
+                                   f"library writes its {name} there")
     target = args.example
     if args.example not in EXAMPLE_NAMES:
         if not args.example.endswith(".toml") and not Path(args.example).exists():
