@@ -175,6 +175,9 @@ BAD = [
     (["sweep", "{exp}", "--limit", "1", "--store", ""], "--store: must be a path, got ''"),
     (["sweep", "{exp}", "--limit", "1", "--summary", ""], "--summary: must be a path, got ''"),
     (["sweep", "{exp}", "--limit", "1", "--export", ""], "--export: must be a path, got ''"),
+    # The table was written over the store it was read from: every stored case was lost.
+    (["sweep", "{exp}", "--limit", "1", "--store", "{tmp}/s.csv", "--export", "{tmp}/s.csv"],
+     "--export '{tmp}/s.csv': is the result store, which the table would replace"),
     (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:1"], "127.0.0.1:1"),
     (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:port"], "--scheduler"),
     # verify: claims, profile, the output folder

@@ -6,6 +6,7 @@ import argparse
 import json
 import socket
 import sys
+from pathlib import Path
 
 from fvsafc.cli import _args
 
@@ -64,7 +65,8 @@ def check(args: argparse.Namespace):
     ------
     UsageError
         For a missing or unreadable file, a ``--store`` into a missing folder (or onto a
-        directory) and a ``--summary`` folder that cannot be made.
+        directory), a ``--summary`` folder that cannot be made and an ``--export`` onto the
+        store or the experiment file.
     ParameterError
         For an invalid experiment file.
     """
@@ -79,6 +81,12 @@ def check(args: argparse.Namespace):
         if not args.export.lower().endswith((".parquet", ".csv")):
             raise _args.UsageError(f"--export {args.export!r}: the suffix must be .parquet or "
                                    f".csv")
+        # The table replaced the store it was read from: every stored case was lost.
+        store = args.store if args.store is not None else Path(args.file).with_suffix(".sqlite")
+        for name, other in (("the result store", store), ("the experiment file", args.file)):
+            if Path(args.export).resolve() == Path(other).resolve():
+                raise _args.UsageError(f"--export {args.export!r}: is {name}, which the table "
+                                       f"would replace: give another file")
     return exp
 
 
