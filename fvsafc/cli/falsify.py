@@ -59,7 +59,7 @@ def check(args: argparse.Namespace):
     ------
     UsageError
         For an unknown objective, a missing or unreadable file, a file without a
-        ``[falsify]`` table or a replay file into a missing folder.
+        ``[falsify]`` table or a replay file into a missing folder or onto FILE itself.
     ParameterError
         For an invalid experiment file.
     """
@@ -82,6 +82,10 @@ def check(args: argparse.Namespace):
         path = Path(out)
         path = path if path.is_absolute() else Path(exp.file).parent / path
         _args.output_file(option, path)
+        if path.resolve() == Path(exp.file).resolve():
+            # The replay, which has no [falsify] table, was written over the file searched.
+            raise _args.UsageError(f"{option} {str(out)!r}: is the experiment file FILE, which "
+                                   f"the replay would replace: give another file")
         # A write that fails after the search (a folder the checks cannot tell is unwritable,
         # such as /proc) names the option or key too (fvsafc.cli._os_error_line).
         args._path_names = {os.fspath(path): option}
