@@ -21,7 +21,7 @@ from fvsafc.control.fuzzy_basis import FuzzyBasis
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation import compiled
-from fvsafc.simulation.plant_calls import data_pointer
+from fvsafc.simulation.plant_calls import ACCEL_SIGNATURE, call_plant
 from fvsafc.simulation.simulator import simulate
 
 
@@ -75,8 +75,9 @@ def test_a_plant_loop_is_cached_only_when_both_of_its_modules_are(tmp_path):
     from types import SimpleNamespace
 
     def module(stem):
-        return SimpleNamespace(__file__=str(tmp_path / f"{stem}.py"), accel_current_c=None,
-                               accel_delayed_c=None, run=None)
+        callback = SimpleNamespace(address=0)
+        return SimpleNamespace(__file__=str(tmp_path / f"{stem}.py"), accel_current_c=callback,
+                               accel_delayed_c=callback, run=None)
 
     loop = compiled.PlantLoop(module("fvsafc_gen_plant_p"), module("fvsafc_gen_loop_l"))
     cache = tmp_path / "__pycache__"
@@ -88,13 +89,24 @@ def test_a_plant_loop_is_cached_only_when_both_of_its_modules_are(tmp_path):
     assert compiled.loop_cached(loop)
 
 
-def test_data_pointer_takes_only_contiguous_float64_arrays():
-    @njit
-    def first(a):
-        return data_pointer(a)[0]
+def test_call_plant_calls_the_callback_on_contiguous_float64_arrays_only():
+    from numba import cfunc
 
-    assert first(np.array([2.5, 1.0])) == 2.5
+    @cfunc(ACCEL_SIGNATURE)
+    def probe(t, x, p, out):
+        out[0] = t + x[1] * p[0]
+        out[1] = x[0] - p[1]
+
+    @njit
+    def call(address, t, x, p, out):
+        call_plant(address, t, x, p, out)
+
+    out = np.zeros(2)
+    call(probe.address, 0.5, np.array([3.0, 2.0]), np.array([4.0, 1.5]), out)
+    assert out.tolist() == [0.5 + 2.0 * 4.0, 3.0 - 1.5]
     with pytest.raises(TypingError, match="C-contiguous float64"):
-        first(np.arange(6.0)[::2])
+        call(probe.address, 0.5, np.arange(4.0)[::2], np.ones(2), out)
     with pytest.raises(TypingError, match="C-contiguous float64"):
-        first(np.arange(3, dtype=np.int64))
+        call(probe.address, 0.5, np.ones(2), np.arange(2), out)
+    with pytest.raises(TypingError, match="address as an integer"):
+        call(0.5, 0.5, np.ones(2), np.ones(2), out)

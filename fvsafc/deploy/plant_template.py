@@ -4,10 +4,10 @@
 This file is never imported. :func:`fvsafc.deploy.closed_loop.plant_stepper` appends its text
 to the simulator's loop module (:func:`fvsafc.simulation.compiled.loop_source`), the same for
 every plant, so the functions below call that module's own ``delayed_part`` and ``rhs`` with
-the plant's callbacks ``fcur`` and ``fdel`` (plant (1), cubic-Hermite delay history, RK4). They
-split
-:func:`fvsafc.simulation.loop_template.run` at the controller: :func:`controller_inputs` is the
-part of step k before the control laws and :func:`plant_period` the part after them, by
+the addresses of the plant's callbacks ``fcur`` and ``fdel`` (plant (1), cubic-Hermite delay
+history, RK4). They split :func:`fvsafc.simulation.loop_template.run` at the controller:
+:func:`controller_inputs` is the part of step k before the control laws and
+:func:`plant_period` the part after them, by
 calling the very functions the compiled loop inlines (``step_inputs``, ``step_plant``), so that
 a controller called between the two (the C library) sees what the compiled loop's controller
 sees and the plant receives its u as the simulator's would.
@@ -23,8 +23,9 @@ def controller_inputs(fcur, fdel, k, x, n_sub, n_hist, h, xs, dr, dl, tautab, dt
 
     Parameters
     ----------
-    fcur, fdel : callback
-        The plant's f_i and g_i (:mod:`fvsafc.simulation.plant_calls`).
+    fcur, fdel : int
+        Addresses of the plant's callbacks of f_i and g_i
+        (:mod:`fvsafc.simulation.plant_calls`).
     k : int
         Control step.
     x : ndarray (N_X,)
@@ -62,7 +63,7 @@ def plant_period(fcur, fdel, k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab
 
     Parameters
     ----------
-    fcur, fdel : callback
+    fcur, fdel : int
         As in :func:`controller_inputs`.
     k : int
         Control step.

@@ -235,7 +235,9 @@ class PlantLoop:
     def __init__(self, plant_mod, loop_mod) -> None:
         self.plant_module = plant_mod
         self.loop_module = loop_mod
-        self.callbacks = (plant_mod.accel_current_c, plant_mod.accel_delayed_c)
+        # Addresses, not the cfunc objects: numba types two integers on the fast path of
+        # every call (plant_calls); the plant module keeps the callbacks loaded.
+        self.callbacks = (plant_mod.accel_current_c.address, plant_mod.accel_delayed_c.address)
 
     def run(self, *args):
         """The compiled ``run`` of the loop template on this plant.

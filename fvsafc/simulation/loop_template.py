@@ -11,11 +11,12 @@ compiles the result. The generated part defines the names used here without a de
 - ``MET_<NAME>`` and ``N_STREAMS``: the columns of the metric accumulators ``met``, one per
   entry of :data:`fvsafc.simulation.metrics.STREAMS`.
 
-The plant enters as two C callbacks of
-:data:`fvsafc.simulation.plant_calls.ACCEL_SIGNATURE`, the first arguments of :func:`run`:
-``fcur(t, x, p, out)``, f_i(x, t) of every loop, and ``fdel(t, xt, p, out)``,
-g_i(x(t - tau_i(t)), t) with row i of ``xt`` holding loop i's delayed state, both printed from
-the plant (:func:`fvsafc.simulation.compiled.plant_module`). The numbers of loops and states
+The plant enters as the addresses of two C callbacks of
+:data:`fvsafc.simulation.plant_calls.ACCEL_SIGNATURE`, the first arguments of :func:`run`,
+called by :func:`~fvsafc.simulation.plant_calls.call_plant`: ``fcur(t, x, p, out)``, f_i(x, t)
+of every loop, and ``fdel(t, xt, p, out)``, g_i(x(t - tau_i(t)), t) with row i of ``xt``
+holding loop i's delayed state, both printed from the plant
+(:func:`fvsafc.simulation.compiled.plant_module`). The numbers of loops and states
 are read off the arrays, so this loop is compiled once for every plant.
 
 Return codes of :func:`run` are those of :data:`fvsafc.simulation.result.STATUSES`.
@@ -28,7 +29,7 @@ from numba import njit
 from fvsafc.control.adaptive_law import add_scaled, estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
 from fvsafc.simulation.delay_history import hermite_into
-from fvsafc.simulation.plant_calls import data_pointer
+from fvsafc.simulation.plant_calls import call_plant
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -40,8 +41,8 @@ def delayed_part(fdel, jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_va
 
     Parameters
     ----------
-    fdel : callback
-        g_i of every loop (see the module docstring).
+    fdel : int
+        Address of the callback of g_i of every loop (see the module docstring).
     jh : int
         Half-step index of ``tq`` in ``tautab`` and ``dtab``.
     tq : float
@@ -69,7 +70,7 @@ def delayed_part(fdel, jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_va
     for i in range(xt.shape[0]):
         if not hermite_into(tq - tautab[jh, i], t_start, h, xs, dr, dl, n_valid, xt[i]):
             return i
-    fdel(tq, data_pointer(xt), data_pointer(p), data_pointer(gd))
+    call_plant(fdel, tq, xt, p, gd)
     for i in range(xt.shape[0]):
         gd[i] += dtab[jh, i] + dn[i]
     return -1
@@ -81,8 +82,8 @@ def rhs(fcur, tq, x, u, p, gd, acc, dx):
 
     Parameters
     ----------
-    fcur : callback
-        f_i of every loop (see the module docstring).
+    fcur : int
+        Address of the callback of f_i of every loop (see the module docstring).
     tq : float
         Stage time.
     x : ndarray (N_X,)
@@ -102,7 +103,7 @@ def rhs(fcur, tq, x, u, p, gd, acc, dx):
     -------
     None
     """
-    fcur(tq, data_pointer(x), data_pointer(p), data_pointer(acc))
+    call_plant(fcur, tq, x, p, acc)
     for i in range(acc.shape[0]):
         dx[2 * i] = x[2 * i + 1]
         dx[2 * i + 1] = acc[i] + gd[i] + u[i]
@@ -115,8 +116,8 @@ def step_inputs(fcur, fdel, k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, t
 
     Parameters
     ----------
-    fcur, fdel : callback
-        f_i and g_i of every loop (see the module docstring).
+    fcur, fdel : int
+        Addresses of the callbacks of f_i and g_i of every loop (see the module docstring).
     k, idx : int
         Control step and its node index.
     n_hist : int
@@ -163,13 +164,13 @@ def step_inputs(fcur, fdel, k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, t
             return 2
     elif p_stride != 0 or dn_stride != 0:
         jk = 2 * (idx - n_hist)
-        fdel(tk, data_pointer(xt), data_pointer(p), data_pointer(gd))
+        call_plant(fdel, tk, xt, p, gd)
         for i in range(acc.shape[0]):
             gd[i] += dtab[jk, i] + dn[i]
     # f at t_k: the last stage of the previous step computed it at the same state, time and
     # coefficients, unless the coefficients change from step to step.
     if k == 0 or p_stride != 0:
-        fcur(tk, data_pointer(x), data_pointer(p), data_pointer(acc))
+        call_plant(fcur, tk, x, p, acc)
     for i in range(acc.shape[0]):
         acc[i] += gd[i]
     return 0
@@ -182,8 +183,8 @@ def step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tauta
 
     Parameters
     ----------
-    fcur, fdel : callback
-        f_i and g_i of every loop (see the module docstring).
+    fcur, fdel : int
+        Addresses of the callbacks of f_i and g_i of every loop (see the module docstring).
     k, idx, n_sub, n_hist : int
         Control step, its node index, RK4 steps per period, history intervals.
     t_start, h : float
@@ -286,8 +287,8 @@ def run(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab
 
     Parameters
     ----------
-    fcur, fdel : callback
-        The plant's f_i and g_i (see the module docstring).
+    fcur, fdel : int
+        Addresses of the plant's callbacks of f_i and g_i (see the module docstring).
     x : ndarray (N_X,)
         State at t = 0; holds the last state computed on return.
     n_steps, n_sub : int

@@ -2,10 +2,11 @@
 
 The loop of :mod:`fvsafc.simulation.loop_template` is the same for every plant; only f_i(x, t)
 and g_i(x(t - tau_i), t) of (1) differ. Each plant's module prints them as numba functions of
-arrays and wraps each in a C callback of :data:`ACCEL_SIGNATURE` (``@cfunc``); the loop
-receives the two callbacks as arguments, typed by that signature alone, so one compiled loop
-serves every plant and a new plant compiles its two small functions, not the loop. The loop
-passes its arrays by :func:`data_pointer`.
+arrays and wraps each in a C callback of :data:`ACCEL_SIGNATURE` (``@cfunc``). The loop
+receives the two callbacks' addresses as integers and calls them with :func:`call_plant`, so
+one compiled loop serves every plant and a new plant compiles its two small functions, not
+the loop. (numba's first-class function arguments would do the same, but are typed in Python
+on every call of the loop: 55 us more per call than these two integers.)
 
 The arithmetic is unchanged: the same printed expressions, evaluated in the same order, give
 the same bits whether inlined into the loop or called through a pointer (numba contracts no
@@ -14,19 +15,12 @@ multiply-add without ``fastmath``).
 
 from __future__ import annotations
 
-import warnings
-
+from llvmlite import ir
 from numba import types
-from numba.core.errors import NumbaExperimentalFeatureWarning, TypingError
+from numba.core.errors import TypingError
 from numba.extending import intrinsic
 
-__all__ = ["ACCEL_SIGNATURE", "data_pointer"]
-
-# numba calls first-class function types experimental, and says so on every compilation of a
-# loop that takes one. The callbacks are plain C functions of a fixed signature, and the
-# bit-identity and reference tests cover the loop that calls them.
-warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
-                        category=NumbaExperimentalFeatureWarning)
+__all__ = ["ACCEL_SIGNATURE", "call_plant"]
 
 #: ``void(t, x, p, out)``: time, state (or the delayed states, loop by loop, row-major),
 #: coefficients and the per-loop output, as pointers to float64.
@@ -34,25 +28,44 @@ ACCEL_SIGNATURE = types.void(types.float64, types.CPointer(types.float64),
                              types.CPointer(types.float64), types.CPointer(types.float64))
 
 
+def _c_float64_array(a, name: str) -> None:
+    if not (isinstance(a, types.Array) and a.dtype == types.float64 and a.layout == "C"):
+        raise TypingError(f"{name} takes a C-contiguous float64 array, got {a}")
+
+
 @intrinsic
-def data_pointer(typingctx, a):
-    """Pointer to the first element of a C-contiguous float64 array, for a plant callback.
+def call_plant(typingctx, address, t, x, p, out):
+    """Call the callback of :data:`ACCEL_SIGNATURE` at ``address`` on three arrays.
 
     Parameters
     ----------
     typingctx : numba typing context
-        Passed by numba (a call from compiled code gives ``a`` alone).
-    a : ndarray of float64, C-contiguous (any dimension)
-        The array; it must outlive the call the pointer is passed to.
+        Passed by numba (a call from compiled code gives the five arguments below).
+    address : int
+        The callback's address (``cfunc.address`` of the plant module's ``accel_*_c``); it
+        must stay loaded while the loop runs.
+    t : float
+        Time.
+    x, p, out : ndarray of float64, C-contiguous
+        State (or delayed states), coefficients, output: passed by their data pointers.
 
     Returns
     -------
-    CPointer(float64)
+    None
     """
-    if not (isinstance(a, types.Array) and a.dtype == types.float64 and a.layout == "C"):
-        raise TypingError(f"data_pointer takes a C-contiguous float64 array, got {a}")
+    if not isinstance(address, types.Integer):
+        raise TypingError(f"call_plant takes the callback's address as an integer, got {address}")
+    for a, name in ((x, "x"), (p, "p"), (out, "out")):
+        _c_float64_array(a, f"call_plant's {name}")
 
     def codegen(context, builder, signature, args):
-        return context.make_array(signature.args[0])(context, builder, args[0]).data
+        double = ir.DoubleType()
+        fnty = ir.FunctionType(ir.VoidType(), [double] + [double.as_pointer()] * 3)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        t_value = context.cast(builder, args[1], signature.args[1], types.float64)
+        pointers = [context.make_array(ty)(context, builder, value).data
+                    for ty, value in zip(signature.args[2:], args[2:])]
+        builder.call(fn, [t_value, *pointers])
+        return context.get_dummy_value()
 
-    return types.CPointer(types.float64)(a), codegen
+    return types.void(address, t, x, p, out), codegen
