@@ -77,7 +77,7 @@ def test_a_plant_loop_is_cached_only_when_both_of_its_modules_are(tmp_path):
     def module(stem):
         callback = SimpleNamespace(address=0)
         return SimpleNamespace(__file__=str(tmp_path / f"{stem}.py"), accel_current_c=callback,
-                               accel_delayed_c=callback, run=None)
+                               accel_delayed_c=callback, run=lambda *args: 0)
 
     loop = compiled.PlantLoop(module("fvsafc_gen_plant_p"), module("fvsafc_gen_loop_l"))
     cache = tmp_path / "__pycache__"
@@ -86,6 +86,8 @@ def test_a_plant_loop_is_cached_only_when_both_of_its_modules_are(tmp_path):
     (cache / "fvsafc_gen_loop_l.run-400.py311.1.nbc").write_bytes(b"")
     assert not compiled.loop_cached(loop)      # the plant's callbacks would still compile
     (cache / "fvsafc_gen_plant_p.accel_delayed_c-90.py311.1.nbc").write_bytes(b"")
+    assert not compiled.loop_cached(loop)      # one of its two callbacks only
+    (cache / "fvsafc_gen_plant_p.accel_current_c-80.py311.1.nbc").write_bytes(b"")
     assert compiled.loop_cached(loop)
 
 

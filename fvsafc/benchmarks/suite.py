@@ -176,8 +176,9 @@ def bench_compile_fresh(*, t_final: float = 10.0, repeat: int = 1,
 def bench_new_plant() -> dict:
     """First run (0.1 s) of a plant whose expressions no cache holds, the loop already loaded.
 
-    The plant is Example 1 with ``1e-9 * k * x1`` added to f_1, ``k`` from the clock, so its
-    f and g are printed and compiled anew while the loop, shared by every plant, is not.
+    The plant is Example 1 with ``k * 1e-27 * x1`` added to f_1, ``k < 1e9`` from the clock,
+    so its f and g are printed and compiled anew while the loop, shared by every plant, is not
+    (each benchmark leaves that plant's small module in the cache).
 
     Returns
     -------
@@ -191,9 +192,8 @@ def bench_new_plant() -> dict:
 
     plant, controllers = _example1()
     simulate(plant, controllers, 0.1)  # the shared loop is in this process before the timing
-    k = sp.Integer(time.time_ns() % 10**9 + 1)
-    new = plant.with_changes(name="example1-new-terms",
-                             f=(plant.f[0] + k / 10**9 * 1e-9 * state(2)[0], *plant.f[1:]))
+    term = sp.Float(f"{time.time_ns() % 10**9 + 1}e-27") * state(2)[0]
+    new = plant.with_changes(name="example1-new-terms", f=(plant.f[0] + term, *plant.f[1:]))
     start = time.perf_counter()
     simulate(new, controllers, 0.1)
     return {"new_plant_s": time.perf_counter() - start}

@@ -328,6 +328,35 @@ def _refuses_new_files(folder: Path) -> str:
     return ""
 
 
+def not_an_input(option: str, value: str | os.PathLike, what: str,
+                 inputs: dict[str, str | os.PathLike], given: str | None = None) -> None:
+    """Refuse an output that is one of the command's inputs: writing it would replace them.
+
+    Parameters
+    ----------
+    option : str
+        The option (or key) to name.
+    value : str or path-like
+        The output path.
+    what : str
+        What would be written there (``the table``).
+    inputs : dict
+        The inputs by description (``{"the result store": path}``).
+    given : str, optional
+        The text the user gave, if ``value`` was resolved from it (named in the message).
+
+    Raises
+    ------
+    UsageError
+        Naming the option, the path and the input it is.
+    """
+    for name, other in inputs.items():
+        if Path(value).resolve() == Path(other).resolve():
+            shown = str(value) if given is None else given
+            raise UsageError(f"{option} {shown!r}: is {name}, which {what} would replace: "
+                             f"give another file")
+
+
 def output_dir(option: str, value: str | os.PathLike) -> Path:
     """A folder to write into: created later (with its parents) if missing.
 

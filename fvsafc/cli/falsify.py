@@ -82,10 +82,9 @@ def check(args: argparse.Namespace):
         path = Path(out)
         path = path if path.is_absolute() else Path(exp.file).parent / path
         _args.output_file(option, path)
-        if path.resolve() == Path(exp.file).resolve():
-            # The replay, which has no [falsify] table, was written over the file searched.
-            raise _args.UsageError(f"{option} {str(out)!r}: is the experiment file FILE, which "
-                                   f"the replay would replace: give another file")
+        # The replay, which has no [falsify] table, was written over the file searched.
+        _args.not_an_input(option, path, "the replay", {"the experiment file FILE": exp.file},
+                           given=str(out))
         # A write that fails after the search (a folder the checks cannot tell is unwritable,
         # such as /proc) names the option or key too (fvsafc.cli._os_error_line).
         args._path_names = {os.fspath(path): option}

@@ -83,10 +83,8 @@ def check(args: argparse.Namespace):
                                    f".csv")
         # The table replaced the store it was read from: every stored case was lost.
         store = args.store if args.store is not None else Path(args.file).with_suffix(".sqlite")
-        for name, other in (("the result store", store), ("the experiment file", args.file)):
-            if Path(args.export).resolve() == Path(other).resolve():
-                raise _args.UsageError(f"--export {args.export!r}: is {name}, which the table "
-                                       f"would replace: give another file")
+        _args.not_an_input("--export", args.export, "the table",
+                           {"the result store": store, "the experiment file": args.file})
     return exp
 
 

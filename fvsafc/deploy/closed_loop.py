@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -53,20 +54,6 @@ MIRRORED = ("u", "s", "fhat", "ghat", "eps", "v_norm")
 _MODULES: dict[str, object] = {}
 
 
-class _Stepper:
-    """The shared stepper module's two functions called with one plant's callbacks."""
-
-    def __init__(self, module, callbacks) -> None:
-        self.module = module
-        self.callbacks = callbacks
-
-    def controller_inputs(self, *args):
-        return self.module.controller_inputs(*self.callbacks, *args)
-
-    def plant_period(self, *args):
-        return self.module.plant_period(*self.callbacks, *args)
-
-
 def plant_stepper(plant: Plant):
     """:func:`controller_inputs` and :func:`plant_period` on ``plant``.
 
@@ -88,7 +75,9 @@ def plant_stepper(plant: Plant):
     source = loop_source() + "\n\n" + TEMPLATE_PATH.read_text(encoding="utf-8")
     if source not in _MODULES:
         _MODULES[source] = loader.load_module("deploy", source)
-    return _Stepper(_MODULES[source], plant_module(plant).callbacks)
+    loop = plant_module(plant)
+    return SimpleNamespace(controller_inputs=loop.bind(_MODULES[source].controller_inputs),
+                           plant_period=loop.bind(_MODULES[source].plant_period))
 
 
 def run_closed_loop(plant: Plant, controllers: Sequence[LoopController],

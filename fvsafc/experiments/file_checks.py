@@ -65,12 +65,12 @@ def check_horizon(ck: Checker, key: str, t_final: float, dt: float) -> None:
     ExperimentError
         Naming the key, the period and the horizon.
     """
-    if not math.isfinite(t_final / dt):
-        raise ck.fail(key, f"t_final / dt must be finite, got {t_final:g} / {dt:g}")
-    n = round(t_final / dt)
-    if n < 1 or abs(n * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise ck.fail(key, f"must be a whole number of control periods dt = {dt:g}, got "
-                           f"{t_final:g}")
+    try:
+        control_grid(t_final, dt, 1)   # the simulator's own rule
+    except ParameterError as exc:
+        text = str(exc)
+        raise ck.fail(key, text[len("t_final "):] if text.startswith("t_final must") else text
+                      ) from None
 
 
 def check_initial_state(ck: Checker, plant: Plant) -> None:

@@ -14,15 +14,15 @@ Two generated modules make a plant's loop (:func:`plant_module`):
   (:mod:`fvsafc.simulation.plant_calls`), which the loop receives as arguments.
 
 So a new plant compiles two small functions, not the loop. :func:`module_source` gives both in
-one text (a frozen earlier loop and the deploy check compile it per plant). Each module is
-written to the cache directory once per content (:func:`fvsafc.codegen.loader.load_module`) so
-numba's disk cache serves later processes.
+one text (the frozen earlier loop of the bit-identity test is compiled with it, per plant).
+Each module is written to the cache directory once per content
+(:func:`fvsafc.codegen.loader.load_module`) so numba's disk cache serves later processes.
 """
 
 from __future__ import annotations
 
 import hashlib
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 
 import sympy as sp
@@ -37,8 +37,8 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import STREAMS
 
 __all__ = ["TEMPLATE_PATH", "loop_template_source", "module_source", "plant_source",
-           "loop_source", "generator_digest", "PlantLoop", "loop_module", "plant_module",
-           "loop_cached", "plant_compiled", "first_run_compiles"]
+           "loop_source", "generator_digest", "CALLBACKS", "PlantLoop", "loop_module",
+           "plant_module", "loop_cached", "plant_compiled", "first_run_compiles"]
 
 #: The loop's source file, read as text (never imported).
 TEMPLATE_PATH = Path(__file__).with_name("loop_template.py")
@@ -218,11 +218,12 @@ def _plant_key(plant: Plant) -> str:
 _MODULES: dict[str, object] = {}
 
 
+#: The plant module's callbacks, in the order the loop takes their addresses.
+CALLBACKS = ("accel_current_c", "accel_delayed_c")
+
+
 class PlantLoop:
     """A plant's compiled closed loop: the shared loop module called with the plant's callbacks.
-
-    ``run(...)`` takes the arguments of :func:`fvsafc.simulation.loop_template.run` after its
-    two callbacks.
 
     Parameters
     ----------
@@ -230,29 +231,37 @@ class PlantLoop:
         The plant module (:func:`plant_source`).
     loop_mod : module
         The loop module (:func:`loop_module`).
+
+    Attributes
+    ----------
+    callbacks : tuple of int
+        The addresses of :data:`CALLBACKS`, not the cfunc objects: numba types two integers
+        on the fast path of every call (:mod:`fvsafc.simulation.plant_calls`), and the plant
+        module keeps the callbacks loaded.
+    run : callable
+        :func:`fvsafc.simulation.loop_template.run` on this plant: its arguments after
+        ``fcur, fdel``.
     """
 
     def __init__(self, plant_mod, loop_mod) -> None:
         self.plant_module = plant_mod
         self.loop_module = loop_mod
-        # Addresses, not the cfunc objects: numba types two integers on the fast path of
-        # every call (plant_calls); the plant module keeps the callbacks loaded.
-        self.callbacks = (plant_mod.accel_current_c.address, plant_mod.accel_delayed_c.address)
+        self.callbacks = tuple(getattr(plant_mod, name).address for name in CALLBACKS)
+        self.run = self.bind(loop_mod.run)
 
-    def run(self, *args):
-        """The compiled ``run`` of the loop template on this plant.
+    def bind(self, function):
+        """``function`` of a module built on the loop template, with this plant's callbacks.
 
         Parameters
         ----------
-        *args
-            The arguments of the template's ``run`` after ``fcur, fdel``.
+        function : callable
+            A compiled function whose first two arguments are ``fcur, fdel``.
 
         Returns
         -------
-        int
-            Its return code.
+        functools.partial
         """
-        return self.loop_module.run(*self.callbacks, *args)
+        return partial(function, *self.callbacks)
 
 
 def loop_cached(module) -> bool:
@@ -271,13 +280,22 @@ def loop_cached(module) -> bool:
     """
     if isinstance(module, PlantLoop):
         return (_cached(Path(module.loop_module.__file__), "run")
-                and _cached(Path(module.plant_module.__file__), "accel_delayed_c"))
+                and _callbacks_cached(Path(module.plant_module.__file__)))
     return _cached(Path(module.__file__), "run")
 
 
 def _cached(path: Path, function: str) -> bool:
     # numba caches a module's function as __pycache__/<stem>.<function>-<line>....nbc.
     return any((path.parent / "__pycache__").glob(f"{path.stem}.{function}-*.nbc"))
+
+
+def _callbacks_cached(path: Path) -> bool:
+    return all(_cached(path, name) for name in CALLBACKS)
+
+
+def _loop_key() -> str:
+    # The loop module's key: one per generator digest, whatever the plant.
+    return "loop_" + generator_digest()[:20]
 
 
 def first_run_compiles(plant: Plant) -> tuple[bool, bool]:
@@ -296,10 +314,9 @@ def first_run_compiles(plant: Plant) -> tuple[bool, bool]:
         functions (about a second) are missing from the cache.
     """
     plant_index = loader.cache_dir() / f"index_{_plant_key(plant)}.txt"
-    loop_index = loader.cache_dir() / f"index_loop_{generator_digest()[:20]}.txt"
+    loop_index = loader.cache_dir() / f"index_{_loop_key()}.txt"
     loop = loop_index.exists() and _cached(Path(loop_index.read_text().strip()), "run")
-    own = plant_index.exists() and _cached(Path(plant_index.read_text().strip()),
-                                            "accel_delayed_c")
+    own = plant_index.exists() and _callbacks_cached(Path(plant_index.read_text().strip()))
     return not loop, not own
 
 
@@ -340,7 +357,7 @@ def loop_module():
         With ``run`` (:mod:`fvsafc.simulation.loop_template`), whose first two arguments are a
         plant's callbacks.
     """
-    key = "loop_" + generator_digest()[:20]
+    key = _loop_key()
     if key not in _MODULES:
         law_module()  # the loop module imports it: present (regenerated if cleared) and loaded
         _MODULES[key] = _indexed_module(loader.cache_dir() / f"index_{key}.txt", "loop",
