@@ -326,8 +326,9 @@ def test_the_tuning_table_names_whose_gains_an_untuned_controller_runs(example, 
     untuned = types.SimpleNamespace(gains=[{}, {}], max_abs_u=[1.0, 2.0], budget=[1.0, 2.0],
                                     at_grid_edge=[(), ()], shared_fallback=False,
                                     objective=0.1, n_simulations=0)
-    table = format_tuning_table(types.SimpleNamespace(example=example,
-                                                      tuning={"fvsafc": untuned}))
+    table = format_tuning_table(types.SimpleNamespace(
+        example=example, tuning={"fvsafc": untuned}, objective_weights=(), units=(),
+        weighting="sum"))
     assert f"| fvsafc | {own} | {own} | 0.1 |" in table
 
 

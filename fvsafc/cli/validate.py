@@ -114,8 +114,21 @@ def describe(exp) -> dict:
                   "first_cases": [{"seed": c.seed, "params": c.params}
                                   for c in exp.cases(limit=SHOWN_CASES)]},
         "falsify": exp.falsify,
+        "tuning": _objective(exp, plant.units or ("",) * plant.n_loops),
     }
     return out
+
+
+def _objective(exp, units) -> dict:
+    """The objective a study of the file tunes and ranks by (fvsafc.studies.objective)."""
+    from fvsafc.studies.objective import objective_text, weighting
+
+    given = list((exp.tuning or {}).get("weights", ()))
+    rule = weighting(units, given)
+    # FVSAFC's RMS per loop is known only after its budget run: no numbers here then.
+    weights = given or ([1.0] * len(units) if rule == "sum" else None)
+    return {"weighting": rule, "weights": weights,
+            "objective": objective_text(weights or [], units, rule)}
 
 
 def render(d: dict) -> str:
@@ -190,6 +203,10 @@ def render(d: dict) -> str:
         f = d["falsify"]
         box = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in f["bounds"].items())
         lines.append(f"falsify: objective {f['objective']}, box {box}")
+    if d["tuning"]["weighting"] != "sum":
+        why = (" (loops in different units: each scaled by FVSAFC's own RMS on the budget run)"
+               if d["tuning"]["weighting"] == "fvsafc_rms" else "")
+        lines.append(f"study objective: {d['tuning']['objective']}{why}")
     return "\n".join(lines)
 
 

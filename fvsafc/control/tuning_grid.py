@@ -7,6 +7,21 @@ The boundary-layer designs take their slope c from a pole placement
 integrator on the paper's grids, the plant's linearised loop ``(a, b)`` when the point is asked
 with ``linearisation=(a, b)`` (the search procedure for any plant, :mod:`fvsafc.studies.tuning`);
 gains that scale with the budget, such as K, use each loop's own max |u| budget B_i.
+
+Grids
+-----
+The grids of the registry's controllers (:mod:`fvsafc.control.registry`), by these constants:
+
+- Boundary-layer designs (``linear-smc``, ``gd-fuzzy``): slope ``c`` from
+  :func:`fvsafc.control.surface_design.surface_design` (``place``, poles ``-c_p``,
+  ``-LAYER_POLE``) over the slow poles :data:`SLOW_POLES`; robust gain ``K = f B_i`` for ``f``
+  in :data:`K_FRACTIONS`; ``Phi = K / LAYER_POLE`` (the layer gain ``K/Phi`` is the fast pole
+  of the design). ``gd-fuzzy`` adds ``gamma`` in :data:`GD_GAMMAS`.
+- ``linear-smc-sgn``: the same slopes, ``K = f B_i`` for ``f`` in :data:`SGN_K_FRACTIONS`.
+- ``fvsafc-tuned``: the paper's gains with ``k1, k2`` scaled by :data:`K_SCALES` and ``sigma1``,
+  ``sigma2`` by :data:`SIGMA1_SCALES`, :data:`SIGMA2_SCALES` (the paper's point is in the grid).
+- ``fvsafc-gd``: the paper's gains, ``gamma`` in :data:`ABLATION_GAMMAS`.
+- ``fvsafc-linear-reach``: the paper's gains, ``k`` in :data:`LINEAR_REACH_GAINS`.
 """
 
 from __future__ import annotations

@@ -147,6 +147,10 @@ class Example:
         first run: a file's ``simulation.seed`` and ``simulation.weights_seed`` (its first
         case's), 0 for the built-in examples. Run k of a study takes both plus k
         (:meth:`study_seeds`), so its first run is the file's own.
+    tuning_weights : tuple of float
+        Weights ``w_i`` of the tuning objective ``J = sum_i w_i RMS_i``
+        (:mod:`fvsafc.studies.objective`): a file's ``[tuning] weights``; empty: the default
+        (1 on loops of one unit).
     """
 
     name: str
@@ -168,6 +172,7 @@ class Example:
     subject_note: str = ""
     seed: int = 0
     weights_seed: int = 0
+    tuning_weights: tuple[float, ...] = ()
 
     def study_seeds(self, n: int) -> tuple[tuple[int, int], ...]:
         """(scenario seed, weights seed) of the ``n`` runs of a study over seeds.

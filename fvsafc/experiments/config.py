@@ -82,6 +82,9 @@ class Experiment:
     reaching : bool
         ``[sweep] reaching``: store the reaching columns of each case (one traced run per
         case, :mod:`fvsafc.experiments.sweep_reaching`).
+    tuning : dict or None
+        ``[tuning]``: the ``weights`` of the comparison's tuning objective. Outside the
+        fingerprint: they change no run, only how a study ranks its tuning runs.
     fingerprint : str
         Hash of everything that decides a case's result except its grid values and seed.
     source : str
@@ -96,6 +99,7 @@ class Experiment:
     batch_size: int
     falsify: dict | None
     reaching: bool = False
+    tuning: dict | None = None
     fingerprint: str = field(default="", compare=False)
     source: str = field(default="", compare=False, repr=False)
 

@@ -37,8 +37,9 @@ from fvsafc.simulation.budget import (
 )
 from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 
-__all__ = ["check_horizon", "check_initial_state", "check_parameters_used", "with_values",
-           "check_sweep_values", "check_time_functions", "check_ceilings", "build_checked"]
+__all__ = ["parse_tuning", "check_horizon", "check_initial_state", "check_parameters_used",
+           "with_values", "check_sweep_values", "check_time_functions", "check_ceilings",
+           "build_checked"]
 
 #: The names in an expression's text (a superset of its symbols: functions too).
 _IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
@@ -365,3 +366,33 @@ def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True) -> N
         if not what:
             raise ExperimentError(f"{ck.file}: {exc}") from None
         raise ck.fail(what, str(exc)) from None
+
+
+def parse_tuning(ck: Checker, table, loops: int) -> dict | None:
+    """``[tuning]``: the weights ``w_i`` of the comparison's objective ``J = sum_i w_i RMS_i``.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    table : object or None
+        The ``[tuning]`` table as read; None if the file has none.
+    loops : int
+        Loops of the plant: one weight each.
+
+    Returns
+    -------
+    dict or None
+        ``{"weights": [...]}`` (finite, > 0, in 1/unit of each loop), or None.
+    """
+    if table is None:
+        return None
+    table = ck.table(table, "tuning")
+    ck.keys(table, "tuning")
+    if "weights" not in table:
+        raise ck.fail("tuning.weights", "missing: [tuning] holds the weights of the tuning "
+                                        "objective, one per loop")
+    weights = ck.numbers(table["weights"], "tuning.weights", loops)
+    for i, w in enumerate(weights):
+        ck.number(w, f"tuning.weights[{i}]", low=0.0, strict_low=True)
+    return {"weights": weights}

@@ -36,6 +36,7 @@ from fvsafc.experiments.file_checks import (
     check_parameters_used,
     check_sweep_values,
     check_time_functions,
+    parse_tuning,
     with_values,
 )
 from fvsafc.model.plant import unit_problem
@@ -49,7 +50,7 @@ OBJECTIVES = ("reaching_ratio", "layer_exit", "theta_ratio", "layer_invariance",
 #: Plant options of the built-in examples besides the variant (``spring_k``).
 PLANT_OPTIONS: tuple[str, ...] = tuple(sorted({k for ex in EXAMPLES.values() for k in ex.options}))
 
-SECTIONS = {"experiment", "plant", "controller", "simulation", "sweep", "falsify"}
+SECTIONS = {"experiment", "plant", "controller", "simulation", "sweep", "falsify", "tuning"}
 #: Allowed keys per table; the controller tables also take every gain of the registry.
 KEYS = {
     "experiment": {"name", "description"},
@@ -65,6 +66,7 @@ KEYS = {
     "sweep": {"seeds", "batch_size", "grid", "random", "reaching"},
     "sweep.seeds": {"start", "count"},
     "falsify": {"objective", "maxiter", "popsize", "seed", "t_final", "out", "bounds"},
+    "tuning": {"weights"},
 }
 SIMULATION_DEFAULTS = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "band": 5e-3, "seed": 0,
                        "divergence_bound": 1e6}
@@ -175,7 +177,8 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
         falsify = _parse_falsify(ck, ck.table(raw["falsify"], "falsify"), config)
     # The reaching columns are part of a case's stored result: a store with them is another one.
     reaching = ck.boolean(sweep.get("reaching", False), "sweep.reaching")
-    exp = Experiment(file, config, grid, random, seeds, batch_size, falsify, reaching)
+    tuning = parse_tuning(ck, raw.get("tuning"), config["plant"]["loops"])
+    exp = Experiment(file, config, grid, random, seeds, batch_size, falsify, reaching, tuning)
     object.__setattr__(exp, "fingerprint", fingerprint(
         {**config, "sweep": {"reaching": True}} if reaching else config, random))
     object.__setattr__(exp, "source", text)

@@ -41,6 +41,7 @@ from fvsafc.common.files import write_text_atomic
 from fvsafc.common.formatting import fmt, in_unit, loop_units, shared_unit, unit_of
 from fvsafc.common.jsonsafe import json_safe, without_keys
 from fvsafc.report.html import table_cell
+from fvsafc.studies.objective import weighted_objective
 
 __all__ = ["PlantReportConfig", "build_plant_report", "QUICK_TUNING_T_FINAL"]
 
@@ -402,8 +403,12 @@ def _baselines(ctx: _Ctx) -> str:
 
 
 def rms_rank(data: dict) -> dict:
-    """FVSAFC's rank by mean RMS (38) summed over loops, among the controllers that finished
-    and kept the max abs(u) budget on their tuning runs.
+    """FVSAFC's rank by ``J = sum_i w_i RMS_i`` of the mean RMS (38) per loop, among the
+    controllers that finished and kept the max abs(u) budget on their tuning runs.
+
+    The weights are the comparison's (``data["objective"]``, those that tuned the gains): 1
+    on loops of one unit, so the plain sum; on loops of different units see
+    :mod:`fvsafc.studies.objective`.
 
     A baseline over the budget bought its precision with more control than FVSAFC's: it is
     listed under ``over_budget``, not ranked.
@@ -416,21 +421,23 @@ def rms_rank(data: dict) -> dict:
     Returns
     -------
     dict
-        ``order`` (best first), ``scores``, ``fvsafc`` (its rank from 1, or None), ``of``
-        (controllers ranked) and ``over_budget`` (names).
+        ``order`` (best first), ``scores`` (J), ``fvsafc`` (its rank from 1, or None), ``of``
+        (controllers ranked), ``over_budget`` (names) and ``objective`` (J as a formula).
     """
     over = sorted(name for name, tuned in data.get("tuning", {}).items()
                   if not all(tuned["feasible"]))
     scores = {}
+    weights = data.get("objective", {}).get("weights") or None
     for s in data["results"]:
         rms = s.get("rms")
         if (s["controller"] not in over and rms is not None
                 and all(v is not None and np.isfinite(v) for v in rms)):
-            scores[s["controller"]] = float(sum(rms))
+            scores[s["controller"]] = weighted_objective(rms, weights or [1.0] * len(rms))
     order = sorted(scores, key=scores.get)
     return {"order": order, "scores": scores,
             "fvsafc": order.index("fvsafc") + 1 if "fvsafc" in order else None,
-            "of": len(order), "over_budget": over}
+            "of": len(order), "over_budget": over,
+            "objective": data.get("objective", {}).get("text", "J = sum RMS")}
 
 
 def _reproducibility(ctx: _Ctx) -> str:
@@ -472,8 +479,11 @@ def _summary(ctx: _Ctx) -> str:
     rank = d.get("rank", {})
     if rank.get("fvsafc"):
         over = rank.get("over_budget", [])
+        # Loops in different units are not summed raw (fvsafc.studies.objective).
+        by = ("RMS tracking error (38)" if rank.get("objective", "J = sum RMS") == "J = sum RMS"
+              else f"{rank['objective']}, RMS tracking errors (38) weighted per loop,")
         lines.append(f"**Bottom line:** FVSAFC ranks {rank['fvsafc']} of {rank['of']} "
-                     f"controllers by RMS tracking error (38) on this plant (best: "
+                     f"controllers by {by} on this plant (best: "
                      f"{rank['order'][0]}), all within the same max abs(u) budget"
                      + (f"; not ranked, over that budget on their tuning runs: "
                         f"{', '.join(over)}." if over else "."))

@@ -49,6 +49,7 @@ from fvsafc.studies.compare_tables import format_linear_checks, format_table, fo
 from fvsafc.studies.controllers import controllers_for
 from fvsafc.studies.study_budget import check_compare_time
 from fvsafc.studies.tuning import SEARCH_SETTINGS, TuningResult, tune
+from fvsafc.studies.tuning import weights as tuning_weights
 from fvsafc.studies.tuning_search import SearchSettings
 
 __all__ = ["ControllerSummary", "ComparisonResult", "compare", "format_table",
@@ -182,9 +183,10 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
                                         per_loop[name]))
     checks = (linear_robustness(setup, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
+    w, rule = tuning_weights(example, eps_source=eps_source, t_final=tuning_t_final)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks,
-                            tuple(p[1] for p in pairs), setup.plant(variants[0]).units)
+                            tuple(p[1] for p in pairs), setup.plant(variants[0]).units, w, rule)
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fvsafc.common.jsonsafe import json_safe
+from fvsafc.studies.objective import objective_text
 
 __all__ = ["ControllerSummary", "ComparisonResult", "METRIC_KEYS", "over_fvsafc_u"]
 
@@ -131,6 +132,11 @@ class ComparisonResult:
         seeds themselves.
     units : tuple of str
         Unit of each loop's output (the plant's ``units``); empty: not stated.
+    objective_weights : tuple of float
+        ``w_i`` of the objective ``J = sum_i w_i RMS_i`` that tuned the gains and that ranks
+        the controllers (:mod:`fvsafc.studies.objective`); empty: 1 on every loop.
+    weighting : str
+        Their rule (:data:`fvsafc.studies.objective.WEIGHTINGS`).
     """
 
     example: str
@@ -145,6 +151,8 @@ class ComparisonResult:
     linear_checks: dict | None = None
     weights_seeds: tuple[int, ...] = ()
     units: tuple[str, ...] = ()
+    objective_weights: tuple[float, ...] = ()
+    weighting: str = "sum"
 
     @property
     def run_seeds(self) -> tuple[tuple[int, int], ...]:
@@ -194,6 +202,9 @@ class ComparisonResult:
                              "max_abs_u_over_fvsafc": over_fvsafc_u(self.summaries, s)}
                             for s in self.summaries],
                 "tuning": {k: v.as_dict() for k, v in self.tuning.items()},
+                "objective": {"weights": list(self.objective_weights), "weighting": self.weighting,
+                              "text": objective_text(self.objective_weights, self.units,
+                                                     self.weighting)},
                 "linear_checks": self.linear_checks}
 
 

@@ -14,6 +14,7 @@ import math
 from fvsafc.common.formatting import fmt, in_unit, loop_units
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary, over_fvsafc_u
+from fvsafc.studies.objective import objective_text
 
 __all__ = ["format_table", "format_tuning_table", "format_linear_checks", "OVER_MARK",
            "seeds_text"]
@@ -158,7 +159,8 @@ def format_tuning_table(result: ComparisonResult) -> str:
     """
     n_loops = max((len(r.gains) for r in result.tuning.values()), default=2)
     head = ["controller", *(f"gains loop {i + 1}" for i in range(n_loops)),
-            "J = sum RMS (tuning run)", "max abs u / budget", "grid edge", "simulations"]
+            f"{objective_text(result.objective_weights, result.units, result.weighting)} "
+            "(tuning run)", "max abs u / budget", "grid edge", "simulations"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     # A controller run with its subject's own gains: the paper's, or a user file's.
     own = "paper" if result.example in EXAMPLES else "the file's"

@@ -29,8 +29,9 @@ Procedure ``grid-per-loop`` (version :data:`PROCEDURE_VERSION`):
    ``max |u_i| / B_i`` is taken and the loop is flagged infeasible.
 4. **Verification.** The per-loop choices are combined and simulated once more (the loops are
    coupled through the plant). The combination is kept if it is feasible on every loop and its
-   objective ``J = RMS_1 + RMS_2`` is no worse than that of the best grid point feasible on
-   every loop; otherwise that shared point is used.
+   objective ``J = sum_i w_i RMS_i`` (:mod:`fvsafc.studies.objective`: ``RMS_1 + RMS_2`` on
+   the paper's examples) is no worse than that of the best grid point feasible on every loop;
+   otherwise that shared point is used.
 
 So at most 61 simulations per controller and example (60 grid points, one verification), plus
 the budget run shared by all controllers. Results are cached as JSON (atomic write) under
@@ -52,7 +53,7 @@ Procedure ``search-shared`` (version :data:`SEARCH_VERSION`), for any plant:
 3. **Seeded search.** The controller's grid axes span a box (slow pole, ``K`` as a fraction of
    ``B_i``, ``gamma``, scales of the paper's gains, ...); one point of the box is applied to every
    loop (``K = f B_i`` with each loop's budget, ``c`` from each loop's linearisation), simulated on
-   the nominal run, seed :data:`TUNING_SEED`, and scored by ``J = sum_i RMS_i`` (38) subject to
+   the nominal run, seed :data:`TUNING_SEED`, and scored by ``J = sum_i w_i RMS_i`` subject to
    ``max |u_i| <= B_i`` on every loop (a penalty ranks every infeasible point last).
    :func:`fvsafc.studies.tuning_search.search` minimises it: the identity point of a grid of
    scales first (``fvsafc-tuned``: the plant's own FVSAFC gains, so the tuned design is no
@@ -69,20 +70,8 @@ settings, the sources of this module and of everything it imports (controllers, 
 simulator) and the scipy version: any change re-tunes. ``docs/tuning.md`` describes both
 procedures.
 
-Grids
------
-The grid constants are those of :mod:`fvsafc.control.registry` (re-exported here):
-
-- Boundary-layer designs (``linear-smc``, ``gd-fuzzy``): slope ``c`` from
-  :func:`fvsafc.control.surface_design.surface_design` (``place``, poles ``-c_p``,
-  ``-LAYER_POLE``) over the slow poles :data:`SLOW_POLES`; robust gain ``K = f B_i`` for ``f``
-  in :data:`K_FRACTIONS`; ``Phi = K / LAYER_POLE`` (the layer gain ``K/Phi`` is the fast pole
-  of the design). ``gd-fuzzy`` adds ``gamma`` in :data:`GD_GAMMAS`.
-- ``linear-smc-sgn``: the same slopes, ``K = f B_i`` for ``f`` in :data:`SGN_K_FRACTIONS`.
-- ``fvsafc-tuned``: the paper's gains with ``k1, k2`` scaled by :data:`K_SCALES` and ``sigma1``,
-  ``sigma2`` by :data:`SIGMA1_SCALES`, :data:`SIGMA2_SCALES` (the paper's point is in the grid).
-- ``fvsafc-gd``: the paper's gains, ``gamma`` in :data:`ABLATION_GAMMAS`.
-- ``fvsafc-linear-reach``: the paper's gains, ``k`` in :data:`LINEAR_REACH_GAINS`.
+The grids are those of :mod:`fvsafc.control.tuning_grid` (its notes list them), re-exported
+here.
 """
 
 from __future__ import annotations
@@ -94,7 +83,6 @@ from dataclasses import asdict
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from fvsafc.codegen import loader
 from fvsafc.common.checks import real_number
@@ -117,11 +105,13 @@ from fvsafc.control.tuning_grid import (
 from fvsafc.examples.registry import EXAMPLES, Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
+from fvsafc.studies.objective import objective_weights, weighted_objective, weighting
 from fvsafc.studies.tuning_result import (
     TuningResult,
     cache_path,
     fingerprint_of,
     read_cached,
+    setup_source,
     tuning_cache_dir,
     write_cached,
 )
@@ -131,7 +121,7 @@ __all__ = ["TuningFailed", "PROCEDURE", "PROCEDURE_VERSION", "SEARCH_PROCEDURE",
            "TUNING_SEED", "PAPER_TUNING_T_FINAL", "USER_TUNING_T_FINAL", "LINEARISATION_SAMPLES",
            "SEARCH_SETTINGS", "QUICK_SEARCH_SETTINGS", "TuningResult", "budget", "tune",
            "tuned_gains", "grid_points", "tuning_cache_dir", "tuning_procedure", "tuning_horizon",
-           "is_built_in",
+           "is_built_in", "weights",
            "LAYER_POLE", "SLOW_POLES", "K_FRACTIONS", "SGN_K_FRACTIONS", "GD_GAMMAS", "K_SCALES",
            "SIGMA1_SCALES", "SIGMA2_SCALES", "ABLATION_GAMMAS", "LINEAR_REACH_GAINS"]
 
@@ -251,29 +241,6 @@ def grid_points(example: ExampleLike, controller: str, budget_values: Sequence[f
     return list(grid.points(example_setup(example).paper_gains, tuple(budget_values)))
 
 
-def _setup_source(setup: Example) -> dict:
-    """What defines a plant of one's own for the cache: its symbolic source and its gains."""
-    plant = setup.plant("nominal")
-    exprs = lambda seq: [sp.srepr(x) for x in seq]  # noqa: E731
-    out = {"name": setup.name, "f": exprs(plant.f), "g": exprs(plant.g),
-           "tau": exprs(plant.tau), "d": exprs(plant.d), "x0": list(plant.x0),
-           "coefficients": dict(plant.coefficients), "variation": repr(plant.variation),
-           "noise": repr(plant.noise), "references": exprs(setup.references),
-           "centres": [float(c) for c in setup.centres], "width": float(setup.width),
-           "paper_gains": [p.as_dict() for p in setup.paper_gains]}
-    if setup.inputs:   # only a restricted basis enters, so full-basis caches stay valid
-        out["inputs"] = [list(x) for x in setup.inputs]
-    # The tuning runs take the file's period, substeps, band and bound (_run): a plant at 4 ms
-    # had reused the gains tuned at 1 ms, over budget on its own tuning run.
-    run = setup.run_options()
-    if run:
-        out["run"] = run
-    # The tuning run is the subject's own first run (_run): the file's seeds, where not 0.
-    if setup.seed or setup.weights_seed:
-        out["seeds"] = [setup.seed, setup.weights_seed]
-    return out
-
-
 @lru_cache(maxsize=1)
 def _tuning_sources_digest() -> str:
     """Digest of this module and of every package module it imports (controllers, grids,
@@ -342,7 +309,8 @@ def _budget_cached(example: ExampleLike, eps_source: str, t_final: float, seed: 
     if not all(np.isfinite(v) and v > 0 for v in out[1]):
         raise TuningFailed(f"the budget run (fvsafc with {gains}, {name}) gave max |u| = "
                            f"{list(out[1])}: no budget to tune under")
-    return tuple(float(v) for v in out[1])
+    # The budget, and FVSAFC's RMS_i: the scale of loop i in J where loops differ in unit.
+    return tuple(float(v) for v in out[1]), tuple(float(v) for v in out[0])
 
 
 def budget(example: ExampleLike, *, eps_source: str = "oracle", t_final: float | None = None,
@@ -367,7 +335,34 @@ def budget(example: ExampleLike, *, eps_source: str = "oracle", t_final: float |
         ``max |u_i|`` per loop.
     """
     return _budget_cached(_key(example), eps_source, tuning_horizon(example, t_final),
-                          int(seed))
+                          int(seed))[0]
+
+
+def weights(example: ExampleLike, *, eps_source: str = "oracle", t_final: float | None = None,
+            seed: int = TUNING_SEED) -> tuple[tuple[float, ...], str]:
+    """The weights of ``J = sum_i w_i RMS_i`` (:mod:`fvsafc.studies.objective`) and their rule.
+
+    Parameters
+    ----------
+    example : str or Example
+        The example; its plant's units and ``tuning_weights`` choose the rule.
+    eps_source, t_final, seed
+        As in :func:`budget`, whose run gives FVSAFC's RMS per loop.
+
+    Returns
+    -------
+    weights : tuple of float
+        One per loop: 1 on loops of one unit, ``1/RMS_i`` of the budget run on loops of
+        different units, or the example's own.
+    rule : str
+        Of :data:`fvsafc.studies.objective.WEIGHTINGS`.
+    """
+    plant, given = example_setup(example).plant("nominal"), example_setup(example).tuning_weights
+    units = plant.units or ("",) * plant.n_loops   # no units stated: one (unnamed) unit
+    rule = weighting(units, given)
+    rms = () if rule != "fvsafc_rms" else _budget_cached(
+        _key(example), eps_source, tuning_horizon(example, t_final), int(seed))[1]
+    return objective_weights(units, rms, given), rule
 
 
 def tune(example: ExampleLike, controller: str, *, eps_source: str = "oracle",
@@ -429,10 +424,11 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
     start = time.perf_counter()
     grid = controller_spec(controller).grid
     b = budget(example, eps_source=eps_source, t_final=t_final, seed=seed)
+    w, rule = weights(example, eps_source=eps_source, t_final=t_final, seed=seed)
     points = grid_points(example, controller, b)
     built_in = is_built_in(example)
     # A plant of one's own on the grid (asked for explicitly) is told apart by its source.
-    extra = None if built_in else {"setup": _setup_source(setup)}
+    extra = None if built_in else {"setup": setup_source(setup), "weights": [rule, *w]}
     fp = _fingerprint(setup.name, controller, eps_source, t_final, int(seed), b, points, extra)
     path = cache_path(tuning_cache_dir(cache_dir), setup.name, controller, eps_source,
                       t_final, int(seed), fingerprint=None if built_in else fp)
@@ -464,8 +460,8 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
 
     shared_ok = [k for k, r in enumerate(runs)
                  if r is not None and np.all(r[1] <= budget_arr)]
-    best_shared = (min(shared_ok, key=lambda k: (float(np.sum(runs[k][0])), k)) if shared_ok
-                   else None)
+    best_shared = (min(shared_ok, key=lambda k: (weighted_objective(runs[k][0], w), k))
+                   if shared_ok else None)
     gains = [points[chosen[i]][1][i] for i in range(n_loops)]
     coords = [points[chosen[i]][0] for i in range(n_loops)]
     fallback = False
@@ -476,7 +472,8 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
         n_sims += 1
         combo_ok = result_run is not None and bool(np.all(result_run[1] <= budget_arr))
         if best_shared is not None and (
-                not combo_ok or np.sum(result_run[0]) > np.sum(runs[best_shared][0])):
+                not combo_ok or weighted_objective(result_run[0], w)
+                > weighted_objective(runs[best_shared][0], w)):
             fallback = True
             gains = list(points[best_shared][1])
             coords = [points[best_shared][0]] * n_loops
@@ -490,16 +487,15 @@ def _tune_by_grid(setup: Example, key: ExampleLike, controller: str, eps_source:
         version=PROCEDURE_VERSION, fingerprint=fp, t_final=t_final, seed=int(seed),
         grid=grid.description(),
         gains=[{k: float(v) for k, v in g.items()} for g in gains], coordinates=coords,
-        objective=float(np.sum(rms)), rms=[float(v) for v in rms],
+        objective=weighted_objective(rms, w), rms=[float(v) for v in rms],
         max_abs_u=[float(v) for v in umax], budget=[float(v) for v in b],
         feasible=[bool(v) and bool(umax[i] <= budget_arr[i]) for i, v in enumerate(feasible)],
+        weights=list(w), weighting=rule,
         shared_fallback=fallback, at_grid_edge=[grid.at_edge(c) for c in coords],
         n_simulations=n_sims,
         wall_time_s=time.perf_counter() - start)
     write_cached(path, result)
     return result
-
-
 
 
 def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_source: str,
@@ -509,6 +505,7 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
     start = time.perf_counter()
     grid = controller_spec(controller).grid
     b = budget(key, eps_source=eps_source, t_final=t_final, seed=seed)
+    w, rule = weights(key, eps_source=eps_source, t_final=t_final, seed=seed)
     space = search_space(grid)
     lin = None
     if space and grid.takes_linearisation:
@@ -520,8 +517,8 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
               "start_points": firsts, "linearisation": lin,
               "max_simulations": settings.max_evaluations + len(firsts) if space else 1}
     fp = _fingerprint(setup.name, controller, eps_source, t_final, seed, b, [], {
-        "procedure": SEARCH_PROCEDURE, "version": SEARCH_VERSION, "setup": _setup_source(setup),
-        "search": record, "sources": _tuning_sources_digest()})
+        "procedure": SEARCH_PROCEDURE, "version": SEARCH_VERSION, "setup": setup_source(setup),
+        "search": record, "sources": _tuning_sources_digest(), "weights": [rule, *w]})
     path = cache_path(tuning_cache_dir(cache_dir), setup.name, controller, eps_source, t_final,
                       seed, SEARCH_PROCEDURE, SEARCH_VERSION, fp)
     cached = read_cached(path, fp) if use_cache else None
@@ -540,7 +537,7 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         return _run(key, controller, gains, eps_source, t_final, seed)
 
     if space:
-        outcome = search(evaluate, space, b, settings, firsts)
+        outcome = search(evaluate, space, b, settings, firsts, weights=w)
         coords, run, n_sims, n_ok = (outcome.coords, outcome.run, outcome.n_evaluations,
                                      outcome.n_feasible)
         edge = outcome.at_edge
@@ -557,9 +554,10 @@ def _tune_by_search(setup: Example, key: ExampleLike, controller: str, eps_sourc
         procedure=SEARCH_PROCEDURE, version=SEARCH_VERSION, fingerprint=fp, t_final=t_final,
         seed=seed, grid=grid.description(),
         gains=[{k: float(v) for k, v in g.items()} for g in gains_at(coords)],
-        coordinates=[dict(coords) for _ in range(n)], objective=float(np.sum(rms)),
+        coordinates=[dict(coords) for _ in range(n)], objective=weighted_objective(rms, w),
         rms=[float(v) for v in rms], max_abs_u=[float(v) for v in umax],
         budget=[float(v) for v in b], feasible=[bool(umax[i] <= b[i]) for i in range(n)],
+        weights=list(w), weighting=rule,
         shared_fallback=False, at_grid_edge=[list(edge) for _ in range(n)],
         n_simulations=n_sims, wall_time_s=time.perf_counter() - start,
         search={**record, "n_feasible": n_ok})

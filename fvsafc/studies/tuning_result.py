@@ -16,10 +16,13 @@ import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import sympy as sp
+
 from fvsafc.codegen import loader
+from fvsafc.examples.registry import Example
 
 __all__ = ["TuningResult", "tuning_cache_dir", "cache_path", "read_cached", "write_cached",
-           "content_digest", "CONTENT_KEY", "fingerprint_of"]
+           "content_digest", "CONTENT_KEY", "fingerprint_of", "setup_source"]
 
 
 # ----------------------------------------------------------------------------- results
@@ -51,7 +54,8 @@ class TuningResult:
         Per-loop grid coordinates chosen (e.g. ``{"slow_pole": 10, "K_fraction": 0.35}``);
         ``search-shared`` applies one point to every loop.
     objective : float
-        ``J = sum_i RMS_i`` of the kept gains on the tuning run.
+        ``J = sum_i w_i RMS_i`` (:mod:`fvsafc.studies.objective`) of the kept gains on the
+        tuning run.
     rms, max_abs_u, budget : list of float
         Per loop, on the tuning run; ``max_abs_u <= budget`` where ``feasible``.
     feasible : list of bool
@@ -70,6 +74,11 @@ class TuningResult:
     search : dict, optional
         ``search-shared`` only: the box, the settings, the linearisation ``(a_i, b_i)`` per
         loop, the number of feasible points and the largest number of simulations.
+    weights : list of float
+        ``w_i`` of ``J``, one per loop.
+    weighting : str
+        Their rule (:data:`fvsafc.studies.objective.WEIGHTINGS`): ``"sum"`` on the paper's
+        examples.
     """
 
     example: str
@@ -93,6 +102,8 @@ class TuningResult:
     n_simulations: int
     wall_time_s: float = field(default=0.0, compare=False)
     search: dict | None = None
+    weights: list = field(default_factory=list)
+    weighting: str = "sum"
 
     def as_dict(self) -> dict:
         """The result as plain values.
@@ -268,3 +279,39 @@ def write_cached(path: Path, result: TuningResult) -> Path:
     data = result.as_dict()
     data[CONTENT_KEY] = content_digest(data)
     return write_json_atomic(path, data, sort_keys=False)  # gains keep their order
+
+
+def setup_source(setup: Example) -> dict:
+    """What defines a plant of one's own for the tuning cache: its symbolic source and gains.
+
+    Parameters
+    ----------
+    setup : Example
+        A plant of one's own.
+
+    Returns
+    -------
+    dict
+        Plain values for :func:`fingerprint_of`: the plant's expressions (``srepr``), initial
+        state, coefficients and scenarios, references, basis, FVSAFC gains, and where set the
+        estimators' inputs, run options and seeds.
+    """
+    plant = setup.plant("nominal")
+    exprs = lambda seq: [sp.srepr(x) for x in seq]  # noqa: E731
+    out = {"name": setup.name, "f": exprs(plant.f), "g": exprs(plant.g),
+           "tau": exprs(plant.tau), "d": exprs(plant.d), "x0": list(plant.x0),
+           "coefficients": dict(plant.coefficients), "variation": repr(plant.variation),
+           "noise": repr(plant.noise), "references": exprs(setup.references),
+           "centres": [float(c) for c in setup.centres], "width": float(setup.width),
+           "paper_gains": [p.as_dict() for p in setup.paper_gains]}
+    if setup.inputs:   # only a restricted basis enters, so full-basis caches stay valid
+        out["inputs"] = [list(x) for x in setup.inputs]
+    # The tuning runs take the file's period, substeps, band and bound (_run): a plant at 4 ms
+    # had reused the gains tuned at 1 ms, over budget on its own tuning run.
+    run = setup.run_options()
+    if run:
+        out["run"] = run
+    # The tuning run is the subject's own first run (_run): the file's seeds, where not 0.
+    if setup.seed or setup.weights_seed:
+        out["seeds"] = [setup.seed, setup.weights_seed]
+    return out

@@ -8,7 +8,8 @@ module holds what is searched and how, and nothing about any particular plant:
   searched on a log scale (every axis of the registry is positive; an axis with a value <= 0 is
   searched on a linear scale). The search works on the unit cube ``[0, 1]^d``; coordinate
   ``u`` of an axis ``[lo, hi]`` is the value ``lo (hi/lo)^u``.
-- **Objective** (:func:`penalised_objective`): ``J = sum_i RMS_i`` (38) of the tuning run if
+- **Objective** (:func:`penalised_objective`): ``J = sum_i w_i RMS_i`` of the tuning run
+  (:mod:`fvsafc.studies.objective`; ``w_i = 1`` on loops of one unit) if
   ``max |u_i| <= B_i`` on every loop; otherwise ``OVER_BUDGET (1 + max_i (max |u_i|/B_i - 1))``,
   and ``FAILED`` for a run that diverged or a point that has no design. Every feasible point
   ranks before every infeasible one, and among infeasible ones the smaller excess first.
@@ -33,6 +34,7 @@ import numpy as np
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.tuning_grid import TuningGrid
+from fvsafc.studies.objective import weighted_objective
 
 __all__ = ["SearchAxis", "SearchSettings", "SearchOutcome", "search_space", "identity_point",
            "penalised_objective", "search", "OVER_BUDGET", "FAILED", "SIMPLEX_STEP",
@@ -231,7 +233,8 @@ def identity_point(grid: TuningGrid) -> dict | None:
     return {name: 1.0 for name in grid.axes}
 
 
-def penalised_objective(run: Run, budget: Sequence[float]) -> tuple[float, bool]:
+def penalised_objective(run: Run, budget: Sequence[float],
+                        weights: Sequence[float] | None = None) -> tuple[float, bool]:
     """The objective of one run and whether it kept the budget (see the module notes).
 
     Parameters
@@ -240,12 +243,14 @@ def penalised_objective(run: Run, budget: Sequence[float]) -> tuple[float, bool]
         (rms per loop, max|u| per loop) of the tuning run; None if it diverged.
     budget : sequence of float
         ``B_i`` per loop.
+    weights : sequence of float, optional
+        ``w_i`` of ``J``; default 1 on every loop (the paper's sum).
 
     Returns
     -------
     objective : float
-        ``sum_i RMS_i`` (38) when feasible; ``OVER_BUDGET (1 + excess)`` over budget;
-        ``FAILED`` for a failed run.
+        ``J = sum_i w_i RMS_i`` (:func:`fvsafc.studies.objective.weighted_objective`) when
+        feasible; ``OVER_BUDGET (1 + excess)`` over budget; ``FAILED`` for a failed run.
     feasible : bool
         ``max |u_i| <= B_i`` on every loop.
     """
@@ -256,13 +261,14 @@ def penalised_objective(run: Run, budget: Sequence[float]) -> tuple[float, bool]
     if not (np.all(np.isfinite(rms)) and np.all(np.isfinite(umax))):
         return FAILED, False
     if np.all(umax <= b):
-        return float(np.sum(rms)), True
+        return weighted_objective(rms, [1.0] * len(rms) if weights is None else weights), True
     return OVER_BUDGET * (1.0 + float(np.max(umax / b - 1.0))), False
 
 
 def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[SearchAxis],
            budget: Sequence[float], settings: SearchSettings = SearchSettings(),
-           start_points: Sequence[Mapping[str, float]] = ()) -> SearchOutcome:
+           start_points: Sequence[Mapping[str, float]] = (),
+           weights: Sequence[float] | None = None) -> SearchOutcome:
     """Minimise :func:`penalised_objective` over ``space``: Sobol points, then Nelder-Mead.
 
     Parameters
@@ -279,6 +285,9 @@ def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[Searc
     start_points : sequence of mapping
         Points ``{axis: value}`` inside the box evaluated first, at exactly these values
         (such as :func:`identity_point`).
+    weights : sequence of float, optional
+        ``w_i`` of ``J`` (:func:`fvsafc.studies.objective.objective_weights`); default 1 on
+        every loop.
 
     Returns
     -------
@@ -300,7 +309,7 @@ def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[Searc
             coords = ({ax.name: float(exact[ax.name]) for ax in space} if exact is not None
                       else {ax.name: ax.value(v) for ax, v in zip(space, key)})
             run = evaluate(coords)
-            value, ok = penalised_objective(run, budget)
+            value, ok = penalised_objective(run, budget, weights)
             memo[key] = (value, ok, run, coords)
             order.append(key)
         return memo[key][0]
