@@ -1,4 +1,4 @@
-"""The tuning objective J = sum_i w_i RMS_i: one definition, and loops in other units not summed raw.
+"""The tuning objective J = sum_i w_i RMS_i: one definition; loops in other units not summed raw.
 
 A cart in m beside a pendulum in rad had J = RMS_1 + RMS_2, metres plus radians, in the tuning
 and in the report's ranking. These tests pin the rule (fvsafc.studies.objective), its file key

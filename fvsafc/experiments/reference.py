@@ -279,7 +279,8 @@ def render_reference(root: str | Path = ".") -> str:
              "What a run would refuse is refused when the file is read, naming the key: a "
              "delay negative, growing as fast as time or shorter than the integration step "
              "anywhere on the run's own time grid, a disturbance or a reference that is not "
-             "finite there, a measured-eps filter time of dt/2 or less, f or g not finite (or "
+             "finite there or has a pole between two of its instants (tan(t) at pi/2), a "
+             "measured-eps filter time of dt/2 or less, f or g not finite (or "
              "complex) at the initial state, a parameter "
              "no expression uses, a run or a sweep batch over its memory or time ceiling, and a "
              "sweep that could never finish.", ""]

@@ -1,0 +1,88 @@
+"""A delay, disturbance or reference with a pole between two instants of the run's grid.
+
+``tan(t)`` is finite at every control instant (tan(1.570) = 1256, tan(1.571) = -4909), so the
+grid check passed it, and the run then "diverged at t = 1.5710 s" without naming the
+reference. The file check now locates the pole, where sympy solves for it and, where it
+cannot, by a sign change of the unsolved denominator between instants.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import sympy as sp
+
+from fvsafc.experiments.config import ExperimentError
+from fvsafc.experiments.file_checks import first_break
+from fvsafc.experiments.schema import parse_experiment
+from fvsafc.model.plant import t
+
+GAINS = """sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.3
+mu2 = 1.2
+k1 = 120
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+"""
+
+
+def _file(reference="0.2*sin(t)", d="0.1*sin(w*t)", tau="0.1", t_final=3.0) -> str:
+    return f"""
+[plant]
+loops = 1
+f = ["-2*x1 - 0.5*x1dot"]
+g = ["0.2*tanh(x1_tau)"]
+tau = ["{tau}"]
+d = ["{d}"]
+x0 = [0.2, 0.0]
+[plant.parameters]
+w = 3.0
+[controller]
+reference = ["{reference}"]
+{GAINS}
+[simulation]
+t_final = {t_final}
+"""
+
+
+@pytest.mark.parametrize("key, value, at", [
+    ("reference", "0.2*tan(t)", math.pi / 2),
+    ("d", "0.1/(cos(w*t) + 0.5)", 2 * math.pi / 9),
+    ("reference", "0.1/(sin(t) + cos(t^2))", 1.7275),
+])
+def test_a_pole_between_instants_is_refused_naming_the_key_and_the_time(key, value, at):
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(_file(**{key: value}), "p.toml")
+    msg = str(info.value)
+    name = {"reference": "controller.reference", "d": "plant.d"}[key]
+    assert msg.startswith(f"p.toml: {name}[0]: ") and "is not continuous at t = " in msg
+    # Solved poles to the digits printed; an unsolved one to the grid (0.5 ms).
+    assert float(msg.split("at t = ")[1].split(" s")[0]) == pytest.approx(at, abs=5e-4)
+    assert "\n" not in msg
+
+
+def test_an_unsolved_denominator_is_found_by_its_sign_change():
+    # sympy leaves sin t + cos t^2 = 0 unsolved; its first root is 1.72757 s.
+    at = first_break(1 / (sp.sin(t) + sp.cos(t ** 2)), 3.0, 6001)
+    assert at == pytest.approx(1.72757, abs=5e-4) and at <= 1.72757
+    # tan(3 sin t) breaks where 3 sin t = pi/2.
+    assert first_break(sp.tan(3 * sp.sin(t)), 3.0, 6001) == pytest.approx(
+        math.asin(math.pi / 6), abs=5e-4)
+
+
+@pytest.mark.parametrize("key, value", [
+    ("reference", "0.2*tan(t)"),                         # the pole lies after the run
+    ("reference", "(2 + exp(-t^2/2)/2)*(0.3*sin(5*t) + 0.6)"),
+    ("d", "1/(sin(w*t) + 1.5)"),                         # a denominator without root
+    ("d", "0.1*step(t - 1)*w"),                          # a step is a disturbance by design
+    ("d", "1/(exp(t) + w*sin(3*t))"),                    # unsolved by sympy, and no root
+    ("tau", "0.1 + 0.05*sqrt(1 + t^2)"),
+])
+def test_continuous_functions_pass(key, value):
+    exp = parse_experiment(_file(**{key: value}, t_final=1.5), "p.toml")
+    assert exp.config["controller"]["reference"]
