@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fvsafc.cli import main
 from fvsafc.experiments.experiment import load_experiment, parse_experiment, simulate_config
 from fvsafc.experiments.store import (
     LOOP_METRICS,
@@ -570,3 +571,21 @@ def test_the_local_pool_reports_the_threads_it_runs(monkeypatch):
     assert sweep._local_executor(1) == "local (1 thread)"
     # It had said "local (100000 threads)" while numba ran its 2.
     assert sweep._local_executor(100000) == "local (2 threads, 100000 asked: numba has 2)"
+
+
+def test_a_resumed_sweep_counts_its_own_cases_and_the_whole_store(tmp_path, capsys):
+    # Resumed, a sweep's diverged and statuses were of this invocation's cases only, and the
+    # line printed said "0 diverged" over a store holding two.
+    path = tmp_path / "failing.toml"
+    path.write_text(FAILING)
+    exp = load_experiment(path)
+    store = tmp_path / "f.sqlite"
+    first = run_sweep(exp, store=store, limit=3)   # cases 0, 1 (x1 = 0.2), 2 (x1 = 50)
+    assert first.statuses == {"ok": 2, "diverged": 1} == first.statuses_stored
+    rest = run_sweep(exp, store=store)
+    assert (rest.cases_run_now, rest.diverged) == (1, 1)
+    assert rest.statuses_stored == {"diverged": 2, "ok": 2}
+    assert main(["sweep", str(path), "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "ran 0 now" in out and "of which 0 diverged and 0 invalid; the store holds " \
+        "2 diverged, 2 ok" in out

@@ -143,13 +143,15 @@ def run(args: argparse.Namespace) -> int:
         print(paper_reference(result.example, variant))
         print()
     from fvsafc.examples.registry import EXAMPLES
+    from fvsafc.studies.compare import scenario_note
     from fvsafc.studies.tuning import TUNING_SEED
 
     procedures = ", ".join(sorted({r.procedure for r in result.tuning.values()})) or "none"
     own = "the paper's gains" if result.example in EXAMPLES else "the file's gains"
     seed, w_seed = subject.study_seeds(TUNING_SEED + 1)[TUNING_SEED]
+    note = scenario_note(subject.plant("nominal"))
     print(f"**Gains** (procedure: fvsafc.studies.tuning, {procedures}; budget = max|u| of "
-          f"fvsafc with {own}, nominal, seed {seed}"
+          f"fvsafc with {own}, nominal{f' ({note})' if note else ''}, seed {seed}"
           + (f", weights seed {w_seed}" if w_seed != seed else "") + ")")
     print()
     print(format_tuning_table(result))

@@ -45,7 +45,8 @@ def register(p: argparse.ArgumentParser) -> None:
                         "pyarrow, or .csv)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: cases_total, cases_done, cases_run_now, "
-                        "cases_per_s, ...")
+                        "cases_per_s, statuses (of the cases run now), statuses_stored (of "
+                        "the whole store), ...")
 
 
 def check(args: argparse.Namespace):
@@ -211,10 +212,12 @@ def run(args: argparse.Namespace) -> int:
     # With --limit the count is of the first cases only; the summary reads the whole store.
     of = (f" (the first {report.cases_total} of the file's {exp.n_cases}, --limit)"
           if args.limit is not None else "")
+    stored = ", ".join(f"{n} {status}" for status, n in report.statuses_stored.items())
     print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases{of} in "
           f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "
-          f"({report.cases_per_s:.3g} cases/s, {report.executor}); {report.diverged} diverged, "
-          f"{report.invalid} invalid")
+          f"({report.cases_per_s:.3g} cases/s, {report.executor}), of which "
+          f"{report.diverged} diverged and {report.invalid} invalid; the store holds "
+          f"{stored or 'no case'}")
     if args.summary and "note" in out["summary"]:
         print(f"summary: none written: {out['summary']['note']}")
     elif args.summary:

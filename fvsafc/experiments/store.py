@@ -513,6 +513,17 @@ class ResultStore:
         """
         return self.db.execute("SELECT COUNT(*) FROM cases").fetchone()[0]
 
+    def status_counts(self) -> dict[str, int]:
+        """Stored cases per status (``ok``, ``diverged``, ``invalid``, ...).
+
+        Returns
+        -------
+        dict of str to int
+            In status order.
+        """
+        return dict(self.db.execute(
+            "SELECT status, COUNT(*) FROM cases GROUP BY status ORDER BY status").fetchall())
+
     def duplicates(self) -> int:
         """Keys stored more than once (always 0: the key is the primary key); for tests.
 

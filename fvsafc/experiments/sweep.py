@@ -110,6 +110,7 @@ class SweepReport:
     statuses: dict = field(default_factory=dict)  # status -> count among those run now
     invalid: int = 0      # cases among those run now whose configuration was refused
     batch_seconds: float = 0.0  # of ``seconds``, in the compiled batches (the rest: Python)
+    statuses_stored: dict = field(default_factory=dict)  # status -> count over the whole store
 
     def as_dict(self) -> dict:
         """The report as a JSON-ready dict.
@@ -308,6 +309,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
             _run_on_cluster(exp, scheduler, chunks, commit)
         seconds = time.perf_counter() - start
         done = _count_done(exp, db, limit)
+        stored = db.status_counts()   # a resumed sweep: the earlier invocations' cases too
     return SweepReport(
         experiment=exp.name, store=str(store_path), executor=executor, cases_total=total,
         cases_done=done, cases_run_now=counts["run"], seconds=seconds,
@@ -315,7 +317,8 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         cpu_seconds=time.process_time() - cpu_start,
         diverged=statuses.get(STATUS_DIVERGED, 0), peak_rss_mb=_peak_rss_mb(),
         failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
-        invalid=statuses.get(STATUS_INVALID, 0), batch_seconds=counts["batch_seconds"])
+        invalid=statuses.get(STATUS_INVALID, 0), batch_seconds=counts["batch_seconds"],
+        statuses_stored=stored)
 
 
 def _local_executor(workers: int | None) -> str:

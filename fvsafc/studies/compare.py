@@ -186,7 +186,33 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     w, rule = tuning_weights(example, eps_source=eps_source, t_final=tuning_t_final)
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks,
-                            tuple(p[1] for p in pairs), setup.plant(variants[0]).units, w, rule)
+                            tuple(p[1] for p in pairs), setup.plant(variants[0]).units, w, rule,
+                            {v: scenario_note(setup.plant(v)) for v in variants})
+
+
+def scenario_note(plant) -> str:
+    """What ``plant`` adds to its nominal equations, in a few words ("" if nothing).
+
+    A user plant's only variant is called ``nominal`` (the file as written) even when the
+    file turns noise or a coefficient variation on; labels say so.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant of one variant.
+
+    Returns
+    -------
+    str
+        E.g. ``"noise U[0, 0.5] on d from t = 3 s"``, ``"coefficients x (1 + 0.5 r(t))"``.
+    """
+    notes = []
+    if plant.noise is not None:
+        n = plant.noise
+        notes.append(f"noise U[{n.low:g}, {n.high:g}] on d from t = {n.start:g} s")
+    if plant.variation is not None:
+        notes.append(f"coefficients x (1 + {plant.variation.amplitude:g} r(t))")
+    return "; ".join(notes)
 
 
 def paper_reference(example: str, variant: str = "nominal") -> str:
@@ -312,7 +338,7 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
             axes[0, 0].set_xlim(0.0, t_max)
             axes_kind = ("symmetric-log y (linear within the shaded band |e| <= "
                          f"{band:g})" if yscale == "symlog" else "linear y (as in the paper)")
-            fig.suptitle(f"{result.example} / {variant}, seed {result.seeds[0]}, "
+            fig.suptitle(f"{result.example} / {result.label(variant)}, seed {result.seeds[0]}, "
                          f"eps: {result.eps_source}; {axes_kind}", fontsize=10)
             fig.tight_layout()
             path = directory / f"{result.example}-{variant}{suffix}.{fmt}"

@@ -137,6 +137,9 @@ class ComparisonResult:
         the controllers (:mod:`fvsafc.studies.objective`); empty: 1 on every loop.
     weighting : str
         Their rule (:data:`fvsafc.studies.objective.WEIGHTINGS`).
+    scenarios : dict of str to str
+        Per variant, what its plant adds to the nominal equations (disturbance noise,
+        coefficient variation), for labels; "" or absent: nothing.
     """
 
     example: str
@@ -153,6 +156,22 @@ class ComparisonResult:
     units: tuple[str, ...] = ()
     objective_weights: tuple[float, ...] = ()
     weighting: str = "sum"
+    scenarios: dict = field(default_factory=dict)
+
+    def label(self, variant: str) -> str:
+        """``variant`` with what its plant adds, e.g. ``nominal (noise U[0, 0.5] from 3 s)``.
+
+        Parameters
+        ----------
+        variant : str
+            A compared variant.
+
+        Returns
+        -------
+        str
+        """
+        note = self.scenarios.get(variant, "")
+        return f"{variant} ({note})" if note else variant
 
     @property
     def run_seeds(self) -> tuple[tuple[int, int], ...]:
@@ -202,6 +221,7 @@ class ComparisonResult:
                              "max_abs_u_over_fvsafc": over_fvsafc_u(self.summaries, s)}
                             for s in self.summaries],
                 "tuning": {k: v.as_dict() for k, v in self.tuning.items()},
+                "scenarios": dict(self.scenarios),
                 "objective": {"weights": list(self.objective_weights), "weighting": self.weighting,
                               "text": objective_text(self.objective_weights, self.units,
                                                      self.weighting)},

@@ -106,7 +106,7 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
     out = []
     for v in variants:
         rows = [s for s in result.summaries if s.variant == v]
-        lines = [f"**{result.example} / {v}** ({seeds_text(result.run_seeds)}, "
+        lines = [f"**{result.example} / {result.label(v)}** ({seeds_text(result.run_seeds)}, "
                  f"{result.t_final:g} s, eps: {result.eps_source})", "",
                  "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         marked = False
