@@ -30,6 +30,20 @@ QUICK_GAINS = {
                 "k2": 185.0, "omega1": 1.1, "omega2": 0.4, "lambda1": 0.01, "lambda2": 0.01},
 }
 
+#: FVSAFC gains of a user plant's [controller] table (those of analysis/plants/coupled.toml),
+#: for experiment-file texts in tests.
+FILE_GAINS = """sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.3
+mu2 = 1.2
+k1 = 120
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+"""
+
 
 settings.register_profile(
     "ci", derandomize=True, database=None, deadline=None, max_examples=60, print_blob=True,

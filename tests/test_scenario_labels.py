@@ -4,6 +4,8 @@ that."""
 
 from __future__ import annotations
 
+from conftest import FILE_GAINS  # noqa: E402
+
 from fvsafc.examples import paper
 from fvsafc.experiments.schema import parse_experiment
 from fvsafc.experiments.subject import subject_from_experiment
@@ -28,17 +30,7 @@ start = 1.5
 amplitude = 0.25
 [controller]
 reference = ["0.2*sin(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.3
-mu2 = 1.2
-k1 = 120
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-"""
+""" + FILE_GAINS
 
 
 def test_the_note_names_noise_and_variation():

@@ -12,23 +12,12 @@ import math
 
 import pytest
 import sympy as sp
+from conftest import FILE_GAINS  # noqa: E402
 
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.file_checks import first_break
 from fvsafc.experiments.schema import parse_experiment
 from fvsafc.model.plant import t
-
-GAINS = """sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.3
-mu2 = 1.2
-k1 = 120
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-"""
 
 
 def _file(reference="0.2*sin(t)", d="0.1*sin(w*t)", tau="0.1", t_final=3.0) -> str:
@@ -44,7 +33,7 @@ x0 = [0.2, 0.0]
 w = 3.0
 [controller]
 reference = ["{reference}"]
-{GAINS}
+{FILE_GAINS}
 [simulation]
 t_final = {t_final}
 """

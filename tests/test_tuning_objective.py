@@ -11,6 +11,7 @@ import dataclasses
 
 import pytest
 import sympy as sp
+from conftest import FILE_GAINS  # noqa: E402
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.examples.registry import EXAMPLE2_GAINS, Example
@@ -150,17 +151,7 @@ x0 = [0.2, 0.0, 0.3, 0.0]
 units = ["m", "rad"]
 [controller]
 reference = ["0.2*sin(t)", "0.25*cos(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.3
-mu2 = 1.2
-k1 = 120
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-"""
+""" + FILE_GAINS
 
 
 def test_the_file_s_weights_reach_the_study():
