@@ -308,8 +308,8 @@ def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
     assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc"]) == 0
     text = capsys.readouterr().out
     assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in text
-    assert "budget = max|u| of fvsafc with the file's gains, nominal, seed 3, weights seed 8)" \
-        in text
+    assert ("budget = max|u| of fvsafc with the file's gains, nominal (noise U[-0.5, 0.5] on d "
+            "from t = 0 s), seed 3, weights seed 8)") in text
     # The plant ledger's runs are the same (run k: both seeds + k), and its record says so.
     assert main(["verify", str(path), "--only", "theorem1.bounded", "--json", "-q"]) == 0
     claim = json.loads(capsys.readouterr().out)["claims"][0]
