@@ -12,7 +12,10 @@ module holds what is searched and how, and nothing about any particular plant:
   (:mod:`fvsafc.studies.objective`; ``w_i = 1`` on loops of one unit) if
   ``max |u_i| <= B_i`` on every loop; otherwise ``OVER_BUDGET (1 + max_i (max |u_i|/B_i - 1))``,
   and ``FAILED`` for a run that diverged or a point that has no design. Every feasible point
-  ranks before every infeasible one, and among infeasible ones the smaller excess first.
+  ranks before every infeasible one, and among infeasible ones the smaller excess first,
+  whatever the size of ``J``: a ``J`` above ``OVER_BUDGET / 10`` (weights or RMS of any size
+  are allowed) and an excess near ``FAILED`` are compressed monotonically below the next tier
+  (:func:`below`), so the order within a tier is kept and no tier overtakes the next.
 - **Search** (:func:`search`): the given start points (the grid's identity point, see
   :func:`identity_point`), the ``2^m`` points of a scrambled Sobol sequence
   (:class:`scipy.stats.qmc.Sobol`, seed :attr:`SearchSettings.seed`), then
@@ -37,10 +40,10 @@ from fvsafc.control.tuning_grid import TuningGrid
 from fvsafc.studies.objective import weighted_objective
 
 __all__ = ["SearchAxis", "SearchSettings", "SearchOutcome", "search_space", "identity_point",
-           "penalised_objective", "search", "OVER_BUDGET", "FAILED", "SIMPLEX_STEP",
+           "penalised_objective", "below", "search", "OVER_BUDGET", "FAILED", "SIMPLEX_STEP",
            "EDGE_TOLERANCE"]
 
-#: Objective scale of a point over budget (above any RMS of a run that did not diverge).
+#: Objective scale of a point over budget (every feasible ``J`` is held below it: :func:`below`).
 OVER_BUDGET = 1e6
 #: Objective of a diverged run or of a point without a design (complex surface poles).
 FAILED = 1e12
@@ -233,6 +236,31 @@ def identity_point(grid: TuningGrid) -> dict | None:
     return {name: 1.0 for name in grid.axes}
 
 
+def below(value: float, limit: float) -> float:
+    """``value`` itself up to ``limit / 10``, compressed monotonically below ``limit`` beyond.
+
+    Nelder-Mead compares values only, so a monotone map leaves its path unchanged wherever it
+    is the identity, and beyond the knee it keeps the order of the points.
+
+    Parameters
+    ----------
+    value : float
+        A non-negative objective (``inf`` allowed).
+    limit : float
+        The value of the next tier, which the result stays below.
+
+    Returns
+    -------
+    float
+        ``value`` if ``value <= limit / 10``, else ``knee + log1p(value - knee)``, at most
+        ``0.9 limit``.
+    """
+    knee = limit / 10.0
+    if value <= knee:
+        return float(value)
+    return min(knee + math.log1p(value - knee), 0.9 * limit)
+
+
 def penalised_objective(run: Run, budget: Sequence[float],
                         weights: Sequence[float] | None = None) -> tuple[float, bool]:
     """The objective of one run and whether it kept the budget (see the module notes).
@@ -250,7 +278,9 @@ def penalised_objective(run: Run, budget: Sequence[float],
     -------
     objective : float
         ``J = sum_i w_i RMS_i`` (:func:`fvsafc.studies.objective.weighted_objective`) when
-        feasible; ``OVER_BUDGET (1 + excess)`` over budget; ``FAILED`` for a failed run.
+        feasible; ``OVER_BUDGET (1 + excess)`` over budget; ``FAILED`` for a failed run. A
+        ``J`` above ``OVER_BUDGET / 10`` and an over-budget value above ``FAILED / 10`` are
+        compressed by :func:`below`, so each tier stays below the next.
     feasible : bool
         ``max |u_i| <= B_i`` on every loop.
     """
@@ -261,8 +291,9 @@ def penalised_objective(run: Run, budget: Sequence[float],
     if not (np.all(np.isfinite(rms)) and np.all(np.isfinite(umax))):
         return FAILED, False
     if np.all(umax <= b):
-        return weighted_objective(rms, [1.0] * len(rms) if weights is None else weights), True
-    return OVER_BUDGET * (1.0 + float(np.max(umax / b - 1.0))), False
+        j = weighted_objective(rms, [1.0] * len(rms) if weights is None else weights)
+        return below(j, OVER_BUDGET), True
+    return below(OVER_BUDGET * (1.0 + float(np.max(umax / b - 1.0))), FAILED), False
 
 
 def search(evaluate: Callable[[Mapping[str, float]], Run], space: Sequence[SearchAxis],
