@@ -13,12 +13,10 @@ import copy
 import math
 import re
 from collections.abc import Mapping
-from functools import lru_cache
 
 import numpy as np
 import sympy as sp
 from numba import get_num_threads
-from sympy.calculus.util import continuous_domain
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import check_filter_times
@@ -27,6 +25,7 @@ from fvsafc.experiments import config
 from fvsafc.experiments.build import Built, build, build_controllers, n_rules
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, state_names
+from fvsafc.experiments.continuity import continuity_problem, first_break
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.budget import (
@@ -402,78 +401,6 @@ def parse_tuning(ck: Checker, table, loops: int) -> dict | None:
     return {"weights": weights}
 
 
-#: Functions of the grammar continuous on the whole real line (with sums, products and
-#: whole powers of them): an expression of these alone needs no analysis.
-_CONTINUOUS = (sp.sin, sp.cos, sp.exp, sp.atan, sp.sinh, sp.cosh, sp.tanh, sp.Abs, sp.Min,
-               sp.Max)
-
-
-def _may_break(expr: sp.Expr) -> bool:
-    """Whether ``expr`` holds something that can be discontinuous on the real line: a
-    division, a fractional power, or a function outside :data:`_CONTINUOUS`."""
-    for node in sp.preorder_traversal(expr):
-        if isinstance(node, sp.Pow):
-            if node.base.free_symbols and not (node.exp.is_Integer and node.exp >= 0):
-                return True
-        elif isinstance(node, sp.Function) and not isinstance(node, _CONTINUOUS):
-            return True
-    return False
-
-
-@lru_cache(maxsize=256)
-def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
-    """The first time in [0, t_final] where a function of time is not continuous.
-
-    A pole between two instants of the run's grid (``tan(t)`` at pi/2, ``1/(cos 3t + 1/2)``)
-    is finite at every instant, so the grid check passes it, and the run then "diverges"
-    there without naming the expression. sympy's ``continuous_domain`` locates the breaks it
-    can solve for; where it leaves an equation ``h(t) = 0`` unsolved, a sign change of ``h``
-    between consecutive instants of the grid marks it (to the grid's spacing). Steps
-    (``step``, ``sign``) are discontinuous by design and not analysed.
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        A function of ``t`` alone.
-    t_final : float
-        End of the run (s).
-    n_times : int
-        Instants of the grid on [0, t_final] for the unsolved equations.
-
-    Returns
-    -------
-    float or None
-        The first break, or None if there is none or sympy cannot tell.
-    """
-    if expr.free_symbols != {t_sym} or expr.has(sp.Piecewise, sp.sign, sp.Heaviside) \
-            or not _may_break(expr):
-        return None
-    run = sp.Interval(0, t_final)
-    try:
-        domain = continuous_domain(expr, t_sym, run)
-    except (NotImplementedError, ValueError, TypeError):
-        return None
-    found = []
-    unsolved = domain.atoms(sp.ConditionSet)
-    times = np.linspace(0.0, t_final, n_times)
-    for cs in unsolved:
-        if isinstance(cs.condition, sp.Eq):
-            h = sp.lambdify(t_sym, cs.condition.lhs - cs.condition.rhs, "numpy")
-            with np.errstate(all="ignore"):
-                v = np.broadcast_to(np.asarray(h(times), dtype=float), times.shape)
-            # A zero, a sign change or a non-finite value between two instants.
-            k = np.nonzero(~(np.sign(v[:-1]) * np.sign(v[1:]) > 0))[0]
-            if k.size:
-                found.append(float(times[k[0]]))
-    gap = run - domain.xreplace({cs: sp.S.EmptySet for cs in unsolved})
-    if gap is not sp.S.EmptySet:
-        try:
-            found.append(float(gap.inf))
-        except TypeError:
-            pass
-    return min(found) if found else None
-
-
 def check_continuity(ck: Checker, built: Built, t_final: float, n_times: int) -> None:
     """Delays, disturbances and references continuous on [0, t_final] (see
     :func:`first_break`), in file order; a step is allowed.
@@ -495,16 +422,6 @@ def check_continuity(ck: Checker, built: Built, t_final: float, n_times: int) ->
         At ``plant.tau``, ``plant.d`` or ``controller.reference``, naming the entry, the
         expression and the time.
     """
-    plant = built.plant
-    values = {sp.Symbol(k, real=True): v for k, v in plant.coefficients.items()}
-    groups = (("plant.tau", plant.tau), ("plant.d", plant.d),
-              ("controller.reference", [c.reference for c in built.controllers]))
-    for key, exprs in groups:
-        for i, expr in enumerate(exprs):
-            expr = sp.sympify(expr).xreplace(values)
-            at = first_break(expr, float(t_final), int(n_times))
-            if at is not None:
-                raise ck.fail(f"{key}[{i}]", f"{expr} is not continuous at t = {at:.6g} s, "
-                                             f"inside the run [0, {t_final:g}] s (a pole or a "
-                                             f"gap between the control instants, which the "
-                                             f"run's grid steps over)")
+    problem = continuity_problem(built, t_final, n_times)
+    if problem is not None:
+        raise ck.fail(*problem)

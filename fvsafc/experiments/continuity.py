@@ -1,0 +1,206 @@
+"""Breaks of a delay, disturbance or reference between the instants of a run's grid.
+
+A pole between two instants (``tan(t)`` at pi/2, ``1/(cos 3t + 1/2)``) is finite at every
+instant, so the grid check of :func:`fvsafc.experiments.file_checks.check_time_functions`
+passes it, and the run then "diverges" there without naming the expression.
+:func:`first_break` finds such a break two ways:
+
+- **a sign change between instants** of what must not vanish: the base of a negative power,
+  the cosine of a tangent's argument, the argument of a logarithm. Vectorised and bounded in
+  time; it finds every simple root;
+- **sympy's** ``continuous_domain``, which also finds roots without a sign change
+  (``1/abs(t - c)``) where it can solve for them. Some equations make it run for minutes
+  (``1/(sin(t)^7 + cos(3t)^5 - 0.3)``), so it gets :data:`SYMPY_SECONDS` per expression in
+  the main thread; past that, the sign changes alone decide.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from sympy.calculus.util import continuous_domain
+
+from fvsafc.model.plant import t as t_sym
+
+__all__ = ["first_break", "continuity_problem", "SYMPY_SECONDS"]
+
+#: Time sympy's ``continuous_domain`` may take on one expression (s), in the main thread.
+SYMPY_SECONDS = 1.0
+
+#: Functions of the grammar continuous on the whole real line (with sums, products and
+#: whole powers of them): an expression of these alone needs no analysis.
+_CONTINUOUS = (sp.sin, sp.cos, sp.exp, sp.atan, sp.sinh, sp.cosh, sp.tanh, sp.Abs, sp.Min,
+               sp.Max)
+
+
+class _OutOfTime(Exception):
+    """sympy's analysis took longer than :data:`SYMPY_SECONDS`."""
+
+
+@contextmanager
+def _time_limit(seconds: float) -> Iterator[None]:
+    """Raise :class:`_OutOfTime` in the body after ``seconds`` (main thread, Unix; elsewhere,
+    or under a timer of the caller's own, no limit)."""
+    if (threading.current_thread() is not threading.main_thread()
+            or not hasattr(signal, "setitimer")
+            or signal.getitimer(signal.ITIMER_REAL)[0] > 0):
+        yield
+        return
+    armed = [True]
+
+    def on_alarm(signum, frame):
+        if armed[0]:
+            raise _OutOfTime
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        armed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _may_break(expr: sp.Expr) -> bool:
+    """Whether ``expr`` holds something that can be discontinuous on the real line: a
+    division, a fractional power, or a function outside :data:`_CONTINUOUS`."""
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.Pow):
+            if node.base.free_symbols and not (node.exp.is_Integer and node.exp >= 0):
+                return True
+        elif isinstance(node, sp.Function) and not isinstance(node, _CONTINUOUS):
+            return True
+    return False
+
+
+def _must_not_vanish(expr: sp.Expr) -> list[sp.Expr]:
+    """Functions of ``t`` whose root is a break of ``expr``: bases of negative powers, the
+    cosines of tangents' arguments, the arguments of logarithms."""
+    out = []
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.Pow) and node.base.has(t_sym) and node.exp.is_negative:
+            out.append(node.base)
+        elif isinstance(node, sp.tan) and node.args[0].has(t_sym):
+            out.append(sp.cos(node.args[0]))
+        elif isinstance(node, sp.log) and node.args[0].has(t_sym):
+            out.append(node.args[0])
+    return out
+
+
+def _first_sign_change(h: sp.Expr, times: np.ndarray) -> float | None:
+    """The instant before the first zero, sign change or non-finite value of ``h``."""
+    if times.size < 2:
+        return None
+    f = sp.lambdify(t_sym, h, "numpy")
+    with np.errstate(all="ignore"):
+        try:
+            v = np.broadcast_to(np.asarray(f(times), dtype=float), times.shape)
+        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+            return None
+    k = np.nonzero(~(np.sign(v[:-1]) * np.sign(v[1:]) > 0))[0]
+    return float(times[k[0]]) if k.size else None
+
+
+def _sympy_break(expr: sp.Expr, run: sp.Interval, times: np.ndarray) -> float | None:
+    """The first break sympy's ``continuous_domain`` finds on ``run`` in its time, or None."""
+    try:
+        with _time_limit(SYMPY_SECONDS):
+            domain = continuous_domain(expr, t_sym, run)
+    except (NotImplementedError, ValueError, TypeError, RecursionError, _OutOfTime):
+        return None
+    found = []
+    unsolved = domain.atoms(sp.ConditionSet)
+    for cs in unsolved:
+        if isinstance(cs.condition, sp.Eq):
+            at = _first_sign_change(cs.condition.lhs - cs.condition.rhs, times)
+            if at is not None:
+                found.append(at)
+    gap = run - domain.xreplace({cs: sp.S.EmptySet for cs in unsolved})
+    if gap is not sp.S.EmptySet:
+        try:
+            found.append(float(gap.inf))
+        except TypeError:
+            pass
+    return min(found) if found else None
+
+
+@lru_cache(maxsize=256)
+def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
+    """The first time in [0, t_final] where a function of time is not continuous.
+
+    A pole between two instants of the run's grid is finite at every instant, so the grid
+    check passes it (module notes). A sign change between consecutive instants of what must
+    not vanish (a denominator, a tangent's cosine, a logarithm's argument) marks a break to
+    the grid's spacing; sympy's ``continuous_domain`` adds those it solves for in
+    :data:`SYMPY_SECONDS`, and where it leaves an equation ``h(t) = 0`` unsolved, a sign change
+    of ``h`` marks it. Steps (``step``, ``sign``) are discontinuous by design and not analysed.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A function of ``t`` alone.
+    t_final : float
+        End of the run (s).
+    n_times : int
+        Instants of the grid on [0, t_final] for the sign changes.
+
+    Returns
+    -------
+    float or None
+        The first break, or None if there is none or neither way can tell.
+    """
+    if expr.free_symbols != {t_sym} or expr.has(sp.Piecewise, sp.sign, sp.Heaviside) \
+            or not _may_break(expr):
+        return None
+    times = np.linspace(0.0, t_final, n_times)
+    found = [at for h in _must_not_vanish(expr)
+             if (at := _first_sign_change(h, times)) is not None]
+    # sympy up to the instant after the first sign change: nothing later can come first, and
+    # a break it solves for there is that one, located exactly.
+    end = min(found, default=t_final)
+    upto = float(times[min(np.searchsorted(times, end) + 1, times.size - 1)])
+    solved = _sympy_break(expr, sp.Interval(0, upto), times[times <= upto])
+    if solved is not None:
+        return solved
+    return min(found) if found else None
+
+
+def continuity_problem(built, t_final: float, n_times: int) -> tuple[str, str] | None:
+    """The first delay, disturbance or reference (in file order) with a break in the run.
+
+    Parameters
+    ----------
+    built : fvsafc.experiments.build.Built
+        A configuration, built.
+    t_final : float
+        End of the run (s).
+    n_times : int
+        Instants of the run's grid.
+
+    Returns
+    -------
+    tuple of str or None
+        The key (``plant.tau[i]``, ``plant.d[i]`` or ``controller.reference[i]``) and one line
+        naming the expression and the time; None if every one is continuous.
+    """
+    plant = built.plant
+    values = {sp.Symbol(k, real=True): v for k, v in plant.coefficients.items()}
+    groups = (("plant.tau", plant.tau), ("plant.d", plant.d),
+              ("controller.reference", [c.reference for c in built.controllers]))
+    for key, exprs in groups:
+        for i, expr in enumerate(exprs):
+            expr = sp.sympify(expr).xreplace(values)
+            at = first_break(expr, float(t_final), int(n_times))
+            if at is not None:
+                return (f"{key}[{i}]", f"{expr} is not continuous at t = {at:.6g} s, inside "
+                                       f"the run [0, {t_final:g}] s (a pole or a gap between "
+                                       f"the control instants, which the run's grid steps "
+                                       f"over)")
+    return None
