@@ -131,6 +131,53 @@ def _sympy_break(expr: sp.Expr, run: sp.Interval, times: np.ndarray) -> float | 
     return min(found) if found else None
 
 
+def _pieces(expr: sp.Expr, run: sp.Interval) -> list[tuple[sp.Expr, sp.Interval]]:
+    """``expr`` without steps: each piece of it with an interval of ``run`` where it holds.
+
+    ``step`` (a ``Piecewise``) and ``sign`` are folded out; a piece is then analysed only where
+    it is the expression (``step(t - 2)/(t - 1.5)`` has no pole: 0 before t = 2). A condition
+    sympy cannot turn into a set ends the list (what follows it is not analysed).
+    """
+    if not expr.has(sp.Piecewise, sp.sign, sp.Heaviside):
+        return [(expr, run)]
+    sign = lambda a: sp.Piecewise((1, a > 0), (-1, a < 0), (0, True))  # noqa: E731
+    heaviside = lambda a, *_: sp.Piecewise((1, a > 0), (0, a < 0), (sp.S.Half, True))  # noqa: E731
+    folded = sp.piecewise_fold(expr.replace(sp.sign, sign).replace(sp.Heaviside, heaviside))
+    if not isinstance(folded, sp.Piecewise):
+        return [] if folded.has(sp.Piecewise) else [(folded, run)]
+    out, remaining = [], run
+    for piece, cond in folded.args:
+        if piece.has(sp.Piecewise):
+            break
+        try:
+            where = sp.S.Reals if cond is sp.true else cond.as_set()
+        except (NotImplementedError, TypeError, ValueError, AttributeError):
+            break
+        active, remaining = remaining.intersect(where), remaining - where
+        for part in (active.args if isinstance(active, sp.Union) else (active,)):
+            if isinstance(part, sp.Interval) and part.measure > 0:
+                out.append((piece, part))
+    return out
+
+
+def _break_on(expr: sp.Expr, span: sp.Interval, times: np.ndarray) -> float | None:
+    """The first break of ``expr`` on ``span`` (an interval of the run), or None."""
+    lo, hi = float(span.start), float(span.end)
+    inside = times[(times >= lo) & (times <= hi)]
+    found = [at for h in _must_not_vanish(expr)
+             if (at := _first_sign_change(h, inside)) is not None]
+    # sympy up to the instant after the first sign change: nothing later can come first, and
+    # a break it solves for there is that one, located exactly.
+    end = min(found, default=hi)
+    upto = float(times[min(np.searchsorted(times, end) + 1, times.size - 1)])
+    part = span.intersect(sp.Interval(lo, min(upto, hi)))
+    solved = (_sympy_break(expr, part, inside[inside <= upto])
+              if isinstance(part, sp.Interval) else None)
+    if solved is not None:
+        return solved
+    return min(found) if found else None
+
+
 @lru_cache(maxsize=256)
 def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
     """The first time in [0, t_final] where a function of time is not continuous.
@@ -140,7 +187,8 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
     not vanish (a denominator, a tangent's cosine, a logarithm's argument) marks a break to
     the grid's spacing; sympy's ``continuous_domain`` adds those it solves for in
     :data:`SYMPY_SECONDS`, and where it leaves an equation ``h(t) = 0`` unsolved, a sign change
-    of ``h`` marks it. Steps (``step``, ``sign``) are discontinuous by design and not analysed.
+    of ``h`` marks it. Steps (``step``, ``sign``) are discontinuous by design: their jumps are
+    allowed, and each piece between them is analysed where it holds.
 
     Parameters
     ----------
@@ -156,19 +204,11 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
     float or None
         The first break, or None if there is none or neither way can tell.
     """
-    if expr.free_symbols != {t_sym} or expr.has(sp.Piecewise, sp.sign, sp.Heaviside) \
-            or not _may_break(expr):
+    if expr.free_symbols != {t_sym}:
         return None
     times = np.linspace(0.0, t_final, n_times)
-    found = [at for h in _must_not_vanish(expr)
-             if (at := _first_sign_change(h, times)) is not None]
-    # sympy up to the instant after the first sign change: nothing later can come first, and
-    # a break it solves for there is that one, located exactly.
-    end = min(found, default=t_final)
-    upto = float(times[min(np.searchsorted(times, end) + 1, times.size - 1)])
-    solved = _sympy_break(expr, sp.Interval(0, upto), times[times <= upto])
-    if solved is not None:
-        return solved
+    found = [at for piece, span in _pieces(expr, sp.Interval(0, t_final))
+             if _may_break(piece) and (at := _break_on(piece, span, times)) is not None]
     return min(found) if found else None
 
 

@@ -1,0 +1,67 @@
+"""A step next to a pole no longer hides the pole from the file check.
+
+Any ``step`` or ``sign`` in a delay, disturbance or reference turned the whole continuity
+analysis off, so ``d = 0.2*tan(t) + 0.2*tan(t)*step(t - 10)`` or ``step(t - 0.5)/(t - 1.50025)``
+passed ``fvsafc validate`` and the run stepped over the pole. The steps are now folded out and
+each piece is analysed where it holds; the jumps themselves stay allowed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from fvsafc.experiments.config import ExperimentError
+from fvsafc.experiments.schema import parse_experiment
+
+
+def _file(d: str) -> str:
+    return f"""
+[plant]
+loops = 1
+f = ["-2*x1 - 0.5*x1dot"]
+g = ["0.2*tanh(x1_tau)"]
+tau = ["0.1"]
+d = ["{d}"]
+x0 = [0.2, 0.0]
+[controller]
+reference = ["0.2*sin(t)"]
+sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.3
+mu2 = 1.2
+k1 = 120
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+[simulation]
+t_final = 3.0
+"""
+
+
+@pytest.mark.parametrize("d, at", [
+    ("0.2*tan(t) + 0.2*tan(t)*step(t - 10)", math.pi / 2),
+    ("step(t - 0.5)/(t - 1.50025)", 1.50025),
+    ("0.1*step(t - 1) + 0.01*tan(t)", math.pi / 2),
+    ("sign(t - 1)/(t - 2.50025)", 2.50025),
+    ("step(t - 2)/(t - 2.50025)", 2.50025),
+])
+def test_a_pole_beside_a_step_is_refused(d, at):
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(_file(d), "p.toml")
+    msg = str(info.value)
+    assert msg.startswith("p.toml: plant.d[0]: ") and "is not continuous at t = " in msg
+    assert float(msg.split("at t = ")[1].split(" s")[0]) == pytest.approx(at, abs=5e-4)
+
+
+@pytest.mark.parametrize("d", [
+    "0.5*step(t - 1) - 0.2*sign(t - 2)",         # jumps alone: a disturbance by design
+    "step(t - 2)/(t - 1.50025)",                 # 0 until t = 2: the pole is never reached
+    "(1 - step(t - 1))*tan(t)",                  # tan only before t = 1
+    "step(t - 1)/(t + 1)",
+])
+def test_steps_and_poles_outside_their_piece_pass(d):
+    assert parse_experiment(_file(d), "p.toml").config["plant"]["d"] == [d]
