@@ -26,9 +26,11 @@ import numpy as np
 import sympy as sp
 from sympy.calculus.util import continuous_domain
 
+from fvsafc.common.errors import ParameterError
 from fvsafc.model.plant import t as t_sym
+from fvsafc.simulation.setup import control_grid
 
-__all__ = ["first_break", "continuity_problem", "SYMPY_SECONDS"]
+__all__ = ["first_break", "continuity_problem", "check_continuous", "SYMPY_SECONDS"]
 
 #: Time sympy's ``continuous_domain`` may take on one expression (s), in the main thread.
 SYMPY_SECONDS = 1.0
@@ -244,3 +246,27 @@ def continuity_problem(built, t_final: float, n_times: int) -> tuple[str, str] |
                                        f"the control instants, which the run's grid steps "
                                        f"over)")
     return None
+
+
+def check_continuous(built) -> None:
+    """Refuse a configuration whose delays, disturbances or references break inside its run.
+
+    A sweep's grid point or draw of a parameter moves a pole of ``d`` into the run
+    (``d = 1/(t - c)``, ``c`` swept): the file check saw only the base configuration, and the
+    run stepped over the pole as if it were "ok".
+
+    Parameters
+    ----------
+    built : fvsafc.experiments.build.Built
+        A configuration, built; its ``simulation`` gives the run's grid.
+
+    Raises
+    ------
+    ParameterError
+        Naming the entry, the expression and the time (:func:`continuity_problem`).
+    """
+    sim = built.simulation
+    n_steps, _ = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
+    problem = continuity_problem(built, sim["t_final"], 2 * n_steps * sim["substeps"] + 1)
+    if problem is not None:
+        raise ParameterError(f"{problem[0]}: {problem[1]}")

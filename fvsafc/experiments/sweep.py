@@ -51,6 +51,7 @@ from fvsafc.common.files import staged_folder, write_json_atomic, write_text_ato
 from fvsafc.common.formatting import in_unit
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.common.progress import enabled as progress_enabled
+from fvsafc.experiments.continuity import check_continuous
 from fvsafc.experiments.experiment import (
     Experiment,
     build,
@@ -184,6 +185,7 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     for group in groups:
         try:
             b = build(group.cfg)
+            check_continuous(b)   # a swept parameter may move a pole into the run
             s = b.simulation
             x0 = np.array(group.x0, dtype=float)
             weights = np.stack([initial_weights(c.seed, b.plant.n_loops, n_rules(b))

@@ -1,0 +1,59 @@
+"""A swept parameter that moves a pole of the disturbance into the run gives an invalid case.
+
+The file check analyses the base configuration only. With ``d = 0.01/(t - c)`` and ``c``
+swept over [5, 1.50025], the second case's pole lies between two instants of the grid: it
+was stored as ``ok``, the run having stepped over the pole. It is now ``invalid``, with the
+reason the file check would give.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+
+from fvsafc.experiments.schema import parse_experiment
+from fvsafc.experiments.sweep import run_sweep
+
+FILE = """
+[experiment]
+name = "moved_pole"
+[plant]
+loops = 1
+f = ["-x1 - 0.1*x1dot"]
+g = ["0.2*tanh(x1_tau)"]
+tau = ["0.1"]
+d = ["0.01/(t - c)"]
+x0 = [0.0, 0.0]
+[plant.parameters]
+c = 5.0
+[controller]
+reference = ["0.1*sin(t)"]
+sigma1 = 0.06
+sigma2 = 0.01
+mu1 = 1.4
+mu2 = 1.3
+k1 = 230
+k2 = 185
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.01
+lambda2 = 0.01
+[simulation]
+t_final = 2.0
+[sweep]
+seeds = 1
+[sweep.grid]
+"plant.c" = [5.0, 1.50025]
+"""
+
+
+def test_a_pole_moved_into_the_run_is_an_invalid_case(tmp_path):
+    exp = parse_experiment(FILE, str(tmp_path / "moved_pole.toml"))
+    store = tmp_path / "s.sqlite"
+    rep = run_sweep(exp, store=store)
+    assert rep.statuses_stored == {"invalid": 1, "ok": 1}
+    db = sqlite3.connect(store)
+    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
+    db.close()
+    assert rows['{"plant.c": 5.0}'] == "ok: "
+    moved = rows['{"plant.c": 1.50025}']
+    assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.50025 s" in moved
