@@ -18,10 +18,12 @@ NOISY = """
 name = "noisy"
 [plant]
 loops = 1
-f = ["-2*x1 - 0.5*x1dot"]
+f = ["-a*x1 - 0.5*x1dot"]
 g = ["0.2*tanh(x1_tau)"]
 tau = ["0.1"]
 x0 = [0.2, 0.0]
+[plant.parameters]
+a = 2.0
 [plant.noise]
 low = -0.2
 high = 0.3

@@ -149,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
     procedures = ", ".join(sorted({r.procedure for r in result.tuning.values()})) or "none"
     own = "the paper's gains" if result.example in EXAMPLES else "the file's gains"
     seed, w_seed = subject.study_seeds(TUNING_SEED + 1)[TUNING_SEED]
-    note = scenario_note(subject.plant("nominal"))
+    horizon = next((r.t_final for r in result.tuning.values()), None)   # the budget run's
+    note = scenario_note(subject.plant("nominal"), horizon)
     print(f"**Gains** (procedure: fvsafc.studies.tuning, {procedures}; budget = max|u| of "
           f"fvsafc with {own}, nominal{f' ({note})' if note else ''}, seed {seed}"
           + (f", weights seed {w_seed}" if w_seed != seed else "") + ")")

@@ -187,19 +187,23 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
     return ComparisonResult(setup.name, variants, controllers, seed_list, float(t_final),
                             eps_source, summaries, tuning, traces, checks,
                             tuple(p[1] for p in pairs), setup.plant(variants[0]).units, w, rule,
-                            {v: scenario_note(setup.plant(v)) for v in variants})
+                            {v: scenario_note(setup.plant(v), float(t_final)) for v in variants})
 
 
-def scenario_note(plant) -> str:
+def scenario_note(plant, t_final: float | None = None) -> str:
     """What ``plant`` adds to its nominal equations, in a few words ("" if nothing).
 
     A user plant's only variant is called ``nominal`` (the file as written) even when the
-    file turns noise or a coefficient variation on; labels say so.
+    file turns noise or a coefficient variation on; labels say so. Only what acts on the
+    runs: not noise that starts at or after ``t_final``, nor a variation of a plant without
+    coefficients (or of amplitude 0).
 
     Parameters
     ----------
     plant : Plant
         The plant of one variant.
+    t_final : float, optional
+        Horizon of the runs labelled (s); None: any.
 
     Returns
     -------
@@ -207,10 +211,10 @@ def scenario_note(plant) -> str:
         E.g. ``"noise U[0, 0.5] on d from t = 3 s"``, ``"coefficients x (1 + 0.5 r(t))"``.
     """
     notes = []
-    if plant.noise is not None:
-        n = plant.noise
+    n = plant.noise
+    if n is not None and (t_final is None or n.start < t_final):
         notes.append(f"noise U[{n.low:g}, {n.high:g}] on d from t = {n.start:g} s")
-    if plant.variation is not None:
+    if plant.variation is not None and plant.coefficients and plant.variation.amplitude > 0:
         notes.append(f"coefficients x (1 + {plant.variation.amplitude:g} r(t))")
     return "; ".join(notes)
 
