@@ -56,4 +56,5 @@ def test_a_pole_moved_into_the_run_is_an_invalid_case(tmp_path):
     db.close()
     assert rows['{"plant.c": 5.0}'] == "ok: "
     moved = rows['{"plant.c": 1.50025}']
-    assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.50025 s" in moved
+    # A sweep's cases are checked by the sign changes alone: the instant before the pole.
+    assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.5 s" in moved

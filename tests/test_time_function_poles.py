@@ -75,3 +75,23 @@ def test_an_unsolved_denominator_is_found_by_its_sign_change():
 def test_continuous_functions_pass(key, value):
     exp = parse_experiment(_file(**{key: value}, t_final=1.5), "p.toml")
     assert exp.config["controller"]["reference"]
+
+
+def test_off_the_main_thread_the_sign_changes_alone_decide():
+    # sympy's analysis has no time limit there (no SIGALRM): it is not called at all.
+    import threading
+
+    found = {}
+    expr = sp.tan(t) * 2   # a new expression: not in the cache
+    worker = threading.Thread(target=lambda: found.update(at=first_break(expr, 3.0, 6001)))
+    worker.start()
+    worker.join()
+    assert 1.5705 <= found["at"] < math.pi / 2   # the instant before the pole, not pi/2
+    assert first_break(sp.tan(t) * 3, 3.0, 6001) == pytest.approx(math.pi / 2, rel=1e-12)
+
+
+def test_a_delay_with_a_pole_is_named_before_the_memory_ceiling():
+    # Near the pole the delay, and the history it needs, is huge: refused as "~192 GB" before.
+    with pytest.raises(ExperimentError, match=r"plant\.tau\[0\]: .* is not continuous at "
+                                              r"t = 2\.50025 s"):
+        parse_experiment(_file(tau="0.1 + 0.01/(t - 2.50025)^2"), "p.toml")

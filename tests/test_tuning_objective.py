@@ -22,6 +22,7 @@ from fvsafc.model.plant import Plant, delayed, state, t
 from fvsafc.report.plant_report import rms_rank
 from fvsafc.studies import tuning
 from fvsafc.studies.objective import (
+    objective_note,
     objective_text,
     objective_weights,
     weighted_objective,
@@ -198,3 +199,18 @@ def test_the_search_and_the_grid_minimise_the_weighted_j(tmp_path, monkeypatch):
                        procedure="grid-per-loop")
     assert grid.weights == result.weights
     assert grid.objective == weighted_objective(grid.rms, grid.weights)
+
+
+def test_a_loop_fvsafc_tracks_almost_exactly_is_said_to_decide_j():
+    # A regulation loop starting at its reference: FVSAFC's RMS 2.2e-6 rad, weight 4.5e5.
+    w = objective_weights(("m", "rad"), (0.02, 2.2e-6))
+    note = objective_note(w, ("m", "rad"), "fvsafc_rms")
+    assert note.startswith("loop 2 weighs 4.55e+05/rad in J: FVSAFC's RMS there is 2.2e-06 rad")
+    assert note.endswith("give [tuning] weights")
+    assert objective_note(objective_weights(("m", "rad"), (0.02, 2e-5)), ("m", "rad"),
+                          "fvsafc_rms") == ""          # within 1e3 of each other
+    assert objective_note((1.0, 1e6), ("m", "rad"), "given") == ""   # the user's choice
+
+
+def test_given_unit_weights_on_other_units_are_not_called_the_plain_sum():
+    assert objective_text((1.0, 1.0), ("m", "rad"), "given") == "J = 1/m RMS_1 + 1/rad RMS_2"

@@ -11,7 +11,8 @@ passes it, and the run then "diverges" there without naming the expression.
 - **sympy's** ``continuous_domain``, which also finds roots without a sign change
   (``1/abs(t - c)``) where it can solve for them. Some equations make it run for minutes
   (``1/(sin(t)^7 + cos(3t)^5 - 0.3)``), so it gets :data:`SYMPY_SECONDS` per expression in
-  the main thread; past that, the sign changes alone decide.
+  the main thread; past that, off the main thread and for a sweep's cases (one analysis per
+  grid point would add up), the sign changes alone decide.
 """
 
 from __future__ import annotations
@@ -45,15 +46,17 @@ class _OutOfTime(Exception):
     """sympy's analysis took longer than :data:`SYMPY_SECONDS`."""
 
 
+def _can_limit() -> bool:
+    """Whether :func:`_time_limit` can arm its timer: the main thread on Unix, no timer of the
+    caller's own running. Elsewhere (a sweep's worker threads, dask workers) sympy is not
+    called at all: an analysis without a time limit could take minutes."""
+    return (threading.current_thread() is threading.main_thread()
+            and hasattr(signal, "setitimer") and signal.getitimer(signal.ITIMER_REAL)[0] == 0)
+
+
 @contextmanager
 def _time_limit(seconds: float) -> Iterator[None]:
-    """Raise :class:`_OutOfTime` in the body after ``seconds`` (main thread, Unix; elsewhere,
-    or under a timer of the caller's own, no limit)."""
-    if (threading.current_thread() is not threading.main_thread()
-            or not hasattr(signal, "setitimer")
-            or signal.getitimer(signal.ITIMER_REAL)[0] > 0):
-        yield
-        return
+    """Raise :class:`_OutOfTime` in the body after ``seconds`` (only where :func:`_can_limit`)."""
     armed = [True]
 
     def on_alarm(signum, frame):
@@ -111,7 +114,10 @@ def _first_sign_change(h: sp.Expr, times: np.ndarray) -> float | None:
 
 
 def _sympy_break(expr: sp.Expr, run: sp.Interval, times: np.ndarray) -> float | None:
-    """The first break sympy's ``continuous_domain`` finds on ``run`` in its time, or None."""
+    """The first break sympy's ``continuous_domain`` finds on ``run`` in its time, or None
+    (also where no time limit can be armed: the sign changes alone decide there)."""
+    if not _can_limit():
+        return None
     try:
         with _time_limit(SYMPY_SECONDS):
             domain = continuous_domain(expr, t_sym, run)
@@ -162,8 +168,10 @@ def _pieces(expr: sp.Expr, run: sp.Interval) -> list[tuple[sp.Expr, sp.Interval]
     return out
 
 
-def _break_on(expr: sp.Expr, span: sp.Interval, times: np.ndarray) -> float | None:
-    """The first break of ``expr`` on ``span`` (an interval of the run), or None."""
+def _break_on(expr: sp.Expr, span: sp.Interval, times: np.ndarray,
+              solve: bool = True) -> float | None:
+    """The first break of ``expr`` on ``span`` (an interval of the run), or None; sympy is
+    asked only with ``solve``."""
     lo, hi = float(span.start), float(span.end)
     inside = times[(times >= lo) & (times <= hi)]
     found = [at for h in _must_not_vanish(expr)
@@ -174,14 +182,15 @@ def _break_on(expr: sp.Expr, span: sp.Interval, times: np.ndarray) -> float | No
     upto = float(times[min(np.searchsorted(times, end) + 1, times.size - 1)])
     part = span.intersect(sp.Interval(lo, min(upto, hi)))
     solved = (_sympy_break(expr, part, inside[inside <= upto])
-              if isinstance(part, sp.Interval) else None)
+              if solve and isinstance(part, sp.Interval) else None)
     if solved is not None:
         return solved
     return min(found) if found else None
 
 
 @lru_cache(maxsize=256)
-def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
+def first_break(expr: sp.Expr, t_final: float, n_times: int,
+                solve: bool = True) -> float | None:
     """The first time in [0, t_final] where a function of time is not continuous.
 
     A pole between two instants of the run's grid is finite at every instant, so the grid
@@ -200,6 +209,9 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
         End of the run (s).
     n_times : int
         Instants of the grid on [0, t_final] for the sign changes.
+    solve : bool, optional
+        Also ask sympy (the file check); False: the sign changes alone (a sweep's cases,
+        where each grid point would cost an analysis of up to :data:`SYMPY_SECONDS`).
 
     Returns
     -------
@@ -210,11 +222,13 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int) -> float | None:
         return None
     times = np.linspace(0.0, t_final, n_times)
     found = [at for piece, span in _pieces(expr, sp.Interval(0, t_final))
-             if _may_break(piece) and (at := _break_on(piece, span, times)) is not None]
+             if _may_break(piece) and (at := _break_on(piece, span, times, solve)) is not None]
     return min(found) if found else None
 
 
-def continuity_problem(built, t_final: float, n_times: int) -> tuple[str, str] | None:
+def continuity_problem(built, t_final: float, n_times: int, solve: bool = True,
+                       keys: tuple[str, ...] = ("plant.tau", "plant.d", "controller.reference")
+                       ) -> tuple[str, str] | None:
     """The first delay, disturbance or reference (in file order) with a break in the run.
 
     Parameters
@@ -225,6 +239,10 @@ def continuity_problem(built, t_final: float, n_times: int) -> tuple[str, str] |
         End of the run (s).
     n_times : int
         Instants of the run's grid.
+    solve : bool, optional
+        As in :func:`first_break`.
+    keys : tuple of str, optional
+        The entries checked (default all three).
 
     Returns
     -------
@@ -237,9 +255,11 @@ def continuity_problem(built, t_final: float, n_times: int) -> tuple[str, str] |
     groups = (("plant.tau", plant.tau), ("plant.d", plant.d),
               ("controller.reference", [c.reference for c in built.controllers]))
     for key, exprs in groups:
+        if key not in keys:
+            continue
         for i, expr in enumerate(exprs):
             expr = sp.sympify(expr).xreplace(values)
-            at = first_break(expr, float(t_final), int(n_times))
+            at = first_break(expr, float(t_final), int(n_times), solve)
             if at is not None:
                 return (f"{key}[{i}]", f"{expr} is not continuous at t = {at:.6g} s, inside "
                                        f"the run [0, {t_final:g}] s (a pole or a gap between "
@@ -267,6 +287,7 @@ def check_continuous(built) -> None:
     """
     sim = built.simulation
     n_steps, _ = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
-    problem = continuity_problem(built, sim["t_final"], 2 * n_steps * sim["substeps"] + 1)
+    problem = continuity_problem(built, sim["t_final"], 2 * n_steps * sim["substeps"] + 1,
+                                 solve=False)
     if problem is not None:
         raise ParameterError(f"{problem[0]}: {problem[1]}")

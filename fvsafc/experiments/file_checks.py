@@ -38,7 +38,8 @@ from fvsafc.simulation.budget import (
 )
 from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 
-__all__ = ["parse_tuning", "first_break", "check_continuity", "check_horizon",
+__all__ = ["parse_tuning", "first_break", "check_continuity", "check_delays_continuous",
+           "check_horizon",
            "check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
            "check_time_functions", "check_ceilings", "build_checked"]
 
@@ -399,6 +400,40 @@ def parse_tuning(ck: Checker, table, loops: int) -> dict | None:
     for i, w in enumerate(weights):
         ck.number(w, f"tuning.weights[{i}]", low=0.0, strict_low=True)
     return {"weights": weights}
+
+
+#: Instants of the delays' pole check made before the memory ceiling (which bounds the grid).
+_EARLY_TIMES = 200_001
+
+
+def check_delays_continuous(ck: Checker, exp: Experiment, built: Built) -> None:
+    """A delay with a pole in the run, refused before the memory ceiling is judged.
+
+    Near a pole the delay, and with it the history the run would keep, is huge: the file was
+    refused as "run needs ~192 GB", pointing at the memory ceiling instead of the pole. The
+    grid is the run's, capped at :data:`_EARLY_TIMES` instants (the full check follows in
+    :func:`check_time_functions`).
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    exp : Experiment
+        The parsed experiment.
+    built : Built
+        The base configuration, built.
+
+    Raises
+    ------
+    ExperimentError
+        At ``plant.tau[i]``.
+    """
+    sim = exp.config["simulation"]
+    n_steps, _ = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
+    n_times = min(2 * n_steps * sim["substeps"] + 1, _EARLY_TIMES)
+    problem = continuity_problem(built, sim["t_final"], n_times, keys=("plant.tau",))
+    if problem is not None:
+        raise ck.fail(*problem)
 
 
 def check_continuity(ck: Checker, built: Built, t_final: float, n_times: int) -> None:

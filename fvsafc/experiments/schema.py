@@ -31,6 +31,7 @@ from fvsafc.experiments.expressions import CONSTANTS, FUNCTIONS
 from fvsafc.experiments.file_checks import (
     build_checked,
     check_ceilings,
+    check_delays_continuous,
     check_horizon,
     check_initial_state,
     check_parameters_used,
@@ -184,6 +185,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     object.__setattr__(exp, "source", text)
     check_sweep_values(ck, exp)
     built = build(exp.config)
+    check_delays_continuous(ck, exp, built)
     check_ceilings(ck, exp, built)
     check_time_functions(ck, exp, built)
     return exp

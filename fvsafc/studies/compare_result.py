@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fvsafc.common.jsonsafe import json_safe
-from fvsafc.studies.objective import objective_text
+from fvsafc.studies.objective import objective_note, objective_text
 
 __all__ = ["ControllerSummary", "ComparisonResult", "METRIC_KEYS", "over_fvsafc_u"]
 
@@ -224,6 +224,8 @@ class ComparisonResult:
                 "scenarios": dict(self.scenarios),
                 "objective": {"weights": list(self.objective_weights), "weighting": self.weighting,
                               "text": objective_text(self.objective_weights, self.units,
+                                                     self.weighting),
+                              "note": objective_note(self.objective_weights, self.units,
                                                      self.weighting)},
                 "linear_checks": self.linear_checks}
 

@@ -14,7 +14,7 @@ import math
 from fvsafc.common.formatting import fmt, in_unit, loop_units
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary, over_fvsafc_u
-from fvsafc.studies.objective import objective_text
+from fvsafc.studies.objective import objective_note, objective_text
 
 __all__ = ["format_table", "format_tuning_table", "format_linear_checks", "OVER_MARK",
            "seeds_text"]
@@ -173,7 +173,8 @@ def format_tuning_table(result: ComparisonResult) -> str:
         gains = (gains + ["-"] * n_loops)[:n_loops]
         lines.append("| " + " | ".join([name, *gains, f"{r.objective:.4g}{fallback}", ratio,
                                         edge, str(r.n_simulations)]) + " |")
-    return "\n".join(lines)
+    note = objective_note(result.objective_weights, result.units, result.weighting)
+    return "\n".join(lines + (["", f"Note: {note}."] if note else []))
 
 
 def format_linear_checks(result: ComparisonResult) -> str:

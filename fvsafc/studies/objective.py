@@ -26,7 +26,11 @@ from collections.abc import Sequence
 from fvsafc.common.errors import ParameterError
 
 __all__ = ["objective_weights", "weighted_objective", "objective_text", "weights_problem",
-           "weighting", "WEIGHTINGS"]
+           "weighting", "objective_note", "WEIGHTINGS", "DOMINANCE"]
+
+#: Ratio of the largest to the smallest weight of the normalised default beyond which
+#: :func:`objective_note` warns: one loop then decides J.
+DOMINANCE = 1e3
 
 #: How the weights were chosen: the paper's sum, FVSAFC's RMS per loop, or given by the user.
 WEIGHTINGS = ("sum", "fvsafc_rms", "given")
@@ -159,13 +163,47 @@ def objective_text(weights: Sequence[float], units: Sequence[str], rule: str = "
     Returns
     -------
     str
-        ``"J = sum RMS"`` for unit weights, ``"J = sum RMS_i / RMS_i(FVSAFC)"`` for the
-        normalised default, else the weighted sum with its numbers and units.
+        ``"J = sum RMS"`` for the paper's sum, ``"J = sum RMS_i / RMS_i(FVSAFC)"`` for the
+        normalised default, else the weighted sum with its numbers and units (also for given
+        weights of 1: on loops of other units they still weigh a unit each).
     """
-    if rule == "sum" or (rule == "given" and all(w == 1.0 for w in weights)):
+    if rule == "sum":
         return "J = sum RMS"
     if rule == "fvsafc_rms":
         return "J = sum RMS_i / RMS_i(FVSAFC)"
     terms = [f"{w:.4g}/{u} RMS_{i + 1}" if u else f"{w:.4g} RMS_{i + 1}"
              for i, (w, u) in enumerate(zip(weights, units))]
     return "J = " + " + ".join(terms)
+
+
+def objective_note(weights: Sequence[float], units: Sequence[str], rule: str) -> str:
+    """A warning where the normalised default lets one loop decide ``J``, else "".
+
+    A loop that FVSAFC tracks almost exactly (a regulation loop starting at its reference)
+    has a tiny ``RMS_i`` and so a huge weight ``1/RMS_i``: a baseline's 1e-4 rad on a loop at
+    rest then outweighs everything else.
+
+    Parameters
+    ----------
+    weights : sequence of float
+        From :func:`objective_weights`.
+    units : sequence of str
+        Unit per loop.
+    rule : str
+        Of :data:`WEIGHTINGS`.
+
+    Returns
+    -------
+    str
+        One sentence naming the loop and its weight, or "" (unit weights, given weights, or
+        weights within :data:`DOMINANCE` of each other).
+    """
+    if rule != "fvsafc_rms" or not weights:
+        return ""
+    top = max(range(len(weights)), key=lambda i: weights[i])
+    if weights[top] <= DOMINANCE * min(weights):
+        return ""
+    unit = f" {units[top]}" if units[top] else ""
+    return (f"loop {top + 1} weighs {weights[top]:.3g}/{units[top] or 'unit'} in J: FVSAFC's "
+            f"RMS there is {1.0 / weights[top]:.3g}{unit}, more than {DOMINANCE:g} times "
+            f"below another loop's scale, so that loop decides J; give [tuning] weights")
