@@ -37,6 +37,7 @@ from fvsafc.simulation.budget import (
     typical_run_seconds,
 )
 from fvsafc.simulation.setup import control_grid, reference_table, time_tables
+from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["parse_tuning", "first_break", "check_continuity", "check_delays_continuous",
            "check_horizon",
@@ -431,6 +432,12 @@ def check_delays_continuous(ck: Checker, exp: Experiment, built: Built) -> None:
     sim = exp.config["simulation"]
     n_steps, _ = control_grid(sim["t_final"], sim["dt"], sim["substeps"])
     n_times = min(2 * n_steps * sim["substeps"] + 1, _EARLY_TIMES)
+    times = np.linspace(0.0, sim["t_final"], n_times)
+    for i in range(built.plant.n_loops):
+        with np.errstate(all="ignore"):
+            tau = on_grid(time_function(built.plant.delay(i)), times)
+        if not np.all(np.isfinite(tau)):
+            return   # not finite on the grid: the grid check says where, in its words
     problem = continuity_problem(built, sim["t_final"], n_times, keys=("plant.tau",))
     if problem is not None:
         raise ck.fail(*problem)
