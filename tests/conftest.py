@@ -45,6 +45,31 @@ lambda2 = 0.05
 """
 
 
+def one_loop_file(*, d: str = "0.1*sin(3*t)", reference: str = "0.2*sin(t)", tau: str = "0.1",
+                  t_final: float = 3.0, f: str = "-2*x1 - 0.5*x1dot", plant_tables: str = ""
+                  ) -> str:
+    """An experiment file of a one-loop user plant with :data:`FILE_GAINS`, for file checks.
+
+    ``plant_tables`` is TOML placed after the plant's keys (``[plant.parameters]``,
+    ``[plant.noise]``, ...).
+    """
+    return f"""
+[plant]
+loops = 1
+f = ["{f}"]
+g = ["0.2*tanh(x1_tau)"]
+tau = ["{tau}"]
+d = ["{d}"]
+x0 = [0.2, 0.0]
+{plant_tables}
+[controller]
+reference = ["{reference}"]
+{FILE_GAINS}
+[simulation]
+t_final = {t_final}
+"""
+
+
 settings.register_profile(
     "ci", derandomize=True, database=None, deadline=None, max_examples=60, print_blob=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -11,35 +11,14 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import one_loop_file  # noqa: E402
 
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.schema import parse_experiment
 
 
 def _file(d: str) -> str:
-    return f"""
-[plant]
-loops = 1
-f = ["-2*x1 - 0.5*x1dot"]
-g = ["0.2*tanh(x1_tau)"]
-tau = ["0.1"]
-d = ["{d}"]
-x0 = [0.2, 0.0]
-[controller]
-reference = ["0.2*sin(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.3
-mu2 = 1.2
-k1 = 120
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-[simulation]
-t_final = 3.0
-"""
+    return one_loop_file(d=d)
 
 
 @pytest.mark.parametrize("d, at", [

@@ -12,7 +12,7 @@ import math
 
 import pytest
 import sympy as sp
-from conftest import FILE_GAINS  # noqa: E402
+from conftest import one_loop_file  # noqa: E402
 
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.file_checks import first_break
@@ -21,22 +21,8 @@ from fvsafc.model.plant import t
 
 
 def _file(reference="0.2*sin(t)", d="0.1*sin(w*t)", tau="0.1", t_final=3.0) -> str:
-    return f"""
-[plant]
-loops = 1
-f = ["-2*x1 - 0.5*x1dot"]
-g = ["0.2*tanh(x1_tau)"]
-tau = ["{tau}"]
-d = ["{d}"]
-x0 = [0.2, 0.0]
-[plant.parameters]
-w = 3.0
-[controller]
-reference = ["{reference}"]
-{FILE_GAINS}
-[simulation]
-t_final = {t_final}
-"""
+    return one_loop_file(reference=reference, d=d, tau=tau, t_final=t_final,
+                         plant_tables="[plant.parameters]\nw = 3.0")
 
 
 @pytest.mark.parametrize("key, value, at", [
