@@ -8,6 +8,8 @@ r(t)))" over runs identical to the plain plant's.
 
 from __future__ import annotations
 
+from conftest import FILE_GAINS  # noqa: E402
+
 from fvsafc.experiments.schema import parse_experiment
 from fvsafc.experiments.subject import subject_from_experiment
 from fvsafc.studies.compare import scenario_note
@@ -30,16 +32,7 @@ start = {start}
 amplitude = {amplitude}
 [controller]
 reference = ["0.2*sin(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.3
-mu2 = 1.2
-k1 = 120
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
+{FILE_GAINS}
 [simulation]
 t_final = 1.0
 """
