@@ -81,3 +81,11 @@ def test_a_delay_with_a_pole_is_named_before_the_memory_ceiling():
     with pytest.raises(ExperimentError, match=r"plant\.tau\[0\]: .* is not continuous at "
                                               r"t = 2\.50025 s"):
         parse_experiment(_file(tau="0.1 + 0.01/(t - 2.50025)^2"), "p.toml")
+
+
+def test_the_message_writes_the_expression_as_the_file_does():
+    # It printed sympy's form: Piecewise((1, t >= 1/2), (0, True))/(t - 6001/4000).
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(_file(d="step(t - 0.5)/(t - 1.50025)*w"), "p.toml")
+    assert "plant.d[0]: 3*step(t - 0.5)/(t - 1.50025) is not continuous at t = 1.50025 s" \
+        in str(info.value)

@@ -28,6 +28,7 @@ import sympy as sp
 from sympy.calculus.util import continuous_domain
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.expressions import expression_text
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.setup import control_grid
 
@@ -226,6 +227,15 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int,
     return min(found) if found else None
 
 
+def _shown(expr: sp.Expr) -> str:
+    """``expr`` as a file would write it: decimals, ``step(...)`` (sympy's form otherwise)."""
+    decimals = {r: sp.Float(r, 6) for r in expr.atoms(sp.Rational) if not r.is_Integer}
+    try:
+        return expression_text(expr.xreplace(decimals), order="lex")
+    except (ParameterError, TypeError, ValueError):
+        return str(expr)
+
+
 def continuity_problem(built, t_final: float, n_times: int, solve: bool = True,
                        keys: tuple[str, ...] = ("plant.tau", "plant.d", "controller.reference")
                        ) -> tuple[str, str] | None:
@@ -261,10 +271,10 @@ def continuity_problem(built, t_final: float, n_times: int, solve: bool = True,
             expr = sp.sympify(expr).xreplace(values)
             at = first_break(expr, float(t_final), int(n_times), solve)
             if at is not None:
-                return (f"{key}[{i}]", f"{expr} is not continuous at t = {at:.6g} s, inside "
-                                       f"the run [0, {t_final:g}] s (a pole or a gap between "
-                                       f"the control instants, which the run's grid steps "
-                                       f"over)")
+                return (f"{key}[{i}]", f"{_shown(expr)} is not continuous at t = {at:.6g} "
+                                       f"s, inside the run [0, {t_final:g}] s (a pole or a gap "
+                                       f"between the control instants, which the run's grid "
+                                       f"steps over)")
     return None
 
 

@@ -37,10 +37,12 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
+from sympy.printing.str import StrPrinter
 
 from fvsafc.common.errors import ParameterError
 
-__all__ = ["ExpressionError", "FUNCTIONS", "CONSTANTS", "parse_expression", "tokenize"]
+__all__ = ["ExpressionError", "FUNCTIONS", "CONSTANTS", "parse_expression", "tokenize",
+           "expression_text"]
 
 #: Longest accepted expression: a guard against pathological input, not a modelling limit.
 MAX_LENGTH = 10_000
@@ -462,3 +464,39 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *,
             raise ExpressionError(f"{where}: {text!r} holds a constant beyond the float range "
                                   f"({sp.Float(number, 3)})")
     return expr
+
+
+class _FilePrinter(StrPrinter):
+    """sympy's string printer, with the step of a Piecewise written as the grammar's ``step``."""
+
+    def _print_Piecewise(self, expr):  # noqa: N802 -- sympy's printer protocol
+        (value, cond), rest = expr.args[0], expr.args[1:]
+        if (len(rest) == 1 and rest[0].cond == sp.true and rest[0].expr == 0
+                and isinstance(cond, sp.GreaterThan)):
+            step = f"step({self._print(cond.lhs - cond.rhs)})"
+            # The grammar's step is 1 past its edge: its own text then. Another height is a
+            # product, bracketed since sympy ranks a Piecewise as a function call (a power of
+            # it would otherwise take the step alone as its base).
+            return step if value == 1 else f"({self._print(value)}*{step})"
+        raise ParameterError(f"cannot write {expr} in the experiment-file grammar")
+
+
+def expression_text(expr: sp.Expr, *, order: str = "none") -> str:
+    """Text of ``expr`` in the grammar of this module (its printer: :func:`parse_expression`
+    reads it back).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A plant expression, a delay, a disturbance or a reference.
+    order : str, optional
+        sympy's term order: ``"none"`` (as built, the default) or ``"lex"`` (``t - 1.5``
+        rather than ``-1.5 + t``, for messages).
+
+    Returns
+    -------
+    str
+        Text that :func:`parse_expression` reads back to an
+        equal expression (sympy's ``**`` and function names; a step as ``step(...)``).
+    """
+    return _FilePrinter({"order": order}).doprint(expr)

@@ -23,9 +23,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import sympy as sp
-from sympy.printing.str import StrPrinter
-
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.formatting import fmt
 from fvsafc.control.params import FVSAFCParams
@@ -33,6 +30,7 @@ from fvsafc.control.registry import FVSAFC_GAINS
 from fvsafc.examples.registry import EXAMPLE_NAMES, EXAMPLES, Example
 from fvsafc.experiments.build import basis_inputs, build
 from fvsafc.experiments.config import Experiment
+from fvsafc.experiments.expressions import expression_text
 from fvsafc.experiments.schema import load_experiment
 
 __all__ = ["study_subject", "subject_from_experiment", "is_example_name", "FVSAFC_FAMILY",
@@ -163,38 +161,6 @@ def subject_from_experiment(exp: Experiment) -> Example:
 
 
 # ----------------------------------------------------------------------------- templates
-class _FilePrinter(StrPrinter):
-    """sympy's string printer, with the step of a Piecewise written as the grammar's ``step``."""
-
-    def _print_Piecewise(self, expr):  # noqa: N802 -- sympy's printer protocol
-        (value, cond), rest = expr.args[0], expr.args[1:]
-        if (len(rest) == 1 and rest[0].cond == sp.true and rest[0].expr == 0
-                and isinstance(cond, sp.GreaterThan)):
-            step = f"step({self._print(cond.lhs - cond.rhs)})"
-            # The grammar's step is 1 past its edge: its own text then. Another height is a
-            # product, bracketed since sympy ranks a Piecewise as a function call (a power of
-            # it would otherwise take the step alone as its base).
-            return step if value == 1 else f"({self._print(value)}*{step})"
-        raise ParameterError(f"cannot write {expr} in the experiment-file grammar")
-
-
-def expression_text(expr: sp.Expr) -> str:
-    """Text of ``expr`` in the grammar of :mod:`fvsafc.experiments.expressions`.
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        A plant expression, a delay, a disturbance or a reference.
-
-    Returns
-    -------
-    str
-        Text that :func:`~fvsafc.experiments.expressions.parse_expression` reads back to an
-        equal expression (sympy's ``**`` and function names; a step as ``step(...)``).
-    """
-    return _FilePrinter({"order": "none"}).doprint(expr)
-
-
 def example_document(name: str, variant: str = "nominal") -> dict:
     """A built-in example written out as an experiment file of a user plant.
 
