@@ -118,6 +118,21 @@ class _CountingModule:
         return self.mod.run(*args)
 
 
+@pytest.mark.parametrize("t_final", [0.25, 0.2405, 1.0])
+def test_the_layer_s_d_is_the_streamed_tail_max_of_the_eps_trace(ex1, t_final):
+    # simulate takes D from the loop's stream over k >= tail_step, as the batch does; it is
+    # the max |eps| of the trace's samples with t_k >= t_final / 2, bit for bit (an odd
+    # horizon puts t_final / 2 between samples).
+    from fvsafc.simulation.metrics import reaching_layer
+    from fvsafc.simulation.signals import max_abs_tail
+
+    plant, ctrls = ex1
+    run = simulate(plant, ctrls, t_final, dt=5e-4 if t_final == 0.2405 else 1e-3)
+    d_tail = max_abs_tail(run.t, run.eps, 0.5 * t_final)
+    assert np.all(d_tail > 0)
+    np.testing.assert_array_equal(run.delta, reaching_layer(ctrls, d_tail, run.metrics.band))
+
+
 def test_reaching_layers_come_from_the_record_lows_without_a_second_run(ex1, monkeypatch):
     """delta of a two-power loop is known at the end of a run; the first entry into it comes
     from the record lows of |s| the run kept, and equals the replay's bit for bit, for every

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from functools import lru_cache
 
 import numpy as np
 
@@ -313,11 +314,18 @@ def _gb(nbytes: float) -> str:
 
 def _largest_delay(plant: Plant, t_final: float) -> float:
     """The largest delay on a coarse grid of [0, t_final] (0 if not finite: checked later)."""
-    probe = np.linspace(0.0, float(t_final), _DELAY_PROBE_POINTS)
+    return _largest_delay_of(tuple(plant.delay(i) for i in range(plant.n_loops)),
+                             float(t_final))
+
+
+@lru_cache(maxsize=64)
+def _largest_delay_of(delays: tuple, t_final: float) -> float:
+    # Cached: every simulate() call checks its size, and the probe took 0.45 ms of it.
+    probe = np.linspace(0.0, t_final, _DELAY_PROBE_POINTS)
     top = 0.0
-    for i in range(plant.n_loops):
+    for tau_i in delays:
         with np.errstate(all="ignore"):
-            tau = on_grid(time_function(plant.delay(i)), probe)
+            tau = on_grid(time_function(tau_i), probe)
         if np.all(np.isfinite(tau)):
             top = max(top, float(tau.max()))
     return top

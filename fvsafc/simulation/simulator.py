@@ -44,7 +44,6 @@ from fvsafc.simulation.compiled import (
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.export import controller_gains
 from fvsafc.simulation.metrics import (
-    max_abs_tail,
     metrics_from_streams,
     new_streams,
     reaching_layer,
@@ -278,8 +277,9 @@ def simulate(
         raise error
     if error is None:
         n, status, message = n_steps, STATUS_OK, ok_message(t_final)
-        # The tail is the one the loop streams (k >= tail_step): the same samples.
-        d_tail = max_abs_tail(times, tr["eps"], 0.5 * t_final)
+        # D of the layer, as the batch takes it: the loop's stream over k >= tail_step (the
+        # samples with t_k >= t_final/2), not a second pass over the eps trace.
+        d_tail = run.met[:, stream_column("max_abs_eps_tail")]
         delta = reaching_layer(controllers, d_tail, band)
         metrics = traced_run_metrics(run.met, times, tr["s"], dt, delta, band)
     else:
