@@ -86,7 +86,9 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
             # Every case at once: elementwise the same numbers as one call per case.
             col, pos = out[..., i], d[..., i] > 0
             if pos.any():
-                layer = np.asarray(boundary_layer(d[..., i][pos], k1, k2, w1, w2).delta, float)
+                # (33)-(34) alone: the sharp root (a Newton iteration) is not this layer.
+                layer = np.asarray(boundary_layer(d[..., i][pos], k1, k2, w1, w2,
+                                                  sharp=False).delta, float)
                 col[pos] = np.where(layer > band, layer, float(band))
         elif c.reaching == "saturation":
             out[..., i] = c.reaching_params[1]
