@@ -44,6 +44,21 @@ def test_run_bench_figures(tiny_result):
     json.loads(json.dumps(tiny_result))
 
 
+def test_the_figures_say_what_they_were_measured_on(tiny_result):
+    # Absolute times on a VM whose speed varies with its load: the machine and the load are
+    # part of the result, in the JSON and in the table's first line.
+    import os
+
+    m = tiny_result["machine"]
+    assert m["cores"] == os.cpu_count() and m["numba_threads"] >= 1
+    assert isinstance(m["processor"], str) and m["processor"]
+    assert m["numba"] and m["llvmlite"] and m["python"]
+    first = bench.format_table(tiny_result).splitlines()[0]
+    assert f" on {m['processor']}, {m['cores']} cores" in first
+    if m["load_1min"] is not None:
+        assert f"load {m['load_1min']:.2f}" in first
+
+
 def test_peers_run_the_same_loop(tiny_result):
     # The careful python-control system and the reference simulator close the same loop: a
     # wrong packing of the weights or a history kept in the wrong place shows in e at once.

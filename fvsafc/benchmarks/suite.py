@@ -325,6 +325,49 @@ def check_targets(result: dict) -> list[dict]:
     return rows
 
 
+def machine() -> dict:
+    """What the figures were measured on: processor, cores, clock, load, library versions.
+
+    The targets are absolute times on one machine; a figure without its machine (and the
+    load it ran under: this suite's VM varies by 10-50 % with it) cannot be compared.
+
+    Returns
+    -------
+    dict
+        ``processor`` and ``mhz_reported`` (from /proc/cpuinfo where there is one: a VM
+        reports its base clock, not the boost it runs at), ``cores``, ``numba_threads``,
+        ``avx2`` and ``fma`` (None where unknown), ``load_1min`` at the start (None where
+        unknown), and the versions of python, numpy, numba and llvmlite.
+    """
+    import platform
+
+    import llvmlite
+    import numba
+
+    info: dict = {"processor": platform.processor() or platform.machine(),
+                  "mhz_reported": None, "cores": os.cpu_count(),
+                  "numba_threads": numba.config.NUMBA_NUM_THREADS, "avx2": None, "fma": None}
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        text = ""
+    fields = dict(line.split(":", 1) for line in text.splitlines()[:40] if ":" in line)
+    fields = {k.strip(): v.strip() for k, v in fields.items()}
+    if fields:
+        info["processor"] = fields.get("model name", info["processor"])
+        mhz = fields.get("cpu MHz")
+        info["mhz_reported"] = float(mhz) if mhz else None
+        flags = fields.get("flags", "").split()
+        info["avx2"], info["fma"] = "avx2" in flags, "fma" in flags
+    try:
+        info["load_1min"] = os.getloadavg()[0]
+    except (OSError, AttributeError):
+        info["load_1min"] = None
+    info.update(python=platform.python_version(), numpy=np.__version__,
+                numba=numba.__version__, llvmlite=llvmlite.__version__)
+    return info
+
+
 def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
               dt: float = 1e-3, python_control_horizon: float = 0.5, fresh: bool = True,
               bounds: bool = True, basis_kwargs: dict | None = None,
@@ -351,8 +394,9 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     Returns
     -------
     dict
-        ``workload``, the figures of :func:`bench_simulate`, :func:`bench_compile_fresh`,
-        :func:`bench_new_plant`, :func:`bench_batch` and :func:`bench_python_control`,
+        ``workload``, ``machine`` (:func:`machine`), the figures of :func:`bench_simulate`,
+        :func:`bench_compile_fresh`, :func:`bench_new_plant`, :func:`bench_batch` and
+        :func:`bench_python_control`,
         ``ratio``, the basis figures prefixed ``basis_``, ``bounds`` (if run), ``checks`` (the
         rows of :func:`check_targets`) and ``notes`` (list of str).
     """
@@ -362,7 +406,7 @@ def run_bench(*, batch: int = 1000, repeat: int = 20, t_final: float = 10.0,
     from fvsafc.benchmarks.peers import bench_peers
 
     out: dict = {"workload": f"example1-nominal, {t_final:g} s at {dt * 1e3:g} ms",
-                 "t_final_s": float(t_final), "dt_s": float(dt)}
+                 "machine": machine(), "t_final_s": float(t_final), "dt_s": float(dt)}
     notes = []
     out.update(bench_simulate(repeat=repeat, t_final=t_final, dt=dt))
     if fresh:
@@ -460,7 +504,12 @@ def format_table(result: dict) -> str:
         The table, the other figures (nested dicts one line per entry) and the notes, as lines
         joined by newlines.
     """
-    lines = [f"fvsafc bench -- {result.get('workload', '')}", "",
+    m = result.get("machine") or {}
+    on = (f" on {m.get('processor')}, {m.get('cores')} cores"
+          + (f", {m['mhz_reported']:.0f} MHz reported" if m.get("mhz_reported") else "")
+          + (f", load {m['load_1min']:.2f}" if m.get("load_1min") is not None else "")
+          if m else "")
+    lines = [f"fvsafc bench -- {result.get('workload', '')}{on}", "",
              f"{'figure':<28}{'target':>10}{'measured':>14}  result"]
     for row in result["checks"]:
         unit = _UNITS.get(row["figure"], "")
