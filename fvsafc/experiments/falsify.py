@@ -419,7 +419,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
             + ", ".join(f"{k} {v:.4g}" for k, v in ev.scores.items()))
     if objective == "theta_ratio" and ev.theta_reading():
         note += f"; {ev.theta_reading()}"
-    doc = config_document(cfg, name=f"{exp.name}-worst", description=note)
+    doc = config_document(cfg, name=f"{exp.name}-worst", description=note, tuning=exp.tuning)
     header = "".join(f"# {line}\n" for line in (
         note, f"search: {len(cache)} runs of differential evolution over "
               f"{', '.join(f'{p} in [{lo:g}, {hi:g}]' for p, (lo, hi) in zip(paths, box))}",

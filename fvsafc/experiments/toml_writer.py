@@ -79,7 +79,8 @@ def dumps_toml(doc: Mapping) -> str:
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
-def config_document(cfg: Mapping, *, name: str, description: str = "") -> dict:
+def config_document(cfg: Mapping, *, name: str, description: str = "",
+                    tuning: Mapping | None = None) -> dict:
     """An experiment document without a sweep holding a resolved configuration.
 
     Parameters
@@ -90,6 +91,10 @@ def config_document(cfg: Mapping, *, name: str, description: str = "") -> dict:
         ``experiment.name`` of the document.
     description : str
         ``experiment.description``.
+    tuning : mapping or None
+        The ``[tuning]`` table of the file the case came from (its objective weights), kept
+        so that ``fvsafc compare`` and ``fvsafc report`` of the document rank the controllers
+        as they do on that file; None writes none.
 
     Returns
     -------
@@ -114,4 +119,6 @@ def config_document(cfg: Mapping, *, name: str, description: str = "") -> dict:
     doc["controller"] = {k: v for k, v in c.items() if k != "loop"}
     doc["controller"]["loop"] = [dict(g) for g in c["loop"]]
     doc["simulation"] = dict(cfg["simulation"])
+    if tuning:
+        doc["tuning"] = {"weights": [float(w) for w in tuning["weights"]]}
     return doc
