@@ -148,6 +148,15 @@ def weighted_objective(rms: Sequence[float], weights: Sequence[float]) -> float:
     return total
 
 
+def _divisor(unit: str) -> str:
+    """``unit`` as the divisor of a weight: parenthesised unless letters and digits only.
+
+    ``1/m/s`` would read as 1/(m s) and ``1/N m`` as m/N; a weight of a loop in ``m/s`` is in
+    ``1/(m/s)``, as :func:`fvsafc.common.formatting.unit_of` writes ``(m/s)/s^2``.
+    """
+    return f"({unit})" if unit and not unit.isalnum() else unit
+
+
 def objective_text(weights: Sequence[float], units: Sequence[str], rule: str = "given") -> str:
     """``J`` as a formula, for tables and reports.
 
@@ -171,7 +180,7 @@ def objective_text(weights: Sequence[float], units: Sequence[str], rule: str = "
         return "J = sum RMS"
     if rule == "fvsafc_rms":
         return "J = sum RMS_i / RMS_i(FVSAFC)"
-    terms = [f"{w:.4g}/{u} RMS_{i + 1}" if u else f"{w:.4g} RMS_{i + 1}"
+    terms = [f"{w:.4g}/{_divisor(u)} RMS_{i + 1}" if u else f"{w:.4g} RMS_{i + 1}"
              for i, (w, u) in enumerate(zip(weights, units))]
     return "J = " + " + ".join(terms)
 
@@ -204,6 +213,6 @@ def objective_note(weights: Sequence[float], units: Sequence[str], rule: str) ->
     if weights[top] <= DOMINANCE * min(weights):
         return ""
     unit = f" {units[top]}" if units[top] else ""
-    return (f"loop {top + 1} weighs {weights[top]:.3g}/{units[top] or 'unit'} in J: FVSAFC's "
-            f"RMS there is {1.0 / weights[top]:.3g}{unit}, more than {DOMINANCE:g} times "
+    return (f"loop {top + 1} weighs {weights[top]:.3g}/{_divisor(units[top]) or 'unit'} in J: "
+            f"FVSAFC's RMS there is {1.0 / weights[top]:.3g}{unit}, more than {DOMINANCE:g} times "
             f"below another loop's scale, so that loop decides J; give [tuning] weights")
