@@ -22,7 +22,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import check_filter_times
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.experiments import config
-from fvsafc.experiments.build import Built, build, build_controllers, n_rules
+from fvsafc.experiments.build import Built, build, build_controllers, build_plant, n_rules
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, state_names
 from fvsafc.experiments.continuity import continuity_problem, first_break
@@ -77,7 +77,7 @@ def check_horizon(ck: Checker, key: str, t_final: float, dt: float) -> None:
                       ) from None
 
 
-def check_initial_state(ck: Checker, plant: Plant) -> None:
+def check_initial_state(ck: Checker, plant: Plant, where: str = "") -> None:
     """f_i and g_i of (1) must be finite and real at x(0), the history being x(0).
 
     ``sqrt(x1 - 1)`` at x1 = 0.5 would make the first step NaN, reported as a divergence.
@@ -87,7 +87,9 @@ def check_initial_state(ck: Checker, plant: Plant) -> None:
     ck : Checker
         The file's checker (names the file and the key in errors).
     plant : Plant
-        The file's plant.
+        The file's plant, or the plant of one of its cases.
+    where : str
+        Appended to the key in errors (which case the plant is); empty for the file's own.
 
     Raises
     ------
@@ -111,7 +113,7 @@ def check_initial_state(ck: Checker, plant: Plant) -> None:
                 got = f"is complex, {value.real:g}{value.imag:+g}i"
             else:
                 continue
-            raise ck.fail(f"plant.{key}[{i}] (loop {i + 1})",
+            raise ck.fail(f"plant.{key}[{i}] (loop {i + 1}){where}",
                           f"{e} {got} at the initial state ({names}, history the same, t = 0)")
 
 
@@ -169,7 +171,8 @@ def with_values(cfg: dict, params: Mapping) -> dict:
 
 
 def check_sweep_values(ck: Checker, exp: Experiment) -> None:
-    """Every grid point (and the ends of every uniform draw) must give admissible gains.
+    """Every grid point (and the ends of every uniform draw) must give admissible gains, and
+    the first case (what ``fvsafc simulate FILE`` runs) a finite f and g at its initial state.
 
     Parameters
     ----------
@@ -193,6 +196,19 @@ def check_sweep_values(ck: Checker, exp: Experiment) -> None:
             for end in spec["uniform"]:
                 build_checked(ck, with_values(exp.config, {path: end}),
                                f"sweep.random.{path!r} = {end:g}", plant=False)
+    if any(p.startswith("plant.") for p in (*exp.grid, *exp.random)):
+        # The first case is the run fvsafc simulate, bound, report and export make: its
+        # initial state (a grid value or a draw of plant.x3, or a parameter of f) is checked
+        # as the file's own is.
+        case = next(exp.cases(limit=1))
+        try:
+            plant = build_plant(exp.resolve(case.params, case.seed))
+        except ParameterError:   # the sweep stores such a case as invalid, with the reason
+            return
+        values = [f"{p} = {v:g}" for p, v in case.params.items() if p.startswith("plant.")]
+        values += ["with its random draws"] if exp.random else []
+        check_initial_state(ck, plant, f" at the first case (case seed {case.seed}"
+                                       + "".join(f", {v}" for v in values) + ")")
 
 
 def _check_draw_range(ck: Checker, exp: Experiment, path: str, spec: dict) -> None:

@@ -281,7 +281,8 @@ def render_reference(root: str | Path = ".") -> str:
              "anywhere on the run's own time grid, a disturbance or a reference that is not "
              "finite there or has a pole between two of its instants (tan(t) at pi/2), a "
              "measured-eps filter time of dt/2 or less, f or g not finite (or "
-             "complex) at the initial state, a parameter "
+             "complex) at the initial state (the file's, and that of a sweep's first case, "
+             "the run `fvsafc simulate` makes), a parameter "
              "no expression uses, a run or a sweep batch over its memory or time ceiling, and a "
              "sweep that could never finish.", ""]
     tables = list(dict.fromkeys(d.table for d in KEY_DOCS))
