@@ -280,6 +280,7 @@ def _simulation(ctx: _Ctx) -> str:
     from fvsafc.audit import traces
     from fvsafc.report.reaching_section import theta_figure as _figure
     from fvsafc.simulation.plots import plot_run
+    from fvsafc.simulation.reaching import surface_per_s
     from fvsafc.studies.compare_tables import seeds_text
 
     subject = ctx.subject
@@ -339,7 +340,9 @@ def _simulation(ctx: _Ctx) -> str:
     lines += [theta_row(r) for r in theta]
     for r in theta:
         if r["applicable"] and r["reached"]:
-            fig = _figure(ctx, subject.name, r)
+            i = r["loop"] - 1
+            law = res.laws[i] if res.laws else None
+            fig = _figure(ctx, subject.name, r, unit_of(units[i], surface_per_s(law)))
             lines += ["", f"![reaching in N-time, loop {r['loop']}]({ctx.rel(fig)})", "",
                       ctx.caption(f"Loop {r['loop']}: abs(s) against theta beside the pure "
                                   "law from the same abs(s0)")]

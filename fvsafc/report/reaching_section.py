@@ -122,7 +122,7 @@ def theta_xlim(r: dict) -> tuple[float, float] | None:
     return None
 
 
-def theta_figure(ctx, name: str, r: dict):
+def theta_figure(ctx, name: str, r: dict, unit: str = ""):
     """|s| against the N-time theta beside the pure law from the same |s0|, one loop.
 
     Parameters
@@ -133,6 +133,9 @@ def theta_figure(ctx, name: str, r: dict):
         The plant's name (title and file name).
     r : dict
         A loop of :func:`fvsafc.simulation.reaching.loop_reaching` with ``curve=True``.
+    unit : str
+        The unit of the loop's surface s (:func:`fvsafc.common.formatting.unit_of`), for the
+        axis; empty: none stated.
 
     Returns
     -------
@@ -165,7 +168,7 @@ def theta_figure(ctx, name: str, r: dict):
     peak = float(np.max(c["abs_s"])) if len(c["abs_s"]) else 0.0
     ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"], peak))
     ax.set_xlabel(r"N-time $\theta = \int_0^t N\,dr$")
-    ax.set_ylabel("|s|")
+    ax.set_ylabel(f"|s| [{unit}]" if unit else "|s|")
     ax.set_title(f"{name}, loop {r['loop']}")
     ax.legend(fontsize=7)
     path = save_figure_atomic(fig, ctx.fig_dir / f"reaching_theta_{name}_loop{r['loop']}.png",
