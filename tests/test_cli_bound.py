@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -120,4 +121,10 @@ lambda2 = 0.05
     out = capsys.readouterr().out
     assert "loop 1: e(0) = 0.2 m, e'(0) = 0 m/s" in out, out
     assert "loop 2: e(0) = 0.1 rad, e'(0) = -0.5 rad/s" in out, out
+    # s of (2) is in the error's unit and V = s^2/2 in its square, crossover included.
+    loop1, loop2 = out.split("\nloop 2: ")
+    assert re.search(r"s0 = [0-9.e+-]+ m\n", loop1) and re.search(r"V0 = s0\^2/2 = \S+ m\^2\n",
+                                                                    loop1), loop1
+    assert re.search(r"V0\*\s+= \S+ m\^2\s+\(\|s0\*\| = \S+ m\)", loop1), loop1
+    assert re.search(r"s0 = [0-9.e+-]+ rad\n", loop2) and " rad^2" in loop2, loop2
     assert run_json(capsys, [str(path)])["units"] == ["m", "rad"]

@@ -34,3 +34,10 @@ def test_a_loop_without_the_analysis_keeps_twelve_cells():
     cells = split_row(row)
     assert len(cells) == 12, cells
     assert cells[1] == "|s| law: sign", cells
+
+
+def test_the_layers_carry_the_loop_s_unit():
+    # Loops in m and rad share the table; its delta columns had no unit at all.
+    cells = split_row(theta_row(_record(), "m/s"))
+    assert (cells[7], cells[10]) == ("0.006581 m/s", "0.00252 m/s"), cells
+    assert split_row(theta_row(_record()))[10] == "0.00252"

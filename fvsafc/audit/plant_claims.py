@@ -201,7 +201,11 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
                                                   and np.isfinite(run.u).all()),
                      "max_abs_x": float(np.abs(run.x).max()),
                      "max_abs_u": float(max(run.metrics.max_abs_u)),
-                     "max_v_norm": float(run.v_norm.max())})
+                     "max_v_norm": float(run.v_norm.max()),
+                     # Per loop too: a max over loops in m and rad has no unit.
+                     "max_abs_x_loop": [float(v) for v in
+                                        np.abs(run.x).max(axis=0).reshape(-1, 2).max(axis=1)],
+                     "max_abs_u_loop": [float(v) for v in run.metrics.max_abs_u]})
     ok = all(r["finite"] for r in rows)
     fine = [r for r in rows if "max_abs_x" in r]
     pairs = [(r["seed"], r["weights_seed"]) for r in rows]
@@ -210,15 +214,32 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
     evidence = (f"{_label(subject)}: {len(rows)} run{'s' if len(rows) != 1 else ''} of "
                 f"{fmt(subject.run.get('t_final', 10.0))} s "
                 f"({seeds}): "
-                + (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in fine), 3)}, max |u| = "
-                   f"{fmt_num(max(r['max_abs_u'] for r in fine), 3)}, max |v| = "
-                   f"{fmt_num(max(r['max_v_norm'] for r in fine), 3)}" if fine else "none finished")
+                + (_bounded_text(fine, subject.plant().units) if fine else "none finished")
                 + ("" if ok else "; " + next(r.get("failure", "non-finite signal")
                                             for r in rows if not r["finite"])))
     if ok:
         return Outcome("holds", evidence, len(rows), ours={"runs": rows})
     return Outcome("refuted", evidence, len(rows), counterexample=next(
         r for r in rows if not r["finite"]), ours={"runs": rows})
+
+
+def _bounded_text(rows: list[dict], units: tuple[str, ...]) -> str:
+    """The largest |x|, |u| and ||v|| over the runs: one figure each where the loops share a
+    unit (or state none), else per loop with its unit (a state's rate in unit/s)."""
+    if len(set(units)) <= 1:
+        unit = f" {units[0]}" if units and units[0] else ""
+        return (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in rows), 3)}{unit}"
+                f"{' (or ' + units[0] + '/s)' if unit else ''}, max |u| = "
+                f"{fmt_num(max(r['max_abs_u'] for r in rows), 3)}"
+                f"{' ' + units[0] + '/s^2' if unit else ''}, max |v| = "
+                f"{fmt_num(max(r['max_v_norm'] for r in rows), 3)}")
+    per_loop = []
+    for i, u in enumerate(units):
+        x = max(r["max_abs_x_loop"][i] for r in rows)
+        c = max(r["max_abs_u_loop"][i] for r in rows)
+        per_loop.append(f"loop {i + 1} max |x| = {fmt_num(x, 3)} {u} (or {u}/s), max |u| = "
+                        f"{fmt_num(c, 3)} {u}/s^2")
+    return "; ".join(per_loop) + f"; max |v| = {fmt_num(max(r['max_v_norm'] for r in rows), 3)}"
 
 
 def judge_reaching(ctx: ClaimContext, subject) -> Outcome:

@@ -90,16 +90,19 @@ def _fmt(x) -> str:
         else f"{x:.10g}"
 
 
-def render(rep: dict) -> str:
+def render(rep: dict, s_unit: str = "") -> str:
+    # s in the unit of the loop's surface (2), the error's; V = s^2/2 in its square.
+    su = f" {s_unit}" if s_unit else ""
+    vu = "" if not s_unit else (f" {s_unit}^2" if s_unit.isalnum() else f" ({s_unit})^2")
     lines = [
         "Reaching phase  s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2  (Lemma 1 with (31)-(32))",
         f"  k1 = {rep['k1']:g}, k2 = {rep['k2']:g}, omega1 = {rep['omega1']:g}, "
-        f"omega2 = {rep['omega2']:g}, s0 = {rep['s0']:g}",
+        f"omega2 = {rep['omega2']:g}, s0 = {rep['s0']:g}{su}",
         f"  beta1 = 2^((1+omega1)/2) k1 = {rep['beta1']:.10g}    a = (1+omega1)/2 = {rep['a']:g}",
         f"  beta2 = 2^((1+omega2)/2) k2 = {rep['beta2']:.10g}    b = (1+omega2)/2 = {rep['b']:g}",
         f"  q = (1-b)/(a-b) = {rep['q']:.10g}    p = (a-1)/(a-b) = "
         + ("-" if rep["p"] is None else f"{rep['p']:.10g}"),
-        f"  V0 = s0^2/2 = {rep['V0']:.10g}",
+        f"  V0 = s0^2/2 = {rep['V0']:.10g}{vu}",
         "",
         f"  exact reaching time        T(V0)  = {rep['exact']:.10g} s",
         f"  paper's bound (20)/(32)    P(V0)  = {_fmt(rep['paper'])}" +
@@ -108,8 +111,8 @@ def render(rep: dict) -> str:
         (" s" if rep["fixed_time"] is not None else ""),
     ]
     if rep["crossover_V0"] is not None:
-        lines.append(f"  crossover (T = P = T_inf/2) V0*   = {rep['crossover_V0']:.10g}"
-                     f"   (|s0*| = {rep['crossover_s0']:.6g})")
+        lines.append(f"  crossover (T = P = T_inf/2) V0*   = {rep['crossover_V0']:.10g}{vu}"
+                     f"   (|s0*| = {rep['crossover_s0']:.6g}{su})")
         verdict = ("yes: P >= T (V0 <= V0*)" if rep["paper_valid"]
                    else "NO: P < T (V0 > V0*), the paper's bound is violated")
         lines.append(f"  paper's formula is an upper bound at this V0: {verdict}")
@@ -193,7 +196,7 @@ def _run_subject(args: argparse.Namespace) -> int:
     for r, unit in zip(rows, units):
         e, edot = (f" {unit_of(unit, k)}" if unit else "" for k in (0, 1))
         print(f"\nloop {r['loop']}: e(0) = {r['e0']:.6g}{e}, e'(0) = {r['edot0']:.6g}{edot}")
-        print(render(r))
+        print(render(r, unit))
     if args.plot:
         print(f"\nwrote {out['plot']}")
     return 0

@@ -122,13 +122,16 @@ def _range(values) -> str:
     return text if fin.size == a.size else f"{text} ({a.size - fin.size}/{a.size} never)"
 
 
-def theta_row(r: dict) -> str:
+def theta_row(r: dict, unit: str = "") -> str:
     """One loop's row of the plant report's table of reaching in N-time and the layers.
 
     Parameters
     ----------
     r : dict
         The loop's record of :meth:`SimResult.reaching` (``applicable``, ``t_r``, ``layer``...).
+    unit : str, optional
+        The unit of the loop's surface s, written after its two layers delta (loops may
+        differ in unit, so the header cannot carry it); empty: none.
 
     Returns
     -------
@@ -144,11 +147,12 @@ def theta_row(r: dict) -> str:
              else table_cell(r.get("no_bound") or "-"))
     # s(0) inside its layer: no reaching phase, no ratio (0/0).
     ratio = "-" if r.get("inside_at_start") else fmt(r["ratio"])
+    u = f" {table_cell(unit)}" if unit else ""
     return (f"| {r['loop']} | {fmt(r['t_r'])} | {fmt(r['theta_r'])} | "
             f"{fmt(r['T_to_delta'])} | {ratio} | {fmt(r['N_min'])} | {bound} | "
-            f"{fmt(lay['delta'])} | {_yes(lay.get('invariant'))} | "
+            f"{fmt(lay['delta'])}{u} | {_yes(lay.get('invariant'))} | "
             f"{_yes(lay.get('e36_holds'))} / {_yes(lay.get('e37_holds'))} | "
-            f"{fmt(tl['delta'])} | {_yes(tl.get('invariant'))} |")
+            f"{fmt(tl['delta'])}{u} | {_yes(tl.get('invariant'))} |")
 
 
 # ----------------------------------------------------------------------------- stages
@@ -264,12 +268,18 @@ def _bounds(ctx: _Ctx) -> str:
              "fixed-time bound T_inf and the crossover V0* above which (20) is no upper bound.", "",
              "| loop | k1, k2, omega1, omega2 | s(0) | exact T [s] | paper's (20) [s] | T_inf [s] "
              "| V0* | (20) >= T? |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for r in rows:
+    units = loop_units(ctx.subject.plant().units, len(rows))
+    for r, unit in zip(rows, units):
         ok = r["paper_is_bound"]
+        # s of (2) in the loop's unit, V0* = s0*^2/2 in its square (loops may differ).
+        su = f" {table_cell(unit)}" if unit else ""
+        vu = "" if not unit else (f" {table_cell(unit)}^2" if unit.isalnum()
+                                  else f" ({table_cell(unit)})^2")
+        v0 = fmt(r["crossover_V0"], none="-")
         lines.append(f"| {r['loop']} | {fmt(r['k1'], 6)}, {fmt(r['k2'], 6)}, "
-                     f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | {fmt(r['s0'])} | "
+                     f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | {fmt(r['s0'])}{su} | "
                      f"{fmt(r['exact'])} | {fmt(r['paper'], none='undefined')} | "
-                     f"{fmt(r['fixed_time'], none='-')} | {fmt(r['crossover_V0'], none='-')} | "
+                     f"{fmt(r['fixed_time'], none='-')} | {v0}{vu if v0 != '-' else ''} | "
                      f"{'-' if ok is None else ('yes' if ok else '**no**')} |")
     lines += ["", f"![Lemma 1 per loop]({ctx.rel(path)})", "",
               ctx.caption("Lemma 1 per loop: exact T, the paper's (20) and T_inf against V0")]
@@ -337,12 +347,14 @@ def _simulation(ctx: _Ctx) -> str:
               "| loop | t_r [s] | theta(t_r) | T to delta | ratio | N_min | T / N_min [s] | "
               "delta (self-consistent) | invariant after t_r | (36) / (37) hold | tail delta | "
               "tail invariant |", "|" + " --- |" * 12]
-    lines += [theta_row(r) for r in theta]
+    def s_unit(r) -> str:
+        i = r["loop"] - 1
+        return unit_of(units[i], surface_per_s(res.laws[i] if res.laws else None))
+
+    lines += [theta_row(r, s_unit(r)) for r in theta]
     for r in theta:
         if r["applicable"] and r["reached"]:
-            i = r["loop"] - 1
-            law = res.laws[i] if res.laws else None
-            fig = _figure(ctx, subject.name, r, unit_of(units[i], surface_per_s(law)))
+            fig = _figure(ctx, subject.name, r, s_unit(r))
             lines += ["", f"![reaching in N-time, loop {r['loop']}]({ctx.rel(fig)})", "",
                       ctx.caption(f"Loop {r['loop']}: abs(s) against theta beside the pure "
                                   "law from the same abs(s0)")]

@@ -217,8 +217,9 @@ def format_linear_checks(result: ComparisonResult) -> str:
             num(pl["with_delay"]["gain_margin"], ".3g")
             + ("" if pl["stable_with_delay"] else " (unstable)")]) + " |")
     lin = checks["linearisation"]
-    lines += ["", f"Delay-free loop linearised around the reference (control.linearize, frozen "
-                  f"t = 0..{result.t_final:g} s): largest pole real part "
+    lines += ["", f"The loops linearised around the reference with every delay set to 0 "
+                  f"(control.linearize, frozen t = 0..{result.t_final:g} s; the delays are in "
+                  f"the margins above): largest pole real part "
                   f"{lin['max_real_part']:.4g} 1/s (design poles "
                   + ", ".join(f"({p[0]:.4g}, {p[1]:.4g})" for p in lin["design_poles"]) + ")."]
     return "\n".join(lines)
