@@ -58,6 +58,7 @@ from fvsafc.experiments.experiment import (
     initial_weights,
     load_experiment,
     n_rules,
+    parse_experiment,
 )
 from fvsafc.experiments.store import (
     STATUS_INVALID,
@@ -71,7 +72,7 @@ from fvsafc.experiments.store import (
     read_rows,
 )
 from fvsafc.experiments.sweep_figures import summary_figures
-from fvsafc.experiments.sweep_groups import Group, group_cases, invalid_row
+from fvsafc.experiments.sweep_groups import Group, group_cases, invalid_row, split_unrunnable
 from fvsafc.experiments.sweep_reaching import (
     bound_columns,
     reaching_columns,
@@ -82,8 +83,7 @@ from fvsafc.experiments.sweep_units import metric_units, units_info
 from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
-__all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize",
-           "default_store_path"]
+__all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize", "default_store_path"]
 
 #: Chunks in flight per cluster worker thread: enough to hide the round trip, few enough that
 #: memory does not grow with the sweep.
@@ -141,8 +141,6 @@ def default_store_path(exp: Experiment) -> Path:
 # ----------------------------------------------------------------------------- one chunk
 @lru_cache(maxsize=8)
 def _experiment(source: str, file: str) -> Experiment:
-    from fvsafc.experiments.experiment import parse_experiment
-
     return parse_experiment(source, file)
 
 
@@ -186,6 +184,10 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
         try:
             b = build(group.cfg)
             check_continuous(b)   # a swept parameter may move a pole into the run
+            group, refused = split_unrunnable(exp, group, b.plant)
+            rows.extend(refused)
+            if not group.cases:
+                continue
             s = b.simulation
             x0 = np.array(group.x0, dtype=float)
             weights = np.stack([initial_weights(c.seed, b.plant.n_loops, n_rules(b))
@@ -199,8 +201,7 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
                         for case, drawn in zip(group.cases, group.drawn))
             continue
         rows.batch_seconds += res.wall_time_s
-        # Columns of this group beside the batch's metrics.
-        extra = bound_columns(b, x0)
+        extra = bound_columns(b, x0)   # columns of this group beside the batch's metrics
         extra.update(reaching_columns(b, x0, weights) if exp.reaching else {})
         rows.extend(_case_rows(group, res, extra))
     return rows
