@@ -49,8 +49,9 @@ def test_the_case_at_a_singular_initial_state_is_invalid_and_the_others_run(tmp_
         x2 = json.loads(params)["plant.x2"]
         if x2 == 0.0:
             assert status == "invalid" and rms is None
-            assert message.startswith("plant.f[1] (loop 2): is not finite (or complex) at the "
-                                      "case's initial state (x1 = 0.2, x1dot = 0, x2 = 0, "
-                                      "x2dot = 0, history the same, t = 0)"), message
+            # The file check's words (initial_state_problem), the same for every case.
+            assert message.startswith("plant.f[1] (loop 2): ") and message.endswith(
+                "is not finite at the initial state (x1 = 0.2, x1dot = 0, x2 = 0, x2dot = 0, "
+                "history the same, t = 0)"), message
         else:
             assert (status, message) == ("ok", "") and rms > 0

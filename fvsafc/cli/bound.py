@@ -93,7 +93,7 @@ def _fmt(x) -> str:
 def render(rep: dict, s_unit: str = "") -> str:
     # s in the unit of the loop's surface (2), the error's; V = s^2/2 in its square.
     su = f" {s_unit}" if s_unit else ""
-    vu = "" if not s_unit else (f" {s_unit}^2" if s_unit.isalnum() else f" ({s_unit})^2")
+    vu = f" {unit_of(s_unit, power=2)}" if s_unit else ""
     lines = [
         "Reaching phase  s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2  (Lemma 1 with (31)-(32))",
         f"  k1 = {rep['k1']:g}, k2 = {rep['k2']:g}, omega1 = {rep['omega1']:g}, "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["fmt", "unit_of", "in_unit", "loop_units", "shared_unit"]
+__all__ = ["fmt", "grouped", "unit_of", "in_unit", "loop_units", "shared_unit"]
 
 
 def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
@@ -42,6 +42,22 @@ def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
     return f"{x:.{digits}g}"
 
 
+def grouped(unit: str) -> str:
+    """``unit`` parenthesised unless it is letters and digits only: what a power or a
+    division may bind to whole (``(N m)^2``, ``1/(m/s)``).
+
+    Parameters
+    ----------
+    unit : str
+        A unit; empty when not stated.
+
+    Returns
+    -------
+    str
+    """
+    return f"({unit})" if unit and not unit.isalnum() else unit
+
+
 def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
     """The unit of ``unit^power / s^per_s``: ``rad``, ``rad/s``, ``rad/s^2``, ``rad^2/s^3``.
 
@@ -66,8 +82,8 @@ def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
         return ""
     # Parenthesised where the power or the division would bind to part of it: (N m)^2,
     # (m/s)/s^2 (not m/s/s^2).
-    wrap = (power != 1 and not unit.isalnum()) or (per_s != 0 and "/" in unit)
-    base = (f"({unit})" if wrap else unit) + ("" if power == 1 else f"^{power}")
+    wrap = power != 1 or (per_s != 0 and "/" in unit)
+    base = (grouped(unit) if wrap else unit) + ("" if power == 1 else f"^{power}")
     return base + ("" if per_s == 0 else "/s" if per_s == 1 else f"/s^{per_s}")
 
 

@@ -31,6 +31,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.experiments.expressions import expression_text
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.setup import control_grid
+from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["first_break", "continuity_problem", "check_continuous", "SYMPY_SECONDS"]
 
@@ -104,13 +105,9 @@ def _first_sign_change(h: sp.Expr, times: np.ndarray) -> float | None:
     """The instant before the first zero, sign change or non-finite value of ``h``."""
     if times.size < 2:
         return None
-    f = sp.lambdify(t_sym, h, "numpy")
-    with np.errstate(all="ignore"):
-        try:
-            v = np.broadcast_to(np.asarray(f(times), dtype=float), times.shape)
-        except (TypeError, ValueError, ZeroDivisionError, OverflowError):
-            return None
-    k = np.nonzero(~(np.sign(v[:-1]) * np.sign(v[1:]) > 0))[0]
+    v = on_grid(time_function(h), times)   # NaN where not a real float
+    with np.errstate(invalid="ignore"):
+        k = np.nonzero(~(np.sign(v[:-1]) * np.sign(v[1:]) > 0))[0]
     return float(times[k[0]]) if k.size else None
 
 

@@ -13,6 +13,7 @@ import copy
 import math
 import re
 from collections.abc import Mapping
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -39,10 +40,10 @@ from fvsafc.simulation.budget import (
 from fvsafc.simulation.setup import control_grid, reference_table, time_tables
 from fvsafc.simulation.time_functions import on_grid, time_function
 
-__all__ = ["parse_tuning", "first_break", "check_continuity", "check_delays_continuous",
-           "check_horizon",
-           "check_initial_state", "check_parameters_used", "with_values", "check_sweep_values",
-           "check_time_functions", "check_ceilings", "build_checked"]
+__all__ = ["parse_tuning", "initial_state_problem", "initial_state_problems", "first_break",
+           "check_continuity", "check_delays_continuous", "check_horizon", "check_initial_state",
+           "check_parameters_used", "with_values", "check_sweep_values", "check_time_functions",
+           "check_ceilings", "build_checked"]
 
 #: The names in an expression's text (a superset of its symbols: functions too).
 _IDENT_IN_TEXT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
@@ -77,10 +78,98 @@ def check_horizon(ck: Checker, key: str, t_final: float, dt: float) -> None:
                       ) from None
 
 
+def initial_state_problem(plant: Plant, x0=None) -> tuple[str, str] | None:
+    """The first f_i or g_i of (1) not finite and real at an initial state, the history being
+    x(0) and t = 0 (exact: sympy's evalf).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    x0 : sequence of float, optional
+        The initial state; the plant's own by default.
+
+    Returns
+    -------
+    tuple of str or None
+        The key (``plant.f[i] (loop i+1)`` or ``plant.g[i] ...``) and the reason, naming the
+        expression, what it is and the state; None if every term is finite and real.
+    """
+    n = plant.n_loops
+    x0 = list(plant.x0 if x0 is None else x0)
+    values = [sp.Float(v) for v in x0]
+    at = dict(zip(state(n), values)) | dict(zip(delayed(n), values)) | {t_sym: sp.Integer(0)}
+    at |= {sp.Symbol(k, real=True): sp.Float(v) for k, v in plant.coefficients.items()}
+    names = ", ".join(f"{s} = {v:g}" for s, v in zip(state_names(n), x0))
+    for key, exprs in (("f", plant.f), ("g", plant.g)):
+        for i, e in enumerate(exprs):
+            try:
+                value = complex(sp.sympify(e).xreplace(at).evalf())
+            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+                value = complex(math.nan)
+            if not (math.isfinite(value.real) and math.isfinite(value.imag)):
+                got = "is not finite"
+            elif value.imag != 0:
+                got = f"is complex, {value.real:g}{value.imag:+g}i"
+            else:
+                continue
+            return (f"plant.{key}[{i}] (loop {i + 1})",
+                    f"{e} {got} at the initial state ({names}, history the same, t = 0)")
+    return None
+
+
+@lru_cache(maxsize=32)
+def _terms_at_rest(terms: tuple, n_loops: int, coef: tuple):
+    # numpy functions (x0 components..., coefficients...) of f_i and g_i at rest (history x(0),
+    # t = 0); the coefficients are arguments, so a sweep over them compiles these once.
+    xs, xts = state(n_loops), delayed(n_loops)
+    at = {t_sym: sp.Integer(0)} | dict(zip(xts, xs))
+    return [sp.lambdify([*xs, *coef], e.xreplace(at), "numpy") for e in terms]
+
+
+def initial_state_problems(plant: Plant, x0s) -> list[tuple[str, str] | None]:
+    """:func:`initial_state_problem` at many initial states (a sweep group's cases).
+
+    f and g are evaluated in floats at every state at once; only the states where a term is
+    not finite there are judged again, exactly, by :func:`initial_state_problem`.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    x0s : array_like, shape (B, 2 n_loops)
+        The initial states.
+
+    Returns
+    -------
+    list
+        Per state, None or the key and the reason.
+    """
+    n = plant.n_loops
+    coef = tuple(plant.coefficient_symbols)
+    parts = [plant.lumped(i) for i in range(n)]
+    fns = _terms_at_rest(tuple(p[0] for p in parts) + tuple(p[1] for p in parts), n, coef)
+    values = [float(plant.coefficients[c.name]) for c in coef]
+    x0s = np.asarray(x0s, dtype=float).reshape(-1, 2 * n)
+    suspect = np.zeros(x0s.shape[0], dtype=bool)
+    with np.errstate(all="ignore"):
+        for fn in fns:
+            try:
+                v = np.broadcast_to(np.asarray(fn(*x0s.T, *values), dtype=float),
+                                    (x0s.shape[0],))
+            except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+                v = np.full(x0s.shape[0], np.nan)
+            suspect |= ~np.isfinite(v)
+    return [initial_state_problem(plant, x0s[j]) if suspect[j] else None
+            for j in range(x0s.shape[0])]
+
+
 def check_initial_state(ck: Checker, plant: Plant, where: str = "") -> None:
     """f_i and g_i of (1) must be finite and real at x(0), the history being x(0).
 
     ``sqrt(x1 - 1)`` at x1 = 0.5 would make the first step NaN, reported as a divergence.
+    :func:`initial_state_problem` judges; a sweep's later cases are judged by
+    :func:`initial_state_problems` when they run.
 
     Parameters
     ----------
@@ -96,25 +185,9 @@ def check_initial_state(ck: Checker, plant: Plant, where: str = "") -> None:
     ExperimentError
         At ``plant.f[i]`` or ``plant.g[i]``.
     """
-    n = plant.n_loops
-    x0 = [sp.Float(v) for v in plant.x0]
-    at = dict(zip(state(n), x0)) | dict(zip(delayed(n), x0)) | {t_sym: sp.Integer(0)}
-    at |= {sp.Symbol(k, real=True): sp.Float(v) for k, v in plant.coefficients.items()}
-    names = ", ".join(f"{s} = {v:g}" for s, v in zip(state_names(n), plant.x0))
-    for key, exprs in (("f", plant.f), ("g", plant.g)):
-        for i, e in enumerate(exprs):
-            try:
-                value = complex(sp.sympify(e).xreplace(at).evalf())
-            except (TypeError, ValueError, OverflowError, ZeroDivisionError):
-                value = complex(math.nan)
-            if not (math.isfinite(value.real) and math.isfinite(value.imag)):
-                got = "is not finite"
-            elif value.imag != 0:
-                got = f"is complex, {value.real:g}{value.imag:+g}i"
-            else:
-                continue
-            raise ck.fail(f"plant.{key}[{i}] (loop {i + 1}){where}",
-                          f"{e} {got} at the initial state ({names}, history the same, t = 0)")
+    problem = initial_state_problem(plant)
+    if problem is not None:
+        raise ck.fail(problem[0] + where, problem[1])
 
 
 def check_parameters_used(ck: Checker, given: Mapping, cfg: dict) -> None:

@@ -15,16 +15,13 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.experiments.config import Case, Experiment, assign, canonical, state_names
+from fvsafc.experiments.file_checks import initial_state_problems
 from fvsafc.experiments.store import STATUS_INVALID, SWEEP_COLUMNS
-from fvsafc.model.plant import delayed, state
-from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.metrics import METRIC_NAMES
 
 __all__ = ["Group", "group_cases", "invalid_row", "split_unrunnable"]
@@ -138,19 +135,10 @@ def invalid_row(exp: Experiment, case: Case, exc: Exception, drawn: dict) -> dic
             **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
 
 
-@lru_cache(maxsize=32)
-def _terms_at_rest(terms: tuple, n_loops: int, coef: tuple):
-    """numpy functions ``(x0 components..., coefficients...)`` of f_i and g_i of (1) (canonical
-    symbols), the history being x(0) and t = 0. The coefficients are arguments, so a sweep over
-    their values compiles these once."""
-    xs, xts = state(n_loops), delayed(n_loops)
-    at = {t_sym: sp.Integer(0)} | dict(zip(xts, xs))
-    return [sp.lambdify([*xs, *coef], e.xreplace(at), "numpy") for e in terms]
-
-
 def split_unrunnable(exp: Experiment, group: Group, plant) -> tuple[Group, list[dict]]:
-    """The cases of ``group`` whose f and g are finite at their initial state, and the rows
-    of the others, refused as the file check refuses the file's own (the history being x(0)).
+    """The cases of ``group`` whose f and g are finite and real at their initial state, and
+    the rows of the others, refused as the file check refuses the file's own
+    (:func:`fvsafc.experiments.file_checks.initial_state_problems`).
 
     A drawn or swept initial state such as ``x3 = 0`` under a division by x3 gave a run that
     "diverged" at its first step, naming whichever state RK4 made NaN first.
@@ -171,34 +159,12 @@ def split_unrunnable(exp: Experiment, group: Group, plant) -> tuple[Group, list[
     refused : list of dict
         Their store rows (:func:`invalid_row`), naming the term and the state.
     """
-    n = plant.n_loops
-    coef = tuple(plant.coefficient_symbols)
-    parts = [plant.lumped(i) for i in range(n)]
-    terms = _terms_at_rest(tuple(p[0] for p in parts) + tuple(p[1] for p in parts), n, coef)
-    values = [float(plant.coefficients[c.name]) for c in coef]
-    x0 = np.asarray(group.x0, dtype=float)
-    bad = np.zeros(len(group.cases), dtype=int) - 1
-    with np.errstate(all="ignore"):
-        for k, fn in enumerate(terms):
-            try:
-                v = np.broadcast_to(np.asarray(fn(*x0.T, *values), dtype=complex),
-                                    (x0.shape[0],))
-            except (TypeError, ValueError, ZeroDivisionError, OverflowError):
-                v = np.full(x0.shape[0], np.nan, dtype=complex)
-            wrong = ~(np.isfinite(v.real) & np.isfinite(v.imag) & (v.imag == 0)) & (bad < 0)
-            bad[wrong] = k
-    if not np.any(bad >= 0):
+    problems = initial_state_problems(plant, group.x0)
+    if not any(problems):
         return group, []
-    names = state_names(n)
-    refused = []
-    for j in np.nonzero(bad >= 0)[0]:
-        key, i = ("f", bad[j]) if bad[j] < n else ("g", bad[j] - n)
-        state_text = ", ".join(f"{s} = {v:g}" for s, v in zip(names, x0[j]))
-        reason = ParameterError(f"plant.{key}[{i}] (loop {i + 1}): is not finite (or complex) at "
-                                f"the case's initial state ({state_text}, history the same, "
-                                f"t = 0)")
-        refused.append(invalid_row(exp, group.cases[j], reason, group.drawn[j]))
-    keep = [j for j in range(len(group.cases)) if bad[j] < 0]
+    refused = [invalid_row(exp, case, ParameterError(f"{p[0]}: {p[1]}"), drawn)
+               for case, drawn, p in zip(group.cases, group.drawn, problems) if p]
+    keep = [j for j, p in enumerate(problems) if p is None]
     return dataclasses.replace(group, cases=[group.cases[j] for j in keep],
                                x0=[group.x0[j] for j in keep],
                                drawn=[group.drawn[j] for j in keep]), refused

@@ -273,8 +273,7 @@ def _bounds(ctx: _Ctx) -> str:
         ok = r["paper_is_bound"]
         # s of (2) in the loop's unit, V0* = s0*^2/2 in its square (loops may differ).
         su = f" {table_cell(unit)}" if unit else ""
-        vu = "" if not unit else (f" {table_cell(unit)}^2" if unit.isalnum()
-                                  else f" ({table_cell(unit)})^2")
+        vu = f" {table_cell(unit_of(unit, power=2))}" if unit else ""
         v0 = fmt(r["crossover_V0"], none="-")
         lines.append(f"| {r['loop']} | {fmt(r['k1'], 6)}, {fmt(r['k2'], 6)}, "
                      f"{fmt(r['omega1'], 6)}, {fmt(r['omega2'], 6)} | {fmt(r['s0'])}{su} | "

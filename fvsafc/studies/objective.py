@@ -24,6 +24,7 @@ import math
 from collections.abc import Sequence
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.common.formatting import grouped
 
 __all__ = ["objective_weights", "weighted_objective", "objective_text", "weights_problem",
            "weighting", "objective_note", "WEIGHTINGS", "DOMINANCE"]
@@ -148,15 +149,6 @@ def weighted_objective(rms: Sequence[float], weights: Sequence[float]) -> float:
     return total
 
 
-def _divisor(unit: str) -> str:
-    """``unit`` as the divisor of a weight: parenthesised unless letters and digits only.
-
-    ``1/m/s`` would read as 1/(m s) and ``1/N m`` as m/N; a weight of a loop in ``m/s`` is in
-    ``1/(m/s)``, as :func:`fvsafc.common.formatting.unit_of` writes ``(m/s)/s^2``.
-    """
-    return f"({unit})" if unit and not unit.isalnum() else unit
-
-
 def objective_text(weights: Sequence[float], units: Sequence[str], rule: str = "given") -> str:
     """``J`` as a formula, for tables and reports.
 
@@ -180,7 +172,7 @@ def objective_text(weights: Sequence[float], units: Sequence[str], rule: str = "
         return "J = sum RMS"
     if rule == "fvsafc_rms":
         return "J = sum RMS_i / RMS_i(FVSAFC)"
-    terms = [f"{w:.4g}/{_divisor(u)} RMS_{i + 1}" if u else f"{w:.4g} RMS_{i + 1}"
+    terms = [f"{w:.4g}/{grouped(u)} RMS_{i + 1}" if u else f"{w:.4g} RMS_{i + 1}"
              for i, (w, u) in enumerate(zip(weights, units))]
     return "J = " + " + ".join(terms)
 
@@ -213,6 +205,6 @@ def objective_note(weights: Sequence[float], units: Sequence[str], rule: str) ->
     if weights[top] <= DOMINANCE * min(weights):
         return ""
     unit = f" {units[top]}" if units[top] else ""
-    return (f"loop {top + 1} weighs {weights[top]:.3g}/{_divisor(units[top]) or 'unit'} in J: "
+    return (f"loop {top + 1} weighs {weights[top]:.3g}/{grouped(units[top]) or 'unit'} in J: "
             f"FVSAFC's RMS there is {1.0 / weights[top]:.3g}{unit}, more than {DOMINANCE:g} times "
             f"below another loop's scale, so that loop decides J; give [tuning] weights")
