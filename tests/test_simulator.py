@@ -183,8 +183,12 @@ def test_the_compiled_loop_is_the_template_file(ex1):
     assert module_source(plant).endswith(text)
     assert loop_source().endswith(text)
     loop = plant_module(plant).loop_module
-    for fn in (loop.run, loop.run_core, loop.delayed_part):
+    for fn in (loop.run, loop.run_core):
         assert inspect.getsource(fn.py_func) in text
+    # The plant's half of the step is imported by the template, not retyped in it.
+    from fvsafc.simulation import plant_step
+
+    assert loop.step_plant is plant_step.step_plant and "def step_plant" not in text
 
 
 def test_energy_is_the_integral_of_the_held_control(ex1):

@@ -110,8 +110,9 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
             res.raise_for_status()
     except SimulationDiverged as exc:
         if json_out:
+            culprit = {"function": exc.function, "at": exc.at} if exc.function else {}
             print(json.dumps({"diverged": True, "error": str(exc), "time": exc.time,
-                              "loop": exc.loop + 1, "state": exc.state}))
+                              "loop": exc.loop + 1, "state": exc.state, **culprit}))
         else:
             print(f"fvsafc simulate: {exc}", file=sys.stderr)
         return 1

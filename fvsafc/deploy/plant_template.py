@@ -3,11 +3,11 @@
 
 This file is never imported. :func:`fvsafc.deploy.closed_loop.plant_stepper` appends its text
 to the simulator's loop module (:func:`fvsafc.simulation.compiled.loop_source`), the same for
-every plant, so the functions below call that module's own ``delayed_part`` and ``rhs`` with
-the addresses of the plant's callbacks ``fcur`` and ``fdel`` (plant (1), cubic-Hermite delay
-history, RK4). They split :func:`fvsafc.simulation.loop_template.run` at the controller:
-:func:`controller_inputs` is the part of step k before the control laws and
-:func:`plant_period` the part after them, by
+every plant, so the functions below call that module's ``step_inputs`` and ``step_plant``
+(:mod:`fvsafc.simulation.plant_step`) with the addresses of the plant's callbacks ``fcur``
+and ``fdel`` (plant (1), cubic-Hermite delay history, RK4). They split
+:func:`fvsafc.simulation.loop_template.run` at the controller: :func:`controller_inputs` is
+the part of step k before the control laws and :func:`plant_period` the part after them, by
 calling the very functions the compiled loop inlines (``step_inputs``, ``step_plant``), so that
 a controller called between the two (the C library) sees what the compiled loop's controller
 sees and the plant receives its u as the simulator's would.
@@ -89,10 +89,9 @@ def plant_period(fcur, fdel, k, x, u, n_sub, n_hist, h, xs, dr, dl, tautab, dtab
     int
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     """
-    t_start = -n_hist * h
     idx = n_hist + k * n_sub
     n_x = x.shape[0]
-    return step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, ptab[k * p_stride],
+    return step_plant(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, ptab[k * p_stride],
                       dntab[k * dn_stride], tautab, dtab, xs, dr, dl, xt, xt_mid, gd, gd_mid,
                       acc, np.zeros(n_x), np.zeros(n_x), np.zeros(n_x), np.zeros(n_x),
-                      np.zeros(n_x), bound, fail, fail_value)
+                      np.zeros(n_x), bound, fail, fail_value, False)

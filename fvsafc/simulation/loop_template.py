@@ -16,8 +16,9 @@ The plant enters as the addresses of two C callbacks of
 called by :func:`~fvsafc.simulation.plant_calls.call_plant`: ``fcur(t, x, p, out)``, f_i(x, t)
 of every loop, and ``fdel(t, xt, p, out)``, g_i(x(t - tau_i(t)), t) with row i of ``xt``
 holding loop i's delayed state, both printed from the plant
-(:func:`fvsafc.simulation.compiled.plant_module`). The numbers of loops and states
-are read off the arrays, so this loop is compiled once for every plant.
+(:func:`fvsafc.simulation.compiled.plant_module`); the plant's half of a step is
+:mod:`fvsafc.simulation.plant_step`. The numbers of loops and states are read off the
+arrays, so this loop is compiled once for every plant.
 
 Return codes of :func:`run` are those of :data:`fvsafc.simulation.result.STATUSES`.
 """
@@ -28,247 +29,7 @@ from numba import njit
 
 from fvsafc.control.adaptive_law import add_scaled, estimate, update_weights
 from fvsafc.control.fuzzy_kernels import basis_into_layout, layout_into
-from fvsafc.simulation.delay_history import hermite_into
-from fvsafc.simulation.plant_calls import call_plant
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def delayed_part(fdel, jh, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl, n_valid, xt, gd):
-    """Delayed states x(tq - tau_i(tq)) and g_i + d_i at tq = jh * h / 2.
-
-    tau_i and the deterministic d_i depend on time only and are tabulated at the half-step
-    times (exact values, no interpolation).
-
-    Parameters
-    ----------
-    fdel : int
-        Address of the callback of g_i of every loop (see the module docstring).
-    jh : int
-        Half-step index of ``tq`` in ``tautab`` and ``dtab``.
-    tq : float
-        Stage time.
-    p, dn : ndarray
-        Plant coefficients and disturbance noise of the step.
-    tautab, dtab : ndarray (n_half, N_LOOPS)
-        Delays and deterministic disturbances at the half-step times.
-    t_start, h : float
-        Time of node 0 and node spacing.
-    xs, dr, dl : ndarray (n_nodes, N_X)
-        Stored states and one-sided derivatives.
-    n_valid : int
-        Nodes filled so far.
-    xt : ndarray (N_LOOPS, N_X)
-        Receives the delayed state of each loop.
-    gd : ndarray (N_LOOPS,)
-        Receives g_i + d_i.
-
-    Returns
-    -------
-    int
-        -1, or the loop whose lookup left the stored history.
-    """
-    for i in range(xt.shape[0]):
-        if not hermite_into(tq - tautab[jh, i], t_start, h, xs, dr, dl, n_valid, xt[i]):
-            return i
-    call_plant(fdel, tq, xt, p, gd)
-    for i in range(xt.shape[0]):
-        gd[i] += dtab[jh, i] + dn[i]
-    return -1
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def rhs(fcur, tq, x, u, p, gd, acc, dx):
-    """Plant (1): x_2i' = x_2i+1, x_2i+1' = f_i(x) + [g_i(x(t - tau_i)) + d_i] + u_i.
-
-    Parameters
-    ----------
-    fcur : int
-        Address of the callback of f_i of every loop (see the module docstring).
-    tq : float
-        Stage time.
-    x : ndarray (N_X,)
-        Stage state.
-    u : ndarray (N_LOOPS,)
-        Held controls.
-    p : ndarray
-        Plant coefficients.
-    gd : ndarray (N_LOOPS,)
-        g_i + d_i at the stage time.
-    acc : ndarray (N_LOOPS,)
-        Scratch for f_i.
-    dx : ndarray (N_X,)
-        Receives the derivative.
-
-    Returns
-    -------
-    None
-    """
-    call_plant(fcur, tq, x, p, acc)
-    for i in range(acc.shape[0]):
-        dx[2 * i] = x[2 * i + 1]
-        dx[2 * i + 1] = acc[i] + gd[i] + u[i]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def step_inputs(fcur, fdel, k, idx, n_hist, tk, x, p, dn, p_stride, dn_stride, tautab, dtab,
-                t_start, h, xs, dr, dl, xt, gd, acc, fail, fail_value):
-    """What the controllers of step k see of the plant: delayed states and f + g + d at t_k.
-
-    Parameters
-    ----------
-    fcur, fdel : int
-        Addresses of the callbacks of f_i and g_i of every loop (see the module docstring).
-    k, idx : int
-        Control step and its node index.
-    n_hist : int
-        History intervals before t = 0.
-    tk : float
-        Time of step k.
-    x : ndarray (N_X,)
-        State at t_k.
-    p, dn : ndarray
-        Coefficients and disturbance noise of step k.
-    p_stride, dn_stride : int
-        Their strides in the per-step tables (0: one shared row).
-    tautab, dtab : ndarray
-        Delays and deterministic disturbances at the half-step times.
-    t_start, h : float
-        Time of node 0 and node spacing.
-    xs, dr, dl : ndarray (n_nodes, N_X)
-        History nodes and one-sided derivatives.
-    xt, gd : ndarray
-        Delayed states and g + d: on entry those of the previous step's last lookup.
-    acc : ndarray (N_LOOPS,)
-        f at t_k on entry (from the previous step's last stage, k > 0); receives f + g + d.
-    fail, fail_value : ndarray
-        Failure record, as in :func:`run`.
-
-    Returns
-    -------
-    int
-        0, or 2 if the lookup at t_0 left the stored history.
-    """
-    # The delayed states at t_k were looked up at the end of the previous step (same query,
-    # same stored data). g + d is re-evaluated when this step's coefficients or noise
-    # differ from the previous step's, so k1 and the oracle eps use the values of step k.
-    if k == 0:
-        bad = delayed_part(fdel, 0, tk, p, dn, tautab, dtab, t_start, h, xs, dr, dl, idx + 1,
-                           xt, gd)
-        if bad >= 0:
-            fail[0] = 2
-            fail[1] = k
-            fail[2] = bad
-            fail[3] = 0
-            fail_value[0] = tk - tautab[0, bad]
-            fail_value[1] = tk
-            return 2
-    elif p_stride != 0 or dn_stride != 0:
-        jk = 2 * (idx - n_hist)
-        call_plant(fdel, tk, xt, p, gd)
-        for i in range(acc.shape[0]):
-            gd[i] += dtab[jk, i] + dn[i]
-    # f at t_k: the last stage of the previous step computed it at the same state, time and
-    # coefficients, unless the coefficients change from step to step.
-    if k == 0 or p_stride != 0:
-        call_plant(fcur, tk, x, p, acc)
-    for i in range(acc.shape[0]):
-        acc[i] += gd[i]
-    return 0
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab, dtab, xs, dr,
-               dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail, fail_value):
-    """Plant (1) over control period k under the held u: n_sub RK4 steps, history nodes stored.
-
-    Parameters
-    ----------
-    fcur, fdel : int
-        Addresses of the callbacks of f_i and g_i of every loop (see the module docstring).
-    k, idx, n_sub, n_hist : int
-        Control step, its node index, RK4 steps per period, history intervals.
-    t_start, h : float
-        Time of node 0 and node spacing.
-    x : ndarray (N_X,)
-        State at t_k; receives the state at t_k+1.
-    u : ndarray (N_LOOPS,)
-        Controls of step k (zero-order hold).
-    p, dn, tautab, dtab
-        As in :func:`step_inputs`.
-    xs, dr, dl : ndarray (n_nodes, N_X)
-        History; the nodes of the period are written.
-    xt, gd : ndarray
-        Receive the delayed states and g + d at t_k+1 (the next step's inputs).
-    xt_mid, gd_mid : ndarray
-        Scratch: the midpoint lookups.
-    acc : ndarray (N_LOOPS,)
-        f + g + d at t_k on entry; f at t_k+1 on return.
-    k1, k2, k3, k4, xtmp : ndarray (N_X,)
-        Scratch of the RK4 stages.
-    bound : float
-        Divergence bound on |x|.
-    fail, fail_value : ndarray
-        Failure record, as in :func:`run`.
-
-    Returns
-    -------
-    int
-        0 (ok), 1 (diverged) or 2 (delay lookup failed).
-    """
-    n_x = x.shape[0]
-    for i in range(u.shape[0]):
-        dr[idx, 2 * i] = x[2 * i + 1]
-        dr[idx, 2 * i + 1] = acc[i] + u[i]
-    for j in range(n_sub):
-        n0 = idx + j
-        t0 = (n0 - n_hist) * h
-        # Delayed lookups depend on the stage time only: one at t0 + h/2, one at t0 + h.
-        jh = 2 * (n0 - n_hist)
-        tq = t0 + 0.5 * h
-        jq = jh + 1
-        bad = delayed_part(fdel, jq, tq, p, dn, tautab, dtab, t_start, h, xs, dr, dl,
-                           n0 + 1, xt_mid, gd_mid)
-        t1 = (n0 + 1 - n_hist) * h
-        if bad < 0:
-            tq = t1
-            jq = jh + 2
-            bad = delayed_part(fdel, jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
-                               dl, n0 + 1, xt, gd)
-        if bad >= 0:
-            fail[0] = 2
-            fail[1] = k
-            fail[2] = bad
-            fail[3] = jq
-            fail_value[0] = tq - tautab[jq, bad]
-            fail_value[1] = tq
-            return 2
-        for m in range(n_x):
-            k1[m] = dr[n0, m]
-            xtmp[m] = x[m] + 0.5 * h * k1[m]
-        rhs(fcur, t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k2)
-        for m in range(n_x):
-            xtmp[m] = x[m] + 0.5 * h * k2[m]
-        rhs(fcur, t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
-        for m in range(n_x):
-            xtmp[m] = x[m] + h * k3[m]
-        rhs(fcur, t1, xtmp, u, p, gd, acc, k4)
-        for m in range(n_x):
-            x[m] += h / 6.0 * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m])
-            xs[n0 + 1, m] = x[m]
-        # Left derivative at the new node (u still held); it is the next right one too.
-        rhs(fcur, t1, x, u, p, gd, acc, k1)
-        for m in range(n_x):
-            dl[n0 + 1, m] = k1[m]
-            dr[n0 + 1, m] = k1[m]
-    for m in range(n_x):
-        if not (abs(x[m]) <= bound):
-            fail[0] = 1
-            fail[1] = k + 1
-            fail[2] = m // 2
-            fail[3] = m
-            fail_value[0] = x[m]
-            return 1
-    return 0
+from fvsafc.simulation.plant_step import replay_period, step_inputs, step_plant
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -358,9 +119,10 @@ def run(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab
     zg = np.zeros(n_in)
     xt = np.zeros((n_loops, n_x))
     xt_mid = np.zeros((n_loops, n_x))
-    # Rows: acc, gd, gd_mid, u, u_prev, zflt (N_LOOPS each); k1, k2, k3, k4, xtmp (N_X each).
+    # Rows: acc, gd, gd_mid, u, u_prev, zflt (N_LOOPS each); k1, k2, k3, k4, xtmp, xkept
+    # (N_X each).
     loops = np.zeros((6, n_loops))
-    states = np.zeros((5, n_x))
+    states = np.zeros((6, n_x))
     # The route of every basis input (equally spaced or general) and its constants, once per
     # run instead of on every call: basis_into_layout gives the bits of basis_into.
     layf = np.zeros((n_loops, cf.shape[1], 2))
@@ -376,7 +138,7 @@ def run(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab
         store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh, tr_vn, met,
         fail, fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf, zg, xt, xt_mid,
         loops[0], loops[1], loops[2], loops[3], loops[4], loops[5], states[0], states[1],
-        states[2], states[3], states[4])
+        states[2], states[3], states[4], states[5])
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -386,7 +148,7 @@ def run_core(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab,
              f_idx, g_idx, f_src, g_src, g_now, cf, wf, cg, wg, v, band, layer, bound,
              tail_step, store, stop_in_layer, tr_x, tr_u, tr_s, tr_e, tr_ed, tr_eps, tr_fh, tr_gh,
              tr_vn, met, fail, fail_value, rec_s, rec_k, n_rec, layf, layg, phif, phig, work, zf,
-             zg, xt, xt_mid, acc, gd, gd_mid, u, u_prev, zflt, k1, k2, k3, k4, xtmp):
+             zg, xt, xt_mid, acc, gd, gd_mid, u, u_prev, zflt, k1, k2, k3, k4, xtmp, xkept):
     """Body of :func:`run` on caller-owned scratch: no allocation, no reference counting.
 
     Compiled with ``_nrt=False``: the loop creates array views (``v[i, 0]``, ``phif[fi]``,
@@ -426,6 +188,8 @@ def run_core(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab,
         Scratch: f_i, g_i + d_i (end and midpoint), held and previous controls, filter state.
     k1, k2, k3, k4, xtmp : ndarray (N_X,)
         Scratch of the RK4 stages.
+    xkept : ndarray (N_X,)
+        Scratch: the non-finite state while its period is replayed.
 
     Returns
     -------
@@ -563,9 +327,22 @@ def run_core(fcur, fdel, x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab,
         if store:
             for m in range(n_x):
                 tr_x[k, m] = x[m]
-        code = step_plant(fcur, fdel, k, idx, n_sub, n_hist, t_start, h, x, u, p, dn, tautab,
-                          dtab, xs, dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp,
-                          bound, fail, fail_value)
+        code = step_plant(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, p, dn, tautab, dtab, xs,
+                          dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail,
+                          fail_value, False)
+        if code == 1 and not math.isfinite(fail_value[0]):
+            # A NaN or inf spreads through the coupled states within the period, so the first
+            # non-finite state need not be the loop that produced it: replay the period from
+            # x(t_k) and name the first f_i or g_i that was not finite (the record is kept as
+            # it is if none was: the arithmetic of the step overflowed). x is the run's last
+            # state again afterwards.
+            for m in range(n_x):
+                xkept[m] = x[m]
+            replay_period(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, p, dn, tautab, dtab, xs,
+                          dr, dl, xt, xt_mid, gd, gd_mid, acc, k1, k2, k3, k4, xtmp, bound, fail,
+                          fail_value)
+            for m in range(n_x):
+                x[m] = xkept[m]
         if code != 0:
             return code
         for i in range(n_loops):

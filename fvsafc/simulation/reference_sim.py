@@ -295,6 +295,15 @@ class ReferenceLoop:
         self._ptab, self._p_stride, self._dntab, self._dn_stride = scenario_tables(
             plant, self.n_steps, dt, rng_var, rng_noise)
         self.history_kind = history
+        # (function, loop, time, value) of the first f_i or g_i + d_i of the current period
+        # that was not finite, in the compiled loop's order of evaluation.
+        self._culprit: tuple[str, int, float, float] | None = None
+
+    def _watch(self, function: str, values: np.ndarray, t: float) -> None:
+        """Keep the first non-finite value of ``values`` (f_i or g_i + d_i at ``t``)."""
+        bad = np.flatnonzero(~np.isfinite(values))
+        if self._culprit is None and bad.size:
+            self._culprit = (function, int(bad[0]), t, float(values[bad[0]]))
 
     # ------------------------------------------------------------------ state
     def initial_state(self, *, rows: int | None = None) -> LoopState:
@@ -359,6 +368,7 @@ class ReferenceLoop:
         xt = np.array([history.lookup(tq - float(self._tau[i](tq))) for i in range(n)])
         gd = np.array([float(self._g[i](tq, xt[i].tolist(), p)) + float(self._d[i](tq))
                        + dn[i] for i in range(n)])
+        self._watch("g", gd, tq)
         return xt, gd
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, p: list[float],
@@ -383,10 +393,12 @@ class ReferenceLoop:
         ndarray (n_x,)
         """
         xl = x.tolist()
+        f = np.array([float(self._f[i](t, xl, p)) for i in range(self.plant.n_loops)])
+        self._watch("f", f, t)
         dx = np.empty_like(x)
         for i in range(self.plant.n_loops):
             dx[2 * i] = x[2 * i + 1]
-            dx[2 * i + 1] = float(self._f[i](t, xl, p)) + gd[i] + u[i]
+            dx[2 * i + 1] = f[i] + gd[i] + u[i]
         return dx
 
     # ------------------------------------------------------------------ one period
@@ -404,10 +416,12 @@ class ReferenceLoop:
         """
         tk = st.k * self.dt
         p, dn = self.scenario(st.k)
+        self._culprit = None
         xt, gd = self.delayed_part(tk, st.history, p, dn)
         xl = st.x.tolist()
-        lumped = np.array([float(self._f[i](tk, xl, p)) + gd[i]
-                           for i in range(self.plant.n_loops)])
+        f = np.array([float(self._f[i](tk, xl, p)) for i in range(self.plant.n_loops)])
+        self._watch("f", f, tk)
+        lumped = f + gd
         outs = tuple(c.step(tk, st.x, st.x if self._g_now[i] else xt[i],
                             st.v[i] if c.controller.uses_fuzzy else None,
                             float(st.z[i]), float(st.u_prev[i]), float(lumped[i]), self.dt)
@@ -460,6 +474,12 @@ class ReferenceLoop:
         bad = np.flatnonzero(~(np.abs(x) <= divergence_bound))
         if bad.size:
             m = int(bad[0])
+            if not math.isfinite(x[m]) and self._culprit is not None:
+                # As the compiled loop: the function that produced the NaN or inf, not the
+                # first state it spread to.
+                function, loop, at, value = self._culprit
+                raise SimulationDiverged((k + 1) * self.dt, loop, -1, value, divergence_bound,
+                                         function=function, at=at)
             raise SimulationDiverged((k + 1) * self.dt, m // 2, m, float(x[m]), divergence_bound,
                                      state(self.plant.n_loops)[m].name)
         st.x = x

@@ -63,14 +63,26 @@ class SimulationFailed(RuntimeError):
 
 
 class SimulationDiverged(SimulationFailed):
-    """The state left the divergence bound or became non-finite."""
+    """The state left the divergence bound or became non-finite.
+
+    Attributes
+    ----------
+    function : str
+        ``"f"`` or ``"g"`` when a non-finite state was traced back to the plant's f_i or g_i
+        (``state`` is then -1), else ``""``.
+    at : float
+        Time (s) of the stage where that function was not finite; NaN if ``function`` is "".
+    """
 
     status = STATUS_DIVERGED
 
     def __init__(self, time: float, loop: int, state: int, value: float, bound: float,
-                 name: str = ""):
-        self.value, self.bound = value, bound
-        what = f"state {name} (x[{state}])" if state >= 0 else "control u"
+                 name: str = "", *, function: str = "", at: float = math.nan):
+        self.value, self.bound, self.function, self.at = value, bound, function, at
+        if function:
+            what = f"the plant's {function}_{loop + 1} at t = {at:.4f} s"
+        else:
+            what = f"state {name} (x[{state}])" if state >= 0 else "control u"
         # A NaN or inf did not cross the bound: the plant or the law produced it.
         how = f"(bound {bound:g})" if math.isfinite(value) else "(not finite)"
         super().__init__(
@@ -95,6 +107,10 @@ class DelayLookupFailed(SimulationFailed, DelayTooShort):
             f"(control step {step})", time=time, loop=loop)
 
 
+#: ``fail[3]`` codes of the compiled loop's ``CULPRIT_F`` and ``CULPRIT_G``.
+PLANT_CULPRITS = {-2: "f", -3: "g"}
+
+
 def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: float,
                  bound: float, state_names: tuple[str, ...]) -> SimulationFailed | None:
     """The exception matching the compiled loop's return code and failure record.
@@ -104,9 +120,12 @@ def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: flo
     code : int
         Return code of ``run`` (0 ok, 1 diverged, 2 delay lookup failed).
     fail : ndarray of int, shape (4,)
-        ``[code, step, loop, state or half-step index]`` written by the loop.
+        ``[code, step, loop, state or half-step index]`` written by the loop; the state index
+        is -1 for the control, -2 or -3 for the plant's f_i or g_i when the loop traced a
+        non-finite state back to it.
     fail_value : ndarray of float, shape (2,)
-        Divergence: the offending value. Delay lookup: the query time and the stage time.
+        Divergence: the offending value (and the stage time of an f_i or g_i). Delay lookup:
+        the query time and the stage time.
     dt : float
         Control period.
     bound : float
@@ -124,6 +143,9 @@ def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: flo
         return None
     step, loop, m = int(fail[1]), int(fail[2]), int(fail[3])
     if code == 1:
+        if m in PLANT_CULPRITS:
+            return SimulationDiverged(step * dt, loop, -1, float(fail_value[0]), bound,
+                                      function=PLANT_CULPRITS[m], at=float(fail_value[1]))
         if m < 0:
             return SimulationDiverged(step * dt, loop, -1, float(fail_value[0]), bound)
         return SimulationDiverged(step * dt, loop, m, float(fail_value[0]), bound,
@@ -323,6 +345,9 @@ class SimResult:
         if self.error is not None:
             out["failure"] = {"time": self.error.time, "loop": self.error.loop + 1,
                               "state": self.error.state}
+            if getattr(self.error, "function", ""):
+                # The plant's f or g that produced the non-finite state, and when.
+                out["failure"].update(function=self.error.function, at=self.error.at)
         out.update(self.info)
         return out
 
