@@ -69,8 +69,16 @@ def build(cfg: dict) -> Built:
 @lru_cache(maxsize=64)
 def _build_cached(text: str) -> Built:
     cfg = json.loads(text)
-    plant = build_plant(cfg)
+    # The plant reads only these two tables: cases of a sweep that draw gains share it (and
+    # what is memoised on it: its module key, its delays' analysis).
+    plant = _plant_cached(json.dumps({k: cfg[k] for k in ("plant", "experiment")},
+                                     sort_keys=True))
     return Built(plant, tuple(build_controllers(cfg)), dict(cfg["simulation"]))
+
+
+@lru_cache(maxsize=64)
+def _plant_cached(text: str) -> Plant:
+    return build_plant(json.loads(text))
 
 
 def build_plant(cfg: dict) -> Plant:

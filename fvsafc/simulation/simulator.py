@@ -22,6 +22,8 @@ The pieces live in :mod:`fvsafc.simulation.result` (statuses, exceptions, result
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -116,6 +118,27 @@ def _first_record_within(rec_s: np.ndarray, rec_k: np.ndarray, n_rec: np.ndarray
     first = np.argmax(inside, axis=2)
     step = np.take_along_axis(rec_k, first[:, :, None], axis=2)[:, :, 0]
     return np.where(inside.any(axis=2), step.astype(float), -1.0)
+
+
+_POOL: tuple[int, int, ThreadPoolExecutor] | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def _thread_pool(n_threads: int) -> ThreadPoolExecutor:
+    """The process's pool of batch threads, kept between batches.
+
+    Starting the threads of a new pool took 1-4 ms per batch, as long as a short run: a sweep
+    whose cases each have their own configuration (drawn gains) runs one batch per case. A
+    pool is kept per process (a forked child starts its own) and thread count.
+    """
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL[:2] != (os.getpid(), n_threads):
+            if _POOL is not None and _POOL[0] == os.getpid():
+                _POOL[2].shutdown(wait=False)
+            _POOL = (os.getpid(), n_threads,
+                     ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="fvsafc-batch"))
+        return _POOL[2]
 
 
 def _valid_samples(code: int, fail: np.ndarray) -> int:
@@ -375,14 +398,17 @@ def simulate_batch(
         rec_s = np.zeros((b, n_loops, n_records))
         rec_k = np.zeros((b, n_loops, n_records), np.int32)
         n_rec = np.full((b, n_loops), 0 if n_records else -1, np.int64)
+        def case(c: int) -> None:
+            run_case(mod, tb, arr, X0[c], V0[c], int(n_run[c]), layer[c], stop_in_layer,
+                     met[c], fail[c], fail_value[c], rec_s[c], rec_k[c], n_rec[c], band=band,
+                     divergence_bound=divergence_bound)
+
         start = time.perf_counter()
-        with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:
+        if b == 1:
+            case(0)
+        else:
             # The compiled run releases the GIL: one case per call, on all threads.
-            list(pool.map(lambda c: run_case(mod, tb, arr, X0[c], V0[c], int(n_run[c]),
-                                             layer[c], stop_in_layer, met[c], fail[c],
-                                             fail_value[c], rec_s[c], rec_k[c], n_rec[c],
-                                             band=band, divergence_bound=divergence_bound),
-                          range(b)))
+            list(_thread_pool(get_num_threads()).map(case, range(b)))
         return met, fail, fail_value, (rec_s, rec_k, n_rec), time.perf_counter() - start
 
     # The layer each loop's reaching time uses when it does not depend on the run.

@@ -1,0 +1,68 @@
+"""What a sweep pays per configuration: one plant per plant table, no new threads per batch.
+
+A sweep whose cases each draw their own gains runs one batch per case. Each batch started a
+thread pool (1-4 ms, as long as a short run) and each configuration built its plant again from
+the file's text, although a gain draw leaves the plant as it is. The plant is now built once per
+plant table (`fvsafc.experiments.build`), the batch threads are kept between batches
+(`fvsafc.simulation.simulator._thread_pool`) and a one-case batch runs in the calling thread.
+The gain in cases per second is `fvsafc bench`'s to show; these tests pin the mechanisms.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+from conftest import one_loop_file  # noqa: E402
+
+from fvsafc.examples import paper as examples
+from fvsafc.experiments.build import build
+from fvsafc.experiments.experiment import parse_experiment
+from fvsafc.simulation import simulator
+from fvsafc.simulation.simulator import simulate, simulate_batch
+
+
+def test_a_gain_draw_shares_the_plant_and_a_plant_draw_does_not():
+    exp = parse_experiment(one_loop_file(f="-gain*x1 - 0.5*x1dot",
+                                         plant_tables="[plant.parameters]\ngain = 2.0\n"),
+                           "shared.toml")
+    a = build(exp.resolve({"controller.k1": 100.0}))
+    b = build(exp.resolve({"controller.k1": 140.0}))
+    assert a.controllers != b.controllers
+    assert a.plant is b.plant
+    c = build(exp.resolve({"plant.gain": 3.0}))
+    assert c.plant is not a.plant and c.plant.coefficients["gain"] == 3.0
+
+
+def test_batches_reuse_their_threads_and_one_case_runs_here(monkeypatch):
+    plant, ctrls = examples.get_example("example1")
+    rng = np.random.default_rng(4)
+    x0 = plant.x0 + rng.uniform(-0.1, 0.1, (3, 4))
+    w = rng.uniform(0, 1, (3, 2, 2, 81))
+    where = []
+    original = simulator.run_case
+
+    def spy(*args, **kwargs):
+        where.append(threading.current_thread().name)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(simulator, "run_case", spy)
+    first = simulate_batch(plant, ctrls, x0, w, 0.2)
+    pool = simulator._thread_pool(simulator.get_num_threads())
+    n_threads = threading.active_count()
+    where.clear()   # the first call may also have loaded the loop with a one-case run, here
+    again = simulate_batch(plant, ctrls, x0, w, 0.2)
+    assert simulator._thread_pool(simulator.get_num_threads()) is pool
+    assert threading.active_count() == n_threads
+    assert len(where) == 3 and all(name.startswith("fvsafc-batch") for name in where)
+    for name, value in first.values.items():
+        assert value.tobytes() == again.values[name].tobytes(), name
+    where.clear()
+    one = simulate_batch(plant, ctrls, x0[1:2], w[1:2], 0.2)
+    assert where == [threading.current_thread().name]
+    # The case run alone is the batch's case, and the single run's.
+    single = simulate(plant.with_changes(x0=tuple(x0[1])), ctrls, 0.2, weights=w[1])
+    for name, value in one.values.items():
+        assert value[0].tobytes() == first.values[name][1].tobytes(), name
+    for name in ("rms", "rms_edot", "max_abs_u"):
+        assert one.values[name][0].tolist() == list(single.metrics.values[name]), name
