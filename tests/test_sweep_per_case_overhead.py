@@ -16,13 +16,15 @@ import numpy as np
 from conftest import one_loop_file  # noqa: E402
 
 from fvsafc.examples import paper as examples
+from fvsafc.experiments import build as build_module
 from fvsafc.experiments.build import build
 from fvsafc.experiments.experiment import parse_experiment
+from fvsafc.experiments.expressions import parse_expression
 from fvsafc.simulation import simulator
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
 
-def test_a_gain_draw_shares_the_plant_and_a_plant_draw_does_not():
+def test_a_gain_draw_shares_the_plant_and_a_plant_draw_does_not(monkeypatch):
     exp = parse_experiment(one_loop_file(f="-gain*x1 - 0.5*x1dot",
                                          plant_tables="[plant.parameters]\ngain = 2.0\n"),
                            "shared.toml")
@@ -30,8 +32,22 @@ def test_a_gain_draw_shares_the_plant_and_a_plant_draw_does_not():
     b = build(exp.resolve({"controller.k1": 140.0}))
     assert a.controllers != b.controllers
     assert a.plant is b.plant
+    # A plant draw builds a plant, from expressions parsed once for every case.
+    calls = []
+    monkeypatch.setattr(build_module, "parse_expression",
+                        lambda *args, **kw: calls.append(args) or parse_expression(*args, **kw))
     c = build(exp.resolve({"plant.gain": 3.0}))
+    d = build(exp.resolve({"plant.gain": 4.0}))
     assert c.plant is not a.plant and c.plant.coefficients["gain"] == 3.0
+    assert d.plant.coefficients["gain"] == 4.0
+    plant_texts = {"-gain*x1 - 0.5*x1dot", "0.2*tanh(x1_tau)", "0.1", "0.1*sin(3*t)"}
+    assert calls and not plant_texts & {args[0] for args in calls}   # the reference's only
+    # ... and one module key (the expressions' srepr) for both.
+    from fvsafc.simulation import compiled
+
+    hits = compiled._module_key.cache_info().hits
+    assert compiled.plant_module(c.plant) is compiled.plant_module(d.plant)
+    assert compiled._module_key.cache_info().hits > hits
 
 
 def test_batches_reuse_their_threads_and_one_case_runs_here(monkeypatch):

@@ -114,8 +114,8 @@ def build_plant(cfg: dict) -> Plant:
     def parse(key: str, allowed) -> tuple | None:
         if key not in p:
             return None
-        table = {s.name: s for s in allowed} | psym
-        return tuple(parse_expression(text, table, where=f"plant.{key}[{i}] (loop {i + 1})")
+        table = tuple(({s.name: s for s in allowed} | psym).items())
+        return tuple(_parsed(text, table, f"plant.{key}[{i}] (loop {i + 1})")
                      for i, text in enumerate(p[key]))
 
     f = parse("f", (*state(n), t)) or base.f
@@ -152,6 +152,13 @@ def build_plant(cfg: dict) -> Plant:
                      (base.units if base is not None else ()))
     except ParameterError as exc:
         raise ParameterError(f"plant: {exc}") from None
+
+
+@lru_cache(maxsize=1024)
+def _parsed(text: str, table: tuple[tuple[str, sp.Symbol], ...], where: str) -> sp.Expr:
+    """:func:`parse_expression` of a plant's text, once for all the cases of a sweep (the
+    parameter values are substituted after parsing)."""
+    return parse_expression(text, dict(table), where=where)
 
 
 def build_controllers(cfg: dict) -> list:

@@ -207,12 +207,18 @@ def _plant_key(plant: Plant) -> str:
     cached = plant.__dict__.get("_module_key")
     if cached is not None:
         return cached
-
-    text = "|".join([str(plant.n_loops), ",".join(plant.coefficients),
-                     *(sp.srepr(x) for x in plant.f), *(sp.srepr(x) for x in plant.g)])
-    key = hashlib.sha256((text + generator_digest()).encode()).hexdigest()[:20]
+    key = _module_key(plant.n_loops, tuple(plant.coefficients), plant.f, plant.g)
     object.__setattr__(plant, "_module_key", key)
     return key
+
+
+@lru_cache(maxsize=256)
+def _module_key(n_loops: int, coefficients: tuple[str, ...], f: tuple, g: tuple) -> str:
+    """The key of :func:`_plant_key`, shared by the plants of a sweep that differ only in
+    runtime data (each a new object)."""
+    text = "|".join([str(n_loops), ",".join(coefficients), *(sp.srepr(x) for x in f),
+                     *(sp.srepr(x) for x in g)])
+    return hashlib.sha256((text + generator_digest()).encode()).hexdigest()[:20]
 
 
 _MODULES: dict[str, object] = {}
