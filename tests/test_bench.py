@@ -9,6 +9,7 @@ import logging
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -243,7 +244,7 @@ def test_the_sweep_bench_removes_its_temporary_stores(tmp_path, monkeypatch):
 def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):
     from fvsafc.benchmarks import sweep as sweep_bench
 
-    def fake_sweep(n):
+    def fake_sweep(n, file=None):
         print("local pool: progress line")
         # A worker process inheriting descriptor 1 and logging to it, as dask's may.
         subprocess.run([sys.executable, "-c", "print('worker log line')"], check=True)
@@ -262,6 +263,48 @@ def test_cli_sweep_figure_checked_and_json_kept_clean(monkeypatch, capfd):
     assert (row["measured"], row["target"], row["passed"]) == (25.0, "<= 20", False)
     assert "sweep_10000_s scaled linearly from 40 cases" in out["notes"]
     assert code == 1   # --strict: a missed target
+
+
+def test_cli_sweep_file_is_timed_without_the_seeds_target(monkeypatch, capfd):
+    from fvsafc.benchmarks import sweep as sweep_bench
+
+    root = Path(__file__).resolve().parents[1]
+    drawn = str(root / "analysis" / "sweeps" / "example1_drawn_gains.toml")
+    given = []
+
+    def fake_sweep(n, file=None):
+        given.append((n, file))
+        return {"local": {f"seconds_per_{sweep_bench.TARGET_CASES}": 25.0}}
+
+    monkeypatch.setattr(fuzzy_basis, "bench_basis",
+                        functools.partial(fuzzy_basis.bench_basis, **TINY_BASIS))
+    monkeypatch.setattr(sweep_bench, "bench_sweep", fake_sweep)
+    code = cli.main(["bench", "--json", "--batch", "2", "--repeat", "1", "--t-final", "0.02",
+                     "--pc-horizon", "0.01", "--jitcdde-horizon", "0", "--no-fresh",
+                     "--no-bounds", "--sweep", "40", "--sweep-file", drawn, "--strict"])
+    out = json.loads(capfd.readouterr().out)
+    assert given == [(40, drawn)] and out["sweep"]["local"]
+    # Another file's time is not the example1_seeds figure: not judged, and said so.
+    row = {r["figure"]: r for r in out["checks"]}["sweep_10000_s"]
+    assert row["measured"] is None and row["passed"] is None
+    assert any("not judged" in note for note in out["notes"])
+    assert code == 0   # --strict, but at --t-final 0.02 no target is judged
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--sweep-file", "README.md", "--sweep", "4"], "README.md: not valid TOML"),
+    (["--sweep-file", "analysis/sweeps/example1_drawn_gains.toml"], "--sweep N, which is 0"),
+])
+def test_cli_sweep_file_refused_before_any_benchmark(argv, message, monkeypatch, capsys):
+    import fvsafc.benchmarks.suite as suite
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    def no_bench(*, dt=1e-3, **kw):
+        pytest.fail("the benchmarks ran")
+
+    monkeypatch.setattr(suite, "run_bench", no_bench)
+    assert cli.main(["bench", *argv]) == 2
+    assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("n_in, m", [(2, 3), (3, 3), (4, 3), (2, 2), (3, 4), (1, 3)])

@@ -11,6 +11,7 @@ The gain in cases per second is `fvsafc bench`'s to show; these tests pin the me
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 from conftest import one_loop_file  # noqa: E402
@@ -82,3 +83,58 @@ def test_batches_reuse_their_threads_and_one_case_runs_here(monkeypatch):
         assert value[0].tobytes() == first.values[name][1].tobytes(), name
     for name in ("rms", "rms_edot", "max_abs_u"):
         assert one.values[name][0].tolist() == list(single.metrics.values[name]), name
+
+
+def test_small_groups_run_on_threads_with_the_rows_of_one_thread(monkeypatch):
+    # Drawn gains: one configuration (group) per case. With two threads the groups overlap;
+    # the rows must be those of one thread, bit for bit and in the same order.
+    from fvsafc.experiments import sweep_chunk
+
+    text = one_loop_file(t_final=0.5) + """
+[sweep]
+seeds = 6
+
+[sweep.random]
+"controller.k1" = {uniform = [100.0, 140.0]}
+"""
+    exp = parse_experiment(text, "drawn.toml")
+    cases = [(c.index, c.seed, c.params, c.key) for c in exp.cases(None)]
+    where = []
+    original = sweep_chunk._group_rows
+
+    def spy(exp, group):
+        where.append(threading.current_thread().name)
+        return original(exp, group)
+
+    monkeypatch.setattr(sweep_chunk, "_group_rows", spy)
+    one = sweep_chunk.run_cases(exp.source, exp.file, cases, 1)
+    assert set(where) == {threading.current_thread().name}
+    where.clear()
+    two = sweep_chunk.run_cases(exp.source, exp.file, cases, 2)
+    assert len(where) == 6 and all(name.startswith("fvsafc-group") for name in where)
+    assert [r["key"] for r in two] == [r["key"] for r in one] == [c[3] for c in cases]
+    for a, b in zip(one, two):
+        assert repr(a) == repr(b)   # floats by repr: bit for bit, NaN (no reaching run) too
+    assert {r["status"] for r in two} == {"ok"}
+
+
+def test_compiled_time_is_counted_once_where_batches_overlap():
+    # What a sweep reports as its time in the compiled batches: with groups on two threads,
+    # the sum of their walls would exceed the sweep's own time (a negative "serial share").
+    busy0 = simulator.compiled_busy_seconds()
+    t0 = time.perf_counter()
+    a, b = simulator._CompiledBusy(), simulator._CompiledBusy()
+    a.__enter__()
+    time.sleep(0.02)
+    b.__enter__()          # a second batch starts while the first runs
+    t_b = time.perf_counter()
+    time.sleep(0.02)
+    a.__exit__(None, None, None)
+    t_a = time.perf_counter()
+    time.sleep(0.02)
+    b.__exit__(None, None, None)
+    span = time.perf_counter() - t0
+    busy = simulator.compiled_busy_seconds() - busy0
+    own_a, own_b = t_a - t0, span - (t_b - t0)
+    assert busy <= span + 1e-6 and busy > span - 2e-3
+    assert busy < own_a + own_b - 0.015   # the 20 ms of overlap counted once

@@ -37,6 +37,10 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="also time an N-case Example 1 sweep, embedded pool and a 2-worker dask "
                         "LocalCluster (target: 10000 cases in 20 s on the embedded pool; "
                         "other sizes are scaled)")
+    p.add_argument("--sweep-file", type=_args.path, default=None, metavar="FILE",
+                   help="time --sweep N on this sweep file instead of "
+                        "analysis/sweeps/example1_seeds.toml (e.g. example1_drawn_gains.toml: "
+                        "one configuration per case); the target is then not judged")
 
 
 @contextlib.contextmanager
@@ -75,6 +79,12 @@ def run(args: argparse.Namespace) -> int:
                                f"control periods ({2 * dt:g} s)")
     if args.jitcdde_horizon > 0:
         _args.horizon("--jitcdde-horizon", args.jitcdde_horizon, dt)
+    if args.sweep_file is not None:
+        from fvsafc.experiments.experiment import load_experiment
+
+        if args.sweep == 0:
+            raise _args.UsageError("--sweep-file: times the sweep of --sweep N, which is 0")
+        load_experiment(args.sweep_file)   # a file that is no experiment: refused before any run
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds, jitcdde_horizon=args.jitcdde_horizon)
@@ -84,10 +94,14 @@ def run(args: argparse.Namespace) -> int:
 
         # Its progress lines go to stderr under --json, which prints one JSON object.
         with stdout_to_stderr() if args.json else contextlib.nullcontext():
-            result["sweep"] = bench_sweep(args.sweep)
-        result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
-        if args.sweep != TARGET_CASES:
-            result["notes"].append(f"sweep_10000_s scaled linearly from {args.sweep} cases")
+            result["sweep"] = bench_sweep(args.sweep, file=args.sweep_file)
+        if args.sweep_file is None:
+            result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
+            if args.sweep != TARGET_CASES:
+                result["notes"].append(f"sweep_10000_s scaled linearly from {args.sweep} cases")
+        else:
+            result["notes"].append(f"sweep of {args.sweep_file}: the example1_seeds target is "
+                                   "not judged on another file")
         result["checks"] = check_targets(result)
         result["figures"] = figures_with_targets(result)
     if args.json:

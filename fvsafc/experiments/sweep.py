@@ -39,30 +39,19 @@ import sys
 import time
 import warnings
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import staged_folder, write_json_atomic, write_text_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.common.progress import bar as progress_bar
 from fvsafc.common.progress import enabled as progress_enabled
-from fvsafc.experiments.continuity import check_continuous
-from fvsafc.experiments.experiment import (
-    Experiment,
-    build,
-    initial_weights,
-    load_experiment,
-    n_rules,
-    parse_experiment,
-)
+from fvsafc.experiments.experiment import Experiment, load_experiment
 from fvsafc.experiments.store import (
     STATUS_INVALID,
-    SWEEP_COLUMNS,
     ResultStore,
     StoreBusy,
     StoreEmpty,
@@ -71,16 +60,10 @@ from fvsafc.experiments.store import (
     open_read_only,
     read_rows,
 )
+from fvsafc.experiments.sweep_chunk import ChunkRows, _experiment, run_cases
 from fvsafc.experiments.sweep_figures import summary_figures
-from fvsafc.experiments.sweep_groups import Group, group_cases, invalid_row, split_unrunnable
-from fvsafc.experiments.sweep_reaching import (
-    bound_columns,
-    reaching_columns,
-    reaching_summary,
-    worst_cases_lines,
-)
+from fvsafc.experiments.sweep_reaching import reaching_summary, worst_cases_lines
 from fvsafc.experiments.sweep_units import metric_units, units_info
-from fvsafc.simulation.metrics import METRIC_NAMES
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
 __all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize", "default_store_path"]
@@ -136,92 +119,6 @@ def default_store_path(exp: Experiment) -> Path:
     Path
     """
     return Path(exp.file).with_suffix(".sqlite")
-
-
-# ----------------------------------------------------------------------------- one chunk
-@lru_cache(maxsize=8)
-def _experiment(source: str, file: str) -> Experiment:
-    return parse_experiment(source, file)
-
-
-class ChunkRows(list):
-    """The store rows of a chunk, with ``batch_seconds``: the time in its compiled batches."""
-
-    batch_seconds: float = 0.0
-
-
-def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | None = None
-              ) -> ChunkRows:
-    """Simulate cases of the experiment ``source`` and return one store row per case.
-
-    Parameters
-    ----------
-    source, file : str
-        The experiment's TOML text and file name (parsed again here: the function runs on
-        cluster workers as it runs locally).
-    cases : sequence of (index, seed, params, key)
-    threads : int, optional
-        Threads of the batch, set as numba's thread count (default: its current setting).
-
-    Returns
-    -------
-    ChunkRows
-        Rows for :meth:`fvsafc.experiments.store.ResultStore.commit`: one per case, a case
-        whose configuration is refused (``ParameterError`` while resolving, building or setting
-        up its run) with status :data:`~fvsafc.experiments.store.STATUS_INVALID` and the reason;
-        ``batch_seconds`` is the time spent in the compiled batches.
-    """
-    import numba
-
-    from fvsafc.simulation.simulator import simulate_batch
-
-    exp = _experiment(source, file)
-    if threads is not None:
-        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
-    groups, invalid = group_cases(exp, cases)
-    rows = ChunkRows(invalid)
-    for group in groups:
-        try:
-            b = build(group.cfg)
-            check_continuous(b)   # a swept parameter may move a pole into the run
-            group, refused = split_unrunnable(exp, group, b.plant)
-            rows.extend(refused)
-            if not group.cases:
-                continue
-            s = b.simulation
-            x0 = np.array(group.x0, dtype=float)
-            weights = np.stack([initial_weights(c.seed, b.plant.n_loops, n_rules(b))
-                                for c in group.cases])
-            res = simulate_batch(b.plant, list(b.controllers), x0, weights, s["t_final"],
-                                 dt=s["dt"], substeps=s["substeps"], seed=s["seed"],
-                                 band=s["band"], divergence_bound=s["divergence_bound"])
-        except ParameterError as exc:
-            # The cases of a group share their configuration: refused together.
-            rows.extend(invalid_row(exp, case, exc, drawn)
-                        for case, drawn in zip(group.cases, group.drawn))
-            continue
-        rows.batch_seconds += res.wall_time_s
-        extra = bound_columns(b, x0)   # columns of this group beside the batch's metrics
-        extra.update(reaching_columns(b, x0, weights) if exp.reaching else {})
-        rows.extend(_case_rows(group, res, extra))
-    return rows
-
-
-def _case_rows(group: Group, res, extra: dict[str, np.ndarray]) -> Iterator[dict]:
-    """Store rows of a group's cases from its batch result and its extra columns."""
-    columns = [(m, np.asarray(extra[m] if m in extra else res.values[m], float).tolist())
-               for m in (*METRIC_NAMES, *SWEEP_COLUMNS)]
-    for j, (case, drawn) in enumerate(zip(group.cases, group.drawn)):
-        status = str(res.status[j])
-        failed = status != STATUS_OK
-        row = {"key": case.key, "case_index": case.index, "seed": case.seed,
-               "params": case.params, "drawn": drawn, "status": status,
-               "message": str(res.message[j]) if failed else "",
-               "fail_step": int(res.fail_step[j])}
-        for m, values in columns:
-            # A failed run's metrics stop mid-way: stored as NULL, never as numbers.
-            row[m] = [None] * len(values[j]) if failed else values[j]
-        yield row
 
 
 # ----------------------------------------------------------------------------- the sweep

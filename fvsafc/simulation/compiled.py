@@ -22,6 +22,7 @@ Each module is written to the cache directory once per content
 from __future__ import annotations
 
 import hashlib
+import threading
 from functools import lru_cache, partial
 from pathlib import Path
 
@@ -222,6 +223,9 @@ def _module_key(n_loops: int, coefficients: tuple[str, ...], f: tuple, g: tuple)
 
 
 _MODULES: dict[str, object] = {}
+#: A sweep builds its groups of cases on several threads: one generates a module, the others
+#: wait for it instead of generating it again.
+_MODULE_LOCK = threading.RLock()
 
 
 #: The plant module's callbacks, in the order the loop takes their addresses.
@@ -364,11 +368,12 @@ def loop_module():
         plant's callbacks.
     """
     key = _loop_key()
-    if key not in _MODULES:
-        law_module()  # the loop module imports it: present (regenerated if cleared) and loaded
-        _MODULES[key] = _indexed_module(loader.cache_dir() / f"index_{key}.txt", "loop",
-                                        loop_source, "generating the closed loop")
-    return _MODULES[key]
+    with _MODULE_LOCK:
+        if key not in _MODULES:
+            law_module()  # the loop module imports it: present (regenerated if cleared), loaded
+            _MODULES[key] = _indexed_module(loader.cache_dir() / f"index_{key}.txt", "loop",
+                                            loop_source, "generating the closed loop")
+        return _MODULES[key]
 
 
 def plant_module(plant: Plant) -> PlantLoop:
@@ -388,9 +393,10 @@ def plant_module(plant: Plant) -> PlantLoop:
         Its ``run`` is :mod:`fvsafc.simulation.loop_template`'s on this plant.
     """
     key = _plant_key(plant)
-    if key not in _MODULES:
-        plant_mod = _indexed_module(
-            loader.cache_dir() / f"index_{key}.txt", "plant", lambda: plant_source(plant),
-            f"generating the plant functions of {plant.name} from its derivation")
-        _MODULES[key] = PlantLoop(plant_mod, loop_module())
-    return _MODULES[key]
+    with _MODULE_LOCK:
+        if key not in _MODULES:
+            plant_mod = _indexed_module(
+                loader.cache_dir() / f"index_{key}.txt", "plant", lambda: plant_source(plant),
+                f"generating the plant functions of {plant.name} from its derivation")
+            _MODULES[key] = PlantLoop(plant_mod, loop_module())
+        return _MODULES[key]

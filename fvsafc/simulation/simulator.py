@@ -22,6 +22,7 @@ The pieces live in :mod:`fvsafc.simulation.result` (statuses, exceptions, result
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -121,7 +122,7 @@ def _first_record_within(rec_s: np.ndarray, rec_k: np.ndarray, n_rec: np.ndarray
 
 
 _POOL: tuple[int, int, ThreadPoolExecutor] | None = None
-_POOL_LOCK = threading.Lock()
+_POOL_LOCK = threading.Lock()   # also guards _BUSY
 
 
 def _thread_pool(n_threads: int) -> ThreadPoolExecutor:
@@ -139,6 +140,42 @@ def _thread_pool(n_threads: int) -> ThreadPoolExecutor:
             _POOL = (os.getpid(), n_threads,
                      ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="fvsafc-batch"))
         return _POOL[2]
+
+
+_BUSY = {"active": 0, "since": 0.0, "seconds": 0.0}
+
+
+class _CompiledBusy:
+    """Counts the wall time during which at least one batch of this process is in its
+    compiled runs, whatever the number of threads running batches at once."""
+
+    def __enter__(self) -> None:
+        with _POOL_LOCK:
+            if _BUSY["active"] == 0:
+                _BUSY["since"] = time.perf_counter()
+            _BUSY["active"] += 1
+
+    def __exit__(self, *exc) -> None:
+        with _POOL_LOCK:
+            _BUSY["active"] -= 1
+            if _BUSY["active"] == 0:
+                _BUSY["seconds"] += time.perf_counter() - _BUSY["since"]
+
+
+def compiled_busy_seconds() -> float:
+    """Wall time (s) this process has spent with a batch in its compiled runs, so far.
+
+    The difference over a piece of work is the wall time of that work inside the compiled
+    loop, counted once where batches on several threads overlap (a sweep's groups of cases,
+    :mod:`fvsafc.experiments.sweep_chunk`).
+
+    Returns
+    -------
+    float
+    """
+    with _POOL_LOCK:
+        extra = time.perf_counter() - _BUSY["since"] if _BUSY["active"] else 0.0
+        return _BUSY["seconds"] + extra
 
 
 def _valid_samples(code: int, fail: np.ndarray) -> int:
@@ -390,7 +427,7 @@ def simulate_batch(
     mod = plant_module(plant)
     B = x0.shape[0]
 
-    def run(X0, V0, n_run, layer, stop_in_layer, n_records=0):
+    def run(X0, V0, n_run, layer, stop_in_layer, n_records=0, timed=True):
         b = X0.shape[0]
         met = new_streams((b, n_loops))
         fail = np.full((b, 4), -1, np.int64)
@@ -404,11 +441,12 @@ def simulate_batch(
                      divergence_bound=divergence_bound)
 
         start = time.perf_counter()
-        if b == 1:
-            case(0)
-        else:
-            # The compiled run releases the GIL: one case per call, on all threads.
-            list(_thread_pool(get_num_threads()).map(case, range(b)))
+        with _CompiledBusy() if timed else contextlib.nullcontext():
+            if b == 1:
+                case(0)
+            else:
+                # The compiled run releases the GIL: one case per call, on all threads.
+                list(_thread_pool(get_num_threads()).map(case, range(b)))
         return met, fail, fail_value, (rec_s, rec_k, n_rec), time.perf_counter() - start
 
     # The layer each loop's reaching time uses when it does not depend on the run.
@@ -423,7 +461,7 @@ def simulate_batch(
         # as simulate does, with a zero-step case of the same types.
         with activity(_loading_message(mod, plant)):
             run(x0[:1], weights[:1], np.zeros(1, np.int64),
-                np.ascontiguousarray(layer0[None]), False, n_records)
+                np.ascontiguousarray(layer0[None]), False, n_records, timed=False)
     parts = []
     for a in range(0, B, chunk):
         rows = slice(a, min(a + chunk, B))
