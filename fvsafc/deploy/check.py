@@ -36,7 +36,7 @@ __all__ = ["Deployment", "deployment", "check", "check_size", "verdict", "TOLERA
            "SENSITIVITY_FACTOR", "VERDICTS", "COMPARED"]
 
 #: Largest deviation of u, s and ||v|| of the double build, relative to the largest |value| of
-#: the simulator's trace: round-off level.
+#: the simulator's trace, loop by loop (:func:`_deviation`): round-off level.
 TOLERANCE = 1e-9
 
 #: How many times the simulator's own movement under a last-bit change of its initial weights
@@ -131,12 +131,26 @@ def deployment(target: str | Experiment) -> Deployment:
 
 
 def _deviation(sim: np.ndarray, c: np.ndarray) -> dict:
+    """The largest deviation of ``c`` from ``sim``, relative column by column.
+
+    Each column (a loop's u, s or ||v||, one state) is judged against its own largest |value|:
+    loops in other units or of other sizes (a cart in m beside a wheel in deg) must not lend
+    their scale to a loop whose values are small. The worst column's ``max_abs`` and ``scale``
+    are returned with it (``column``, 0-based), so that ``relative = max_abs / scale``.
+    """
     n = min(len(sim), len(c))
-    diff = np.abs(np.asarray(c[:n], float) - sim[:n])
-    worst = float(np.max(diff)) if diff.size else 0.0
-    scale = float(np.max(np.abs(sim[:n]))) if diff.size else 0.0
-    return {"max_abs": worst, "scale": scale,
-            "relative": worst / scale if scale > 0 else worst}
+    if n == 0 or np.size(sim) == 0:
+        return {"max_abs": 0.0, "scale": 0.0, "relative": 0.0, "column": 0}
+    sim_n = np.asarray(sim[:n], float).reshape(n, -1)
+    diff = np.abs(np.asarray(c[:n], float).reshape(n, -1) - sim_n)
+    worst = np.max(diff, axis=0)            # NaN propagates: a NaN column is the worst
+    scale = np.max(np.abs(sim_n), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.where(scale > 0, worst / np.where(scale > 0, scale, 1.0), worst)
+    nan = np.flatnonzero(np.isnan(relative))
+    k = int(nan[0]) if nan.size else int(np.argmax(relative))
+    return {"max_abs": float(worst[k]), "scale": float(scale[k]),
+            "relative": float(relative[k]), "column": k}
 
 
 def _first_nonfinite(u: np.ndarray) -> int | None:
