@@ -115,11 +115,13 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Unit of each output q_i (\"m\", \"rad\"), for figures, tables and saved traces: "
            "q_i' is in unit/s, u_i in unit/s^2. Not given: nothing is labelled with a unit. "
            "A label only: not part of a store's fingerprint."),
-    KeyDoc("plant.variation", "amplitude", "number", ">= 0", 0.5,
+    KeyDoc("plant.variation", "amplitude", "number", "[0, 1)", 0.5,
            "Relative amplitude a of the variation.", low=0.0),
-    KeyDoc("plant.variation", "cutoff_hz", "number", "> 0", 1.0,
+    KeyDoc("plant.variation", "cutoff_hz", "number", "> 0, below the Nyquist rate 0.5/dt", 1.0,
            "Cut-off frequency of the filtered noise r(t), Hz.", low=0.0, strict=True),
-    KeyDoc("plant.variation", "order", "integer", ">= 1", 2, "Order of its filter.", low=1),
+    KeyDoc("plant.variation", "order", "integer", ">= 1", 2,
+           "Order of its filter (one that double precision cannot design, or whose output "
+           "underflows over the run, is refused).", low=1),
     KeyDoc("plant.noise", "low", "number", "any", 0.0, "Lower end of the uniform noise."),
     KeyDoc("plant.noise", "high", "number", "any", 0.5, "Upper end of the uniform noise."),
     KeyDoc("plant.noise", "start", "number", "any", 3.0, "Time (s) the noise starts."),

@@ -165,6 +165,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
                                                           "controller"), config["plant"])
     config["simulation"] = _parse_simulation(ck, ck.table(raw.get("simulation", {}),
                                                           "simulation"))
+    _check_variation(ck, built, config["simulation"])
     # Build once: out-of-range gains and bad expressions fail here, before any sweep runs.
     build_checked(ck, config, "")
     check_parameters_used(ck, raw["plant"].get("parameters", {}), config)
@@ -286,6 +287,10 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
             "cutoff_hz": ck.number(v.get("cutoff_hz", 1.0), "plant.variation.cutoff_hz",
                                    low=0.0, strict_low=True),
             "order": ck.integer(v.get("order", 2), "plant.variation.order", low=1)}
+        if not out["variation"]["amplitude"] < 1:
+            raise ck.fail("plant.variation.amplitude",
+                          "must be < 1 (every coefficient times 1 + a r(t), |r| <= 1, keeps its "
+                          f"sign), got {out['variation']['amplitude']:g}")
     if "noise" in t:
         v = ck.table(t["noise"], "plant.noise")
         ck.keys(v, "plant.noise")
@@ -408,6 +413,21 @@ def _gain(ck: _Checker, name: str, value, key: str, spec: ControllerSpec,
     if name in spec.gains.integer:
         return ck.integer(value, key)
     return ck.number(value, key)
+
+
+def _check_variation(ck: _Checker, plant, sim: dict) -> None:
+    """The coefficient variation's filter at the run's control period, as a run designs it:
+    cut-off below the Nyquist rate, a filter of this order that double precision can design and
+    whose output over the run does not underflow (``CoefficientVariation.problem``)."""
+    variation = getattr(plant, "variation", None)
+    if variation is None:
+        return
+    n_steps = int(round(sim["t_final"] / sim["dt"]))
+    problem = variation.problem(n_steps, sim["dt"])
+    if problem:
+        if problem.startswith("cutoff_hz "):
+            raise ck.fail("plant.variation.cutoff_hz", problem[len("cutoff_hz "):])
+        raise ck.fail("plant.variation.order", problem)
 
 
 def _parse_simulation(ck: _Checker, t: dict) -> dict:

@@ -164,22 +164,78 @@ class CoefficientVariation:
         Raises
         ------
         ParameterError
-            If ``cutoff_hz`` is not below the Nyquist rate.
+            If ``cutoff_hz`` is not below the Nyquist rate, the filter cannot be designed at
+            this order, or its output over the run is 0 or not finite (it underflows).
         """
         from scipy import signal
 
         nominal = np.asarray(nominal, dtype=float)
         if nominal.size == 0 or self.amplitude == 0:
             return np.tile(nominal, (n_steps, 1))
-        nyquist = 0.5 / dt
-        if self.cutoff_hz >= nyquist:
-            raise ParameterError(f"cutoff_hz must be below the Nyquist rate {nyquist:g} Hz, "
-                                 f"got {self.cutoff_hz}")
-        sos = signal.butter(self.order, self.cutoff_hz / nyquist, output="sos")
+        sos = self._filter(dt)
         white = rng.uniform(-1.0, 1.0, size=(n_steps, nominal.size))
         low = signal.sosfilt(sos, white, axis=0)
-        low /= np.max(np.abs(low), axis=0, keepdims=True)
+        peak = np.max(np.abs(low), axis=0, keepdims=True)
+        if not (np.all(np.isfinite(peak)) and np.all(peak > 0)):
+            raise ParameterError(self._degenerate(n_steps, dt))
+        low /= peak
         return nominal * (1.0 + self.amplitude * low)
+
+    def _filter(self, dt: float) -> np.ndarray:
+        """The Butterworth filter's second-order sections at the control period ``dt``.
+
+        Raises
+        ------
+        ParameterError
+            If ``cutoff_hz`` is not below the Nyquist rate, or the filter of this order
+            cannot be designed in double precision (non-finite sections).
+        """
+        from scipy import signal
+
+        nyquist = 0.5 / dt
+        if self.cutoff_hz >= nyquist:
+            raise ParameterError(f"cutoff_hz must be below the Nyquist rate 0.5/dt = "
+                                 f"{nyquist:g} Hz of the control period dt = {dt:g} s, "
+                                 f"got {self.cutoff_hz:g}")
+        with np.errstate(all="ignore"):
+            try:
+                sos = signal.butter(self.order, self.cutoff_hz / nyquist, output="sos")
+            except (OverflowError, ValueError, FloatingPointError, ZeroDivisionError):
+                sos = None
+        if sos is None or not np.all(np.isfinite(sos)):
+            raise ParameterError(f"order {self.order} at cut-off {self.cutoff_hz:g} Hz: the "
+                                 "Butterworth filter of the coefficient variation cannot be "
+                                 "designed in double precision; lower the order")
+        return sos
+
+    def _degenerate(self, n_steps: int, dt: float) -> str:
+        return (f"order {self.order} at cut-off {self.cutoff_hz:g} Hz: the filtered noise of "
+                f"the coefficient variation is 0 or not finite over the run's {n_steps} "
+                f"control periods of {dt:g} s (the filter's output underflows); lower the "
+                "order")
+
+    def problem(self, n_steps: int, dt: float) -> str | None:
+        """Why :meth:`table` would refuse this variation on a run of ``n_steps`` periods of
+        ``dt``, or None: the check a file makes when it is read, with a probe of the noise.
+
+        Parameters
+        ----------
+        n_steps : int
+            Control steps of the run.
+        dt : float
+            Control period (s).
+
+        Returns
+        -------
+        str or None
+        """
+        if self.amplitude == 0:
+            return None
+        try:
+            self.table(np.ones(1), max(int(n_steps), 1), dt, np.random.default_rng(0))
+        except ParameterError as exc:
+            return str(exc)
+        return None
 
 
 @dataclass(frozen=True)

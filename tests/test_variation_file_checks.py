@@ -1,0 +1,79 @@
+"""``[plant.variation]`` is checked when the file is read, as a run would design its filter:
+a cut-off at or above the Nyquist rate of the file's dt, an order double precision cannot
+design (scipy overflows) or whose output underflows to 0 over the run (the peak normalisation
+then gives NaN coefficients), and an amplitude of 1 or more are refused naming the key, never
+a traceback or a run that 'diverges' at its first step with x = nan."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.experiment import ExperimentError, parse_experiment
+from fvsafc.model.plant import CoefficientVariation
+
+BASE = """
+[plant]
+loops = 1
+f = ["-k*x1 - 0.2*x1dot"]
+g = ["0.1*x1_tau"]
+tau = ["0.2"]
+x0 = [0.2, 0.0]
+
+[plant.parameters]
+k = 2.0
+
+[plant.variation]
+{variation}
+
+[controller]
+reference = ["0.1*sin(t)"]
+sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.4
+mu2 = 1.3
+k1 = 150
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+
+[simulation]
+t_final = 3.0
+"""
+
+
+@pytest.mark.parametrize("variation,key,words", [
+    ("cutoff_hz = 1e6", "plant.variation.cutoff_hz", "Nyquist rate 0.5/dt = 500 Hz"),
+    ("cutoff_hz = 500.0", "plant.variation.cutoff_hz", "Nyquist rate 0.5/dt = 500 Hz"),
+    ("order = 1000\ncutoff_hz = 2.0", "plant.variation.order", "cannot be designed"),
+    ("order = 400\ncutoff_hz = 450.0", "plant.variation.order", "cannot be designed"),
+    ("order = 150\ncutoff_hz = 2.0", "plant.variation.order", "underflows"),
+    ("amplitude = 1.5", "plant.variation.amplitude", "must be < 1"),
+    ("amplitude = 1.0", "plant.variation.amplitude", "must be < 1"),
+])
+def test_a_variation_no_run_could_use_is_refused_naming_the_key(variation, key, words):
+    with pytest.raises(ExperimentError) as err:
+        parse_experiment(BASE.format(variation=variation), "v.toml")
+    message = str(err.value)
+    assert f"v.toml: {key}: " in message and words in message
+    assert "\n" not in message
+
+
+@pytest.mark.parametrize("variation", ["order = 2\ncutoff_hz = 2.0", "order = 40",
+                                       "amplitude = 0.0\norder = 1000"])
+def test_usable_variations_are_kept(variation):
+    exp = parse_experiment(BASE.format(variation=variation), "v.toml")
+    assert exp.config["plant"]["variation"]
+
+
+def test_the_table_raises_a_parameter_error_not_scipys_overflow():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ParameterError, match="cannot be designed"):
+        CoefficientVariation(0.3, 450.0, 400).table(np.ones(2), 100, 1e-3, rng)
+    with pytest.raises(ParameterError, match="underflows"):
+        CoefficientVariation(0.3, 2.0, 150).table(np.ones(2), 3000, 1e-3, rng)
+    table = CoefficientVariation(0.3, 2.0, 2).table(np.ones(2), 3000, 1e-3, rng)
+    assert np.all(np.isfinite(table)) and np.isclose(np.max(np.abs(table - 1.0)), 0.3)
