@@ -101,18 +101,24 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
     from fvsafc.common.errors import ParameterError
     from fvsafc.simulation.simulator import SimulationDiverged
 
+    written: dict = {}
     try:
         res = make_run()
         if not res.success:
             # The traces up to the failure are what a user needs to see why: written as
             # asked for, then the failure is reported.
-            _write_partial(res, extra or {})
+            written = _write_partial(res, extra or {})
             res.raise_for_status()
     except SimulationDiverged as exc:
         if json_out:
+            # What ran (the keys a successful run prints before its metrics), then the
+            # failure as a SimResult states it (success, status, message) and where.
             culprit = {"function": exc.function, "at": exc.at} if exc.function else {}
-            print(json.dumps({"diverged": True, "error": str(exc), "time": exc.time,
-                              "loop": exc.loop + 1, "state": exc.state, **culprit}))
+            out = {k: v for k, v in (extra or {}).items() if not k.startswith("_")}
+            out.update({"diverged": True, "success": False, "status": exc.status,
+                        "message": str(exc), "error": str(exc), "time": exc.time,
+                        "loop": exc.loop + 1, "state": exc.state, **culprit, **written})
+            print(json.dumps(out))
         else:
             print(f"fvsafc simulate: {exc}", file=sys.stderr)
         return 1
@@ -241,19 +247,30 @@ def metrics_table(m, delta, units, t_end: float | None = None, *, laws=None) -> 
     return lines
 
 
-def _write_partial(res, extra: dict) -> None:
-    """Figures and the saved traces of a failed run, up to its failure (on stderr)."""
+def _write_partial(res, extra: dict) -> dict:
+    """Figures and the saved traces of a failed run, up to its failure (named on stderr).
+
+    Returns
+    -------
+    dict
+        ``plots`` (the figures' paths) and ``saved`` (the file's), as the JSON of a
+        successful run names them; empty when the run failed at its first step.
+    """
+    written: dict = {}
     if res.t.size < 2:
-        return    # failed at its first step: nothing to draw
+        return written    # failed at its first step: nothing to draw
     if extra.get("_plot_dir"):
         from fvsafc.simulation.plots import plot_run
 
-        for path in plot_run(res, extra["_plot_dir"], prefix=extra.get("_prefix", ""),
-                             fmt=extra.get("_format", "png")):
+        written["plots"] = [str(p) for p in plot_run(
+            res, extra["_plot_dir"], prefix=extra.get("_prefix", ""),
+            fmt=extra.get("_format", "png"))]
+        for path in written["plots"]:
             print(f"wrote {path} (up to the failure)", file=sys.stderr)
     if extra.get("_save"):
-        print(f"wrote {_save(res, extra['_save'], extra.get('_harness'))} (up to the failure)",
-              file=sys.stderr)
+        written["saved"] = str(_save(res, extra["_save"], extra.get("_harness")))
+        print(f"wrote {written['saved']} (up to the failure)", file=sys.stderr)
+    return written
 
 
 def _save(res, path: str, harness: Callable | None) -> os.PathLike:

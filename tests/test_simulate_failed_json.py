@@ -1,0 +1,57 @@
+"""``fvsafc simulate FILE --json`` of a run that fails prints the keys a SimResult states a
+failure with (success, status, message) beside what ran (experiment, file, loops, t_final)
+and the files it wrote up to the failure, as a successful run's JSON names them: a script
+reads one schema, not a second one for failures."""
+
+from __future__ import annotations
+
+import json
+
+from fvsafc.cli import main
+
+#: f becomes -inf at t = 0.5 s (log(0)): the run fails there, after 500 steps.
+TEXT = """
+[experiment]
+name = "fails"
+
+[plant]
+loops = 1
+f = ["-2*x1 - 0.2*x1dot + log(0.5 - t)"]
+g = ["0.1*x1_tau"]
+tau = ["0.2"]
+x0 = [0.2, 0.0]
+
+[controller]
+reference = ["0.1*sin(t)"]
+sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.4
+mu2 = 1.3
+k1 = 150
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+
+[simulation]
+t_final = 1.0
+"""
+
+
+def test_a_failed_run_prints_the_results_schema(tmp_path, capsys):
+    path = tmp_path / "fails.toml"
+    path.write_text(TEXT, encoding="utf-8")
+    saved = tmp_path / "run.csv"
+    rc = main(["simulate", str(path), "--json", "--save", str(saved),
+               "--plot", str(tmp_path / "figs")])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1
+    assert out["success"] is False and out["status"] == "diverged"
+    assert out["message"] == out["error"] and "t = 0.5000 s" in out["message"]
+    assert out["diverged"] is True and out["loop"] == 1 and out["time"] == 0.5
+    assert out["experiment"] == "fails" and out["t_final"] == 1.0 and len(out["loops"]) == 1
+    assert out["saved"] == str(saved) and saved.exists()
+    assert len(out["plots"]) == 4 and all((tmp_path / "figs").joinpath(p.rsplit("/", 1)[-1])
+                                         .exists() for p in out["plots"])
+    assert not any(key.startswith("_") for key in out)
