@@ -140,6 +140,11 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
         Naming the file, the key and the reason.
     """
     ck = _Checker(file)
+    if text.startswith("\ufeff"):
+        # tomllib reports "Invalid statement (at line 1, column 1)", of a character no editor shows.
+        raise ExperimentError(f"{file}: not valid TOML: it starts with a byte-order mark "
+                              "(U+FEFF, written by some Windows editors); save it as UTF-8 "
+                              "without BOM")
     try:
         raw = tomllib.loads(text)
     except ValueError as exc:  # TOMLDecodeError, and an integer beyond Python's digit limit
