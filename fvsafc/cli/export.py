@@ -73,7 +73,8 @@ def _stopped(c: dict) -> str:
 
 def _report(c: dict, dt: float) -> None:
     print(f"C controller against the simulator, {c['t_final']:g} s ({c['steps']} steps at "
-          f"dt = {dt:g} s); largest deviation relative to the largest |value| of each trace, loop by loop:")
+          f"dt = {dt:g} s); largest deviation relative to the largest |value| of each "
+          "trace, loop by loop:")
     print(f"{'run':<20} " + " ".join(f"{h:>9}" for h in ("u", "s", "||v||", "fhat", "ghat", "x"))
           + f" {'ns/step':>8}")
     for build in ("double", "float"):

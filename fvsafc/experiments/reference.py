@@ -170,7 +170,8 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
     KeyDoc("simulation", "weights_seed", "integer", "[0, 2^63)", Said("simulation.seed"),
            "Seed of the U[0, 1] initial fuzzy weights.", low=0),
     KeyDoc("simulation", "divergence_bound", "number", "> 0", _S["divergence_bound"],
-           "A state beyond it stops the run as diverged (naming time, loop and state).",
+           "A state beyond it stops the run as diverged (naming time, loop and state; for a "
+           "state that is not finite, the loop's f or g that produced it and the stage time).",
            low=0.0, strict=True),
     KeyDoc("sweep", "seeds", "integer or table", ">= 1, or {start, count}",
            Said("simulation.weights_seed"),
