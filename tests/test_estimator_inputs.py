@@ -227,6 +227,22 @@ def test_the_warning_threshold_is_on_the_rule_count(tmp_path, capsys):
     assert "4,096 rules per estimator (4^6)" in err and "(16 rules per estimator" in err
 
 
+def test_a_loop_basis_over_the_threshold_is_told_to_use_fewer_sets(tmp_path, capsys):
+    # One loop of 60 sets: 3,600 rules on its own two states. The warning told the user to
+    # set basis = "loop", which gives the same 3,600.
+    from conftest import one_loop_file
+
+    centres = ", ".join(f"{-3 + 0.1 * j:.1f}" for j in range(60))
+    text = one_loop_file().replace("[controller]", f"[controller]\ncentres = [{centres}]")
+    path = tmp_path / "many.toml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "3,600 rules per estimator (60^2)" in err and 'basis = "loop"' not in err
+    # 44^2 = 1,936 <= 2,000 < 45^2 = 2,025.
+    assert "at most 44 on 2 inputs stay within 2,000 rules" in err
+
+
 @pytest.mark.parametrize("loops,rules", [(1, 9), (2, 81), (4, 9), (4, 6561), (4, 65_536),
                                          (2, 2_560_000)])
 def test_the_expected_time_stays_under_the_ceiling_that_refuses_runs(loops, rules):

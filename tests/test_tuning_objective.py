@@ -172,6 +172,9 @@ def test_the_file_s_weights_reach_the_study():
     ("weights = [1.0, -2]", r"tuning.weights\[1\]: must be > 0, got -2"),
     ("weights = [1.0, nan]", r"tuning.weights\[1\]: must be finite"),
     ("weights = [1.0, 'a']", r"tuning.weights\[1\]: must be a number"),
+    # Subnormal once multiplied by an RMS: J lost its digits and the tuned gains moved.
+    ("weights = [1e-320, 1.0]", r"tuning.weights\[0\]: must lie in \[1e-100, 1e\+100\].*1e-320"),
+    ("weights = [1.0, 1e101]", r"tuning.weights\[1\]: must lie in .*got 1e\+101"),
     ("weight = [1.0, 1.0]", r"tuning: unknown key\(s\) \['weight'\]"),
     ("", "tuning.weights: missing"),
 ])

@@ -11,6 +11,8 @@ warning printed once when a file is loaded (:func:`fvsafc.cli._args.experiment_f
 
 from __future__ import annotations
 
+import math
+
 __all__ = ["RULE_WARNING", "rule_cost", "rule_warning", "cost_line", "describe_inputs"]
 
 #: Rules per estimator above which loading a file warns. The rest of a loop's control step
@@ -169,8 +171,14 @@ def rule_warning(plant, controllers, *, n_steps: int, substeps: int, dt: float,
     what = (f"the full-state basis has {rules:,} rules per estimator ({m}^{k})"
             if cost["basis"] == "full" else f"the basis has {rules:,} rules per estimator "
                                             f"({m}^{k})")
-    fix = (f'set basis = "loop" in [controller] ({loop_rules} rules per estimator, each loop '
-           f"its own states; ~{loop_s:.2g} s)")
+    if loop_rules < rules:
+        fix = (f'set basis = "loop" in [controller] ({loop_rules} rules per estimator, each '
+               f"loop its own states; ~{loop_s:.2g} s)")
+    else:
+        # Already a basis on the loop's own states: only fewer sets per input reduce it.
+        m_max = max(1, int(math.floor(RULE_WARNING ** (1.0 / k) + 1e-9)))
+        fix = (f"give fewer fuzzy sets per input (controller.centres: at most {m_max} "
+               f"on {k} inputs stay within {RULE_WARNING:,} rules)")
     return (f"fvsafc: warning: {where}: {what}, {cost['weights']:,} weights in all, expected "
             f"~{cost['expected_seconds']:.2g} s per {n_steps * dt:g}-s run (over "
             f"{RULE_WARNING:,} rules); {fix}")

@@ -477,7 +477,7 @@ def parse_tuning(ck: Checker, table, loops: int) -> dict | None:
     Returns
     -------
     dict or None
-        ``{"weights": [...]}`` (finite, > 0, in 1/unit of each loop), or None.
+        ``{"weights": [...]}`` (in :data:`WEIGHT_RANGE`, in 1/unit of each loop), or None.
     """
     if table is None:
         return None
@@ -489,7 +489,18 @@ def parse_tuning(ck: Checker, table, loops: int) -> dict | None:
     weights = ck.numbers(table["weights"], "tuning.weights", loops)
     for i, w in enumerate(weights):
         ck.number(w, f"tuning.weights[{i}]", low=0.0, strict_low=True)
+        if not WEIGHT_RANGE[0] <= w <= WEIGHT_RANGE[1]:
+            # 1e-320 RMS-weighted is subnormal: J lost its digits and the tuned gains moved,
+            # where any common factor in this range leaves them as they are.
+            raise ck.fail(f"tuning.weights[{i}]",
+                          f"must lie in [{WEIGHT_RANGE[0]:g}, {WEIGHT_RANGE[1]:g}] (only the "
+                          f"weights' ratios matter; beyond, w_i RMS_i loses its digits or "
+                          f"overflows), got {w!r}")
     return {"weights": weights}
+
+
+#: The range of a ``[tuning]`` weight: w_i RMS_i stays a normal double for RMS in any unit.
+WEIGHT_RANGE = (1e-100, 1e100)
 
 
 #: Instants of the delays' pole check made before the memory ceiling (which bounds the grid).

@@ -201,7 +201,7 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Where the worst case is saved as a runnable experiment file."),
     KeyDoc("falsify", "bounds", "table", "\"path\" = [lo, hi], lo < hi, hi - lo finite", REQUIRED,
            "The search box (paths below)."),
-    KeyDoc("tuning", "weights", "array of numbers", "one per loop, finite, > 0",
+    KeyDoc("tuning", "weights", "array of numbers", "one per loop, in [1e-100, 1e100]",
            Said("1 per loop with one unit; 1/RMS_i of FVSAFC's budget run otherwise"),
            "Weights w_i (in 1/unit of loop i) of the objective J = sum_i w_i RMS_i (38) that "
            "tunes the baselines and ranks the controllers (compare, report; docs/tuning.md). "
