@@ -89,3 +89,41 @@ def test_the_message_writes_the_expression_as_the_file_does():
         parse_experiment(_file(d="step(t - 0.5)/(t - 1.50025)*w"), "p.toml")
     assert "plant.d[0]: 3*step(t - 0.5)/(t - 1.50025) is not continuous at t = 1.50025 s" \
         in str(info.value)
+
+
+@pytest.mark.parametrize("f, g, key, part, at", [
+    # A pole of time alone in f or g breaks the plant whatever the state.
+    ("-2*x1 - 0.5*x1dot + 0.1*tan(t)", "0.2*tanh(x1_tau)", "plant.f[0]", "tan(t)", math.pi / 2),
+    ("-2*x1 - 0.5*x1dot", "0.2*x1_tau/(t - 1.50025)", "plant.g[0]", "(t - 1.50025)", 1.50025),
+    ("-2*x1 - 0.01*x1dot/(sin(t) - 0.5)", "0.2*tanh(x1_tau)", "plant.f[0]", "sin(t)",
+     math.pi / 6),
+])
+def test_a_pole_of_time_alone_in_f_or_g_is_refused(f, g, key, part, at):
+    text = one_loop_file(f=f).replace('g = ["0.2*tanh(x1_tau)"]', f'g = ["{g}"]')
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(text, "fg.toml")
+    msg = str(info.value)
+    assert msg.startswith(f"fg.toml: {key}: its part ") and part in msg.split(" is not")[0]
+    assert float(msg.split("at t = ")[1].split(" s")[0]) == pytest.approx(at, abs=5e-4)
+
+
+@pytest.mark.parametrize("f", [
+    "-2*x1 - 0.5*x1dot + 0.3*sin(5*t)",        # continuous parts of time
+    "-2*x1 - 0.5*x1dot + 0.01/(x1 - t - 9)",   # a pole that moves with the state: the run's
+    "-2*x1 - 0.5*x1dot + 0.1/(t - 5)",         # a pole after the run [0, 3]
+])
+def test_f_without_a_pole_of_time_alone_in_the_run_passes(f):
+    parse_experiment(one_loop_file(f=f), "fg.toml")
+
+
+def test_the_parts_of_time_alone():
+    from fvsafc.experiments.continuity import time_parts
+    from fvsafc.model.plant import delayed, state
+
+    x1, x1dot = state(1)
+    x1_tau = delayed(1)[0]
+    assert time_parts(-x1 + sp.tan(t)) == [sp.tan(t)]
+    assert time_parts(x1dot / (t - 1)) == [1 / (t - 1)]
+    assert set(time_parts(x1_tau * sp.sin(t) + sp.cos(t) * x1)) == {sp.sin(t), sp.cos(t)}
+    assert time_parts(1 / (x1 - t)) == [-t]   # the pole moves with x1: only -t is of time
+    assert time_parts(x1 ** 2 + x1dot) == []

@@ -1,4 +1,5 @@
-"""Breaks of a delay, disturbance or reference between the instants of a run's grid.
+"""Breaks of a delay, disturbance, reference (or a part of f or g of time alone) between the
+instants of a run's grid.
 
 A pole between two instants (``tan(t)`` at pi/2, ``1/(cos 3t + 1/2)``) is finite at every
 instant, so the grid check of :func:`fvsafc.experiments.file_checks.check_time_functions`
@@ -33,7 +34,7 @@ from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.setup import control_grid
 from fvsafc.simulation.time_functions import on_grid, time_function
 
-__all__ = ["first_break", "continuity_problem", "check_continuous", "SYMPY_SECONDS"]
+__all__ = ["first_break", "time_parts", "continuity_problem", "check_continuous", "SYMPY_SECONDS"]
 
 #: Time sympy's ``continuous_domain`` may take on one expression (s), in the main thread.
 SYMPY_SECONDS = 1.0
@@ -233,10 +234,40 @@ def _shown(expr: sp.Expr) -> str:
         return str(expr)
 
 
+def time_parts(expr: sp.Expr) -> list[sp.Expr]:
+    """The largest parts of ``expr`` that depend on time alone, in a stable order.
+
+    ``-x1 + tan(t)`` gives ``[tan(t)]`` and ``x1/(t - 1.5)`` gives ``[1/(t - 1.5)]``: a break
+    of such a part in the run is a break of the plant's f or g whatever the state. A pole that
+    moves with the state (``1/(x1 - t)``) is no part of time alone and is left to the run.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        An expression of the state, the delayed state and ``t``.
+
+    Returns
+    -------
+    list of sympy.Expr
+    """
+    if t_sym not in expr.free_symbols:
+        return []
+    if expr.free_symbols == {t_sym}:
+        return [expr]
+    found: list[sp.Expr] = []
+    for arg in expr.args:
+        found.extend(part for part in time_parts(arg) if part not in found)
+    return found
+
+
 def continuity_problem(built, t_final: float, n_times: int, solve: bool = True,
-                       keys: tuple[str, ...] = ("plant.tau", "plant.d", "controller.reference")
+                       keys: tuple[str, ...] = ("plant.f", "plant.g", "plant.tau", "plant.d",
+                                                "controller.reference")
                        ) -> tuple[str, str] | None:
-    """The first delay, disturbance or reference (in file order) with a break in the run.
+    """The first f, g, delay, disturbance or reference (in file order) with a break in the run.
+
+    For f and g, the parts of time alone (:func:`time_parts`): ``f = -x1 + tan(t)`` breaks at
+    pi/2 for any state.
 
     Parameters
     ----------
@@ -249,29 +280,35 @@ def continuity_problem(built, t_final: float, n_times: int, solve: bool = True,
     solve : bool, optional
         As in :func:`first_break`.
     keys : tuple of str, optional
-        The entries checked (default all three).
+        The entries checked (default all five).
 
     Returns
     -------
     tuple of str or None
-        The key (``plant.tau[i]``, ``plant.d[i]`` or ``controller.reference[i]``) and one line
-        naming the expression and the time; None if every one is continuous.
+        The key (``plant.f[i]``, ``plant.g[i]``, ``plant.tau[i]``, ``plant.d[i]`` or
+        ``controller.reference[i]``) and one line naming the expression and the time; None if
+        every one is continuous.
     """
     plant = built.plant
     values = {sp.Symbol(k, real=True): v for k, v in plant.coefficients.items()}
-    groups = (("plant.tau", plant.tau), ("plant.d", plant.d),
+    groups = (("plant.f", plant.f), ("plant.g", plant.g), ("plant.tau", plant.tau),
+              ("plant.d", plant.d),
               ("controller.reference", [c.reference for c in built.controllers]))
     for key, exprs in groups:
         if key not in keys:
             continue
         for i, expr in enumerate(exprs):
             expr = sp.sympify(expr).xreplace(values)
-            at = first_break(expr, float(t_final), int(n_times), solve)
-            if at is not None:
-                return (f"{key}[{i}]", f"{_shown(expr)} is not continuous at t = {at:.6g} "
-                                       f"s, inside the run [0, {t_final:g}] s (a pole or a gap "
-                                       f"between the control instants, which the run's grid "
-                                       f"steps over)")
+            parts = time_parts(expr) if key in ("plant.f", "plant.g") else [expr]
+            for part in parts:
+                at = first_break(part, float(t_final), int(n_times), solve)
+                if at is None:
+                    continue
+                what = _shown(part) if part == expr else f"its part {_shown(part)}"
+                return (f"{key}[{i}]", f"{what} is not continuous at t = "
+                                       f"{at:.6g} s, inside the run [0, {t_final:g}] s (a pole "
+                                       f"or a gap between the control instants, which the "
+                                       f"run's grid steps over)")
     return None
 
 
