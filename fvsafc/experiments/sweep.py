@@ -63,7 +63,12 @@ from fvsafc.experiments.store import (
 from fvsafc.experiments.sweep_chunk import ChunkRows, _experiment, run_cases
 from fvsafc.experiments.sweep_figures import summary_figures
 from fvsafc.experiments.sweep_reaching import reaching_summary, worst_cases_lines
-from fvsafc.experiments.sweep_units import metric_units, units_info
+from fvsafc.experiments.sweep_units import (
+    loop_metric_units,
+    metric_units,
+    metrics_in_other_units,
+    units_info,
+)
 from fvsafc.simulation.result import STATUS_DIVERGED, STATUS_OK
 
 __all__ = ["run_sweep", "run_cases", "ChunkRows", "SweepReport", "summarize", "default_store_path"]
@@ -365,7 +370,15 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     units = out["units"] = metric_units(recorded, n_loops)
     if not ok:
         return _write_summary(out, out_dir, [])
-    worst_rms = _worst_over_loops(np.stack([_column(ok, "rms", i) for i in range(n_loops)]))
+    other_units = metrics_in_other_units(recorded, n_loops)
+    rms_loops = np.stack([_column(ok, "rms", i) for i in range(n_loops)])
+    if "rms" in other_units:
+        # Metres beside radians: each loop's RMS over its median across the cases, so that the
+        # worst case is the worst relative to what the loop usually does, in no unit.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rms_loops = rms_loops / np.median(rms_loops, axis=1, keepdims=True)
+    worst_rms = _worst_over_loops(rms_loops)
+    rms_score = "rms_over_median_worst_loop" if "rms" in other_units else "rms_worst_loop"
     ratios = []
     for i in range(n_loops):
         rms = _column(ok, "rms", i)
@@ -396,13 +409,16 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     stacked = np.stack(ratios)
     finite = np.where(np.isfinite(stacked), stacked, -np.inf)
     worst_ratio = np.where(np.isfinite(finite).any(axis=0), finite.max(axis=0), np.nan)
-    out["worst_rms"] = _worst(ok, worst_rms, top, "rms_worst_loop")
+    out["worst_rms"] = _worst(ok, worst_rms, top, rms_score)
+    out["worst_rms_by"] = rms_score
     out["worst_reaching_ratio"] = _worst(ok, worst_ratio, top, "reaching_ratio")
     grid_paths = sorted({p for r in ok for p in r["params"]})
     x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
-        out["heatmaps"] = _heatmaps(ok, n_loops, x, y) | {"units": units}
+        out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units)
+                           | {"units": units,
+                              "loop_units": loop_metric_units(recorded, n_loops)})
     out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
     return _write_summary(out, out_dir, ratios)
 
@@ -447,7 +463,7 @@ def _worst_table(summary: dict) -> str:
         lines += [f"| {r['case_index']} | {r['seed']} | "
                   f"{', '.join(f'{k} = {v:.4g}' for k, v in r['params'].items()) or '-'} | "
                   f"{r['message'].replace('|', '/')} |" for r in invalid]
-    for name, score in (("worst_rms", "rms_worst_loop"),
+    for name, score in (("worst_rms", summary.get("worst_rms_by", "rms_worst_loop")),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
         head = in_unit(score, summary.get("units", {}).get(score, ""))
@@ -480,18 +496,29 @@ def _worst_over_loops(values: np.ndarray) -> np.ndarray:
         return np.nanmax(values, axis=0)
 
 
-def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str) -> dict:
+def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str,
+              other_units: set[str] = frozenset()) -> dict:
+    """Means over seeds on the (x, y) grid: of the worst loop, or loop by loop for a metric
+    whose loops are in different units (``mean_per_loop``)."""
     xs = sorted({r["params"][x] for r in rows if x in r["params"]})
     ys = sorted({r["params"][y] for r in rows if y in r["params"]})
-    maps = {}
-    for metric in ("rms", "settle_e", "max_abs_u", "delta"):
-        worst = _worst_over_loops(np.stack([_column(rows, metric, i) for i in range(n_loops)]))
+
+    def grid_of(values: np.ndarray) -> list:
         grid = np.full((len(ys), len(xs)), np.nan)
         for iy, vy in enumerate(ys):
             for ix, vx in enumerate(xs):
                 sel = [j for j, r in enumerate(rows)
                        if r["params"].get(x) == vx and r["params"].get(y) == vy]
                 if sel:
-                    grid[iy, ix] = float(np.mean(worst[sel]))
-        maps[metric] = grid.tolist()
-    return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": maps}
+                    grid[iy, ix] = float(np.mean(values[sel]))
+        return grid.tolist()
+
+    worst, per_loop = {}, {}
+    for metric in ("rms", "settle_e", "max_abs_u", "delta"):
+        loops = np.stack([_column(rows, metric, i) for i in range(n_loops)])
+        if metric in other_units:
+            per_loop[metric] = [grid_of(loops[i]) for i in range(n_loops)]
+        else:
+            worst[metric] = grid_of(_worst_over_loops(loops))
+    return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": worst,
+            "mean_per_loop": per_loop}

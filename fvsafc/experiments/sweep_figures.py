@@ -25,7 +25,8 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     Parameters
     ----------
     summary : dict
-        The summary: its ``heatmaps`` (mean of the worst loop over two swept parameters) and,
+        The summary: its ``heatmaps`` (mean of the worst loop over two swept parameters, or
+        of each loop where the loops' units differ) and,
         with reaching columns, ``reaching_n_time``.
     ratios : list of ndarray
         Per loop, the time to stay in the band over the exact reaching time, per case.
@@ -35,7 +36,8 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     Returns
     -------
     list of str
-        The files written: ``heatmap_<metric>.png``, ``reaching_ratio.png`` and the reaching
+        The files written: ``heatmap_<metric>.png`` (``heatmap_<metric>_loop<i>.png`` per loop
+        where the loops' units differ), ``reaching_ratio.png`` and the reaching
         figures. A heatmap cell whose mean is infinite (a settle time where some case never
         settles) reads "never", one without cases "no case", so that no cell is left blank
         unexplained; cells also carry their values where the grid is small enough to read.
@@ -45,7 +47,14 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     paths = []
     hm = summary.get("heatmaps")
     if hm:
-        for metric, grid in hm["mean_of_worst_loop"].items():
+        # A metric whose loops are in different units has a map per loop, in its unit.
+        maps = [(metric, grid, hm.get("units", {}).get(metric, ""), "worst loop", metric)
+                for metric, grid in hm["mean_of_worst_loop"].items()]
+        maps += [(metric, grid, hm.get("loop_units", {}).get(metric, [""] * len(grids))[i],
+                  f"loop {i + 1}", f"{metric}_loop{i + 1}")
+                 for metric, grids in hm.get("mean_per_loop", {}).items()
+                 for i, grid in enumerate(grids)]
+        for metric, grid, unit, which, name in maps:
             fig, ax = plt.subplots(figsize=(5, 4))
             data = np.array(grid, float)
             im = ax.imshow(np.where(np.isinf(data), np.nan, data), origin="lower",
@@ -54,11 +63,15 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             ax.set_yticks(range(len(hm["y_values"])), [f"{v:g}" for v in hm["y_values"]])
             ax.set_xlabel(hm["x"])
             ax.set_ylabel(hm["y"])
-            label = in_unit(metric, hm.get("units", {}).get(metric, ""))
-            ax.set_title(f"{label} (mean over seeds, worst loop)")
-            fig.colorbar(im, ax=ax, label=label)
+            label = in_unit(metric, unit)
+            ax.set_title(f"{label} (mean over seeds, {which})")
+            bar = fig.colorbar(im, ax=ax, label=label)
+            # Values that differ in their last digits got an offset ("1e-10+1.1787736178")
+            # printed over the title: plain tick labels instead.
+            bar.formatter.set_useOffset(False)
+            bar.update_ticks()
             _label_cells(ax, data)
-            path = out_dir / f"heatmap_{metric}.png"
+            path = out_dir / f"heatmap_{name}.png"
             save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
             plt.close(fig)
             paths.append(str(path))

@@ -76,3 +76,61 @@ def metric_units(info: dict | None, n_loops: int) -> dict:
 
     return {"rms": same("rms"), "rms_worst_loop": same("rms"), "settle_e": same("settle_e"),
             "max_abs_u": same("max_abs_u"), "delta": same("delta"), "reaching_ratio": ""}
+
+
+def metrics_in_other_units(info: dict | None, n_loops: int) -> set[str]:
+    """The summarised metrics whose loops are in units stated and different.
+
+    A worst loop over metres and radians compares numbers of different kinds: such a metric
+    is summarised loop by loop, and the worst cases are ranked by each loop's RMS over its
+    median (:func:`fvsafc.experiments.sweep.summarize`). Loops without stated units are taken
+    as comparable.
+
+    Parameters
+    ----------
+    info : dict or None
+        :func:`units_info` as recorded.
+    n_loops : int
+        Number of loops.
+
+    Returns
+    -------
+    set of str
+        Among ``rms``, ``max_abs_u`` and ``delta``.
+    """
+    output = loop_units((info or {}).get("output"), n_loops)
+    per_s = (info or {}).get("surface_per_s") or [0] * n_loops
+    out = set()
+    for metric in ("rms", "max_abs_u", "delta"):
+        units = [metric_unit(metric, u, k) for u, k in zip(output, per_s)]
+        if all(output) and len(set(units)) > 1:
+            out.add(metric)
+    return out
+
+
+def loop_metric_units(info: dict | None, n_loops: int) -> dict:
+    """Per summarised metric, the unit of each loop ("" where not stated).
+
+    Parameters
+    ----------
+    info : dict or None
+        :func:`units_info` as recorded.
+    n_loops : int
+        Number of loops.
+
+    Returns
+    -------
+    dict
+        Metric -> list of one unit per loop.
+    """
+    output = loop_units((info or {}).get("output"), n_loops)
+    per_s = (info or {}).get("surface_per_s")
+    out = {}
+    for metric in ("rms", "max_abs_u", "delta"):
+        if metric == "delta" and not per_s:
+            out[metric] = [""] * n_loops
+            continue
+        out[metric] = [metric_unit(metric, u, k) if u else ""
+                       for u, k in zip(output, per_s or [0] * n_loops)]
+    return out
+
