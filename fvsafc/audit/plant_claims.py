@@ -202,9 +202,11 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
                      "max_abs_x": float(np.abs(run.x).max()),
                      "max_abs_u": float(max(run.metrics.max_abs_u)),
                      "max_v_norm": float(run.v_norm.max()),
-                     # Per loop too: a max over loops in m and rad has no unit.
-                     "max_abs_x_loop": [float(v) for v in
-                                        np.abs(run.x).max(axis=0).reshape(-1, 2).max(axis=1)],
+                     # Per loop and apart for q and q': a max over m and m/s (or over
+                     # loops in m and rad) has no unit.
+                     "max_abs_q_loop": [float(v) for v in np.abs(run.x[:, 0::2]).max(axis=0)],
+                     "max_abs_qdot_loop": [float(v) for v in
+                                           np.abs(run.x[:, 1::2]).max(axis=0)],
                      "max_abs_u_loop": [float(v) for v in run.metrics.max_abs_u]})
     ok = all(r["finite"] for r in rows)
     fine = [r for r in rows if "max_abs_x" in r]
@@ -224,22 +226,23 @@ def judge_bounded(ctx: ClaimContext, subject) -> Outcome:
 
 
 def _bounded_text(rows: list[dict], units: tuple[str, ...]) -> str:
-    """The largest |x|, |u| and ||v|| over the runs: one figure each where the loops share a
-    unit (or state none), else per loop with its unit (a state's rate in unit/s)."""
+    """The largest |q|, |q'|, |u| and ||v|| over the runs: one figure each where the loops
+    share a unit (or state none), else per loop, each in its unit (q in the unit, q' in
+    unit/s, u in unit/s^2)."""
+    def largest(key: str, loops) -> str:
+        return fmt_num(max(max(r[key][i] for i in loops) for r in rows), 3)
+
+    def figures(loops, unit: str) -> str:
+        of = (lambda suffix: f" {unit}{suffix}") if unit else (lambda suffix: "")
+        return (f"max |q| = {largest('max_abs_q_loop', loops)}{of('')}, max |q'| = "
+                f"{largest('max_abs_qdot_loop', loops)}{of('/s')}, max |u| = "
+                f"{largest('max_abs_u_loop', loops)}{of('/s^2')}")
+
+    n = len(rows[0]["max_abs_u_loop"])
+    v = f"max |v| = {fmt_num(max(r['max_v_norm'] for r in rows), 3)}"
     if len(set(units)) <= 1:
-        unit = f" {units[0]}" if units and units[0] else ""
-        return (f"max |x| = {fmt_num(max(r['max_abs_x'] for r in rows), 3)}{unit}"
-                f"{' (or ' + units[0] + '/s)' if unit else ''}, max |u| = "
-                f"{fmt_num(max(r['max_abs_u'] for r in rows), 3)}"
-                f"{' ' + units[0] + '/s^2' if unit else ''}, max |v| = "
-                f"{fmt_num(max(r['max_v_norm'] for r in rows), 3)}")
-    per_loop = []
-    for i, u in enumerate(units):
-        x = max(r["max_abs_x_loop"][i] for r in rows)
-        c = max(r["max_abs_u_loop"][i] for r in rows)
-        per_loop.append(f"loop {i + 1} max |x| = {fmt_num(x, 3)} {u} (or {u}/s), max |u| = "
-                        f"{fmt_num(c, 3)} {u}/s^2")
-    return "; ".join(per_loop) + f"; max |v| = {fmt_num(max(r['max_v_norm'] for r in rows), 3)}"
+        return f"{figures(range(n), units[0] if units else '')}, {v}"
+    return "; ".join(f"loop {i + 1} {figures([i], u)}" for i, u in enumerate(units)) + f"; {v}"
 
 
 def judge_reaching(ctx: ClaimContext, subject) -> Outcome:

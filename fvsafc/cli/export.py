@@ -37,8 +37,9 @@ def register(p: argparse.ArgumentParser) -> None:
 
     p.epilog = EPILOG
     p.add_argument("target", choices=TARGETS, help="what to write: c (a C99 library)")
-    p.add_argument("example", help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file "
-                                   f"FILE.toml (its first case)")
+    p.add_argument("example", metavar=_args.SUBJECT_METAVAR,
+                   help=f"{' or '.join(EXAMPLE_NAMES)}, or an experiment file FILE.toml "
+                        "(its first case)")
     p.add_argument("--out", required=True, type=_args.path, metavar="DIR",
                    help="folder for fvsafc_controller.h and fvsafc_controller.c (created)")
     p.add_argument("--check", action="store_true",
@@ -139,10 +140,10 @@ def run(args: argparse.Namespace) -> int:
     if args.example not in EXAMPLE_NAMES:
         if not args.example.endswith(".toml") and not Path(args.example).exists():
             raise _args.UsageError(
-                f"EXAMPLE {args.example!r}: neither an example ({', '.join(EXAMPLE_NAMES)}) "
-                f"nor an experiment file FILE.toml")
+                f"{_args.SUBJECT_METAVAR} {args.example!r}: neither an example "
+                f"({', '.join(EXAMPLE_NAMES)}) nor an experiment file FILE.toml")
         # Loaded once: a file read twice (a pipe, <(...)) was empty the second time.
-        target = _args.experiment_file("EXAMPLE", args.example)
+        target = _args.experiment_file(_args.SUBJECT_METAVAR, args.example)
     from fvsafc.deploy.check import check, check_size, deployment
     from fvsafc.deploy.tables import controller_library
 

@@ -10,7 +10,8 @@ from fvsafc.cli import _args
 
 NAME = "validate"
 HELP = ("check an experiment file without running it and print what it would run (loops, "
-        "expressions after substitution, rules, cases of a sweep); exit 1 if invalid")
+        "expressions after substitution, rules, cases of a sweep); exit 1 if invalid, 2 if "
+        "it cannot be read as a file (missing, a folder, not UTF-8)")
 
 #: Cases of a sweep listed in full (the rest are counted).
 SHOWN_CASES = 5
