@@ -122,7 +122,7 @@ def test_cli_json_carries_the_function(tmp_path, capsys):
     exp.write_text(f"""
 [plant]
 loops = 2
-f = ["-2*x1 - x1dot + x2dot/2", "-2*x2 - x2dot + x1dot/2 + sqrt(1.3002 - t)"]
+f = ["-2*x1 - x1dot + x2dot/2", "-2*x2 - x2dot + x1dot/2 + sqrt(x2 + 1.3002 - t)"]
 g = ["0.1*tanh(x1_tau)", "0.1*tanh(x2_tau)"]
 tau = ["0.02", "0.02"]
 d = ["0", "0"]
@@ -137,4 +137,6 @@ t_final = 2.0
     assert main(["simulate", str(exp), "--json"]) == 1
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (out["loop"], out["function"], out["state"]) == (2, "f", -1)
-    assert out["at"] == pytest.approx(1.3005, abs=1e-12)
+    # sqrt's argument reaches 0 where t = 1.3002 + x2, x2 near its reference 0 (a pole of
+    # time alone, sqrt(1.3002 - t), is refused when the file is read).
+    assert out["at"] == pytest.approx(1.3, abs=0.05) and out["time"] > out["at"]

@@ -9,14 +9,15 @@ import json
 
 from fvsafc.cli import main
 
-#: f becomes -inf at t = 0.5 s (log(0)): the run fails there, after 500 steps.
+#: f becomes -inf where x1 + 0.5 - t reaches 0 (log(0)), about t = 0.5 s: the run fails there.
+#: (A pole of time alone, log(0.5 - t), is refused when the file is read.)
 TEXT = """
 [experiment]
 name = "fails"
 
 [plant]
 loops = 1
-f = ["-2*x1 - 0.2*x1dot + log(0.5 - t)"]
+f = ["-2*x1 - 0.2*x1dot + log(x1 + 0.5 - t)"]
 g = ["0.1*x1_tau"]
 tau = ["0.2"]
 x0 = [0.2, 0.0]
@@ -48,8 +49,8 @@ def test_a_failed_run_prints_the_results_schema(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 1
     assert out["success"] is False and out["status"] == "diverged"
-    assert out["message"] == out["error"] and "t = 0.5000 s" in out["message"]
-    assert out["diverged"] is True and out["loop"] == 1 and out["time"] == 0.5
+    assert out["message"] == out["error"] and "the plant's f_1 at t = 0.5" in out["message"]
+    assert out["diverged"] is True and out["loop"] == 1 and 0.5 <= out["time"] <= 0.6
     assert out["experiment"] == "fails" and out["t_final"] == 1.0 and len(out["loops"]) == 1
     assert out["saved"] == str(saved) and saved.exists()
     assert len(out["plots"]) == 4 and all((tmp_path / "figs").joinpath(p.rsplit("/", 1)[-1])
