@@ -67,6 +67,22 @@ def _integer_path(cfg: dict, path: str) -> bool:
 
 
 def parse_seeds(ck: Checker, value, default: int) -> range:
+    """``[sweep] seeds``: a count (0..N-1) or a table {start, count}.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    value : object or None
+        The key as read; None when absent.
+    default : int
+        The one seed of a file without the key (its weights seed).
+
+    Returns
+    -------
+    range
+        The case seeds.
+    """
     if value is None:
         return range(default, default + 1)
     if isinstance(value, dict):
@@ -81,6 +97,22 @@ def parse_seeds(ck: Checker, value, default: int) -> range:
 
 
 def parse_grid(ck: Checker, sweep: dict, cfg: dict) -> dict:
+    """``[sweep.grid]``: each path's list of distinct values (whole ones for integer paths).
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    sweep : dict
+        The ``[sweep]`` table as read.
+    cfg : dict
+        The parsed configuration the paths point into.
+
+    Returns
+    -------
+    dict
+        Path -> list of values.
+    """
     grid = ck.table(sweep.get("grid", {}), "sweep.grid")
     out = {}
     for path, values in grid.items():
@@ -100,6 +132,23 @@ def parse_grid(ck: Checker, sweep: dict, cfg: dict) -> dict:
 
 
 def parse_random(ck: Checker, sweep: dict, cfg: dict) -> dict:
+    """``[sweep.random]``: each path's draw ({uniform = [lo, hi]}, {normal = [mean, sd]} or
+    {spread = r}).
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    sweep : dict
+        The ``[sweep]`` table as read.
+    cfg : dict
+        The parsed configuration the paths point into.
+
+    Returns
+    -------
+    dict
+        Path -> draw.
+    """
     table = ck.table(sweep.get("random", {}), "sweep.random")
     n_x = 2 * cfg["plant"]["loops"]
     out = {}
@@ -157,6 +206,22 @@ def parse_random(ck: Checker, sweep: dict, cfg: dict) -> dict:
 
 
 def parse_falsify(ck: Checker, t: dict, cfg: dict) -> dict:
+    """``[falsify]``: the objective, the optimiser's settings and the search box.
+
+    Parameters
+    ----------
+    ck : Checker
+        The file's checker.
+    t : dict
+        The ``[falsify]`` table as read.
+    cfg : dict
+        The parsed configuration the box's paths point into.
+
+    Returns
+    -------
+    dict
+        ``objective``, ``maxiter``, ``popsize``, ``seed``, ``t_final``, ``out``, ``bounds``.
+    """
     ck.keys(t, "falsify")
     out = {
         "objective": ck.string(t.get("objective", "reaching_ratio"), "falsify.objective",
