@@ -99,12 +99,12 @@ def metrics_in_other_units(info: dict | None, n_loops: int) -> set[str]:
         Among ``rms``, ``max_abs_u`` and ``delta``.
     """
     output = loop_units((info or {}).get("output"), n_loops)
-    per_s = (info or {}).get("surface_per_s") or [0] * n_loops
-    out = set()
-    for metric in ("rms", "max_abs_u", "delta"):
-        units = [metric_unit(metric, u, k) for u, k in zip(output, per_s)]
-        if all(output) and len(set(units)) > 1:
-            out.add(metric)
+    if not all(output):
+        return set()
+    units = loop_metric_units(info, n_loops)
+    out = {metric for metric, per_loop in units.items() if len(set(per_loop)) > 1}
+    if not (info or {}).get("surface_per_s") and len(set(output)) > 1:
+        out.add("delta")   # the surface's unit unknown, but it is the output's times 1/s^k
     return out
 
 
