@@ -90,16 +90,18 @@ _PROBE_TIMES = (0.0, 0.37, 1.9, 7.3, 41.0)
 @lru_cache(maxsize=256)
 def _identically_zero(expr: sp.Expr) -> bool:
     """``expr == 0`` for every t; cached, since every run of a plant asks (see delay_free)."""
-    zero = expr.is_zero   # assumptions first: cheap, and decisive for constants
-    if zero is not None:
-        return bool(zero)
-    # A sample clearly away from 0 decides at once (evalf's rounding is far below 1e-9);
-    # simplify (0.4 s in a fresh process, most of it the first import of sympy.physics) is
+    # A sample clearly away from 0 decides at once (evalf's rounding is far below 1e-9), in
+    # about 20 us: sympy's assumptions (is_zero) took 1.4 ms on 0.15 + a sin(t)/(2 + cos(t)),
+    # paid by every case of a sweep that draws a (new expression per value). They, then
+    # simplify (0.4 s in a fresh process, most of it the first import of sympy.physics), are
     # left for delays that are tiny or zero at every probe.
     for time in _PROBE_TIMES:
         value = expr.xreplace({t: sp.Float(time)}).evalf()
         if value.is_Number and abs(value) > 1e-9:
             return False
+    zero = expr.is_zero   # decisive for constants
+    if zero is not None:
+        return bool(zero)
     return sp.simplify(expr) == 0
 
 
