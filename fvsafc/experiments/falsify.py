@@ -77,7 +77,10 @@ class Evaluation:
         Largest ``max |s| / delta`` after the first entry.
     t_entry, t_bound, delta, s0 : list
         Per loop: first time ``|s| <= delta`` (None: never), the exact reaching time of the
-        two-power law (None without one), the layer (33)-(34) and ``s(0)``.
+        two-power law (None without one), the run's layer (33)-(34) and ``s(0)``. This
+        ``delta`` is the reaching metric's (D = max |eps| over the run's tail, never below the
+        settle band, so the band where the tail's D is smaller); ``reaching[i]["layer"]`` is
+        the self-consistent layer (D over [t_r, T_end]), which the N-time objectives use.
     diverged : bool
         The run diverged.
     error : str
