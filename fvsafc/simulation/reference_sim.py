@@ -485,6 +485,7 @@ class ReferenceLoop:
         st.x = x
         st.u_prev = u.copy()
         st.k = k + 1
+        self._culprit = None   # a caller may advance without this loop's control()
 
     def step(self, st: LoopState, *, divergence_bound: float = 1e6) -> LoopControl:
         """:meth:`control` then :meth:`advance`.
