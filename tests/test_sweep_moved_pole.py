@@ -58,3 +58,37 @@ def test_a_pole_moved_into_the_run_is_an_invalid_case(tmp_path):
     moved = rows['{"plant.c": 1.50025}']
     # A sweep's cases are checked by the sign changes alone: the instant before the pole.
     assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.5 s" in moved
+
+
+def test_a_square_root_moved_into_the_run_is_an_invalid_case(tmp_path):
+    # sqrt(c - t) of a part of f of time alone: the file check refuses c = 1.2 (sympy finds
+    # the end of its domain), but a sweep's cases were checked by the sign changes of the
+    # bases of negative powers, tangents and logarithms alone, so c = 1.2 ran and "diverged"
+    # at the plant's f_1 instead of being stored invalid with the reason.
+    text = (FILE.replace('f = ["-x1 - 0.1*x1dot"]', 'f = ["-x1 - 0.1*x1dot + 0.01*sqrt(c - t)"]')
+            .replace('d = ["0.01/(t - c)"]', 'd = ["0"]')
+            .replace('"plant.c" = [5.0, 1.50025]', '"plant.c" = [5.0, 1.2, 0.0]'))
+    exp = parse_experiment(text, str(tmp_path / "moved_root.toml"))
+    store = tmp_path / "s.sqlite"
+    rep = run_sweep(exp, store=store)
+    assert rep.statuses_stored == {"invalid": 2, "ok": 1}
+    db = sqlite3.connect(store)
+    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
+    db.close()
+    assert rows['{"plant.c": 5.0}'] == "ok: "
+    assert rows['{"plant.c": 1.2}'].startswith("invalid: plant.f[0]: its part ")
+    assert "not continuous at t = 1.2 s" in rows['{"plant.c": 1.2}']
+    # A root at t = 0 itself (sqrt(-t) is 0 there, not a real number after): at the first
+    # instant.
+    assert "not continuous at t = 0 s" in rows['{"plant.c": 0.0}']
+
+
+def test_a_square_root_of_time_that_stays_real_passes():
+    from fvsafc.experiments.continuity import first_break
+    from fvsafc.model.plant import t
+    import sympy as sp
+
+    assert first_break(sp.sqrt(t), 3.0, 6001, solve=False) is None
+    assert first_break(sp.sqrt(3.5 - t) * sp.sin(t), 3.0, 6001, solve=False) is None
+    assert first_break((t - 1) ** 2 * sp.sqrt(1 + t), 3.0, 6001, solve=False) is None
+    assert first_break(sp.sqrt(1.7 - t), 3.0, 6001, solve=False) == 1.7

@@ -102,6 +102,25 @@ def _must_not_vanish(expr: sp.Expr) -> list[sp.Expr]:
     return out
 
 
+def _must_stay_nonnegative(expr: sp.Expr) -> list[sp.Expr]:
+    """Functions of ``t`` that must not go negative: the bases of fractional powers
+    (``sqrt(c - t)`` is not a real number past c, and the run's is NaN there)."""
+    return [node.base for node in sp.preorder_traversal(expr)
+            if isinstance(node, sp.Pow) and node.base.has(t_sym)
+            and not node.exp.is_integer and node.exp.is_positive]
+
+
+def _first_negative(h: sp.Expr, times: np.ndarray) -> float | None:
+    """The instant before the first negative or non-finite value of ``h`` (a zero is allowed:
+    ``sqrt(t)`` at t = 0)."""
+    if times.size == 0:
+        return None
+    v = on_grid(time_function(h), times)   # NaN where not a real float
+    with np.errstate(invalid="ignore"):
+        k = np.nonzero(~(v >= 0))[0]
+    return float(times[max(int(k[0]) - 1, 0)]) if k.size else None
+
+
 def _first_sign_change(h: sp.Expr, times: np.ndarray) -> float | None:
     """The instant before the first zero, sign change or non-finite value of ``h``."""
     if times.size < 2:
@@ -175,6 +194,8 @@ def _break_on(expr: sp.Expr, span: sp.Interval, times: np.ndarray,
     inside = times[(times >= lo) & (times <= hi)]
     found = [at for h in _must_not_vanish(expr)
              if (at := _first_sign_change(h, inside)) is not None]
+    found += [at for h in _must_stay_nonnegative(expr)
+              if (at := _first_negative(h, inside)) is not None]
     # sympy up to the instant after the first sign change: nothing later can come first, and
     # a break it solves for there is that one, located exactly.
     end = min(found, default=hi)
