@@ -140,3 +140,26 @@ t_final = 2.0
     # sqrt's argument reaches 0 where t = 1.3002 + x2, x2 near its reference 0 (a pole of
     # time alone, sqrt(1.3002 - t), is refused when the file is read).
     assert out["at"] == pytest.approx(1.3, abs=0.05) and out["time"] > out["at"]
+
+
+@pytest.mark.parametrize("term", ["sqrt", "log"])
+def test_reference_simulator_names_a_domain_error_of_the_state_as_the_compiled_loop(term):
+    # f_2 reads sqrt (log) of 0.5 - x1, not a real number once x1 tracks past 0.5: the
+    # compiled plant gives NaN there and names f_2; Python's math raised "math domain error"
+    # from inside the reference simulator's step instead.
+    x, xt = state(2), delayed(2)
+    bad = getattr(sp, term)(sp.Rational(1, 2) - x[0]) / 10
+    plant = Plant(name=f"culprit-domain-{term}",
+                  f=(-2 * x[0] - x[1] + x[3] / 2, -2 * x[2] - x[3] + x[1] / 2 + bad),
+                  g=(sp.tanh(xt[0]) / 10, sp.tanh(xt[2]) / 10), tau=(sp.Rational(1, 50),) * 2,
+                  x0=X0)
+    basis = FuzzyBasis.uniform(2, centres=(-1.0, 0.0, 1.0), width=1.0)
+    ctrls = [controller.gd_fuzzy(8.0, 20.0, 0.5, ref, basis=basis, n_states=4,
+                                 f_inputs=(2 * i, 2 * i + 1), g_inputs=(2 * i, 2 * i + 1))
+             for i, ref in enumerate((4 * sp.sin(t_sym) / 5, sp.Integer(0)))]
+    compiled = simulate(plant, ctrls, 1.0)
+    assert (compiled.error.loop, compiled.error.function) == (1, "f")
+    with pytest.raises(SimulationDiverged) as info:
+        reference_simulate(plant, ctrls, 1.0)
+    assert (info.value.loop, info.value.function) == (1, "f")
+    assert info.value.time == compiled.error.time and info.value.at == compiled.error.at

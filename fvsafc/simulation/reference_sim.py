@@ -88,9 +88,20 @@ def rk4_step(x: np.ndarray, h: float, k1: np.ndarray, rhs_mid: Callable[[np.ndar
 
 
 def _with_coefficients(fn: Callable, n_coef: int) -> Callable:
-    """``fn(t, x, p)`` called with the first ``n_coef`` entries of ``p``."""
+    """``fn(t, x, p)`` called with the first ``n_coef`` entries of ``p``.
+
+    Python's ``math`` raises where the compiled plant (numpy's error model) gives NaN or inf:
+    ``sqrt`` or ``log`` of a negative state combination, ``exp`` overflowing. Those return NaN
+    (inf for an overflow), so that the run stops as the compiled one does, naming the f_i or
+    g_i, instead of raising "math domain error" from inside the step.
+    """
     def call(tq, x, p):
-        return fn(tq, x, list(p[:n_coef]))
+        try:
+            return fn(tq, x, list(p[:n_coef]))
+        except OverflowError:
+            return math.inf
+        except (ValueError, ZeroDivisionError):
+            return math.nan
 
     return call
 
