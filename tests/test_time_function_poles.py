@@ -127,3 +127,21 @@ def test_the_parts_of_time_alone():
     assert set(time_parts(x1_tau * sp.sin(t) + sp.cos(t) * x1)) == {sp.sin(t), sp.cos(t)}
     assert time_parts(1 / (x1 - t)) == [-t]   # the pole moves with x1: only -t is of time
     assert time_parts(x1 ** 2 + x1dot) == []
+
+
+def test_the_time_factors_of_a_product_are_one_part():
+    # x1 step(t - 2)/(t - 1.50025) is 0 before t = 2: no break, as the same factor in d is
+    # none. Its factors were analysed one by one, and 1/(t - 1.50025) alone refused the file.
+    from fvsafc.experiments.continuity import time_parts
+    from fvsafc.model.plant import state
+
+    x1, x1dot = state(1)
+    step = sp.Piecewise((1, t > 2), (0, True))
+    assert time_parts(x1 * step / (t - 1)) == [step / (t - 1)]
+    assert time_parts(x1dot * sp.sin(t) * sp.cos(t)) == [sp.sin(t) * sp.cos(t)]
+    parse_experiment(one_loop_file(f="-2*x1 - 0.5*x1dot + 0.1*x1*step(t - 2)/(t - 1.50025)"),
+                     "fg.toml")
+    # A break of the product is still refused.
+    with pytest.raises(ExperimentError, match=r"plant\.f\[0\]: its part .* at t = 1\.5"):
+        parse_experiment(one_loop_file(f="-2*x1 - 0.5*x1dot + 0.1*x1*step(t - 1)/(t - 1.50025)"),
+                         "fg.toml")

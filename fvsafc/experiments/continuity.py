@@ -276,7 +276,15 @@ def time_parts(expr: sp.Expr) -> list[sp.Expr]:
     if expr.free_symbols == {t_sym}:
         return [expr]
     found: list[sp.Expr] = []
-    for arg in expr.args:
+    args = expr.args
+    if isinstance(expr, sp.Mul):
+        # The factors of time alone of a product are one part: x1 step(t - 2)/(t - 1.5) is 0
+        # before t = 2, so its 1/(t - 1.5) is no break, as d = step(t - 2)/(t - 1.5) is none.
+        timed = [a for a in args if a.free_symbols == {t_sym}]
+        if len(timed) > 1:
+            found.append(sp.Mul(*timed))
+            args = tuple(a for a in args if a.free_symbols != {t_sym})
+    for arg in args:
         found.extend(part for part in time_parts(arg) if part not in found)
     return found
 
