@@ -163,3 +163,18 @@ def test_reference_simulator_names_a_domain_error_of_the_state_as_the_compiled_l
         reference_simulate(plant, ctrls, 1.0)
     assert (info.value.loop, info.value.function) == (1, "f")
     assert info.value.time == compiled.error.time and info.value.at == compiled.error.at
+
+
+def test_a_loop_without_delay_names_f_and_g_together():
+    # tau_2 = 0: the run evaluates g_2 with f_2 (its sampled-data form), so which of the two
+    # went non-finite is not known; the message named f_2 for an inf the user wrote in g_2.
+    x, xt = state(2), delayed(2)
+    plant = Plant(name="culprit-free", f=(-2 * x[0] - x[1] + x[3] / 2, -2 * x[2] - x[3] + x[1] / 2),
+                  g=(sp.tanh(xt[0]) / 10, sp.tanh(xt[2]) / 10 + _inf_after(T_INF)),
+                  tau=(sp.Rational(1, 50), sp.Integer(0)), x0=X0)
+    res = simulate(plant, _controllers(), 2.0)
+    assert (res.error.loop, res.error.function) == (1, "f+g")
+    assert "loop 2, the plant's f_2 + g_2 at t = 1.3005 s = inf" in res.message
+    with pytest.raises(SimulationDiverged) as info:
+        reference_simulate(plant, _controllers(), 1.5)
+    assert str(info.value) == res.message

@@ -84,9 +84,10 @@ def test_a_square_root_moved_into_the_run_is_an_invalid_case(tmp_path):
 
 
 def test_a_square_root_of_time_that_stays_real_passes():
+    import sympy as sp
+
     from fvsafc.experiments.continuity import first_break
     from fvsafc.model.plant import t
-    import sympy as sp
 
     assert first_break(sp.sqrt(t), 3.0, 6001, solve=False) is None
     assert first_break(sp.sqrt(3.5 - t) * sp.sin(t), 3.0, 6001, solve=False) is None

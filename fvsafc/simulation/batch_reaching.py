@@ -128,7 +128,7 @@ def batch_reaching(
                          divergence_bound=divergence_bound)
         code, tr, fail, fail_value = run.code, run.traces, run.fail, run.fail_value
         error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
-                             state_names=names)
+                             state_names=names, delay_free=tuple(map(bool, arr["g_now"])))
         if error is not None:
             out.append(CaseReaching(error.status, None))
             continue

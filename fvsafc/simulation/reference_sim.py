@@ -489,6 +489,8 @@ class ReferenceLoop:
                 # As the compiled loop: the function that produced the NaN or inf, not the
                 # first state it spread to.
                 function, loop, at, value = self._culprit
+                if function == "f" and self._g_now[loop]:
+                    function = "f+g"   # no delay: its g is evaluated with its f
                 raise SimulationDiverged((k + 1) * self.dt, loop, -1, value, divergence_bound,
                                          function=function, at=at)
             raise SimulationDiverged((k + 1) * self.dt, m // 2, m, float(x[m]), divergence_bound,

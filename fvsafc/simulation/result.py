@@ -69,7 +69,8 @@ class SimulationDiverged(SimulationFailed):
     ----------
     function : str
         ``"f"`` or ``"g"`` when a non-finite state was traced back to the plant's f_i or g_i
-        (``state`` is then -1), else ``""``.
+        (``state`` is then -1), ``"f+g"`` for a loop without delay (its g is evaluated with
+        its f), else ``""``.
     at : float
         Time (s) of the stage where that function was not finite; NaN if ``function`` is "".
     """
@@ -80,7 +81,9 @@ class SimulationDiverged(SimulationFailed):
                  name: str = "", *, function: str = "", at: float = math.nan):
         self.value, self.bound, self.function, self.at = value, bound, function, at
         if function:
-            what = f"the plant's {function}_{loop + 1} at t = {at:.4f} s"
+            # f+g: a loop without delay, whose g the run evaluates with its f.
+            named = " + ".join(f"{part}_{loop + 1}" for part in function.split("+"))
+            what = f"the plant's {named} at t = {at:.6g} s"
         else:
             what = f"state {name} (x[{state}])" if state >= 0 else "control u"
         # A NaN or inf did not cross the bound: the plant or the law produced it.
@@ -112,7 +115,8 @@ PLANT_CULPRITS = {-2: "f", -3: "g"}
 
 
 def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: float,
-                 bound: float, state_names: tuple[str, ...]) -> SimulationFailed | None:
+                 bound: float, state_names: tuple[str, ...],
+                 delay_free=()) -> SimulationFailed | None:
     """The exception matching the compiled loop's return code and failure record.
 
     Parameters
@@ -132,6 +136,9 @@ def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: flo
         The divergence bound.
     state_names : tuple of str
         Names of the state components.
+    delay_free : sequence of bool, optional
+        The loops without delay: the run evaluates their g with their f (the sampled-data
+        form), so a non-finite f of such a loop is named ``f+g``.
 
     Returns
     -------
@@ -144,8 +151,11 @@ def loop_failure(code: int, fail: np.ndarray, fail_value: np.ndarray, *, dt: flo
     step, loop, m = int(fail[1]), int(fail[2]), int(fail[3])
     if code == 1:
         if m in PLANT_CULPRITS:
+            function = PLANT_CULPRITS[m]
+            if function == "f" and loop < len(delay_free) and delay_free[loop]:
+                function = "f+g"
             return SimulationDiverged(step * dt, loop, -1, float(fail_value[0]), bound,
-                                      function=PLANT_CULPRITS[m], at=float(fail_value[1]))
+                                      function=function, at=float(fail_value[1]))
         if m < 0:
             return SimulationDiverged(step * dt, loop, -1, float(fail_value[0]), bound)
         return SimulationDiverged(step * dt, loop, m, float(fail_value[0]), bound,

@@ -332,7 +332,8 @@ def simulate(
     code, tr, tr_x, fail, fail_value, wall = (run.code, run.traces, run.x_trace, run.fail,
                                               run.fail_value, run.wall_time_s)
     error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
-                         state_names=tuple(x.name for x in state(n_loops)))
+                         state_names=tuple(x.name for x in state(n_loops)),
+                         delay_free=tuple(map(bool, arr["g_now"])))
     if error is not None and throw:
         raise error
     if error is None:
@@ -499,8 +500,9 @@ def simulate_batch(
         wall += wall2
     values = metrics_from_streams(met, times, dt, delta, failed)
     names = tuple(x.name for x in state(n_loops))
+    free = tuple(map(bool, arr["g_now"]))
     errors = [loop_failure(c, fail[b], fail_value[b], dt=dt, bound=divergence_bound,
-                           state_names=names) for b, c in enumerate(codes)]
+                           state_names=names, delay_free=free) for b, c in enumerate(codes)]
     return BatchResult(
         values=values,
         status=np.array([STATUS_OK if e is None else e.status for e in errors], dtype=str),
