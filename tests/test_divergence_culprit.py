@@ -178,3 +178,19 @@ def test_a_loop_without_delay_names_f_and_g_together():
     with pytest.raises(SimulationDiverged) as info:
         reference_simulate(plant, _controllers(), 1.5)
     assert str(info.value) == res.message
+
+
+def test_the_first_in_time_is_named_when_two_functions_break_in_one_period():
+    # f_1 is inf from 1.3002 s (first met at the midpoint 1.3005 s), g_2 from 1.3008 s (met at
+    # the period's end 1.301 s, but evaluated before the midpoint's f): f_1 came first.
+    x, xt = state(2), delayed(2)
+    plant = Plant(name="culprit-two", f=(-2 * x[0] - x[1] + x[3] / 2 + _inf_after(1.3002),
+                                        -2 * x[2] - x[3] + x[1] / 2),
+                  g=(sp.tanh(xt[0]) / 10, sp.tanh(xt[2]) / 10 + _inf_after(1.3008)),
+                  tau=(sp.Rational(1, 50),) * 2, x0=X0)
+    res = simulate(plant, _controllers(), 2.0)
+    assert (res.error.loop, res.error.function) == (0, "f")
+    assert res.error.at == pytest.approx(1.3005, abs=1e-12)
+    with pytest.raises(SimulationDiverged) as info:
+        reference_simulate(plant, _controllers(), 1.5)
+    assert str(info.value) == res.message

@@ -48,9 +48,10 @@ t_final = 3.0
 @pytest.mark.parametrize("variation,key,words", [
     ("cutoff_hz = 1e6", "plant.variation.cutoff_hz", "Nyquist rate 0.5/dt = 500 Hz"),
     ("cutoff_hz = 500.0", "plant.variation.cutoff_hz", "Nyquist rate 0.5/dt = 500 Hz"),
-    ("order = 1000\ncutoff_hz = 2.0", "plant.variation.order", "cannot be designed"),
-    ("order = 400\ncutoff_hz = 450.0", "plant.variation.order", "cannot be designed"),
-    ("order = 150\ncutoff_hz = 2.0", "plant.variation.order", "underflows"),
+    # Beyond 64 at once: designing the filter first took 44 s to refuse order = 100000.
+    ("order = 100000\ncutoff_hz = 2.0", "plant.variation.order", "must be <= 64"),
+    ("order = 400\ncutoff_hz = 450.0", "plant.variation.order", "must be <= 64"),
+    ("order = 150\ncutoff_hz = 2.0", "plant.variation.order", "must be <= 64"),
     ("amplitude = 1.5", "plant.variation.amplitude", "must be < 1"),
     ("amplitude = 1.0", "plant.variation.amplitude", "must be < 1"),
 ])
@@ -63,7 +64,7 @@ def test_a_variation_no_run_could_use_is_refused_naming_the_key(variation, key, 
 
 
 @pytest.mark.parametrize("variation", ["order = 2\ncutoff_hz = 2.0", "order = 40",
-                                       "amplitude = 0.0\norder = 1000"])
+                                       "amplitude = 0.0\norder = 64"])
 def test_usable_variations_are_kept(variation):
     exp = parse_experiment(BASE.format(variation=variation), "v.toml")
     assert exp.config["plant"]["variation"]
@@ -77,3 +78,4 @@ def test_the_table_raises_a_parameter_error_not_scipys_overflow():
         CoefficientVariation(0.3, 2.0, 150).table(np.ones(2), 3000, 1e-3, rng)
     table = CoefficientVariation(0.3, 2.0, 2).table(np.ones(2), 3000, 1e-3, rng)
     assert np.all(np.isfinite(table)) and np.isclose(np.max(np.abs(table - 1.0)), 0.3)
+

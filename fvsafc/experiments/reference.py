@@ -119,7 +119,7 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "Relative amplitude a of the variation.", low=0.0),
     KeyDoc("plant.variation", "cutoff_hz", "number", "> 0, below the Nyquist rate 0.5/dt", 1.0,
            "Cut-off frequency of the filtered noise r(t), Hz.", low=0.0, strict=True),
-    KeyDoc("plant.variation", "order", "integer", ">= 1", 2,
+    KeyDoc("plant.variation", "order", "integer", "[1, 64]", 2,
            "Order of its filter (one that double precision cannot design, or whose output "
            "underflows over the run, is refused).", low=1),
     KeyDoc("plant.noise", "low", "number", "any", 0.0, "Lower end of the uniform noise."),

@@ -68,6 +68,9 @@ KEYS = {
     "falsify": {"objective", "maxiter", "popsize", "seed", "t_final", "out", "bounds"},
     "tuning": {"weights"},
 }
+#: Largest Butterworth order of ``[plant.variation]``.
+MAX_VARIATION_ORDER = 64
+
 SIMULATION_DEFAULTS = {"t_final": 10.0, "dt": 1e-3, "substeps": 1, "band": 5e-3, "seed": 0,
                        "divergence_bound": 1e6}
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*\Z")
@@ -286,7 +289,10 @@ def _parse_plant(ck: _Checker, t: dict) -> dict:
                                    low=0.0),
             "cutoff_hz": ck.number(v.get("cutoff_hz", 1.0), "plant.variation.cutoff_hz",
                                    low=0.0, strict_low=True),
-            "order": ck.integer(v.get("order", 2), "plant.variation.order", low=1)}
+            # Designing the filter grows faster than the order (100,000 took 44 s to be
+            # refused); double precision gives out far below this bound anyway.
+            "order": ck.integer(v.get("order", 2), "plant.variation.order", low=1,
+                                high=MAX_VARIATION_ORDER)}
         if not out["variation"]["amplitude"] < 1:
             raise ck.fail("plant.variation.amplitude",
                           "must be < 1 (every coefficient times 1 + a r(t), |r| <= 1, keeps its "

@@ -203,8 +203,9 @@ def step_plant(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, p, dn, tautab, dtab, 
     """Plant (1) over control period k under the held u: n_sub RK4 steps, history nodes stored.
 
     With ``watch`` it replays a period that ended in a non-finite state from x(t_k), and
-    stops at the first f_i or g_i that is not finite, recorded by :func:`first_nonfinite`
-    (the same operations on the same data as the run, so the same values).
+    stops at the first f_i or g_i in time that is not finite, recorded by
+    :func:`first_nonfinite` (the same operations on the same data as the run, so the same
+    values).
 
     Parameters
     ----------
@@ -277,8 +278,6 @@ def step_plant(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, p, dn, tautab, dtab, 
             jq = jh + 2
             bad = delayed_part(fdel, jq, t1, p, dn, tautab, dtab, t_start, h, xs, dr,
                                dl, n0 + 1, xt, gd)
-            if watch and bad < 0 and first_nonfinite(gd, t1, CULPRIT_G, fail, fail_value):
-                return 1
         if bad >= 0:
             fail[0] = 2
             fail[1] = k
@@ -297,6 +296,10 @@ def step_plant(fcur, fdel, k, idx, n_sub, n_hist, h, x, u, p, dn, tautab, dtab, 
             xtmp[m] = x[m] + 0.5 * h * k2[m]
         rhs(fcur, t0 + 0.5 * h, xtmp, u, p, gd_mid, acc, k3)
         if watch and first_nonfinite(acc, t0 + 0.5 * h, CULPRIT_F, fail, fail_value):
+            return 1
+        # g at t1 was evaluated with the midpoint's: checked here, so that the first in time
+        # is named (f at the midpoint before g at t1).
+        if watch and first_nonfinite(gd, t1, CULPRIT_G, fail, fail_value):
             return 1
         for m in range(n_x):
             xtmp[m] = x[m] + h * k3[m]

@@ -354,7 +354,7 @@ class ReferenceLoop:
 
     # ------------------------------------------------------------------ plant
     def delayed_part(self, tq: float, history: NodeHistory, p: list[float],
-                     dn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                     dn: np.ndarray, *, watch: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Delayed states and the delayed part of (1) at ``tq``.
 
         Parameters
@@ -367,6 +367,8 @@ class ReferenceLoop:
             Plant coefficients.
         dn : ndarray (n_loops,)
             Disturbance noise.
+        watch : bool
+            Record a non-finite g_i + d_i as the period's culprit (False: the caller does).
 
         Returns
         -------
@@ -379,7 +381,8 @@ class ReferenceLoop:
         xt = np.array([history.lookup(tq - float(self._tau[i](tq))) for i in range(n)])
         gd = np.array([float(self._g[i](tq, xt[i].tolist(), p)) + float(self._d[i](tq))
                        + dn[i] for i in range(n)])
-        self._watch("g", gd, tq)
+        if watch:
+            self._watch("g", gd, tq)
         return xt, gd
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, p: list[float],
@@ -477,10 +480,16 @@ class ReferenceLoop:
         for j in range(self.substeps):
             t0 = k * self.dt + j * h
             _, gd_mid = self.delayed_part(t0 + 0.5 * h, hist, p, dn)
-            _, gd_end = self.delayed_part(t0 + h, hist, p, dn)
+            _, gd_end = self.delayed_part(t0 + h, hist, p, dn, watch=False)
+
+            def rhs_end(z, t0=t0, gd=gd_end):
+                # As the compiled loop: g at t0 + h is watched after the midpoint's f.
+                self._watch("g", gd, t0 + h)
+                return self.rhs(t0 + h, z, u, p, gd)
+
             x = rk4_step(x, h, hist.dr[hist.row(idx + j)],
                          lambda z, t0=t0, gd=gd_mid: self.rhs(t0 + 0.5 * h, z, u, p, gd),
-                         lambda z, t0=t0, gd=gd_end: self.rhs(t0 + h, z, u, p, gd))
+                         rhs_end)
             hist.append(x, self.rhs(t0 + h, x, u, p, gd_end))
         bad = np.flatnonzero(~(np.abs(x) <= divergence_bound))
         if bad.size:
