@@ -223,6 +223,10 @@ def test_sweep_bench_reports_the_target_and_the_serial_share(tmp_path, capsys):
     assert f"against the target of {TARGET_SECONDS:g} s" in printed
     assert "(scaled from 10 cases)" in printed and "serial Python" in printed
     assert bench.TARGETS["sweep_10000_s"] == ("<=", TARGET_SECONDS)
+    # Another file than example1_seeds: the figure, not a verdict against its target.
+    bench_sweep(10, file=file, store_dir=tmp_path / "other", cluster=False, judged=False)
+    printed = capsys.readouterr().out
+    assert "not judged on this file" in printed and "against the target" not in printed
 
 
 def test_the_sweep_bench_removes_its_temporary_stores(tmp_path, monkeypatch):
@@ -272,8 +276,8 @@ def test_cli_sweep_file_is_timed_without_the_seeds_target(monkeypatch, capfd):
     drawn = str(root / "analysis" / "sweeps" / "example1_drawn_gains.toml")
     given = []
 
-    def fake_sweep(n, file=None):
-        given.append((n, file))
+    def fake_sweep(n, file=None, judged=True):
+        given.append((n, file, judged))
         return {"local": {f"seconds_per_{sweep_bench.TARGET_CASES}": 25.0}}
 
     monkeypatch.setattr(fuzzy_basis, "bench_basis",
@@ -283,7 +287,7 @@ def test_cli_sweep_file_is_timed_without_the_seeds_target(monkeypatch, capfd):
                      "--pc-horizon", "0.01", "--jitcdde-horizon", "0", "--no-fresh",
                      "--no-bounds", "--sweep", "40", "--sweep-file", drawn, "--strict"])
     out = json.loads(capfd.readouterr().out)
-    assert given == [(40, drawn)] and out["sweep"]["local"]
+    assert given == [(40, drawn, False)] and out["sweep"]["local"]
     # Another file's time is not the example1_seeds figure: not judged, and said so.
     row = {r["figure"]: r for r in out["checks"]}["sweep_10000_s"]
     assert row["measured"] is None and row["passed"] is None

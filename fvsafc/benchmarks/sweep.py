@@ -29,7 +29,8 @@ TARGET_SECONDS = TARGETS["sweep_10000_s"][1]
 # ----------------------------------------------------------------------------- benchmark
 def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
                 workers: int | None = None, cluster_workers: int = 2,
-                store_dir: str | Path | None = None, cluster: bool = True) -> dict:
+                store_dir: str | Path | None = None, cluster: bool = True,
+                judged: bool = True) -> dict:
     """Throughput of a sweep: the embedded local pool, then a ``cluster_workers``-worker
     dask LocalCluster (one thread each), on fresh stores. Prints and returns cases/s.
 
@@ -48,6 +49,9 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
         Folder of the fresh stores, kept (default: a new temporary folder, removed at the end).
     cluster : bool
         Also measure the LocalCluster (needs the ``distributed`` extra).
+    judged : bool
+        Print the time against the target (False: a file other than ``example1_seeds``, to
+        which the target does not apply).
 
     Returns
     -------
@@ -64,7 +68,8 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
         # Removed with its stores: every bench --sweep had left one in the temporary folder.
         with tempfile.TemporaryDirectory(prefix="fvsafc-bench-") as tmp:
             return bench_sweep(n_cases, file=file, workers=workers,
-                               cluster_workers=cluster_workers, store_dir=tmp, cluster=cluster)
+                               cluster_workers=cluster_workers, store_dir=tmp, cluster=cluster,
+                               judged=judged)
     # parents[2]: the repository root above the fvsafc package.
     file = Path(file) if file else (Path(__file__).resolve().parents[2] / "analysis"
                                     / "sweeps" / "example1_seeds.toml")
@@ -95,8 +100,10 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
           f"{first.peak_rss_mb:.0f} MB after {first.cases_run_now} cases, "
           f"{rest.peak_rss_mb:.0f} MB after {n_run}")
     scale = "" if n_run == TARGET_CASES else f" (scaled from {n_run} cases)"
-    print(f"  {TARGET_CASES} cases in {scaled:.1f} s{scale} against the target of "
-          f"{TARGET_SECONDS:g} s: {'pass' if scaled <= TARGET_SECONDS else 'FAIL'}; "
+    verdict = (f"against the target of {TARGET_SECONDS:g} s: "
+               f"{'pass' if scaled <= TARGET_SECONDS else 'FAIL'}" if judged
+               else "(the target is example1_seeds': not judged on this file)")
+    print(f"  {TARGET_CASES} cases in {scaled:.1f} s{scale} {verdict}; "
           f"compiled batches {batch:.1f} s, sweep / batches = {seconds / batch:.3f} "
           f"(serial Python {100 * (1 - batch / seconds):.1f} %)")
     if cluster:

@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
 
         # Its progress lines go to stderr under --json, which prints one JSON object.
         with stdout_to_stderr() if args.json else contextlib.nullcontext():
-            result["sweep"] = bench_sweep(args.sweep, file=args.sweep_file)
+            result["sweep"] = (bench_sweep(args.sweep) if args.sweep_file is None
+                               else bench_sweep(args.sweep, file=args.sweep_file, judged=False))
         if args.sweep_file is None:
             result["sweep_10000_s"] = result["sweep"]["local"][f"seconds_per_{TARGET_CASES}"]
             if args.sweep != TARGET_CASES:
