@@ -145,3 +145,11 @@ def test_the_time_factors_of_a_product_are_one_part():
     with pytest.raises(ExperimentError, match=r"plant\.f\[0\]: its part .* at t = 1\.5"):
         parse_experiment(one_loop_file(f="-2*x1 - 0.5*x1dot + 0.1*x1*step(t - 1)/(t - 1.50025)"),
                          "fg.toml")
+
+
+def test_a_square_root_is_written_as_the_file_writes_it():
+    # The exponent 1/2 had been turned into a decimal: "0.1*(-t + 1.7)**0.5".
+    with pytest.raises(ExperimentError) as info:
+        parse_experiment(one_loop_file(f="-2*x1 - 0.5*x1dot + 0.1*sqrt(1.7 - t)"), "fg.toml")
+    msg = str(info.value)
+    assert "its part 0.1*sqrt(-t + 1.7) is not continuous at t = 1.7 s" in msg, msg

@@ -248,7 +248,10 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int,
 
 def _shown(expr: sp.Expr) -> str:
     """``expr`` as a file would write it: decimals, ``step(...)`` (sympy's form otherwise)."""
-    decimals = {r: sp.Float(r, 6) for r in expr.atoms(sp.Rational) if not r.is_Integer}
+    # An exponent stays as it is: 1/2 prints as sqrt(...), where 0.5 printed as (...)**0.5.
+    exponents = {node.exp for node in sp.preorder_traversal(expr) if isinstance(node, sp.Pow)}
+    decimals = {r: sp.Float(r, 6) for r in expr.atoms(sp.Rational)
+                if not r.is_Integer and r not in exponents}
     try:
         return expression_text(expr.xreplace(decimals), order="lex")
     except (ParameterError, TypeError, ValueError):
