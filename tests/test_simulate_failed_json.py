@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import json
 
+from conftest import FILE_GAINS  # noqa: E402
+
 from fvsafc.cli import main
 
 #: f becomes -inf where x1 + 0.5 - t reaches 0 (log(0)), about t = 0.5 s: the run fails there.
 #: (A pole of time alone, log(0.5 - t), is refused when the file is read.)
-TEXT = """
+TEXT = f"""
 [experiment]
 name = "fails"
 
@@ -24,17 +26,7 @@ x0 = [0.2, 0.0]
 
 [controller]
 reference = ["0.1*sin(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.4
-mu2 = 1.3
-k1 = 150
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-
+{FILE_GAINS}
 [simulation]
 t_final = 1.0
 """

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import FILE_GAINS  # noqa: E402
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.experiments.experiment import ExperimentError, parse_experiment
@@ -29,17 +30,7 @@ k = 2.0
 
 [controller]
 reference = ["0.1*sin(t)"]
-sigma1 = 0.5
-sigma2 = 0.05
-mu1 = 1.4
-mu2 = 1.3
-k1 = 150
-k2 = 60
-omega1 = 1.1
-omega2 = 0.4
-lambda1 = 0.05
-lambda2 = 0.05
-
+{gains}
 [simulation]
 t_final = 3.0
 """
@@ -57,7 +48,7 @@ t_final = 3.0
 ])
 def test_a_variation_no_run_could_use_is_refused_naming_the_key(variation, key, words):
     with pytest.raises(ExperimentError) as err:
-        parse_experiment(BASE.format(variation=variation), "v.toml")
+        parse_experiment(BASE.format(variation=variation, gains=FILE_GAINS), "v.toml")
     message = str(err.value)
     assert f"v.toml: {key}: " in message and words in message
     assert "\n" not in message
@@ -66,7 +57,7 @@ def test_a_variation_no_run_could_use_is_refused_naming_the_key(variation, key, 
 @pytest.mark.parametrize("variation", ["order = 2\ncutoff_hz = 2.0", "order = 40",
                                        "amplitude = 0.0\norder = 64"])
 def test_usable_variations_are_kept(variation):
-    exp = parse_experiment(BASE.format(variation=variation), "v.toml")
+    exp = parse_experiment(BASE.format(variation=variation, gains=FILE_GAINS), "v.toml")
     assert exp.config["plant"]["variation"]
 
 
