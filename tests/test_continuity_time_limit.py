@@ -53,3 +53,35 @@ def test_a_continuous_function_sympy_is_slow_on_passes_within_the_limit():
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
     assert signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, signal.default_int_handler,
                                                 None)
+
+
+def _stubborn(swallow):
+    """A ``continuous_domain`` that runs for 8 s, catching exceptions as ``swallow`` says
+    (sympy catches ``Exception`` in places); it returns the run: continuous."""
+    def domain(expr, symbol, run):
+        caught = 0
+        end = time.perf_counter() + 8.0
+        while time.perf_counter() < end:
+            try:
+                sum(range(1000))
+            except Exception:
+                caught += 1
+            except BaseException:
+                if swallow == "once" and caught == 0:
+                    caught += 1
+                    continue
+                raise
+        return run
+    return domain
+
+
+@pytest.mark.parametrize("swallow", ["exceptions", "once"])
+def test_a_limit_the_analysis_catches_still_ends_it(monkeypatch, swallow):
+    # The limit once derived from Exception and fired once: sympy's solver swallowed it in CI
+    # and the check ran for more than an hour.
+    monkeypatch.setattr(continuity, "continuous_domain", _stubborn(swallow))
+    monkeypatch.setattr(continuity, "SYMPY_SECONDS", 0.2)
+    start = time.perf_counter()
+    assert continuity._sympy_break(1 / (t - 5), sp.Interval(0, 3), np.linspace(0, 3, 31)) is None
+    assert time.perf_counter() - start < 2.0
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)

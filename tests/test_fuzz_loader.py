@@ -48,12 +48,18 @@ def _time_limit(seconds: float):
         raise TimeoutError(f"the loader ran longer than {seconds} s")
 
     old = signal.signal(signal.SIGALRM, fail)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    # Repeating: a broad ``except`` in the code under test cannot swallow the limit for good.
+    signal.setitimer(signal.ITIMER_REAL, seconds, 0.05)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        while True:   # an alarm may still land here, before the timer is off: retry
+            try:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, old)
+                break
+            except TimeoutError:
+                continue
 
 
 def _load_or_refuse(text: str) -> str:

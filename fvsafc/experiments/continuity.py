@@ -45,8 +45,12 @@ _CONTINUOUS = (sp.sin, sp.cos, sp.exp, sp.atan, sp.sinh, sp.cosh, sp.tanh, sp.Ab
                sp.Max)
 
 
-class _OutOfTime(Exception):
-    """sympy's analysis took longer than :data:`SYMPY_SECONDS`."""
+class _OutOfTime(BaseException):
+    """sympy's analysis took longer than :data:`SYMPY_SECONDS`.
+
+    A BaseException, as KeyboardInterrupt is: sympy catches ``Exception`` in places, and a
+    swallowed limit let ``continuous_domain`` run on for minutes.
+    """
 
 
 def _can_limit() -> bool:
@@ -67,13 +71,19 @@ def _time_limit(seconds: float) -> Iterator[None]:
             raise _OutOfTime
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    # Repeating: should sympy still swallow one alarm (a bare ``except``), the next one ends it.
+    signal.setitimer(signal.ITIMER_REAL, seconds, 0.05)
     try:
         yield
     finally:
-        armed[0] = False
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        while True:   # an alarm may still land here, before the timer is off: retry
+            try:
+                armed[0] = False
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, previous)
+                break
+            except _OutOfTime:
+                continue
 
 
 def _may_break(expr: sp.Expr) -> bool:
