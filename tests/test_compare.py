@@ -13,6 +13,7 @@ from fvsafc.cli import main
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.registry import CONTROLLER_NAMES
 from fvsafc.examples.paper import get_example as examples_get
+from fvsafc.examples.setup import example_setup
 from fvsafc.studies.compare import METRIC_KEYS, compare, format_table, plot_comparison
 
 #: The hand-picked gains of the controllers the comparison runs.
@@ -123,6 +124,15 @@ def test_cli_json_has_one_object_per_controller(capsys):
     lin = out["tuning"]["linear-smc"]
     assert all(u <= b for u, b in zip(lin["max_abs_u"], lin["budget"]))
     assert not math.isnan(out["results"][0]["wall_time_s"])
+    # Each result names every gain its loops ran with: fvsafc's are the paper's of each loop
+    # (its tuning result holds none), a tuned baseline's are its tuning's.
+    fv, lin_run = out["results"]
+    assert len(fv["gains"]) == 2
+    for loop, paper in zip(fv["gains"], example_setup("example2").paper_gains):
+        assert loop["mu1"] == paper.surface.mu1 and loop["k2"] == paper.reaching.k2
+        assert loop["alpha2"] == paper.adaptive.alpha2 and len(loop) == 12
+    assert fv["gains"][0] != fv["gains"][1]
+    assert lin_run["gains"] == lin["gains"]
 
 
 def test_paper_numbers_and_variants_come_from_the_example_registry(monkeypatch):

@@ -179,8 +179,11 @@ def compare(example: str | Example, *, seeds: int | Sequence[int] = 5,
                              "wall_time_s": res.wall_time_s, **res.metrics.as_dict()})
                 if keep_traces and k == 0:
                     traces[(name, variant)] = res
-            summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs,
-                                        per_loop[name]))
+            # Every gain each loop ran with, defaults included: fvsafc's tuning result holds
+            # none (the paper's gains are not searched), and "gains": [{}, {}] told nothing.
+            ran = [CONTROLLERS[name].loop_gains(g, setup.paper_gains[i])
+                   for i, g in enumerate(per_loop[name])]
+            summaries.append(_summarise(name, variant, seed_list, setup.n_loops, runs, ran))
     checks = (linear_robustness(setup, per_loop["linear-smc"], t_final=t_final)
               if "linear-smc" in controllers else None)
     w, rule = tuning_weights(example, eps_source=eps_source, t_final=tuning_t_final)

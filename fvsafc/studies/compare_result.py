@@ -46,7 +46,7 @@ class ControllerSummary:
         ``Metrics.as_dict()`` with ``seed``, ``diverged``, ``wall_time_s`` per seed (or the
         divergence time and message).
     gains : list of dict
-        Per-loop gains used.
+        Per-loop gains used, every one (defaults such as the paper's included).
     """
 
     controller: str
