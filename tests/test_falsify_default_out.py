@@ -54,3 +54,23 @@ def test_an_empty_out_in_the_file_is_refused_by_name(tmp_path):
 def test_the_given_out_is_kept(tmp_path):
     exp = parse_experiment(FILE.format(out='out = "w.toml"\n'), str(tmp_path / "s.toml"))
     assert exp.falsify["out"] == "w.toml"
+
+
+def test_a_relative_save_is_taken_from_the_working_folder(tmp_path, monkeypatch, capsys):
+    # As every other option's path: it was joined to FILE's folder, as falsify.out is.
+    from fvsafc.cli import main
+
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "work" / "sub").mkdir(parents=True)
+    (tmp_path / "exp" / "sub").mkdir()
+    path = tmp_path / "exp" / "search.toml"
+    path.write_text(FILE.format(out='out = "sub/from_file.toml"\n'))
+    monkeypatch.chdir(tmp_path / "work")
+    assert main(["falsify", str(path), "--save", "sub/worst.toml"]) == 0
+    assert (tmp_path / "work" / "sub" / "worst.toml").is_file()
+    assert not (tmp_path / "exp" / "sub" / "worst.toml").exists()
+    # Without --save, the file's own relative out is still taken from the file's folder.
+    assert main(["falsify", str(path)]) == 0
+    assert (tmp_path / "exp" / "sub" / "from_file.toml").is_file()
+    assert not (tmp_path / "work" / "sub" / "from_file.toml").exists()
+    capsys.readouterr()

@@ -111,7 +111,7 @@ def _os_error_line(exc: OSError, args: argparse.Namespace | None = None) -> str:
     The option is named where the path is the value the command line gave one (``--save
     /proc/x.csv``), so that the user knows which argument to change, and so is the option or
     file key a command's checks resolved a path from (``args._path_names``: path -> name, for
-    ``falsify.out`` or a ``--save`` taken from the experiment file's folder).
+    ``falsify.out`` taken from the experiment file's folder, a ``--save`` made absolute).
     """
     reason = exc.strerror or str(exc)
     paths = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)

@@ -37,8 +37,9 @@ def register(p: argparse.ArgumentParser) -> None:
                         "error_bounds (|e|/(36), |e'|/(37) inside), reaching_ratio, layer_exit")
     p.add_argument("--save", default=None, type=_args.path, metavar="FILE",
                    help="where to save the worst case as a replayable experiment file "
-                        "(default: the file's falsify.out, else FILE_worst.toml beside FILE; "
-                        "a relative path is taken from FILE's folder, as falsify.out)")
+                        "(default: the file's falsify.out, taken from FILE's folder, else "
+                        "FILE_worst.toml beside FILE; a relative --save is taken from the "
+                        "working folder, as every other option's path)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -71,8 +72,9 @@ def check(args: argparse.Namespace):
     exp = _args.experiment_file("FILE", args.file)
     if exp.falsify is None:
         raise _args.UsageError(f"FILE {args.file!r}: the file has no [falsify] table")
-    # The replay file as fvsafc.experiments.falsify resolves it: relative paths are taken from
-    # the experiment file's folder.
+    # The replay file as fvsafc.experiments.falsify resolves it: a relative falsify.out is
+    # taken from the experiment file's folder; --save, as any path of the command line, from
+    # the working folder (made absolute here, before the library joins it to the file's).
     option, out = ("falsify.out", exp.falsify["out"]) if args.save is None else ("--save",
                                                                                args.save)
     if out is not None:
@@ -80,7 +82,10 @@ def check(args: argparse.Namespace):
             # Refused before it is joined to the file's folder, which would make it that folder.
             raise _args.UsageError(f"{option} {out!r}: give a file name (the path is empty)")
         path = Path(out)
-        path = path if path.is_absolute() else Path(exp.file).parent / path
+        if not path.is_absolute():
+            path = (Path.cwd() if option == "--save" else Path(exp.file).parent) / path
+        if option == "--save":
+            args.save = os.fspath(path)
         _args.output_file(option, path)
         # The replay, which has no [falsify] table, was written over the file searched.
         _args.not_an_input(option, path, "the replay", {"the experiment file FILE": exp.file},
