@@ -44,3 +44,16 @@ def test_a_pole_beside_a_step_is_refused(d, at):
 ])
 def test_steps_and_poles_outside_their_piece_pass(d):
     assert parse_experiment(_file(d), "p.toml").config["plant"]["d"] == [d]
+
+
+def test_messages_write_functions_as_files_do():
+    # The printer is the grammar's: sympy's Abs, Min, Max and E could not be read back.
+    from fvsafc.experiments.expressions import expression_text, parse_expression
+    from fvsafc.model.plant import t
+
+    for text in ("abs(t - 1)", "min(t, 1)", "max(2, max(t, sin(t)))",
+                 "min(3, min(t, max(1, t**2)))", "exp(1)*t", "2*sqrt(abs(t))"):
+        expr = parse_expression(text, {"t": t})
+        written = expression_text(expr)
+        assert not any(name in written for name in ("Abs", "Min", "Max", "E*", "*E"))
+        assert parse_expression(written, {"t": t}) == expr, written

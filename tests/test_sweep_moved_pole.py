@@ -56,8 +56,9 @@ def test_a_pole_moved_into_the_run_is_an_invalid_case(tmp_path):
     db.close()
     assert rows['{"plant.c": 5.0}'] == "ok: "
     moved = rows['{"plant.c": 1.50025}']
-    # A sweep's cases are checked by the sign changes alone: the instant before the pole.
-    assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.5 s" in moved
+    # A sweep's cases are checked by the sign changes alone, the root bisected between the
+    # instants: the pole itself (it had been the instant before, 1.5 s).
+    assert moved.startswith("invalid: plant.d[0]: ") and "not continuous at t = 1.50025 s" in moved
 
 
 def test_a_square_root_moved_into_the_run_is_an_invalid_case(tmp_path):
@@ -93,3 +94,30 @@ def test_a_square_root_of_time_that_stays_real_passes():
     assert first_break(sp.sqrt(3.5 - t) * sp.sin(t), 3.0, 6001, solve=False) is None
     assert first_break((t - 1) ** 2 * sp.sqrt(1 + t), 3.0, 6001, solve=False) is None
     assert first_break(sp.sqrt(1.7 - t), 3.0, 6001, solve=False) == 1.7
+
+
+def test_a_pole_of_an_absolute_value_or_on_an_instant_is_found(tmp_path):
+    # 1/|t - c| never changes sign: a sweep's cases (sign changes alone) passed its pole, the
+    # run stepping over it. A pole on an instant of the grid (c = 1.5) was reported one
+    # instant early, at t = 1.499 s.
+    text = (FILE.replace('d = ["0.01/(t - c)"]', 'd = ["0.01/abs(t - c) + 0.01/(t - c - 0.2)"]')
+            .replace('c = 5.0', 'c = 5.0\nc2 = 5.0')
+            .replace('"plant.c" = [5.0, 1.50025]', '"plant.c" = [5.0, 1.50025, 1.5, 1.0]'))
+    text = text.replace("0.01/(t - c - 0.2)", "0.01/(t - c2)")
+    text = text.replace('"plant.c" = [5.0, 1.50025, 1.5, 1.0]',
+                        '"plant.c" = [5.0, 1.50025, 1.5]\n"plant.c2" = [5.0, 0.7]')
+    exp = parse_experiment(text, str(tmp_path / "abs_pole.toml"))
+    store = tmp_path / "s.sqlite"
+    run_sweep(exp, store=store)
+    db = sqlite3.connect(store)
+    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
+    db.close()
+    assert rows['{"plant.c": 5.0, "plant.c2": 5.0}'] == "ok: "
+    for c in ("1.50025", "1.5"):
+        got = rows[f'{{"plant.c": {c}, "plant.c2": 5.0}}']
+        assert got.startswith("invalid: plant.d[0]: 0.01/abs(t - ")   # as files write it
+        assert f"not continuous at t = {c} s" in got
+    # The first of two poles is named: 1/(t - c2) on the instant t = 0.7.
+    for c in ("5.0", "1.50025", "1.5"):
+        got = rows[f'{{"plant.c": {c}, "plant.c2": 0.7}}']
+        assert got.startswith("invalid: plant.d[0]: ") and "not continuous at t = 0.7 s" in got

@@ -13,6 +13,7 @@ import math
 import pytest
 import sympy as sp
 from conftest import one_loop_file  # noqa: E402
+from scipy.optimize import brentq
 
 from fvsafc.experiments.config import ExperimentError
 from fvsafc.experiments.file_checks import first_break
@@ -42,9 +43,11 @@ def test_a_pole_between_instants_is_refused_naming_the_key_and_the_time(key, val
 
 
 def test_an_unsolved_denominator_is_found_by_its_sign_change():
-    # sympy leaves sin t + cos t^2 = 0 unsolved; its first root is 1.72757 s.
+    # sympy leaves sin t + cos t^2 = 0 unsolved; its first root is 1.72757 s, located between
+    # the grid's instants by bisection.
+    root = brentq(lambda x: math.sin(x) + math.cos(x * x), 1.7, 1.75, xtol=1e-15)
     at = first_break(1 / (sp.sin(t) + sp.cos(t ** 2)), 3.0, 6001)
-    assert at == pytest.approx(1.72757, abs=5e-4) and at <= 1.72757
+    assert at == pytest.approx(root, abs=1e-12)
     # tan(3 sin t) breaks where 3 sin t = pi/2.
     assert first_break(sp.tan(3 * sp.sin(t)), 3.0, 6001) == pytest.approx(
         math.asin(math.pi / 6), abs=5e-4)
@@ -63,17 +66,29 @@ def test_continuous_functions_pass(key, value):
     assert exp.config["controller"]["reference"]
 
 
-def test_off_the_main_thread_the_sign_changes_alone_decide():
+def test_off_the_main_thread_the_sign_changes_alone_decide(monkeypatch):
     # sympy's analysis has no time limit there (no SIGALRM): it is not called at all.
     import threading
 
+    from fvsafc.experiments import continuity
+
+    asked = []
+
+    def domain(expr, symbol, run):
+        asked.append(threading.current_thread() is threading.main_thread())
+        return run
+
+    monkeypatch.setattr(continuity, "continuous_domain", domain)
     found = {}
     expr = sp.tan(t) * 2   # a new expression: not in the cache
     worker = threading.Thread(target=lambda: found.update(at=first_break(expr, 3.0, 6001)))
     worker.start()
     worker.join()
-    assert 1.5705 <= found["at"] < math.pi / 2   # the instant before the pole, not pi/2
+    assert asked == []
+    # The sign change of cos t alone, bisected between the instants around pi/2.
+    assert found["at"] == pytest.approx(math.pi / 2, rel=1e-12)
     assert first_break(sp.tan(t) * 3, 3.0, 6001) == pytest.approx(math.pi / 2, rel=1e-12)
+    assert asked == [True]
 
 
 def test_a_delay_with_a_pole_is_named_before_the_memory_ceiling():

@@ -6,11 +6,12 @@ instant, so the grid check of :func:`fvsafc.experiments.file_checks.check_time_f
 passes it, and the run then "diverges" there without naming the expression.
 :func:`first_break` finds such a break two ways:
 
-- **a sign change between instants** of what must not vanish: the base of a negative power,
-  the cosine of a tangent's argument, the argument of a logarithm. Vectorised and bounded in
-  time; it finds every simple root;
+- **a sign change between instants** of what must not vanish: the base of a negative power
+  (the argument of an absolute value there: ``1/abs(t - c)``), the cosine of a tangent's
+  argument, the argument of a logarithm. Vectorised and bounded in time; it finds every
+  simple root, on an instant or by bisection between two;
 - **sympy's** ``continuous_domain``, which also finds roots without a sign change
-  (``1/abs(t - c)``) where it can solve for them. Some equations make it run for minutes
+  (``1/(t^2 - 2 c t + c^2)``) where it can solve for them. Some equations make it run for minutes
   (``1/(sin(t)^7 + cos(3t)^5 - 0.3)``), so it gets :data:`SYMPY_SECONDS` per expression in
   the main thread; past that, off the main thread and for a sweep's cases (one analysis per
   grid point would add up), the sign changes alone decide.
@@ -26,6 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 import sympy as sp
+from scipy.optimize import brentq
 from sympy.calculus.util import continuous_domain
 
 from fvsafc.common.errors import ParameterError
@@ -104,7 +106,8 @@ def _must_not_vanish(expr: sp.Expr) -> list[sp.Expr]:
     out = []
     for node in sp.preorder_traversal(expr):
         if isinstance(node, sp.Pow) and node.base.has(t_sym) and node.exp.is_negative:
-            out.append(node.base)
+            # |h| vanishes where h does, without a sign change: h's own sign marks the root.
+            out.append(node.base.args[0] if isinstance(node.base, sp.Abs) else node.base)
         elif isinstance(node, sp.tan) and node.args[0].has(t_sym):
             out.append(sp.cos(node.args[0]))
         elif isinstance(node, sp.log) and node.args[0].has(t_sym):
@@ -132,13 +135,30 @@ def _first_negative(h: sp.Expr, times: np.ndarray) -> float | None:
 
 
 def _first_sign_change(h: sp.Expr, times: np.ndarray) -> float | None:
-    """The instant before the first zero, sign change or non-finite value of ``h``."""
+    """The first instant where ``h`` is zero or not finite, or the root of its first sign
+    change between two instants."""
     if times.size < 2:
         return None
     v = on_grid(time_function(h), times)   # NaN where not a real float
     with np.errstate(invalid="ignore"):
         k = np.nonzero(~(np.sign(v[:-1]) * np.sign(v[1:]) > 0))[0]
-    return float(times[k[0]]) if k.size else None
+    if not k.size:
+        return None
+    k = int(k[0])
+    if not (v[k] != 0.0 and np.isfinite(v[k])):
+        return float(times[k])
+    if not (v[k + 1] != 0.0 and np.isfinite(v[k + 1])):
+        # A root on an instant is that instant (it was reported one instant early).
+        return float(times[k + 1])
+    # Between two instants: the root to rounding, as sympy would solve for it; the instant
+    # before where h has no root there (a jump of h itself).
+    fn = time_function(h)
+    try:
+        root = brentq(lambda x: float(on_grid(fn, np.array([x]))[0]), times[k], times[k + 1],
+                      xtol=1e-15, rtol=4.0 * np.finfo(float).eps)
+    except (ValueError, RuntimeError):
+        return float(times[k])
+    return float(root)
 
 
 def _sympy_break(expr: sp.Expr, run: sp.Interval, times: np.ndarray) -> float | None:
@@ -225,11 +245,12 @@ def first_break(expr: sp.Expr, t_final: float, n_times: int,
 
     A pole between two instants of the run's grid is finite at every instant, so the grid
     check passes it (module notes). A sign change between consecutive instants of what must
-    not vanish (a denominator, a tangent's cosine, a logarithm's argument) marks a break to
-    the grid's spacing; sympy's ``continuous_domain`` adds those it solves for in
-    :data:`SYMPY_SECONDS`, and where it leaves an equation ``h(t) = 0`` unsolved, a sign change
-    of ``h`` marks it. Steps (``step``, ``sign``) are discontinuous by design: their jumps are
-    allowed, and each piece between them is analysed where it holds.
+    not vanish (a denominator, a tangent's cosine, a logarithm's argument) marks a break,
+    located by bisection between the two instants; sympy's ``continuous_domain`` adds those
+    it solves for in :data:`SYMPY_SECONDS`, and where it leaves an equation ``h(t) = 0``
+    unsolved, a sign change of ``h`` marks it. Steps (``step``, ``sign``) are discontinuous
+    by design: their jumps are allowed, and each piece between them is analysed where it
+    holds.
 
     Parameters
     ----------

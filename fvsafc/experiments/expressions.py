@@ -480,6 +480,25 @@ class _FilePrinter(StrPrinter):
             return step if value == 1 else f"({self._print(value)}*{step})"
         raise ParameterError(f"cannot write {expr} in the experiment-file grammar")
 
+    # sympy's own names (Abs, Min, Max, E) are not the grammar's; its Min and Max take any
+    # number of arguments (min(a, min(b, c)) is flattened), the grammar's two.
+    def _print_Abs(self, expr):  # noqa: N802
+        return f"abs({self._print(expr.args[0])})"
+
+    def _pairwise(self, name: str, args) -> str:
+        first, *rest = args
+        inner = self._pairwise(name, rest) if len(rest) > 1 else self._print(rest[0])
+        return f"{name}({self._print(first)}, {inner})"
+
+    def _print_Min(self, expr):  # noqa: N802
+        return self._pairwise("min", expr.args)
+
+    def _print_Max(self, expr):  # noqa: N802
+        return self._pairwise("max", expr.args)
+
+    def _print_Exp1(self, expr):  # noqa: N802
+        return "exp(1)"
+
 
 def expression_text(expr: sp.Expr, *, order: str = "none") -> str:
     """Text of ``expr`` in the grammar of this module (its printer: :func:`parse_expression`
