@@ -43,6 +43,11 @@ t_final = 3.0
     ("order = 100000\ncutoff_hz = 2.0", "plant.variation.order", "must be <= 64"),
     ("order = 400\ncutoff_hz = 450.0", "plant.variation.order", "must be <= 64"),
     ("order = 150\ncutoff_hz = 2.0", "plant.variation.order", "must be <= 64"),
+    # A cut-off no order can filter at names the cut-off; "lower the order" was the advice
+    # even at order 1. One a first-order filter takes names the order, which it then is.
+    ("cutoff_hz = 5e-324", "plant.variation.cutoff_hz", "at any order: the Butterworth"),
+    ("cutoff_hz = 5e-324\norder = 1", "plant.variation.cutoff_hz", "; raise the cut-off"),
+    ("cutoff_hz = 1e-300", "plant.variation.order", "underflows); lower the order"),
     ("amplitude = 1.5", "plant.variation.amplitude", "must be < 1"),
     ("amplitude = 1.0", "plant.variation.amplitude", "must be < 1"),
 ])
@@ -55,7 +60,8 @@ def test_a_variation_no_run_could_use_is_refused_naming_the_key(variation, key, 
 
 
 @pytest.mark.parametrize("variation", ["order = 2\ncutoff_hz = 2.0", "order = 40",
-                                       "amplitude = 0.0\norder = 64"])
+                                       "amplitude = 0.0\norder = 64",
+                                       "cutoff_hz = 1e-300\norder = 1"])
 def test_usable_variations_are_kept(variation):
     exp = parse_experiment(BASE.format(variation=variation, gains=FILE_GAINS), "v.toml")
     assert exp.config["plant"]["variation"]

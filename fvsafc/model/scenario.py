@@ -119,16 +119,32 @@ class CoefficientVariation:
             except (OverflowError, ValueError, FloatingPointError, ZeroDivisionError):
                 sos = None
         if sos is None or not np.all(np.isfinite(sos)):
-            raise ParameterError(f"order {self.order} at cut-off {self.cutoff_hz:g} Hz: the "
-                                 "Butterworth filter of the coefficient variation cannot be "
-                                 "designed in double precision; lower the order")
+            order_1 = self.order > 1 and _first_order(self)._designs(dt)
+            raise ParameterError(self._refusal("the Butterworth filter of the coefficient "
+                                               "variation cannot be designed in double "
+                                               "precision", order_1))
         return sos
 
+    def _designs(self, dt: float) -> bool:
+        try:
+            self._filter(dt)
+        except ParameterError:
+            return False
+        return True
+
     def _degenerate(self, n_steps: int, dt: float) -> str:
-        return (f"order {self.order} at cut-off {self.cutoff_hz:g} Hz: the filtered noise of "
-                f"the coefficient variation is 0 or not finite over the run's {n_steps} "
-                f"control periods of {dt:g} s (the filter's output underflows); lower the "
-                "order")
+        order_1 = (self.order > 1
+                   and _first_order(self).problem(n_steps, dt) is None)
+        return self._refusal(f"the filtered noise of the coefficient variation is 0 or not "
+                             f"finite over the run's {n_steps} control periods of {dt:g} s "
+                             "(the filter's output underflows)", order_1)
+
+    def _refusal(self, reason: str, lower_order_works: bool) -> str:
+        # The key to change: the order if a first-order filter at this cut-off works, else
+        # the cut-off (no order would do; "lower the order" of order 1 was no advice).
+        if lower_order_works:
+            return f"order {self.order} at cut-off {self.cutoff_hz:g} Hz: {reason}; lower the order"
+        return f"cutoff_hz {self.cutoff_hz:g} Hz, at any order: {reason}; raise the cut-off"
 
     def problem(self, n_steps: int, dt: float) -> str | None:
         """Why :meth:`table` would refuse this variation on a run of ``n_steps`` periods of
@@ -152,6 +168,10 @@ class CoefficientVariation:
         except ParameterError as exc:
             return str(exc)
         return None
+
+
+def _first_order(variation: CoefficientVariation) -> CoefficientVariation:
+    return CoefficientVariation(variation.amplitude, variation.cutoff_hz, 1)
 
 
 @dataclass(frozen=True)
