@@ -1,5 +1,6 @@
 """falsify: a replay file that cannot be written after the search names where its path came
-from, ``falsify.out`` or ``--save`` (taken from the experiment file's folder when relative)."""
+from, ``falsify.out`` (taken from the experiment file's folder when relative) or ``--save``
+(from the working folder)."""
 
 from __future__ import annotations
 
@@ -42,14 +43,14 @@ def refused(monkeypatch):
 
 @pytest.mark.parametrize(("out", "argv", "name"), [
     ('out = "worst.toml"', [], "falsify.out"),
-    ("", ["--save", "sub/../w.toml"], "--save"),
+    ("", ["--save", "../w.toml"], "--save"),
 ])
 def test_a_failed_write_names_its_key_or_option(tmp_path, monkeypatch, capsys, refused, out,
                                                 argv, name):
     (tmp_path / "sub").mkdir()
     file = tmp_path / "f.toml"
     file.write_text(FALSIFY.format(out=out))
-    monkeypatch.chdir(tmp_path / "sub")   # a relative --save is taken from FILE's folder
+    monkeypatch.chdir(tmp_path / "sub")   # a relative --save is taken from here
     assert main(["falsify", str(file), *argv]) == 2
     path = tmp_path / ("worst.toml" if argv == [] else "sub/../w.toml")
     assert capsys.readouterr().err == (f"fvsafc falsify: error: cannot access {name} "
