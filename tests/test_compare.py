@@ -343,3 +343,25 @@ def test_weights_seed_is_the_draw_of_that_seed():
         simulate(plant, ctrls, 0.05, weights_seed=6, weights=initial_weights(6, 2, n_rules))
     with pytest.raises(ParameterError, match="weights_seed"):
         simulate(plant, ctrls, 0.05, weights_seed=-1)
+
+
+@pytest.mark.parametrize("filter_time", ["0.5", "0.05"])
+def test_compare_builds_the_file_s_measured_eps_filter(capsys, tmp_path, filter_time):
+    # With eps_source = "measured", compare (and report) built every loop with the default
+    # dirty-derivative time constant 0.01 s, so their runs were not simulate FILE's.
+    from pathlib import Path
+
+    plant = Path(__file__).parents[1] / "analysis" / "plants" / "pendulum.toml"
+    text = plant.read_text().replace("t_final = 5.0", "t_final = 0.4").replace(
+        "[controller]", f'[controller]\neps_source = "measured"\nfilter_time = {filter_time}')
+    path = tmp_path / "measured.toml"
+    path.write_text(text)
+    assert main(["simulate", str(path), "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert main(["compare", str(path), "--seeds", "1", "--controller", "fvsafc", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)["results"][0]["per_seed"][0]
+    assert first["rms"] == run["rms"] and first["max_abs_eps_tail"] == run["max_abs_eps_tail"]
+    # ... and the filter acts: the default's run is another.
+    path.write_text(text.replace(f"filter_time = {filter_time}", "filter_time = 0.01"))
+    assert main(["simulate", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms"] != run["rms"]

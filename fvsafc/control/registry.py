@@ -588,9 +588,12 @@ def build_controllers(setup, name: str, gains, eps_source: str = "oracle", *,
               else tuple(getattr(setup, "inputs", ())))
     if inputs == estimator_inputs("full", len(refs)):
         inputs = ()    # every state: the full basis as before
+    # The file's dirty-derivative time constant of measured eps: compare and report had built
+    # every loop with the default and so differed from simulate FILE.
+    filter_time = getattr(setup, "filter_time", LoopContext.filter_time)
     out = []
     for i, g in enumerate(per_loop):
-        ctx = LoopContext(refs[i], setup.basis, 2 * len(refs), eps_source,
+        ctx = LoopContext(refs[i], setup.basis, 2 * len(refs), eps_source, filter_time,
                           inputs=inputs[i] if inputs else None)
         out.append(spec.build_loop(ctx, spec.loop_gains(g, setup.paper_gains[i])))
     return out

@@ -134,6 +134,10 @@ class Example:
         The experiment file a user plant was read from; empty for a built-in example.
     eps_source : str
         The source of eps (9) the study's fuzzy controllers use by default.
+    filter_time : float
+        Time constant (s) of the dirty derivative of ``eps_source = "measured"``: a file's
+        ``controller.filter_time`` (every controller of its study takes it), 0.01 s for the
+        built-in examples.
     inputs : tuple of tuple of int
         Per loop, the states its fuzzy estimators read
         (:func:`fvsafc.control.estimator_inputs.estimator_inputs`); empty: every state, the
@@ -168,6 +172,7 @@ class Example:
     run: Mapping[str, float] = field(default_factory=dict)
     source: str = ""
     eps_source: str = "oracle"
+    filter_time: float = 0.01
     inputs: tuple[tuple[int, ...], ...] = ()
     subject_note: str = ""
     seed: int = 0

@@ -155,8 +155,8 @@ def subject_from_experiment(exp: Experiment) -> Example:
         references=tuple(c.reference for c in built.controllers),
         centres=tuple(ctrl["centres"]), width=float(ctrl["width"]), paper_gains=gains,
         run=run, source=str(exp.file), eps_source=ctrl["eps_source"],
-        inputs=basis_inputs(cfg), subject_note="; ".join(notes), seed=int(sim["seed"]),
-        weights_seed=int(sim["weights_seed"]),
+        filter_time=float(ctrl["filter_time"]), inputs=basis_inputs(cfg),
+        subject_note="; ".join(notes), seed=int(sim["seed"]), weights_seed=int(sim["weights_seed"]),
         tuning_weights=tuple((exp.tuning or {}).get("weights", ())))
 
 
