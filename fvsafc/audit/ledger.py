@@ -33,6 +33,7 @@ from fvsafc.audit.evidence import ClaimContext, ClaimSpec, Outcome
 from fvsafc.audit.strategies import RANGES, Profile, get_profile
 from fvsafc.common.files import write_text_atomic
 from fvsafc.common.jsonsafe import json_safe, without_keys
+from fvsafc.simulation.result import SimulationFailed
 
 __all__ = ["VERDICTS", "SCHEMA", "CLAIM_KEYS", "FILE_CLAIM_KEYS", "Claim", "ClaimSpec", "Outcome",
            "Ledger",
@@ -262,7 +263,9 @@ def build_ledger(profile: str | Profile = "ci", *, only: Iterable[str] | None = 
                           out.evidence, command, spec.test, int(out.n_cases), out.paper,
                           out.ours, out.counterexample, out.certificates, out.checks)
         except Exception as exc:  # a check that errors is reported, not a finding
-            tail = "".join(traceback.format_exception(exc)[-3:])
+            # A run of the subject that diverges (its gains, not a bug) needs no traceback.
+            tail = ("" if isinstance(exc, SimulationFailed)
+                    else "".join(traceback.format_exception(exc)[-3:]))
             claim = Claim(spec.id, spec.reference, spec.claim, "error",
                           evidence=f"check raised {type(exc).__name__}: {exc}", command=command,
                           test=spec.test, error=tail)

@@ -140,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
       ``fvsafc COMMAND: error: MESSAGE``, exit status 2;
     - a :class:`~fvsafc.common.errors.ParameterError` escaping a command (an inadmissible
       gain, a malformed experiment file...): ``fvsafc COMMAND: MESSAGE``, exit status 2;
+    - a run the command needs that diverges
+      (:class:`~fvsafc.simulation.result.SimulationFailed`): ``fvsafc COMMAND: MESSAGE``
+      (when and where), exit status 1;
     - an :class:`OSError` on a file (it names a path: an unreadable input, a full disk):
       ``fvsafc COMMAND: error: cannot access [OPTION] 'PATH': REASON`` (the option whose
       value the path is, if any), exit status 2;
@@ -203,6 +206,14 @@ def main(argv: list[str] | None = None) -> int:
             raise
         _say(f"{prog}: error: {one_line(_os_error_line(exc, args))}")
         return 2
+    except Exception as exc:
+        # A run the command needs diverged (the gains, not a bug): its message, as simulate
+        # gives it. Only a loaded simulator raises one (the CLI imports it lazily).
+        result = sys.modules.get("fvsafc.simulation.result")
+        if result is None or not isinstance(exc, result.SimulationFailed):
+            raise
+        _say(f"{prog}: {one_line(str(exc))}")
+        return 1
     except _Terminated:
         _say(f"{prog}: terminated")
         return EXIT_TERMINATED

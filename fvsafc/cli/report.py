@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from fvsafc.cli import _args
 from fvsafc.common.files import staged_folder
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status 0.
+        Exit status 0, or 1 when the study's own run diverges.
     """
     if args.subject is None:
         from fvsafc.report.builder import ReportConfig, build_report
@@ -65,8 +66,19 @@ def run(args: argparse.Namespace) -> int:
     command = " ".join(["fvsafc report", args.subject, "--out", str(out)]
                        + (["--quick"] if args.quick else [])
                        + ([f"--seeds {args.seeds}"] if args.seeds else []))
-    with staged_folder(out) as stage:
-        index = build_plant_report(PlantReportConfig(subject, stage, quick=args.quick,
-                                                     seeds=args.seeds or 5, command=command))
+    from fvsafc.simulation.result import SimulationFailed
+
+    try:
+        with staged_folder(out) as stage:
+            index = build_plant_report(PlantReportConfig(subject, stage, quick=args.quick,
+                                                         seeds=args.seeds or 5,
+                                                         command=command))
+    except SimulationFailed as exc:
+        # The file's gains make the study's own run diverge: nothing to report on (the stage
+        # is removed, a previous report in the folder kept).
+        print(f"fvsafc report: the study's run of FVSAFC with the file's gains diverged, so "
+              f"there is no report ({exc}; `fvsafc simulate {args.subject}` shows the run)",
+              file=sys.stderr)
+        return 1
     print(f"wrote {out / index.relative_to(stage)}")
     return 0

@@ -100,5 +100,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"\n{len(ledger.claims)} claims: {counts} ({ledger.seconds:.0f} s, profile "
               f"{ledger.profile}); * = with a condition (see the ledger); {wrote}")
     for c in ledger.errors:
-        print(f"fvsafc verify: check of {c.id} errored:\n{c.error}", file=sys.stderr)
+        print(f"fvsafc verify: check of {c.id} errored:" + (f"\n{c.error}" if c.error else
+                                                         f" {c.evidence}"), file=sys.stderr)
     return 1 if ledger.errors else 0
