@@ -382,8 +382,13 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     try:   # shared gains are checked even where every loop overrides them
         spec.loop_gains({**out["loop"][0], **shared})
     except ParameterError as exc:
-        raise ck.fail(f"controller.{', '.join(shared)}", "the shared gains must be admissible as "
-                      f"a loop without overrides runs them: {exc}") from None
+        # The admissible sets name the gains they refuse ("mu2 must lie in (1, 2)", "mu1 must
+        # be > mu2 = ..."): those keys, not every shared one.
+        named = [w for w in dict.fromkeys(re.findall(r"[A-Za-z_]\w*", str(exc)))
+                 if w in shared]
+        key = f"controller.{', '.join(named or shared)}"
+        raise ck.fail(key, "the shared gains must be admissible as a loop without overrides "
+                      f"runs them: {exc}") from None
     return out
 
 
