@@ -326,7 +326,17 @@ def test_a_read_only_store_is_read_but_not_written(tiny, shared_dir):
         lambda: ResultStore(shared_dir / "new.sqlite", "fp", 1))
     assert (kind, name) == ("raised", "StoreReadOnly")
     assert message == (f"store {shared_dir / 'new.sqlite'} cannot be created: folder "
-                       f"{shared_dir} is read-only")
+                       f"{shared_dir} is read-only: give a --store in a folder you can write")
+    # The default store beside a file in that folder: the same refusal. It had read "no
+    # result store at ...: run the sweep first", the command just run.
+    in_ro = shared_dir / "in_ro.toml"
+    shared_dir.chmod(0o755)
+    in_ro.write_text(TINY)
+    shared_dir.chmod(0o555)
+    kind, name, message = _as_unprivileged(lambda: run_sweep(load_experiment(in_ro)))
+    assert (kind, name) == ("raised", "StoreReadOnly")
+    assert message == (f"store {shared_dir / 'in_ro.sqlite'} cannot be created: folder "
+                       f"{shared_dir} is read-only: give a --store in a folder you can write")
     assert _digest(store) == before
 
 

@@ -295,7 +295,7 @@ class ResultStore:
             raise StoreError(f"store {self.path} cannot be created: {folder} is not a folder")
         if not os.access(folder, os.W_OK | os.X_OK):
             raise StoreReadOnly(f"store {self.path} cannot be created: folder {folder} is "
-                                f"read-only")
+                                f"read-only: give a --store in a folder you can write")
 
     def _create(self, fingerprint: str, name: str, info: dict | None) -> dict:
         """WAL mode, the tables and ``meta`` of a new store; the checks again, under the lock."""

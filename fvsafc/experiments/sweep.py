@@ -184,6 +184,10 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
                          {"band": sim["band"], "t_final": sim["t_final"], "file": exp.file,
                           "cases": exp.case_set, "code": code, "units": units_info(exp)})
     except (StoreReadOnly, StoreBusy) as refused:  # a finished store needs no writing
+        if not store_path.exists():
+            # Nothing to read either: the refusal to create it ("run the sweep first" was the
+            # advice to a sweep that could not create its store).
+            raise refused from None
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name, read_only=True)
         if _count_done(exp, db, limit) < total:
             db.close()
