@@ -495,6 +495,22 @@ def test_a_divergence_bound_the_initial_state_exceeds_is_refused_at_its_key():
     parse_experiment(USER_PLANT + "[simulation]\ndivergence_bound = 0.5\n")
 
 
+def test_a_run_failing_at_its_first_step_says_its_figures_and_file_are_not_written(
+        tmp_path, capsys):
+    # They were skipped without a word: the user looked for files that were never written.
+    from fvsafc.cli import main
+
+    path = tmp_path / "first.toml"
+    path.write_text(USER_PLANT.replace("k1 = 230", "k1 = 1e300"))
+    code = main(["simulate", str(path), "--plot", str(tmp_path), "--save",
+                 str(tmp_path / "run.csv")])
+    err = capsys.readouterr().err
+    assert code == 1 and "simulation diverged at t = 0.0010 s" in err
+    assert ("fvsafc simulate: no figures and no file written: the run failed at its first "
+            "step (1 sample before the failure)\n") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["first.toml"]
+
+
 def test_a_diverged_simulate_still_writes_its_figures_and_traces_up_to_the_failure(tmp_path,
                                                                                    capsys):
     # They were not written at all, leaving nothing to inspect.

@@ -258,7 +258,13 @@ def _write_partial(res, extra: dict) -> dict:
     """
     written: dict = {}
     if res.t.size < 2:
-        return written    # failed at its first step: nothing to draw
+        # Failed at its first step: nothing to draw or save, and the user is told so.
+        asked = [what for key, what in (("_plot_dir", "no figures"), ("_save", "no file"))
+                 if extra.get(key)]
+        if asked:
+            print(f"fvsafc simulate: {' and '.join(asked)} written: the run failed at its "
+                  f"first step ({res.t.size} sample before the failure)", file=sys.stderr)
+        return written
     if extra.get("_plot_dir"):
         from fvsafc.simulation.plots import plot_run
 
