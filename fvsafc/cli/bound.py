@@ -187,7 +187,7 @@ def _run_subject(args: argparse.Namespace) -> int:
         Path(args.plot).mkdir(parents=True, exist_ok=True)
         path = plot_loop_bounds(loop_bounds(subject),
                                 Path(args.plot) / f"lemma1_{subject.name}.{args.fig_format}",
-                                title=f"{subject.name}: Lemma 1 per loop at s(0)")
+                                title=f"{subject.name}: Lemma 1 per loop at s(0)", units=units)
         out["plot"] = os.path.abspath(path)
     if args.json:
         print(json.dumps(json_safe(out)))

@@ -260,15 +260,15 @@ def _bounds(ctx: _Ctx) -> str:
 
     rows = loop_bounds(ctx.subject)
     ctx.data["bounds"] = rows
+    units = loop_units(ctx.subject.plant().units, len(rows))
     path = plot_loop_bounds(rows, ctx.fig_dir / "lemma1_bounds.png",
-                            title=f"{ctx.subject.name}: Lemma 1 per loop at s(0)")
+                            title=f"{ctx.subject.name}: Lemma 1 per loop at s(0)", units=units)
     lines = ["## Analytic settling-time analysis (Lemma 1, (31)-(32))", "",
              "For the pure reaching law s' = -k1 sig(s)^omega1 - k2 sig(s)^omega2 from the loop's "
              "s(0): the exact reaching time T(V0) (corrected Lemma 1), the paper's (20) P(V0), the "
              "fixed-time bound T_inf and the crossover V0* above which (20) is no upper bound.", "",
              "| loop | k1, k2, omega1, omega2 | s(0) | exact T [s] | paper's (20) [s] | T_inf [s] "
              "| V0* | (20) >= T? |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-    units = loop_units(ctx.subject.plant().units, len(rows))
     for r, unit in zip(rows, units):
         ok = r["paper_is_bound"]
         # s of (2) in the loop's unit, V0* = s0*^2/2 in its square (loops may differ).

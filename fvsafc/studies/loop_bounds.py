@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 
 import numpy as np
 import sympy as sp
 
 from fvsafc.common.files import save_figure_atomic
+from fvsafc.common.formatting import unit_of
 from fvsafc.control.laws import surface_function
 from fvsafc.model.plant import t as t_sym
 from fvsafc.theory import bounds
@@ -87,7 +89,8 @@ def loop_bounds(subject, variant: str | None = None) -> list[dict]:
     return rows
 
 
-def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = ""):
+def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = "",
+                     units: Sequence[str] = ()):
     """T(V0), the paper's P(V0) and T_inf against V0, one panel per loop, V0* and s(0) marked.
 
     Parameters
@@ -98,6 +101,9 @@ def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = 
         The figure file (its suffix gives the format); written atomically.
     title : str
         Figure title.
+    units : sequence of str, optional
+        The unit of each loop's output, the unit of its surface s (2): s(0) is written in it
+        and V0 = s(0)^2/2 in its square (loops may differ). Empty: none.
 
     Returns
     -------
@@ -109,7 +115,9 @@ def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = 
     n = len(rows)
     fig = Figure(figsize=(5.2 * n, 4.2), dpi=110, layout="constrained")
     axes = fig.subplots(1, n, squeeze=False)[0]
-    for ax, r in zip(axes, rows):
+    for k, (ax, r) in enumerate(zip(axes, rows)):
+        unit = units[k] if k < len(units) else ""
+        su = f" {unit}" if unit else ""
         beta = (r["beta1"], r["beta2"], r["a"], r["b"])
         anchors = [v for v in (r["V0"], r["crossover_V0"]) if v and math.isfinite(v)] or [1.0]
         V = np.logspace(math.log10(max(min(anchors) * 1e-4, 1e-300)),
@@ -120,15 +128,16 @@ def plot_loop_bounds(rows: list[dict], path: str | os.PathLike, *, title: str = 
             ax.axhline(r["fixed_time"], color="k", lw=0.8, ls=":",
                        label=r"fixed-time bound $T_\infty$")
             ax.axvline(r["crossover_V0"], color="tab:red", lw=0.8,
-                       label=f"crossover V0* = {r['crossover_V0']:.3g}")
+                       label=f"crossover V0* = {r['crossover_V0']:.3g}"
+                       + (f" {unit_of(unit, power=2)}" if unit else ""))
         if r["V0"] > 0:
             ax.plot([r["V0"]], [r["exact"]], "o", color="tab:green",
-                    label=f"this loop: s(0) = {r['s0']:.3g}")
+                    label=f"this loop: s(0) = {r['s0']:.3g}{su}")
         else:
             # s(0) = 0: V0 = 0 has no place on the log axis; say so rather than leave the
             # panel without the loop's own point and no word why.
             ax.plot([], [], " ", label="this loop: s(0) = 0, T = 0 (V0 = 0, off the log axis)")
-        ax.set_xlabel(r"$V_0 = s_0^2/2$")
+        ax.set_xlabel(r"$V_0 = s_0^2/2$" + (f" [{unit_of(unit, power=2)}]" if unit else ""))
         ax.set_ylabel("reaching time [s]")
         ax.set_title(f"loop {r['loop']}: k1 = {r['k1']:g}, k2 = {r['k2']:g}, "
                      rf"$\omega$ = ({r['omega1']:g}, {r['omega2']:g})", fontsize=9)
