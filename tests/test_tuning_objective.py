@@ -217,3 +217,22 @@ def test_a_loop_fvsafc_tracks_almost_exactly_is_said_to_decide_j():
 
 def test_given_unit_weights_on_other_units_are_not_called_the_plain_sum():
     assert objective_text((1.0, 1.0), ("m", "rad"), "given") == "J = 1/m RMS_1 + 1/rad RMS_2"
+
+
+def test_validate_states_the_study_objective_only_for_a_file_a_study_takes(tmp_path, capsys):
+    # A linear-smc file was told its "study objective", though compare, report and bound
+    # refuse that kind.
+    import json
+
+    from fvsafc.cli import main
+
+    path = tmp_path / "cp.toml"
+    path.write_text(FILE)
+    assert main(["validate", str(path)]) == 0
+    assert "study objective: J = " in capsys.readouterr().out
+    path.write_text(FILE.split("[controller]")[0] + '[controller]\nkind = "linear-smc"\n'
+                    'reference = ["0.2*sin(t)", "0.25*cos(t)"]\nc = 5\nK = 40\nPhi = 0.1\n')
+    assert main(["validate", str(path)]) == 0
+    assert "study objective" not in capsys.readouterr().out
+    assert main(["validate", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["tuning"] is None

@@ -55,6 +55,7 @@ def describe(exp) -> dict:
     from fvsafc.derive.verdicts import law_verdicts
     from fvsafc.experiments.build import build, n_rules
     from fvsafc.experiments.falsify import check_objective
+    from fvsafc.experiments.subject import FVSAFC_FAMILY
     from fvsafc.experiments.subject import expression_text as text
     from fvsafc.simulation.budget import run_memory, run_seconds, sweep_seconds
     from fvsafc.simulation.compiled import first_run_compiles
@@ -115,7 +116,9 @@ def describe(exp) -> dict:
                   "first_cases": [{"seed": c.seed, "params": c.params}
                                   for c in exp.cases(limit=SHOWN_CASES)]},
         "falsify": exp.falsify,
-        "tuning": _objective(exp, plant.units or ("",) * plant.n_loops),
+        # A study (compare, report, bound) takes a file of the FVSAFC family only.
+        "tuning": (_objective(exp, plant.units or ("",) * plant.n_loops)
+                   if exp.config["controller"]["kind"] in FVSAFC_FAMILY else None),
     }
     return out
 
@@ -204,7 +207,7 @@ def render(d: dict) -> str:
         f = d["falsify"]
         box = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in f["bounds"].items())
         lines.append(f"falsify: objective {f['objective']}, box {box}")
-    if d["tuning"]["weighting"] != "sum":
+    if d["tuning"] and d["tuning"]["weighting"] != "sum":
         why = (" (loops in different units: each scaled by FVSAFC's own RMS on the budget run)"
                if d["tuning"]["weighting"] == "fvsafc_rms" else "")
         lines.append(f"study objective: {d['tuning']['objective']}{why}")
