@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import resource
 import sys
 import time
@@ -327,8 +328,11 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     - with ``[sweep] reaching = true``, the distributions of the reaching columns
       (:func:`fvsafc.experiments.sweep_reaching.reaching_summary`) and their figure.
 
-    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status
-    (``invalid`` ones listed with their reasons); without any, only the counts are written.
+    Only the cases with status ``"ok"`` enter the statistics; the others are counted per status,
+    ``invalid`` and ``diverged`` ones listed with their messages (``worst_cases.md`` too). A
+    heatmap cell counts its diverged cases (``diverged`` of ``cases``): its mean is over the
+    others, and the figures mark it; without any ``"ok"`` case, only the counts and the lists are
+    written.
 
     Parameters
     ----------
@@ -350,9 +354,10 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     dict
         ``experiment``, ``cases``, ``failed``, ``diverged``, ``invalid``, ``statuses``,
         ``loops``, ``units`` (of each metric, shared by the loops; "" where not stated or
-        where the loops' differ), ``per_loop``, ``invalid_cases`` (the first ``top``),
-        ``worst_rms``, ``worst_reaching_ratio``, ``heatmaps``, ``reaching_n_time`` and
-        ``figures``.
+        where the loops' differ), ``per_loop``, ``invalid_cases`` and ``diverged_cases`` (the
+        first ``top`` of each; a diverged one also with its ``drawn`` values and ``t_diverged``,
+        the time of the divergence in s), ``worst_rms``, ``worst_reaching_ratio``,
+        ``heatmaps``, ``reaching_n_time`` and ``figures``.
 
     Raises
     ------
@@ -370,6 +375,8 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
                  "loops": n_loops, "per_loop": [], "invalid_cases": [
                      {k: r[k] for k in ("case_index", "seed", "params", "message")}
                      for r in rows if r["status"] == STATUS_INVALID][:top]}
+    diverged = [r for r in rows if r["status"] == STATUS_DIVERGED]
+    out["diverged_cases"] = [_diverged_case(r) for r in diverged[:top]]
     recorded = json.loads(meta.get("units", "null")) if units is None else units
     units = out["units"] = metric_units(recorded, n_loops)
     if not ok:
@@ -416,11 +423,12 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     out["worst_rms"] = _worst(ok, worst_rms, top, rms_score)
     out["worst_rms_by"] = rms_score
     out["worst_reaching_ratio"] = _worst(ok, worst_ratio, top, "reaching_ratio")
-    grid_paths = sorted({p for r in ok for p in r["params"]})
+    # A grid point whose every case diverged keeps its cells: marked, not dropped.
+    grid_paths = sorted({p for r in ok + diverged for p in r["params"]})
     x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
-        out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units)
+        out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units, diverged)
                            | {"units": units,
                               "loop_units": loop_metric_units(recorded, n_loops)})
     out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
@@ -439,6 +447,18 @@ def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarra
             write_text_atomic(stage / "worst_cases.md", _worst_table(out))
             write_json_atomic(stage / "summary.json", out, indent=2, sort_keys=False)
     return out
+
+
+def _diverged_case(row: dict) -> dict:
+    """A diverged case as ``invalid_cases`` lists one, with its draws and when it diverged.
+
+    The time is the one the message names (:class:`~fvsafc.simulation.result.SimulationDiverged`);
+    the store keeps the step, not the step size.
+    """
+    at = re.search(r"diverged at t = (\S+) s", row["message"] or "")
+    return {"case_index": row["case_index"], "seed": row["seed"], "params": row["params"],
+            "drawn": row["drawn"], "t_diverged": float(at.group(1)) if at else None,
+            "message": row["message"]}
 
 
 def _worst(rows: list[dict], score: np.ndarray, top: int, name: str) -> list[dict]:
@@ -467,6 +487,15 @@ def _worst_table(summary: dict) -> str:
         lines += [f"| {r['case_index']} | {r['seed']} | "
                   f"{', '.join(f'{k} = {v:.4g}' for k, v in r['params'].items()) or '-'} | "
                   f"{r['message'].replace('|', '/')} |" for r in invalid]
+    if diverged := summary.get("diverged_cases"):
+        lines += ["", f"## diverged (stopped before t_final; the first {len(diverged)} of "
+                  f"{summary['diverged']})", "",
+                  "| case | seed | params | drawn | t [s] | message |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        lines += [f"| {r['case_index']} | {r['seed']} | {_values(r['params'])} | "
+                  f"{_values(r['drawn'])} | "
+                  f"{'-' if r['t_diverged'] is None else format(r['t_diverged'], '.4g')} | "
+                  f"{r['message'].replace('|', '/')} |" for r in diverged]
     for name, score in (("worst_rms", summary.get("worst_rms_by", "rms_worst_loop")),
                         ("worst_reaching_ratio", "reaching_ratio")):
         rows = summary.get(name) or []
@@ -479,14 +508,16 @@ def _worst_table(summary: dict) -> str:
             continue
         lines += ["", f"## by {score}", "", f"| {head} | case | seed | params | drawn |",
                   "| --- | --- | --- | --- | --- |"]
-        for r in rows:
-            fmt = lambda d: ", ".join(  # noqa: E731
-                f"{k} = " + (f"{v:.4g}" if isinstance(v, float)
-                             else "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
-                for k, v in d.items()) or "-"
-            lines.append(f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
-                         f"{fmt(r['params'])} | {fmt(r['drawn'])} |")
+        lines += [f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
+                  f"{_values(r['params'])} | {_values(r['drawn'])} |" for r in rows]
     return "\n".join(lines + worst_cases_lines(summary)) + "\n"
+
+
+def _values(d: dict) -> str:
+    """``path = value, ...`` of a case's grid values or draws (a draw per loop: a list)."""
+    return ", ".join(f"{k} = " + (f"{v:.4g}" if isinstance(v, (int, float))
+                                  else "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
+                     for k, v in d.items()) or "-"
 
 
 def _worst_over_loops(values: np.ndarray) -> np.ndarray:
@@ -501,11 +532,21 @@ def _worst_over_loops(values: np.ndarray) -> np.ndarray:
 
 
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str,
-              other_units: set[str] = frozenset()) -> dict:
+              other_units: set[str] = frozenset(), diverged: list[dict] | None = None) -> dict:
     """Means over seeds on the (x, y) grid: of the worst loop, or loop by loop for a metric
-    whose loops are in different units (``mean_per_loop``)."""
-    xs = sorted({r["params"][x] for r in rows if x in r["params"]})
-    ys = sorted({r["params"][y] for r in rows if y in r["params"]})
+    whose loops are in different units (``mean_per_loop``); per cell, its cases that ran
+    (``cases``: ``rows``, the ``ok`` ones, and ``diverged``) and the diverged ones among them
+    (``diverged``). A cell whose every case diverged has no mean (NaN) but stays on the grid."""
+    diverged = diverged or []
+    xs = sorted({r["params"][x] for r in [*rows, *diverged] if x in r["params"]})
+    ys = sorted({r["params"][y] for r in [*rows, *diverged] if y in r["params"]})
+
+    def count(of: list[dict]) -> list:
+        n = np.zeros((len(ys), len(xs)), int)
+        for r in of:
+            if r["params"].get(x) in xs and r["params"].get(y) in ys:
+                n[ys.index(r["params"][y]), xs.index(r["params"][x])] += 1
+        return n.tolist()
 
     def grid_of(values: np.ndarray) -> list:
         grid = np.full((len(ys), len(xs)), np.nan)
@@ -524,5 +565,7 @@ def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str,
             per_loop[metric] = [grid_of(loops[i]) for i in range(n_loops)]
         else:
             worst[metric] = grid_of(_worst_over_loops(loops))
+    n_diverged = count(diverged)
+    cases = (np.array(count(rows)) + n_diverged).tolist()
     return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": worst,
-            "mean_per_loop": per_loop}
+            "mean_per_loop": per_loop, "cases": cases, "diverged": n_diverged}

@@ -13,7 +13,7 @@ from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.experiments.sweep_reaching import reaching_figures
 
-__all__ = ["summary_figures"]
+__all__ = ["summary_figures", "cell_texts"]
 
 #: Largest grid (cells per side) whose cells carry their values.
 LABELLED_CELLS = 12
@@ -41,6 +41,9 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
         figures. A heatmap cell whose mean is infinite (a settle time where some case never
         settles) reads "never", one without cases "no case", so that no cell is left blank
         unexplained; cells also carry their values where the grid is small enough to read.
+        A cell whose every case diverged is grey and hatched, "diverged (n of n)"; one where
+        some did reads its mean over the others and "k of n diverged" (:func:`cell_texts`),
+        and a note under the axes counts them.
     """
     import matplotlib.pyplot as plt
 
@@ -70,7 +73,12 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             # printed over the title: plain tick labels instead.
             bar.formatter.set_useOffset(False)
             bar.update_ticks()
-            _label_cells(ax, data)
+            _mark_diverged(ax, data, hm.get("diverged"), hm.get("cases"))
+            for (iy, ix), text in np.ndenumerate(np.array(
+                    cell_texts(data, hm.get("diverged"), hm.get("cases")), object)):
+                if text:
+                    ax.text(ix, iy, text, ha="center", va="center", fontsize=8,
+                            bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
             path = out_dir / f"heatmap_{name}.png"
             save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
             plt.close(fig)
@@ -92,12 +100,66 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     return paths + reaching_figures(summary, out_dir)
 
 
-def _label_cells(ax, data: np.ndarray) -> None:
-    """Write "never" on infinite cells and "no case" on empty ones; values on a small grid."""
+def cell_texts(data: np.ndarray, diverged: list | None = None,
+               cases: list | None = None) -> list[list[str]]:
+    """What each heatmap cell reads: its value, or why it has none, and its diverged cases.
+
+    Parameters
+    ----------
+    data : ndarray
+        The cells' means over their ``ok`` cases (rows: y values, columns: x values); NaN
+        where there is none.
+    diverged, cases : list of list of int, optional
+        Per cell, its diverged cases and all the cases that ran (``diverged`` and ``cases`` of
+        the summary's ``heatmaps``); without them no cell is counted as diverged.
+
+    Returns
+    -------
+    list of list of str
+        Per cell: "diverged (n of n)" where every case diverged; else the value where the grid
+        has at most :data:`LABELLED_CELLS` cells per side ("never" if infinite, "no case"
+        without any case), then "k of n diverged" on a second line where some did; "" for a
+        cell with nothing to say.
+    """
+    data = np.asarray(data, float)
     small = max(data.shape) <= LABELLED_CELLS
-    for (iy, ix), v in np.ndenumerate(data):
-        text = ("never" if np.isinf(v) else "no case" if np.isnan(v)
-                else f"{v:.3g}" if small else "")
-        if text:
-            ax.text(ix, iy, text, ha="center", va="center", fontsize=8,
-                    bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
+    div = np.zeros(data.shape, int) if diverged is None else np.asarray(diverged, int)
+    ran = div if cases is None else np.asarray(cases, int)
+    texts = []
+    for iy, row in enumerate(data):
+        texts.append([])
+        for ix, v in enumerate(row):
+            k, n = int(div[iy, ix]), int(ran[iy, ix])
+            if k and k == n:
+                texts[-1].append(f"diverged ({k} of {n})")
+                continue
+            text = ("never" if np.isinf(v) else "no case" if np.isnan(v)
+                    else f"{v:.3g}" if small else "")
+            texts[-1].append("\n".join(t for t in (text, f"{k} of {n} diverged" if k else "")
+                                       if t))
+    return texts
+
+
+def _mark_diverged(ax, data: np.ndarray, diverged: list | None, cases: list | None) -> None:
+    """Grey hatched cells where every case diverged, a hatched frame where some did, and a note
+    under the axes counting both."""
+    if not diverged or not np.any(diverged):
+        return
+    from matplotlib.patches import Rectangle
+
+    div = np.asarray(diverged, int)
+    ran = div if cases is None else np.asarray(cases, int)
+    for (iy, ix), k in np.ndenumerate(div):
+        if k:
+            whole = k == ran[iy, ix]
+            ax.add_patch(Rectangle((ix - 0.5, iy - 0.5), 1, 1, hatch="//", lw=1.5,
+                                   edgecolor="0.3", facecolor="0.75" if whole else "none",
+                                   fill=whole))
+    whole = int(np.sum((div > 0) & (div == ran)))
+    some = int(np.sum((div > 0) & (div < ran)))
+    cells = lambda n: f"{n} cell{'s' if n != 1 else ''}"  # noqa: E731
+    ax.annotate(f"hatched: a cell with diverged cases ({int(div.sum())} of {int(ran.sum())} "
+                f"cases diverged)\ngrey: {cells(whole)} where all diverged, no mean; "
+                f"{cells(some)} where some did, the mean of the others",
+                (0.5, 0), xycoords="axes fraction", xytext=(0, -36),
+                textcoords="offset points", ha="center", va="top", fontsize=7)
