@@ -25,7 +25,8 @@ from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
-           "PANELS", "FIGURE_FORMATS"]
+           "control_axis", "control_law_label", "PANELS", "FIGURE_FORMATS",
+           "CONTROL_DYNAMIC_RANGE"]
 
 PANELS = ("tracking", "error", "surface", "control")
 #: Formats of the written figures: raster for the report, vector for papers.
@@ -123,6 +124,126 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
     ax.yaxis.set_minor_locator(FixedLocator([]))
 
 
+#: A control trace whose peak |u| is below this many times its bulk (the 95th percentile of
+#: |u|) is drawn on a linear axis: a log axis only pays where the data spans decades.
+CONTROL_DYNAMIC_RANGE = 20.0
+#: The controllers of the FVSAFC family whose law is (15) on surface (2).
+_PAPER_PAIR = ("fast_terminal", "two_power")
+_FAMILY_OF_15 = frozenset({"fvsafc", "fvsafc-tuned", "fvsafc-gd"})
+
+
+def control_law_label(result) -> str:
+    """How the control panel's title names the law of a run.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run; its ``laws`` (one surface and reaching law per loop) name the law, else its
+        ``controllers``.
+
+    Returns
+    -------
+    str
+        ``"(15)"`` where every loop runs the paper's law (surface (2), two-power reaching law
+        (15)); else the surface and reaching law of each loop (e.g. ``"linear surface,
+        saturation reaching"``), or, without laws, the empty string.
+    """
+    laws = tuple(getattr(result, "laws", ()) or ())
+    if not laws:
+        names = set(getattr(result, "controllers", ()))
+        return "(15)" if names and names <= _FAMILY_OF_15 else ""
+    pairs = list(dict.fromkeys((law.surface, law.reaching) for law in laws))
+    if pairs == [_PAPER_PAIR]:
+        return "(15)"
+    return "; ".join(f"{surface.replace('_', '-')} surface, {reaching.replace('_', '-')} "
+                     f"reaching" for surface, reaching in pairs)
+
+
+def _nice_up(x: float) -> float:
+    """The smallest of 1, 2, 5 times a power of ten that is >= ``x`` > 0."""
+    power = 10.0 ** np.floor(np.log10(x))
+    return float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * 0.9999999))
+
+
+def control_axis(ax, u: np.ndarray) -> list[float]:
+    """Scale and ticks of a control panel's y axis, chosen from the trace ``u`` it shows.
+
+    A trace within :data:`CONTROL_DYNAMIC_RANGE` of its bulk gets a linear axis; one with
+    peaks decades above its bulk a symmetric-log axis whose linear band holds the bulk
+    (``linthresh`` from the data), with linear ticks in the band and decades beyond, so the
+    bulk's size stays readable. Either way a sign the trace takes carries a tick: the limits
+    are widened to the first tick on that side of 0.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes holding the trace (changed in place).
+    u : ndarray (n,)
+        The trace; non-finite samples are ignored.
+
+    Returns
+    -------
+    list of float
+        The major ticks within the axis limits (matplotlib's own when ``u`` holds no
+        finite sample or is constant).
+    """
+    from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator, SymmetricalLogLocator
+
+    vals = np.asarray(u, dtype=float).ravel()
+    vals = vals[np.isfinite(vals)]
+    if vals.size == 0 or np.ptp(vals) == 0.0:
+        return [float(v) for v in ax.get_yticks()]
+    lo, hi = float(vals.min()), float(vals.max())
+    mags = np.abs(vals)
+    top, bulk = float(mags.max()), float(np.percentile(mags, 95))
+    nice = MaxNLocator(nbins=8, steps=[1, 2, 2.5, 5, 10])
+    if bulk > 0.0 and top >= CONTROL_DYNAMIC_RANGE * bulk:
+        linthresh = _nice_up(bulk)
+        span = float(np.log10(top / linthresh))
+        ax.set_yscale("symlog", linthresh=linthresh, linscale=max(1.0, span))
+        band = [float(v) for v in MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10])
+                .tick_values(-linthresh, linthresh) if abs(v) <= linthresh * 1.0000001]
+        bottom, upper = ax.get_ylim()
+        reach = max(abs(bottom), abs(upper))
+        decades = [10.0 ** k for k in range(int(np.floor(np.log10(linthresh))) + 1,
+                                            int(np.floor(np.log10(reach))) + 1)]
+        # 0 and the band's first ticks always; then its edges, the decades and the band's
+        # other ticks, each where its label keeps a tenth of the axis from the others.
+        def where(v: float) -> float:
+            return float(ax.yaxis.get_transform().transform(np.array([v]))[0])
+
+        gap = abs(where(upper) - where(bottom)) / 10.0
+        near = min(v for v in band if v > 0)
+        ticks = [0.0, near, -near]
+        for v in [linthresh, -linthresh, *(s * d for d in decades for s in (1.0, -1.0)),
+                  *sorted(band, key=abs)]:
+            if (v not in ticks and bottom <= v <= upper
+                    and all(abs(where(v) - where(w)) >= gap for w in ticks)):
+                ticks.append(v)
+        ticks.sort()
+        step = near
+        ax.yaxis.set_minor_locator(SymmetricalLogLocator(linthresh=linthresh, base=10.0,
+                                                         subs=np.arange(2.0, 10.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(
+            lambda v, _: f"{v:g}".replace("-", "\N{MINUS SIGN}")))
+        pad = 0.15 * step
+    else:
+        ticks = [float(v) for v in nice.tick_values(lo, hi)]
+        step = ticks[1] - ticks[0]
+        bottom, upper = ax.get_ylim()
+        pad = 0.05 * (max(hi, step) - min(lo, -step))
+        ticks = [float(v) for v in step * np.arange(np.floor(min(lo, -step) / step) - 1,
+                                                    np.ceil(max(hi, step) / step) + 2)]
+    # A sign the trace takes gets its first tick inside the limits.
+    if lo < 0.0 and not any(bottom <= v < 0.0 for v in ticks):
+        bottom = -step - pad
+    if hi > 0.0 and not any(0.0 < v <= upper for v in ticks):
+        upper = step + pad
+    ax.set_ylim(bottom, upper)
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
+    return [v for v in ticks if bottom <= v <= upper]
+
+
 def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 20.0
                 ) -> tuple[float, float, float] | None:
     """Where a trace stays within ``factor * band`` up to the end: the window of its inset.
@@ -191,7 +312,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         The run (a failed run plots the samples it holds).
     panel : str
         One of :data:`PANELS`: tracking (``x_i`` against ``xd_i``), error (``e_i``, ``e_i'``
-        with an inset on the settled tail), surface (2) and control (15).
+        with an inset on the settled tail), surface (2) and control (the law run, e.g.
+        (15): :func:`control_law_label`; axis by :func:`control_axis`).
     band : float, optional
         Band drawn on the error and surface panels; by default the run's own settle band
         (:func:`run_band`), the one its settle times were measured against.
@@ -299,11 +421,12 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         ax.plot(t, result.u[:, i], lw=0.8, label=f"$u_{i + 1}$")
         # Plain text (a unit is never markup): /s^2 as /s² on the axis.
         ax.set_ylabel(in_unit(f"u {names[i]}", units[i], 2).replace("/s^2", "/s²"))
-        symlog_axis(ax, 1.0)
+        control_axis(ax, result.u[:, i])
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
-    axes[0, 0].set_title(f"Control input (15) - {title}")
+    law = control_law_label(result)
+    axes[0, 0].set_title(f"Control input {law} - {title}" if law else f"Control input - {title}")
     return fig
 
 
