@@ -426,7 +426,9 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     law = control_law_label(result)
-    axes[0, 0].set_title(f"Control input {law} - {title}" if law else f"Control input - {title}")
+    named = law if law in ("", "(15)") else f"({law})"   # the law run, in brackets as (15)
+    axes[0, 0].set_title(f"Control input {named} - {title}" if named
+                         else f"Control input - {title}")
     return fig
 
 
