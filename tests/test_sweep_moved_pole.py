@@ -46,14 +46,21 @@ seeds = 1
 """
 
 
+def _stored(store) -> dict:
+    """Each stored case's grid values (JSON) -> "status: message"."""
+    db = sqlite3.connect(store)
+    try:
+        return dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
+    finally:
+        db.close()
+
+
 def test_a_pole_moved_into_the_run_is_an_invalid_case(tmp_path):
     exp = parse_experiment(FILE, str(tmp_path / "moved_pole.toml"))
     store = tmp_path / "s.sqlite"
     rep = run_sweep(exp, store=store)
     assert rep.statuses_stored == {"invalid": 1, "ok": 1}
-    db = sqlite3.connect(store)
-    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
-    db.close()
+    rows = _stored(store)
     assert rows['{"plant.c": 5.0}'] == "ok: "
     moved = rows['{"plant.c": 1.50025}']
     # A sweep's cases are checked by the sign changes alone, the root bisected between the
@@ -73,9 +80,7 @@ def test_a_square_root_moved_into_the_run_is_an_invalid_case(tmp_path):
     store = tmp_path / "s.sqlite"
     rep = run_sweep(exp, store=store)
     assert rep.statuses_stored == {"invalid": 2, "ok": 1}
-    db = sqlite3.connect(store)
-    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
-    db.close()
+    rows = _stored(store)
     assert rows['{"plant.c": 5.0}'] == "ok: "
     assert rows['{"plant.c": 1.2}'].startswith("invalid: plant.f[0]: its part ")
     assert "not continuous at t = 1.2 s" in rows['{"plant.c": 1.2}']
@@ -109,9 +114,7 @@ def test_a_pole_of_an_absolute_value_or_on_an_instant_is_found(tmp_path):
     exp = parse_experiment(text, str(tmp_path / "abs_pole.toml"))
     store = tmp_path / "s.sqlite"
     run_sweep(exp, store=store)
-    db = sqlite3.connect(store)
-    rows = dict(db.execute("SELECT params, status || ': ' || message FROM cases").fetchall())
-    db.close()
+    rows = _stored(store)
     assert rows['{"plant.c": 5.0, "plant.c2": 5.0}'] == "ok: "
     for c in ("1.50025", "1.5"):
         got = rows[f'{{"plant.c": {c}, "plant.c2": 5.0}}']
