@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from fvsafc.cli import main
 from fvsafc.experiments.sweep import summarize
@@ -75,8 +76,10 @@ def test_the_summary_lists_marks_and_counts_the_diverged_cases(tmp_path, capsys)
     assert np.isfinite(rms[:, 0]).all() and np.isnan(rms[:, 1]).all()
     texts = cell_texts(rms, hm["diverged"], hm["cases"])
     for iy in range(2):
-        assert texts[iy][0] == f"{rms[iy, 0]:.3g}\n1 of 2 diverged"
+        value, note = texts[iy][0].split("\n")
+        assert float(value) == pytest.approx(rms[iy, 0], rel=5e-3) and note == "1 of 2 diverged"
         assert texts[iy][1] == "diverged (2 of 2)"
+    assert (texts[0][0] != texts[1][0]) == (rms[0, 0] != rms[1, 0])
     figures = {p.rsplit("/", 1)[-1] for p in summary["figures"]}
     assert {"heatmap_rms.png", "heatmap_settle_e.png", "heatmap_delta.png"} <= figures
 
@@ -91,3 +94,11 @@ def test_cell_texts_without_divergence_read_as_before():
     div[0, 0], div[0, 1] = 3, 1
     texts = cell_texts(big, div.tolist(), ran.tolist())
     assert (texts[0][0], texts[0][1], texts[0][2]) == ("diverged (3 of 3)", "1 of 3 diverged", "")
+
+
+def test_cells_that_differ_never_read_alike():
+    # The colour scale spans the data: two cells both reading 0.0351 took its two ends.
+    assert cell_texts(np.array([[0.035121, 0.035139]])) == [["0.03512", "0.03514"]]
+    assert cell_texts(np.array([[0.1, 0.25], [0.1, 1.0]])) == [["0.1", "0.25"], ["0.1", "1"]]
+    # Beyond 6 digits the values are shown at 6, alike or not.
+    assert cell_texts(np.array([[1.0, 1.0 + 1e-12]])) == [["1", "1"]]

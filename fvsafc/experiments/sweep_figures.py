@@ -116,13 +116,15 @@ def cell_texts(data: np.ndarray, diverged: list | None = None,
     Returns
     -------
     list of list of str
-        Per cell: "diverged (n of n)" where every case diverged; else the value where the grid
-        has at most :data:`LABELLED_CELLS` cells per side ("never" if infinite, "no case"
+        Per cell: "diverged (n of n)" where every case diverged; else the value (3 significant
+        digits, more where two cells would read alike) where the grid has at most
+        :data:`LABELLED_CELLS` cells per side ("never" if infinite, "no case"
         without any case), then "k of n diverged" on a second line where some did; "" for a
         cell with nothing to say.
     """
     data = np.asarray(data, float)
     small = max(data.shape) <= LABELLED_CELLS
+    digits = _distinct_digits(data)
     div = np.zeros(data.shape, int) if diverged is None else np.asarray(diverged, int)
     ran = div if cases is None else np.asarray(cases, int)
     texts = []
@@ -134,10 +136,21 @@ def cell_texts(data: np.ndarray, diverged: list | None = None,
                 texts[-1].append(f"diverged ({k} of {n})")
                 continue
             text = ("never" if np.isinf(v) else "no case" if np.isnan(v)
-                    else f"{v:.3g}" if small else "")
+                    else f"{v:.{digits}g}" if small else "")
             texts[-1].append("\n".join(t for t in (text, f"{k} of {n} diverged" if k else "")
                                        if t))
     return texts
+
+
+def _distinct_digits(data: np.ndarray, low: int = 3, high: int = 6) -> int:
+    """The fewest significant digits, from ``low`` up to ``high``, at which the grid's distinct
+    finite values print distinctly: the colour scale spans the data, so two cells both
+    reading 0.0351 could take its two ends."""
+    values = np.unique(data[np.isfinite(data)])
+    for digits in range(low, high + 1):
+        if len({f"{v:.{digits}g}" for v in values}) == values.size:
+            return digits
+    return high
 
 
 def _mark_diverged(ax, data: np.ndarray, diverged: list | None, cases: list | None) -> None:
