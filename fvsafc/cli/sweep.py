@@ -213,11 +213,16 @@ def run(args: argparse.Namespace) -> int:
     of = (f" (the first {report.cases_total} of the file's {exp.n_cases}, --limit)"
           if args.limit is not None else "")
     stored = ", ".join(f"{n} {status}" for status, n in report.statuses_stored.items())
-    print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases{of} in "
-          f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "
-          f"({report.cases_per_s:.3g} cases/s, {report.executor}), of which "
-          f"{report.diverged} diverged and {report.invalid} invalid; the store holds "
-          f"{stored or 'no case'}")
+    if args.limit == 0:
+        # Nothing asked to run (the summary of a store as it is): "0/0 cases" told nothing.
+        print(f"{report.experiment}: --limit 0, nothing run; {report.store} holds "
+              f"{stored or 'no case'} of the file's {exp.n_cases} cases")
+    else:
+        print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases{of} in "
+              f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "
+              f"({report.cases_per_s:.3g} cases/s, {report.executor}), of which "
+              f"{report.diverged} diverged and {report.invalid} invalid; the store holds "
+              f"{stored or 'no case'}")
     if args.summary and "note" in out["summary"]:
         print(f"summary: none written: {out['summary']['note']}")
     elif args.summary:
