@@ -365,3 +365,16 @@ def test_compare_builds_the_file_s_measured_eps_filter(capsys, tmp_path, filter_
     path.write_text(text.replace(f"filter_time = {filter_time}", "filter_time = 0.01"))
     assert main(["simulate", str(path), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rms"] != run["rms"]
+
+
+@pytest.mark.parametrize("name", ["linear-smc", "linear-smc-sgn", "gd-fuzzy"])
+def test_simulate_json_names_a_baseline_s_gains(capsys, name):
+    # A baseline's gains were its raw surface_params / reaching_params arrays, fvsafc's by name;
+    # they are named as the registry (and a file's [controller]) names them.
+    from fvsafc.control.registry import CONTROLLERS
+
+    assert main(["simulate", "example2", "--controller", name, "--t-final", "0.05",
+                 "--json"]) == 0
+    for loop in json.loads(capsys.readouterr().out)["loops"]:
+        assert sorted(loop["gains"]) == sorted(CONTROLLERS[name].gains.names)
+        assert all(isinstance(v, float) and v > 0 for v in loop["gains"].values())

@@ -454,9 +454,12 @@ def linear_smc(c: float, K: float, reference: sp.Expr, *, Phi: float = 0.05, sig
     LoopController
         The ``linear`` surface with the ``saturation`` or ``sign`` reaching law.
     """
+    # The gains by the registry's names (c, K, Phi), as --json and saved runs report them.
     if sign:
-        return LoopController(name or "linear-smc-sgn", "linear", "sign", (c,), (K,), reference)
-    return LoopController(name or "linear-smc", "linear", "saturation", (c,), (K, Phi), reference)
+        return LoopController(name or "linear-smc-sgn", "linear", "sign", (c,), (K,), reference,
+                              info={"params": {"c": c, "K": K}})
+    return LoopController(name or "linear-smc", "linear", "saturation", (c,), (K, Phi), reference,
+                          info={"params": {"c": c, "K": K, "Phi": Phi}})
 
 
 def gd_fuzzy(c: float, K: float, gamma: float, reference: sp.Expr, *, Phi: float = 0.05,
@@ -491,7 +494,8 @@ def gd_fuzzy(c: float, K: float, gamma: float, reference: sp.Expr, *, Phi: float
     """
     basis, f_in, g_in = _bases(basis, n_states, f_inputs, g_inputs)
     return LoopController(name, "linear", "saturation", (c,), (K, Phi), reference, "gradient",
-                          (gamma,), basis, basis, f_in, g_in, eps_source, filter_time)
+                          (gamma,), basis, basis, f_in, g_in, eps_source, filter_time,
+                          info={"params": {"c": c, "K": K, "gamma": gamma, "Phi": Phi}})
 
 
 def check_filter_times(controllers: Sequence[LoopController], dt: float) -> None:
