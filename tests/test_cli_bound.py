@@ -128,3 +128,19 @@ lambda2 = 0.05
     assert re.search(r"V0\*\s+= \S+ m\^2\s+\(\|s0\*\| = \S+ m\)", loop1), loop1
     assert re.search(r"s0 = [0-9.e+-]+ rad\n", loop2) and " rad^2" in loop2, loop2
     assert run_json(capsys, [str(path)])["units"] == ["m", "rad"]
+
+
+@pytest.mark.parametrize(("s0", "printed"), [("1e-300", "5.000000000e-601"),
+                                             ("-1e-160", "5.000000000e-321")])
+def test_an_underflowing_v0_is_printed_exactly_from_s0(capsys, s0, printed):
+    # s0^2/2 below the normal range is 0 or a subnormal of few digits: the report prints the
+    # exact value rather than "V0 = 0" beside a nonzero exact time.
+    assert main(["bound", *EX1_C1, f"--s0={s0}"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "V0 = s0^2/2" in ln)
+    assert printed in line and "below float64's normal range" in line
+
+
+def test_a_normal_v0_is_printed_plainly(capsys):
+    assert main(["bound", *EX1_C1, "--s0", "3"]) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if "V0 = s0^2/2" in ln)
+    assert line.strip() == "V0 = s0^2/2 = 4.5"

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import sys
+from decimal import Decimal
 
 import numpy as np
 
@@ -90,6 +91,16 @@ def _fmt(x) -> str:
         else f"{x:.10g}"
 
 
+def _v0_text(s0: float, V0: float) -> str:
+    """V0 as printed: s0^2/2 exactly when the float underflowed (subnormal or 0 for s0 != 0),
+    since T is computed from s0 and stays exact there."""
+    if s0 == 0 or abs(V0) >= sys.float_info.min:
+        return f"{V0:.10g}"
+    exact = Decimal(s0) * Decimal(s0) / 2
+    return (f"{exact:.9e} (below float64's normal range, held as {V0:g}; "
+            "T is computed from s0)")
+
+
 def render(rep: dict, s_unit: str = "") -> str:
     # s in the unit of the loop's surface (2), the error's; V = s^2/2 in its square.
     su = f" {s_unit}" if s_unit else ""
@@ -102,7 +113,7 @@ def render(rep: dict, s_unit: str = "") -> str:
         f"  beta2 = 2^((1+omega2)/2) k2 = {rep['beta2']:.10g}    b = (1+omega2)/2 = {rep['b']:g}",
         f"  q = (1-b)/(a-b) = {rep['q']:.10g}    p = (a-1)/(a-b) = "
         + ("-" if rep["p"] is None else f"{rep['p']:.10g}"),
-        f"  V0 = s0^2/2 = {rep['V0']:.10g}{vu}",
+        f"  V0 = s0^2/2 = {_v0_text(rep['s0'], rep['V0'])}{vu}",
         "",
         f"  exact reaching time        T(V0)  = {rep['exact']:.10g} s",
         f"  paper's bound (20)/(32)    P(V0)  = {_fmt(rep['paper'])}" +
