@@ -277,8 +277,14 @@ BAD = [
     ("[plant]\nexample = 'example1'\n[sweep]\nseeds = 0\n", ["sweep.seeds", ">= 1"]),
     ("[plant]\nexample = 'example1'\n[sweep.grid]\n'plant.tau' = [1, 2]\n",
      ["sweep.grid.'plant.tau'", "not sweepable"]),
+    # A swept gain's refusal names the path as the sweep spells it (and the loop it failed).
     ("[plant]\nexample = 'example1'\n[sweep.grid]\n'controller.k1' = [100, -1]\n",
-     ["sweep.grid point", "k1 must be > 0, got -1"]),
+     ["sweep.grid point", ": controller.k1 must be > 0, got -1 (loop 1)"]),
+    ("[plant]\nexample = 'example1'\n[sweep.grid]\n'controller.loop2.omega2' = [0.5, 1.5]\n",
+     ["sweep.grid point", ": controller.loop2.omega2 must lie in (0, 1), got 1.5"]),
+    ("[plant]\nexample = 'example1'\n[sweep.random]\n"
+     "'controller.loop1.k2' = {uniform = [-5.0, 10.0]}\n",
+     ["sweep.random.'controller.loop1.k2' = -5", ": controller.loop1.k2 must be > 0, got -5"]),
     ("[plant]\nexample = 'example1'\n[sweep.grid]\n'controller.loop3.k1' = [100]\n",
      ["controller.loopI.GAIN (I in 1..2)"]),
     ("[plant]\nexample = 'example1'\n[sweep.grid]\n'controller.k1' = [100, 100]\n",

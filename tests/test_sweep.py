@@ -272,7 +272,7 @@ seeds = 6
     rows = _rows(tmp_path / "k.sqlite").values()
     bad = sorted(r["seed"] for r in rows if r["status"] == "invalid")
     assert bad == negative
-    assert all(r["message"].startswith("controller.loop[2]: k2 must be > 0, got -")
+    assert all(r["message"].startswith("controller.loop2.k2 must be > 0, got -")
                for r in rows if r["status"] == "invalid")
     # A grid point the loader did not see (above its limit of points, say): refused alone,
     # the other points of the sweep run.
@@ -287,7 +287,7 @@ seeds = 6
              (2, 1, {"plant.x1": float("nan")}, "nan")]
     out = {r["key"]: r for r in run_cases(small.source, small.file, cases, 1)}
     assert out["bad"]["status"] == "invalid"
-    assert out["bad"]["message"] == "controller.loop[2]: k2 must be > 0, got -1"
+    assert out["bad"]["message"] == "controller.loop2.k2 must be > 0, got -1"
     assert out["nan"]["status"] == "invalid"
     assert out["nan"]["message"] == "plant.x0 must be finite, got [nan, 0.5, 0.6, 0.4]"
     assert out["good"]["status"] == "ok" and out["good"]["rms"][0] > 0

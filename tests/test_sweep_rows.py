@@ -11,6 +11,7 @@ import pytest
 import sympy as sp
 
 from fvsafc.control.laws import surface_function
+from fvsafc.experiments.build import swept_key
 from fvsafc.experiments.experiment import build, initial_weights, n_rules, parse_experiment
 from fvsafc.experiments.store import STATUS_INVALID, SWEEP_COLUMNS, open_read_only, read_rows
 from fvsafc.experiments.store_columns import REACHING_NAMES
@@ -75,7 +76,9 @@ def _case_by_case(exp, case) -> dict:
                              band=s["band"], divergence_bound=s["divergence_bound"])
     except ParameterError as exc:
         n = exp.config["plant"]["loops"]
-        return {**base, "status": STATUS_INVALID, "message": " ".join(str(exc).split()),
+        # The refusal named as the sweep spells the path that set the gain.
+        message = swept_key(" ".join(str(exc).split()), {**case.params, **base["drawn"]})
+        return {**base, "status": STATUS_INVALID, "message": message,
                 "fail_step": -1, **{m: [None] * n for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
     status = str(res.status[0])
     row = {**base, "status": status, "message": "" if status == STATUS_OK else

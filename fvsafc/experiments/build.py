@@ -11,6 +11,8 @@ plant written in the file) and one controller per loop, built by the
 from __future__ import annotations
 
 import json
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -207,6 +209,38 @@ def build_controllers(cfg: dict) -> list:
         except ParameterError as exc:
             raise ParameterError(f"controller.loop[{i + 1}]: {exc}") from None
     return out
+
+
+#: The loop prefix :func:`fvsafc.experiments.build.build_controllers` gives a gain's error.
+_LOOP_GAIN = re.compile(r"controller\.loop\[(\d+)\]: (\w+) ")
+
+
+def swept_key(message: str, swept: Mapping) -> str:
+    """``message`` with its ``controller.loop[I]: GAIN`` named as the sweep spells the path
+    that set it (``controller.loopI.GAIN`` or ``controller.GAIN``), when the sweep set it.
+
+    Parameters
+    ----------
+    message : str
+        A refusal of :func:`fvsafc.experiments.build.build_controllers`.
+    swept : mapping
+        The paths a grid point or draw set, and their values.
+
+    Returns
+    -------
+    str
+        The message; unchanged for a gain the file itself sets, which keeps the file's
+        ``[[controller.loop]]`` name.
+    """
+    m = _LOOP_GAIN.match(message)
+    if m is None:
+        return message
+    i, gain = m.groups()
+    for path in (f"controller.loop{i}.{gain}", f"controller.{gain}"):
+        if path in swept:
+            where = f" (loop {i})" if path == f"controller.{gain}" else ""
+            return f"{path} {message[m.end():]}{where}"
+    return message
 
 
 def basis_inputs(cfg: dict) -> tuple[tuple[int, ...], ...]:

@@ -23,7 +23,14 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import check_filter_times
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.experiments import config
-from fvsafc.experiments.build import Built, build, build_controllers, build_plant, n_rules
+from fvsafc.experiments.build import (
+    Built,
+    build,
+    build_controllers,
+    build_plant,
+    n_rules,
+    swept_key,
+)
 from fvsafc.experiments.checker import Checker
 from fvsafc.experiments.config import Experiment, ExperimentError, state_names
 from fvsafc.experiments.continuity import continuity_problem, first_break
@@ -262,13 +269,15 @@ def check_sweep_values(ck: Checker, exp: Experiment) -> None:
     if math.prod(len(v) for v in exp.grid.values()) <= 100_000:
         for point in exp.grid_points():
             if any(p.startswith("controller.") for p in point):
-                build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False)
+                build_checked(ck, exp.resolve(point), f"sweep.grid point {point}", plant=False,
+                              swept=point)
     for path, spec in exp.random.items():
         _check_draw_range(ck, exp, path, spec)
         if path.startswith("controller.") and "uniform" in spec:
             for end in spec["uniform"]:
                 build_checked(ck, with_values(exp.config, {path: end}),
-                               f"sweep.random.{path!r} = {end:g}", plant=False)
+                               f"sweep.random.{path!r} = {end:g}", plant=False,
+                               swept={path: end})
     if any(p.startswith("plant.") for p in (*exp.grid, *exp.random)):
         # The first case is the run fvsafc simulate, bound, report and export make: its
         # initial state (a grid value or a draw of plant.x3, or a parameter of f) is checked
@@ -431,7 +440,8 @@ def check_ceilings(ck: Checker, exp: Experiment, built: Built) -> None:
                                f"({SWEEP_TIME_ENV}): fewer seeds or grid points, or raise it")
 
 
-def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True) -> None:
+def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True,
+                  swept: Mapping | None = None) -> None:
     """Build ``cfg`` (the plant too, or only the controllers) and refuse what fails to build.
 
     Parameters
@@ -444,6 +454,8 @@ def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True) -> N
         The key the error names; empty: the message as the build gives it, after the file.
     plant : bool
         Build the plant too.
+    swept : mapping, optional
+        The paths a sweep set in ``cfg``: a gain's error names the path that set it.
 
     Raises
     ------
@@ -457,9 +469,10 @@ def build_checked(ck: Checker, cfg: dict, what: str, *, plant: bool = True) -> N
     except ExperimentError:
         raise
     except ParameterError as exc:
+        message = swept_key(str(exc), swept) if swept else str(exc)
         if not what:
-            raise ExperimentError(f"{ck.file}: {exc}") from None
-        raise ck.fail(what, str(exc)) from None
+            raise ExperimentError(f"{ck.file}: {message}") from None
+        raise ck.fail(what, message) from None
 
 
 def parse_tuning(ck: Checker, table, loops: int) -> dict | None:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fvsafc.common.errors import ParameterError
+from fvsafc.experiments.build import swept_key
 from fvsafc.experiments.config import Case, Experiment, assign, canonical, state_names
 from fvsafc.experiments.file_checks import initial_state_problems
 from fvsafc.experiments.store import STATUS_INVALID, SWEEP_COLUMNS
@@ -131,7 +132,8 @@ def invalid_row(exp: Experiment, case: Case, exc: Exception, drawn: dict) -> dic
     empty = [None] * exp.config["plant"]["loops"]
     return {"key": case.key, "case_index": case.index, "seed": case.seed, "params": case.params,
             "drawn": drawn, "status": STATUS_INVALID,
-            "message": " ".join(str(exc).split()), "fail_step": -1,
+            "message": swept_key(" ".join(str(exc).split()), {**case.params, **drawn}),
+            "fail_step": -1,
             **{m: empty for m in (*METRIC_NAMES, *SWEEP_COLUMNS)}}
 
 
