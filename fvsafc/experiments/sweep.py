@@ -423,12 +423,14 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     out["worst_rms"] = _worst(ok, worst_rms, top, rms_score)
     out["worst_rms_by"] = rms_score
     out["worst_reaching_ratio"] = _worst(ok, worst_ratio, top, "reaching_ratio")
-    # A grid point whose every case diverged keeps its cells: marked, not dropped.
-    grid_paths = sorted({p for r in ok + diverged for p in r["params"]})
+    # A grid point whose every case diverged or was refused keeps its cells: marked, not
+    # dropped.
+    invalid = [r for r in rows if r["status"] == STATUS_INVALID]
+    grid_paths = sorted({p for r in ok + diverged + invalid for p in r["params"]})
     x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
-        out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units, diverged)
+        out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units, diverged, invalid)
                            | {"units": units,
                               "loop_units": loop_metric_units(recorded, n_loops)})
     out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
@@ -532,14 +534,16 @@ def _worst_over_loops(values: np.ndarray) -> np.ndarray:
 
 
 def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str,
-              other_units: set[str] = frozenset(), diverged: list[dict] | None = None) -> dict:
+              other_units: set[str] = frozenset(), diverged: list[dict] | None = None,
+              invalid: list[dict] | None = None) -> dict:
     """Means over seeds on the (x, y) grid: of the worst loop, or loop by loop for a metric
     whose loops are in different units (``mean_per_loop``); per cell, its cases that ran
-    (``cases``: ``rows``, the ``ok`` ones, and ``diverged``) and the diverged ones among them
-    (``diverged``). A cell whose every case diverged has no mean (NaN) but stays on the grid."""
-    diverged = diverged or []
-    xs = sorted({r["params"][x] for r in [*rows, *diverged] if x in r["params"]})
-    ys = sorted({r["params"][y] for r in [*rows, *diverged] if y in r["params"]})
+    (``cases``: ``rows``, the ``ok`` ones, and ``diverged``), the diverged ones among them
+    (``diverged``) and the cases whose configuration was refused (``invalid``, which did not
+    run). A cell without an ``ok`` case has no mean (NaN) but stays on the grid."""
+    diverged, invalid = diverged or [], invalid or []
+    xs = sorted({r["params"][x] for r in [*rows, *diverged, *invalid] if x in r["params"]})
+    ys = sorted({r["params"][y] for r in [*rows, *diverged, *invalid] if y in r["params"]})
 
     def count(of: list[dict]) -> list:
         n = np.zeros((len(ys), len(xs)), int)
@@ -568,4 +572,5 @@ def _heatmaps(rows: list[dict], n_loops: int, x: str, y: str,
     n_diverged = count(diverged)
     cases = (np.array(count(rows)) + n_diverged).tolist()
     return {"x": x, "y": y, "x_values": xs, "y_values": ys, "mean_of_worst_loop": worst,
-            "mean_per_loop": per_loop, "cases": cases, "diverged": n_diverged}
+            "mean_per_loop": per_loop, "cases": cases, "diverged": n_diverged,
+            "invalid": count(invalid)}

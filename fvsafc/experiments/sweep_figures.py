@@ -75,7 +75,8 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             bar.update_ticks()
             _mark_diverged(ax, data, hm.get("diverged"), hm.get("cases"))
             for (iy, ix), text in np.ndenumerate(np.array(
-                    cell_texts(data, hm.get("diverged"), hm.get("cases")), object)):
+                    cell_texts(data, hm.get("diverged"), hm.get("cases"), hm.get("invalid")),
+                    object)):
                 if text:
                     ax.text(ix, iy, text, ha="center", va="center", fontsize=8,
                             bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
@@ -101,7 +102,7 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
 
 
 def cell_texts(data: np.ndarray, diverged: list | None = None,
-               cases: list | None = None) -> list[list[str]]:
+               cases: list | None = None, invalid: list | None = None) -> list[list[str]]:
     """What each heatmap cell reads: its value, or why it has none, and its diverged cases.
 
     Parameters
@@ -112,33 +113,40 @@ def cell_texts(data: np.ndarray, diverged: list | None = None,
     diverged, cases : list of list of int, optional
         Per cell, its diverged cases and all the cases that ran (``diverged`` and ``cases`` of
         the summary's ``heatmaps``); without them no cell is counted as diverged.
+    invalid : list of list of int, optional
+        Per cell, its cases whose configuration was refused (they did not run).
 
     Returns
     -------
     list of list of str
-        Per cell: "diverged (n of n)" where every case diverged; else the value (3 significant
-        digits, more where two cells would read alike) where the grid has at most
-        :data:`LABELLED_CELLS` cells per side ("never" if infinite, "no case"
-        without any case), then "k of n diverged" on a second line where some did; "" for a
-        cell with nothing to say.
+        Per cell, with n its cases (run or refused): where none ran to the end, "diverged
+        (k of n)" and "invalid (j of n)" for those there are ("no case" without any case);
+        else the value (3 significant digits, more where two cells would read alike) where
+        the grid has at most :data:`LABELLED_CELLS` cells per side ("never" if infinite),
+        then "k of n diverged" and "j of n invalid" on lines of their own where there are
+        such cases; "" for a cell with nothing to say.
     """
     data = np.asarray(data, float)
     small = max(data.shape) <= LABELLED_CELLS
     digits = _distinct_digits(data)
     div = np.zeros(data.shape, int) if diverged is None else np.asarray(diverged, int)
     ran = div if cases is None else np.asarray(cases, int)
+    bad = np.zeros(data.shape, int) if invalid is None else np.asarray(invalid, int)
     texts = []
     for iy, row in enumerate(data):
         texts.append([])
         for ix, v in enumerate(row):
-            k, n = int(div[iy, ix]), int(ran[iy, ix])
-            if k and k == n:
-                texts[-1].append(f"diverged ({k} of {n})")
+            k, j = int(div[iy, ix]), int(bad[iy, ix])
+            n = int(ran[iy, ix]) + j
+            if k == int(ran[iy, ix]) and n:   # no case ran to the end: no mean to show
+                texts[-1].append("\n".join(t for t in (f"diverged ({k} of {n})" if k else "",
+                                                       f"invalid ({j} of {n})" if j else "")
+                                           if t))
                 continue
             text = ("never" if np.isinf(v) else "no case" if np.isnan(v)
                     else f"{v:.{digits}g}" if small else "")
-            texts[-1].append("\n".join(t for t in (text, f"{k} of {n} diverged" if k else "")
-                                       if t))
+            texts[-1].append("\n".join(t for t in (text, f"{k} of {n} diverged" if k else "",
+                                                   f"{j} of {n} invalid" if j else "") if t))
     return texts
 
 
