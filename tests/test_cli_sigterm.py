@@ -56,7 +56,7 @@ def test_sigterm_cleans_up_and_says_so(monkeypatch, capsys, tmp_path):
     finally:
         signal.signal(signal.SIGTERM, before)
     assert capsys.readouterr().err == "fvsafc cache: terminated\n"
-    assert sorted(p.name for p in out.iterdir()) == []          # no .stage-* left
+    assert not out.exists()     # no .stage-* left, nor the folder this build created
 
 
 def test_a_terminated_command_process_exits_143(tmp_path):

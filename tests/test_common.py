@@ -130,3 +130,26 @@ def test_an_interrupted_stage_leaves_the_folder_as_it_was(tmp_path, exc):
         (stage / "ledger.md").write_text("new")
         raise exc()
     assert _tree(out) == before and not list(out.glob(".stage-*"))
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
+def test_a_failed_first_build_removes_the_folders_it_created(tmp_path, exc):
+    # A report that failed on its first run left an empty reports/NAME/, which reads as a
+    # result; a folder that existed before, or holds someone else's file, stays.
+    from fvsafc.common.files import staged_folder
+
+    out = tmp_path / "new" / "deeper" / "report"
+    with pytest.raises(exc), staged_folder(out) as stage:
+        (stage / "index.md").write_text("new")
+        raise exc()
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "new").mkdir()
+    (tmp_path / "new" / "notes.txt").write_text("mine")
+    with pytest.raises(exc), staged_folder(out) as stage:
+        raise exc()
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")) == [
+        "new", "new/notes.txt"]
+    # A successful build keeps what it created.
+    with staged_folder(out) as stage:
+        (stage / "index.md").write_text("done")
+    assert (out / "index.md").read_text() == "done"

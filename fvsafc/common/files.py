@@ -171,7 +171,8 @@ def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[
     """Build a folder's files in a hidden stage inside it, then publish them all at once.
 
     An interrupted or failed build leaves ``out`` as it was: the stage is removed and nothing
-    of the new build is published. On success every file of the stage is renamed onto its
+    of the new build is published; a folder the call created (``out`` and any missing parent)
+    is removed again. On success every file of the stage is renamed onto its
     place in ``out`` (Ctrl-C and SIGTERM are held back meanwhile), and the files the previous
     publication listed in :data:`MANIFEST` that this one did not write are removed, so that a
     report of another plant or with other figures leaves none of the old ones behind. Files
@@ -192,8 +193,12 @@ def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[
         The stage, an empty folder inside ``out`` on the same file system: write there.
     """
     out = Path(out)
+    # The folders this call creates: a failed first build removes them again (when still
+    # empty) instead of leaving an empty output folder that looks like a result.
+    created = [d for d in (out, *out.parents) if not d.exists()]
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out, prefix=".stage-"))
+    published = False
     try:
         yield stage
         written = sorted(p.relative_to(stage).as_posix() for p in stage.rglob("*")
@@ -210,8 +215,15 @@ def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[
                 if ".." not in Path(name).parts and stale.is_file():
                     stale.unlink()
             write_text_atomic(old, "".join(f"{name}\n" for name in written))
+        published = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        if not published:
+            for folder in created:   # deepest first
+                try:
+                    folder.rmdir()
+                except OSError:   # not empty (another writer), or already gone
+                    break
 
 
 @contextmanager
