@@ -161,3 +161,27 @@ def test_no_inset_repeats_a_trace_that_never_leaves_the_zoom(run):
     insets = [len(ax.child_axes) for ax in fig.axes if ax.get_ylabel().startswith("e ")]
     assert insets == [0, 1]
     plt.close(fig)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_the_error_legend_sits_in_the_corner_the_trace_leaves_free(run, sign):
+    # An error that starts below 0 and settles at the top of its axis ran under a legend
+    # fixed in the upper right; the legend now takes the emptier right-hand corner.
+    from dataclasses import replace
+
+    from fvsafc.simulation.plots import run_figure
+
+    decay = sign * np.exp(-20 * run.t)[:, None] * np.ones(run.e.shape)
+    fig = run_figure(replace(run, e=decay, edot=-decay), "error")
+    fig.canvas.draw()
+    for ax, trace in zip(fig.axes[:2], (decay[:, 0], -decay[:, 0])):
+        legend = ax.get_legend()
+        box = legend.get_window_extent()
+        xy = ax.transData.transform(np.column_stack([run.t, trace]))
+        inside = (box.x0 <= xy[:, 0]) & (xy[:, 0] <= box.x1) & (box.y0 <= xy[:, 1]) \
+            & (xy[:, 1] <= box.y1)
+        assert not inside.any(), (legend._loc, int(inside.sum()))
+        # Settling at the top (a trace starting below 0) puts the legend low, and back.
+        settles_high = trace[0] < 0
+        assert legend._loc == (4 if settles_high else 1)   # lower right / upper right
+    plt.close(fig)

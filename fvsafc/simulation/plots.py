@@ -25,7 +25,7 @@ from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
-           "control_axis", "control_law_label", "PANELS", "FIGURE_FORMATS",
+           "control_axis", "control_law_label", "quiet_corner", "PANELS", "FIGURE_FORMATS",
            "CONTROL_DYNAMIC_RANGE"]
 
 PANELS = ("tracking", "error", "surface", "control")
@@ -275,6 +275,37 @@ def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 
     return float(t[first]), float(t[-1]), max(float(tail.max()), band)
 
 
+def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
+    """The right-hand corner of ``ax`` (``"upper right"`` or ``"lower right"``) that fewer of
+    the samples fall in: the legend's place, off the trace (an error that settles at the top
+    of its axis ran under a legend fixed in the upper right).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes with the traces drawn (their limits final: any scale applies).
+    *series : (ndarray, ndarray)
+        The traces' (t, y) samples.
+
+    Returns
+    -------
+    str
+        A ``loc`` of :meth:`matplotlib.axes.Axes.legend`; the upper right on a tie.
+    """
+    ax.get_xlim(), ax.get_ylim()   # settle a pending autoscale before mapping the samples
+    to_axes = ax.transData + ax.transAxes.inverted()
+    upper = lower = 0
+    for t, y in series:
+        keep = np.isfinite(t) & np.isfinite(y)
+        if not keep.any():
+            continue
+        fx, fy = to_axes.transform(np.column_stack([t[keep], y[keep]])).T
+        right = fx > 0.6
+        upper += int(np.sum(right & (fy > 0.7)))
+        lower += int(np.sum(right & (fy < 0.3)))
+    return "lower right" if lower < upper else "upper right"
+
+
 def run_band(result, band: float | None = None) -> float:
     """The band to draw on a run's panels: ``band`` if given, else the run's own.
 
@@ -354,7 +385,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
             ax.plot(t, result.xd[:, i], "k--", lw=1.2, label="desired $x_d$")
             ax.plot(t, result.x[:, 2 * i], lw=1.2, label="actual $x$")
             ax.set_ylabel(in_unit(names[i], units[i]))
-            ax.legend(loc="upper right", fontsize=8)
+            ax.legend(loc=quiet_corner(ax, (t, result.xd[:, i]), (t, result.x[:, 2 * i])),
+                      fontsize=8)
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
         axes[0, 0].set_title(f"Tracking - {title}")
@@ -372,7 +404,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
                 ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
                 ax.set_ylabel(in_unit(f"{lab} {names[i]}", units[i], per_s))
                 ax.grid(alpha=0.3)
-                ax.legend(loc="upper right", fontsize=8)
+                ax.legend(loc=quiet_corner(ax, (t, sig[:, i])), fontsize=8)
                 # The tightest tail that holds data: near the band if the trace settles
                 # there, else within 20 bands.
                 window = zoom_window(t, sig[:, i], band, factor=3.0)
@@ -410,7 +442,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
             ax.set_ylabel(in_unit(f"s {names[i]}", units[i], surface_per_s(law)))
             symlog_axis(ax, band)
             ax.grid(alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
+            ax.legend(loc=quiet_corner(ax, (t, result.s[:, i])), fontsize=8)
         axes[-1, 0].set_xlabel("time [s]")
         surfaces = sorted({law.surface for law in result.laws}) or ["fast_terminal"]
         which = "(2)" if surfaces == ["fast_terminal"] else ", ".join(surfaces)
@@ -423,7 +455,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         ax.set_ylabel(in_unit(f"u {names[i]}", units[i], 2).replace("/s^2", "/s²"))
         control_axis(ax, result.u[:, i])
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc=quiet_corner(ax, (t, result.u[:, i])), fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     law = control_law_label(result)
     named = law if law in ("", "(15)") else f"({law})"   # the law run, in brackets as (15)
