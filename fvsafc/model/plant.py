@@ -125,17 +125,21 @@ def _expression(where: str, value) -> sp.Expr:
         If sympy cannot make an expression of it, or makes a truth value or a relation
         (``None``, ``True``, ``x1 > 0``) of it.
     """
-    bad = ParameterError(f"{where} must be a sympy expression, got "
-                         f"{type(value).__name__} {value!r}")
+    def bad() -> ParameterError:
+        # Formatted only when refused: the repr of an expression is sympy printing, which
+        # cost a sweep that draws plant parameters milliseconds per case.
+        return ParameterError(f"{where} must be a sympy expression, got "
+                              f"{type(value).__name__} {value!r}")
+
     if value is None or isinstance(value, (bool, np.bool_)):
-        raise bad
+        raise bad()
     try:
         expr = sp.sympify(value)
     except (sp.SympifyError, TypeError, SyntaxError):
-        raise bad from None
+        raise bad() from None
     if not isinstance(expr, sp.Expr):
         # True, x1 > 0, And(...): a truth value or a relation is no function of (1).
-        raise bad
+        raise bad()
     return expr
 
 

@@ -169,13 +169,13 @@ def checked_weights(weights, shape: tuple[int, ...]) -> np.ndarray:
         Naming the expected shape and what was given: not numbers, another shape, or a
         value that is not finite (with its index).
     """
-    bad = ParameterError(f"weights must be an array of numbers of shape {shape}, got "
-                         f"{type(weights).__name__} {str(weights)[:60]}")
     try:
         dtype = np.asarray(weights).dtype
         v = np.array(weights, dtype=float) if dtype.kind not in "bc" else None
     except (TypeError, ValueError):
-        raise bad from None
+        # Formatted only here: printing the array cost every batch milliseconds.
+        raise ParameterError(f"weights must be an array of numbers of shape {shape}, got "
+                             f"{type(weights).__name__} {str(weights)[:60]}") from None
     if v is None:
         # booleans are no weights, and a complex weight would lose its imaginary part
         raise ParameterError(f"weights must be an array of real numbers of shape {shape}, got "
