@@ -8,8 +8,8 @@ import json
 
 import numpy as np
 import pytest
-import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.control.laws import surface_function
 from fvsafc.experiments.build import swept_key
 from fvsafc.experiments.experiment import build, initial_weights, n_rules, parse_experiment
@@ -87,7 +87,8 @@ def _case_by_case(exp, case) -> dict:
         row[m] = [float(v) for v in res.values[m][0]]
     s0, bound = [], []
     for i, c in enumerate(b.controllers):
-        xd, xd1, _ = (float(sp.lambdify(t_sym, e)(0.0)) for e in c.reference_derivatives())
+        xd, xd1, _ = (float(exact_lambdify(t_sym, e, "numpy")(0.0))
+                      for e in c.reference_derivatives())
         s0.append(float(surface_function(c.surface)(x0[0, 2 * i] - xd, x0[0, 2 * i + 1] - xd1,
                                                     *c.surface_params)))
         k1, k2, w1, w2 = c.reaching_params

@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.formatting import fmt
 from fvsafc.simulation.metrics import chattering_index, rms
 
@@ -118,7 +118,7 @@ def equivalent_control(run, ctrls, loop: int) -> np.ndarray:
     """
     from fvsafc.model.plant import t as t_sym
 
-    xdd = sp.lambdify(t_sym, ctrls[loop].reference_derivatives()[2], "numpy")(run.t)
+    xdd = exact_lambdify(t_sym, ctrls[loop].reference_derivatives()[2], "numpy")(run.t)
     xdd = np.broadcast_to(np.asarray(xdd, float), run.t.shape)
     return xdd - lumped_term(run, loop)
 

@@ -27,6 +27,7 @@ import warnings
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.model.plant import delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.reference_sim import ReferenceLoop
@@ -133,7 +134,7 @@ def run_jitcdde(plant, controllers, t_final: float, *, dt: float = 1e-3, seed: i
                + d_i.subs(t_sym, jitcdde.t)).xreplace(values)
         rhs += [jitcdde.y(2 * i + 1), acc + u_hold[i]]
     grid = np.linspace(0.0, t_final, 201)
-    taus = [sp.lambdify(t_sym, plant.delay(i), "numpy") for i in range(n)]
+    taus = [exact_lambdify(t_sym, plant.delay(i), "numpy") for i in range(n)]
     max_delay = max(float(np.max(np.broadcast_to(tau(grid), grid.shape))) for tau in taus) + dt
     start = time.perf_counter()
     dde = jitcdde.jitcdde(rhs, control_pars=u_hold, max_delay=max_delay, verbose=False)

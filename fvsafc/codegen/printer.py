@@ -10,14 +10,17 @@ from the symbolic derivation (:mod:`fvsafc.derive.symbolic`). :func:`function_so
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from collections.abc import Sequence
 
 import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 __all__ = ["NumbaPrinter", "function_source", "MODULE_HEADER", "SHARED_POWER_FORMS",
-           "POWER_FROM_SHARED", "shared_power_of", "share_powers", "reduce_expressions"]
+           "POWER_FROM_SHARED", "shared_power_of", "share_powers", "reduce_expressions",
+           "ExactFloats", "exact_float_text", "exact_lambdify"]
 
 #: Imports and helpers at the top of every generated module.
 MODULE_HEADER = '''\
@@ -160,7 +163,68 @@ def reduce_expressions(exprs: Sequence[sp.Expr]) -> tuple[list, list]:
                   optimizations="basic")
 
 
-class NumbaPrinter(PythonCodePrinter):
+def exact_float_text(expr: sp.Float) -> str | None:
+    """The text of a Float held at double precision that reads back as the same double.
+
+    sympy's Python printers print such a Float with 15 significant digits, which need not read
+    back as it: a drawn delay coefficient 0.4457733733479362 ran as 0.445773373347936.
+
+    Parameters
+    ----------
+    expr : sympy.Float
+        The number.
+
+    Returns
+    -------
+    str or None
+        ``repr`` of the double (the shortest text that reads back exactly) for a finite Float
+        of 53 bits, the precision of ``sympy.Float(x)`` for a Python float ``x``; None for any
+        other (its printer's own text keeps the digits it was given).
+    """
+    if expr._prec != 53:
+        return None
+    value = float(expr)
+    return repr(value) if math.isfinite(value) else None
+
+
+class ExactFloats:
+    """Printer mixin: double-precision Floats printed by :func:`exact_float_text`."""
+
+    def _print_Float(self, expr):
+        text = exact_float_text(expr)
+        return text if text is not None else super()._print_Float(expr)
+
+
+class _ExactPythonPrinter(ExactFloats, PythonCodePrinter):
+    pass
+
+
+class _ExactNumPyPrinter(ExactFloats, NumPyPrinter):
+    pass
+
+
+def exact_lambdify(args, expr, module: str):
+    """:func:`sympy.lambdify` on ``"math"`` or ``"numpy"``, its Floats printed exactly.
+
+    Parameters
+    ----------
+    args, expr
+        As for :func:`sympy.lambdify`.
+    module : {"math", "numpy"}
+        The module the function calls, whose printer lambdify would take.
+
+    Returns
+    -------
+    callable
+    """
+    cls = {"math": _ExactPythonPrinter, "numpy": _ExactNumPyPrinter}[module]
+    # The settings lambdify gives the printer it makes itself.
+    printer = cls({"fully_qualified_modules": False, "inline": True,
+                   "allow_unknown_functions": True, "user_functions": {}})
+    return sp.lambdify(args, expr, module, printer=printer)
+
+
+class NumbaPrinter(ExactFloats, PythonCodePrinter):
     """Print sympy expressions as numba-compatible Python (``math`` functions, floats)."""
 
     def __init__(self, settings=None):

@@ -39,6 +39,7 @@ import control
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.errors import ParameterError
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
@@ -269,7 +270,7 @@ def linearised_error_dynamics(plant: Plant, references: Sequence[sp.Expr],
     for ref in references:
         ref = sp.sympify(ref).xreplace({s: t_sym for s in sp.sympify(ref).free_symbols
                                         if s.name == "t"})
-        fn = sp.lambdify(t_sym, (ref, sp.diff(ref, t_sym)), "numpy")
+        fn = exact_lambdify(t_sym, (ref, sp.diff(ref, t_sym)), "numpy")
         ref_state += [np.broadcast_to(np.asarray(v, dtype=float), times.shape)
                       for v in fn(times)]
     out = []
@@ -278,7 +279,7 @@ def linearised_error_dynamics(plant: Plant, references: Sequence[sp.Expr],
         lumped = (f_i + g_i.xreplace(dict(zip(delayed(n), xs)))).xreplace(coef)
         row = []
         for var in (xs[2 * i], xs[2 * i + 1]):
-            fn = sp.lambdify((t_sym, xs), sp.diff(lumped, var), "numpy")
+            fn = exact_lambdify((t_sym, xs), sp.diff(lumped, var), "numpy")
             with np.errstate(all="ignore"):
                 vals = np.broadcast_to(np.asarray(fn(times, ref_state), dtype=float),
                                        times.shape)

@@ -33,6 +33,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
 from fvsafc.design.controller_io import (
@@ -444,7 +445,7 @@ def plant_nlsys(plant: Plant, *, dt: float | None = None, substeps: int = 1,
     n = plant.n_loops
     xs, coef = state(n), plant.coefficient_symbols
     p = list(plant.coefficients.values())
-    funcs = [tuple(sp.lambdify((t_sym, xs, coef), expr, "math") for expr in part)
+    funcs = [tuple(exact_lambdify((t_sym, xs, coef), expr, "math") for expr in part)
              for part in _delay_free_parts(plant)]
 
     def lumped(t: float, x) -> np.ndarray:

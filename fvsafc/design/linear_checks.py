@@ -17,6 +17,7 @@ import control
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.control.registry import loop_gains, per_loop_gains
 from fvsafc.examples.setup import example_setup
 from fvsafc.model.plant import Plant, delayed, state
@@ -45,7 +46,7 @@ def _reference_functions(refs):
     out = []
     for ref in refs:
         exprs = (ref, sp.diff(ref, t_sym), sp.diff(ref, t_sym, 2))
-        out.append(sp.lambdify(t_sym, exprs, "math"))
+        out.append(exact_lambdify(t_sym, exprs, "math"))
     return out
 
 
@@ -76,7 +77,8 @@ def closed_loop_nlsys(example: str, gains, *, plant: Plant | None = None
     plant = plant or setup.plant()
     n = plant.n_loops
     loop_gains = _linear_smc_gains(gains, n)
-    acc = sp.lambdify((t_sym, state(n)), [_delay_free(plant, i) for i in range(n)], "math")
+    acc = exact_lambdify((t_sym, state(n)), [_delay_free(plant, i) for i in range(n)],
+                         "math")
     refs = _reference_functions(setup.references)
 
     def updfcn(t, x, u, params):
@@ -214,7 +216,7 @@ def delayed_coupling(example: str, *, times: Sequence[float] | None = None,
     for i in range(n):
         g_i = plant.lumped(i)[1].xreplace(coef)
         for j, var in enumerate((xts[2 * i], xts[2 * i + 1])):
-            fn = sp.lambdify((t_sym, xts), sp.diff(g_i, var), "numpy")
+            fn = exact_lambdify((t_sym, xts), sp.diff(g_i, var), "numpy")
             vals = np.array([fn(tk, row) for tk, row in zip(times, ref_state)], dtype=float)
             out[i, j] = float(np.max(np.abs(np.broadcast_to(vals, times.shape))))
     return out

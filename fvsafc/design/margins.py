@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.errors import ParameterError
 from fvsafc.design.linear_checks import _linear_smc_gains, delayed_coupling, linearise_closed_loop
 from fvsafc.examples.setup import example_setup
@@ -340,7 +340,7 @@ def linear_robustness(example: str, gains, *, dt: float = 1e-3, t_final: float =
     loops = []
     for i, (c, K, Phi) in enumerate(loop_gains):
         own = coupling[i]
-        tau = np.broadcast_to(sp.lambdify(t_sym, plant.delay(i), "numpy")(grid), grid.shape)
+        tau = np.broadcast_to(exact_lambdify(t_sym, plant.delay(i), "numpy")(grid), grid.shape)
         tau_max = float(np.max(tau))
         loops.append({
             "c": c, "K": K, "Phi": Phi, "lam": K / Phi, "tau_max": tau_max,

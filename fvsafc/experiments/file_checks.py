@@ -19,6 +19,7 @@ import numpy as np
 import sympy as sp
 from numba import get_num_threads
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import check_filter_times
 from fvsafc.examples.registry import EXAMPLES
@@ -131,7 +132,7 @@ def _terms_at_rest(terms: tuple, n_loops: int, coef: tuple):
     # t = 0); the coefficients are arguments, so a sweep over them compiles these once.
     xs, xts = state(n_loops), delayed(n_loops)
     at = {t_sym: sp.Integer(0)} | dict(zip(xts, xs))
-    return [sp.lambdify([*xs, *coef], e.xreplace(at), "numpy") for e in terms]
+    return [exact_lambdify([*xs, *coef], e.xreplace(at), "numpy") for e in terms]
 
 
 def initial_state_problems(plant: Plant, x0s) -> list[tuple[str, str] | None]:

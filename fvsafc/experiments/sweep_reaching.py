@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.experiments.store_columns import REACHING_COLUMNS, REACHING_NAMES, SWEEP_COLUMNS
 
@@ -61,7 +62,7 @@ def _reference_start(reference) -> tuple[float, float]:
     from fvsafc.model.plant import t as t_sym
 
     xd = sp.sympify(reference)
-    return tuple(float(sp.lambdify(t_sym, e)(0.0)) for e in (xd, sp.diff(xd, t_sym)))
+    return tuple(float(exact_lambdify(t_sym, e, "numpy")(0.0)) for e in (xd, sp.diff(xd, t_sym)))
 
 
 def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:

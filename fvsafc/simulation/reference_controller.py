@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
-from fvsafc.codegen.printer import POWER_FROM_SHARED, reduce_expressions
+from fvsafc.codegen.printer import POWER_FROM_SHARED, exact_lambdify, reduce_expressions
 from fvsafc.control.controller import OPEN_LOOP_PAIR, LoopController
 from fvsafc.control.laws import law_module
 from fvsafc.derive import symbolic
@@ -85,7 +85,7 @@ class ReferenceController:
         rate_args = (symbolic.eps, symbolic.lambda1, symbolic.lambda2, symbolic.alpha1,
                      symbolic.alpha2)
         self._terminal_rate = sp.lambdify(rate_args, symbolic.adaptive_law_rate(), "math")
-        self._reference = [sp.lambdify(t_sym, r, "math")
+        self._reference = [exact_lambdify(t_sym, r, "math")
                            for r in controller.reference_derivatives()]
         if self.open_loop:
             return

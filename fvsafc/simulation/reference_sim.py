@@ -33,8 +33,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.common.checks import sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import LoopController
@@ -290,12 +290,12 @@ class ReferenceLoop:
             f_i, g_i, d_i = plant.lumped(i)
             # The coefficient row of the scenario table holds a placeholder for a plant
             # without coefficients: the functions take the leading len(coef) entries.
-            self._f.append(_with_coefficients(sp.lambdify((t_sym, xs, coef), f_i, "math"),
+            self._f.append(_with_coefficients(exact_lambdify((t_sym, xs, coef), f_i, "math"),
                                               len(coef)))
-            self._g.append(_with_coefficients(sp.lambdify((t_sym, xts, coef), g_i, "math"),
+            self._g.append(_with_coefficients(exact_lambdify((t_sym, xts, coef), g_i, "math"),
                                               len(coef)))
-            self._d.append(sp.lambdify(t_sym, d_i, "math"))
-            self._tau.append(sp.lambdify(t_sym, plant.delay(i), "math"))
+            self._d.append(exact_lambdify(t_sym, d_i, "math"))
+            self._tau.append(exact_lambdify(t_sym, plant.delay(i), "math"))
         self.loops = tuple(ReferenceController(c, i) for i, c in enumerate(self.controllers))
         rng_w, rng_var, rng_noise = random_streams(seed)
         shape = (n, 2, self.n_rules)

@@ -12,6 +12,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
+from fvsafc.codegen.printer import exact_lambdify
 from fvsafc.model.plant import t as t_sym
 
 __all__ = ["time_function", "on_grid"]
@@ -31,7 +32,8 @@ def time_function(expr: sp.Expr):
     callable
         ``f(t)`` on numpy arrays.
     """
-    return sp.lambdify(t_sym, expr, "numpy")
+    # Its Floats with every digit: a drawn parameter runs as the double the store records.
+    return exact_lambdify(t_sym, expr, "numpy")
 
 
 def on_grid(fn, grid: np.ndarray) -> np.ndarray:
