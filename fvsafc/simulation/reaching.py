@@ -289,19 +289,26 @@ def _zero_crossing_time(t: np.ndarray, x: np.ndarray) -> float | None:
 
 
 def _after_entry(t, s, e, edot, k: int, delta: float, law: LoopLaw) -> dict:
-    """Invariance of ``|s| <= delta`` from sample k on, and (36)-(37) once |e| is inside (36)."""
+    """Invariance of ``|s| <= delta`` from sample k on, and (36)-(37) once |e| is inside (36).
+
+    (36)-(37) bound e and e' through surface (2): for another surface (a sliding controller's
+    terminal or linear one) they are None, the layer's invariance is still checked.
+    """
     from fvsafc.theory.bounds import error_bounds
 
-    sigma1, sigma2, mu1, mu2 = law.surface_params
-    eb = error_bounds(delta, sigma1, sigma2, mu1, mu2)
-    e36, e37 = float(eb.e), float(eb.edot)
     r = np.abs(s[k:]) / delta if delta > 0 else np.where(s[k:] == 0, 0.0, math.inf)
     out_s = np.flatnonzero(r > 1.0)
     out = {"delta": delta, "max_s_over_delta": float(r.max()),
            "invariant": not out_s.size,
            "first_exit": float(t[k + out_s[0]]) if out_s.size else None,
            "last_outside": float(t[k + out_s[-1]]) if out_s.size else None,
-           "e36": e36, "e37": e37}
+           "e36": None, "e37": None}
+    e36 = e37 = 0.0
+    if law.surface == "fast_terminal":
+        sigma1, sigma2, mu1, mu2 = law.surface_params
+        eb = error_bounds(delta, sigma1, sigma2, mu1, mu2)
+        e36, e37 = float(eb.e), float(eb.edot)
+        out.update(e36=e36, e37=e37)
     # (35): inside the layer e e' < 0 while |e| > e_sharp, so |e| <= (36) is invariant once
     # entered, and (37) follows from it and |s| <= delta.
     ke = _entry_index(e[k:], e36) if e36 > 0 else -1
