@@ -63,7 +63,7 @@ from fvsafc.experiments.store import (
 )
 from fvsafc.experiments.sweep_chunk import ChunkRows, _experiment, run_cases
 from fvsafc.experiments.sweep_figures import summary_figures
-from fvsafc.experiments.sweep_reaching import reaching_summary, worst_cases_lines
+from fvsafc.experiments.sweep_reaching import case_values, reaching_summary, worst_cases_lines
 from fvsafc.experiments.sweep_units import (
     loop_metric_units,
     metric_units,
@@ -487,15 +487,15 @@ def _worst_table(summary: dict) -> str:
         lines += ["", f"## invalid (configuration refused; the first {len(invalid)})", "",
                   "| case | seed | params | reason |", "| --- | --- | --- | --- |"]
         lines += [f"| {r['case_index']} | {r['seed']} | "
-                  f"{', '.join(f'{k} = {v:.4g}' for k, v in r['params'].items()) or '-'} | "
+                  f"{case_values(r['params'])} | "
                   f"{r['message'].replace('|', '/')} |" for r in invalid]
     if diverged := summary.get("diverged_cases"):
         lines += ["", f"## diverged (stopped before t_final; the first {len(diverged)} of "
                   f"{summary['diverged']})", "",
                   "| case | seed | params | drawn | t [s] | message |",
                   "| --- | --- | --- | --- | --- | --- |"]
-        lines += [f"| {r['case_index']} | {r['seed']} | {_values(r['params'])} | "
-                  f"{_values(r['drawn'])} | "
+        lines += [f"| {r['case_index']} | {r['seed']} | {case_values(r['params'])} | "
+                  f"{case_values(r['drawn'])} | "
                   f"{'-' if r['t_diverged'] is None else format(r['t_diverged'], '.4g')} | "
                   f"{r['message'].replace('|', '/')} |" for r in diverged]
     for name, score in (("worst_rms", summary.get("worst_rms_by", "rms_worst_loop")),
@@ -511,15 +511,8 @@ def _worst_table(summary: dict) -> str:
         lines += ["", f"## by {score}", "", f"| {head} | case | seed | params | drawn |",
                   "| --- | --- | --- | --- | --- |"]
         lines += [f"| {r[score]:.4g} | {r['case_index']} | {r['seed']} | "
-                  f"{_values(r['params'])} | {_values(r['drawn'])} |" for r in rows]
+                  f"{case_values(r['params'])} | {case_values(r['drawn'])} |" for r in rows]
     return "\n".join(lines + worst_cases_lines(summary)) + "\n"
-
-
-def _values(d: dict) -> str:
-    """``path = value, ...`` of a case's grid values or draws (a draw per loop: a list)."""
-    return ", ".join(f"{k} = " + (f"{v:.4g}" if isinstance(v, (int, float))
-                                  else "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
-                     for k, v in d.items()) or "-"
 
 
 def _worst_over_loops(values: np.ndarray) -> np.ndarray:

@@ -241,6 +241,25 @@ def _worst(rows: list[dict], n_loops: int, top: int) -> list[dict]:
     return out
 
 
+def case_values(d: dict) -> str:
+    """``path = value, ...`` of a case's grid values or draws, as the worst-case tables print
+    them (an integer path such as ``simulation.seed`` too; a draw per loop: a list).
+
+    Parameters
+    ----------
+    d : dict
+        Path -> number, or -> list of numbers (one per loop).
+
+    Returns
+    -------
+    str
+        ``"-"`` for no value.
+    """
+    return ", ".join(f"{k} = " + (f"{v:.4g}" if isinstance(v, (int, float))
+                                  else "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
+                     for k, v in d.items()) or "-"
+
+
 def worst_cases_lines(summary: dict) -> list[str]:
     """The table of ``worst_cases.md`` by theta(t_r) / T (none without reaching columns).
 
@@ -258,11 +277,6 @@ def worst_cases_lines(summary: dict) -> list[str]:
     if not worst:
         return []
 
-    def fmt(d: dict) -> str:
-        return ", ".join(f"{k} = " + (f"{v:.4g}" if isinstance(v, float) else
-                                      "[" + ", ".join(f"{x:.4g}" for x in v) + "]")
-                         for k, v in d.items()) or "-"
-
     def fmt_low(v: float | None) -> str:
         return "-" if v is None else f"{v:.4g}"
 
@@ -271,7 +285,8 @@ def worst_cases_lines(summary: dict) -> list[str]:
              "| theta_ratio | loop | before t_r | case | seed | params | drawn |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     lines += [f"| {r['theta_ratio']:.4g} | {r['loop']} | {fmt_low(r['theta_ratio_low'])} | "
-              f"{r['case_index']} | {r['seed']} | {fmt(r['params'])} | {fmt(r['drawn'])} |"
+              f"{r['case_index']} | {r['seed']} | {case_values(r['params'])} | "
+              f"{case_values(r['drawn'])} |"
               for r in worst]
     return lines
 
