@@ -76,3 +76,32 @@ def test_the_table_raises_a_parameter_error_not_scipys_overflow():
     table = CoefficientVariation(0.3, 2.0, 2).table(np.ones(2), 3000, 1e-3, rng)
     assert np.all(np.isfinite(table)) and np.isclose(np.max(np.abs(table - 1.0)), 0.3)
 
+
+
+@pytest.mark.parametrize("t_final", ["1e9", "1e5"])
+def test_a_long_run_is_refused_by_its_memory_without_drawing_its_noise(tmp_path, capsys,
+                                                                      t_final):
+    # The read-time probe drew the noise of the whole run: t_final = 1e9 died allocating
+    # 7 TiB with a traceback, 1e5 took 3.3 GB, before the run's memory check refused it.
+    import tracemalloc
+
+    from fvsafc.cli import main
+
+    text = BASE.format(variation="amplitude = 0.3\ncutoff_hz = 2.0", gains=FILE_GAINS)
+    path = tmp_path / "long.toml"
+    path.write_text(text.replace("t_final = 3.0", f"t_final = {t_final}"))
+    tracemalloc.start()
+    try:
+        assert main(["validate", str(path)]) == 1
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "run needs" in err and "FVSAFC_MAX_MEMORY_GB" in err
+    assert peak < 100e6, peak
+
+
+def test_a_long_run_still_has_its_filter_design_checked():
+    long = CoefficientVariation(0.3, 600.0, 2)   # above the Nyquist rate of dt = 1 ms
+    assert "Nyquist rate 0.5/dt = 500 Hz" in long.problem(10**9, 1e-3)
+    assert CoefficientVariation(0.3, 2.0, 2).problem(10**9, 1e-3) is None

@@ -18,6 +18,11 @@ from fvsafc.common.errors import ParameterError
 __all__ = ["CoefficientVariation", "DisturbanceNoise"]
 
 
+#: Longest run whose coefficient noise a file check draws (:meth:`CoefficientVariation.problem`):
+#: 8 MB of samples per probe.
+PROBE_STEPS = 1_000_000
+
+
 @dataclass(frozen=True)
 class CoefficientVariation:
     """Time variation of every plant coefficient (the ``varying`` scenario of Fig. 3).
@@ -150,6 +155,12 @@ class CoefficientVariation:
         """Why :meth:`table` would refuse this variation on a run of ``n_steps`` periods of
         ``dt``, or None: the check a file makes when it is read, with a probe of the noise.
 
+        The noise is probed only on a run of at most :data:`PROBE_STEPS` periods: a file is
+        read before the run's memory is checked, and a probe of a run of ``t_final = 1e9``
+        allocated terabytes there. A longer run has its filter's design checked here; whether
+        its filtered noise underflows :meth:`table` tells when the run is set up, after its
+        memory check.
+
         Parameters
         ----------
         n_steps : int
@@ -163,8 +174,12 @@ class CoefficientVariation:
         """
         if self.amplitude == 0:
             return None
+        n_steps = max(int(n_steps), 1)
         try:
-            self.table(np.ones(1), max(int(n_steps), 1), dt, np.random.default_rng(0))
+            if n_steps > PROBE_STEPS:
+                self._filter(dt)
+            else:
+                self.table(np.ones(1), n_steps, dt, np.random.default_rng(0))
         except ParameterError as exc:
             return str(exc)
         return None
