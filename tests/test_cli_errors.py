@@ -61,6 +61,10 @@ BAD = [
     # the command itself
     (["bogus"], "'bogus'"),
     (["--bogus"], "--bogus"),
+    # --format without --plot: no figure would be written, silently
+    (["simulate", "example1", "--t-final", "0.01", "--format", "svg"], "--format svg"),
+    (["bound", "example1", "--format", "pdf"], "--plot DIR"),
+    (["compare", "example1", "--format", "svg"], "--format svg"),
     # bench: counts, horizons
     (["bench", *SMALL_BENCH, "--batch", "0"], "--batch"),
     (["bench", *SMALL_BENCH, "--repeat", "-3"], "--repeat"),

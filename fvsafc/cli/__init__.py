@@ -183,6 +183,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    if hasattr(args, "fig_format"):
+        if args.fig_format is not None and getattr(args, "plot", None) is None:
+            # The format of figures no option asked for: nothing would be written.
+            getattr(args, "_command_parser", parser).error(
+                f"--format {args.fig_format} is the format of the figures of --plot DIR: "
+                "give --plot DIR too")
+        args.fig_format = args.fig_format or "png"
     prog = f"fvsafc {args.command}"
     try:
         # --json prints one JSON object and nothing else: no progress bars either.

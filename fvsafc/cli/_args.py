@@ -550,5 +550,7 @@ def add_plot(p: argparse.ArgumentParser, what: str) -> None:
         The figures, for the help text.
     """
     p.add_argument("--plot", type=path, metavar="DIR", help=f"write {what} into DIR")
-    p.add_argument("--format", dest="fig_format", default="png", choices=("png", "svg", "pdf"),
-                   help="figure format of --plot (vector: svg, pdf)")
+    # No default here: main tells a --format given without --plot (nothing to write) from
+    # none given, then takes png.
+    p.add_argument("--format", dest="fig_format", default=None, choices=("png", "svg", "pdf"),
+                   help="figure format of --plot (vector: svg, pdf; default png)")
