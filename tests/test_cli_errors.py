@@ -396,6 +396,8 @@ def test_a_summary_of_a_sweep_that_ran_no_case_says_so_and_succeeds(tmp_path, ca
     # The count line says what --limit 0 did and what the store holds, not "0/0 cases".
     assert (f"example1_seeds: --limit 0, nothing run; {tmp_path / 's.sqlite'} holds no case of "
             "the file's 10000 cases\n") in out
+    # Nothing run, nothing made: no empty store left behind.
+    assert not (tmp_path / "s.sqlite").exists()
     assert main(["sweep", str(path), "--limit", "3", "--store", str(tmp_path / "s.sqlite")]) == 0
     assert "3/3 cases (the first 3 of the file's 10000, --limit)" in capsys.readouterr().out
     assert main(["sweep", str(path), "--limit", "0", "--store", str(tmp_path / "s.sqlite")]) == 0

@@ -187,7 +187,12 @@ def run(args: argparse.Namespace) -> int:
         report = run_sweep(exp, store=args.store, workers=args.workers,
                            scheduler=client, limit=args.limit)
         out = report.as_dict()
-        if args.summary:
+        if args.summary and not Path(report.store).exists():
+            # --limit 0 on a sweep never run: no store was made, so nothing to summarise.
+            out["summary"] = {"dir": args.summary, "figures": [],
+                              "note": f"no cases: {report.store} does not exist (--limit 0 "
+                                      "runs nothing and makes no store)"}
+        elif args.summary:
             try:
                 # The file's units, not those recorded when the store was made: a label
                 # edited since then leaves the cases valid and must not go stale.
@@ -216,7 +221,8 @@ def run(args: argparse.Namespace) -> int:
     if args.limit == 0:
         # Nothing asked to run (the summary of a store as it is): "0/0 cases" told nothing.
         print(f"{report.experiment}: --limit 0, nothing run; {report.store} holds "
-              f"{stored or 'no case'} of the file's {exp.n_cases} cases")
+              f"{stored or 'no case'} of the file's {exp.n_cases} "
+              f"case{'s' if exp.n_cases != 1 else ''}")
     else:
         print(f"{report.experiment}: {report.cases_done}/{report.cases_total} cases{of} in "
               f"{report.store}; ran {report.cases_run_now} now in {report.seconds:.1f} s "

@@ -179,6 +179,12 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
     start, cpu_start = time.perf_counter(), time.process_time()
     sim = exp.config["simulation"]
     n_loops = exp.config["plant"]["loops"]
+    if total == 0 and not store_path.exists():
+        # --limit 0 asks for nothing: a store it would create holds nothing either.
+        return SweepReport(experiment=exp.name, store=str(store_path), executor="none",
+                           cases_total=0, cases_done=0, cases_run_now=0, seconds=0.0,
+                           cases_per_s=0.0, cpu_seconds=0.0, diverged=0,
+                           peak_rss_mb=_peak_rss_mb())
     code = code_digest()
     try:
         db = ResultStore(store_path, exp.fingerprint, n_loops, exp.name,
