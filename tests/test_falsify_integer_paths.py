@@ -28,3 +28,15 @@ def test_an_integer_search_path_names_the_grid(path):
 def test_the_reference_says_where_integer_paths_go():
     doc = (ROOT / "docs" / "experiment-files.md").read_text()
     assert "take whole values: `[sweep.grid]` only (neither drawn nor searched)" in doc
+
+
+def test_an_unknown_search_path_lists_only_paths_the_search_takes():
+    # The list named simulation.seed, which the next check then refuses.
+    text = PENDULUM + '\n[falsify]\n[falsify.bounds]\n"plant.nope" = [0, 5]\n'
+    with pytest.raises(ExperimentError, match="is not sweepable") as info:
+        parse_experiment(text, "p.toml")
+    assert "simulation.seed" not in str(info.value)
+    assert str(info.value).endswith("controller.GAIN or controller.loopI.GAIN")
+    grid = PENDULUM + '\n[sweep.grid]\n"plant.nope" = [0, 5]\n'
+    with pytest.raises(ExperimentError, match="or simulation.seed$"):
+        parse_experiment(grid, "p.toml")

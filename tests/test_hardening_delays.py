@@ -93,3 +93,28 @@ def test_a_negative_delay_names_its_minimum_too():
     for err in _both(_plant(sp.Rational(1, 100) - sp.sin(t) / 50), t_final=3.0):
         msg = str(err)
         assert "at t = 0.524 s" in msg and "(min -0.01 at t = 1.571 s)" in msg, msg
+
+
+def test_a_delay_that_jumps_up_is_named_a_jump_not_a_rate():
+    # A step up rises within one sample: its "d tau/dt = 40" was the rise over the sample
+    # spacing, a number of the grid and not of the delay.
+    tau = sp.Rational(1, 20) + sp.Rational(1, 50) * sp.Heaviside(t - 1)
+    for err in _both(_plant(tau), t_final=2.0):
+        msg = str(err)
+        # Heaviside(0) = 1/2: the sample at t = 1 holds half the jump.
+        assert "d tau/dt < 1" in msg and "got a jump up of 0.01 s between t = " in msg, msg
+        assert "unbounded" in msg and "d tau/dt = 20" not in msg
+    # A continuous delay rising as fast keeps its rate (the test above: d tau/dt = 2).
+    steep = sp.Rational(1, 20) + 20 * sp.Max(0, t - 1)
+    for err in _both(_plant(steep), t_final=2.0):
+        assert "got d tau/dt = 20 at t = 1 s" in str(err), str(err)
+
+
+def test_a_delay_far_below_the_step_is_advised_to_be_zero():
+    for err in _both(_plant(sp.Float(1e-12))):
+        assert isinstance(err, DelayTooShort)
+        msg = str(err)
+        assert "1e+09 substeps" in msg and "tau = 0 runs the loop without delay" in msg, msg
+    # A delay a few substeps resolve keeps the plain advice.
+    (err, _) = _both(_plant(sp.Float(2.5e-4)))
+    assert str(err).endswith("(use more substeps: h <= 0.00025 s)")

@@ -27,8 +27,10 @@ OBJECTIVES = ("reaching_ratio", "layer_exit", "theta_ratio", "layer_invariance",
 FALSIFY_MAX_SEED = 2 ** 32 - 1
 
 
-def _check_path(ck: Checker, cfg: dict, path: str, key: str, *, vector_ok: bool) -> None:
-    """Raise unless ``path`` names a sweepable value of ``cfg``."""
+def _check_path(ck: Checker, cfg: dict, path: str, key: str, *, vector_ok: bool,
+                seed_ok: bool = True) -> None:
+    """Raise unless ``path`` names a sweepable value of ``cfg``; the paths the refusal lists
+    leave out ``simulation.seed`` without ``seed_ok`` (a search over real values)."""
     if not isinstance(path, str):
         raise ck.fail(key, f"path must be a string, got {path!r}")
     section, _, rest = path.partition(".")
@@ -56,7 +58,8 @@ def _check_path(ck: Checker, cfg: dict, path: str, key: str, *, vector_ok: bool)
         return
     raise ck.fail(key, f"{path!r} is not sweepable; use plant.PARAMETER "
                        f"({sorted(plant['parameters'])}), plant.STATE ({names}), "
-                       f"controller.GAIN, controller.loopI.GAIN or simulation.seed")
+                       + ("controller.GAIN, controller.loopI.GAIN or simulation.seed" if seed_ok
+                          else "controller.GAIN or controller.loopI.GAIN"))
 
 
 def _integer_path(cfg: dict, path: str) -> bool:
@@ -243,7 +246,7 @@ def parse_falsify(ck: Checker, t: dict, cfg: dict) -> dict:
     out["bounds"] = {}
     for path, pair in bounds.items():
         key = f"falsify.bounds.{path!r}"
-        _check_path(ck, cfg, path, key, vector_ok=False)
+        _check_path(ck, cfg, path, key, vector_ok=False, seed_ok=False)
         if _integer_path(cfg, path):
             raise ck.fail(key, "an integer (the scenario seed or an integer gain): the "
                                "optimiser searches real values only; use sweep.grid")

@@ -342,6 +342,10 @@ def control_grid(t_final: float, dt: float, substeps: int) -> tuple[int, float]:
     return n_steps, float(dt) / int(substeps)
 
 
+#: Substeps per period beyond which a delay below the step is advised to be 0 instead.
+MANY_SUBSTEPS = 1000
+
+
 def time_tables(plant: Plant, t_final: float, h: float, n_half: int):
     """Delays and deterministic disturbances at the half-step times ``j h / 2``.
 
@@ -396,17 +400,21 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
     tautab = np.zeros((n_half, n_loops))
     dtab = np.zeros((n_half, n_loops))
     for i in range(n_loops):
-        tau = on_grid(time_function(delays[i]), grid)
+        fn = time_function(delays[i])
+        tau = on_grid(fn, grid)
         if not np.all(np.isfinite(tau)):
             raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
-        _check_delay_shape(i, tau, grid)
+        _check_delay_shape(i, tau, grid, fn)
         low = float(tau.min())
         if low < h:
             at = float(grid[int(np.argmin(tau))])
             # More substeps shorten h only down to a delay that stays away from 0.
             hint = ("a delay that reaches 0 cannot be looked up; keep tau > 0, or tau = 0 "
                     "everywhere for no delay" if low <= 0 else
-                    f"use more substeps: h <= {low:g} s")
+                    f"use more substeps: h <= {low:g} s" if h / low <= MANY_SUBSTEPS else
+                    f"that takes {math.ceil(h / low):.3g} substeps (h <= {low:g} s); a delay "
+                    f"this far below the step is none at this resolution: tau = 0 runs the "
+                    "loop without delay")
             raise DelayTooShort(f"delay tau_{i + 1}(t) must be >= the integration step h = {h:g} "
                                 f"on [0, {t_final}], got min {low:g} at t = {at:g} ({hint})")
         tautab[:, i] = tau
@@ -417,9 +425,10 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
     return tautab, dtab, n_hist
 
 
-def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray) -> None:
+def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray, fn=None) -> None:
     """Refuse tau_i < 0, or d tau_i/dt >= 1, on the tabulated delay (naming the first time;
-    for a negative delay also its minimum, which the first sample below 0 understates)."""
+    for a negative delay also its minimum, which the first sample below 0 understates; with
+    the delay's function ``fn``, a jump up as a jump)."""
     negative = np.flatnonzero(tau < 0)
     if negative.size:
         j, k = int(negative[0]), int(np.argmin(tau))
@@ -430,10 +439,20 @@ def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray) -> None:
     back = np.flatnonzero(np.diff(grid - tau) <= 0)
     if back.size:
         j = int(back[0])
-        rate = (tau[j + 1] - tau[j]) / (grid[j + 1] - grid[j])
+        rise = tau[j + 1] - tau[j]
+        rate = rise / (grid[j + 1] - grid[j])
+        # A jump up (step(t - 1)) has a "rate" of its rise over the sample spacing, a number
+        # of the grid: on a grid 100 times finer over the same interval most of the rise
+        # still falls in one sample, where a continuous delay's spreads over them.
+        jump = False
+        if fn is not None and rise > 0:
+            fine = on_grid(fn, np.linspace(grid[j], grid[j + 1], 101))
+            jump = bool(np.nanmax(np.diff(fine), initial=0.0) > 0.5 * rise)
+        got = (f"a jump up of {rise:.4g} s between t = {grid[j]:g} and {grid[j + 1]:g} s "
+               "(d tau/dt unbounded)" if jump else
+               f"d tau/dt = {rate:.4g} at t = {grid[j]:g} s")
         raise ParameterError(f"delay tau_{i + 1}(t) must grow slower than time (d tau/dt < 1, "
-                             f"so that t - tau(t) advances), got d tau/dt = {rate:.4g} at "
-                             f"t = {grid[j]:g} s")
+                             f"so that t - tau(t) advances), got {got}")
 
 
 def reference_table(controllers: Sequence[LoopController], n_steps: int, dt: float
