@@ -140,11 +140,14 @@ def theta_figure(ctx, name: str, r: dict, unit: str = ""):
     Returns
     -------
     Path
-        The figure ``reaching_theta_<name>_loop<i>.png``.
+        The figure ``reaching_theta_<name>_loop<i>.png``; its N-time axis carries at most seven
+        ticks whose labels stay short whatever the range
+        (:func:`fvsafc.simulation.figure_layout.readable_linear_ticks`).
     """
     import matplotlib.pyplot as plt
 
     from fvsafc.common.files import save_figure_atomic
+    from fvsafc.simulation.figure_layout import readable_linear_ticks
 
     c = r["curve"]
     fig, ax = plt.subplots(figsize=(5.2, 3.4))
@@ -167,7 +170,9 @@ def theta_figure(ctx, name: str, r: dict, unit: str = ""):
             ax.set_xlim(*xlim)
     peak = float(np.max(c["abs_s"])) if len(c["abs_s"]) else 0.0
     ax.set_ylim(*theta_ylim(delta, r["tail_layer"]["delta"], r["s0"], peak))
-    ax.set_xlabel(r"N-time $\theta = \int_0^t N\,dr$")
+    # theta(t) integrates N(r) over the time r up to t: the integrand names its variable.
+    ax.set_xlabel(r"N-time $\theta = \int_0^t N(r)\,dr$")
+    readable_linear_ticks(ax.xaxis)
     ax.set_ylabel(f"|s| [{unit}]" if unit else "|s|")
     ax.set_title(f"{name}, loop {r['loop']}")
     ax.legend(fontsize=7)

@@ -21,6 +21,7 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.simulation.export import output_units
+from fvsafc.simulation.figure_layout import SpacedLocator
 from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
@@ -91,7 +92,7 @@ def save_figure(fig, path: str | os.PathLike, *, fmt: str = "png") -> Path:
 
 def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
     """Symmetric log y-axis with ticks at 0 and at whole decades beyond ``linthresh`` only,
-    so no labels crowd inside the linear band.
+    so no labels crowd inside the linear band, and a label's height free between neighbours.
 
     Parameters
     ----------
@@ -106,7 +107,11 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
     -------
     None
         The axis stays linear, with its own ticks, when the data reaches no whole decade
-        beyond ``linthresh``.
+        beyond ``linthresh``. Where two decades would leave less than a label's height
+        between their labels on the drawn axis (a short panel whose data ends just past a
+        decade: ``-10^{-2}`` and ``-10^{-1}`` nearly stacked), the one nearer 0 is left out
+        (:class:`~fvsafc.simulation.figure_layout.SpacedLocator`): 0 and the outermost
+        decades say how far the data reaches.
     """
     from matplotlib.ticker import FixedLocator
 
@@ -119,8 +124,9 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
         # tick 0, and the data is (nearly) linear there anyway.
         return
     ax.set_yscale("symlog", linthresh=linthresh, linscale=linscale)
-    ticks = sorted({0.0, *decades, *(-d for d in decades)})
-    ax.yaxis.set_major_locator(FixedLocator(ticks))
+    # Candidates by importance: 0, then the decades from the outermost in.
+    ticks = [0.0, *(s * d for d in reversed(decades) for s in (1.0, -1.0))]
+    ax.yaxis.set_major_locator(SpacedLocator(ticks))
     ax.yaxis.set_minor_locator(FixedLocator([]))
 
 
