@@ -17,6 +17,8 @@ __all__ = ["summary_figures", "cell_texts"]
 
 #: Largest grid (cells per side) whose cells carry their values.
 LABELLED_CELLS = 12
+#: Bins of the histogram of the reaching-time ratio, shared by all loops.
+RATIO_BINS = 50
 
 
 def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str]:
@@ -37,7 +39,9 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     -------
     list of str
         The files written: ``heatmap_<metric>.png`` (``heatmap_<metric>_loop<i>.png`` per loop
-        where the loops' units differ), ``reaching_ratio.png`` and the reaching
+        where the loops' units differ), ``reaching_ratio.png`` (one histogram per loop over
+        bins shared by all, its legend above the bars:
+        :func:`fvsafc.simulation.figure_layout.legend_clear_of_bars`) and the reaching
         figures. A heatmap cell whose mean is infinite (a settle time where some case never
         settles) reads "never", one without cases "no case", so that no cell is left blank
         unexplained; cells also carry their values where the grid is small enough to read.
@@ -46,6 +50,9 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
         and a note under the axes counts them.
     """
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    from fvsafc.simulation.figure_layout import legend_clear_of_bars
 
     paths = []
     hm = summary.get("heatmaps")
@@ -87,13 +94,18 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     finite = [r[np.isfinite(r)] for r in ratios]
     if any(f.size for f in finite):
         fig, ax = plt.subplots(figsize=(5, 3.5))
+        # One set of bins for all loops: each loop's own 50 bins over its own range gave bars
+        # of different widths, whose heights could not be compared.
+        edges = np.histogram_bin_edges(np.concatenate(finite), bins=RATIO_BINS)
+        counts = []
         for i, f in enumerate(finite):
             if f.size:
-                ax.hist(f, bins=50, alpha=0.6, label=f"loop {i + 1}")
+                counts.append(ax.hist(f, bins=edges, alpha=0.6, label=f"loop {i + 1}")[0])
         ax.axvline(1.0, color="k", lw=1, ls="--", label="bound")
         ax.set_xlabel("time to stay in |s| <= band / exact reaching time from s(0)")
         ax.set_ylabel("cases")
-        ax.legend()
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))   # counts of cases
+        legend_clear_of_bars(ax, edges, counts, vlines=[1.0])
         path = out_dir / "reaching_ratio.png"
         save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
         plt.close(fig)

@@ -304,12 +304,16 @@ def reaching_figures(summary: dict, out_dir: str | Path) -> list[str]:
     Returns
     -------
     list of str
-        The figure's path; empty without reaching columns.
+        The figure's path; empty without reaching columns. The legend stands above the bars
+        (:func:`fvsafc.simulation.figure_layout.legend_clear_of_bars`).
     """
     rs = summary.get("reaching_n_time")
     if not rs or not any(sum(c) for c in rs["histogram"]["counts"]):
         return []
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    from fvsafc.simulation.figure_layout import legend_clear_of_bars
 
     edges = np.array(rs["histogram"]["edges"])
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -319,8 +323,12 @@ def reaching_figures(summary: dict, out_dir: str | Path) -> list[str]:
     ax.axvline(1.0, color="k", lw=1, ls="--", label="ratio = 1 (bound)")
     ax.set_xlabel("theta(t_r) / T: N-time of the entry against the corrected Lemma 1 time")
     ax.set_ylabel("cases")
-    ax.set_ylim(0, 1.3 * max(max(c) for c in rs["histogram"]["counts"]))  # room for the legend
-    ax.legend(loc="upper left", fontsize="small", framealpha=0.9)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))   # counts of cases
+    # A fixed upper-left legend over a fixed 30 % of headroom covered the tallest bars where
+    # they stood on the left: the legend takes the corner over the lower bars off the bound's
+    # line, and the axis rises until the bars under it end below it.
+    legend_clear_of_bars(ax, edges, [c for c in rs["histogram"]["counts"] if sum(c)],
+                         vlines=[1.0], fontsize="small", framealpha=0.9)
     path = Path(out_dir) / "theta_ratio.png"
     save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
     plt.close(fig)

@@ -1,9 +1,11 @@
-"""Ticks that stay readable: tick labels that do not run into each other.
+"""Ticks and legends that stay readable: tick labels that do not run into each other and
+legends that do not cover the bars of a histogram.
 
-:func:`readable_linear_ticks` gives a linear axis few ticks with short labels.
-:class:`SpacedLocator` thins its ticks where the figure's geometry is known, each time the
-axis is drawn (after a tight or constrained layout has sized the axes, at the resolution the
-file is written with).
+:func:`readable_linear_ticks` gives a linear axis few ticks with short labels. The others are
+decided where the figure's geometry is known: :class:`SpacedLocator` thins its ticks each
+time the axis is drawn (after a tight or constrained layout has sized the axes, at the
+resolution the file is written with), and :func:`legend_clear_of_bars` measures the legend it
+drew before it sets the y-limit that keeps the bars below it.
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.ticker import Locator, MaxNLocator, ScalarFormatter
 
-__all__ = ["SpacedLocator", "readable_linear_ticks", "LABEL_HEIGHT_EM"]
+__all__ = ["SpacedLocator", "readable_linear_ticks", "legend_clear_of_bars", "LABEL_HEIGHT_EM",
+           "LEGEND_CLEARANCE"]
 
 #: Height of a tick label in font sizes: a label ``10^{-2}`` stands about 1.3 font sizes tall
 #: (its exponent is raised).
 LABEL_HEIGHT_EM = 1.3
+#: Room between a legend and the highest bar under it, as a fraction of the axes' height.
+LEGEND_CLEARANCE = 0.03
 
 
 class SpacedLocator(Locator):
@@ -107,3 +112,58 @@ def readable_linear_ticks(axis, *, nbins: int = 6) -> None:
     formatter = ScalarFormatter(useMathText=True)
     formatter.set_powerlimits((-3, 4))
     axis.set_major_formatter(formatter)
+
+
+def legend_clear_of_bars(ax, edges: np.ndarray, counts: Sequence[np.ndarray], *,
+                         vlines: Sequence[float] = (), **legend_kw):
+    """The legend of a histogram in an upper corner, above every bar beneath it and off the
+    vertical lines drawn across the axes.
+
+    The upper corner over the lower bars comes first (the right one on a tie): the legend is
+    drawn there and measured, and where no line crosses it, the top of the y-axis is raised
+    until the highest bar under it ends :data:`LEGEND_CLEARANCE` of the axes below it. Where
+    a line crosses it there, or it is too tall to stand above the bars (it would leave them
+    under a tenth of the axes), the other upper corner is tried, and failing both it goes
+    beside the axes.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes holding the histogram (its x-limits final, its x- and y-axes linear).
+    edges : ndarray (n + 1,)
+        The bins' edges, shared by all histograms drawn.
+    counts : sequence of ndarray (n,)
+        Each histogram's bar heights.
+    vlines : sequence of float
+        Where vertical lines cross the whole axes (a bound at ratio 1): the legend stays off.
+    **legend_kw
+        Passed on to :meth:`matplotlib.axes.Axes.legend` (not ``loc``).
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+    """
+    edges = np.asarray(edges, float)
+    heights = (np.max(np.vstack([np.asarray(c, float) for c in counts]), axis=0)
+               if len(counts) else np.zeros(len(edges) - 1))
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    top = max(y1, float(heights.max(initial=y0)))
+
+    def under(a: float, b: float) -> float:
+        """The highest bar reaching into the data x-range [a, b]."""
+        over = (edges[1:] > a) & (edges[:-1] < b)
+        return float(heights[over].max(initial=y0))
+
+    width = x1 - x0
+    left, right = under(x0, x0 + 0.5 * width), under(x1 - 0.5 * width, x1)
+    for loc in ("upper left", "upper right")[::1 if left < right else -1]:
+        legend = ax.legend(loc=loc, **legend_kw)
+        box = legend.get_window_extent().transformed(ax.transAxes.inverted())
+        a, b = x0 + width * box.x0, x0 + width * box.x1
+        room = box.y0 - LEGEND_CLEARANCE
+        if room >= 0.1 and not any(a <= v <= b for v in vlines):
+            ax.set_ylim(y0, max(top, y0 + (under(a, b) - y0) / room))
+            return legend
+        legend.remove()
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                     **legend_kw)
