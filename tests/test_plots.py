@@ -185,3 +185,33 @@ def test_the_error_legend_sits_in_the_corner_the_trace_leaves_free(run, sign):
         settles_high = trace[0] < 0
         assert legend._loc == (4 if settles_high else 1)   # lower right / upper right
     plt.close(fig)
+
+
+def test_a_tracking_legend_leaves_both_busy_right_corners_for_a_free_left_one(run):
+    # A trace that swings over its whole range to the end of the run fills both right-hand
+    # corners: the legend took one of them and covered the swing, with the left-hand corners
+    # (the trace sat mid-axis there) empty.
+    from dataclasses import replace
+
+    from fvsafc.simulation.plots import quiet_corner, run_figure
+
+    t = run.t
+    late = t > 0.5 * t[-1]
+    swing = np.where(late, np.sin(2 * np.pi * 40 * t), 0.0)[:, None] * np.ones(run.xd.shape)
+    x = run.x.copy()
+    x[:, 0::2] = 0.9 * swing
+    fig = run_figure(replace(run, xd=swing, x=x), "tracking")
+    fig.canvas.draw()
+    for i, ax in enumerate(fig.axes):
+        legend = ax.get_legend()
+        box = legend.get_window_extent()
+        inside = 0
+        for trace in (swing[:, i], x[:, 2 * i]):
+            xy = ax.transData.transform(np.column_stack([t, trace]))
+            inside += int(np.sum((box.x0 <= xy[:, 0]) & (xy[:, 0] <= box.x1)
+                                 & (box.y0 <= xy[:, 1]) & (xy[:, 1] <= box.y1)))
+        assert inside == 0, (legend._loc, inside)
+        assert legend._loc in (2, 3)     # upper left / lower left
+    # Where a right-hand corner is as free as a left-hand one, the right keeps the legend.
+    assert quiet_corner(fig.axes[0], (t, np.zeros_like(t))) == "upper right"
+    plt.close(fig)

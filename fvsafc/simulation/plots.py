@@ -282,9 +282,14 @@ def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 
 
 
 def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
-    """The right-hand corner of ``ax`` (``"upper right"`` or ``"lower right"``) that fewer of
-    the samples fall in: the legend's place, off the trace (an error that settles at the top
-    of its axis ran under a legend fixed in the upper right).
+    """The corner of ``ax`` that fewest of the samples fall in: the legend's place, off the
+    trace (an error that settles at the top of its axis ran under a legend fixed in the upper
+    right; a trace that fills both right-hand corners, such as an oscillation to the end of
+    the run, leaves the legend a left-hand one).
+
+    Each corner is the outer 40 % of the axes' width by 30 % of its height. The right-hand
+    corners come first, the upper before the lower: a left-hand corner is taken only where
+    fewer samples fall in it than in each right-hand one.
 
     Parameters
     ----------
@@ -296,20 +301,21 @@ def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
     Returns
     -------
     str
-        A ``loc`` of :meth:`matplotlib.axes.Axes.legend`; the upper right on a tie.
+        A ``loc`` of :meth:`matplotlib.axes.Axes.legend`: ``"upper right"``, ``"lower
+        right"``, ``"upper left"`` or ``"lower left"``, the first of these on a tie.
     """
     ax.get_xlim(), ax.get_ylim()   # settle a pending autoscale before mapping the samples
     to_axes = ax.transData + ax.transAxes.inverted()
-    upper = lower = 0
+    corners = {"upper right": 0, "lower right": 0, "upper left": 0, "lower left": 0}
     for t, y in series:
         keep = np.isfinite(t) & np.isfinite(y)
         if not keep.any():
             continue
         fx, fy = to_axes.transform(np.column_stack([t[keep], y[keep]])).T
-        right = fx > 0.6
-        upper += int(np.sum(right & (fy > 0.7)))
-        lower += int(np.sum(right & (fy < 0.3)))
-    return "lower right" if lower < upper else "upper right"
+        for name, side in (("right", fx > 0.6), ("left", fx < 0.4)):
+            corners[f"upper {name}"] += int(np.sum(side & (fy > 0.7)))
+            corners[f"lower {name}"] += int(np.sum(side & (fy < 0.3)))
+    return min(corners, key=corners.get)   # the first of the emptiest, in the order above
 
 
 def run_band(result, band: float | None = None) -> float:
