@@ -237,7 +237,7 @@ def reaching_block(ctx) -> str:
     lines = [
         "### Reaching in N-time", "",
         "Closed loop (22) is s' = -N (R(s) - Delta), N = mu2 sigma2 |e'|^(mu2-1). In the N-time "
-        "theta(t) = integral_0^t N dr it reads ds/dtheta = -R(s) + Delta, so the corrected "
+        "theta(t) = integral_0^t N(r) dr it reads ds/dtheta = -R(s) + Delta, so the corrected "
         "Lemma 1 time T of the pure law from |s0| to the layer is the bound theta(t_r) is held "
         "against; in physical time t_r <= T / N_min only where N_min > 0 along [0, t_r]. The "
         "layer is self-consistent: delta of (33)-(34) with D = sup |Delta| over [t_r, T_end], "

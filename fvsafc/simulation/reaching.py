@@ -132,7 +132,7 @@ def input_gain(law: LoopLaw, e, edot) -> np.ndarray:
 
 
 def theta_time(t, N) -> np.ndarray:
-    """N-time ``theta(t_k) = integral_0^t_k N dr`` by the trapezoid rule on the samples.
+    """N-time ``theta(t_k) = integral_0^t_k N(r) dr`` by the trapezoid rule on the samples.
 
     Parameters
     ----------
