@@ -128,8 +128,13 @@ def _store(tmp_path):
         params = {"controller.k1": 100.0 + k}
         row = {"key": case_key("fp0", params, 10 + k), "case_index": k, "seed": 10 + k,
                "params": params, "drawn": {"x0": [0.1 * k, 0.0]},
-               "status": "ok" if k != 1 else "diverged", "message": "", "fail_step": -1}
-        row.update({m: [float(k) + 0.5 * i for i in range(2)] for m in LOOP_METRICS})
+               "status": "ok" if k != 1 else "diverged", "message": "",
+               "fail_step": -1 if k != 1 else 7}
+        # Numbers a sweep writes (the store refuses others): a layer delta > 0, flags 1/0.
+        row.update({m: [float(k) + 0.5 * i + (0.25 if m == "delta" else 0.0)
+                        for i in range(2)] for m in LOOP_METRICS})
+        row.update({m: [1.0, 0.0] for m in ("bound_holds", "layer_invariant", "e36_holds",
+                                            "e37_holds")})
         if k == 1:
             row.update({m: [None, None] for m in LOOP_METRICS})
         assert set(CASE_COLUMNS) <= set(row)

@@ -58,10 +58,14 @@ def tiny(tmp_path):
     return load_experiment(path)
 
 
+#: The per-loop columns a sweep writes as flags (1/0): any other number there is refused.
+FLAGS = ("bound_holds", "layer_invariant", "e36_holds", "e37_holds")
+
+
 def _row(key: str, index: int, n_loops: int = 1) -> dict:
     return {"key": key, "case_index": index, "seed": index, "params": {"a": float(index)},
             "drawn": {}, "status": "ok", "message": "", "fail_step": -1,
-            **{m: [float(index) + 0.5] * n_loops for m in LOOP_METRICS}}
+            **{m: [1.0 if m in FLAGS else float(index) + 0.5] * n_loops for m in LOOP_METRICS}}
 
 
 def _key(index: int, fingerprint: str = "fp") -> str:
@@ -476,11 +480,12 @@ def test_the_unedited_store_is_resumed_with_nothing_to_run(swept):
 
 
 def test_a_summary_of_cases_without_a_figure_in_any_loop_warns_nothing(swept, tmp_path):
-    # NULL in every loop's rms of a case: its worst value is NaN, without numpy's all-NaN
-    # RuntimeWarning printed with its source line (found on a user's terminal).
+    # NULL in every loop's reaching bound of a case (loops of another reaching law): its worst
+    # value is NaN, without numpy's all-NaN RuntimeWarning printed with its source line (found
+    # on a user's terminal with NULL RMS values, which the store now refuses in a case that ran).
     _, store = swept
-    edited = _edited(store, tmp_path, "UPDATE cases SET rms_1 = NULL, rms_2 = NULL "
-                                      "WHERE case_index = 0")
+    edited = _edited(store, tmp_path, "UPDATE cases SET reach_bound_1 = NULL, "
+                                      "reach_bound_2 = NULL WHERE case_index = 0")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         summary = summarize(edited, tmp_path / "summary")

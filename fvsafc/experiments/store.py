@@ -33,11 +33,13 @@ naming it refuses a directory, a file not SQLite or cut short, another applicati
 (left byte for byte as it was), another schema or experiment, a store failing
 ``PRAGMA integrity_check`` (10-15 ms on 10,000 two-loop cases, 5.6 MB; it finds damaged pages
 and indexes, not a changed number in a row), an edited ``cases`` table (other columns, a case
-stored twice, a value of a type or a status no sweep writes), and writing a read-only store
-(reading works); :mod:`fvsafc.experiments.store_checks` makes these checks and defines the
-errors. A sweep also refuses a row whose index, seed and key are not those its
-experiment gives the case (:meth:`ResultStore.check_cases`), before it runs anything. An
-empty file or a database without tables (a sweep killed while creating it) is a new store.
+stored twice, a value of a type or a status no sweep writes, a number no sweep writes in its
+column (:mod:`~fvsafc.experiments.store_values`), draws that are not the seed's
+(:mod:`~fvsafc.experiments.store_draws`)), and writing a read-only store (reading works);
+:mod:`fvsafc.experiments.store_checks` makes these checks and defines the errors. A sweep
+also refuses a row whose index, seed and key are not those its experiment gives the case
+(:meth:`ResultStore.check_cases`), before it runs anything. An empty file or a database
+without tables (a sweep killed while creating it) is a new store.
 """
 
 from __future__ import annotations
@@ -75,6 +77,7 @@ from fvsafc.experiments.store_columns import (
     STATUS_INVALID,
     SWEEP_COLUMNS,
 )
+from fvsafc.experiments.store_values import check_contents
 
 __all__ = ["ResultStore", "LOOP_METRICS", "SWEEP_COLUMNS", "CASE_COLUMNS", "SCHEMA_VERSION",
            "STATUS_INVALID", "StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch",
@@ -152,6 +155,8 @@ def open_read_only(path: str | Path) -> tuple[sqlite3.Connection, dict]:
         raise database_error(path, exc) from None
     try:
         meta = inspect_store(db, path)
+        if meta is not None:
+            check_contents(db, path, meta)
     except BaseException:
         db.close()
         raise
