@@ -237,6 +237,12 @@ def test_a_store_without_cases_has_nothing_to_summarize(tiny, tmp_path):
     store = tmp_path / "none.sqlite"
     rep = run_sweep(tiny, store=store, limit=0)
     assert (rep.cases_total, rep.cases_done) == (0, 0)
+    # --limit 0 runs nothing and makes no store: nothing to summarise, said as such.
+    assert not store.exists()
+    with pytest.raises(StoreError, match=rf"no result store at {re.escape(str(store))}"):
+        summarize(store, tmp_path / "summary")
+    # A store the experiment made that holds none of its cases yet.
+    ResultStore(store, tiny.fingerprint, 2, tiny.name).close()
     with pytest.raises(StoreEmpty, match=rf"store {re.escape(str(store))} holds no cases of "
                                          r"experiment 'tiny' yet: nothing to summarize"):
         summarize(store, tmp_path / "summary")
