@@ -84,10 +84,9 @@ def as_signal(name: str, sig, n_steps: int | None) -> np.ndarray:
             f"{name} has {sig.shape[0]} samples but t has {n_steps}")
     if sig.size == 0:
         raise ValueError(f"{name} is empty, got shape {sig.shape}")
-    if np.isnan(sig).any():
-        raise ValueError(f"{name} contains NaN")
-    if not np.all(np.isfinite(sig)):
-        raise ValueError(f"{name} contains inf")
+    # One pass for the finite signal of every run; the second only to name a non-finite one.
+    if not np.isfinite(sig).all():
+        raise ValueError(f"{name} contains NaN" if np.isnan(sig).any() else f"{name} contains inf")
     return sig.reshape(sig.shape[0], -1)
 
 
@@ -229,10 +228,18 @@ def first_entry_time(t, sig, band):
     t = as_times(t)
     x = as_signal("sig", sig, t.shape[0])
     b = as_band("band", band, x.shape[1])
-    inside = np.abs(x) <= b
-    hit = inside.any(axis=0)
-    values = np.where(hit, t[np.argmax(inside, axis=0)], math.inf)
-    return _shape_like(sig, values)
+    return _shape_like(sig, _first_entry(t, x, b))
+
+
+def _first_entry(t: np.ndarray, x: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`first_entry_time` of validated 2-D inputs: one time per column, inf if none."""
+    # Loop by loop along a contiguous row: on the (n_steps, n_loops) layout numpy compares
+    # and reduces a two-element inner axis, 20 times slower for the 10^4 samples of a run.
+    inside = np.abs(x.T, order="C") <= b[:, None]
+    first = np.argmax(inside, axis=1)
+    # argmax gives the first True of a row, or 0 where there is none.
+    hit = inside[np.arange(inside.shape[0]), first]
+    return np.where(hit, t[first], math.inf)
 
 
 def empirical_reaching_time(t, s, delta):
@@ -257,8 +264,9 @@ def empirical_reaching_time(t, s, delta):
     float or ndarray, shape (n_loops,)
     """
     t = as_times(t)
-    as_signal("s", s, t.shape[0])
-    return first_entry_time(t, s, delta)
+    x = as_signal("s", s, t.shape[0])
+    # The band check of first_entry_time, which this was before (its message names "band").
+    return _shape_like(s, _first_entry(t, x, as_band("band", delta, x.shape[1])))
 
 
 def max_abs(u):
