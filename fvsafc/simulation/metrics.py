@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -117,6 +118,9 @@ STREAMS = (
 )
 N_STREAMS = len(STREAMS)
 _COL = {name: j for j, (name, _, _) in enumerate(STREAMS)}
+#: The streams of sample indices (those that start at -1, "no such sample"), and their columns.
+_INDEX_STREAMS = tuple(name for name, init, _ in STREAMS if init == -1.0)
+_INDEX_COLS = [_COL[name] for name in _INDEX_STREAMS]
 
 
 def stream_column(name: str) -> int:
@@ -179,10 +183,18 @@ class _Streams:
     def col(self, name: str) -> np.ndarray:
         return self.met[..., _COL[name]]
 
-    def time_at(self, name: str, missing: float) -> np.ndarray:
-        idx = self.col(name)
+    @cached_property
+    def _sample_times(self) -> tuple[np.ndarray, np.ndarray]:
+        # The times of every sample-index stream at once, (..., len(_INDEX_STREAMS)), and where
+        # the index is -1: for one run the lookups, not the numbers, took most of the time.
+        idx = self.met[..., _INDEX_COLS]
         k = np.clip(idx, 0, self.times.size - 1).astype(np.int64)
-        return np.where(idx < 0, missing, self.times[k])
+        return self.times[k], idx < 0
+
+    def time_at(self, name: str, missing: float) -> np.ndarray:
+        at, none = self._sample_times
+        j = _INDEX_STREAMS.index(name)
+        return np.where(none[..., j], missing, at[..., j])
 
     def settle(self, name: str) -> np.ndarray:
         last = self.col(name)
@@ -554,5 +566,6 @@ def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
     delta = np.asarray(delta, float)
     values = metrics_from_streams(np.asarray(met)[None], t, dt, delta[None])
     values["reach_time"] = np.atleast_1d(empirical_reaching_time(t, s, delta))[None]
-    return Metrics(values={m.name: _floats(values[m.name][0]) for m in METRICS},
+    # Float arrays both: tolist gives the floats of _floats without a call per value.
+    return Metrics(values={m.name: tuple(values[m.name][0].tolist()) for m in METRICS},
                    band=float(band))
