@@ -77,7 +77,7 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
     -------
     ndarray, shape of ``d_tail``
     """
-    from fvsafc.theory.bounds import boundary_layer
+    from fvsafc.theory.bounds import boundary_layer_delta
 
     d = np.asarray(d_tail, dtype=float)
     out = np.full(d.shape, float(band))
@@ -88,8 +88,7 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
             col, pos = out[..., i], d[..., i] > 0
             if pos.any():
                 # (33)-(34) alone: the sharp root (a Newton iteration) is not this layer.
-                layer = np.asarray(boundary_layer(d[..., i][pos], k1, k2, w1, w2,
-                                                  sharp=False).delta, float)
+                layer = boundary_layer_delta(d[..., i][pos], k1, k2, w1, w2)
                 col[pos] = np.where(layer > band, layer, float(band))
         elif c.reaching == "saturation":
             out[..., i] = c.reaching_params[1]

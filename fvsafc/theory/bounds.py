@@ -63,7 +63,8 @@ from fvsafc.theory.settling_integral import (
 )
 
 __all__ = ["settling_time", "settling_time_paper", "fixed_time_bound", "crossover_V0",
-           "reaching_time", "reaching_betas", "BoundaryLayer", "boundary_layer", "ErrorBounds",
+           "reaching_time", "reaching_betas", "BoundaryLayer", "boundary_layer",
+           "boundary_layer_delta", "ErrorBounds",
            "error_bounds", "settling_time_reference"]
 
 
@@ -360,6 +361,46 @@ def boundary_layer(D, k1, k2, omega1, omega2, *, sharp: bool = True):
     out = [_result(x.reshape(shape), name) for x, name in
            ((d1, "delta1"), (d2, "delta2"), (delta, "delta"))]
     return BoundaryLayer(*out, _result(root.reshape(shape), "delta_sharp") if sharp else None)
+
+
+def boundary_layer_delta(D, k1, k2, omega1, omega2) -> np.ndarray:
+    """``boundary_layer(D, k1, k2, omega1, omega2, sharp=False).delta`` of a 1-D array ``D``.
+
+    The layer of the reaching time of every simulated run
+    (:func:`fvsafc.simulation.metrics.reaching_layer`). For a float64 array ``D`` of finite
+    values >= 0 and Python floats ``k1, k2, omega1, omega2``, finite and > 0, it performs the
+    elementwise operations of :func:`boundary_layer` without its argument checks, which took
+    nine tenths of a call. Any other input, and a layer :func:`boundary_layer` would refuse
+    (one that overflows), goes to :func:`boundary_layer` itself: the same input gives the same
+    bits or the same error.
+
+    Parameters
+    ----------
+    D : ndarray, shape (n,)
+        Bounds of |Delta|, >= 0.
+    k1, k2 : float
+        Reaching gains, > 0.
+    omega1, omega2 : float
+        Reaching exponents, > 0.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``min((D/k1)^(1/omega1), (D/k2)^(1/omega2))``, (33)-(34).
+    """
+    if (isinstance(D, np.ndarray) and D.dtype == np.float64 and D.ndim == 1 and D.size
+            and all(type(g) is float and 0.0 < g < math.inf for g in (k1, k2, omega1, omega2))
+            and D.min() >= 0.0):   # also False for a NaN
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            # The elementwise operations of boundary_layer, whose gains are arrays of the
+            # shape of D: the quotients are the same with a scalar, the power is taken with an
+            # array exponent as there (numpy computes some scalar powers by other routes).
+            d1 = (D / k1) ** np.full(D.shape, 1 / omega1)
+            d2 = (D / k2) ** np.full(D.shape, 1 / omega2)
+            # Both finite (they are >= 0; an infinite D gives inf): else boundary_layer's error.
+            if (d1 + d2).max() < math.inf:
+                return np.minimum(d1, d2)
+    return np.asarray(boundary_layer(D, k1, k2, omega1, omega2, sharp=False).delta, float)
 
 
 class ErrorBounds(NamedTuple):
