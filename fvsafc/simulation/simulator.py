@@ -28,6 +28,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from functools import lru_cache
 
 import numpy as np
 from numba import get_num_threads
@@ -192,7 +193,16 @@ def _loop_loaded(mod) -> bool:
     """Whether this process has the machine code of ``mod``'s loop (a PlantLoop shares its
     loop module's ``run``; a module compiled for one plant has its own)."""
     run = getattr(mod, "loop_module", mod).run
-    return bool(getattr(run, "signatures", True))
+    # A numba dispatcher's signatures are list(overloads), a list that took 0.03 ms to make.
+    overloads = getattr(run, "overloads", None)
+    return bool(getattr(run, "signatures", True) if overloads is None else overloads)
+
+
+@lru_cache(maxsize=16)
+def _state_names(n_loops: int) -> tuple[str, ...]:
+    """Names of the state symbols of ``n_loops`` loops, for the messages of a failed run (made
+    once: building the sympy symbols took a hundredth of a millisecond per run)."""
+    return tuple(x.name for x in state(n_loops))
 
 
 def _loading_message(mod, plant: Plant) -> str:
@@ -332,7 +342,7 @@ def simulate(
     code, tr, tr_x, fail, fail_value, wall = (run.code, run.traces, run.x_trace, run.fail,
                                               run.fail_value, run.wall_time_s)
     error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
-                         state_names=tuple(x.name for x in state(n_loops)),
+                         state_names=_state_names(n_loops),
                          delay_free=tuple(map(bool, arr["g_now"])))
     if error is not None and throw:
         raise error
@@ -499,7 +509,7 @@ def simulate_batch(
         met[cases, :, col] = np.where(replay[cases], met2[:, :, col], met[cases, :, col])
         wall += wall2
     values = metrics_from_streams(met, times, dt, delta, failed)
-    names = tuple(x.name for x in state(n_loops))
+    names = _state_names(n_loops)
     free = tuple(map(bool, arr["g_now"]))
     errors = [loop_failure(c, fail[b], fail_value[b], dt=dt, bound=divergence_bound,
                            state_names=names, delay_free=free) for b, c in enumerate(codes)]
