@@ -5,12 +5,17 @@ checked at construction."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 import sympy as sp
+from conftest import QUICK_GAINS  # noqa: E402
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import (
     LoopController,
+    _check_gains,
+    check_admissible,
     fvsafc_controller,
     fvsafc_linear_reach,
     gain_names,
@@ -19,7 +24,9 @@ from fvsafc.control.controller import (
     sliding_controller,
 )
 from fvsafc.control.params import FVSAFCParams
+from fvsafc.control.registry import build_controllers
 from fvsafc.examples.paper import get_example
+from fvsafc.examples.registry import EXAMPLES
 from fvsafc.model.plant import t
 from fvsafc.simulation.simulator import simulate, simulate_batch
 
@@ -94,3 +101,29 @@ def test_fvsafc_params_built_from_parts_takes_only_the_parts_types(part):
                                              f"three with FVSAFCParams.from_flat., got dict"):
         FVSAFCParams(**{**parts, part: {"k1": 1.0}})
     assert FVSAFCParams(**parts) == GAINS
+
+
+def test_a_remembered_verdict_is_that_of_the_values_alone():
+    # check_admissible remembers the gain sets that passed, by value: a controller with one
+    # gain changed is checked again (and refused with its message every time), whatever was
+    # checked before it, and values of other types than float are checked afresh.
+    good = fvsafc_controller(GAINS, REF)
+    bad = replace(good, reaching_params=(230.0, 185.0, 3.5, 0.4))
+    for _ in range(2):
+        check_admissible(good)
+        with pytest.raises(ParameterError, match=r"omega1 must lie in \(1, 3\), got 3.5"):
+            check_admissible(bad)
+    odd = replace(good)
+    object.__setattr__(odd, "adaptation_params", (0.01, 0.01, 3.0, True))   # not a float
+    for check in (check_admissible, lambda c: _check_gains(
+            c.surface, c.reaching, c.adaptation, c.surface_params, c.reaching_params,
+            c.adaptation_params)):
+        with pytest.raises(ParameterError, match="alpha2 must be an odd positive integer, "
+                                                 "got True"):
+            check(odd)
+    # Every controller of the registry passes both ways.
+    for name, gains in QUICK_GAINS.items():
+        for c in build_controllers(EXAMPLES["example2"], name, gains):
+            check_admissible(c)
+            _check_gains(c.surface, c.reaching, c.adaptation, c.surface_params,
+                         c.reaching_params, c.adaptation_params)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -228,19 +229,44 @@ def check_admissible(controller: LoopController) -> None:
     ParameterError
         ``<constraint>, got <value>``, naming the gain.
     """
-    for part, names in gain_names(controller).items():
-        for name, value in zip(names, getattr(controller, part)):
+    values = (controller.surface, controller.reaching, controller.adaptation,
+              controller.surface_params, controller.reaching_params, controller.adaptation_params)
+    # The verdict depends on these values alone, which a LoopController holds as strings and
+    # tuples of floats: a set that passed is remembered by value (every run checks its loops,
+    # 0.04 ms a loop). Values of other types are checked every time; a refusal always is.
+    if (all(type(v) is str for v in values[:3])
+            and all(type(p) is tuple and all(type(v) is float for v in p) for p in values[3:])):
+        _admissible_gains(*values)
+    else:
+        _check_gains(*values)
+
+
+@lru_cache(maxsize=1024)
+def _admissible_gains(*values) -> None:
+    """:func:`_check_gains`, remembered for the values that pass (it raises for the others)."""
+    _check_gains(*values)
+
+
+def _check_gains(surface: str, reaching: str, adaptation: str, surface_params: tuple,
+                 reaching_params: tuple, adaptation_params: tuple) -> None:
+    """The checks of :func:`check_admissible` on a controller's laws and gains."""
+    params = {"surface_params": surface_params, "reaching_params": reaching_params,
+              "adaptation_params": adaptation_params}
+    names_of = {**_law_gain_names(surface, reaching),
+                "adaptation_params": _ADAPTATION_NAMES[adaptation]}
+    for part, names in names_of.items():
+        for name, value in zip(names, params[part]):
             if not value > 0:
                 raise ParameterError(f"{name} must be > 0, got {value:g}")
-    if controller.surface == "fast_terminal":
-        SurfaceParams(*controller.surface_params)
-    elif controller.surface == "terminal" and not controller.surface_params[1] < 1:
+    if surface == "fast_terminal":
+        SurfaceParams(*surface_params)
+    elif surface == "terminal" and not surface_params[1] < 1:
         raise ParameterError(f"gamma of the terminal surface must lie in (0, 1), got "
-                             f"{controller.surface_params[1]:g}")
-    if controller.reaching == "two_power":
-        ReachingLawParams(*controller.reaching_params)
-    if controller.adaptation == "terminal":
-        AdaptiveLawParams(*controller.adaptation_params)
+                             f"{surface_params[1]:g}")
+    if reaching == "two_power":
+        ReachingLawParams(*reaching_params)
+    if adaptation == "terminal":
+        AdaptiveLawParams(*adaptation_params)
 
 
 def open_loop(reference: sp.Expr = sp.Integer(0), *, name: str = "open-loop") -> LoopController:
