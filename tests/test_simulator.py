@@ -34,6 +34,20 @@ def test_same_seed_gives_identical_runs_bit_for_bit(ex1):
     assert not np.array_equal(a.u, c.u)  # the seed draws the initial weights
 
 
+@pytest.mark.parametrize("seed", [0, 1, 7, 2**32, 2**63 - 1])
+def test_each_stream_alone_is_the_child_spawn_gives(seed):
+    # run_tables makes only the streams a run draws from, each from its spawn key.
+    from fvsafc.simulation.setup import random_stream, random_streams
+
+    spawned = [np.random.default_rng(c) for c in np.random.SeedSequence(seed).spawn(3)]
+    for name, want, got in zip(("weights", "variation", "noise"), spawned,
+                               random_streams(seed)):
+        for rng in (got, random_stream(seed, name)):
+            assert rng.bit_generator.state == want.bit_generator.state
+    assert np.array_equal(random_stream(seed, "noise").uniform(size=50),
+                          spawned[2].uniform(size=50))
+
+
 def test_varying_scenario_is_seeded_and_differs_from_nominal():
     ctrls = example1_controllers()
     nominal = simulate(example1("nominal"), ctrls, 1.0, seed=0)

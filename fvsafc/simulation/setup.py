@@ -34,9 +34,8 @@ from fvsafc.simulation.result import DelayTooShort
 from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["RunTables", "run_tables", "control_grid", "loop_arrays", "time_tables",
-           "reference_table", "scenario_tables",
-           "random_streams", "NON_SMOOTH", "check_smooth_reference", "check_run_options",
-           "check_seed", "MAX_SEED"]
+           "reference_table", "scenario_tables", "random_streams", "random_stream", "NON_SMOOTH",
+           "check_smooth_reference", "check_run_options", "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
 MAX_SEED = 2 ** 63
@@ -503,8 +502,8 @@ def scenario_tables(plant: Plant, n_steps: int, dt: float, rng_var, rng_noise):
         Number of control steps.
     dt : float
         Control period.
-    rng_var, rng_noise : numpy.random.Generator
-        Streams of the coefficient variation and of the noise.
+    rng_var, rng_noise : numpy.random.Generator or None
+        Streams of the coefficient variation and of the noise (None for a plant without it).
 
     Returns
     -------
@@ -540,9 +539,31 @@ def random_streams(seed: int):
     tuple of numpy.random.Generator
         ``(weights, variation, noise)``.
     """
-    weights, variation, noise = np.random.SeedSequence(check_seed(seed)).spawn(3)
-    return (np.random.default_rng(weights), np.random.default_rng(variation),
-            np.random.default_rng(noise))
+    return tuple(random_stream(seed, name) for name in _STREAMS)
+
+
+#: The streams of :func:`random_streams`, in the order of its seed's children.
+_STREAMS = ("weights", "variation", "noise")
+
+
+def random_stream(seed: int, name: str) -> np.random.Generator:
+    """The generator ``name`` ("weights", "variation" or "noise") of :func:`random_streams`.
+
+    Child i of ``SeedSequence(seed).spawn(3)`` is the SeedSequence of spawn key (i,): one
+    stream is made without the others (a run without variation or noise needs neither).
+
+    Parameters
+    ----------
+    seed : int
+        In [0, 2^63).
+    name : str
+
+    Returns
+    -------
+    numpy.random.Generator
+    """
+    child = np.random.SeedSequence(check_seed(seed), spawn_key=(_STREAMS.index(name),))
+    return np.random.default_rng(child)
 
 
 @lru_cache(maxsize=256)
@@ -580,7 +601,10 @@ def run_tables(plant: Plant, controllers: Sequence[LoopController], t_final: flo
     n_steps, h = control_grid(t_final, dt, substeps)
     check_filter_times(controllers, dt)
     tautab, dtab, n_hist = time_tables(plant, t_final, h, 2 * n_steps * substeps + 1)
-    rng_w, rng_var, rng_noise = random_streams(seed)
+    rng_w = random_stream(seed, "weights")
+    # The other streams only for the tables that draw from them.
+    rng_var = None if plant.variation is None else random_stream(seed, "variation")
+    rng_noise = None if plant.noise is None else random_stream(seed, "noise")
     times = np.arange(n_steps) * dt
     # The tail of the run's delta (33)-(35): t_k >= t_final / 2, the samples the loop streams.
     tail_step = int(np.searchsorted(times, 0.5 * t_final, side="left"))
