@@ -65,6 +65,20 @@ def test_json_is_strict_and_keeps_finite_numbers_exact(tmp_path):
     assert json_safe([np.float32(0.5)]) == [0.5]
 
 
+def test_json_safe_keeps_the_type_of_each_value():
+    # Exact floats, ints and strings take a shortcut; bool (an int) and subclasses do not.
+    class Text(str):
+        pass
+
+    values = [0.25, -0.0, math.inf, -math.inf, float("nan"), 7, True, False, np.bool_(False),
+              np.int32(-4), np.float16(1.5), "s", Text("t"), None, 2**70, object]
+    got = json_safe(values)
+    want = [0.25, -0.0, None, None, None, 7, True, False, False, -4, 1.5, "s", Text("t"), None,
+            2**70, str(object)]
+    assert [(type(g), g) for g in got] == [(type(w), w) for w in want]
+    assert math.copysign(1.0, got[1]) == -1.0
+
+
 def test_fmt_names_what_is_not_a_number():
     assert fmt(0.123456) == "0.1235"
     assert fmt(1234567.0, 3) == "1.23e+06"

@@ -25,6 +25,13 @@ def json_safe(obj: Any) -> Any:
     object
         The same structure in JSON types; any other object becomes its ``str``.
     """
+    kind = type(obj)
+    # The exact builtins first, as the chain below returns them: most values are of these, and
+    # the chain of isinstance tests took most of the time of a run's gains.
+    if kind is float:
+        return obj if math.isfinite(obj) else None
+    if kind is str or kind is int or obj is None:
+        return obj
     if isinstance(obj, dict):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
