@@ -183,22 +183,25 @@ class _Streams:
         return self.met[..., _COL[name]]
 
     @cached_property
-    def _sample_times(self) -> tuple[np.ndarray, np.ndarray]:
-        # The times of every sample-index stream at once, (..., len(_INDEX_STREAMS)), and where
-        # the index is -1: for one run the lookups, not the numbers, took most of the time.
+    def _index_times(self) -> tuple[np.ndarray, np.ndarray]:
+        # Every sample-index stream at once, (..., len(_INDEX_STREAMS)): the sample's time, inf
+        # where there is none (an entry time), and as a settle time (t_0 where never outside,
+        # inf where outside at the last sample). For one run the lookups, column by column,
+        # took most of the time of the evaluation.
         idx = self.met[..., _INDEX_COLS]
         k = np.clip(idx, 0, self.times.size - 1).astype(np.int64)
-        return self.times[k], idx < 0
+        at, none = self.times[k], idx < 0
+        settle = np.where(idx >= self.times.size - 1, math.inf,
+                          np.where(none, self.times[0], at))
+        return np.where(none, math.inf, at), settle
 
-    def time_at(self, name: str, missing: float) -> np.ndarray:
-        at, none = self._sample_times
-        j = _INDEX_STREAMS.index(name)
-        return np.where(none[..., j], missing, at[..., j])
+    def entry(self, name: str) -> np.ndarray:
+        """Time of the sample of index stream ``name``; inf where there is none."""
+        return self._index_times[0][..., _INDEX_STREAMS.index(name)]
 
     def settle(self, name: str) -> np.ndarray:
-        last = self.col(name)
-        t = self.time_at(name, self.times[0])
-        return np.where(last >= self.times.size - 1, math.inf, t)
+        """Settle time of the last sample outside of ``name`` (``last_out_*``)."""
+        return self._index_times[1][..., _INDEX_STREAMS.index(name)]
 
 
 @dataclass(frozen=True)
@@ -247,7 +250,7 @@ def _entry_spec(sig: str, what: str) -> MetricSpec:
         f"first_entry_{sig}", "s", f"first sample time with |{what}| <= band; inf if never",
         f"first_entry_time of {what}; stream first_in_{sig}", ("first_entry", sig),
         lambda c: first_entry_time(c.t, getattr(c, sig), c.band),
-        lambda c: c.time_at(f"first_in_{sig}", math.inf))
+        lambda c: c.entry(f"first_in_{sig}"))
 
 
 def _div(a: np.ndarray, b: float) -> np.ndarray:
@@ -271,7 +274,7 @@ METRICS: tuple[MetricSpec, ...] = (
                "delta (when delta was not known beforehand, simulate_batch takes it from the "
                "record lows of |s| the run kept, or replays the case)", ("reach_time",),
                lambda c: empirical_reaching_time(c.t, c.s, c.delta),
-               lambda c: c.time_at("first_in_layer", math.inf)),
+               lambda c: c.entry("first_in_layer")),
     MetricSpec("max_abs_u", "[u]", "peak control magnitude max_k |u_k|",
                "max_abs of u; stream max_abs_u", ("max_abs_u",),
                lambda c: max_abs(c.u), lambda c: c.col("max_abs_u")),

@@ -108,12 +108,13 @@ def as_band(name: str, band, n_loops: int) -> np.ndarray:
     """
     arr = np.asarray(band, dtype=np.float64)
     try:
-        arr = np.broadcast_to(arr, (n_loops,))
+        if arr.shape != (n_loops,):   # a run's layers are one per loop already
+            arr = np.broadcast_to(arr, (n_loops,))
     except ValueError:
         raise ValueError(
             f"{name} must be a scalar or have one value per loop ({n_loops}), "
             f"got shape {arr.shape}") from None
-    if not np.all(np.isfinite(arr) & (arr > 0)):
+    if not (np.isfinite(arr) & (arr > 0)).all():
         raise ValueError(f"{name} must be finite and > 0, got {band!r}")
     return arr
 
