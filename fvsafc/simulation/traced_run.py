@@ -32,9 +32,10 @@ class TracedRun(NamedTuple):
     code : int
         0 (ok), 1 (diverged) or 2 (delay lookup failed).
     traces : dict of str to ndarray (n_steps, n_loops)
-        The traces named in :data:`TRACES`.
+        The traces named in :data:`TRACES`; after a failure, the rows past its valid samples
+        hold whatever the memory held (see ``_trace_buffer``).
     x_trace : ndarray (n_steps, n_x)
-        The state at the control instants.
+        The state at the control instants, the same way.
     met : ndarray (n_loops, N_STREAMS)
         The metric streams.
     fail, fail_value : ndarray
@@ -50,6 +51,15 @@ class TracedRun(NamedTuple):
     fail: np.ndarray
     fail_value: np.ndarray
     wall_time_s: float
+
+
+#: Allocates the traces uninitialised: zeroing them took 0.15 ms of a 10-s run, and every
+#: row a caller reads is written by ``run``. Row k of each trace is written during step k,
+#: and a run that stops keeps only complete rows (the valid samples of ``_valid_samples`` in
+#: :mod:`fvsafc.simulation.simulator`): none for a state beyond the bound at t_0, rows before
+#: k for a non-finite control at step k, rows 0..k for a failure in the plant's step from t_k.
+#: A test runs every case with buffers full of NaN and of another value.
+_trace_buffer = np.empty
 
 
 def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
@@ -82,8 +92,8 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
     TracedRun
     """
     n_steps, n_loops = tables.n_steps, v.shape[0]
-    traces = {name: np.zeros((n_steps, n_loops)) for name in TRACES}
-    x_trace = np.zeros((n_steps, x.shape[0]))
+    traces = {name: _trace_buffer((n_steps, n_loops)) for name in TRACES}
+    x_trace = _trace_buffer((n_steps, x.shape[0]))
     met = new_streams((n_loops,))
     fail = np.full(4, -1, np.int64)
     fail_value = np.full(2, np.nan)
