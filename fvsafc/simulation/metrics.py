@@ -84,6 +84,13 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
     for i, c in enumerate(controllers):
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
+            if d.ndim == 1:
+                # One run: the loop's D as the one case of the branch below, without the
+                # boolean indexing of 0-d arrays, which took half the time of the call.
+                if d[i] > 0:
+                    layer = boundary_layer_delta(d[i:i + 1], k1, k2, w1, w2)[0]
+                    out[i] = layer if layer > band else float(band)
+                continue
             # Every case at once: elementwise the same numbers as one call per case.
             col, pos = out[..., i], d[..., i] > 0
             if pos.any():

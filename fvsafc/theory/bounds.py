@@ -390,7 +390,7 @@ def boundary_layer_delta(D, k1, k2, omega1, omega2) -> np.ndarray:
     """
     if (isinstance(D, np.ndarray) and D.dtype == np.float64 and D.ndim == 1 and D.size
             and all(type(g) is float and 0.0 < g < math.inf for g in (k1, k2, omega1, omega2))
-            and D.min() >= 0.0):   # also False for a NaN
+            and np.minimum.reduce(D) >= 0.0):   # also False for a NaN
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
             # The elementwise operations of boundary_layer, whose gains are arrays of the
             # shape of D: the quotients are the same with a scalar, the power is taken with an
@@ -398,7 +398,7 @@ def boundary_layer_delta(D, k1, k2, omega1, omega2) -> np.ndarray:
             d1 = (D / k1) ** np.full(D.shape, 1 / omega1)
             d2 = (D / k2) ** np.full(D.shape, 1 / omega2)
             # Both finite (they are >= 0; an infinite D gives inf): else boundary_layer's error.
-            if (d1 + d2).max() < math.inf:
+            if np.maximum.reduce(d1 + d2) < math.inf:
                 return np.minimum(d1, d2)
     return np.asarray(boundary_layer(D, k1, k2, omega1, omega2, sharp=False).delta, float)
 
