@@ -301,3 +301,41 @@ def test_shape_and_value_errors():
         compute_metrics(T, e, edot[:, 0], s, u, eps=u)
     with pytest.raises(ValueError, match="band must be a scalar"):
         compute_metrics(T, e, edot, s, u, eps=u, band=[1e-2, 1e-2])
+
+
+def test_traced_run_metrics_on_a_checked_grid_are_those_of_the_checked_call(monkeypatch):
+    # simulate skips the check of its own time grid (t_checked=True); the metrics are those
+    # of the call that checks it, on runs of two-power, saturation and linear reaching loops,
+    # and the checked call still refuses a t that is not a grid.
+    import sympy as sp
+
+    from fvsafc.control import controller
+    from fvsafc.examples import paper
+    from fvsafc.simulation import simulator
+    from fvsafc.simulation.metrics import traced_run_metrics
+
+    plant, two = paper.get_example("example1")
+    ref = sp.sin(sp.Symbol("t", real=True))
+    loops = [two, [controller.linear_smc(5.0, 50.0, ref, Phi=3.0), two[1]],
+             [controller.fvsafc_linear_reach(paper.EXAMPLE1_GAINS[0], ref, k=5.0), two[1]]]
+    seen = []
+    real = simulator.traced_run_metrics
+
+    def record(*args, **kw):
+        seen.append((args, kw))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(simulator, "traced_run_metrics", record)
+    for ctrls in loops:
+        for band in (5e-3, 2.0):
+            res = simulator.simulate(plant, ctrls, 1.0, band=band, seed=2)
+            args, kw = seen[-1]
+            assert kw == {"t_checked": True}
+            assert res.metrics == traced_run_metrics(*args) == traced_run_metrics(*args, **kw)
+    met, t, s, dt, delta, band = seen[-1][0]
+    bad = t.copy()
+    bad[5] = bad[4]
+    with pytest.raises(ValueError, match=r"t must be strictly increasing, got t\[4\]"):
+        traced_run_metrics(met, bad, s, dt, delta, band)
+    with pytest.raises(ValueError, match="t must be finite"):
+        traced_run_metrics(met, np.where(t > 0.5, np.nan, t), s, dt, delta, band)

@@ -36,6 +36,7 @@ import numpy as np
 
 from fvsafc.simulation.signals import (
     DEFAULT_BAND,
+    _reaching_time,
     as_band,
     as_signal,
     as_times,
@@ -542,7 +543,7 @@ def metrics_from_streams(met: np.ndarray, times: np.ndarray, dt: float, delta: n
 
 
 def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
-                       delta: np.ndarray, band: float) -> Metrics:
+                       delta: np.ndarray, band: float, *, t_checked: bool = False) -> Metrics:
     """The metrics of one traced run of the compiled loop, as a batch gives them for its case.
 
     Every metric but the reaching time comes from the run's accumulators, evaluated by
@@ -567,6 +568,9 @@ def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
         Layer of the reaching time (:func:`reaching_layer`).
     band : float
         The band the streams were accumulated with.
+    t_checked : bool
+        ``t`` is the float grid of :func:`fvsafc.simulation.setup.run_tables` (finite and
+        increasing by construction), not checked again.
 
     Returns
     -------
@@ -574,7 +578,8 @@ def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
     """
     delta = np.asarray(delta, float)
     values = metrics_from_streams(np.asarray(met)[None], t, dt, delta[None])
-    values["reach_time"] = np.atleast_1d(empirical_reaching_time(t, s, delta))[None]
+    reach = (_reaching_time if t_checked else empirical_reaching_time)(t, s, delta)
+    values["reach_time"] = np.atleast_1d(reach)[None]
     # Float arrays both: tolist gives the floats of _floats without a call per value.
     return Metrics(values={m.name: tuple(values[m.name][0].tolist()) for m in METRICS},
                    band=float(band))

@@ -264,7 +264,11 @@ def empirical_reaching_time(t, s, delta):
     -------
     float or ndarray, shape (n_loops,)
     """
-    t = as_times(t)
+    return _reaching_time(as_times(t), s, delta)
+
+
+def _reaching_time(t: np.ndarray, s, delta):
+    """:func:`empirical_reaching_time` on times already checked (a run's time grid)."""
     x = as_signal("s", s, t.shape[0])
     # The band check of first_entry_time, which this was before (its message names "band").
     return _shape_like(s, _first_entry(t, x, as_band("band", delta, x.shape[1])))

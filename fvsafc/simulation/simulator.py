@@ -352,7 +352,7 @@ def simulate(
         # samples with t_k >= t_final/2), not a second pass over the eps trace.
         d_tail = run.met[:, stream_column("max_abs_eps_tail")]
         delta = reaching_layer(controllers, d_tail, band)
-        metrics = traced_run_metrics(run.met, times, tr["s"], dt, delta, band)
+        metrics = traced_run_metrics(run.met, times, tr["s"], dt, delta, band, t_checked=True)
     else:
         n, status, message = _valid_samples(code, fail), error.status, str(error)
         delta = metrics = None
