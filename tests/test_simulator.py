@@ -423,3 +423,23 @@ def test_run_figures_go_into_a_folder_that_does_not_exist_yet(tmp_path):
     paths = plot_run(res, tmp_path / "new" / "figs", prefix="ex2_")
     assert sorted(p.name for p in paths) == sorted(f"ex2_{p}.png" for p in PANELS)
     assert all(p.read_bytes()[:4] == b"\x89PNG" for p in paths)
+
+
+def test_a_basis_shared_or_equal_is_reused_and_a_different_one_is_not():
+    # loop_arrays lets a loop reuse an earlier loop's basis when the sets, inputs and delay
+    # agree: the same object (no comparison needed) and an equal copy alike.
+    from dataclasses import replace
+
+    from fvsafc.control.fuzzy_basis import FuzzyBasis
+    from fvsafc.simulation.setup import loop_arrays
+
+    plant, (a, b) = get_example("example1")
+    assert a.basis_f is b.basis_f and a.basis_g is b.basis_g
+    shared = loop_arrays(plant, [a, b])
+    copy = FuzzyBasis(a.basis_f.centres.copy(), a.basis_f.widths.copy())
+    equal = loop_arrays(plant, [a, replace(b, basis_f=copy, basis_g=copy)])
+    for arr in (shared, equal):
+        assert arr["f_src"].tolist() == [0, 0] and arr["g_src"].tolist() == [0, 0]
+    moved = FuzzyBasis(a.basis_f.centres + 0.5, a.basis_f.widths.copy())
+    other = loop_arrays(plant, [a, replace(b, basis_f=moved, basis_g=moved)])
+    assert other["f_src"].tolist() == [0, 1] and other["g_src"].tolist() == [0, 1]

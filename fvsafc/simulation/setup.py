@@ -282,16 +282,18 @@ def loop_arrays(plant: Plant, controllers: Sequence[LoopController]) -> dict:
         arr["reach_p"][i, :len(c.reaching_params)] = c.reaching_params
         arr["adapt_p"][i, :len(c.adaptation_params)] = c.adaptation_params
         if c.uses_fuzzy:
+            n_x = plant.n_states
             for idx in (*c.f_inputs, *c.g_inputs):
-                if not 0 <= idx < plant.n_states:
+                if not 0 <= idx < n_x:
                     raise ParameterError(f"controller {c.name!r}: estimator input index {idx} "
-                                         f"outside the state (0..{plant.n_states - 1})")
+                                         f"outside the state (0..{n_x - 1})")
             arr["f_idx"][i], arr["g_idx"][i] = c.f_inputs, c.g_inputs
             arr["cf"][i], arr["wf"][i] = c.basis_f.centres, c.basis_f.widths
             arr["cg"][i], arr["wg"][i] = c.basis_g.centres, c.basis_g.widths
     arr["f_src"] = np.arange(n, dtype=np.int64)
     arr["g_src"] = np.arange(n, dtype=np.int64)
-    same = lambda a, b: a is not None and b is not None and a == b  # noqa: E731
+    # A basis object shared by loops (as in the examples) needs no comparison of its arrays.
+    same = lambda a, b: a is not None and b is not None and (a is b or a == b)  # noqa: E731
     for i, c in enumerate(controllers):
         for j in range(i):
             o = controllers[j]
