@@ -16,7 +16,7 @@ import sympy as sp
 
 from fvsafc.codegen.printer import NumbaPrinter, exact_float_text, exact_lambdify
 from fvsafc.experiments.experiment import build, parse_experiment
-from fvsafc.simulation.setup import time_tables
+from fvsafc.simulation.delay_tables import time_tables
 
 #: 15 significant digits of it read back as another double.
 TAU_A = 0.4457733733479362

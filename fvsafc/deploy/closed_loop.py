@@ -29,13 +29,13 @@ from fvsafc.deploy.c_build import CController
 from fvsafc.model.plant import Plant
 from fvsafc.simulation.compiled import loop_source, plant_module
 from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.delay_tables import time_tables
 from fvsafc.simulation.reference_controller import ReferenceController
 from fvsafc.simulation.setup import (
     control_grid,
     random_streams,
     reference_table,
     scenario_tables,
-    time_tables,
 )
 
 __all__ = ["TEMPLATE_PATH", "plant_stepper", "run_closed_loop", "harness_inputs", "mirror",

@@ -45,7 +45,8 @@ from fvsafc.simulation.budget import (
     sweep_time_limit_s,
     typical_run_seconds,
 )
-from fvsafc.simulation.setup import control_grid, reference_table, time_tables
+from fvsafc.simulation.delay_tables import time_tables
+from fvsafc.simulation.setup import control_grid, reference_table
 from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["parse_tuning", "initial_state_problem", "initial_state_problems", "first_break",

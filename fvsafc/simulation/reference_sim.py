@@ -41,6 +41,7 @@ from fvsafc.control.controller import LoopController
 from fvsafc.model.plant import Plant, delayed, state
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.delay_history import history_buffers
+from fvsafc.simulation.delay_tables import time_tables
 from fvsafc.simulation.reference_controller import ControlOutput, LawValues, ReferenceController
 from fvsafc.simulation.result import DelayTooShort, SimulationDiverged
 from fvsafc.simulation.setup import (
@@ -49,7 +50,6 @@ from fvsafc.simulation.setup import (
     loop_arrays,
     random_streams,
     scenario_tables,
-    time_tables,
 )
 
 __all__ = ["reference_simulate", "ReferenceLoop", "ReferenceController", "ControlOutput",
