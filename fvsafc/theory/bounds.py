@@ -320,6 +320,13 @@ class BoundaryLayer(NamedTuple):
     delta_sharp: float | np.ndarray
 
 
+def _layer_widths(D, k1, k2, w1, w2) -> tuple[np.ndarray, np.ndarray]:
+    """(33) and (34), ``(D/k1)^(1/omega1)`` and ``(D/k2)^(1/omega2)``, on checked arrays of
+    one shape: the one definition :func:`boundary_layer` and :func:`boundary_layer_delta`
+    evaluate."""
+    return (D / k1) ** (1 / w1), (D / k2) ** (1 / w2)
+
+
 def boundary_layer(D, k1, k2, omega1, omega2, *, sharp: bool = True):
     """Boundary layers (33)-(34) for a bound |Delta| <= D of the estimation error.
 
@@ -350,8 +357,7 @@ def boundary_layer(D, k1, k2, omega1, omega2, *, sharp: bool = True):
     omega2 = _positive("omega2", omega2)
     shape, (D, k1, k2, w1, w2) = _broadcast(D, k1, k2, omega1, omega2)
     with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
-        d1 = (D / k1) ** (1 / w1)
-        d2 = (D / k2) ** (1 / w2)
+        d1, d2 = _layer_widths(D, k1, k2, w1, w2)
         delta = np.minimum(d1, d2)
         root = np.zeros_like(D)
         m = (D > 0) & (delta > 0) & np.isfinite(delta)
@@ -392,11 +398,9 @@ def boundary_layer_delta(D, k1, k2, omega1, omega2) -> np.ndarray:
             and all(type(g) is float and 0.0 < g < math.inf for g in (k1, k2, omega1, omega2))
             and np.minimum.reduce(D) >= 0.0):   # also False for a NaN
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
-            # The elementwise operations of boundary_layer, whose gains are arrays of the
-            # shape of D: the quotients are the same with a scalar, the power is taken with an
-            # array exponent as there (numpy computes some scalar powers by other routes).
-            d1 = (D / k1) ** np.full(D.shape, 1 / omega1)
-            d2 = (D / k2) ** np.full(D.shape, 1 / omega2)
+            # boundary_layer's own operations, on gains of the shape of D as there (numpy
+            # takes some powers by other routes for a scalar exponent).
+            d1, d2 = _layer_widths(D, *(np.full(D.shape, g) for g in (k1, k2, omega1, omega2)))
             # Both finite (they are >= 0; an infinite D gives inf): else boundary_layer's error.
             if np.maximum.reduce(d1 + d2) < math.inf:
                 return np.minimum(d1, d2)
