@@ -14,6 +14,8 @@ import sympy as sp
 
 from fvsafc.control import controller
 from fvsafc.control.fuzzy_basis import FuzzyBasis
+from fvsafc.control.laws import PAIRS
+from fvsafc.derive import symbolic
 from fvsafc.examples import paper as examples
 from fvsafc.model.plant import DisturbanceNoise
 from fvsafc.simulation import simulator
@@ -73,6 +75,30 @@ def test_reference_equals_compiled(case):
         err = rel_err(slow[name], getattr(compiled, name))
         assert err <= RTOL, f"{case}: {name} differs by {err:.3g} (relative)"
     assert rel_err(slow["x_final"], compiled.x_final) <= RTOL
+
+
+#: One admissible value per parameter symbol of the surfaces and reaching laws.
+PAIR_GAINS = {"sigma1": 0.5, "sigma2": 0.1, "mu1": 1.8, "mu2": 1.2, "beta": 2.0, "gamma": 0.6,
+              "c": 10.0, "k1": 150.0, "k2": 60.0, "omega1": 1.1, "omega2": 0.4, "k": 20.0,
+              "K": 30.0, "Phi": 0.05}
+
+
+@pytest.mark.parametrize("pair", PAIRS, ids="-".join)
+def test_reference_equals_compiled_every_pair(pair):
+    """Every compiled (surface, reaching law), not only the registry's controllers: the
+    reference simulator evaluates each pair's own derivation too."""
+    surface, reaching = pair
+    plant = examples.example1()
+    gains = [[PAIR_GAINS[p.name] for p in family[name][1]]
+             for family, name in ((symbolic.SURFACES, surface), (symbolic.REACHING_LAWS, reaching))]
+    controllers = [controller.sliding_controller(surface, reaching, *gains, (0.05, 0.05, 3, 5), r)
+                   for r in examples.example1_references()]
+    compiled = simulator.simulate(plant, controllers, 0.2, seed=4)
+    slow = reference_simulate(plant, controllers, 0.2, seed=4)
+    assert compiled.status == "ok"
+    for name in ("x", "u", "s", "eps", "v_norm"):
+        err = rel_err(slow[name], getattr(compiled, name))
+        assert err <= RTOL, f"{pair}: {name} differs by {err:.3g} (relative)"
 
 
 @pytest.mark.slow

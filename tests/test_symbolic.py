@@ -50,41 +50,48 @@ def test_unknown_surface_or_reaching_law_is_rejected():
         symbolic.derive_control_law("linear", "teleport")
 
 
-# Strategies over the admissible set of (2), (15).
-mu2_st = st.floats(1.01, 1.99)
+# Strategies over the admissible set of (2), (15): one range per parameter symbol, so a law
+# added to REACHING_LAWS (or a surface to SURFACES) is drawn from its own symbols.
 state_st = st.floats(-3.0, 3.0)
+PARAM_RANGES = {
+    symbolic.sigma1: (0.01, 2.0), symbolic.sigma2: (0.005, 1.0), symbolic.mu2: (1.01, 1.99),
+    symbolic.beta: (0.1, 5.0), symbolic.gamma_tsm: (0.1, 0.99), symbolic.c_lin: (0.1, 20.0),
+    symbolic.k1: (0.1, 300.0), symbolic.k2: (0.1, 300.0), symbolic.omega1: (1.01, 2.99),
+    symbolic.omega2: (0.01, 0.99), symbolic.k_lin: (0.1, 300.0), symbolic.K: (0.1, 300.0),
+    symbolic.Phi: (0.001, 1.0),
+}
+
+
+def pair_params(pair) -> tuple[sp.Symbol, ...]:
+    """Parameter symbols of a pair's surface, then of its reaching law."""
+    return symbolic.SURFACES[pair[0]][1] + symbolic.REACHING_LAWS[pair[1]][1]
 
 
 @st.composite
 def law_point(draw, pair):
-    surface, reaching = pair
     vals = {e: draw(state_st), edot: draw(state_st), s: draw(state_st),
             symbolic.fhat: draw(st.floats(-5, 5)), symbolic.ghat: draw(st.floats(-5, 5)),
             symbolic.xdd: draw(st.floats(-5, 5))}
-    if surface == "terminal":
+    if pair[0] == "terminal":
         # The classic terminal law carries |e|^(gamma - 1): singular at e = 0 (Remark 2's
         # contrast), so e is drawn away from 0.
         vals[e] = draw(st.floats(1e-3, 3.0)) * draw(st.sampled_from((1.0, -1.0)))
-        vals.update({symbolic.beta: draw(st.floats(0.1, 5.0)),
-                     symbolic.gamma_tsm: draw(st.floats(0.1, 0.99))})
-    elif surface == "fast_terminal":
-        mu2 = draw(mu2_st)
-        vals.update({symbolic.sigma1: draw(st.floats(0.01, 2)),
-                     symbolic.sigma2: draw(st.floats(0.005, 1)),
-                     symbolic.mu1: mu2 + draw(st.floats(0.01, 1.0)), symbolic.mu2: mu2})
-    else:
-        vals[symbolic.c_lin] = draw(st.floats(0.1, 20))
-    if reaching == "two_power":
-        vals.update({symbolic.k1: draw(st.floats(0.1, 300)), symbolic.k2: draw(st.floats(0.1, 300)),
-                     symbolic.omega1: draw(st.floats(1.01, 2.99)),
-                     symbolic.omega2: draw(st.floats(0.01, 0.99))})
-    elif reaching == "linear":
-        vals[symbolic.k_lin] = draw(st.floats(0.1, 300))
-    else:
-        vals[symbolic.K] = draw(st.floats(0.1, 300))
-        if reaching == "saturation":
-            vals[symbolic.Phi] = draw(st.floats(0.001, 1.0))
+    for sym in pair_params(pair):
+        if sym is not symbolic.mu1:
+            vals[sym] = draw(st.floats(*PARAM_RANGES[sym]))
+    if symbolic.mu1 in pair_params(pair):
+        # (2) needs mu1 > mu2.
+        vals[symbolic.mu1] = vals[symbolic.mu2] + draw(st.floats(0.01, 1.0))
     return vals
+
+
+@pytest.mark.parametrize("pair", control_law.PAIRS)
+def test_every_parameter_of_every_pair_has_a_range(pair):
+    """A law added with a symbol of its own needs a range here (the check names it)."""
+    missing = [sym.name for sym in pair_params(pair)
+               if sym is not symbolic.mu1 and sym not in PARAM_RANGES]
+    assert not missing, f"{pair}: give {missing} a range in PARAM_RANGES"
+    assert set(pair_params(pair)) == set(control_law.law_arguments(*pair)[6:])
 
 
 @pytest.mark.parametrize("pair", control_law.PAIRS)
