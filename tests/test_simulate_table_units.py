@@ -81,3 +81,19 @@ def test_the_layer_is_in_the_unit_of_its_surface():
     assert _row(lines, "layer").split()[-4:] == ["0.005", "m", "0.005", "rad"]
     assert _row(metrics_table(METRICS, [0.005, 0.005], None), "layer").split()[-2:] == [
         "0.005", "0.005"]
+
+
+def test_the_rows_are_the_metrics_that_name_one(monkeypatch):
+    """The table is read off METRICS: a metric given a row shows up without touching the CLI."""
+    import dataclasses
+
+    from fvsafc.simulation import metrics
+
+    tabled = [spec.table for spec in metrics.METRICS if spec.table is not None]
+    lines = metrics_table(METRICS, [0.005, 0.005], "rad")
+    assert len(lines) == 1 + len(tabled)
+    assert [line.startswith(name) for line, name in zip(lines[1:], tabled)] == [True] * len(tabled)
+    extra = dataclasses.replace(metrics.METRICS[0], table="twice the RMS row")
+    monkeypatch.setattr(metrics, "METRICS", (*metrics.METRICS, extra))
+    assert _row(metrics_table(METRICS, [0.005, 0.005], "rad"),
+                "twice the RMS row [rad]").split()[-2:] == ["0.08146", "0.09732"]

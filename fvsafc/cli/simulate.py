@@ -165,6 +165,14 @@ def run_and_report(make_run, *, json_out: bool, header: list[str],
 LATE_SETTLE_SHARE = 0.9
 
 
+def _value(m, key: tuple[str, ...]):
+    """The metric at ``key`` of :class:`~fvsafc.simulation.metrics.MetricSpec` in ``m``."""
+    value = getattr(m, key[0])
+    for k in key[1:]:
+        value = value[k]
+    return value
+
+
 def metrics_table(m, delta, units, t_end: float | None = None, *, laws=None) -> list[str]:
     """The lines of simulate's metrics table, one column per loop.
 
@@ -193,23 +201,18 @@ def metrics_table(m, delta, units, t_end: float | None = None, *, laws=None) -> 
         read in the unit of q.
     """
     from fvsafc.common.formatting import fmt, loop_units, shared_unit
-    from fvsafc.simulation.metrics import metric_unit
+    from fvsafc.simulation.metrics import METRICS, metric_unit
     from fvsafc.simulation.reaching import surface_per_s
 
     units = loop_units(units, len(m.rms))
     same = shared_unit(units)
     surface = [surface_per_s(law) for law in laws] if laws else [0] * len(units)
-    # (name, values, the metric of METRICS whose unit it takes, or None for seconds).
-    rows = [("RMS e (38)", m.rms, "rms"), ("settle |e| <= band [s]", m.settle_time["e"], None),
-            ("settle |e'| <= band [s]", m.settle_time["edot"], None),
-            ("settle |s| <= band [s]", m.settle_time["s"], None),
-            # The layer each loop's reach time is measured against: delta (33)-(34) from the
-            # tail's D, never below the band, for the two-power law (15); Phi for sat laws.
-            ("reach |s| <= layer [s]", m.reach_time, None),
-            ("layer (delta >= band, or Phi)", delta, "delta"),
-            ("max |u|", m.max_abs_u, "max_abs_u"), ("chattering TV(u)/s", m.chattering,
-                                                     "chattering"),
-            ("energy int u^2 dt", m.energy, "energy")]
+    # (name, values, the metric of METRICS whose unit it takes, or None for seconds): the
+    # metrics with a table row, in the order of METRICS; the layer row shows ``delta``.
+    rows = [(spec.table + (" [s]" if spec.unit == "s" else ""),
+             delta if spec.name == "delta" else _value(m, spec.key),
+             None if spec.unit == "s" else spec.name)
+            for spec in METRICS if spec.table is not None]
     names, cells = [], []
     # A time that does not exist was never reached; a quantity without a value (the
     # total variation of a run of one sample) is not available: "n/a", not "never".

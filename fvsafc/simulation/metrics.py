@@ -233,6 +233,9 @@ class MetricSpec:
     from_traces, from_streams : callable
         The two evaluations (private inputs; use :func:`compute_metrics` and
         :func:`metrics_from_streams`).
+    table : str or None
+        Its row in the run table of ``fvsafc simulate`` (the unit is appended); None leaves
+        it out of that table (it is in the JSON and the store all the same).
     """
 
     name: str
@@ -242,6 +245,7 @@ class MetricSpec:
     key: tuple[str, ...]
     from_traces: Callable[[_Traces], np.ndarray]
     from_streams: Callable[[_Streams], np.ndarray]
+    table: str | None = None
 
 
 def _settle_spec(sig: str, what: str) -> MetricSpec:
@@ -250,7 +254,7 @@ def _settle_spec(sig: str, what: str) -> MetricSpec:
         "time outside the band; 0 if never outside, inf if outside at the last sample",
         f"band_settle_time of {what}; stream last_out_{sig}", ("settle_time", sig),
         lambda c: band_settle_time(c.t, getattr(c, sig), c.band),
-        lambda c: c.settle(f"last_out_{sig}"))
+        lambda c: c.settle(f"last_out_{sig}"), f"settle |{what}| <= band")
 
 
 def _entry_spec(sig: str, what: str) -> MetricSpec:
@@ -270,7 +274,8 @@ def _div(a: np.ndarray, b: float) -> np.ndarray:
 METRICS: tuple[MetricSpec, ...] = (
     MetricSpec("rms", "[x]", "RMS tracking error (38) of e = x - xd over the control instants",
                "sqrt(1/n sum_k e_k^2) (rms); stream sqrt(sum_e2 / n)", ("rms",),
-               lambda c: rms(c.t, c.e), lambda c: np.sqrt(c.col("sum_e2") / c.times.size)),
+               lambda c: rms(c.t, c.e), lambda c: np.sqrt(c.col("sum_e2") / c.times.size),
+               "RMS e (38)"),
     MetricSpec("rms_edot", "[x]/s", "RMS of the error rate e'",
                "sqrt(1/n sum_k e'_k^2) (rms); stream sqrt(sum_edot2 / n)", ("rms_edot",),
                lambda c: rms(c.t, c.edot), lambda c: np.sqrt(c.col("sum_edot2") / c.times.size)),
@@ -282,21 +287,22 @@ METRICS: tuple[MetricSpec, ...] = (
                "delta (when delta was not known beforehand, simulate_batch takes it from the "
                "record lows of |s| the run kept, or replays the case)", ("reach_time",),
                lambda c: empirical_reaching_time(c.t, c.s, c.delta),
-               lambda c: c.entry("first_in_layer")),
+               lambda c: c.entry("first_in_layer"), "reach |s| <= layer"),
     MetricSpec("max_abs_u", "[u]", "peak control magnitude max_k |u_k|",
                "max_abs of u; stream max_abs_u", ("max_abs_u",),
-               lambda c: max_abs(c.u), lambda c: c.col("max_abs_u")),
+               lambda c: max_abs(c.u), lambda c: c.col("max_abs_u"), "max |u|"),
     MetricSpec("chattering", "[u]/s", "total variation of u per second (chattering index)",
                "sum_k |u_{k+1} - u_k| / (t_last - t_0) (chattering_index); stream tv_u",
                ("chattering",),
                lambda c: chattering_index(c.t, c.u),
-               lambda c: _div(c.col("tv_u"), c.times[-1] - c.times[0])),
+               lambda c: _div(c.col("tv_u"), c.times[-1] - c.times[0]),
+               "chattering TV(u)/s"),
     MetricSpec("energy", "[u]^2 s", "control energy, the integral of u^2 over the run of the "
                "zero-order-hold control",
                "sum_k u_k^2 (t_{k+1} - t_k), t_n = t_final (control_energy, exact for the "
                "held control); stream dt * sum_u2", ("energy",),
                lambda c: control_energy(c.t, c.u, c.t_end),
-               lambda c: c.col("sum_u2") * c.hold),
+               lambda c: c.col("sum_u2") * c.hold, "energy int u^2 dt"),
     MetricSpec("max_abs_eps_tail", "[x]/s^2", "sup |eps| of the approximation error (9) over "
                "the second half of the run: the D of the boundary layer (33)-(35)",
                "max |eps_k| over t_k >= t_final/2 (max_abs_tail); stream max_abs_eps_tail",
@@ -307,7 +313,8 @@ METRICS: tuple[MetricSpec, ...] = (
                "D = max_abs_eps_tail for a two-power law (at least the band), Phi for a "
                "saturation law, the band otherwise",
                "reaching_layer of max_abs_eps_tail (the same call for traces and streams)",
-               ("delta",), lambda c: c.delta, lambda c: c.delta),
+               ("delta",), lambda c: c.delta, lambda c: c.delta,
+               "layer (delta >= band, or Phi)"),
 )
 
 #: Names of :data:`METRICS`, in order.
