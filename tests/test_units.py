@@ -109,6 +109,9 @@ def test_derived_units_take_the_output_s_powers():
     # A quotient divided further keeps its own division: it read m/s/s^2.
     assert unit_of("m/s", 2) == "(m/s)/s^2" and unit_of("m/s", 0) == "m/s"
     assert unit_of("m/s", 3, 2) == "(m/s)^2/s^3" and unit_of("N m", 2) == "N m/s^2"
+    # Times seconds (an integral of e over time): it read m/s^-1.
+    assert [unit_of("m", -1), unit_of("m", -2), unit_of("m/s", -1)] == ["m s", "m s^2",
+                                                                        "(m/s) s"]
 
 
 @pytest.mark.parametrize("units, reason", [

@@ -68,7 +68,8 @@ def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
     per_s : int
         Power of the second in the denominator: 0 for ``q_i`` (and e), 1 for ``q_i'``, 2 for
         ``q_i''`` and the control u_i of (1), 3 for u's total variation per second, and 3
-        with ``power=2`` for the control energy ``int u^2 dt``.
+        with ``power=2`` for the control energy ``int u^2 dt``; negative for a product with
+        seconds (-1: ``rad s``, an integral of e over time).
     power : int
         Power of ``unit``; a unit of more than letters and digits is put in parentheses, and
         so is a quotient divided further (``(m/s)/s^2``).
@@ -82,8 +83,10 @@ def unit_of(unit: str, per_s: int = 0, power: int = 1) -> str:
         return ""
     # Parenthesised where the power or the division would bind to part of it: (N m)^2,
     # (m/s)/s^2 (not m/s/s^2).
-    wrap = power != 1 or (per_s != 0 and "/" in unit)
+    wrap = power != 1 or (per_s != 0 and "/" in unit) or (per_s < 0 and " " in unit)
     base = (grouped(unit) if wrap else unit) + ("" if power == 1 else f"^{power}")
+    if per_s < 0:
+        return base + (" s" if per_s == -1 else f" s^{-per_s}")
     return base + ("" if per_s == 0 else "/s" if per_s == 1 else f"/s^{per_s}")
 
 
