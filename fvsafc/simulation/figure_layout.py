@@ -4,8 +4,9 @@ legends that do not cover the bars of a histogram.
 :func:`readable_linear_ticks` gives a linear axis few ticks with short labels. The others are
 decided where the figure's geometry is known: :class:`SpacedLocator` thins its ticks each
 time the axis is drawn (after a tight or constrained layout has sized the axes, at the
-resolution the file is written with), and :func:`legend_clear_of_bars` measures the legend it
-drew before it sets the y-limit that keeps the bars below it.
+resolution the file is written with), :func:`legend_clear_of_insets` moves a legend off the
+insets of its axes each time they are drawn, and :func:`legend_clear_of_bars` measures the
+legend it drew before it sets the y-limit that keeps the bars below it.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.ticker import Locator, MaxNLocator, ScalarFormatter
+from matplotlib.transforms import Bbox
 
-__all__ = ["SpacedLocator", "readable_linear_ticks", "legend_clear_of_bars", "LABEL_HEIGHT_EM",
-           "LEGEND_CLEARANCE"]
+__all__ = ["SpacedLocator", "readable_linear_ticks", "legend_clear_of_bars",
+           "legend_clear_of_insets", "LABEL_HEIGHT_EM", "LEGEND_CLEARANCE"]
 
 #: Height of a tick label in font sizes: a label ``10^{-2}`` stands about 1.3 font sizes tall
 #: (its exponent is raised).
@@ -167,3 +170,69 @@ def legend_clear_of_bars(ax, edges: np.ndarray, counts: Sequence[np.ndarray], *,
         legend.remove()
     return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
                      **legend_kw)
+
+
+class _InsetDodger(Artist):
+    """Drawn first in its axes (lowest zorder): puts the legend in the first of its corners
+    where it touches no inset, with the axes and insets where the drawn figure has them."""
+
+    zorder = -np.inf
+
+    def __init__(self, legend, corners: Sequence[str]) -> None:
+        super().__init__()
+        self.legend, self.corners, self.loc = legend, list(corners), corners[0]
+        self.set_in_layout(False)
+
+    def draw(self, renderer) -> None:
+        legend, ax = self.legend, self.legend.axes
+        if legend is not ax.get_legend() or not legend.get_visible():
+            return
+        fig = ax.get_figure(root=False)
+        # An inset's position is set by its locator when it is drawn, after this: ask the
+        # locator for the place it is about to take.
+        insets = [(c.get_axes_locator()(c, renderer) if c.get_axes_locator()
+                   else c.get_position()).transformed(fig.transSubfigure)
+                  for c in ax.child_axes if c.get_visible()]
+        box = legend.get_window_extent(renderer)
+        frame = legend.get_bbox_to_anchor()
+        pad = legend.borderaxespad * renderer.points_to_pixels(legend.prop.get_size_in_points())
+
+        def at(loc: str) -> Bbox:
+            vertical, horizontal = loc.split()
+            x0 = frame.x1 - pad - box.width if horizontal == "right" else frame.x0 + pad
+            y0 = frame.y1 - pad - box.height if vertical == "upper" else frame.y0 + pad
+            return Bbox.from_bounds(x0, y0, box.width, box.height)
+
+        free = [loc for loc in self.corners if not any(at(loc).overlaps(b) for b in insets)]
+        loc = (free or self.corners)[0]
+        if loc != self.loc:   # unchanged: nothing made stale while drawing
+            self.loc = loc
+            legend.set_loc(loc)
+
+
+def legend_clear_of_insets(legend, corners: Sequence[str]):
+    """Keep ``legend`` off the insets of its axes: at each draw it takes the first of
+    ``corners`` where its box touches no inset's.
+
+    A legend placed by the samples alone (:func:`fvsafc.simulation.plots.quiet_corner`) could
+    run into an inset, which covers no sample of the axes' own traces. The choice is made
+    when the figure is drawn, after its layout has sized the axes (a legend of fixed font
+    size takes more of a shorter axes), so a resized figure moves the legend again.
+
+    Parameters
+    ----------
+    legend : matplotlib.legend.Legend
+        The legend of an axes.
+    corners : sequence of str
+        Its candidate places, the preferred first: ``"upper right"``, ``"lower right"``,
+        ``"upper left"`` or ``"lower left"``. Where it touches an inset in each, it takes
+        the first.
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+        ``legend``, put in ``corners[0]`` until the figure is drawn.
+    """
+    legend.set_loc(corners[0])
+    legend.axes.add_artist(_InsetDodger(legend, corners))
+    return legend

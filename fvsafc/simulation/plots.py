@@ -21,13 +21,13 @@ from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.simulation.export import output_units
-from fvsafc.simulation.figure_layout import SpacedLocator
+from fvsafc.simulation.figure_layout import SpacedLocator, legend_clear_of_insets
 from fvsafc.simulation.reaching import surface_per_s
 from fvsafc.simulation.signals import DEFAULT_BAND
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
-           "control_axis", "control_law_label", "quiet_corner", "PANELS", "FIGURE_FORMATS",
-           "CONTROL_DYNAMIC_RANGE"]
+           "control_axis", "control_law_label", "quiet_corner", "quiet_corners", "PANELS",
+           "FIGURE_FORMATS", "CONTROL_DYNAMIC_RANGE"]
 
 PANELS = ("tracking", "error", "surface", "control")
 #: Formats of the written figures: raster for the report, vector for papers.
@@ -287,10 +287,6 @@ def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
     right; a trace that fills both right-hand corners, such as an oscillation to the end of
     the run, leaves the legend a left-hand one).
 
-    Each corner is the outer 40 % of the axes' width by 30 % of its height. The right-hand
-    corners come first, the upper before the lower: a left-hand corner is taken only where
-    fewer samples fall in it than in each right-hand one.
-
     Parameters
     ----------
     ax : matplotlib.axes.Axes
@@ -301,8 +297,30 @@ def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
     Returns
     -------
     str
-        A ``loc`` of :meth:`matplotlib.axes.Axes.legend`: ``"upper right"``, ``"lower
-        right"``, ``"upper left"`` or ``"lower left"``, the first of these on a tie.
+        The first of :func:`quiet_corners`.
+    """
+    return quiet_corners(ax, *series)[0]
+
+
+def quiet_corners(ax, *series: tuple[np.ndarray, np.ndarray]) -> list[str]:
+    """The four corners of ``ax``, from the one fewest of the samples fall in to the busiest.
+
+    Each corner is the outer 40 % of the axes' width by 30 % of its height. The right-hand
+    corners come first, the upper before the lower: a left-hand corner comes before a
+    right-hand one only where fewer samples fall in it.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes with the traces drawn (their limits final: any scale applies).
+    *series : (ndarray, ndarray)
+        The traces' (t, y) samples.
+
+    Returns
+    -------
+    list of str
+        ``loc`` values of :meth:`matplotlib.axes.Axes.legend` among ``"upper right"``,
+        ``"lower right"``, ``"upper left"`` and ``"lower left"``, in that order on a tie.
     """
     ax.get_xlim(), ax.get_ylim()   # settle a pending autoscale before mapping the samples
     to_axes = ax.transData + ax.transAxes.inverted()
@@ -315,7 +333,7 @@ def quiet_corner(ax, *series: tuple[np.ndarray, np.ndarray]) -> str:
         for name, side in (("right", fx > 0.6), ("left", fx < 0.4)):
             corners[f"upper {name}"] += int(np.sum(side & (fy > 0.7)))
             corners[f"lower {name}"] += int(np.sum(side & (fy < 0.3)))
-    return min(corners, key=corners.get)   # the first of the emptiest, in the order above
+    return sorted(corners, key=corners.get)   # stable: ties keep the order above
 
 
 def run_band(result, band: float | None = None) -> float:
@@ -416,7 +434,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
                 ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|.| <= {band:g}")
                 ax.set_ylabel(in_unit(f"{lab} {names[i]}", units[i], per_s))
                 ax.grid(alpha=0.3)
-                ax.legend(loc=quiet_corner(ax, (t, sig[:, i])), fontsize=8)
+                # The inset is no sample but covers the trace: the legend keeps off it too.
+                legend_clear_of_insets(ax.legend(fontsize=8), quiet_corners(ax, (t, sig[:, i])))
                 # The tightest tail that holds data: near the band if the trace settles
                 # there, else within 20 bands.
                 window = zoom_window(t, sig[:, i], band, factor=3.0)
