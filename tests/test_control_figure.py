@@ -110,3 +110,25 @@ def test_a_trace_of_one_sign_gets_no_tick_of_the_other():
     ticks = np.asarray(control_axis(ax, u))
     assert (ticks > 0).any() and not (ticks < 0).any()
     plt.close(fig)
+
+
+@pytest.mark.parametrize("height", [1.2, 1.6, 2.4])
+def test_labels_keep_clear_after_the_layout(height):
+    # The ticks were fixed before the layout: in a constrained figure 1.6 in tall the labels
+    # of a linear -7 .. 33 (every 5) and of a symlog -2e3 .. 3e4 ran into each other.
+    fig, axes = plt.subplots(1, 2, figsize=(8, height), layout="constrained", dpi=110)
+    for ax, u in zip(axes, (np.r_[3e4, -2e3, 6.0 * np.sin(np.linspace(0.0, 20.0, 398))],
+                            np.linspace(-7.0, 33.0, 400))):
+        ax.plot(u)
+        control_axis(ax, u)
+        ax.set_xlabel("time [s]")
+    fig.canvas.draw()
+    try:
+        assert [ax.get_yscale() for ax in axes] == ["symlog", "linear"]
+        for ax in axes:
+            boxes = sorted((lab.get_window_extent() for lab in ax.get_yticklabels()
+                            if lab.get_text() and lab.get_visible()), key=lambda b: b.y0)
+            assert len(boxes) >= 2
+            assert all(a.y1 <= b.y0 for a, b in zip(boxes, boxes[1:])), height
+    finally:
+        plt.close(fig)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from itertools import zip_longest
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -133,6 +134,10 @@ def symlog_axis(ax, linthresh: float, *, linscale: float = 1.0) -> None:
 #: A control trace whose peak |u| is below this many times its bulk (the 95th percentile of
 #: |u|) is drawn on a linear axis: a log axis only pays where the data spans decades.
 CONTROL_DYNAMIC_RANGE = 20.0
+#: Free space between neighbouring labels of a control axis, in label heights: none beyond
+#: the label's own (:data:`~fvsafc.simulation.figure_layout.LABEL_HEIGHT_EM`), as its
+#: magnitudes are read off many ticks.
+CONTROL_LABEL_GAP = 0.0
 #: The controllers of the FVSAFC family whose law is (15) on surface (2).
 _PAPER_PAIR = ("fast_terminal", "two_power")
 _FAMILY_OF_15 = frozenset({"fvsafc", "fvsafc-tuned", "fvsafc-gd"})
@@ -178,7 +183,10 @@ def control_axis(ax, u: np.ndarray) -> list[float]:
     peaks decades above its bulk a symmetric-log axis whose linear band holds the bulk
     (``linthresh`` from the data), with linear ticks in the band and decades beyond, so the
     bulk's size stays readable. Either way a sign the trace takes carries a tick: the limits
-    are widened to the first tick on that side of 0.
+    are widened to the first tick on that side of 0. The ticks are thinned each time the axis
+    is drawn, after the figure's layout has sized it, so that no labels run into each other
+    (:class:`~fvsafc.simulation.figure_layout.SpacedLocator`): 0 and the first tick of each
+    sign first, a linear axis' others from 0 outwards so that those left stay evenly spaced.
 
     Parameters
     ----------
@@ -190,10 +198,10 @@ def control_axis(ax, u: np.ndarray) -> list[float]:
     Returns
     -------
     list of float
-        The major ticks within the axis limits (matplotlib's own when ``u`` holds no
-        finite sample or is constant).
+        The major ticks within the axis limits at the axes' present size (matplotlib's own
+        when ``u`` holds no finite sample or is constant).
     """
-    from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator, SymmetricalLogLocator
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, SymmetricalLogLocator
 
     vals = np.asarray(u, dtype=float).ravel()
     vals = vals[np.isfinite(vals)]
@@ -213,20 +221,15 @@ def control_axis(ax, u: np.ndarray) -> list[float]:
         reach = max(abs(bottom), abs(upper))
         decades = [10.0 ** k for k in range(int(np.floor(np.log10(linthresh))) + 1,
                                             int(np.floor(np.log10(reach))) + 1)]
-        # 0 and the band's first ticks always; then its edges, the decades and the band's
-        # other ticks, each where its label keeps a tenth of the axis from the others.
-        def where(v: float) -> float:
-            return float(ax.yaxis.get_transform().transform(np.array([v]))[0])
-
-        gap = abs(where(upper) - where(bottom)) / 10.0
+        # 0 and the band's first ticks first; then its edges, the decades in the limits from
+        # the outermost of each sign in (how far u reaches) and the band's other ticks, each
+        # kept at draw time where its label keeps clear of those before it.
         near = min(v for v in band if v > 0)
-        ticks = [0.0, near, -near]
-        for v in [linthresh, -linthresh, *(s * d for d in decades for s in (1.0, -1.0)),
-                  *sorted(band, key=abs)]:
-            if (v not in ticks and bottom <= v <= upper
-                    and all(abs(where(v) - where(w)) >= gap for w in ticks)):
-                ticks.append(v)
-        ticks.sort()
+        pos = [d for d in reversed(decades) if d <= upper]
+        neg = [-d for d in reversed(decades) if -d >= bottom]
+        outer = [v for pair in zip_longest(pos, neg) for v in pair if v is not None]
+        ticks = list(dict.fromkeys([0.0, near, -near, linthresh, -linthresh, *outer,
+                                    *sorted(band, key=abs)]))
         step = near
         ax.yaxis.set_minor_locator(SymmetricalLogLocator(linthresh=linthresh, base=10.0,
                                                          subs=np.arange(2.0, 10.0)))
@@ -238,16 +241,18 @@ def control_axis(ax, u: np.ndarray) -> list[float]:
         step = ticks[1] - ticks[0]
         bottom, upper = ax.get_ylim()
         pad = 0.05 * (max(hi, step) - min(lo, -step))
-        ticks = [float(v) for v in step * np.arange(np.floor(min(lo, -step) / step) - 1,
-                                                    np.ceil(max(hi, step) / step) + 2)]
+        grid = step * np.arange(np.floor(min(lo, -step) / step) - 1,
+                                np.ceil(max(hi, step) / step) + 2)
+        # From 0 outwards: thinned at draw time, the ticks left stay evenly spaced.
+        ticks = sorted((float(v) for v in grid), key=abs)
     # A sign the trace takes gets its first tick inside the limits.
     if lo < 0.0 and not any(bottom <= v < 0.0 for v in ticks):
         bottom = -step - pad
     if hi > 0.0 and not any(0.0 < v <= upper for v in ticks):
         upper = step + pad
     ax.set_ylim(bottom, upper)
-    ax.yaxis.set_major_locator(FixedLocator(ticks))
-    return [v for v in ticks if bottom <= v <= upper]
+    ax.yaxis.set_major_locator(SpacedLocator(ticks, gap=CONTROL_LABEL_GAP))
+    return [float(v) for v in ax.yaxis.get_major_locator()()]
 
 
 def zoom_window(t: np.ndarray, sig: np.ndarray, band: float, *, factor: float = 20.0
