@@ -105,3 +105,29 @@ def test_the_reaching_ratio_legend_covers_no_bar(tmp_path, monkeypatch, ratios):
     sweep_figures.summary_figures({}, ratios, tmp_path)
     _assert_clear(figures["reaching_ratio.png"])
     plt.close(figures["reaching_ratio.png"])
+
+
+@pytest.mark.parametrize("ratios, line", [
+    (_ratios(), False),                                              # 12.5 .. 13.2
+    ([np.array([0.2, 0.3, 0.3, 0.35, 0.4]), np.array([0.25, 0.5])], False),
+    ([np.linspace(0.6, 0.95, 30), np.linspace(0.7, 1.05, 30)], True),  # around the bound
+])
+def test_the_bound_does_not_stretch_the_ratio_axis(tmp_path, monkeypatch, ratios, line):
+    # The bound's line at 1 widened the axis to 1 .. 13.2 for ratios of 12.5-13.2: the bars
+    # were squeezed into its last twentieth. Far from the data it is a note at the edge.
+    figures = _keep(monkeypatch, sweep_figures)
+    sweep_figures.summary_figures({}, ratios, tmp_path)
+    fig = figures["reaching_ratio.png"]
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    data = np.concatenate([r[np.isfinite(r)] for r in ratios])
+    lo, hi = ax.get_xlim()
+    span = data.max() - data.min()
+    assert lo <= data.min() and data.max() <= hi
+    assert hi - lo <= 1.2 * span or line, (lo, hi)       # the bins and matplotlib's margins
+    drawn = [ln for ln in ax.get_lines() if ln.get_label() == "bound"]
+    notes = [t.get_text() for t in ax.texts if "bound = 1" in t.get_text()]
+    assert (len(drawn), len(notes)) == ((1, 0) if line else (0, 1))
+    if line:
+        assert lo < 1.0 < hi
+    plt.close(fig)

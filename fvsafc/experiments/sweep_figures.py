@@ -19,6 +19,9 @@ __all__ = ["summary_figures", "cell_texts"]
 LABELLED_CELLS = 12
 #: Bins of the histogram of the reaching-time ratio, shared by all loops.
 RATIO_BINS = 50
+#: The bound's line at ratio 1 is drawn where it widens the histogram's range by at most this
+#: fraction of it on that side; farther, an arrow at the edge points to it.
+BOUND_REACH = 0.5
 
 
 def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> list[str]:
@@ -40,7 +43,7 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
     list of str
         The files written: ``heatmap_<metric>.png`` (``heatmap_<metric>_loop<i>.png`` per loop
         where the loops' units differ), ``reaching_ratio.png`` (one histogram per loop over
-        bins shared by all, its legend above the bars:
+        bins shared by all, the bound at 1 a line only near the bins, its legend above the bars:
         :func:`fvsafc.simulation.figure_layout.legend_clear_of_bars`) and the reaching
         figures. A heatmap cell whose mean is infinite (a settle time where some case never
         settles) reads "never", one without cases "no case", so that no cell is left blank
@@ -101,16 +104,34 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
         for i, f in enumerate(finite):
             if f.size:
                 counts.append(ax.hist(f, bins=edges, alpha=0.6, label=f"loop {i + 1}")[0])
-        ax.axvline(1.0, color="k", lw=1, ls="--", label="bound")
+        vlines = _bound_mark(ax, edges)
         ax.set_xlabel("time to stay in |s| <= band / exact reaching time from s(0)")
         ax.set_ylabel("cases")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))   # counts of cases
-        legend_clear_of_bars(ax, edges, counts, vlines=[1.0])
+        legend_clear_of_bars(ax, edges, counts, vlines=vlines)
         path = out_dir / "reaching_ratio.png"
         save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
         plt.close(fig)
         paths.append(str(path))
     return paths + reaching_figures(summary, out_dir)
+
+
+def _bound_mark(ax, edges: np.ndarray) -> list[float]:
+    """The bound at ratio 1 on the histogram over ``edges``: its line where it lies within or
+    near the bins, else a note "bound = 1" above the axes on the side where it lies, so
+    that it does not stretch the x axis and squeeze the bars (ratios of 12.5-13.2 were
+    drawn over 1-13). Returns where lines cross the axes (for the legend to keep off)."""
+    lo, hi = float(edges[0]), float(edges[-1])
+    reach = BOUND_REACH * (hi - lo)
+    if lo - reach <= 1.0 <= hi + reach:
+        ax.axvline(1.0, color="k", lw=1, ls="--", label="bound")
+        return [1.0]
+    right = 1.0 > hi
+    ax.annotate("bound = 1 \N{RIGHTWARDS ARROW}" if right else "\N{LEFTWARDS ARROW} bound = 1",
+                (1.0 if right else 0.0, 1.0), xycoords="axes fraction", xytext=(0, 3),
+                textcoords="offset points", ha="right" if right else "left", va="bottom",
+                fontsize=8)
+    return []
 
 
 def cell_texts(data: np.ndarray, diverged: list | None = None,
