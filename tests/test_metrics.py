@@ -299,8 +299,27 @@ def test_shape_and_value_errors():
     e, edot, s, u = _run()
     with pytest.raises(ValueError, match="same shape"):
         compute_metrics(T, e, edot[:, 0], s, u, eps=u)
-    with pytest.raises(ValueError, match="band must be a scalar"):
-        compute_metrics(T, e, edot, s, u, eps=u, band=[1e-2, 1e-2])
+    with pytest.raises(ValueError, match="one value per loop"):
+        compute_metrics(T, e, edot, s, u, eps=u, band=[1e-2, 1e-2, 1e-2])
+
+
+def test_a_band_per_loop_is_each_loop_s_own():
+    """Loop 2's settle and entry times against its own band, loop 1's unchanged; the metrics
+    keep the bands as given and read them back from JSON."""
+    e, edot, s, u = _run()
+    shared = compute_metrics(T, e, edot, s, u, eps=u, band=1e-2)
+    wide = compute_metrics(T, e, edot, s, u, eps=u, band=[1e-2, 0.1])
+    assert wide.band == (1e-2, 0.1) and shared.band == 1e-2
+    for key in ("e", "edot", "s"):
+        assert wide.settle_time[key][0] == shared.settle_time[key][0]
+        assert wide.settle_time[key][1] == float(band_settle_time(T, getattr(
+            SimpleNamespace(e=e, edot=edot, s=s), key)[:, 1], 0.1))
+        assert wide.settle_time[key][1] < shared.settle_time[key][1]
+        assert wide.first_entry[key][1] <= shared.first_entry[key][1]
+    # The reaching layer defaults to the band, loop by loop.
+    assert wide.delta == (1e-2, 0.1)
+    assert Metrics.from_dict(json.loads(json.dumps(wide.as_dict()))) == wide
+    assert Metrics.from_dict(json.loads(json.dumps(shared.as_dict()))) == shared
 
 
 def test_traced_run_metrics_on_a_checked_grid_are_those_of_the_checked_call(monkeypatch):

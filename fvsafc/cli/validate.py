@@ -149,6 +149,7 @@ def render(d: dict) -> str:
         One block per part, the expressions one line each.
     """
     from fvsafc.cli._rules import cost_line
+    from fvsafc.common.formatting import band_text
     from fvsafc.model.plant import CoefficientVariation, DisturbanceNoise
     from fvsafc.simulation.budget import duration
 
@@ -183,7 +184,7 @@ def render(d: dict) -> str:
                  f"width {c['width']:g}")
     lines.append("  " + cost_line(c["rules"], seconds=False))
     lines.append(f"run: {s['t_final']:g} s at dt = {s['dt']:g} s ({r['control_periods']} control "
-                 f"periods, {s['substeps']} RK4 step(s) each), band {s['band']:g}, seed "
+                 f"periods, {s['substeps']} RK4 step(s) each), band {band_text(s['band'])}, seed "
                  f"{s['seed']}, weights seed {s['weights_seed']}; expected "
                  f"~{r['expected_seconds']:.2g} s (at most ~{r['estimated_seconds']:.2g} s) and "
                  f"{r['estimated_memory_bytes'] / 1e6:.3g} MB per traced run"

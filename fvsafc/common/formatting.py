@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["fmt", "grouped", "unit_of", "in_unit", "loop_units", "shared_unit"]
+__all__ = ["fmt", "band_text", "grouped", "unit_of", "in_unit", "loop_units", "shared_unit"]
 
 
 def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
@@ -40,6 +40,23 @@ def fmt(x, digits: int = 4, *, inf: str = "never", none: str = "never") -> str:
         if math.isinf(x):
             return inf if x > 0 else "-inf"
     return f"{x:.{digits}g}"
+
+
+def band_text(band) -> str:
+    """A settle band as given: ``0.005``, or ``[0.005, 0.01]`` for one per loop.
+
+    Parameters
+    ----------
+    band : float or sequence of float
+        Shared, or one per loop.
+
+    Returns
+    -------
+    str
+    """
+    if isinstance(band, (int, float)):
+        return f"{float(band):g}"
+    return "[" + ", ".join(f"{float(b):g}" for b in band) + "]"
 
 
 def grouped(unit: str) -> str:

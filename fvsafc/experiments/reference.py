@@ -163,8 +163,10 @@ KEY_DOCS: tuple[KeyDoc, ...] = (
            "is held between samples.", low=0.0, strict=True),
     KeyDoc("simulation", "substeps", "integer", ">= 1", _S["substeps"],
            "RK4 steps per control period.", low=1),
-    KeyDoc("simulation", "band", "number", "> 0", _S["band"],
-           "Band of the settle times (Table 1: 5e-3).", low=0.0, strict=True),
+    KeyDoc("simulation", "band", "number or array of numbers", "> 0; one for every loop, or "
+           "one per loop", _S["band"], "Band of the settle and entry times (Table 1: 5e-3), "
+           "in each loop's unit: `[0.005, 0.01]` for a cart in m and an arm in rad.", low=0.0,
+           strict=True),
     KeyDoc("simulation", "seed", "integer", "[0, 2^63)", _S["seed"],
            "Scenario seed (coefficient variation, disturbance noise).", low=0),
     KeyDoc("simulation", "weights_seed", "integer", "[0, 2^63)", Said("simulation.seed"),

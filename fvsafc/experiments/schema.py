@@ -171,7 +171,7 @@ def parse_experiment(text: str, file: str = "<experiment>") -> Experiment:
     config["controller"] = _parse_controller(ck, ck.table(raw.get("controller", {}),
                                                           "controller"), config["plant"])
     config["simulation"] = _parse_simulation(ck, ck.table(raw.get("simulation", {}),
-                                                          "simulation"))
+                                                          "simulation"), built.n_loops)
     _check_variation(ck, built, config["simulation"])
     # Build once: out-of-range gains and bad expressions fail here, before any sweep runs.
     build_checked(ck, config, "")
@@ -441,7 +441,18 @@ def _check_variation(ck: _Checker, plant, sim: dict) -> None:
         raise ck.fail("plant.variation.order", problem)
 
 
-def _parse_simulation(ck: _Checker, t: dict) -> dict:
+def _band(ck: _Checker, value, n_loops: int) -> float | list[float]:
+    # One band for every loop, or one per loop (each in its loop's unit).
+    if not isinstance(value, list):
+        return ck.number(value, "simulation.band", low=0.0, strict_low=True)
+    if len(value) != n_loops:
+        raise ck.fail("simulation.band", f"must be a number or one per loop ({n_loops}), got "
+                                         f"{len(value)} entries")
+    return [ck.number(v, f"simulation.band[{i}]", low=0.0, strict_low=True)
+            for i, v in enumerate(value)]
+
+
+def _parse_simulation(ck: _Checker, t: dict, n_loops: int) -> dict:
     ck.keys(t, "simulation")
     d = SIMULATION_DEFAULTS
     out = {
@@ -449,8 +460,7 @@ def _parse_simulation(ck: _Checker, t: dict) -> dict:
                              strict_low=True),
         "dt": ck.number(t.get("dt", d["dt"]), "simulation.dt", low=0.0, strict_low=True),
         "substeps": ck.integer(t.get("substeps", d["substeps"]), "simulation.substeps", low=1),
-        "band": ck.number(t.get("band", d["band"]), "simulation.band", low=0.0,
-                          strict_low=True),
+        "band": _band(ck, t.get("band", d["band"]), n_loops),
         "seed": ck.seed(t.get("seed", d["seed"]), "simulation.seed"),
         "divergence_bound": ck.number(t.get("divergence_bound", d["divergence_bound"]),
                                       "simulation.divergence_bound", low=0.0, strict_low=True),

@@ -121,7 +121,7 @@ def check_schema(meta: dict, path: str | Path) -> None:
 
 
 #: The ``meta`` entries a sweep of this schema writes as JSON, and what each decodes to.
-META_JSON = {"columns": list, "band": (int, float), "t_final": (int, float), "file": str,
+META_JSON = {"columns": list, "band": (int, float, list), "t_final": (int, float), "file": str,
              "cases": dict, "code": str, "units": dict}
 
 
@@ -164,10 +164,19 @@ def check_meta(meta: dict, path: str | Path) -> None:
             raise refuse(key) from None
         if not isinstance(value, kind) or isinstance(value, bool):
             raise refuse(key)
-        if key in ("band", "t_final") and not math.isfinite(value):
+        if key == "band" and not _bands_written(value):
+            raise refuse(key)
+        if key == "t_final" and not math.isfinite(value):
             raise refuse(key)
         if key == "units" and not _units_written(value):
             raise refuse(key)
+
+
+def _bands_written(band) -> bool:
+    """``band`` as a sweep writes ``simulation.band``: a number > 0, or one per loop."""
+    values = band if isinstance(band, list) else [band]
+    return bool(values) and all(isinstance(b, (int, float)) and not isinstance(b, bool)
+                                and math.isfinite(b) and b > 0 for b in values)
 
 
 def _units_written(units: dict) -> bool:

@@ -401,7 +401,8 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
         rms = _column(ok, "rms", i)
         settle_s, bound = _column(ok, "settle_s", i), _column(ok, "reach_bound", i)
         delta = _column(ok, "delta", i)
-        band = float(json.loads(meta.get("band", "0.005")))
+        band = json.loads(meta.get("band", "0.005"))
+        band = float(band[i] if isinstance(band, list) else band)   # one per loop, or shared
         entry = {"loop": i + 1, "rms_mean": float(np.mean(rms)), "rms_min": float(np.min(rms)),
                  "rms_max": float(np.max(rms)),
                  "max_abs_u_max": float(np.max(_column(ok, "max_abs_u", i))),

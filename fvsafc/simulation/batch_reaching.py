@@ -32,7 +32,14 @@ from fvsafc.simulation.compiled import plant_module
 from fvsafc.simulation.delay_history import history_buffers
 from fvsafc.simulation.reaching import loop_law, reaching_report
 from fvsafc.simulation.result import STATUS_OK, loop_failure
-from fvsafc.simulation.setup import check_run_options, control_grid, loop_arrays, run_tables
+from fvsafc.simulation.setup import (
+    check_run_options,
+    checked_band,
+    control_grid,
+    loop_arrays,
+    loop_bands,
+    run_tables,
+)
 from fvsafc.simulation.traced_run import traced_run
 
 __all__ = ["CaseReaching", "batch_reaching"]
@@ -64,7 +71,7 @@ def batch_reaching(
     dt: float = 1e-3,
     substeps: int = 1,
     seed: int = 0,
-    band: float = 5e-3,
+    band: float | Sequence[float] = 5e-3,
     divergence_bound: float = 1e6,
 ) -> list[CaseReaching]:
     """Reaching report (N-time (22), self-consistent layer (33)-(37)) of each of B cases.
@@ -104,6 +111,7 @@ def batch_reaching(
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     n_loops, n_rules = plant.n_loops, arr["n_rules"]
+    bands = loop_bands(checked_band(band, n_loops), n_loops)
     x0 = np.asarray(x0, dtype=float)
     weights = np.asarray(weights, dtype=float)
     if x0.ndim != 2 or x0.shape[1] != plant.n_states:
@@ -124,7 +132,7 @@ def batch_reaching(
     out = []
     for b in range(x0.shape[0]):
         xs, dr, dl, x = history_buffers("constant", x0[b], h, n_hist, n_nodes)
-        run = traced_run(mod, arr, tables, x.copy(), xs, dr, dl, weights[b].copy(), band=band,
+        run = traced_run(mod, arr, tables, x.copy(), xs, dr, dl, weights[b].copy(), band=bands,
                          divergence_bound=divergence_bound)
         code, tr, fail, fail_value = run.code, run.traces, run.fail, run.fail_value
         error = loop_failure(code, fail, fail_value, dt=dt, bound=divergence_bound,
@@ -133,6 +141,6 @@ def batch_reaching(
             out.append(CaseReaching(error.status, None))
             continue
         out.append(CaseReaching(STATUS_OK, reaching_report(
-            laws, times, tr["s"], tr["e"], tr["ed"], tr["eps"], floor=float(band),
+            laws, times, tr["s"], tr["e"], tr["ed"], tr["eps"], floor=bands,
             tail_start=0.5 * float(t_final))))
     return out

@@ -58,7 +58,7 @@ __all__ = ["rms", "band_settle_time", "first_entry_time", "empirical_reaching_ti
            "traced_run_metrics", "DEFAULT_BAND", "metric_unit"]
 
 
-def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
+def reaching_layer(controllers: Sequence, d_tail, band) -> np.ndarray:
     """Boundary layer of each loop's reaching time (``delta`` of :func:`empirical_reaching_time`).
 
     For a two-power reaching law the layer (33)-(34) with ``D = d_tail`` (the late sup of
@@ -71,8 +71,8 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
         One per loop (their ``reaching`` and ``reaching_params``).
     d_tail : array_like, shape (..., n_loops)
         Late sup of ``|eps|`` per loop (any leading case axes).
-    band : float
-        The settle band.
+    band : float or array_like, shape (n_loops,)
+        The settle band, shared or one per loop.
 
     Returns
     -------
@@ -81,8 +81,10 @@ def reaching_layer(controllers: Sequence, d_tail, band: float) -> np.ndarray:
     from fvsafc.theory.bounds import boundary_layer_delta
 
     d = np.asarray(d_tail, dtype=float)
-    out = np.full(d.shape, float(band))
+    bands = np.broadcast_to(np.asarray(band, dtype=float), (len(controllers),))
+    out = np.array(np.broadcast_to(bands, d.shape))
     for i, c in enumerate(controllers):
+        band = float(bands[i])
         if c.reaching == "two_power":
             k1, k2, w1, w2 = c.reaching_params
             if d.ndim == 1:
@@ -172,7 +174,7 @@ class _Traces:
     s: np.ndarray
     u: np.ndarray
     eps: np.ndarray
-    band: float
+    band: np.ndarray
     delta: np.ndarray
     tail_start: float
     t_end: float
@@ -411,12 +413,12 @@ class Metrics:
     ----------
     values : mapping
         Metric name -> tuple of float, one per loop; inf = never (settled, entered, reached).
-    band : float
-        Band half-width used for the settle and entry times.
+    band : float or tuple of float
+        Band half-width used for the settle and entry times: shared, or one per loop.
     """
 
     values: Mapping[str, tuple[float, ...]]
-    band: float
+    band: float | tuple[float, ...]
 
     def __post_init__(self):
         if tuple(self.values) != METRIC_NAMES:
@@ -436,7 +438,8 @@ class Metrics:
         Returns
         -------
         dict
-            ``inf`` ("never") becomes ``None``; ``band`` is a float.
+            ``inf`` ("never") becomes ``None``; ``band`` is a float, or a list of one per
+            loop.
         """
         out: dict = {}
         for spec in METRICS:
@@ -445,7 +448,7 @@ class Metrics:
             for k in path:
                 node = node.setdefault(k, {})
             node[last] = _to_json(self.values[spec.name])
-        out["band"] = self.band
+        out["band"] = self.band if isinstance(self.band, float) else list(self.band)
         return out
 
     @classmethod
@@ -467,7 +470,9 @@ class Metrics:
             for k in spec.key:
                 node = node[k]
             values[spec.name] = _from_json(node)
-        return cls(values=values, band=float(data["band"]))
+        band = data["band"]
+        return cls(values=values, band=float(band) if np.ndim(band) == 0
+                   else tuple(float(b) for b in band))
 
 
 def compute_metrics(t, e, edot, s, u, *, eps, band=DEFAULT_BAND, delta=None, tail_start=None,
@@ -483,8 +488,8 @@ def compute_metrics(t, e, edot, s, u, *, eps, band=DEFAULT_BAND, delta=None, tai
         shape.
     eps : array_like, same shape
         Approximation error (9) seen by the adaptive law (14).
-    band : float
-        Half-width of the settling band (Table 1 uses 5e-3).
+    band : float or array_like, shape (n_loops,)
+        Half-width of the settling band (Table 1 uses 5e-3), shared or one per loop.
     delta : float or array_like, shape (n_loops,), optional
         Layer for the reaching time of s (:func:`reaching_layer`); defaults to ``band`` (the
         paper's "|s| <= 5e-3").
@@ -505,14 +510,13 @@ def compute_metrics(t, e, edot, s, u, *, eps, band=DEFAULT_BAND, delta=None, tai
     if len(set(shapes.values())) != 1:
         raise ValueError(f"e, edot, s, u and eps must have the same shape, got {shapes}")
     n_loops = signals["e"].shape[1]
-    if np.ndim(band) != 0:
-        raise ValueError(f"band must be a scalar, got shape {np.shape(band)}")
-    b = float(as_band("band", band, 1)[0])
-    layer = as_band("delta", band if delta is None else delta, n_loops)
+    b = as_band("band", band, n_loops)
+    layer = as_band("delta", b if delta is None else delta, n_loops)
     end = hold_end(t, t_end)
     ctx = _Traces(t=t, band=b, delta=layer, t_end=end,
                   tail_start=0.5 * end if tail_start is None else float(tail_start), **signals)
-    return Metrics(values={m.name: _floats(m.from_traces(ctx)) for m in METRICS}, band=b)
+    given = float(b[0]) if np.ndim(band) == 0 else tuple(b.tolist())
+    return Metrics(values={m.name: _floats(m.from_traces(ctx)) for m in METRICS}, band=given)
 
 
 def metrics_from_streams(met: np.ndarray, times: np.ndarray, dt: float, delta: np.ndarray,
@@ -550,7 +554,7 @@ def metrics_from_streams(met: np.ndarray, times: np.ndarray, dt: float, delta: n
 
 
 def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
-                       delta: np.ndarray, band: float, *, t_checked: bool = False) -> Metrics:
+                       delta: np.ndarray, band, *, t_checked: bool = False) -> Metrics:
     """The metrics of one traced run of the compiled loop, as a batch gives them for its case.
 
     Every metric but the reaching time comes from the run's accumulators, evaluated by
@@ -573,8 +577,9 @@ def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
         Control period.
     delta : ndarray, shape (n_loops,)
         Layer of the reaching time (:func:`reaching_layer`).
-    band : float
-        The band the streams were accumulated with.
+    band : float or tuple of float
+        The band the streams were accumulated with (as
+        :func:`~fvsafc.simulation.setup.checked_band` gives it).
     t_checked : bool
         ``t`` is the float grid of :func:`fvsafc.simulation.setup.run_tables` (finite and
         increasing by construction), not checked again.
@@ -589,4 +594,4 @@ def traced_run_metrics(met: np.ndarray, t: np.ndarray, s: np.ndarray, dt: float,
     values["reach_time"] = np.atleast_1d(reach)[None]
     # Float arrays both: tolist gives the floats of _floats without a call per value.
     return Metrics(values={m.name: tuple(values[m.name][0].tolist()) for m in METRICS},
-                   band=float(band))
+                   band=float(band) if np.ndim(band) == 0 else tuple(map(float, band)))

@@ -17,13 +17,14 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fvsafc.common.checks import positive_number, sequence
+from fvsafc.common.checks import sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.common.formatting import in_unit
 from fvsafc.simulation.export import output_units
 from fvsafc.simulation.figure_layout import SpacedLocator, legend_clear_of_insets
 from fvsafc.simulation.reaching import surface_per_s
+from fvsafc.simulation.setup import checked_band, loop_bands
 from fvsafc.simulation.signals import DEFAULT_BAND
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
@@ -341,34 +342,34 @@ def quiet_corners(ax, *series: tuple[np.ndarray, np.ndarray]) -> list[str]:
     return sorted(corners, key=corners.get)   # stable: ties keep the order above
 
 
-def run_band(result, band: float | None = None) -> float:
-    """The band to draw on a run's panels: ``band`` if given, else the run's own.
+def run_band(result, band=None) -> np.ndarray:
+    """The band of each loop to draw on a run's panels: ``band`` if given, else the run's own.
 
     Parameters
     ----------
     result : SimResult
         The run; its ``metrics.band`` is the settle band its metrics were computed with
-        (``simulation.band`` of an experiment file).
-    band : float, optional
-        An explicit band.
+        (``simulation.band`` of an experiment file), shared or one per loop.
+    band : float or sequence of float, optional
+        An explicit band, shared or one per loop.
 
     Returns
     -------
-    float
+    ndarray, shape (n_loops,)
         ``band``, else the run's band, else Table 1's 5e-3 (a result without metrics).
 
     Raises
     ------
     ParameterError
-        For a ``band`` that is not a finite number > 0.
+        For a ``band`` that is not a finite number > 0, or not one per loop.
     """
-    if band is not None:
-        return positive_number("band", band)
-    own = getattr(getattr(result, "metrics", None), "band", None)
-    return float(own) if own is not None else DEFAULT_BAND
+    n = result.e.shape[1]
+    if band is None:
+        band = getattr(getattr(result, "metrics", None), "band", None)
+    return loop_bands(DEFAULT_BAND if band is None else checked_band(band, n), n)
 
 
-def run_figure(result, panel: str = "tracking", *, band: float | None = None,
+def run_figure(result, panel: str = "tracking", *, band: float | Sequence[float] | None = None,
                loop_names: Sequence[str] | None = None, unit: str | None = None):
     """One panel of a :class:`~fvsafc.simulation.result.SimResult` as a matplotlib Figure.
 
@@ -380,9 +381,10 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         One of :data:`PANELS`: tracking (``x_i`` against ``xd_i``), error (``e_i``, ``e_i'``
         with an inset on the settled tail), surface (2) and control (the law run, e.g.
         (15): :func:`control_law_label`; axis by :func:`control_axis`).
-    band : float, optional
-        Band drawn on the error and surface panels; by default the run's own settle band
-        (:func:`run_band`), the one its settle times were measured against.
+    band : float or sequence of float, optional
+        Band drawn on the error and surface panels (shared, or one per loop); by default the
+        run's own settle band (:func:`run_band`), the one its settle times were measured
+        against.
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
     unit : str, optional
@@ -402,7 +404,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
     """
     if panel not in PANELS:
         raise ParameterError(f"panel must be one of {', '.join(PANELS)}, got {panel!r}")
-    band = run_band(result, band)
+    bands = run_band(result, band)
     n = result.e.shape[1]
     if loop_names is None:
         names = [f"loop {i + 1}" for i in range(n)]
@@ -432,6 +434,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
         fig, axes = plt.subplots(n, 2, figsize=(10, 2.6 * n), sharex=True, squeeze=False,
                                  layout="constrained")
         for i in range(n):
+            band = float(bands[i])
             panels = ((result.e, "e", 0), (result.edot, "e'", 1))
             for j, (sig, lab, per_s) in enumerate(panels):
                 ax = axes[i, j]
@@ -465,6 +468,7 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
     if panel == "surface":
         fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
         for i, ax in enumerate(axes[:, 0]):
+            band = float(bands[i])
             ax.plot(t, result.s[:, i], lw=1.0, label=f"$s_{i + 1}$")
             ax.axhspan(-band, band, color="tab:green", alpha=0.25, label=f"|s| <= {band:g}")
             delta = None if result.delta is None else result.delta[i]
@@ -500,7 +504,8 @@ def run_figure(result, panel: str = "tracking", *, band: float | None = None,
     return fig
 
 
-def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: float | None = None,
+def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "",
+             band: float | Sequence[float] | None = None,
              loop_names: Sequence[str] | None = None, unit: str | None = None,
              fmt: str = "png") -> list[Path]:
     """Write the four panels of a :class:`~fvsafc.simulation.result.SimResult` as files.
@@ -513,8 +518,9 @@ def plot_run(result, out_dir: str | os.PathLike, *, prefix: str = "", band: floa
         Folder of the figures (created).
     prefix : str
         Prefix of the file names.
-    band : float, optional
-        Band drawn on the error and surface panels; by default the run's own (:func:`run_band`).
+    band : float or sequence of float, optional
+        Band drawn on the error and surface panels, shared or one per loop; by default the
+        run's own (:func:`run_band`).
     loop_names : sequence of str, optional
         Panel labels (default ``loop 1``, ...).
     unit : str, optional

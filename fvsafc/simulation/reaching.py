@@ -458,7 +458,8 @@ def reaching_report(laws: Sequence[LoopLaw], t, s, e, edot, eps, **kw) -> list[d
     s, e, edot, eps : array_like, shape (n, n_loops)
         Traces of the run.
     **kw
-        Passed to :func:`loop_reaching`.
+        Passed to :func:`loop_reaching`; a ``floor`` may be one per loop (a run's settle
+        bands).
 
     Returns
     -------
@@ -466,6 +467,7 @@ def reaching_report(laws: Sequence[LoopLaw], t, s, e, edot, eps, **kw) -> list[d
         One per loop, with ``loop`` (1-based).
     """
     s, e, edot, eps = (np.asarray(v, dtype=float) for v in (s, e, edot, eps))
+    floors = np.broadcast_to(np.asarray(kw.pop("floor", 0.0), dtype=float), (len(laws),))
     return [{"loop": i + 1, **loop_reaching(law, t, s[:, i], e[:, i], edot[:, i], -eps[:, i],
-                                            **kw)}
+                                            floor=float(floors[i]), **kw)}
             for i, law in enumerate(laws)]

@@ -19,6 +19,7 @@ status                        exception               the loop stopped because
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -420,7 +421,7 @@ class SimResult:
 
         return save_result(self, path, unit=unit, harness=harness)
 
-    def plot(self, panel: str = "tracking", *, band: float | None = None,
+    def plot(self, panel: str = "tracking", *, band: float | Sequence[float] | None = None,
              loop_names=None, unit: str | None = None):
         """One figure of the run, without writing a file (Jupyter shows it inline).
 
@@ -428,8 +429,9 @@ class SimResult:
         ----------
         panel : {"tracking", "error", "surface", "control"}
             The figure of :func:`fvsafc.simulation.plots.plot_run`.
-        band : float, optional
-            Band drawn on the error and surface panels; by default the run's own settle band
+        band : float or sequence of float, optional
+            Band drawn on the error and surface panels (shared, or one per loop); by default
+            the run's own settle band
             (:func:`fvsafc.simulation.plots.run_band`).
         loop_names : sequence of str, optional
             Panel labels (default ``loop 1``, ...).
@@ -464,8 +466,8 @@ class BatchResult:
         As :attr:`SimResult.message`, per case.
     fail_step : ndarray of int, shape (B,)
         Control step at which the loop stopped, -1 if it did not.
-    band : float
-        Band of the settle and entry times.
+    band : float or tuple of float
+        Band of the settle and entry times, shared or one per loop.
     wall_time_s : float
         Time in the compiled loops.
     """
@@ -474,7 +476,7 @@ class BatchResult:
     status: np.ndarray
     message: np.ndarray
     fail_step: np.ndarray
-    band: float
+    band: float | tuple[float, ...]
     wall_time_s: float
 
     @property

@@ -69,9 +69,11 @@ from fvsafc.simulation.result import (
 from fvsafc.simulation.setup import (
     check_run_options,
     check_seed,
+    checked_band,
     checked_weights,
     control_grid,
     loop_arrays,
+    loop_bands,
     random_streams,
     run_tables,
 )
@@ -212,10 +214,12 @@ def _loading_message(mod, plant: Plant) -> str:
             "seconds to a minute, once for every plant, then cached)")
 
 
-def _as_python(t_final, dt, substeps, band, divergence_bound):
-    """The checked run options as Python floats and int: the compiled loop is specialised on
-    its argument types, so a numpy float32 (or int64 band) would compile it once more."""
-    return float(t_final), float(dt), int(substeps), float(band), float(divergence_bound)
+def _as_python(t_final, dt, substeps, band, divergence_bound, n_loops: int):
+    """The checked run options as Python floats and int (the band as given, a float or one
+    per loop: :func:`~fvsafc.simulation.setup.checked_band`): the compiled loop is specialised
+    on its argument types, so a numpy float32 would compile it once more."""
+    return (float(t_final), float(dt), int(substeps), checked_band(band, n_loops),
+            float(divergence_bound))
 
 
 def _batch_states(x0, n_x: int) -> np.ndarray:
@@ -250,7 +254,7 @@ def simulate(
     seed: int = 0,
     history: str | Callable[[np.ndarray], np.ndarray] = "constant",
     weights: np.ndarray | None = None,
-    band: float = 5e-3,
+    band: float | Sequence[float] = 5e-3,
     divergence_bound: float = 1e6,
     throw: bool = False,
     weights_seed: int | None = None,
@@ -278,8 +282,9 @@ def simulate(
         must end at the plant's ``x0`` (``history(0) == x0``).
     weights : ndarray (n_loops, 2, N), optional
         Initial weights ``[v1; v2]`` per loop instead of the seeded U[0, 1] draw.
-    band : float
-        Band of the settle times (Table 1 uses 5e-3).
+    band : float or sequence of float
+        Band of the settle times (Table 1 uses 5e-3): one for every loop, or one per loop in
+        each loop's own unit.
     divergence_bound : float
         |x| above this stops the run with the status ``"diverged"``.
     throw : bool
@@ -313,7 +318,8 @@ def simulate(
     throw = boolean("throw", throw)
     n_steps, h = control_grid(t_final, dt, substeps)
     t_final, dt, substeps, band, divergence_bound = _as_python(t_final, dt, substeps, band,
-                                                               divergence_bound)
+                                                               divergence_bound, plant.n_loops)
+    bands = loop_bands(band, plant.n_loops)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     check_run_size(plant, n_steps, dt, substeps, arr["n_rules"], traced=True)
@@ -336,8 +342,8 @@ def simulate(
         # with a zero-step run on copies (same types, nothing computed).
         with activity(_loading_message(mod, plant)):
             traced_run(mod, arr, tables._replace(n_steps=0), x.copy(), xs.copy(), dr.copy(),
-                       dl.copy(), v.copy(), band=band, divergence_bound=divergence_bound)
-    run = traced_run(mod, arr, tables, x, xs, dr, dl, v, band=band,
+                       dl.copy(), v.copy(), band=bands, divergence_bound=divergence_bound)
+    run = traced_run(mod, arr, tables, x, xs, dr, dl, v, band=bands,
                      divergence_bound=divergence_bound)
     code, tr, tr_x, fail, fail_value, wall = (run.code, run.traces, run.x_trace, run.fail,
                                               run.fail_value, run.wall_time_s)
@@ -381,7 +387,7 @@ def simulate_batch(
     dt: float = 1e-3,
     substeps: int = 1,
     seed: int = 0,
-    band: float = 5e-3,
+    band: float | Sequence[float] = 5e-3,
     divergence_bound: float = 1e6,
 ) -> BatchResult:
     """Run B cases that differ in initial state and initial weights, in parallel, metrics only.
@@ -420,7 +426,8 @@ def simulate_batch(
     check_run_options(plant, band, divergence_bound, seed)
     n_steps, h = control_grid(t_final, dt, substeps)
     t_final, dt, substeps, band, divergence_bound = _as_python(t_final, dt, substeps, band,
-                                                               divergence_bound)
+                                                               divergence_bound, plant.n_loops)
+    bands = loop_bands(band, plant.n_loops)
     arr = loop_arrays(plant, controllers)   # of the plant as given: its delay-free loops
     plant = plant.sampled_data_form(h)   # tau = 0: an ordinary sampled-data loop
     x0 = _batch_states(x0, plant.n_states)
@@ -448,7 +455,7 @@ def simulate_batch(
         n_rec = np.full((b, n_loops), 0 if n_records else -1, np.int64)
         def case(c: int) -> None:
             run_case(mod, tb, arr, X0[c], V0[c], int(n_run[c]), layer[c], stop_in_layer,
-                     met[c], fail[c], fail_value[c], rec_s[c], rec_k[c], n_rec[c], band=band,
+                     met[c], fail[c], fail_value[c], rec_s[c], rec_k[c], n_rec[c], band=bands,
                      divergence_bound=divergence_bound)
 
         start = time.perf_counter()
@@ -518,4 +525,4 @@ def simulate_batch(
         status=np.array([STATUS_OK if e is None else e.status for e in errors], dtype=str),
         message=np.array([ok_message(t_final) if e is None else str(e) for e in errors],
                          dtype=str),
-        fail_step=np.where(failed, fail[:, 1], -1), band=float(band), wall_time_s=wall)
+        fail_step=np.where(failed, fail[:, 1], -1), band=band, wall_time_s=wall)

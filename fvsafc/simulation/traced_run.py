@@ -63,7 +63,7 @@ _trace_buffer = np.empty
 
 
 def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
-               dr: np.ndarray, dl: np.ndarray, v: np.ndarray, *, band: float,
+               dr: np.ndarray, dl: np.ndarray, v: np.ndarray, *, band: np.ndarray,
                divergence_bound: float) -> TracedRun:
     """Run the compiled loop once with its traces stored.
 
@@ -82,8 +82,9 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
         history_buffers`); the run's nodes are written.
     v : ndarray (n_loops, 2, N)
         Initial weights, updated in place.
-    band : float
-        Band of the settle and entry streams (also the ``first_in_layer`` threshold).
+    band : ndarray (n_loops,)
+        Band of each loop's settle and entry streams (also its ``first_in_layer``
+        threshold; :func:`fvsafc.simulation.setup.loop_bands`).
     divergence_bound : float
         Bound on |x| beyond which the run stops as diverged.
 
@@ -103,8 +104,7 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
         tables.tautab, tables.dtab, tables.ptab, tables.p_stride, tables.dntab, tables.dn_stride,
         arr["law_id"], arr["surf_p"], arr["reach_p"], arr["adapt_kind"], arr["adapt_p"],
         arr["eps_kind"], arr["tf"], arr["f_idx"], arr["g_idx"], arr["f_src"], arr["g_src"],
-        arr["g_now"], arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band,
-        np.full(n_loops, float(band)),
+        arr["g_now"], arr["cf"], arr["wf"], arr["cg"], arr["wg"], v, band, band.copy(),
         divergence_bound, tables.tail_step, True, False, x_trace,
         *(traces[name] for name in TRACES), met, fail, fail_value,
         # No record lows: the traces give every first entry.
@@ -116,7 +116,7 @@ def traced_run(mod, arr: dict, tables: RunTables, x: np.ndarray, xs: np.ndarray,
 def run_case(mod, tables: RunTables, arr: dict, x0: np.ndarray, v0: np.ndarray, n_steps: int,
              layer: np.ndarray, stop_in_layer: bool, met: np.ndarray, fail: np.ndarray,
              fail_value: np.ndarray, rec_s: np.ndarray, rec_k: np.ndarray, n_rec: np.ndarray, *,
-             band: float, divergence_bound: float) -> None:
+             band: np.ndarray, divergence_bound: float) -> None:
     """One case of a batch: the compiled loop without traces, constant history, metrics only.
 
     The same compiled ``run`` as :func:`traced_run` (one compilation serves both), called
@@ -142,7 +142,9 @@ def run_case(mod, tables: RunTables, arr: dict, x0: np.ndarray, v0: np.ndarray, 
         Stop once every loop is inside its layer.
     met, fail, fail_value, rec_s, rec_k, n_rec : ndarray
         The case's accumulators and records, written in place (``run`` of the loop template).
-    band, divergence_bound : float
+    band : ndarray (n_loops,)
+        As in :func:`traced_run`.
+    divergence_bound : float
         As in :func:`traced_run`.
 
     Returns

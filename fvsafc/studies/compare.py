@@ -32,12 +32,13 @@ import numpy as np
 from fvsafc.common.checks import boolean, positive_number, sequence
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
-from fvsafc.common.formatting import in_unit, loop_units
+from fvsafc.common.formatting import band_text, in_unit, loop_units
 from fvsafc.control.registry import CONTROLLER_NAMES, CONTROLLERS, per_loop_gains
 from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
+from fvsafc.simulation.setup import loop_bands
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.compare_result import (
     METRIC_KEYS,
@@ -310,7 +311,7 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
         if not runs:
             continue
         n = next(iter(runs.values())).e.shape[1]
-        band = next(iter(runs.values())).metrics.band
+        bands = loop_bands(next(iter(runs.values())).metrics.band, n)
         views = [("" if sc == "symlog" else "-linear", result.t_final, sc) for sc in yscales]
         if zoom is not None:
             views.append(("-zoom", min(zoom, result.t_final), yscales[0]))
@@ -323,7 +324,7 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
                 for i in range(n):
                     ax_e, ax_u = axes[r, 2 * i], axes[r, 2 * i + 1]
                     ax_e.plot(res.t[keep], res.e[keep, i], color=colours[name], lw=0.8)
-                    ax_e.axhspan(-band, band, color="0.8", alpha=0.6, zorder=0)
+                    ax_e.axhspan(-bands[i], bands[i], color="0.8", alpha=0.6, zorder=0)
                     ax_u.plot(res.t[keep], res.u[keep, i], color=colours[name], lw=0.6)
                     for ax in (ax_e, ax_u):
                         ax.grid(True, which="major", alpha=0.3)
@@ -338,13 +339,14 @@ def plot_comparison(result: ComparisonResult, directory: str | os.PathLike, *,
                                                      brackets="()"), fontsize=9)
                 if yscale == "symlog":
                     # Shared per column: the scale and ticks set on one row hold for all.
-                    symlog_axis(axes[0, 2 * i], band, linscale=2.0)
+                    symlog_axis(axes[0, 2 * i], float(bands[i]), linscale=2.0)
                     symlog_axis(axes[0, 2 * i + 1], 10.0)
                 for j in (2 * i, 2 * i + 1):
                     axes[-1, j].set_xlabel("time t (s)", fontsize=8)
             axes[0, 0].set_xlim(0.0, t_max)
             axes_kind = ("symmetric-log y (linear within the shaded band |e| <= "
-                         f"{band:g})" if yscale == "symlog" else "linear y (as in the paper)")
+                         f"{band_text(next(iter(runs.values())).metrics.band)})"
+                         if yscale == "symlog" else "linear y (as in the paper)")
             fig.suptitle(f"{result.example} / {result.label(variant)}, seed {result.seeds[0]}, "
                          f"eps: {result.eps_source}; {axes_kind}", fontsize=10)
             fig.tight_layout()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from fvsafc.common.formatting import fmt, in_unit, loop_units
+from fvsafc.common.formatting import band_text, fmt, in_unit, loop_units
 from fvsafc.examples.registry import EXAMPLES
 from fvsafc.studies.compare_result import ComparisonResult, ControllerSummary, over_fvsafc_u
 from fvsafc.studies.objective import objective_note, objective_text
@@ -129,7 +129,8 @@ def format_table(result: ComparisonResult, variant: str | None = None) -> str:
             lines.append("| " + " | ".join(row) + " |")
         lines += ["", "reach: time into the controller's own layer (Phi for sat laws, delta of "
                       "(33)-(34) for two-power laws); settle: last exit from |.| <= "
-                      f"{rows[0].per_seed[0].get('band', 5e-3) if rows else 5e-3:g}; chatter: "
+                      f"{band_text(rows[0].per_seed[0].get('band', 5e-3) if rows else 5e-3)}; "
+                      "chatter: "
                       "total variation of u per second."]
         if marked:
             lines[-1] += (f" {OVER_MARK.strip()} max abs u above FVSAFC's on these runs: the "

@@ -103,11 +103,12 @@ def _noise_start(change: dict) -> float:
 
 def _settle_before(run, signal: str, loop: int, t_end: float) -> float:
     """Settle time into the run's band over the samples before ``t_end`` only."""
+    from fvsafc.simulation.setup import loop_bands
     from fvsafc.simulation.signals import band_settle_time
 
     m = run.t < t_end
     x = (run.e if signal == "e" else run.edot)[m, loop]
-    return float(band_settle_time(run.t[m], x, run.metrics.band))
+    return float(band_settle_time(run.t[m], x, loop_bands(run.metrics.band, run.e.shape[1])[loop]))
 
 
 def _run(name: str, change: dict, seed: int):
