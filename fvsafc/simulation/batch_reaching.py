@@ -34,12 +34,11 @@ from fvsafc.simulation.reaching import loop_law, reaching_report
 from fvsafc.simulation.result import STATUS_OK, loop_failure
 from fvsafc.simulation.setup import (
     check_run_options,
-    checked_band,
     control_grid,
     loop_arrays,
-    loop_bands,
     run_tables,
 )
+from fvsafc.simulation.signals import checked_band, loop_bands
 from fvsafc.simulation.traced_run import traced_run
 
 __all__ = ["CaseReaching", "batch_reaching"]

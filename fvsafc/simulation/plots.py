@@ -24,8 +24,7 @@ from fvsafc.common.formatting import in_unit
 from fvsafc.simulation.export import output_units
 from fvsafc.simulation.figure_layout import SpacedLocator, legend_clear_of_insets
 from fvsafc.simulation.reaching import surface_per_s
-from fvsafc.simulation.setup import checked_band, loop_bands
-from fvsafc.simulation.signals import DEFAULT_BAND
+from fvsafc.simulation.signals import DEFAULT_BAND, checked_band, loop_bands
 
 __all__ = ["save_figure", "plot_run", "run_figure", "run_band", "symlog_axis", "zoom_window",
            "control_axis", "control_law_label", "quiet_corner", "quiet_corners", "PANELS",

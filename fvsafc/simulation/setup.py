@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import sympy as sp
 
-from fvsafc.common.checks import positive_number, real_number
+from fvsafc.common.checks import real_number
 from fvsafc.common.errors import ParameterError
 from fvsafc.control.controller import (
     ADAPTATIONS,
@@ -30,12 +30,12 @@ from fvsafc.control.laws import LAW_IDS, OPEN_LOOP
 from fvsafc.model.plant import Plant, check_expression
 from fvsafc.model.plant import t as t_sym
 from fvsafc.simulation.delay_tables import time_tables
+from fvsafc.simulation.signals import checked_band
 from fvsafc.simulation.time_functions import on_grid, time_function
 
 __all__ = ["RunTables", "run_tables", "control_grid", "loop_arrays",
            "reference_table", "scenario_tables", "random_streams", "random_stream", "NON_SMOOTH",
-           "check_smooth_reference", "check_run_options", "check_seed", "checked_band",
-           "loop_bands", "MAX_SEED"]
+           "check_smooth_reference", "check_run_options", "check_seed", "MAX_SEED"]
 
 #: Seeds lie in [0, MAX_SEED): the int64 range the stores and batch columns hold.
 MAX_SEED = 2 ** 63
@@ -111,53 +111,6 @@ def check_seed(seed, name: str = "seed") -> int:
     return int(seed)
 
 
-def checked_band(band, n_loops: int) -> float | tuple[float, ...]:
-    """The settle band of a run as given: one number for every loop, or one per loop.
-
-    Parameters
-    ----------
-    band : float or sequence of float
-        Finite and > 0; a sequence has one value per loop (a band in each loop's own unit:
-        5e-3 m for a cart and 5e-3 rad for its arm need not be the same tolerance).
-    n_loops : int
-        Loops of the plant.
-
-    Returns
-    -------
-    float or tuple of float
-        A number as a float; a sequence as a tuple of floats.
-
-    Raises
-    ------
-    ParameterError
-        ``band must be a finite number > 0, got ...`` (for the first bad loop, ``band[1]``), or
-        a sequence of another length.
-    """
-    if isinstance(band, (str, bytes)) or np.ndim(band) == 0:
-        return positive_number("band", band)
-    if np.ndim(band) != 1 or len(band) != n_loops:
-        raise ParameterError(f"band must be a number or one per loop ({n_loops}), got "
-                             f"{band!r}")
-    return tuple(positive_number(f"band[{i}]", b) for i, b in enumerate(band))
-
-
-def loop_bands(band: float | tuple[float, ...], n_loops: int) -> np.ndarray:
-    """The band of each loop, ``(n_loops,)``: a shared one repeated.
-
-    Parameters
-    ----------
-    band : float or tuple of float
-        As :func:`checked_band` returns it.
-    n_loops : int
-        Loops of the plant.
-
-    Returns
-    -------
-    ndarray, shape (n_loops,)
-    """
-    return np.array(np.broadcast_to(np.asarray(band, dtype=float), (n_loops,)))
-
-
 def check_run_options(plant, band, divergence_bound, seed) -> None:
     """Check the plant and the scalar options of a run before any work.
 
@@ -167,7 +120,7 @@ def check_run_options(plant, band, divergence_bound, seed) -> None:
         The plant (1); anything else (e.g. an example's name) is refused.
     band : float or sequence of float
         Settle band of the metrics (Table 1 uses 5e-3), finite and > 0; one per loop or
-        shared (:func:`checked_band`).
+        shared (:func:`fvsafc.simulation.signals.checked_band`).
     divergence_bound : float
         |x| above it stops the run; > 0 (may be inf).
     seed : int

@@ -21,9 +21,12 @@ import math
 
 import numpy as np
 
+from fvsafc.common.checks import positive_number
+from fvsafc.common.errors import ParameterError
+
 __all__ = ["rms", "band_settle_time", "first_entry_time", "empirical_reaching_time", "max_abs",
            "max_abs_tail", "chattering_index", "control_energy", "as_times", "as_signal",
-           "as_band", "hold_end", "DEFAULT_BAND"]
+           "as_band", "checked_band", "loop_bands", "hold_end", "DEFAULT_BAND"]
 
 #: Band of Table 1: the time to stay within |.| <= 5e-3.
 DEFAULT_BAND = 5e-3
@@ -117,6 +120,53 @@ def as_band(name: str, band, n_loops: int) -> np.ndarray:
     if not (np.isfinite(arr) & (arr > 0)).all():
         raise ValueError(f"{name} must be finite and > 0, got {band!r}")
     return arr
+
+
+def checked_band(band, n_loops: int) -> float | tuple[float, ...]:
+    """The settle band of a run as given: one number for every loop, or one per loop.
+
+    Parameters
+    ----------
+    band : float or sequence of float
+        Finite and > 0; a sequence has one value per loop (a band in each loop's own unit:
+        5e-3 m for a cart and 5e-3 rad for its arm need not be the same tolerance).
+    n_loops : int
+        Loops of the plant.
+
+    Returns
+    -------
+    float or tuple of float
+        A number as a float; a sequence as a tuple of floats.
+
+    Raises
+    ------
+    ParameterError
+        ``band must be a finite number > 0, got ...`` (for the first bad loop, ``band[1]``), or
+        a sequence of another length.
+    """
+    if isinstance(band, (str, bytes)) or np.ndim(band) == 0:
+        return positive_number("band", band)
+    if np.ndim(band) != 1 or len(band) != n_loops:
+        raise ParameterError(f"band must be a number or one per loop ({n_loops}), got "
+                             f"{band!r}")
+    return tuple(positive_number(f"band[{i}]", b) for i, b in enumerate(band))
+
+
+def loop_bands(band: float | tuple[float, ...], n_loops: int) -> np.ndarray:
+    """The band of each loop, ``(n_loops,)``: a shared one repeated.
+
+    Parameters
+    ----------
+    band : float or tuple of float
+        As :func:`checked_band` returns it.
+    n_loops : int
+        Loops of the plant.
+
+    Returns
+    -------
+    ndarray, shape (n_loops,)
+    """
+    return np.array(np.broadcast_to(np.asarray(band, dtype=float), (n_loops,)))
 
 
 def _shape_like(sig, values: np.ndarray):

@@ -69,14 +69,13 @@ from fvsafc.simulation.result import (
 from fvsafc.simulation.setup import (
     check_run_options,
     check_seed,
-    checked_band,
     checked_weights,
     control_grid,
     loop_arrays,
-    loop_bands,
     random_streams,
     run_tables,
 )
+from fvsafc.simulation.signals import checked_band, loop_bands
 from fvsafc.simulation.traced_run import run_case, traced_run
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "SimulationFailed",

@@ -38,7 +38,7 @@ from fvsafc.design.margins import linear_robustness
 from fvsafc.examples.registry import Example
 from fvsafc.examples.setup import example_setup
 from fvsafc.simulation.plots import symlog_axis
-from fvsafc.simulation.setup import loop_bands
+from fvsafc.simulation.signals import loop_bands
 from fvsafc.simulation.simulator import SimulationDiverged, simulate
 from fvsafc.studies.compare_result import (
     METRIC_KEYS,

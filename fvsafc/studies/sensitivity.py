@@ -103,8 +103,7 @@ def _noise_start(change: dict) -> float:
 
 def _settle_before(run, signal: str, loop: int, t_end: float) -> float:
     """Settle time into the run's band over the samples before ``t_end`` only."""
-    from fvsafc.simulation.setup import loop_bands
-    from fvsafc.simulation.signals import band_settle_time
+    from fvsafc.simulation.signals import band_settle_time, loop_bands
 
     m = run.t < t_end
     x = (run.e if signal == "e" else run.edot)[m, loop]
