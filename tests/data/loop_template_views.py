@@ -143,8 +143,9 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
         (delay-free, 1) instead of the delayed one, fuzzy-set centres and widths (same source).
     v : ndarray (N_LOOPS, 2, N)
         Initial weights, updated in place.
-    band : float
-        Band of the settle and entry streams.
+    band : ndarray (N_LOOPS,)
+        Band of each loop's settle and entry streams (one per loop: the only change since
+        this loop was frozen).
     layer : ndarray (N_LOOPS,)
         |s| threshold of the ``first_in_layer`` stream.
     bound : float
@@ -277,17 +278,17 @@ def run(x, n_steps, n_sub, dt, n_hist, xs, dr, dl, ref, tautab, dtab, ptab, p_st
             # driver converts them with the same time grid the traces carry.
             met[i, MET_SUM_E2] += e * e
             met[i, MET_SUM_EDOT2] += ed * ed
-            if abs(e) > band:
+            if abs(e) > band[i]:
                 met[i, MET_LAST_OUT_E] = k
-            if abs(ed) > band:
+            if abs(ed) > band[i]:
                 met[i, MET_LAST_OUT_EDOT] = k
-            if abs(s) > band:
+            if abs(s) > band[i]:
                 met[i, MET_LAST_OUT_S] = k
-            if met[i, MET_FIRST_IN_E] < 0 and abs(e) <= band:
+            if met[i, MET_FIRST_IN_E] < 0 and abs(e) <= band[i]:
                 met[i, MET_FIRST_IN_E] = k
-            if met[i, MET_FIRST_IN_EDOT] < 0 and abs(ed) <= band:
+            if met[i, MET_FIRST_IN_EDOT] < 0 and abs(ed) <= band[i]:
                 met[i, MET_FIRST_IN_EDOT] = k
-            if met[i, MET_FIRST_IN_S] < 0 and abs(s) <= band:
+            if met[i, MET_FIRST_IN_S] < 0 and abs(s) <= band[i]:
                 met[i, MET_FIRST_IN_S] = k
             if met[i, MET_FIRST_IN_LAYER] < 0 and abs(s) <= layer[i]:
                 met[i, MET_FIRST_IN_LAYER] = k
