@@ -73,6 +73,7 @@ def test_the_error_figure_shades_each_loop_s_band(runs):
     ([5e-3, -1.0], r"band\[1\] must be a finite number > 0, got -1.0"),
     ([5e-3, float("nan")], r"band\[1\] must be a finite number > 0, got nan"),
     ("wide", "band must be a "),
+    ([5e-3, [0.05]], r"band must be a number or one per loop \(2\)"),
 ])
 def test_a_bad_band_is_refused_naming_the_loop(runs, band, message):
     plant, controllers = runs[0], runs[1]

@@ -18,6 +18,7 @@ the samples).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -144,9 +145,9 @@ def checked_band(band, n_loops: int) -> float | tuple[float, ...]:
         ``band must be a finite number > 0, got ...`` (for the first bad loop, ``band[1]``), or
         a sequence of another length.
     """
-    if isinstance(band, (str, bytes)) or np.ndim(band) == 0:
+    if isinstance(band, (str, bytes, dict)) or not isinstance(band, Sequence | np.ndarray):
         return positive_number("band", band)
-    if np.ndim(band) != 1 or len(band) != n_loops:
+    if len(band) != n_loops or any(np.ndim(b) != 0 for b in band):
         raise ParameterError(f"band must be a number or one per loop ({n_loops}), got "
                              f"{band!r}")
     return tuple(positive_number(f"band[{i}]", b) for i, b in enumerate(band))
