@@ -132,3 +132,22 @@ def test_labels_keep_clear_after_the_layout(height):
             assert all(a.y1 <= b.y0 for a, b in zip(boxes, boxes[1:])), height
     finally:
         plt.close(fig)
+
+
+def test_a_symlog_axis_ends_near_the_trace_s_extremes():
+    # matplotlib's margins, taken in symlog coordinates, ran the axis of a 3e4 peak to 1.01e5
+    # and carried a tick at 1e5 above every sample.
+    from fvsafc.simulation.plots import SYMLOG_MARGIN
+
+    t = np.linspace(0.0, 10.0, 10001)
+    u = 50.0 * np.sin(5.0 * t)
+    u[10:20], u[30:35] = 3e4, -2e3
+    fig, ax = plt.subplots(figsize=(8, 2.4))
+    ax.plot(t, u)
+    ticks = control_axis(ax, u)
+    bottom, upper = ax.get_ylim()
+    plt.close(fig)
+    assert ax.get_yscale() == "symlog"
+    assert 3e4 < upper <= 3e4 * SYMLOG_MARGIN * (1 + 1e-12)
+    assert -2e3 * SYMLOG_MARGIN * (1 + 1e-12) <= bottom < -2e3
+    assert max(ticks) <= 3e4 and min(ticks) >= -2e3

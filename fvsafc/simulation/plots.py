@@ -138,6 +138,8 @@ CONTROL_DYNAMIC_RANGE = 20.0
 #: the label's own (:data:`~fvsafc.simulation.figure_layout.LABEL_HEIGHT_EM`), as its
 #: magnitudes are read off many ticks.
 CONTROL_LABEL_GAP = 0.0
+#: A symlog control axis reaches this factor beyond the trace's extremes outside its band.
+SYMLOG_MARGIN = 10.0 ** 0.15
 #: The controllers of the FVSAFC family whose law is (15) on surface (2).
 _PAPER_PAIR = ("fast_terminal", "two_power")
 _FAMILY_OF_15 = frozenset({"fvsafc", "fvsafc-tuned", "fvsafc-gd"})
@@ -217,7 +219,11 @@ def control_axis(ax, u: np.ndarray) -> list[float]:
         ax.set_yscale("symlog", linthresh=linthresh, linscale=max(1.0, span))
         band = [float(v) for v in MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10])
                 .tick_values(-linthresh, linthresh) if abs(v) <= linthresh * 1.0000001]
-        bottom, upper = ax.get_ylim()
+        # Limits a seventh of a decade beyond the data (matplotlib's margins, taken in the
+        # symlog coordinates, reached a decade past a peak of 3e4); within the linear band,
+        # 15 % of it.
+        bottom, upper = (v * SYMLOG_MARGIN if abs(v) > linthresh
+                         else v + side * 0.15 * linthresh for v, side in ((lo, -1.0), (hi, 1.0)))
         reach = max(abs(bottom), abs(upper))
         decades = [10.0 ** k for k in range(int(np.floor(np.log10(linthresh))) + 1,
                                             int(np.floor(np.log10(reach))) + 1)]
