@@ -384,12 +384,34 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     except ParameterError as exc:
         # The admissible sets name the gains they refuse ("mu2 must lie in (1, 2)", "mu1 must
         # be > mu2 = ..."): those keys, not every shared one.
-        named = [w for w in dict.fromkeys(re.findall(r"[A-Za-z_]\w*", str(exc)))
-                 if w in shared]
-        key = f"controller.{', '.join(named or shared)}"
-        raise ck.fail(key, "the shared gains must be admissible as a loop without overrides "
-                      f"runs them: {exc}") from None
+        named = _named_gains(exc, shared)
+        if named or not _refused_loop(ck, spec, out["loop"], per_loop, kind):
+            key = f"controller.{', '.join(named or shared)}"
+            raise ck.fail(key, "the shared gains must be admissible as a loop without "
+                          f"overrides runs them: {exc}") from None
     return out
+
+
+def _refused_loop(ck: _Checker, spec: ControllerSpec, loops: list[dict], tables: list,
+                  kind: str) -> bool:
+    """Refuse the first loop whose own table's gains are inadmissible, by its table.
+
+    Returns False (refusing nothing) when no loop's table gain is to blame: then the shared
+    gains are, as the caller names them.
+    """
+    for i, (gains, table) in enumerate(zip(loops, tables)):
+        try:
+            spec.loop_gains(gains)
+        except ParameterError as exc:
+            if _named_gains(exc, table):
+                reason = str(exc).removeprefix(f"controller {kind!r}: ")
+                raise ck.fail(f"controller.loop[{i + 1}]", reason) from None
+    return False
+
+
+def _named_gains(exc: ParameterError, given: Mapping) -> list[str]:
+    """The gains of ``given`` that a refusal of the admissible sets names, in its order."""
+    return [w for w in dict.fromkeys(re.findall(r"[A-Za-z_]\w*", str(exc))) if w in given]
 
 
 def _parse_basis(ck: _Checker, value, loops: int) -> dict:
