@@ -144,3 +144,45 @@ def test_a_normal_v0_is_printed_plainly(capsys):
     assert main(["bound", *EX1_C1, "--s0", "3"]) == 0
     line = next(ln for ln in capsys.readouterr().out.splitlines() if "V0 = s0^2/2" in ln)
     assert line.strip() == "V0 = s0^2/2 = 4.5"
+
+
+@pytest.mark.parametrize("k1, k2, name", [("1e308", "60", "k1"), ("170", "1.7e308", "k2")])
+def test_a_gain_whose_beta_overflows_is_named_in_one_line(capsys, k1, k2, name):
+    # k1 = 1e308 printed numpy's overflow warning (two lines of bounds.py) and then
+    # "beta1 must be finite, got inf": an inner quantity, not the option given.
+    argv = ["--k1", k1, "--k2", k2, "--omega1", "1.1", "--omega2", "0.3", "--s0", "1"]
+    assert main(["bound", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Warning" not in err, err
+    assert f"{name} must be <= " in err and f"got {float(k1 if name == 'k1' else k2):g}" in err
+
+
+def test_a_file_loop_whose_beta_overflows_is_named_by_its_loop(capsys, tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text("""
+[plant]
+loops = 2
+f = ["-x1dot", "-x2dot"]
+g = ["0", "0"]
+tau = ["0", "0"]
+x0 = [0.2, 0.0, 0.1, 0.0]
+[controller]
+reference = ["0", "0"]
+sigma1 = 0.5
+sigma2 = 0.05
+mu1 = 1.3
+mu2 = 1.2
+k2 = 60
+omega1 = 1.1
+omega2 = 0.4
+lambda1 = 0.05
+lambda2 = 0.05
+[[controller.loop]]
+k1 = 120
+[[controller.loop]]
+k1 = 1e308
+""")
+    assert main(["bound", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Warning" not in err, err
+    assert "loop 2: k1 must be <= " in err and "got 1e+308" in err, err

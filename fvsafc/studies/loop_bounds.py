@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
+from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import save_figure_atomic
 from fvsafc.common.formatting import unit_of
 from fvsafc.control.laws import surface_function
@@ -72,7 +73,10 @@ def loop_bounds(subject, variant: str | None = None) -> list[dict]:
     rows = []
     for i, c in enumerate(subject.controllers(subject.eps_source)):
         k1, k2, w1, w2 = (float(v) for v in c.reaching_params)
-        beta1, beta2, a, b = (float(v) for v in bounds.reaching_betas(k1, k2, w1, w2))
+        try:
+            beta1, beta2, a, b = (float(v) for v in bounds.reaching_betas(k1, k2, w1, w2))
+        except ParameterError as exc:
+            raise ParameterError(f"loop {i + 1}: {exc}") from None
         s0, e0, ed0 = initial_surface(plant, c, i)
         V0 = 0.5 * s0 ** 2
         T = float(bounds.settling_time(V0, beta1, beta2, a, b))

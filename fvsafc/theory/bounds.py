@@ -258,7 +258,16 @@ def reaching_betas(k1, k2, omega1, omega2):
     _, k1, k2, omega1, omega2 = _reaching_args(0.0, k1, k2, omega1, omega2)
     a = (1 + omega1) / 2
     b = (1 + omega2) / 2
-    out = (2.0 ** a * k1, 2.0 ** b * k2, a, b)
+    with np.errstate(over="ignore"):
+        beta1, beta2 = 2.0 ** a * k1, 2.0 ** b * k2
+    for name, k, e, beta in (("k1", k1, a, beta1), ("k2", k2, b, beta2)):
+        if not np.all(np.isfinite(beta)):
+            k, e, beta = np.broadcast_arrays(k, e, beta)
+            bad = np.flatnonzero(~np.isfinite(beta))[0]
+            top = np.finfo(float).max / 2.0 ** e.flat[bad]
+            raise ParameterError(f"{name} must be <= {top:.6g} (its beta = 2^((1+omega)/2) "
+                                 f"{name} of (31) finite), got {k.flat[bad]:g}")
+    out = (beta1, beta2, a, b)
     return tuple(float(x) if np.ndim(x) == 0 else x for x in out)
 
 
