@@ -186,6 +186,9 @@ BAD = [
     (["sweep", "{exp}", "--limit", "1", "--scheduler", "tcp://127.0.0.1:port"], "--scheduler"),
     # verify: claims, profile, the output folder
     (["verify", "-q", "--only", "nosuch"], "nosuch"),
+    # An empty --only ran (and wrote) the whole ledger, as if --only had been left out.
+    (["verify", "-q", "--only", ""], "--only: no claim id in ''"),
+    (["verify", "-q", "--only", " , "], "--only: no claim id in ' , '"),
     (["verify", "-q", "--profile", "bogus"], "'bogus'"),
     (["verify", "-q", "--only", "lemma2", "--out", "{txt}"], "--out"),
     (["verify", "-q", "--only", "lemma2", "--out", "{txt}/sub"], "is a file"),

@@ -25,8 +25,10 @@ PROFILE_NAMES = ("ci", "thorough")
 def _claim_ids(text: str) -> str:
     """argparse ``type=`` of ``--only``: comma-separated ids of the claims ledger, checked."""
     ids = [x.strip() for x in text.split(",") if x.strip()]
-    if not ids:
-        return text
+    if not ids:   # an empty --only is not the full ledger (which is --only left out)
+        raise argparse.ArgumentTypeError(f"no claim id in {text!r}: give one or more, "
+                                         f"comma-separated (fvsafc verify --list), or leave "
+                                         f"--only out for every claim")
     from fvsafc.audit.ledger import claim_ids
 
     known = claim_ids()
@@ -55,7 +57,7 @@ def register(p: argparse.ArgumentParser) -> None:
                    help="folder of ledger.json and ledger.md (default: reports/, or "
                         "reports/NAME/ for an experiment file named NAME; with --only, "
                         "written only when given)")
-    p.add_argument("--only", default="", type=_claim_ids,
+    p.add_argument("--only", default=None, type=_claim_ids,
                    help="comma-separated claim ids to judge (default: all; see --list)")
     p.add_argument("--list", action="store_true", help="list the claim ids and exit")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
@@ -68,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         for spec in CLAIMS:
             print(f"{spec.id:<22} {spec.reference:<36} {spec.claim}")
         return 0
-    only = [x.strip() for x in args.only.split(",") if x.strip()] or None
+    only = None if args.only is None else [x.strip() for x in args.only.split(",") if x.strip()]
     subject = None if args.subject is None else _args.study_subject(args.subject)
     if subject is not None and subject.builtin:
         subject = None   # a built-in example: the paper's ledger judges both examples
