@@ -549,6 +549,14 @@ def build_report(config: ReportConfig | None = None) -> Path:
         The path of ``index.md``.
     """
     config = config or ReportConfig()
+    from fvsafc.control.registry import CONTROLLER_NAMES
+    from fvsafc.examples.registry import example_spec
+    from fvsafc.studies.study_budget import check_compare_time
+
+    for name in ("example1", "example2"):   # the comparisons, before any stage: not resumed
+        example = example_spec(name)
+        check_compare_time(example, config.seeds, example.variants, CONTROLLER_NAMES, 10.0,
+                           what="report")
     ctx = _Context(config)
     stages = _STAGES + EXTRA_SECTIONS
     bodies = []

@@ -539,6 +539,7 @@ def build_plant_report(config: PlantReportConfig) -> Path:
     Path
         The path of ``index.md``.
     """
+    _check_time(config)
     ctx = _Ctx(config)
     ctx.fig_dir.mkdir(parents=True, exist_ok=True)
     bodies = []
@@ -558,6 +559,17 @@ def build_plant_report(config: PlantReportConfig) -> Path:
     write_text_atomic(config.out / "timings.json", json.dumps(ctx.timings, indent=1))
     _html_page(ctx, text)
     return index
+
+
+def _check_time(config: PlantReportConfig) -> None:
+    """The comparison's runs, the bulk of the study, held against the run ceiling before any
+    stage: a report is not resumed, so one that could never finish is refused at once."""
+    from fvsafc.control.registry import CONTROLLER_NAMES
+    from fvsafc.studies.study_budget import check_compare_time
+
+    subject = config.subject
+    check_compare_time(subject, config.seeds, subject.variants, CONTROLLER_NAMES,
+                       float(subject.run.get("t_final", 10.0)), what="report")
 
 
 def _html_page(ctx: _Ctx, text: str) -> Path:

@@ -19,7 +19,8 @@ __all__ = ["check_compare_time"]
 
 
 def check_compare_time(setup: Example, seeds, variants: Sequence[str],
-                       controllers: Sequence[str], t_final: float) -> None:
+                       controllers: Sequence[str], t_final: float, *,
+                       what: str = "compare") -> None:
     """Refuse a comparison expected to run beyond the run ceiling, before it starts.
 
     A comparison cannot be resumed: its runs (seeds x variants x controllers) at the typical
@@ -35,6 +36,8 @@ def check_compare_time(setup: Example, seeds, variants: Sequence[str],
         What is compared.
     t_final : float
         Horizon of each run (s).
+    what : str
+        The study the message names (``compare``, ``report``).
 
     Raises
     ------
@@ -57,4 +60,4 @@ def check_compare_time(setup: Example, seeds, variants: Sequence[str],
     one = typical_run_seconds(n_loops=setup.n_loops, n_steps=max(1, round(t_final / dt)),
                               substeps=int(setup.run.get("substeps", 1)),
                               n_rules=len(setup.centres) ** n_inputs)
-    check_study_time(f"compare on {setup.name}", n_runs, one)
+    check_study_time(f"{what} on {setup.name}", n_runs, one)
