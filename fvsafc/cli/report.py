@@ -27,11 +27,11 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, type=_args.path, metavar="DIR",
                    help="output folder (default: reports/, or reports/NAME/ for a plant NAME)")
     p.add_argument("--quick", action="store_true",
-                   help="fewer seeds, the ci ledger profile, shorter tuning and one comparison "
-                        "figure per variant (for CI)")
+                   help="at most 2 seeds, the ci ledger profile, shorter tuning and one "
+                        "comparison figure per variant (for CI)")
     p.add_argument("--seeds", type=_args.count, default=None,
                    help="seeds per configuration (default: 10 for the paper's report, 5 for "
-                        "a plant)")
+                        "a plant; at most 2 with --quick)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,6 +47,11 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status 0, or 1 when the study's own run diverges.
     """
+    if args.quick and args.seeds is not None and args.seeds > 2:
+        # The quick report caps the seeds at 2: more, given, would be dropped unsaid (and the
+        # command quoted in its captions would claim them).
+        raise _args.UsageError(f"--seeds {args.seeds}: --quick runs at most 2 seeds per "
+                               f"configuration; leave out --quick to run {args.seeds}")
     if args.subject is None:
         from fvsafc.report.builder import ReportConfig, build_report
 
