@@ -337,6 +337,9 @@ BAD = [
     ("[experiment]\nname = ''\n[plant]\nexample = 'example1'\n", ["experiment.name"]),
     ("[plant]\nexample = 'example1'\n[controller]\ncentres = [-1.0, 0.0, 0.0]\n",
      ["controller.centres", "must be distinct", "got 0 twice"]),
+    # A subnormal width was refused by the basis without the key ("widths must have ...").
+    ("[plant]\nexample = 'example1'\n[controller]\nwidth = 1e-320\n",
+     ["controller.width: must have a finite reciprocal 1/width", "got 9.99989e-321"]),
 ]
 
 

@@ -10,6 +10,7 @@ and their gains come from :mod:`fvsafc.examples.registry` and :mod:`fvsafc.contr
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from collections.abc import Mapping
@@ -346,6 +347,9 @@ def _parse_controller(ck: _Checker, t: dict, plant: dict) -> dict:
     width = example.width if example is not None else DEFAULT_WIDTH
     out["width"] = ck.number(t.get("width", width), "controller.width", low=0.0,
                              strict_low=True)
+    if not math.isfinite(1.0 / out["width"]):   # the Gaussian sets (5) divide by it
+        raise ck.fail("controller.width", f"must have a finite reciprocal 1/width (the sets "
+                                          f"(5) divide by it), got {out['width']:g}")
     if "basis" in t:
         out.update(_parse_basis(ck, t["basis"], loops))
     if "reference" in t:
