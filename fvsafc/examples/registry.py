@@ -191,7 +191,18 @@ class Example:
         -------
         tuple of (int, int)
             Run k: ``(seed + k, weights_seed + k)``; for the built-in examples ``(k, k)``.
+
+        Raises
+        ------
+        ParameterError
+            If the last run's seed passes the seed range [0, 2^63).
         """
+        last = max(self.seed, self.weights_seed) + n - 1
+        if n > 0 and last >= 2 ** 63:
+            raise ParameterError(
+                f"{n} runs from simulation.seed {self.seed} and weights_seed "
+                f"{self.weights_seed} (run k takes both plus k) reach seed {last}, beyond the "
+                f"seed range [0, 2^63): fewer runs, or smaller seeds in the file")
         return tuple((self.seed + k, self.weights_seed + k) for k in range(n))
 
     def run_options(self) -> dict:

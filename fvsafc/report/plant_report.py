@@ -568,6 +568,7 @@ def _check_time(config: PlantReportConfig) -> None:
     from fvsafc.studies.study_budget import check_compare_time
 
     subject = config.subject
+    subject.study_seeds(config.seeds)   # the runs' seeds within [0, 2^63), before any stage
     check_compare_time(subject, config.seeds, subject.variants, CONTROLLER_NAMES,
                        float(subject.run.get("t_final", 10.0)), what="report")
 

@@ -69,11 +69,15 @@ def _seed_pairs(seeds, weights_seeds, setup: Example) -> tuple[tuple[int, int], 
     out = tuple(int(s) for s in seeds)
     if not out or any(s < 0 for s in out):
         raise ParameterError(f"seeds must be a positive count or non-negative seeds, got {seeds}")
+    if any(s >= 2 ** 63 for s in out):
+        raise ParameterError(f"seeds must lie in the seed range [0, 2^63), got "
+                             f"{next(s for s in out if s >= 2 ** 63)} among {len(out)} seeds "
+                             f"from {out[0]}")
     if weights_seeds is None:
         return tuple((s, s) for s in out)
     w = tuple(int(s) for s in weights_seeds)
-    if len(w) != len(out) or any(s < 0 for s in w):
-        raise ParameterError(f"weights_seeds must be {len(out)} non-negative seeds, one per "
+    if len(w) != len(out) or any(s < 0 or s >= 2 ** 63 for s in w):
+        raise ParameterError(f"weights_seeds must be {len(out)} seeds in [0, 2^63), one per "
                              f"seed, got {weights_seeds}")
     return tuple(zip(out, w))
 
