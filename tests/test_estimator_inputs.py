@@ -60,6 +60,17 @@ def test_loop_basis_takes_the_rows_of_the_listed_states_and_keeps_the_full_one()
     assert sub.n_rules == 9
 
 
+@pytest.mark.parametrize("inputs, bad", [((2, 3), 2), ((-1, 0), -1), ((1.5, 0), 1.5)])
+def test_loop_basis_refuses_an_index_that_is_not_a_row_of_the_basis(inputs, bad):
+    # A two-row basis with a second loop's (2, 3) raised numpy's IndexError, and -1 took the
+    # last row silently.
+    two = FuzzyBasis.uniform(2)
+    with pytest.raises(ParameterError) as err:
+        loop_basis(two, inputs)
+    assert str(err.value).startswith(f"loop_basis: state index {bad!r} of {list(inputs)} is not "
+                                     f"a row of the basis, which has 2"), err.value
+
+
 @pytest.mark.parametrize("basis,reason", [
     ("per-loop", "must be one of ['full', 'loop']"),
     ([[0, 1]], "one list of state indices per loop (2 lists)"),

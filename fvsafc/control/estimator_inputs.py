@@ -114,10 +114,21 @@ def loop_basis(basis: FuzzyBasis, inputs: Sequence[int]) -> FuzzyBasis:
     FuzzyBasis
         ``basis`` itself when ``inputs`` is every state in order (so the full basis runs as
         before, bit for bit), else the sets of the listed states in that order.
+
+    Raises
+    ------
+    ParameterError
+        For an index that is not a row of ``basis`` (a basis of fewer rows than states).
     """
     inputs = tuple(inputs)
     if inputs == tuple(range(basis.n_inputs)):
         return basis
+    bad = [i for i in inputs if not (isinstance(i, numbers.Integral) and not isinstance(i, bool)
+                                     and 0 <= i < basis.n_inputs)]
+    if bad:
+        raise ParameterError(f"loop_basis: state index {bad[0]!r} of {list(inputs)} is not a row "
+                             f"of the basis, which has {basis.n_inputs} (give the full-state "
+                             f"basis, one row per plant state: FuzzyBasis.uniform(2 n))")
     rows = list(inputs)
     return FuzzyBasis(basis.centres[rows], basis.widths[rows])
 
