@@ -487,6 +487,11 @@ def run(args: argparse.Namespace) -> int:
                                    f"built-in example ({', '.join(EXAMPLE_NAMES)}) nor an "
                                    f"experiment file FILE.toml")
         plant, ctrls, opts, header, prefix, extra = _file_run(args)
+    if args.eps_source is not None and not any(c.uses_fuzzy for c in ctrls):
+        # The run would go as without it, yet its header and saved metadata name the source.
+        raise _args.UsageError(f"--eps-source {args.eps_source}: controller {ctrls[0].name} "
+                               f"has no fuzzy estimators, so no adaptive law reads eps (9); "
+                               f"it applies to the fuzzy controllers")
     from fvsafc.cli._rules import cost_line, rule_cost
 
     # No flop count here: it needs the symbolic derivation, ~1 s that a warm run never spends
