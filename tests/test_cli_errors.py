@@ -97,6 +97,11 @@ BAD = [
     (["cache", "info", "--bogus"], "fvsafc cache: error: unrecognized arguments: --bogus"),
     # compare: counts, horizons, variants, the plot folder
     (["compare", "example2", *SMALL_COMPARE, "--seeds", "0"], "--seeds"),
+    # A seed past 2^63 - 1 was taken and refused by the run without naming the option.
+    (["compare", "example2", *SMALL_COMPARE, "--seed", str(2 ** 63)],
+     f"argument --seed: must be an integer in [0, {2 ** 63 - 1}], got '{2 ** 63}'"),
+    (["simulate", "example1", "--t-final", "0.01", "--seed", str(2 ** 63)],
+     f"argument --seed: must be an integer in [0, {2 ** 63 - 1}], got '{2 ** 63}'"),
     (["compare", "example2", *SMALL_COMPARE, "--seeds", "-2"], "'-2'"),
     (["compare", "example2", *SMALL_COMPARE, "--seeds", "2.5"], "'2.5'"),
     (["compare", "example2", *SMALL_COMPARE, "--t-final", "-1"], "--t-final"),

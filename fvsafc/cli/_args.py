@@ -171,8 +171,10 @@ def number(low: float | None = None, *, strict: bool = True) -> Callable[[str], 
 
 #: Counts (cases, seeds, repetitions, generations): integers >= 1.
 count = integer(1)
-#: Seeds and sizes that may be zero: integers >= 0.
-seed = non_negative = integer(0)
+#: Sizes that may be zero: integers >= 0.
+non_negative = integer(0)
+#: Seeds: integers in [0, 2^63), the seed range of a run and of an experiment file.
+seed = integer(0, 2 ** 63 - 1)
 #: Times, periods, horizons: finite numbers > 0.
 positive = number(0.0)
 #: Any finite number.
