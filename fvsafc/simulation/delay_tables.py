@@ -83,7 +83,8 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
         fn = time_function(delays[i])
         tau = on_grid(fn, grid)
         if not np.all(np.isfinite(tau)):
-            raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]")
+            raise ParameterError(f"delay tau_{i + 1}(t) is not finite on [0, {t_final}]: "
+                                 f"{_first_nonfinite(tau, grid)}")
         _check_delay_shape(i, tau, grid, fn)
         low = float(tau.min())
         if low < h:
@@ -100,9 +101,16 @@ def _time_tables_cached(delays, disturbances, t_final: float, h: float, n_half: 
         tautab[:, i] = tau
         dtab[:, i] = on_grid(time_function(disturbances[i]), grid)
         if not np.all(np.isfinite(dtab[:, i])):
-            raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]")
+            raise ParameterError(f"disturbance d_{i + 1}(t) is not finite on [0, {t_final}]: "
+                                 f"{_first_nonfinite(dtab[:, i], grid)}")
     n_hist = int(math.ceil(float(tautab.max()) / h)) + 2
     return tautab, dtab, n_hist
+
+
+def _first_nonfinite(values: np.ndarray, grid: np.ndarray) -> str:
+    """Where a tabulated function of time is first not finite: ``nan at t = 0 s``."""
+    j = int(np.flatnonzero(~np.isfinite(values))[0])
+    return f"{values[j]} at t = {grid[j]:g} s"
 
 
 def _check_delay_shape(i: int, tau: np.ndarray, grid: np.ndarray, fn=None) -> None:
