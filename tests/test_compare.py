@@ -317,7 +317,7 @@ def test_compare_runs_the_file_s_own_seeds(capsys, tmp_path):
     # The table names the runs' seeds, and the budget's.
     assert main(["compare", str(path), "--seeds", "2", "--controller", "fvsafc"]) == 0
     text = capsys.readouterr().out
-    assert "(2 seeds 3, 4, weights seeds 8, 9, 0.4 s" in text
+    assert "(2 seeds 3..4, weights seeds 8..9, 0.4 s" in text
     assert ("budget = max|u| of fvsafc with the file's gains, nominal (noise U[-0.5, 0.5] on d "
             "from t = 0 s), seed 3, weights seed 8)") in text
     # The plant ledger's runs are the same (run k: both seeds + k), and its record says so.
@@ -378,3 +378,13 @@ def test_simulate_json_names_a_baseline_s_gains(capsys, name):
     for loop in json.loads(capsys.readouterr().out)["loops"]:
         assert sorted(loop["gains"]) == sorted(CONTROLLERS[name].gains.names)
         assert all(isinstance(v, float) and v > 0 for v in loop["gains"].values())
+
+
+def test_seed_lists_do_not_run_into_the_caption():
+    # "(2 seeds 2, 3, 3 s, ...)": the seeds ran into the horizon that follows them.
+    from fvsafc.studies.compare_tables import seeds_text
+
+    assert seeds_text([(2, 2), (3, 3)]) == "2 seeds 2..3"
+    assert seeds_text([(7, 7)]) == "1 seed 7"
+    assert seeds_text([(1, 1), (5, 5), (9, 9)]) == "3 seeds [1, 5, 9]"
+    assert seeds_text([(0, 4), (1, 5)]) == "2 seeds 0..1, weights seeds 4..5"

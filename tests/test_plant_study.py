@@ -289,7 +289,7 @@ def test_report_quick_writes_the_whole_study_of_a_user_plant(tmp_path, capsys, p
     # Neither file states units: nothing is labelled rad; the runs are the file's seeds.
     assert "no units stated (plant.units)" in text and "| RMS e (38) |" in text
     assert "(rad)" not in text and "[rad]" not in text
-    assert "2 seeds 0, 1: mean [min, max]" in text
+    assert "2 seeds 0..1: mean [min, max]" in text
     data = json.loads((out / "data.json").read_text())
     # The page states the plant and gains it ran, as validate reads them from the file.
     assert main(["validate", path, "--json"]) == 0

@@ -39,14 +39,19 @@ def _cell(mean, std, n_fin, n_ok, spec: str) -> str:
 
 
 def _span(values) -> str:
+    # Consecutive seeds as a range, others as a bracketed list: in a caption's "(2 seeds 2, 3,
+    # 3 s, ...)" the seeds ran into the horizon.
     values = list(values)
-    if len(values) > 2 and values == list(range(values[0], values[0] + len(values))):
+    if len(values) == 1:
+        return str(values[0])
+    if values == list(range(values[0], values[0] + len(values))):
         return f"{values[0]}..{values[-1]}"
-    return ", ".join(str(v) for v in values)
+    return "[" + ", ".join(str(v) for v in values) + "]"
 
 
 def seeds_text(pairs) -> str:
-    """The runs' seeds in a few words: ``5 seeds 0..4``, and the weights seeds where they differ.
+    """The runs' seeds in a few words: ``5 seeds 0..4`` (``3 seeds [1, 5, 9]``), and the weights
+    seeds where they differ.
 
     Parameters
     ----------
