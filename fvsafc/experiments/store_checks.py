@@ -28,7 +28,7 @@ __all__ = ["StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch", "S
            "StoreDamaged", "StoreReadOnly", "StoreEmpty", "SQLITE_MAGIC", "META_KEYS",
            "RESTORE", "UNTOUCHED", "META_JSON", "loop_columns", "check_schema", "check_meta",
            "one_line", "check_file", "database_error", "write_error", "inspect_store",
-           "check_rows"]
+           "check_rows", "STORE_OBJECTS"]
 
 #: The first 16 bytes of every SQLite 3 database file.
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -340,6 +340,7 @@ def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
         if meta.get("schema_version") == str(SCHEMA_VERSION):
             check_meta(meta, path)
         check_schema(meta, path)
+        _check_objects(db, path)
         problems = [r[0] for r in db.execute("PRAGMA integrity_check")]
         if problems == ["ok"] and tables.get("cases") == "table":
             check_rows(db, path, int(meta["n_loops"]), meta["fingerprint"])
@@ -352,6 +353,22 @@ def inspect_store(db: sqlite3.Connection, path: Path) -> dict | None:
         raise StoreDamaged(f"store {path} is damaged: SQLite's integrity check reports "
                            f"{lines[0]!r}{more}; {RESTORE}")
     return meta
+
+
+#: The objects a sweep creates in a store (SQLite's own, named ``sqlite_...``, aside).
+STORE_OBJECTS = {("table", "meta"), ("table", "cases")}
+
+
+def _check_objects(db: sqlite3.Connection, path: Path) -> None:
+    """Refuse a trigger, a view, an index or a table that no sweep creates.
+
+    A trigger runs inside the sweep's own transactions: one deleting or rewriting rows on
+    insert lost or changed finished cases without any check seeing it.
+    """
+    for kind, name in db.execute("SELECT type, name FROM sqlite_master ORDER BY rowid"):
+        if (kind, name) not in STORE_OBJECTS and not name.startswith("sqlite_"):
+            raise StoreDamaged(f"store {path} is damaged: its schema holds {kind} {name!r}, "
+                               f"which no sweep creates; {RESTORE}")
 
 
 def check_rows(db: sqlite3.Connection, path: Path, n_loops: int,

@@ -1,0 +1,73 @@
+"""A store whose schema holds an object no sweep creates (a trigger, a view, an index, a table)
+is refused by name before anything runs: a trigger runs inside the sweep's own transactions,
+and one that deleted rows on insert had lost finished cases of a resumed sweep."""
+
+from __future__ import annotations
+
+import shutil
+import sqlite3
+from pathlib import Path
+
+import pytest
+
+from fvsafc.experiments.experiment import load_experiment
+from fvsafc.experiments.store import StoreDamaged
+from fvsafc.experiments.sweep import run_sweep, summarize
+
+TINY = '''
+[experiment]
+name = "tiny"
+[plant]
+example = "example1"
+[simulation]
+t_final = 0.1
+[sweep]
+seeds = 2
+[sweep.grid]
+"controller.k1" = [150.0, 190.0]
+'''
+
+OBJECTS = [
+    ("CREATE TRIGGER lose AFTER INSERT ON cases BEGIN DELETE FROM cases WHERE case_index = 0; "
+     "END", "trigger 'lose'"),
+    ("CREATE VIEW ok_cases AS SELECT * FROM cases", "view 'ok_cases'"),
+    ("CREATE INDEX by_seed ON cases (seed)", "index 'by_seed'"),
+    ("CREATE TABLE notes (text TEXT)", "table 'notes'"),
+]
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """A finished store of the tiny experiment (4 cases) and the experiment."""
+    root = tmp_path_factory.mktemp("objects")
+    (root / "tiny.toml").write_text(TINY)
+    exp = load_experiment(root / "tiny.toml")
+    store = root / "tiny.sqlite"
+    assert run_sweep(exp, store=store).cases_done == 4
+    return exp, store
+
+
+def _with(store: Path, tmp_path: Path, sql: str) -> Path:
+    copy = tmp_path / "edited.sqlite"
+    shutil.copy(store, copy)
+    db = sqlite3.connect(copy)
+    db.execute("DELETE FROM cases WHERE case_index = 3")   # a case left to resume
+    db.execute(sql)
+    db.commit()
+    db.close()
+    return copy
+
+
+@pytest.mark.parametrize("sql, named", OBJECTS, ids=[n.split()[0] for _, n in OBJECTS])
+def test_a_store_with_an_object_no_sweep_creates_is_refused(swept, tmp_path, sql, named):
+    exp, store = swept
+    edited = _with(store, tmp_path, sql)
+    for use in (lambda: run_sweep(exp, store=edited), lambda: summarize(edited)):
+        with pytest.raises(StoreDamaged, match=rf"edited.sqlite is damaged: its schema holds "
+                                               rf"{named}, which no sweep creates"):
+            use()
+    db = sqlite3.connect(edited)
+    # Nothing ran: the resumed case was not stored, and the trigger deleted nothing.
+    assert [i for (i,) in db.execute("SELECT case_index FROM cases ORDER BY case_index")] == [
+        0, 1, 2]
+    db.close()
