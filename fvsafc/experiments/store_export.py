@@ -13,13 +13,15 @@ from __future__ import annotations
 import io
 import json
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from fvsafc.common.errors import ParameterError
 from fvsafc.common.files import write_atomic
 from fvsafc.experiments.store import open_read_only, read_rows
 
-__all__ = ["EXPORT_FORMATS", "store_frame", "export_store"]
+__all__ = ["EXPORT_FORMATS", "store_frame", "export_store", "writing_to"]
 
 #: Suffixes :func:`export_store` writes.
 EXPORT_FORMATS = (".parquet", ".csv")
@@ -79,6 +81,36 @@ def store_frame(store: str | os.PathLike):
     return df
 
 
+@contextmanager
+def writing_to(path: str | os.PathLike) -> Iterator[None]:
+    """Name ``path`` in an OSError raised without a file name while writing it.
+
+    A write that fails midway (a full disk: ``No space left on device``, raised by the file
+    object or by the figure's image writer) names no file, so the command line could not
+    report it in one line and showed its traceback.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The destination (a file, or the folder of a summary).
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    OSError
+        The one raised, with ``path`` as its file name where it had none.
+    """
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is not None or exc.errno is None:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), os.fspath(path)) from None
+
+
 def _scalar(value):
     # A drawn vector (an initial state) stays one cell: its JSON text.
     return json.dumps(value) if isinstance(value, (list, dict)) else value
@@ -116,7 +148,8 @@ def export_store(store: str | os.PathLike, path: str | os.PathLike) -> Path:
         def write(fh):
             fh.write(f"# fvsafc: {meta_json}\n")
             df.to_csv(fh, index=False, lineterminator="\n")
-        return write_atomic(path, write)
+        with writing_to(path):
+            return write_atomic(path, write)
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -128,4 +161,5 @@ def export_store(store: str | os.PathLike, path: str | os.PathLike) -> Path:
                                            b"fvsafc": meta_json.encode()})
     buf = io.BytesIO()
     pq.write_table(table, buf)
-    return write_atomic(path, lambda fh: fh.write(buf.getvalue()), binary=True)
+    with writing_to(path):
+        return write_atomic(path, lambda fh: fh.write(buf.getvalue()), binary=True)

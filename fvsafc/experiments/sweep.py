@@ -61,6 +61,7 @@ from fvsafc.experiments.store import (
     open_read_only,
     read_rows,
 )
+from fvsafc.experiments.store_export import writing_to
 from fvsafc.experiments.sweep_chunk import ChunkRows, _experiment, run_cases
 from fvsafc.experiments.sweep_figures import summary_figures
 from fvsafc.experiments.sweep_reaching import case_values, reaching_summary, worst_cases_lines
@@ -450,7 +451,7 @@ def _write_summary(out: dict, out_dir: str | Path | None, ratios: list[np.ndarra
         out_dir = Path(out_dir)
         # Published at once, with a manifest: a summary with other figures (fewer grid
         # parameters) removes the previous one's instead of leaving them beside its own.
-        with staged_folder(out_dir, SUMMARY_MANIFEST) as stage:
+        with writing_to(out_dir), staged_folder(out_dir, SUMMARY_MANIFEST) as stage:
             figures = summary_figures(out, ratios, stage) if ratios else []
             out["figures"] = [str(out_dir / Path(f).relative_to(stage)) for f in figures]
             write_text_atomic(stage / "worst_cases.md", _worst_table(out))
