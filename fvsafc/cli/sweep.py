@@ -79,9 +79,12 @@ def check(args: argparse.Namespace):
         _args.output_dir("--summary", args.summary)
     if args.export:
         _args.output_file("--export", args.export)
-        if not args.export.lower().endswith((".parquet", ".csv")):
+        # The suffix export_store reads: ".csv" alone is a name without one (a dot file),
+        # which had passed here and been refused only after the whole sweep ran.
+        suffix = Path(args.export).suffix.lower()
+        if suffix not in (".parquet", ".csv"):
             raise _args.UsageError(f"--export {args.export!r}: the suffix must be .parquet or "
-                                   f".csv")
+                                   f".csv, got {suffix or 'none'!r}")
         # The table replaced the store it was read from: every stored case was lost.
         store = args.store if args.store is not None else Path(args.file).with_suffix(".sqlite")
         _args.not_an_input("--export", args.export, "the table",
