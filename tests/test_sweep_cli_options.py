@@ -1,5 +1,6 @@
 """``fvsafc sweep`` refuses, in one line and before any case runs, options it could not honour:
-an ``--export`` name without the suffix the export reads (``.csv`` alone is a dot file)."""
+an ``--export`` name without the suffix the export reads (``.csv`` alone is a dot file),
+``--workers`` with ``--scheduler`` (whose cluster threads run the chunks)."""
 
 from __future__ import annotations
 
@@ -36,3 +37,12 @@ def test_an_export_without_its_suffix_is_refused_before_the_sweep(exp, tmp_path,
     assert capsys.readouterr().err == (f"fvsafc sweep: error: --export {target!r}: the suffix "
                                        f"must be .parquet or .csv, got {got!r}\n")
     assert not store.exists()   # refused before the sweep ran a case
+
+
+def test_workers_with_a_scheduler_is_refused_not_ignored(exp, tmp_path, capsys):
+    # The count was ignored without a word: the cluster's threads run the chunks.
+    assert main(["sweep", str(exp), "--workers", "3", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert capsys.readouterr().err == (
+        "fvsafc sweep: error: --workers 3 sets the threads of the embedded local pool, which "
+        "--scheduler replaces (a cluster runs on its workers' threads): give one of the two\n")
+    assert not (tmp_path / "tiny.sqlite").exists()

@@ -27,7 +27,8 @@ def register(p: argparse.ArgumentParser) -> None:
     """
     p.add_argument("file", metavar="FILE", help="experiment file (TOML) with its [sweep]")
     p.add_argument("--workers", type=_args.count, default=None,
-                   help="threads of the embedded local pool (default: all cores)")
+                   help="threads of the embedded local pool (default: all cores); not with "
+                        "--scheduler")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on this dask.distributed scheduler instead (tcp://host:8786); an "
                         f"unreachable one fails after {CONNECT_TIMEOUT_S:g} s")
@@ -65,13 +66,18 @@ def check(args: argparse.Namespace):
     Raises
     ------
     UsageError
-        For a missing or unreadable file, a ``--store`` into a missing folder (or onto a
-        directory), a ``--summary`` folder that cannot be made and an ``--export`` onto the
-        store or the experiment file.
+        For ``--workers`` with ``--scheduler``, a missing or unreadable file, a ``--store``
+        into a missing folder (or onto a directory), a ``--summary`` folder that cannot be
+        made and an ``--export`` onto the store or the experiment file or without its suffix.
     ParameterError
         For an invalid experiment file.
     """
     # A case a draw makes invalid is stored as such: the first one too.
+    if args.workers is not None and args.scheduler is not None:
+        # The cluster's worker threads are the parallelism there: the count had been ignored.
+        raise _args.UsageError(f"--workers {args.workers} sets the threads of the embedded "
+                               f"local pool, which --scheduler replaces (a cluster runs on its "
+                               f"workers' threads): give one of the two")
     exp = _args.experiment_file("FILE", args.file, first_case=False)
     if args.store is not None:
         _args.output_file("--store", args.store)
