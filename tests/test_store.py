@@ -452,7 +452,8 @@ META_EDITS = [
     ("n_loops", "'x'"), ("columns", "'garbage'"), ("cases", "'garbage'"), ("code", "'3'"),
     ("band", "'NaN'"), ("band", "'\"a\"'"), ("t_final", "'garbage'"), ("units", "'[1]'"),
     ("units", "'{\"output\": 5}'"), ("units", "'{\"output\": [\"\"], \"surface_per_s\": \"x\"}'"),
-    ("file", "'{}'"),
+    ("file", "'{}'"), ("band", "'-0.005'"), ("band", "'0'"), ("t_final", "'-1.0'"),
+    ("band", "'[0.005, -1]'"), ("band", "'[]'"),
 ]
 
 

@@ -129,8 +129,8 @@ def check_meta(meta: dict, path: str | Path) -> None:
     """Refuse a ``meta`` table of this schema whose entries no sweep writes.
 
     The entries are read as they were written (``n_loops`` a count, the others of
-    :data:`META_JSON` JSON of one type): an edited one had raised a ValueError or a TypeError
-    with its traceback in the sweep or its summary.
+    :data:`META_JSON` JSON of one type, the band and horizon > 0): an edited one had raised a
+    ValueError or a TypeError with its traceback in the sweep or its summary.
 
     Parameters
     ----------
@@ -166,7 +166,9 @@ def check_meta(meta: dict, path: str | Path) -> None:
             raise refuse(key)
         if key == "band" and not _bands_written(value):
             raise refuse(key)
-        if key == "t_final" and not math.isfinite(value):
+        # A sweep records the run's horizon, > 0, as it does the band (> 0, shared or one per
+        # loop): a summary compares the layer delta with the band.
+        if key == "t_final" and not (math.isfinite(value) and value > 0):
             raise refuse(key)
         if key == "units" and not _units_written(value):
             raise refuse(key)
