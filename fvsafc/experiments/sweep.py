@@ -56,6 +56,7 @@ from fvsafc.experiments.store import (
     ResultStore,
     StoreBusy,
     StoreEmpty,
+    StoreMismatch,
     StoreReadOnly,
     code_digest,
     open_read_only,
@@ -200,6 +201,7 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         if _count_done(exp, db, limit) < total:
             db.close()
             raise refused from None
+    _refuse_other_cases(exp, db)
     db.refuse_other_code(code, pending=_count_done(exp, db, limit) < total)
     # The stored cases count as done from the start, so the rate and ETA cover the rest only.
     already = _count_done(exp, db, limit) if progress_enabled() else 0
@@ -236,6 +238,25 @@ def run_sweep(experiment: Experiment | str | Path, *, store: str | Path | None =
         failed=counts["run"] - statuses.get(STATUS_OK, 0), statuses=statuses,
         invalid=statuses.get(STATUS_INVALID, 0), batch_seconds=counts["batch_seconds"],
         statuses_stored=stored)
+
+
+def _refuse_other_cases(exp: Experiment, db: ResultStore) -> None:
+    """Refuse a store without a recorded set of cases that holds cases the file does not list.
+
+    Such a store (written before the set was recorded, or whose ``meta`` entry was removed)
+    passed the set check: a file with a smaller grid had its summary and export mixed with the
+    cases it no longer lists.
+    """
+    if "cases" in db.meta:
+        return
+    stored, mine = db.count(), _count_done(exp, db, None)
+    if stored > mine:
+        db.close()
+        raise StoreMismatch(
+            f"store {db.path} holds {stored} cases, {stored - mine} of them not among this "
+            f"file's {exp.n_cases} (it records no set of cases: written before stores did, or "
+            f"its meta entry was removed); its summary and export would mix them: give "
+            f"another --store")
 
 
 def _local_executor(workers: int | None) -> str:
