@@ -1,6 +1,7 @@
 """``fvsafc sweep`` refuses, in one line and before any case runs, options it could not honour:
 an ``--export`` name without the suffix the export reads (``.csv`` alone is a dot file),
-``--workers`` with ``--scheduler`` (whose cluster threads run the chunks)."""
+``--workers`` with ``--scheduler`` (whose cluster threads run the chunks), a scheduler port out
+of range."""
 
 from __future__ import annotations
 
@@ -46,3 +47,12 @@ def test_workers_with_a_scheduler_is_refused_not_ignored(exp, tmp_path, capsys):
         "fvsafc sweep: error: --workers 3 sets the threads of the embedded local pool, which "
         "--scheduler replaces (a cluster runs on its workers' threads): give one of the two\n")
     assert not (tmp_path / "tiny.sqlite").exists()
+
+
+@pytest.mark.parametrize("port", ["0", "99999"])
+def test_a_scheduler_port_out_of_range_is_named(exp, capsys, port):
+    # Port 99999 was reported as "cannot connect: Connection refused".
+    address = f"tcp://127.0.0.1:{port}"
+    assert main(["sweep", str(exp), "--limit", "0", "--scheduler", address]) == 2
+    assert capsys.readouterr().err == (f"fvsafc sweep: error: --scheduler {address!r}: port "
+                                       f"{int(port)} is not in 1..65535\n")

@@ -104,7 +104,7 @@ def _host_port(address: str) -> tuple[str, tuple[str, int]] | None:
     Raises
     ------
     UsageError
-        For a tcp/tls address without a numeric port.
+        For a tcp/tls address without a numeric port in 1..65535.
     """
     scheme, sep, location = address.partition("://")
     if not sep:
@@ -115,6 +115,10 @@ def _host_port(address: str) -> tuple[str, tuple[str, int]] | None:
     if not colon or not port.isdigit() or not host:
         raise _args.UsageError(f"--scheduler {address!r}: not an address of the form "
                                f"tcp://HOST:PORT")
+    if not 1 <= int(port) <= 65535:
+        # The resolver's own answer to port 99999 read "Connection refused".
+        raise _args.UsageError(f"--scheduler {address!r}: port {int(port)} is not in "
+                               f"1..65535")
     return scheme, (host.strip("[]"), int(port))
 
 
