@@ -1,7 +1,8 @@
 """``fvsafc sweep`` refuses, in one line and before any case runs, options it could not honour:
 an ``--export`` name without the suffix the export reads (``.csv`` alone is a dot file),
 ``--workers`` with ``--scheduler`` (whose cluster threads run the chunks), a scheduler port out
-of range."""
+of range, an inproc scheduler (reachable only in its own process) and a transport dask cannot
+load (one line, not its traceback)."""
 
 from __future__ import annotations
 
@@ -56,3 +57,27 @@ def test_a_scheduler_port_out_of_range_is_named(exp, capsys, port):
     assert main(["sweep", str(exp), "--limit", "0", "--scheduler", address]) == 2
     assert capsys.readouterr().err == (f"fvsafc sweep: error: --scheduler {address!r}: port "
                                        f"{int(port)} is not in 1..65535\n")
+
+
+def test_an_inproc_scheduler_is_named_unreachable(exp, capsys):
+    # dask's parser had answered "not enough values to unpack (expected 3, got 1)".
+    assert main(["sweep", str(exp), "--limit", "0", "--scheduler", "inproc://x"]) == 2
+    assert capsys.readouterr().err == (
+        "fvsafc sweep: error: --scheduler 'inproc://x': an inproc address is reachable only "
+        "inside the process that made it: give tcp://HOST:PORT\n")
+
+
+def test_a_transport_dask_cannot_load_is_one_line(exp, capsys, monkeypatch):
+    # ucx:// without its package: distributed raised a TypeError, shown with its traceback.
+    distributed = pytest.importorskip("distributed")
+
+    def client(*args, **kwargs):
+        raise TypeError("Can't instantiate abstract class UCXConnector with abstract method "
+                        "connect")
+
+    monkeypatch.setattr(distributed, "Client", client)
+    assert main(["sweep", str(exp), "--limit", "0", "--scheduler", "ucx://127.0.0.1:1"]) == 2
+    assert capsys.readouterr().err == (
+        "fvsafc sweep: error: --scheduler 'ucx://127.0.0.1:1': cannot connect: dask.distributed "
+        "failed to use this address (TypeError: Can't instantiate abstract class UCXConnector "
+        "with abstract method connect)\n")

@@ -144,9 +144,14 @@ def connect(address: str, timeout: float | None = None):
     Raises
     ------
     UsageError
-        If the address is malformed or nothing answers there within ``timeout``.
+        If the address is malformed, inproc (unreachable from another process), one dask
+        cannot use, or nothing answers there within ``timeout``.
     """
     timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+    if address.partition("://")[0] == "inproc":
+        # dask read it as host and port and failed with "not enough values to unpack".
+        raise _args.UsageError(f"--scheduler {address!r}: an inproc address is reachable only "
+                               f"inside the process that made it: give tcp://HOST:PORT")
     scheme_port = _host_port(address)
     if scheme_port is not None:
         scheme, hp = scheme_port
@@ -173,6 +178,12 @@ def connect(address: str, timeout: float | None = None):
     except (OSError, ValueError) as exc:
         raise _args.UsageError(f"--scheduler {address!r}: cannot connect: "
                                f"{_args.one_line(str(exc))}") from None
+    except Exception as exc:
+        # A transport dask lists but cannot load here (ucx:// without its package raised a
+        # TypeError with its traceback): the address cannot be used, whatever the cause.
+        raise _args.UsageError(f"--scheduler {address!r}: cannot connect: dask.distributed "
+                               f"failed to use this address ({type(exc).__name__}: "
+                               f"{_args.one_line(str(exc))})") from None
 
 
 def run(args: argparse.Namespace) -> int:
