@@ -1,6 +1,8 @@
-"""A store whose schema holds an object no sweep creates (a trigger, a view, an index, a table)
-is refused by name before anything runs: a trigger runs inside the sweep's own transactions,
-and one that deleted rows on insert had lost finished cases of a resumed sweep."""
+"""A store whose schema holds an object no sweep creates (a trigger, a view, an index, a table),
+or declares its columns otherwise than a sweep does, is refused by name before anything runs: a
+trigger runs inside the sweep's own transactions, and one that deleted rows on insert had lost
+finished cases of a resumed sweep; a key that is not the primary key no longer keeps a case
+from being stored twice."""
 
 from __future__ import annotations
 
@@ -71,3 +73,22 @@ def test_a_store_with_an_object_no_sweep_creates_is_refused(swept, tmp_path, sql
     assert [i for (i,) in db.execute("SELECT case_index FROM cases ORDER BY case_index")] == [
         0, 1, 2]
     db.close()
+
+
+def test_a_key_that_is_not_the_primary_key_is_refused(swept, tmp_path):
+    # Without it INSERT OR IGNORE no longer keeps a repeated batch from being stored twice.
+    exp, store = swept
+    copy = tmp_path / "nokey.sqlite"
+    shutil.copy(store, copy)
+    db = sqlite3.connect(copy)
+    sql = db.execute("SELECT sql FROM sqlite_master WHERE name = 'cases'").fetchone()[0]
+    plain = sql.replace("CREATE TABLE cases", "CREATE TABLE c2").replace(
+        "key TEXT PRIMARY KEY", "key TEXT")
+    db.executescript(f"{plain}; INSERT INTO c2 SELECT * FROM cases; DROP TABLE cases; "
+                     "ALTER TABLE c2 RENAME TO cases;")
+    db.commit()
+    db.close()
+    for use in (lambda: run_sweep(exp, store=copy), lambda: summarize(copy)):
+        with pytest.raises(StoreDamaged, match=r"nokey.sqlite is damaged: its cases table "
+                                               r"declares column key TEXT, not TEXT PRIMARY KEY"):
+            use()

@@ -28,7 +28,7 @@ __all__ = ["StoreError", "StoreBusy", "StoreMismatch", "StoreSchemaMismatch", "S
            "StoreDamaged", "StoreReadOnly", "StoreEmpty", "SQLITE_MAGIC", "META_KEYS",
            "RESTORE", "UNTOUCHED", "META_JSON", "loop_columns", "check_schema", "check_meta",
            "one_line", "check_file", "database_error", "write_error", "inspect_store",
-           "check_rows", "STORE_OBJECTS"]
+           "check_rows", "STORE_OBJECTS", "DECLARED"]
 
 #: The first 16 bytes of every SQLite 3 database file.
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -373,6 +373,26 @@ def _check_objects(db: sqlite3.Connection, path: Path) -> None:
                                f"which no sweep creates; {RESTORE}")
 
 
+#: The declared types of the ``cases`` columns a sweep creates (the others: REAL).
+DECLARED = {"key": "TEXT", "case_index": "INTEGER", "seed": "INTEGER", "params": "TEXT",
+            "drawn": "TEXT", "status": "TEXT", "message": "TEXT", "fail_step": "INTEGER"}
+
+
+def _check_declared(info: list[tuple], path: Path) -> None:
+    """Refuse a ``cases`` column declared with another type, or a key that is not the primary
+    key (``PRAGMA table_info`` rows): the store's exactly-once rests on ``INSERT OR IGNORE``
+    into that key, and a table rebuilt without it passed every other check."""
+    def shown(kind: str, pk: int) -> str:
+        return f"{kind or 'no type'}{' PRIMARY KEY' if pk else ''}"
+
+    for _, name, kind, _, _, pk in info:
+        want = (DECLARED.get(name, "REAL"), int(name == "key"))
+        if (kind.upper(), pk) != want:
+            raise StoreDamaged(f"store {path} is damaged: its cases table declares column "
+                               f"{name} {shown(kind, pk)}, not {shown(*want)} as schema "
+                               f"{SCHEMA_VERSION} does; {RESTORE}")
+
+
 def check_rows(db: sqlite3.Connection, path: Path, n_loops: int,
                fingerprint: str | None = None) -> None:
     """Refuse a ``cases`` table whose layout or rows no sweep of this schema writes.
@@ -400,7 +420,8 @@ def check_rows(db: sqlite3.Connection, path: Path, n_loops: int,
     StoreDamaged
         Naming the first such case.
     """
-    have = [c[1] for c in db.execute("PRAGMA table_info(cases)")]
+    info = list(db.execute("PRAGMA table_info(cases)"))
+    have = [c[1] for c in info]
     want = [*CASE_COLUMNS, *loop_columns(n_loops), "finished"]
     if have != want:
         missing = [c for c in want if c not in have]
@@ -408,6 +429,7 @@ def check_rows(db: sqlite3.Connection, path: Path, n_loops: int,
         raise StoreDamaged(f"store {path} is damaged: its cases table has other columns than "
                            f"schema {SCHEMA_VERSION} writes (missing {missing or '-'}, extra "
                            f"{extra or '-'}); {RESTORE}")
+    _check_declared(info, path)
     twice = db.execute("SELECT case_index FROM cases GROUP BY case_index HAVING COUNT(*) > 1 "
                        "LIMIT 1").fetchone()
     if twice:
