@@ -11,6 +11,8 @@ The rows come back in the order of the groups, whatever the order they finished 
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
@@ -42,6 +44,23 @@ GROUP_THREADS_BELOW = 8
 @lru_cache(maxsize=8)
 def _experiment(source: str, file: str) -> Experiment:
     return parse_experiment(source, file)
+
+
+#: Held while the generated law module is first loaded (:func:`_load_laws`).
+_LAWS_LOCK = threading.Lock()
+
+
+def _load_laws() -> None:
+    """Load the generated law module once per process, one thread at a time.
+
+    It is imported on first use, and a thread that comes while another imports it sees it
+    half-initialised ("no attribute surface_fast_terminal"): the group threads of a chunk and
+    the concurrent chunks of a cluster worker compute s(0) before their batches.
+    """
+    from fvsafc.control.laws import law_module
+
+    with _LAWS_LOCK:
+        law_module()
 
 
 class ChunkRows(list):
@@ -76,6 +95,7 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     from fvsafc.simulation.simulator import compiled_busy_seconds
 
     busy = compiled_busy_seconds()
+    _load_laws()
     exp = _experiment(source, file)
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
@@ -110,6 +130,8 @@ def _group_rows(exp: Experiment, group: Group) -> list:
         check_continuous(b)   # a swept parameter may move a pole into the run
         group, refused = split_unrunnable(exp, group, b.plant)
         rows.extend(refused)
+        group, refused, extra = _split_infinite_s0(exp, group, b)
+        rows.extend(refused)
         if not group.cases:
             return rows
         s = b.simulation
@@ -124,10 +146,36 @@ def _group_rows(exp: Experiment, group: Group) -> list:
         rows.extend(invalid_row(exp, case, exc, drawn)
                     for case, drawn in zip(group.cases, group.drawn))
         return rows
-    extra = bound_columns(b, x0)   # columns of this group beside the batch's metrics
     extra.update(reaching_columns(b, x0, weights) if exp.reaching else {})
     rows.extend(_case_rows(group, res, extra))
     return rows
+
+
+def _split_infinite_s0(exp: Experiment, group: Group, b) -> tuple[Group, list, dict]:
+    """The cases of ``group`` whose s(0) is finite in every loop with a surface, the rows of
+    the others (``invalid``, naming the loop) and the runnable cases' bound columns.
+
+    An initial state that is finite but huge (a grid value of 1e300) overflows s(0): the bound
+    (32) of it raised outside the group's refusal and stopped the whole sweep with "s0 must be
+    finite, got inf", naming no case, at every resume.
+    """
+    x0 = np.array(group.x0, dtype=float).reshape(len(group.cases), -1)
+    extra = bound_columns(b, x0)
+    surfaces = [i for i, c in enumerate(b.controllers) if c.surface != "none"]
+    bad = [next((i for i in surfaces if not np.isfinite(extra["s0"][j, i])), None)
+           for j in range(len(group.cases))]
+    if all(i is None for i in bad):
+        return group, [], extra
+    refused = [invalid_row(exp, case, ParameterError(
+                   f"s(0) of loop {i + 1} is not finite at the initial state "
+                   f"{list(group.x0[j])} (the surface overflows there)"), drawn)
+               for j, (case, drawn, i) in enumerate(zip(group.cases, group.drawn, bad))
+               if i is not None]
+    keep = [j for j, i in enumerate(bad) if i is None]
+    kept = dataclasses.replace(group, cases=[group.cases[j] for j in keep],
+                               x0=[group.x0[j] for j in keep],
+                               drawn=[group.drawn[j] for j in keep])
+    return kept, refused, {k: v[keep] for k, v in extra.items()}
 
 
 def _case_rows(group: Group, res, extra: dict[str, np.ndarray]) -> Iterator[dict]:

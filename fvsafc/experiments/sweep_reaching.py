@@ -80,7 +80,8 @@ def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:
     dict of str to ndarray (B, n_loops)
         One array per name of :data:`~fvsafc.experiments.store_columns.SWEEP_COLUMNS`, NaN
         (stored NULL) but ``s0`` (a loop with a surface) and ``reach_bound`` (the exact time of
-        the two-power law (15) from |s0|, :func:`fvsafc.theory.bounds.reaching_time`).
+        the two-power law (15) from |s0|, :func:`fvsafc.theory.bounds.reaching_time`; NaN
+        where ``s0`` is not finite).
     """
     from fvsafc.control.laws import surface_function
     from fvsafc.theory.bounds import reaching_time
@@ -96,9 +97,12 @@ def bound_columns(built, x0: np.ndarray) -> dict[str, np.ndarray]:
         e, edot = x0[:, 2 * i] - xd, x0[:, 2 * i + 1] - xd1
         s0 = np.array([surf(a, ad, *params) for a, ad in zip(e.tolist(), edot.tolist())])
         out["s0"][:, i] = s0
-        if c.reaching == "two_power":
+        # A huge initial state overflows s(0): no bound there (the caller refuses the case),
+        # and the others' bounds still computed.
+        finite = np.isfinite(s0)
+        if c.reaching == "two_power" and finite.any():
             k1, k2, w1, w2 = c.reaching_params
-            out["reach_bound"][:, i] = reaching_time(np.abs(s0), k1, k2, w1, w2)
+            out["reach_bound"][finite, i] = reaching_time(np.abs(s0[finite]), k1, k2, w1, w2)
     return out
 
 
