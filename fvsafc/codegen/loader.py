@@ -18,6 +18,7 @@ import importlib.util
 import os
 import shutil
 import sys
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -56,21 +57,36 @@ def cache_dir() -> Path:
     return path
 
 
+#: Held while a generated module is imported. It is in ``sys.modules`` before its body has
+#: run, and a thread that took it from there meanwhile found it half-initialised ("no
+#: attribute surface_fast_terminal"). Reentrant: a generated module may load another.
+_IMPORTING = threading.RLock()
+#: Generated modules whose import has finished.
+_LOADED: set[str] = set()
+
+
 def _import_file(modname: str, path: Path) -> ModuleType:
-    """Import ``path`` as module ``modname`` (registered in ``sys.modules``, once)."""
-    if modname in sys.modules:
+    """Import ``path`` as module ``modname`` (registered in ``sys.modules``, once); another
+    thread asking for it meanwhile waits for the whole module."""
+    if modname in _LOADED:
         return sys.modules[modname]
-    spec = importlib.util.spec_from_file_location(modname, path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot import generated module {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[modname] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[modname]
-        raise
-    return module
+    with _IMPORTING:
+        # Here sys.modules holds it only whole, or half-made by this very thread (a module
+        # loading itself through another): the lock keeps other importers out.
+        if modname in sys.modules:
+            return sys.modules[modname]
+        spec = importlib.util.spec_from_file_location(modname, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"cannot import generated module {path}")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[modname] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[modname]
+            raise
+        _LOADED.add(modname)
+        return module
 
 
 def load_module_file(path: str | os.PathLike) -> ModuleType | None:
@@ -115,7 +131,7 @@ def load_module(name: str, source: str) -> ModuleType:
         # find it beside them, so the file is written here too.
         if not path.exists():
             write_text_atomic(path, source)
-        return sys.modules[modname]
+        return _import_file(modname, path)
     if not path.exists() or path.read_text() != source:
         write_text_atomic(path, source)
     return _import_file(modname, path)

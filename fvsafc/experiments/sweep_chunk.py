@@ -12,7 +12,6 @@ The rows come back in the order of the groups, whatever the order they finished 
 from __future__ import annotations
 
 import dataclasses
-import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
@@ -44,23 +43,6 @@ GROUP_THREADS_BELOW = 8
 @lru_cache(maxsize=8)
 def _experiment(source: str, file: str) -> Experiment:
     return parse_experiment(source, file)
-
-
-#: Held while the generated law module is first loaded (:func:`_load_laws`).
-_LAWS_LOCK = threading.Lock()
-
-
-def _load_laws() -> None:
-    """Load the generated law module once per process, one thread at a time.
-
-    It is imported on first use, and a thread that comes while another imports it sees it
-    half-initialised ("no attribute surface_fast_terminal"): the group threads of a chunk and
-    the concurrent chunks of a cluster worker compute s(0) before their batches.
-    """
-    from fvsafc.control.laws import law_module
-
-    with _LAWS_LOCK:
-        law_module()
 
 
 class ChunkRows(list):
@@ -95,7 +77,6 @@ def run_cases(source: str, file: str, cases: Sequence[tuple], threads: int | Non
     from fvsafc.simulation.simulator import compiled_busy_seconds
 
     busy = compiled_busy_seconds()
-    _load_laws()
     exp = _experiment(source, file)
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
