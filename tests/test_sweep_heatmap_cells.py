@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.colors import to_rgb
 
 from fvsafc.experiments import sweep_figures
 
@@ -55,3 +56,35 @@ def test_a_heatmap_names_its_metrics_unit_in_title_and_colour_bar(tmp_path, monk
     assert labels["heatmap_max_abs_u.png"] == ["max_abs_u [rad/s^2] (mean over seeds, worst loop)",
                                                "max_abs_u [rad/s^2]"]
     assert labels["heatmap_rms.png"] == ["rms (mean over seeds, worst loop)", "rms"]
+
+
+def test_a_map_without_a_finite_cell_has_no_colour_scale(tmp_path, monkeypatch):
+    # Every cell "never": the colour bar spanned matplotlib's -0.1..0.1 for an empty range.
+    figures = {}
+    monkeypatch.setattr(sweep_figures, "save_figure_atomic",
+                        lambda fig, path, **kw: figures.setdefault(path.name, fig))
+    never = [[math.inf, math.inf], [math.inf, math.inf]]
+    summary = {"heatmaps": {"x": "a", "y": "b", "x_values": [1, 2], "y_values": [1, 2],
+                            "mean_of_worst_loop": {"settle_e": never,
+                                                   "rms": [[0.1, 0.2], [0.3, math.inf]]}}}
+    sweep_figures.summary_figures(summary, [], tmp_path)
+    empty, some = figures["heatmap_settle_e.png"], figures["heatmap_rms.png"]
+    assert len(empty.axes) == 1 and len(some.axes) == 2   # a colour bar is an axes
+    assert "no cell has a finite mean: no colour scale" in [t.get_text()
+                                                            for t in empty.axes[0].texts]
+
+
+def test_a_loop_without_a_finite_ratio_is_named_in_the_legend(tmp_path, monkeypatch):
+    figures = {}
+    monkeypatch.setattr(sweep_figures, "save_figure_atomic",
+                        lambda fig, path, **kw: figures.setdefault(path.name, fig))
+    ratios = [np.array([0.5, 0.7]), np.array([math.inf, math.inf, math.nan]),
+              np.array([math.nan]), np.array([0.9])]
+    sweep_figures.summary_figures({}, ratios, tmp_path)
+    ax = figures["reaching_ratio.png"].axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[:4] == ["loop 1", "loop 2: no finite ratio (2 never stayed in the band)",
+                          "loop 3: no finite ratio (no reaching bound)", "loop 4"]
+    # Loop 4 keeps its own colour (the fourth), not the second one.
+    colours = {p.get_label(): p.get_facecolor()[:3] for p in ax.patches if p.get_label()}
+    assert np.allclose(colours["loop 4"], to_rgb("C3"))

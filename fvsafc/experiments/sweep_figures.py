@@ -78,11 +78,17 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             ax.set_ylabel(hm["y"])
             label = in_unit(metric, unit)
             ax.set_title(f"{label} (mean over seeds, {which})")
-            bar = fig.colorbar(im, ax=ax, label=label)
-            # Values that differ in their last digits got an offset ("1e-10+1.1787736178")
-            # printed over the title: plain tick labels instead.
-            bar.formatter.set_useOffset(False)
-            bar.update_ticks()
+            if np.isfinite(data).any():
+                bar = fig.colorbar(im, ax=ax, label=label)
+                # Values that differ in their last digits got an offset ("1e-10+1.1787736178")
+                # printed over the title: plain tick labels instead.
+                bar.formatter.set_useOffset(False)
+                bar.update_ticks()
+            else:
+                # No cell has a finite mean (every one "never", say): a colour bar would span
+                # the -0.1..0.1 matplotlib gives an empty range, a scale of nothing.
+                ax.text(0.5, -0.2, "no cell has a finite mean: no colour scale",
+                        transform=ax.transAxes, ha="center", va="top", fontsize=8)
             _mark_diverged(ax, data, hm.get("diverged"), hm.get("cases"))
             for (iy, ix), text in np.ndenumerate(np.array(
                     cell_texts(data, hm.get("diverged"), hm.get("cases"), hm.get("invalid")),
@@ -102,8 +108,15 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
         edges = np.histogram_bin_edges(np.concatenate(finite), bins=RATIO_BINS)
         counts = []
         for i, f in enumerate(finite):
+            # Each loop in its own colour, and named even without a bar: a loop with no
+            # finite ratio was left out without a word.
             if f.size:
-                counts.append(ax.hist(f, bins=edges, alpha=0.6, label=f"loop {i + 1}")[0])
+                counts.append(ax.hist(f, bins=edges, alpha=0.6, color=f"C{i}",
+                                      label=f"loop {i + 1}")[0])
+            else:
+                never = int(np.isinf(ratios[i]).sum())
+                why = f"{never} never stayed in the band" if never else "no reaching bound"
+                ax.plot([], [], " ", label=f"loop {i + 1}: no finite ratio ({why})")
         vlines = _bound_mark(ax, edges)
         ax.set_xlabel("time to stay in |s| <= band / exact reaching time from s(0)")
         ax.set_ylabel("cases")
