@@ -88,3 +88,33 @@ def test_a_loop_without_a_finite_ratio_is_named_in_the_legend(tmp_path, monkeypa
     # Loop 4 keeps its own colour (the fourth), not the second one.
     colours = {p.get_label(): p.get_facecolor()[:3] for p in ax.patches if p.get_label()}
     assert np.allclose(colours["loop 4"], to_rgb("C3"))
+
+
+def test_a_third_grid_path_averaged_over_is_named(tmp_path, capsys):
+    # Three grid paths: each cell of the (x, y) map pools the third one, and its title said
+    # "mean over seeds" alone.
+    import json
+
+    from fvsafc.cli import main
+
+    file = tmp_path / "three.toml"
+    file.write_text('[plant]\nexample = "example1"\n[simulation]\nt_final = 0.02\n'
+                    '[sweep]\nseeds = 1\n[sweep.grid]\n"controller.loop1.k1" = [150.0, 170.0]\n'
+                    '"controller.loop2.k1" = [240.0, 250.0]\n"plant.x1" = [0.2, 0.1]\n')
+    assert main(["sweep", str(file), "--summary", str(tmp_path / "s")]) == 0
+    hm = json.loads((tmp_path / "s" / "summary.json").read_text())["heatmaps"]
+    assert (hm["x"], hm["y"], hm["pooled"]) == ("controller.loop1.k1", "controller.loop2.k1",
+                                                ["plant.x1"])
+    assert hm["cases"] == [[2, 2], [2, 2]]
+
+
+def test_the_title_names_what_a_cell_pools(tmp_path, monkeypatch):
+    figures = {}
+    monkeypatch.setattr(sweep_figures, "save_figure_atomic",
+                        lambda fig, path, **kw: figures.setdefault(path.name, fig))
+    summary = {"heatmaps": {"x": "a", "y": "b", "x_values": [1, 2], "y_values": [1, 2],
+                            "pooled": ["plant.td"],
+                            "mean_of_worst_loop": {"rms": [[0.1, 0.2], [0.3, 0.4]]}}}
+    sweep_figures.summary_figures(summary, [], tmp_path)
+    assert figures["heatmap_rms.png"].axes[0].get_title() == (
+        "rms (mean over seeds and plant.td, worst loop)")

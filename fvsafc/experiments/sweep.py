@@ -459,8 +459,10 @@ def summarize(store: str | Path, out_dir: str | Path | None = None, *,
     x = x or (grid_paths[0] if len(grid_paths) >= 1 else None)
     y = y or (grid_paths[1] if len(grid_paths) >= 2 else None)
     if x and y:
+        # A grid of more than two paths is averaged over the others too: named, as the
+        # seeds are, so that a cell's mean is not read as one grid point's.
         out["heatmaps"] = (_heatmaps(ok, n_loops, x, y, other_units, diverged, invalid)
-                           | {"units": units,
+                           | {"units": units, "pooled": [p for p in grid_paths if p not in (x, y)],
                               "loop_units": loop_metric_units(recorded, n_loops)})
     out["reaching_n_time"] = reaching_summary(ok, n_loops, top)  # None without reaching
     return _write_summary(out, out_dir, ratios)

@@ -77,7 +77,9 @@ def summary_figures(summary: dict, ratios: list[np.ndarray], out_dir: Path) -> l
             ax.set_xlabel(hm["x"])
             ax.set_ylabel(hm["y"])
             label = in_unit(metric, unit)
-            ax.set_title(f"{label} (mean over seeds, {which})")
+            pooled = ", ".join(hm.get("pooled", []))
+            over = f"seeds and {pooled}" if pooled else "seeds"
+            ax.set_title(f"{label} (mean over {over}, {which})")
             if np.isfinite(data).any():
                 bar = fig.colorbar(im, ax=ax, label=label)
                 # Values that differ in their last digits got an offset ("1e-10+1.1787736178")
