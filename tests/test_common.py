@@ -167,3 +167,26 @@ def test_a_failed_first_build_removes_the_folders_it_created(tmp_path, exc):
     with staged_folder(out) as stage:
         (stage / "index.md").write_text("done")
     assert (out / "index.md").read_text() == "done"
+
+
+def test_a_stage_left_by_a_killed_build_is_removed_by_the_next(tmp_path):
+    # A build killed outright (SIGKILL) cannot remove its stage: every such build left a
+    # .stage-... folder in the output folder for good. A live process's stage stays.
+    import os
+    import subprocess
+    import sys
+
+    from fvsafc.common.files import _stage_prefix, staged_folder
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    out = tmp_path / "out"
+    dead = out / f"{_stage_prefix()}{int(gone.stdout)}-abc"
+    alive = out / f"{_stage_prefix()}{os.getppid()}-def"
+    for stage in (dead, alive):
+        stage.mkdir(parents=True)
+        (stage / "half.png").write_text("x")
+    with staged_folder(out) as stage:
+        (stage / "index.md").write_text("new")
+    assert not dead.exists() and (alive / "half.png").exists()
+    assert (out / "index.md").read_text() == "new"

@@ -16,6 +16,7 @@ import tempfile
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from glob import escape as glob_escape
 from pathlib import Path
 from typing import IO, Any
 
@@ -197,7 +198,8 @@ def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[
     # empty) instead of leaving an empty output folder that looks like a result.
     created = [d for d in (out, *out.parents) if not d.exists()]
     out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out, prefix=".stage-"))
+    _remove_dead_stages(out)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=f"{_stage_prefix()}{os.getpid()}-"))
     published = False
     try:
         yield stage
@@ -224,6 +226,31 @@ def staged_folder(out: str | os.PathLike, manifest: str = MANIFEST) -> Iterator[
                     folder.rmdir()
                 except OSError:   # not empty (another writer), or already gone
                     break
+
+
+def _stage_prefix() -> str:
+    # The host in the name: a folder shared between machines holds stages of processes this
+    # one cannot see.
+    return f".stage-{os.uname().nodename}-"
+
+
+def _remove_dead_stages(out: Path) -> None:
+    """Remove the stages in ``out`` of processes of this host that no longer run.
+
+    A build killed outright (SIGKILL, a lost machine) cannot remove its stage: without this,
+    every such build left a ``.stage-...`` folder in the output folder for good.
+    """
+    prefix = _stage_prefix()
+    for stage in out.glob(f"{glob_escape(prefix)}*"):
+        pid = stage.name[len(prefix):].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(stage, ignore_errors=True)
+        except OSError:   # alive, another user's
+            continue
 
 
 @contextmanager
