@@ -74,3 +74,13 @@ def test_a_relative_save_is_taken_from_the_working_folder(tmp_path, monkeypatch,
     assert (tmp_path / "exp" / "sub" / "from_file.toml").is_file()
     assert not (tmp_path / "work" / "sub" / "from_file.toml").exists()
     capsys.readouterr()
+
+
+def test_a_folder_where_the_default_replay_goes_is_refused_before_the_search(tmp_path):
+    # FILE_worst.toml beside FILE was not checked: a folder of that name failed the write
+    # only after every run of the search, naming a temporary file.
+    path = tmp_path / "search.toml"
+    path.write_text(FILE.format(out=""))
+    (tmp_path / "search_worst.toml").mkdir()
+    with pytest.raises(UsageError, match="replay file .*search_worst.toml.*is a directory"):
+        falsify_cli.check(_args(path))

@@ -77,6 +77,11 @@ def check(args: argparse.Namespace):
     # the working folder (made absolute here, before the library joins it to the file's).
     option, out = ("falsify.out", exp.falsify["out"]) if args.save is None else ("--save",
                                                                                args.save)
+    if out is None:
+        # The default replay beside FILE is checked too: a folder there of that name, or a
+        # folder taking no file, failed only after the whole search.
+        option, out = "the replay file (FILE_worst.toml beside FILE)", os.fspath(
+            Path(exp.file).parent / f"{Path(exp.file).stem}_worst.toml")
     if out is not None:
         if not str(out).strip():
             # Refused before it is joined to the file's folder, which would make it that folder.
