@@ -61,6 +61,57 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+class StdoutError(OSError):
+    """A write to stdout failed (a full disk, ``> /dev/full``): not a file of the command's."""
+
+
+class _NamedStdout:
+    """stdout whose write errors are :class:`StdoutError` (a broken pipe stays itself).
+
+    Such an error names no file, so it reached the user as a traceback.
+    """
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def _call(self, name: str, *args):
+        try:
+            return getattr(self._stream, name)(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise StdoutError(exc.errno, exc.strerror or str(exc)) from exc
+
+    def write(self, text: str) -> int:
+        return self._call("write", text)
+
+    def flush(self) -> None:
+        self._call("flush")
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+@contextmanager
+def _stdout_named() -> Iterator[None]:
+    """In the block, stdout's write errors are :class:`StdoutError`; it is flushed at the end,
+    so that an error of the last buffered lines is raised here too, not at the exit."""
+    stream = sys.stdout
+    sys.stdout = _NamedStdout(stream)
+    try:
+        yield
+        sys.stdout.flush()
+    finally:
+        sys.stdout = stream
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the exit's flush cannot fail again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
 def _command_modules():
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if not info.name.startswith("_"):
@@ -149,7 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     - Ctrl-C: ``fvsafc COMMAND: interrupted``, exit status 130; SIGTERM, after the same
       cleanups (a store's open transaction rolled back, temporary files and stages removed):
       ``fvsafc COMMAND: terminated``, exit status 143;
-    - stdout closed by its reader (``fvsafc ... | head``): nothing more, exit status 141.
+    - stdout closed by its reader (``fvsafc ... | head``): nothing more, exit status 141;
+    - stdout that takes no more (a full disk, ``> /dev/full``):
+      ``fvsafc COMMAND: error: cannot write the standard output: REASON``, exit status 2.
 
     Any other exception is a bug and keeps its traceback.
 
@@ -193,8 +246,14 @@ def main(argv: list[str] | None = None) -> int:
     prog = f"fvsafc {args.command}"
     try:
         # --json prints one JSON object and nothing else: no progress bars either.
-        with _sigterm_as_interrupt(), progress.quiet(bool(getattr(args, "json", False))):
-            return int(runners[args.command](args) or 0)
+        with (_sigterm_as_interrupt(), progress.quiet(bool(getattr(args, "json", False))),
+              _stdout_named()):
+            status = int(runners[args.command](args) or 0)
+        return status
+    except StdoutError as exc:
+        _say(f"{prog}: error: cannot write the standard output: {exc.strerror}")
+        _silence_stdout()
+        return 2
     except UsageError as exc:
         _say(f"{prog}: error: {one_line(str(exc))}")
         return 2
@@ -204,9 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         # The reader of stdout stopped early (``fvsafc ... | head``): nothing is wrong with
         # the command. Point stdout at /dev/null so that the exit's flush cannot fail again.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
+        _silence_stdout()
         return EXIT_BROKEN_PIPE
     except OSError as exc:
         if exc.filename is None:
