@@ -186,3 +186,14 @@ k1 = 1e308
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Warning" not in err, err
     assert "loop 2: k1 must be <= " in err and "got 1e+308" in err, err
+
+
+@pytest.mark.parametrize("omega1", ["1e300", "2100"])
+def test_an_exponent_whose_power_overflows_is_named_not_the_gain(capsys, omega1):
+    # 2^((1+omega1)/2) itself overflows: the message was "k1 must be <= 0 ..., got 170" after
+    # numpy's overflow warning, naming a gain no value of which would do.
+    argv = ["--k1", "170", "--k2", "60", "--omega1", omega1, "--omega2", "0.3", "--s0", "1"]
+    assert main(["bound", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Warning" not in err, err
+    assert "omega1 must be < 2047" in err and f"got {float(omega1):g}" in err, err

@@ -264,7 +264,16 @@ def reaching_betas(k1, k2, omega1, omega2):
         if not np.all(np.isfinite(beta)):
             k, e, beta = np.broadcast_arrays(k, e, beta)
             bad = np.flatnonzero(~np.isfinite(beta))[0]
-            top = np.finfo(float).max / 2.0 ** e.flat[bad]
+            with np.errstate(over="ignore"):
+                power = 2.0 ** e.flat[bad]
+            if not np.isfinite(power):
+                # 2^a alone overflows: no gain is small enough, the exponent is what is wrong
+                # (it was named "k1 must be <= 0", with numpy's overflow warning).
+                omega = "omega1" if name == "k1" else "omega2"
+                raise ParameterError(
+                    f"{omega} must be < {2 * np.log2(np.finfo(float).max) - 1:.6g} (its "
+                    f"2^((1+{omega})/2) of (31) finite), got {2 * e.flat[bad] - 1:g}")
+            top = np.finfo(float).max / power
             raise ParameterError(f"{name} must be <= {top:.6g} (its beta = 2^((1+omega)/2) "
                                  f"{name} of (31) finite), got {k.flat[bad]:g}")
     out = (beta1, beta2, a, b)
