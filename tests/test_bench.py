@@ -311,6 +311,31 @@ def test_cli_sweep_file_refused_before_any_benchmark(argv, message, monkeypatch,
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, message", [
+    # Not UTF-8: a UnicodeDecodeError traceback.
+    (["--sweep-file", "{binary}", "--sweep", "4"], "not a text file"),
+    # Fewer cases than asked: timed on its one case and scaled, after every benchmark.
+    (["--sweep-file", "analysis/plants/pendulum.toml", "--sweep", "4"],
+     "--sweep 4: more cases than the 1 of the sweep file"),
+    (["--sweep", "20000"], "--sweep 20000: more cases than the 10000 of the sweep file"),
+])
+def test_cli_sweep_of_more_cases_or_no_text_refused(argv, message, monkeypatch, capsys,
+                                                    tmp_path):
+    import fvsafc.benchmarks.suite as suite
+
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\x00\xff\xfe")
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+
+    def no_bench(*, dt=1e-3, **kw):
+        pytest.fail("the benchmarks ran")
+
+    monkeypatch.setattr(suite, "run_bench", no_bench)
+    assert cli.main(["bench", *[a.format(binary=binary) for a in argv]]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+
+
 @pytest.mark.parametrize("n_in, m", [(2, 3), (3, 3), (4, 3), (2, 2), (3, 4), (1, 3)])
 def test_the_grid_product_count_is_the_kernels(n_in, m):
     # The flop model counted m^n products for the grid (6); the kernel forms 102 for 4 inputs

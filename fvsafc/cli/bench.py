@@ -8,6 +8,7 @@ import inspect
 import json
 import os
 import sys
+from pathlib import Path
 
 from fvsafc.cli import _args
 
@@ -65,6 +66,27 @@ def stdout_to_stderr():
         os.close(saved)
 
 
+def _check_sweep_cases(args: argparse.Namespace) -> None:
+    """Refuse a sweep file that is no experiment, or has fewer cases than ``--sweep N``.
+
+    A file that is not UTF-8 text showed a UnicodeDecodeError traceback; one with fewer cases
+    was timed on those (a file without a sweep on its one case) and scaled up without a word,
+    after every other benchmark had run.
+    """
+    if args.sweep_file is None:
+        # The default file of fvsafc.benchmarks.sweep.bench_sweep: the repository's
+        # example1_seeds (parents[2]: the root above the fvsafc package).
+        root = Path(_args.__file__).resolve().parents[2]
+        option, file = "--sweep", root / "analysis" / "sweeps" / "example1_seeds.toml"
+    else:
+        option, file = "--sweep-file", args.sweep_file
+    exp = _args.experiment_file(option, os.fspath(file))
+    if exp.n_cases < args.sweep:
+        raise _args.UsageError(f"--sweep {args.sweep}: more cases than the {exp.n_cases} of "
+                               f"the sweep file {os.fspath(file)!r}: give --sweep at most "
+                               f"{exp.n_cases}")
+
+
 def run(args: argparse.Namespace) -> int:
     from fvsafc.benchmarks.suite import format_table, run_bench
 
@@ -79,12 +101,10 @@ def run(args: argparse.Namespace) -> int:
                                f"control periods ({2 * dt:g} s)")
     if args.jitcdde_horizon > 0:
         _args.horizon("--jitcdde-horizon", args.jitcdde_horizon, dt)
-    if args.sweep_file is not None:
-        from fvsafc.experiments.experiment import load_experiment
-
-        if args.sweep == 0:
-            raise _args.UsageError("--sweep-file: times the sweep of --sweep N, which is 0")
-        load_experiment(args.sweep_file)   # a file that is no experiment: refused before any run
+    if args.sweep_file is not None and args.sweep == 0:
+        raise _args.UsageError("--sweep-file: times the sweep of --sweep N, which is 0")
+    if args.sweep > 0:
+        _check_sweep_cases(args)
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds, jitcdde_horizon=args.jitcdde_horizon)
