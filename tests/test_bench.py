@@ -336,6 +336,35 @@ def test_cli_sweep_of_more_cases_or_no_text_refused(argv, message, monkeypatch, 
     assert err.count("\n") == 1 and message in err, err
 
 
+@pytest.mark.parametrize("argv", [["--batch", "1000000000000"], ["--repeat", "1000000000"],
+                                  ["--t-final", "1e9"], ["--pc-horizon", "1e6"],
+                                  ["--jitcdde-horizon", "1e6"]])
+def test_cli_sizes_beyond_the_time_ceiling_refused_before_any_benchmark(argv, monkeypatch,
+                                                                        capsys):
+    # They started the benchmarks, to run for days or years.
+    import fvsafc.benchmarks.suite as suite
+
+    def no_bench(*, dt=1e-3, **kw):
+        pytest.fail("the benchmarks ran")
+
+    monkeypatch.setattr(suite, "run_bench", no_bench)
+    assert cli.main(["bench", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "over the limit of 1 h (FVSAFC_MAX_RUN_SECONDS)" in err, err
+    assert f"{argv[0]} {float(argv[1]):g}" in err or " ".join(argv) in err, err
+
+
+def test_the_default_benchmark_is_within_the_time_ceiling():
+    import argparse
+
+    from fvsafc.cli.bench import expected_seconds
+    from fvsafc.simulation.budget import run_time_limit_s
+
+    args = argparse.Namespace(batch=1000, repeat=20, t_final=10.0, pc_horizon=0.5,
+                              jitcdde_horizon=0.1, sweep=10000)
+    assert 0 < expected_seconds(args, 1e-3) < run_time_limit_s()
+
+
 @pytest.mark.parametrize("n_in, m", [(2, 3), (3, 3), (4, 3), (2, 2), (3, 4), (1, 3)])
 def test_the_grid_product_count_is_the_kernels(n_in, m):
     # The flop model counted m^n products for the grid (6); the kernel forms 102 for 4 inputs

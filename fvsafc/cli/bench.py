@@ -66,6 +66,57 @@ def stdout_to_stderr():
         os.close(saved)
 
 
+#: Measured costs (README, Performance) of the parts that are not the compiled loop: the
+#: python-control and plain-Python peers per control step, the jitcdde peer per step before
+#: and after its delay of 2.7 s has passed, a sweep case (embedded pool; the cluster again).
+PEER_STEP_S = 0.34e-3 + 0.82e-3
+JITCDDE_STEP_S, JITCDDE_LATE_STEP_S, JITCDDE_DELAY_S = 0.74e-3, 0.14, 2.7
+SWEEP_CASE_S = 5e-3
+
+
+def expected_seconds(args: argparse.Namespace, dt: float) -> float:
+    """The benchmark's expected wall time, from its sizes and the measured costs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of ``fvsafc bench``.
+    dt : float
+        The benchmark's control period (s).
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
+    from fvsafc.simulation.budget import TRACED_CALL_S, typical_run_seconds
+
+    run = dict(n_loops=2, n_steps=max(1, round(args.t_final / dt)), substeps=1, n_rules=81)
+    total = args.repeat * (TRACED_CALL_S + typical_run_seconds(**run))
+    total += typical_run_seconds(**run, batch=args.batch, threads=os.cpu_count() or 1)
+    total += PEER_STEP_S * args.pc_horizon / dt
+    early = min(args.jitcdde_horizon, JITCDDE_DELAY_S)
+    total += (JITCDDE_STEP_S * early
+              + JITCDDE_LATE_STEP_S * (args.jitcdde_horizon - early)) / dt
+    return total + 2 * SWEEP_CASE_S * args.sweep
+
+
+def _check_time(args: argparse.Namespace, dt: float) -> None:
+    """Refuse sizes whose benchmark would outlast the run-time ceiling, before it starts.
+
+    ``--batch 1000000000000`` or ``--t-final 1e9`` started the benchmarks, to run for years.
+    """
+    from fvsafc.simulation.budget import TIME_ENV, duration, run_time_limit_s
+
+    total, limit = expected_seconds(args, dt), run_time_limit_s()
+    if total > limit:
+        raise _args.UsageError(
+            f"the benchmark of --batch {args.batch}, --repeat {args.repeat}, --t-final "
+            f"{args.t_final:g}, --pc-horizon {args.pc_horizon:g}, --jitcdde-horizon "
+            f"{args.jitcdde_horizon:g} and --sweep {args.sweep} would take ~{duration(total)}, "
+            f"over the limit of {duration(limit)} ({TIME_ENV}): smaller sizes, or raise it")
+
+
 def _check_sweep_cases(args: argparse.Namespace) -> None:
     """Refuse a sweep file that is no experiment, or has fewer cases than ``--sweep N``.
 
@@ -105,6 +156,7 @@ def run(args: argparse.Namespace) -> int:
         raise _args.UsageError("--sweep-file: times the sweep of --sweep N, which is 0")
     if args.sweep > 0:
         _check_sweep_cases(args)
+    _check_time(args, dt)
     result = run_bench(batch=args.batch, repeat=args.repeat, t_final=args.t_final,
                        python_control_horizon=args.pc_horizon, fresh=not args.no_fresh,
                        bounds=not args.no_bounds, jitcdde_horizon=args.jitcdde_horizon)
