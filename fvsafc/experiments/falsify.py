@@ -326,7 +326,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
         Needs a ``[falsify]`` table.
     maxiter, popsize, seed : int, optional
         Override ``falsify.maxiter``, ``falsify.popsize`` (per dimension, scipy's meaning) and
-        ``falsify.seed``.
+        ``falsify.seed``: integers >= 1, the seed in [0, 2^32 - 1].
     out : path, optional
         Replay file (default ``falsify.out``, else ``<file stem>_worst.toml`` beside the file;
         relative paths are taken from the experiment file's directory).
@@ -346,10 +346,13 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     """
     from scipy.optimize import differential_evolution
 
+    _check_overrides(maxiter=maxiter, popsize=popsize, seed=seed)
     exp = experiment if isinstance(experiment, Experiment) else load_experiment(experiment)
     if exp.falsify is None:
         raise ParameterError(f"{exp.file}: falsify: missing: the file has no [falsify] table")
     spec = exp.falsify
+    maxiter = spec["maxiter"] if maxiter is None else maxiter
+    popsize = spec["popsize"] if popsize is None else popsize
     paths = list(spec["bounds"])
     box = [tuple(spec["bounds"][p]) for p in paths]
     base, _, case_seed = _base_config(exp)
@@ -359,7 +362,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     if objective not in OBJECTIVES:
         raise ParameterError(f"objective must be one of {list(OBJECTIVES)}, got {objective!r}")
     # scipy's population is popsize x dimensions, evaluated once more than maxiter times.
-    n_evals = ((maxiter or spec["maxiter"]) + 1) * (popsize or spec["popsize"]) * len(paths)
+    n_evals = (maxiter + 1) * popsize * len(paths)
     sim = base["simulation"]
     built = build(base)
     check_objective(exp, built, objective, name)
@@ -394,10 +397,10 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
             progress(len(history), history[-1])
 
     start = time.perf_counter()
-    with progress_bar(maxiter or spec["maxiter"], f"falsifying {exp.name}",
+    with progress_bar(maxiter, f"falsifying {exp.name}",
                       unit="generation") as shown:
         result = differential_evolution(
-            score, box, maxiter=maxiter or spec["maxiter"], popsize=popsize or spec["popsize"],
+            score, box, maxiter=maxiter, popsize=popsize,
             seed=spec["seed"] if seed is None else seed, polish=False, init="latinhypercube",
             tol=0.0, callback=callback)
     seconds = time.perf_counter() - start
@@ -430,6 +433,23 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     write_text_atomic(replay, header + "\n" + dumps_toml(doc))
     return FalsifyResult(exp.name, objective, paths, best, ev, len(cache), seconds, str(replay),
                          history)
+
+
+def _check_overrides(**values: int | None) -> None:
+    """Refuse an override of ``maxiter``, ``popsize`` or ``seed`` outside its range.
+
+    ``maxiter=0`` or ``popsize=0`` was taken as "not given" (the file's value ran), a
+    negative ``maxiter`` ran one generation, a float was a TypeError deep in scipy.
+    """
+    ranges = {"maxiter": (1, None), "popsize": (1, None), "seed": (0, 2 ** 32 - 1)}
+    for name, value in values.items():
+        if value is None:
+            continue
+        low, high = ranges[name]
+        want = f"an integer in [{low}, {high}]" if high is not None else f"an integer >= {low}"
+        if (isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low
+                or (high is not None and value > high)):
+            raise ParameterError(f"{name} must be {want}, got {value!r}")
 
 
 def _replay_path(exp: Experiment, out: str | Path) -> Path:
