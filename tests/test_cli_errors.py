@@ -482,3 +482,14 @@ def test_a_horizon_off_the_control_grid_names_the_options_given(capsys, argv, he
     err = capsys.readouterr().err
     assert err.startswith(f"fvsafc simulate: error: {head}: t_final must be a whole number of "
                           "control periods dt = ")
+
+
+def test_prove_verbose_with_json_is_refused_before_any_proof(monkeypatch, capsys):
+    # --json prints the certificates in full: --verbose was ignored without a word.
+    import fvsafc.cli.prove as prove_cli
+
+    monkeypatch.setattr(prove_cli, "run_proofs",
+                        lambda names: pytest.fail("a proof ran"))
+    assert main(["prove", "lemma1", "--json", "--verbose"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--verbose" in err and "--json" in err, err

@@ -19,6 +19,10 @@ def register(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.verbose and args.json:
+        # --json prints every certificate in full already: --verbose was ignored without a word.
+        raise UsageError("--verbose prints the certificates as text, --json prints them in "
+                         "full as JSON: give one of them")
     unknown = set(args.names) - set(proof_names())
     if unknown:
         raise UsageError(f"NAME: unknown proof(s) {sorted(unknown)}; "
