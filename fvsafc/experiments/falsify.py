@@ -356,6 +356,7 @@ def falsify(experiment: Experiment | str | Path, *, maxiter: int | None = None,
     paths = list(spec["bounds"])
     box = [tuple(spec["bounds"][p]) for p in paths]
     base, _, case_seed = _base_config(exp)
+    _check_overlap(exp, base, paths)
     t_final = spec["t_final"]
     name = "falsify.objective" if objective is None else "objective"
     objective = spec["objective"] if objective is None else objective
@@ -450,6 +451,33 @@ def _check_overrides(**values: int | None) -> None:
         if (isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low
                 or (high is not None and value > high)):
             raise ParameterError(f"{name} must be {want}, got {value!r}")
+
+
+def _targets(cfg: dict, path: str) -> set[tuple]:
+    """The values a path of ``[falsify.bounds]`` sets (:func:`~fvsafc.experiments.config.assign`):
+    ``("gain", loop, name)`` per loop a controller path sets, else ``(section, name)``."""
+    section, _, rest = path.partition(".")
+    if section != "controller":
+        return {(section, rest)}
+    head, _, gain = rest.partition(".")
+    loops = [int(head[4:]) - 1] if gain else range(len(cfg["controller"]["loop"]))
+    return {("gain", i, gain or rest) for i in loops}
+
+
+def _check_overlap(exp: Experiment, cfg: dict, paths: list[str]) -> None:
+    """Refuse two paths of the box that set the same value (``controller.k1`` and
+    ``controller.loop1.k1``): the later one overrode the earlier without a word, and the worst
+    case reported a value of the earlier that its run did not have."""
+    for j, later in enumerate(paths):
+        for earlier in paths[:j]:
+            both = _targets(cfg, earlier) & _targets(cfg, later)
+            if both:
+                kind, *where = sorted(both)[0]
+                what = (f"{where[1]} of loop {where[0] + 1}" if kind == "gain"
+                        else f"{kind}.{where[0]}")
+                raise ParameterError(
+                    f"{exp.file}: falsify.bounds: {earlier!r} and {later!r} both set {what}: "
+                    f"the later would silently override the earlier; keep one")
 
 
 def _replay_path(exp: Experiment, out: str | Path) -> Path:
