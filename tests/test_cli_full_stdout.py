@@ -46,3 +46,15 @@ def test_dev_full_gives_no_traceback():
     assert proc.returncode == 2, err
     assert err.strip().splitlines() == [
         "fvsafc show: error: cannot write the standard output: No space left on device"], err
+
+
+@pytest.mark.parametrize("argv, prog", [(["--version"], "fvsafc"), (["--help"], "fvsafc"),
+                                        (["falsify", "--help"], "fvsafc falsify")])
+def test_help_and_version_into_a_full_stdout_exit_2(monkeypatch, capsys, argv, prog):
+    # argparse dropped the write error: they exited 0 with nothing written.
+    monkeypatch.setattr(sys, "stdout", _Full())
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert capsys.readouterr().err == (f"{prog}: error: cannot write the standard output: "
+                                       f"{os.strerror(errno.ENOSPC)}\n")

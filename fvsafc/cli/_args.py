@@ -81,6 +81,20 @@ class ArgumentParser(argparse.ArgumentParser):
     Subparsers made by :meth:`add_subparsers` are of this class too.
     """
 
+    def _print_message(self, message: str, file=None) -> None:
+        # argparse drops an error writing --help or --version: into a full stdout (> /dev/full)
+        # they exited 0 with nothing written. A reader gone (| head) stays quiet, as there.
+        if not message:
+            return
+        file = sys.stderr if file is None else file
+        try:
+            file.write(message)
+            file.flush()
+        except BrokenPipeError:
+            pass
+        except OSError as exc:
+            usage_exit(self.prog, f"cannot write the standard output: {exc.strerror or exc}")
+
     def error(self, message: str) -> NoReturn:
         """Report a malformed command line as one line and exit 2.
 
