@@ -45,6 +45,14 @@ lambda2 = 0.05
 """
 
 
+def tiny_sweep(grid: str | None = None) -> str:
+    """A sweep file of Example 1 over 2 seeds at 0.1 s, for store and sweep checks; ``grid``
+    (TOML text of an array) sweeps ``controller.k1`` over it too."""
+    text = ('[experiment]\nname = "tiny"\n[plant]\nexample = "example1"\n[simulation]\n'
+            't_final = 0.1\n[sweep]\nseeds = 2\n')
+    return text if grid is None else text + f'[sweep.grid]\n"controller.k1" = {grid}\n'
+
+
 def one_loop_file(*, d: str = "0.1*sin(3*t)", reference: str = "0.2*sin(t)", tau: str = "0.1",
                   t_final: float = 3.0, f: str = "-2*x1 - 0.5*x1dot", plant_tables: str = ""
                   ) -> str:

@@ -7,29 +7,17 @@ from __future__ import annotations
 import sqlite3
 
 import pytest
+from conftest import tiny_sweep  # noqa: E402
 
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.store import StoreMismatch
 from fvsafc.experiments.sweep import run_sweep
 
-TINY = '''
-[experiment]
-name = "tiny"
-[plant]
-example = "example1"
-[simulation]
-t_final = 0.1
-[sweep]
-seeds = 2
-[sweep.grid]
-"controller.k1" = {grid}
-'''
-
 
 @pytest.fixture
 def unrecorded(tmp_path):
     """A finished store of a grid of two values whose ``cases`` meta entry is removed."""
-    (tmp_path / "tiny.toml").write_text(TINY.format(grid="[150.0, 190.0]"))
+    (tmp_path / "tiny.toml").write_text(tiny_sweep("[150.0, 190.0]"))
     store = tmp_path / "tiny.sqlite"
     assert run_sweep(load_experiment(tmp_path / "tiny.toml"), store=store).cases_done == 4
     db = sqlite3.connect(store)
@@ -41,7 +29,7 @@ def unrecorded(tmp_path):
 
 def test_a_smaller_grid_is_refused_naming_the_cases_it_does_not_list(unrecorded):
     root, store = unrecorded
-    (root / "small.toml").write_text(TINY.format(grid="[150.0]"))
+    (root / "small.toml").write_text(tiny_sweep("[150.0]"))
     small = load_experiment(root / "small.toml")
     for limit in (None, 0):
         with pytest.raises(StoreMismatch, match=r"tiny.sqlite holds 4 cases, 2 of them not "

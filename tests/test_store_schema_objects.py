@@ -11,23 +11,13 @@ import sqlite3
 from pathlib import Path
 
 import pytest
+from conftest import tiny_sweep  # noqa: E402
 
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.store import StoreDamaged
 from fvsafc.experiments.sweep import run_sweep, summarize
 
-TINY = '''
-[experiment]
-name = "tiny"
-[plant]
-example = "example1"
-[simulation]
-t_final = 0.1
-[sweep]
-seeds = 2
-[sweep.grid]
-"controller.k1" = [150.0, 190.0]
-'''
+TINY = tiny_sweep("[150.0, 190.0]")
 
 OBJECTS = [
     ("CREATE TRIGGER lose AFTER INSERT ON cases BEGIN DELETE FROM cases WHERE case_index = 0; "

@@ -7,19 +7,11 @@ load (one line, not its traceback)."""
 from __future__ import annotations
 
 import pytest
+from conftest import tiny_sweep  # noqa: E402
 
 from fvsafc.cli import main
 
-TINY = '''
-[experiment]
-name = "tiny"
-[plant]
-example = "example1"
-[simulation]
-t_final = 0.1
-[sweep]
-seeds = 2
-'''
+TINY = tiny_sweep()
 
 
 @pytest.fixture

@@ -7,22 +7,14 @@ from __future__ import annotations
 import errno
 
 import pytest
+from conftest import tiny_sweep  # noqa: E402
 
 from fvsafc.cli import main
 from fvsafc.experiments import store_export, sweep
 from fvsafc.experiments.experiment import load_experiment
 from fvsafc.experiments.sweep import run_sweep
 
-TINY = '''
-[experiment]
-name = "tiny"
-[plant]
-example = "example1"
-[simulation]
-t_final = 0.1
-[sweep]
-seeds = 2
-'''
+TINY = tiny_sweep()
 
 
 def _full(*args, **kwargs):

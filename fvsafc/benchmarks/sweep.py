@@ -27,6 +27,12 @@ TARGET_SECONDS = TARGETS["sweep_10000_s"][1]
 
 
 # ----------------------------------------------------------------------------- benchmark
+#: The sweep of the target: the repository's ``example1_seeds`` (parents[2]: the root above
+#: the fvsafc package).
+DEFAULT_SWEEP_FILE = (Path(__file__).resolve().parents[2] / "analysis" / "sweeps"
+                      / "example1_seeds.toml")
+
+
 def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
                 workers: int | None = None, cluster_workers: int = 2,
                 store_dir: str | Path | None = None, cluster: bool = True,
@@ -70,9 +76,7 @@ def bench_sweep(n_cases: int = 10_000, *, file: str | Path | None = None,
             return bench_sweep(n_cases, file=file, workers=workers,
                                cluster_workers=cluster_workers, store_dir=tmp, cluster=cluster,
                                judged=judged)
-    # parents[2]: the repository root above the fvsafc package.
-    file = Path(file) if file else (Path(__file__).resolve().parents[2] / "analysis"
-                                    / "sweeps" / "example1_seeds.toml")
+    file = Path(file) if file else DEFAULT_SWEEP_FILE
     exp = load_experiment(file)
     store_dir = Path(store_dir)
     out = {"file": str(file), "n_cases": n_cases}

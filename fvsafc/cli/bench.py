@@ -8,7 +8,6 @@ import inspect
 import json
 import os
 import sys
-from pathlib import Path
 
 from fvsafc.cli import _args
 
@@ -66,12 +65,11 @@ def stdout_to_stderr():
         os.close(saved)
 
 
-#: Measured costs (README, Performance) of the parts that are not the compiled loop: the
+#: Measured costs (README, Performance) of the peers, which are not the compiled loop: the
 #: python-control and plain-Python peers per control step, the jitcdde peer per step before
-#: and after its delay of 2.7 s has passed, a sweep case (embedded pool; the cluster again).
+#: and after its delay of 2.7 s has passed.
 PEER_STEP_S = 0.34e-3 + 0.82e-3
 JITCDDE_STEP_S, JITCDDE_LATE_STEP_S, JITCDDE_DELAY_S = 0.74e-3, 0.14, 2.7
-SWEEP_CASE_S = 5e-3
 
 
 def expected_seconds(args: argparse.Namespace, dt: float) -> float:
@@ -92,13 +90,16 @@ def expected_seconds(args: argparse.Namespace, dt: float) -> float:
     from fvsafc.simulation.budget import TRACED_CALL_S, typical_run_seconds
 
     run = dict(n_loops=2, n_steps=max(1, round(args.t_final / dt)), substeps=1, n_rules=81)
+    threads = os.cpu_count() or 1
     total = args.repeat * (TRACED_CALL_S + typical_run_seconds(**run))
-    total += typical_run_seconds(**run, batch=args.batch, threads=os.cpu_count() or 1)
+    total += typical_run_seconds(**run, batch=args.batch, threads=threads)
     total += PEER_STEP_S * args.pc_horizon / dt
     early = min(args.jitcdde_horizon, JITCDDE_DELAY_S)
     total += (JITCDDE_STEP_S * early
               + JITCDDE_LATE_STEP_S * (args.jitcdde_horizon - early)) / dt
-    return total + 2 * SWEEP_CASE_S * args.sweep
+    # The sweep's cases are 10 s Example 1 runs, on the embedded pool and on the cluster.
+    sweep = dict(run, n_steps=max(1, round(10.0 / dt)))
+    return total + 2 * typical_run_seconds(**sweep, batch=args.sweep, threads=threads)
 
 
 def _check_time(args: argparse.Namespace, dt: float) -> None:
@@ -125,10 +126,9 @@ def _check_sweep_cases(args: argparse.Namespace) -> None:
     after every other benchmark had run.
     """
     if args.sweep_file is None:
-        # The default file of fvsafc.benchmarks.sweep.bench_sweep: the repository's
-        # example1_seeds (parents[2]: the root above the fvsafc package).
-        root = Path(_args.__file__).resolve().parents[2]
-        option, file = "--sweep", root / "analysis" / "sweeps" / "example1_seeds.toml"
+        from fvsafc.benchmarks.sweep import DEFAULT_SWEEP_FILE
+
+        option, file = "--sweep", DEFAULT_SWEEP_FILE
     else:
         option, file = "--sweep-file", args.sweep_file
     exp = _args.experiment_file(option, os.fspath(file))

@@ -453,15 +453,32 @@ def _check_overrides(**values: int | None) -> None:
             raise ParameterError(f"{name} must be {want}, got {value!r}")
 
 
+def _leaves(a, b, at: tuple = ()):
+    """The places (key paths) where two configurations of one shape differ."""
+    if isinstance(a, dict):
+        for k in a:
+            yield from _leaves(a[k], b[k], (*at, k))
+    elif isinstance(a, list):
+        for i, (u, v) in enumerate(zip(a, b)):
+            yield from _leaves(u, v, (*at, i))
+    elif a != b:
+        yield at
+
+
 def _targets(cfg: dict, path: str) -> set[tuple]:
-    """The values a path of ``[falsify.bounds]`` sets (:func:`~fvsafc.experiments.config.assign`):
-    ``("gain", loop, name)`` per loop a controller path sets, else ``(section, name)``."""
-    section, _, rest = path.partition(".")
-    if section != "controller":
-        return {(section, rest)}
-    head, _, gain = rest.partition(".")
-    loops = [int(head[4:]) - 1] if gain else range(len(cfg["controller"]["loop"]))
-    return {("gain", i, gain or rest) for i in loops}
+    """The places a path of ``[falsify.bounds]`` sets, found by :func:`assign` itself: two
+    values written into copies of ``cfg`` differ there and nowhere else."""
+    low, high = copy.deepcopy(cfg), copy.deepcopy(cfg)
+    assign(low, path, 1.5)
+    assign(high, path, 2.5)
+    return set(_leaves(low, high))
+
+
+def _place(where: tuple) -> str:
+    # ("controller", "loop", 1, "k1") reads "k1 of loop 2"; others as a dotted path.
+    if where[:2] == ("controller", "loop"):
+        return f"{where[3]} of loop {where[2] + 1}"
+    return ".".join(str(w) for w in where)
 
 
 def _check_overlap(exp: Experiment, cfg: dict, paths: list[str]) -> None:
@@ -472,12 +489,10 @@ def _check_overlap(exp: Experiment, cfg: dict, paths: list[str]) -> None:
         for earlier in paths[:j]:
             both = _targets(cfg, earlier) & _targets(cfg, later)
             if both:
-                kind, *where = sorted(both)[0]
-                what = (f"{where[1]} of loop {where[0] + 1}" if kind == "gain"
-                        else f"{kind}.{where[0]}")
                 raise ParameterError(
-                    f"{exp.file}: falsify.bounds: {earlier!r} and {later!r} both set {what}: "
-                    f"the later would silently override the earlier; keep one")
+                    f"{exp.file}: falsify.bounds: {earlier!r} and {later!r} both set "
+                    f"{_place(min(both, key=str))}: the later would silently override the "
+                    f"earlier; keep one")
 
 
 def _replay_path(exp: Experiment, out: str | Path) -> Path:

@@ -260,19 +260,19 @@ def reaching_betas(k1, k2, omega1, omega2):
     b = (1 + omega2) / 2
     with np.errstate(over="ignore"):
         beta1, beta2 = 2.0 ** a * k1, 2.0 ** b * k2
-    for name, k, e, beta in (("k1", k1, a, beta1), ("k2", k2, b, beta2)):
+    for name, k, omega, e, beta in (("k1", k1, omega1, a, beta1), ("k2", k2, omega2, b, beta2)):
         if not np.all(np.isfinite(beta)):
-            k, e, beta = np.broadcast_arrays(k, e, beta)
+            k, omega, e, beta = np.broadcast_arrays(k, omega, e, beta)
             bad = np.flatnonzero(~np.isfinite(beta))[0]
             with np.errstate(over="ignore"):
                 power = 2.0 ** e.flat[bad]
             if not np.isfinite(power):
                 # 2^a alone overflows: no gain is small enough, the exponent is what is wrong
                 # (it was named "k1 must be <= 0", with numpy's overflow warning).
-                omega = "omega1" if name == "k1" else "omega2"
+                which = "omega1" if name == "k1" else "omega2"
                 raise ParameterError(
-                    f"{omega} must be < {2 * np.log2(np.finfo(float).max) - 1:.6g} (its "
-                    f"2^((1+{omega})/2) of (31) finite), got {2 * e.flat[bad] - 1:g}")
+                    f"{which} must be < {2 * np.log2(np.finfo(float).max) - 1:.6g} (its "
+                    f"2^((1+{which})/2) of (31) finite), got {omega.flat[bad]:g}")
             top = np.finfo(float).max / power
             raise ParameterError(f"{name} must be <= {top:.6g} (its beta = 2^((1+omega)/2) "
                                  f"{name} of (31) finite), got {k.flat[bad]:g}")
